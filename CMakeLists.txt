@@ -1,0 +1,63 @@
+cmake_minimum_required(VERSION 3.25)
+project(biasreg VERSION 0.1.0 LANGUAGES CXX)
+
+# Build options (all prefixed BIASREG_).
+option(BIASREG_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(BIASREG_BUILD_BENCH "Build the Google Benchmark program" ON)
+option(BIASREG_NATIVE "Compile with -march=native (not portable)" OFF)
+set(BIASREG_SANITIZE "" CACHE STRING "Sanitizers, e.g. address,undefined")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Every dependency is a Debian package; a missing one names the package.
+function(biasreg_require package debian)
+  find_package(${package} ${ARGN} QUIET)
+  if(NOT ${package}_FOUND)
+    message(FATAL_ERROR "biasreg needs ${package}: install the Debian package '${debian}' "
+                        "(apt-get install ${debian}), or run ./scripts/test.sh which does it.")
+  endif()
+endfunction()
+
+biasreg_require(Eigen3 libeigen3-dev 3.4 NO_MODULE)
+biasreg_require(fmt libfmt-dev)
+biasreg_require(OpenMP libomp-dev)
+biasreg_require(tomlplusplus libtomlplusplus-dev)
+biasreg_require(CLI11 libcli11-dev)
+biasreg_require(nlohmann_json nlohmann-json3-dev)
+find_path(BIASREG_RANDOM123_INCLUDE Random123/philox.h)
+if(NOT BIASREG_RANDOM123_INCLUDE)
+  message(FATAL_ERROR "biasreg needs Random123: install the Debian package 'librandom123-dev'.")
+endif()
+
+# Warnings and optimisation shared by every target of the project.
+add_library(biasreg_flags INTERFACE)
+target_compile_options(biasreg_flags INTERFACE -Wall -Wextra -Wshadow -Wconversion
+                                               $<$<CONFIG:Release>:-O3>)
+if(BIASREG_NATIVE)
+  target_compile_options(biasreg_flags INTERFACE -march=native)
+endif()
+if(BIASREG_SANITIZE)
+  target_compile_options(biasreg_flags INTERFACE -fsanitize=${BIASREG_SANITIZE}
+                                                 -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(biasreg_flags INTERFACE -fsanitize=${BIASREG_SANITIZE})
+endif()
+
+add_subdirectory(sim)
+add_subdirectory(estimators)
+add_subdirectory(app)
+
+if(BIASREG_BUILD_TESTS)
+  enable_testing()
+  biasreg_require(GTest libgtest-dev)
+  add_subdirectory(tests)
+endif()
+if(BIASREG_BUILD_BENCH)
+  biasreg_require(benchmark libbenchmark-dev)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,20 @@
+// `biasreg estimate`: the biases from all rows of a recorded CSV, as JSON.  DESIGN 6.
+#pragma once
+
+#include <ostream>
+#include <string>
+
+#include "app/estimator_spec.hpp"
+
+namespace biasreg::app {
+
+struct EstimateRequest {
+  std::string input_path;
+  EstimatorSpec estimator;
+  est::SensorNoise noise;
+};
+
+/// Reads, estimates and prints the JSON document.  Throws InputError on bad input.
+void run_estimate(const EstimateRequest& request, std::ostream& out);
+
+}  // namespace biasreg::app

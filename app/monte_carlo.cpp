@@ -1,0 +1,187 @@
+// DESIGN 4, 5; moments DESIGN M1-M4; bound DESIGN C1; NEES DESIGN R2.
+#include "app/monte_carlo.hpp"
+
+#include <omp.h>
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <chrono>
+#include <memory>
+
+#include "app/estimator_spec.hpp"
+#include "estimators/crlb.hpp"
+#include "estimators/error_model.hpp"
+
+namespace biasreg::app {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Layout of one trial's record (doubles).
+constexpr int kMomentFields = 7;     // e (2), M3 (2), M4 (3)
+constexpr int kEstimatorFields = 5;  // error (2), nees, converged, iterations
+
+struct RecordLayout {
+  int steps;
+  int estimators;
+  std::size_t size() const {
+    return static_cast<std::size_t>(steps) * (kMomentFields + kEstimatorFields * estimators) +
+           static_cast<std::size_t>(estimators);  // + seconds per estimator
+  }
+  std::size_t moment(int k) const { return static_cast<std::size_t>(k) * kMomentFields; }
+  std::size_t estimator(int e, int k) const {
+    return static_cast<std::size_t>(steps) * kMomentFields +
+           (static_cast<std::size_t>(e) * static_cast<std::size_t>(steps) +
+            static_cast<std::size_t>(k)) * kEstimatorFields;
+  }
+  std::size_t seconds(int e) const {
+    return static_cast<std::size_t>(steps) * (kMomentFields + kEstimatorFields * estimators) +
+           static_cast<std::size_t>(e);
+  }
+};
+
+// Everything one thread needs for a trial, allocated once.
+struct Workspace {
+  std::vector<sim::SensorSample> samples;
+  std::vector<est::Observation> observations;
+  std::vector<std::unique_ptr<est::RecursiveEstimator>> estimators;
+};
+
+double nees_of(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) {
+  const double det = covariance.determinant();
+  if (!(det > 0.0) || !std::isfinite(det)) return std::numeric_limits<double>::quiet_NaN();
+  return error.dot(covariance.inverse() * error);  // DESIGN R2
+}
+
+void run_trial(const RunConfig& config, std::size_t scenario_index,
+               std::span<const sim::TruthSample> truth, long trial, Workspace& ws,
+               const RecordLayout& layout, double* record) {
+  const est::Bias beta_true(config.radar.range_bias_m, config.radar.bearing_bias_rad);
+  const est::BearingNoiseFactors factors(config.radar.sigma_bearing_rad);
+  sim::generate_trial(truth, config.radar, config.gps, config.seed, scenario_index,
+                      static_cast<std::uint64_t>(trial), ws.samples);
+  for (int k = 0; k < layout.steps; ++k) {
+    const sim::SensorSample& s = ws.samples[static_cast<std::size_t>(k)];
+    ws.observations[static_cast<std::size_t>(k)] = {truth[static_cast<std::size_t>(k)].time_s,
+                                                    s.range_m, s.bearing_rad, s.gps_m};
+    // Systematic error and its conditional model (DESIGN M3-M4 at the true beta).
+    double* m = record + layout.moment(k);
+    const Eigen::Vector2d e =
+        s.range_m * est::unit(s.bearing_rad) - truth[static_cast<std::size_t>(k)].position_m;
+    const Eigen::Vector2d mu = est::conditional_error_mean(s.range_m, s.bearing_rad, beta_true, factors);
+    const Eigen::Matrix2d P = est::conditional_error_covariance(
+        s.range_m, s.bearing_rad, config.radar.sigma_range_m, factors);
+    m[0] = e.x(); m[1] = e.y(); m[2] = mu.x(); m[3] = mu.y();
+    m[4] = P(0, 0); m[5] = P(0, 1); m[6] = P(1, 1);
+  }
+  for (int j = 0; j < layout.estimators; ++j) {
+    const auto start = Clock::now();
+    est::RecursiveEstimator& estimator = *ws.estimators[static_cast<std::size_t>(j)];
+    estimator.reset();
+    for (int k = 0; k < layout.steps; ++k) {
+      const est::BiasEstimate r = estimator.update(ws.observations[static_cast<std::size_t>(k)]);
+      const Eigen::Vector2d error(r.bias[0] - beta_true[0],
+                                  est::wrap_angle(r.bias[1] - beta_true[1]));
+      double* out = record + layout.estimator(j, k);
+      out[0] = error[0];
+      out[1] = error[1];
+      out[2] = nees_of(error, r.covariance);
+      out[3] = r.status == est::Status::converged ? 1.0 : 0.0;
+      out[4] = r.iterations;
+    }
+    record[layout.seconds(j)] = std::chrono::duration<double>(Clock::now() - start).count();
+  }
+}
+
+void fold(const RecordLayout& layout, const double* record, ScenarioResult& result) {
+  for (int k = 0; k < layout.steps; ++k) {
+    const double* m = record + layout.moment(k);
+    MomentStepStats& ms = result.moments[static_cast<std::size_t>(k)];
+    ms.error.add(Eigen::Vector2d(m[0], m[1]));
+    ms.cond_mean.add(Eigen::Vector2d(m[2], m[3]));
+    ms.cond_covariance.add(Eigen::Vector3d(m[4], m[5], m[6]));
+  }
+  for (int j = 0; j < layout.estimators; ++j) {
+    EstimatorResult& er = result.estimators[static_cast<std::size_t>(j)];
+    for (int k = 0; k < layout.steps; ++k) {
+      const double* out = record + layout.estimator(j, k);
+      EstimatorStepStats& st = er.steps[static_cast<std::size_t>(k)];
+      st.error.add(Eigen::Vector2d(out[0], out[1]));
+      if (std::isfinite(out[2])) st.nees.add(Eigen::Matrix<double, 1, 1>(out[2]));
+      st.converged += out[3] > 0.5 ? 1 : 0;
+      st.iterations += out[4];
+    }
+    er.seconds += record[layout.seconds(j)];
+  }
+}
+
+ScenarioResult prepare(const RunConfig& config, const ScenarioConfig& scenario) {
+  ScenarioResult result;
+  result.name = scenario.name;
+  result.trials = config.trials;
+  result.truth = sim::make_truth(scenario.motion, config.steps, config.sample_time_s);
+  const est::Bias beta(config.radar.range_bias_m, config.radar.bearing_bias_rad);
+  const est::BearingNoiseFactors factors(config.radar.sigma_bearing_rad);
+  est::CrlbAccumulator crlb(config.noise());
+  for (const sim::TruthSample& t : result.truth) {
+    crlb.add(t.range_m);
+    result.crlb_variance.push_back(crlb.variance());
+    result.model_mean.push_back(est::true_error_mean(t.range_m, t.bearing_rad, beta, factors));
+    result.model_covariance.push_back(est::true_error_covariance(
+        t.range_m + beta[0], t.bearing_rad + beta[1], config.radar.sigma_range_m, factors));
+  }
+  result.moments.resize(static_cast<std::size_t>(config.steps));
+  for (const EstimatorSpec& spec : config.estimators) {
+    result.estimators.push_back({spec.name, std::vector<EstimatorStepStats>(
+                                                static_cast<std::size_t>(config.steps)), 0.0});
+  }
+  return result;
+}
+
+}  // namespace
+
+std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options) {
+  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  const RecordLayout layout{config.steps, static_cast<int>(config.estimators.size())};
+  // Block size: about 2 MiB of records, at least 4 trials per thread.
+  const std::size_t record_bytes = layout.size() * sizeof(double);
+  const long block = std::clamp<long>(static_cast<long>((2u << 20) / record_bytes),
+                                      4L * threads, 1024L);
+  std::vector<double> records(static_cast<std::size_t>(block) * layout.size());
+
+  std::vector<Workspace> workspaces(static_cast<std::size_t>(threads));
+  for (Workspace& ws : workspaces) {
+    ws.samples.resize(static_cast<std::size_t>(config.steps));
+    ws.observations.resize(static_cast<std::size_t>(config.steps));
+    for (const EstimatorSpec& spec : config.estimators) {
+      ws.estimators.push_back(make_recursive(spec, config.noise(), config.steps));
+    }
+  }
+
+  const long total = config.trials * static_cast<long>(config.scenarios.size());
+  long done = 0;
+  std::vector<ScenarioResult> results;
+  for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
+    const auto start = Clock::now();
+    ScenarioResult result = prepare(config, config.scenarios[s]);
+    for (long first = 0; first < config.trials; first += block) {
+      const long count = std::min(block, config.trials - first);
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
+      for (long i = 0; i < count; ++i) {
+        Workspace& ws = workspaces[static_cast<std::size_t>(omp_get_thread_num())];
+        run_trial(config, s, result.truth, first + i, ws, layout,
+                  records.data() + static_cast<std::size_t>(i) * layout.size());
+      }
+      for (long i = 0; i < count; ++i) {  // trial order
+        fold(layout, records.data() + static_cast<std::size_t>(i) * layout.size(), result);
+      }
+      done += count;
+      if (options.on_progress) options.on_progress(done, total);
+    }
+    result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    results.push_back(std::move(result));
+  }
+  return results;
+}
+
+}  // namespace biasreg::app

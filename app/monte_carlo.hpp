@@ -1,0 +1,62 @@
+// The Monte-Carlo runner: every scenario x estimator of a config over M trials,
+// each estimator used recursively over steps 1..N.  DESIGN 4, 5.
+//
+// Trials run in blocks: OpenMP spreads a block's trials over threads, each trial
+// drawing from its own stream (seed, scenario, trial) and writing its per-step
+// record into its own slot; the block is then folded into Welford statistics in
+// trial order.  So every statistic is identical, bit for bit, for any thread
+// count, and memory depends on the block size, not on the number of trials.
+#pragma once
+
+#include <Eigen/Core>
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "app/run_config.hpp"
+#include "app/running_stats.hpp"
+#include "sim/trial_generator.hpp"
+
+namespace biasreg::app {
+
+struct EstimatorStepStats {
+  RunningMoments<2> error;   ///< beta_hat - beta (bearing wrapped)
+  RunningMoments<1> nees;    ///< DESIGN R2, over trials with a usable covariance
+  long converged = 0;
+  double iterations = 0.0;   ///< summed over trials
+};
+
+struct MomentStepStats {
+  RunningMoments<2> error;           ///< e = p_m - p over trials
+  RunningMoments<2> cond_mean;       ///< M3 at the measurements, true beta
+  RunningMoments<3> cond_covariance; ///< M4 (xx, xy, yy)
+};
+
+struct EstimatorResult {
+  std::string name;
+  std::vector<EstimatorStepStats> steps;
+  double seconds = 0.0;  ///< time inside this estimator, summed over threads
+};
+
+struct ScenarioResult {
+  std::string name;
+  long trials = 0;
+  std::vector<sim::TruthSample> truth;
+  std::vector<Eigen::Vector2d> crlb_variance;    ///< C1 per step
+  std::vector<Eigen::Vector2d> model_mean;       ///< M1 per step
+  std::vector<Eigen::Matrix2d> model_covariance; ///< M2 per step
+  std::vector<MomentStepStats> moments;
+  std::vector<EstimatorResult> estimators;
+  double seconds = 0.0;  ///< wall time of the scenario
+};
+
+struct RunOptions {
+  int threads = 0;  ///< 0: OpenMP's default
+  /// Called after each block with (trials done, trials in all); may throw to stop.
+  std::function<void(long, long)> on_progress;
+};
+
+std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options);
+
+}  // namespace biasreg::app

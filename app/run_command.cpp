@@ -1,0 +1,142 @@
+#include "app/run_command.hpp"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+
+#include "app/input_error.hpp"
+#include "app/monte_carlo.hpp"
+#include "app/run_config.hpp"
+#include "app/run_output.hpp"
+
+namespace biasreg::app {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+std::atomic<bool> g_interrupted{false};
+extern "C" void on_signal(int) { g_interrupted.store(true); }
+
+struct Interrupted {};
+
+// A sibling temporary directory, renamed onto DIR only when everything is
+// written; removed otherwise (error, exception, interrupt).
+class StagedDirectory {
+ public:
+  explicit StagedDirectory(const fs::path& target) : target_(fs::absolute(target)) {
+    const std::string name = target_.filename().string();
+    staging_ = target_.parent_path() / fmt::format(".{}.partial-{}", name, ::getpid());
+    fs::create_directories(target_.parent_path());
+    fs::remove_all(staging_);
+    fs::create_directory(staging_);
+  }
+  ~StagedDirectory() {
+    std::error_code ignored;
+    if (!committed_) fs::remove_all(staging_, ignored);
+  }
+  const fs::path& path() const { return staging_; }
+  void commit() {
+    std::error_code ignored;
+    const fs::path old = target_.parent_path() / fmt::format(".{}.old-{}", target_.filename().string(), ::getpid());
+    const bool replace = fs::exists(target_);
+    if (replace) fs::rename(target_, old);
+    fs::rename(staging_, target_);
+    committed_ = true;
+    if (replace) fs::remove_all(old, ignored);
+  }
+
+ private:
+  fs::path target_;
+  fs::path staging_;
+  bool committed_ = false;
+};
+
+// "trials done, rate, ETA" on stderr, only on a terminal and after a second.
+class Progress {
+ public:
+  Progress() : start_(Clock::now()), enabled_(::isatty(STDERR_FILENO) == 1) {}
+  void operator()(long done, long total) {
+    if (g_interrupted.load()) throw Interrupted{};
+    if (!enabled_) return;
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+    if (elapsed < 1.0) return;
+    const double rate = static_cast<double>(done) / elapsed;
+    const double eta = rate > 0.0 ? static_cast<double>(total - done) / rate : 0.0;
+    std::fprintf(stderr, "\rbiasreg: %ld/%ld trials, %.0f trials/s, ETA %.0f s   ", done, total,
+                 rate, eta);
+    shown_ = true;
+  }
+  ~Progress() {
+    if (shown_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  Clock::time_point start_;
+  bool enabled_;
+  bool shown_ = false;
+};
+
+}  // namespace
+
+int run_monte_carlo_command(const RunRequest& request) {
+  RunConfig config = load_config(request.config_path);
+  if (request.trials) {
+    if (*request.trials < 1) throw InputError("command line", 0, "--trials", "must be >= 1");
+    config.trials = *request.trials;
+  }
+  if (request.threads && *request.threads < 1) {
+    throw InputError("command line", 0, "--threads", "must be >= 1");
+  }
+  if (request.seed) config.seed = *request.seed;
+  if (request.out_dir.empty()) throw InputError("command line", 0, "--out", "must not be empty");
+  if (fs::exists(request.out_dir) && !fs::is_directory(request.out_dir)) {
+    throw InputError("command line", 0, "--out",
+                     fmt::format("'{}' exists and is not a directory", request.out_dir));
+  }
+
+  g_interrupted.store(false);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+
+  RunOptions options;
+  options.threads = request.threads ? static_cast<int>(*request.threads) : 0;
+  try {
+    StagedDirectory staged(request.out_dir);
+    Progress progress;
+    options.on_progress = [&progress](long done, long total) { progress(done, total); };
+
+    const auto start = Clock::now();
+    const std::vector<ScenarioResult> results = run_monte_carlo(config, options);
+    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    write_run(staged.path(), config, results, seconds);
+
+    if (config.sweep) {
+      std::vector<SweepPoint> points;
+      for (double value : config.sweep->values) {
+        RunConfig swept = config;
+        apply_parameter(swept, config.sweep->parameter, value);  // validated at load
+        const auto sweep_start = Clock::now();
+        std::vector<ScenarioResult> r = run_monte_carlo(swept, options);
+        points.push_back(
+            {value, std::move(r), std::chrono::duration<double>(Clock::now() - sweep_start).count()});
+      }
+      write_sweep(staged.path(), points);
+    }
+    if (g_interrupted.load()) throw Interrupted{};
+    staged.commit();
+    std::fprintf(stderr, "biasreg: %ld trials x %zu scenarios in %.2f s; results in %s\n",
+                 config.trials, config.scenarios.size(), seconds, request.out_dir.c_str());
+  } catch (const Interrupted&) {
+    std::fprintf(stderr, "\nbiasreg: interrupted; nothing was written\n");
+    return 130;
+  }
+  return 0;
+}
+
+}  // namespace biasreg::app

@@ -1,0 +1,428 @@
+#include "app/run_config.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <toml++/toml.h>
+
+#include "app/input_error.hpp"
+
+namespace biasreg::app {
+namespace {
+
+long line_of(const toml::node& node) { return static_cast<long>(node.source().begin.line); }
+
+bool valid_name(const std::string& name) {
+  if (name.empty() || name == "." || name == "..") return false;
+  for (char c : name) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.')) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// Reads the keys of one table, remembering which were used, so that finish()
+// can reject the rest as unknown.
+class TableReader {
+ public:
+  TableReader(const std::string& file, const toml::table& table, std::string prefix)
+      : file_(file), table_(table), prefix_(std::move(prefix)) {}
+
+  const toml::node* find(const std::string& key) {
+    used_.insert(key);
+    return table_.get(key);
+  }
+
+  [[noreturn]] void fail(const std::string& key, const std::string& message) const {
+    const toml::node* node = table_.get(key);
+    throw InputError(file_, node ? line_of(*node) : line_of(table_), prefix_ + key, message);
+  }
+
+  std::optional<double> number(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    if (!node->is_number()) fail(key, fmt::format("expected a number, found {}", type_name(*node)));
+    const double value = node->value<double>().value();
+    if (!std::isfinite(value)) fail(key, "expected a finite number");
+    return value;
+  }
+
+  double number(const std::string& key, double fallback) { return number(key).value_or(fallback); }
+
+  double positive(const std::string& key, double fallback) {
+    const double value = number(key, fallback);
+    if (!(value > 0.0)) fail(key, fmt::format("must be > 0, found {}", value));
+    return value;
+  }
+
+  double non_negative(const std::string& key, double fallback) {
+    const double value = number(key, fallback);
+    if (value < 0.0) fail(key, fmt::format("must be >= 0, found {}", value));
+    return value;
+  }
+
+  std::optional<long long> integer(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    if (!node->is_integer()) fail(key, fmt::format("expected an integer, found {}", type_name(*node)));
+    return node->as_integer()->get();
+  }
+
+  long long integer_at_least(const std::string& key, long long fallback, long long minimum,
+                             long long maximum) {
+    const long long value = integer(key).value_or(fallback);
+    if (value < minimum || value > maximum) {
+      fail(key, fmt::format("must be between {} and {}, found {}", minimum, maximum, value));
+    }
+    return value;
+  }
+
+  std::optional<std::string> string(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    if (!node->is_string()) fail(key, fmt::format("expected a string, found {}", type_name(*node)));
+    return node->as_string()->get();
+  }
+
+  std::string required_string(const std::string& key) {
+    auto value = string(key);
+    if (!value) fail(key, "missing (required)");
+    return *value;
+  }
+
+  std::optional<Eigen::Vector2d> vector2(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    const toml::array* array = node->as_array();
+    if (!array || array->size() != 2 || !(*array)[0].is_number() || !(*array)[1].is_number()) {
+      fail(key, "expected an array of two numbers");
+    }
+    Eigen::Vector2d v((*array)[0].value<double>().value(), (*array)[1].value<double>().value());
+    if (!v.allFinite()) fail(key, "expected finite numbers");
+    return v;
+  }
+
+  void finish() const {
+    for (auto&& [key, node] : table_) {
+      const std::string name(key.str());
+      if (!used_.count(name)) {
+        throw InputError(file_, static_cast<long>(key.source().begin.line), prefix_ + name,
+                         "unknown key");
+      }
+    }
+  }
+
+  long line() const { return line_of(table_); }
+
+ private:
+  static std::string type_name(const toml::node& node) {
+    switch (node.type()) {
+      case toml::node_type::string: return "a string";
+      case toml::node_type::integer: return "an integer";
+      case toml::node_type::floating_point: return "a float";
+      case toml::node_type::boolean: return "a boolean";
+      case toml::node_type::array: return "an array";
+      case toml::node_type::table: return "a table";
+      default: return "a date or time";
+    }
+  }
+
+  const std::string& file_;
+  const toml::table& table_;
+  std::string prefix_;
+  std::set<std::string> used_;
+};
+
+const toml::table* sub_table(const std::string& file, const toml::table& root, const char* key) {
+  const toml::node* node = root.get(key);
+  if (!node) return nullptr;
+  if (!node->is_table()) throw InputError(file, line_of(*node), key, "expected a table");
+  return node->as_table();
+}
+
+std::vector<const toml::table*> table_array(const std::string& file, const toml::table& root,
+                                            const char* key) {
+  std::vector<const toml::table*> tables;
+  const toml::node* node = root.get(key);
+  if (!node) return tables;
+  const toml::array* array = node->as_array();
+  if (!array) throw InputError(file, line_of(*node), key, fmt::format("expected [[{}]] tables", key));
+  for (const toml::node& element : *array) {
+    if (!element.is_table()) {
+      throw InputError(file, line_of(element), key, fmt::format("expected [[{}]] tables", key));
+    }
+    tables.push_back(element.as_table());
+  }
+  return tables;
+}
+
+ScenarioConfig read_scenario(const std::string& file, const toml::table& table, std::size_t index) {
+  TableReader t(file, table, fmt::format("scenario[{}].", index));
+  ScenarioConfig s;
+  s.name = t.required_string("name");
+  if (!valid_name(s.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only (it names a directory)");
+  const std::string motion = t.required_string("motion");
+  if (!sim::parse_motion_kind(motion, s.motion.kind)) {
+    t.fail("motion", fmt::format("unknown motion '{}' (expected stationary, constant-velocity, "
+                                 "constant-turn)", motion));
+  }
+  const auto position = t.vector2("position_m");
+  s.start_range_m = t.number("range_m");
+  s.start_bearing_rad = t.number("bearing_rad");
+  if (position && (s.start_range_m || s.start_bearing_rad)) {
+    t.fail("range_m", "give either position_m or range_m and bearing_rad, not both");
+  }
+  if (position) {
+    s.motion.position_m = *position;
+  } else if (s.start_range_m && s.start_bearing_rad) {
+    if (*s.start_range_m <= 0.0) t.fail("range_m", "must be > 0");
+  } else {
+    t.fail("position_m", "missing (required: position_m, or range_m and bearing_rad)");
+  }
+  switch (s.motion.kind) {
+    case sim::MotionKind::stationary:
+      break;
+    case sim::MotionKind::constant_velocity: {
+      const auto velocity = t.vector2("velocity_mps");
+      if (!velocity) t.fail("velocity_mps", "missing (required for constant-velocity)");
+      s.motion.velocity_mps = *velocity;
+      break;
+    }
+    case sim::MotionKind::constant_turn: {
+      for (const char* key : {"speed_mps", "heading_rad", "turn_rate_radps"}) {
+        if (!table.get(key)) t.fail(key, "missing (required for constant-turn)");
+      }
+      s.motion.speed_mps = t.non_negative("speed_mps", 0.0);
+      s.motion.heading_rad = t.number("heading_rad", 0.0);
+      s.motion.turn_rate_radps = t.number("turn_rate_radps", 0.0);
+      break;
+    }
+  }
+  t.finish();
+  return s;
+}
+
+EstimatorSpec read_estimator(const std::string& file, const toml::table& table, std::size_t index) {
+  TableReader t(file, table, fmt::format("estimator[{}].", index));
+  EstimatorSpec spec;
+  spec.name = t.required_string("name");
+  if (!valid_name(spec.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+  const std::string kind = t.required_string("kind");
+  if (!parse_estimator_kind(kind, spec.kind)) {
+    t.fail("kind", fmt::format("unknown estimator '{}' (expected {})", kind, kEstimatorKinds));
+  }
+  auto read_solver = [&](est::SolverKind& solver, bool allow_steepest) {
+    if (auto name = t.string("solver")) {
+      if (!est::parse_solver_kind(*name, solver) ||
+          (!allow_steepest && solver == est::SolverKind::steepest_descent)) {
+        t.fail("solver", fmt::format("unknown solver '{}' (expected gauss-newton, "
+                                     "levenberg-marquardt{})", *name,
+                                     allow_steepest ? ", steepest-descent" : ""));
+      }
+    }
+  };
+  switch (spec.kind) {
+    case EstimatorKind::wnls: {
+      read_solver(spec.wnls.solver.kind, true);
+      if (auto name = t.string("conversion")) {
+        if (!est::parse_conversion(*name, spec.wnls.conversion)) {
+          t.fail("conversion", fmt::format("unknown conversion '{}' (expected conditional, "
+                                           "classical, unbiased)", *name));
+        }
+      }
+      if (auto name = t.string("weights")) {
+        if (!est::parse_weighting(*name, spec.wnls.weights)) {
+          t.fail("weights", fmt::format("unknown weights '{}' (expected measured, corrected)", *name));
+        }
+      }
+      spec.wnls.initial = t.vector2("initial").value_or(est::Bias::Zero());
+      spec.wnls.solver.max_iterations = static_cast<int>(
+          t.integer_at_least("max_iterations", spec.wnls.solver.max_iterations, 1, 1000000));
+      spec.wnls.solver.step_tolerance = t.positive("step_tolerance", spec.wnls.solver.step_tolerance);
+      break;
+    }
+    case EstimatorKind::exact_ml:
+      read_solver(spec.exact_ml.solver, false);
+      spec.exact_ml.max_iterations = static_cast<int>(
+          t.integer_at_least("max_iterations", spec.exact_ml.max_iterations, 1, 1000000));
+      spec.exact_ml.step_tolerance = t.positive("step_tolerance", spec.exact_ml.step_tolerance);
+      break;
+    case EstimatorKind::ekf:
+      spec.ekf.accel_sigma_mps2 = t.non_negative("accel_sigma_mps2", spec.ekf.accel_sigma_mps2);
+      spec.ekf.initial_velocity_sigma_mps =
+          t.positive("initial_velocity_sigma_mps", spec.ekf.initial_velocity_sigma_mps);
+      spec.ekf.prior_range_bias_sigma_m =
+          t.positive("prior_range_bias_sigma_m", spec.ekf.prior_range_bias_sigma_m);
+      spec.ekf.prior_bearing_bias_sigma_rad =
+          t.positive("prior_bearing_bias_sigma_rad", spec.ekf.prior_bearing_bias_sigma_rad);
+      spec.ekf.initial = t.vector2("initial").value_or(est::Bias::Zero());
+      break;
+    case EstimatorKind::taylor:
+    case EstimatorKind::polar_wls:
+      break;
+  }
+  t.finish();
+  return spec;
+}
+
+void place_polar_starts(RunConfig& config) {
+  for (ScenarioConfig& s : config.scenarios) {
+    if (s.start_range_m && s.start_bearing_rad) {
+      s.motion.position_m = *s.start_range_m * est::unit(*s.start_bearing_rad);
+    }
+  }
+}
+
+}  // namespace
+
+std::string apply_parameter(RunConfig& config, const std::string& parameter, double value) {
+  auto positive = [&](double& target) -> std::string {
+    if (!(value > 0.0)) return fmt::format("value {} must be > 0 for {}", value, parameter);
+    target = value;
+    return {};
+  };
+  if (parameter == "radar.range_bias_m") { config.radar.range_bias_m = value; return {}; }
+  if (parameter == "radar.bearing_bias_rad") { config.radar.bearing_bias_rad = value; return {}; }
+  if (parameter == "radar.sigma_range_m") return positive(config.radar.sigma_range_m);
+  if (parameter == "radar.sigma_bearing_rad") return positive(config.radar.sigma_bearing_rad);
+  if (parameter == "gps.sigma_m") return positive(config.gps.sigma_m);
+  if (parameter == "run.sample_time_s") return positive(config.sample_time_s);
+  if (parameter == "run.steps") {
+    if (value < 1.0 || value != std::floor(value) || value > 1e7) {
+      return fmt::format("value {} must be a whole number >= 1 for run.steps", value);
+    }
+    config.steps = static_cast<int>(value);
+    return {};
+  }
+  // scenario.KEY (every scenario) or scenario.NAME.KEY (one).
+  if (parameter.rfind("scenario.", 0) == 0) {
+    std::string rest = parameter.substr(9);
+    std::string only;
+    if (const auto dot = rest.find('.'); dot != std::string::npos) {
+      only = rest.substr(0, dot);
+      rest = rest.substr(dot + 1);
+    }
+    bool matched = false;
+    for (ScenarioConfig& s : config.scenarios) {
+      if (!only.empty() && s.name != only) continue;
+      sim::TargetMotion& m = s.motion;
+      if (rest == "range_m" && s.start_range_m) {
+        if (!(value > 0.0)) return fmt::format("value {} must be > 0 for {}", value, parameter);
+        s.start_range_m = value;
+      } else if (rest == "bearing_rad" && s.start_bearing_rad) {
+        s.start_bearing_rad = value;
+      } else if (rest == "speed_mps" && m.kind == sim::MotionKind::constant_turn) {
+        m.speed_mps = value;
+      } else if (rest == "turn_rate_radps" && m.kind == sim::MotionKind::constant_turn) {
+        m.turn_rate_radps = value;
+      } else if (rest == "heading_rad" && m.kind == sim::MotionKind::constant_turn) {
+        m.heading_rad = value;
+      } else {
+        continue;
+      }
+      matched = true;
+    }
+    place_polar_starts(config);
+    if (!matched) {
+      return fmt::format("no scenario has the numeric key '{}' (sweepable: range_m and "
+                         "bearing_rad of polar starts, speed_mps, heading_rad, turn_rate_radps)",
+                         rest);
+    }
+    return {};
+  }
+  return fmt::format("'{}' is not a sweepable numeric key (run.steps, run.sample_time_s, "
+                     "radar.*, gps.sigma_m, scenario[.NAME].KEY)", parameter);
+}
+
+RunConfig load_config(const std::string& path) {
+  if (!std::ifstream(path)) throw InputError(path, 0, "", "cannot open the file");
+  toml::table root;
+  try {
+    root = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw InputError(path, static_cast<long>(e.source().begin.line), "",
+                     fmt::format("TOML syntax error: {}", e.description()));
+  }
+  RunConfig config;
+  config.path = path;
+
+  TableReader top(path, root, "");
+  for (const char* key : {"run", "radar", "gps", "scenario", "estimator", "sweep"}) top.find(key);
+  top.finish();
+
+  if (const toml::table* run = sub_table(path, root, "run")) {
+    TableReader t(path, *run, "run.");
+    config.trials = static_cast<long>(t.integer_at_least("trials", config.trials, 1, 1000000000));
+    config.steps = static_cast<int>(t.integer_at_least("steps", config.steps, 1, 10000000));
+    config.sample_time_s = t.positive("sample_time_s", config.sample_time_s);
+    config.seed = static_cast<std::uint64_t>(
+        t.integer_at_least("seed", static_cast<long long>(config.seed), 0,
+                           std::numeric_limits<long long>::max()));
+    t.finish();
+  }
+  if (const toml::table* radar = sub_table(path, root, "radar")) {
+    TableReader t(path, *radar, "radar.");
+    config.radar.range_bias_m = t.number("range_bias_m", config.radar.range_bias_m);
+    config.radar.bearing_bias_rad = t.number("bearing_bias_rad", config.radar.bearing_bias_rad);
+    config.radar.sigma_range_m = t.positive("sigma_range_m", config.radar.sigma_range_m);
+    config.radar.sigma_bearing_rad = t.positive("sigma_bearing_rad", config.radar.sigma_bearing_rad);
+    t.finish();
+  }
+  if (const toml::table* gps = sub_table(path, root, "gps")) {
+    TableReader t(path, *gps, "gps.");
+    config.gps.sigma_m = t.positive("sigma_m", config.gps.sigma_m);
+    t.finish();
+  }
+
+  std::set<std::string> names;
+  const auto scenarios = table_array(path, root, "scenario");
+  if (scenarios.empty()) throw InputError(path, 0, "scenario", "missing: at least one [[scenario]]");
+  for (std::size_t i = 0; i < scenarios.size(); ++i) {
+    config.scenarios.push_back(read_scenario(path, *scenarios[i], i));
+    if (!names.insert(config.scenarios.back().name).second) {
+      throw InputError(path, line_of(*scenarios[i]), fmt::format("scenario[{}].name", i),
+                       fmt::format("duplicate scenario name '{}'", config.scenarios.back().name));
+    }
+  }
+  place_polar_starts(config);
+
+  names.clear();
+  const auto estimators = table_array(path, root, "estimator");
+  if (estimators.empty()) throw InputError(path, 0, "estimator", "missing: at least one [[estimator]]");
+  for (std::size_t i = 0; i < estimators.size(); ++i) {
+    config.estimators.push_back(read_estimator(path, *estimators[i], i));
+    if (!names.insert(config.estimators.back().name).second) {
+      throw InputError(path, line_of(*estimators[i]), fmt::format("estimator[{}].name", i),
+                       fmt::format("duplicate estimator name '{}'", config.estimators.back().name));
+    }
+  }
+
+  if (const toml::table* sweep = sub_table(path, root, "sweep")) {
+    TableReader t(path, *sweep, "sweep.");
+    SweepConfig s;
+    s.parameter = t.required_string("parameter");
+    const toml::node* values = t.find("values");
+    if (!values) t.fail("values", "missing (required)");
+    const toml::array* array = values->as_array();
+    if (!array || array->empty()) t.fail("values", "expected a non-empty array of numbers");
+    for (const toml::node& v : *array) {
+      if (!v.is_number() || !std::isfinite(v.value<double>().value())) {
+        throw InputError(path, line_of(v), "sweep.values", "expected a finite number");
+      }
+      s.values.push_back(v.value<double>().value());
+    }
+    t.finish();
+    for (double value : s.values) {  // every value must make a valid config
+      RunConfig probe = config;
+      const std::string error = apply_parameter(probe, s.parameter, value);
+      if (!error.empty()) t.fail(error.rfind("value", 0) == 0 ? "values" : "parameter", error);
+    }
+    config.sweep = std::move(s);
+  }
+  return config;
+}
+
+}  // namespace biasreg::app

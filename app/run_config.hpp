@@ -1,0 +1,54 @@
+// The Monte-Carlo run configuration (TOML) and its validation.  DESIGN 6 (config),
+// DESIGN 4 (sweeps).  Every key is checked for type and range; unknown keys are
+// rejected; every problem is an InputError naming the file, line and key.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "app/estimator_spec.hpp"
+#include "estimators/observation.hpp"
+#include "sim/gps.hpp"
+#include "sim/radar.hpp"
+#include "sim/target_motion.hpp"
+
+namespace biasreg::app {
+
+struct ScenarioConfig {
+  std::string name;
+  sim::TargetMotion motion;
+  /// Set when the start is given as range_m/bearing_rad (sweepable as scenario.range_m).
+  std::optional<double> start_range_m, start_bearing_rad;
+};
+
+struct SweepConfig {
+  std::string parameter;  ///< dotted path, e.g. "radar.bearing_bias_rad"
+  std::vector<double> values;
+};
+
+struct RunConfig {
+  std::string path;
+  long trials = 1000;
+  int steps = 50;
+  double sample_time_s = 1.0;
+  std::uint64_t seed = 2016;
+  sim::RadarParams radar;
+  sim::GpsParams gps;
+  std::vector<ScenarioConfig> scenarios;
+  std::vector<EstimatorSpec> estimators;
+  std::optional<SweepConfig> sweep;
+
+  est::SensorNoise noise() const {
+    return {radar.sigma_range_m, radar.sigma_bearing_rad, gps.sigma_m};
+  }
+};
+
+RunConfig load_config(const std::string& path);
+
+/// Sets the numeric key named by a sweep's dotted path.  Returns an error text
+/// (empty on success) so the loader can report it at the sweep's line.
+std::string apply_parameter(RunConfig& config, const std::string& parameter, double value);
+
+}  // namespace biasreg::app

@@ -1,0 +1,145 @@
+#include "app/run_output.hpp"
+
+#include <fmt/format.h>
+#include <fmt/os.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+namespace biasreg::app {
+namespace {
+
+// Shortest round-trip text of a double: exact, and the same on every run.
+std::string num(double x) { return fmt::format("{}", x); }
+
+std::vector<double> pair(const Eigen::Vector2d& v) { return {v[0], v[1]}; }
+
+void write_text(const std::filesystem::path& path, const std::string& text) {
+  auto out = fmt::output_file(path.string());
+  out.print("{}", text);
+}
+
+}  // namespace
+
+FinalMetrics final_metrics(const ScenarioResult& scenario, const EstimatorResult& estimator) {
+  const EstimatorStepStats& last = estimator.steps.back();
+  FinalMetrics m;
+  m.rmse = last.error.mean_square().cwiseSqrt();
+  m.mean_error = last.error.mean();
+  m.crlb_sqrt = scenario.crlb_variance.back().cwiseSqrt();
+  m.efficiency = m.rmse.cwiseQuotient(m.crlb_sqrt);
+  m.nees = last.nees.count() > 0 ? last.nees.mean()[0] : std::nan("");
+  const double trials = static_cast<double>(last.error.count());
+  m.converged_fraction = static_cast<double>(last.converged) / trials;
+  m.mean_iterations = last.iterations / trials;
+  return m;
+}
+
+void write_run(const std::filesystem::path& dir, const RunConfig& config,
+               const std::vector<ScenarioResult>& results, double wall_seconds) {
+  nlohmann::ordered_json summary;
+  summary["config"] = config.path;
+  summary["seed"] = config.seed;
+  summary["true_bias"] = {config.radar.range_bias_m, config.radar.bearing_bias_rad};
+  summary["scenarios"] = nlohmann::ordered_json::array();
+  long trials_run = 0;
+  for (const ScenarioResult& s : results) {
+    const std::filesystem::path sdir = dir / s.name;
+    std::filesystem::create_directories(sdir);
+    const std::size_t steps = s.truth.size();
+
+    std::string trajectory = "step,time_s,x_m,y_m\n";
+    for (std::size_t k = 0; k < steps; ++k) {
+      trajectory += fmt::format("{},{},{},{}\n", k + 1, num(s.truth[k].time_s),
+                                num(s.truth[k].position_m.x()), num(s.truth[k].position_m.y()));
+    }
+    write_text(sdir / "trajectory.csv", trajectory);
+
+    std::string moments =
+        "step,mc_mean_x,mc_mean_y,model_mean_x,model_mean_y,cond_mean_x,cond_mean_y,"
+        "mc_cov_xx,mc_cov_xy,mc_cov_yy,model_cov_xx,model_cov_xy,model_cov_yy,"
+        "cond_cov_xx,cond_cov_xy,cond_cov_yy\n";
+    for (std::size_t k = 0; k < steps; ++k) {
+      const MomentStepStats& m = s.moments[k];
+      const Eigen::Matrix2d mc = m.error.covariance();
+      const Eigen::Matrix2d& model = s.model_covariance[k];
+      const Eigen::Vector3d cond = m.cond_covariance.mean();
+      moments += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", k + 1,
+                             num(m.error.mean().x()), num(m.error.mean().y()),
+                             num(s.model_mean[k].x()), num(s.model_mean[k].y()),
+                             num(m.cond_mean.mean().x()), num(m.cond_mean.mean().y()),
+                             num(mc(0, 0)), num(mc(0, 1)), num(mc(1, 1)), num(model(0, 0)),
+                             num(model(0, 1)), num(model(1, 1)), num(cond[0]), num(cond[1]),
+                             num(cond[2]));
+    }
+    write_text(sdir / "moments.csv", moments);
+
+    std::string rmse =
+        "step,estimator,rmse_range_m,rmse_bearing_rad,mean_err_range_m,mean_err_bearing_rad,"
+        "crlb_sqrt_range_m,crlb_sqrt_bearing_rad,nees\n";
+    std::string estimates =
+        "step,estimator,mean_range_bias_m,std_range_bias_m,mean_bearing_bias_rad,"
+        "std_bearing_bias_rad\n";
+    nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
+    for (const EstimatorResult& e : s.estimators) {
+      for (std::size_t k = 0; k < steps; ++k) {
+        const EstimatorStepStats& st = e.steps[k];
+        const Eigen::Vector2d r = st.error.mean_square().cwiseSqrt();
+        const Eigen::Vector2d mean = st.error.mean();
+        const Eigen::Vector2d bound = s.crlb_variance[k].cwiseSqrt();
+        const double nees = st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("");
+        rmse += fmt::format("{},{},{},{},{},{},{},{},{}\n", k + 1, e.name, num(r[0]), num(r[1]),
+                            num(mean[0]), num(mean[1]), num(bound[0]), num(bound[1]), num(nees));
+        const Eigen::Vector2d sd = st.error.covariance().diagonal().cwiseSqrt();
+        estimates += fmt::format("{},{},{},{},{},{}\n", k + 1, e.name,
+                                 num(config.radar.range_bias_m + mean[0]), num(sd[0]),
+                                 num(config.radar.bearing_bias_rad + mean[1]), num(sd[1]));
+      }
+      const FinalMetrics f = final_metrics(s, e);
+      nlohmann::ordered_json ej;
+      ej["final_rmse"] = pair(f.rmse);
+      ej["final_mean_error"] = pair(f.mean_error);
+      ej["final_crlb_sqrt"] = pair(f.crlb_sqrt);
+      ej["final_efficiency"] = pair(f.efficiency);
+      ej["final_nees"] = std::isfinite(f.nees) ? nlohmann::ordered_json(f.nees) : nullptr;
+      ej["converged_fraction"] = f.converged_fraction;
+      ej["mean_iterations"] = f.mean_iterations;
+      ej["seconds"] = e.seconds;
+      estimators_json[e.name] = std::move(ej);
+    }
+    write_text(sdir / "rmse.csv", rmse);
+    write_text(sdir / "estimates.csv", estimates);
+
+    nlohmann::ordered_json sj;
+    sj["name"] = s.name;
+    sj["trials"] = s.trials;
+    sj["steps"] = steps;
+    sj["seconds"] = s.seconds;
+    sj["estimators"] = std::move(estimators_json);
+    summary["scenarios"].push_back(std::move(sj));
+    trials_run += s.trials;
+  }
+  summary["seconds"] = wall_seconds;
+  summary["trials_per_second"] = wall_seconds > 0.0 ? static_cast<double>(trials_run) / wall_seconds : 0.0;
+  write_text(dir / "summary.json", summary.dump(2) + "\n");
+}
+
+void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>& points) {
+  std::string text =
+      "value,scenario,estimator,final_rmse_range_m,final_rmse_bearing_rad,efficiency_range,"
+      "efficiency_bearing,final_nees,converged_fraction,seconds\n";
+  for (const SweepPoint& p : points) {
+    for (const ScenarioResult& s : p.results) {
+      for (const EstimatorResult& e : s.estimators) {
+        const FinalMetrics f = final_metrics(s, e);
+        text += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", num(p.value), s.name, e.name,
+                            num(f.rmse[0]), num(f.rmse[1]), num(f.efficiency[0]),
+                            num(f.efficiency[1]), num(f.nees), num(f.converged_fraction),
+                            num(e.seconds));
+      }
+    }
+  }
+  write_text(dir / "sweep.csv", text);
+}
+
+}  // namespace biasreg::app

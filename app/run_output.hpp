@@ -1,0 +1,35 @@
+// Writes the results of `biasreg run` in the formats of DESIGN 6 (and the sweep
+// table of DESIGN 4).  Only the `seconds` and rate fields depend on the machine.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "app/monte_carlo.hpp"
+#include "app/run_config.hpp"
+
+namespace biasreg::app {
+
+/// The final numbers of one scenario x estimator (summary.json, sweep.csv).
+struct FinalMetrics {
+  Eigen::Vector2d rmse, mean_error, crlb_sqrt, efficiency;
+  double nees;
+  double converged_fraction;
+  double mean_iterations;
+};
+FinalMetrics final_metrics(const ScenarioResult& scenario, const EstimatorResult& estimator);
+
+/// summary.json and DIR/<scenario>/{rmse,moments,estimates,trajectory}.csv.
+void write_run(const std::filesystem::path& dir, const RunConfig& config,
+               const std::vector<ScenarioResult>& results, double wall_seconds);
+
+struct SweepPoint {
+  double value;
+  std::vector<ScenarioResult> results;
+  double seconds;
+};
+/// DIR/sweep.csv.
+void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>& points);
+
+}  // namespace biasreg::app

@@ -1,0 +1,12 @@
+add_library(biasreg_estimators
+  crlb.cpp
+  ekf.cpp
+  error_model.cpp
+  exact_ml.cpp
+  polar_wls.cpp
+  solver_names.cpp
+  taylor_ls.cpp
+  wnls.cpp)
+add_library(biasreg::estimators ALIAS biasreg_estimators)
+target_include_directories(biasreg_estimators PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(biasreg_estimators PUBLIC Eigen3::Eigen PRIVATE biasreg_flags)

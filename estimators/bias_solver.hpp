@@ -1,0 +1,158 @@
+// Minimises a two-parameter least-squares cost J(beta) given by a problem that
+// returns, at any beta, the cost and the Gauss-Newton normal equations.
+// DESIGN 3 (solvers: gauss-newton, levenberg-marquardt, steepest-descent).
+//
+// No allocation while solving: everything is a fixed-size Eigen type.
+//
+// A Problem provides
+//   void relinearize(const Bias& beta);          // iteratively reweighted problems
+//   NormalEquations normal(const Bias& beta) const;
+//   double cost(const Bias& beta) const;
+//
+// Stopping test (all solvers): an accepted step delta with
+//   |delta_i| <= step_tolerance * max(1, |beta_i|) for both components.
+// A trial point is accepted when J(trial) <= J(beta) + cost_noise, where cost_noise
+// is the problem's bound on the rounding error of J; without it a step near the
+// optimum could be rejected for rounding alone and the solve would stop short.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <string_view>
+
+#include "estimators/observation.hpp"
+
+namespace biasreg::est {
+
+enum class SolverKind { gauss_newton, levenberg_marquardt, steepest_descent };
+bool parse_solver_kind(std::string_view name, SolverKind& kind);
+std::string_view to_string(SolverKind kind);
+
+struct SolverOptions {
+  SolverKind kind = SolverKind::gauss_newton;
+  int max_iterations = 500;      ///< normal-equation evaluations
+  double step_tolerance = 1e-10; ///< see the stopping test above
+};
+
+struct NormalEquations {
+  Eigen::Matrix2d hessian;   ///< sum J^T W J
+  Eigen::Vector2d gradient;  ///< sum J^T W eps (half the gradient of J)
+  double cost;               ///< J(beta)
+  double cost_noise;         ///< rounding bound of J(beta)
+};
+
+namespace detail {
+
+inline bool step_is_small(const Eigen::Vector2d& delta, const Bias& beta, double tolerance) {
+  for (int i = 0; i < 2; ++i) {
+    if (std::abs(delta[i]) > tolerance * std::max(1.0, std::abs(beta[i]))) return false;
+  }
+  return true;
+}
+
+inline bool invertible(const Eigen::Matrix2d& m) {
+  const double det = m.determinant();
+  return std::isfinite(det) && det > 1e-300 * std::max(1.0, m.cwiseAbs().maxCoeff());
+}
+
+}  // namespace detail
+
+template <class Problem>
+BiasEstimate solve_bias(Problem& problem, const Bias& initial, const SolverOptions& options) {
+  BiasEstimate result;
+  Bias beta = initial;
+  Eigen::Matrix2d hessian = Eigen::Matrix2d::Identity();
+  double cost = 0.0;
+  double damping = -1.0;  // Levenberg-Marquardt mu, relative to diag(H); < 0: not set yet
+  result.status = Status::max_iterations;
+
+  int iteration = 0;
+  while (iteration < options.max_iterations) {
+    ++iteration;
+    problem.relinearize(beta);
+    const NormalEquations ne = problem.normal(beta);
+    hessian = ne.hessian;
+    cost = ne.cost;
+    if (!detail::invertible(ne.hessian) || !std::isfinite(ne.cost)) {
+      result.status = Status::singular;
+      break;
+    }
+    const double accept_bound = ne.cost + ne.cost_noise;
+
+    Eigen::Vector2d delta;
+    bool accepted = false;
+    switch (options.kind) {
+      case SolverKind::gauss_newton: {
+        // Gauss-Newton step, halved until the cost does not rise.
+        delta = -ne.hessian.inverse() * ne.gradient;
+        for (int halving = 0; halving < 60; ++halving, delta *= 0.5) {
+          const double trial = problem.cost(beta + delta);
+          if (trial <= accept_bound) {
+            accepted = true;
+            cost = trial;
+            break;
+          }
+        }
+        break;
+      }
+      case SolverKind::levenberg_marquardt: {
+        // (H + mu diag(H)) delta = -g; mu shrinks after a success, grows after a failure.
+        if (damping < 0.0) damping = 1e-3;
+        const Eigen::Matrix2d diag = ne.hessian.diagonal().asDiagonal();
+        for (int attempt = 0; attempt < 60; ++attempt) {
+          delta = -(ne.hessian + damping * diag).inverse() * ne.gradient;
+          const double trial = problem.cost(beta + delta);
+          if (trial <= accept_bound) {
+            accepted = true;
+            cost = trial;
+            damping = std::max(damping * 0.1, 1e-12);
+            break;
+          }
+          damping *= 10.0;
+        }
+        break;
+      }
+      case SolverKind::steepest_descent: {
+        // The paper's "direction which drops most rapidly", measured in the
+        // parameter scaling diag(H) (metres and radians differ by 10^3 or more,
+        // so the unscaled gradient would crawl).  First trial step: the minimum
+        // of the Gauss-Newton model along that direction; then backtracking.
+        const Eigen::Vector2d direction = -ne.gradient.cwiseQuotient(ne.hessian.diagonal());
+        const double curvature = direction.dot(ne.hessian * direction);
+        const double slope = -direction.dot(ne.gradient);
+        delta = (curvature > 0.0 ? slope / curvature : 1.0) * direction;
+        for (int halving = 0; halving < 60; ++halving, delta *= 0.5) {
+          const double trial = problem.cost(beta + delta);
+          if (trial <= accept_bound) {
+            accepted = true;
+            cost = trial;
+            break;
+          }
+        }
+        break;
+      }
+    }
+    if (!accepted) {  // no step lowers the cost: beta is the optimum to rounding
+      result.status = Status::converged;
+      break;
+    }
+    beta += delta;
+    if (detail::step_is_small(delta, beta, options.step_tolerance)) {
+      result.status = Status::converged;
+      break;
+    }
+  }
+  result.bias = beta;
+  result.iterations = iteration;
+  result.final_cost = cost;
+  if (result.status != Status::singular) {
+    // Covariance (sum J^T W J)^-1, from the last linearisation (within one
+    // step tolerance of the solution).
+    result.covariance = hessian.inverse();
+  }
+  return result;
+}
+
+}  // namespace biasreg::est

@@ -1,0 +1,95 @@
+// DESIGN X2.
+#include "estimators/ekf.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <cmath>
+
+namespace biasreg::est {
+
+RecursiveEkf::RecursiveEkf(const SensorNoise& noise, const EkfOptions& options)
+    : noise_(noise), options_(options) {}
+
+void RecursiveEkf::predict(double dt_s) {
+  if (dt_s <= 0.0) return;
+  Covariance F = Covariance::Identity();
+  F(0, 2) = dt_s;
+  F(1, 3) = dt_s;
+  x_ = F * x_;
+  const double q = options_.accel_sigma_mps2 * options_.accel_sigma_mps2;
+  const double dt2 = dt_s * dt_s;
+  Covariance Q = Covariance::Zero();
+  for (int axis = 0; axis < 2; ++axis) {
+    Q(axis, axis) = q * dt2 * dt2 / 4.0;
+    Q(axis, axis + 2) = Q(axis + 2, axis) = q * dt2 * dt_s / 2.0;
+    Q(axis + 2, axis + 2) = q * dt2;
+  }
+  P_ = F * P_ * F.transpose() + Q;
+}
+
+template <int Rows>
+void RecursiveEkf::correct(const Eigen::Matrix<double, Rows, 1>& innovation,
+                           const Eigen::Matrix<double, Rows, 6>& H,
+                           const Eigen::Matrix<double, Rows, Rows>& R) {
+  const Eigen::Matrix<double, Rows, Rows> S = H * P_ * H.transpose() + R;
+  const Eigen::Matrix<double, 6, Rows> K = P_ * H.transpose() * S.inverse();
+  x_ += K * innovation;
+  const Covariance I_KH = Covariance::Identity() - K * H;
+  P_ = I_KH * P_ * I_KH.transpose() + K * R * K.transpose();  // Joseph form
+  P_ = 0.5 * (P_ + P_.transpose()).eval();
+}
+
+BiasEstimate RecursiveEkf::update(const Observation& obs) {
+  const double gps_var = noise_.sigma_gps_m * noise_.sigma_gps_m;
+  if (steps_ == 0) {
+    x_ << obs.gps_m, 0.0, 0.0, options_.initial;
+    P_.setZero();
+    P_(0, 0) = P_(1, 1) = gps_var;
+    P_(2, 2) = P_(3, 3) = options_.initial_velocity_sigma_mps * options_.initial_velocity_sigma_mps;
+    P_(4, 4) = options_.prior_range_bias_sigma_m * options_.prior_range_bias_sigma_m;
+    P_(5, 5) = options_.prior_bearing_bias_sigma_rad * options_.prior_bearing_bias_sigma_rad;
+  } else {
+    predict(obs.time_s - last_time_s_);
+    // GPS: z = p + n_g.
+    Eigen::Matrix<double, 2, 6> H_gps = Eigen::Matrix<double, 2, 6>::Zero();
+    H_gps(0, 0) = H_gps(1, 1) = 1.0;
+    const Eigen::Vector2d gps_innovation = obs.gps_m - x_.head<2>();
+    correct<2>(gps_innovation, H_gps, gps_var * Eigen::Matrix2d::Identity());
+  }
+  // Radar: z = (|p| + dr, atan2(p) + dth) + w.
+  const Eigen::Vector2d p = x_.head<2>();
+  const double range = p.norm();
+  const Eigen::Vector2d u = p / range;
+  Eigen::Matrix<double, 2, 6> H_radar = Eigen::Matrix<double, 2, 6>::Zero();
+  H_radar.block<1, 2>(0, 0) = u.transpose();
+  H_radar.block<1, 2>(1, 0) = Eigen::Vector2d(-u.y(), u.x()).transpose() / range;
+  H_radar(0, 4) = 1.0;
+  H_radar(1, 5) = 1.0;
+  const Eigen::Vector2d radar_innovation(
+      obs.range_m - (range + x_[4]),
+      wrap_angle(obs.bearing_rad - (std::atan2(p.y(), p.x()) + x_[5])));
+  Eigen::Matrix2d R_radar = Eigen::Matrix2d::Zero();
+  R_radar(0, 0) = noise_.sigma_range_m * noise_.sigma_range_m;
+  R_radar(1, 1) = noise_.sigma_bearing_rad * noise_.sigma_bearing_rad;
+  correct<2>(radar_innovation, H_radar, R_radar);
+
+  last_time_s_ = obs.time_s;
+  ++steps_;
+  BiasEstimate result;
+  result.bias << x_[4], wrap_angle(x_[5]);
+  result.covariance = P_.block<2, 2>(4, 4);
+  result.iterations = 1;
+  result.status = Status::converged;
+  return result;
+}
+
+BiasEstimate estimate_ekf(std::span<const Observation> observations, const SensorNoise& noise,
+                          const EkfOptions& options) {
+  RecursiveEkf filter(noise, options);
+  BiasEstimate result;
+  result.status = Status::singular;
+  for (const Observation& obs : observations) result = filter.update(obs);
+  return result;
+}
+
+}  // namespace biasreg::est

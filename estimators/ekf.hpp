@@ -1,0 +1,63 @@
+// Augmented-state extended Kalman filter.  DESIGN X2.
+//
+// State x = (p_x, p_y, v_x, v_y, dr, dth).  Motion: nearly constant velocity,
+// discrete white-noise acceleration of standard deviation sigma_a per axis:
+//   F = [I T I 0; 0 I 0; 0 0 I],  Q = sigma_a^2 [T^4/4 I, T^3/2 I; T^3/2 I, T^2 I] (0 on the biases).
+// At every step: predict, GPS update (linear), radar update
+//   h(x) = (|p| + dr, atan2(p) + dth), bearing innovation wrapped; Joseph form.
+// Step 1 initialises the position from the GPS report, the velocity at zero with
+// `initial_velocity_sigma_mps`, the biases at `initial` with the prior sigmas,
+// then applies the radar update.
+//
+// Default sigma_a = 1.5 m/s^2 is the paper's constant-turn centripetal
+// acceleration v w = 30 * 0.05: a smaller value makes the filter trust a wrong
+// motion model and biases the estimate on that target.
+#pragma once
+
+#include <Eigen/Core>
+#include <span>
+
+#include "estimators/observation.hpp"
+#include "estimators/recursive_estimator.hpp"
+
+namespace biasreg::est {
+
+struct EkfOptions {
+  double accel_sigma_mps2 = 1.5;
+  double initial_velocity_sigma_mps = 50.0;
+  double prior_range_bias_sigma_m = 100.0;
+  double prior_bearing_bias_sigma_rad = 1.0;
+  Bias initial = Bias::Zero();
+};
+
+class RecursiveEkf final : public RecursiveEstimator {
+ public:
+  using State = Eigen::Matrix<double, 6, 1>;
+  using Covariance = Eigen::Matrix<double, 6, 6>;
+
+  RecursiveEkf(const SensorNoise& noise, const EkfOptions& options);
+  void reset() override { steps_ = 0; }
+  BiasEstimate update(const Observation& observation) override;
+
+  const State& state() const { return x_; }
+  const Covariance& covariance() const { return P_; }
+
+ private:
+  void predict(double dt_s);
+  template <int Rows>
+  void correct(const Eigen::Matrix<double, Rows, 1>& innovation,
+               const Eigen::Matrix<double, Rows, 6>& H,
+               const Eigen::Matrix<double, Rows, Rows>& R);
+
+  SensorNoise noise_;
+  EkfOptions options_;
+  State x_ = State::Zero();
+  Covariance P_ = Covariance::Zero();
+  double last_time_s_ = 0.0;
+  int steps_ = 0;
+};
+
+BiasEstimate estimate_ekf(std::span<const Observation> observations, const SensorNoise& noise,
+                          const EkfOptions& options);
+
+}  // namespace biasreg::est

@@ -1,0 +1,58 @@
+// The data every estimator consumes and the result every estimator returns.
+// DESIGN 1 (units and conventions), 3 (pseudo-measurements), 6 (estimate output).
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+#include <numbers>
+#include <string_view>
+
+namespace biasreg::est {
+
+/// One synchronous step: the radar's biased polar report and the GPS position.
+struct Observation {
+  double time_s = 0.0;
+  double range_m = 0.0;      ///< r_m
+  double bearing_rad = 0.0;  ///< th_m, counter-clockwise from +x, may wrap at +-pi
+  Eigen::Vector2d gps_m = Eigen::Vector2d::Zero();  ///< p_g
+};
+
+/// Standard deviations of the radar and GPS noise (DESIGN S2, S4).
+struct SensorNoise {
+  double sigma_range_m = 1.0;
+  double sigma_bearing_rad = 0.01;
+  double sigma_gps_m = 10.0;
+};
+
+/// beta = (range bias in m, bearing bias in rad).
+using Bias = Eigen::Vector2d;
+
+enum class Status { converged, max_iterations, singular };
+std::string_view to_string(Status status);
+
+/// What every estimator returns, batch or recursive.
+struct BiasEstimate {
+  Bias bias = Bias::Zero();
+  Eigen::Matrix2d covariance = Eigen::Matrix2d::Zero();  ///< the estimator's own claim
+  int iterations = 0;
+  double final_cost = 0.0;
+  Status status = Status::converged;
+};
+
+/// Wraps an angle to (-pi, pi].
+inline double wrap_angle(double angle_rad) {
+  constexpr double two_pi = 2.0 * std::numbers::pi;
+  double wrapped = std::remainder(angle_rad, two_pi);  // in [-pi, pi]
+  if (wrapped <= -std::numbers::pi) wrapped += two_pi;
+  return wrapped;
+}
+
+/// Unit vector u(a) = (cos a, sin a) and its left normal u'(a) = (-sin a, cos a).
+inline Eigen::Vector2d unit(double angle_rad) {
+  return {std::cos(angle_rad), std::sin(angle_rad)};
+}
+inline Eigen::Vector2d unit_normal(double angle_rad) {
+  return {-std::sin(angle_rad), std::cos(angle_rad)};
+}
+
+}  // namespace biasreg::est

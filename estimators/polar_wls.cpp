@@ -1,0 +1,45 @@
+// DESIGN P1.
+#include "estimators/polar_wls.hpp"
+
+#include <cmath>
+
+namespace biasreg::est {
+
+void PolarWlsSums::add(const Observation& observation, const SensorNoise& noise) {
+  const double gps_range_m = observation.gps_m.norm();
+  const double gps_bearing_rad = std::atan2(observation.gps_m.y(), observation.gps_m.x());
+  const double gps_var = noise.sigma_gps_m * noise.sigma_gps_m;
+  const double w_range = 1.0 / (noise.sigma_range_m * noise.sigma_range_m + gps_var);
+  const double w_bearing = 1.0 / (noise.sigma_bearing_rad * noise.sigma_bearing_rad +
+                                  gps_var / (gps_range_m * gps_range_m));
+  const double bearing_diff = wrap_angle(observation.bearing_rad - gps_bearing_rad);
+  if (count_ == 0) reference_rad_ = bearing_diff;
+  range_weight_ += w_range;
+  range_weighted_ += w_range * (observation.range_m - gps_range_m);
+  bearing_weight_ += w_bearing;
+  bearing_weighted_ += w_bearing * wrap_angle(bearing_diff - reference_rad_);
+  ++count_;
+}
+
+BiasEstimate PolarWlsSums::estimate() const {
+  BiasEstimate result;
+  result.bias << range_weighted_ / range_weight_,
+      wrap_angle(reference_rad_ + bearing_weighted_ / bearing_weight_);
+  result.covariance << 1.0 / range_weight_, 0.0, 0.0, 1.0 / bearing_weight_;
+  result.status = count_ > 0 ? Status::converged : Status::singular;
+  return result;
+}
+
+BiasEstimate estimate_polar_wls(std::span<const Observation> observations,
+                                const SensorNoise& noise) {
+  PolarWlsSums sums;
+  for (const Observation& obs : observations) sums.add(obs, noise);
+  return sums.estimate();
+}
+
+BiasEstimate RecursivePolarWls::update(const Observation& observation) {
+  sums_.add(observation, noise_);
+  return sums_.estimate();
+}
+
+}  // namespace biasreg::est

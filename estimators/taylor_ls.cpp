@@ -1,0 +1,42 @@
+// DESIGN B1-B2.
+#include "estimators/taylor_ls.hpp"
+
+namespace biasreg::est {
+
+void TaylorSums::add(const Observation& observation, const SensorNoise& noise) {
+  const double r = observation.range_m;
+  const Eigen::Vector2d u = unit(observation.bearing_rad);
+  const Eigen::Vector2d u_perp = unit_normal(observation.bearing_rad);
+  // d = p_m - p_g with p_m = r u, so u^T d = r - u^T p_g and u'^T d = -u'^T p_g.
+  along_ += r - u.dot(observation.gps_m);
+  across_ += -r * u_perp.dot(observation.gps_m);
+  range2_ += r * r;
+  const double gps_var = noise.sigma_gps_m * noise.sigma_gps_m;
+  const double bearing_var = noise.sigma_bearing_rad * noise.sigma_bearing_rad;
+  across_var_ += r * r * (r * r * bearing_var + gps_var);
+  range_var_ = noise.sigma_range_m * noise.sigma_range_m + gps_var;
+  ++count_;
+}
+
+BiasEstimate TaylorSums::estimate() const {
+  BiasEstimate result;
+  const double n = static_cast<double>(count_);
+  result.bias << along_ / n, wrap_angle(across_ / range2_);  // DESIGN B2
+  result.covariance << range_var_ / n, 0.0, 0.0, across_var_ / (range2_ * range2_);
+  result.iterations = 0;  // closed form
+  result.status = count_ > 0 && range2_ > 0.0 ? Status::converged : Status::singular;
+  return result;
+}
+
+BiasEstimate estimate_taylor(std::span<const Observation> observations, const SensorNoise& noise) {
+  TaylorSums sums;
+  for (const Observation& obs : observations) sums.add(obs, noise);
+  return sums.estimate();
+}
+
+BiasEstimate RecursiveTaylor::update(const Observation& observation) {
+  sums_.add(observation, noise_);
+  return sums_.estimate();
+}
+
+}  // namespace biasreg::est

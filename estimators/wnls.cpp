@@ -1,0 +1,290 @@
+// DESIGN E1-E4: residual, Jacobian, batch and running-sum forms of J_n(beta).
+#include "estimators/wnls.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace biasreg::est {
+namespace {
+
+constexpr double kEpsilon = std::numeric_limits<double>::epsilon();
+
+// v = u(th_m - dth) = C u - S u' and w = d v / d dth = -(C u' + S u).
+struct Rotated {
+  Eigen::Vector2d v;
+  Eigen::Vector2d w;
+};
+Rotated rotate(const WnlsRow& row, double cos_dth, double sin_dth) {
+  return {cos_dth * row.u - sin_dth * row.u_perp, -(cos_dth * row.u_perp + sin_dth * row.u)};
+}
+
+}  // namespace
+
+bool parse_conversion(std::string_view name, Conversion& conversion) {
+  if (name == "conditional") conversion = Conversion::conditional;
+  else if (name == "classical") conversion = Conversion::classical;
+  else if (name == "unbiased") conversion = Conversion::unbiased;
+  else return false;
+  return true;
+}
+
+bool parse_weighting(std::string_view name, Weighting& weighting) {
+  if (name == "measured") weighting = Weighting::measured;
+  else if (name == "corrected") weighting = Weighting::corrected;
+  else return false;
+  return true;
+}
+
+std::string_view to_string(Conversion conversion) {
+  switch (conversion) {
+    case Conversion::conditional: return "conditional";
+    case Conversion::classical: return "classical";
+    case Conversion::unbiased: return "unbiased";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(Weighting weighting) {
+  return weighting == Weighting::measured ? "measured" : "corrected";
+}
+
+WnlsModel::WnlsModel(const SensorNoise& noise, Conversion conversion, Weighting weighting)
+    : noise_(noise), factors_(noise.sigma_bearing_rad), conversion_(conversion),
+      weighting_(weighting) {
+  switch (conversion) {
+    case Conversion::conditional: kappa_ = factors_.lambda; break;
+    case Conversion::classical: kappa_ = 1.0; break;
+    case Conversion::unbiased: kappa_ = 1.0 / factors_.lambda; break;
+  }
+}
+
+WnlsRow WnlsModel::make_row(const Observation& observation, const Bias& beta) const {
+  WnlsRow row;
+  row.range_m = observation.range_m;
+  row.bearing_rad = observation.bearing_rad;
+  row.u = unit(observation.bearing_rad);
+  row.u_perp = unit_normal(observation.bearing_rad);
+  row.offset = -observation.gps_m;
+  if (conversion_ == Conversion::conditional) {  // DESIGN E1
+    row.offset += factors_.one_m_lambda2 * observation.range_m * row.u;
+  }
+  if (weighting_ == Weighting::corrected) {
+    row.weight = corrected_weight(row, beta);
+    return row;
+  }
+  // DESIGN E2 (and the classical variant's first-order P).
+  const Eigen::Matrix2d p =
+      conversion_ == Conversion::classical
+          ? first_order_covariance(observation.range_m, observation.bearing_rad,
+                                   noise_.sigma_range_m, noise_.sigma_bearing_rad)
+          : conditional_error_covariance(observation.range_m, observation.bearing_rad,
+                                         noise_.sigma_range_m, factors_);
+  const double gps_variance = noise_.sigma_gps_m * noise_.sigma_gps_m;
+  row.weight = (p + gps_variance * Eigen::Matrix2d::Identity()).inverse();
+  return row;
+}
+
+Eigen::Matrix2d WnlsModel::corrected_weight(const WnlsRow& row, const Bias& beta) const {
+  // DESIGN E4: M2 with rho -> r_m - dr, phi -> th_m - dth.
+  const Eigen::Matrix2d q = true_error_covariance(row.range_m - beta[0],
+                                                  row.bearing_rad - beta[1],
+                                                  noise_.sigma_range_m, factors_);
+  const double gps_variance = noise_.sigma_gps_m * noise_.sigma_gps_m;
+  return (q + gps_variance * Eigen::Matrix2d::Identity()).inverse();
+}
+
+Eigen::Vector2d wnls_residual(const WnlsRow& row, double kappa, const Bias& beta) {
+  const Rotated rot = rotate(row, std::cos(beta[1]), std::sin(beta[1]));
+  return row.offset + kappa * (row.range_m - beta[0]) * rot.v;  // DESIGN E1
+}
+
+Eigen::Matrix2d wnls_jacobian(const WnlsRow& row, double kappa, const Bias& beta) {
+  const Rotated rot = rotate(row, std::cos(beta[1]), std::sin(beta[1]));
+  Eigen::Matrix2d J_eps_beta;
+  J_eps_beta.col(0) = -kappa * rot.v;                          // d eps / d dr
+  J_eps_beta.col(1) = kappa * (row.range_m - beta[0]) * rot.w;  // d eps / d dth
+  return J_eps_beta;
+}
+
+// ---------------------------------------------------------------- batch form
+
+void WnlsBatchProblem::relinearize(const Bias& beta) {
+  if (model_.weighting() != Weighting::corrected) return;
+  for (WnlsRow& row : rows_) row.weight = model_.corrected_weight(row, beta);  // DESIGN E4
+}
+
+NormalEquations WnlsBatchProblem::normal(const Bias& beta) const {
+  const double kappa = model_.kappa();
+  const double cos_dth = std::cos(beta[1]);
+  const double sin_dth = std::sin(beta[1]);
+  NormalEquations ne{Eigen::Matrix2d::Zero(), Eigen::Vector2d::Zero(), 0.0, 0.0};
+  double magnitude = 0.0;
+  for (const WnlsRow& row : rows_) {
+    const Rotated rot = rotate(row, cos_dth, sin_dth);
+    const double arm = kappa * (row.range_m - beta[0]);
+    const Eigen::Vector2d eps = row.offset + arm * rot.v;
+    Eigen::Matrix2d J_eps_beta;
+    J_eps_beta << -kappa * rot.v, arm * rot.w;
+    const Eigen::Matrix2d JtW = J_eps_beta.transpose() * row.weight;
+    ne.hessian += JtW * J_eps_beta;
+    ne.gradient += JtW * eps;
+    ne.cost += eps.dot(row.weight * eps);
+    const double scale = row.offset.norm() + std::abs(arm);
+    magnitude += row.weight.trace() * scale * scale;
+  }
+  ne.cost_noise = 8.0 * kEpsilon * magnitude;
+  return ne;
+}
+
+double WnlsBatchProblem::cost(const Bias& beta) const {
+  const double kappa = model_.kappa();
+  const double cos_dth = std::cos(beta[1]);
+  const double sin_dth = std::sin(beta[1]);
+  double cost = 0.0;
+  for (const WnlsRow& row : rows_) {
+    const Eigen::Vector2d eps =
+        row.offset + kappa * (row.range_m - beta[0]) * rotate(row, cos_dth, sin_dth).v;
+    cost += eps.dot(row.weight * eps);  // DESIGN E3
+  }
+  return cost;
+}
+
+// ----------------------------------------------------------- running-sum form
+
+void WnlsSums::clear() { *this = WnlsSums(kappa_); }
+
+void WnlsSums::add(const WnlsRow& row) {
+  const Eigen::Vector2d Wc = row.weight * row.offset;
+  const Eigen::Vector2d Wu = row.weight * row.u;
+  const double r = row.range_m;
+  const double powers[3] = {1.0, r, r * r};
+  const double cu = row.u.dot(Wc);
+  const double cp = row.u_perp.dot(Wc);
+  const double uu = row.u.dot(Wu);
+  const double up = row.u_perp.dot(Wu);
+  const double pp = row.u_perp.dot(row.weight * row.u_perp);
+  offset_offset_ += row.offset.dot(Wc);
+  for (int j = 0; j < 2; ++j) {
+    offset_u_[j] += powers[j] * cu;
+    offset_perp_[j] += powers[j] * cp;
+  }
+  for (int j = 0; j < 3; ++j) {
+    u_u_[j] += powers[j] * uu;
+    u_perp_[j] += powers[j] * up;
+    perp_perp_[j] += powers[j] * pp;
+  }
+}
+
+struct WnlsSums::Shifted {
+  // sum (r - dr)^m X for m = 0, 1 (offset terms) and m = 0, 1, 2 (the others).
+  double offset_u[2], offset_perp[2], u_u[3], u_perp[3], perp_perp[3];
+};
+
+WnlsSums::Shifted WnlsSums::shifted(const Bias& beta) const {
+  const double dr = beta[0];
+  auto shift2 = [dr](const double (&s)[2], double (&out)[2]) {
+    out[0] = s[0];
+    out[1] = s[1] - dr * s[0];
+  };
+  auto shift3 = [dr](const double (&s)[3], double (&out)[3]) {
+    out[0] = s[0];
+    out[1] = s[1] - dr * s[0];
+    out[2] = s[2] - 2.0 * dr * s[1] + dr * dr * s[0];
+  };
+  Shifted s;
+  shift2(offset_u_, s.offset_u);
+  shift2(offset_perp_, s.offset_perp);
+  shift3(u_u_, s.u_u);
+  shift3(u_perp_, s.u_perp);
+  shift3(perp_perp_, s.perp_perp);
+  return s;
+}
+
+NormalEquations WnlsSums::normal(const Bias& beta) const {
+  const Shifted s = shifted(beta);
+  const double C = std::cos(beta[1]);
+  const double S = std::sin(beta[1]);
+  const double k = kappa_;
+  // Sums of (r - dr)^m times c^T W v, c^T W w, v^T W v, v^T W w, w^T W w with
+  // v = C u - S u', w = -(C u' + S u)  (see rotate()).
+  auto cWv = [&](int m) { return C * s.offset_u[m] - S * s.offset_perp[m]; };
+  auto cWw = [&](int m) { return -(C * s.offset_perp[m] + S * s.offset_u[m]); };
+  auto vWv = [&](int m) {
+    return C * C * s.u_u[m] - 2.0 * C * S * s.u_perp[m] + S * S * s.perp_perp[m];
+  };
+  auto vWw = [&](int m) {
+    return -((C * C - S * S) * s.u_perp[m] + C * S * (s.u_u[m] - s.perp_perp[m]));
+  };
+  auto wWw = [&](int m) {
+    return C * C * s.perp_perp[m] + 2.0 * C * S * s.u_perp[m] + S * S * s.u_u[m];
+  };
+  NormalEquations ne;
+  ne.cost = offset_offset_ + 2.0 * k * cWv(1) + k * k * vWv(2);  // DESIGN E3
+  ne.gradient << -k * cWv(0) - k * k * vWv(1), k * cWw(1) + k * k * vWw(2);
+  const double h_rb = -k * k * vWw(1);
+  ne.hessian << k * k * vWv(0), h_rb, h_rb, k * k * wWw(2);
+  const double magnitude = std::abs(offset_offset_) +
+                           2.0 * k * (std::abs(s.offset_u[1]) + std::abs(s.offset_perp[1])) +
+                           k * k * (s.u_u[2] + 2.0 * std::abs(s.u_perp[2]) + s.perp_perp[2]);
+  ne.cost_noise = 8.0 * kEpsilon * magnitude;
+  return ne;
+}
+
+double WnlsSums::cost(const Bias& beta) const {
+  const Shifted s = shifted(beta);
+  const double C = std::cos(beta[1]);
+  const double S = std::sin(beta[1]);
+  const double cWv1 = C * s.offset_u[1] - S * s.offset_perp[1];
+  const double vWv2 = C * C * s.u_u[2] - 2.0 * C * S * s.u_perp[2] + S * S * s.perp_perp[2];
+  return offset_offset_ + 2.0 * kappa_ * cWv1 + kappa_ * kappa_ * vWv2;
+}
+
+// ------------------------------------------------------------ estimators
+
+namespace {
+
+BiasEstimate finish(BiasEstimate result) {
+  result.bias[1] = wrap_angle(result.bias[1]);
+  return result;
+}
+
+}  // namespace
+
+BiasEstimate estimate_wnls(std::span<const Observation> observations, const SensorNoise& noise,
+                           const WnlsOptions& options) {
+  const WnlsModel model(noise, options.conversion, options.weights);
+  std::vector<WnlsRow> rows;
+  rows.reserve(observations.size());
+  for (const Observation& obs : observations) rows.push_back(model.make_row(obs, options.initial));
+  WnlsBatchProblem problem(model, rows);
+  return finish(solve_bias(problem, options.initial, options.solver));
+}
+
+RecursiveWnls::RecursiveWnls(const SensorNoise& noise, const WnlsOptions& options, int capacity)
+    : options_(options), model_(noise, options.conversion, options.weights),
+      sums_(model_.kappa()), previous_(options.initial) {
+  if (options.weights == Weighting::corrected) rows_.reserve(static_cast<std::size_t>(capacity));
+}
+
+void RecursiveWnls::reset() {
+  sums_.clear();
+  rows_.clear();
+  previous_ = options_.initial;
+}
+
+BiasEstimate RecursiveWnls::update(const Observation& observation) {
+  BiasEstimate result;
+  if (options_.weights == Weighting::measured) {
+    sums_.add(model_.make_row(observation, previous_));
+    result = solve_bias(sums_, previous_, options_.solver);
+  } else {
+    rows_.push_back(model_.make_row(observation, previous_));
+    WnlsBatchProblem problem(model_, rows_);
+    result = solve_bias(problem, previous_, options_.solver);
+  }
+  // Warm start from the unwrapped estimate, report it wrapped.
+  previous_ = result.bias;
+  return finish(result);
+}
+
+}  // namespace biasreg::est

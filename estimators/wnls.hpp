@@ -1,0 +1,134 @@
+// The proposed weighted nonlinear least squares (paper eq. 27-28).
+// DESIGN E1-E4 and the conversion and weight variants of DESIGN 3.
+//
+// Every conversion variant has a residual of one shape,
+//   eps_k(beta) = c_k + kappa (r_m,k - dr) u(th_m,k - dth),
+// with a data-only offset c_k and a constant kappa:
+//   conditional (E1): c_k = (1 - lambda^2) p_m,k - p_g,k, kappa = lambda
+//   classical:        c_k = -p_g,k,                        kappa = 1
+//   unbiased:         c_k = -p_g,k,                        kappa = 1 / lambda
+// With `measured` weights W_k does not depend on beta, so J_n(beta) (E3) is a
+// polynomial in (dr, cos dth, sin dth) whose coefficients are 14 running sums of
+// data-only terms (WnlsSums): the recursive estimator then costs O(1) per step
+// and per iteration, whatever n is.  `corrected` weights (E4) depend on beta and
+// are O(n) per iteration.
+#pragma once
+
+#include <Eigen/Core>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "estimators/bias_solver.hpp"
+#include "estimators/error_model.hpp"
+#include "estimators/observation.hpp"
+#include "estimators/recursive_estimator.hpp"
+
+namespace biasreg::est {
+
+enum class Conversion { conditional, classical, unbiased };
+enum class Weighting { measured, corrected };
+bool parse_conversion(std::string_view name, Conversion& conversion);
+bool parse_weighting(std::string_view name, Weighting& weighting);
+std::string_view to_string(Conversion conversion);
+std::string_view to_string(Weighting weighting);
+
+struct WnlsOptions {
+  SolverOptions solver;
+  Conversion conversion = Conversion::conditional;
+  Weighting weights = Weighting::measured;
+  Bias initial = Bias::Zero();  ///< beta_hat_0
+};
+
+/// The data-only terms of one step's residual.
+struct WnlsRow {
+  Eigen::Vector2d offset;   ///< c_k
+  double range_m;           ///< r_m,k
+  double bearing_rad;       ///< th_m,k
+  Eigen::Vector2d u;        ///< u(th_m,k)
+  Eigen::Vector2d u_perp;   ///< u'(th_m,k)
+  Eigen::Matrix2d weight;   ///< W_k
+};
+
+/// The conversion and weighting constants shared by all rows.
+class WnlsModel {
+ public:
+  WnlsModel(const SensorNoise& noise, Conversion conversion, Weighting weighting);
+  /// The row of one observation, its weight the `measured` one (E2) or, for
+  /// `corrected`, E4 at beta.
+  WnlsRow make_row(const Observation& observation, const Bias& beta) const;
+  /// E4: W_k = (Q_k(beta) + s_g^2 I)^-1.
+  Eigen::Matrix2d corrected_weight(const WnlsRow& row, const Bias& beta) const;
+  double kappa() const { return kappa_; }
+  Weighting weighting() const { return weighting_; }
+
+ private:
+  SensorNoise noise_;
+  BearingNoiseFactors factors_;
+  Conversion conversion_;
+  Weighting weighting_;
+  double kappa_;
+};
+
+/// E1: eps_k(beta).
+Eigen::Vector2d wnls_residual(const WnlsRow& row, double kappa, const Bias& beta);
+/// d eps / d beta (columns: dr, dth), DESIGN E1-E3 "Jacobian".
+Eigen::Matrix2d wnls_jacobian(const WnlsRow& row, double kappa, const Bias& beta);
+
+/// J_n(beta) over stored rows: O(n) per evaluation.  Iteratively reweighted
+/// when the model's weighting is `corrected`.
+class WnlsBatchProblem {
+ public:
+  WnlsBatchProblem(const WnlsModel& model, std::span<WnlsRow> rows) : model_(model), rows_(rows) {}
+  void relinearize(const Bias& beta);
+  NormalEquations normal(const Bias& beta) const;
+  double cost(const Bias& beta) const;
+
+ private:
+  const WnlsModel& model_;
+  std::span<WnlsRow> rows_;
+};
+
+/// J_n(beta) for beta-independent weights from 14 running sums: O(1).
+class WnlsSums {
+ public:
+  explicit WnlsSums(double kappa) : kappa_(kappa) {}
+  void clear();
+  void add(const WnlsRow& row);
+  void relinearize(const Bias&) {}
+  NormalEquations normal(const Bias& beta) const;
+  double cost(const Bias& beta) const;
+
+ private:
+  struct Shifted;  // the sums weighted by (r_m - dr)^m instead of r_m^m
+  Shifted shifted(const Bias& beta) const;
+
+  double kappa_;
+  double offset_offset_ = 0.0;           // sum c^T W c
+  double offset_u_[2] = {0.0, 0.0};      // sum r^j c^T W u,  j = 0, 1
+  double offset_perp_[2] = {0.0, 0.0};   // sum r^j c^T W u'
+  double u_u_[3] = {0.0, 0.0, 0.0};      // sum r^j u^T W u,  j = 0, 1, 2
+  double u_perp_[3] = {0.0, 0.0, 0.0};   // sum r^j u^T W u'
+  double perp_perp_[3] = {0.0, 0.0, 0.0};// sum r^j u'^T W u'
+};
+
+/// Batch WNLS over all observations (fully converged).
+BiasEstimate estimate_wnls(std::span<const Observation> observations, const SensorNoise& noise,
+                           const WnlsOptions& options);
+
+/// Recursive WNLS: O(1) per step for `measured` weights, O(n) for `corrected`.
+class RecursiveWnls final : public RecursiveEstimator {
+ public:
+  RecursiveWnls(const SensorNoise& noise, const WnlsOptions& options, int capacity);
+  void reset() override;
+  BiasEstimate update(const Observation& observation) override;
+
+ private:
+  WnlsOptions options_;
+  WnlsModel model_;
+  WnlsSums sums_;
+  std::vector<WnlsRow> rows_;  // corrected weights only
+  Bias previous_;
+};
+
+}  // namespace biasreg::est
