@@ -40,57 +40,10 @@ struct RecordLayout {
   }
 };
 
-// Everything one thread needs for a trial, allocated once.
-struct Workspace {
-  std::vector<sim::SensorSample> samples;
-  std::vector<est::Observation> observations;
-  std::vector<std::unique_ptr<est::RecursiveEstimator>> estimators;
-};
-
 double nees_of(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) {
   const double det = covariance.determinant();
   if (!(det > 0.0) || !std::isfinite(det)) return std::numeric_limits<double>::quiet_NaN();
   return error.dot(covariance.inverse() * error);  // DESIGN R2
-}
-
-void run_trial(const RunConfig& config, std::size_t scenario_index,
-               std::span<const sim::TruthSample> truth, long trial, Workspace& ws,
-               const RecordLayout& layout, double* record) {
-  const est::Bias beta_true(config.radar.range_bias_m, config.radar.bearing_bias_rad);
-  const est::BearingNoiseFactors factors(config.radar.sigma_bearing_rad);
-  sim::generate_trial(truth, config.radar, config.gps, config.seed, scenario_index,
-                      static_cast<std::uint64_t>(trial), ws.samples);
-  for (int k = 0; k < layout.steps; ++k) {
-    const sim::SensorSample& s = ws.samples[static_cast<std::size_t>(k)];
-    ws.observations[static_cast<std::size_t>(k)] = {truth[static_cast<std::size_t>(k)].time_s,
-                                                    s.range_m, s.bearing_rad, s.gps_m};
-    // Systematic error and its conditional model (DESIGN M3-M4 at the true beta).
-    double* m = record + layout.moment(k);
-    const Eigen::Vector2d e =
-        s.range_m * est::unit(s.bearing_rad) - truth[static_cast<std::size_t>(k)].position_m;
-    const Eigen::Vector2d mu = est::conditional_error_mean(s.range_m, s.bearing_rad, beta_true, factors);
-    const Eigen::Matrix2d P = est::conditional_error_covariance(
-        s.range_m, s.bearing_rad, config.radar.sigma_range_m, factors);
-    m[0] = e.x(); m[1] = e.y(); m[2] = mu.x(); m[3] = mu.y();
-    m[4] = P(0, 0); m[5] = P(0, 1); m[6] = P(1, 1);
-  }
-  for (int j = 0; j < layout.estimators; ++j) {
-    const auto start = Clock::now();
-    est::RecursiveEstimator& estimator = *ws.estimators[static_cast<std::size_t>(j)];
-    estimator.reset();
-    for (int k = 0; k < layout.steps; ++k) {
-      const est::BiasEstimate r = estimator.update(ws.observations[static_cast<std::size_t>(k)]);
-      const Eigen::Vector2d error(r.bias[0] - beta_true[0],
-                                  est::wrap_angle(r.bias[1] - beta_true[1]));
-      double* out = record + layout.estimator(j, k);
-      out[0] = error[0];
-      out[1] = error[1];
-      out[2] = nees_of(error, r.covariance);
-      out[3] = r.status == est::Status::converged ? 1.0 : 0.0;
-      out[4] = r.iterations;
-    }
-    record[layout.seconds(j)] = std::chrono::duration<double>(Clock::now() - start).count();
-  }
 }
 
 void fold(const RecordLayout& layout, const double* record, ScenarioResult& result) {
@@ -140,6 +93,71 @@ ScenarioResult prepare(const RunConfig& config, const ScenarioConfig& scenario) 
 
 }  // namespace
 
+struct TrialRunner::Impl {
+  RunConfig config;
+  RecordLayout layout;
+  est::BearingNoiseFactors factors;
+  std::vector<sim::SensorSample> samples;
+  std::vector<est::Observation> observations;
+  std::vector<std::unique_ptr<est::RecursiveEstimator>> estimators;
+};
+
+TrialRunner::TrialRunner(const RunConfig& config)
+    : impl_(new Impl{config, {config.steps, static_cast<int>(config.estimators.size())},
+                     est::BearingNoiseFactors(config.radar.sigma_bearing_rad), {}, {}, {}}) {
+  impl_->samples.resize(static_cast<std::size_t>(config.steps));
+  impl_->observations.resize(static_cast<std::size_t>(config.steps));
+  for (const EstimatorSpec& spec : config.estimators) {
+    impl_->estimators.push_back(make_recursive(spec, config.noise(), config.steps));
+  }
+}
+TrialRunner::~TrialRunner() = default;
+TrialRunner::TrialRunner(TrialRunner&&) noexcept = default;
+
+std::size_t TrialRunner::record_size() const { return impl_->layout.size(); }
+
+void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSample> truth,
+                      long trial, double* record) {
+  const RunConfig& config = impl_->config;
+  const RecordLayout& layout = impl_->layout;
+  Impl& ws = *impl_;
+  const est::Bias beta_true(config.radar.range_bias_m, config.radar.bearing_bias_rad);
+  const est::BearingNoiseFactors& factors = impl_->factors;
+  sim::generate_trial(truth, config.radar, config.gps, config.seed, scenario_index,
+                      static_cast<std::uint64_t>(trial), ws.samples);
+  for (int k = 0; k < layout.steps; ++k) {
+    const sim::SensorSample& s = ws.samples[static_cast<std::size_t>(k)];
+    ws.observations[static_cast<std::size_t>(k)] = {truth[static_cast<std::size_t>(k)].time_s,
+                                                    s.range_m, s.bearing_rad, s.gps_m};
+    // Systematic error and its conditional model (DESIGN M3-M4 at the true beta).
+    double* m = record + layout.moment(k);
+    const Eigen::Vector2d e =
+        s.range_m * est::unit(s.bearing_rad) - truth[static_cast<std::size_t>(k)].position_m;
+    const Eigen::Vector2d mu = est::conditional_error_mean(s.range_m, s.bearing_rad, beta_true, factors);
+    const Eigen::Matrix2d P = est::conditional_error_covariance(
+        s.range_m, s.bearing_rad, config.radar.sigma_range_m, factors);
+    m[0] = e.x(); m[1] = e.y(); m[2] = mu.x(); m[3] = mu.y();
+    m[4] = P(0, 0); m[5] = P(0, 1); m[6] = P(1, 1);
+  }
+  for (int j = 0; j < layout.estimators; ++j) {
+    const auto start = Clock::now();
+    est::RecursiveEstimator& estimator = *ws.estimators[static_cast<std::size_t>(j)];
+    estimator.reset();
+    for (int k = 0; k < layout.steps; ++k) {
+      const est::BiasEstimate r = estimator.update(ws.observations[static_cast<std::size_t>(k)]);
+      const Eigen::Vector2d error(r.bias[0] - beta_true[0],
+                                  est::wrap_angle(r.bias[1] - beta_true[1]));
+      double* out = record + layout.estimator(j, k);
+      out[0] = error[0];
+      out[1] = error[1];
+      out[2] = nees_of(error, r.covariance);
+      out[3] = r.status == est::Status::converged ? 1.0 : 0.0;
+      out[4] = r.iterations;
+    }
+    record[layout.seconds(j)] = std::chrono::duration<double>(Clock::now() - start).count();
+  }
+}
+
 std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options) {
   const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
   const RecordLayout layout{config.steps, static_cast<int>(config.estimators.size())};
@@ -149,14 +167,8 @@ std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOp
                                       4L * threads, 1024L);
   std::vector<double> records(static_cast<std::size_t>(block) * layout.size());
 
-  std::vector<Workspace> workspaces(static_cast<std::size_t>(threads));
-  for (Workspace& ws : workspaces) {
-    ws.samples.resize(static_cast<std::size_t>(config.steps));
-    ws.observations.resize(static_cast<std::size_t>(config.steps));
-    for (const EstimatorSpec& spec : config.estimators) {
-      ws.estimators.push_back(make_recursive(spec, config.noise(), config.steps));
-    }
-  }
+  std::vector<TrialRunner> runners;
+  for (int t = 0; t < threads; ++t) runners.emplace_back(config);
 
   const long total = config.trials * static_cast<long>(config.scenarios.size());
   long done = 0;
@@ -168,9 +180,8 @@ std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOp
       const long count = std::min(block, config.trials - first);
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
       for (long i = 0; i < count; ++i) {
-        Workspace& ws = workspaces[static_cast<std::size_t>(omp_get_thread_num())];
-        run_trial(config, s, result.truth, first + i, ws, layout,
-                  records.data() + static_cast<std::size_t>(i) * layout.size());
+        runners[static_cast<std::size_t>(omp_get_thread_num())].run(
+            s, result.truth, first + i, records.data() + static_cast<std::size_t>(i) * layout.size());
       }
       for (long i = 0; i < count; ++i) {  // trial order
         fold(layout, records.data() + static_cast<std::size_t>(i) * layout.size(), result);

@@ -11,6 +11,8 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <functional>
+#include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -55,6 +57,24 @@ struct RunOptions {
   int threads = 0;  ///< 0: OpenMP's default
   /// Called after each block with (trials done, trials in all); may throw to stop.
   std::function<void(long, long)> on_progress;
+};
+
+/// One thread's machinery for trials (sample buffers, one recursive estimator
+/// per config entry), allocated once.  run() fills one trial's record and
+/// allocates nothing.
+class TrialRunner {
+ public:
+  explicit TrialRunner(const RunConfig& config);
+  ~TrialRunner();
+  TrialRunner(TrialRunner&&) noexcept;
+  /// Doubles in one trial's record.
+  std::size_t record_size() const;
+  void run(std::size_t scenario_index, std::span<const sim::TruthSample> truth, long trial,
+           double* record);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options);

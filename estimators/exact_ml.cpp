@@ -94,6 +94,26 @@ double ExactMlProblem::cost(const Bias& beta, std::span<const Eigen::Vector2d> p
   return cost;
 }
 
+Eigen::VectorXd ExactMlProblem::residuals(const Bias& beta,
+                                          std::span<const Eigen::Vector2d> positions) const {
+  Eigen::VectorXd f(4 * static_cast<Eigen::Index>(observations_.size()));
+  for (std::size_t k = 0; k < observations_.size(); ++k) {
+    f.segment<4>(4 * static_cast<Eigen::Index>(k)) =
+        step_residual(observations_[k], positions[k], beta, noise_).f;
+  }
+  return f;
+}
+
+ExactMlProblem::Step ExactMlProblem::gauss_newton_step(const Bias& beta) {
+  const Linearization lin = linearize(beta, 0.0);
+  Step step;
+  step.delta_beta = lin.schur.inverse() * lin.rhs;
+  for (std::size_t k = 0; k < positions_.size(); ++k) {
+    step.delta_positions.push_back(-(a_inv_g_[k] + a_inv_b_[k] * step.delta_beta));
+  }
+  return step;
+}
+
 ExactMlProblem::Linearization ExactMlProblem::linearize(const Bias& beta, double mu) {
   Linearization lin{Eigen::Matrix2d::Zero(), Eigen::Vector2d::Zero(), 0.0, 0.0};
   Eigen::Vector2d g_beta = Eigen::Vector2d::Zero();

@@ -43,6 +43,17 @@ class ExactMlProblem {
   double cost(const Bias& beta, std::span<const Eigen::Vector2d> positions) const;
   std::span<const Eigen::Vector2d> positions() const { return positions_; }
 
+  /// The stacked whitened residuals f (4 per step); allocates (tests, tools).
+  Eigen::VectorXd residuals(const Bias& beta, std::span<const Eigen::Vector2d> positions) const;
+
+  /// One undamped Gauss-Newton step by Schur complement, without applying it;
+  /// allocates (tests, tools).
+  struct Step {
+    Eigen::Vector2d delta_beta;
+    std::vector<Eigen::Vector2d> delta_positions;
+  };
+  Step gauss_newton_step(const Bias& beta);
+
  private:
   struct Linearization {
     Eigen::Matrix2d schur;     // S (damped if mu > 0)

@@ -1,1 +1,33 @@
+include(GoogleTest)
 
+add_executable(biasreg_tests
+  sim/target_motion_test.cpp
+  sim/random_stream_test.cpp
+  sim/trial_generator_test.cpp
+  estimators/error_model_test.cpp
+  estimators/wnls_test.cpp
+  estimators/taylor_ls_test.cpp
+  estimators/crlb_test.cpp
+  estimators/polar_wls_test.cpp
+  estimators/exact_ml_test.cpp
+  estimators/ekf_test.cpp
+  estimators/public_dataset_test.cpp
+  app/observation_csv_test.cpp
+  app/run_config_test.cpp
+  app/monte_carlo_test.cpp
+  app/cli_test.cpp)
+target_include_directories(biasreg_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(biasreg_tests PRIVATE
+  BIASREG_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  BIASREG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  BIASREG_EXE="$<TARGET_FILE:biasreg>")
+target_link_libraries(biasreg_tests PRIVATE biasreg::app GTest::gtest_main quadmath biasreg_flags)
+add_dependencies(biasreg_tests biasreg)
+gtest_discover_tests(biasreg_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# One test proves the per-trial loop allocates nothing: it replaces the global
+# operator new, so it is a program of its own.
+add_executable(biasreg_allocation_test app/allocation_test.cpp)
+target_include_directories(biasreg_allocation_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(biasreg_allocation_test PRIVATE biasreg::app GTest::gtest biasreg_flags)
+gtest_discover_tests(biasreg_allocation_test DISCOVERY_TIMEOUT 60)

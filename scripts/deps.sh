@@ -1,0 +1,42 @@
+# Sourced by the scripts: installs the Debian packages biasreg needs, and only
+# those missing (nothing, and no apt-get call, when all are there).
+# Usage: biasreg_install_deps build|plots|peer ...
+
+biasreg_packages_build=(cmake make g++ libeigen3-dev libfmt-dev libgtest-dev libbenchmark-dev
+                        libtomlplusplus-dev libcli11-dev nlohmann-json3-dev librandom123-dev)
+biasreg_packages_plots=(python3 python3-matplotlib python3-numpy)
+biasreg_packages_peer=(python3 python3-numpy python3-scipy)
+
+biasreg_install_deps() {
+  local wanted=() missing=() group pkg
+  for group in "$@"; do
+    local -n list="biasreg_packages_${group}"
+    wanted+=("${list[@]}")
+  done
+  for pkg in "${wanted[@]}"; do
+    if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q 'install ok installed'; then
+      missing+=("$pkg")
+    fi
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  echo "biasreg: installing ${missing[*]}" >&2
+  local sudo=()
+  [ "$(id -u)" -ne 0 ] && sudo=(sudo)
+  export DEBIAN_FRONTEND=noninteractive
+  "${sudo[@]}" apt-get update -qq >/dev/null
+  "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+}
+
+# The Python that has matplotlib: Debian's /usr/bin/python3 first (the first
+# python3 on PATH may be another interpreter without it).
+biasreg_plot_python() {
+  local candidate
+  for candidate in /usr/bin/python3 "$(command -v python3 2>/dev/null)"; do
+    if [ -x "$candidate" ] && "$candidate" -c 'import matplotlib, numpy' 2>/dev/null; then
+      echo "$candidate"
+      return 0
+    fi
+  done
+  echo "biasreg: no python3 with matplotlib and numpy (apt-get install python3-matplotlib)" >&2
+  return 1
+}

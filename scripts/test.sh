@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Installs what is missing, builds, and runs the whole test suite with ctest.
+# Exit status: ctest's.  BIASREG_PRESET=sanitize runs the address+undefined build.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# shellcheck source=scripts/deps.sh
+source "$root/scripts/deps.sh"
+biasreg_install_deps build
+
+preset="${BIASREG_PRESET:-release}"
+cmake --preset "$preset" -S "$root" --log-level=WARNING >/dev/null
+cmake --build --preset "$preset" -j"$(nproc)" -- --no-print-directory -s
+cd "$root/build/$preset"
+ctest --output-on-failure -j"$(nproc)"

@@ -1,0 +1,68 @@
+// Helpers for tests that write files and run the real `biasreg` program.
+#pragma once
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+
+namespace biasreg::test {
+
+/// A fresh directory under the system temp dir, removed at the end of the test.
+class TempDir {
+ public:
+  TempDir() {
+    std::string pattern = (std::filesystem::temp_directory_path() / "biasreg-test-XXXXXX").string();
+    path_ = ::mkdtemp(pattern.data());
+  }
+  ~TempDir() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path_, ignored);
+  }
+  const std::filesystem::path& path() const { return path_; }
+  std::string write(const std::string& name, const std::string& text) const {
+    const auto file = path_ / name;
+    std::ofstream(file) << text;
+    return file.string();
+  }
+
+ private:
+  std::filesystem::path path_;
+};
+
+inline std::string read_file(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct ProgramResult {
+  int status;
+  std::string out;
+  std::string err;
+};
+
+/// Runs `biasreg ARGS` (ARGS already shell-quoted) in `dir`.
+inline ProgramResult run_biasreg(const std::string& args, const TempDir& dir) {
+  const auto out = dir.path() / "stdout.txt";
+  const auto err = dir.path() / "stderr.txt";
+  const std::string command = "cd '" + dir.path().string() + "' && '" + BIASREG_EXE + "' " + args +
+                              " > '" + out.string() + "' 2> '" + err.string() + "'";
+  const int raw = std::system(command.c_str());
+  ProgramResult r{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, read_file(out), read_file(err)};
+  std::filesystem::remove(out);
+  std::filesystem::remove(err);
+  return r;
+}
+
+/// The paper config with the given text substituted for a line, for bad-config tests.
+inline std::string paper_config() {
+  return read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs" / "paper.toml");
+}
+
+}  // namespace biasreg::test

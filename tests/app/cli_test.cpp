@@ -1,0 +1,96 @@
+// The `biasreg` program itself: estimate output, and every bad input exits 2
+// with one message naming the file, line and field, and writes nothing.
+#include <nlohmann/json.hpp>
+
+#include "app/app_test_helpers.hpp"
+#include "test_helpers.hpp"
+
+namespace biasreg::test {
+namespace {
+
+const std::string kData = data_path("sample_paper_cv.csv");
+
+TEST(Cli, EstimatePrintsTheDesignJson) {
+  TempDir dir;
+  const ProgramResult r = run_biasreg("estimate --input '" + kData + "' --estimator wnls", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto doc = nlohmann::json::parse(r.out);
+  for (const char* key : {"estimator", "range_bias_m", "bearing_bias_rad", "covariance", "iterations",
+                          "converged", "steps"}) {
+    EXPECT_TRUE(doc.contains(key)) << key;
+  }
+  EXPECT_EQ(doc["estimator"], "wnls");
+  EXPECT_EQ(doc["steps"], 50);
+  EXPECT_TRUE(doc["converged"].get<bool>());
+  EXPECT_NEAR(doc["range_bias_m"].get<double>(), 16.56996276524178, 1e-6);
+}
+
+TEST(Cli, EstimateVariantsRun) {
+  TempDir dir;
+  for (const char* args : {"--estimator taylor", "--estimator polar-wls", "--estimator exact-ml",
+                           "--estimator ekf", "--solver levenberg-marquardt",
+                           "--solver steepest-descent", "--conversion classical",
+                           "--conversion unbiased", "--weights corrected"}) {
+    const ProgramResult r = run_biasreg("estimate --input '" + kData + "' " + args, dir);
+    EXPECT_EQ(r.status, 0) << args << ": " << r.err;
+    EXPECT_TRUE(nlohmann::json::parse(r.out)["converged"].get<bool>()) << args;
+  }
+}
+
+TEST(Cli, SigmaOptionsChangeTheWeights) {
+  TempDir dir;
+  const auto a = nlohmann::json::parse(run_biasreg("estimate --input '" + kData + "'", dir).out);
+  const auto b = nlohmann::json::parse(
+      run_biasreg("estimate --input '" + kData + "' --sigma-gps 5 --sigma-bearing 0.02", dir).out);
+  EXPECT_NE(a["range_bias_m"], b["range_bias_m"]);
+}
+
+struct BadEstimate {
+  const char* name;
+  std::string csv;  // empty: use the public dataset
+  std::string args;
+  std::string expect;  // text the one error line must contain
+};
+
+void PrintTo(const BadEstimate& c, std::ostream* os) { *os << c.name; }
+
+class CliBadEstimate : public ::testing::TestWithParam<BadEstimate> {};
+
+TEST_P(CliBadEstimate, ExitsTwoWithOneMessage) {
+  TempDir dir;
+  const BadEstimate& c = GetParam();
+  std::string input = kData;
+  if (!c.csv.empty()) input = dir.write("data.csv", c.csv);
+  if (c.csv == "-") input = (dir.path() / "missing.csv").string();
+  const ProgramResult r = run_biasreg("estimate --input '" + input + "' " + c.args, dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+const std::string kHeader = "time_s,range_m,bearing_rad,gps_x_m,gps_y_m\n";
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, CliBadEstimate,
+    ::testing::Values(
+        BadEstimate{"missing_file", "-", "", "missing.csv: cannot open"},
+        BadEstimate{"column_count", kHeader + "0,1,2,3,4\n1,2,3\n", "", "data.csv:3: field 'gps_x_m'"},
+        BadEstimate{"non_numeric", kHeader + "0,3000,abc,3,4\n", "", "data.csv:2: field 'bearing_rad'"},
+        BadEstimate{"nan_field", kHeader + "0,3000,0.1,NaN,4\n", "", "data.csv:2: field 'gps_x_m'"},
+        BadEstimate{"zero_sigma", "", "--sigma-range 0", "--sigma-range"},
+        BadEstimate{"negative_sigma", "", "--sigma-gps -1", "--sigma-gps"},
+        BadEstimate{"text_sigma", "", "--sigma-bearing abc", "--sigma-bearing"},
+        BadEstimate{"unknown_estimator", "", "--estimator magic", "--estimator"},
+        BadEstimate{"unknown_solver", "", "--solver newton", "--solver"},
+        BadEstimate{"unknown_conversion", "", "--conversion exact", "--conversion"},
+        BadEstimate{"unknown_weights", "", "--weights none", "--weights"}),
+    [](const auto& test_info) { return std::string(test_info.param.name); });
+
+TEST(Cli, UnknownSubcommandExitsTwo) {
+  TempDir dir;
+  EXPECT_EQ(run_biasreg("frobnicate", dir).status, 2);
+}
+
+}  // namespace
+}  // namespace biasreg::test

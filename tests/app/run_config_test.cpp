@@ -1,0 +1,139 @@
+#include "app/run_config.hpp"
+
+#include "app/app_test_helpers.hpp"
+#include "app/input_error.hpp"
+#include "test_helpers.hpp"
+
+namespace biasreg::app {
+namespace {
+
+// Replaces the first line equal to `old_line` and returns the 1-based line number.
+long replace_line(std::string& text, const std::string& old_line, const std::string& new_line) {
+  const auto at = text.find(old_line + "\n");
+  EXPECT_NE(at, std::string::npos) << old_line;
+  text.replace(at, old_line.size(), new_line);
+  return 1 + std::count(text.begin(), text.begin() + static_cast<long>(at), '\n');
+}
+
+TEST(RunConfig, PaperConfigIsThePapersSetup) {
+  const RunConfig c = load_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper.toml");
+  EXPECT_EQ(c.trials, 1000);
+  EXPECT_EQ(c.steps, 50);
+  EXPECT_EQ(c.seed, 2016u);
+  EXPECT_DOUBLE_EQ(c.radar.range_bias_m, 15.0);
+  EXPECT_DOUBLE_EQ(c.radar.bearing_bias_rad, 0.3);
+  EXPECT_DOUBLE_EQ(c.radar.sigma_bearing_rad, 0.01);
+  EXPECT_DOUBLE_EQ(c.gps.sigma_m, 10.0);
+  ASSERT_EQ(c.scenarios.size(), 3u);
+  EXPECT_EQ(c.scenarios[2].motion.kind, sim::MotionKind::constant_turn);
+  EXPECT_DOUBLE_EQ(c.scenarios[2].motion.turn_rate_radps, 0.05);
+  ASSERT_EQ(c.estimators.size(), 2u);
+  EXPECT_EQ(c.estimators[0].kind, EstimatorKind::wnls);
+  EXPECT_EQ(c.estimators[1].kind, EstimatorKind::taylor);
+}
+
+struct BadConfig {
+  const char* name;
+  std::string old_line;
+  std::string new_line;
+  std::string field;  // expected field
+  long line_offset = 0;  // expected line = the replaced line + this
+};
+
+void PrintTo(const BadConfig& c, std::ostream* os) { *os << c.name; }
+
+class RunConfigBad : public ::testing::TestWithParam<BadConfig> {};
+
+TEST_P(RunConfigBad, NamesLineAndKey) {
+  const BadConfig& c = GetParam();
+  std::string text = test::paper_config();
+  const long line = replace_line(text, c.old_line, c.new_line);
+  test::TempDir dir;
+  const auto path = dir.write("bad.toml", text);
+  try {
+    load_config(path);
+    FAIL() << "accepted: " << c.name;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), path);
+    EXPECT_EQ(e.line(), line + c.line_offset) << e.what();
+    EXPECT_EQ(e.field(), c.field) << e.what();
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, RunConfigBad,
+    ::testing::Values(
+        BadConfig{"unknown_key", "seed = 2016", "sede = 2016", "run.sede"},
+        BadConfig{"wrong_type", "trials = 1000", "trials = \"many\"", "run.trials"},
+        BadConfig{"float_trials", "trials = 1000", "trials = 10.5", "run.trials"},
+        BadConfig{"zero_trials", "trials = 1000", "trials = 0", "run.trials"},
+        BadConfig{"zero_steps", "steps = 50", "steps = 0", "run.steps"},
+        BadConfig{"negative_sigma", "sigma_range_m = 1.0", "sigma_range_m = -1.0", "radar.sigma_range_m"},
+        BadConfig{"zero_gps_sigma", "sigma_m = 10.0", "sigma_m = 0.0", "gps.sigma_m"},
+        BadConfig{"nan_sigma", "sigma_bearing_rad = 0.01", "sigma_bearing_rad = nan", "radar.sigma_bearing_rad"},
+        BadConfig{"unknown_motion", "motion = \"constant-turn\"", "motion = \"spiral\"", "scenario[2].motion"},
+        BadConfig{"bad_position", "position_m = [2000.0, 2000.0]", "position_m = [2000.0]", "scenario[0].position_m"},
+        BadConfig{"unknown_estimator", "kind = \"taylor\"", "kind = \"magic\"", "estimator[1].kind"},
+        BadConfig{"unknown_solver", "kind = \"wnls\"            # solver = \"gauss-newton\", conversion = \"conditional\", weights = \"measured\"",
+                  "kind = \"wnls\"\nsolver = \"newton\"", "estimator[0].solver", 1},
+        BadConfig{"unknown_table", "[gps]", "[gsp]", "gsp"},
+        BadConfig{"syntax_error", "[radar]", "[radar", ""}),
+    [](const auto& test_info) { return std::string(test_info.param.name); });
+
+TEST(RunConfig, BadSolverLineIsTheSolverLine) {
+  // The replaced line above is the estimator's; the solver key sits one line below.
+  std::string text = test::paper_config();
+  const long line = replace_line(text, "name = \"taylor\"", "name = \"taylor\"\nsolver = \"gauss-newton\"");
+  test::TempDir dir;
+  try {
+    load_config(dir.write("bad.toml", text));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), line + 1) << e.what();
+    EXPECT_EQ(e.field(), "estimator[1].solver");  // taylor takes no solver: unknown key
+  }
+}
+
+TEST(RunConfig, DuplicateNamesAreRejected) {
+  std::string text = test::paper_config();
+  replace_line(text, "name = \"cv\"", "name = \"stationary\"");
+  test::TempDir dir;
+  EXPECT_THROW(load_config(dir.write("bad.toml", text)), InputError);
+}
+
+TEST(RunConfig, MissingFileIsAnInputError) {
+  EXPECT_THROW(load_config("/nonexistent/paper.toml"), InputError);
+}
+
+TEST(RunConfig, SweepIsValidatedAndApplied) {
+  std::string text = test::paper_config() + "\n[sweep]\nparameter = \"radar.bearing_bias_rad\"\nvalues = [0.0, 0.1]\n";
+  test::TempDir dir;
+  RunConfig c = load_config(dir.write("sweep.toml", text));
+  ASSERT_TRUE(c.sweep);
+  EXPECT_EQ(c.sweep->values.size(), 2u);
+  EXPECT_TRUE(apply_parameter(c, "radar.bearing_bias_rad", 0.1).empty());
+  EXPECT_DOUBLE_EQ(c.radar.bearing_bias_rad, 0.1);
+  EXPECT_FALSE(apply_parameter(c, "radar.nothing", 1.0).empty());
+  EXPECT_FALSE(apply_parameter(c, "gps.sigma_m", -1.0).empty());
+
+  std::string bad = test::paper_config() + "\n[sweep]\nparameter = \"radar.color\"\nvalues = [1.0]\n";
+  try {
+    load_config(dir.write("bad.toml", bad));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "sweep.parameter") << e.what();
+  }
+}
+
+TEST(RunConfig, PolarStartPlacesTheTarget) {
+  std::string text = test::paper_config();
+  replace_line(text, "position_m = [2000.0, 2000.0]", "range_m = 1000.0\nbearing_rad = 0.5");
+  test::TempDir dir;
+  RunConfig c = load_config(dir.write("polar.toml", text));
+  EXPECT_VEC_NEAR(c.scenarios[0].motion.position_m, Eigen::Vector2d(1000 * std::cos(0.5), 1000 * std::sin(0.5)), 1e-9);
+  EXPECT_TRUE(apply_parameter(c, "scenario.range_m", 5000.0).empty());
+  EXPECT_NEAR(c.scenarios[0].motion.position_m.norm(), 5000.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace biasreg::app
