@@ -1,0 +1,220 @@
+#!/usr/bin/env python3
+"""Draws the paper's Figures 1-10 (DESIGN 7) from the output of `biasreg run`.
+
+usage: make_figures.py RESULTS_DIR [--out FIG_DIR] [--format png]
+
+  fig01_trajectories            the targets' paths, radar at the origin
+  fig02..  moments_<scenario>   Monte-Carlo vs model (M1-M2) vs conditional (M3-M4)
+                                mean and covariance of the systematic error
+  fig05..  estimates_<scenario> mean bias estimate per step, +-1 sigma band, truth
+  fig08..  rmse_<scenario>      RMSE per step (log axis) with sqrt(CRLB)
+  then     nees_<scenario>      NEES per step with the 95 % chi-square band
+  and, if the run had a [sweep]: sweep_efficiency, sweep_nees
+Numbering follows the paper for three scenarios (2-4, 5-7, 8-10).
+"""
+import argparse
+import json
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+ESTIMATOR_STYLE = {"wnls": "C0", "taylor": "C3"}
+
+
+def read_csv(path):
+    return np.genfromtxt(path, delimiter=",", names=True, dtype=None, encoding="utf-8")
+
+
+def by_estimator(table):
+    names = list(dict.fromkeys(table["estimator"].tolist()))
+    return [(name, table[table["estimator"] == name]) for name in names]
+
+
+def color(name, index):
+    return ESTIMATOR_STYLE.get(name, f"C{(index + 4) % 10}")
+
+
+def save(fig, out_dir, stem, fmt, written):
+    path = os.path.join(out_dir, f"{stem}.{fmt}")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    written.append(path)
+
+
+def chi2_band(trials, dof=2, z=1.959964):
+    """95 % band of the trial-averaged NEES: chi2(dof*M)/M, Wilson-Hilferty."""
+    k = dof * trials
+    lo = k * (1 - 2 / (9 * k) - z * np.sqrt(2 / (9 * k))) ** 3 / trials
+    hi = k * (1 - 2 / (9 * k) + z * np.sqrt(2 / (9 * k))) ** 3 / trials
+    return lo, hi
+
+
+def figure_trajectories(results, scenarios, out, fmt, written):
+    fig, ax = plt.subplots(figsize=(6, 5))
+    for i, s in enumerate(scenarios):
+        t = read_csv(os.path.join(results, s["name"], "trajectory.csv"))
+        ax.plot(t["x_m"], t["y_m"], "-", color=f"C{i}", label=s["name"])
+        ax.plot(t["x_m"][0], t["y_m"][0], "o", color=f"C{i}")
+    ax.plot(0, 0, "k^", markersize=10, label="radar")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("Figure 1: target trajectories (o: start)")
+    ax.axis("equal")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    save(fig, out, "fig01_trajectories", fmt, written)
+
+
+def figure_moments(results, name, number, out, fmt, written):
+    m = read_csv(os.path.join(results, name, "moments.csv"))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    for comp, c in (("x", "C0"), ("y", "C1")):
+        axes[0].plot(m["step"], m[f"mc_mean_{comp}"], "o", ms=3, color=c, label=f"Monte Carlo {comp}")
+        axes[0].plot(m["step"], m[f"model_mean_{comp}"], "-", color=c, label=f"model M1 {comp}")
+        axes[0].plot(m["step"], m[f"cond_mean_{comp}"], "--", color=c, label=f"conditional M3 {comp}")
+    axes[0].set_title(f"Figure {number}(a): mean of the systematic error, {name}")
+    axes[0].set_ylabel("mean error (m)")
+    for comp, c in (("xx", "C0"), ("xy", "C2"), ("yy", "C1")):
+        axes[1].plot(m["step"], m[f"mc_cov_{comp}"], "o", ms=3, color=c, label=f"Monte Carlo {comp}")
+        axes[1].plot(m["step"], m[f"model_cov_{comp}"], "-", color=c, label=f"model M2 {comp}")
+        axes[1].plot(m["step"], m[f"cond_cov_{comp}"], "--", color=c, label=f"conditional M4 {comp}")
+    axes[1].set_title(f"Figure {number}(b): covariance of the systematic error, {name}")
+    axes[1].set_ylabel("covariance (m$^2$)")
+    for ax in axes:
+        ax.set_xlabel("step")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
+    save(fig, out, f"fig{number:02d}_moments_{name}", fmt, written)
+
+
+def figure_estimates(results, name, number, truth, out, fmt, written):
+    e = read_csv(os.path.join(results, name, "estimates.csv"))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    for col, (quantity, unit, true_value) in enumerate(
+        (("range_bias_m", "m", truth[0]), ("bearing_bias_rad", "rad", truth[1]))
+    ):
+        ax = axes[col]
+        for i, (est, rows) in enumerate(by_estimator(e)):
+            mean, std = rows[f"mean_{quantity}"], rows[f"std_{quantity}"]
+            ax.plot(rows["step"], mean, "-", color=color(est, i), label=f"{est} mean")
+            ax.fill_between(rows["step"], mean - std, mean + std, color=color(est, i), alpha=0.2,
+                            label=f"{est} $\\pm1\\sigma$")
+        ax.axhline(true_value, color="k", ls=":", label="true value")
+        label = "range" if col == 0 else "bearing"
+        ax.set_title(f"Figure {number}({'ab'[col]}): {label} bias estimate, {name}")
+        ax.set_xlabel("step")
+        ax.set_ylabel(f"{label} bias ({unit})")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    save(fig, out, f"fig{number:02d}_estimates_{name}", fmt, written)
+
+
+def figure_rmse(results, name, number, out, fmt, written):
+    r = read_csv(os.path.join(results, name, "rmse.csv"))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    groups = by_estimator(r)
+    for col, (quantity, unit) in enumerate((("range_m", "m"), ("bearing_rad", "rad"))):
+        ax = axes[col]
+        for i, (est, rows) in enumerate(groups):
+            ax.semilogy(rows["step"], rows[f"rmse_{quantity}"], "-", color=color(est, i), label=est)
+        first = groups[0][1]
+        ax.semilogy(first["step"], first[f"crlb_sqrt_{quantity}"], "k--", label="$\\sqrt{CRLB}$")
+        label = "range" if col == 0 else "bearing"
+        ax.set_title(f"Figure {number}({'ab'[col]}): {label} bias RMSE, {name}")
+        ax.set_xlabel("step")
+        ax.set_ylabel(f"RMSE ({unit})")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    save(fig, out, f"fig{number:02d}_rmse_{name}", fmt, written)
+
+
+def figure_nees(results, name, number, trials, out, fmt, written):
+    r = read_csv(os.path.join(results, name, "rmse.csv"))
+    if "nees" not in r.dtype.names:
+        return
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for i, (est, rows) in enumerate(by_estimator(r)):
+        nees = rows["nees"].astype(float)
+        if np.all(np.isnan(nees)):
+            continue
+        ax.semilogy(rows["step"], nees, "-", color=color(est, i), label=est)
+    lo, hi = chi2_band(trials)
+    ax.axhspan(lo, hi, color="0.8", alpha=0.6, label=f"95 % band (M={trials})")
+    ax.axhline(2.0, color="k", ls=":", lw=1)
+    ax.set_title(f"Figure {number}: NEES of the bias estimate, {name}")
+    ax.set_xlabel("step")
+    ax.set_ylabel("NEES (2 = consistent)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    save(fig, out, f"fig{number:02d}_nees_{name}", fmt, written)
+
+
+def figures_sweep(results, out, fmt, written):
+    path = os.path.join(results, "sweep.csv")
+    if not os.path.exists(path):
+        return
+    s = read_csv(path)
+    scenarios = list(dict.fromkeys(s["scenario"].tolist()))
+    estimators = list(dict.fromkeys(s["estimator"].tolist()))
+    summary = json.load(open(os.path.join(results, "summary.json")))
+    parameter = summary.get("sweep", {}).get("parameter", "swept value")
+    for stem, columns, ylabel in (
+        ("sweep_efficiency", ("efficiency_range", "efficiency_bearing"), "RMSE / $\\sqrt{CRLB}$"),
+        ("sweep_nees", ("final_nees",), "final NEES"),
+    ):
+        fig, axes = plt.subplots(len(columns), len(scenarios), figsize=(4.5 * len(scenarios), 3.8 * len(columns)),
+                                 squeeze=False)
+        for row, column in enumerate(columns):
+            for col, scenario in enumerate(scenarios):
+                ax = axes[row][col]
+                for i, est in enumerate(estimators):
+                    sel = (s["scenario"] == scenario) & (s["estimator"] == est)
+                    values = s[column][sel].astype(float)
+                    if np.all(np.isnan(values)):
+                        continue
+                    ax.loglog(s["value"][sel], values, "o-", ms=3, color=color(est, i), label=est)
+                ax.axhline(2.0 if column == "final_nees" else 1.0, color="k", ls=":", lw=1)
+                ax.set_title(f"{scenario}: {column}")
+                ax.set_xlabel(parameter)
+                ax.set_ylabel(ylabel)
+                ax.grid(True, which="both", alpha=0.3)
+        axes[0][0].legend(fontsize=7)
+        save(fig, out, stem, fmt, written)
+
+
+def main(argv):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("results", help="directory written by `biasreg run`")
+    parser.add_argument("--out", help="figure directory (default: RESULTS/figures)")
+    parser.add_argument("--format", default="png", help="image format (default png)")
+    args = parser.parse_args(argv)
+    summary_path = os.path.join(args.results, "summary.json")
+    if not os.path.exists(summary_path):
+        print(f"make_figures: {summary_path}: not found (run `biasreg run` first)", file=sys.stderr)
+        return 2
+    summary = json.load(open(summary_path))
+    out = args.out or os.path.join(args.results, "figures")
+    os.makedirs(out, exist_ok=True)
+    scenarios = summary["scenarios"]
+    truth = summary.get("true_bias", [15.0, 0.3])
+    n = len(scenarios)
+    written = []
+    figure_trajectories(args.results, scenarios, out, args.format, written)
+    for i, s in enumerate(scenarios):
+        figure_moments(args.results, s["name"], 2 + i, out, args.format, written)
+        figure_estimates(args.results, s["name"], 2 + n + i, truth, out, args.format, written)
+        figure_rmse(args.results, s["name"], 2 + 2 * n + i, out, args.format, written)
+        figure_nees(args.results, s["name"], 2 + 3 * n + i, s["trials"], out, args.format, written)
+    figures_sweep(args.results, out, args.format, written)
+    for path in written:
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
