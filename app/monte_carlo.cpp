@@ -97,6 +97,7 @@ struct TrialRunner::Impl {
   RunConfig config;
   RecordLayout layout;
   est::BearingNoiseFactors factors;
+  Eigen::Vector2d u_bias;  // u(true bearing bias)
   std::vector<sim::SensorSample> samples;
   std::vector<est::Observation> observations;
   std::vector<std::unique_ptr<est::RecursiveEstimator>> estimators;
@@ -104,7 +105,8 @@ struct TrialRunner::Impl {
 
 TrialRunner::TrialRunner(const RunConfig& config)
     : impl_(new Impl{config, {config.steps, static_cast<int>(config.estimators.size())},
-                     est::BearingNoiseFactors(config.radar.sigma_bearing_rad), {}, {}, {}}) {
+                     est::BearingNoiseFactors(config.radar.sigma_bearing_rad),
+                     est::unit(config.radar.bearing_bias_rad), {}, {}, {}}) {
   impl_->samples.resize(static_cast<std::size_t>(config.steps));
   impl_->observations.resize(static_cast<std::size_t>(config.steps));
   for (const EstimatorSpec& spec : config.estimators) {
@@ -131,11 +133,12 @@ void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSamp
                                                     s.range_m, s.bearing_rad, s.gps_m};
     // Systematic error and its conditional model (DESIGN M3-M4 at the true beta).
     double* m = record + layout.moment(k);
-    const Eigen::Vector2d e =
-        s.range_m * est::unit(s.bearing_rad) - truth[static_cast<std::size_t>(k)].position_m;
-    const Eigen::Vector2d mu = est::conditional_error_mean(s.range_m, s.bearing_rad, beta_true, factors);
-    const Eigen::Matrix2d P = est::conditional_error_covariance(
-        s.range_m, s.bearing_rad, config.radar.sigma_range_m, factors);
+    const Eigen::Vector2d u = est::unit(s.bearing_rad);
+    const Eigen::Vector2d e = s.range_m * u - truth[static_cast<std::size_t>(k)].position_m;
+    const Eigen::Vector2d mu =
+        est::conditional_error_mean(s.range_m, u, beta_true[0], impl_->u_bias, factors);
+    const Eigen::Matrix2d P =
+        est::conditional_error_covariance(s.range_m, u, config.radar.sigma_range_m, factors);
     m[0] = e.x(); m[1] = e.y(); m[2] = mu.x(); m[3] = mu.y();
     m[4] = P(0, 0); m[5] = P(0, 1); m[6] = P(1, 1);
   }

@@ -5,9 +5,13 @@
 // No allocation while solving: everything is a fixed-size Eigen type.
 //
 // A Problem provides
-//   void relinearize(const Bias& beta);          // iteratively reweighted problems
+//   static constexpr bool kReweighted;           // weights depend on beta (IRLS)
+//   void relinearize(const Bias& beta);          // re-evaluates them (IRLS only)
 //   NormalEquations normal(const Bias& beta) const;
 //   double cost(const Bias& beta) const;
+// For a problem with fixed weights the normal equations of an accepted trial
+// point are those of the next iteration, so Gauss-Newton evaluates them there
+// instead of the cost alone and saves one evaluation per iteration.
 //
 // Stopping test (all solvers): an accepted step delta with
 //   |delta_i| <= step_tolerance * max(1, |beta_i|) for both components.
@@ -63,55 +67,63 @@ template <class Problem>
 BiasEstimate solve_bias(Problem& problem, const Bias& initial, const SolverOptions& options) {
   BiasEstimate result;
   Bias beta = initial;
-  Eigen::Matrix2d hessian = Eigen::Matrix2d::Identity();
-  double cost = 0.0;
-  double damping = -1.0;  // Levenberg-Marquardt mu, relative to diag(H); < 0: not set yet
+  double damping = 1e-3;  // Levenberg-Marquardt mu, relative to diag(H)
   result.status = Status::max_iterations;
+
+  problem.relinearize(beta);
+  NormalEquations ne = problem.normal(beta);
+  NormalEquations next = ne;
+  bool have_next = false;  // `next` holds the normal equations at the new beta
 
   int iteration = 0;
   while (iteration < options.max_iterations) {
     ++iteration;
-    problem.relinearize(beta);
-    const NormalEquations ne = problem.normal(beta);
-    hessian = ne.hessian;
-    cost = ne.cost;
+    if (have_next) {
+      ne = next;
+    } else if (iteration > 1) {
+      problem.relinearize(beta);
+      ne = problem.normal(beta);
+    }
+    have_next = false;
     if (!detail::invertible(ne.hessian) || !std::isfinite(ne.cost)) {
       result.status = Status::singular;
       break;
     }
     const double accept_bound = ne.cost + ne.cost_noise;
+    // Cost at a trial point; for fixed weights the full normal equations there.
+    auto try_point = [&](const Bias& trial_beta) {
+      if constexpr (Problem::kReweighted) {
+        return problem.cost(trial_beta);
+      } else {
+        next = problem.normal(trial_beta);
+        return next.cost;
+      }
+    };
 
     Eigen::Vector2d delta;
     bool accepted = false;
+    double trial_cost = ne.cost;
     switch (options.kind) {
       case SolverKind::gauss_newton: {
         // Gauss-Newton step, halved until the cost does not rise.
         delta = -ne.hessian.inverse() * ne.gradient;
-        for (int halving = 0; halving < 60; ++halving, delta *= 0.5) {
-          const double trial = problem.cost(beta + delta);
-          if (trial <= accept_bound) {
-            accepted = true;
-            cost = trial;
-            break;
-          }
+        for (int halving = 0; halving < 60 && !accepted; ++halving) {
+          if (halving > 0) delta *= 0.5;
+          trial_cost = try_point(beta + delta);
+          accepted = trial_cost <= accept_bound;
         }
         break;
       }
       case SolverKind::levenberg_marquardt: {
         // (H + mu diag(H)) delta = -g; mu shrinks after a success, grows after a failure.
-        if (damping < 0.0) damping = 1e-3;
         const Eigen::Matrix2d diag = ne.hessian.diagonal().asDiagonal();
-        for (int attempt = 0; attempt < 60; ++attempt) {
+        for (int attempt = 0; attempt < 60 && !accepted; ++attempt) {
+          if (attempt > 0) damping *= 10.0;
           delta = -(ne.hessian + damping * diag).inverse() * ne.gradient;
-          const double trial = problem.cost(beta + delta);
-          if (trial <= accept_bound) {
-            accepted = true;
-            cost = trial;
-            damping = std::max(damping * 0.1, 1e-12);
-            break;
-          }
-          damping *= 10.0;
+          trial_cost = try_point(beta + delta);
+          accepted = trial_cost <= accept_bound;
         }
+        if (accepted) damping = std::max(damping * 0.1, 1e-12);
         break;
       }
       case SolverKind::steepest_descent: {
@@ -123,13 +135,10 @@ BiasEstimate solve_bias(Problem& problem, const Bias& initial, const SolverOptio
         const double curvature = direction.dot(ne.hessian * direction);
         const double slope = -direction.dot(ne.gradient);
         delta = (curvature > 0.0 ? slope / curvature : 1.0) * direction;
-        for (int halving = 0; halving < 60; ++halving, delta *= 0.5) {
-          const double trial = problem.cost(beta + delta);
-          if (trial <= accept_bound) {
-            accepted = true;
-            cost = trial;
-            break;
-          }
+        for (int halving = 0; halving < 60 && !accepted; ++halving) {
+          if (halving > 0) delta *= 0.5;
+          trial_cost = try_point(beta + delta);
+          accepted = trial_cost <= accept_bound;
         }
         break;
       }
@@ -139,6 +148,8 @@ BiasEstimate solve_bias(Problem& problem, const Bias& initial, const SolverOptio
       break;
     }
     beta += delta;
+    ne.cost = trial_cost;
+    have_next = !Problem::kReweighted;
     if (detail::step_is_small(delta, beta, options.step_tolerance)) {
       result.status = Status::converged;
       break;
@@ -146,11 +157,14 @@ BiasEstimate solve_bias(Problem& problem, const Bias& initial, const SolverOptio
   }
   result.bias = beta;
   result.iterations = iteration;
-  result.final_cost = cost;
   if (result.status != Status::singular) {
-    // Covariance (sum J^T W J)^-1, from the last linearisation (within one
-    // step tolerance of the solution).
-    result.covariance = hessian.inverse();
+    // Covariance (sum J^T W J)^-1 at the solution when the weights are fixed,
+    // else at the last linearisation (within one step tolerance of it).
+    const NormalEquations& at_solution = have_next ? next : ne;
+    result.covariance = at_solution.hessian.inverse();
+    result.final_cost = at_solution.cost;
+  } else {
+    result.final_cost = ne.cost;
   }
   return result;
 }

@@ -40,8 +40,16 @@ Eigen::Matrix2d true_error_covariance(double rho_m, double phi_rad, double sigma
 Eigen::Vector2d conditional_error_mean(double range_m, double bearing_rad, const Bias& bias,
                                        const BearingNoiseFactors& f);
 
+/// M3 with the trigonometry given: u_bearing = u(th_m), u_bias = u(dth).
+Eigen::Vector2d conditional_error_mean(double range_m, const Eigen::Vector2d& u_bearing,
+                                       double range_bias_m, const Eigen::Vector2d& u_bias,
+                                       const BearingNoiseFactors& f);
+
 /// M4: P, the covariance of e given the measurement (independent of beta).
 Eigen::Matrix2d conditional_error_covariance(double range_m, double bearing_rad,
+                                             double sigma_range_m, const BearingNoiseFactors& f);
+/// M4 with u_bearing = u(th_m) given (the double angle is taken from it).
+Eigen::Matrix2d conditional_error_covariance(double range_m, const Eigen::Vector2d& u_bearing,
                                              double sigma_range_m, const BearingNoiseFactors& f);
 
 /// First-order covariance G R G^T of the conversion at (r, th), R = diag(s_r^2, s_th^2).

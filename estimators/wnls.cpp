@@ -77,8 +77,8 @@ WnlsRow WnlsModel::make_row(const Observation& observation, const Bias& beta) co
       conversion_ == Conversion::classical
           ? first_order_covariance(observation.range_m, observation.bearing_rad,
                                    noise_.sigma_range_m, noise_.sigma_bearing_rad)
-          : conditional_error_covariance(observation.range_m, observation.bearing_rad,
-                                         noise_.sigma_range_m, factors_);
+          : conditional_error_covariance(observation.range_m, row.u, noise_.sigma_range_m,
+                                         factors_);
   const double gps_variance = noise_.sigma_gps_m * noise_.sigma_gps_m;
   row.weight = (p + gps_variance * Eigen::Matrix2d::Identity()).inverse();
   return row;

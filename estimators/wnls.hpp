@@ -79,6 +79,7 @@ Eigen::Matrix2d wnls_jacobian(const WnlsRow& row, double kappa, const Bias& beta
 /// when the model's weighting is `corrected`.
 class WnlsBatchProblem {
  public:
+  static constexpr bool kReweighted = true;  // (a no-op relinearize for measured weights)
   WnlsBatchProblem(const WnlsModel& model, std::span<WnlsRow> rows) : model_(model), rows_(rows) {}
   void relinearize(const Bias& beta);
   NormalEquations normal(const Bias& beta) const;
@@ -92,6 +93,7 @@ class WnlsBatchProblem {
 /// J_n(beta) for beta-independent weights from 14 running sums: O(1).
 class WnlsSums {
  public:
+  static constexpr bool kReweighted = false;
   explicit WnlsSums(double kappa) : kappa_(kappa) {}
   void clear();
   void add(const WnlsRow& row);

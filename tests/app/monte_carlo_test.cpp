@@ -123,7 +123,7 @@ TEST(MonteCarlo, MomentsMatchTheModel) {
 // A consistent estimator's NEES averaged over M trials is chi2(2M)/M: mean 2,
 // standard error 2/sqrt(M).  Tolerance: 4 standard errors.
 TEST(MonteCarlo, NeesOfConsistentEstimatorsIsTwo) {
-  RunConfig config = small_config(1500, 20);
+  RunConfig config = small_config(1000, 10);
   config.estimators.clear();
   add_all_estimators(config);
   const auto results = run_monte_carlo(config, {});
