@@ -151,7 +151,34 @@ double WnlsBatchProblem::cost(const Bias& beta) const {
 
 // ----------------------------------------------------------- running-sum form
 
+// Resets the trigonometry cache too, so a trial's numbers never depend on the
+// trial that ran before it on the same thread.
 void WnlsSums::clear() { *this = WnlsSums(kappa_); }
+
+Eigen::Vector2d WnlsSums::trig(double dth) const {
+  // Solvers evaluate J at angles that differ by tiny steps (and warm starts
+  // repeat the last angle), so cos/sin are usually one short rotation away
+  // from the last ones: rotate by d = dth - last with the series of cos d and
+  // sin d, exact in double precision for |d| <= 1e-3 (next terms d^8/8!,
+  // d^9/9! < 1e-24).  An exact evaluation every 16 rotations bounds the
+  // accumulated rounding to ~16 ulp.
+  const double d = dth - trig_angle_;
+  if (d == 0.0) return trig_value_;
+  if (std::abs(d) <= 1e-3 && trig_chain_ < 16) {
+    const double d2 = d * d;
+    const double cd = 1.0 - 0.5 * d2 * (1.0 - (1.0 / 12.0) * d2 * (1.0 - (1.0 / 30.0) * d2));
+    const double sd =
+        d * (1.0 - (1.0 / 6.0) * d2 * (1.0 - (1.0 / 20.0) * d2 * (1.0 - (1.0 / 42.0) * d2)));
+    const Eigen::Vector2d& v = trig_value_;
+    trig_value_ = Eigen::Vector2d(v.x() * cd - v.y() * sd, v.y() * cd + v.x() * sd);
+    ++trig_chain_;
+  } else {
+    trig_value_ = Eigen::Vector2d(std::cos(dth), std::sin(dth));
+    trig_chain_ = 0;
+  }
+  trig_angle_ = dth;
+  return trig_value_;
+}
 
 void WnlsSums::add(const WnlsRow& row) {
   const Eigen::Vector2d Wc = row.weight * row.offset;
@@ -202,8 +229,9 @@ WnlsSums::Shifted WnlsSums::shifted(const Bias& beta) const {
 
 NormalEquations WnlsSums::normal(const Bias& beta) const {
   const Shifted s = shifted(beta);
-  const double C = std::cos(beta[1]);
-  const double S = std::sin(beta[1]);
+  const Eigen::Vector2d cs = trig(beta[1]);
+  const double C = cs.x();
+  const double S = cs.y();
   const double k = kappa_;
   // Sums of (r - dr)^m times c^T W v, c^T W w, v^T W v, v^T W w, w^T W w with
   // v = C u - S u', w = -(C u' + S u)  (see rotate()).
@@ -232,8 +260,9 @@ NormalEquations WnlsSums::normal(const Bias& beta) const {
 
 double WnlsSums::cost(const Bias& beta) const {
   const Shifted s = shifted(beta);
-  const double C = std::cos(beta[1]);
-  const double S = std::sin(beta[1]);
+  const Eigen::Vector2d cs = trig(beta[1]);
+  const double C = cs.x();
+  const double S = cs.y();
   const double cWv1 = C * s.offset_u[1] - S * s.offset_perp[1];
   const double vWv2 = C * C * s.u_u[2] - 2.0 * C * S * s.u_perp[2] + S * S * s.perp_perp[2];
   return offset_offset_ + 2.0 * kappa_ * cWv1 + kappa_ * kappa_ * vWv2;

@@ -104,6 +104,8 @@ class WnlsSums {
  private:
   struct Shifted;  // the sums weighted by (r_m - dr)^m instead of r_m^m
   Shifted shifted(const Bias& beta) const;
+  /// (cos dth, sin dth); see trig() in wnls.cpp.
+  Eigen::Vector2d trig(double dth) const;
 
   double kappa_;
   double offset_offset_ = 0.0;           // sum c^T W c
@@ -112,6 +114,11 @@ class WnlsSums {
   double u_u_[3] = {0.0, 0.0, 0.0};      // sum r^j u^T W u,  j = 0, 1, 2
   double u_perp_[3] = {0.0, 0.0, 0.0};   // sum r^j u^T W u'
   double perp_perp_[3] = {0.0, 0.0, 0.0};// sum r^j u'^T W u'
+  // The last angle whose cosine and sine were taken, and how many short
+  // rotations away from an exact std::cos/std::sin it is.
+  mutable double trig_angle_ = 0.0;
+  mutable Eigen::Vector2d trig_value_{1.0, 0.0};
+  mutable int trig_chain_ = 0;
 };
 
 /// Batch WNLS over all observations (fully converged).
