@@ -41,6 +41,9 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
   summary["config"] = config.path;
   summary["seed"] = config.seed;
   summary["true_bias"] = {config.radar.range_bias_m, config.radar.bearing_bias_rad};
+  if (config.sweep) {
+    summary["sweep"] = {{"parameter", config.sweep->parameter}, {"values", config.sweep->values}};
+  }
   summary["scenarios"] = nlohmann::ordered_json::array();
   long trials_run = 0;
   for (const ScenarioResult& s : results) {

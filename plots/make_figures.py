@@ -23,7 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-ESTIMATOR_STYLE = {"wnls": "C0", "taylor": "C3"}
+LINESTYLES = ("-", "--", "-.", ":")
 
 
 def read_csv(path):
@@ -36,7 +36,12 @@ def by_estimator(table):
 
 
 def color(name, index):
-    return ESTIMATOR_STYLE.get(name, f"C{(index + 4) % 10}")
+    """Estimators keep their colour across figures by their position in the config."""
+    return f"C{index % 10}"
+
+
+def style(index):
+    return LINESTYLES[(index // 10) % len(LINESTYLES)] if index >= 10 else LINESTYLES[index % 2]
 
 
 def save(fig, out_dir, stem, fmt, written):
@@ -101,7 +106,7 @@ def figure_estimates(results, name, number, truth, out, fmt, written):
         ax = axes[col]
         for i, (est, rows) in enumerate(by_estimator(e)):
             mean, std = rows[f"mean_{quantity}"], rows[f"std_{quantity}"]
-            ax.plot(rows["step"], mean, "-", color=color(est, i), label=f"{est} mean")
+            ax.plot(rows["step"], mean, ls=style(i), color=color(est, i), label=f"{est} mean")
             ax.fill_between(rows["step"], mean - std, mean + std, color=color(est, i), alpha=0.2,
                             label=f"{est} $\\pm1\\sigma$")
         ax.axhline(true_value, color="k", ls=":", label="true value")
@@ -121,7 +126,7 @@ def figure_rmse(results, name, number, out, fmt, written):
     for col, (quantity, unit) in enumerate((("range_m", "m"), ("bearing_rad", "rad"))):
         ax = axes[col]
         for i, (est, rows) in enumerate(groups):
-            ax.semilogy(rows["step"], rows[f"rmse_{quantity}"], "-", color=color(est, i), label=est)
+            ax.semilogy(rows["step"], rows[f"rmse_{quantity}"], ls=style(i), color=color(est, i), label=est)
         first = groups[0][1]
         ax.semilogy(first["step"], first[f"crlb_sqrt_{quantity}"], "k--", label="$\\sqrt{CRLB}$")
         label = "range" if col == 0 else "bearing"
@@ -142,7 +147,7 @@ def figure_nees(results, name, number, trials, out, fmt, written):
         nees = rows["nees"].astype(float)
         if np.all(np.isnan(nees)):
             continue
-        ax.semilogy(rows["step"], nees, "-", color=color(est, i), label=est)
+        ax.semilogy(rows["step"], nees, ls=style(i), color=color(est, i), label=est)
     lo, hi = chi2_band(trials)
     ax.axhspan(lo, hi, color="0.8", alpha=0.6, label=f"95 % band (M={trials})")
     ax.axhline(2.0, color="k", ls=":", lw=1)
@@ -167,8 +172,10 @@ def figures_sweep(results, out, fmt, written):
         ("sweep_efficiency", ("efficiency_range", "efficiency_bearing"), "RMSE / $\\sqrt{CRLB}$"),
         ("sweep_nees", ("final_nees",), "final NEES"),
     ):
-        fig, axes = plt.subplots(len(columns), len(scenarios), figsize=(4.5 * len(scenarios), 3.8 * len(columns)),
-                                 squeeze=False)
+        fig, axes = plt.subplots(len(columns), len(scenarios), figsize=(4.8 * len(scenarios), 4.0 * len(columns)),
+                                 squeeze=False, constrained_layout=True)
+        values_all = s["value"].astype(float)
+        log_x = bool(np.all(values_all > 0))
         for row, column in enumerate(columns):
             for col, scenario in enumerate(scenarios):
                 ax = axes[row][col]
@@ -177,9 +184,12 @@ def figures_sweep(results, out, fmt, written):
                     values = s[column][sel].astype(float)
                     if np.all(np.isnan(values)):
                         continue
-                    ax.loglog(s["value"][sel], values, "o-", ms=3, color=color(est, i), label=est)
+                    ax.plot(s["value"][sel], values, marker="o", ms=3, ls=style(i), color=color(est, i), label=est)
+                ax.set_yscale("log")
+                if log_x:
+                    ax.set_xscale("log")
                 ax.axhline(2.0 if column == "final_nees" else 1.0, color="k", ls=":", lw=1)
-                ax.set_title(f"{scenario}: {column}")
+                ax.set_title(f"{scenario}: {column.replace('_', ' ')}")
                 ax.set_xlabel(parameter)
                 ax.set_ylabel(ylabel)
                 ax.grid(True, which="both", alpha=0.3)
