@@ -46,25 +46,28 @@ double nees_of(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) 
   return error.dot(covariance.inverse() * error);  // DESIGN R2
 }
 
-void fold(const RecordLayout& layout, const double* record, ScenarioResult& result) {
-  for (int k = 0; k < layout.steps; ++k) {
-    const double* m = record + layout.moment(k);
-    MomentStepStats& ms = result.moments[static_cast<std::size_t>(k)];
+// Folds step k of trials [0, count) of a block into the statistics, in trial
+// order.  Steps are independent, so threads may fold different steps.
+void fold_step(const RecordLayout& layout, const double* records, long count, int k,
+               ScenarioResult& result) {
+  MomentStepStats& ms = result.moments[static_cast<std::size_t>(k)];
+  for (long i = 0; i < count; ++i) {
+    const double* m = records + static_cast<std::size_t>(i) * layout.size() + layout.moment(k);
     ms.error.add(Eigen::Vector2d(m[0], m[1]));
     ms.cond_mean.add(Eigen::Vector2d(m[2], m[3]));
     ms.cond_covariance.add(Eigen::Vector3d(m[4], m[5], m[6]));
   }
   for (int j = 0; j < layout.estimators; ++j) {
-    EstimatorResult& er = result.estimators[static_cast<std::size_t>(j)];
-    for (int k = 0; k < layout.steps; ++k) {
-      const double* out = record + layout.estimator(j, k);
-      EstimatorStepStats& st = er.steps[static_cast<std::size_t>(k)];
+    EstimatorStepStats& st =
+        result.estimators[static_cast<std::size_t>(j)].steps[static_cast<std::size_t>(k)];
+    for (long i = 0; i < count; ++i) {
+      const double* out =
+          records + static_cast<std::size_t>(i) * layout.size() + layout.estimator(j, k);
       st.error.add(Eigen::Vector2d(out[0], out[1]));
       if (std::isfinite(out[2])) st.nees.add(Eigen::Matrix<double, 1, 1>(out[2]));
       st.converged += out[3] > 0.5 ? 1 : 0;
       st.iterations += out[4];
     }
-    er.seconds += record[layout.seconds(j)];
   }
 }
 
@@ -181,13 +184,21 @@ std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOp
     ScenarioResult result = prepare(config, config.scenarios[s]);
     for (long first = 0; first < config.trials; first += block) {
       const long count = std::min(block, config.trials - first);
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
-      for (long i = 0; i < count; ++i) {
-        runners[static_cast<std::size_t>(omp_get_thread_num())].run(
-            s, result.truth, first + i, records.data() + static_cast<std::size_t>(i) * layout.size());
+#pragma omp parallel num_threads(threads)
+      {
+#pragma omp for schedule(dynamic, 1)
+        for (long i = 0; i < count; ++i) {
+          runners[static_cast<std::size_t>(omp_get_thread_num())].run(
+              s, result.truth, first + i, records.data() + static_cast<std::size_t>(i) * layout.size());
+        }
+#pragma omp for schedule(static)
+        for (int k = 0; k < layout.steps; ++k) fold_step(layout, records.data(), count, k, result);
       }
       for (long i = 0; i < count; ++i) {  // trial order
-        fold(layout, records.data() + static_cast<std::size_t>(i) * layout.size(), result);
+        for (int j = 0; j < layout.estimators; ++j) {
+          result.estimators[static_cast<std::size_t>(j)].seconds +=
+              records[static_cast<std::size_t>(i) * layout.size() + layout.seconds(j)];
+        }
       }
       done += count;
       if (options.on_progress) options.on_progress(done, total);

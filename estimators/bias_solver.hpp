@@ -105,8 +105,14 @@ BiasEstimate solve_bias(Problem& problem, const Bias& initial, const SolverOptio
     double trial_cost = ne.cost;
     switch (options.kind) {
       case SolverKind::gauss_newton: {
-        // Gauss-Newton step, halved until the cost does not rise.
+        // Gauss-Newton step, halved until the cost does not rise.  A full step
+        // already below the tolerance is taken without evaluating its cost:
+        // it cannot change J beyond rounding, and beta moves by <= tolerance.
         delta = -ne.hessian.inverse() * ne.gradient;
+        if (detail::step_is_small(delta, beta + delta, options.step_tolerance)) {
+          accepted = true;
+          break;
+        }
         for (int halving = 0; halving < 60 && !accepted; ++halving) {
           if (halving > 0) delta *= 0.5;
           trial_cost = try_point(beta + delta);
