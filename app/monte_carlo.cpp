@@ -167,14 +167,19 @@ void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSamp
 std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options) {
   const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
   const RecordLayout layout{config.steps, static_cast<int>(config.estimators.size())};
-  // Block size: about 2 MiB of records, at least 4 trials per thread.
+  // Block size: about 256 KiB of records (touching fresh pages is slow on
+  // some virtual machines), at least 8 trials per thread, at most the run.
   const std::size_t record_bytes = layout.size() * sizeof(double);
-  const long block = std::clamp<long>(static_cast<long>((2u << 20) / record_bytes),
-                                      4L * threads, 1024L);
+  const long block = std::min(
+      std::clamp<long>(static_cast<long>((256u << 10) / record_bytes), 8L * threads, 1024L),
+      std::max(config.trials, 1L));
   std::vector<double> records(static_cast<std::size_t>(block) * layout.size());
 
-  std::vector<TrialRunner> runners;
-  for (int t = 0; t < threads; ++t) runners.emplace_back(config);
+  // Each thread builds its own runner, so its buffers come from that thread's
+  // malloc arena and never share a cache line with another thread's.
+  std::vector<std::unique_ptr<TrialRunner>> runners(static_cast<std::size_t>(threads));
+#pragma omp parallel num_threads(threads)
+  runners[static_cast<std::size_t>(omp_get_thread_num())] = std::make_unique<TrialRunner>(config);
 
   const long total = config.trials * static_cast<long>(config.scenarios.size());
   long done = 0;
@@ -188,7 +193,7 @@ std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOp
       {
 #pragma omp for schedule(dynamic, 1)
         for (long i = 0; i < count; ++i) {
-          runners[static_cast<std::size_t>(omp_get_thread_num())].run(
+          runners[static_cast<std::size_t>(omp_get_thread_num())]->run(
               s, result.truth, first + i, records.data() + static_cast<std::size_t>(i) * layout.size());
         }
 #pragma omp for schedule(static)
