@@ -167,11 +167,11 @@ void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSamp
 std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options) {
   const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
   const RecordLayout layout{config.steps, static_cast<int>(config.estimators.size())};
-  // Block size: about 256 KiB of records (touching fresh pages is slow on
-  // some virtual machines), at least 8 trials per thread, at most the run.
+  // Block size: about 1 MiB of records (each block costs a fork and two
+  // barriers), at least 8 trials per thread, at most the run.
   const std::size_t record_bytes = layout.size() * sizeof(double);
   const long block = std::min(
-      std::clamp<long>(static_cast<long>((256u << 10) / record_bytes), 8L * threads, 1024L),
+      std::clamp<long>(static_cast<long>((1u << 20) / record_bytes), 8L * threads, 4096L),
       std::max(config.trials, 1L));
   std::vector<double> records(static_cast<std::size_t>(block) * layout.size());
 
