@@ -64,6 +64,25 @@ TEST_F(PublicDataset, ExactMlMatchesAnswer) {
   EXPECT_VEC_NEAR(r.covariance, matrix(answers["exact_ml_cov"]), 1e-6 * r.covariance.norm());
 }
 
+// The O(1) running-sum recursion and a fresh batch solve over steps 1..n agree
+// at every n on the recorded data (DESIGN 3, recursive use).
+TEST_F(PublicDataset, RecursiveWnlsMatchesBatchAtEveryStep) {
+  for (est::Conversion conversion :
+       {est::Conversion::conditional, est::Conversion::classical, est::Conversion::unbiased}) {
+    est::WnlsOptions options;
+    options.conversion = conversion;
+    est::RecursiveWnls recursive(noise, options, static_cast<int>(rows.size()));
+    for (std::size_t n = 1; n <= rows.size(); ++n) {
+      const est::BiasEstimate r = recursive.update(rows[n - 1]);
+      const est::BiasEstimate b = est::estimate_wnls(std::span(rows.data(), n), noise, options);
+      ASSERT_EQ(r.status, est::Status::converged) << n;
+      EXPECT_NEAR(r.bias[0], b.bias[0], 1e-9 * std::abs(b.bias[0])) << "n=" << n;
+      EXPECT_NEAR(r.bias[1], b.bias[1], 1e-9 * std::abs(b.bias[1])) << "n=" << n;
+      EXPECT_VEC_NEAR(r.covariance, b.covariance, 1e-6 * b.covariance.norm());
+    }
+  }
+}
+
 TEST_F(PublicDataset, EkfIsCloseToExactMl) {
   // No reference answer for the EKF: it must land within a CRLB sigma of exact ML.
   const est::BiasEstimate r = run(EstimatorKind::ekf);
