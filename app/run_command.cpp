@@ -130,8 +130,10 @@ int run_monte_carlo_command(const RunRequest& request) {
     }
     if (g_interrupted.load()) throw Interrupted{};
     staged.commit();
-    std::fprintf(stderr, "biasreg: %ld trials x %zu scenarios in %.2f s; results in %s\n",
-                 config.trials, config.scenarios.size(), seconds, request.out_dir.c_str());
+    if (::isatty(STDERR_FILENO) == 1) {
+      std::fprintf(stderr, "biasreg: %ld trials x %zu scenarios in %.2f s; results in %s\n",
+                   config.trials, config.scenarios.size(), seconds, request.out_dir.c_str());
+    }
   } catch (const Interrupted&) {
     std::fprintf(stderr, "\nbiasreg: interrupted; nothing was written\n");
     return 130;

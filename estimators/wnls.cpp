@@ -1,6 +1,8 @@
 // DESIGN E1-E4: residual, Jacobian, batch and running-sum forms of J_n(beta).
 #include "estimators/wnls.hpp"
 
+#include "estimators/polar_wls.hpp"
+
 #include <cmath>
 #include <limits>
 
@@ -286,7 +288,25 @@ BiasEstimate estimate_wnls(std::span<const Observation> observations, const Sens
   rows.reserve(observations.size());
   for (const Observation& obs : observations) rows.push_back(model.make_row(obs, options.initial));
   WnlsBatchProblem problem(model, rows);
-  return finish(solve_bias(problem, options.initial, options.solver));
+  BiasEstimate best = solve_bias(problem, options.initial, options.solver);
+  if (options.polar_restart) {
+    const Bias start = estimate_polar_wls(observations, noise).bias;
+    const bool same_basin = best.status == Status::converged &&
+                            std::abs(best.bias[0] - start[0]) < 1.0 + 0.1 * std::abs(start[0]) &&
+                            std::abs(wrap_angle(best.bias[1] - start[1])) < 0.1;
+    if (!same_basin) {
+      if (options.weights == Weighting::corrected) problem.relinearize(start);
+      const BiasEstimate other = solve_bias(problem, start, options.solver);
+      const bool better = other.status != Status::singular &&
+                          (best.status == Status::singular || other.final_cost < best.final_cost);
+      if (better) {
+        best = other;
+      } else if (options.weights == Weighting::corrected) {
+        problem.relinearize(best.bias);  // leave the rows' weights at the answer
+      }
+    }
+  }
+  return finish(best);
 }
 
 RecursiveWnls::RecursiveWnls(const SensorNoise& noise, const WnlsOptions& options, int capacity)

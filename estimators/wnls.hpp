@@ -38,6 +38,11 @@ struct WnlsOptions {
   Conversion conversion = Conversion::conditional;
   Weighting weights = Weighting::measured;
   Bias initial = Bias::Zero();  ///< beta_hat_0
+  /// Batch only: also solve from the closed-form polar WLS estimate (P1) and
+  /// keep the lower cost.  J is periodic in dth and has a spurious minimum
+  /// near (2 r - dr, dth - pi); a start at 0 falls into it when |dth| is
+  /// near pi.  The recursive estimator warm-starts instead (DESIGN 3).
+  bool polar_restart = true;
 };
 
 /// The data-only terms of one step's residual.
@@ -121,7 +126,8 @@ class WnlsSums {
   mutable int trig_chain_ = 0;
 };
 
-/// Batch WNLS over all observations (fully converged).
+/// Batch WNLS over all observations (fully converged), the lower-cost optimum
+/// of the starts `initial` and, with `polar_restart`, P1.
 BiasEstimate estimate_wnls(std::span<const Observation> observations, const SensorNoise& noise,
                            const WnlsOptions& options);
 

@@ -143,6 +143,24 @@ TEST(Wnls, BearingBiasNearPiIsReportedWrapped) {
   EXPECT_LE(r.bias[1], std::numbers::pi);
 }
 
+// From the default start (0, 0) a bearing bias near +-pi falls into J's
+// spurious minimum near (2 r - dr, dth - pi); the batch solve restarts from
+// P1 and keeps the lower cost.
+TEST(Wnls, BatchFindsTheGlobalMinimumForBiasesNearPi) {
+  for (double dth : {2.8, -3.0, 3.1}) {
+    const Bias beta(12.0, dth);
+    const auto rows = noisy_rows(40, 61, beta, kPaperNoise);
+    WnlsOptions no_restart;
+    no_restart.polar_restart = false;
+    const BiasEstimate local = estimate_wnls(rows, kPaperNoise, no_restart);
+    const BiasEstimate global = estimate_wnls(rows, kPaperNoise, {});
+    EXPECT_NEAR(global.bias[0], beta[0], 5.0) << dth;
+    EXPECT_NEAR(wrap_angle(global.bias[1] - beta[1]), 0.0, 5e-3) << dth;
+    EXPECT_LE(global.final_cost, local.final_cost) << dth;
+    EXPECT_GT(std::abs(local.bias[0] - beta[0]), 1000.0) << "the trap this test is about";
+  }
+}
+
 TEST(Wnls, SingleStepIsExactlyDetermined) {
   const Bias beta(15.0, 0.3);
   const auto rows = test::noise_free({{2000.0, 2000.0}}, beta);
