@@ -57,27 +57,34 @@ class StagedDirectory {
   bool committed_ = false;
 };
 
-// "trials done, rate, ETA" on stderr, only on a terminal and after a second.
+// "trials done, rate, ETA" on stderr, only on a terminal, after the first
+// second, at most four times a second.
 class Progress {
  public:
   Progress() : start_(Clock::now()), enabled_(::isatty(STDERR_FILENO) == 1) {}
   void operator()(long done, long total) {
     if (g_interrupted.load()) throw Interrupted{};
     if (!enabled_) return;
-    const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-    if (elapsed < 1.0) return;
+    const auto now = Clock::now();
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    if (elapsed < 1.0 || (shown_ && now - last_ < std::chrono::milliseconds(250))) return;
+    last_ = now;
     const double rate = static_cast<double>(done) / elapsed;
     const double eta = rate > 0.0 ? static_cast<double>(total - done) / rate : 0.0;
     std::fprintf(stderr, "\rbiasreg: %ld/%ld trials, %.0f trials/s, ETA %.0f s   ", done, total,
                  rate, eta);
     shown_ = true;
   }
-  ~Progress() {
+  /// Ends the progress line (if one was shown).
+  void finish() {
     if (shown_) std::fprintf(stderr, "\n");
+    shown_ = false;
   }
+  ~Progress() { finish(); }
 
  private:
   Clock::time_point start_;
+  Clock::time_point last_;
   bool enabled_;
   bool shown_ = false;
 };
@@ -109,7 +116,12 @@ int run_monte_carlo_command(const RunRequest& request) {
   try {
     StagedDirectory staged(request.out_dir);
     Progress progress;
-    options.on_progress = [&progress](long done, long total) { progress(done, total); };
+    // One progress line over the base run and every sweep value.
+    const long runs = 1 + (config.sweep ? static_cast<long>(config.sweep->values.size()) : 0);
+    long runs_done = 0;
+    options.on_progress = [&](long done, long total) {
+      progress(runs_done * total + done, runs * total);
+    };
 
     const auto start = Clock::now();
     const std::vector<ScenarioResult> results = run_monte_carlo(config, options);
@@ -119,6 +131,7 @@ int run_monte_carlo_command(const RunRequest& request) {
     if (config.sweep) {
       std::vector<SweepPoint> points;
       for (double value : config.sweep->values) {
+        ++runs_done;
         RunConfig swept = config;
         apply_parameter(swept, config.sweep->parameter, value);  // validated at load
         const auto sweep_start = Clock::now();
@@ -130,9 +143,11 @@ int run_monte_carlo_command(const RunRequest& request) {
     }
     if (g_interrupted.load()) throw Interrupted{};
     staged.commit();
+    progress.finish();
     if (::isatty(STDERR_FILENO) == 1) {
-      std::fprintf(stderr, "biasreg: %ld trials x %zu scenarios in %.2f s; results in %s\n",
-                   config.trials, config.scenarios.size(), seconds, request.out_dir.c_str());
+      const double total = std::chrono::duration<double>(Clock::now() - start).count();
+      std::fprintf(stderr, "biasreg: %ld trials x %zu scenarios x %ld run(s) in %.2f s; results in %s\n",
+                   config.trials, config.scenarios.size(), runs, total, request.out_dir.c_str());
     }
   } catch (const Interrupted&) {
     std::fprintf(stderr, "\nbiasreg: interrupted; nothing was written\n");
