@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "estimators/observation.hpp"
+#include "sim/random_stream.hpp"
 
 namespace biasreg::test {
 
@@ -58,6 +59,23 @@ inline std::vector<est::Observation> noise_free(const std::vector<Eigen::Vector2
     const Eigen::Vector2d& p = path[k];
     rows.push_back({static_cast<double>(k), p.norm() + beta[0],
                     est::wrap_angle(std::atan2(p.y(), p.x()) + beta[1]), p});
+  }
+  return rows;
+}
+
+/// Noisy observations (DESIGN S2, S4) of a target path, one stream per seed.
+inline std::vector<est::Observation> noisy(const std::vector<Eigen::Vector2d>& path,
+                                           const est::Bias& beta, const est::SensorNoise& noise,
+                                           std::uint64_t seed) {
+  sim::RandomStream stream(seed, 0, 0);
+  std::vector<est::Observation> rows;
+  for (std::size_t k = 0; k < path.size(); ++k) {
+    const Eigen::Vector2d& p = path[k];
+    double z[4];
+    stream.normals4(z);
+    rows.push_back({static_cast<double>(k), p.norm() + beta[0] + noise.sigma_range_m * z[0],
+                    est::wrap_angle(std::atan2(p.y(), p.x()) + beta[1] + noise.sigma_bearing_rad * z[1]),
+                    p + noise.sigma_gps_m * Eigen::Vector2d(z[2], z[3])});
   }
   return rows;
 }

@@ -2,7 +2,6 @@
 
 #include <Eigen/Dense>
 
-#include "sim/random_stream.hpp"
 #include "test_helpers.hpp"
 
 namespace biasreg::est {
@@ -11,16 +10,8 @@ namespace {
 const SensorNoise kPaperNoise{1.0, 0.01, 10.0};
 
 std::vector<Observation> noisy_rows(int n, std::uint64_t seed) {
-  sim::RandomStream stream(seed, 0, 0);
-  std::vector<Observation> rows;
-  for (int k = 0; k < n; ++k) {
-    const Eigen::Vector2d p(2500.0 - 30.0 * k, 2500.0 + 10.0 * k);
-    double z[4];
-    stream.normals4(z);
-    rows.push_back({double(k), p.norm() + 15.0 + z[0], std::atan2(p.y(), p.x()) + 0.3 + 0.01 * z[1],
-                    p + 10.0 * Eigen::Vector2d(z[2], z[3])});
-  }
-  return rows;
+  return test::noisy(test::straight_path({2500.0, 2500.0}, {-30.0, 10.0}, n), Bias(15.0, 0.3),
+                     kPaperNoise, seed);
 }
 
 TEST(ExactMl, NoiseFreeRecoversBiases) {

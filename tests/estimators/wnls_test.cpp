@@ -2,7 +2,6 @@
 
 #include <numbers>
 
-#include "sim/random_stream.hpp"
 #include "test_helpers.hpp"
 
 namespace biasreg::est {
@@ -14,17 +13,7 @@ const SensorNoise kTinyNoise{1e-3, 1e-7, 1e-3};
 
 std::vector<Observation> noisy_rows(int n, std::uint64_t seed, const Bias& beta,
                                     const SensorNoise& noise) {
-  sim::RandomStream stream(seed, 0, 0);
-  std::vector<Observation> rows;
-  for (int k = 0; k < n; ++k) {
-    const Eigen::Vector2d p(3000.0 - 40.0 * k, 500.0 + 20.0 * k);
-    double z[4];
-    stream.normals4(z);
-    rows.push_back({double(k), p.norm() + beta[0] + noise.sigma_range_m * z[0],
-                    std::atan2(p.y(), p.x()) + beta[1] + noise.sigma_bearing_rad * z[1],
-                    p + noise.sigma_gps_m * Eigen::Vector2d(z[2], z[3])});
-  }
-  return rows;
+  return test::noisy(test::straight_path({3000.0, 500.0}, {-40.0, 20.0}, n), beta, noise, seed);
 }
 
 class WnlsJacobian : public ::testing::TestWithParam<Conversion> {};
