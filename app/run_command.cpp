@@ -30,11 +30,17 @@ struct Interrupted {};
 class StagedDirectory {
  public:
   explicit StagedDirectory(const fs::path& target) : target_(fs::absolute(target)) {
+    if (target_.filename().empty()) target_ = target_.parent_path();  // "out/"
     const std::string name = target_.filename().string();
     staging_ = target_.parent_path() / fmt::format(".{}.partial-{}", name, ::getpid());
-    fs::create_directories(target_.parent_path());
-    fs::remove_all(staging_);
-    fs::create_directory(staging_);
+    try {
+      fs::create_directories(target_.parent_path());
+      fs::remove_all(staging_);
+      fs::create_directory(staging_);
+    } catch (const fs::filesystem_error& e) {
+      throw InputError("command line", 0, "--out",
+                       fmt::format("cannot create '{}': {}", target.string(), e.code().message()));
+    }
   }
   ~StagedDirectory() {
     std::error_code ignored;

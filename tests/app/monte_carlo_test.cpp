@@ -203,6 +203,19 @@ TEST(MonteCarlo, BadConfigWritesNothing) {
   EXPECT_FALSE(fs::exists(dir.path() / "out"));
   const test::ProgramResult t = test::run_biasreg("run '" + config + "' --out out --trials 0", dir);
   EXPECT_EQ(t.status, 2);
+  const test::ProgramResult missing = test::run_biasreg("run missing.toml --out out", dir);
+  EXPECT_EQ(missing.status, 2);
+  EXPECT_NE(missing.err.find("missing.toml: cannot open"), std::string::npos) << missing.err;
+  const test::ProgramResult unknown_motion = test::run_biasreg(
+      "run '" + dir.write("motion.toml", [] {
+        std::string zigzag = test::paper_config();
+        zigzag.replace(zigzag.find("\"constant-turn\""), 15, "\"zigzag\"");
+        return zigzag;
+      }()) + "' --out out", dir);
+  EXPECT_EQ(unknown_motion.status, 2);
+  EXPECT_NE(unknown_motion.err.find("motion.toml:"), std::string::npos) << unknown_motion.err;
+  EXPECT_NE(unknown_motion.err.find("scenario[2].motion"), std::string::npos) << unknown_motion.err;
+  EXPECT_FALSE(fs::exists(dir.path() / "out"));
 }
 
 TEST(MonteCarlo, InterruptedRunLeavesNothingBehind) {
