@@ -251,6 +251,12 @@ EstimatorSpec read_estimator(const std::string& file, const toml::table& table, 
       spec.exact_ml.step_tolerance = t.positive("step_tolerance", spec.exact_ml.step_tolerance);
       break;
     case EstimatorKind::ekf:
+      if (auto update = t.string("update")) {
+        if (*update != "extended" && *update != "unscented") {
+          t.fail("update", fmt::format("unknown update '{}' (expected extended, unscented)", *update));
+        }
+        spec.ekf.unscented = *update == "unscented";
+      }
       spec.ekf.accel_sigma_mps2 = t.non_negative("accel_sigma_mps2", spec.ekf.accel_sigma_mps2);
       spec.ekf.initial_velocity_sigma_mps =
           t.positive("initial_velocity_sigma_mps", spec.ekf.initial_velocity_sigma_mps);

@@ -39,6 +39,50 @@ void RecursiveEkf::correct(const Eigen::Matrix<double, Rows, 1>& innovation,
   P_ = 0.5 * (P_ + P_.transpose()).eval();
 }
 
+void RecursiveEkf::correct_radar_unscented(const Observation& obs) {
+  constexpr int n = 6;
+  constexpr int points = 2 * n + 1;
+  // alpha = 1, beta = 2, kappa = 0: lambda = 0, mean weights 0 and 1/(2n),
+  // covariance weights 2 and 1/(2n).
+  const Eigen::LLT<Covariance> llt(static_cast<double>(n) * P_);
+  if (llt.info() != Eigen::Success) return;
+  const Covariance L = llt.matrixL();
+  Eigen::Matrix<double, n, points> chi;
+  chi.col(0) = x_;
+  for (int i = 0; i < n; ++i) {
+    chi.col(1 + i) = x_ + L.col(i);
+    chi.col(1 + n + i) = x_ - L.col(i);
+  }
+  auto h = [](const State& x) {
+    return Eigen::Vector2d(x.head<2>().norm() + x[4], std::atan2(x[1], x[0]) + x[5]);
+  };
+  const Eigen::Vector2d centre = h(x_);
+  Eigen::Matrix<double, 2, points> z;
+  Eigen::Vector2d z_mean = Eigen::Vector2d::Zero();
+  const double w = 1.0 / (2.0 * n);
+  for (int i = 0; i < points; ++i) {
+    const Eigen::Vector2d zi = h(chi.col(i));
+    z.col(i) << zi[0], centre[1] + wrap_angle(zi[1] - centre[1]);
+    if (i > 0) z_mean += w * z.col(i);
+  }
+  Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
+  S(0, 0) = noise_.sigma_range_m * noise_.sigma_range_m;
+  S(1, 1) = noise_.sigma_bearing_rad * noise_.sigma_bearing_rad;
+  Eigen::Matrix<double, n, 2> Pxz = Eigen::Matrix<double, n, 2>::Zero();
+  for (int i = 0; i < points; ++i) {
+    const double wc = i == 0 ? 2.0 : w;
+    const Eigen::Vector2d dz = z.col(i) - z_mean;
+    S += wc * dz * dz.transpose();
+    Pxz += wc * (chi.col(i) - x_) * dz.transpose();
+  }
+  const Eigen::Matrix<double, n, 2> K = Pxz * S.inverse();
+  const Eigen::Vector2d innovation(obs.range_m - z_mean[0],
+                                   wrap_angle(obs.bearing_rad - z_mean[1]));
+  x_ += K * innovation;
+  P_ -= K * S * K.transpose();
+  P_ = 0.5 * (P_ + P_.transpose()).eval();
+}
+
 BiasEstimate RecursiveEkf::update(const Observation& obs) {
   const double gps_var = noise_.sigma_gps_m * noise_.sigma_gps_m;
   if (steps_ == 0) {
@@ -57,6 +101,10 @@ BiasEstimate RecursiveEkf::update(const Observation& obs) {
     correct<2>(gps_innovation, H_gps, gps_var * Eigen::Matrix2d::Identity());
   }
   // Radar: z = (|p| + dr, atan2(p) + dth) + w.
+  if (options_.unscented) {
+    correct_radar_unscented(obs);
+    return finish_step(obs);
+  }
   const Eigen::Vector2d p = x_.head<2>();
   const double range = p.norm();
   const Eigen::Vector2d u = p / range;
@@ -72,7 +120,10 @@ BiasEstimate RecursiveEkf::update(const Observation& obs) {
   R_radar(0, 0) = noise_.sigma_range_m * noise_.sigma_range_m;
   R_radar(1, 1) = noise_.sigma_bearing_rad * noise_.sigma_bearing_rad;
   correct<2>(radar_innovation, H_radar, R_radar);
+  return finish_step(obs);
+}
 
+BiasEstimate RecursiveEkf::finish_step(const Observation& obs) {
   last_time_s_ = obs.time_s;
   ++steps_;
   BiasEstimate result;

@@ -9,6 +9,10 @@
 // `initial_velocity_sigma_mps`, the biases at `initial` with the prior sigmas,
 // then applies the radar update.
 //
+// Option `unscented`: the radar update by the unscented transform (13 sigma
+// points, alpha = 1, beta = 2, kappa = 0; bearing differences wrapped about the
+// predicted bearing) instead of the linearisation; predict and GPS stay linear.
+//
 // Default sigma_a = 1.5 m/s^2 is the paper's constant-turn centripetal
 // acceleration v w = 30 * 0.05: a smaller value makes the filter trust a wrong
 // motion model and biases the estimate on that target.
@@ -23,6 +27,7 @@
 namespace biasreg::est {
 
 struct EkfOptions {
+  bool unscented = false;  ///< unscented radar update (UKF) instead of the EKF's
   double accel_sigma_mps2 = 1.5;
   double initial_velocity_sigma_mps = 50.0;
   double prior_range_bias_sigma_m = 100.0;
@@ -44,6 +49,8 @@ class RecursiveEkf final : public RecursiveEstimator {
 
  private:
   void predict(double dt_s);
+  void correct_radar_unscented(const Observation& observation);
+  BiasEstimate finish_step(const Observation& observation);
   template <int Rows>
   void correct(const Eigen::Matrix<double, Rows, 1>& innovation,
                const Eigen::Matrix<double, Rows, 6>& H,

@@ -72,5 +72,38 @@ TEST(Ekf, BearingInnovationsWrapAtPi) {
   EXPECT_NEAR(r.bias[1], beta[1], 1e-5);
 }
 
+TEST(Ukf, NoiseFreeRecoversBiasesIncludingWrap) {
+  EkfOptions options;
+  options.unscented = true;
+  const auto cv = test::noise_free(test::straight_path({3000.0, 500.0}, {-40.0, 20.0}, 50), Bias(15.0, 0.3));
+  const BiasEstimate r = estimate_ekf(cv, kPaperNoise, options);
+  // Besides the prior's pull (as for the EKF), the unscented transform adds the
+  // curvature of |p| over the position spread, s_g^2 / (2 r) ~ 0.02 m at the
+  // first step; the sum stays below 0.05 m.
+  EXPECT_NEAR(r.bias[0], 15.0, 5e-2);
+  EXPECT_NEAR(r.bias[1], 0.3, 1e-5);
+  const auto wrap = test::noise_free(test::wrapping_path(), Bias(-8.0, test::kWrappingBearingBias));
+  ASSERT_TRUE(test::bearings_jump(wrap));
+  const BiasEstimate w = estimate_ekf(wrap, kPaperNoise, options);
+  EXPECT_NEAR(w.bias[0], -8.0, 5e-2);
+  EXPECT_NEAR(w.bias[1], test::kWrappingBearingBias, 1e-5);
+}
+
+// On noisy data the unscented and the linearised updates agree to a small
+// fraction of the CRLB sigma (the radar model is nearly linear at 10 m of
+// position uncertainty) but are not the same computation.
+TEST(Ukf, AgreesWithTheEkfOnNoisyData) {
+  const auto rows = test::noisy(test::straight_path({2500.0, 2500.0}, {-30.0, 10.0}, 50),
+                                Bias(15.0, 0.3), kPaperNoise, 77);
+  EkfOptions unscented;
+  unscented.unscented = true;
+  const BiasEstimate e = estimate_ekf(rows, kPaperNoise, {});
+  const BiasEstimate u = estimate_ekf(rows, kPaperNoise, unscented);
+  EXPECT_NEAR(u.bias[0], e.bias[0], 0.1 * std::sqrt(101.0 / 50.0));
+  EXPECT_NEAR(u.bias[1], e.bias[1], 0.1 * 1.5e-3);
+  EXPECT_NE(u.bias[0], e.bias[0]);
+  EXPECT_NEAR(u.covariance(0, 0), e.covariance(0, 0), 0.05 * e.covariance(0, 0));
+}
+
 }  // namespace
 }  // namespace biasreg::est
