@@ -39,6 +39,10 @@ TEST(PerTrialLoop, AllocatesNothingAfterTheFirstTrial) {
   EstimatorSpec corrected;
   corrected.wnls.weights = est::Weighting::corrected;
   config.estimators.push_back(corrected);
+  EstimatorSpec unscented;
+  unscented.kind = EstimatorKind::ekf;
+  unscented.ekf.unscented = true;
+  config.estimators.push_back(unscented);
 
   const auto truth = sim::make_truth(config.scenarios[0].motion, config.steps, 1.0);
   TrialRunner runner(config);
