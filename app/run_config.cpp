@@ -385,7 +385,8 @@ RunConfig load_config(const std::string& path) {
 
   std::set<std::string> names;
   const auto scenarios = table_array(path, root, "scenario");
-  if (scenarios.empty()) throw InputError(path, 0, "scenario", "missing: at least one [[scenario]]");
+  // A missing table has no line of its own: report line 1, the document.
+  if (scenarios.empty()) throw InputError(path, 1, "scenario", "missing: at least one [[scenario]]");
   for (std::size_t i = 0; i < scenarios.size(); ++i) {
     config.scenarios.push_back(read_scenario(path, *scenarios[i], i));
     if (!names.insert(config.scenarios.back().name).second) {
@@ -397,7 +398,7 @@ RunConfig load_config(const std::string& path) {
 
   names.clear();
   const auto estimators = table_array(path, root, "estimator");
-  if (estimators.empty()) throw InputError(path, 0, "estimator", "missing: at least one [[estimator]]");
+  if (estimators.empty()) throw InputError(path, 1, "estimator", "missing: at least one [[estimator]]");
   for (std::size_t i = 0; i < estimators.size(); ++i) {
     config.estimators.push_back(read_estimator(path, *estimators[i], i));
     if (!names.insert(config.estimators.back().name).second) {

@@ -101,6 +101,32 @@ TEST(RunConfig, DuplicateNamesAreRejected) {
   EXPECT_THROW(load_config(dir.write("bad.toml", text)), InputError);
 }
 
+TEST(RunConfig, MissingEstimatorsAreNamed) {
+  std::string text = test::paper_config();
+  text = text.substr(0, text.find("[[estimator]]"));
+  test::TempDir dir;
+  try {
+    load_config(dir.write("bad.toml", text));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), 1);
+    EXPECT_EQ(e.field(), "estimator");
+  }
+}
+
+TEST(RunConfig, MissingRequiredKeyNamesItsTable) {
+  std::string text = test::paper_config();
+  const long line = replace_line(text, "motion = \"constant-velocity\"", "");
+  test::TempDir dir;
+  try {
+    load_config(dir.write("bad.toml", text));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "scenario[1].motion") << e.what();
+    EXPECT_EQ(e.line(), line - 2) << e.what();  // the [[scenario]] header
+  }
+}
+
 TEST(RunConfig, MissingFileIsAnInputError) {
   EXPECT_THROW(load_config("/nonexistent/paper.toml"), InputError);
 }
