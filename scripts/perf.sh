@@ -8,7 +8,6 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck source=scripts/deps.sh
 source "$root/scripts/deps.sh"
 biasreg_install_deps build peer
-[ -x /usr/bin/time ] || { apt-get install -y -qq time >/dev/null; }
 peer="${1:-$root/../shared/peers/scipy_mc.py}"
 cmake --preset release -S "$root" --log-level=WARNING >/dev/null
 cmake --build --preset release -j"$(nproc)" --target biasreg -- --no-print-directory -s
