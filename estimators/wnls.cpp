@@ -297,8 +297,20 @@ BiasEstimate estimate_wnls(std::span<const Observation> observations, const Sens
     if (!same_basin) {
       if (options.weights == Weighting::corrected) problem.relinearize(start);
       const BiasEstimate other = solve_bias(problem, start, options.solver);
-      const bool better = other.status != Status::singular &&
-                          (best.status == Status::singular || other.final_cost < best.final_cost);
+      // A bias that puts a target behind the radar (r_m - dr <= 0) is the
+      // mirror solution, not a range bias: prefer a physical one, then the
+      // lower cost (with one or two steps both fit exactly).
+      auto physical = [&](const BiasEstimate& r) {
+        for (const Observation& obs : observations) {
+          if (obs.range_m - r.bias[0] <= 0.0) return false;
+        }
+        return r.status != Status::singular;
+      };
+      const bool other_physical = physical(other), best_physical = physical(best);
+      const bool better =
+          other.status != Status::singular &&
+          (best.status == Status::singular || (other_physical && !best_physical) ||
+           (other_physical == best_physical && other.final_cost < best.final_cost));
       if (better) {
         best = other;
       } else if (options.weights == Weighting::corrected) {

@@ -39,7 +39,7 @@ struct WnlsOptions {
   Weighting weights = Weighting::measured;
   Bias initial = Bias::Zero();  ///< beta_hat_0
   /// Batch only: also solve from the closed-form polar WLS estimate (P1) and
-  /// keep the lower cost.  J is periodic in dth and has a spurious minimum
+  /// keep the physical (every r_m - dr > 0), then the lower-cost, optimum.  J is periodic in dth and has a spurious minimum
   /// near (2 r - dr, dth - pi); a start at 0 falls into it when |dth| is
   /// near pi.  The recursive estimator warm-starts instead (DESIGN 3).
   bool polar_restart = true;

@@ -150,6 +150,20 @@ TEST(Wnls, BatchFindsTheGlobalMinimumForBiasesNearPi) {
   }
 }
 
+// With one or two steps the mirror solution (2 r - dr, dth - pi) fits as well
+// as the true one; it puts the target behind the radar and is never reported.
+TEST(Wnls, FewStepsNeverReturnTheMirrorSolution) {
+  for (double dth : {-2.3, 2.34, 0.3, 3.0}) {
+    for (int n : {1, 2}) {
+      const Bias beta(-20.0, dth);
+      const auto rows = noisy_rows(n, 71, beta, kPaperNoise);
+      const BiasEstimate r = estimate_wnls(rows, kPaperNoise, {});
+      for (const auto& obs : rows) EXPECT_GT(obs.range_m - r.bias[0], 0.0) << dth << " n=" << n;
+      EXPECT_NEAR(wrap_angle(r.bias[1] - dth), 0.0, 0.1) << dth << " n=" << n;
+    }
+  }
+}
+
 TEST(Wnls, SingleStepIsExactlyDetermined) {
   const Bias beta(15.0, 0.3);
   const auto rows = test::noise_free({{2000.0, 2000.0}}, beta);
