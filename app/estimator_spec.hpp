@@ -23,9 +23,9 @@ inline constexpr const char* kEstimatorKinds = "wnls, taylor, polar-wls, exact-m
 struct EstimatorSpec {
   std::string name = "wnls";
   EstimatorKind kind = EstimatorKind::wnls;
-  est::WnlsOptions wnls;      ///< kind wnls
+  est::WnlsOptions wnls;         ///< kind wnls
   est::ExactMlOptions exact_ml;  ///< kind exact-ml
-  est::EkfOptions ekf;        ///< kind ekf
+  est::EkfOptions ekf;           ///< kind ekf
 };
 
 /// All rows at once (`biasreg estimate`).

@@ -15,7 +15,9 @@ std::string describe(const std::string& file, long line, const std::string& fiel
 }  // namespace
 
 InputError::InputError(std::string file, long line, std::string field, const std::string& message)
-    : std::runtime_error(describe(file, line, field, message)), file_(std::move(file)),
-      line_(line), field_(std::move(field)) {}
+    : std::runtime_error(describe(file, line, field, message)),
+      file_(std::move(file)),
+      line_(line),
+      field_(std::move(field)) {}
 
 }  // namespace biasreg::app

@@ -1,8 +1,8 @@
 // The `biasreg` command: `estimate` (recorded data) and `run` (Monte Carlo).
 // DESIGN 6.  Bad input: one message on stderr, exit status 2, nothing written.
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <cmath>
 #include <iostream>
 #include <optional>
@@ -48,22 +48,31 @@ int main(int argc, char** argv) {
   std::string solver = "gauss-newton";
   std::string conversion = "conditional";
   std::string weights = "measured";
-  estimate->add_option("--input", request.input_path, "CSV: " + std::string(biasreg::app::kObservationHeader))
+  estimate
+      ->add_option("--input", request.input_path,
+                   "CSV: " + std::string(biasreg::app::kObservationHeader))
       ->required();
-  estimate->add_option("--estimator", estimator_name,
-                       std::string("one of ") + biasreg::app::kEstimatorKinds)
+  estimate
+      ->add_option("--estimator", estimator_name,
+                   std::string("one of ") + biasreg::app::kEstimatorKinds)
       ->capture_default_str();
-  estimate->add_option("--solver", solver, "wnls/exact-ml: gauss-newton|levenberg-marquardt|steepest-descent")
+  estimate
+      ->add_option("--solver", solver,
+                   "wnls/exact-ml: gauss-newton|levenberg-marquardt|steepest-descent")
       ->capture_default_str();
   estimate->add_option("--conversion", conversion, "wnls: conditional|classical|unbiased")
       ->capture_default_str();
   estimate->add_option("--weights", weights, "wnls: measured|corrected")->capture_default_str();
   estimate->add_option("--sigma-range", request.noise.sigma_range_m, "radar range sigma (m)")
-      ->check(kPositive)->capture_default_str();
-  estimate->add_option("--sigma-bearing", request.noise.sigma_bearing_rad, "radar bearing sigma (rad)")
-      ->check(kPositive)->capture_default_str();
+      ->check(kPositive)
+      ->capture_default_str();
+  estimate
+      ->add_option("--sigma-bearing", request.noise.sigma_bearing_rad, "radar bearing sigma (rad)")
+      ->check(kPositive)
+      ->capture_default_str();
   estimate->add_option("--sigma-gps", request.noise.sigma_gps_m, "GPS sigma per axis (m)")
-      ->check(kPositive)->capture_default_str();
+      ->check(kPositive)
+      ->capture_default_str();
 
   // ---- run
   auto* run = app.add_subcommand("run", "run the Monte Carlo of a TOML config");
@@ -94,8 +103,9 @@ int main(int argc, char** argv) {
   try {
     if (estimate->parsed()) {
       auto fail = [](const std::string& option, const std::string& value, const char* expected) {
-        throw biasreg::app::InputError("command line", 0, option,
-                                       fmt::format("unknown value '{}' (expected {})", value, expected));
+        throw biasreg::app::InputError(
+            "command line", 0, option,
+            fmt::format("unknown value '{}' (expected {})", value, expected));
       };
       auto& spec = request.estimator;
       spec.name = estimator_name;

@@ -32,7 +32,8 @@ struct RecordLayout {
   std::size_t estimator(int e, int k) const {
     return static_cast<std::size_t>(steps) * kMomentFields +
            (static_cast<std::size_t>(e) * static_cast<std::size_t>(steps) +
-            static_cast<std::size_t>(k)) * kEstimatorFields;
+            static_cast<std::size_t>(k)) *
+               kEstimatorFields;
   }
   std::size_t seconds(int e) const {
     return static_cast<std::size_t>(steps) * (kMomentFields + kEstimatorFields * estimators) +
@@ -88,8 +89,8 @@ ScenarioResult prepare(const RunConfig& config, const ScenarioConfig& scenario) 
   }
   result.moments.resize(static_cast<std::size_t>(config.steps));
   for (const EstimatorSpec& spec : config.estimators) {
-    result.estimators.push_back({spec.name, std::vector<EstimatorStepStats>(
-                                                static_cast<std::size_t>(config.steps)), 0.0});
+    result.estimators.push_back(
+        {spec.name, std::vector<EstimatorStepStats>(static_cast<std::size_t>(config.steps)), 0.0});
   }
   return result;
 }
@@ -107,9 +108,13 @@ struct TrialRunner::Impl {
 };
 
 TrialRunner::TrialRunner(const RunConfig& config)
-    : impl_(new Impl{config, {config.steps, static_cast<int>(config.estimators.size())},
+    : impl_(new Impl{config,
+                     {config.steps, static_cast<int>(config.estimators.size())},
                      est::BearingNoiseFactors(config.radar.sigma_bearing_rad),
-                     est::unit(config.radar.bearing_bias_rad), {}, {}, {}}) {
+                     est::unit(config.radar.bearing_bias_rad),
+                     {},
+                     {},
+                     {}}) {
   impl_->samples.resize(static_cast<std::size_t>(config.steps));
   impl_->observations.resize(static_cast<std::size_t>(config.steps));
   for (const EstimatorSpec& spec : config.estimators) {
@@ -142,8 +147,13 @@ void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSamp
         est::conditional_error_mean(s.range_m, u, beta_true[0], impl_->u_bias, factors);
     const Eigen::Matrix2d P =
         est::conditional_error_covariance(s.range_m, u, config.radar.sigma_range_m, factors);
-    m[0] = e.x(); m[1] = e.y(); m[2] = mu.x(); m[3] = mu.y();
-    m[4] = P(0, 0); m[5] = P(0, 1); m[6] = P(1, 1);
+    m[0] = e.x();
+    m[1] = e.y();
+    m[2] = mu.x();
+    m[3] = mu.y();
+    m[4] = P(0, 0);
+    m[5] = P(0, 1);
+    m[6] = P(1, 1);
   }
   for (int j = 0; j < layout.estimators; ++j) {
     const auto start = Clock::now();
@@ -170,9 +180,9 @@ std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOp
   // Block size: about 1 MiB of records (each block costs a fork and two
   // barriers), at least 8 trials per thread, at most the run.
   const std::size_t record_bytes = layout.size() * sizeof(double);
-  const long block = std::min(
-      std::clamp<long>(static_cast<long>((1u << 20) / record_bytes), 8L * threads, 4096L),
-      std::max(config.trials, 1L));
+  const long block =
+      std::min(std::clamp<long>(static_cast<long>((1u << 20) / record_bytes), 8L * threads, 4096L),
+               std::max(config.trials, 1L));
   std::vector<double> records(static_cast<std::size_t>(block) * layout.size());
 
   // Each thread builds its own runner, so its buffers come from that thread's
@@ -194,7 +204,8 @@ std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOp
 #pragma omp for schedule(dynamic, 1)
         for (long i = 0; i < count; ++i) {
           runners[static_cast<std::size_t>(omp_get_thread_num())]->run(
-              s, result.truth, first + i, records.data() + static_cast<std::size_t>(i) * layout.size());
+              s, result.truth, first + i,
+              records.data() + static_cast<std::size_t>(i) * layout.size());
         }
 #pragma omp for schedule(static)
         for (int k = 0; k < layout.steps; ++k) fold_step(layout, records.data(), count, k, result);

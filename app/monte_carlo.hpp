@@ -23,16 +23,16 @@
 namespace biasreg::app {
 
 struct EstimatorStepStats {
-  RunningMoments<2> error;   ///< beta_hat - beta (bearing wrapped)
-  RunningMoments<1> nees;    ///< DESIGN R2, over trials with a usable covariance
+  RunningMoments<2> error;  ///< beta_hat - beta (bearing wrapped)
+  RunningMoments<1> nees;   ///< DESIGN R2, over trials with a usable covariance
   long converged = 0;
-  double iterations = 0.0;   ///< summed over trials
+  double iterations = 0.0;  ///< summed over trials
 };
 
 struct MomentStepStats {
-  RunningMoments<2> error;           ///< e = p_m - p over trials
-  RunningMoments<2> cond_mean;       ///< M3 at the measurements, true beta
-  RunningMoments<3> cond_covariance; ///< M4 (xx, xy, yy)
+  RunningMoments<2> error;            ///< e = p_m - p over trials
+  RunningMoments<2> cond_mean;        ///< M3 at the measurements, true beta
+  RunningMoments<3> cond_covariance;  ///< M4 (xx, xy, yy)
 };
 
 struct EstimatorResult {
@@ -45,9 +45,9 @@ struct ScenarioResult {
   std::string name;
   long trials = 0;
   std::vector<sim::TruthSample> truth;
-  std::vector<Eigen::Vector2d> crlb_variance;    ///< C1 per step
-  std::vector<Eigen::Vector2d> model_mean;       ///< M1 per step
-  std::vector<Eigen::Matrix2d> model_covariance; ///< M2 per step
+  std::vector<Eigen::Vector2d> crlb_variance;     ///< C1 per step
+  std::vector<Eigen::Vector2d> model_mean;        ///< M1 per step
+  std::vector<Eigen::Matrix2d> model_covariance;  ///< M2 per step
   std::vector<MomentStepStats> moments;
   std::vector<EstimatorResult> estimators;
   double seconds = 0.0;  ///< wall time of the scenario

@@ -30,7 +30,8 @@ std::vector<est::Observation> read_observations(const std::string& path) {
   if (!in) throw InputError(path, 0, "", "cannot open the file");
   std::string line;
   long line_number = 0;
-  if (!std::getline(in, line)) throw InputError(path, 1, "", "the file is empty (expected a header)");
+  if (!std::getline(in, line))
+    throw InputError(path, 1, "", "the file is empty (expected a header)");
   ++line_number;
   if (trim(line) != kObservationHeader) {
     throw InputError(path, 1, "header",
@@ -46,9 +47,8 @@ std::vector<est::Observation> read_observations(const std::string& path) {
     std::size_t start = 0;
     while (true) {
       const std::size_t comma = text.find(',', start);
-      const std::string_view raw =
-          trim(text.substr(start, comma == std::string_view::npos ? std::string_view::npos
-                                                                 : comma - start));
+      const std::string_view raw = trim(text.substr(
+          start, comma == std::string_view::npos ? std::string_view::npos : comma - start));
       if (field < values.size()) {
         double value = 0.0;
         const auto [end, ec] = std::from_chars(raw.data(), raw.data() + raw.size(), value);
@@ -67,9 +67,9 @@ std::vector<est::Observation> read_observations(const std::string& path) {
       start = comma + 1;
     }
     if (field != values.size()) {
-      throw InputError(path, line_number, field < values.size() ? kColumns[field] : "row",
-                       fmt::format("expected {} comma-separated fields, found {}", values.size(),
-                                   field));
+      throw InputError(
+          path, line_number, field < values.size() ? kColumns[field] : "row",
+          fmt::format("expected {} comma-separated fields, found {}", values.size(), field));
     }
     if (values[1] <= 0.0) {
       throw InputError(path, line_number, "range_m",

@@ -49,7 +49,8 @@ class StagedDirectory {
   const fs::path& path() const { return staging_; }
   void commit() {
     std::error_code ignored;
-    const fs::path old = target_.parent_path() / fmt::format(".{}.old-{}", target_.filename().string(), ::getpid());
+    const fs::path old =
+        target_.parent_path() / fmt::format(".{}.old-{}", target_.filename().string(), ::getpid());
     const bool replace = fs::exists(target_);
     if (replace) fs::rename(target_, old);
     fs::rename(staging_, target_);
@@ -142,8 +143,8 @@ int run_monte_carlo_command(const RunRequest& request) {
         apply_parameter(swept, config.sweep->parameter, value);  // validated at load
         const auto sweep_start = Clock::now();
         std::vector<ScenarioResult> r = run_monte_carlo(swept, options);
-        points.push_back(
-            {value, std::move(r), std::chrono::duration<double>(Clock::now() - sweep_start).count()});
+        points.push_back({value, std::move(r),
+                          std::chrono::duration<double>(Clock::now() - sweep_start).count()});
       }
       write_sweep(staged.path(), points);
     }
@@ -152,7 +153,8 @@ int run_monte_carlo_command(const RunRequest& request) {
     progress.finish();
     if (::isatty(STDERR_FILENO) == 1) {
       const double total = std::chrono::duration<double>(Clock::now() - start).count();
-      std::fprintf(stderr, "biasreg: %ld trials x %zu scenarios x %ld run(s) in %.2f s; results in %s\n",
+      std::fprintf(stderr,
+                   "biasreg: %ld trials x %zu scenarios x %ld run(s) in %.2f s; results in %s\n",
                    config.trials, config.scenarios.size(), runs, total, request.out_dir.c_str());
     }
   } catch (const Interrupted&) {

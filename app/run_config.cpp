@@ -1,11 +1,11 @@
 #include "app/run_config.hpp"
 
 #include <fmt/format.h>
+#include <toml++/toml.h>
 
 #include <cmath>
 #include <fstream>
 #include <set>
-#include <toml++/toml.h>
 
 #include "app/input_error.hpp"
 
@@ -67,7 +67,8 @@ class TableReader {
   std::optional<long long> integer(const std::string& key) {
     const toml::node* node = find(key);
     if (!node) return std::nullopt;
-    if (!node->is_integer()) fail(key, fmt::format("expected an integer, found {}", type_name(*node)));
+    if (!node->is_integer())
+      fail(key, fmt::format("expected an integer, found {}", type_name(*node)));
     return node->as_integer()->get();
   }
 
@@ -120,13 +121,20 @@ class TableReader {
  private:
   static std::string type_name(const toml::node& node) {
     switch (node.type()) {
-      case toml::node_type::string: return "a string";
-      case toml::node_type::integer: return "an integer";
-      case toml::node_type::floating_point: return "a float";
-      case toml::node_type::boolean: return "a boolean";
-      case toml::node_type::array: return "an array";
-      case toml::node_type::table: return "a table";
-      default: return "a date or time";
+      case toml::node_type::string:
+        return "a string";
+      case toml::node_type::integer:
+        return "an integer";
+      case toml::node_type::floating_point:
+        return "a float";
+      case toml::node_type::boolean:
+        return "a boolean";
+      case toml::node_type::array:
+        return "an array";
+      case toml::node_type::table:
+        return "a table";
+      default:
+        return "a date or time";
     }
   }
 
@@ -149,7 +157,8 @@ std::vector<const toml::table*> table_array(const std::string& file, const toml:
   const toml::node* node = root.get(key);
   if (!node) return tables;
   const toml::array* array = node->as_array();
-  if (!array) throw InputError(file, line_of(*node), key, fmt::format("expected [[{}]] tables", key));
+  if (!array)
+    throw InputError(file, line_of(*node), key, fmt::format("expected [[{}]] tables", key));
   for (const toml::node& element : *array) {
     if (!element.is_table()) {
       throw InputError(file, line_of(element), key, fmt::format("expected [[{}]] tables", key));
@@ -163,11 +172,13 @@ ScenarioConfig read_scenario(const std::string& file, const toml::table& table, 
   TableReader t(file, table, fmt::format("scenario[{}].", index));
   ScenarioConfig s;
   s.name = t.required_string("name");
-  if (!valid_name(s.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only (it names a directory)");
+  if (!valid_name(s.name))
+    t.fail("name", "use letters, digits, '-', '_' and '.' only (it names a directory)");
   const std::string motion = t.required_string("motion");
   if (!sim::parse_motion_kind(motion, s.motion.kind)) {
     t.fail("motion", fmt::format("unknown motion '{}' (expected stationary, constant-velocity, "
-                                 "constant-turn)", motion));
+                                 "constant-turn)",
+                                 motion));
   }
   const auto position = t.vector2("position_m");
   s.start_range_m = t.number("range_m");
@@ -219,8 +230,8 @@ EstimatorSpec read_estimator(const std::string& file, const toml::table& table, 
       if (!est::parse_solver_kind(*name, solver) ||
           (!allow_steepest && solver == est::SolverKind::steepest_descent)) {
         t.fail("solver", fmt::format("unknown solver '{}' (expected gauss-newton, "
-                                     "levenberg-marquardt{})", *name,
-                                     allow_steepest ? ", steepest-descent" : ""));
+                                     "levenberg-marquardt{})",
+                                     *name, allow_steepest ? ", steepest-descent" : ""));
       }
     }
   };
@@ -230,18 +241,21 @@ EstimatorSpec read_estimator(const std::string& file, const toml::table& table, 
       if (auto name = t.string("conversion")) {
         if (!est::parse_conversion(*name, spec.wnls.conversion)) {
           t.fail("conversion", fmt::format("unknown conversion '{}' (expected conditional, "
-                                           "classical, unbiased)", *name));
+                                           "classical, unbiased)",
+                                           *name));
         }
       }
       if (auto name = t.string("weights")) {
         if (!est::parse_weighting(*name, spec.wnls.weights)) {
-          t.fail("weights", fmt::format("unknown weights '{}' (expected measured, corrected)", *name));
+          t.fail("weights",
+                 fmt::format("unknown weights '{}' (expected measured, corrected)", *name));
         }
       }
       spec.wnls.initial = t.vector2("initial").value_or(est::Bias::Zero());
       spec.wnls.solver.max_iterations = static_cast<int>(
           t.integer_at_least("max_iterations", spec.wnls.solver.max_iterations, 1, 1000000));
-      spec.wnls.solver.step_tolerance = t.positive("step_tolerance", spec.wnls.solver.step_tolerance);
+      spec.wnls.solver.step_tolerance =
+          t.positive("step_tolerance", spec.wnls.solver.step_tolerance);
       break;
     }
     case EstimatorKind::exact_ml:
@@ -253,7 +267,8 @@ EstimatorSpec read_estimator(const std::string& file, const toml::table& table, 
     case EstimatorKind::ekf:
       if (auto update = t.string("update")) {
         if (*update != "extended" && *update != "unscented") {
-          t.fail("update", fmt::format("unknown update '{}' (expected extended, unscented)", *update));
+          t.fail("update",
+                 fmt::format("unknown update '{}' (expected extended, unscented)", *update));
         }
         spec.ekf.unscented = *update == "unscented";
       }
@@ -290,8 +305,14 @@ std::string apply_parameter(RunConfig& config, const std::string& parameter, dou
     target = value;
     return {};
   };
-  if (parameter == "radar.range_bias_m") { config.radar.range_bias_m = value; return {}; }
-  if (parameter == "radar.bearing_bias_rad") { config.radar.bearing_bias_rad = value; return {}; }
+  if (parameter == "radar.range_bias_m") {
+    config.radar.range_bias_m = value;
+    return {};
+  }
+  if (parameter == "radar.bearing_bias_rad") {
+    config.radar.bearing_bias_rad = value;
+    return {};
+  }
   if (parameter == "radar.sigma_range_m") return positive(config.radar.sigma_range_m);
   if (parameter == "radar.sigma_bearing_rad") return positive(config.radar.sigma_bearing_rad);
   if (parameter == "gps.sigma_m") return positive(config.gps.sigma_m);
@@ -333,14 +354,17 @@ std::string apply_parameter(RunConfig& config, const std::string& parameter, dou
     }
     place_polar_starts(config);
     if (!matched) {
-      return fmt::format("no scenario has the numeric key '{}' (sweepable: range_m and "
-                         "bearing_rad of polar starts, speed_mps, heading_rad, turn_rate_radps)",
-                         rest);
+      return fmt::format(
+          "no scenario has the numeric key '{}' (sweepable: range_m and "
+          "bearing_rad of polar starts, speed_mps, heading_rad, turn_rate_radps)",
+          rest);
     }
     return {};
   }
-  return fmt::format("'{}' is not a sweepable numeric key (run.steps, run.sample_time_s, "
-                     "radar.*, gps.sigma_m, scenario[.NAME].KEY)", parameter);
+  return fmt::format(
+      "'{}' is not a sweepable numeric key (run.steps, run.sample_time_s, "
+      "radar.*, gps.sigma_m, scenario[.NAME].KEY)",
+      parameter);
 }
 
 RunConfig load_config(const std::string& path) {
@@ -364,9 +388,8 @@ RunConfig load_config(const std::string& path) {
     config.trials = static_cast<long>(t.integer_at_least("trials", config.trials, 1, 1000000000));
     config.steps = static_cast<int>(t.integer_at_least("steps", config.steps, 1, 10000000));
     config.sample_time_s = t.positive("sample_time_s", config.sample_time_s);
-    config.seed = static_cast<std::uint64_t>(
-        t.integer_at_least("seed", static_cast<long long>(config.seed), 0,
-                           std::numeric_limits<long long>::max()));
+    config.seed = static_cast<std::uint64_t>(t.integer_at_least(
+        "seed", static_cast<long long>(config.seed), 0, std::numeric_limits<long long>::max()));
     t.finish();
   }
   if (const toml::table* radar = sub_table(path, root, "radar")) {
@@ -374,7 +397,8 @@ RunConfig load_config(const std::string& path) {
     config.radar.range_bias_m = t.number("range_bias_m", config.radar.range_bias_m);
     config.radar.bearing_bias_rad = t.number("bearing_bias_rad", config.radar.bearing_bias_rad);
     config.radar.sigma_range_m = t.positive("sigma_range_m", config.radar.sigma_range_m);
-    config.radar.sigma_bearing_rad = t.positive("sigma_bearing_rad", config.radar.sigma_bearing_rad);
+    config.radar.sigma_bearing_rad =
+        t.positive("sigma_bearing_rad", config.radar.sigma_bearing_rad);
     t.finish();
   }
   if (const toml::table* gps = sub_table(path, root, "gps")) {
@@ -386,7 +410,8 @@ RunConfig load_config(const std::string& path) {
   std::set<std::string> names;
   const auto scenarios = table_array(path, root, "scenario");
   // A missing table has no line of its own: report line 1, the document.
-  if (scenarios.empty()) throw InputError(path, 1, "scenario", "missing: at least one [[scenario]]");
+  if (scenarios.empty())
+    throw InputError(path, 1, "scenario", "missing: at least one [[scenario]]");
   for (std::size_t i = 0; i < scenarios.size(); ++i) {
     config.scenarios.push_back(read_scenario(path, *scenarios[i], i));
     if (!names.insert(config.scenarios.back().name).second) {
@@ -398,7 +423,8 @@ RunConfig load_config(const std::string& path) {
 
   names.clear();
   const auto estimators = table_array(path, root, "estimator");
-  if (estimators.empty()) throw InputError(path, 1, "estimator", "missing: at least one [[estimator]]");
+  if (estimators.empty())
+    throw InputError(path, 1, "estimator", "missing: at least one [[estimator]]");
   for (std::size_t i = 0; i < estimators.size(); ++i) {
     config.estimators.push_back(read_estimator(path, *estimators[i], i));
     if (!names.insert(config.estimators.back().name).second) {

@@ -67,13 +67,12 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
       const Eigen::Matrix2d mc = m.error.covariance();
       const Eigen::Matrix2d& model = s.model_covariance[k];
       const Eigen::Vector3d cond = m.cond_covariance.mean();
-      moments += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", k + 1,
-                             num(m.error.mean().x()), num(m.error.mean().y()),
-                             num(s.model_mean[k].x()), num(s.model_mean[k].y()),
-                             num(m.cond_mean.mean().x()), num(m.cond_mean.mean().y()),
-                             num(mc(0, 0)), num(mc(0, 1)), num(mc(1, 1)), num(model(0, 0)),
-                             num(model(0, 1)), num(model(1, 1)), num(cond[0]), num(cond[1]),
-                             num(cond[2]));
+      moments += fmt::format(
+          "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", k + 1, num(m.error.mean().x()),
+          num(m.error.mean().y()), num(s.model_mean[k].x()), num(s.model_mean[k].y()),
+          num(m.cond_mean.mean().x()), num(m.cond_mean.mean().y()), num(mc(0, 0)), num(mc(0, 1)),
+          num(mc(1, 1)), num(model(0, 0)), num(model(0, 1)), num(model(1, 1)), num(cond[0]),
+          num(cond[1]), num(cond[2]));
     }
     write_text(sdir / "moments.csv", moments);
 
@@ -123,7 +122,8 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
     trials_run += s.trials;
   }
   summary["seconds"] = wall_seconds;
-  summary["trials_per_second"] = wall_seconds > 0.0 ? static_cast<double>(trials_run) / wall_seconds : 0.0;
+  summary["trials_per_second"] =
+      wall_seconds > 0.0 ? static_cast<double>(trials_run) / wall_seconds : 0.0;
   write_text(dir / "summary.json", summary.dump(2) + "\n");
 }
 
@@ -135,10 +135,10 @@ void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>
     for (const ScenarioResult& s : p.results) {
       for (const EstimatorResult& e : s.estimators) {
         const FinalMetrics f = final_metrics(s, e);
-        text += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", num(p.value), s.name, e.name,
-                            num(f.rmse[0]), num(f.rmse[1]), num(f.efficiency[0]),
-                            num(f.efficiency[1]), num(f.nees), num(f.converged_fraction),
-                            num(e.seconds));
+        text +=
+            fmt::format("{},{},{},{},{},{},{},{},{},{}\n", num(p.value), s.name, e.name,
+                        num(f.rmse[0]), num(f.rmse[1]), num(f.efficiency[0]), num(f.efficiency[1]),
+                        num(f.nees), num(f.converged_fraction), num(e.seconds));
       }
     }
   }

@@ -66,9 +66,15 @@ void recursive_trial(benchmark::State& state, app::EstimatorKind kind, bool corr
   }
 }
 
-#define BIASREG_BATCH(name, kind, corrected)                                              \
-  BENCHMARK_CAPTURE(batch, name, kind, corrected)->RangeMultiplier(10)->Arg(1)->Arg(10)-> \
-      Arg(50)->Arg(200)->Arg(1000)->Complexity()
+#define BIASREG_BATCH(name, kind, corrected)      \
+  BENCHMARK_CAPTURE(batch, name, kind, corrected) \
+      ->RangeMultiplier(10)                       \
+      ->Arg(1)                                    \
+      ->Arg(10)                                   \
+      ->Arg(50)                                   \
+      ->Arg(200)                                  \
+      ->Arg(1000)                                 \
+      ->Complexity()
 BIASREG_BATCH(wnls, app::EstimatorKind::wnls, false);
 BIASREG_BATCH(wnls_corrected, app::EstimatorKind::wnls, true);
 BIASREG_BATCH(taylor, app::EstimatorKind::taylor, false);
@@ -99,7 +105,8 @@ BENCHMARK(trial_generator);
 // shape): generation, moments, wnls and taylor over 50 recursive steps.
 void paper_trial(benchmark::State& state) {
   const app::RunConfig config = app::load_config(BIASREG_SOURCE_DIR "/configs/paper.toml");
-  const auto truth = sim::make_truth(config.scenarios[1].motion, config.steps, config.sample_time_s);
+  const auto truth =
+      sim::make_truth(config.scenarios[1].motion, config.steps, config.sample_time_s);
   app::TrialRunner runner(config);
   std::vector<double> record(runner.record_size());
   long trial = 0;
@@ -123,7 +130,8 @@ void paper_run(benchmark::State& state) {
   state.counters["trials_per_s"] =
       benchmark::Counter(trials, benchmark::Counter::kIsIterationInvariantRate);
 }
-BENCHMARK(paper_run)->Arg(1)->Arg(2)->UseRealTime()->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(paper_run)->Arg(1)->Arg(2)->UseRealTime()->MeasureProcessCPUTime()->Unit(
+    benchmark::kMillisecond);
 
 }  // namespace
 

@@ -36,8 +36,8 @@ std::string_view to_string(SolverKind kind);
 
 struct SolverOptions {
   SolverKind kind = SolverKind::gauss_newton;
-  int max_iterations = 500;      ///< normal-equation evaluations
-  double step_tolerance = 1e-10; ///< see the stopping test above
+  int max_iterations = 500;       ///< normal-equation evaluations
+  double step_tolerance = 1e-10;  ///< see the stopping test above
 };
 
 struct NormalEquations {

@@ -2,7 +2,8 @@
 //
 // State x = (p_x, p_y, v_x, v_y, dr, dth).  Motion: nearly constant velocity,
 // discrete white-noise acceleration of standard deviation sigma_a per axis:
-//   F = [I T I 0; 0 I 0; 0 0 I],  Q = sigma_a^2 [T^4/4 I, T^3/2 I; T^3/2 I, T^2 I] (0 on the biases).
+//   F = [I T I 0; 0 I 0; 0 0 I],  Q = sigma_a^2 [T^4/4 I, T^3/2 I; T^3/2 I, T^2 I] (0 on the
+//   biases).
 // At every step: predict, GPS update (linear), radar update
 //   h(x) = (|p| + dr, atan2(p) + dth), bearing innovation wrapped; Joseph form.
 // Step 1 initialises the position from the GPS report, the velocity at zero with
@@ -53,8 +54,7 @@ class RecursiveEkf final : public RecursiveEstimator {
   BiasEstimate finish_step(const Observation& observation);
   template <int Rows>
   void correct(const Eigen::Matrix<double, Rows, 1>& innovation,
-               const Eigen::Matrix<double, Rows, 6>& H,
-               const Eigen::Matrix<double, Rows, Rows>& R);
+               const Eigen::Matrix<double, Rows, 6>& H, const Eigen::Matrix<double, Rows, Rows>& R);
 
   SensorNoise noise_;
   EkfOptions options_;

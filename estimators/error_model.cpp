@@ -92,9 +92,12 @@ Eigen::Matrix2d first_order_covariance(double range_m, double bearing_rad, doubl
 
 std::string_view to_string(Status status) {
   switch (status) {
-    case Status::converged: return "converged";
-    case Status::max_iterations: return "max-iterations";
-    case Status::singular: return "singular";
+    case Status::converged:
+      return "converged";
+    case Status::max_iterations:
+      return "max-iterations";
+    case Status::singular:
+      return "singular";
   }
   return "unknown";
 }

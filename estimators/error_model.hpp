@@ -18,13 +18,13 @@ namespace biasreg::est {
 /// The exponential factors of a bearing noise s_th, computed once.  DESIGN 1.
 struct BearingNoiseFactors {
   explicit BearingNoiseFactors(double sigma_bearing_rad);
-  double variance;      ///< s = s_th^2
-  double lambda;        ///< exp(-s/2)
-  double lambda2;       ///< exp(-s)
-  double lambda_m1;     ///< lambda - 1 = expm1(-s/2)
-  double one_m_lambda2; ///< 1 - lambda^2 = -expm1(-s)
-  double e2;            ///< exp(-2s)
-  double e3;            ///< exp(-3s)
+  double variance;       ///< s = s_th^2
+  double lambda;         ///< exp(-s/2)
+  double lambda2;        ///< exp(-s)
+  double lambda_m1;      ///< lambda - 1 = expm1(-s/2)
+  double one_m_lambda2;  ///< 1 - lambda^2 = -expm1(-s)
+  double e2;             ///< exp(-2s)
+  double e3;             ///< exp(-3s)
 };
 
 /// M1: E[e] given the true range and bearing and the biases.

@@ -89,7 +89,8 @@ double ExactMlProblem::cost(const Bias& beta, std::span<const Eigen::Vector2d> p
     const double fr = (obs.range_m - p.norm() - beta[0]) / noise_.sigma_range_m;
     const double fb =
         wrap_angle(obs.bearing_rad - std::atan2(p.y(), p.x()) - beta[1]) / noise_.sigma_bearing_rad;
-    cost += fr * fr + fb * fb + (obs.gps_m - p).squaredNorm() / (noise_.sigma_gps_m * noise_.sigma_gps_m);
+    cost += fr * fr + fb * fb +
+            (obs.gps_m - p).squaredNorm() / (noise_.sigma_gps_m * noise_.sigma_gps_m);
   }
   return cost;
 }
@@ -202,8 +203,8 @@ BiasEstimate ExactMlProblem::solve(const Bias& initial) {
   return result;
 }
 
-BiasEstimate estimate_exact_ml(std::span<const Observation> observations,
-                               const SensorNoise& noise, const ExactMlOptions& options) {
+BiasEstimate estimate_exact_ml(std::span<const Observation> observations, const SensorNoise& noise,
+                               const ExactMlOptions& options) {
   const Bias start = estimate_polar_wls(observations, noise).bias;  // DESIGN X1: from P1
   ExactMlProblem problem(noise, options);
   problem.reserve(observations.size());

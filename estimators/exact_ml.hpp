@@ -56,8 +56,8 @@ class ExactMlProblem {
 
  private:
   struct Linearization {
-    Eigen::Matrix2d schur;     // S (damped if mu > 0)
-    Eigen::Vector2d rhs;       // -(g_beta - sum B^T A^-1 g)
+    Eigen::Matrix2d schur;  // S (damped if mu > 0)
+    Eigen::Vector2d rhs;    // -(g_beta - sum B^T A^-1 g)
     double cost;
     double cost_noise;
   };
@@ -72,8 +72,8 @@ class ExactMlProblem {
   std::vector<Eigen::Vector2d> a_inv_g_;  // A_k^-1 g_k
 };
 
-BiasEstimate estimate_exact_ml(std::span<const Observation> observations,
-                               const SensorNoise& noise, const ExactMlOptions& options);
+BiasEstimate estimate_exact_ml(std::span<const Observation> observations, const SensorNoise& noise,
+                               const ExactMlOptions& options);
 
 class RecursiveExactMl final : public RecursiveEstimator {
  public:

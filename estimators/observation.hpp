@@ -49,9 +49,7 @@ inline double wrap_angle(double angle_rad) {
 }
 
 /// Unit vector u(a) = (cos a, sin a) and its left normal u'(a) = (-sin a, cos a).
-inline Eigen::Vector2d unit(double angle_rad) {
-  return {std::cos(angle_rad), std::sin(angle_rad)};
-}
+inline Eigen::Vector2d unit(double angle_rad) { return {std::cos(angle_rad), std::sin(angle_rad)}; }
 inline Eigen::Vector2d unit_normal(double angle_rad) {
   return {-std::sin(angle_rad), std::cos(angle_rad)};
 }

@@ -22,11 +22,11 @@ class PolarWlsSums {
 
  private:
   int count_ = 0;
-  double reference_rad_ = 0.0;      // the first step's wrapped angle difference
-  double range_weight_ = 0.0;       // sum w_r
-  double range_weighted_ = 0.0;     // sum w_r (r_m - r_g)
-  double bearing_weight_ = 0.0;     // sum w_th
-  double bearing_weighted_ = 0.0;   // sum w_th (th_m - th_g - reference), wrapped
+  double reference_rad_ = 0.0;     // the first step's wrapped angle difference
+  double range_weight_ = 0.0;      // sum w_r
+  double range_weighted_ = 0.0;    // sum w_r (r_m - r_g)
+  double bearing_weight_ = 0.0;    // sum w_th
+  double bearing_weighted_ = 0.0;  // sum w_th (th_m - th_g - reference), wrapped
 };
 
 BiasEstimate estimate_polar_wls(std::span<const Observation> observations,

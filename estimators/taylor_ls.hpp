@@ -26,11 +26,11 @@ class TaylorSums {
 
  private:
   int count_ = 0;
-  double along_ = 0.0;        // sum u^T d
-  double across_ = 0.0;       // sum r_m u'^T d
-  double range2_ = 0.0;       // sum r_m^2
-  double across_var_ = 0.0;   // sum r_m^2 (r_m^2 s_th^2 + s_g^2)
-  double range_var_ = 0.0;    // s_r^2 + s_g^2
+  double along_ = 0.0;       // sum u^T d
+  double across_ = 0.0;      // sum r_m u'^T d
+  double range2_ = 0.0;      // sum r_m^2
+  double across_var_ = 0.0;  // sum r_m^2 (r_m^2 s_th^2 + s_g^2)
+  double range_var_ = 0.0;   // s_r^2 + s_g^2
 };
 
 BiasEstimate estimate_taylor(std::span<const Observation> observations, const SensorNoise& noise);

@@ -1,10 +1,10 @@
 // DESIGN E1-E4: residual, Jacobian, batch and running-sum forms of J_n(beta).
 #include "estimators/wnls.hpp"
 
-#include "estimators/polar_wls.hpp"
-
 #include <cmath>
 #include <limits>
+
+#include "estimators/polar_wls.hpp"
 
 namespace biasreg::est {
 namespace {
@@ -23,25 +23,35 @@ Rotated rotate(const WnlsRow& row, double cos_dth, double sin_dth) {
 }  // namespace
 
 bool parse_conversion(std::string_view name, Conversion& conversion) {
-  if (name == "conditional") conversion = Conversion::conditional;
-  else if (name == "classical") conversion = Conversion::classical;
-  else if (name == "unbiased") conversion = Conversion::unbiased;
-  else return false;
+  if (name == "conditional")
+    conversion = Conversion::conditional;
+  else if (name == "classical")
+    conversion = Conversion::classical;
+  else if (name == "unbiased")
+    conversion = Conversion::unbiased;
+  else
+    return false;
   return true;
 }
 
 bool parse_weighting(std::string_view name, Weighting& weighting) {
-  if (name == "measured") weighting = Weighting::measured;
-  else if (name == "corrected") weighting = Weighting::corrected;
-  else return false;
+  if (name == "measured")
+    weighting = Weighting::measured;
+  else if (name == "corrected")
+    weighting = Weighting::corrected;
+  else
+    return false;
   return true;
 }
 
 std::string_view to_string(Conversion conversion) {
   switch (conversion) {
-    case Conversion::conditional: return "conditional";
-    case Conversion::classical: return "classical";
-    case Conversion::unbiased: return "unbiased";
+    case Conversion::conditional:
+      return "conditional";
+    case Conversion::classical:
+      return "classical";
+    case Conversion::unbiased:
+      return "unbiased";
   }
   return "unknown";
 }
@@ -51,12 +61,20 @@ std::string_view to_string(Weighting weighting) {
 }
 
 WnlsModel::WnlsModel(const SensorNoise& noise, Conversion conversion, Weighting weighting)
-    : noise_(noise), factors_(noise.sigma_bearing_rad), conversion_(conversion),
+    : noise_(noise),
+      factors_(noise.sigma_bearing_rad),
+      conversion_(conversion),
       weighting_(weighting) {
   switch (conversion) {
-    case Conversion::conditional: kappa_ = factors_.lambda; break;
-    case Conversion::classical: kappa_ = 1.0; break;
-    case Conversion::unbiased: kappa_ = 1.0 / factors_.lambda; break;
+    case Conversion::conditional:
+      kappa_ = factors_.lambda;
+      break;
+    case Conversion::classical:
+      kappa_ = 1.0;
+      break;
+    case Conversion::unbiased:
+      kappa_ = 1.0 / factors_.lambda;
+      break;
   }
 }
 
@@ -88,8 +106,7 @@ WnlsRow WnlsModel::make_row(const Observation& observation, const Bias& beta) co
 
 Eigen::Matrix2d WnlsModel::corrected_weight(const WnlsRow& row, const Bias& beta) const {
   // DESIGN E4: M2 with rho -> r_m - dr, phi -> th_m - dth.
-  const Eigen::Matrix2d q = true_error_covariance(row.range_m - beta[0],
-                                                  row.bearing_rad - beta[1],
+  const Eigen::Matrix2d q = true_error_covariance(row.range_m - beta[0], row.bearing_rad - beta[1],
                                                   noise_.sigma_range_m, factors_);
   const double gps_variance = noise_.sigma_gps_m * noise_.sigma_gps_m;
   return (q + gps_variance * Eigen::Matrix2d::Identity()).inverse();
@@ -103,7 +120,7 @@ Eigen::Vector2d wnls_residual(const WnlsRow& row, double kappa, const Bias& beta
 Eigen::Matrix2d wnls_jacobian(const WnlsRow& row, double kappa, const Bias& beta) {
   const Rotated rot = rotate(row, std::cos(beta[1]), std::sin(beta[1]));
   Eigen::Matrix2d J_eps_beta;
-  J_eps_beta.col(0) = -kappa * rot.v;                          // d eps / d dr
+  J_eps_beta.col(0) = -kappa * rot.v;                           // d eps / d dr
   J_eps_beta.col(1) = kappa * (row.range_m - beta[0]) * rot.w;  // d eps / d dth
   return J_eps_beta;
 }
@@ -211,11 +228,11 @@ struct WnlsSums::Shifted {
 
 WnlsSums::Shifted WnlsSums::shifted(const Bias& beta) const {
   const double dr = beta[0];
-  auto shift2 = [dr](const double (&s)[2], double (&out)[2]) {
+  auto shift2 = [dr](const double(&s)[2], double(&out)[2]) {
     out[0] = s[0];
     out[1] = s[1] - dr * s[0];
   };
-  auto shift3 = [dr](const double (&s)[3], double (&out)[3]) {
+  auto shift3 = [dr](const double(&s)[3], double(&out)[3]) {
     out[0] = s[0];
     out[1] = s[1] - dr * s[0];
     out[2] = s[2] - 2.0 * dr * s[1] + dr * dr * s[0];
@@ -307,10 +324,9 @@ BiasEstimate estimate_wnls(std::span<const Observation> observations, const Sens
         return r.status != Status::singular;
       };
       const bool other_physical = physical(other), best_physical = physical(best);
-      const bool better =
-          other.status != Status::singular &&
-          (best.status == Status::singular || (other_physical && !best_physical) ||
-           (other_physical == best_physical && other.final_cost < best.final_cost));
+      const bool better = other.status != Status::singular &&
+                          (best.status == Status::singular || (other_physical && !best_physical) ||
+                           (other_physical == best_physical && other.final_cost < best.final_cost));
       if (better) {
         best = other;
       } else if (options.weights == Weighting::corrected) {
@@ -322,8 +338,10 @@ BiasEstimate estimate_wnls(std::span<const Observation> observations, const Sens
 }
 
 RecursiveWnls::RecursiveWnls(const SensorNoise& noise, const WnlsOptions& options, int capacity)
-    : options_(options), model_(noise, options.conversion, options.weights),
-      sums_(model_.kappa()), previous_(options.initial) {
+    : options_(options),
+      model_(noise, options.conversion, options.weights),
+      sums_(model_.kappa()),
+      previous_(options.initial) {
   if (options.weights == Weighting::corrected) rows_.reserve(static_cast<std::size_t>(capacity));
 }
 

@@ -39,20 +39,20 @@ struct WnlsOptions {
   Weighting weights = Weighting::measured;
   Bias initial = Bias::Zero();  ///< beta_hat_0
   /// Batch only: also solve from the closed-form polar WLS estimate (P1) and
-  /// keep the physical (every r_m - dr > 0), then the lower-cost, optimum.  J is periodic in dth and has a spurious minimum
-  /// near (2 r - dr, dth - pi); a start at 0 falls into it when |dth| is
+  /// keep the physical (every r_m - dr > 0), then the lower-cost, optimum.  J is periodic in dth
+  /// and has a spurious minimum near (2 r - dr, dth - pi); a start at 0 falls into it when |dth| is
   /// near pi.  The recursive estimator warm-starts instead (DESIGN 3).
   bool polar_restart = true;
 };
 
 /// The data-only terms of one step's residual.
 struct WnlsRow {
-  Eigen::Vector2d offset;   ///< c_k
-  double range_m;           ///< r_m,k
-  double bearing_rad;       ///< th_m,k
-  Eigen::Vector2d u;        ///< u(th_m,k)
-  Eigen::Vector2d u_perp;   ///< u'(th_m,k)
-  Eigen::Matrix2d weight;   ///< W_k
+  Eigen::Vector2d offset;  ///< c_k
+  double range_m;          ///< r_m,k
+  double bearing_rad;      ///< th_m,k
+  Eigen::Vector2d u;       ///< u(th_m,k)
+  Eigen::Vector2d u_perp;  ///< u'(th_m,k)
+  Eigen::Matrix2d weight;  ///< W_k
 };
 
 /// The conversion and weighting constants shared by all rows.
@@ -113,12 +113,12 @@ class WnlsSums {
   Eigen::Vector2d trig(double dth) const;
 
   double kappa_;
-  double offset_offset_ = 0.0;           // sum c^T W c
-  double offset_u_[2] = {0.0, 0.0};      // sum r^j c^T W u,  j = 0, 1
-  double offset_perp_[2] = {0.0, 0.0};   // sum r^j c^T W u'
-  double u_u_[3] = {0.0, 0.0, 0.0};      // sum r^j u^T W u,  j = 0, 1, 2
-  double u_perp_[3] = {0.0, 0.0, 0.0};   // sum r^j u^T W u'
-  double perp_perp_[3] = {0.0, 0.0, 0.0};// sum r^j u'^T W u'
+  double offset_offset_ = 0.0;             // sum c^T W c
+  double offset_u_[2] = {0.0, 0.0};        // sum r^j c^T W u,  j = 0, 1
+  double offset_perp_[2] = {0.0, 0.0};     // sum r^j c^T W u'
+  double u_u_[3] = {0.0, 0.0, 0.0};        // sum r^j u^T W u,  j = 0, 1, 2
+  double u_perp_[3] = {0.0, 0.0, 0.0};     // sum r^j u^T W u'
+  double perp_perp_[3] = {0.0, 0.0, 0.0};  // sum r^j u'^T W u'
   // The last angle whose cosine and sine were taken, and how many short
   // rotations away from an exact std::cos/std::sin it is.
   mutable double trig_angle_ = 0.0;

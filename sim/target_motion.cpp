@@ -20,9 +20,12 @@ bool parse_motion_kind(std::string_view name, MotionKind& kind) {
 
 std::string_view to_string(MotionKind kind) {
   switch (kind) {
-    case MotionKind::stationary: return "stationary";
-    case MotionKind::constant_velocity: return "constant-velocity";
-    case MotionKind::constant_turn: return "constant-turn";
+    case MotionKind::stationary:
+      return "stationary";
+    case MotionKind::constant_velocity:
+      return "constant-velocity";
+    case MotionKind::constant_turn:
+      return "constant-turn";
   }
   return "unknown";
 }

@@ -19,7 +19,7 @@ struct TargetMotion {
   Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();  ///< constant-velocity only
   double speed_mps = 0.0;                                  ///< constant-turn only
   double heading_rad = 0.0;                                ///< constant-turn: heading at t = 0
-  double turn_rate_radps = 0.0;                            ///< constant-turn: w (0 falls back to CV)
+  double turn_rate_radps = 0.0;  ///< constant-turn: w (0 falls back to CV)
 
   /// Position at time t (seconds since the first sample).
   Eigen::Vector2d position_at(double time_s) const;

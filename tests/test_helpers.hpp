@@ -18,8 +18,8 @@ namespace biasreg::test {
 /// |a - b| <= tolerance element-wise.
 template <class A, class B>
 ::testing::AssertionResult MatricesNear(const char* a_expr, const char* b_expr, const char*,
-                                        const Eigen::MatrixBase<A>& a, const Eigen::MatrixBase<B>& b,
-                                        double tolerance) {
+                                        const Eigen::MatrixBase<A>& a,
+                                        const Eigen::MatrixBase<B>& b, double tolerance) {
   if (a.rows() != b.rows() || a.cols() != b.cols()) {
     return ::testing::AssertionFailure() << a_expr << " and " << b_expr << " differ in shape";
   }
@@ -27,7 +27,10 @@ template <class A, class B>
   if (error <= tolerance) return ::testing::AssertionSuccess();
   return ::testing::AssertionFailure()
          << a_expr << " and " << b_expr << " differ by " << error << " > " << tolerance << "\n"
-         << a_expr << " =\n" << a << "\n" << b_expr << " =\n" << b;
+         << a_expr << " =\n"
+         << a << "\n"
+         << b_expr << " =\n"
+         << b;
 }
 
 #define EXPECT_VEC_NEAR(a, b, tol) EXPECT_PRED_FORMAT3(::biasreg::test::MatricesNear, a, b, tol)
@@ -73,9 +76,10 @@ inline std::vector<est::Observation> noisy(const std::vector<Eigen::Vector2d>& p
     const Eigen::Vector2d& p = path[k];
     double z[4];
     stream.normals4(z);
-    rows.push_back({static_cast<double>(k), p.norm() + beta[0] + noise.sigma_range_m * z[0],
-                    est::wrap_angle(std::atan2(p.y(), p.x()) + beta[1] + noise.sigma_bearing_rad * z[1]),
-                    p + noise.sigma_gps_m * Eigen::Vector2d(z[2], z[3])});
+    rows.push_back(
+        {static_cast<double>(k), p.norm() + beta[0] + noise.sigma_range_m * z[0],
+         est::wrap_angle(std::atan2(p.y(), p.x()) + beta[1] + noise.sigma_bearing_rad * z[1]),
+         p + noise.sigma_gps_m * Eigen::Vector2d(z[2], z[3])});
   }
   return rows;
 }

@@ -28,7 +28,12 @@ TEST(PerTrialLoop, AllocatesNothingAfterTheFirstTrial) {
   config.steps = 50;
   ScenarioConfig ct;
   ct.name = "ct";
-  ct.motion = {sim::MotionKind::constant_turn, {2500.0, 2500.0}, Eigen::Vector2d::Zero(), 30.0, 3.14159, 0.05};
+  ct.motion = {sim::MotionKind::constant_turn,
+               {2500.0, 2500.0},
+               Eigen::Vector2d::Zero(),
+               30.0,
+               3.14159,
+               0.05};
   config.scenarios.push_back(ct);
   for (EstimatorKind kind : {EstimatorKind::wnls, EstimatorKind::taylor, EstimatorKind::polar_wls,
                              EstimatorKind::exact_ml, EstimatorKind::ekf}) {

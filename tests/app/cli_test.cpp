@@ -15,8 +15,8 @@ TEST(Cli, EstimatePrintsTheDesignJson) {
   const ProgramResult r = run_biasreg("estimate --input '" + kData + "' --estimator wnls", dir);
   ASSERT_EQ(r.status, 0) << r.err;
   const auto doc = nlohmann::json::parse(r.out);
-  for (const char* key : {"estimator", "range_bias_m", "bearing_bias_rad", "covariance", "iterations",
-                          "converged", "steps"}) {
+  for (const char* key : {"estimator", "range_bias_m", "bearing_bias_rad", "covariance",
+                          "iterations", "converged", "steps"}) {
     EXPECT_TRUE(doc.contains(key)) << key;
   }
   EXPECT_EQ(doc["estimator"], "wnls");
@@ -27,10 +27,10 @@ TEST(Cli, EstimatePrintsTheDesignJson) {
 
 TEST(Cli, EstimateVariantsRun) {
   TempDir dir;
-  for (const char* args : {"--estimator taylor", "--estimator polar-wls", "--estimator exact-ml",
-                           "--estimator ekf", "--solver levenberg-marquardt",
-                           "--solver steepest-descent", "--conversion classical",
-                           "--conversion unbiased", "--weights corrected"}) {
+  for (const char* args :
+       {"--estimator taylor", "--estimator polar-wls", "--estimator exact-ml", "--estimator ekf",
+        "--solver levenberg-marquardt", "--solver steepest-descent", "--conversion classical",
+        "--conversion unbiased", "--weights corrected"}) {
     const ProgramResult r = run_biasreg("estimate --input '" + kData + "' " + args, dir);
     EXPECT_EQ(r.status, 0) << args << ": " << r.err;
     EXPECT_TRUE(nlohmann::json::parse(r.out)["converged"].get<bool>()) << args;
@@ -73,18 +73,20 @@ const std::string kHeader = "time_s,range_m,bearing_rad,gps_x_m,gps_y_m\n";
 
 INSTANTIATE_TEST_SUITE_P(
     Cases, CliBadEstimate,
-    ::testing::Values(
-        BadEstimate{"missing_file", "-", "", "missing.csv: cannot open"},
-        BadEstimate{"column_count", kHeader + "0,1,2,3,4\n1,2,3\n", "", "data.csv:3: field 'gps_x_m'"},
-        BadEstimate{"non_numeric", kHeader + "0,3000,abc,3,4\n", "", "data.csv:2: field 'bearing_rad'"},
-        BadEstimate{"nan_field", kHeader + "0,3000,0.1,NaN,4\n", "", "data.csv:2: field 'gps_x_m'"},
-        BadEstimate{"zero_sigma", "", "--sigma-range 0", "--sigma-range"},
-        BadEstimate{"negative_sigma", "", "--sigma-gps -1", "--sigma-gps"},
-        BadEstimate{"text_sigma", "", "--sigma-bearing abc", "--sigma-bearing"},
-        BadEstimate{"unknown_estimator", "", "--estimator magic", "--estimator"},
-        BadEstimate{"unknown_solver", "", "--solver newton", "--solver"},
-        BadEstimate{"unknown_conversion", "", "--conversion exact", "--conversion"},
-        BadEstimate{"unknown_weights", "", "--weights none", "--weights"}),
+    ::testing::Values(BadEstimate{"missing_file", "-", "", "missing.csv: cannot open"},
+                      BadEstimate{"column_count", kHeader + "0,1,2,3,4\n1,2,3\n", "",
+                                  "data.csv:3: field 'gps_x_m'"},
+                      BadEstimate{"non_numeric", kHeader + "0,3000,abc,3,4\n", "",
+                                  "data.csv:2: field 'bearing_rad'"},
+                      BadEstimate{"nan_field", kHeader + "0,3000,0.1,NaN,4\n", "",
+                                  "data.csv:2: field 'gps_x_m'"},
+                      BadEstimate{"zero_sigma", "", "--sigma-range 0", "--sigma-range"},
+                      BadEstimate{"negative_sigma", "", "--sigma-gps -1", "--sigma-gps"},
+                      BadEstimate{"text_sigma", "", "--sigma-bearing abc", "--sigma-bearing"},
+                      BadEstimate{"unknown_estimator", "", "--estimator magic", "--estimator"},
+                      BadEstimate{"unknown_solver", "", "--solver newton", "--solver"},
+                      BadEstimate{"unknown_conversion", "", "--conversion exact", "--conversion"},
+                      BadEstimate{"unknown_weights", "", "--weights none", "--weights"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 TEST(Cli, UnknownSubcommandExitsTwo) {

@@ -4,10 +4,9 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
-#include <nlohmann/json.hpp>
-
 #include <chrono>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <thread>
 
 #include "app/app_test_helpers.hpp"
@@ -30,7 +29,8 @@ RunConfig small_config(long trials, int steps) {
 }
 
 void add_all_estimators(RunConfig& c) {
-  for (EstimatorKind kind : {EstimatorKind::polar_wls, EstimatorKind::exact_ml, EstimatorKind::ekf}) {
+  for (EstimatorKind kind :
+       {EstimatorKind::polar_wls, EstimatorKind::exact_ml, EstimatorKind::ekf}) {
     EstimatorSpec spec;
     spec.kind = kind;
     spec.name = std::string(to_string(kind));
@@ -85,7 +85,8 @@ TEST(MonteCarlo, SeedChangesTheResults) {
   RunConfig a = small_config(20, 5), b = a;
   b.seed = 7;
   const auto ra = run_monte_carlo(a, {}), rb = run_monte_carlo(b, {});
-  EXPECT_NE(ra[0].estimators[0].steps.back().error.mean()[0], rb[0].estimators[0].steps.back().error.mean()[0]);
+  EXPECT_NE(ra[0].estimators[0].steps.back().error.mean()[0],
+            rb[0].estimators[0].steps.back().error.mean()[0]);
 }
 
 // Monte-Carlo moments of e against M1-M2.  With M trials the sample mean has
@@ -131,7 +132,8 @@ TEST(MonteCarlo, NeesOfConsistentEstimatorsIsTwo) {
   for (const ScenarioResult& s : results) {
     for (const EstimatorResult& e : s.estimators) {
       if (e.name == "ekf") continue;  // its motion model is approximate on the ct target
-      EXPECT_NEAR(e.steps.back().nees.mean()[0], 2.0, 4 * 2.0 / std::sqrt(M)) << s.name << " " << e.name;
+      EXPECT_NEAR(e.steps.back().nees.mean()[0], 2.0, 4 * 2.0 / std::sqrt(M))
+          << s.name << " " << e.name;
     }
   }
 }
@@ -141,13 +143,19 @@ TEST(MonteCarlo, OutputFilesHaveTheDesignColumns) {
   test::TempDir dir;
   write_run(dir.path(), config, run_monte_carlo(config, {}), 1.0);
   const std::map<std::string, std::pair<std::string, std::size_t>> files = {
-      {"rmse.csv", {"step,estimator,rmse_range_m,rmse_bearing_rad,mean_err_range_m,mean_err_bearing_rad,"
-                    "crlb_sqrt_range_m,crlb_sqrt_bearing_rad,nees", 100}},
-      {"moments.csv", {"step,mc_mean_x,mc_mean_y,model_mean_x,model_mean_y,cond_mean_x,cond_mean_y,"
-                       "mc_cov_xx,mc_cov_xy,mc_cov_yy,model_cov_xx,model_cov_xy,model_cov_yy,"
-                       "cond_cov_xx,cond_cov_xy,cond_cov_yy", 50}},
-      {"estimates.csv", {"step,estimator,mean_range_bias_m,std_range_bias_m,mean_bearing_bias_rad,"
-                         "std_bearing_bias_rad", 100}},
+      {"rmse.csv",
+       {"step,estimator,rmse_range_m,rmse_bearing_rad,mean_err_range_m,mean_err_bearing_rad,"
+        "crlb_sqrt_range_m,crlb_sqrt_bearing_rad,nees",
+        100}},
+      {"moments.csv",
+       {"step,mc_mean_x,mc_mean_y,model_mean_x,model_mean_y,cond_mean_x,cond_mean_y,"
+        "mc_cov_xx,mc_cov_xy,mc_cov_yy,model_cov_xx,model_cov_xy,model_cov_yy,"
+        "cond_cov_xx,cond_cov_xy,cond_cov_yy",
+        50}},
+      {"estimates.csv",
+       {"step,estimator,mean_range_bias_m,std_range_bias_m,mean_bearing_bias_rad,"
+        "std_bearing_bias_rad",
+        100}},
       {"trajectory.csv", {"step,time_s,x_m,y_m", 50}}};
   for (const char* scenario : {"stationary", "cv", "ct"}) {
     for (const auto& [file, expected] : files) {
@@ -176,15 +184,18 @@ TEST(MonteCarlo, OutputFilesHaveTheDesignColumns) {
 
 TEST(MonteCarlo, SweepWritesOneRowPerValueScenarioAndEstimator) {
   test::TempDir dir;
-  const std::string config = dir.write(
-      "sweep.toml", test::paper_config() + "\n[sweep]\nparameter = \"gps.sigma_m\"\nvalues = [1.0, 20.0]\n");
-  const test::ProgramResult r = test::run_biasreg("run '" + config + "' --out out --trials 20", dir);
+  const std::string config =
+      dir.write("sweep.toml", test::paper_config() +
+                                  "\n[sweep]\nparameter = \"gps.sigma_m\"\nvalues = [1.0, 20.0]\n");
+  const test::ProgramResult r =
+      test::run_biasreg("run '" + config + "' --out out --trials 20", dir);
   ASSERT_EQ(r.status, 0) << r.err;
   std::istringstream in(test::read_file(dir.path() / "out" / "sweep.csv"));
   std::string line;
   std::getline(in, line);
-  EXPECT_EQ(line, "value,scenario,estimator,final_rmse_range_m,final_rmse_bearing_rad,efficiency_range,"
-                  "efficiency_bearing,final_nees,converged_fraction,seconds");
+  EXPECT_EQ(line,
+            "value,scenario,estimator,final_rmse_range_m,final_rmse_bearing_rad,efficiency_range,"
+            "efficiency_bearing,final_nees,converged_fraction,seconds");
   int rows = 0;
   while (std::getline(in, line)) ++rows;
   EXPECT_EQ(rows, 2 * 3 * 2);
@@ -207,11 +218,15 @@ TEST(MonteCarlo, BadConfigWritesNothing) {
   EXPECT_EQ(missing.status, 2);
   EXPECT_NE(missing.err.find("missing.toml: cannot open"), std::string::npos) << missing.err;
   const test::ProgramResult unknown_motion = test::run_biasreg(
-      "run '" + dir.write("motion.toml", [] {
-        std::string zigzag = test::paper_config();
-        zigzag.replace(zigzag.find("\"constant-turn\""), 15, "\"zigzag\"");
-        return zigzag;
-      }()) + "' --out out", dir);
+      "run '" +
+          dir.write("motion.toml",
+                    [] {
+                      std::string zigzag = test::paper_config();
+                      zigzag.replace(zigzag.find("\"constant-turn\""), 15, "\"zigzag\"");
+                      return zigzag;
+                    }()) +
+          "' --out out",
+      dir);
   EXPECT_EQ(unknown_motion.status, 2);
   EXPECT_NE(unknown_motion.err.find("motion.toml:"), std::string::npos) << unknown_motion.err;
   EXPECT_NE(unknown_motion.err.find("scenario[2].motion"), std::string::npos) << unknown_motion.err;
@@ -222,14 +237,17 @@ TEST(MonteCarlo, InterruptedRunLeavesNothingBehind) {
   test::TempDir dir;
   const std::string config = std::string(BIASREG_SOURCE_DIR) + "/configs/paper.toml";
   const std::string out = (dir.path() / "out").string();
-  std::vector<std::string> args = {BIASREG_EXE, "run", config, "--out", out, "--trials", "100000000"};
+  std::vector<std::string> args = {BIASREG_EXE, "run",      config,     "--out",
+                                   out,         "--trials", "100000000"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
   pid_t pid = 0;
   ASSERT_EQ(posix_spawn(&pid, BIASREG_EXE, nullptr, nullptr, argv.data(), environ), 0);
   // Wait until the run has staged its directory, then interrupt it.
-  for (int i = 0; i < 100 && std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()) == 0; ++i) {
+  for (int i = 0;
+       i < 100 && std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()) == 0;
+       ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(200));

@@ -11,7 +11,8 @@ const std::string kHeader = std::string(kObservationHeader) + "\n";
 
 TEST(ObservationCsv, ReadsRowsAndToleratesCrLfAndBlankLines) {
   test::TempDir dir;
-  const auto path = dir.write("ok.csv", kHeader + "0.0,3000.5,0.4,2990.0,500.0\r\n\n1.0,2999,-3.1,1,2\n");
+  const auto path =
+      dir.write("ok.csv", kHeader + "0.0,3000.5,0.4,2990.0,500.0\r\n\n1.0,2999,-3.1,1,2\n");
   const auto rows = read_observations(path);
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_DOUBLE_EQ(rows[0].range_m, 3000.5);
@@ -45,17 +46,17 @@ TEST_P(ObservationCsvBad, NamesLineAndField) {
 
 INSTANTIATE_TEST_SUITE_P(
     Cases, ObservationCsvBad,
-    ::testing::Values(
-        BadCsv{"wrong_header", "time,range,bearing,x,y\n0,1,2,3,4\n", 1, "header"},
-        BadCsv{"too_few_columns", kHeader + "0,3000,0.4,1\n", 2, "gps_y_m"},
-        BadCsv{"too_many_columns", kHeader + "0,3000,0.4,1,2\n1,3000,0.4,1,2,7\n", 3, "row"},
-        BadCsv{"text", kHeader + "0,3000,north,1,2\n", 2, "bearing_rad"},
-        BadCsv{"nan", kHeader + "0,3000,0.4,nan,2\n", 2, "gps_x_m"},
-        BadCsv{"inf", kHeader + "0,inf,0.4,1,2\n", 2, "range_m"},
-        BadCsv{"empty_field", kHeader + "0,,0.4,1,2\n", 2, "range_m"},
-        BadCsv{"trailing_text", kHeader + "0,3000m,0.4,1,2\n", 2, "range_m"},
-        BadCsv{"negative_range", kHeader + "0,-5,0.4,1,2\n", 2, "range_m"},
-        BadCsv{"no_rows", kHeader, 1, ""}),
+    ::testing::Values(BadCsv{"wrong_header", "time,range,bearing,x,y\n0,1,2,3,4\n", 1, "header"},
+                      BadCsv{"too_few_columns", kHeader + "0,3000,0.4,1\n", 2, "gps_y_m"},
+                      BadCsv{"too_many_columns", kHeader + "0,3000,0.4,1,2\n1,3000,0.4,1,2,7\n", 3,
+                             "row"},
+                      BadCsv{"text", kHeader + "0,3000,north,1,2\n", 2, "bearing_rad"},
+                      BadCsv{"nan", kHeader + "0,3000,0.4,nan,2\n", 2, "gps_x_m"},
+                      BadCsv{"inf", kHeader + "0,inf,0.4,1,2\n", 2, "range_m"},
+                      BadCsv{"empty_field", kHeader + "0,,0.4,1,2\n", 2, "range_m"},
+                      BadCsv{"trailing_text", kHeader + "0,3000m,0.4,1,2\n", 2, "range_m"},
+                      BadCsv{"negative_range", kHeader + "0,-5,0.4,1,2\n", 2, "range_m"},
+                      BadCsv{"no_rows", kHeader, 1, ""}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 TEST(ObservationCsv, MissingFileIsAnInputError) {

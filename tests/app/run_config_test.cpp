@@ -36,7 +36,7 @@ struct BadConfig {
   const char* name;
   std::string old_line;
   std::string new_line;
-  std::string field;  // expected field
+  std::string field;     // expected field
   long line_offset = 0;  // expected line = the replaced line + this
 };
 
@@ -62,28 +62,35 @@ TEST_P(RunConfigBad, NamesLineAndKey) {
 
 INSTANTIATE_TEST_SUITE_P(
     Cases, RunConfigBad,
-    ::testing::Values(
-        BadConfig{"unknown_key", "seed = 2016", "sede = 2016", "run.sede"},
-        BadConfig{"wrong_type", "trials = 1000", "trials = \"many\"", "run.trials"},
-        BadConfig{"float_trials", "trials = 1000", "trials = 10.5", "run.trials"},
-        BadConfig{"zero_trials", "trials = 1000", "trials = 0", "run.trials"},
-        BadConfig{"zero_steps", "steps = 50", "steps = 0", "run.steps"},
-        BadConfig{"negative_sigma", "sigma_range_m = 1.0", "sigma_range_m = -1.0", "radar.sigma_range_m"},
-        BadConfig{"zero_gps_sigma", "sigma_m = 10.0", "sigma_m = 0.0", "gps.sigma_m"},
-        BadConfig{"nan_sigma", "sigma_bearing_rad = 0.01", "sigma_bearing_rad = nan", "radar.sigma_bearing_rad"},
-        BadConfig{"unknown_motion", "motion = \"constant-turn\"", "motion = \"spiral\"", "scenario[2].motion"},
-        BadConfig{"bad_position", "position_m = [2000.0, 2000.0]", "position_m = [2000.0]", "scenario[0].position_m"},
-        BadConfig{"unknown_estimator", "kind = \"taylor\"", "kind = \"magic\"", "estimator[1].kind"},
-        BadConfig{"unknown_solver", "kind = \"wnls\"            # solver = \"gauss-newton\", conversion = \"conditional\", weights = \"measured\"",
-                  "kind = \"wnls\"\nsolver = \"newton\"", "estimator[0].solver", 1},
-        BadConfig{"unknown_table", "[gps]", "[gsp]", "gsp"},
-        BadConfig{"syntax_error", "[radar]", "[radar", ""}),
+    ::testing::Values(BadConfig{"unknown_key", "seed = 2016", "sede = 2016", "run.sede"},
+                      BadConfig{"wrong_type", "trials = 1000", "trials = \"many\"", "run.trials"},
+                      BadConfig{"float_trials", "trials = 1000", "trials = 10.5", "run.trials"},
+                      BadConfig{"zero_trials", "trials = 1000", "trials = 0", "run.trials"},
+                      BadConfig{"zero_steps", "steps = 50", "steps = 0", "run.steps"},
+                      BadConfig{"negative_sigma", "sigma_range_m = 1.0", "sigma_range_m = -1.0",
+                                "radar.sigma_range_m"},
+                      BadConfig{"zero_gps_sigma", "sigma_m = 10.0", "sigma_m = 0.0", "gps.sigma_m"},
+                      BadConfig{"nan_sigma", "sigma_bearing_rad = 0.01", "sigma_bearing_rad = nan",
+                                "radar.sigma_bearing_rad"},
+                      BadConfig{"unknown_motion", "motion = \"constant-turn\"",
+                                "motion = \"spiral\"", "scenario[2].motion"},
+                      BadConfig{"bad_position", "position_m = [2000.0, 2000.0]",
+                                "position_m = [2000.0]", "scenario[0].position_m"},
+                      BadConfig{"unknown_estimator", "kind = \"taylor\"", "kind = \"magic\"",
+                                "estimator[1].kind"},
+                      BadConfig{"unknown_solver",
+                                "kind = \"wnls\"            # solver = \"gauss-newton\", "
+                                "conversion = \"conditional\", weights = \"measured\"",
+                                "kind = \"wnls\"\nsolver = \"newton\"", "estimator[0].solver", 1},
+                      BadConfig{"unknown_table", "[gps]", "[gsp]", "gsp"},
+                      BadConfig{"syntax_error", "[radar]", "[radar", ""}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 TEST(RunConfig, BadSolverLineIsTheSolverLine) {
   // The replaced line above is the estimator's; the solver key sits one line below.
   std::string text = test::paper_config();
-  const long line = replace_line(text, "name = \"taylor\"", "name = \"taylor\"\nsolver = \"gauss-newton\"");
+  const long line =
+      replace_line(text, "name = \"taylor\"", "name = \"taylor\"\nsolver = \"gauss-newton\"");
   test::TempDir dir;
   try {
     load_config(dir.write("bad.toml", text));
@@ -132,7 +139,8 @@ TEST(RunConfig, MissingFileIsAnInputError) {
 }
 
 TEST(RunConfig, SweepIsValidatedAndApplied) {
-  std::string text = test::paper_config() + "\n[sweep]\nparameter = \"radar.bearing_bias_rad\"\nvalues = [0.0, 0.1]\n";
+  std::string text = test::paper_config() +
+                     "\n[sweep]\nparameter = \"radar.bearing_bias_rad\"\nvalues = [0.0, 0.1]\n";
   test::TempDir dir;
   RunConfig c = load_config(dir.write("sweep.toml", text));
   ASSERT_TRUE(c.sweep);
@@ -142,7 +150,8 @@ TEST(RunConfig, SweepIsValidatedAndApplied) {
   EXPECT_FALSE(apply_parameter(c, "radar.nothing", 1.0).empty());
   EXPECT_FALSE(apply_parameter(c, "gps.sigma_m", -1.0).empty());
 
-  std::string bad = test::paper_config() + "\n[sweep]\nparameter = \"radar.color\"\nvalues = [1.0]\n";
+  std::string bad =
+      test::paper_config() + "\n[sweep]\nparameter = \"radar.color\"\nvalues = [1.0]\n";
   try {
     load_config(dir.write("bad.toml", bad));
     FAIL();
@@ -156,7 +165,8 @@ TEST(RunConfig, PolarStartPlacesTheTarget) {
   replace_line(text, "position_m = [2000.0, 2000.0]", "range_m = 1000.0\nbearing_rad = 0.5");
   test::TempDir dir;
   RunConfig c = load_config(dir.write("polar.toml", text));
-  EXPECT_VEC_NEAR(c.scenarios[0].motion.position_m, Eigen::Vector2d(1000 * std::cos(0.5), 1000 * std::sin(0.5)), 1e-9);
+  EXPECT_VEC_NEAR(c.scenarios[0].motion.position_m,
+                  Eigen::Vector2d(1000 * std::cos(0.5), 1000 * std::sin(0.5)), 1e-9);
   EXPECT_TRUE(apply_parameter(c, "scenario.range_m", 5000.0).empty());
   EXPECT_NEAR(c.scenarios[0].motion.position_m.norm(), 5000.0, 1e-9);
 }

@@ -27,12 +27,13 @@ TEST(Crlb, MatchesSchurComplementOfNumericFisher) {
     }
     return z;
   };
-  const Eigen::MatrixXd H = test::central_difference(model, x, Eigen::VectorXd::Constant(x.size(), 1e-5));
+  const Eigen::MatrixXd H =
+      test::central_difference(model, x, Eigen::VectorXd::Constant(x.size(), 1e-5));
   Eigen::VectorXd r_inv(4 * n);
   for (int k = 0; k < n; ++k) {
     r_inv.segment<4>(4 * k) << 1 / (noise.sigma_range_m * noise.sigma_range_m),
-        1 / (noise.sigma_bearing_rad * noise.sigma_bearing_rad), 1 / (noise.sigma_gps_m * noise.sigma_gps_m),
-        1 / (noise.sigma_gps_m * noise.sigma_gps_m);
+        1 / (noise.sigma_bearing_rad * noise.sigma_bearing_rad),
+        1 / (noise.sigma_gps_m * noise.sigma_gps_m), 1 / (noise.sigma_gps_m * noise.sigma_gps_m);
   }
   const Eigen::MatrixXd fisher = H.transpose() * r_inv.asDiagonal() * H;
   const Eigen::MatrixXd Jpp = fisher.topLeftCorner(2 * n, 2 * n);

@@ -40,7 +40,8 @@ TEST(Ekf, LinearCaseEqualsBatchInformationSolution) {
   Hg_info = Hg.transpose() * Hg / 100.0;
   const Eigen::Vector4d P0_inv(1 / 100.0, 1 / 100.0, 1 / 900.0, 100.0);
   const Eigen::Vector4d x0(p.x(), p.y(), 14.9, 0.299), x(p.x(), p.y(), beta[0], beta[1]);
-  const Eigen::Matrix4d info = Eigen::Matrix4d(P0_inv.asDiagonal()) + n * Hr_info + (n - 1) * Hg_info;
+  const Eigen::Matrix4d info =
+      Eigen::Matrix4d(P0_inv.asDiagonal()) + n * Hr_info + (n - 1) * Hg_info;
   const Eigen::Vector4d expected =
       info.ldlt().solve(P0_inv.cwiseProduct(x0) + (n * Hr_info + (n - 1) * Hg_info) * x);
   const Eigen::Matrix4d expected_cov = info.inverse();
@@ -75,7 +76,8 @@ TEST(Ekf, BearingInnovationsWrapAtPi) {
 TEST(Ukf, NoiseFreeRecoversBiasesIncludingWrap) {
   EkfOptions options;
   options.unscented = true;
-  const auto cv = test::noise_free(test::straight_path({3000.0, 500.0}, {-40.0, 20.0}, 50), Bias(15.0, 0.3));
+  const auto cv =
+      test::noise_free(test::straight_path({3000.0, 500.0}, {-40.0, 20.0}, 50), Bias(15.0, 0.3));
   const BiasEstimate r = estimate_ekf(cv, kPaperNoise, options);
   // Besides the prior's pull (as for the EKF), the unscented transform adds the
   // curvature of |p| over the position spread, s_g^2 / (2 r) ~ 0.02 m at the

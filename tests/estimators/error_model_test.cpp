@@ -1,10 +1,10 @@
 #include "estimators/error_model.hpp"
 
-#include <nlohmann/json.hpp>
 #include <quadmath.h>
 
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "sim/random_stream.hpp"
 #include "test_helpers.hpp"
@@ -52,8 +52,8 @@ TEST_P(ErrorModelMonteCarlo, TrueMomentsMatchSampleMoments) {
   const Eigen::Vector2d mean_se = (cov.diagonal() / N).cwiseSqrt();
 
   const Eigen::Vector2d model_mean = true_error_mean(c.range_m, c.bearing_rad, c.bias, f);
-  const Eigen::Matrix2d model_cov = true_error_covariance(
-      c.range_m + c.bias[0], c.bearing_rad + c.bias[1], c.sigma_range_m, f);
+  const Eigen::Matrix2d model_cov =
+      true_error_covariance(c.range_m + c.bias[0], c.bearing_rad + c.bias[1], c.sigma_range_m, f);
   for (int i = 0; i < 2; ++i) {
     EXPECT_NEAR(mean[i], model_mean[i], 5.0 * mean_se[i]) << "mean " << i;
     for (int j = 0; j < 2; ++j) {
@@ -62,11 +62,10 @@ TEST_P(ErrorModelMonteCarlo, TrueMomentsMatchSampleMoments) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Geometries, ErrorModelMonteCarlo,
-    ::testing::Values(MonteCarloCase{3000.0, 0.7, 1.0, 0.01, {15.0, 0.3}},
-                      MonteCarloCase{500.0, -2.9, 5.0, 0.05, {-3.0, 0.1}},
-                      MonteCarloCase{20000.0, 3.1, 1.0, 0.2, {0.0, 0.0}}));
+INSTANTIATE_TEST_SUITE_P(Geometries, ErrorModelMonteCarlo,
+                         ::testing::Values(MonteCarloCase{3000.0, 0.7, 1.0, 0.01, {15.0, 0.3}},
+                                           MonteCarloCase{500.0, -2.9, 5.0, 0.05, {-3.0, 0.1}},
+                                           MonteCarloCase{20000.0, 3.1, 1.0, 0.2, {0.0, 0.0}}));
 
 // M3 is M1 averaged over the truth given the measurement.  Averaged back over
 // the measurement noise given the truth it is lambda^2 M1 (each average brings
@@ -96,23 +95,27 @@ TEST(ErrorModel, ConditionalMeanAveragesToLambdaSquaredTrueMean) {
 
 // Lerro & Bar-Shalom (1993), additive debiasing, in its textbook cosh/sinh form.
 TEST(ErrorModel, ReducesToLerroBarShalomAtZeroBias) {
-  for (auto [r, th, sr, sth] : {std::tuple{3000.0, 0.7, 1.0, 0.01}, std::tuple{8000.0, 3.0, 3.0, 0.02},
-                                std::tuple{150.0, -1.2, 10.0, 0.3}}) {
+  for (auto [r, th, sr, sth] :
+       {std::tuple{3000.0, 0.7, 1.0, 0.01}, std::tuple{8000.0, 3.0, 3.0, 0.02},
+        std::tuple{150.0, -1.2, 10.0, 0.3}}) {
     const BearingNoiseFactors f(sth);
     const double s = sth * sth;
     const double c = std::cos(th), sn = std::sin(th), r2 = r * r, sr2 = sr * sr;
     const Eigen::Vector2d mu_lbs = r * Eigen::Vector2d(c, sn) * (std::exp(-s) - std::exp(-s / 2));
     Eigen::Matrix2d P_lbs;
     P_lbs(0, 0) = r2 * std::exp(-2 * s) *
-                      (c * c * (std::cosh(2 * s) - std::cosh(s)) + sn * sn * (std::sinh(2 * s) - std::sinh(s))) +
+                      (c * c * (std::cosh(2 * s) - std::cosh(s)) +
+                       sn * sn * (std::sinh(2 * s) - std::sinh(s))) +
                   sr2 * std::exp(-2 * s) *
-                      (c * c * (2 * std::cosh(2 * s) - std::cosh(s)) + sn * sn * (2 * std::sinh(2 * s) - std::sinh(s)));
+                      (c * c * (2 * std::cosh(2 * s) - std::cosh(s)) +
+                       sn * sn * (2 * std::sinh(2 * s) - std::sinh(s)));
     P_lbs(1, 1) = r2 * std::exp(-2 * s) *
-                      (sn * sn * (std::cosh(2 * s) - std::cosh(s)) + c * c * (std::sinh(2 * s) - std::sinh(s))) +
+                      (sn * sn * (std::cosh(2 * s) - std::cosh(s)) +
+                       c * c * (std::sinh(2 * s) - std::sinh(s))) +
                   sr2 * std::exp(-2 * s) *
-                      (sn * sn * (2 * std::cosh(2 * s) - std::cosh(s)) + c * c * (2 * std::sinh(2 * s) - std::sinh(s)));
-    P_lbs(0, 1) = P_lbs(1, 0) =
-        sn * c * std::exp(-4 * s) * (sr2 + (r2 + sr2) * (1 - std::exp(s)));
+                      (sn * sn * (2 * std::cosh(2 * s) - std::cosh(s)) +
+                       c * c * (2 * std::sinh(2 * s) - std::sinh(s)));
+    P_lbs(0, 1) = P_lbs(1, 0) = sn * c * std::exp(-4 * s) * (sr2 + (r2 + sr2) * (1 - std::exp(s)));
     const Eigen::Vector2d mu = conditional_error_mean(r, th, Bias::Zero(), f);
     const Eigen::Matrix2d P = conditional_error_covariance(r, th, sr, f);
     EXPECT_VEC_NEAR(mu, mu_lbs, 1e-12 * r);
@@ -178,7 +181,8 @@ TEST(ErrorModel, FirstOrderCovarianceIsGRGt) {
   Eigen::Matrix2d G;
   G << std::cos(th), -r * std::sin(th), std::sin(th), r * std::cos(th);
   const Eigen::Matrix2d R = Eigen::Vector2d(sr * sr, sth * sth).asDiagonal();
-  EXPECT_VEC_NEAR(first_order_covariance(r, th, sr, sth), Eigen::Matrix2d(G * R * G.transpose()), 1e-9);
+  EXPECT_VEC_NEAR(first_order_covariance(r, th, sr, sth), Eigen::Matrix2d(G * R * G.transpose()),
+                  1e-9);
 }
 
 TEST(ErrorModel, ZeroBiasZeroNoiseMeanVanishes) {

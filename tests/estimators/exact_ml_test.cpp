@@ -40,7 +40,8 @@ TEST(ExactMl, SchurStepEqualsDenseSolve) {
   ExactMlProblem problem(kPaperNoise, {});
   const Bias beta(10.0, 0.25);
   for (const auto& obs : rows) problem.add(obs, beta);
-  const std::vector<Eigen::Vector2d> positions(problem.positions().begin(), problem.positions().end());
+  const std::vector<Eigen::Vector2d> positions(problem.positions().begin(),
+                                               problem.positions().end());
   const int n = static_cast<int>(rows.size());
   auto residuals = [&](const Eigen::VectorXd& x) -> Eigen::VectorXd {
     std::vector<Eigen::Vector2d> p(n);

@@ -27,12 +27,14 @@ TEST(PolarWls, BiasNearPiDoesNotSplitTheAverage) {
 }
 
 TEST(PolarWls, SingleStepAndRecursionAgreeWithBatch) {
-  const auto rows = test::noise_free(test::straight_path({-2000.0, -2000.0}, {3.0, 1.0}, 10), Bias(-4.0, -0.2));
+  const auto rows =
+      test::noise_free(test::straight_path({-2000.0, -2000.0}, {3.0, 1.0}, 10), Bias(-4.0, -0.2));
   RecursivePolarWls recursive(kPaperNoise);
   BiasEstimate last;
   for (const auto& obs : rows) last = recursive.update(obs);
   EXPECT_VEC_NEAR(last.bias, estimate_polar_wls(rows, kPaperNoise).bias, 1e-12);
-  EXPECT_VEC_NEAR(estimate_polar_wls(std::span(rows.data(), 1), kPaperNoise).bias, Eigen::Vector2d(-4.0, -0.2), 1e-9);
+  EXPECT_VEC_NEAR(estimate_polar_wls(std::span(rows.data(), 1), kPaperNoise).bias,
+                  Eigen::Vector2d(-4.0, -0.2), 1e-9);
 }
 
 }  // namespace

@@ -1,8 +1,7 @@
 // The public recorded dataset (tests/data/sample_paper_cv.csv, a copy of the
 // project's shared reference data) against independently computed answers.
-#include <nlohmann/json.hpp>
-
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "app/estimator_spec.hpp"
 #include "app/observation_csv.hpp"

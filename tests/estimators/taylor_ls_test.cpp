@@ -34,14 +34,16 @@ TEST(TaylorLs, NoiseFreeErrorIsTheKnownLinearisationError) {
 }
 
 TEST(TaylorLs, ZeroBearingBiasIsExact) {
-  const auto rows = test::noise_free(test::straight_path({2000.0, 2000.0}, {0.0, 0.0}, 5), Bias(15.0, 0.0));
+  const auto rows =
+      test::noise_free(test::straight_path({2000.0, 2000.0}, {0.0, 0.0}, 5), Bias(15.0, 0.0));
   const BiasEstimate r = estimate_taylor(rows, kPaperNoise);
   EXPECT_NEAR(r.bias[0], 15.0, 1e-9);
   EXPECT_NEAR(r.bias[1], 0.0, 1e-15);
 }
 
 TEST(TaylorLs, RecursiveEqualsBatchAndSingleStepWorks) {
-  const auto rows = test::noise_free(test::straight_path({-3000.0, 10.0}, {0.0, -2.0}, 20), Bias(5.0, 0.1));
+  const auto rows =
+      test::noise_free(test::straight_path({-3000.0, 10.0}, {0.0, -2.0}, 20), Bias(5.0, 0.1));
   RecursiveTaylor recursive(kPaperNoise);
   const BiasEstimate first = recursive.update(rows[0]);
   EXPECT_EQ(first.status, Status::converged);
@@ -52,7 +54,8 @@ TEST(TaylorLs, RecursiveEqualsBatchAndSingleStepWorks) {
 }
 
 TEST(TaylorLs, CovarianceIsTheSandwich) {
-  const auto rows = test::noise_free(test::straight_path({2000.0, 0.0}, {0.0, 0.0}, 4), Bias(0.0, 0.0));
+  const auto rows =
+      test::noise_free(test::straight_path({2000.0, 0.0}, {0.0, 0.0}, 4), Bias(0.0, 0.0));
   const BiasEstimate r = estimate_taylor(rows, kPaperNoise);
   EXPECT_NEAR(r.covariance(0, 0), 101.0 / 4.0, 1e-12);
   const double r2 = 2000.0 * 2000.0;

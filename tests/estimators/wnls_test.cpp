@@ -40,7 +40,8 @@ INSTANTIATE_TEST_SUITE_P(Conversions, WnlsJacobian,
 
 // The running sums give the same cost, gradient and normal matrix as the rows.
 TEST(WnlsSums, EqualsBatchEvaluationAtAnyBeta) {
-  for (Conversion conversion : {Conversion::conditional, Conversion::classical, Conversion::unbiased}) {
+  for (Conversion conversion :
+       {Conversion::conditional, Conversion::classical, Conversion::unbiased}) {
     const WnlsModel model(kPaperNoise, conversion, Weighting::measured);
     std::vector<WnlsRow> rows;
     WnlsSums sums(model.kappa());
@@ -103,13 +104,18 @@ TEST_P(WnlsNoiseFree, RecoversTheBiases) {
 
 INSTANTIATE_TEST_SUITE_P(
     Variants, WnlsNoiseFree,
-    ::testing::Values(
-        NoiseFreeCase{"conditional", Conversion::conditional, Weighting::measured, SolverKind::gauss_newton},
-        NoiseFreeCase{"classical", Conversion::classical, Weighting::measured, SolverKind::gauss_newton},
-        NoiseFreeCase{"unbiased", Conversion::unbiased, Weighting::measured, SolverKind::gauss_newton},
-        NoiseFreeCase{"corrected", Conversion::conditional, Weighting::corrected, SolverKind::gauss_newton},
-        NoiseFreeCase{"lm", Conversion::conditional, Weighting::measured, SolverKind::levenberg_marquardt},
-        NoiseFreeCase{"sd", Conversion::conditional, Weighting::measured, SolverKind::steepest_descent}),
+    ::testing::Values(NoiseFreeCase{"conditional", Conversion::conditional, Weighting::measured,
+                                    SolverKind::gauss_newton},
+                      NoiseFreeCase{"classical", Conversion::classical, Weighting::measured,
+                                    SolverKind::gauss_newton},
+                      NoiseFreeCase{"unbiased", Conversion::unbiased, Weighting::measured,
+                                    SolverKind::gauss_newton},
+                      NoiseFreeCase{"corrected", Conversion::conditional, Weighting::corrected,
+                                    SolverKind::gauss_newton},
+                      NoiseFreeCase{"lm", Conversion::conditional, Weighting::measured,
+                                    SolverKind::levenberg_marquardt},
+                      NoiseFreeCase{"sd", Conversion::conditional, Weighting::measured,
+                                    SolverKind::steepest_descent}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 TEST(Wnls, RecoversBiasesWhenBearingsWrapAtPi) {
@@ -175,7 +181,8 @@ TEST(Wnls, SingleStepIsExactlyDetermined) {
 }
 
 TEST(Wnls, ZeroBiasIsRecovered) {
-  const auto rows = test::noise_free(test::straight_path({2000.0, 2000.0}, {0.0, 0.0}, 10), Bias::Zero());
+  const auto rows =
+      test::noise_free(test::straight_path({2000.0, 2000.0}, {0.0, 0.0}, 10), Bias::Zero());
   const BiasEstimate r = estimate_wnls(rows, kTinyNoise, {});
   EXPECT_NEAR(r.bias[0], 0.0, 1e-6);
   EXPECT_NEAR(r.bias[1], 0.0, 1e-9);
@@ -255,7 +262,8 @@ TEST(Wnls, MaxIterationsIsReported) {
   WnlsOptions options;
   options.solver.kind = SolverKind::steepest_descent;
   options.solver.max_iterations = 2;
-  const BiasEstimate r = estimate_wnls(noisy_rows(50, 51, {15.0, 0.3}, kPaperNoise), kPaperNoise, options);
+  const BiasEstimate r =
+      estimate_wnls(noisy_rows(50, 51, {15.0, 0.3}, kPaperNoise), kPaperNoise, options);
   EXPECT_EQ(r.status, Status::max_iterations);
   EXPECT_EQ(r.iterations, 2);
 }

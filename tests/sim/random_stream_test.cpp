@@ -20,7 +20,8 @@ TEST(RandomStream, SameKeyGivesSameNumbers) {
 TEST(RandomStream, TrialScenarioAndSeedEachChangeTheStream) {
   double base[4], other[4];
   RandomStream(2016, 1, 7).normals4(base);
-  for (RandomStream s : {RandomStream(2016, 1, 8), RandomStream(2016, 2, 7), RandomStream(2017, 1, 7)}) {
+  for (RandomStream s :
+       {RandomStream(2016, 1, 8), RandomStream(2016, 2, 7), RandomStream(2017, 1, 7)}) {
     s.normals4(other);
     EXPECT_NE(base[0], other[0]);
   }

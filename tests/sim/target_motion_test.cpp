@@ -22,11 +22,14 @@ TEST(TargetMotion, ConstantVelocityIsLinear) {
 
 // DESIGN S1 as written: x0 + (v/w)(sin h - sin h0), y0 - (v/w)(cos h - cos h0).
 TEST(TargetMotion, ConstantTurnMatchesS1) {
-  TargetMotion m{MotionKind::constant_turn, {2500.0, 2500.0}, Eigen::Vector2d::Zero(), 30.0, std::numbers::pi, 0.05};
+  TargetMotion m{MotionKind::constant_turn, {2500.0, 2500.0},
+                 Eigen::Vector2d::Zero(),   30.0,
+                 std::numbers::pi,          0.05};
   for (double t : {0.0, 1.0, 17.0, 49.0}) {
     const double h = std::numbers::pi + 0.05 * t;
-    const Eigen::Vector2d expected(2500.0 + 30.0 / 0.05 * (std::sin(h) - std::sin(std::numbers::pi)),
-                                   2500.0 - 30.0 / 0.05 * (std::cos(h) - std::cos(std::numbers::pi)));
+    const Eigen::Vector2d expected(
+        2500.0 + 30.0 / 0.05 * (std::sin(h) - std::sin(std::numbers::pi)),
+        2500.0 - 30.0 / 0.05 * (std::cos(h) - std::cos(std::numbers::pi)));
     EXPECT_VEC_NEAR(m.position_at(t), expected, 1e-9);
   }
 }
@@ -42,8 +45,10 @@ TEST(TargetMotion, ConstantTurnKeepsSpeedAndRadius) {
 }
 
 TEST(TargetMotion, ZeroTurnRateFallsBackToConstantVelocity) {
-  TargetMotion ct{MotionKind::constant_turn, {100.0, -50.0}, Eigen::Vector2d::Zero(), 30.0, 0.7, 0.0};
-  TargetMotion cv{MotionKind::constant_velocity, {100.0, -50.0},
+  TargetMotion ct{
+      MotionKind::constant_turn, {100.0, -50.0}, Eigen::Vector2d::Zero(), 30.0, 0.7, 0.0};
+  TargetMotion cv{MotionKind::constant_velocity,
+                  {100.0, -50.0},
                   30.0 * Eigen::Vector2d(std::cos(0.7), std::sin(0.7))};
   EXPECT_VEC_NEAR(ct.position_at(20.0), cv.position_at(20.0), 1e-9);
   // A tiny turn rate is continuous with w = 0 (no cancellation in v/w).

@@ -34,7 +34,12 @@ TEST(TrialGenerator, MeasurementErrorsHaveTheConfiguredBiasAndNoise) {
     const double er = out[0].range_m - truth[0].range_m - radar.range_bias_m;
     const double eb = out[0].bearing_rad - truth[0].bearing_rad - radar.bearing_bias_rad;
     const double eg = out[0].gps_m.x() - truth[0].position_m.x();
-    sr += er; sr2 += er * er; sb += eb; sb2 += eb * eb; sg += eg; sg2 += eg * eg;
+    sr += er;
+    sr2 += er * er;
+    sb += eb;
+    sb2 += eb * eb;
+    sg += eg;
+    sg2 += eg * eg;
   }
   const double n = M;
   EXPECT_NEAR(sr / n, 0.0, 5.0 * 2.0 / std::sqrt(n));
