@@ -1,41 +1,28 @@
 #include "app/estimator_spec.hpp"
 
+#include "estimators/enum_names.hpp"
 #include "estimators/polar_wls.hpp"
 #include "estimators/taylor_ls.hpp"
 
 namespace biasreg::app {
 
+namespace {
+
+constexpr std::array<est::Named<EstimatorKind>, 5> kEstimators{{
+    {"wnls", EstimatorKind::wnls},
+    {"taylor", EstimatorKind::taylor},
+    {"polar-wls", EstimatorKind::polar_wls},
+    {"exact-ml", EstimatorKind::exact_ml},
+    {"ekf", EstimatorKind::ekf},
+}};
+
+}  // namespace
+
 bool parse_estimator_kind(std::string_view name, EstimatorKind& kind) {
-  if (name == "wnls")
-    kind = EstimatorKind::wnls;
-  else if (name == "taylor")
-    kind = EstimatorKind::taylor;
-  else if (name == "polar-wls")
-    kind = EstimatorKind::polar_wls;
-  else if (name == "exact-ml")
-    kind = EstimatorKind::exact_ml;
-  else if (name == "ekf")
-    kind = EstimatorKind::ekf;
-  else
-    return false;
-  return true;
+  return est::parse_named(kEstimators, name, kind);
 }
 
-std::string_view to_string(EstimatorKind kind) {
-  switch (kind) {
-    case EstimatorKind::wnls:
-      return "wnls";
-    case EstimatorKind::taylor:
-      return "taylor";
-    case EstimatorKind::polar_wls:
-      return "polar-wls";
-    case EstimatorKind::exact_ml:
-      return "exact-ml";
-    case EstimatorKind::ekf:
-      return "ekf";
-  }
-  return "unknown";
-}
+std::string_view to_string(EstimatorKind kind) { return est::name_of(kEstimators, kind); }
 
 est::BiasEstimate estimate_batch(const EstimatorSpec& spec,
                                  std::span<const est::Observation> observations,

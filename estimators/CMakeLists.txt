@@ -1,10 +1,10 @@
 add_library(biasreg_estimators
   crlb.cpp
   ekf.cpp
+  enum_names.cpp
   error_model.cpp
   exact_ml.cpp
   polar_wls.cpp
-  solver_names.cpp
   taylor_ls.cpp
   wnls.cpp)
 add_library(biasreg::estimators ALIAS biasreg_estimators)

@@ -90,16 +90,4 @@ Eigen::Matrix2d first_order_covariance(double range_m, double bearing_rad, doubl
          cross_m * cross_m * u_perp * u_perp.transpose();
 }
 
-std::string_view to_string(Status status) {
-  switch (status) {
-    case Status::converged:
-      return "converged";
-    case Status::max_iterations:
-      return "max-iterations";
-    case Status::singular:
-      return "singular";
-  }
-  return "unknown";
-}
-
 }  // namespace biasreg::est

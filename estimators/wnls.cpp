@@ -22,44 +22,6 @@ Rotated rotate(const WnlsRow& row, double cos_dth, double sin_dth) {
 
 }  // namespace
 
-bool parse_conversion(std::string_view name, Conversion& conversion) {
-  if (name == "conditional")
-    conversion = Conversion::conditional;
-  else if (name == "classical")
-    conversion = Conversion::classical;
-  else if (name == "unbiased")
-    conversion = Conversion::unbiased;
-  else
-    return false;
-  return true;
-}
-
-bool parse_weighting(std::string_view name, Weighting& weighting) {
-  if (name == "measured")
-    weighting = Weighting::measured;
-  else if (name == "corrected")
-    weighting = Weighting::corrected;
-  else
-    return false;
-  return true;
-}
-
-std::string_view to_string(Conversion conversion) {
-  switch (conversion) {
-    case Conversion::conditional:
-      return "conditional";
-    case Conversion::classical:
-      return "classical";
-    case Conversion::unbiased:
-      return "unbiased";
-  }
-  return "unknown";
-}
-
-std::string_view to_string(Weighting weighting) {
-  return weighting == Weighting::measured ? "measured" : "corrected";
-}
-
 WnlsModel::WnlsModel(const SensorNoise& noise, Conversion conversion, Weighting weighting)
     : noise_(noise),
       factors_(noise.sigma_bearing_rad),
