@@ -60,7 +60,7 @@ int main(int argc, char** argv) {
       ->add_option("--solver", solver,
                    "wnls/exact-ml: gauss-newton|levenberg-marquardt|steepest-descent")
       ->capture_default_str();
-  estimate->add_option("--conversion", conversion, "wnls: conditional|classical|unbiased")
+  estimate->add_option("--conversion", conversion, "wnls: " + biasreg::est::conversion_names("|"))
       ->capture_default_str();
   estimate->add_option("--weights", weights, "wnls: measured|corrected")->capture_default_str();
   estimate->add_option("--sigma-range", request.noise.sigma_range_m, "radar range sigma (m)")
@@ -102,7 +102,8 @@ int main(int argc, char** argv) {
 
   try {
     if (estimate->parsed()) {
-      auto fail = [](const std::string& option, const std::string& value, const char* expected) {
+      auto fail = [](const std::string& option, const std::string& value,
+                     std::string_view expected) {
         throw biasreg::app::InputError(
             "command line", 0, option,
             fmt::format("unknown value '{}' (expected {})", value, expected));
@@ -121,7 +122,7 @@ int main(int argc, char** argv) {
         fail("--solver", solver, "gauss-newton or levenberg-marquardt for exact-ml");
       }
       if (!biasreg::est::parse_conversion(conversion, spec.wnls.conversion)) {
-        fail("--conversion", conversion, "conditional, classical, unbiased");
+        fail("--conversion", conversion, biasreg::est::conversion_names());
       }
       if (!biasreg::est::parse_weighting(weights, spec.wnls.weights)) {
         fail("--weights", weights, "measured, corrected");

@@ -240,9 +240,8 @@ EstimatorSpec read_estimator(const std::string& file, const toml::table& table, 
       read_solver(spec.wnls.solver.kind, true);
       if (auto name = t.string("conversion")) {
         if (!est::parse_conversion(*name, spec.wnls.conversion)) {
-          t.fail("conversion", fmt::format("unknown conversion '{}' (expected conditional, "
-                                           "classical, unbiased)",
-                                           *name));
+          t.fail("conversion", fmt::format("unknown conversion '{}' (expected {})", *name,
+                                           est::conversion_names()));
         }
       }
       if (auto name = t.string("weights")) {

@@ -13,8 +13,17 @@
 // point are those of the next iteration, so Gauss-Newton evaluates them there
 // instead of the cost alone and saves one evaluation per iteration.
 //
-// Stopping test (all solvers): an accepted step delta with
-//   |delta_i| <= step_tolerance * max(1, |beta_i|) for both components.
+// Stopping tests (all solvers): an accepted step delta with
+//   |delta_i| <= step_tolerance * max(1, |beta_i|) for both components,
+// or (Gauss-Newton and LM) kStalledSteps accepted steps in a row none of which
+// lowered J by more than its rounding bound cost_noise: the model's best step
+// no longer changes J beyond rounding, so beta is the optimum to working
+// precision.  (Steepest descent is left out: its zig-zag lowers J by less than
+// cost_noise per step long before the optimum.)  Without the second test an ill-
+// conditioned J (the running-sum form at tens of km, whose J and gradient carry
+// rounding of ~eps r^2 sum W) wanders by rounding-sized steps just above the
+// step tolerance until max_iterations.  One or two such steps are common in a
+// normal convergence (the step tolerance then ends it); four in a row are not.
 // A trial point is accepted when J(trial) <= J(beta) + cost_noise, where cost_noise
 // is the problem's bound on the rounding error of J; without it a step near the
 // optimum could be rejected for rounding alone and the solve would stop short.
@@ -49,6 +58,8 @@ struct NormalEquations {
 
 namespace detail {
 
+inline constexpr int kStalledSteps = 4;
+
 inline bool step_is_small(const Eigen::Vector2d& delta, const Bias& beta, double tolerance) {
   for (int i = 0; i < 2; ++i) {
     if (std::abs(delta[i]) > tolerance * std::max(1.0, std::abs(beta[i]))) return false;
@@ -76,6 +87,7 @@ BiasEstimate solve_bias(Problem& problem, const Bias& initial, const SolverOptio
   bool have_next = false;  // `next` holds the normal equations at the new beta
 
   int iteration = 0;
+  int stalled = 0;  // accepted steps in a row that lowered J by <= cost_noise
   while (iteration < options.max_iterations) {
     ++iteration;
     if (have_next) {
@@ -153,10 +165,13 @@ BiasEstimate solve_bias(Problem& problem, const Bias& initial, const SolverOptio
       result.status = Status::converged;
       break;
     }
+    const bool model_step = options.kind != SolverKind::steepest_descent;
+    stalled = model_step && trial_cost >= ne.cost - ne.cost_noise ? stalled + 1 : 0;
     beta += delta;
     ne.cost = trial_cost;
     have_next = !Problem::kReweighted;
-    if (detail::step_is_small(delta, beta, options.step_tolerance)) {
+    if (stalled >= detail::kStalledSteps ||
+        detail::step_is_small(delta, beta, options.step_tolerance)) {
       result.status = Status::converged;
       break;
     }

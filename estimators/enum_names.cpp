@@ -13,19 +13,21 @@ constexpr std::array<Named<SolverKind>, 3> kSolvers{{
     {"levenberg-marquardt", SolverKind::levenberg_marquardt},
     {"steepest-descent", SolverKind::steepest_descent},
 }};
-constexpr std::array<Named<Conversion>, 3> kConversions{{
+constexpr std::array<Named<Conversion>, 4> kConversions{{
     {"conditional", Conversion::conditional},
     {"classical", Conversion::classical},
     {"unbiased", Conversion::unbiased},
+    {"posterior", Conversion::posterior},
 }};
 constexpr std::array<Named<Weighting>, 2> kWeightings{{
     {"measured", Weighting::measured},
     {"corrected", Weighting::corrected},
 }};
-constexpr std::array<Named<Status>, 3> kStatuses{{
+constexpr std::array<Named<Status>, 4> kStatuses{{
     {"converged", Status::converged},
     {"max-iterations", Status::max_iterations},
     {"singular", Status::singular},
+    {"non-physical", Status::non_physical},
 }};
 
 }  // namespace
@@ -39,6 +41,9 @@ bool parse_conversion(std::string_view name, Conversion& conversion) {
   return parse_named(kConversions, name, conversion);
 }
 std::string_view to_string(Conversion conversion) { return name_of(kConversions, conversion); }
+std::string conversion_names(std::string_view separator) {
+  return joined_names(kConversions, separator);
+}
 
 bool parse_weighting(std::string_view name, Weighting& weighting) {
   return parse_named(kWeightings, name, weighting);

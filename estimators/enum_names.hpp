@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstddef>
+#include <string>
 #include <string_view>
 
 namespace biasreg::est {
@@ -31,6 +32,18 @@ std::string_view name_of(const std::array<Named<Enum>, N>& table, Enum value) {
     if (entry.value == value) return entry.name;
   }
   return "unknown";
+}
+
+/// "a, b, c": the names of a table, for messages and help text.
+template <class Enum, std::size_t N>
+std::string joined_names(const std::array<Named<Enum>, N>& table,
+                         std::string_view separator = ", ") {
+  std::string out;
+  for (const Named<Enum>& entry : table) {
+    if (!out.empty()) out += separator;
+    out += entry.name;
+  }
+  return out;
 }
 
 }  // namespace biasreg::est

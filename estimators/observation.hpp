@@ -27,7 +27,9 @@ struct SensorNoise {
 /// beta = (range bias in m, bearing bias in rad).
 using Bias = Eigen::Vector2d;
 
-enum class Status { converged, max_iterations, singular };
+/// `non_physical`: the solver stopped at a point that puts a target at or behind
+/// the radar (some r_m - dr <= 0), i.e. a mirror of the physical optimum (DESIGN E3).
+enum class Status { converged, max_iterations, singular, non_physical };
 std::string_view to_string(Status status);
 
 /// What every estimator returns, batch or recursive.

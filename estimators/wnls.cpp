@@ -1,8 +1,10 @@
-// DESIGN E1-E4: residual, Jacobian, batch and running-sum forms of J_n(beta).
+// DESIGN E1-E5: residual, Jacobian, batch and running-sum forms of J_n(beta).
 #include "estimators/wnls.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "estimators/polar_wls.hpp"
 
@@ -36,6 +38,9 @@ WnlsModel::WnlsModel(const SensorNoise& noise, Conversion conversion, Weighting 
       break;
     case Conversion::unbiased:
       kappa_ = 1.0 / factors_.lambda;
+      break;
+    case Conversion::posterior:  // DESIGN E5
+      kappa_ = factors_.lambda;
       break;
   }
 }
@@ -258,6 +263,29 @@ BiasEstimate finish(BiasEstimate result) {
   return result;
 }
 
+// DESIGN E3, the mirror: a solution is physical when every r_m - dr > 0.
+bool physical(const Bias& beta, double min_range_m) { return min_range_m - beta[0] > 0.0; }
+
+// The mirror map (dr, dth) -> (2 r - dr, dth + pi) through the mean measured range.
+Bias reflected(const Bias& beta, double mean_range_m) {
+  return {2.0 * mean_range_m - beta[0], beta[1] + std::numbers::pi};
+}
+
+// Solves from `start`; a non-physical answer is solved again from its
+// reflection, and one that stays non-physical is marked so (never converged).
+template <class Problem>
+BiasEstimate solve_physical(Problem& problem, const Bias& start, const SolverOptions& solver,
+                            double min_range_m, double mean_range_m, bool mirror_restart) {
+  BiasEstimate result = solve_bias(problem, start, solver);
+  if (result.status == Status::singular || physical(result.bias, min_range_m)) return result;
+  if (mirror_restart) {
+    const BiasEstimate other = solve_bias(problem, reflected(result.bias, mean_range_m), solver);
+    if (other.status != Status::singular && physical(other.bias, min_range_m)) return other;
+  }
+  result.status = Status::non_physical;
+  return result;
+}
+
 }  // namespace
 
 BiasEstimate estimate_wnls(std::span<const Observation> observations, const SensorNoise& noise,
@@ -265,9 +293,17 @@ BiasEstimate estimate_wnls(std::span<const Observation> observations, const Sens
   const WnlsModel model(noise, options.conversion, options.weights);
   std::vector<WnlsRow> rows;
   rows.reserve(observations.size());
-  for (const Observation& obs : observations) rows.push_back(model.make_row(obs, options.initial));
+  double min_range_m = std::numeric_limits<double>::infinity(), range_sum_m = 0.0;
+  for (const Observation& obs : observations) {
+    rows.push_back(model.make_row(obs, options.initial));
+    min_range_m = std::min(min_range_m, obs.range_m);
+    range_sum_m += obs.range_m;
+  }
+  const double mean_range_m =
+      range_sum_m / static_cast<double>(std::max<std::size_t>(rows.size(), 1));
   WnlsBatchProblem problem(model, rows);
-  BiasEstimate best = solve_bias(problem, options.initial, options.solver);
+  BiasEstimate best = solve_physical(problem, options.initial, options.solver, min_range_m,
+                                     mean_range_m, options.mirror_restart);
   if (options.polar_restart) {
     const Bias start = estimate_polar_wls(observations, noise).bias;
     const bool same_basin = best.status == Status::converged &&
@@ -275,20 +311,16 @@ BiasEstimate estimate_wnls(std::span<const Observation> observations, const Sens
                             std::abs(wrap_angle(best.bias[1] - start[1])) < 0.1;
     if (!same_basin) {
       if (options.weights == Weighting::corrected) problem.relinearize(start);
-      const BiasEstimate other = solve_bias(problem, start, options.solver);
-      // A bias that puts a target behind the radar (r_m - dr <= 0) is the
-      // mirror solution, not a range bias: prefer a physical one, then the
-      // lower cost (with one or two steps both fit exactly).
-      auto physical = [&](const BiasEstimate& r) {
-        for (const Observation& obs : observations) {
-          if (obs.range_m - r.bias[0] <= 0.0) return false;
-        }
-        return r.status != Status::singular;
+      const BiasEstimate other = solve_physical(problem, start, options.solver, min_range_m,
+                                                mean_range_m, options.mirror_restart);
+      // A physical solution first (non_physical and singular are not), then the
+      // lower cost between two of the same kind.
+      auto usable = [](const BiasEstimate& r) {
+        return r.status != Status::singular && r.status != Status::non_physical;
       };
-      const bool other_physical = physical(other), best_physical = physical(best);
       const bool better = other.status != Status::singular &&
-                          (best.status == Status::singular || (other_physical && !best_physical) ||
-                           (other_physical == best_physical && other.final_cost < best.final_cost));
+                          (best.status == Status::singular || (usable(other) && !usable(best)) ||
+                           (usable(other) == usable(best) && other.final_cost < best.final_cost));
       if (better) {
         best = other;
       } else if (options.weights == Weighting::corrected) {
@@ -303,7 +335,8 @@ RecursiveWnls::RecursiveWnls(const SensorNoise& noise, const WnlsOptions& option
     : options_(options),
       model_(noise, options.conversion, options.weights),
       sums_(model_.kappa()),
-      previous_(options.initial) {
+      previous_(options.initial),
+      min_range_m_(std::numeric_limits<double>::infinity()) {
   if (options.weights == Weighting::corrected) rows_.reserve(static_cast<std::size_t>(capacity));
 }
 
@@ -311,17 +344,26 @@ void RecursiveWnls::reset() {
   sums_.clear();
   rows_.clear();
   previous_ = options_.initial;
+  min_range_m_ = std::numeric_limits<double>::infinity();
+  range_sum_m_ = 0.0;
+  steps_ = 0;
 }
 
 BiasEstimate RecursiveWnls::update(const Observation& observation) {
+  min_range_m_ = std::min(min_range_m_, observation.range_m);
+  range_sum_m_ += observation.range_m;
+  ++steps_;
+  const double mean_range_m = range_sum_m_ / steps_;
   BiasEstimate result;
   if (options_.weights == Weighting::measured) {
     sums_.add(model_.make_row(observation, previous_));
-    result = solve_bias(sums_, previous_, options_.solver);
+    result = solve_physical(sums_, previous_, options_.solver, min_range_m_, mean_range_m,
+                            options_.mirror_restart);
   } else {
     rows_.push_back(model_.make_row(observation, previous_));
     WnlsBatchProblem problem(model_, rows_);
-    result = solve_bias(problem, previous_, options_.solver);
+    result = solve_physical(problem, previous_, options_.solver, min_range_m_, mean_range_m,
+                            options_.mirror_restart);
   }
   // Warm start from the unwrapped estimate, report it wrapped.
   previous_ = result.bias;

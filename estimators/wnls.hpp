@@ -1,5 +1,5 @@
 // The proposed weighted nonlinear least squares (paper eq. 27-28).
-// DESIGN E1-E4 and the conversion and weight variants of DESIGN 3.
+// DESIGN E1-E5 and the conversion and weight variants of DESIGN 3.
 //
 // Every conversion variant has a residual of one shape,
 //   eps_k(beta) = c_k + kappa (r_m,k - dr) u(th_m,k - dth),
@@ -7,15 +7,27 @@
 //   conditional (E1): c_k = (1 - lambda^2) p_m,k - p_g,k, kappa = lambda
 //   classical:        c_k = -p_g,k,                        kappa = 1
 //   unbiased:         c_k = -p_g,k,                        kappa = 1 / lambda
+//   posterior (E5):   c_k = -p_g,k,                        kappa = lambda
 // With `measured` weights W_k does not depend on beta, so J_n(beta) (E3) is a
 // polynomial in (dr, cos dth, sin dth) whose coefficients are 14 running sums of
 // data-only terms (WnlsSums): the recursive estimator then costs O(1) per step
 // and per iteration, whatever n is.  `corrected` weights (E4) depend on beta and
 // are O(n) per iteration.
+//
+// The mirror (DESIGN E3): (2 r_m - dr, dth + pi) gives the same residual as
+// (dr, dth) wherever r_m is constant, and is a local minimum of J otherwise.  A
+// solution is physical when every r_m - dr > 0.  Every solve here, batch and
+// recursive, that ends at a non-physical point is restarted once from the point
+// reflected through the mean measured range, (2 mean(r_m) - dr, dth + pi), which
+// lies in the physical basin (exactly so for a stationary target); a solution
+// that stays non-physical is reported with Status::non_physical, never as
+// converged.  Cost alone cannot choose between the two minima: on a stationary
+// target the mirror's is lower about half the time.
 #pragma once
 
 #include <Eigen/Core>
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -26,11 +38,13 @@
 
 namespace biasreg::est {
 
-enum class Conversion { conditional, classical, unbiased };
+enum class Conversion { conditional, classical, unbiased, posterior };
 enum class Weighting { measured, corrected };
 bool parse_conversion(std::string_view name, Conversion& conversion);
 bool parse_weighting(std::string_view name, Weighting& weighting);
 std::string_view to_string(Conversion conversion);
+/// Every conversion's name, joined by `separator`.
+std::string conversion_names(std::string_view separator = ", ");
 std::string_view to_string(Weighting weighting);
 
 struct WnlsOptions {
@@ -38,11 +52,14 @@ struct WnlsOptions {
   Conversion conversion = Conversion::conditional;
   Weighting weights = Weighting::measured;
   Bias initial = Bias::Zero();  ///< beta_hat_0
-  /// Batch only: also solve from the closed-form polar WLS estimate (P1) and
-  /// keep the physical (every r_m - dr > 0), then the lower-cost, optimum.  J is periodic in dth
-  /// and has a spurious minimum near (2 r - dr, dth - pi); a start at 0 falls into it when |dth| is
-  /// near pi.  The recursive estimator warm-starts instead (DESIGN 3).
+  /// Batch only: also solve from the closed-form polar WLS estimate (P1) unless
+  /// the first solve already ended next to it, and keep the physical (every
+  /// r_m - dr > 0), then the lower-cost, optimum.  The recursive estimator
+  /// warm-starts instead (DESIGN 3) and relies on the mirror restart alone.
   bool polar_restart = true;
+  /// Restart a non-physical solution from its reflection (see the file comment).
+  /// Off only to show the trap in tests.
+  bool mirror_restart = true;
 };
 
 /// The data-only terms of one step's residual.
@@ -144,6 +161,9 @@ class RecursiveWnls final : public RecursiveEstimator {
   WnlsSums sums_;
   std::vector<WnlsRow> rows_;  // corrected weights only
   Bias previous_;
+  double min_range_m_;        // min r_m over the steps so far
+  double range_sum_m_ = 0.0;  // sum r_m
+  int steps_ = 0;
 };
 
 }  // namespace biasreg::est

@@ -30,7 +30,7 @@ TEST(Cli, EstimateVariantsRun) {
   for (const char* args :
        {"--estimator taylor", "--estimator polar-wls", "--estimator exact-ml", "--estimator ekf",
         "--solver levenberg-marquardt", "--solver steepest-descent", "--conversion classical",
-        "--conversion unbiased", "--weights corrected"}) {
+        "--conversion unbiased", "--conversion posterior", "--weights corrected"}) {
     const ProgramResult r = run_biasreg("estimate --input '" + kData + "' " + args, dir);
     EXPECT_EQ(r.status, 0) << args << ": " << r.err;
     EXPECT_TRUE(nlohmann::json::parse(r.out)["converged"].get<bool>()) << args;

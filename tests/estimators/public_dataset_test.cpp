@@ -66,8 +66,8 @@ TEST_F(PublicDataset, ExactMlMatchesAnswer) {
 // The O(1) running-sum recursion and a fresh batch solve over steps 1..n agree
 // at every n on the recorded data (DESIGN 3, recursive use).
 TEST_F(PublicDataset, RecursiveWnlsMatchesBatchAtEveryStep) {
-  for (est::Conversion conversion :
-       {est::Conversion::conditional, est::Conversion::classical, est::Conversion::unbiased}) {
+  for (est::Conversion conversion : {est::Conversion::conditional, est::Conversion::classical,
+                                     est::Conversion::unbiased, est::Conversion::posterior}) {
     est::WnlsOptions options;
     options.conversion = conversion;
     est::RecursiveWnls recursive(noise, options, static_cast<int>(rows.size()));

@@ -2,6 +2,8 @@
 
 #include <numbers>
 
+#include "estimators/crlb.hpp"
+#include "sim/trial_generator.hpp"
 #include "test_helpers.hpp"
 
 namespace biasreg::est {
@@ -36,12 +38,12 @@ TEST_P(WnlsJacobian, MatchesCentralDifferences) {
 
 INSTANTIATE_TEST_SUITE_P(Conversions, WnlsJacobian,
                          ::testing::Values(Conversion::conditional, Conversion::classical,
-                                           Conversion::unbiased));
+                                           Conversion::unbiased, Conversion::posterior));
 
 // The running sums give the same cost, gradient and normal matrix as the rows.
 TEST(WnlsSums, EqualsBatchEvaluationAtAnyBeta) {
-  for (Conversion conversion :
-       {Conversion::conditional, Conversion::classical, Conversion::unbiased}) {
+  for (Conversion conversion : {Conversion::conditional, Conversion::classical,
+                                Conversion::unbiased, Conversion::posterior}) {
     const WnlsModel model(kPaperNoise, conversion, Weighting::measured);
     std::vector<WnlsRow> rows;
     WnlsSums sums(model.kappa());
@@ -110,6 +112,10 @@ INSTANTIATE_TEST_SUITE_P(
                                     SolverKind::gauss_newton},
                       NoiseFreeCase{"unbiased", Conversion::unbiased, Weighting::measured,
                                     SolverKind::gauss_newton},
+                      NoiseFreeCase{"posterior", Conversion::posterior, Weighting::measured,
+                                    SolverKind::gauss_newton},
+                      NoiseFreeCase{"posterior_corrected", Conversion::posterior,
+                                    Weighting::corrected, SolverKind::gauss_newton},
                       NoiseFreeCase{"corrected", Conversion::conditional, Weighting::corrected,
                                     SolverKind::gauss_newton},
                       NoiseFreeCase{"lm", Conversion::conditional, Weighting::measured,
@@ -139,20 +145,26 @@ TEST(Wnls, BearingBiasNearPiIsReportedWrapped) {
 }
 
 // From the default start (0, 0) a bearing bias near +-pi falls into J's
-// spurious minimum near (2 r - dr, dth - pi); the batch solve restarts from
-// P1 and keeps the lower cost.
-TEST(Wnls, BatchFindsTheGlobalMinimumForBiasesNearPi) {
+// mirror minimum near (2 r + dr, dth - pi) (DESIGN E3); without restarts the
+// solve stops there and says so, with them it ends at the physical optimum.
+TEST(Wnls, BatchFindsThePhysicalMinimumForBiasesNearPi) {
   for (double dth : {2.8, -3.0, 3.1}) {
     const Bias beta(12.0, dth);
     const auto rows = noisy_rows(40, 61, beta, kPaperNoise);
     WnlsOptions no_restart;
     no_restart.polar_restart = false;
+    no_restart.mirror_restart = false;
     const BiasEstimate local = estimate_wnls(rows, kPaperNoise, no_restart);
-    const BiasEstimate global = estimate_wnls(rows, kPaperNoise, {});
-    EXPECT_NEAR(global.bias[0], beta[0], 5.0) << dth;
-    EXPECT_NEAR(wrap_angle(global.bias[1] - beta[1]), 0.0, 5e-3) << dth;
-    EXPECT_LE(global.final_cost, local.final_cost) << dth;
     EXPECT_GT(std::abs(local.bias[0] - beta[0]), 1000.0) << "the trap this test is about";
+    EXPECT_EQ(local.status, Status::non_physical) << dth;
+    for (bool polar_restart : {false, true}) {
+      WnlsOptions options;
+      options.polar_restart = polar_restart;
+      const BiasEstimate global = estimate_wnls(rows, kPaperNoise, options);
+      EXPECT_EQ(global.status, Status::converged) << dth;
+      EXPECT_NEAR(global.bias[0], beta[0], 5.0) << dth;
+      EXPECT_NEAR(wrap_angle(global.bias[1] - beta[1]), 0.0, 5e-3) << dth;
+    }
   }
 }
 
@@ -273,6 +285,173 @@ TEST(Wnls, DegenerateDataIsSingular) {
   std::vector<Observation> rows(3, Observation{0.0, 1e-300, 0.0, {0.0, 0.0}});
   const BiasEstimate r = estimate_wnls(rows, kPaperNoise, {});
   EXPECT_EQ(r.status, Status::singular);
+}
+
+// ------------------------------------------------- Monte Carlo over the circle
+
+// The paper's three targets (DESIGN S), 50 steps of 1 s.
+std::vector<sim::TruthSample> paper_truth(int target) {
+  sim::TargetMotion motion;
+  if (target == 0) {
+    motion.position_m = {2000.0, 2000.0};
+  } else if (target == 1) {
+    motion.kind = sim::MotionKind::constant_velocity;
+    motion.position_m = {3000.0, 500.0};
+    motion.velocity_mps = {-40.0, 20.0};
+  } else {
+    motion.kind = sim::MotionKind::constant_turn;
+    motion.position_m = {2500.0, 2500.0};
+    motion.speed_mps = 30.0;
+    motion.heading_rad = std::numbers::pi;
+    motion.turn_rate_radps = 0.05;
+  }
+  return sim::make_truth(motion, 50, 1.0);
+}
+
+std::vector<Observation> trial_rows(const std::vector<sim::TruthSample>& truth, const Bias& beta,
+                                    std::uint64_t trial) {
+  sim::RadarParams radar{beta[0], beta[1], kPaperNoise.sigma_range_m,
+                         kPaperNoise.sigma_bearing_rad};
+  std::vector<sim::SensorSample> samples(truth.size());
+  sim::generate_trial(truth, radar, {kPaperNoise.sigma_gps_m}, 2016, 0, trial, samples);
+  std::vector<Observation> rows;
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    rows.push_back({truth[k].time_s, samples[k].range_m, samples[k].bearing_rad, samples[k].gps_m});
+  }
+  return rows;
+}
+
+Eigen::Vector2d crlb_sqrt(const std::vector<sim::TruthSample>& truth) {
+  std::vector<double> ranges;
+  for (const sim::TruthSample& t : truth) ranges.push_back(t.range_m);
+  return crlb_variance(ranges, kPaperNoise).cwiseSqrt();
+}
+
+// The recursive estimator (warm start from (0, 0), DESIGN 3) ends every step
+// at the physical optimum for any bearing bias (DESIGN E3, the mirror), on all
+// three targets, and stays at the bound.  M = 40 trials per cell: for an
+// efficient estimator RMSE^2 / CRLB ~ chi2(40) / 40, whose 1 - 1e-5 quantile
+// is 1.95 (z = 4.26), so RMSE <= 1.40 sqrt(CRLB); the `measured` weights lose
+// up to 25 % of efficiency on the moving targets at 1 rad (README), so they
+// get 1.40 x 1.25.  A mirror solution is ~2r = 5000 m off, 3500 sigma.
+TEST(RecursiveWnls, StaysPhysicalAndAtTheBoundOverTheWholeCircle) {
+  constexpr int kTrials = 40;
+  struct Variant {
+    Conversion conversion;
+    Weighting weights;
+    double efficiency_bound;
+  };
+  const Variant variants[] = {{Conversion::conditional, Weighting::measured, 1.40 * 1.25},
+                              {Conversion::conditional, Weighting::corrected, 1.40},
+                              {Conversion::posterior, Weighting::corrected, 1.40}};
+  for (int target = 0; target < 3; ++target) {
+    const auto truth = paper_truth(target);
+    const Eigen::Vector2d bound = crlb_sqrt(truth);
+    for (int i = 0; i <= 31; ++i) {
+      const double dth = -3.1 + 0.2 * i;
+      const Bias beta(15.0, dth);
+      for (const Variant& v : variants) {
+        WnlsOptions options;
+        options.conversion = v.conversion;
+        options.weights = v.weights;
+        RecursiveWnls recursive(kPaperNoise, options, 50);
+        Eigen::Vector2d squared = Eigen::Vector2d::Zero();
+        int not_converged = 0, not_physical = 0;
+        for (int trial = 0; trial < kTrials; ++trial) {
+          const auto rows = trial_rows(truth, beta, static_cast<std::uint64_t>(trial));
+          recursive.reset();
+          double min_range_m = rows[0].range_m;
+          BiasEstimate r;
+          for (const Observation& obs : rows) {
+            min_range_m = std::min(min_range_m, obs.range_m);
+            r = recursive.update(obs);
+            not_converged += r.status != Status::converged;
+            not_physical += min_range_m - r.bias[0] <= 0.0;
+          }
+          const Eigen::Vector2d error(r.bias[0] - beta[0], wrap_angle(r.bias[1] - beta[1]));
+          squared += error.cwiseProduct(error);
+        }
+        const Eigen::Vector2d efficiency = (squared / kTrials).cwiseSqrt().cwiseQuotient(bound);
+        const std::string where = "target " + std::to_string(target) + " dth " +
+                                  std::to_string(dth) + " " + std::string(to_string(v.conversion)) +
+                                  "/" + std::string(to_string(v.weights));
+        EXPECT_EQ(not_physical, 0) << where;
+        EXPECT_EQ(not_converged, 0) << where;
+        EXPECT_LE(efficiency[0], v.efficiency_bound) << where;
+        EXPECT_LE(efficiency[1], v.efficiency_bound) << where;
+      }
+    }
+  }
+}
+
+// Without the mirror restart the recursion from (0, 0) walks into the mirror
+// for |dth| > ~1.6 rad, and then says so: never `converged`.
+TEST(RecursiveWnls, ASolveForcedIntoTheMirrorIsNotConverged) {
+  WnlsOptions options;
+  options.mirror_restart = false;
+  const auto truth = paper_truth(0);
+  RecursiveWnls recursive(kPaperNoise, options, 50);
+  BiasEstimate r;
+  for (const Observation& obs : trial_rows(truth, Bias(15.0, 3.0), 0)) r = recursive.update(obs);
+  EXPECT_GT(r.bias[0], 4000.0) << "the trap this test is about";
+  EXPECT_EQ(r.status, Status::non_physical);
+  EXPECT_EQ(to_string(r.status), "non-physical");
+}
+
+// At 50 km with s_th = 0.01 the conditional residual's radial mean on the beam,
+// (1 - lambda^2) rho cos dth ~ r s_th^2 = 5 m, biases the range estimate; the
+// posterior conversion (DESIGN E5) has none, and with E4 weights its NEES is 2.
+// M = 200 trials: the standard error of the mean range error is
+// sqrt(CRLB)/sqrt(200) = 0.10 m; the mean NEES has sd sqrt(4/200) = 0.14, so
+// its 1e-4 two-sided band is 2 +- 3.9 x 0.14; RMSE^2/CRLB ~ chi2(200)/200 has
+// its 1 - 1e-4 quantile at 1.39, and E5 predicts an efficiency of 1.06 here.
+TEST(Wnls, PosteriorConversionRemovesTheLongRangeBias) {
+  constexpr int kTrials = 200;
+  sim::TargetMotion motion;
+  motion.position_m = 50000.0 * unit(0.785);
+  const auto truth = sim::make_truth(motion, 50, 1.0);
+  const Eigen::Vector2d bound = crlb_sqrt(truth);
+  const Bias beta(15.0, 0.3);
+  WnlsOptions conditional, posterior;
+  conditional.weights = Weighting::corrected;
+  posterior.conversion = Conversion::posterior;
+  posterior.weights = Weighting::corrected;
+  double mean_conditional = 0.0, mean_posterior = 0.0, squared = 0.0, nees = 0.0;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const auto rows = trial_rows(truth, beta, static_cast<std::uint64_t>(trial));
+    const BiasEstimate c = estimate_wnls(rows, kPaperNoise, conditional);
+    const BiasEstimate p = estimate_wnls(rows, kPaperNoise, posterior);
+    ASSERT_EQ(p.status, Status::converged);
+    const Eigen::Vector2d error(p.bias[0] - beta[0], wrap_angle(p.bias[1] - beta[1]));
+    mean_conditional += (c.bias[0] - beta[0]) / kTrials;
+    mean_posterior += error[0] / kTrials;
+    squared += error[0] * error[0] / kTrials;
+    nees += error.dot(p.covariance.inverse() * error) / kTrials;
+  }
+  const double standard_error = bound[0] / std::sqrt(double(kTrials));
+  EXPECT_GT(mean_conditional, 20.0 * standard_error) << "the bias this test is about";
+  EXPECT_LT(std::abs(mean_posterior), 5.0 * standard_error);
+  EXPECT_LE(std::sqrt(squared) / bound[0], 1.06 * std::sqrt(1.39));
+  EXPECT_NEAR(nees, 2.0, 3.9 * std::sqrt(4.0 / kTrials));
+}
+
+// The running-sum form at 50 km carries rounding of ~eps r^2 sum W in J and its
+// gradient; the solver must still stop (not wander to max_iterations) and agree
+// with the batch solve.
+TEST(RecursiveWnls, ConvergesAtLongRange) {
+  sim::TargetMotion motion;
+  motion.position_m = 50000.0 * unit(0.785);
+  const auto truth = sim::make_truth(motion, 50, 1.0);
+  RecursiveWnls recursive(kPaperNoise, {}, 50);
+  for (std::uint64_t trial : {10u, 21u, 142u}) {  // trials that used to hit max_iterations
+    const auto rows = trial_rows(truth, Bias(15.0, 0.3), trial);
+    recursive.reset();
+    for (std::size_t n = 1; n <= rows.size(); ++n) {
+      const BiasEstimate r = recursive.update(rows[n - 1]);
+      ASSERT_EQ(r.status, Status::converged) << "trial " << trial << " n=" << n;
+      EXPECT_LT(r.iterations, 50) << "trial " << trial << " n=" << n;
+    }
+  }
 }
 
 }  // namespace
