@@ -48,6 +48,7 @@ if(BIASREG_SANITIZE)
   target_link_options(biasreg_flags INTERFACE -fsanitize=${BIASREG_SANITIZE})
 endif()
 
+add_subdirectory(model)
 add_subdirectory(sim)
 add_subdirectory(estimators)
 add_subdirectory(app)

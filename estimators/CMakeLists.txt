@@ -5,8 +5,11 @@ add_library(biasreg_estimators
   error_model.cpp
   exact_ml.cpp
   polar_wls.cpp
+  registration_bound.cpp
+  registration_problem.cpp
+  trajectory_ml.cpp
   taylor_ls.cpp
   wnls.cpp)
 add_library(biasreg::estimators ALIAS biasreg_estimators)
 target_include_directories(biasreg_estimators PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(biasreg_estimators PUBLIC Eigen3::Eigen PRIVATE biasreg_flags)
+target_link_libraries(biasreg_estimators PUBLIC Eigen3::Eigen biasreg::model PRIVATE biasreg_flags)

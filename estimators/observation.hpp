@@ -7,6 +7,8 @@
 #include <numbers>
 #include <string_view>
 
+#include "model/angles.hpp"
+
 namespace biasreg::est {
 
 /// One synchronous step: the radar's biased polar report and the GPS position.
@@ -41,14 +43,7 @@ struct BiasEstimate {
   Status status = Status::converged;
 };
 
-/// Wraps an angle to (-pi, pi].
-inline double wrap_angle(double angle_rad) {
-  constexpr double two_pi = 2.0 * std::numbers::pi;
-  if (angle_rad > -std::numbers::pi && angle_rad <= std::numbers::pi) return angle_rad;
-  double wrapped = std::remainder(angle_rad, two_pi);  // in [-pi, pi]
-  if (wrapped <= -std::numbers::pi) wrapped += two_pi;
-  return wrapped;
-}
+using model::wrap_angle;  // (-pi, pi], DESIGN 1
 
 /// Unit vector u(a) = (cos a, sin a) and its left normal u'(a) = (-sin a, cos a).
 inline Eigen::Vector2d unit(double angle_rad) { return {std::cos(angle_rad), std::sin(angle_rad)}; }

@@ -5,13 +5,13 @@
 #include <Eigen/Core>
 #include <string_view>
 
+#include "model/motion_model.hpp"
+
 namespace biasreg::sim {
 
-enum class MotionKind { stationary, constant_velocity, constant_turn };
-
-/// Parses "stationary", "constant-velocity", "constant-turn"; false if unknown.
-bool parse_motion_kind(std::string_view name, MotionKind& kind);
-std::string_view to_string(MotionKind kind);
+using model::MotionKind;
+using model::parse_motion_kind;
+using model::to_string;
 
 struct TargetMotion {
   MotionKind kind = MotionKind::stationary;
@@ -23,6 +23,8 @@ struct TargetMotion {
 
   /// Position at time t (seconds since the first sample).
   Eigen::Vector2d position_at(double time_s) const;
+  /// The same motion as the general model's parameter vector (DESIGN 8).
+  model::MotionParameters parameters() const;
 };
 
 /// Time of step k (1-based): t_k = (k - 1) T.  DESIGN S.

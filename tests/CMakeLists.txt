@@ -4,6 +4,8 @@ add_executable(biasreg_tests
   sim/target_motion_test.cpp
   sim/random_stream_test.cpp
   sim/trial_generator_test.cpp
+  model/motion_model_test.cpp
+  model/radar_model_test.cpp
   estimators/error_model_test.cpp
   estimators/wnls_test.cpp
   estimators/taylor_ls_test.cpp
@@ -12,6 +14,9 @@ add_executable(biasreg_tests
   estimators/exact_ml_test.cpp
   estimators/ekf_test.cpp
   estimators/public_dataset_test.cpp
+  estimators/registration_problem_test.cpp
+  estimators/registration_bound_test.cpp
+  estimators/trajectory_ml_test.cpp
   app/observation_csv_test.cpp
   app/run_config_test.cpp
   app/monte_carlo_test.cpp

@@ -1,0 +1,42 @@
+// The Cramér-Rao bound of the general model and its observability test.
+// DESIGN G4, G5.
+//
+// G4: J = A^T A, the Gauss-Newton information of the whitened residuals at the
+// truth (A their Jacobian with respect to every unknown of G3: biases and the
+// targets' motion parameters); the bound of the biases is the bias block of
+// J^-1, i.e. the inverse Schur complement of the arrowhead.  On the paper's
+// stationary target it equals C1.
+//
+// G5: scale J to unit diagonal, C = D^-1/2 J D^-1/2; an eigenvalue of C below
+// 1e-9 is a direction the data cannot see (a parameter with no information at
+// all, a zero diagonal, counts as one too).
+#pragma once
+
+#include <Eigen/Core>
+#include <span>
+#include <vector>
+
+#include "model/registration_setup.hpp"
+
+namespace biasreg::est {
+
+/// G4 at the setup's values (the truth) for the given reports (their values
+/// are not used: the information depends only on the geometry).  Empty when
+/// the information is singular (see unobservable_directions).
+Eigen::MatrixXd registration_bound(const model::RegistrationSetup& truth,
+                                   std::span<const model::Report> reports);
+
+struct UnobservableDirection {
+  double eigenvalue;  ///< of the unit-diagonal information (0 for no information)
+  /// Indices into model::ParameterLayout, largest eigenvector component first;
+  /// those within half of the largest.
+  std::vector<int> parameters;
+  Eigen::VectorXd direction;  ///< the unit eigenvector (scaled coordinates)
+};
+
+/// G5 at the setup's values; empty when everything is observable.
+std::vector<UnobservableDirection> unobservable_directions(const model::RegistrationSetup& setup,
+                                                           std::span<const model::Report> reports,
+                                                           double threshold = 1e-9);
+
+}  // namespace biasreg::est

@@ -1,0 +1,72 @@
+// The whitened least-squares problem of the general model and its arrowhead
+// normal equations.  DESIGN G3, G4.
+//
+// Residuals, each divided by its sigma: a radar report gives
+// (r_m - h_r, wrap(th_m - h_th)) / (s_r, s_th) with h from DESIGN G1; a
+// reference fix gives (p_g - p_j(t)) / s_l.  A report depends on its radar's
+// estimated biases and on one target's motion parameters, so the normal matrix
+// H = A^T A is an arrowhead:
+//   [ U    W_1 ... W_m ]      U   = sum over reports of A_b^T A_b
+//   [ W_1' V_1         ]      V_j = sum over target j's reports of A_j^T A_j
+//   [ ...       ...    ]      W_j = the bias-target coupling
+// and the Schur complement S = U - sum_j W_j V_j^-1 W_j^T eliminates each
+// target's block, so building and solving a step costs O(reports) plus the
+// bias block's cube.  S^-1 is the bias block of H^-1 (the covariance of G3,
+// the bound of G4 at the truth).
+#pragma once
+
+#include <Eigen/Core>
+#include <span>
+#include <vector>
+
+#include "model/registration_setup.hpp"
+
+namespace biasreg::est {
+
+struct ArrowheadSystem {
+  Eigen::MatrixXd bias_bias;                   ///< U
+  Eigen::VectorXd bias_gradient;               ///< A_b^T residual
+  std::vector<Eigen::MatrixXd> target_target;  ///< V_j
+  std::vector<Eigen::MatrixXd> bias_target;    ///< W_j
+  std::vector<Eigen::VectorXd> target_gradient;
+  double cost = 0.0;        ///< sum of squared whitened residuals
+  double cost_noise = 0.0;  ///< a bound on the rounding of cost
+};
+
+class RegistrationProblem {
+ public:
+  RegistrationProblem(const model::RegistrationSetup& setup,
+                      std::span<const model::Report> reports);
+  const model::ParameterLayout& layout() const { return layout_; }
+  const model::RegistrationSetup& setup() const { return setup_; }
+  std::span<const model::Report> reports() const { return reports_; }
+
+  /// The whitened residual of one report and its Jacobians with respect to
+  /// the report's radar's four biases and its target's motion parameters.
+  struct Whitened {
+    Eigen::Vector2d residual;
+    Eigen::Matrix<double, 2, 4> J_res_b;  ///< zero for a reference fix
+    Eigen::Matrix<double, 2, model::kMaxMotionParameters> J_res_theta;
+  };
+  Whitened whiten(const model::Report& report, const Eigen::VectorXd& x) const;
+
+  /// Cost and normal equations at x.
+  void linearize(const Eigen::VectorXd& x, ArrowheadSystem& system) const;
+  double cost(const Eigen::VectorXd& x) const;
+
+  /// The dense H = A^T A and A^T residual (tests, observability).
+  void dense(const ArrowheadSystem& system, Eigen::MatrixXd& H, Eigen::VectorXd& g) const;
+
+ private:
+  const model::RegistrationSetup& setup_;
+  std::span<const model::Report> reports_;
+  model::ParameterLayout layout_;
+};
+
+/// Solves (H + damping diag(H)) delta = -g by the Schur complement; false
+/// when a block is singular.  `bias_covariance` receives S^-1 (undamped when
+/// damping is 0).
+bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout& layout,
+                     double damping, Eigen::VectorXd& delta, Eigen::MatrixXd* bias_covariance);
+
+}  // namespace biasreg::est

@@ -1,0 +1,166 @@
+// DESIGN G3.
+#include "estimators/trajectory_ml.hpp"
+
+#include <Eigen/QR>
+#include <cmath>
+#include <vector>
+
+#include "model/radar_model.hpp"
+
+namespace biasreg::est {
+namespace {
+
+// The solver's view of the problem: the arrowhead system at the last
+// linearisation.
+class TrajectoryMlProblem {
+ public:
+  explicit TrajectoryMlProblem(const RegistrationProblem& problem) : problem_(problem) {}
+  int size() const { return problem_.layout().size(); }
+  double linearize(const Eigen::VectorXd& x) {
+    problem_.linearize(x, system_);
+    return system_.cost;
+  }
+  double cost_noise() const { return system_.cost_noise; }
+  bool step(double damping, Eigen::VectorXd& delta) {
+    return solve_arrowhead(system_, problem_.layout(), damping, delta, nullptr);
+  }
+  double cost(const Eigen::VectorXd& x) const { return problem_.cost(x); }
+  const ArrowheadSystem& system() const { return system_; }
+
+ private:
+  const RegistrationProblem& problem_;
+  ArrowheadSystem system_;
+};
+
+// Least-squares line p(t) = a + b t through the points; b = 0 for one point.
+void fit_line(std::span<const double> t, std::span<const Eigen::Vector2d> p, Eigen::Vector2d& a,
+              Eigen::Vector2d& b) {
+  const double n = static_cast<double>(t.size());
+  double t_mean = 0.0;
+  Eigen::Vector2d p_mean = Eigen::Vector2d::Zero();
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    t_mean += t[k] / n;
+    p_mean += p[k] / n;
+  }
+  double stt = 0.0;
+  Eigen::Vector2d stp = Eigen::Vector2d::Zero();
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    stt += (t[k] - t_mean) * (t[k] - t_mean);
+    stp += (t[k] - t_mean) * (p[k] - p_mean);
+  }
+  b = stt > 0.0 ? Eigen::Vector2d(stp / stt) : Eigen::Vector2d::Zero();
+  a = p_mean - b * t_mean;
+}
+
+}  // namespace
+
+model::MotionParameters fit_motion(model::MotionKind kind, std::span<const double> times_s,
+                                   std::span<const Eigen::Vector2d> positions_m) {
+  model::MotionParameters theta = model::MotionParameters::Zero();
+  if (times_s.empty()) return theta;
+  Eigen::Vector2d a, b;
+  fit_line(times_s, positions_m, a, b);
+  switch (kind) {
+    case model::MotionKind::stationary: {
+      Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+      for (const Eigen::Vector2d& p : positions_m)
+        mean += p / static_cast<double>(positions_m.size());
+      theta.head<2>() = mean;
+      break;
+    }
+    case model::MotionKind::constant_velocity:
+      theta << a, b, 0.0;
+      break;
+    case model::MotionKind::constant_turn: {
+      // Headings of straight-line fits to each half give the turn rate.
+      const std::size_t half = times_s.size() / 2;
+      double speed = b.norm(), heading = std::atan2(b.y(), b.x()), turn_rate = 0.0;
+      if (half >= 2 && times_s.size() - half >= 2) {
+        Eigen::Vector2d a1, b1, a2, b2;
+        fit_line(times_s.first(half), positions_m.first(half), a1, b1);
+        fit_line(times_s.subspan(half), positions_m.subspan(half), a2, b2);
+        const double t1 = 0.5 * (times_s.front() + times_s[half - 1]);
+        const double t2 = 0.5 * (times_s[half] + times_s.back());
+        const double h1 = std::atan2(b1.y(), b1.x()), h2 = std::atan2(b2.y(), b2.x());
+        if (t2 > t1) turn_rate = model::wrap_angle(h2 - h1) / (t2 - t1);
+        // A line through an arc of angle a has about the chord's speed,
+        // v sin(a/2) / (a/2).
+        const double arc = 0.5 * turn_rate * (times_s.back() - times_s.front()) / 2.0;
+        speed = 0.5 * (b1.norm() + b2.norm()) * (arc != 0.0 ? arc / std::sin(arc) : 1.0);
+        heading = h1 - turn_rate * t1;
+      }
+      theta << 0.0, 0.0, speed, heading, turn_rate;
+      // Given the rest, the best start position is the mean offset.
+      Eigen::Vector2d offset = Eigen::Vector2d::Zero();
+      for (std::size_t k = 0; k < times_s.size(); ++k) {
+        offset += (positions_m[k] - model::motion_position(kind, theta, times_s[k])) /
+                  static_cast<double>(times_s.size());
+      }
+      theta.head<2>() = offset;
+      break;
+    }
+  }
+  return theta;
+}
+
+Eigen::VectorXd initial_guess(const RegistrationProblem& problem) {
+  const model::RegistrationSetup& setup = problem.setup();
+  const model::ParameterLayout& layout = problem.layout();
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(layout.size());  // estimated biases start at 0
+  std::vector<double> times;
+  std::vector<Eigen::Vector2d> points;
+  for (std::size_t j = 0; j < setup.targets.size(); ++j) {
+    times.clear();
+    points.clear();
+    for (const model::Report& r : problem.reports()) {
+      if (r.target == static_cast<int>(j) && !r.from_radar) {
+        times.push_back(r.time_s);
+        points.push_back(r.value);
+      }
+    }
+    if (times.empty()) {  // no reference: the radar plots, de-biased as far as known
+      for (const model::Report& r : problem.reports()) {
+        if (r.target != static_cast<int>(j) || !r.from_radar) continue;
+        const model::RadarSetup& radar = setup.radars[static_cast<std::size_t>(r.sensor)];
+        const model::RadarBiases b = layout.radar_biases(r.sensor, x);
+        const double range = (r.value[0] - b[0]) / (1.0 + b[2]);
+        const double bearing = r.value[1] - b[1];
+        times.push_back(r.time_s - b[3]);
+        points.push_back(radar.site_m +
+                         range * Eigen::Vector2d(std::cos(bearing), std::sin(bearing)));
+      }
+    }
+    const int m = layout.target_size(static_cast<int>(j));
+    x.segment(layout.target_offset(static_cast<int>(j)), m) =
+        fit_motion(setup.targets[j].kind, times, points).head(m);
+  }
+  return x;
+}
+
+RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setup,
+                                            std::span<const model::Report> reports,
+                                            const TrajectoryMlOptions& options,
+                                            const Eigen::VectorXd* start) {
+  const RegistrationProblem problem(setup, reports);
+  RegistrationEstimate result;
+  result.x = start ? *start : initial_guess(problem);
+  TrajectoryMlProblem solver_problem(problem);
+  result.summary = solve_least_squares(solver_problem, result.x, options.solver);
+  if (result.summary.status != Status::singular) {
+    Eigen::VectorXd delta;
+    if (!solve_arrowhead(solver_problem.system(), problem.layout(), 0.0, delta,
+                         &result.bias_covariance)) {
+      result.summary.status = Status::singular;
+    }
+  }
+  // Report bearing biases wrapped, as everywhere.
+  for (int i = 0; i < problem.layout().bias_count(); ++i) {
+    if (problem.layout().biases()[static_cast<std::size_t>(i)].kind ==
+        model::BiasKind::bearing_bias) {
+      result.x[i] = model::wrap_angle(result.x[i]);
+    }
+  }
+  return result;
+}
+
+}  // namespace biasreg::est

@@ -1,0 +1,44 @@
+// DESIGN G1.
+#include "model/radar_model.hpp"
+
+#include <cmath>
+
+namespace biasreg::model {
+
+bool parse_bias_kind(std::string_view name, BiasKind& kind) {
+  for (int i = 0; i < kBiasKinds; ++i) {
+    if (kBiasNames[static_cast<std::size_t>(i)] == name) {
+      kind = static_cast<BiasKind>(i);
+      return true;
+    }
+  }
+  return false;
+}
+
+RadarPrediction predict_radar(const Eigen::Vector2d& site_m, const Eigen::Vector2d& position_m,
+                              const Eigen::Vector2d& velocity_mps, const RadarBiases& biases) {
+  const Eigen::Vector2d q = position_m - site_m;
+  const double range = q.norm();
+  const double gain = 1.0 + biases[2];
+  RadarPrediction out;
+  out.z << gain * range + biases[0], std::atan2(q.y(), q.x()) + biases[1];  // DESIGN G1
+  // d|q|/dq = q^T / |q|,  d atan2 / dq = (-q_y, q_x) / |q|^2.
+  out.J_z_p.row(0) = gain * q.transpose() / range;
+  out.J_z_p.row(1) = Eigen::RowVector2d(-q.y(), q.x()) / (range * range);
+  out.J_z_b.setZero();
+  out.J_z_b(0, 0) = 1.0;                         // range_bias
+  out.J_z_b(1, 1) = 1.0;                         // bearing_bias
+  out.J_z_b(0, 2) = range;                       // range_gain
+  out.J_z_b.col(3) = -out.J_z_p * velocity_mps;  // time_bias: p(t - tau)
+  return out;
+}
+
+ReportPrediction predict_report(const Eigen::Vector2d& site_m, MotionKind kind,
+                                const MotionParameters& theta, double stamp_s,
+                                const RadarBiases& biases) {
+  const MotionState state = evaluate_motion(kind, theta, stamp_s - biases[3]);
+  const RadarPrediction radar = predict_radar(site_m, state.position_m, state.velocity_mps, biases);
+  return {radar.z, radar.J_z_p * state.J_p_theta, radar.J_z_b};
+}
+
+}  // namespace biasreg::model

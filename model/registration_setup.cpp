@@ -1,0 +1,67 @@
+#include "model/registration_setup.hpp"
+
+namespace biasreg::model {
+
+ParameterLayout::ParameterLayout(const RegistrationSetup& setup) : setup_(&setup) {
+  for (std::size_t i = 0; i < setup.radars.size(); ++i) {
+    std::array<int, kBiasKinds> index{-1, -1, -1, -1};
+    for (int k = 0; k < kBiasKinds; ++k) {
+      if (setup.radars[i].estimated[static_cast<std::size_t>(k)]) {
+        index[static_cast<std::size_t>(k)] = static_cast<int>(biases_.size());
+        biases_.push_back({static_cast<int>(i), static_cast<BiasKind>(k)});
+      }
+    }
+    bias_index_.push_back(index);
+  }
+  size_ = static_cast<int>(biases_.size());
+  for (const TargetSetup& target : setup.targets) {
+    target_offset_.push_back(size_);
+    target_size_.push_back(parameter_count(target.kind));
+    size_ += target_size_.back();
+  }
+}
+
+std::string ParameterLayout::name(int index) const {
+  if (index < bias_count()) {
+    const BiasParameter& b = biases_[static_cast<std::size_t>(index)];
+    return "radar '" + setup_->radars[static_cast<std::size_t>(b.radar)].name + "' " +
+           std::string(kBiasNames[static_cast<std::size_t>(b.kind)]);
+  }
+  for (std::size_t j = 0; j < target_offset_.size(); ++j) {
+    const int local = index - target_offset_[j];
+    if (local >= 0 && local < target_size_[j]) {
+      return "target '" + setup_->targets[j].name + "' " +
+             std::string(parameter_names(setup_->targets[j].kind)[static_cast<std::size_t>(local)]);
+    }
+  }
+  return "parameter " + std::to_string(index);
+}
+
+Eigen::VectorXd ParameterLayout::pack(const RegistrationSetup& setup) const {
+  Eigen::VectorXd x(size_);
+  for (int i = 0; i < bias_count(); ++i) {
+    const BiasParameter& b = biases_[static_cast<std::size_t>(i)];
+    x[i] = setup.radars[static_cast<std::size_t>(b.radar)].biases[static_cast<int>(b.kind)];
+  }
+  for (std::size_t j = 0; j < setup.targets.size(); ++j) {
+    x.segment(target_offset_[j], target_size_[j]) = setup.targets[j].theta.head(target_size_[j]);
+  }
+  return x;
+}
+
+RadarBiases ParameterLayout::radar_biases(int radar, const Eigen::VectorXd& x) const {
+  RadarBiases b = setup_->radars[static_cast<std::size_t>(radar)].biases;
+  for (int k = 0; k < kBiasKinds; ++k) {
+    const int index = bias_index_[static_cast<std::size_t>(radar)][static_cast<std::size_t>(k)];
+    if (index >= 0) b[k] = x[index];
+  }
+  return b;
+}
+
+MotionParameters ParameterLayout::target_parameters(int target, const Eigen::VectorXd& x) const {
+  MotionParameters theta = MotionParameters::Zero();
+  theta.head(target_size(target)) = x.segment(target_offset(target), target_size(target));
+  return theta;
+}
+
+}  // namespace biasreg::model

@@ -1,0 +1,96 @@
+// The general registration problem as data (DESIGN 8): radars, references,
+// targets, the reports they produce, and the layout of the parameter vector
+// that an estimator solves for.  The parameter vector and its names are data:
+// a new bias or a second radar changes the setup, not the code.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "model/motion_model.hpp"
+#include "model/radar_model.hpp"
+
+namespace biasreg::model {
+
+/// DESIGN G1.  `biases` are the truth in a simulation and, for an estimator,
+/// the known values of the biases it does not estimate.
+struct RadarSetup {
+  std::string name;
+  Eigen::Vector2d site_m = Eigen::Vector2d::Zero();
+  double scan_period_s = 1.0;  ///< T_i (simulation schedule)
+  double scan_phase_s = 0.0;   ///< phi_i
+  double sigma_range_m = 1.0;
+  double sigma_bearing_rad = 0.01;
+  RadarBiases biases = RadarBiases::Zero();
+  std::array<bool, kBiasKinds> estimated{true, true, false, false};
+};
+
+/// DESIGN G2.
+struct ReferenceSetup {
+  std::string name;
+  double period_s = 1.0;
+  double phase_s = 0.0;
+  double sigma_m = 10.0;
+  std::vector<int> targets;  ///< indices of the targets it reports
+};
+
+struct TargetSetup {
+  std::string name;
+  MotionKind kind = MotionKind::stationary;
+  MotionParameters theta = MotionParameters::Zero();  ///< truth in a simulation
+};
+
+struct RegistrationSetup {
+  std::vector<RadarSetup> radars;
+  std::vector<ReferenceSetup> references;
+  std::vector<TargetSetup> targets;
+};
+
+/// One report: a radar's (range m, bearing rad) or a reference's (x m, y m).
+struct Report {
+  double time_s = 0.0;  ///< the stamp
+  bool from_radar = true;
+  int sensor = 0;  ///< index into radars or references
+  int target = 0;
+  Eigen::Vector2d value = Eigen::Vector2d::Zero();
+};
+
+/// One estimated bias.
+struct BiasParameter {
+  int radar;
+  BiasKind kind;
+};
+
+/// x = (every estimated bias, radar by radar in BiasKind order; then every
+/// target's motion parameters, target by target).
+class ParameterLayout {
+ public:
+  explicit ParameterLayout(const RegistrationSetup& setup);
+  int size() const { return size_; }
+  int bias_count() const { return static_cast<int>(biases_.size()); }
+  const std::vector<BiasParameter>& biases() const { return biases_; }
+  /// Index of a radar's bias in x, or -1 when it is known.
+  int bias_index(int radar, BiasKind kind) const {
+    return bias_index_[static_cast<std::size_t>(radar)][static_cast<std::size_t>(kind)];
+  }
+  int target_offset(int target) const { return target_offset_[static_cast<std::size_t>(target)]; }
+  int target_size(int target) const { return target_size_[static_cast<std::size_t>(target)]; }
+  /// "radar 'east' range_bias" or "target 'a1' vx_mps".
+  std::string name(int index) const;
+  /// x at the setup's values (the truth, in a simulation).
+  Eigen::VectorXd pack(const RegistrationSetup& setup) const;
+  /// Radar i's four biases: the known ones from the setup, the rest from x.
+  RadarBiases radar_biases(int radar, const Eigen::VectorXd& x) const;
+  MotionParameters target_parameters(int target, const Eigen::VectorXd& x) const;
+
+ private:
+  const RegistrationSetup* setup_;
+  std::vector<BiasParameter> biases_;
+  std::vector<std::array<int, kBiasKinds>> bias_index_;
+  std::vector<int> target_offset_, target_size_;
+  int size_ = 0;
+};
+
+}  // namespace biasreg::model

@@ -1,0 +1,28 @@
+// The general registration world (DESIGN G1, G2): every radar reports every
+// target at each of its scans, every reference reports its targets at its own
+// rate, all stamped within [0, duration].  One trial's reports draw from the
+// trial's own counter-based stream (DESIGN 5), one Philox block per report in
+// schedule order, so they do not depend on threads or schedule.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "model/registration_setup.hpp"
+
+namespace biasreg::sim {
+
+/// The reports of a setup over [0, duration], noise-free (the truth), in stamp
+/// order (radars before references, then by sensor and target, at equal stamps).
+std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth,
+                                           double duration_s);
+
+/// Fills `out` (same size as `schedule`) with one trial's noisy reports.
+/// Does not allocate.
+void generate_reports(const model::RegistrationSetup& truth,
+                      std::span<const model::Report> schedule, std::uint64_t seed,
+                      std::uint64_t scenario_index, std::uint64_t trial_index,
+                      std::span<model::Report> out);
+
+}  // namespace biasreg::sim

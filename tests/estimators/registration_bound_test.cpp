@@ -1,0 +1,92 @@
+#include "estimators/registration_bound.hpp"
+
+#include "estimators/crlb.hpp"
+#include "registration_test_helpers.hpp"
+#include "test_helpers.hpp"
+
+namespace biasreg::est {
+namespace {
+
+Eigen::Vector2d bound_sqrt(const model::RegistrationSetup& setup, double duration_s) {
+  const auto schedule = sim::report_schedule(setup, duration_s);
+  const Eigen::MatrixXd bound = registration_bound(setup, schedule);
+  EXPECT_EQ(bound.rows(), 2);
+  return bound.diagonal().cwiseSqrt();
+}
+
+// DESIGN G4 on the paper's targets: with the motion model known the bound is
+// below C1 for moving targets; the DESIGN values are given to 6 digits.
+TEST(RegistrationBound, PaperTargetsMatchTheDesignValues) {
+  const Eigen::Vector2d expected[3] = {
+      {1.42127, 1.50000e-3}, {1.41110, 1.54021e-3}, {1.41746, 1.49422e-3}};
+  for (int target = 0; target < 3; ++target) {
+    const Eigen::Vector2d got = bound_sqrt(test::paper_setup(target), test::kPaperDuration);
+    EXPECT_NEAR(got[0], expected[target][0], 5e-6 * expected[target][0]) << target;
+    EXPECT_NEAR(got[1], expected[target][1], 5e-6 * expected[target][1]) << target;
+  }
+}
+
+// For the stationary target G4 and C1 are the same bound.
+TEST(RegistrationBound, StationaryTargetEqualsC1) {
+  const model::RegistrationSetup setup = test::paper_setup(0);
+  const Eigen::Vector2d g4 = bound_sqrt(setup, test::kPaperDuration);
+  const std::vector<double> ranges(50, std::hypot(2000.0, 2000.0));
+  const Eigen::Vector2d c1 = crlb_variance(ranges, {1.0, 0.01, 10.0}).cwiseSqrt();
+  EXPECT_NEAR(g4[0], c1[0], 1e-10 * c1[0]);
+  EXPECT_NEAR(g4[1], c1[1], 1e-10 * c1[1]);
+}
+
+bool names_bias(const model::ParameterLayout& layout, const UnobservableDirection& d,
+                model::BiasKind kind) {
+  for (int i : d.parameters) {
+    if (i < layout.bias_count() && layout.biases()[static_cast<std::size_t>(i)].kind == kind) {
+      return true;
+    }
+  }
+  return false;
+}
+
+// DESIGN G5's typical cases are refused, and an observable setup is not.
+TEST(Observability, TimeBiasWithOnlyStationaryTargets) {
+  model::RegistrationSetup setup = test::paper_setup(0);
+  setup.radars[0].estimated = {true, true, false, true};
+  const auto schedule = sim::report_schedule(setup, test::kPaperDuration);
+  const auto found = unobservable_directions(setup, schedule);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_TRUE(names_bias(model::ParameterLayout(setup), found[0], model::BiasKind::time_bias));
+}
+
+TEST(Observability, GainAndOffsetWithEveryTargetAtOneRange) {
+  model::RegistrationSetup setup = test::paper_setup(0);
+  setup.radars[0].estimated = {true, true, true, false};
+  const auto schedule = sim::report_schedule(setup, test::kPaperDuration);
+  const auto found = unobservable_directions(setup, schedule);
+  ASSERT_EQ(found.size(), 1u);
+  const model::ParameterLayout layout(setup);
+  EXPECT_TRUE(names_bias(layout, found[0], model::BiasKind::range_bias));
+  EXPECT_TRUE(names_bias(layout, found[0], model::BiasKind::range_gain));
+  // A second target at another range makes them observable.
+  setup.targets.push_back({"far", model::MotionKind::stationary, test::motion({9000.0, -4000.0})});
+  setup.references[0].targets = {0, 1};
+  EXPECT_TRUE(unobservable_directions(setup, sim::report_schedule(setup, 49.0)).empty());
+}
+
+TEST(Observability, CommonTimeBiasWithoutReference) {
+  model::RegistrationSetup setup = test::atc_setup();
+  setup.references.clear();
+  for (model::RadarSetup& radar : setup.radars) radar.estimated = {false, false, false, true};
+  const auto found = unobservable_directions(setup, sim::report_schedule(setup, 240.0));
+  ASSERT_EQ(found.size(), 1u);
+  // The direction moves both time biases together (the targets absorb it).
+  const model::ParameterLayout layout(setup);
+  EXPECT_GT(std::abs(found[0].direction[0]), 1e-3);
+  EXPECT_GT(found[0].direction[0] * found[0].direction[1], 0.0);
+}
+
+TEST(Observability, AtcSetupIsObservable) {
+  const model::RegistrationSetup setup = test::atc_setup();
+  EXPECT_TRUE(unobservable_directions(setup, sim::report_schedule(setup, 240.0)).empty());
+}
+
+}  // namespace
+}  // namespace biasreg::est

@@ -1,0 +1,78 @@
+#include "estimators/trajectory_ml.hpp"
+
+#include <Eigen/LU>
+
+#include "estimators/registration_bound.hpp"
+#include "registration_test_helpers.hpp"
+#include "test_helpers.hpp"
+
+namespace biasreg::est {
+namespace {
+
+// The start uses no truth: zero biases, targets fitted to their fixes; with
+// noise-free reports the solve recovers every bias.
+TEST(TrajectoryMl, RecoversEveryBiasFromNoiseFreeReports) {
+  model::RegistrationSetup truth = test::atc_setup();
+  const auto reports = sim::report_schedule(truth, 240.0);
+  for (SolverKind kind : {SolverKind::gauss_newton, SolverKind::levenberg_marquardt}) {
+    TrajectoryMlOptions options;
+    options.solver.kind = kind;
+    const RegistrationEstimate r = estimate_trajectory_ml(truth, reports, options);
+    ASSERT_EQ(r.summary.status, Status::converged) << to_string(kind);
+    const Eigen::VectorXd x_true = model::ParameterLayout(truth).pack(truth);
+    EXPECT_VEC_NEAR(r.x, x_true, 1e-6 * (1.0 + x_true.cwiseAbs().maxCoeff())) << to_string(kind);
+    EXPECT_LT(r.summary.final_cost, 1e-12);
+    EXPECT_GT(r.summary.initial_cost, 1e3) << "the start is not the truth";
+  }
+}
+
+TEST(TrajectoryMl, FitMotionRecoversATurn) {
+  const model::MotionParameters truth = test::motion({100.0, -50.0, 200.0, 1.0, 0.01});
+  std::vector<double> t;
+  std::vector<Eigen::Vector2d> p;
+  for (int k = 0; k <= 60; ++k) {
+    t.push_back(4.0 * k);
+    p.push_back(model::motion_position(model::MotionKind::constant_turn, truth, t.back()));
+  }
+  const model::MotionParameters fit = fit_motion(model::MotionKind::constant_turn, t, p);
+  EXPECT_NEAR(fit[4], truth[4], 1e-3 * truth[4]);  // closed form, refined by the solver later
+  EXPECT_NEAR(fit[2], truth[2], 0.05 * truth[2]);
+}
+
+// Monte Carlo against the bound (DESIGN G3, G4) on the two-radar air-traffic
+// case with all four biases per radar.  M = 60 trials: RMSE^2 / G4 per
+// parameter ~ chi2(60)/60, whose 1e-4 quantiles are 0.32 and 1.68, so the
+// efficiency lies in [0.57, 1.30]; the mean NEES over 8 parameters has sd
+// sqrt(2 x 8 / 60) = 0.52, band 8 +- 3.9 x 0.52.
+TEST(TrajectoryMl, ReachesTheBoundOnTheAirTrafficCase) {
+  constexpr int kTrials = 60;
+  const model::RegistrationSetup truth = test::atc_setup();
+  const auto schedule = sim::report_schedule(truth, 240.0);
+  const Eigen::MatrixXd bound = registration_bound(truth, schedule);
+  const model::ParameterLayout layout(truth);
+  const int nb = layout.bias_count();
+  ASSERT_EQ(nb, 8);
+  const Eigen::VectorXd beta = layout.pack(truth).head(nb);
+  model::RegistrationSetup known = truth;  // what the estimator may know
+  for (model::RadarSetup& radar : known.radars) radar.biases.setZero();
+  std::vector<model::Report> reports(schedule.size());
+  Eigen::VectorXd squared = Eigen::VectorXd::Zero(nb);
+  double nees = 0.0;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    sim::generate_reports(truth, schedule, 11, 0, static_cast<std::uint64_t>(trial), reports);
+    const RegistrationEstimate r = estimate_trajectory_ml(known, reports, {});
+    ASSERT_EQ(r.summary.status, Status::converged) << trial;
+    Eigen::VectorXd error = r.x.head(nb) - beta;
+    squared += error.cwiseProduct(error) / kTrials;
+    nees += error.dot(r.bias_covariance.inverse() * error) / kTrials;
+  }
+  for (int i = 0; i < nb; ++i) {
+    const double efficiency = std::sqrt(squared[i] / bound(i, i));
+    EXPECT_GE(efficiency, 0.57) << layout.name(i);
+    EXPECT_LE(efficiency, 1.30) << layout.name(i);
+  }
+  EXPECT_NEAR(nees, 8.0, 3.9 * std::sqrt(16.0 / kTrials));
+}
+
+}  // namespace
+}  // namespace biasreg::est
