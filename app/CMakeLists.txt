@@ -2,6 +2,8 @@
 add_library(biasreg_app
   estimate_command.cpp
   estimator_spec.cpp
+  general_config.cpp
+  general_monte_carlo.cpp
   input_error.cpp
   monte_carlo.cpp
   observation_csv.cpp

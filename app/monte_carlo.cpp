@@ -11,6 +11,7 @@
 #include "app/estimator_spec.hpp"
 #include "estimators/crlb.hpp"
 #include "estimators/error_model.hpp"
+#include "estimators/registration_bound.hpp"
 
 namespace biasreg::app {
 namespace {
@@ -86,6 +87,25 @@ ScenarioResult prepare(const RunConfig& config, const ScenarioConfig& scenario) 
     result.model_mean.push_back(est::true_error_mean(t.range_m, t.bearing_rad, beta, factors));
     result.model_covariance.push_back(est::true_error_covariance(
         t.range_m + beta[0], t.bearing_rad + beta[1], config.radar.sigma_range_m, factors));
+  }
+  // DESIGN G4 on the paper's case: one radar at the origin, a GPS fix at
+  // every radar step.
+  model::RegistrationSetup setup;
+  model::RadarSetup radar;
+  radar.name = "radar";
+  radar.sigma_range_m = config.radar.sigma_range_m;
+  radar.sigma_bearing_rad = config.radar.sigma_bearing_rad;
+  radar.biases << beta[0], beta[1], 0.0, 0.0;
+  setup.radars.push_back(radar);
+  setup.references.push_back({"gps", config.sample_time_s, 0.0, config.gps.sigma_m, {0}});
+  setup.targets.push_back({scenario.name, scenario.motion.kind, scenario.motion.parameters()});
+  est::RegistrationBoundAccumulator bound(setup);
+  for (const sim::TruthSample& t : result.truth) {
+    bound.add({t.time_s, true, 0, 0, {}});
+    bound.add({t.time_s, false, 0, 0, {}});
+    const Eigen::MatrixXd b = bound.bound();
+    result.bound_variance.push_back(b.rows() == 2 ? Eigen::Vector2d(b.diagonal())
+                                                  : Eigen::Vector2d::Constant(INFINITY));
   }
   result.moments.resize(static_cast<std::size_t>(config.steps));
   for (const EstimatorSpec& spec : config.estimators) {

@@ -45,7 +45,10 @@ struct ScenarioResult {
   std::string name;
   long trials = 0;
   std::vector<sim::TruthSample> truth;
-  std::vector<Eigen::Vector2d> crlb_variance;     ///< C1 per step
+  std::vector<Eigen::Vector2d> crlb_variance;  ///< C1 per step
+  /// G4 per step (the motion model known; inf where the data do not yet
+  /// determine the biases and the target's motion).
+  std::vector<Eigen::Vector2d> bound_variance;
   std::vector<Eigen::Vector2d> model_mean;        ///< M1 per step
   std::vector<Eigen::Matrix2d> model_covariance;  ///< M2 per step
   std::vector<MomentStepStats> moments;

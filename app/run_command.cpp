@@ -9,6 +9,8 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "app/general_config.hpp"
+#include "app/general_monte_carlo.hpp"
 #include "app/input_error.hpp"
 #include "app/monte_carlo.hpp"
 #include "app/run_config.hpp"
@@ -24,6 +26,14 @@ std::atomic<bool> g_interrupted{false};
 extern "C" void on_signal(int) { g_interrupted.store(true); }
 
 struct Interrupted {};
+
+void check_out_dir(const std::string& out_dir) {
+  if (out_dir.empty()) throw InputError("command line", 0, "--out", "must not be empty");
+  if (fs::exists(out_dir) && !fs::is_directory(out_dir)) {
+    throw InputError("command line", 0, "--out",
+                     fmt::format("'{}' exists and is not a directory", out_dir));
+  }
+}
 
 // A sibling temporary directory, renamed onto DIR only when everything is
 // written; removed otherwise (error, exception, interrupt).
@@ -98,7 +108,47 @@ class Progress {
 
 }  // namespace
 
+namespace {
+
+// The general form (DESIGN 8): the same staging, progress and signals.
+int run_general(const RunRequest& request) {
+  GeneralConfig config = load_general_config(request.config_path);
+  if (request.trials) {
+    if (*request.trials < 1) throw InputError("command line", 0, "--trials", "must be >= 1");
+    config.trials = *request.trials;
+  }
+  if (request.threads && *request.threads < 1) {
+    throw InputError("command line", 0, "--threads", "must be >= 1");
+  }
+  if (request.seed) config.seed = *request.seed;
+  check_out_dir(request.out_dir);
+  g_interrupted.store(false);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  RunOptions options;
+  options.threads = request.threads ? static_cast<int>(*request.threads) : 0;
+  try {
+    StagedDirectory staged(request.out_dir);
+    Progress progress;
+    options.on_progress = [&](long done, long total) { progress(done, total); };
+    const auto start = Clock::now();
+    const auto results = run_general_monte_carlo(config, options);
+    write_general_run(staged.path(), config, results,
+                      std::chrono::duration<double>(Clock::now() - start).count());
+    if (g_interrupted.load()) throw Interrupted{};
+    staged.commit();
+    progress.finish();
+  } catch (const Interrupted&) {
+    std::fprintf(stderr, "\nbiasreg: interrupted; nothing was written\n");
+    return 130;
+  }
+  return 0;
+}
+
+}  // namespace
+
 int run_monte_carlo_command(const RunRequest& request) {
+  if (is_general_form(request.config_path)) return run_general(request);
   RunConfig config = load_config(request.config_path);
   if (request.trials) {
     if (*request.trials < 1) throw InputError("command line", 0, "--trials", "must be >= 1");
@@ -108,11 +158,7 @@ int run_monte_carlo_command(const RunRequest& request) {
     throw InputError("command line", 0, "--threads", "must be >= 1");
   }
   if (request.seed) config.seed = *request.seed;
-  if (request.out_dir.empty()) throw InputError("command line", 0, "--out", "must not be empty");
-  if (fs::exists(request.out_dir) && !fs::is_directory(request.out_dir)) {
-    throw InputError("command line", 0, "--out",
-                     fmt::format("'{}' exists and is not a directory", request.out_dir));
-  }
+  check_out_dir(request.out_dir);
 
   g_interrupted.store(false);
   std::signal(SIGINT, on_signal);

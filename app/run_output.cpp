@@ -19,6 +19,29 @@ void write_text(const std::filesystem::path& path, const std::string& text) {
   out.print("{}", text);
 }
 
+nlohmann::ordered_json number_or_null(double x) {
+  return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
+}
+
+// One estimated parameter's final numbers (summary.json "parameters").
+nlohmann::ordered_json parameter_json(const std::string& radar, std::string_view parameter,
+                                      double truth, double rmse, double mean_error,
+                                      double crlb_sqrt) {
+  nlohmann::ordered_json p;
+  p["radar"] = radar;
+  p["parameter"] = parameter;
+  p["truth"] = truth;
+  p["final_rmse"] = rmse;
+  p["final_mean_error"] = mean_error;
+  p["final_crlb_sqrt"] = number_or_null(crlb_sqrt);
+  p["final_efficiency"] = number_or_null(rmse / crlb_sqrt);
+  return p;
+}
+
+constexpr const char* kErrorsHeader =
+    "time_s,estimator,radar,parameter,rmse,mean_error,crlb_sqrt\n";
+constexpr const char* kNeesHeader = "time_s,estimator,nees\n";
+
 }  // namespace
 
 FinalMetrics final_metrics(const ScenarioResult& scenario, const EstimatorResult& estimator) {
@@ -82,8 +105,22 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
     std::string estimates =
         "step,estimator,mean_range_bias_m,std_range_bias_m,mean_bearing_bias_rad,"
         "std_bearing_bias_rad\n";
+    std::string errors = kErrorsHeader, nees_csv = kNeesHeader;
     nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
     for (const EstimatorResult& e : s.estimators) {
+      for (std::size_t k = 0; k < steps; ++k) {
+        const EstimatorStepStats& st = e.steps[k];
+        const Eigen::Vector2d r = st.error.mean_square().cwiseSqrt();
+        const Eigen::Vector2d mean = st.error.mean();
+        const Eigen::Vector2d bound = s.bound_variance[k].cwiseSqrt();  // DESIGN G4
+        const std::string time = num(s.truth[k].time_s);
+        errors += fmt::format("{},{},radar,range_bias,{},{},{}\n", time, e.name, num(r[0]),
+                              num(mean[0]), num(bound[0]));
+        errors += fmt::format("{},{},radar,bearing_bias,{},{},{}\n", time, e.name, num(r[1]),
+                              num(mean[1]), num(bound[1]));
+        nees_csv += fmt::format("{},{},{}\n", time, e.name,
+                                num(st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("")));
+      }
       for (std::size_t k = 0; k < steps; ++k) {
         const EstimatorStepStats& st = e.steps[k];
         const Eigen::Vector2d r = st.error.mean_square().cwiseSqrt();
@@ -99,6 +136,11 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
       }
       const FinalMetrics f = final_metrics(s, e);
       nlohmann::ordered_json ej;
+      const Eigen::Vector2d g4 = s.bound_variance.back().cwiseSqrt();
+      ej["parameters"] = {parameter_json("radar", "range_bias", config.radar.range_bias_m,
+                                         f.rmse[0], f.mean_error[0], g4[0]),
+                          parameter_json("radar", "bearing_bias", config.radar.bearing_bias_rad,
+                                         f.rmse[1], f.mean_error[1], g4[1])};
       ej["final_rmse"] = pair(f.rmse);
       ej["final_mean_error"] = pair(f.mean_error);
       ej["final_crlb_sqrt"] = pair(f.crlb_sqrt);
@@ -111,12 +153,117 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
     }
     write_text(sdir / "rmse.csv", rmse);
     write_text(sdir / "estimates.csv", estimates);
+    write_text(sdir / "errors.csv", errors);
+    write_text(sdir / "nees.csv", nees_csv);
 
     nlohmann::ordered_json sj;
     sj["name"] = s.name;
     sj["trials"] = s.trials;
     sj["steps"] = steps;
     sj["seconds"] = s.seconds;
+    sj["estimators"] = std::move(estimators_json);
+    summary["scenarios"].push_back(std::move(sj));
+    trials_run += s.trials;
+  }
+  summary["seconds"] = wall_seconds;
+  summary["trials_per_second"] =
+      wall_seconds > 0.0 ? static_cast<double>(trials_run) / wall_seconds : 0.0;
+  write_text(dir / "summary.json", summary.dump(2) + "\n");
+}
+
+void write_general_run(const std::filesystem::path& dir, const GeneralConfig& config,
+                       const std::vector<GeneralScenarioResult>& results, double wall_seconds) {
+  nlohmann::ordered_json summary;
+  summary["config"] = config.path;
+  summary["form"] = "general";
+  summary["seed"] = config.seed;
+  summary["duration_s"] = config.duration_s;
+  summary["report_period_s"] = config.report_period_s;
+  summary["radars"] = nlohmann::ordered_json::array();
+  for (const model::RadarSetup& r : config.radars) {
+    nlohmann::ordered_json rj;
+    rj["name"] = r.name;
+    rj["site_m"] = {r.site_m.x(), r.site_m.y()};
+    nlohmann::ordered_json estimate = nlohmann::ordered_json::array();
+    for (int k = 0; k < model::kBiasKinds; ++k) {
+      if (r.estimated[static_cast<std::size_t>(k)]) {
+        estimate.push_back(model::kBiasNames[static_cast<std::size_t>(k)]);
+      }
+    }
+    rj["estimate"] = std::move(estimate);
+    summary["radars"].push_back(std::move(rj));
+  }
+  summary["references"] = nlohmann::ordered_json::array();
+  for (std::size_t l = 0; l < config.references.size(); ++l) {
+    summary["references"].push_back({{"name", config.references[l].name},
+                                     {"period_s", config.references[l].period_s},
+                                     {"targets", config.reference_targets[l]}});
+  }
+  summary["scenarios"] = nlohmann::ordered_json::array();
+  long trials_run = 0;
+  for (const GeneralScenarioResult& s : results) {
+    const std::filesystem::path sdir = dir / s.name;
+    std::filesystem::create_directories(sdir);
+    const model::ParameterLayout layout(s.truth);
+    const Eigen::VectorXd truth = layout.pack(s.truth);
+    std::string geometry = "time_s,target,x_m,y_m\n";
+    constexpr int kSamples = 200;
+    for (const model::TargetSetup& target : s.truth.targets) {
+      for (int i = 0; i <= kSamples; ++i) {
+        const double t = config.duration_s * i / kSamples;
+        const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, t);
+        geometry += fmt::format("{},{},{},{}\n", num(t), target.name, num(p.x()), num(p.y()));
+      }
+    }
+    write_text(sdir / "geometry.csv", geometry);
+
+    std::string errors = kErrorsHeader, nees_csv = kNeesHeader;
+    nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
+    for (const GeneralEstimatorResult& e : s.estimators) {
+      for (std::size_t k = 0; k < s.times_s.size(); ++k) {
+        const GeneralEvaluationStats& st = e.evaluations[k];
+        for (int b = 0; b < layout.bias_count(); ++b) {
+          const model::BiasParameter& p = layout.biases()[static_cast<std::size_t>(b)];
+          const RunningMoments<1>& m = st.error[static_cast<std::size_t>(b)];
+          errors += fmt::format("{},{},{},{},{},{},{}\n", num(s.times_s[k]), e.name,
+                                s.truth.radars[static_cast<std::size_t>(p.radar)].name,
+                                model::kBiasNames[static_cast<std::size_t>(p.kind)],
+                                num(std::sqrt(m.mean_square()[0])), num(m.mean()[0]),
+                                num(std::sqrt(s.bound_variance[k][b])));
+        }
+        nees_csv += fmt::format("{},{},{}\n", num(s.times_s[k]), e.name,
+                                num(st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("")));
+      }
+      const GeneralEvaluationStats& last = e.evaluations.back();
+      nlohmann::ordered_json ej;
+      ej["parameters"] = nlohmann::ordered_json::array();
+      for (int b = 0; b < layout.bias_count(); ++b) {
+        const model::BiasParameter& p = layout.biases()[static_cast<std::size_t>(b)];
+        const RunningMoments<1>& m = last.error[static_cast<std::size_t>(b)];
+        ej["parameters"].push_back(parameter_json(
+            s.truth.radars[static_cast<std::size_t>(p.radar)].name,
+            model::kBiasNames[static_cast<std::size_t>(p.kind)], truth[b],
+            std::sqrt(m.mean_square()[0]), m.mean()[0], std::sqrt(s.bound_variance.back()[b])));
+      }
+      ej["final_nees"] = number_or_null(last.nees.count() > 0 ? last.nees.mean()[0] : std::nan(""));
+      ej["converged_fraction"] =
+          static_cast<double>(last.converged) / static_cast<double>(s.trials);
+      ej["mean_iterations"] = last.iterations / static_cast<double>(s.trials);
+      ej["seconds"] = e.seconds;
+      estimators_json[e.name] = std::move(ej);
+    }
+    write_text(sdir / "errors.csv", errors);
+    write_text(sdir / "nees.csv", nees_csv);
+
+    nlohmann::ordered_json sj;
+    sj["name"] = s.name;
+    sj["trials"] = s.trials;
+    sj["evaluations"] = s.times_s.size();
+    sj["seconds"] = s.seconds;
+    sj["targets"] = nlohmann::ordered_json::array();
+    for (const model::TargetSetup& target : s.truth.targets) {
+      sj["targets"].push_back({{"name", target.name}, {"motion", model::to_string(target.kind)}});
+    }
     sj["estimators"] = std::move(estimators_json);
     summary["scenarios"].push_back(std::move(sj));
     trials_run += s.trials;

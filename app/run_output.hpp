@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "app/general_config.hpp"
+#include "app/general_monte_carlo.hpp"
 #include "app/monte_carlo.hpp"
 #include "app/run_config.hpp"
 
@@ -20,9 +22,13 @@ struct FinalMetrics {
 };
 FinalMetrics final_metrics(const ScenarioResult& scenario, const EstimatorResult& estimator);
 
-/// summary.json and DIR/<scenario>/{rmse,moments,estimates,trajectory}.csv.
+/// summary.json and DIR/<scenario>/{rmse,moments,estimates,trajectory,errors,nees}.csv.
 void write_run(const std::filesystem::path& dir, const RunConfig& config,
                const std::vector<ScenarioResult>& results, double wall_seconds);
+
+/// The general form: summary.json and DIR/<scenario>/{errors,nees,geometry}.csv.
+void write_general_run(const std::filesystem::path& dir, const GeneralConfig& config,
+                       const std::vector<GeneralScenarioResult>& results, double wall_seconds);
 
 struct SweepPoint {
   double value;

@@ -21,6 +21,24 @@ Eigen::MatrixXd registration_bound(const model::RegistrationSetup& truth,
   return bound;
 }
 
+RegistrationBoundAccumulator::RegistrationBoundAccumulator(const model::RegistrationSetup& truth)
+    : truth_(truth),
+      problem_(std::make_unique<RegistrationProblem>(truth_, std::span<const model::Report>())) {
+  x_ = problem_->layout().pack(truth_);
+  problem_->clear(system_);
+}
+
+void RegistrationBoundAccumulator::add(const model::Report& report) {
+  problem_->accumulate(report, x_, system_);
+}
+
+Eigen::MatrixXd RegistrationBoundAccumulator::bound() const {
+  Eigen::VectorXd delta;
+  Eigen::MatrixXd bound;
+  if (!solve_arrowhead(system_, problem_->layout(), 0.0, delta, &bound)) return {};
+  return bound;
+}
+
 std::vector<UnobservableDirection> unobservable_directions(const model::RegistrationSetup& setup,
                                                            std::span<const model::Report> reports,
                                                            double threshold) {

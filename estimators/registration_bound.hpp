@@ -13,9 +13,11 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <span>
 #include <vector>
 
+#include "estimators/registration_problem.hpp"
 #include "model/registration_setup.hpp"
 
 namespace biasreg::est {
@@ -25,6 +27,22 @@ namespace biasreg::est {
 /// the information is singular (see unobservable_directions).
 Eigen::MatrixXd registration_bound(const model::RegistrationSetup& truth,
                                    std::span<const model::Report> reports);
+
+/// G4 after each of a growing set of reports, O(1) per report plus the bias
+/// block's cube per bound(): for bounds at every step of a long run.
+class RegistrationBoundAccumulator {
+ public:
+  explicit RegistrationBoundAccumulator(const model::RegistrationSetup& truth);
+  void add(const model::Report& report);
+  /// The bias block of J^-1 over the reports added so far; empty if singular.
+  Eigen::MatrixXd bound() const;
+
+ private:
+  model::RegistrationSetup truth_;
+  std::unique_ptr<RegistrationProblem> problem_;
+  Eigen::VectorXd x_;
+  ArrowheadSystem system_;
+};
 
 struct UnobservableDirection {
   double eigenvalue;  ///< of the unit-diagonal information (0 for no information)

@@ -40,7 +40,7 @@ RegistrationProblem::Whitened RegistrationProblem::whiten(const model::Report& r
   return w;
 }
 
-void RegistrationProblem::linearize(const Eigen::VectorXd& x, ArrowheadSystem& system) const {
+void RegistrationProblem::clear(ArrowheadSystem& system) const {
   const int nb = layout_.bias_count();
   const std::size_t targets = setup_.targets.size();
   system.bias_bias.setZero(nb, nb);
@@ -55,31 +55,37 @@ void RegistrationProblem::linearize(const Eigen::VectorXd& x, ArrowheadSystem& s
     system.target_gradient[j].setZero(m);
   }
   system.cost = 0.0;
-  double magnitude = 0.0;
-  Eigen::MatrixXd A_b(2, nb);
-  for (const model::Report& report : reports_) {
-    const Whitened w = whiten(report, x);
-    const std::size_t j = static_cast<std::size_t>(report.target);
-    const int m = layout_.target_size(report.target);
-    const auto A_t = w.J_res_theta.leftCols(m);
-    A_b.setZero();
-    if (report.from_radar) {
-      for (int k = 0; k < model::kBiasKinds; ++k) {
-        const int index = layout_.bias_index(report.sensor, static_cast<model::BiasKind>(k));
-        if (index >= 0) A_b.col(index) = w.J_res_b.col(k);
-      }
+  system.cost_noise = 0.0;
+}
+
+void RegistrationProblem::accumulate(const model::Report& report, const Eigen::VectorXd& x,
+                                     ArrowheadSystem& system) const {
+  const Whitened w = whiten(report, x);
+  const std::size_t j = static_cast<std::size_t>(report.target);
+  const int m = layout_.target_size(report.target);
+  const auto A_t = w.J_res_theta.leftCols(m);
+  Eigen::Matrix<double, 2, Eigen::Dynamic> A_b = Eigen::MatrixXd::Zero(2, layout_.bias_count());
+  if (report.from_radar) {
+    for (int k = 0; k < model::kBiasKinds; ++k) {
+      const int index = layout_.bias_index(report.sensor, static_cast<model::BiasKind>(k));
+      if (index >= 0) A_b.col(index) = w.J_res_b.col(k);
     }
-    system.bias_bias.noalias() += A_b.transpose() * A_b;
-    system.bias_gradient.noalias() += A_b.transpose() * w.residual;
-    system.target_target[j].noalias() += A_t.transpose() * A_t;
-    system.bias_target[j].noalias() += A_b.transpose() * A_t;
-    system.target_gradient[j].noalias() += A_t.transpose() * w.residual;
-    system.cost += w.residual.squaredNorm();
-    magnitude += w.residual.cwiseAbs().sum() + 1.0;
   }
+  system.bias_bias.noalias() += A_b.transpose() * A_b;
+  system.bias_gradient.noalias() += A_b.transpose() * w.residual;
+  system.target_target[j].noalias() += A_t.transpose() * A_t;
+  system.bias_target[j].noalias() += A_b.transpose() * A_t;
+  system.target_gradient[j].noalias() += A_t.transpose() * w.residual;
+  system.cost += w.residual.squaredNorm();
   // Each whitened residual is a difference of O(value / sigma) terms; a few
   // ulps of that, times 2 |residual|, bounds its share of the cost's rounding.
-  system.cost_noise = 64.0 * std::numeric_limits<double>::epsilon() * (system.cost + magnitude);
+  system.cost_noise += 64.0 * std::numeric_limits<double>::epsilon() *
+                       (w.residual.squaredNorm() + w.residual.cwiseAbs().sum() + 1.0);
+}
+
+void RegistrationProblem::linearize(const Eigen::VectorXd& x, ArrowheadSystem& system) const {
+  clear(system);
+  for (const model::Report& report : reports_) accumulate(report, x, system);
 }
 
 double RegistrationProblem::cost(const Eigen::VectorXd& x) const {

@@ -52,6 +52,12 @@ class RegistrationProblem {
 
   /// Cost and normal equations at x.
   void linearize(const Eigen::VectorXd& x, ArrowheadSystem& system) const;
+  /// A system of the right shape with nothing in it.
+  void clear(ArrowheadSystem& system) const;
+  /// Adds one report's terms at x to the system (linearize() is clear() and
+  /// accumulate() over every report).
+  void accumulate(const model::Report& report, const Eigen::VectorXd& x,
+                  ArrowheadSystem& system) const;
   double cost(const Eigen::VectorXd& x) const;
 
   /// The dense H = A^T A and A^T residual (tests, observability).

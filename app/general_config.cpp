@@ -1,0 +1,336 @@
+// DESIGN 8 (G1, G2, G5): the general form of the configuration.
+#include "app/general_config.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <cmath>
+#include <limits>
+#include <set>
+
+#include "app/input_error.hpp"
+#include "app/toml_reader.hpp"
+#include "estimators/registration_bound.hpp"
+#include "sim/registration_world.hpp"
+
+namespace biasreg::app {
+namespace {
+
+constexpr const char* kMotions = "stationary, constant-velocity, constant-turn";
+
+model::TargetSetup read_target(TableReader& t, const toml::table& table) {
+  model::TargetSetup target;
+  target.name = t.required_string("name");
+  if (!valid_name(target.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+  const std::string motion = t.required_string("motion");
+  if (!model::parse_motion_kind(motion, target.kind)) {
+    t.fail("motion", fmt::format("unknown motion '{}' (expected {})", motion, kMotions));
+  }
+  const auto position = t.vector2("position_m");
+  if (!position) t.fail("position_m", "missing (required)");
+  target.theta.head<2>() = *position;
+  switch (target.kind) {
+    case model::MotionKind::stationary:
+      break;
+    case model::MotionKind::constant_velocity: {
+      const auto velocity = t.vector2("velocity_mps");
+      if (!velocity) t.fail("velocity_mps", "missing (required for constant-velocity)");
+      target.theta.segment<2>(2) = *velocity;
+      break;
+    }
+    case model::MotionKind::constant_turn:
+      for (const char* key : {"speed_mps", "heading_rad", "turn_rate_radps"}) {
+        if (!table.get(key)) t.fail(key, "missing (required for constant-turn)");
+      }
+      target.theta.tail<3>() << t.non_negative("speed_mps", 0.0), t.number("heading_rad", 0.0),
+          t.number("turn_rate_radps", 0.0);
+      break;
+  }
+  t.finish();
+  return target;
+}
+
+model::RadarSetup read_radar(const std::string& file, const toml::table& table, std::size_t i) {
+  TableReader t(file, table, fmt::format("radar[{}].", i));
+  model::RadarSetup r;
+  r.name = t.required_string("name");
+  if (!valid_name(r.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+  const auto site = t.vector2("site_m");
+  if (!site) t.fail("site_m", "missing (required)");
+  r.site_m = *site;
+  if (!table.get("scan_period_s")) t.fail("scan_period_s", "missing (required)");
+  r.scan_period_s = t.positive("scan_period_s", 1.0);
+  r.scan_phase_s = t.non_negative("scan_phase_s", 0.0);
+  if (!table.get("sigma_range_m")) t.fail("sigma_range_m", "missing (required)");
+  if (!table.get("sigma_bearing_rad")) t.fail("sigma_bearing_rad", "missing (required)");
+  r.sigma_range_m = t.positive("sigma_range_m", 1.0);
+  r.sigma_bearing_rad = t.positive("sigma_bearing_rad", 0.01);
+  r.biases << t.number("range_bias_m", 0.0), t.number("bearing_bias_rad", 0.0),
+      t.number("range_gain", 0.0), t.number("time_bias_s", 0.0);
+  if (!(r.biases[2] > -1.0)) t.fail("range_gain", "must be > -1");
+  if (const auto names = t.string_array("estimate")) {
+    r.estimated = {false, false, false, false};
+    for (const std::string& name : *names) {
+      model::BiasKind kind;
+      if (!model::parse_bias_kind(name, kind)) {
+        t.fail("estimate", fmt::format("unknown parameter '{}' (expected range_bias, "
+                                       "bearing_bias, range_gain, time_bias)",
+                                       name));
+      }
+      bool& flag = r.estimated[static_cast<std::size_t>(kind)];
+      if (flag) t.fail("estimate", fmt::format("'{}' is listed twice", name));
+      flag = true;
+    }
+  }
+  t.finish();
+  return r;
+}
+
+}  // namespace
+
+int GeneralConfig::evaluations() const {
+  return static_cast<int>(std::lround(duration_s / report_period_s));
+}
+
+double GeneralConfig::evaluation_time(int k) const {
+  return k == evaluations() ? duration_s : static_cast<double>(k) * report_period_s;
+}
+
+model::RegistrationSetup GeneralConfig::truth(std::size_t scenario) const {
+  model::RegistrationSetup setup;
+  setup.radars = radars;
+  setup.targets = scenarios[scenario].targets;
+  for (std::size_t l = 0; l < references.size(); ++l) {
+    model::ReferenceSetup reference = references[l];
+    reference.targets.clear();
+    for (std::size_t j = 0; j < setup.targets.size(); ++j) {
+      bool listed = reference_targets[l].empty();
+      for (const std::string& name : reference_targets[l]) listed |= name == setup.targets[j].name;
+      if (listed) reference.targets.push_back(static_cast<int>(j));
+    }
+    setup.references.push_back(std::move(reference));
+  }
+  return setup;
+}
+
+bool is_general_form(const std::string& path) {
+  toml::table root;
+  try {
+    root = toml::parse_file(path);
+  } catch (const std::exception&) {
+    return false;  // the loader reports it
+  }
+  const toml::node* radar = root.get("radar");
+  if (radar && radar->is_array()) return true;
+  if (root.get("reference")) return true;
+  const toml::node* run = root.get("run");
+  return run && run->is_table() && run->as_table()->get("duration_s");
+}
+
+std::string observability_problem(const model::RegistrationSetup& setup,
+                                  std::span<const model::Report> reports, int& radar) {
+  const auto directions = est::unobservable_directions(setup, reports);
+  if (directions.empty()) return {};
+  const model::ParameterLayout layout(setup);
+  const est::UnobservableDirection& d = directions.front();
+  // Name the bias with the largest component; say what moves with it.
+  int bias = -1;
+  for (int i : d.parameters) {
+    if (i < layout.bias_count()) {
+      bias = i;
+      break;
+    }
+  }
+  if (bias < 0) {  // the direction is the targets': the largest bias component
+    double best = -1.0;
+    for (int i = 0; i < layout.bias_count(); ++i) {
+      if (std::abs(d.direction[i]) > best) {
+        best = std::abs(d.direction[i]);
+        bias = i;
+      }
+    }
+  }
+  if (bias < 0) return {};  // only target parameters: nothing estimated is at stake
+  const model::BiasParameter& b = layout.biases()[static_cast<std::size_t>(bias)];
+  radar = b.radar;
+  std::string why;
+  if (d.eigenvalue == 0.0) {
+    why = "no report depends on it";
+    if (b.kind == model::BiasKind::time_bias) why += " (a time bias needs a moving target)";
+  } else {
+    std::vector<std::string> others;
+    for (int i : d.parameters) {
+      if (i != bias) others.push_back(layout.name(i));
+    }
+    why = others.empty() ? fmt::format(
+                               "the data leave it undetermined (eigenvalue {:.1e} of the "
+                               "scaled information)",
+                               d.eigenvalue)
+                         : fmt::format(
+                               "it cannot be told apart from {} (eigenvalue {:.1e} of the "
+                               "scaled information)",
+                               fmt::join(others, ", "), d.eigenvalue);
+  }
+  return fmt::format("radar '{}': parameter '{}' is not observable: {}",
+                     setup.radars[static_cast<std::size_t>(b.radar)].name,
+                     model::kBiasNames[static_cast<std::size_t>(b.kind)], why);
+}
+
+GeneralConfig load_general_config(const std::string& path) {
+  const toml::table root = parse_toml_file(path);
+  GeneralConfig config;
+  config.path = path;
+  TableReader top(path, root, "");
+  for (const char* key : {"run", "radar", "reference", "scenario", "estimator"}) top.find(key);
+  if (root.get("sweep")) {
+    top.fail("sweep", "[sweep] is not available in the general form yet (only in the paper form)");
+  }
+  if (root.get("gps")) top.fail("gps", "[gps] belongs to the paper form; use [[reference]] here");
+  top.finish();
+
+  const toml::table* run = sub_table(path, root, "run");
+  if (!run) throw InputError(path, 1, "run", "missing: the general form needs [run]");
+  {
+    TableReader t(path, *run, "run.");
+    config.trials = static_cast<long>(t.integer_at_least("trials", config.trials, 1, 1000000000));
+    if (!run->get("duration_s")) t.fail("duration_s", "missing (required)");
+    if (!run->get("report_period_s")) t.fail("report_period_s", "missing (required)");
+    config.duration_s = t.positive("duration_s", 1.0);
+    config.report_period_s = t.positive("report_period_s", 1.0);
+    const double ratio = config.duration_s / config.report_period_s;
+    if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio || std::round(ratio) < 1.0 ||
+        ratio > 1e6) {
+      t.fail(
+          "report_period_s",
+          fmt::format("must divide duration_s ({}) into 1 to 10^6 equal parts", config.duration_s));
+    }
+    config.seed = static_cast<std::uint64_t>(t.integer_at_least(
+        "seed", static_cast<long long>(config.seed), 0, std::numeric_limits<long long>::max()));
+    t.finish();
+  }
+
+  std::set<std::string> sensors;
+  const auto radars = table_array(path, root, "radar");
+  if (radars.empty()) throw InputError(path, 1, "radar", "missing: at least one [[radar]]");
+  for (std::size_t i = 0; i < radars.size(); ++i) {
+    config.radars.push_back(read_radar(path, *radars[i], i));
+    if (!sensors.insert(config.radars.back().name).second) {
+      throw InputError(path, line_of(*radars[i]), fmt::format("radar[{}].name", i),
+                       fmt::format("duplicate sensor name '{}'", config.radars.back().name));
+    }
+  }
+  const auto references = table_array(path, root, "reference");
+  for (std::size_t l = 0; l < references.size(); ++l) {
+    TableReader t(path, *references[l], fmt::format("reference[{}].", l));
+    model::ReferenceSetup ref;
+    ref.name = t.required_string("name");
+    if (!valid_name(ref.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+    if (!sensors.insert(ref.name).second) {
+      t.fail("name", fmt::format("duplicate sensor name '{}'", ref.name));
+    }
+    if (!references[l]->get("period_s")) t.fail("period_s", "missing (required)");
+    if (!references[l]->get("sigma_m")) t.fail("sigma_m", "missing (required)");
+    ref.period_s = t.positive("period_s", 1.0);
+    ref.phase_s = t.non_negative("phase_s", 0.0);
+    ref.sigma_m = t.positive("sigma_m", 10.0);
+    config.reference_targets.push_back(
+        t.string_array("targets").value_or(std::vector<std::string>{}));
+    t.finish();
+    config.references.push_back(std::move(ref));
+  }
+
+  std::set<std::string> names;
+  const auto scenarios = table_array(path, root, "scenario");
+  if (scenarios.empty())
+    throw InputError(path, 1, "scenario", "missing: at least one [[scenario]]");
+  for (std::size_t s = 0; s < scenarios.size(); ++s) {
+    TableReader t(path, *scenarios[s], fmt::format("scenario[{}].", s));
+    GeneralScenario scenario;
+    scenario.line = line_of(*scenarios[s]);
+    scenario.name = t.required_string("name");
+    if (!valid_name(scenario.name)) {
+      t.fail("name", "use letters, digits, '-', '_' and '.' only (it names a directory)");
+    }
+    if (!names.insert(scenario.name).second) {
+      t.fail("name", fmt::format("duplicate scenario name '{}'", scenario.name));
+    }
+    t.find("target");
+    const auto targets = table_array(path, *scenarios[s], "target");
+    if (targets.empty()) t.fail("target", "missing: at least one [[scenario.target]]");
+    std::set<std::string> target_names;
+    for (std::size_t j = 0; j < targets.size(); ++j) {
+      TableReader tt(path, *targets[j], fmt::format("scenario[{}].target[{}].", s, j));
+      scenario.targets.push_back(read_target(tt, *targets[j]));
+      if (!target_names.insert(scenario.targets.back().name).second) {
+        tt.fail("name", fmt::format("duplicate target name '{}'", scenario.targets.back().name));
+      }
+    }
+    t.finish();
+    for (std::size_t l = 0; l < config.reference_targets.size(); ++l) {
+      for (const std::string& name : config.reference_targets[l]) {
+        if (!target_names.count(name)) {
+          throw InputError(
+              path, line_of(*references[l]), fmt::format("reference[{}].targets", l),
+              fmt::format("unknown target '{}' in scenario '{}'", name, scenario.name));
+        }
+      }
+    }
+    config.scenarios.push_back(std::move(scenario));
+  }
+
+  names.clear();
+  const auto estimators = table_array(path, root, "estimator");
+  if (estimators.empty())
+    throw InputError(path, 1, "estimator", "missing: at least one [[estimator]]");
+  for (std::size_t e = 0; e < estimators.size(); ++e) {
+    TableReader t(path, *estimators[e], fmt::format("estimator[{}].", e));
+    GeneralEstimatorSpec spec;
+    spec.name = t.required_string("name");
+    if (!valid_name(spec.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+    if (!names.insert(spec.name).second) {
+      t.fail("name", fmt::format("duplicate estimator name '{}'", spec.name));
+    }
+    spec.kind = t.required_string("kind");
+    if (spec.kind != "trajectory-ml") {
+      t.fail("kind", fmt::format("'{}' is not available in the general form (expected "
+                                 "trajectory-ml; the paper's estimators need the paper form: "
+                                 "[radar], [gps], one target per [[scenario]])",
+                                 spec.kind));
+    }
+    if (auto solver = t.string("solver")) {
+      if (*solver == "gauss-newton") {
+        spec.trajectory_ml.solver.kind = est::SolverKind::gauss_newton;
+      } else if (*solver == "levenberg-marquardt") {
+        spec.trajectory_ml.solver.kind = est::SolverKind::levenberg_marquardt;
+      } else {
+        t.fail("solver", fmt::format("unknown solver '{}' (expected gauss-newton, "
+                                     "levenberg-marquardt)",
+                                     *solver));
+      }
+    }
+    spec.trajectory_ml.solver.max_iterations = static_cast<int>(
+        t.integer_at_least("max_iterations", spec.trajectory_ml.solver.max_iterations, 1, 1000000));
+    spec.trajectory_ml.solver.step_tolerance =
+        t.positive("step_tolerance", spec.trajectory_ml.solver.step_tolerance);
+    t.finish();
+    config.estimators.push_back(std::move(spec));
+  }
+
+  // DESIGN G5 before any trial, on the reports up to the first evaluation
+  // (information only grows after it).
+  for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
+    const model::RegistrationSetup truth = config.truth(s);
+    const auto schedule = sim::report_schedule(truth, config.evaluation_time(1));
+    int radar = 0;
+    const std::string problem = observability_problem(truth, schedule, radar);
+    if (!problem.empty()) {
+      throw InputError(path, line_of(*radars[static_cast<std::size_t>(radar)]),
+                       fmt::format("radar[{}].estimate", radar),
+                       fmt::format("{} (scenario '{}', first estimate at t = {} s)", problem,
+                                   config.scenarios[s].name, config.evaluation_time(1)));
+    }
+  }
+  return config;
+}
+
+}  // namespace biasreg::app

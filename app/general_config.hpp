@@ -1,0 +1,61 @@
+// The general form of the run configuration (DESIGN 8): several radars
+// anywhere with up to four biases each, references at their own rates, several
+// targets per scenario.  Told apart from the paper form by `[[radar]]` (an
+// array of tables), `[[reference]]` or `run.duration_s`.  Every key is checked
+// as in the paper form (file, line, key path); a configuration that asks for a
+// bias the data cannot determine (DESIGN G5) is refused before any trial.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "estimators/trajectory_ml.hpp"
+#include "model/registration_setup.hpp"
+
+namespace biasreg::app {
+
+struct GeneralScenario {
+  std::string name;
+  std::vector<model::TargetSetup> targets;
+  long line = 0;
+};
+
+struct GeneralEstimatorSpec {
+  std::string name;
+  std::string kind = "trajectory-ml";
+  est::TrajectoryMlOptions trajectory_ml;
+};
+
+struct GeneralConfig {
+  std::string path;
+  long trials = 200;
+  double duration_s = 0.0;       ///< reports stamped 0 <= t <= duration
+  double report_period_s = 0.0;  ///< estimates at every multiple of it up to duration
+  std::uint64_t seed = 2016;
+  std::vector<model::RadarSetup> radars;                    ///< biases: the truth
+  std::vector<model::ReferenceSetup> references;            ///< targets resolved per scenario
+  std::vector<std::vector<std::string>> reference_targets;  ///< empty: every target
+  std::vector<GeneralScenario> scenarios;
+  std::vector<GeneralEstimatorSpec> estimators;
+
+  /// Number of evaluation times, duration / report period.
+  int evaluations() const;
+  /// Evaluation time k = 1..evaluations().
+  double evaluation_time(int k) const;
+  /// Radars, references and the scenario's targets, at the true values.
+  model::RegistrationSetup truth(std::size_t scenario) const;
+};
+
+/// True when the file is in the general form (it is parsed, not validated).
+bool is_general_form(const std::string& path);
+
+GeneralConfig load_general_config(const std::string& path);
+
+/// The G5 test of one setup over the given reports: empty when observable,
+/// else "radar 'r1': parameter 'time_bias' is not observable: ..." and, in
+/// `radar`, the radar it names.
+std::string observability_problem(const model::RegistrationSetup& setup,
+                                  std::span<const model::Report> reports, int& radar);
+
+}  // namespace biasreg::app

@@ -1,0 +1,180 @@
+// DESIGN 4, 5, G3, G4.
+#include "app/general_monte_carlo.hpp"
+
+#include <omp.h>
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <chrono>
+#include <limits>
+
+#include "estimators/registration_bound.hpp"
+#include "sim/registration_world.hpp"
+
+namespace biasreg::app {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// One trial's record: per estimator and evaluation, the bias errors, NEES,
+// converged and iterations; then one time per estimator.
+struct GeneralLayout {
+  int biases, evaluations, estimators;
+  std::size_t per_evaluation() const { return static_cast<std::size_t>(biases) + 3; }
+  std::size_t size() const {
+    return static_cast<std::size_t>(estimators) *
+           (static_cast<std::size_t>(evaluations) * per_evaluation() + 1);
+  }
+  std::size_t at(int e, int k) const {
+    return static_cast<std::size_t>(e) *
+               (static_cast<std::size_t>(evaluations) * per_evaluation() + 1) +
+           static_cast<std::size_t>(k) * per_evaluation();
+  }
+  std::size_t seconds(int e) const {
+    return at(e, 0) + static_cast<std::size_t>(evaluations) * per_evaluation();
+  }
+};
+
+struct ScenarioWork {
+  model::RegistrationSetup truth;
+  model::RegistrationSetup known;  ///< what the estimators know: estimated biases zeroed
+  std::vector<model::Report> schedule;
+  std::vector<std::size_t> prefix;  ///< reports stamped <= each evaluation time
+  Eigen::VectorXd beta;             ///< the true estimated biases
+  std::vector<bool> is_bearing;
+};
+
+void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t scenario, long trial,
+               const GeneralLayout& layout, std::vector<model::Report>& reports, double* record) {
+  sim::generate_reports(w.truth, w.schedule, config.seed, scenario,
+                        static_cast<std::uint64_t>(trial), reports);
+  for (int e = 0; e < layout.estimators; ++e) {
+    const auto start = Clock::now();
+    const GeneralEstimatorSpec& spec = config.estimators[static_cast<std::size_t>(e)];
+    Eigen::VectorXd x;
+    bool have_start = false;
+    for (int k = 0; k < layout.evaluations; ++k) {
+      const std::span<const model::Report> upto(reports.data(),
+                                                w.prefix[static_cast<std::size_t>(k)]);
+      const est::RegistrationEstimate r =
+          est::estimate_trajectory_ml(w.known, upto, spec.trajectory_ml, have_start ? &x : nullptr);
+      const bool usable = r.summary.status != est::Status::singular && r.x.allFinite();
+      if (usable) {
+        x = r.x;
+        have_start = true;
+      }
+      double* out = record + layout.at(e, k);
+      Eigen::VectorXd error = r.x.head(layout.biases) - w.beta;
+      for (int i = 0; i < layout.biases; ++i) {
+        if (w.is_bearing[static_cast<std::size_t>(i)]) error[i] = model::wrap_angle(error[i]);
+        out[i] = error[i];
+      }
+      double nees = std::numeric_limits<double>::quiet_NaN();
+      if (usable && r.bias_covariance.rows() == layout.biases) {
+        const Eigen::FullPivLU<Eigen::MatrixXd> lu(r.bias_covariance);
+        if (lu.isInvertible()) nees = error.dot(lu.solve(error));  // DESIGN R2
+      }
+      out[layout.biases] = nees;
+      out[layout.biases + 1] = r.summary.status == est::Status::converged ? 1.0 : 0.0;
+      out[layout.biases + 2] = r.summary.iterations;
+    }
+    record[layout.seconds(e)] = std::chrono::duration<double>(Clock::now() - start).count();
+  }
+}
+
+}  // namespace
+
+std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& config,
+                                                           const RunOptions& options) {
+  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  const long total = config.trials * static_cast<long>(config.scenarios.size());
+  long done = 0;
+  std::vector<GeneralScenarioResult> results;
+  for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
+    const auto scenario_start = Clock::now();
+    ScenarioWork w;
+    w.truth = config.truth(s);
+    w.known = w.truth;
+    for (model::RadarSetup& radar : w.known.radars) {
+      for (int b = 0; b < model::kBiasKinds; ++b) {
+        if (radar.estimated[static_cast<std::size_t>(b)]) radar.biases[b] = 0.0;
+      }
+    }
+    w.schedule = sim::report_schedule(w.truth, config.duration_s);
+    const model::ParameterLayout parameters(w.truth);
+    w.beta = parameters.pack(w.truth).head(parameters.bias_count());
+    for (const model::BiasParameter& b : parameters.biases()) {
+      w.is_bearing.push_back(b.kind == model::BiasKind::bearing_bias);
+    }
+
+    GeneralScenarioResult result;
+    result.name = config.scenarios[s].name;
+    result.trials = config.trials;
+    result.truth = w.truth;
+    const GeneralLayout layout{parameters.bias_count(), config.evaluations(),
+                               static_cast<int>(config.estimators.size())};
+    for (int k = 1; k <= layout.evaluations; ++k) {
+      const double t = config.evaluation_time(k);
+      result.times_s.push_back(t);
+      const auto end =
+          std::upper_bound(w.schedule.begin(), w.schedule.end(), t + 1e-9,
+                           [](double time, const model::Report& r) { return time < r.time_s; });
+      w.prefix.push_back(static_cast<std::size_t>(end - w.schedule.begin()));
+      const Eigen::MatrixXd bound =
+          est::registration_bound(w.truth, std::span(w.schedule.data(), w.prefix.back()));
+      result.bound_variance.push_back(
+          bound.rows() == layout.biases
+              ? Eigen::VectorXd(bound.diagonal())
+              : Eigen::VectorXd::Constant(layout.biases, std::numeric_limits<double>::infinity()));
+    }
+    for (const GeneralEstimatorSpec& spec : config.estimators) {
+      GeneralEstimatorResult er;
+      er.name = spec.name;
+      er.evaluations.resize(static_cast<std::size_t>(layout.evaluations));
+      for (GeneralEvaluationStats& st : er.evaluations) {
+        st.error.resize(static_cast<std::size_t>(layout.biases));
+      }
+      result.estimators.push_back(std::move(er));
+    }
+
+    const long block = std::min<long>(std::max<long>(8L * threads, 64L), config.trials);
+    std::vector<double> records(static_cast<std::size_t>(block) * layout.size());
+    std::vector<std::vector<model::Report>> buffers(static_cast<std::size_t>(threads),
+                                                    std::vector<model::Report>(w.schedule.size()));
+    for (long first = 0; first < config.trials; first += block) {
+      const long count = std::min(block, config.trials - first);
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
+      for (long i = 0; i < count; ++i) {
+        run_trial(config, w, s, first + i, layout,
+                  buffers[static_cast<std::size_t>(omp_get_thread_num())],
+                  records.data() + static_cast<std::size_t>(i) * layout.size());
+      }
+      for (long i = 0; i < count; ++i) {  // trial order
+        const double* rec = records.data() + static_cast<std::size_t>(i) * layout.size();
+        for (int e = 0; e < layout.estimators; ++e) {
+          GeneralEstimatorResult& er = result.estimators[static_cast<std::size_t>(e)];
+          for (int k = 0; k < layout.evaluations; ++k) {
+            const double* out = rec + layout.at(e, k);
+            GeneralEvaluationStats& st = er.evaluations[static_cast<std::size_t>(k)];
+            for (int b = 0; b < layout.biases; ++b) {
+              st.error[static_cast<std::size_t>(b)].add(Eigen::Matrix<double, 1, 1>(out[b]));
+            }
+            if (std::isfinite(out[layout.biases])) {
+              st.nees.add(Eigen::Matrix<double, 1, 1>(out[layout.biases]));
+            }
+            st.converged += out[layout.biases + 1] > 0.5 ? 1 : 0;
+            st.iterations += out[layout.biases + 2];
+          }
+          er.seconds += rec[layout.seconds(e)];
+        }
+      }
+      done += count;
+      if (options.on_progress) options.on_progress(done, total);
+    }
+    result.seconds = std::chrono::duration<double>(Clock::now() - scenario_start).count();
+    results.push_back(std::move(result));
+  }
+  return results;
+}
+
+}  // namespace biasreg::app

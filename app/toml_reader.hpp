@@ -1,0 +1,203 @@
+// Reading TOML tables with one clear error per problem: every key checked for
+// type and range, unknown keys rejected, each error naming the file, the line
+// and the key path (e.g. `radar[1].site_m`).  DESIGN 6 (bad input).
+#pragma once
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <fstream>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "app/input_error.hpp"
+
+namespace biasreg::app {
+
+inline long line_of(const toml::node& node) { return static_cast<long>(node.source().begin.line); }
+
+inline bool valid_name(const std::string& name) {
+  if (name.empty() || name == "." || name == "..") return false;
+  for (char c : name) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.')) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// Reads the keys of one table, remembering which were used, so that finish()
+// can reject the rest as unknown.
+class TableReader {
+ public:
+  TableReader(const std::string& file, const toml::table& table, std::string prefix)
+      : file_(file), table_(table), prefix_(std::move(prefix)) {}
+
+  const toml::node* find(const std::string& key) {
+    used_.insert(key);
+    return table_.get(key);
+  }
+
+  [[noreturn]] void fail(const std::string& key, const std::string& message) const {
+    const toml::node* node = table_.get(key);
+    throw InputError(file_, node ? line_of(*node) : line_of(table_), prefix_ + key, message);
+  }
+
+  std::optional<double> number(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    if (!node->is_number()) fail(key, fmt::format("expected a number, found {}", type_name(*node)));
+    const double value = node->value<double>().value();
+    if (!std::isfinite(value)) fail(key, "expected a finite number");
+    return value;
+  }
+
+  double number(const std::string& key, double fallback) { return number(key).value_or(fallback); }
+
+  double positive(const std::string& key, double fallback) {
+    const double value = number(key, fallback);
+    if (!(value > 0.0)) fail(key, fmt::format("must be > 0, found {}", value));
+    return value;
+  }
+
+  double non_negative(const std::string& key, double fallback) {
+    const double value = number(key, fallback);
+    if (value < 0.0) fail(key, fmt::format("must be >= 0, found {}", value));
+    return value;
+  }
+
+  std::optional<long long> integer(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    if (!node->is_integer())
+      fail(key, fmt::format("expected an integer, found {}", type_name(*node)));
+    return node->as_integer()->get();
+  }
+
+  long long integer_at_least(const std::string& key, long long fallback, long long minimum,
+                             long long maximum) {
+    const long long value = integer(key).value_or(fallback);
+    if (value < minimum || value > maximum) {
+      fail(key, fmt::format("must be between {} and {}, found {}", minimum, maximum, value));
+    }
+    return value;
+  }
+
+  std::optional<std::string> string(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    if (!node->is_string()) fail(key, fmt::format("expected a string, found {}", type_name(*node)));
+    return node->as_string()->get();
+  }
+
+  std::string required_string(const std::string& key) {
+    auto value = string(key);
+    if (!value) fail(key, "missing (required)");
+    return *value;
+  }
+
+  std::optional<Eigen::Vector2d> vector2(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    const toml::array* array = node->as_array();
+    if (!array || array->size() != 2 || !(*array)[0].is_number() || !(*array)[1].is_number()) {
+      fail(key, "expected an array of two numbers");
+    }
+    Eigen::Vector2d v((*array)[0].value<double>().value(), (*array)[1].value<double>().value());
+    if (!v.allFinite()) fail(key, "expected finite numbers");
+    return v;
+  }
+
+  /// An array of strings (each checked by the caller); nullopt when absent.
+  std::optional<std::vector<std::string>> string_array(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return std::nullopt;
+    const toml::array* array = node->as_array();
+    if (!array) fail(key, "expected an array of strings");
+    std::vector<std::string> out;
+    for (const toml::node& element : *array) {
+      if (!element.is_string()) fail(key, "expected an array of strings");
+      out.push_back(element.as_string()->get());
+    }
+    return out;
+  }
+
+  void finish() const {
+    for (auto&& [key, node] : table_) {
+      const std::string name(key.str());
+      if (!used_.count(name)) {
+        throw InputError(file_, static_cast<long>(key.source().begin.line), prefix_ + name,
+                         "unknown key");
+      }
+    }
+  }
+
+  long line() const { return line_of(table_); }
+
+ private:
+  static std::string type_name(const toml::node& node) {
+    switch (node.type()) {
+      case toml::node_type::string:
+        return "a string";
+      case toml::node_type::integer:
+        return "an integer";
+      case toml::node_type::floating_point:
+        return "a float";
+      case toml::node_type::boolean:
+        return "a boolean";
+      case toml::node_type::array:
+        return "an array";
+      case toml::node_type::table:
+        return "a table";
+      default:
+        return "a date or time";
+    }
+  }
+
+  const std::string& file_;
+  const toml::table& table_;
+  std::string prefix_;
+  std::set<std::string> used_;
+};
+
+inline const toml::table* sub_table(const std::string& file, const toml::table& root,
+                                    const char* key) {
+  const toml::node* node = root.get(key);
+  if (!node) return nullptr;
+  if (!node->is_table()) throw InputError(file, line_of(*node), key, "expected a table");
+  return node->as_table();
+}
+
+inline std::vector<const toml::table*> table_array(const std::string& file, const toml::table& root,
+                                                   const char* key) {
+  std::vector<const toml::table*> tables;
+  const toml::node* node = root.get(key);
+  if (!node) return tables;
+  const toml::array* array = node->as_array();
+  if (!array)
+    throw InputError(file, line_of(*node), key, fmt::format("expected [[{}]] tables", key));
+  for (const toml::node& element : *array) {
+    if (!element.is_table()) {
+      throw InputError(file, line_of(element), key, fmt::format("expected [[{}]] tables", key));
+    }
+    tables.push_back(element.as_table());
+  }
+  return tables;
+}
+
+/// Parses a TOML file; a missing file or a syntax error is an InputError.
+inline toml::table parse_toml_file(const std::string& path) {
+  if (!std::ifstream(path)) throw InputError(path, 0, "", "cannot open the file");
+  try {
+    return toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw InputError(path, static_cast<long>(e.source().begin.line), "",
+                     fmt::format("TOML syntax error: {}", e.description()));
+  }
+}
+
+}  // namespace biasreg::app
