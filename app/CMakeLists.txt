@@ -7,6 +7,7 @@ add_library(biasreg_app
   input_error.cpp
   monte_carlo.cpp
   observation_csv.cpp
+  report_csv.cpp
   run_command.cpp
   run_config.cpp
   run_output.cpp)

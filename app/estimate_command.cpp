@@ -1,8 +1,14 @@
 #include "app/estimate_command.hpp"
 
+#include <fmt/format.h>
+
+#include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "app/general_config.hpp"
+#include "app/input_error.hpp"
 #include "app/observation_csv.hpp"
+#include "app/report_csv.hpp"
 
 namespace biasreg::app {
 
@@ -24,6 +30,76 @@ void run_estimate(const EstimateRequest& request, std::ostream& out) {
     doc["solver"] = est::to_string(request.estimator.wnls.solver.kind);
     doc["conversion"] = est::to_string(request.estimator.wnls.conversion);
     doc["weights"] = est::to_string(request.estimator.wnls.weights);
+  }
+  out << doc.dump(2) << '\n';
+}
+
+void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out) {
+  std::vector<long> radar_lines;
+  const model::RegistrationSetup setup = load_sensors_config(request.config_path, radar_lines);
+  const std::vector<model::Report> reports = read_reports(request.input_path, setup);
+  const est::RegistrationProblem problem(setup, reports);
+  const model::ParameterLayout& layout = problem.layout();
+  const Eigen::VectorXd start = est::initial_guess(problem);
+
+  // DESIGN G5 at the start: the information depends on the geometry, which
+  // the start already has.
+  model::RegistrationSetup at_start = setup;
+  for (std::size_t i = 0; i < at_start.radars.size(); ++i) {
+    at_start.radars[i].biases = layout.radar_biases(static_cast<int>(i), start);
+  }
+  for (std::size_t j = 0; j < at_start.targets.size(); ++j) {
+    at_start.targets[j].theta = layout.target_parameters(static_cast<int>(j), start);
+  }
+  int radar = 0;
+  const std::string unobservable = observability_problem(at_start, reports, radar);
+  if (!unobservable.empty()) {
+    throw InputError(request.config_path, radar_lines[static_cast<std::size_t>(radar)],
+                     fmt::format("radar[{}].estimate", radar), unobservable);
+  }
+
+  const est::RegistrationEstimate r =
+      est::estimate_trajectory_ml(setup, reports, request.options, &start);
+  const bool finite = r.x.allFinite() && r.bias_covariance.allFinite();
+  const bool converged = finite && r.summary.status == est::Status::converged;
+  nlohmann::ordered_json doc;
+  doc["estimator"] = "trajectory-ml";
+  doc["parameters"] = nlohmann::ordered_json::array();
+  const int nb = layout.bias_count();
+  for (int i = 0; i < nb; ++i) {
+    const model::BiasParameter& b = layout.biases()[static_cast<std::size_t>(i)];
+    nlohmann::ordered_json p;
+    p["radar"] = setup.radars[static_cast<std::size_t>(b.radar)].name;
+    p["parameter"] = model::kBiasNames[static_cast<std::size_t>(b.kind)];
+    p["estimate"] = finite ? nlohmann::ordered_json(r.x[i]) : nlohmann::ordered_json(nullptr);
+    p["sigma"] = finite && r.bias_covariance.rows() == nb
+                     ? nlohmann::ordered_json(std::sqrt(r.bias_covariance(i, i)))
+                     : nlohmann::ordered_json(nullptr);
+    doc["parameters"].push_back(std::move(p));
+  }
+  nlohmann::ordered_json covariance = nlohmann::ordered_json::array();
+  for (int i = 0; i < nb && finite && r.bias_covariance.rows() == nb; ++i) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
+    for (int k = 0; k < nb; ++k) row.push_back(r.bias_covariance(i, k));
+    covariance.push_back(std::move(row));
+  }
+  doc["covariance"] = std::move(covariance);
+  doc["converged"] = converged;
+  doc["status"] = finite ? est::to_string(r.summary.status) : "non-finite";
+  doc["iterations"] = r.summary.iterations;
+  doc["final_cost"] = r.summary.final_cost;
+  doc["reports"] = reports.size();
+  doc["targets"] = nlohmann::ordered_json::array();
+  for (std::size_t j = 0; j < setup.targets.size(); ++j) {
+    nlohmann::ordered_json t;
+    t["name"] = setup.targets[j].name;
+    t["motion"] = model::to_string(setup.targets[j].kind);
+    const auto names = model::parameter_names(setup.targets[j].kind);
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      t[std::string(names[k])] =
+          r.x[layout.target_offset(static_cast<int>(j)) + static_cast<int>(k)];
+    }
+    doc["targets"].push_back(std::move(t));
   }
   out << doc.dump(2) << '\n';
 }

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "app/estimator_spec.hpp"
+#include "estimators/trajectory_ml.hpp"
 
 namespace biasreg::app {
 
@@ -16,5 +17,14 @@ struct EstimateRequest {
 
 /// Reads, estimates and prints the JSON document.  Throws InputError on bad input.
 void run_estimate(const EstimateRequest& request, std::ostream& out);
+
+/// The general model (DESIGN G3): `--config SENSORS.toml --input REPORTS.csv
+/// --estimator trajectory-ml`.
+struct GeneralEstimateRequest {
+  std::string config_path;
+  std::string input_path;
+  est::TrajectoryMlOptions options;
+};
+void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out);
 
 }  // namespace biasreg::app

@@ -50,7 +50,8 @@ model::TargetSetup read_target(TableReader& t, const toml::table& table) {
   return target;
 }
 
-model::RadarSetup read_radar(const std::string& file, const toml::table& table, std::size_t i) {
+model::RadarSetup read_radar(const std::string& file, const toml::table& table, std::size_t i,
+                             bool with_schedule = true) {
   TableReader t(file, table, fmt::format("radar[{}].", i));
   model::RadarSetup r;
   r.name = t.required_string("name");
@@ -58,9 +59,11 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
   const auto site = t.vector2("site_m");
   if (!site) t.fail("site_m", "missing (required)");
   r.site_m = *site;
-  if (!table.get("scan_period_s")) t.fail("scan_period_s", "missing (required)");
-  r.scan_period_s = t.positive("scan_period_s", 1.0);
-  r.scan_phase_s = t.non_negative("scan_phase_s", 0.0);
+  if (with_schedule) {
+    if (!table.get("scan_period_s")) t.fail("scan_period_s", "missing (required)");
+    r.scan_period_s = t.positive("scan_period_s", 1.0);
+    r.scan_phase_s = t.non_negative("scan_phase_s", 0.0);
+  }
   if (!table.get("sigma_range_m")) t.fail("sigma_range_m", "missing (required)");
   if (!table.get("sigma_bearing_rad")) t.fail("sigma_bearing_rad", "missing (required)");
   r.sigma_range_m = t.positive("sigma_range_m", 1.0);
@@ -109,6 +112,57 @@ model::RegistrationSetup GeneralConfig::truth(std::size_t scenario) const {
       if (listed) reference.targets.push_back(static_cast<int>(j));
     }
     setup.references.push_back(std::move(reference));
+  }
+  return setup;
+}
+
+model::RegistrationSetup load_sensors_config(const std::string& path, std::vector<long>& lines) {
+  const toml::table root = parse_toml_file(path);
+  TableReader top(path, root, "");
+  for (const char* key : {"radar", "reference", "target"}) top.find(key);
+  top.finish();
+  model::RegistrationSetup setup;
+  std::set<std::string> sensors, targets;
+  const auto radars = table_array(path, root, "radar");
+  if (radars.empty()) throw InputError(path, 1, "radar", "missing: at least one [[radar]]");
+  for (std::size_t i = 0; i < radars.size(); ++i) {
+    setup.radars.push_back(read_radar(path, *radars[i], i, false));
+    lines.push_back(line_of(*radars[i]));
+    if (!sensors.insert(setup.radars.back().name).second) {
+      throw InputError(path, line_of(*radars[i]), fmt::format("radar[{}].name", i),
+                       fmt::format("duplicate sensor name '{}'", setup.radars.back().name));
+    }
+  }
+  const auto references = table_array(path, root, "reference");
+  for (std::size_t l = 0; l < references.size(); ++l) {
+    TableReader t(path, *references[l], fmt::format("reference[{}].", l));
+    model::ReferenceSetup ref;
+    ref.name = t.required_string("name");
+    if (!sensors.insert(ref.name).second) {
+      t.fail("name", fmt::format("duplicate sensor name '{}'", ref.name));
+    }
+    if (!references[l]->get("sigma_m")) t.fail("sigma_m", "missing (required)");
+    ref.sigma_m = t.positive("sigma_m", 10.0);
+    t.finish();
+    setup.references.push_back(std::move(ref));
+  }
+  const auto target_tables = table_array(path, root, "target");
+  if (target_tables.empty())
+    throw InputError(path, 1, "target", "missing: at least one [[target]]");
+  for (std::size_t j = 0; j < target_tables.size(); ++j) {
+    TableReader t(path, *target_tables[j], fmt::format("target[{}].", j));
+    model::TargetSetup target;
+    target.name = t.required_string("name");
+    if (!valid_name(target.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+    if (!targets.insert(target.name).second) {
+      t.fail("name", fmt::format("duplicate target name '{}'", target.name));
+    }
+    const std::string motion = t.required_string("motion");
+    if (!model::parse_motion_kind(motion, target.kind)) {
+      t.fail("motion", fmt::format("unknown motion '{}' (expected {})", motion, kMotions));
+    }
+    t.finish();
+    setup.targets.push_back(std::move(target));
   }
   return setup;
 }

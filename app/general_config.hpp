@@ -47,6 +47,12 @@ struct GeneralConfig {
   model::RegistrationSetup truth(std::size_t scenario) const;
 };
 
+/// `biasreg estimate --config SENSORS.toml`: [[radar]] (name, site_m, sigmas,
+/// estimate, the known values of the other biases), [[reference]] (name,
+/// sigma_m), [[target]] (name, motion).  Scan and reference rates are not
+/// needed: the reports carry their stamps.  `lines` receives each radar's line.
+model::RegistrationSetup load_sensors_config(const std::string& path, std::vector<long>& lines);
+
 /// True when the file is in the general form (it is parsed, not validated).
 bool is_general_form(const std::string& path);
 

@@ -10,6 +10,7 @@
 #include "app/estimate_command.hpp"
 #include "app/input_error.hpp"
 #include "app/observation_csv.hpp"
+#include "app/report_csv.hpp"
 #include "app/run_command.hpp"
 
 namespace {
@@ -48,10 +49,15 @@ int main(int argc, char** argv) {
   std::string solver = "gauss-newton";
   std::string conversion = "conditional";
   std::string weights = "measured";
+  biasreg::app::GeneralEstimateRequest general;
   estimate
       ->add_option("--input", request.input_path,
-                   "CSV: " + std::string(biasreg::app::kObservationHeader))
+                   "CSV: " + std::string(biasreg::app::kObservationHeader) +
+                       " (with --config: " + biasreg::app::kReportHeader + ")")
       ->required();
+  estimate->add_option("--config", general.config_path,
+                       "SENSORS.toml of the general model ([[radar]], [[reference]], [[target]]); "
+                       "implies --estimator trajectory-ml");
   estimate
       ->add_option("--estimator", estimator_name,
                    std::string("one of ") + biasreg::app::kEstimatorKinds)
@@ -108,6 +114,22 @@ int main(int argc, char** argv) {
             "command line", 0, option,
             fmt::format("unknown value '{}' (expected {})", value, expected));
       };
+      if (!general.config_path.empty() || estimator_name == "trajectory-ml") {
+        if (general.config_path.empty()) {
+          fail("--estimator", estimator_name, "a paper-form estimator without --config");
+        }
+        if (estimate->count("--estimator") > 0 && estimator_name != "trajectory-ml") {
+          fail("--estimator", estimator_name, "trajectory-ml with --config");
+        }
+        if (solver == "levenberg-marquardt") {
+          general.options.solver.kind = biasreg::est::SolverKind::levenberg_marquardt;
+        } else if (solver != "gauss-newton") {
+          fail("--solver", solver, "gauss-newton or levenberg-marquardt for trajectory-ml");
+        }
+        general.input_path = request.input_path;
+        biasreg::app::run_general_estimate(general, std::cout);
+        return 0;
+      }
       auto& spec = request.estimator;
       spec.name = estimator_name;
       if (!biasreg::app::parse_estimator_kind(estimator_name, spec.kind)) {

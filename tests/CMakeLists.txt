@@ -20,8 +20,10 @@ add_executable(biasreg_tests
   app/observation_csv_test.cpp
   app/run_config_test.cpp
   app/monte_carlo_test.cpp
-  app/cli_test.cpp)
-target_include_directories(biasreg_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  app/cli_test.cpp
+  app/general_cli_test.cpp)
+target_include_directories(biasreg_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                                                 ${CMAKE_CURRENT_SOURCE_DIR}/estimators)
 target_compile_definitions(biasreg_tests PRIVATE
   BIASREG_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   BIASREG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -1,0 +1,129 @@
+#include "app/report_csv.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <string_view>
+
+#include "app/input_error.hpp"
+
+namespace biasreg::app {
+namespace {
+
+std::string_view trim(std::string_view s) {
+  const auto first = s.find_first_not_of(" \t\r");
+  if (first == std::string_view::npos) return {};
+  const auto last = s.find_last_not_of(" \t\r");
+  return s.substr(first, last - first + 1);
+}
+
+constexpr std::array<const char*, 7> kColumns = {"time_s",      "sensor", "target", "range_m",
+                                                 "bearing_rad", "x_m",    "y_m"};
+
+template <class Names>
+int index_of(const Names& items, std::string_view name) {
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    if (items[i].name == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+}  // namespace
+
+std::vector<model::Report> read_reports(const std::string& path,
+                                        const model::RegistrationSetup& setup) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, 0, "", "cannot open the file");
+  std::string line;
+  if (!std::getline(in, line))
+    throw InputError(path, 1, "", "the file is empty (expected a header)");
+  if (trim(line) != kReportHeader) {
+    throw InputError(path, 1, "header",
+                     fmt::format("expected '{}', found '{}'", kReportHeader, trim(line)));
+  }
+  std::vector<model::Report> reports;
+  std::vector<long> counts(setup.targets.size(), 0);
+  long line_number = 1;
+  while (std::getline(in, line)) {
+    ++line_number;
+    const std::string_view text = trim(line);
+    if (text.empty()) continue;
+    std::array<std::string_view, 7> fields;
+    std::size_t field = 0, start = 0;
+    while (true) {
+      const std::size_t comma = text.find(',', start);
+      const std::string_view raw = trim(text.substr(
+          start, comma == std::string_view::npos ? std::string_view::npos : comma - start));
+      if (field < fields.size()) fields[field] = raw;
+      ++field;
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
+    }
+    if (field != fields.size()) {
+      throw InputError(path, line_number, field < fields.size() ? kColumns[field] : "row",
+                       fmt::format("expected 7 comma-separated fields, found {}", field));
+    }
+    auto number = [&](std::size_t column) {
+      const std::string_view raw = fields[column];
+      double value = 0.0;
+      const auto [end, ec] = std::from_chars(raw.data(), raw.data() + raw.size(), value);
+      if (raw.empty() || ec != std::errc() || end != raw.data() + raw.size()) {
+        throw InputError(path, line_number, kColumns[column],
+                         fmt::format("not a number: '{}'", raw));
+      }
+      if (!std::isfinite(value)) {
+        throw InputError(path, line_number, kColumns[column],
+                         fmt::format("not a finite number: '{}'", raw));
+      }
+      return value;
+    };
+    model::Report r;
+    r.time_s = number(0);
+    const int radar = index_of(setup.radars, fields[1]);
+    const int reference = index_of(setup.references, fields[1]);
+    if (radar < 0 && reference < 0) {
+      throw InputError(path, line_number, "sensor", fmt::format("unknown sensor '{}'", fields[1]));
+    }
+    r.target = index_of(setup.targets, fields[2]);
+    if (r.target < 0) {
+      throw InputError(path, line_number, "target", fmt::format("unknown target '{}'", fields[2]));
+    }
+    r.from_radar = radar >= 0;
+    r.sensor = r.from_radar ? radar : reference;
+    const std::size_t filled = r.from_radar ? 3 : 5, empty = r.from_radar ? 5 : 3;
+    for (std::size_t c = empty; c < empty + 2; ++c) {
+      if (!fields[c].empty()) {
+        throw InputError(
+            path, line_number, kColumns[c],
+            fmt::format("must be empty for a {} row", r.from_radar ? "radar" : "reference"));
+      }
+    }
+    r.value = Eigen::Vector2d(number(filled), number(filled + 1));
+    if (r.from_radar && !(r.value[0] > 0.0)) {
+      throw InputError(path, line_number, "range_m",
+                       fmt::format("range must be positive, found {}", r.value[0]));
+    }
+    ++counts[static_cast<std::size_t>(r.target)];
+    reports.push_back(r);
+  }
+  if (reports.empty()) throw InputError(path, line_number, "", "no data rows after the header");
+  for (std::size_t j = 0; j < setup.targets.size(); ++j) {
+    const int needed = model::parameter_count(setup.targets[j].kind);
+    if (counts[j] < needed) {
+      throw InputError(path, line_number, "target",
+                       fmt::format("target '{}' has {} report(s), fewer than the {} parameters of "
+                                   "its motion",
+                                   setup.targets[j].name, counts[j], needed));
+    }
+  }
+  std::stable_sort(
+      reports.begin(), reports.end(),
+      [](const model::Report& a, const model::Report& b) { return a.time_s < b.time_s; });
+  return reports;
+}
+
+}  // namespace biasreg::app

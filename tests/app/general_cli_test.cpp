@@ -1,0 +1,284 @@
+// The general model through the real program (DESIGN 8): `biasreg run` on
+// general configs, `biasreg estimate --config --input`, and their bad inputs.
+#include <fmt/format.h>
+
+#include <nlohmann/json.hpp>
+
+#include "app/app_test_helpers.hpp"
+#include "estimators/registration_bound.hpp"
+#include "estimators/trajectory_ml.hpp"
+#include "registration_test_helpers.hpp"
+#include "test_helpers.hpp"
+
+namespace biasreg::test {
+namespace {
+
+std::string config_path(const std::string& name) {
+  return (std::filesystem::path(BIASREG_SOURCE_DIR) / "configs" / name).string();
+}
+
+// configs/atc.toml: every output file, the per-parameter summary against G4,
+// byte-identical results for 1 and 2 threads.
+TEST(GeneralRun, AtcConfigWritesItsOutputs) {
+  TempDir dir;
+  const std::string args = "run '" + config_path("atc.toml") + "' --trials 24 --out ";
+  const ProgramResult one = run_biasreg(args + "one --threads 1", dir);
+  ASSERT_EQ(one.status, 0) << one.err;
+  const ProgramResult two = run_biasreg(args + "two --threads 2", dir);
+  ASSERT_EQ(two.status, 0) << two.err;
+  for (const char* file : {"errors.csv", "nees.csv", "geometry.csv"}) {
+    const std::string a = read_file(dir.path() / "one" / "atc" / file);
+    EXPECT_FALSE(a.empty()) << file;
+    EXPECT_EQ(a, read_file(dir.path() / "two" / "atc" / file)) << file;
+  }
+  EXPECT_EQ(read_file(dir.path() / "one" / "atc" / "errors.csv").substr(0, 58),
+            "time_s,estimator,radar,parameter,rmse,mean_error,crlb_sqrt\n");
+  const auto summary = nlohmann::json::parse(read_file(dir.path() / "one" / "summary.json"));
+  const auto& ml = summary["scenarios"][0]["estimators"]["ml"];
+  ASSERT_EQ(ml["parameters"].size(), 8u);
+  for (const auto& p : ml["parameters"]) {
+    for (const char* key : {"radar", "parameter", "truth", "final_rmse", "final_mean_error",
+                            "final_crlb_sqrt", "final_efficiency"}) {
+      EXPECT_TRUE(p.contains(key)) << key;
+    }
+    // 24 trials: RMSE^2/G4 ~ chi2(24)/24, 1e-4 quantiles 0.22 and 2.1.
+    EXPECT_GT(p["final_efficiency"].get<double>(), 0.45) << p["parameter"];
+    EXPECT_LT(p["final_efficiency"].get<double>(), 1.45) << p["parameter"];
+  }
+  EXPECT_EQ(ml["converged_fraction"].get<double>(), 1.0);
+}
+
+// The paper form keeps its files and gains errors.csv and nees.csv, and the
+// summary's per-parameter list (bound G4, the motion model known).
+TEST(GeneralRun, PaperFormGainsParameterOutputs) {
+  TempDir dir;
+  const ProgramResult r =
+      run_biasreg("run '" + config_path("quick.toml") + "' --trials 10 --out out", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const char* file :
+       {"rmse.csv", "moments.csv", "estimates.csv", "trajectory.csv", "errors.csv", "nees.csv"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir.path() / "out" / "cv" / file)) << file;
+  }
+  const auto summary = nlohmann::json::parse(read_file(dir.path() / "out" / "summary.json"));
+  const auto& wnls = summary["scenarios"][1]["estimators"]["wnls"];
+  ASSERT_EQ(wnls["parameters"].size(), 2u);
+  EXPECT_EQ(wnls["parameters"][0]["parameter"], "range_bias");
+  EXPECT_NEAR(wnls["parameters"][0]["final_crlb_sqrt"].get<double>(), 1.41110, 1e-5);
+  EXPECT_TRUE(wnls.contains("final_nees"));
+}
+
+struct BadGeneral {
+  const char* name;
+  std::string from, to;  // substitution in configs/atc.toml
+  std::string expect;
+};
+void PrintTo(const BadGeneral& c, std::ostream* os) { *os << c.name; }
+class GeneralBadConfig : public ::testing::TestWithParam<BadGeneral> {};
+
+TEST_P(GeneralBadConfig, ExitsTwoBeforeAnyTrial) {
+  const BadGeneral c = GetParam();
+  TempDir dir;
+  std::string text = read_file(config_path("atc.toml"));
+  const auto at = text.find(c.from);
+  ASSERT_NE(at, std::string::npos) << c.from;
+  text.replace(at, c.from.size(), c.to);
+  const std::string path = dir.write("bad.toml", text);
+  const ProgramResult r = run_biasreg("run '" + path + "' --out out", dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("bad.toml:"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, GeneralBadConfig,
+    ::testing::Values(BadGeneral{"period_not_dividing", "report_period_s = 40.0",
+                                 "report_period_s = 70.0", "field 'run.report_period_s'"},
+                      BadGeneral{"unknown_bias", "\"range_gain\", \"time_bias\"]\n\n[[radar]]",
+                                 "\"gain\"]\n\n[[radar]]", "unknown parameter 'gain'"},
+                      BadGeneral{"unknown_reference_target", "targets = [\"a1\", \"a2\", \"a3\"]",
+                                 "targets = [\"a1\", \"zz\"]", "unknown target 'zz'"},
+                      BadGeneral{"paper_estimator", "kind = \"trajectory-ml\"", "kind = \"wnls\"",
+                                 "field 'estimator[0].kind'"},
+                      BadGeneral{"missing_site", "site_m = [20000.0, -3000.0]\n", "",
+                                 "radar[1].site_m"},
+                      BadGeneral{"unknown_key", "scan_phase_s = 0.5", "scan_phaze_s = 0.5",
+                                 "field 'radar[1].scan_phaze_s': unknown key"},
+                      BadGeneral{"duplicate_sensor", "name = \"east\"", "name = \"west\"",
+                                 "duplicate sensor name 'west'"}),
+    [](const auto& test_info) { return std::string(test_info.param.name); });
+
+// DESIGN G5: a time bias with only stationary targets is refused naming the
+// radar and the parameter.
+TEST(GeneralRun, UnobservableTimeBiasIsRefused) {
+  TempDir dir;
+  const std::string path = dir.write("stationary.toml", R"(
+[run]
+trials = 10
+duration_s = 60.0
+report_period_s = 20.0
+[[radar]]
+name = "r1"
+site_m = [0.0, 0.0]
+scan_period_s = 4.0
+sigma_range_m = 20.0
+sigma_bearing_rad = 0.001
+estimate = ["range_bias", "bearing_bias", "time_bias"]
+[[reference]]
+name = "gps"
+period_s = 1.0
+sigma_m = 10.0
+[[scenario]]
+name = "s"
+[[scenario.target]]
+name = "t1"
+motion = "stationary"
+position_m = [10000.0, 5000.0]
+[[estimator]]
+name = "ml"
+kind = "trajectory-ml"
+)");
+  const ProgramResult r = run_biasreg("run '" + path + "' --out out", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("radar 'r1': parameter 'time_bias' is not observable"), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("stationary.toml:6: field 'radar[0].estimate'"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
+}
+
+// ---------------------------------------------------------------- estimate
+
+// Writes a trial of the air-traffic case as SENSORS.toml + REPORTS.csv.
+struct Recorded {
+  std::string sensors, reports;
+  model::RegistrationSetup truth;
+  std::vector<model::Report> rows;
+};
+
+Recorded record(const TempDir& dir) {
+  Recorded r{"", "", atc_setup(), {}};
+  const auto schedule = sim::report_schedule(r.truth, 240.0);
+  r.rows.resize(schedule.size());
+  sim::generate_reports(r.truth, schedule, 5, 0, 0, r.rows);
+  std::string toml;
+  for (const model::RadarSetup& radar : r.truth.radars) {
+    toml += fmt::format(
+        "[[radar]]\nname = \"{}\"\nsite_m = [{}, {}]\nsigma_range_m = {}\nsigma_bearing_rad = {}\n"
+        "estimate = [\"range_bias\", \"bearing_bias\", \"range_gain\", \"time_bias\"]\n\n",
+        radar.name, radar.site_m.x(), radar.site_m.y(), radar.sigma_range_m,
+        radar.sigma_bearing_rad);
+  }
+  toml += "[[reference]]\nname = \"adsb\"\nsigma_m = 12.0\n\n";
+  for (const model::TargetSetup& target : r.truth.targets) {
+    toml += fmt::format("[[target]]\nname = \"{}\"\nmotion = \"{}\"\n\n", target.name,
+                        model::to_string(target.kind));
+  }
+  r.sensors = dir.write("sensors.toml", toml);
+  std::string csv = "time_s,sensor,target,range_m,bearing_rad,x_m,y_m\n";
+  // Reverse order: rows may come in any order.
+  for (auto it = r.rows.rbegin(); it != r.rows.rend(); ++it) {
+    const std::string sensor =
+        it->from_radar ? r.truth.radars[static_cast<std::size_t>(it->sensor)].name : "adsb";
+    const std::string target = r.truth.targets[static_cast<std::size_t>(it->target)].name;
+    csv += it->from_radar ? fmt::format("{},{},{},{},{},,\n", it->time_s, sensor, target,
+                                        it->value[0], it->value[1])
+                          : fmt::format("{},{},{},,,{},{}\n", it->time_s, sensor, target,
+                                        it->value[0], it->value[1]);
+  }
+  r.reports = dir.write("reports.csv", csv);
+  return r;
+}
+
+TEST(GeneralEstimate, MatchesTheLibrarySolve) {
+  TempDir dir;
+  const Recorded rec = record(dir);
+  const ProgramResult r = run_biasreg("estimate --config '" + rec.sensors + "' --input '" +
+                                          rec.reports + "' --estimator trajectory-ml",
+                                      dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto doc = nlohmann::json::parse(r.out);
+  for (const char* key :
+       {"estimator", "parameters", "covariance", "converged", "iterations", "final_cost"}) {
+    EXPECT_TRUE(doc.contains(key)) << key;
+  }
+  EXPECT_TRUE(doc["converged"].get<bool>());
+  model::RegistrationSetup known = rec.truth;
+  for (model::RadarSetup& radar : known.radars) radar.biases.setZero();
+  std::vector<model::Report> sorted = rec.rows;
+  const est::RegistrationEstimate lib = est::estimate_trajectory_ml(known, sorted, {});
+  ASSERT_EQ(doc["parameters"].size(), 8u);
+  for (std::size_t i = 0; i < 8; ++i) {
+    const auto& p = doc["parameters"][i];
+    const double sigma =
+        std::sqrt(lib.bias_covariance(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(i)));
+    // The CSV carries shortest round-trip decimals: the same numbers.
+    EXPECT_NEAR(p["estimate"].get<double>(), lib.x[static_cast<Eigen::Index>(i)], 1e-6 * sigma)
+        << p["parameter"];
+    EXPECT_NEAR(p["sigma"].get<double>(), sigma, 1e-6 * sigma);
+    // And within a few sigma of the truth.
+    const Eigen::VectorXd truth = model::ParameterLayout(rec.truth).pack(rec.truth);
+    EXPECT_NEAR(p["estimate"].get<double>(), truth[static_cast<Eigen::Index>(i)], 5.0 * sigma);
+  }
+  EXPECT_NEAR(doc["final_cost"].get<double>(), lib.summary.final_cost,
+              1e-9 * lib.summary.final_cost);
+}
+
+struct BadReports {
+  const char* name;
+  std::string row;  // appended to a valid file
+  std::string expect;
+};
+void PrintTo(const BadReports& c, std::ostream* os) { *os << c.name; }
+class GeneralBadReports : public ::testing::TestWithParam<BadReports> {};
+
+TEST_P(GeneralBadReports, ExitsTwoWithFileLineField) {
+  TempDir dir;
+  const Recorded rec = record(dir);
+  std::string csv = read_file(rec.reports) + GetParam().row + "\n";
+  const std::string path = dir.write("bad.csv", csv);
+  const ProgramResult r =
+      run_biasreg("estimate --config '" + rec.sensors + "' --input '" + path + "'", dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_TRUE(r.out.empty());
+  EXPECT_NE(r.err.find(GetParam().expect), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("bad.csv:"), std::string::npos) << r.err;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, GeneralBadReports,
+    ::testing::Values(
+        BadReports{"unknown_sensor", "1.0,north,a1,30000,0.5,,", "unknown sensor 'north'"},
+        BadReports{"unknown_target", "1.0,west,a9,30000,0.5,,", "unknown target 'a9'"},
+        BadReports{"radar_with_xy", "1.0,west,a1,30000,0.5,1,2", "field 'x_m': must be empty"},
+        BadReports{"reference_with_range", "1.0,adsb,a1,30000,,1,2", "field 'range_m'"},
+        BadReports{"non_finite", "1.0,west,a1,inf,0.5,,", "not a finite number"},
+        BadReports{"text", "1.0,west,a1,far,0.5,,", "not a number: 'far'"},
+        BadReports{"columns", "1.0,west,a1,30000", "expected 7 comma-separated fields"}),
+    [](const auto& test_info) { return std::string(test_info.param.name); });
+
+TEST(GeneralEstimate, TooFewReportsForATarget) {
+  TempDir dir;
+  const std::string sensors = dir.write("s.toml", R"(
+[[radar]]
+name = "r"
+site_m = [0.0, 0.0]
+sigma_range_m = 10.0
+sigma_bearing_rad = 0.001
+[[target]]
+name = "t"
+motion = "constant-velocity"
+)");
+  const std::string reports = dir.write(
+      "r.csv",
+      "time_s,sensor,target,range_m,bearing_rad,x_m,y_m\n0,r,t,1000,0.1,,\n4,r,t,1010,0.1,,\n");
+  const ProgramResult r =
+      run_biasreg("estimate --config '" + sensors + "' --input '" + reports + "'", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("target 't' has 2 report(s), fewer than the 4 parameters"),
+            std::string::npos)
+      << r.err;
+}
+
+}  // namespace
+}  // namespace biasreg::test
