@@ -31,7 +31,7 @@ TEST(GeneralRun, AtcConfigWritesItsOutputs) {
     EXPECT_FALSE(a.empty()) << file;
     EXPECT_EQ(a, read_file(dir.path() / "two" / "atc" / file)) << file;
   }
-  EXPECT_EQ(read_file(dir.path() / "one" / "atc" / "errors.csv").substr(0, 58),
+  EXPECT_EQ(read_file(dir.path() / "one" / "atc" / "errors.csv").substr(0, 59),
             "time_s,estimator,radar,parameter,rmse,mean_error,crlb_sqrt\n");
   const auto summary = nlohmann::json::parse(read_file(dir.path() / "one" / "summary.json"));
   const auto& ml = summary["scenarios"][0]["estimators"]["ml"];
