@@ -11,6 +11,11 @@ usage: make_figures.py RESULTS_DIR [--out FIG_DIR] [--format png]
   then     nees_<scenario>      NEES per step with the 95 % chi-square band
   and, if the run had a [sweep]: sweep_efficiency, sweep_nees
 Numbering follows the paper for three scenarios (2-4, 5-7, 8-10).
+
+A run of the general form (DESIGN 8) gets instead, per scenario:
+  geometry_<scenario>           radar sites, true tracks, which targets the references report
+  errors_<scenario>             RMSE per parameter over time against sqrt(G4)
+  nees_<scenario>               NEES over time with its 95 % band (dof = estimated biases)
 """
 import argparse
 import json
@@ -197,6 +202,75 @@ def figures_sweep(results, out, fmt, written):
         save(fig, out, stem, fmt, written)
 
 
+def figures_general(results, summary, out, fmt, written):
+    radars = summary["radars"]
+    covered = set()
+    for ref in summary["references"]:
+        covered.update(ref["targets"] or ["*"])
+    for s in summary["scenarios"]:
+        name = s["name"]
+        g = read_csv(os.path.join(results, name, "geometry.csv"))
+        fig, ax = plt.subplots(figsize=(6.5, 5.5))
+        for i, target in enumerate(t["name"] for t in s["targets"]):
+            rows = g[g["target"] == target]
+            reported = "*" in covered or target in covered
+            ax.plot(rows["x_m"] / 1e3, rows["y_m"] / 1e3, "-" if reported else "--", color=f"C{i}",
+                    label=f"{target}" + (" (reference)" if reported else " (radar only)"))
+            ax.plot(rows["x_m"][0] / 1e3, rows["y_m"][0] / 1e3, "o", color=f"C{i}")
+        for r in radars:
+            ax.plot(r["site_m"][0] / 1e3, r["site_m"][1] / 1e3, "k^", markersize=10)
+            ax.annotate(r["name"], (r["site_m"][0] / 1e3, r["site_m"][1] / 1e3),
+                        textcoords="offset points", xytext=(6, 6))
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x (km)")
+        ax.set_ylabel("y (km)")
+        ax.set_title(f"{name}: radar sites (triangles) and true tracks (dots: t = 0)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        save(fig, out, f"geometry_{name}", fmt, written)
+
+        e = read_csv(os.path.join(results, name, "errors.csv"))
+        keys = list(dict.fromkeys(zip(e["radar"].tolist(), e["parameter"].tolist())))
+        cols = min(4, len(keys))
+        rows_n = (len(keys) + cols - 1) // cols
+        fig, axes = plt.subplots(rows_n, cols, figsize=(3.8 * cols, 3.0 * rows_n), squeeze=False,
+                                 constrained_layout=True)
+        estimators = list(dict.fromkeys(e["estimator"].tolist()))
+        for n, (radar, parameter) in enumerate(keys):
+            ax = axes[n // cols][n % cols]
+            sel = (e["radar"] == radar) & (e["parameter"] == parameter)
+            for i, est in enumerate(estimators):
+                rows = e[sel & (e["estimator"] == est)]
+                ax.semilogy(rows["time_s"], rows["rmse"], ls=style(i), color=color(est, i), marker="o",
+                            ms=3, label=est)
+            first = e[sel & (e["estimator"] == estimators[0])]
+            ax.semilogy(first["time_s"], first["crlb_sqrt"], "k--", label="$\\sqrt{G4}$")
+            ax.set_title(f"{radar}: {parameter}", fontsize=9)
+            ax.set_xlabel("time (s)")
+            ax.grid(True, which="both", alpha=0.3)
+        for n in range(len(keys), rows_n * cols):
+            axes[n // cols][n % cols].axis("off")
+        axes[0][0].legend(fontsize=7)
+        fig.suptitle(f"{name}: RMSE per parameter against the bound")
+        save(fig, out, f"errors_{name}", fmt, written)
+
+        nees = read_csv(os.path.join(results, name, "nees.csv"))
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for i, (est, rows) in enumerate(by_estimator(nees)):
+            ax.plot(rows["time_s"], rows["nees"].astype(float), ls=style(i), color=color(est, i),
+                    marker="o", ms=3, label=est)
+        dof = len(keys)
+        lo, hi = chi2_band(s["trials"], dof=dof)
+        ax.axhspan(lo, hi, color="0.8", alpha=0.6, label=f"95 % band (M={s['trials']})")
+        ax.axhline(dof, color="k", ls=":", lw=1)
+        ax.set_title(f"{name}: NEES over the {dof} estimated biases")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(f"NEES ({dof} = consistent)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        save(fig, out, f"nees_{name}", fmt, written)
+
+
 def main(argv):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("results", help="directory written by `biasreg run`")
@@ -210,10 +284,15 @@ def main(argv):
     summary = json.load(open(summary_path))
     out = args.out or os.path.join(args.results, "figures")
     os.makedirs(out, exist_ok=True)
+    written = []
+    if summary.get("form") == "general":
+        figures_general(args.results, summary, out, args.format, written)
+        for path in written:
+            print(path)
+        return 0
     scenarios = summary["scenarios"]
     truth = summary.get("true_bias", [15.0, 0.3])
     n = len(scenarios)
-    written = []
     figure_trajectories(args.results, scenarios, out, args.format, written)
     for i, s in enumerate(scenarios):
         figure_moments(args.results, s["name"], 2 + i, out, args.format, written)
