@@ -26,11 +26,7 @@ void run_estimate(const EstimateRequest& request, std::ostream& out) {
   doc["status"] = est::to_string(result.status);
   doc["final_cost"] = result.final_cost;
   doc["steps"] = rows.size();
-  if (request.estimator.kind == EstimatorKind::wnls) {
-    doc["solver"] = est::to_string(request.estimator.wnls.solver.kind);
-    doc["conversion"] = est::to_string(request.estimator.wnls.conversion);
-    doc["weights"] = est::to_string(request.estimator.wnls.weights);
-  }
+  for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
   out << doc.dump(2) << '\n';
 }
 

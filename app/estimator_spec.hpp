@@ -1,32 +1,29 @@
-// A named estimator with its variant options, as a config or the command line
-// gives it, and the one place that turns it into a batch or recursive solve.
-// DESIGN 3, 6.
+// A named estimator as a config or the command line gives it: a registry
+// entry with its options read (estimators/estimator_registry.hpp).  DESIGN 3, 6.
 #pragma once
 
 #include <memory>
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
-#include "estimators/ekf.hpp"
-#include "estimators/exact_ml.hpp"
-#include "estimators/recursive_estimator.hpp"
-#include "estimators/wnls.hpp"
+#include "estimators/estimator_registry.hpp"
 
 namespace biasreg::app {
 
-enum class EstimatorKind { wnls, taylor, polar_wls, exact_ml, ekf };
-bool parse_estimator_kind(std::string_view name, EstimatorKind& kind);
-std::string_view to_string(EstimatorKind kind);
-inline constexpr const char* kEstimatorKinds = "wnls, taylor, polar-wls, exact-ml, ekf";
-
 struct EstimatorSpec {
-  std::string name = "wnls";
-  EstimatorKind kind = EstimatorKind::wnls;
-  est::WnlsOptions wnls;         ///< kind wnls
-  est::ExactMlOptions exact_ml;  ///< kind exact-ml
-  est::EkfOptions ekf;           ///< kind ekf
+  std::string name;  ///< the label in the outputs
+  const est::EstimatorEntry* entry = nullptr;
+  std::shared_ptr<const est::ConfiguredEstimator> estimator;
+  std::string_view kind() const { return entry->name; }
 };
+
+/// The estimator `kind` with options given as (key, value) text, e.g.
+/// {{"weights", "corrected"}}; throws InputError on a bad or unknown option.
+EstimatorSpec make_estimator(std::string_view kind, std::string name = {},
+                             const std::vector<std::pair<std::string, std::string>>& options = {});
 
 /// All rows at once (`biasreg estimate`).
 est::BiasEstimate estimate_batch(const EstimatorSpec& spec,
@@ -36,5 +33,8 @@ est::BiasEstimate estimate_batch(const EstimatorSpec& spec,
 /// Steps 1..n, warm-started (the Monte-Carlo runner); sized for `steps`.
 std::unique_ptr<est::RecursiveEstimator> make_recursive(const EstimatorSpec& spec,
                                                         const est::SensorNoise& noise, int steps);
+
+/// "solver, conversion, ...": the option keys an entry takes.
+std::string option_keys(const est::EstimatorEntry& entry);
 
 }  // namespace biasreg::app

@@ -6,16 +6,18 @@
 #include <cmath>
 #include <iostream>
 #include <optional>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "app/estimate_command.hpp"
 #include "app/input_error.hpp"
 #include "app/observation_csv.hpp"
 #include "app/report_csv.hpp"
 #include "app/run_command.hpp"
+#include "estimators/wnls.hpp"
 
 namespace {
-
-using biasreg::app::EstimatorKind;
 
 constexpr int kBadInput = 2;
 
@@ -46,9 +48,8 @@ int main(int argc, char** argv) {
   auto* estimate = app.add_subcommand("estimate", "estimate the biases from a recorded CSV");
   biasreg::app::EstimateRequest request;
   std::string estimator_name = "wnls";
-  std::string solver = "gauss-newton";
-  std::string conversion = "conditional";
-  std::string weights = "measured";
+  std::optional<std::string> solver, conversion, weights;
+  std::vector<std::string> settings;
   biasreg::app::GeneralEstimateRequest general;
   estimate
       ->add_option("--input", request.input_path,
@@ -60,15 +61,16 @@ int main(int argc, char** argv) {
                        "implies --estimator trajectory-ml");
   estimate
       ->add_option("--estimator", estimator_name,
-                   std::string("one of ") + biasreg::app::kEstimatorKinds)
+                   "one of " + biasreg::est::estimator_names() +
+                       " (see `biasreg estimators`), or trajectory-ml with --config")
       ->capture_default_str();
-  estimate
-      ->add_option("--solver", solver,
-                   "wnls/exact-ml: gauss-newton|levenberg-marquardt|steepest-descent")
-      ->capture_default_str();
-  estimate->add_option("--conversion", conversion, "wnls: " + biasreg::est::conversion_names("|"))
-      ->capture_default_str();
-  estimate->add_option("--weights", weights, "wnls: measured|corrected")->capture_default_str();
+  estimate->add_option("--solver", solver,
+                       "wnls: gauss-newton|levenberg-marquardt|steepest-descent; exact-ml and "
+                       "trajectory-ml: the first two");
+  estimate->add_option("--conversion", conversion, "wnls: " + biasreg::est::conversion_names("|"));
+  estimate->add_option("--weights", weights, "wnls: measured|corrected");
+  estimate->add_option("--set", settings,
+                       "KEY=VALUE: any option of the estimator (see `biasreg estimators`)");
   estimate->add_option("--sigma-range", request.noise.sigma_range_m, "radar range sigma (m)")
       ->check(kPositive)
       ->capture_default_str();
@@ -79,6 +81,9 @@ int main(int argc, char** argv) {
   estimate->add_option("--sigma-gps", request.noise.sigma_gps_m, "GPS sigma per axis (m)")
       ->check(kPositive)
       ->capture_default_str();
+
+  // ---- estimators
+  auto* estimators = app.add_subcommand("estimators", "list the estimators and their options");
 
   // ---- run
   auto* run = app.add_subcommand("run", "run the Monte Carlo of a TOML config");
@@ -107,6 +112,20 @@ int main(int argc, char** argv) {
   }
 
   try {
+    if (estimators->parsed()) {
+      for (const biasreg::est::EstimatorEntry* entry : biasreg::est::estimator_registry()) {
+        std::cout << fmt::format("{}: {}\n", entry->name, entry->summary);
+        for (const biasreg::est::OptionHelp& o : entry->options) {
+          std::cout << fmt::format("    {:<30} default {:<14} {}\n", o.key, o.default_value,
+                                   o.meaning);
+        }
+      }
+      std::cout << "trajectory-ml: trajectory maximum likelihood on the general model (DESIGN G3); "
+                   "general configs and `estimate --config`\n"
+                   "    solver                         default gauss-newton   or "
+                   "levenberg-marquardt\n";
+      return 0;
+    }
     if (estimate->parsed()) {
       auto fail = [](const std::string& option, const std::string& value,
                      std::string_view expected) {
@@ -121,34 +140,35 @@ int main(int argc, char** argv) {
         if (estimate->count("--estimator") > 0 && estimator_name != "trajectory-ml") {
           fail("--estimator", estimator_name, "trajectory-ml with --config");
         }
+        if (conversion || weights || !settings.empty()) {
+          throw biasreg::app::InputError("command line", 0,
+                                         conversion ? "--conversion"
+                                         : weights  ? "--weights"
+                                                    : "--set",
+                                         "trajectory-ml takes only --solver");
+        }
         if (solver == "levenberg-marquardt") {
           general.options.solver.kind = biasreg::est::SolverKind::levenberg_marquardt;
-        } else if (solver != "gauss-newton") {
-          fail("--solver", solver, "gauss-newton or levenberg-marquardt for trajectory-ml");
+        } else if (solver && *solver != "gauss-newton") {
+          fail("--solver", *solver, "gauss-newton or levenberg-marquardt for trajectory-ml");
         }
         general.input_path = request.input_path;
         biasreg::app::run_general_estimate(general, std::cout);
         return 0;
       }
-      auto& spec = request.estimator;
-      spec.name = estimator_name;
-      if (!biasreg::app::parse_estimator_kind(estimator_name, spec.kind)) {
-        fail("--estimator", estimator_name, biasreg::app::kEstimatorKinds);
+      std::vector<std::pair<std::string, std::string>> options;
+      if (solver) options.emplace_back("solver", *solver);
+      if (conversion) options.emplace_back("conversion", *conversion);
+      if (weights) options.emplace_back("weights", *weights);
+      for (const std::string& setting : settings) {
+        const auto equals = setting.find('=');
+        if (equals == std::string::npos || equals == 0) {
+          throw biasreg::app::InputError("command line", 0, "--set",
+                                         fmt::format("expected KEY=VALUE, found '{}'", setting));
+        }
+        options.emplace_back(setting.substr(0, equals), setting.substr(equals + 1));
       }
-      if (!biasreg::est::parse_solver_kind(solver, spec.wnls.solver.kind)) {
-        fail("--solver", solver, "gauss-newton, levenberg-marquardt, steepest-descent");
-      }
-      spec.exact_ml.solver = spec.wnls.solver.kind;
-      if (spec.kind == EstimatorKind::exact_ml &&
-          spec.exact_ml.solver == biasreg::est::SolverKind::steepest_descent) {
-        fail("--solver", solver, "gauss-newton or levenberg-marquardt for exact-ml");
-      }
-      if (!biasreg::est::parse_conversion(conversion, spec.wnls.conversion)) {
-        fail("--conversion", conversion, biasreg::est::conversion_names());
-      }
-      if (!biasreg::est::parse_weighting(weights, spec.wnls.weights)) {
-        fail("--weights", weights, "measured, corrected");
-      }
+      request.estimator = biasreg::app::make_estimator(estimator_name, estimator_name, options);
       biasreg::app::run_estimate(request, std::cout);
       return 0;
     }

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "app/input_error.hpp"
+#include "app/option_readers.hpp"
 #include "app/toml_reader.hpp"
 
 namespace biasreg::app {
@@ -67,69 +68,14 @@ EstimatorSpec read_estimator(const std::string& file, const toml::table& table, 
   spec.name = t.required_string("name");
   if (!valid_name(spec.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
   const std::string kind = t.required_string("kind");
-  if (!parse_estimator_kind(kind, spec.kind)) {
-    t.fail("kind", fmt::format("unknown estimator '{}' (expected {})", kind, kEstimatorKinds));
+  spec.entry = est::find_estimator(kind);
+  if (!spec.entry) {
+    t.fail("kind",
+           fmt::format("unknown estimator '{}' (expected {})", kind, est::estimator_names()));
   }
-  auto read_solver = [&](est::SolverKind& solver, bool allow_steepest) {
-    if (auto name = t.string("solver")) {
-      if (!est::parse_solver_kind(*name, solver) ||
-          (!allow_steepest && solver == est::SolverKind::steepest_descent)) {
-        t.fail("solver", fmt::format("unknown solver '{}' (expected gauss-newton, "
-                                     "levenberg-marquardt{})",
-                                     *name, allow_steepest ? ", steepest-descent" : ""));
-      }
-    }
-  };
-  switch (spec.kind) {
-    case EstimatorKind::wnls: {
-      read_solver(spec.wnls.solver.kind, true);
-      if (auto name = t.string("conversion")) {
-        if (!est::parse_conversion(*name, spec.wnls.conversion)) {
-          t.fail("conversion", fmt::format("unknown conversion '{}' (expected {})", *name,
-                                           est::conversion_names()));
-        }
-      }
-      if (auto name = t.string("weights")) {
-        if (!est::parse_weighting(*name, spec.wnls.weights)) {
-          t.fail("weights",
-                 fmt::format("unknown weights '{}' (expected measured, corrected)", *name));
-        }
-      }
-      spec.wnls.initial = t.vector2("initial").value_or(est::Bias::Zero());
-      spec.wnls.solver.max_iterations = static_cast<int>(
-          t.integer_at_least("max_iterations", spec.wnls.solver.max_iterations, 1, 1000000));
-      spec.wnls.solver.step_tolerance =
-          t.positive("step_tolerance", spec.wnls.solver.step_tolerance);
-      break;
-    }
-    case EstimatorKind::exact_ml:
-      read_solver(spec.exact_ml.solver, false);
-      spec.exact_ml.max_iterations = static_cast<int>(
-          t.integer_at_least("max_iterations", spec.exact_ml.max_iterations, 1, 1000000));
-      spec.exact_ml.step_tolerance = t.positive("step_tolerance", spec.exact_ml.step_tolerance);
-      break;
-    case EstimatorKind::ekf:
-      if (auto update = t.string("update")) {
-        if (*update != "extended" && *update != "unscented") {
-          t.fail("update",
-                 fmt::format("unknown update '{}' (expected extended, unscented)", *update));
-        }
-        spec.ekf.unscented = *update == "unscented";
-      }
-      spec.ekf.accel_sigma_mps2 = t.non_negative("accel_sigma_mps2", spec.ekf.accel_sigma_mps2);
-      spec.ekf.initial_velocity_sigma_mps =
-          t.positive("initial_velocity_sigma_mps", spec.ekf.initial_velocity_sigma_mps);
-      spec.ekf.prior_range_bias_sigma_m =
-          t.positive("prior_range_bias_sigma_m", spec.ekf.prior_range_bias_sigma_m);
-      spec.ekf.prior_bearing_bias_sigma_rad =
-          t.positive("prior_bearing_bias_sigma_rad", spec.ekf.prior_bearing_bias_sigma_rad);
-      spec.ekf.initial = t.vector2("initial").value_or(est::Bias::Zero());
-      break;
-    case EstimatorKind::taylor:
-    case EstimatorKind::polar_wls:
-      break;
-  }
-  t.finish();
+  TomlOptionReader options(t);
+  spec.estimator = spec.entry->configure(options);
+  t.finish();  // every key the estimator did not read is unknown
   return spec;
 }
 

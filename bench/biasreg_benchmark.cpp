@@ -12,8 +12,11 @@
 #include <vector>
 
 #include "app/estimator_spec.hpp"
+#include "app/general_config.hpp"
 #include "app/monte_carlo.hpp"
 #include "app/run_config.hpp"
+#include "estimators/trajectory_ml.hpp"
+#include "sim/registration_world.hpp"
 #include "sim/trial_generator.hpp"
 
 namespace {
@@ -40,54 +43,71 @@ std::vector<est::Observation> observations(int n) {
   return rows;
 }
 
-app::EstimatorSpec spec_of(app::EstimatorKind kind, bool corrected = false) {
-  app::EstimatorSpec spec;
-  spec.kind = kind;
-  spec.name = std::string(app::to_string(kind));
-  if (corrected) spec.wnls.weights = est::Weighting::corrected;
-  return spec;
+// Every registered estimator with its defaults, and the reweighted WNLS.
+std::vector<app::EstimatorSpec> benchmarked_estimators() {
+  std::vector<app::EstimatorSpec> specs;
+  for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    specs.push_back(app::make_estimator(entry->name));
+  }
+  specs.push_back(app::make_estimator("wnls", "wnls_corrected", {{"weights", "corrected"}}));
+  return specs;
 }
 
-void batch(benchmark::State& state, app::EstimatorKind kind, bool corrected) {
+void batch(benchmark::State& state, const app::EstimatorSpec& spec) {
   const auto rows = observations(static_cast<int>(state.range(0)));
-  const app::EstimatorSpec spec = spec_of(kind, corrected);
   for (auto _ : state) {
     benchmark::DoNotOptimize(app::estimate_batch(spec, rows, kNoise));
   }
   state.SetComplexityN(state.range(0));
 }
 
-void recursive_trial(benchmark::State& state, app::EstimatorKind kind, bool corrected) {
+void recursive_trial(benchmark::State& state, const app::EstimatorSpec& spec) {
   const auto rows = observations(50);
-  const auto estimator = app::make_recursive(spec_of(kind, corrected), kNoise, 50);
+  const auto estimator = app::make_recursive(spec, kNoise, 50);
   for (auto _ : state) {
     estimator->reset();
-    for (const auto& obs : rows) benchmark::DoNotOptimize(estimator->update(obs));
+    for (const auto& row : rows) benchmark::DoNotOptimize(estimator->update(row));
   }
 }
 
-#define BIASREG_BATCH(name, kind, corrected)      \
-  BENCHMARK_CAPTURE(batch, name, kind, corrected) \
-      ->RangeMultiplier(10)                       \
-      ->Arg(1)                                    \
-      ->Arg(10)                                   \
-      ->Arg(50)                                   \
-      ->Arg(200)                                  \
-      ->Arg(1000)                                 \
-      ->Complexity()
-BIASREG_BATCH(wnls, app::EstimatorKind::wnls, false);
-BIASREG_BATCH(wnls_corrected, app::EstimatorKind::wnls, true);
-BIASREG_BATCH(taylor, app::EstimatorKind::taylor, false);
-BIASREG_BATCH(polar_wls, app::EstimatorKind::polar_wls, false);
-BIASREG_BATCH(exact_ml, app::EstimatorKind::exact_ml, false);
-BIASREG_BATCH(ekf, app::EstimatorKind::ekf, false);
+// Registered at start-up from the registry: batch/<name>/n and recursive_trial/<name>.
+void register_estimator_benchmarks() {
+  static const std::vector<app::EstimatorSpec> specs = benchmarked_estimators();
+  for (const app::EstimatorSpec& spec : specs) {
+    std::string name = spec.name;
+    for (char& c : name) {
+      if (c == '-') c = '_';
+    }
+    benchmark::RegisterBenchmark(("batch/" + name).c_str(), batch, spec)
+        ->Arg(1)
+        ->Arg(10)
+        ->Arg(50)
+        ->Arg(200)
+        ->Arg(1000);
+    benchmark::RegisterBenchmark(("recursive_trial/" + name).c_str(), recursive_trial, spec);
+  }
+}
 
-BENCHMARK_CAPTURE(recursive_trial, wnls, app::EstimatorKind::wnls, false);
-BENCHMARK_CAPTURE(recursive_trial, wnls_corrected, app::EstimatorKind::wnls, true);
-BENCHMARK_CAPTURE(recursive_trial, taylor, app::EstimatorKind::taylor, false);
-BENCHMARK_CAPTURE(recursive_trial, polar_wls, app::EstimatorKind::polar_wls, false);
-BENCHMARK_CAPTURE(recursive_trial, exact_ml, app::EstimatorKind::exact_ml, false);
-BENCHMARK_CAPTURE(recursive_trial, ekf, app::EstimatorKind::ekf, false);
+// Trajectory ML (DESIGN G3) on configs/atc.toml's first trial, over the first
+// `range(0)` seconds of reports: O(reports) per iteration.
+void trajectory_ml(benchmark::State& state) {
+  const app::GeneralConfig config =
+      app::load_general_config(BIASREG_SOURCE_DIR "/configs/atc.toml");
+  const model::RegistrationSetup truth = config.truth(0);
+  const auto schedule = sim::report_schedule(truth, static_cast<double>(state.range(0)));
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(truth, schedule, config.seed, 0, 0, reports);
+  model::RegistrationSetup known = truth;
+  for (model::RadarSetup& radar : known.radars) radar.biases.setZero();
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(est::estimate_trajectory_ml(known, reports, {}));
+  }
+  state.counters["reports"] = static_cast<double>(reports.size());
+  state.counters["us_per_report"] = benchmark::Counter(
+      static_cast<double>(reports.size()) * 1e-6,
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(trajectory_ml)->Arg(60)->Arg(240)->Arg(960)->Unit(benchmark::kMillisecond);
 
 void trial_generator(benchmark::State& state) {
   const auto truth = sim::make_truth(cv_motion(), 50, 1.0);
@@ -135,4 +155,11 @@ BENCHMARK(paper_run)->Arg(1)->Arg(2)->UseRealTime()->MeasureProcessCPUTime()->Un
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  register_estimator_benchmarks();
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -2,6 +2,7 @@ add_library(biasreg_estimators
   crlb.cpp
   ekf.cpp
   enum_names.cpp
+  estimator_registry.cpp
   error_model.cpp
   exact_ml.cpp
   polar_wls.cpp

@@ -143,4 +143,59 @@ BiasEstimate estimate_ekf(std::span<const Observation> observations, const Senso
   return result;
 }
 
+namespace {
+
+constexpr OptionHelp kEkfOptions[] = {
+    {"update", "extended", "unscented: the radar update by the unscented transform (UKF)"},
+    {"accel_sigma_mps2", "1.5", "white-acceleration sigma of the NCV model"},
+    {"initial_velocity_sigma_mps", "50", "initial velocity uncertainty"},
+    {"prior_range_bias_sigma_m", "100", "range-bias prior sigma"},
+    {"prior_bearing_bias_sigma_rad", "1", "bearing-bias prior sigma"},
+    {"initial", "[0, 0]", "bias prior mean"},
+};
+
+bool parse_update(std::string_view name, bool& unscented) {
+  if (name != "extended" && name != "unscented") return false;
+  unscented = name == "unscented";
+  return true;
+}
+
+class ConfiguredEkf final : public ConfiguredEstimator {
+ public:
+  explicit ConfiguredEkf(const EkfOptions& options) : options_(options) {}
+  BiasEstimate estimate(std::span<const Observation> observations,
+                        const SensorNoise& noise) const override {
+    return estimate_ekf(observations, noise, options_);
+  }
+  std::unique_ptr<RecursiveEstimator> recursive(const SensorNoise& noise, int) const override {
+    return std::make_unique<RecursiveEkf>(noise, options_);
+  }
+  std::vector<std::pair<std::string, std::string>> settings() const override {
+    return {{"update", options_.unscented ? "unscented" : "extended"}};
+  }
+
+ private:
+  EkfOptions options_;
+};
+
+std::unique_ptr<ConfiguredEstimator> configure_ekf(OptionReader& reader) {
+  EkfOptions o;
+  o.unscented = reader.choice("update", o.unscented, parse_update, "extended, unscented");
+  o.accel_sigma_mps2 = reader.non_negative("accel_sigma_mps2", o.accel_sigma_mps2);
+  o.initial_velocity_sigma_mps =
+      reader.positive("initial_velocity_sigma_mps", o.initial_velocity_sigma_mps);
+  o.prior_range_bias_sigma_m =
+      reader.positive("prior_range_bias_sigma_m", o.prior_range_bias_sigma_m);
+  o.prior_bearing_bias_sigma_rad =
+      reader.positive("prior_bearing_bias_sigma_rad", o.prior_bearing_bias_sigma_rad);
+  o.initial = reader.vector2("initial").value_or(Bias::Zero());
+  return std::make_unique<ConfiguredEkf>(o);
+}
+
+}  // namespace
+
+const EstimatorEntry kEkfEstimator{
+    "ekf", "augmented-state EKF / UKF, bias in the filter state (DESIGN X2)", kEkfOptions,
+    configure_ekf};
+
 }  // namespace biasreg::est

@@ -22,6 +22,7 @@
 #include <Eigen/Core>
 #include <span>
 
+#include "estimators/estimator_registry.hpp"
 #include "estimators/observation.hpp"
 #include "estimators/recursive_estimator.hpp"
 
@@ -66,5 +67,8 @@ class RecursiveEkf final : public RecursiveEstimator {
 
 BiasEstimate estimate_ekf(std::span<const Observation> observations, const SensorNoise& noise,
                           const EkfOptions& options);
+
+/// The registry entry `ekf` (estimator_registry.hpp).
+extern const EstimatorEntry kEkfEstimator;
 
 }  // namespace biasreg::est

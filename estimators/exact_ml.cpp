@@ -237,4 +237,50 @@ BiasEstimate RecursiveExactMl::update(const Observation& observation) {
   return result;
 }
 
+namespace {
+
+constexpr OptionHelp kExactMlOptions[] = {
+    {"solver", "gauss-newton", "or levenberg-marquardt"},
+    {"max_iterations", "200", "normal-equation evaluations per solve"},
+    {"step_tolerance", "1e-10", "relative step on every unknown"},
+};
+
+bool parse_model_solver(std::string_view name, SolverKind& kind) {
+  return parse_solver_kind(name, kind) && kind != SolverKind::steepest_descent;
+}
+
+class ConfiguredExactMl final : public ConfiguredEstimator {
+ public:
+  explicit ConfiguredExactMl(const ExactMlOptions& options) : options_(options) {}
+  BiasEstimate estimate(std::span<const Observation> observations,
+                        const SensorNoise& noise) const override {
+    return estimate_exact_ml(observations, noise, options_);
+  }
+  std::unique_ptr<RecursiveEstimator> recursive(const SensorNoise& noise,
+                                                int steps) const override {
+    return std::make_unique<RecursiveExactMl>(noise, options_, steps);
+  }
+  std::vector<std::pair<std::string, std::string>> settings() const override {
+    return {{"solver", std::string(to_string(options_.solver))}};
+  }
+
+ private:
+  ExactMlOptions options_;
+};
+
+std::unique_ptr<ConfiguredEstimator> configure_exact_ml(OptionReader& reader) {
+  ExactMlOptions o;
+  o.solver =
+      reader.choice("solver", o.solver, parse_model_solver, "gauss-newton, levenberg-marquardt");
+  o.max_iterations = reader.integer_in("max_iterations", o.max_iterations, 1, 1000000);
+  o.step_tolerance = reader.positive("step_tolerance", o.step_tolerance);
+  return std::make_unique<ConfiguredExactMl>(o);
+}
+
+}  // namespace
+
+const EstimatorEntry kExactMlEstimator{
+    "exact-ml", "exact maximum likelihood, positions eliminated by Schur complement (DESIGN X1)",
+    kExactMlOptions, configure_exact_ml};
+
 }  // namespace biasreg::est

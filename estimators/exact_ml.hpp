@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "estimators/bias_solver.hpp"
+#include "estimators/estimator_registry.hpp"
 #include "estimators/observation.hpp"
 #include "estimators/recursive_estimator.hpp"
 
@@ -87,5 +88,8 @@ class RecursiveExactMl final : public RecursiveEstimator {
   Bias previous_ = Bias::Zero();
   bool first_ = true;
 };
+
+/// The registry entry `exact-ml` (estimator_registry.hpp).
+extern const EstimatorEntry kExactMlEstimator;
 
 }  // namespace biasreg::est

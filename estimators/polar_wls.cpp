@@ -42,4 +42,30 @@ BiasEstimate RecursivePolarWls::update(const Observation& observation) {
   return sums_.estimate();
 }
 
+// The registry entry: the smallest there is, a closed form without options.
+namespace {
+
+class ConfiguredPolarWls final : public ConfiguredEstimator {
+ public:
+  BiasEstimate estimate(std::span<const Observation> observations,
+                        const SensorNoise& noise) const override {
+    return estimate_polar_wls(observations, noise);
+  }
+  std::unique_ptr<RecursiveEstimator> recursive(const SensorNoise& noise, int) const override {
+    return std::make_unique<RecursivePolarWls>(noise);
+  }
+};
+
+std::unique_ptr<ConfiguredEstimator> configure_polar_wls(OptionReader&) {
+  return std::make_unique<ConfiguredPolarWls>();
+}
+
+}  // namespace
+
+const EstimatorEntry kPolarWlsEstimator{
+    "polar-wls",
+    "polar-domain weighted least squares, closed form (DESIGN P1)",
+    {},
+    configure_polar_wls};
+
 }  // namespace biasreg::est

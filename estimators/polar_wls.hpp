@@ -9,6 +9,7 @@
 
 #include <span>
 
+#include "estimators/estimator_registry.hpp"
 #include "estimators/observation.hpp"
 #include "estimators/recursive_estimator.hpp"
 
@@ -42,5 +43,8 @@ class RecursivePolarWls final : public RecursiveEstimator {
   SensorNoise noise_;
   PolarWlsSums sums_;
 };
+
+/// The registry entry `polar-wls` (estimator_registry.hpp).
+extern const EstimatorEntry kPolarWlsEstimator;
 
 }  // namespace biasreg::est

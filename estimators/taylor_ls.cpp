@@ -39,4 +39,29 @@ BiasEstimate RecursiveTaylor::update(const Observation& observation) {
   return sums_.estimate();
 }
 
+namespace {
+
+class ConfiguredTaylor final : public ConfiguredEstimator {
+ public:
+  BiasEstimate estimate(std::span<const Observation> observations,
+                        const SensorNoise& noise) const override {
+    return estimate_taylor(observations, noise);
+  }
+  std::unique_ptr<RecursiveEstimator> recursive(const SensorNoise& noise, int) const override {
+    return std::make_unique<RecursiveTaylor>(noise);
+  }
+};
+
+std::unique_ptr<ConfiguredEstimator> configure_taylor(OptionReader&) {
+  return std::make_unique<ConfiguredTaylor>();
+}
+
+}  // namespace
+
+const EstimatorEntry kTaylorEstimator{
+    "taylor",
+    "Taylor-linearised least squares, the paper's baseline (DESIGN B1-B2)",
+    {},
+    configure_taylor};
+
 }  // namespace biasreg::est

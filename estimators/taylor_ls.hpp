@@ -12,6 +12,7 @@
 
 #include <span>
 
+#include "estimators/estimator_registry.hpp"
 #include "estimators/observation.hpp"
 #include "estimators/recursive_estimator.hpp"
 
@@ -45,5 +46,8 @@ class RecursiveTaylor final : public RecursiveEstimator {
   SensorNoise noise_;
   TaylorSums sums_;
 };
+
+/// The registry entry `taylor` (estimator_registry.hpp).
+extern const EstimatorEntry kTaylorEstimator;
 
 }  // namespace biasreg::est

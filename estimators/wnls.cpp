@@ -370,4 +370,57 @@ BiasEstimate RecursiveWnls::update(const Observation& observation) {
   return finish(result);
 }
 
+// ------------------------------------------------------------ registry entry
+
+namespace {
+
+constexpr OptionHelp kWnlsOptions[] = {
+    {"solver", "gauss-newton", "levenberg-marquardt, steepest-descent (DESIGN 3)"},
+    {"conversion", "conditional", "classical, unbiased, posterior (DESIGN E1, E5)"},
+    {"weights", "measured", "corrected (DESIGN E2, E4)"},
+    {"initial", "[0, 0]", "beta_hat_0, the recursion's first start"},
+    {"max_iterations", "500", "normal-equation evaluations per solve"},
+    {"step_tolerance", "1e-10", "|delta_i| <= tol max(1, |beta_i|)"},
+};
+
+class ConfiguredWnls final : public ConfiguredEstimator {
+ public:
+  explicit ConfiguredWnls(const WnlsOptions& options) : options_(options) {}
+  BiasEstimate estimate(std::span<const Observation> observations,
+                        const SensorNoise& noise) const override {
+    return estimate_wnls(observations, noise, options_);
+  }
+  std::unique_ptr<RecursiveEstimator> recursive(const SensorNoise& noise,
+                                                int steps) const override {
+    return std::make_unique<RecursiveWnls>(noise, options_, steps);
+  }
+  std::vector<std::pair<std::string, std::string>> settings() const override {
+    return {{"solver", std::string(to_string(options_.solver.kind))},
+            {"conversion", std::string(to_string(options_.conversion))},
+            {"weights", std::string(to_string(options_.weights))}};
+  }
+
+ private:
+  WnlsOptions options_;
+};
+
+std::unique_ptr<ConfiguredEstimator> configure_wnls(OptionReader& reader) {
+  WnlsOptions o;
+  o.solver.kind = reader.choice("solver", o.solver.kind, parse_solver_kind,
+                                "gauss-newton, levenberg-marquardt, steepest-descent");
+  o.conversion = reader.choice("conversion", o.conversion, parse_conversion, conversion_names());
+  o.weights = reader.choice("weights", o.weights, parse_weighting, "measured, corrected");
+  o.initial = reader.vector2("initial").value_or(Bias::Zero());
+  o.solver.max_iterations =
+      reader.integer_in("max_iterations", o.solver.max_iterations, 1, 1000000);
+  o.solver.step_tolerance = reader.positive("step_tolerance", o.solver.step_tolerance);
+  return std::make_unique<ConfiguredWnls>(o);
+}
+
+}  // namespace
+
+const EstimatorEntry kWnlsEstimator{"wnls",
+                                    "the paper's weighted nonlinear least squares (DESIGN E1-E5)",
+                                    kWnlsOptions, configure_wnls};
+
 }  // namespace biasreg::est

@@ -33,6 +33,7 @@
 
 #include "estimators/bias_solver.hpp"
 #include "estimators/error_model.hpp"
+#include "estimators/estimator_registry.hpp"
 #include "estimators/observation.hpp"
 #include "estimators/recursive_estimator.hpp"
 
@@ -165,5 +166,8 @@ class RecursiveWnls final : public RecursiveEstimator {
   double range_sum_m_ = 0.0;  // sum r_m
   int steps_ = 0;
 };
+
+/// The registry entry `wnls` (estimator_registry.hpp).
+extern const EstimatorEntry kWnlsEstimator;
 
 }  // namespace biasreg::est

@@ -14,6 +14,7 @@ add_executable(biasreg_tests
   estimators/exact_ml_test.cpp
   estimators/ekf_test.cpp
   estimators/public_dataset_test.cpp
+  estimators/estimator_registry_test.cpp
   estimators/registration_problem_test.cpp
   estimators/registration_bound_test.cpp
   estimators/trajectory_ml_test.cpp

@@ -35,19 +35,12 @@ TEST(PerTrialLoop, AllocatesNothingAfterTheFirstTrial) {
                3.14159,
                0.05};
   config.scenarios.push_back(ct);
-  for (EstimatorKind kind : {EstimatorKind::wnls, EstimatorKind::taylor, EstimatorKind::polar_wls,
-                             EstimatorKind::exact_ml, EstimatorKind::ekf}) {
-    EstimatorSpec spec;
-    spec.kind = kind;
-    config.estimators.push_back(spec);
+  // Every registered estimator, and the variants with their own buffers.
+  for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    config.estimators.push_back(make_estimator(entry->name));
   }
-  EstimatorSpec corrected;
-  corrected.wnls.weights = est::Weighting::corrected;
-  config.estimators.push_back(corrected);
-  EstimatorSpec unscented;
-  unscented.kind = EstimatorKind::ekf;
-  unscented.ekf.unscented = true;
-  config.estimators.push_back(unscented);
+  config.estimators.push_back(make_estimator("wnls", "wnls-corrected", {{"weights", "corrected"}}));
+  config.estimators.push_back(make_estimator("ekf", "ukf", {{"update", "unscented"}}));
 
   const auto truth = sim::make_truth(config.scenarios[0].motion, config.steps, 1.0);
   TrialRunner runner(config);

@@ -1,3 +1,5 @@
+#include <fmt/format.h>
+
 #include "app/monte_carlo.hpp"
 
 #include <signal.h>
@@ -28,18 +30,15 @@ RunConfig small_config(long trials, int steps) {
   return c;
 }
 
+// Every registered estimator the paper config does not already run, and the
+// reweighted WNLS.
 void add_all_estimators(RunConfig& c) {
-  for (EstimatorKind kind :
-       {EstimatorKind::polar_wls, EstimatorKind::exact_ml, EstimatorKind::ekf}) {
-    EstimatorSpec spec;
-    spec.kind = kind;
-    spec.name = std::string(to_string(kind));
-    c.estimators.push_back(spec);
+  for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    bool present = false;
+    for (const EstimatorSpec& spec : c.estimators) present |= spec.kind() == entry->name;
+    if (!present) c.estimators.push_back(make_estimator(entry->name));
   }
-  EstimatorSpec corrected;
-  corrected.name = "wnls-corrected";
-  corrected.wnls.weights = est::Weighting::corrected;
-  c.estimators.push_back(corrected);
+  c.estimators.push_back(make_estimator("wnls", "wnls-corrected", {{"weights", "corrected"}}));
 }
 
 std::string strip_timing(std::string json) {
@@ -59,7 +58,7 @@ TEST(MonteCarlo, OutputIsByteIdenticalForOneTwoAndThreeThreads) {
   test::TempDir dir;
   std::vector<fs::path> outs;
   for (int threads : {1, 2, 3}) {
-    const auto out = dir.path() / ("t" + std::to_string(threads));
+    const auto out = dir.path() / fmt::format("t{}", threads);
     fs::create_directories(out);
     RunOptions options;
     options.threads = threads;
@@ -131,7 +130,9 @@ TEST(MonteCarlo, NeesOfConsistentEstimatorsIsTwo) {
   const double M = static_cast<double>(config.trials);
   for (const ScenarioResult& s : results) {
     for (const EstimatorResult& e : s.estimators) {
-      if (e.name == "ekf") continue;  // its motion model is approximate on the ct target
+      // Inconsistent by design: the paper's measured weights (DESIGN E2) and the
+      // Taylor baseline; the EKF's motion model is approximate on the ct target.
+      if (e.name == "wnls" || e.name == "taylor" || e.name == "ekf") continue;
       EXPECT_NEAR(e.steps.back().nees.mean()[0], 2.0, 4 * 2.0 / std::sqrt(M))
           << s.name << " " << e.name;
     }

@@ -28,8 +28,8 @@ TEST(RunConfig, PaperConfigIsThePapersSetup) {
   EXPECT_EQ(c.scenarios[2].motion.kind, sim::MotionKind::constant_turn);
   EXPECT_DOUBLE_EQ(c.scenarios[2].motion.turn_rate_radps, 0.05);
   ASSERT_EQ(c.estimators.size(), 2u);
-  EXPECT_EQ(c.estimators[0].kind, EstimatorKind::wnls);
-  EXPECT_EQ(c.estimators[1].kind, EstimatorKind::taylor);
+  EXPECT_EQ(c.estimators[0].kind(), "wnls");
+  EXPECT_EQ(c.estimators[1].kind(), "taylor");
 }
 
 struct BadConfig {

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/estimator_spec.hpp"
+#include "estimators/wnls.hpp"
 #include "app/observation_csv.hpp"
 #include "test_helpers.hpp"
 
@@ -18,10 +19,8 @@ struct PublicDataset : ::testing::Test {
     rows = read_observations(test::data_path("sample_paper_cv.csv"));
     noise = {answers["sigma_range"], answers["sigma_bearing"], answers["sigma_gps"]};
   }
-  est::BiasEstimate run(EstimatorKind kind) {
-    EstimatorSpec spec;
-    spec.kind = kind;
-    return estimate_batch(spec, rows, noise);
+  est::BiasEstimate run(std::string_view kind) {
+    return estimate_batch(make_estimator(kind), rows, noise);
   }
   static Eigen::Matrix2d matrix(const nlohmann::json& m) {
     Eigen::Matrix2d out;
@@ -36,7 +35,7 @@ struct PublicDataset : ::testing::Test {
 TEST_F(PublicDataset, HasFiftyRows) { EXPECT_EQ(rows.size(), answers["steps"].get<std::size_t>()); }
 
 TEST_F(PublicDataset, WnlsMatchesAnswer) {
-  const est::BiasEstimate r = run(EstimatorKind::wnls);
+  const est::BiasEstimate r = run("wnls");
   EXPECT_NEAR(r.bias[0], answers["wnls"][0].get<double>(), 1e-6);
   EXPECT_NEAR(r.bias[1], answers["wnls"][1].get<double>(), 1e-9);
   EXPECT_VEC_NEAR(r.covariance, matrix(answers["wnls_cov"]), 1e-6 * r.covariance.norm());
@@ -44,20 +43,20 @@ TEST_F(PublicDataset, WnlsMatchesAnswer) {
 }
 
 TEST_F(PublicDataset, TaylorMatchesAnswer) {
-  const est::BiasEstimate r = run(EstimatorKind::taylor);
+  const est::BiasEstimate r = run("taylor");
   EXPECT_NEAR(r.bias[0], answers["taylor"][0].get<double>(), 1e-9);
   EXPECT_NEAR(r.bias[1], answers["taylor"][1].get<double>(), 1e-12);
 }
 
 TEST_F(PublicDataset, PolarWlsMatchesAnswer) {
-  const est::BiasEstimate r = run(EstimatorKind::polar_wls);
+  const est::BiasEstimate r = run("polar-wls");
   EXPECT_NEAR(r.bias[0], answers["polar_wls"][0].get<double>(), 1e-9);
   EXPECT_NEAR(r.bias[1], answers["polar_wls"][1].get<double>(), 1e-12);
   EXPECT_VEC_NEAR(r.covariance, matrix(answers["polar_wls_cov"]), 1e-9 * r.covariance.norm());
 }
 
 TEST_F(PublicDataset, ExactMlMatchesAnswer) {
-  const est::BiasEstimate r = run(EstimatorKind::exact_ml);
+  const est::BiasEstimate r = run("exact-ml");
   EXPECT_NEAR(r.bias[0], answers["exact_ml"][0].get<double>(), 1e-5);
   EXPECT_NEAR(r.bias[1], answers["exact_ml"][1].get<double>(), 1e-8);
   EXPECT_VEC_NEAR(r.covariance, matrix(answers["exact_ml_cov"]), 1e-6 * r.covariance.norm());
@@ -84,7 +83,7 @@ TEST_F(PublicDataset, RecursiveWnlsMatchesBatchAtEveryStep) {
 
 TEST_F(PublicDataset, EkfIsCloseToExactMl) {
   // No reference answer for the EKF: it must land within a CRLB sigma of exact ML.
-  const est::BiasEstimate r = run(EstimatorKind::ekf);
+  const est::BiasEstimate r = run("ekf");
   EXPECT_NEAR(r.bias[0], answers["exact_ml"][0].get<double>(), std::sqrt(2.02));
   EXPECT_NEAR(r.bias[1], answers["exact_ml"][1].get<double>(), std::sqrt(2.4e-6));
 }
