@@ -127,7 +127,7 @@ model::RegistrationSetup load_sensors_config(const std::string& path, std::vecto
   if (radars.empty()) throw InputError(path, 1, "radar", "missing: at least one [[radar]]");
   for (std::size_t i = 0; i < radars.size(); ++i) {
     setup.radars.push_back(read_radar(path, *radars[i], i, false));
-    lines.push_back(line_of(*radars[i]));
+    lines.push_back(TableReader(path, *radars[i], "").line("estimate"));
     if (!sensors.insert(setup.radars.back().name).second) {
       throw InputError(path, line_of(*radars[i]), fmt::format("radar[{}].name", i),
                        fmt::format("duplicate sensor name '{}'", setup.radars.back().name));
@@ -225,6 +225,23 @@ std::string observability_problem(const model::RegistrationSetup& setup,
                                "scaled information)",
                                fmt::join(others, ", "), d.eigenvalue);
   }
+  // The other directions, each by its largest bias component.
+  std::vector<std::string> also;
+  for (std::size_t k = 1; k < directions.size(); ++k) {
+    int best = -1;
+    double size = 0.0;
+    for (int i = 0; i < layout.bias_count(); ++i) {
+      if (std::abs(directions[k].direction[i]) > size) {
+        size = std::abs(directions[k].direction[i]);
+        best = i;
+      }
+    }
+    if (best >= 0 && best != bias) also.push_back(layout.name(best));
+  }
+  if (!also.empty()) {
+    why += fmt::format("; {} more direction(s) are not observable either, led by {}", also.size(),
+                       fmt::join(also, ", "));
+  }
   return fmt::format("radar '{}': parameter '{}' is not observable: {}",
                      setup.radars[static_cast<std::size_t>(b.radar)].name,
                      model::kBiasNames[static_cast<std::size_t>(b.kind)], why);
@@ -268,6 +285,7 @@ GeneralConfig load_general_config(const std::string& path) {
   if (radars.empty()) throw InputError(path, 1, "radar", "missing: at least one [[radar]]");
   for (std::size_t i = 0; i < radars.size(); ++i) {
     config.radars.push_back(read_radar(path, *radars[i], i));
+    config.estimate_lines.push_back(TableReader(path, *radars[i], "").line("estimate"));
     if (!sensors.insert(config.radars.back().name).second) {
       throw InputError(path, line_of(*radars[i]), fmt::format("radar[{}].name", i),
                        fmt::format("duplicate sensor name '{}'", config.radars.back().name));
@@ -287,8 +305,13 @@ GeneralConfig load_general_config(const std::string& path) {
     ref.period_s = t.positive("period_s", 1.0);
     ref.phase_s = t.non_negative("phase_s", 0.0);
     ref.sigma_m = t.positive("sigma_m", 10.0);
-    config.reference_targets.push_back(
-        t.string_array("targets").value_or(std::vector<std::string>{}));
+    const auto listed = t.string_array("targets");
+    if (listed && listed->empty()) {
+      t.fail("targets",
+             "empty: list the targets it reports, or leave the key out for every target");
+    }
+    config.reference_targets.push_back(listed.value_or(std::vector<std::string>{}));
+    config.reference_lines.push_back(t.line("targets"));
     t.finish();
     config.references.push_back(std::move(ref));
   }
@@ -324,7 +347,7 @@ GeneralConfig load_general_config(const std::string& path) {
       for (const std::string& name : config.reference_targets[l]) {
         if (!target_names.count(name)) {
           throw InputError(
-              path, line_of(*references[l]), fmt::format("reference[{}].targets", l),
+              path, config.reference_lines[l], fmt::format("reference[{}].targets", l),
               fmt::format("unknown target '{}' in scenario '{}'", name, scenario.name));
         }
       }
@@ -374,11 +397,27 @@ GeneralConfig load_general_config(const std::string& path) {
   // (information only grows after it).
   for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
     const model::RegistrationSetup truth = config.truth(s);
+    // A target at a radar's site has no bearing (G1 divides by |q|).
+    for (const model::Report& r : sim::report_schedule(truth, config.duration_s)) {
+      if (!r.from_radar) continue;
+      const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
+      const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(r.sensor)];
+      const double range =
+          (model::motion_position(target.kind, target.theta, r.time_s - radar.biases[3]) -
+           radar.site_m)
+              .norm();
+      if (!(range >= 1.0)) {
+        throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
+                         fmt::format("target '{}' is within 1 m of radar '{}' at t = {} s (range "
+                                     "{} m): a report there has no bearing",
+                                     target.name, radar.name, r.time_s, range));
+      }
+    }
     const auto schedule = sim::report_schedule(truth, config.evaluation_time(1));
     int radar = 0;
     const std::string problem = observability_problem(truth, schedule, radar);
     if (!problem.empty()) {
-      throw InputError(path, line_of(*radars[static_cast<std::size_t>(radar)]),
+      throw InputError(path, config.estimate_lines[static_cast<std::size_t>(radar)],
                        fmt::format("radar[{}].estimate", radar),
                        fmt::format("{} (scenario '{}', first estimate at t = {} s)", problem,
                                    config.scenarios[s].name, config.evaluation_time(1)));

@@ -36,6 +36,8 @@ struct GeneralConfig {
   std::vector<model::RadarSetup> radars;                    ///< biases: the truth
   std::vector<model::ReferenceSetup> references;            ///< targets resolved per scenario
   std::vector<std::vector<std::string>> reference_targets;  ///< empty: every target
+  std::vector<long> estimate_lines;   ///< line of each radar's `estimate` (or table)
+  std::vector<long> reference_lines;  ///< line of each reference's `targets` (or table)
   std::vector<GeneralScenario> scenarios;
   std::vector<GeneralEstimatorSpec> estimators;
 

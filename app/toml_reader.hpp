@@ -137,6 +137,11 @@ class TableReader {
   }
 
   long line() const { return line_of(table_); }
+  /// The line of a key, or of the table when the key is absent.
+  long line(const std::string& key) const {
+    const toml::node* node = table_.get(key);
+    return node ? line_of(*node) : line_of(table_);
+  }
 
  private:
   static std::string type_name(const toml::node& node) {

@@ -111,6 +111,17 @@ INSTANTIATE_TEST_SUITE_P(
 
 // DESIGN G5: a time bias with only stationary targets is refused naming the
 // radar and the parameter.
+// A reference with an empty target list is refused (absent means every target).
+TEST(GeneralRun, EmptyReferenceTargetListIsRefused) {
+  TempDir dir;
+  std::string text = read_file(config_path("atc.toml"));
+  const std::string from = "targets = [\"a1\", \"a2\", \"a3\"]";
+  text.replace(text.find(from), from.size(), "targets = []");
+  const ProgramResult r = run_biasreg("run '" + dir.write("bad.toml", text) + "' --out out", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("field 'reference[0].targets': empty"), std::string::npos) << r.err;
+}
+
 TEST(GeneralRun, UnobservableTimeBiasIsRefused) {
   TempDir dir;
   const std::string path = dir.write("stationary.toml", R"(
@@ -143,7 +154,8 @@ kind = "trajectory-ml"
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("radar 'r1': parameter 'time_bias' is not observable"), std::string::npos)
       << r.err;
-  EXPECT_NE(r.err.find("stationary.toml:6: field 'radar[0].estimate'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("stationary.toml:12: field 'radar[0].estimate'"), std::string::npos)
+      << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
 }
 

@@ -1,7 +1,6 @@
-#include <fmt/format.h>
-
 #include "app/monte_carlo.hpp"
 
+#include <fmt/format.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
