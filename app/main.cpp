@@ -37,6 +37,15 @@ const CLI::Validator kPositive(
     },
     "POSITIVE");
 
+// 0 once stdout holds everything printed; 1 with a message if it could not
+// (e.g. `> /dev/full`).
+int flushed_stdout() {
+  std::cout.flush();
+  if (std::cout) return 0;
+  std::cerr << "biasreg: error: cannot write the result to standard output\n";
+  return 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -154,7 +163,7 @@ int main(int argc, char** argv) {
         }
         general.input_path = request.input_path;
         biasreg::app::run_general_estimate(general, std::cout);
-        return 0;
+        return flushed_stdout();
       }
       std::vector<std::pair<std::string, std::string>> options;
       if (solver) options.emplace_back("solver", *solver);
@@ -170,7 +179,7 @@ int main(int argc, char** argv) {
       }
       request.estimator = biasreg::app::make_estimator(estimator_name, estimator_name, options);
       biasreg::app::run_estimate(request, std::cout);
-      return 0;
+      return flushed_stdout();
     }
     if (trials) run_request.trials = *trials;
     if (threads) run_request.threads = *threads;

@@ -1,13 +1,17 @@
 #include "app/run_command.hpp"
 
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
+#include <stdexcept>
 
 #include "app/general_config.hpp"
 #include "app/general_monte_carlo.hpp"
@@ -35,6 +39,17 @@ void check_out_dir(const std::string& out_dir) {
   }
 }
 
+void sync_directory(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0 || ::fsync(fd) != 0) {
+    const int error = errno;
+    if (fd >= 0) ::close(fd);
+    throw std::runtime_error(
+        fmt::format("cannot sync the directory '{}': {}", dir.string(), std::strerror(error)));
+  }
+  ::close(fd);
+}
+
 // A sibling temporary directory, renamed onto DIR only when everything is
 // written; removed otherwise (error, exception, interrupt).
 class StagedDirectory {
@@ -59,12 +74,14 @@ class StagedDirectory {
   const fs::path& path() const { return staging_; }
   void commit() {
     std::error_code ignored;
+    sync_directory(staging_);  // the files' names are durable before the rename
     const fs::path old =
         target_.parent_path() / fmt::format(".{}.old-{}", target_.filename().string(), ::getpid());
     const bool replace = fs::exists(target_);
     if (replace) fs::rename(target_, old);
     fs::rename(staging_, target_);
     committed_ = true;
+    sync_directory(target_.parent_path());
     if (replace) fs::remove_all(old, ignored);
   }
 
@@ -125,6 +142,7 @@ int run_general(const RunRequest& request) {
   g_interrupted.store(false);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit then fails the write (EFBIG), checked
   RunOptions options;
   options.threads = request.threads ? static_cast<int>(*request.threads) : 0;
   try {
@@ -163,6 +181,7 @@ int run_monte_carlo_command(const RunRequest& request) {
   g_interrupted.store(false);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit then fails the write (EFBIG), checked
 
   RunOptions options;
   options.threads = request.threads ? static_cast<int>(*request.threads) : 0;

@@ -1,10 +1,14 @@
 #include "app/run_output.hpp"
 
+#include <fcntl.h>
 #include <fmt/format.h>
-#include <fmt/os.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 namespace biasreg::app {
 namespace {
@@ -14,9 +18,36 @@ std::string num(double x) { return fmt::format("{}", x); }
 
 std::vector<double> pair(const Eigen::Vector2d& v) { return {v[0], v[1]}; }
 
+// The whole file or an exception naming it and the OS error: every write
+// checked (a short write is continued, EINTR retried), then fsync and close,
+// so a full disk or a file-size limit can never leave a cut file behind a
+// successful exit.
 void write_text(const std::filesystem::path& path, const std::string& text) {
-  auto out = fmt::output_file(path.string());
-  out.print("{}", text);
+  auto fail = [&](int error) {
+    throw std::runtime_error(
+        fmt::format("cannot write '{}': {}", path.string(), std::strerror(error)));
+  };
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) fail(errno);
+  const char* data = text.data();
+  std::size_t left = text.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, data, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const int error = errno;
+      ::close(fd);
+      fail(error);
+    }
+    data += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0) {
+    const int error = errno;
+    ::close(fd);
+    fail(error);
+  }
+  if (::close(fd) != 0) fail(errno);
 }
 
 nlohmann::ordered_json number_or_null(double x) {

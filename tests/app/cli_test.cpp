@@ -73,21 +73,64 @@ const std::string kHeader = "time_s,range_m,bearing_rad,gps_x_m,gps_y_m\n";
 
 INSTANTIATE_TEST_SUITE_P(
     Cases, CliBadEstimate,
-    ::testing::Values(BadEstimate{"missing_file", "-", "", "missing.csv: cannot open"},
-                      BadEstimate{"column_count", kHeader + "0,1,2,3,4\n1,2,3\n", "",
-                                  "data.csv:3: field 'gps_x_m'"},
-                      BadEstimate{"non_numeric", kHeader + "0,3000,abc,3,4\n", "",
-                                  "data.csv:2: field 'bearing_rad'"},
-                      BadEstimate{"nan_field", kHeader + "0,3000,0.1,NaN,4\n", "",
-                                  "data.csv:2: field 'gps_x_m'"},
-                      BadEstimate{"zero_sigma", "", "--sigma-range 0", "--sigma-range"},
-                      BadEstimate{"negative_sigma", "", "--sigma-gps -1", "--sigma-gps"},
-                      BadEstimate{"text_sigma", "", "--sigma-bearing abc", "--sigma-bearing"},
-                      BadEstimate{"unknown_estimator", "", "--estimator magic", "--estimator"},
-                      BadEstimate{"unknown_solver", "", "--solver newton", "--solver"},
-                      BadEstimate{"unknown_conversion", "", "--conversion exact", "--conversion"},
-                      BadEstimate{"unknown_weights", "", "--weights none", "--weights"}),
+    ::testing::Values(
+        BadEstimate{"missing_file", "-", "", "missing.csv: cannot open"},
+        BadEstimate{"column_count", kHeader + "0,1,2,3,4\n1,2,3\n", "",
+                    "data.csv:3: field 'gps_x_m'"},
+        BadEstimate{"non_numeric", kHeader + "0,3000,abc,3,4\n", "",
+                    "data.csv:2: field 'bearing_rad'"},
+        BadEstimate{"nan_field", kHeader + "0,3000,0.1,NaN,4\n", "", "data.csv:2: field 'gps_x_m'"},
+        BadEstimate{"zero_sigma", "", "--sigma-range 0", "--sigma-range"},
+        BadEstimate{"negative_sigma", "", "--sigma-gps -1", "--sigma-gps"},
+        BadEstimate{"text_sigma", "", "--sigma-bearing abc", "--sigma-bearing"},
+        BadEstimate{"unknown_estimator", "", "--estimator magic", "--estimator"},
+        BadEstimate{"unknown_solver", "", "--solver newton", "--solver"},
+        BadEstimate{"unknown_conversion", "", "--conversion exact", "--conversion"},
+        BadEstimate{"unknown_weights", "", "--weights none", "--weights"},
+        BadEstimate{"option_not_taken", "", "--estimator taylor --solver gauss-newton",
+                    "estimator 'taylor' takes no option 'solver'"},
+        BadEstimate{"bad_set", "", "--set step_tolerance", "expected KEY=VALUE"},
+        BadEstimate{"bad_set_value", "", "--estimator ekf --set accel_sigma_mps2=x",
+                    "field '--set accel_sigma_mps2'"},
+        BadEstimate{"steepest_exact_ml", "", "--estimator exact-ml --solver steepest-descent",
+                    "--solver"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
+
+// A write cut short by a file-size limit (as by a full disk) fails the run
+// with a message naming the file, and the earlier results stay as they were.
+TEST(Cli, FailedWriteKeepsTheEarlierResults) {
+  TempDir dir;
+  const std::string config = std::string(BIASREG_SOURCE_DIR) + "/configs/quick.toml";
+  ASSERT_EQ(run_biasreg("run '" + config + "' --out prev --trials 2", dir).status, 0);
+  const std::string before = read_file(dir.path() / "prev" / "stationary" / "moments.csv");
+  const std::string summary = read_file(dir.path() / "prev" / "summary.json");
+  ASSERT_GT(before.size(), 10240u) << "the limit below must cut this file";
+  const std::string command = "cd '" + dir.path().string() + "' && bash -c \"ulimit -f 10; exec '" +
+                              BIASREG_EXE + "' run '" + config +
+                              "' --out prev --trials 2\" 2> err.txt";
+  const int raw = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(raw));
+  EXPECT_NE(WEXITSTATUS(raw), 0);
+  const std::string err = read_file(dir.path() / "err.txt");
+  EXPECT_NE(err.find("cannot write"), std::string::npos) << err;
+  EXPECT_NE(err.find("File too large"), std::string::npos) << err;
+  EXPECT_EQ(read_file(dir.path() / "prev" / "stationary" / "moments.csv"), before);
+  EXPECT_EQ(read_file(dir.path() / "prev" / "summary.json"), summary);
+  for (const auto& entry : std::filesystem::directory_iterator(dir.path())) {
+    EXPECT_EQ(entry.path().filename().string().find(".prev."), std::string::npos)
+        << "left behind: " << entry.path();
+  }
+}
+
+TEST(Cli, EstimateIntoAFullStdoutFails) {
+  TempDir dir;
+  const std::string command = std::string("'") + BIASREG_EXE + "' estimate --input '" + kData +
+                              "' > /dev/full 2> '" + (dir.path() / "err.txt").string() + "'";
+  const int raw = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(raw));
+  EXPECT_EQ(WEXITSTATUS(raw), 1);
+  EXPECT_NE(read_file(dir.path() / "err.txt").find("cannot write the result"), std::string::npos);
+}
 
 TEST(Cli, UnknownSubcommandExitsTwo) {
   TempDir dir;
