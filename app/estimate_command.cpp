@@ -49,6 +49,9 @@ void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& o
   }
   int radar = 0;
   const std::string unobservable = observability_problem(at_start, reports, radar);
+  if (!unobservable.empty() && radar < 0) {
+    throw InputError(request.config_path, 1, "target", unobservable);
+  }
   if (!unobservable.empty()) {
     throw InputError(request.config_path, radar_lines[static_cast<std::size_t>(radar)],
                      fmt::format("radar[{}].estimate", radar), unobservable);

@@ -9,6 +9,7 @@
 #include <set>
 
 #include "app/input_error.hpp"
+#include "app/option_readers.hpp"
 #include "app/toml_reader.hpp"
 #include "estimators/registration_bound.hpp"
 #include "sim/registration_world.hpp"
@@ -167,6 +168,41 @@ model::RegistrationSetup load_sensors_config(const std::string& path, std::vecto
   return setup;
 }
 
+std::string paper_pairs(const model::RegistrationSetup& truth,
+                        std::span<const model::Report> schedule, bool single_target,
+                        PaperPairs& out) {
+  if (truth.radars.size() != 1) return "exactly one radar";
+  const model::RadarSetup& radar = truth.radars[0];
+  if (!radar.estimated[0] || !radar.estimated[1] || radar.estimated[2] || radar.estimated[3]) {
+    return "the radar estimates range_bias and bearing_bias only";
+  }
+  if (radar.biases[2] != 0.0 || radar.biases[3] != 0.0) {
+    return "range_gain and time_bias_s of 0 (the paper's radar has neither)";
+  }
+  if (single_target && truth.targets.size() != 1) return "one target (its state is one track)";
+  out.pairs.clear();
+  for (std::size_t k = 0; k < schedule.size(); ++k) {
+    const model::Report& r = schedule[k];
+    if (!r.from_radar) continue;
+    std::size_t match = schedule.size();
+    for (std::size_t m = k + 1; m < schedule.size() && schedule[m].time_s <= r.time_s; ++m) {
+      if (!schedule[m].from_radar && schedule[m].target == r.target) {
+        match = m;
+        break;
+      }
+    }
+    if (match == schedule.size()) {
+      return fmt::format("a reference fix of target '{}' at every radar stamp (none at t = {} s)",
+                         truth.targets[static_cast<std::size_t>(r.target)].name, r.time_s);
+    }
+    const double sigma = truth.references[static_cast<std::size_t>(schedule[match].sensor)].sigma_m;
+    if (out.pairs.empty()) out.sigma_reference_m = sigma;
+    if (sigma != out.sigma_reference_m) return "one reference sigma for every paired fix";
+    out.pairs.emplace_back(k, match);
+  }
+  return {};
+}
+
 bool is_general_form(const std::string& path) {
   toml::table root;
   try {
@@ -187,24 +223,29 @@ std::string observability_problem(const model::RegistrationSetup& setup,
   if (directions.empty()) return {};
   const model::ParameterLayout layout(setup);
   const est::UnobservableDirection& d = directions.front();
-  // Name the bias with the largest component; say what moves with it.
+  // Blame a bias only when it carries a real share of the direction (at least
+  // half of its largest component); otherwise the direction is the targets'.
   int bias = -1;
-  for (int i : d.parameters) {
-    if (i < layout.bias_count()) {
+  double largest = 0.0;
+  for (Eigen::Index i = 0; i < d.direction.size(); ++i) {
+    largest = std::max(largest, std::abs(d.direction[i]));
+  }
+  double best = 0.0;
+  for (int i = 0; i < layout.bias_count(); ++i) {
+    const double size = std::abs(d.direction[i]);
+    if (size >= 0.5 * largest && size > best) {
+      best = size;
       bias = i;
-      break;
     }
   }
-  if (bias < 0) {  // the direction is the targets': the largest bias component
-    double best = -1.0;
-    for (int i = 0; i < layout.bias_count(); ++i) {
-      if (std::abs(d.direction[i]) > best) {
-        best = std::abs(d.direction[i]);
-        bias = i;
-      }
-    }
+  if (bias < 0) {
+    radar = -1;
+    return fmt::format(
+        "{} is not observable: {} (eigenvalue {:.1e} of the scaled information)",
+        layout.name(d.parameters.front()),
+        d.eigenvalue == 0.0 ? "no report depends on it" : "the reports leave it undetermined",
+        d.eigenvalue);
   }
-  if (bias < 0) return {};  // only target parameters: nothing estimated is at stake
   const model::BiasParameter& b = layout.biases()[static_cast<std::size_t>(bias)];
   radar = b.radar;
   std::string why;
@@ -228,15 +269,15 @@ std::string observability_problem(const model::RegistrationSetup& setup,
   // The other directions, each by its largest bias component.
   std::vector<std::string> also;
   for (std::size_t k = 1; k < directions.size(); ++k) {
-    int best = -1;
+    int leader = -1;
     double size = 0.0;
     for (int i = 0; i < layout.bias_count(); ++i) {
       if (std::abs(directions[k].direction[i]) > size) {
         size = std::abs(directions[k].direction[i]);
-        best = i;
+        leader = i;
       }
     }
-    if (best >= 0 && best != bias) also.push_back(layout.name(best));
+    if (leader >= 0 && leader != bias) also.push_back(layout.name(leader));
   }
   if (!also.empty()) {
     why += fmt::format("; {} more direction(s) are not observable either, led by {}", also.size(),
@@ -270,10 +311,11 @@ GeneralConfig load_general_config(const std::string& path) {
     config.report_period_s = t.positive("report_period_s", 1.0);
     const double ratio = config.duration_s / config.report_period_s;
     if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio || std::round(ratio) < 1.0 ||
-        ratio > 1e6) {
-      t.fail(
-          "report_period_s",
-          fmt::format("must divide duration_s ({}) into 1 to 10^6 equal parts", config.duration_s));
+        ratio > 1000.0) {
+      t.fail("report_period_s",
+             fmt::format("must divide duration_s ({}) into 1 to 1000 equal parts (each is a full "
+                         "solve per trial)",
+                         config.duration_s));
     }
     config.seed = static_cast<std::uint64_t>(t.integer_at_least(
         "seed", static_cast<long long>(config.seed), 0, std::numeric_limits<long long>::max()));
@@ -368,11 +410,18 @@ GeneralConfig load_general_config(const std::string& path) {
       t.fail("name", fmt::format("duplicate estimator name '{}'", spec.name));
     }
     spec.kind = t.required_string("kind");
+    spec.line = line_of(*estimators[e]);
     if (spec.kind != "trajectory-ml") {
-      t.fail("kind", fmt::format("'{}' is not available in the general form (expected "
-                                 "trajectory-ml; the paper's estimators need the paper form: "
-                                 "[radar], [gps], one target per [[scenario]])",
-                                 spec.kind));
+      const est::EstimatorEntry* entry = est::find_estimator(spec.kind);
+      if (!entry) {
+        t.fail("kind", fmt::format("unknown estimator '{}' (expected trajectory-ml, {})", spec.kind,
+                                   est::estimator_names()));
+      }
+      TomlOptionReader options(t);
+      spec.paper = EstimatorSpec{spec.name, entry, entry->configure(options)};
+      t.finish();
+      config.estimators.push_back(std::move(spec));
+      continue;
     }
     if (auto solver = t.string("solver")) {
       if (*solver == "gauss-newton") {
@@ -391,6 +440,28 @@ GeneralConfig load_general_config(const std::string& path) {
         t.positive("step_tolerance", spec.trajectory_ml.solver.step_tolerance);
     t.finish();
     config.estimators.push_back(std::move(spec));
+  }
+
+  // Bounded work: the number of reports a trial holds, before making them.
+  for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
+    double reports = 0.0;
+    const double targets = static_cast<double>(config.scenarios[s].targets.size());
+    for (const model::RadarSetup& r : config.radars) {
+      reports += (config.duration_s / r.scan_period_s + 1.0) * targets;
+    }
+    for (std::size_t l = 0; l < config.references.size(); ++l) {
+      const double covered = config.reference_targets[l].empty()
+                                 ? targets
+                                 : static_cast<double>(config.reference_targets[l].size());
+      reports += (config.duration_s / config.references[l].period_s + 1.0) * covered;
+    }
+    if (reports > 2e6) {
+      throw InputError(
+          path, config.scenarios[s].line, fmt::format("scenario[{}]", s),
+          fmt::format("about {:.3g} reports per trial (at most 2e6): lengthen the scan "
+                      "or reference periods, or shorten run.duration_s",
+                      reports));
+    }
   }
 
   // DESIGN G5 before any trial, on the reports up to the first evaluation
@@ -413,9 +484,27 @@ GeneralConfig load_general_config(const std::string& path) {
                                      target.name, radar.name, r.time_s, range));
       }
     }
+    // The paper's estimators only where their model holds.
+    const auto full = sim::report_schedule(truth, config.duration_s);
+    for (std::size_t e = 0; e < config.estimators.size(); ++e) {
+      const GeneralEstimatorSpec& spec = config.estimators[e];
+      if (!spec.paper) continue;
+      PaperPairs pairs;
+      const std::string why = paper_pairs(truth, full, spec.paper->kind() == "ekf", pairs);
+      if (!why.empty()) {
+        throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
+                         fmt::format("'{}' needs the paper's case (DESIGN 8): {} (scenario '{}')",
+                                     spec.kind, why, config.scenarios[s].name));
+      }
+    }
     const auto schedule = sim::report_schedule(truth, config.evaluation_time(1));
     int radar = 0;
     const std::string problem = observability_problem(truth, schedule, radar);
+    if (!problem.empty() && radar < 0) {
+      throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
+                       fmt::format("{} (scenario '{}', first estimate at t = {} s)", problem,
+                                   config.scenarios[s].name, config.evaluation_time(1)));
+    }
     if (!problem.empty()) {
       throw InputError(path, config.estimate_lines[static_cast<std::size_t>(radar)],
                        fmt::format("radar[{}].estimate", radar),

@@ -7,9 +7,13 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
+#include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "app/estimator_spec.hpp"
 #include "estimators/trajectory_ml.hpp"
 #include "model/registration_setup.hpp"
 
@@ -25,7 +29,24 @@ struct GeneralEstimatorSpec {
   std::string name;
   std::string kind = "trajectory-ml";
   est::TrajectoryMlOptions trajectory_ml;
+  /// A paper-model estimator (the registry's), where DESIGN 8's last point
+  /// allows it: one radar with offsets only and a reference on its stamps.
+  std::optional<EstimatorSpec> paper;
+  long line = 0;
 };
+
+/// The paper's case inside a general setup: each radar report paired with the
+/// reference fix of the same target and stamp, in stamp order.
+struct PaperPairs {
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;  ///< (radar, reference) report indices
+  double sigma_reference_m = 0.0;                          ///< the paired fixes' sigma
+};
+
+/// The pairs of a scenario's schedule for a paper-model estimator, or an
+/// error text saying why the paper model does not apply (DESIGN 8, last point).
+std::string paper_pairs(const model::RegistrationSetup& truth,
+                        std::span<const model::Report> schedule, bool single_target,
+                        PaperPairs& out);
 
 struct GeneralConfig {
   std::string path;

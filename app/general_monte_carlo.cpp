@@ -3,7 +3,7 @@
 
 #include <omp.h>
 
-#include <Eigen/LU>
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <chrono>
 #include <limits>
@@ -42,15 +42,63 @@ struct ScenarioWork {
   std::vector<std::size_t> prefix;  ///< reports stamped <= each evaluation time
   Eigen::VectorXd beta;             ///< the true estimated biases
   std::vector<bool> is_bearing;
+  // Per estimator, for the paper's estimators: the paired reports and how
+  // many pairs are stamped <= each evaluation time.
+  std::vector<PaperPairs> pairs;
+  std::vector<std::vector<std::size_t>> pair_prefix;
 };
 
+// One thread's buffers: the trial's reports, and a recursive runner per paper
+// estimator.
+struct ThreadWork {
+  std::vector<model::Report> reports;
+  std::vector<std::unique_ptr<est::RecursiveEstimator>> paper;
+};
+
+// A paper-model estimator over the paired reports (DESIGN 8, last point): the
+// radar's report and the reference fix as one step, the site moved to the origin.
+void run_paper_estimator(const ScenarioWork& w, int e, const GeneralLayout& layout,
+                         const std::vector<model::Report>& reports,
+                         est::RecursiveEstimator& estimator, double* record) {
+  const PaperPairs& pairs = w.pairs[static_cast<std::size_t>(e)];
+  const Eigen::Vector2d site = w.truth.radars[0].site_m;
+  estimator.reset();
+  std::size_t done = 0;
+  est::BiasEstimate r;
+  for (int k = 0; k < layout.evaluations; ++k) {
+    const std::size_t upto =
+        w.pair_prefix[static_cast<std::size_t>(e)][static_cast<std::size_t>(k)];
+    for (; done < upto; ++done) {
+      const model::Report& radar = reports[pairs.pairs[done].first];
+      const model::Report& fix = reports[pairs.pairs[done].second];
+      r = estimator.update({radar.time_s, radar.value[0], radar.value[1], fix.value - site});
+    }
+    double* out = record + layout.at(e, k);
+    const Eigen::Vector2d error(r.bias[0] - w.beta[0], model::wrap_angle(r.bias[1] - w.beta[1]));
+    out[0] = error[0];
+    out[1] = error[1];
+    const double det = r.covariance.determinant();
+    out[2] = det > 0.0 && std::isfinite(det) ? error.dot(r.covariance.inverse() * error)
+                                             : std::numeric_limits<double>::quiet_NaN();
+    out[3] = r.status == est::Status::converged ? 1.0 : 0.0;
+    out[4] = r.iterations;
+  }
+}
+
 void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t scenario, long trial,
-               const GeneralLayout& layout, std::vector<model::Report>& reports, double* record) {
+               const GeneralLayout& layout, ThreadWork& thread, double* record) {
+  std::vector<model::Report>& reports = thread.reports;
   sim::generate_reports(w.truth, w.schedule, config.seed, scenario,
                         static_cast<std::uint64_t>(trial), reports);
   for (int e = 0; e < layout.estimators; ++e) {
     const auto start = Clock::now();
     const GeneralEstimatorSpec& spec = config.estimators[static_cast<std::size_t>(e)];
+    if (spec.paper) {
+      run_paper_estimator(w, e, layout, reports, *thread.paper[static_cast<std::size_t>(e)],
+                          record);
+      record[layout.seconds(e)] = std::chrono::duration<double>(Clock::now() - start).count();
+      continue;
+    }
     Eigen::VectorXd x;
     bool have_start = false;
     for (int k = 0; k < layout.evaluations; ++k) {
@@ -71,8 +119,18 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t s
       }
       double nees = std::numeric_limits<double>::quiet_NaN();
       if (usable && r.bias_covariance.rows() == layout.biases) {
-        const Eigen::FullPivLU<Eigen::MatrixXd> lu(r.bias_covariance);
-        if (lu.isInvertible()) nees = error.dot(lu.solve(error));  // DESIGN R2
+        // DESIGN R2 in unit-diagonal scaling: the biases span 1e-4 (gains) to
+        // 1e2 (metres), too wide for an unscaled pivoting test.
+        const Eigen::VectorXd scale = r.bias_covariance.diagonal().cwiseSqrt();
+        if (scale.allFinite() && scale.minCoeff() > 0.0) {
+          const Eigen::MatrixXd unit = scale.cwiseInverse().asDiagonal() * r.bias_covariance *
+                                       scale.cwiseInverse().asDiagonal();
+          const Eigen::LDLT<Eigen::MatrixXd> ldlt(unit);
+          const Eigen::VectorXd z = error.cwiseQuotient(scale);
+          if (ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 0.0) {
+            nees = z.dot(ldlt.solve(z));
+          }
+        }
       }
       out[layout.biases] = nees;
       out[layout.biases + 1] = r.summary.status == est::Status::converged ? 1.0 : 0.0;
@@ -113,6 +171,8 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
     result.truth = w.truth;
     const GeneralLayout layout{parameters.bias_count(), config.evaluations(),
                                static_cast<int>(config.estimators.size())};
+    est::RegistrationBoundAccumulator bound_so_far(w.truth);  // DESIGN G4, report by report
+    std::size_t bounded = 0;
     for (int k = 1; k <= layout.evaluations; ++k) {
       const double t = config.evaluation_time(k);
       result.times_s.push_back(t);
@@ -120,8 +180,8 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
           std::upper_bound(w.schedule.begin(), w.schedule.end(), t + 1e-9,
                            [](double time, const model::Report& r) { return time < r.time_s; });
       w.prefix.push_back(static_cast<std::size_t>(end - w.schedule.begin()));
-      const Eigen::MatrixXd bound =
-          est::registration_bound(w.truth, std::span(w.schedule.data(), w.prefix.back()));
+      for (; bounded < w.prefix.back(); ++bounded) bound_so_far.add(w.schedule[bounded]);
+      const Eigen::MatrixXd bound = bound_so_far.bound();
       result.bound_variance.push_back(
           bound.rows() == layout.biases
               ? Eigen::VectorXd(bound.diagonal())
@@ -139,8 +199,37 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
 
     const long block = std::min<long>(std::max<long>(8L * threads, 64L), config.trials);
     std::vector<double> records(static_cast<std::size_t>(block) * layout.size());
-    std::vector<std::vector<model::Report>> buffers(static_cast<std::size_t>(threads),
-                                                    std::vector<model::Report>(w.schedule.size()));
+    for (const GeneralEstimatorSpec& spec : config.estimators) {
+      w.pairs.emplace_back();
+      w.pair_prefix.emplace_back();
+      if (!spec.paper) continue;
+      paper_pairs(w.truth, w.schedule, spec.paper->kind() == "ekf",
+                  w.pairs.back());  // checked at load
+      for (const double t : result.times_s) {
+        std::size_t n = 0;
+        while (n < w.pairs.back().pairs.size() &&
+               w.schedule[w.pairs.back().pairs[n].first].time_s <= t + 1e-9) {
+          ++n;
+        }
+        w.pair_prefix.back().push_back(n);
+      }
+    }
+    std::vector<ThreadWork> buffers(static_cast<std::size_t>(threads));
+    for (ThreadWork& thread : buffers) {
+      thread.reports.resize(w.schedule.size());
+      for (std::size_t e = 0; e < config.estimators.size(); ++e) {
+        const auto& spec = config.estimators[e];
+        if (!spec.paper) {
+          thread.paper.push_back(nullptr);
+          continue;
+        }
+        const est::SensorNoise noise{w.truth.radars[0].sigma_range_m,
+                                     w.truth.radars[0].sigma_bearing_rad,
+                                     w.pairs[e].sigma_reference_m};
+        thread.paper.push_back(
+            make_recursive(*spec.paper, noise, static_cast<int>(w.pairs[e].pairs.size())));
+      }
+    }
     for (long first = 0; first < config.trials; first += block) {
       const long count = std::min(block, config.trials - first);
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)

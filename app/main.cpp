@@ -132,7 +132,11 @@ int main(int argc, char** argv) {
       std::cout << "trajectory-ml: trajectory maximum likelihood on the general model (DESIGN G3); "
                    "general configs and `estimate --config`\n"
                    "    solver                         default gauss-newton   or "
-                   "levenberg-marquardt\n";
+                   "levenberg-marquardt\n"
+                   "    max_iterations                 default 200            normal-equation "
+                   "evaluations per solve\n"
+                   "    step_tolerance                 default 1e-10          |delta_i| <= tol "
+                   "max(1, |x_i|)\n";
       return 0;
     }
     if (estimate->parsed()) {
@@ -148,6 +152,12 @@ int main(int argc, char** argv) {
         }
         if (estimate->count("--estimator") > 0 && estimator_name != "trajectory-ml") {
           fail("--estimator", estimator_name, "trajectory-ml with --config");
+        }
+        for (const char* flag : {"--sigma-range", "--sigma-bearing", "--sigma-gps"}) {
+          if (estimate->count(flag) > 0) {
+            throw biasreg::app::InputError("command line", 0, flag,
+                                           "with --config the sigmas come from SENSORS.toml");
+          }
         }
         if (conversion || weights || !settings.empty()) {
           throw biasreg::app::InputError("command line", 0,

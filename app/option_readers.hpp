@@ -49,7 +49,17 @@ class TextOptionReader final : public est::OptionReader {
   struct Option {
     std::string key, value, flag;  ///< flag: how the user wrote it, e.g. "--solver"
   };
-  explicit TextOptionReader(std::vector<Option> options) : options_(std::move(options)) {}
+  explicit TextOptionReader(std::vector<Option> options) : options_(std::move(options)) {
+    for (std::size_t i = 0; i < options_.size(); ++i) {
+      for (std::size_t k = 0; k < i; ++k) {
+        if (options_[k].key == options_[i].key) {
+          throw InputError("command line", 0, options_[i].flag,
+                           fmt::format("option '{}' given twice ({} and {})", options_[i].key,
+                                       options_[k].flag, options_[i].flag));
+        }
+      }
+    }
+  }
 
   std::optional<std::string> string(std::string_view key) override {
     const Option* o = find(key);

@@ -65,7 +65,8 @@ nlohmann::ordered_json parameter_json(const std::string& radar, std::string_view
   p["final_rmse"] = rmse;
   p["final_mean_error"] = mean_error;
   p["final_crlb_sqrt"] = number_or_null(crlb_sqrt);
-  p["final_efficiency"] = number_or_null(rmse / crlb_sqrt);
+  p["final_efficiency"] =
+      std::isfinite(crlb_sqrt) ? number_or_null(rmse / crlb_sqrt) : nlohmann::ordered_json(nullptr);
   return p;
 }
 

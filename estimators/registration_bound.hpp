@@ -33,6 +33,9 @@ Eigen::MatrixXd registration_bound(const model::RegistrationSetup& truth,
 class RegistrationBoundAccumulator {
  public:
   explicit RegistrationBoundAccumulator(const model::RegistrationSetup& truth);
+  // It keeps a problem that refers to its own copy of the setup.
+  RegistrationBoundAccumulator(const RegistrationBoundAccumulator&) = delete;
+  RegistrationBoundAccumulator& operator=(const RegistrationBoundAccumulator&) = delete;
   void add(const model::Report& report);
   /// The bias block of J^-1 over the reports added so far; empty if singular.
   Eigen::MatrixXd bound() const;

@@ -279,7 +279,8 @@ BiasEstimate solve_physical(Problem& problem, const Bias& start, const SolverOpt
   BiasEstimate result = solve_bias(problem, start, solver);
   if (result.status == Status::singular || physical(result.bias, min_range_m)) return result;
   if (mirror_restart) {
-    const BiasEstimate other = solve_bias(problem, reflected(result.bias, mean_range_m), solver);
+    BiasEstimate other = solve_bias(problem, reflected(result.bias, mean_range_m), solver);
+    other.iterations += result.iterations;  // the work of both solves
     if (other.status != Status::singular && physical(other.bias, min_range_m)) return other;
   }
   result.status = Status::non_physical;

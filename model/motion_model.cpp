@@ -81,7 +81,8 @@ Eigen::Vector2d motion_position(MotionKind kind, const MotionParameters& theta, 
       return p0 + Eigen::Vector2d(theta[2], theta[3]) * time_s;
     case MotionKind::constant_turn: {
       const double speed = theta[2], h0 = theta[3], w = theta[4];
-      if (w == 0.0) return p0 + speed * time_s * unit(h0);  // DESIGN S1: w = 0 is CV
+      // DESIGN S1: w = 0 is CV (and below 1e-300 rad/s, 2 v / w would overflow).
+      if (std::abs(w) < 1e-300) return p0 + speed * time_s * unit(h0);
       // DESIGN S1 with sin a - sin b = 2 cos((a+b)/2) sin((a-b)/2): the chord.
       const double half_turn = 0.5 * w * time_s;
       const double chord = 2.0 * speed / w * std::sin(half_turn);

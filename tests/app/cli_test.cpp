@@ -90,6 +90,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadEstimate{"option_not_taken", "", "--estimator taylor --solver gauss-newton",
                     "estimator 'taylor' takes no option 'solver'"},
         BadEstimate{"bad_set", "", "--set step_tolerance", "expected KEY=VALUE"},
+        BadEstimate{"option_twice", "", "--solver gauss-newton --set solver=steepest-descent",
+                    "given twice"},
         BadEstimate{"bad_set_value", "", "--estimator ekf --set accel_sigma_mps2=x",
                     "field '--set accel_sigma_mps2'"},
         BadEstimate{"steepest_exact_ml", "", "--estimator exact-ml --solver steepest-descent",

@@ -21,11 +21,23 @@ std::string config_path(const std::string& name) {
 // byte-identical results for 1 and 2 threads.
 TEST(GeneralRun, AtcConfigWritesItsOutputs) {
   TempDir dir;
-  const std::string args = "run '" + config_path("atc.toml") + "' --trials 24 --out ";
+  // 70 trials: more than one block of 64, spread over 1 and 3 threads.
+  const std::string args = "run '" + config_path("atc.toml") + "' --trials 70 --out ";
   const ProgramResult one = run_biasreg(args + "one --threads 1", dir);
   ASSERT_EQ(one.status, 0) << one.err;
-  const ProgramResult two = run_biasreg(args + "two --threads 2", dir);
+  const ProgramResult two = run_biasreg(args + "two --threads 3", dir);
   ASSERT_EQ(two.status, 0) << two.err;
+  auto untimed = [&](const char* run) {
+    auto doc = nlohmann::json::parse(read_file(dir.path() / run / "summary.json"));
+    doc.erase("seconds");
+    doc.erase("trials_per_second");
+    for (auto& s : doc["scenarios"]) {
+      s.erase("seconds");
+      for (auto& [name, e] : s["estimators"].items()) e.erase("seconds");
+    }
+    return doc.dump();
+  };
+  EXPECT_EQ(untimed("one"), untimed("two"));
   for (const char* file : {"errors.csv", "nees.csv", "geometry.csv"}) {
     const std::string a = read_file(dir.path() / "one" / "atc" / file);
     EXPECT_FALSE(a.empty()) << file;
@@ -41,9 +53,9 @@ TEST(GeneralRun, AtcConfigWritesItsOutputs) {
                             "final_crlb_sqrt", "final_efficiency"}) {
       EXPECT_TRUE(p.contains(key)) << key;
     }
-    // 24 trials: RMSE^2/G4 ~ chi2(24)/24, 1e-4 quantiles 0.22 and 2.1.
-    EXPECT_GT(p["final_efficiency"].get<double>(), 0.45) << p["parameter"];
-    EXPECT_LT(p["final_efficiency"].get<double>(), 1.45) << p["parameter"];
+    // 70 trials: RMSE^2/G4 ~ chi2(70)/70, 1e-4 quantiles 0.37 and 1.63.
+    EXPECT_GT(p["final_efficiency"].get<double>(), 0.61) << p["parameter"];
+    EXPECT_LT(p["final_efficiency"].get<double>(), 1.28) << p["parameter"];
   }
   EXPECT_EQ(ml["converged_fraction"].get<double>(), 1.0);
 }
@@ -65,6 +77,22 @@ TEST(GeneralRun, PaperFormGainsParameterOutputs) {
   EXPECT_EQ(wnls["parameters"][0]["parameter"], "range_bias");
   EXPECT_NEAR(wnls["parameters"][0]["final_crlb_sqrt"].get<double>(), 1.41110, 1e-5);
   EXPECT_TRUE(wnls.contains("final_nees"));
+}
+
+// With one step the moving targets' bound is infinite (the motion is not yet
+// determined): the summary says null, never a number.
+TEST(GeneralRun, InfiniteBoundIsNullInTheSummary) {
+  TempDir dir;
+  std::string text = read_file(config_path("quick.toml"));
+  const auto at = text.find("steps = 50");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 10, "steps = 1");
+  const ProgramResult r = run_biasreg("run '" + dir.write("one.toml", text) + "' --out out", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto summary = nlohmann::json::parse(read_file(dir.path() / "out" / "summary.json"));
+  const auto& p = summary["scenarios"][1]["estimators"]["wnls"]["parameters"][0];
+  EXPECT_TRUE(p["final_crlb_sqrt"].is_null());
+  EXPECT_TRUE(p["final_efficiency"].is_null());
 }
 
 struct BadGeneral {
@@ -106,7 +134,73 @@ INSTANTIATE_TEST_SUITE_P(
                       BadGeneral{"unknown_key", "scan_phase_s = 0.5", "scan_phaze_s = 0.5",
                                  "field 'radar[1].scan_phaze_s': unknown key"},
                       BadGeneral{"duplicate_sensor", "name = \"east\"", "name = \"west\"",
-                                 "duplicate sensor name 'west'"}),
+                                 "duplicate sensor name 'west'"},
+                      BadGeneral{"turn_without_speed", "speed_mps = 200.0", "speed_mps = 0.0",
+                                 "field 'scenario[0].target': target 'a2'"},
+                      BadGeneral{"too_many_reports", "scan_period_s = 4.0", "scan_period_s = 1e-5",
+                                 "reports per trial (at most 2e6)"}),
+    [](const auto& test_info) { return std::string(test_info.param.name); });
+
+// DESIGN 8, last point: the paper's estimators run on the paper's case written
+// in the general form (several targets pooled), next to trajectory-ml.
+TEST(GeneralRun, PaperEstimatorsRunOnThePaperCase) {
+  TempDir dir;
+  const ProgramResult r =
+      run_biasreg("run '" + config_path("paper_general.toml") + "' --trials 60 --out out", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto summary = nlohmann::json::parse(read_file(dir.path() / "out" / "summary.json"));
+  for (const auto& scenario : summary["scenarios"]) {
+    for (const char* name : {"ml", "polar-wls", "exact-ml", "wnls-posterior"}) {
+      const auto& e = scenario["estimators"][name];
+      EXPECT_EQ(e["converged_fraction"].get<double>(), 1.0) << name;
+      for (const auto& p : e["parameters"]) {
+        // 60 trials: RMSE^2/bound ~ chi2(60)/60, 1e-4 quantiles 0.32 and 1.68.
+        EXPECT_GT(p["final_efficiency"].get<double>(), 0.57) << name << p["parameter"];
+        EXPECT_LT(p["final_efficiency"].get<double>(), 1.30) << name << p["parameter"];
+      }
+    }
+    // The Taylor baseline keeps its r dth^2 / 2 range error.
+    EXPECT_GT(scenario["estimators"]["taylor"]["parameters"][0]["final_efficiency"].get<double>(),
+              20.0);
+  }
+}
+
+struct NotPaperCase {
+  const char* name;
+  std::string from, to;
+  std::string expect;
+};
+void PrintTo(const NotPaperCase& c, std::ostream* os) { *os << c.name; }
+class GeneralPaperRefused : public ::testing::TestWithParam<NotPaperCase> {};
+
+TEST_P(GeneralPaperRefused, ExitsTwoSayingWhy) {
+  const NotPaperCase c = GetParam();
+  TempDir dir;
+  std::string text = read_file(config_path("paper_general.toml"));
+  const auto at = text.find(c.from);
+  ASSERT_NE(at, std::string::npos) << c.from;
+  text.replace(at, c.from.size(), c.to);
+  const ProgramResult r = run_biasreg("run '" + dir.write("bad.toml", text) + "' --out out", dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("needs the paper's case (DESIGN 8): " + c.expect), std::string::npos)
+      << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, GeneralPaperRefused,
+    ::testing::Values(NotPaperCase{"time_bias", "bearing_bias_rad = 0.3\n",
+                                   "bearing_bias_rad = 0.3\ntime_bias_s = 0.5\n",
+                                   "range_gain and time_bias_s of 0"},
+                      NotPaperCase{
+                          "gain_estimated", "bearing_bias_rad = 0.3\n",
+                          "bearing_bias_rad = 0.3\nestimate = [\"range_bias\", \"bearing_bias\", "
+                          "\"range_gain\"]\n",
+                          "the radar estimates range_bias and bearing_bias only"},
+                      NotPaperCase{"reference_off_stamp", "\nperiod_s = 1.0", "\nperiod_s = 2.0",
+                                   "a reference fix of target 'cv' at every radar stamp"},
+                      NotPaperCase{"ekf_pooled", "name = \"taylor\"\nkind = \"taylor\"",
+                                   "name = \"ekf\"\nkind = \"ekf\"", "one target"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 // DESIGN G5: a time bias with only stationary targets is refused naming the

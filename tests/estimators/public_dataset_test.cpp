@@ -4,8 +4,8 @@
 #include <nlohmann/json.hpp>
 
 #include "app/estimator_spec.hpp"
-#include "estimators/wnls.hpp"
 #include "app/observation_csv.hpp"
+#include "estimators/wnls.hpp"
 #include "test_helpers.hpp"
 
 namespace biasreg::app {

@@ -29,10 +29,15 @@ TEST(RegistrationProblem, WhitenedJacobianMatchesCentralDifferences) {
   const model::ParameterLayout& layout = problem.layout();
   const Eigen::VectorXd x = layout.pack(n.setup);
   for (const model::Report& report : n.reports) {
-    if (report.target != 1) continue;  // the turning target
     const RegistrationProblem::Whitened w = problem.whiten(report, x);
     Eigen::VectorXd step(layout.size());
-    for (int i = 0; i < layout.size(); ++i) step[i] = 1e-6 * std::max(1.0, std::abs(x[i]));
+    // Positions get at least 1 mm: a position of 0 m must not get a step that
+    // rounding of the ~1e3-sized whitened range swamps.
+    for (int i = 0; i < layout.size(); ++i) {
+      const std::string name = layout.name(i);
+      const bool metres = name.size() > 2 && name.substr(name.size() - 2) == "_m";
+      step[i] = std::max(metres ? 1e-3 : 0.0, 1e-6 * std::max(1.0, std::abs(x[i])));
+    }
     const Eigen::MatrixXd numeric = test::central_difference(
         [&](const Eigen::VectorXd& y) -> Eigen::VectorXd {
           return problem.whiten(report, y).residual;
@@ -45,10 +50,15 @@ TEST(RegistrationProblem, WhitenedJacobianMatchesCentralDifferences) {
         if (index >= 0) analytic.col(index) = w.J_res_b.col(k);
       }
     }
-    const int o = layout.target_offset(1), m = layout.target_size(1);
+    const int o = layout.target_offset(report.target), m = layout.target_size(report.target);
     analytic.middleCols(o, m) = w.J_res_theta.leftCols(m);
-    EXPECT_VEC_NEAR(analytic, numeric, 1e-5 * (1.0 + numeric.cwiseAbs().maxCoeff()))
-        << (report.from_radar ? "radar" : "reference") << " t=" << report.time_s;
+    // Column by column: the entries span 1e-2 (whitened metres) to 1e7 (gain).
+    for (int c = 0; c < layout.size(); ++c) {
+      EXPECT_VEC_NEAR(analytic.col(c), numeric.col(c),
+                      1e-6 * (1e-3 + numeric.col(c).cwiseAbs().maxCoeff()))
+          << layout.name(c) << (report.from_radar ? " radar" : " reference")
+          << " t=" << report.time_s;
+    }
   }
 }
 
