@@ -39,9 +39,12 @@ void check_out_dir(const std::string& out_dir) {
   }
 }
 
-void sync_directory(const fs::path& dir) {
+// Makes a directory's entries durable; with `whole_file_system`, also every
+// file written in it (one syncfs costs one journal commit, where an fsync per
+// file costs one each).
+void sync_directory(const fs::path& dir, bool whole_file_system = false) {
   const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0 || ::fsync(fd) != 0) {
+  if (fd < 0 || (whole_file_system ? ::syncfs(fd) : ::fsync(fd)) != 0) {
     const int error = errno;
     if (fd >= 0) ::close(fd);
     throw std::runtime_error(
@@ -74,7 +77,7 @@ class StagedDirectory {
   const fs::path& path() const { return staging_; }
   void commit() {
     std::error_code ignored;
-    sync_directory(staging_);  // the files' names are durable before the rename
+    sync_directory(staging_, true);  // every file and name durable before the rename
     const fs::path old =
         target_.parent_path() / fmt::format(".{}.old-{}", target_.filename().string(), ::getpid());
     const bool replace = fs::exists(target_);

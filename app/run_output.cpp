@@ -19,9 +19,10 @@ std::string num(double x) { return fmt::format("{}", x); }
 std::vector<double> pair(const Eigen::Vector2d& v) { return {v[0], v[1]}; }
 
 // The whole file or an exception naming it and the OS error: every write
-// checked (a short write is continued, EINTR retried), then fsync and close,
-// so a full disk or a file-size limit can never leave a cut file behind a
-// successful exit.
+// checked (a short write is continued, EINTR retried), then close, so a full
+// disk or a file-size limit can never leave a cut file behind a successful
+// exit.  Durability comes once for the whole directory: the run command syncs
+// its file system (syncfs) before the staged directory replaces DIR.
 void write_text(const std::filesystem::path& path, const std::string& text) {
   auto fail = [&](int error) {
     throw std::runtime_error(
@@ -41,11 +42,6 @@ void write_text(const std::filesystem::path& path, const std::string& text) {
     }
     data += n;
     left -= static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) {
-    const int error = errno;
-    ::close(fd);
-    fail(error);
   }
   if (::close(fd) != 0) fail(errno);
 }
