@@ -86,7 +86,8 @@ void run_paper_estimator(const ScenarioWork& w, int e, const GeneralLayout& layo
 }
 
 void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t scenario, long trial,
-               const GeneralLayout& layout, ThreadWork& thread, double* record) {
+               const GeneralLayout& layout, ThreadWork& thread, const std::atomic<int>* stop,
+               double* record) {
   std::vector<model::Report>& reports = thread.reports;
   sim::generate_reports(w.truth, w.schedule, config.seed, scenario,
                         static_cast<std::uint64_t>(trial), reports);
@@ -102,6 +103,7 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t s
     Eigen::VectorXd x;
     bool have_start = false;
     for (int k = 0; k < layout.evaluations; ++k) {
+      if (stop && stop->load(std::memory_order_relaxed) != 0) return;  // results discarded
       const std::span<const model::Report> upto(reports.data(),
                                                 w.prefix[static_cast<std::size_t>(k)]);
       const est::RegistrationEstimate r =
@@ -235,7 +237,7 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
       for (long i = 0; i < count; ++i) {
         run_trial(config, w, s, first + i, layout,
-                  buffers[static_cast<std::size_t>(omp_get_thread_num())],
+                  buffers[static_cast<std::size_t>(omp_get_thread_num())], options.stop,
                   records.data() + static_cast<std::size_t>(i) * layout.size());
       }
       for (long i = 0; i < count; ++i) {  // trial order

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
+#include <charconv>
 #include <cmath>
 #include <iostream>
 #include <optional>
@@ -36,6 +37,18 @@ const CLI::Validator kPositive(
       return {};
     },
     "POSITIVE");
+
+// A whole number as the config reads one: no wrap-around, no silent clamping.
+long long whole_number(const char* option, const std::string& text) {
+  long long value = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size()) {
+    throw biasreg::app::InputError(
+        "command line", 0, option,
+        fmt::format("expected a whole number between -2^63 and 2^63 - 1, found '{}'", text));
+  }
+  return value;
+}
 
 // 0 once stdout holds everything printed; 1 with a message if it could not
 // (e.g. `> /dev/full`).
@@ -97,8 +110,7 @@ int main(int argc, char** argv) {
   // ---- run
   auto* run = app.add_subcommand("run", "run the Monte Carlo of a TOML config");
   biasreg::app::RunRequest run_request;
-  std::optional<long> trials, threads;
-  std::optional<std::uint64_t> seed;
+  std::optional<std::string> trials, threads, seed;
   run->add_option("config", run_request.config_path, "TOML config (see configs/paper.toml)")
       ->required();
   run->add_option("--out", run_request.out_dir, "output directory (replaced atomically)")
@@ -106,6 +118,8 @@ int main(int argc, char** argv) {
   run->add_option("--trials", trials, "override run.trials");
   run->add_option("--threads", threads, "OpenMP threads (default: all cores)");
   run->add_option("--seed", seed, "override run.seed");
+  run->add_flag("--force", run_request.force,
+                "replace --out even if it holds files that are not a biasreg output");
 
   try {
     app.parse(argc, argv);
@@ -191,9 +205,16 @@ int main(int argc, char** argv) {
       biasreg::app::run_estimate(request, std::cout);
       return flushed_stdout();
     }
-    if (trials) run_request.trials = *trials;
-    if (threads) run_request.threads = *threads;
-    if (seed) run_request.seed = *seed;
+    if (trials) run_request.trials = whole_number("--trials", *trials);
+    if (threads) run_request.threads = whole_number("--threads", *threads);
+    if (seed) {
+      const long long value = whole_number("--seed", *seed);
+      if (value < 0) {
+        throw biasreg::app::InputError("command line", 0, "--seed",
+                                       fmt::format("must be >= 0, found {}", value));
+      }
+      run_request.seed = static_cast<std::uint64_t>(value);
+    }
     return biasreg::app::run_monte_carlo_command(run_request);
   } catch (const biasreg::app::InputError& e) {
     std::cerr << "biasreg: " << e.what() << "\n";

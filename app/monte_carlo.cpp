@@ -125,6 +125,7 @@ struct TrialRunner::Impl {
   std::vector<sim::SensorSample> samples;
   std::vector<est::Observation> observations;
   std::vector<std::unique_ptr<est::RecursiveEstimator>> estimators;
+  const std::atomic<int>* stop = nullptr;
 };
 
 TrialRunner::TrialRunner(const RunConfig& config)
@@ -145,6 +146,8 @@ TrialRunner::~TrialRunner() = default;
 TrialRunner::TrialRunner(TrialRunner&&) noexcept = default;
 
 std::size_t TrialRunner::record_size() const { return impl_->layout.size(); }
+
+void TrialRunner::set_stop(const std::atomic<int>* stop) { impl_->stop = stop; }
 
 void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSample> truth,
                       long trial, double* record) {
@@ -180,6 +183,7 @@ void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSamp
     est::RecursiveEstimator& estimator = *ws.estimators[static_cast<std::size_t>(j)];
     estimator.reset();
     for (int k = 0; k < layout.steps; ++k) {
+      if (ws.stop && ws.stop->load(std::memory_order_relaxed) != 0) return;  // results discarded
       const est::BiasEstimate r = estimator.update(ws.observations[static_cast<std::size_t>(k)]);
       const Eigen::Vector2d error(r.bias[0] - beta_true[0],
                                   est::wrap_angle(r.bias[1] - beta_true[1]));
@@ -209,7 +213,11 @@ std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOp
   // malloc arena and never share a cache line with another thread's.
   std::vector<std::unique_ptr<TrialRunner>> runners(static_cast<std::size_t>(threads));
 #pragma omp parallel num_threads(threads)
-  runners[static_cast<std::size_t>(omp_get_thread_num())] = std::make_unique<TrialRunner>(config);
+  {
+    auto runner = std::make_unique<TrialRunner>(config);
+    runner->set_stop(options.stop);
+    runners[static_cast<std::size_t>(omp_get_thread_num())] = std::move(runner);
+  }
 
   const long total = config.trials * static_cast<long>(config.scenarios.size());
   long done = 0;

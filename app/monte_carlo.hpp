@@ -60,6 +60,9 @@ struct RunOptions {
   int threads = 0;  ///< 0: OpenMP's default
   /// Called after each block with (trials done, trials in all); may throw to stop.
   std::function<void(long, long)> on_progress;
+  /// Non-zero asks the run to stop: trials check it between steps, so even a
+  /// long trial ends within a step; the results are then incomplete.
+  const std::atomic<int>* stop = nullptr;
 };
 
 /// One thread's machinery for trials (sample buffers, one recursive estimator
@@ -74,6 +77,8 @@ class TrialRunner {
   std::size_t record_size() const;
   void run(std::size_t scenario_index, std::span<const sim::TruthSample> truth, long trial,
            double* record);
+  /// A flag checked between steps: non-zero ends run() early (RunOptions::stop).
+  void set_stop(const std::atomic<int>* stop);
 
  private:
   struct Impl;

@@ -2,8 +2,10 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -12,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <stdexcept>
+#include <thread>
 
 #include "app/general_config.hpp"
 #include "app/general_monte_carlo.hpp"
@@ -26,18 +29,11 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-std::atomic<bool> g_interrupted{false};
-extern "C" void on_signal(int) { g_interrupted.store(true); }
+// The signal that asked the run to stop (SIGINT, SIGTERM, SIGHUP), 0 if none.
+std::atomic<int> g_stop_signal{0};
+extern "C" void on_signal(int signal_number) { g_stop_signal.store(signal_number); }
 
 struct Interrupted {};
-
-void check_out_dir(const std::string& out_dir) {
-  if (out_dir.empty()) throw InputError("command line", 0, "--out", "must not be empty");
-  if (fs::exists(out_dir) && !fs::is_directory(out_dir)) {
-    throw InputError("command line", 0, "--out",
-                     fmt::format("'{}' exists and is not a directory", out_dir));
-  }
-}
 
 // Makes a directory's entries durable; with `whole_file_system`, also every
 // file written in it (one syncfs costs one journal commit, where an fsync per
@@ -53,44 +49,142 @@ void sync_directory(const fs::path& dir, bool whole_file_system = false) {
   ::close(fd);
 }
 
-// A sibling temporary directory, renamed onto DIR only when everything is
-// written; removed otherwise (error, exception, interrupt).
+[[noreturn]] void bad_out(const std::string& message) {
+  throw InputError("command line", 0, "--out", message);
+}
+
+// DIR as the run will write it, checked before any work: not '.', '..', '/',
+// the working directory or one of its ancestors, not a file, and (unless
+// --force) not a folder of someone else's files: an earlier output has a
+// summary.json.
+fs::path checked_out_dir(const std::string& out_dir, bool force) {
+  if (out_dir.empty()) bad_out("must not be empty");
+  std::error_code error;
+  fs::path target = fs::weakly_canonical(fs::absolute(out_dir), error);
+  if (error) bad_out(fmt::format("cannot resolve '{}': {}", out_dir, error.message()));
+  if (target.filename().empty()) target = target.parent_path();
+  const std::string name = target.filename().string();
+  if (name.empty() || name == "." || name == ".." || target == target.root_path()) {
+    bad_out(fmt::format("'{}' cannot be replaced by the results", out_dir));
+  }
+  const fs::path cwd = fs::weakly_canonical(fs::current_path(), error);
+  for (fs::path p = cwd; !p.empty(); p = p.parent_path()) {
+    if (p == target) {
+      bad_out(fmt::format("'{}' is the working directory or holds it", out_dir));
+    }
+    if (p == p.parent_path()) break;
+  }
+  if (name.size() > 200) bad_out("the folder name is longer than 200 characters");
+  if (fs::exists(target, error) && !fs::is_directory(target, error)) {
+    bad_out(fmt::format("'{}' exists and is not a directory", out_dir));
+  }
+  if (!force && fs::is_directory(target, error) && !fs::is_empty(target, error) &&
+      !fs::exists(target / "summary.json", error)) {
+    bad_out(
+        fmt::format("'{}' holds files that are not a biasreg output; give --force to "
+                    "replace it anyway",
+                    out_dir));
+  }
+  return target;
+}
+
+// One run at a time per DIR: an exclusive lock on .DIR.lock beside it; a
+// second run to the same DIR is refused, never interleaved.
+class OutputLock {
+ public:
+  explicit OutputLock(const fs::path& target)
+      : path_(target.parent_path() / fmt::format(".{}.lock", target.filename().string())) {
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) {
+      bad_out(fmt::format("cannot create the lock '{}': {}", path_.string(), std::strerror(errno)));
+    }
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      fd_ = -1;
+      bad_out(fmt::format("another biasreg run is writing '{}'", target.string()));
+    }
+  }
+  ~OutputLock() {
+    if (fd_ < 0) return;
+    ::unlink(path_.c_str());  // still holding the lock
+    ::close(fd_);
+  }
+  OutputLock(const OutputLock&) = delete;
+  OutputLock& operator=(const OutputLock&) = delete;
+
+ private:
+  fs::path path_;
+  int fd_ = -1;
+};
+
+// A sibling temporary directory that replaces DIR in one atomic exchange only
+// when everything is written; removed otherwise (error, exception, signal),
+// together with any parent folder made for it.
 class StagedDirectory {
  public:
-  explicit StagedDirectory(const fs::path& target) : target_(fs::absolute(target)) {
-    if (target_.filename().empty()) target_ = target_.parent_path();  // "out/"
-    const std::string name = target_.filename().string();
-    staging_ = target_.parent_path() / fmt::format(".{}.partial-{}", name, ::getpid());
+  explicit StagedDirectory(const fs::path& target) : target_(target) {
+    staging_ = target_.parent_path() /
+               fmt::format(".{}.partial-{}", target_.filename().string(), ::getpid());
     try {
+      for (fs::path p = target_.parent_path(); !fs::exists(p); p = p.parent_path()) {
+        created_ = p;  // the outermost folder this run makes
+      }
       fs::create_directories(target_.parent_path());
       fs::remove_all(staging_);
       fs::create_directory(staging_);
     } catch (const fs::filesystem_error& e) {
-      throw InputError("command line", 0, "--out",
-                       fmt::format("cannot create '{}': {}", target.string(), e.code().message()));
+      remove_created();
+      bad_out(fmt::format("cannot create '{}': {}", target_.string(), e.code().message()));
     }
   }
   ~StagedDirectory() {
+    if (committed_) return;
     std::error_code ignored;
-    if (!committed_) fs::remove_all(staging_, ignored);
+    fs::remove_all(staging_, ignored);
+    remove_created();
   }
+  StagedDirectory(const StagedDirectory&) = delete;
+  StagedDirectory& operator=(const StagedDirectory&) = delete;
   const fs::path& path() const { return staging_; }
-  void commit() {
-    std::error_code ignored;
-    sync_directory(staging_, true);  // every file and name durable before the rename
-    const fs::path old =
-        target_.parent_path() / fmt::format(".{}.old-{}", target_.filename().string(), ::getpid());
-    const bool replace = fs::exists(target_);
-    if (replace) fs::rename(target_, old);
+
+  /// Returns false when the old DIR could not be removed after the exchange
+  /// (the new results are in place; the leftover is named on stderr).
+  bool commit() {
+    sync_directory(staging_, true);  // every file and name durable before the exchange
+    if (fs::exists(target_)) {
+      // A reader sees the old DIR or the new one, never neither.
+      if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) !=
+          0) {
+        throw std::runtime_error(
+            fmt::format("cannot replace '{}': {}", target_.string(), std::strerror(errno)));
+      }
+      committed_ = true;
+      sync_directory(target_.parent_path());
+      std::error_code error;
+      fs::remove_all(staging_, error);  // now the old DIR
+      if (error || fs::exists(staging_)) {
+        std::fprintf(stderr,
+                     "biasreg: error: the results are in '%s', but the old folder could "
+                     "not be removed: '%s' (%s)\n",
+                     target_.c_str(), staging_.c_str(), error.message().c_str());
+        return false;
+      }
+      return true;
+    }
     fs::rename(staging_, target_);
     committed_ = true;
     sync_directory(target_.parent_path());
-    if (replace) fs::remove_all(old, ignored);
+    return true;
   }
 
  private:
+  void remove_created() {
+    std::error_code ignored;
+    if (!created_.empty()) fs::remove_all(created_, ignored);
+  }
   fs::path target_;
   fs::path staging_;
+  fs::path created_;
   bool committed_ = false;
 };
 
@@ -100,7 +194,7 @@ class Progress {
  public:
   Progress() : start_(Clock::now()), enabled_(::isatty(STDERR_FILENO) == 1) {}
   void operator()(long done, long total) {
-    if (g_interrupted.load()) throw Interrupted{};
+    if (g_stop_signal.load() != 0) throw Interrupted{};
     if (!enabled_) return;
     const auto now = Clock::now();
     const double elapsed = std::chrono::duration<double>(now - start_).count();
@@ -126,44 +220,64 @@ class Progress {
   bool shown_ = false;
 };
 
-}  // namespace
-
-namespace {
-
-// The general form (DESIGN 8): the same staging, progress and signals.
-int run_general(const RunRequest& request) {
-  GeneralConfig config = load_general_config(request.config_path);
-  if (request.trials) {
-    if (*request.trials < 1) throw InputError("command line", 0, "--trials", "must be >= 1");
-    config.trials = *request.trials;
+// What both forms share: the command line checked before any work, DIR locked
+// and staged, the signals, the progress line and the commit.  `body` runs the
+// Monte Carlo and writes into the staging directory.
+template <class Body>
+int staged_run(const RunRequest& request, Body&& body) {
+  const long max_threads = 4L * std::max(1u, std::thread::hardware_concurrency());
+  if (request.threads && (*request.threads < 1 || *request.threads > max_threads)) {
+    throw InputError("command line", 0, "--threads",
+                     fmt::format("must be between 1 and {} (4 x the cores), found {}", max_threads,
+                                 *request.threads));
   }
-  if (request.threads && *request.threads < 1) {
-    throw InputError("command line", 0, "--threads", "must be >= 1");
-  }
-  if (request.seed) config.seed = *request.seed;
-  check_out_dir(request.out_dir);
-  g_interrupted.store(false);
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  const fs::path target = checked_out_dir(request.out_dir, request.force);
+  g_stop_signal.store(0);
+  for (int signal_number : {SIGINT, SIGTERM, SIGHUP}) std::signal(signal_number, on_signal);
   std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit then fails the write (EFBIG), checked
   RunOptions options;
   options.threads = request.threads ? static_cast<int>(*request.threads) : 0;
+  options.stop = &g_stop_signal;
   try {
-    StagedDirectory staged(request.out_dir);
+    const OutputLock lock(target);
+    StagedDirectory staged(target);
     Progress progress;
+    body(staged.path(), options, progress);
+    if (g_stop_signal.load() != 0) throw Interrupted{};
+    const bool clean = staged.commit();
+    progress.finish();
+    return clean ? 0 : 1;
+  } catch (const Interrupted&) {
+    const int signal_number = g_stop_signal.load();
+    std::fprintf(stderr, "\nbiasreg: stopped by %s; nothing was written\n",
+                 signal_number == SIGTERM  ? "SIGTERM"
+                 : signal_number == SIGHUP ? "SIGHUP"
+                                           : "SIGINT");
+    return 128 + (signal_number != 0 ? signal_number : SIGINT);
+  }
+}
+
+void check_trials(const RunRequest& request) {
+  if (request.trials && (*request.trials < 1 || *request.trials > 1000000000)) {
+    throw InputError("command line", 0, "--trials",
+                     fmt::format("must be between 1 and 1000000000, found {}", *request.trials));
+  }
+}
+
+// The general form (DESIGN 8).
+int run_general(const RunRequest& request) {
+  GeneralConfig config = load_general_config(request.config_path);
+  check_trials(request);
+  if (request.trials) config.trials = *request.trials;
+  if (request.seed) config.seed = *request.seed;
+  return staged_run(request, [&](const fs::path& dir, RunOptions& options, Progress& progress) {
     options.on_progress = [&](long done, long total) { progress(done, total); };
     const auto start = Clock::now();
     const auto results = run_general_monte_carlo(config, options);
-    write_general_run(staged.path(), config, results,
+    if (g_stop_signal.load() != 0) throw Interrupted{};
+    write_general_run(dir, config, results,
                       std::chrono::duration<double>(Clock::now() - start).count());
-    if (g_interrupted.load()) throw Interrupted{};
-    staged.commit();
-    progress.finish();
-  } catch (const Interrupted&) {
-    std::fprintf(stderr, "\nbiasreg: interrupted; nothing was written\n");
-    return 130;
-  }
-  return 0;
+  });
 }
 
 }  // namespace
@@ -171,38 +285,21 @@ int run_general(const RunRequest& request) {
 int run_monte_carlo_command(const RunRequest& request) {
   if (is_general_form(request.config_path)) return run_general(request);
   RunConfig config = load_config(request.config_path);
-  if (request.trials) {
-    if (*request.trials < 1) throw InputError("command line", 0, "--trials", "must be >= 1");
-    config.trials = *request.trials;
-  }
-  if (request.threads && *request.threads < 1) {
-    throw InputError("command line", 0, "--threads", "must be >= 1");
-  }
+  check_trials(request);
+  if (request.trials) config.trials = *request.trials;
   if (request.seed) config.seed = *request.seed;
-  check_out_dir(request.out_dir);
-
-  g_interrupted.store(false);
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-  std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit then fails the write (EFBIG), checked
-
-  RunOptions options;
-  options.threads = request.threads ? static_cast<int>(*request.threads) : 0;
-  try {
-    StagedDirectory staged(request.out_dir);
-    Progress progress;
+  return staged_run(request, [&](const fs::path& dir, RunOptions& options, Progress& progress) {
     // One progress line over the base run and every sweep value.
     const long runs = 1 + (config.sweep ? static_cast<long>(config.sweep->values.size()) : 0);
     long runs_done = 0;
     options.on_progress = [&](long done, long total) {
       progress(runs_done * total + done, runs * total);
     };
-
     const auto start = Clock::now();
     const std::vector<ScenarioResult> results = run_monte_carlo(config, options);
+    if (g_stop_signal.load() != 0) throw Interrupted{};
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-    write_run(staged.path(), config, results, seconds);
-
+    write_run(dir, config, results, seconds);
     if (config.sweep) {
       std::vector<SweepPoint> points;
       for (double value : config.sweep->values) {
@@ -211,25 +308,19 @@ int run_monte_carlo_command(const RunRequest& request) {
         apply_parameter(swept, config.sweep->parameter, value);  // validated at load
         const auto sweep_start = Clock::now();
         std::vector<ScenarioResult> r = run_monte_carlo(swept, options);
+        if (g_stop_signal.load() != 0) throw Interrupted{};
         points.push_back({value, std::move(r),
                           std::chrono::duration<double>(Clock::now() - sweep_start).count()});
       }
-      write_sweep(staged.path(), points);
+      write_sweep(dir, points);
     }
-    if (g_interrupted.load()) throw Interrupted{};
-    staged.commit();
-    progress.finish();
     if (::isatty(STDERR_FILENO) == 1) {
       const double total = std::chrono::duration<double>(Clock::now() - start).count();
       std::fprintf(stderr,
                    "biasreg: %ld trials x %zu scenarios x %ld run(s) in %.2f s; results in %s\n",
                    config.trials, config.scenarios.size(), runs, total, request.out_dir.c_str());
     }
-  } catch (const Interrupted&) {
-    std::fprintf(stderr, "\nbiasreg: interrupted; nothing was written\n");
-    return 130;
-  }
-  return 0;
+  });
 }
 
 }  // namespace biasreg::app

@@ -10,12 +10,15 @@ namespace biasreg::app {
 struct RunRequest {
   std::string config_path;
   std::string out_dir;
-  std::optional<long> trials;
-  std::optional<long> threads;
+  std::optional<long long> trials;
+  std::optional<long long> threads;
   std::optional<std::uint64_t> seed;
+  bool force = false;  ///< replace an existing folder that is not a biasreg output
 };
 
-/// Returns the exit status: 0, or 130 when interrupted (nothing is left behind).
+/// Returns the exit status: 0; 1 when a write failed (an earlier DIR is left as
+/// it was) or the old DIR could not be removed; 128 + the signal (130, 143,
+/// 129) when SIGINT, SIGTERM or SIGHUP stopped it (nothing is left behind).
 /// Throws InputError for a bad config or option before anything is written.
 int run_monte_carlo_command(const RunRequest& request);
 

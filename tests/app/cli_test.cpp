@@ -1,5 +1,11 @@
 // The `biasreg` program itself: estimate output, and every bad input exits 2
 // with one message naming the file, line and field, and writes nothing.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "app/app_test_helpers.hpp"
@@ -132,6 +138,120 @@ TEST(Cli, EstimateIntoAFullStdoutFails) {
   ASSERT_TRUE(WIFEXITED(raw));
   EXPECT_EQ(WEXITSTATUS(raw), 1);
   EXPECT_NE(read_file(dir.path() / "err.txt").find("cannot write the result"), std::string::npos);
+}
+
+struct BadRun {
+  const char* name;
+  std::string args;
+  std::string expect;
+};
+void PrintTo(const BadRun& c, std::ostream* os) { *os << c.name; }
+class CliBadRun : public ::testing::TestWithParam<BadRun> {};
+
+// Checked before any work: exit 2, one message, nothing written.
+TEST_P(CliBadRun, ExitsTwoBeforeAnyWork) {
+  TempDir dir;
+  const std::string config = std::string(BIASREG_SOURCE_DIR) + "/configs/quick.toml";
+  const ProgramResult r = run_biasreg("run '" + config + "' " + GetParam().args, dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find(GetParam().expect), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path())) << "left something behind";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, CliBadRun,
+    ::testing::Values(
+        BadRun{"out_dot", "--out .", "'.' is the working directory or holds it"},
+        BadRun{"out_parent", "--out ..", "is the working directory or holds it"},
+        BadRun{"out_root", "--out /", "cannot be replaced"},
+        BadRun{"threads_huge", "--out o --threads 100000", "must be between 1 and"},
+        BadRun{"threads_wrapping", "--out o --threads 4294967297", "must be between 1 and"},
+        BadRun{"seed_negative", "--out o --seed -1", "field '--seed': must be >= 0"},
+        BadRun{"seed_too_big", "--out o --seed 99999999999999999999999", "expected a whole number"},
+        BadRun{"trials_too_many", "--out o --trials 1000000000000",
+               "must be between 1 and 1000000000"},
+        BadRun{"trials_text", "--out o --trials many", "expected a whole number"}),
+    [](const auto& test_info) { return std::string(test_info.param.name); });
+
+// A folder of someone else's files is never replaced without --force.
+TEST(Cli, ForeignFolderNeedsForce) {
+  TempDir dir;
+  const std::string config = std::string(BIASREG_SOURCE_DIR) + "/configs/quick.toml";
+  std::filesystem::create_directory(dir.path() / "precious");
+  dir.write("precious/thesis.tex", "t");
+  ProgramResult r = run_biasreg("run '" + config + "' --trials 2 --out precious", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("not a biasreg output; give --force"), std::string::npos) << r.err;
+  EXPECT_EQ(read_file(dir.path() / "precious" / "thesis.tex"), "t");
+  r = run_biasreg("run '" + config + "' --trials 2 --out precious --force", dir);
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "precious" / "summary.json"));
+  // Parents made for --out go away with a run whose writes fail.
+  const std::string command = "cd '" + dir.path().string() + "' && bash -c \"ulimit -f 10; exec '" +
+                              BIASREG_EXE + "' run '" + config +
+                              "' --trials 2 --out new/deep/out\" 2> /dev/null";
+  const int raw = std::system(command.c_str());
+  EXPECT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) != 0);
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "new"));
+}
+
+// SIGINT, SIGTERM and SIGHUP stop a long run (exact ML, 3000 steps a trial)
+// within a step, exit 128 + the signal, and leave nothing.
+TEST(Cli, SignalsStopALongRunPromptly) {
+  TempDir dir;
+  std::string text = read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs/quick.toml");
+  text.replace(text.find("steps = 50"), 10, "steps = 3000");
+  text.replace(text.find("kind = \"taylor\""), 15, "kind = \"exact-ml\"");
+  const std::string config = dir.write("long.toml", text);
+  for (const auto& [signal_number, status] :
+       std::vector<std::pair<int, int>>{{SIGINT, 130}, {SIGTERM, 143}, {SIGHUP, 129}}) {
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      ::chdir(dir.path().c_str());
+      std::freopen("/dev/null", "w", stderr);
+      ::execl(BIASREG_EXE, BIASREG_EXE, "run", config.c_str(), "--out", "out", nullptr);
+      ::_exit(127);
+    }
+    ::usleep(800000);  // well inside the first trials
+    const auto sent = std::chrono::steady_clock::now();
+    ::kill(pid, signal_number);
+    int raw = 0;
+    ::waitpid(pid, &raw, 0);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
+    ASSERT_TRUE(WIFEXITED(raw)) << signal_number;
+    EXPECT_EQ(WEXITSTATUS(raw), status) << signal_number;
+    EXPECT_LT(seconds, 2.0) << signal_number;
+    for (const auto& entry : std::filesystem::directory_iterator(dir.path())) {
+      EXPECT_EQ(entry.path().filename(), "long.toml") << "left behind: " << entry.path();
+    }
+  }
+}
+
+// Two runs to one DIR at once: the second is refused, never interleaved.
+TEST(Cli, ASecondRunToTheSameFolderIsRefused) {
+  TempDir dir;
+  std::string text = read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs/quick.toml");
+  text.replace(text.find("steps = 50"), 10, "steps = 3000");
+  text.replace(text.find("kind = \"taylor\""), 15, "kind = \"exact-ml\"");
+  const std::string config = dir.write("long.toml", text);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::chdir(dir.path().c_str());
+    std::freopen("/dev/null", "w", stderr);
+    ::execl(BIASREG_EXE, BIASREG_EXE, "run", config.c_str(), "--out", "out", nullptr);
+    ::_exit(127);
+  }
+  ::usleep(500000);
+  const ProgramResult second = run_biasreg("run '" + config + "' --out out --trials 1", dir);
+  ::kill(pid, SIGINT);
+  int raw = 0;
+  ::waitpid(pid, &raw, 0);
+  EXPECT_EQ(second.status, 2) << second.err;
+  EXPECT_NE(second.err.find("another biasreg run is writing"), std::string::npos) << second.err;
 }
 
 TEST(Cli, UnknownSubcommandExitsTwo) {
