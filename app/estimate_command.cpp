@@ -15,6 +15,13 @@ namespace biasreg::app {
 void run_estimate(const EstimateRequest& request, std::ostream& out) {
   const std::vector<est::Observation> rows = read_observations(request.input_path);
   const est::BiasEstimate result = estimate_batch(request.estimator, rows, request.noise);
+  if (!result.bias.allFinite() || !result.covariance.allFinite() ||
+      !std::isfinite(result.final_cost)) {
+    throw InputError(request.input_path, 0, "",
+                     fmt::format("the {} estimate is not finite (status {}): these data overflow "
+                                 "its arithmetic",
+                                 request.estimator.name, est::to_string(result.status)));
+  }
   const auto& c = result.covariance;
   nlohmann::ordered_json doc;
   doc["estimator"] = request.estimator.name;
@@ -60,6 +67,12 @@ void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& o
   const est::RegistrationEstimate r =
       est::estimate_trajectory_ml(setup, reports, request.options, &start);
   const bool finite = r.x.allFinite() && r.bias_covariance.allFinite();
+  if (!finite) {
+    throw InputError(request.input_path, 0, "",
+                     fmt::format("the trajectory-ml estimate is not finite (status {}): these "
+                                 "reports overflow its arithmetic",
+                                 est::to_string(r.summary.status)));
+  }
   const bool converged = finite && r.summary.status == est::Status::converged;
   nlohmann::ordered_json doc;
   doc["estimator"] = "trajectory-ml";

@@ -22,7 +22,7 @@ constexpr const char* kMotions = "stationary, constant-velocity, constant-turn";
 model::TargetSetup read_target(TableReader& t, const toml::table& table) {
   model::TargetSetup target;
   target.name = t.required_string("name");
-  if (!valid_name(target.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+  if (!valid_name(target.name)) t.fail("name", kNameRule);
   const std::string motion = t.required_string("motion");
   if (!model::parse_motion_kind(motion, target.kind)) {
     t.fail("motion", fmt::format("unknown motion '{}' (expected {})", motion, kMotions));
@@ -56,7 +56,7 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
   TableReader t(file, table, fmt::format("radar[{}].", i));
   model::RadarSetup r;
   r.name = t.required_string("name");
-  if (!valid_name(r.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+  if (!valid_name(r.name)) t.fail("name", kNameRule);
   const auto site = t.vector2("site_m");
   if (!site) t.fail("site_m", "missing (required)");
   r.site_m = *site;
@@ -154,7 +154,7 @@ model::RegistrationSetup load_sensors_config(const std::string& path, std::vecto
     TableReader t(path, *target_tables[j], fmt::format("target[{}].", j));
     model::TargetSetup target;
     target.name = t.required_string("name");
-    if (!valid_name(target.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+    if (!valid_name(target.name)) t.fail("name", kNameRule);
     if (!targets.insert(target.name).second) {
       t.fail("name", fmt::format("duplicate target name '{}'", target.name));
     }
@@ -338,7 +338,7 @@ GeneralConfig load_general_config(const std::string& path) {
     TableReader t(path, *references[l], fmt::format("reference[{}].", l));
     model::ReferenceSetup ref;
     ref.name = t.required_string("name");
-    if (!valid_name(ref.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+    if (!valid_name(ref.name)) t.fail("name", kNameRule);
     if (!sensors.insert(ref.name).second) {
       t.fail("name", fmt::format("duplicate sensor name '{}'", ref.name));
     }
@@ -368,7 +368,7 @@ GeneralConfig load_general_config(const std::string& path) {
     scenario.line = line_of(*scenarios[s]);
     scenario.name = t.required_string("name");
     if (!valid_name(scenario.name)) {
-      t.fail("name", "use letters, digits, '-', '_' and '.' only (it names a directory)");
+      t.fail("name", kNameRule);
     }
     if (!names.insert(scenario.name).second) {
       t.fail("name", fmt::format("duplicate scenario name '{}'", scenario.name));
@@ -405,7 +405,7 @@ GeneralConfig load_general_config(const std::string& path) {
     TableReader t(path, *estimators[e], fmt::format("estimator[{}].", e));
     GeneralEstimatorSpec spec;
     spec.name = t.required_string("name");
-    if (!valid_name(spec.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+    if (!valid_name(spec.name)) t.fail("name", kNameRule);
     if (!names.insert(spec.name).second) {
       t.fail("name", fmt::format("duplicate estimator name '{}'", spec.name));
     }

@@ -26,13 +26,12 @@ constexpr int kBadInput = 2;
 const CLI::Validator kPositive(
     [](std::string& text) -> std::string {
       double value = 0.0;
-      try {
-        value = std::stod(text);
-      } catch (...) {
+      const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+      if (text.empty() || ec != std::errc() || end != text.data() + text.size()) {
         return fmt::format("not a number: '{}'", text);
       }
-      if (!std::isfinite(value) || value <= 0.0) {
-        return fmt::format("must be a finite number > 0, found '{}'", text);
+      if (!std::isfinite(value) || value <= 0.0 || value > 1e6) {
+        return fmt::format("must be a number in (0, 1e6], found '{}'", text);
       }
       return {};
     },

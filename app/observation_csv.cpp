@@ -8,6 +8,7 @@
 #include <fstream>
 #include <string_view>
 
+#include "app/csv_lines.hpp"
 #include "app/input_error.hpp"
 
 namespace biasreg::app {
@@ -20,26 +21,26 @@ std::string_view trim(std::string_view s) {
   return s.substr(first, last - first + 1);
 }
 
+constexpr double kMaxDistance = 1e7;  // m
+constexpr double kMaxTime = 1e9;      // s
+
 constexpr std::array<const char*, 5> kColumns = {"time_s", "range_m", "bearing_rad", "gps_x_m",
                                                  "gps_y_m"};
 
 }  // namespace
 
 std::vector<est::Observation> read_observations(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, 0, "", "cannot open the file");
-  std::string line;
-  long line_number = 0;
-  if (!std::getline(in, line))
-    throw InputError(path, 1, "", "the file is empty (expected a header)");
-  ++line_number;
+  CsvLines lines(path);
+  std::string_view line;
+  if (!lines.next(line)) throw InputError(path, 1, "", "the file is empty (expected a header)");
   if (trim(line) != kObservationHeader) {
     throw InputError(path, 1, "header",
-                     fmt::format("expected '{}', found '{}'", kObservationHeader, trim(line)));
+                     fmt::format("expected '{}', found '{}'", kObservationHeader,
+                                 CsvLines::printable(trim(line))));
   }
   std::vector<est::Observation> rows;
-  while (std::getline(in, line)) {
-    ++line_number;
+  while (lines.next(line)) {
+    const long line_number = lines.number();
     const std::string_view text = trim(line);
     if (text.empty()) continue;
     std::array<double, 5> values{};
@@ -54,11 +55,11 @@ std::vector<est::Observation> read_observations(const std::string& path) {
         const auto [end, ec] = std::from_chars(raw.data(), raw.data() + raw.size(), value);
         if (raw.empty() || ec != std::errc() || end != raw.data() + raw.size()) {
           throw InputError(path, line_number, kColumns[field],
-                           fmt::format("not a number: '{}'", raw));
+                           fmt::format("not a number: '{}'", CsvLines::printable(raw)));
         }
         if (!std::isfinite(value)) {
           throw InputError(path, line_number, kColumns[field],
-                           fmt::format("not a finite number: '{}'", raw));
+                           fmt::format("not a finite number: '{}'", CsvLines::printable(raw)));
         }
         values[field] = value;
       }
@@ -71,13 +72,33 @@ std::vector<est::Observation> read_observations(const std::string& path) {
           path, line_number, field < values.size() ? kColumns[field] : "row",
           fmt::format("expected {} comma-separated fields, found {}", values.size(), field));
     }
-    if (values[1] <= 0.0) {
+    // Bounds that keep every estimator's arithmetic finite.
+    if (values[1] <= 0.0 || values[1] > kMaxDistance) {
       throw InputError(path, line_number, "range_m",
-                       fmt::format("range must be positive, found {}", values[1]));
+                       fmt::format("range must be in (0, 1e7] m, found {}", values[1]));
+    }
+    if (std::abs(values[0]) > kMaxTime) {
+      throw InputError(path, line_number, "time_s",
+                       fmt::format("|time| must be at most 1e9 s, found {}", values[0]));
+    }
+    if (!rows.empty() && values[0] < rows.back().time_s) {
+      throw InputError(
+          path, line_number, "time_s",
+          fmt::format("times must not decrease ({} after {})", values[0], rows.back().time_s));
+    }
+    if (std::abs(values[2]) > 100.0) {
+      throw InputError(path, line_number, "bearing_rad",
+                       fmt::format("|bearing| must be at most 100 rad, found {}", values[2]));
+    }
+    for (std::size_t c : {3u, 4u}) {
+      if (std::abs(values[c]) > kMaxDistance) {
+        throw InputError(path, line_number, kColumns[c],
+                         fmt::format("|position| must be at most 1e7 m, found {}", values[c]));
+      }
     }
     rows.push_back({values[0], values[1], values[2], {values[3], values[4]}});
   }
-  if (rows.empty()) throw InputError(path, line_number, "", "no data rows after the header");
+  if (rows.empty()) throw InputError(path, lines.number(), "", "no data rows after the header");
   return rows;
 }
 

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <string_view>
 
+#include "app/csv_lines.hpp"
 #include "app/input_error.hpp"
 
 namespace biasreg::app {
@@ -36,20 +37,19 @@ int index_of(const Names& items, std::string_view name) {
 
 std::vector<model::Report> read_reports(const std::string& path,
                                         const model::RegistrationSetup& setup) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, 0, "", "cannot open the file");
-  std::string line;
-  if (!std::getline(in, line))
-    throw InputError(path, 1, "", "the file is empty (expected a header)");
+  CsvLines lines(path);
+  std::string_view line;
+  if (!lines.next(line)) throw InputError(path, 1, "", "the file is empty (expected a header)");
   if (trim(line) != kReportHeader) {
-    throw InputError(path, 1, "header",
-                     fmt::format("expected '{}', found '{}'", kReportHeader, trim(line)));
+    throw InputError(
+        path, 1, "header",
+        fmt::format("expected '{}', found '{}'", kReportHeader, CsvLines::printable(trim(line))));
   }
   std::vector<model::Report> reports;
   std::vector<long> counts(setup.targets.size(), 0);
   long line_number = 1;
-  while (std::getline(in, line)) {
-    ++line_number;
+  while (lines.next(line)) {
+    line_number = lines.number();
     const std::string_view text = trim(line);
     if (text.empty()) continue;
     std::array<std::string_view, 7> fields;
@@ -77,7 +77,7 @@ std::vector<model::Report> read_reports(const std::string& path,
       }
       if (!std::isfinite(value)) {
         throw InputError(path, line_number, kColumns[column],
-                         fmt::format("not a finite number: '{}'", raw));
+                         fmt::format("not a finite number: '{}'", CsvLines::printable(raw)));
       }
       return value;
     };
@@ -86,11 +86,13 @@ std::vector<model::Report> read_reports(const std::string& path,
     const int radar = index_of(setup.radars, fields[1]);
     const int reference = index_of(setup.references, fields[1]);
     if (radar < 0 && reference < 0) {
-      throw InputError(path, line_number, "sensor", fmt::format("unknown sensor '{}'", fields[1]));
+      throw InputError(path, line_number, "sensor",
+                       fmt::format("unknown sensor '{}'", CsvLines::printable(fields[1])));
     }
     r.target = index_of(setup.targets, fields[2]);
     if (r.target < 0) {
-      throw InputError(path, line_number, "target", fmt::format("unknown target '{}'", fields[2]));
+      throw InputError(path, line_number, "target",
+                       fmt::format("unknown target '{}'", CsvLines::printable(fields[2])));
     }
     r.from_radar = radar >= 0;
     r.sensor = r.from_radar ? radar : reference;
@@ -103,6 +105,15 @@ std::vector<model::Report> read_reports(const std::string& path,
       }
     }
     r.value = Eigen::Vector2d(number(filled), number(filled + 1));
+    if (std::abs(r.time_s) > 1e9) {
+      throw InputError(path, line_number, "time_s",
+                       fmt::format("|time| must be at most 1e9 s, found {}", r.time_s));
+    }
+    const double largest = r.from_radar ? r.value[0] : r.value.cwiseAbs().maxCoeff();
+    if (largest > 1e7 || (r.from_radar && std::abs(r.value[1]) > 100.0)) {
+      throw InputError(path, line_number, kColumns[filled],
+                       "beyond the model's range (|distances| <= 1e7 m, |bearings| <= 100 rad)");
+    }
     if (r.from_radar && !(r.value[0] > 0.0)) {
       throw InputError(path, line_number, "range_m",
                        fmt::format("range must be positive, found {}", r.value[0]));

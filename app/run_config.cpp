@@ -18,8 +18,7 @@ ScenarioConfig read_scenario(const std::string& file, const toml::table& table, 
   TableReader t(file, table, fmt::format("scenario[{}].", index));
   ScenarioConfig s;
   s.name = t.required_string("name");
-  if (!valid_name(s.name))
-    t.fail("name", "use letters, digits, '-', '_' and '.' only (it names a directory)");
+  if (!valid_name(s.name)) t.fail("name", kNameRule);
   const std::string motion = t.required_string("motion");
   if (!sim::parse_motion_kind(motion, s.motion.kind)) {
     t.fail("motion", fmt::format("unknown motion '{}' (expected stationary, constant-velocity, "
@@ -66,7 +65,7 @@ EstimatorSpec read_estimator(const std::string& file, const toml::table& table, 
   TableReader t(file, table, fmt::format("estimator[{}].", index));
   EstimatorSpec spec;
   spec.name = t.required_string("name");
-  if (!valid_name(spec.name)) t.fail("name", "use letters, digits, '-', '_' and '.' only");
+  if (!valid_name(spec.name)) t.fail("name", kNameRule);
   const std::string kind = t.required_string("kind");
   spec.entry = est::find_estimator(kind);
   if (!spec.entry) {
@@ -232,10 +231,12 @@ RunConfig load_config(const std::string& path) {
     const toml::array* array = values->as_array();
     if (!array || array->empty()) t.fail("values", "expected a non-empty array of numbers");
     for (const toml::node& v : *array) {
-      if (!v.is_number() || !std::isfinite(v.value<double>().value())) {
-        throw InputError(path, line_of(v), "sweep.values", "expected a finite number");
+      const std::optional<double> value = exact_number(v);
+      if (!v.is_number() || !value || !std::isfinite(*value)) {
+        throw InputError(path, line_of(v), "sweep.values",
+                         "expected a finite number (integers up to 2^53)");
       }
-      s.values.push_back(v.value<double>().value());
+      s.values.push_back(*value);
     }
     t.finish();
     for (double value : s.values) {  // every value must make a valid config

@@ -20,8 +20,29 @@ namespace biasreg::app {
 
 inline long line_of(const toml::node& node) { return static_cast<long>(node.source().begin.line); }
 
+/// A TOML number as a double: integers are taken only while a double holds
+/// them exactly (|i| <= 2^53); nullopt otherwise (the caller names the key).
+inline std::optional<double> exact_number(const toml::node& node) {
+  if (const auto* integer = node.as_integer()) {
+    const long long i = integer->get();
+    constexpr long long kExact = 1LL << 53;
+    if (i > kExact || i < -kExact) return std::nullopt;
+    return static_cast<double>(i);
+  }
+  if (const auto* floating = node.as_floating_point()) return floating->get();
+  return std::nullopt;
+}
+
+inline constexpr const char* kNameRule =
+    "use letters, digits, '-', '_' and '.' only, at most 100 characters, and not summary.json, "
+    "sweep.csv or figures (names become files and folders of the output)";
+
+/// Names that become file or folder names of the output.
 inline bool valid_name(const std::string& name) {
-  if (name.empty() || name == "." || name == "..") return false;
+  if (name.empty() || name == "." || name == ".." || name.size() > 100) return false;
+  for (const char* reserved : {"summary.json", "sweep.csv", "figures"}) {
+    if (name == reserved) return false;
+  }
   for (char c : name) {
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.')) {
       return false;
@@ -51,7 +72,9 @@ class TableReader {
     const toml::node* node = find(key);
     if (!node) return std::nullopt;
     if (!node->is_number()) fail(key, fmt::format("expected a number, found {}", type_name(*node)));
-    const double value = node->value<double>().value();
+    const std::optional<double> exact = exact_number(*node);
+    if (!exact) fail(key, "an integer beyond 2^53 is not exact as a number; write it as a float");
+    const double value = *exact;
     if (!std::isfinite(value)) fail(key, "expected a finite number");
     return value;
   }
@@ -107,7 +130,9 @@ class TableReader {
     if (!array || array->size() != 2 || !(*array)[0].is_number() || !(*array)[1].is_number()) {
       fail(key, "expected an array of two numbers");
     }
-    Eigen::Vector2d v((*array)[0].value<double>().value(), (*array)[1].value<double>().value());
+    const auto a = exact_number((*array)[0]), b = exact_number((*array)[1]);
+    if (!a || !b) fail(key, "an integer beyond 2^53 is not exact as a number; write it as a float");
+    Eigen::Vector2d v(*a, *b);
     if (!v.allFinite()) fail(key, "expected finite numbers");
     return v;
   }

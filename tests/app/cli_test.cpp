@@ -98,6 +98,19 @@ INSTANTIATE_TEST_SUITE_P(
         BadEstimate{"bad_set", "", "--set step_tolerance", "expected KEY=VALUE"},
         BadEstimate{"option_twice", "", "--solver gauss-newton --set solver=steepest-descent",
                     "given twice"},
+        BadEstimate{"decreasing_time", kHeader + "0,3000,0.1,3,4\n-1,3000,0.1,3,4\n", "",
+                    "data.csv:3: field 'time_s': times must not decrease"},
+        BadEstimate{"huge_time", kHeader + "1e300,3000,0.1,3,4\n", "--estimator ekf",
+                    "field 'time_s': |time| must be at most 1e9 s"},
+        BadEstimate{"huge_range", kHeader + "0,1e200,0.1,3,4\n", "--estimator taylor",
+                    "field 'range_m': range must be in (0, 1e7]"},
+        BadEstimate{"huge_gps", kHeader + "0,3000,0.1,1e200,4\n", "--estimator polar-wls",
+                    "field 'gps_x_m'"},
+        BadEstimate{"non_finite_result", kHeader + "0,3000,0.1,0,0\n", "--estimator ekf",
+                    "estimate is not finite"},
+        BadEstimate{"huge_sigma", "", "--sigma-gps 1e300", "--sigma-gps"},
+        BadEstimate{"nul_byte", kHeader + std::string("0,3000,0.1,3,\0", 15) + "\n", "",
+                    "field 'gps_y_m': not a number: '?"},
         BadEstimate{"bad_set_value", "", "--estimator ekf --set accel_sigma_mps2=x",
                     "field '--set accel_sigma_mps2'"},
         BadEstimate{"steepest_exact_ml", "", "--estimator exact-ml --solver steepest-descent",
@@ -252,6 +265,23 @@ TEST(Cli, ASecondRunToTheSameFolderIsRefused) {
   ::waitpid(pid, &raw, 0);
   EXPECT_EQ(second.status, 2) << second.err;
   EXPECT_NE(second.err.find("another biasreg run is writing"), std::string::npos) << second.err;
+}
+
+TEST(Cli, EstimateReadsAHeaderWithAByteOrderMark) {
+  TempDir dir;
+  const std::string path = dir.write("bom.csv", "\xEF\xBB\xBF" + read_file(kData));
+  const ProgramResult r = run_biasreg("estimate --input '" + path + "'", dir);
+  EXPECT_EQ(r.status, 0) << r.err;
+}
+
+TEST(Cli, EstimateBoundsAStreamAndRefusesAFolder) {
+  TempDir dir;
+  ProgramResult r = run_biasreg("estimate --input /dev/zero", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("a line longer than 1 MiB"), std::string::npos) << r.err;
+  r = run_biasreg("estimate --input '" + dir.path().string() + "'", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("is it a folder"), std::string::npos) << r.err;
 }
 
 TEST(Cli, UnknownSubcommandExitsTwo) {

@@ -83,6 +83,15 @@ INSTANTIATE_TEST_SUITE_P(
                                 "conversion = \"conditional\", weights = \"measured\"",
                                 "kind = \"wnls\"\nsolver = \"newton\"", "estimator[0].solver", 1},
                       BadConfig{"unknown_table", "[gps]", "[gsp]", "gsp"},
+                      BadConfig{"integer_beyond_2_53", "sigma_range_m = 1.0",
+                                "sigma_range_m = 9007199254740993", "radar.sigma_range_m"},
+                      BadConfig{"integer_beyond_2_53_array", "position_m = [2000.0, 2000.0]",
+                                "position_m = [9007199254740993, 2000.0]",
+                                "scenario[0].position_m"},
+                      BadConfig{"reserved_name", "name = \"stationary\"", "name = \"summary.json\"",
+                                "scenario[0].name"},
+                      BadConfig{"long_name", "name = \"stationary\"",
+                                "name = \"" + std::string(150, 's') + "\"", "scenario[0].name"},
                       BadConfig{"syntax_error", "[radar]", "[radar", ""}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
