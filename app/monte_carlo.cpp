@@ -115,7 +115,29 @@ ScenarioResult prepare(const RunConfig& config, const ScenarioConfig& scenario) 
   return result;
 }
 
+// Trials per block: about 1 MiB of records (each block costs a fork and two
+// barriers), at least 8 per thread while records are small, at least one per
+// thread when a record alone is large (long runs), at most the run.
+long block_trials(const RecordLayout& layout, int threads, long trials) {
+  const std::size_t record_bytes = layout.size() * sizeof(double);
+  const long by_size = static_cast<long>((1u << 20) / record_bytes);
+  const long minimum = by_size >= 8L * threads ? 8L * threads : static_cast<long>(threads);
+  return std::min(std::clamp<long>(by_size, minimum, 4096L), std::max(trials, 1L));
+}
+
 }  // namespace
+
+double estimated_memory_bytes(const RunConfig& config, int threads) {
+  const RecordLayout layout{config.steps, static_cast<int>(config.estimators.size())};
+  const double steps = config.steps, estimators = static_cast<double>(config.estimators.size());
+  const double statistics = static_cast<double>(config.scenarios.size()) * steps *
+                            (sizeof(sim::TruthSample) + sizeof(MomentStepStats) + 96.0 +
+                             estimators * sizeof(EstimatorStepStats));
+  const double records = static_cast<double>(block_trials(layout, threads, config.trials)) *
+                         static_cast<double>(layout.size() * sizeof(double));
+  const double text = steps * (700.0 + 600.0 * estimators);  // one scenario's CSVs
+  return statistics + records + text;
+}
 
 struct TrialRunner::Impl {
   RunConfig config;
@@ -203,10 +225,7 @@ std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOp
   const RecordLayout layout{config.steps, static_cast<int>(config.estimators.size())};
   // Block size: about 1 MiB of records (each block costs a fork and two
   // barriers), at least 8 trials per thread, at most the run.
-  const std::size_t record_bytes = layout.size() * sizeof(double);
-  const long block =
-      std::min(std::clamp<long>(static_cast<long>((1u << 20) / record_bytes), 8L * threads, 4096L),
-               std::max(config.trials, 1L));
+  const long block = block_trials(layout, threads, config.trials);
   std::vector<double> records(static_cast<std::size_t>(block) * layout.size());
 
   // Each thread builds its own runner, so its buffers come from that thread's

@@ -87,4 +87,9 @@ class TrialRunner {
 
 std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options);
 
+/// Bytes the run will hold at its peak (per-step statistics of every scenario,
+/// one block of trial records, one scenario's output text): an upper estimate
+/// for refusing what the machine cannot hold.
+double estimated_memory_bytes(const RunConfig& config, int threads);
+
 }  // namespace biasreg::app

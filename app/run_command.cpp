@@ -288,6 +288,18 @@ int run_monte_carlo_command(const RunRequest& request) {
   check_trials(request);
   if (request.trials) config.trials = *request.trials;
   if (request.seed) config.seed = *request.seed;
+  // What the run will hold, against half of this machine's memory.
+  const double memory =
+      static_cast<double>(::sysconf(_SC_PHYS_PAGES)) * static_cast<double>(::sysconf(_SC_PAGESIZE));
+  const int threads = request.threads ? static_cast<int>(*request.threads)
+                                      : static_cast<int>(std::thread::hardware_concurrency());
+  const double needed = estimated_memory_bytes(config, std::max(threads, 1));
+  if (memory > 0.0 && needed > 0.5 * memory) {
+    throw InputError(config.path, 1, "run.steps",
+                     fmt::format("the run needs about {:.1f} GB, more than half of this "
+                                 "machine's {:.1f} GB: fewer steps, scenarios or estimators",
+                                 needed / 1e9, memory / 1e9));
+  }
   return staged_run(request, [&](const fs::path& dir, RunOptions& options, Progress& progress) {
     // One progress line over the base run and every sweep value.
     const long runs = 1 + (config.sweep ? static_cast<long>(config.sweep->values.size()) : 0);

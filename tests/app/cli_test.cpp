@@ -187,6 +187,18 @@ INSTANTIATE_TEST_SUITE_P(
         BadRun{"trials_text", "--out o --trials many", "expected a whole number"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
+// A run the machine cannot hold is refused up front, not after minutes.
+TEST(Cli, RunTooLargeForMemoryIsRefused) {
+  TempDir dir;
+  std::string text = read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs/quick.toml");
+  text.replace(text.find("steps = 50"), 10, "steps = 10000000");
+  const ProgramResult r =
+      run_biasreg("run '" + dir.write("big.toml", text) + "' --out out --trials 1", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("field 'run.steps': the run needs about"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
+}
+
 // A folder of someone else's files is never replaced without --force.
 TEST(Cli, ForeignFolderNeedsForce) {
   TempDir dir;
