@@ -46,6 +46,14 @@ class CsvLines {
   }
   long number() const { return number_; }
 
+  /// The text without surrounding blanks (spaces, tabs, a CR of CRLF files).
+  static std::string_view trim(std::string_view s) {
+    const auto first = s.find_first_not_of(" \t\r");
+    if (first == std::string_view::npos) return {};
+    const auto last = s.find_last_not_of(" \t\r");
+    return s.substr(first, last - first + 1);
+  }
+
   /// Text for a message: control characters shown as '?'.
   static std::string printable(std::string_view text) {
     std::string out(text.substr(0, 200));

@@ -14,12 +14,7 @@
 namespace biasreg::app {
 namespace {
 
-std::string_view trim(std::string_view s) {
-  const auto first = s.find_first_not_of(" \t\r");
-  if (first == std::string_view::npos) return {};
-  const auto last = s.find_last_not_of(" \t\r");
-  return s.substr(first, last - first + 1);
-}
+constexpr auto trim = &CsvLines::trim;
 
 constexpr double kMaxDistance = 1e7;  // m
 constexpr double kMaxTime = 1e9;      // s

@@ -15,12 +15,7 @@
 namespace biasreg::app {
 namespace {
 
-std::string_view trim(std::string_view s) {
-  const auto first = s.find_first_not_of(" \t\r");
-  if (first == std::string_view::npos) return {};
-  const auto last = s.find_last_not_of(" \t\r");
-  return s.substr(first, last - first + 1);
-}
+constexpr auto trim = &CsvLines::trim;
 
 constexpr std::array<const char*, 7> kColumns = {"time_s",      "sensor", "target", "range_m",
                                                  "bearing_rad", "x_m",    "y_m"};

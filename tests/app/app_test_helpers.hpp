@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 
@@ -58,6 +59,18 @@ inline ProgramResult run_biasreg(const std::string& args, const TempDir& dir) {
   std::filesystem::remove(out);
   std::filesystem::remove(err);
   return r;
+}
+
+/// summary.json without its timing fields (they alone may differ between runs).
+inline std::string untimed_summary(const std::string& json) {
+  auto doc = nlohmann::json::parse(json);
+  doc.erase("seconds");
+  doc.erase("trials_per_second");
+  for (auto& s : doc["scenarios"]) {
+    s.erase("seconds");
+    for (auto& [name, e] : s["estimators"].items()) e.erase("seconds");
+  }
+  return doc.dump();
 }
 
 /// The paper config with the given text substituted for a line, for bad-config tests.

@@ -221,24 +221,35 @@ TEST(Cli, ForeignFolderNeedsForce) {
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "new"));
 }
 
+// quick.toml with exact ML at 3000 steps: trials long enough to signal into.
+std::string long_config(const TempDir& dir) {
+  std::string text = read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs/quick.toml");
+  text.replace(text.find("steps = 50"), 10, "steps = 3000");
+  text.replace(text.find("kind = \"taylor\""), 15, "kind = \"exact-ml\"");
+  return dir.write("long.toml", text);
+}
+
+// `biasreg run CONFIG --out out` in `dir`, in the background.
+pid_t start_run(const TempDir& dir, const std::string& config) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (::chdir(dir.path().c_str()) != 0) ::_exit(126);
+    std::freopen("/dev/null", "w", stderr);
+    ::execl(BIASREG_EXE, BIASREG_EXE, "run", config.c_str(), "--out", "out", nullptr);
+    ::_exit(127);
+  }
+  return pid;
+}
+
 // SIGINT, SIGTERM and SIGHUP stop a long run (exact ML, 3000 steps a trial)
 // within a step, exit 128 + the signal, and leave nothing.
 TEST(Cli, SignalsStopALongRunPromptly) {
   TempDir dir;
-  std::string text = read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs/quick.toml");
-  text.replace(text.find("steps = 50"), 10, "steps = 3000");
-  text.replace(text.find("kind = \"taylor\""), 15, "kind = \"exact-ml\"");
-  const std::string config = dir.write("long.toml", text);
+  const std::string config = long_config(dir);
   for (const auto& [signal_number, status] :
        std::vector<std::pair<int, int>>{{SIGINT, 130}, {SIGTERM, 143}, {SIGHUP, 129}}) {
-    const pid_t pid = ::fork();
+    const pid_t pid = start_run(dir, config);
     ASSERT_GE(pid, 0);
-    if (pid == 0) {
-      ::chdir(dir.path().c_str());
-      std::freopen("/dev/null", "w", stderr);
-      ::execl(BIASREG_EXE, BIASREG_EXE, "run", config.c_str(), "--out", "out", nullptr);
-      ::_exit(127);
-    }
     ::usleep(800000);  // well inside the first trials
     const auto sent = std::chrono::steady_clock::now();
     ::kill(pid, signal_number);
@@ -258,18 +269,9 @@ TEST(Cli, SignalsStopALongRunPromptly) {
 // Two runs to one DIR at once: the second is refused, never interleaved.
 TEST(Cli, ASecondRunToTheSameFolderIsRefused) {
   TempDir dir;
-  std::string text = read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs/quick.toml");
-  text.replace(text.find("steps = 50"), 10, "steps = 3000");
-  text.replace(text.find("kind = \"taylor\""), 15, "kind = \"exact-ml\"");
-  const std::string config = dir.write("long.toml", text);
-  const pid_t pid = ::fork();
+  const std::string config = long_config(dir);
+  const pid_t pid = start_run(dir, config);
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    ::chdir(dir.path().c_str());
-    std::freopen("/dev/null", "w", stderr);
-    ::execl(BIASREG_EXE, BIASREG_EXE, "run", config.c_str(), "--out", "out", nullptr);
-    ::_exit(127);
-  }
   ::usleep(500000);
   const ProgramResult second = run_biasreg("run '" + config + "' --out out --trials 1", dir);
   ::kill(pid, SIGINT);

@@ -27,17 +27,8 @@ TEST(GeneralRun, AtcConfigWritesItsOutputs) {
   ASSERT_EQ(one.status, 0) << one.err;
   const ProgramResult two = run_biasreg(args + "two --threads 3", dir);
   ASSERT_EQ(two.status, 0) << two.err;
-  auto untimed = [&](const char* run) {
-    auto doc = nlohmann::json::parse(read_file(dir.path() / run / "summary.json"));
-    doc.erase("seconds");
-    doc.erase("trials_per_second");
-    for (auto& s : doc["scenarios"]) {
-      s.erase("seconds");
-      for (auto& [name, e] : s["estimators"].items()) e.erase("seconds");
-    }
-    return doc.dump();
-  };
-  EXPECT_EQ(untimed("one"), untimed("two"));
+  EXPECT_EQ(untimed_summary(read_file(dir.path() / "one" / "summary.json")),
+            untimed_summary(read_file(dir.path() / "two" / "summary.json")));
   for (const char* file : {"errors.csv", "nees.csv", "geometry.csv"}) {
     const std::string a = read_file(dir.path() / "one" / "atc" / file);
     EXPECT_FALSE(a.empty()) << file;

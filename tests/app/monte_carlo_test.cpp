@@ -40,17 +40,6 @@ void add_all_estimators(RunConfig& c) {
   c.estimators.push_back(make_estimator("wnls", "wnls-corrected", {{"weights", "corrected"}}));
 }
 
-std::string strip_timing(std::string json) {
-  auto doc = nlohmann::json::parse(json);
-  doc.erase("seconds");
-  doc.erase("trials_per_second");
-  for (auto& s : doc["scenarios"]) {
-    s.erase("seconds");
-    for (auto& [name, e] : s["estimators"].items()) e.erase("seconds");
-  }
-  return doc.dump();
-}
-
 TEST(MonteCarlo, OutputIsByteIdenticalForOneTwoAndThreeThreads) {
   RunConfig config = small_config(37, 8);  // 37: not a multiple of any block size
   add_all_estimators(config);
@@ -73,9 +62,9 @@ TEST(MonteCarlo, OutputIsByteIdenticalForOneTwoAndThreeThreads) {
       }
     }
   }
-  const std::string summary = strip_timing(test::read_file(outs[0] / "summary.json"));
+  const std::string summary = test::untimed_summary(test::read_file(outs[0] / "summary.json"));
   for (std::size_t i = 1; i < outs.size(); ++i) {
-    EXPECT_EQ(strip_timing(test::read_file(outs[i] / "summary.json")), summary);
+    EXPECT_EQ(test::untimed_summary(test::read_file(outs[i] / "summary.json")), summary);
   }
 }
 
