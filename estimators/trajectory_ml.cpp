@@ -2,6 +2,7 @@
 #include "estimators/trajectory_ml.hpp"
 
 #include <Eigen/QR>
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -72,22 +73,48 @@ model::MotionParameters fit_motion(model::MotionKind kind, std::span<const doubl
       theta << a, b, 0.0;
       break;
     case model::MotionKind::constant_turn: {
-      // Headings of straight-line fits to each half give the turn rate.
-      const std::size_t half = times_s.size() / 2;
+      // Headings of straight-line fits to consecutive chunks of the track,
+      // unwrapped chunk to chunk, then a line through heading against time:
+      // its slope is the turn rate.  Chunks of a few points each keep every
+      // chunk's turn well below pi, so a target may loop any number of times.
       double speed = b.norm(), heading = std::atan2(b.y(), b.x()), turn_rate = 0.0;
-      if (half >= 2 && times_s.size() - half >= 2) {
-        Eigen::Vector2d a1, b1, a2, b2;
-        fit_line(times_s.first(half), positions_m.first(half), a1, b1);
-        fit_line(times_s.subspan(half), positions_m.subspan(half), a2, b2);
-        const double t1 = 0.5 * (times_s.front() + times_s[half - 1]);
-        const double t2 = 0.5 * (times_s[half] + times_s.back());
-        const double h1 = std::atan2(b1.y(), b1.x()), h2 = std::atan2(b2.y(), b2.x());
-        if (t2 > t1) turn_rate = model::wrap_angle(h2 - h1) / (t2 - t1);
-        // A line through an arc of angle a has about the chord's speed,
-        // v sin(a/2) / (a/2).
-        const double arc = 0.5 * turn_rate * (times_s.back() - times_s.front()) / 2.0;
-        speed = 0.5 * (b1.norm() + b2.norm()) * (arc != 0.0 ? arc / std::sin(arc) : 1.0);
-        heading = h1 - turn_rate * t1;
+      const std::size_t n = times_s.size();
+      const std::size_t chunks = std::min<std::size_t>(32, n / 3);
+      if (chunks >= 2) {
+        std::vector<double> t_mid, h_mid, speeds;
+        for (std::size_t c = 0; c < chunks; ++c) {
+          const std::size_t first = c * n / chunks, last = (c + 1) * n / chunks;
+          Eigen::Vector2d ac, bc;
+          fit_line(times_s.subspan(first, last - first), positions_m.subspan(first, last - first),
+                   ac, bc);
+          if (bc.norm() == 0.0) continue;
+          double h = std::atan2(bc.y(), bc.x());
+          if (!h_mid.empty()) h = h_mid.back() + model::wrap_angle(h - h_mid.back());
+          t_mid.push_back(0.5 * (times_s[first] + times_s[last - 1]));
+          h_mid.push_back(h);
+          speeds.push_back(bc.norm());
+        }
+        if (t_mid.size() >= 2) {
+          double tm = 0.0, hm = 0.0;
+          for (std::size_t c = 0; c < t_mid.size(); ++c) {
+            tm += t_mid[c] / static_cast<double>(t_mid.size());
+            hm += h_mid[c] / static_cast<double>(t_mid.size());
+          }
+          double stt = 0.0, sth = 0.0;
+          for (std::size_t c = 0; c < t_mid.size(); ++c) {
+            stt += (t_mid[c] - tm) * (t_mid[c] - tm);
+            sth += (t_mid[c] - tm) * (h_mid[c] - hm);
+          }
+          if (stt > 0.0) turn_rate = sth / stt;
+          heading = hm - turn_rate * tm;
+          // A line through an arc of angle a has about the chord's speed,
+          // v sin(a/2) / (a/2).
+          double mean_speed = 0.0;
+          for (double v : speeds) mean_speed += v / static_cast<double>(speeds.size());
+          const double half_arc =
+              0.5 * turn_rate * (times_s.back() - times_s.front()) / static_cast<double>(chunks);
+          speed = mean_speed * (half_arc != 0.0 ? half_arc / std::sin(half_arc) : 1.0);
+        }
       }
       theta << 0.0, 0.0, speed, heading, turn_rate;
       // Given the rest, the best start position is the mean offset.

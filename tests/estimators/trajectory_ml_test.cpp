@@ -26,6 +26,22 @@ TEST(TrajectoryMl, RecoversEveryBiasFromNoiseFreeReports) {
   }
 }
 
+// A target that loops more than once (8 rad at 0.02 rad/s over 400 s): the
+// start must still find the turn rate, or the solve ends in a far minimum.
+TEST(TrajectoryMl, FitMotionRecoversALoopingTurn) {
+  const model::MotionParameters truth = test::motion({30000.0, 0.0, 150.0, 0.4, 0.02});
+  std::vector<double> t;
+  std::vector<Eigen::Vector2d> p;
+  for (int k = 0; k <= 400; ++k) {
+    t.push_back(static_cast<double>(k));
+    p.push_back(model::motion_position(model::MotionKind::constant_turn, truth, t.back()));
+  }
+  const model::MotionParameters fit = fit_motion(model::MotionKind::constant_turn, t, p);
+  EXPECT_NEAR(fit[4], truth[4], 0.02 * truth[4]);
+  EXPECT_NEAR(fit[2], truth[2], 0.05 * truth[2]);
+  EXPECT_NEAR(model::wrap_angle(fit[3] - truth[3]), 0.0, 0.05);
+}
+
 TEST(TrajectoryMl, FitMotionRecoversATurn) {
   const model::MotionParameters truth = test::motion({100.0, -50.0, 200.0, 1.0, 0.01});
   std::vector<double> t;
