@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <set>
+#include <utility>
 
 #include "app/input_error.hpp"
 #include "app/option_readers.hpp"
@@ -84,6 +85,36 @@ void place_polar_starts(RunConfig& config) {
       s.motion.position_m = *s.start_range_m * est::unit(*s.start_bearing_rad);
     }
   }
+}
+
+// What keeps the model's arithmetic finite: sigmas and the sample time below
+// 1e6 (the bearing sigma below 10 rad), and every target between 1 mm and
+// 1e7 m from the radar at every step.  Empty when the world is sound, else
+// (field, message).
+std::pair<std::string, std::string> world_problem(const RunConfig& c) {
+  const std::pair<const char*, double> limits[] = {{"run.sample_time_s", c.sample_time_s},
+                                                   {"radar.sigma_range_m", c.radar.sigma_range_m},
+                                                   {"gps.sigma_m", c.gps.sigma_m}};
+  for (const auto& [field, value] : limits) {
+    if (value > 1e6) return {field, fmt::format("must be at most 1e6, found {}", value)};
+  }
+  if (c.radar.sigma_bearing_rad > 10.0) {
+    return {"radar.sigma_bearing_rad",
+            fmt::format("must be at most 10 rad, found {}", c.radar.sigma_bearing_rad)};
+  }
+  for (std::size_t i = 0; i < c.scenarios.size(); ++i) {
+    for (int k = 1; k <= c.steps; ++k) {
+      const double t = sim::step_time(k, c.sample_time_s);
+      const double range = c.scenarios[i].motion.position_at(t).norm();
+      if (!(range >= 1e-3 && range <= 1e7)) {
+        return {fmt::format("scenario[{}].position_m", i),
+                fmt::format("the target is {} m from the radar at step {} (t = {} s); the model "
+                            "needs 1 mm to 1e7 m",
+                            range, k, t)};
+      }
+    }
+  }
+  return {};
 }
 
 }  // namespace
@@ -209,6 +240,19 @@ RunConfig load_config(const std::string& path) {
     }
   }
   place_polar_starts(config);
+  if (const auto [field, message] = world_problem(config); !field.empty()) {
+    const std::size_t bracket = field.find('[');
+    long line = 1;
+    if (bracket != std::string::npos) {
+      const toml::table& table = *scenarios[std::stoul(field.substr(bracket + 1))];
+      const toml::node* key =
+          table.get("position_m") ? table.get("position_m") : table.get("range_m");
+      line = line_of(key ? *key : static_cast<const toml::node&>(table));
+    } else if (const toml::node* node = root.at_path(field).node()) {
+      line = line_of(*node);
+    }
+    throw InputError(path, line, field, message);
+  }
 
   names.clear();
   const auto estimators = table_array(path, root, "estimator");
@@ -243,6 +287,9 @@ RunConfig load_config(const std::string& path) {
       RunConfig probe = config;
       const std::string error = apply_parameter(probe, s.parameter, value);
       if (!error.empty()) t.fail(error.rfind("value", 0) == 0 ? "values" : "parameter", error);
+      if (const auto [field, message] = world_problem(probe); !field.empty()) {
+        t.fail("values", fmt::format("value {} makes {} wrong: {}", value, field, message));
+      }
     }
     config.sweep = std::move(s);
   }

@@ -88,6 +88,18 @@ FinalMetrics final_metrics(const ScenarioResult& scenario, const EstimatorResult
 
 void write_run(const std::filesystem::path& dir, const RunConfig& config,
                const std::vector<ScenarioResult>& results, double wall_seconds) {
+  // A statistic that overflowed is a failed run, not a `nan` in a CSV.
+  for (const ScenarioResult& s : results) {
+    for (const EstimatorResult& e : s.estimators) {
+      for (std::size_t k = 0; k < e.steps.size(); ++k) {
+        if (!e.steps[k].error.mean_square().allFinite()) {
+          throw std::runtime_error(fmt::format(
+              "the errors of '{}' in scenario '{}' are not finite at step {}: the run overflowed",
+              e.name, s.name, k + 1));
+        }
+      }
+    }
+  }
   nlohmann::ordered_json summary;
   summary["config"] = config.path;
   summary["seed"] = config.seed;

@@ -192,6 +192,8 @@ TEST(Cli, RunTooLargeForMemoryIsRefused) {
   TempDir dir;
   std::string text = read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs/quick.toml");
   text.replace(text.find("steps = 50"), 10, "steps = 10000000");
+  // 1e7 steps of 1 us: the targets stay where the model holds (within 1e7 m).
+  text.replace(text.find("sample_time_s = 1.0"), 19, "sample_time_s = 1e-6");
   const ProgramResult r =
       run_biasreg("run '" + dir.write("big.toml", text) + "' --out out --trials 1", dir);
   EXPECT_EQ(r.status, 2);
