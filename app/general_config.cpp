@@ -69,6 +69,8 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
   if (!table.get("sigma_bearing_rad")) t.fail("sigma_bearing_rad", "missing (required)");
   r.sigma_range_m = t.positive("sigma_range_m", 1.0);
   r.sigma_bearing_rad = t.positive("sigma_bearing_rad", 0.01);
+  if (r.sigma_range_m > 1e6) t.fail("sigma_range_m", "must be at most 1e6 m");
+  if (r.sigma_bearing_rad > 10.0) t.fail("sigma_bearing_rad", "must be at most 10 rad");
   r.biases << t.number("range_bias_m", 0.0), t.number("bearing_bias_rad", 0.0),
       t.number("range_gain", 0.0), t.number("time_bias_s", 0.0);
   if (!(r.biases[2] > -1.0)) t.fail("range_gain", "must be > -1");
@@ -144,6 +146,7 @@ model::RegistrationSetup load_sensors_config(const std::string& path, std::vecto
     }
     if (!references[l]->get("sigma_m")) t.fail("sigma_m", "missing (required)");
     ref.sigma_m = t.positive("sigma_m", 10.0);
+    if (ref.sigma_m > 1e6) t.fail("sigma_m", "must be at most 1e6 m");
     t.finish();
     setup.references.push_back(std::move(ref));
   }
@@ -347,6 +350,7 @@ GeneralConfig load_general_config(const std::string& path) {
     ref.period_s = t.positive("period_s", 1.0);
     ref.phase_s = t.non_negative("phase_s", 0.0);
     ref.sigma_m = t.positive("sigma_m", 10.0);
+    if (ref.sigma_m > 1e6) t.fail("sigma_m", "must be at most 1e6 m");
     const auto listed = t.string_array("targets");
     if (listed && listed->empty()) {
       t.fail("targets",
@@ -477,11 +481,11 @@ GeneralConfig load_general_config(const std::string& path) {
           (model::motion_position(target.kind, target.theta, r.time_s - radar.biases[3]) -
            radar.site_m)
               .norm();
-      if (!(range >= 1.0)) {
+      if (!(range >= 1.0 && range <= 1e7)) {
         throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
-                         fmt::format("target '{}' is within 1 m of radar '{}' at t = {} s (range "
-                                     "{} m): a report there has no bearing",
-                                     target.name, radar.name, r.time_s, range));
+                         fmt::format("target '{}' is {} m from radar '{}' at t = {} s: the model "
+                                     "needs 1 m to 1e7 m",
+                                     target.name, range, radar.name, r.time_s));
       }
     }
     // The paper's estimators only where their model holds.

@@ -129,7 +129,11 @@ INSTANTIATE_TEST_SUITE_P(
                       BadGeneral{"turn_without_speed", "speed_mps = 200.0", "speed_mps = 0.0",
                                  "field 'scenario[0].target': target 'a2'"},
                       BadGeneral{"too_many_reports", "scan_period_s = 4.0", "scan_period_s = 1e-5",
-                                 "reports per trial (at most 2e6)"}),
+                                 "reports per trial (at most 2e6)"},
+                      BadGeneral{"huge_reference_sigma", "sigma_m = 12.0", "sigma_m = 1e300",
+                                 "field 'reference[0].sigma_m': must be at most 1e6 m"},
+                      BadGeneral{"target_too_far", "position_m = [30000.0, 20000.0]",
+                                 "position_m = [3e7, 20000.0]", "the model needs 1 m to 1e7 m"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 // DESIGN 8, last point: the paper's estimators run on the paper's case written
