@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <algorithm>
 #include <chrono>
 #include <limits>

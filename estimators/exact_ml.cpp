@@ -5,8 +5,10 @@
 #include <cmath>
 #include <limits>
 
+#include "estimators/bias_solver.hpp"
 #include "estimators/error_model.hpp"
 #include "estimators/polar_wls.hpp"
+#include "model/radar_model.hpp"
 
 namespace biasreg::est {
 namespace {
@@ -19,48 +21,42 @@ struct StepResidual {
   Eigen::Matrix<double, 4, 2> J_f_b;  // d f / d beta
 };
 
+// The paper's radar is the general one (DESIGN G1) at the origin with offsets
+// only; its GPS fix is a reference report of the target (G2).
 StepResidual step_residual(const Observation& obs, const Eigen::Vector2d& p, const Bias& beta,
                            const SensorNoise& noise) {
-  const double range = p.norm();
-  const Eigen::Vector2d u = p / range;
-  const Eigen::Vector2d u_perp(-u.y(), u.x());
-  const double bearing = std::atan2(p.y(), p.x());
+  const model::RadarPrediction h = model::predict_radar(
+      Eigen::Vector2d::Zero(), p, Eigen::Vector2d::Zero(), model::RadarBiases(beta[0], beta[1], 0, 0));
+  const Eigen::Vector2d whiten(1.0 / noise.sigma_range_m, 1.0 / noise.sigma_bearing_rad);
   StepResidual s;
-  s.f << (obs.range_m - range - beta[0]) / noise.sigma_range_m,
-      wrap_angle(obs.bearing_rad - bearing - beta[1]) / noise.sigma_bearing_rad,
+  s.f << (obs.range_m - h.z[0]) * whiten[0], wrap_angle(obs.bearing_rad - h.z[1]) * whiten[1],
       (obs.gps_m - p) / noise.sigma_gps_m;
-  s.J_f_p.row(0) = -u.transpose() / noise.sigma_range_m;
-  s.J_f_p.row(1) = -u_perp.transpose() / (range * noise.sigma_bearing_rad);
+  s.J_f_p.topRows<2>() = -(whiten.asDiagonal() * h.J_z_p);
   s.J_f_p.bottomRows<2>() = -Eigen::Matrix2d::Identity() / noise.sigma_gps_m;
-  s.J_f_b.setZero();
-  s.J_f_b(0, 0) = -1.0 / noise.sigma_range_m;
-  s.J_f_b(1, 1) = -1.0 / noise.sigma_bearing_rad;
+  s.J_f_b.topRows<2>() = -(whiten.asDiagonal() * h.J_z_b.leftCols<2>());
+  s.J_f_b.bottomRows<2>().setZero();
   return s;
 }
 
-bool small(const Eigen::Vector2d& delta, const Eigen::Vector2d& value, double tolerance) {
-  return detail::step_is_small(delta, value, tolerance);
+Eigen::Vector2d position(const Eigen::Map<Eigen::VectorXd>& x, std::size_t k) {
+  return x.segment<2>(2 + 2 * static_cast<Eigen::Index>(k));
 }
 
 }  // namespace
 
 ExactMlProblem::ExactMlProblem(const SensorNoise& noise, const ExactMlOptions& options)
-    : noise_(noise), options_(options) {}
+    : noise_(noise), options_(options), x_(2, 0.0), delta_(2, 0.0), trial_(2, 0.0) {}
 
 void ExactMlProblem::reserve(std::size_t steps) {
   observations_.reserve(steps);
-  positions_.reserve(steps);
-  trial_positions_.reserve(steps);
-  a_inv_b_.reserve(steps);
-  a_inv_g_.reserve(steps);
+  blocks_.reserve(steps);
+  for (std::vector<double>* v : {&x_, &delta_, &trial_}) v->reserve(2 + 2 * steps);
 }
 
 void ExactMlProblem::clear() {
   observations_.clear();
-  positions_.clear();
-  trial_positions_.clear();
-  a_inv_b_.clear();
-  a_inv_g_.clear();
+  blocks_.clear();
+  for (std::vector<double>* v : {&x_, &delta_, &trial_}) v->resize(2);
 }
 
 void ExactMlProblem::add(const Observation& observation, const Bias& beta) {
@@ -73,26 +69,19 @@ void ExactMlProblem::add(const Observation& observation, const Bias& beta) {
   const double gps_information = 1.0 / (noise_.sigma_gps_m * noise_.sigma_gps_m);
   const Eigen::Matrix2d information =
       radar_information + gps_information * Eigen::Matrix2d::Identity();
+  const Eigen::Vector2d start =
+      information.inverse() * (radar_information * radar_point + gps_information * observation.gps_m);
   observations_.push_back(observation);
-  positions_.push_back(information.inverse() *
-                       (radar_information * radar_point + gps_information * observation.gps_m));
-  trial_positions_.push_back(positions_.back());
-  a_inv_b_.emplace_back();
-  a_inv_g_.emplace_back();
+  blocks_.emplace_back();
+  for (std::vector<double>* v : {&x_, &delta_, &trial_}) v->resize(x_.size() + 2);
+  x_[x_.size() - 2] = start.x();
+  x_[x_.size() - 1] = start.y();
 }
 
-double ExactMlProblem::cost(const Bias& beta, std::span<const Eigen::Vector2d> positions) const {
-  double cost = 0.0;
-  for (std::size_t k = 0; k < observations_.size(); ++k) {
-    const Observation& obs = observations_[k];
-    const Eigen::Vector2d& p = positions[k];
-    const double fr = (obs.range_m - p.norm() - beta[0]) / noise_.sigma_range_m;
-    const double fb =
-        wrap_angle(obs.bearing_rad - std::atan2(p.y(), p.x()) - beta[1]) / noise_.sigma_bearing_rad;
-    cost += fr * fr + fb * fb +
-            (obs.gps_m - p).squaredNorm() / (noise_.sigma_gps_m * noise_.sigma_gps_m);
-  }
-  return cost;
+std::vector<Eigen::Vector2d> ExactMlProblem::positions() const {
+  std::vector<Eigen::Vector2d> p;
+  for (std::size_t k = 0; k < observations_.size(); ++k) p.emplace_back(x_[2 + 2 * k], x_[3 + 2 * k]);
+  return p;
 }
 
 Eigen::VectorXd ExactMlProblem::residuals(const Bias& beta,
@@ -105,100 +94,90 @@ Eigen::VectorXd ExactMlProblem::residuals(const Bias& beta,
   return f;
 }
 
-ExactMlProblem::Step ExactMlProblem::gauss_newton_step(const Bias& beta) {
-  const Linearization lin = linearize(beta, 0.0);
-  Step step;
-  step.delta_beta = lin.schur.inverse() * lin.rhs;
-  for (std::size_t k = 0; k < positions_.size(); ++k) {
-    step.delta_positions.push_back(-(a_inv_g_[k] + a_inv_b_[k] * step.delta_beta));
-  }
-  return step;
-}
-
-ExactMlProblem::Linearization ExactMlProblem::linearize(const Bias& beta, double mu) {
-  Linearization lin{Eigen::Matrix2d::Zero(), Eigen::Vector2d::Zero(), 0.0, 0.0};
-  Eigen::Vector2d g_beta = Eigen::Vector2d::Zero();
-  double magnitude = 0.0;
+double ExactMlProblem::linearize(const Vector& x) {
+  const Bias beta = x.head<2>();
+  C_.setZero();
+  g_beta_.setZero();
+  double cost = 0.0, magnitude = 0.0;
   for (std::size_t k = 0; k < observations_.size(); ++k) {
-    const StepResidual s = step_residual(observations_[k], positions_[k], beta, noise_);
-    Eigen::Matrix2d A = s.J_f_p.transpose() * s.J_f_p;
-    const Eigen::Matrix2d B = s.J_f_p.transpose() * s.J_f_b;
-    const Eigen::Vector2d g = s.J_f_p.transpose() * s.f;
-    A += mu * Eigen::Matrix2d(A.diagonal().asDiagonal());
-    const Eigen::Matrix2d A_inv = A.inverse();
-    a_inv_b_[k] = A_inv * B;
-    a_inv_g_[k] = A_inv * g;
-    lin.schur += s.J_f_b.transpose() * s.J_f_b - B.transpose() * a_inv_b_[k];
-    g_beta += s.J_f_b.transpose() * s.f;
-    lin.rhs += B.transpose() * a_inv_g_[k];
-    lin.cost += s.f.squaredNorm();
+    const StepResidual s = step_residual(observations_[k], position(x, k), beta, noise_);
+    Block& b = blocks_[k];
+    b.A = s.J_f_p.transpose() * s.J_f_p;
+    b.B = s.J_f_p.transpose() * s.J_f_b;
+    b.g = s.J_f_p.transpose() * s.f;
+    C_ += s.J_f_b.transpose() * s.J_f_b;
+    g_beta_ += s.J_f_b.transpose() * s.f;
+    cost += s.f.squaredNorm();
     magnitude += std::abs(s.f[0]) * observations_[k].range_m / noise_.sigma_range_m +
                  s.f.tail<2>().norm() * observations_[k].gps_m.norm() / noise_.sigma_gps_m;
   }
-  lin.schur += mu * Eigen::Matrix2d(lin.schur.diagonal().asDiagonal());
-  lin.rhs -= g_beta;
-  lin.cost_noise = 8.0 * kEpsilon * (magnitude + lin.cost);
-  return lin;
+  cost_noise_ = 8.0 * kEpsilon * (magnitude + cost);
+  return cost;
+}
+
+// (H + mu diag H) delta = -g with the position blocks eliminated (DESIGN X1):
+//   S = C_mu - sum B^T A_mu^-1 B,  S d_beta = -(g_beta - sum B^T A_mu^-1 g),
+//   d_p_k = -A_mu^-1 (g_k + B_k d_beta).
+bool ExactMlProblem::step(double damping, Vector& delta) {
+  schur_ = C_ + damping * Eigen::Matrix2d(C_.diagonal().asDiagonal());
+  Eigen::Vector2d rhs = -g_beta_;
+  for (Block& b : blocks_) {
+    const Eigen::Matrix2d A = b.A + damping * Eigen::Matrix2d(b.A.diagonal().asDiagonal());
+    if (!invertible(A)) return false;
+    const Eigen::Matrix2d A_inv = A.inverse();
+    b.a_inv_b = A_inv * b.B;
+    b.a_inv_g = A_inv * b.g;
+    schur_ -= b.B.transpose() * b.a_inv_b;
+    rhs += b.B.transpose() * b.a_inv_g;
+  }
+  if (!invertible(schur_)) return false;
+  const Eigen::Vector2d delta_beta = schur_.inverse() * rhs;
+  delta.head<2>() = delta_beta;
+  for (std::size_t k = 0; k < blocks_.size(); ++k) {
+    delta.segment<2>(2 + 2 * static_cast<Eigen::Index>(k)) =
+        -(blocks_[k].a_inv_g + blocks_[k].a_inv_b * delta_beta);
+  }
+  return true;
+}
+
+double ExactMlProblem::trial_cost(const Vector& x) const {
+  const Bias beta = x.head<2>();
+  double cost = 0.0;
+  for (std::size_t k = 0; k < observations_.size(); ++k) {
+    cost += step_residual(observations_[k], position(x, k), beta, noise_).f.squaredNorm();
+  }
+  return cost;
+}
+
+ExactMlProblem::Step ExactMlProblem::gauss_newton_step(const Bias& beta) {
+  x_[0] = beta[0];
+  x_[1] = beta[1];
+  Vector x = view(x_), delta = view(delta_);
+  linearize(x);
+  Step step;
+  if (!this->step(0.0, delta)) return step;
+  step.delta_beta = delta.head<2>();
+  for (std::size_t k = 0; k < observations_.size(); ++k) step.delta_positions.push_back(position(delta, k));
+  return step;
 }
 
 BiasEstimate ExactMlProblem::solve(const Bias& initial) {
+  x_[0] = initial[0];
+  x_[1] = initial[1];
+  Vector x = view(x_), delta = view(delta_), trial = view(trial_);
+  const LeastSquaresSummary summary = solve_least_squares(*this, x, delta, trial, options_.solver);
   BiasEstimate result;
-  result.status = Status::max_iterations;
-  Bias beta = initial;
-  double mu = options_.solver == SolverKind::levenberg_marquardt ? 1e-3 : 0.0;
-  int iteration = 0;
-  double cost = 0.0;
-  while (iteration < options_.max_iterations) {
-    ++iteration;
-    const Linearization lin = linearize(beta, mu);
-    cost = lin.cost;
-    if (!detail::invertible(lin.schur) || !std::isfinite(lin.cost)) {
+  result.bias = x.head<2>();
+  result.iterations = summary.iterations;
+  result.final_cost = summary.final_cost;
+  result.status = summary.status;
+  if (result.status != Status::singular) {  // Fisher information, positions eliminated
+    linearize(x);
+    if (step(0.0, delta)) {
+      result.covariance = schur_.inverse();
+    } else {
       result.status = Status::singular;
-      break;
     }
-    const Eigen::Vector2d delta_beta = lin.schur.inverse() * lin.rhs;
-    const double bound = lin.cost + lin.cost_noise;
-    // Gauss-Newton: halve the step until the cost does not rise.  LM: a failed
-    // step raises mu and relinearises on the next iteration.
-    double scale = 1.0;
-    bool accepted = false;
-    for (int halving = 0; halving < (mu > 0.0 ? 1 : 60); ++halving, scale *= 0.5) {
-      for (std::size_t k = 0; k < positions_.size(); ++k) {
-        trial_positions_[k] = positions_[k] - scale * (a_inv_g_[k] + a_inv_b_[k] * delta_beta);
-      }
-      const double trial = this->cost(beta + scale * delta_beta, trial_positions_);
-      if (trial <= bound) {
-        accepted = true;
-        cost = trial;
-        break;
-      }
-    }
-    if (!accepted) {
-      if (mu > 0.0) {
-        mu *= 10.0;
-        continue;
-      }
-      result.status = Status::converged;
-      break;
-    }
-    if (mu > 0.0) mu = std::max(mu * 0.1, 1e-12);
-    bool converged = small(scale * delta_beta, beta + scale * delta_beta, options_.step_tolerance);
-    for (std::size_t k = 0; k < positions_.size(); ++k) {
-      converged = converged && small(trial_positions_[k] - positions_[k], trial_positions_[k],
-                                     options_.step_tolerance);
-    }
-    beta += scale * delta_beta;
-    std::swap(positions_, trial_positions_);
-    if (converged) {
-      result.status = Status::converged;
-      break;
-    }
-  }
-  result.bias = beta;
-  result.iterations = iteration;
-  result.final_cost = cost;
-  if (result.status != Status::singular) {
-    result.covariance = linearize(beta, 0.0).schur.inverse();  // Fisher, positions eliminated
   }
   return result;
 }
@@ -261,7 +240,7 @@ class ConfiguredExactMl final : public ConfiguredEstimator {
     return std::make_unique<RecursiveExactMl>(noise, options_, steps);
   }
   std::vector<std::pair<std::string, std::string>> settings() const override {
-    return {{"solver", std::string(to_string(options_.solver))}};
+    return {{"solver", std::string(to_string(options_.solver.kind))}};
   }
 
  private:
@@ -270,10 +249,11 @@ class ConfiguredExactMl final : public ConfiguredEstimator {
 
 std::unique_ptr<ConfiguredEstimator> configure_exact_ml(OptionReader& reader) {
   ExactMlOptions o;
-  o.solver =
-      reader.choice("solver", o.solver, parse_model_solver, "gauss-newton, levenberg-marquardt");
-  o.max_iterations = reader.integer_in("max_iterations", o.max_iterations, 1, 1000000);
-  o.step_tolerance = reader.positive("step_tolerance", o.step_tolerance);
+  o.solver.kind = reader.choice("solver", o.solver.kind, parse_model_solver,
+                                "gauss-newton, levenberg-marquardt");
+  o.solver.max_iterations =
+      reader.integer_in("max_iterations", o.solver.max_iterations, 1, 1000000);
+  o.solver.step_tolerance = reader.positive("step_tolerance", o.solver.step_tolerance);
   return std::make_unique<ConfiguredExactMl>(o);
 }
 

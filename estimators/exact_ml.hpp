@@ -7,6 +7,8 @@
 // (2n+2)-square matrix is formed:
 //   S = sum_k (C_k - B_k^T A_k^-1 B_k),   S d_beta = -(g_beta - sum_k B_k^T A_k^-1 g_k),
 //   d_p_k = -A_k^-1 (g_k + B_k d_beta).
+// The radar is model::predict_radar (DESIGN G1) at the origin with offsets
+// only; the solve is the project's one solver (least_squares_solver.hpp).
 // Started from P1 (batch) or warm (recursive).  Covariance: S^-1 at the
 // solution, the inverse Fisher information of beta with the positions eliminated.
 #pragma once
@@ -15,7 +17,7 @@
 #include <span>
 #include <vector>
 
-#include "estimators/bias_solver.hpp"
+#include "estimators/least_squares_solver.hpp"
 #include "estimators/estimator_registry.hpp"
 #include "estimators/observation.hpp"
 #include "estimators/recursive_estimator.hpp"
@@ -23,12 +25,12 @@
 namespace biasreg::est {
 
 struct ExactMlOptions {
-  SolverKind solver = SolverKind::gauss_newton;  ///< gauss-newton or levenberg-marquardt
-  int max_iterations = 200;
-  double step_tolerance = 1e-10;  ///< relative step on every unknown, as in bias_solver.hpp
+  LeastSquaresOptions solver;  ///< gauss-newton or levenberg-marquardt
 };
 
-/// The joint problem over stored observations and positions; reusable buffers.
+/// The joint problem over stored observations and positions, on the
+/// project's solver (least_squares_solver.hpp).  Unknowns x = (beta, p_1..p_n)
+/// in storage reserved once, so a solve within the capacity allocates nothing.
 class ExactMlProblem {
  public:
   ExactMlProblem(const SensorNoise& noise, const ExactMlOptions& options);
@@ -40,37 +42,46 @@ class ExactMlProblem {
   /// Solves from `beta` and the stored positions (updated in place).
   BiasEstimate solve(const Bias& beta);
 
-  /// sum_k |f_k|^2 at (beta, positions).
-  double cost(const Bias& beta, std::span<const Eigen::Vector2d> positions) const;
-  std::span<const Eigen::Vector2d> positions() const { return positions_; }
-
+  std::vector<Eigen::Vector2d> positions() const;
   /// The stacked whitened residuals f (4 per step); allocates (tests, tools).
   Eigen::VectorXd residuals(const Bias& beta, std::span<const Eigen::Vector2d> positions) const;
 
-  /// One undamped Gauss-Newton step by Schur complement, without applying it;
-  /// allocates (tests, tools).
+  /// One undamped Gauss-Newton step by Schur complement from (beta, the stored
+  /// positions), without applying it; allocates (tests, tools).
   struct Step {
     Eigen::Vector2d delta_beta;
     std::vector<Eigen::Vector2d> delta_positions;
   };
   Step gauss_newton_step(const Bias& beta);
 
+  // The solver's interface (least_squares_solver.hpp) over x = (beta, p_1..p_n).
+  using Vector = Eigen::Map<Eigen::VectorXd>;
+  double linearize(const Vector& x);
+  double cost_noise() const { return cost_noise_; }
+  bool step(double damping, Vector& delta);
+  double trial_cost(const Vector& x) const;
+
  private:
-  struct Linearization {
-    Eigen::Matrix2d schur;  // S (damped if mu > 0)
-    Eigen::Vector2d rhs;    // -(g_beta - sum B^T A^-1 g)
-    double cost;
-    double cost_noise;
+  struct Block {      // one step's terms at the last linearisation
+    Eigen::Matrix2d A;  // J_p^T J_p
+    Eigen::Matrix2d B;  // J_p^T J_beta
+    Eigen::Vector2d g;  // J_p^T f
+    Eigen::Matrix2d a_inv_b;  // (A + mu diag A)^-1 B at the last step()
+    Eigen::Vector2d a_inv_g;  // (A + mu diag A)^-1 g
   };
-  Linearization linearize(const Bias& beta, double mu);
+  Vector view(std::vector<double>& storage) {
+    return {storage.data(), static_cast<Eigen::Index>(storage.size())};
+  }
 
   SensorNoise noise_;
   ExactMlOptions options_;
   std::vector<Observation> observations_;
-  std::vector<Eigen::Vector2d> positions_;
-  std::vector<Eigen::Vector2d> trial_positions_;
-  std::vector<Eigen::Matrix2d> a_inv_b_;  // A_k^-1 B_k
-  std::vector<Eigen::Vector2d> a_inv_g_;  // A_k^-1 g_k
+  std::vector<double> x_, delta_, trial_;  // 2 + 2n each
+  std::vector<Block> blocks_;
+  Eigen::Matrix2d C_ = Eigen::Matrix2d::Zero();  // sum J_beta^T J_beta
+  Eigen::Vector2d g_beta_ = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d schur_ = Eigen::Matrix2d::Zero();  // S at the last step()
+  double cost_noise_ = 0.0;
 };
 
 BiasEstimate estimate_exact_ml(std::span<const Observation> observations, const SensorNoise& noise,

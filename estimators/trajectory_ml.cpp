@@ -25,7 +25,7 @@ class TrajectoryMlProblem {
   bool step(double damping, Eigen::VectorXd& delta) {
     return solve_arrowhead(system_, problem_.layout(), damping, delta, nullptr);
   }
-  double cost(const Eigen::VectorXd& x) const { return problem_.cost(x); }
+  double trial_cost(const Eigen::VectorXd& x) const { return problem_.cost(x); }
   const ArrowheadSystem& system() const { return system_; }
 
  private:
@@ -174,6 +174,7 @@ RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setu
   TrajectoryMlProblem solver_problem(problem);
   result.summary = solve_least_squares(solver_problem, result.x, options.solver);
   if (result.summary.status != Status::singular) {
+    solver_problem.linearize(result.x);  // the information at the solution
     Eigen::VectorXd delta;
     if (!solve_arrowhead(solver_problem.system(), problem.layout(), 0.0, delta,
                          &result.bias_covariance)) {

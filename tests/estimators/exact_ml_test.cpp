@@ -40,8 +40,7 @@ TEST(ExactMl, SchurStepEqualsDenseSolve) {
   ExactMlProblem problem(kPaperNoise, {});
   const Bias beta(10.0, 0.25);
   for (const auto& obs : rows) problem.add(obs, beta);
-  const std::vector<Eigen::Vector2d> positions(problem.positions().begin(),
-                                               problem.positions().end());
+  const std::vector<Eigen::Vector2d> positions = problem.positions();
   const int n = static_cast<int>(rows.size());
   auto residuals = [&](const Eigen::VectorXd& x) -> Eigen::VectorXd {
     std::vector<Eigen::Vector2d> p(n);
@@ -68,7 +67,7 @@ TEST(ExactMl, SchurStepEqualsDenseSolve) {
 TEST(ExactMl, LevenbergMarquardtReachesTheSameOptimum) {
   const auto rows = noisy_rows(30, 8);
   ExactMlOptions lm;
-  lm.solver = SolverKind::levenberg_marquardt;
+  lm.solver.kind = SolverKind::levenberg_marquardt;
   const BiasEstimate a = estimate_exact_ml(rows, kPaperNoise, {});
   const BiasEstimate b = estimate_exact_ml(rows, kPaperNoise, lm);
   EXPECT_EQ(b.status, Status::converged);
