@@ -5,7 +5,19 @@
 #include <Eigen/LU>
 #include <cmath>
 
+#include "model/radar_model.hpp"
+
 namespace biasreg::est {
+namespace {
+
+// The paper's radar as the general model's (DESIGN G1): at the origin, with
+// the state's offsets (x_4, x_5) as its only biases.
+model::RadarPrediction predict(const RecursiveEkf::State& x) {
+  return model::predict_radar(Eigen::Vector2d::Zero(), x.head<2>(), x.segment<2>(2),
+                              model::RadarBiases(x[4], x[5], 0.0, 0.0));
+}
+
+}  // namespace
 
 RecursiveEkf::RecursiveEkf(const SensorNoise& noise, const EkfOptions& options)
     : noise_(noise), options_(options) {}
@@ -53,9 +65,7 @@ void RecursiveEkf::correct_radar_unscented(const Observation& obs) {
     chi.col(1 + i) = x_ + L.col(i);
     chi.col(1 + n + i) = x_ - L.col(i);
   }
-  auto h = [](const State& x) {
-    return Eigen::Vector2d(x.head<2>().norm() + x[4], std::atan2(x[1], x[0]) + x[5]);
-  };
+  auto h = [](const State& x) { return est::predict(x).z; };
   const Eigen::Vector2d centre = h(x_);
   Eigen::Matrix<double, 2, points> z;
   Eigen::Vector2d z_mean = Eigen::Vector2d::Zero();
@@ -105,17 +115,12 @@ BiasEstimate RecursiveEkf::update(const Observation& obs) {
     correct_radar_unscented(obs);
     return finish_step(obs);
   }
-  const Eigen::Vector2d p = x_.head<2>();
-  const double range = p.norm();
-  const Eigen::Vector2d u = p / range;
+  const model::RadarPrediction h = est::predict(x_);
   Eigen::Matrix<double, 2, 6> H_radar = Eigen::Matrix<double, 2, 6>::Zero();
-  H_radar.block<1, 2>(0, 0) = u.transpose();
-  H_radar.block<1, 2>(1, 0) = Eigen::Vector2d(-u.y(), u.x()).transpose() / range;
-  H_radar(0, 4) = 1.0;
-  H_radar(1, 5) = 1.0;
-  const Eigen::Vector2d radar_innovation(
-      obs.range_m - (range + x_[4]),
-      wrap_angle(obs.bearing_rad - (std::atan2(p.y(), p.x()) + x_[5])));
+  H_radar.leftCols<2>() = h.J_z_p;
+  H_radar.rightCols<2>() = h.J_z_b.leftCols<2>();
+  const Eigen::Vector2d radar_innovation(obs.range_m - h.z[0],
+                                         wrap_angle(obs.bearing_rad - h.z[1]));
   Eigen::Matrix2d R_radar = Eigen::Matrix2d::Zero();
   R_radar(0, 0) = noise_.sigma_range_m * noise_.sigma_range_m;
   R_radar(1, 1) = noise_.sigma_bearing_rad * noise_.sigma_bearing_rad;

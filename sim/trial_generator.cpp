@@ -4,6 +4,7 @@
 #include <cassert>
 #include <cmath>
 
+#include "model/radar_model.hpp"
 #include "sim/random_stream.hpp"
 
 namespace biasreg::sim {
@@ -14,7 +15,12 @@ std::vector<TruthSample> make_truth(const TargetMotion& motion, int steps, doubl
   for (int k = 1; k <= steps; ++k) {
     const double t = step_time(k, sample_time_s);
     const Eigen::Vector2d p = motion.position_at(t);
-    truth.push_back({t, p, p.norm(), std::atan2(p.y(), p.x())});
+    // The unbiased, noise-free radar measurement (DESIGN G1 at the origin);
+    // measure_radar adds the offsets and the noise.
+    const Eigen::Vector2d z = model::predict_radar(Eigen::Vector2d::Zero(), p, Eigen::Vector2d::Zero(),
+                                                   model::RadarBiases::Zero())
+                                  .z;
+    truth.push_back({t, p, z[0], z[1]});
   }
   return truth;
 }

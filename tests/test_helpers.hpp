@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "estimators/observation.hpp"
+#include "model/radar_model.hpp"
 #include "sim/random_stream.hpp"
 
 namespace biasreg::test {
@@ -55,13 +56,19 @@ inline std::string data_path(const std::string& name) {
 }
 
 /// Noise-free observations of a target path under the given biases.
+/// The paper's radar (DESIGN S2) as the general model's: at the origin, offsets only.
+inline Eigen::Vector2d paper_radar(const Eigen::Vector2d& p, const est::Bias& beta) {
+  return model::predict_radar(Eigen::Vector2d::Zero(), p, Eigen::Vector2d::Zero(),
+                              model::RadarBiases(beta[0], beta[1], 0.0, 0.0))
+      .z;
+}
+
 inline std::vector<est::Observation> noise_free(const std::vector<Eigen::Vector2d>& path,
                                                 const est::Bias& beta) {
   std::vector<est::Observation> rows;
   for (std::size_t k = 0; k < path.size(); ++k) {
-    const Eigen::Vector2d& p = path[k];
-    rows.push_back({static_cast<double>(k), p.norm() + beta[0],
-                    est::wrap_angle(std::atan2(p.y(), p.x()) + beta[1]), p});
+    const Eigen::Vector2d z = paper_radar(path[k], beta);
+    rows.push_back({static_cast<double>(k), z[0], est::wrap_angle(z[1]), path[k]});
   }
   return rows;
 }
@@ -74,12 +81,12 @@ inline std::vector<est::Observation> noisy(const std::vector<Eigen::Vector2d>& p
   std::vector<est::Observation> rows;
   for (std::size_t k = 0; k < path.size(); ++k) {
     const Eigen::Vector2d& p = path[k];
+    const Eigen::Vector2d h = paper_radar(p, beta);
     double z[4];
     stream.normals4(z);
-    rows.push_back(
-        {static_cast<double>(k), p.norm() + beta[0] + noise.sigma_range_m * z[0],
-         est::wrap_angle(std::atan2(p.y(), p.x()) + beta[1] + noise.sigma_bearing_rad * z[1]),
-         p + noise.sigma_gps_m * Eigen::Vector2d(z[2], z[3])});
+    rows.push_back({static_cast<double>(k), h[0] + noise.sigma_range_m * z[0],
+                    est::wrap_angle(h[1] + noise.sigma_bearing_rad * z[1]),
+                    p + noise.sigma_gps_m * Eigen::Vector2d(z[2], z[3])});
   }
   return rows;
 }

@@ -23,7 +23,7 @@ TEST(Crlb, MatchesSchurComplementOfNumericFisher) {
     Eigen::VectorXd z(4 * n);
     for (int k = 0; k < n; ++k) {
       const Eigen::Vector2d p = v.segment<2>(2 * k);
-      z.segment<4>(4 * k) << p.norm() + v[2 * n], std::atan2(p.y(), p.x()) + v[2 * n + 1], p;
+      z.segment<4>(4 * k) << test::paper_radar(p, v.tail<2>()), p;
     }
     return z;
   };
