@@ -9,6 +9,7 @@
 #include "app/input_error.hpp"
 #include "app/observation_csv.hpp"
 #include "app/report_csv.hpp"
+#include "estimators/trajectory_ml.hpp"
 
 namespace biasreg::app {
 
@@ -64,18 +65,17 @@ void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& o
                      fmt::format("radar[{}].estimate", radar), unobservable);
   }
 
-  const est::RegistrationEstimate r =
-      est::estimate_trajectory_ml(setup, reports, request.options, &start);
+  const est::RegistrationEstimate r = request.estimator.estimator->estimate_general(setup, reports);
   const bool finite = r.x.allFinite() && r.bias_covariance.allFinite();
   if (!finite) {
     throw InputError(request.input_path, 0, "",
-                     fmt::format("the trajectory-ml estimate is not finite (status {}): these "
-                                 "reports overflow its arithmetic",
-                                 est::to_string(r.summary.status)));
+                     fmt::format("the {} estimate is not finite (status {}): these reports "
+                                 "overflow its arithmetic",
+                                 request.estimator.kind(), est::to_string(r.summary.status)));
   }
   const bool converged = finite && r.summary.status == est::Status::converged;
   nlohmann::ordered_json doc;
-  doc["estimator"] = "trajectory-ml";
+  doc["estimator"] = request.estimator.kind();
   doc["parameters"] = nlohmann::ordered_json::array();
   const int nb = layout.bias_count();
   for (int i = 0; i < nb; ++i) {
@@ -101,6 +101,7 @@ void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& o
   doc["iterations"] = r.summary.iterations;
   doc["final_cost"] = r.summary.final_cost;
   doc["reports"] = reports.size();
+  for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
   doc["targets"] = nlohmann::ordered_json::array();
   for (std::size_t j = 0; j < setup.targets.size(); ++j) {
     nlohmann::ordered_json t;

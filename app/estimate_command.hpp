@@ -5,7 +5,6 @@
 #include <string>
 
 #include "app/estimator_spec.hpp"
-#include "estimators/trajectory_ml.hpp"
 
 namespace biasreg::app {
 
@@ -23,7 +22,7 @@ void run_estimate(const EstimateRequest& request, std::ostream& out);
 struct GeneralEstimateRequest {
   std::string config_path;
   std::string input_path;
-  est::TrajectoryMlOptions options;
+  EstimatorSpec estimator;  ///< one of the general model
 };
 void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out);
 

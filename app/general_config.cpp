@@ -408,40 +408,21 @@ GeneralConfig load_general_config(const std::string& path) {
   for (std::size_t e = 0; e < estimators.size(); ++e) {
     TableReader t(path, *estimators[e], fmt::format("estimator[{}].", e));
     GeneralEstimatorSpec spec;
-    spec.name = t.required_string("name");
-    if (!valid_name(spec.name)) t.fail("name", kNameRule);
-    if (!names.insert(spec.name).second) {
-      t.fail("name", fmt::format("duplicate estimator name '{}'", spec.name));
+    const std::string name = t.required_string("name");
+    if (!valid_name(name)) t.fail("name", kNameRule);
+    if (!names.insert(name).second) {
+      t.fail("name", fmt::format("duplicate estimator name '{}'", name));
     }
-    spec.kind = t.required_string("kind");
+    const std::string kind = t.required_string("kind");
     spec.line = line_of(*estimators[e]);
-    if (spec.kind != "trajectory-ml") {
-      const est::EstimatorEntry* entry = est::find_estimator(spec.kind);
-      if (!entry) {
-        t.fail("kind", fmt::format("unknown estimator '{}' (expected trajectory-ml, {})", spec.kind,
-                                   est::estimator_names()));
-      }
-      TomlOptionReader options(t);
-      spec.paper = EstimatorSpec{spec.name, entry, entry->configure(options)};
-      t.finish();
-      config.estimators.push_back(std::move(spec));
-      continue;
+    const est::EstimatorEntry* entry = est::find_estimator(kind);
+    if (!entry) {
+      t.fail("kind", fmt::format("unknown estimator '{}' (expected {})", kind,
+                                 est::estimator_names()));
     }
-    if (auto solver = t.string("solver")) {
-      if (*solver == "gauss-newton") {
-        spec.trajectory_ml.solver.kind = est::SolverKind::gauss_newton;
-      } else if (*solver == "levenberg-marquardt") {
-        spec.trajectory_ml.solver.kind = est::SolverKind::levenberg_marquardt;
-      } else {
-        t.fail("solver", fmt::format("unknown solver '{}' (expected gauss-newton, "
-                                     "levenberg-marquardt)",
-                                     *solver));
-      }
-    }
-    spec.trajectory_ml.solver.max_iterations = static_cast<int>(
-        t.integer_at_least("max_iterations", spec.trajectory_ml.solver.max_iterations, 1, 1000000));
-    spec.trajectory_ml.solver.step_tolerance =
-        t.positive("step_tolerance", spec.trajectory_ml.solver.step_tolerance);
+    TomlOptionReader options(t);
+    spec.estimator = EstimatorSpec{name, entry, entry->configure(options)};
+    spec.paired = !entry->solves_general_model();
     t.finish();
     config.estimators.push_back(std::move(spec));
   }
@@ -492,13 +473,13 @@ GeneralConfig load_general_config(const std::string& path) {
     const auto full = sim::report_schedule(truth, config.duration_s);
     for (std::size_t e = 0; e < config.estimators.size(); ++e) {
       const GeneralEstimatorSpec& spec = config.estimators[e];
-      if (!spec.paper) continue;
+      if (!spec.paired) continue;
       PaperPairs pairs;
-      const std::string why = paper_pairs(truth, full, spec.paper->kind() == "ekf", pairs);
+      const std::string why = paper_pairs(truth, full, spec.estimator.entry->one_target, pairs);
       if (!why.empty()) {
         throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
                          fmt::format("'{}' needs the paper's case (DESIGN 8): {} (scenario '{}')",
-                                     spec.kind, why, config.scenarios[s].name));
+                                     spec.estimator.kind(), why, config.scenarios[s].name));
       }
     }
     const auto schedule = sim::report_schedule(truth, config.evaluation_time(1));

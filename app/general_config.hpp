@@ -14,7 +14,6 @@
 #include <vector>
 
 #include "app/estimator_spec.hpp"
-#include "estimators/trajectory_ml.hpp"
 #include "model/registration_setup.hpp"
 
 namespace biasreg::app {
@@ -26,13 +25,13 @@ struct GeneralScenario {
 };
 
 struct GeneralEstimatorSpec {
-  std::string name;
-  std::string kind = "trajectory-ml";
-  est::TrajectoryMlOptions trajectory_ml;
-  /// A paper-model estimator (the registry's), where DESIGN 8's last point
-  /// allows it: one radar with offsets only and a reference on its stamps.
-  std::optional<EstimatorSpec> paper;
+  EstimatorSpec estimator;  ///< its name is the label in the outputs
+  /// True for an estimator of the paper model only, run on the paired reports
+  /// where DESIGN 8's last point allows it (one radar with offsets only, a
+  /// reference fix on its stamps); false for a general-model estimator.
+  bool paired = false;
   long line = 0;
+  const std::string& name() const { return estimator.name; }
 };
 
 /// The paper's case inside a general setup: each radar report paired with the

@@ -49,10 +49,11 @@ struct ScenarioWork {
   std::vector<std::vector<std::size_t>> pair_prefix;
 };
 
-// One thread's buffers: the trial's reports, and a recursive runner per paper
-// estimator.
+// One thread's buffers: the trial's reports, and per estimator its runner (a
+// general-model one, or a paper-model recursive one on the paired reports).
 struct ThreadWork {
   std::vector<model::Report> reports;
+  std::vector<std::unique_ptr<est::RegistrationRunner>> general;
   std::vector<std::unique_ptr<est::RecursiveEstimator>> paper;
 };
 
@@ -95,25 +96,20 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t s
   for (int e = 0; e < layout.estimators; ++e) {
     const auto start = Clock::now();
     const GeneralEstimatorSpec& spec = config.estimators[static_cast<std::size_t>(e)];
-    if (spec.paper) {
+    if (spec.paired) {
       run_paper_estimator(w, e, layout, reports, *thread.paper[static_cast<std::size_t>(e)],
                           record);
       record[layout.seconds(e)] = std::chrono::duration<double>(Clock::now() - start).count();
       continue;
     }
-    Eigen::VectorXd x;
-    bool have_start = false;
+    est::RegistrationRunner& runner = *thread.general[static_cast<std::size_t>(e)];
+    runner.reset();
     for (int k = 0; k < layout.evaluations; ++k) {
       if (stop && stop->load(std::memory_order_relaxed) != 0) return;  // results discarded
       const std::span<const model::Report> upto(reports.data(),
                                                 w.prefix[static_cast<std::size_t>(k)]);
-      const est::RegistrationEstimate r =
-          est::estimate_trajectory_ml(w.known, upto, spec.trajectory_ml, have_start ? &x : nullptr);
+      const est::RegistrationEstimate& r = runner.update(upto);
       const bool usable = r.summary.status != est::Status::singular && r.x.allFinite();
-      if (usable) {
-        x = r.x;
-        have_start = true;
-      }
       double* out = record + layout.at(e, k);
       Eigen::VectorXd error = r.x.head(layout.biases) - w.beta;
       for (int i = 0; i < layout.biases; ++i) {
@@ -192,7 +188,7 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
     }
     for (const GeneralEstimatorSpec& spec : config.estimators) {
       GeneralEstimatorResult er;
-      er.name = spec.name;
+      er.name = spec.name();
       er.evaluations.resize(static_cast<std::size_t>(layout.evaluations));
       for (GeneralEvaluationStats& st : er.evaluations) {
         st.error.resize(static_cast<std::size_t>(layout.biases));
@@ -205,8 +201,8 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
     for (const GeneralEstimatorSpec& spec : config.estimators) {
       w.pairs.emplace_back();
       w.pair_prefix.emplace_back();
-      if (!spec.paper) continue;
-      paper_pairs(w.truth, w.schedule, spec.paper->kind() == "ekf",
+      if (!spec.paired) continue;
+      paper_pairs(w.truth, w.schedule, spec.estimator.entry->one_target,
                   w.pairs.back());  // checked at load
       for (const double t : result.times_s) {
         std::size_t n = 0;
@@ -222,15 +218,17 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
       thread.reports.resize(w.schedule.size());
       for (std::size_t e = 0; e < config.estimators.size(); ++e) {
         const auto& spec = config.estimators[e];
-        if (!spec.paper) {
+        if (!spec.paired) {
+          thread.general.push_back(spec.estimator.estimator->runner(w.known, w.schedule.size()));
           thread.paper.push_back(nullptr);
           continue;
         }
         const est::SensorNoise noise{w.truth.radars[0].sigma_range_m,
                                      w.truth.radars[0].sigma_bearing_rad,
                                      w.pairs[e].sigma_reference_m};
+        thread.general.push_back(nullptr);
         thread.paper.push_back(
-            make_recursive(*spec.paper, noise, static_cast<int>(w.pairs[e].pairs.size())));
+            make_recursive(spec.estimator, noise, static_cast<int>(w.pairs[e].pairs.size())));
       }
     }
     for (long first = 0; first < config.trials; first += block) {

@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
   // ---- estimate
   auto* estimate = app.add_subcommand("estimate", "estimate the biases from a recorded CSV");
   biasreg::app::EstimateRequest request;
-  std::string estimator_name = "wnls";
+  std::string estimator_name = "wnls";  // with --config: trajectory-ml
   std::optional<std::string> solver, conversion, weights;
   std::vector<std::string> settings;
   biasreg::app::GeneralEstimateRequest general;
@@ -79,11 +79,13 @@ int main(int argc, char** argv) {
       ->required();
   estimate->add_option("--config", general.config_path,
                        "SENSORS.toml of the general model ([[radar]], [[reference]], [[target]]); "
-                       "implies --estimator trajectory-ml");
+                       "the estimator defaults to trajectory-ml");
   estimate
       ->add_option("--estimator", estimator_name,
-                   "one of " + biasreg::est::estimator_names() +
-                       " (see `biasreg estimators`), or trajectory-ml with --config")
+                   "paper model: " + biasreg::est::estimator_names(", ", biasreg::est::kPaperModel) +
+                       "; with --config: " +
+                       biasreg::est::estimator_names(", ", biasreg::est::kGeneralModel) +
+                       " (see `biasreg estimators`)")
       ->capture_default_str();
   estimate->add_option("--solver", solver,
                        "wnls: gauss-newton|levenberg-marquardt|steepest-descent; exact-ml and "
@@ -136,21 +138,14 @@ int main(int argc, char** argv) {
   try {
     if (estimators->parsed()) {
       for (const biasreg::est::EstimatorEntry* entry : biasreg::est::estimator_registry()) {
-        std::cout << fmt::format("{}: {}\n", entry->name, entry->summary);
+        std::cout << fmt::format("{}: {} [{}]\n", entry->name, entry->summary,
+                                 entry->models_text());
         for (const biasreg::est::OptionHelp& o : entry->options) {
           std::cout << fmt::format("    {:<30} default {:<14} {}\n", o.key, o.default_value,
                                    o.meaning);
         }
       }
-      std::cout << "trajectory-ml: trajectory maximum likelihood on the general model (DESIGN G3); "
-                   "general configs and `estimate --config`\n"
-                   "    solver                         default gauss-newton   or "
-                   "levenberg-marquardt\n"
-                   "    max_iterations                 default 200            normal-equation "
-                   "evaluations per solve\n"
-                   "    step_tolerance                 default 1e-10          |delta_i| <= tol "
-                   "max(1, |x_i|)\n";
-      return 0;
+      return flushed_stdout();
     }
     if (estimate->parsed()) {
       auto fail = [](const std::string& option, const std::string& value,
@@ -159,35 +154,6 @@ int main(int argc, char** argv) {
             "command line", 0, option,
             fmt::format("unknown value '{}' (expected {})", value, expected));
       };
-      if (!general.config_path.empty() || estimator_name == "trajectory-ml") {
-        if (general.config_path.empty()) {
-          fail("--estimator", estimator_name, "a paper-form estimator without --config");
-        }
-        if (estimate->count("--estimator") > 0 && estimator_name != "trajectory-ml") {
-          fail("--estimator", estimator_name, "trajectory-ml with --config");
-        }
-        for (const char* flag : {"--sigma-range", "--sigma-bearing", "--sigma-gps"}) {
-          if (estimate->count(flag) > 0) {
-            throw biasreg::app::InputError("command line", 0, flag,
-                                           "with --config the sigmas come from SENSORS.toml");
-          }
-        }
-        if (conversion || weights || !settings.empty()) {
-          throw biasreg::app::InputError("command line", 0,
-                                         conversion ? "--conversion"
-                                         : weights  ? "--weights"
-                                                    : "--set",
-                                         "trajectory-ml takes only --solver");
-        }
-        if (solver == "levenberg-marquardt") {
-          general.options.solver.kind = biasreg::est::SolverKind::levenberg_marquardt;
-        } else if (solver && *solver != "gauss-newton") {
-          fail("--solver", *solver, "gauss-newton or levenberg-marquardt for trajectory-ml");
-        }
-        general.input_path = request.input_path;
-        biasreg::app::run_general_estimate(general, std::cout);
-        return flushed_stdout();
-      }
       std::vector<std::pair<std::string, std::string>> options;
       if (solver) options.emplace_back("solver", *solver);
       if (conversion) options.emplace_back("conversion", *conversion);
@@ -200,8 +166,37 @@ int main(int argc, char** argv) {
         }
         options.emplace_back(setting.substr(0, equals), setting.substr(equals + 1));
       }
-      request.estimator = biasreg::app::make_estimator(estimator_name, estimator_name, options);
-      biasreg::app::run_estimate(request, std::cout);
+      const bool with_config = !general.config_path.empty();
+      if (with_config && estimate->count("--estimator") == 0) estimator_name = "trajectory-ml";
+      const biasreg::est::EstimatorEntry* entry = biasreg::est::find_estimator(estimator_name);
+      if (entry && with_config && !entry->solves_general_model()) {
+        fail("--estimator", estimator_name,
+             "with --config an estimator of the general model: " +
+                 biasreg::est::estimator_names(", ", biasreg::est::kGeneralModel));
+      }
+      if (entry && !with_config && !entry->solves_paper_model()) {
+        throw biasreg::app::InputError(
+            "command line", 0, "--estimator",
+            fmt::format("'{}' solves the {} only: give the sensors with --config SENSORS.toml",
+                        estimator_name, entry->models_text()));
+      }
+      if (with_config) {
+        for (const char* flag : {"--sigma-range", "--sigma-bearing", "--sigma-gps"}) {
+          if (estimate->count(flag) > 0) {
+            throw biasreg::app::InputError("command line", 0, flag,
+                                           "with --config the sigmas come from SENSORS.toml");
+          }
+        }
+      }
+      auto spec = biasreg::app::make_estimator(estimator_name, estimator_name, options);
+      if (with_config) {
+        general.input_path = request.input_path;
+        general.estimator = std::move(spec);
+        biasreg::app::run_general_estimate(general, std::cout);
+      } else {
+        request.estimator = std::move(spec);
+        biasreg::app::run_estimate(request, std::cout);
+      }
       return flushed_stdout();
     }
     if (trials) run_request.trials = whole_number("--trials", *trials);

@@ -73,6 +73,11 @@ EstimatorSpec read_estimator(const std::string& file, const toml::table& table, 
     t.fail("kind",
            fmt::format("unknown estimator '{}' (expected {})", kind, est::estimator_names()));
   }
+  if (!spec.entry->solves_paper_model()) {
+    t.fail("kind", fmt::format("'{}' solves the {} only: write the config in the general form "
+                               "([[radar]], [[reference]], run.duration_s; see configs/atc.toml)",
+                               kind, spec.entry->models_text()));
+  }
   TomlOptionReader options(t);
   spec.estimator = spec.entry->configure(options);
   t.finish();  // every key the estimator did not read is unknown

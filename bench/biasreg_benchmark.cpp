@@ -43,11 +43,11 @@ std::vector<est::Observation> observations(int n) {
   return rows;
 }
 
-// Every registered estimator with its defaults, and the reweighted WNLS.
+// Every registered paper-model estimator with its defaults, and the reweighted WNLS.
 std::vector<app::EstimatorSpec> benchmarked_estimators() {
   std::vector<app::EstimatorSpec> specs;
   for (const est::EstimatorEntry* entry : est::estimator_registry()) {
-    specs.push_back(app::make_estimator(entry->name));
+    if (entry->solves_paper_model()) specs.push_back(app::make_estimator(entry->name));
   }
   specs.push_back(app::make_estimator("wnls", "wnls_corrected", {{"weights", "corrected"}}));
   return specs;
@@ -70,14 +70,73 @@ void recursive_trial(benchmark::State& state, const app::EstimatorSpec& spec) {
   }
 }
 
-// Registered at start-up from the registry: batch/<name>/n and recursive_trial/<name>.
+// configs/atc.toml's first trial over its first `seconds`, and what its
+// estimators know (every estimated bias zeroed).
+struct AtcTrial {
+  model::RegistrationSetup known;
+  std::vector<model::Report> reports;
+  explicit AtcTrial(double seconds) {
+    const app::GeneralConfig config =
+        app::load_general_config(BIASREG_SOURCE_DIR "/configs/atc.toml");
+    const model::RegistrationSetup truth = config.truth(0);
+    const auto schedule = sim::report_schedule(truth, seconds);
+    reports.resize(schedule.size());
+    sim::generate_reports(truth, schedule, config.seed, 0, 0, reports);
+    known = truth;
+    for (model::RadarSetup& radar : known.radars) radar.biases.setZero();
+  }
+};
+
+void per_report_counters(benchmark::State& state, std::size_t reports) {
+  state.counters["reports"] = static_cast<double>(reports);
+  state.counters["us_per_report"] = benchmark::Counter(
+      static_cast<double>(reports) * 1e-6,
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+// A general-model estimator (DESIGN 8) over every report of the first
+// `range(0)` seconds at once.
+void general_batch(benchmark::State& state, const app::EstimatorSpec& spec) {
+  const AtcTrial trial(static_cast<double>(state.range(0)));
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(spec.estimator->estimate_general(trial.known, trial.reports));
+  }
+  per_report_counters(state, trial.reports.size());
+}
+
+// One trial of the general runner as `biasreg run configs/atc.toml` does it:
+// 240 s, evaluated every 40 s on the reports so far.
+void general_trial(benchmark::State& state, const app::EstimatorSpec& spec) {
+  const AtcTrial trial(240.0);
+  auto runner = spec.estimator->runner(trial.known, trial.reports.size());
+  std::vector<std::size_t> prefix;
+  for (int k = 1; k <= 6; ++k) {
+    std::size_t n = 0;
+    while (n < trial.reports.size() && trial.reports[n].time_s <= 40.0 * k + 1e-9) ++n;
+    prefix.push_back(n);
+  }
+  for (auto _ : state) {
+    runner->reset();
+    for (std::size_t n : prefix) {
+      benchmark::DoNotOptimize(runner->update(std::span(trial.reports.data(), n)));
+    }
+  }
+  per_report_counters(state, trial.reports.size());
+}
+
+// Registered at start-up from the registry: batch/<name>/n and
+// recursive_trial/<name> for the paper model, general_batch/<name>/seconds and
+// general_trial/<name> for the general model.
 void register_estimator_benchmarks() {
   static const std::vector<app::EstimatorSpec> specs = benchmarked_estimators();
-  for (const app::EstimatorSpec& spec : specs) {
-    std::string name = spec.name;
+  auto label = [](std::string name) {
     for (char& c : name) {
       if (c == '-') c = '_';
     }
+    return name;
+  };
+  for (const app::EstimatorSpec& spec : specs) {
+    const std::string name = label(spec.name);
     benchmark::RegisterBenchmark(("batch/" + name).c_str(), batch, spec)
         ->Arg(1)
         ->Arg(10)
@@ -86,28 +145,21 @@ void register_estimator_benchmarks() {
         ->Arg(1000);
     benchmark::RegisterBenchmark(("recursive_trial/" + name).c_str(), recursive_trial, spec);
   }
-}
-
-// Trajectory ML (DESIGN G3) on configs/atc.toml's first trial, over the first
-// `range(0)` seconds of reports: O(reports) per iteration.
-void trajectory_ml(benchmark::State& state) {
-  const app::GeneralConfig config =
-      app::load_general_config(BIASREG_SOURCE_DIR "/configs/atc.toml");
-  const model::RegistrationSetup truth = config.truth(0);
-  const auto schedule = sim::report_schedule(truth, static_cast<double>(state.range(0)));
-  std::vector<model::Report> reports(schedule.size());
-  sim::generate_reports(truth, schedule, config.seed, 0, 0, reports);
-  model::RegistrationSetup known = truth;
-  for (model::RadarSetup& radar : known.radars) radar.biases.setZero();
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(est::estimate_trajectory_ml(known, reports, {}));
+  static std::vector<app::EstimatorSpec> general;
+  for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    if (entry->solves_general_model()) general.push_back(app::make_estimator(entry->name));
   }
-  state.counters["reports"] = static_cast<double>(reports.size());
-  state.counters["us_per_report"] = benchmark::Counter(
-      static_cast<double>(reports.size()) * 1e-6,
-      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  for (const app::EstimatorSpec& spec : general) {
+    const std::string name = label(spec.name);
+    benchmark::RegisterBenchmark(("general_batch/" + name).c_str(), general_batch, spec)
+        ->Arg(60)
+        ->Arg(240)
+        ->Arg(960)
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("general_trial/" + name).c_str(), general_trial, spec)
+        ->Unit(benchmark::kMillisecond);
+  }
 }
-BENCHMARK(trajectory_ml)->Arg(60)->Arg(240)->Arg(960)->Unit(benchmark::kMillisecond);
 
 void trial_generator(benchmark::State& state) {
   const auto truth = sim::make_truth(cv_motion(), 50, 1.0);

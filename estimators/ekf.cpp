@@ -200,7 +200,8 @@ std::unique_ptr<ConfiguredEstimator> configure_ekf(OptionReader& reader) {
 }  // namespace
 
 const EstimatorEntry kEkfEstimator{
-    "ekf", "augmented-state EKF / UKF, bias in the filter state (DESIGN X2)", kEkfOptions,
-    configure_ekf};
+    "ekf",        "augmented-state EKF / UKF, bias in the filter state (DESIGN X2)",
+    kEkfOptions,  configure_ekf,
+    kPaperModel, /*one_target=*/true};
 
 }  // namespace biasreg::est

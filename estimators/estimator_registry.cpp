@@ -1,11 +1,13 @@
 #include "estimators/estimator_registry.hpp"
 
 #include <cmath>
+#include <stdexcept>
 
 #include "estimators/ekf.hpp"
 #include "estimators/exact_ml.hpp"
 #include "estimators/polar_wls.hpp"
 #include "estimators/taylor_ls.hpp"
+#include "estimators/trajectory_ml.hpp"
 #include "estimators/wnls.hpp"
 
 namespace biasreg::est {
@@ -31,10 +33,38 @@ int OptionReader::integer_in(std::string_view key, int fallback, int minimum, in
   return static_cast<int>(value);
 }
 
+namespace {
+[[noreturn]] void not_this_model(const char* form) {
+  throw std::logic_error(std::string("estimator without a ") + form + " form");
+}
+}  // namespace
+
+BiasEstimate ConfiguredEstimator::estimate(std::span<const Observation>,
+                                           const SensorNoise&) const {
+  not_this_model("paper-model batch");
+}
+std::unique_ptr<RecursiveEstimator> ConfiguredEstimator::recursive(const SensorNoise&, int) const {
+  not_this_model("paper-model recursive");
+}
+RegistrationEstimate ConfiguredEstimator::estimate_general(const model::RegistrationSetup&,
+                                                           std::span<const model::Report>) const {
+  not_this_model("general-model batch");
+}
+std::unique_ptr<RegistrationRunner> ConfiguredEstimator::runner(const model::RegistrationSetup&,
+                                                                std::size_t) const {
+  not_this_model("general-model");
+}
+
+std::string_view EstimatorEntry::models_text() const {
+  if (solves_paper_model() && solves_general_model()) return "paper and general models";
+  return solves_general_model() ? "general model" : "paper model";
+}
+
 std::span<const EstimatorEntry* const> estimator_registry() {
   // One line per estimator.
   static const EstimatorEntry* const kEntries[] = {
-      &kWnlsEstimator, &kTaylorEstimator, &kPolarWlsEstimator, &kExactMlEstimator, &kEkfEstimator,
+      &kWnlsEstimator,    &kTaylorEstimator, &kPolarWlsEstimator,
+      &kExactMlEstimator, &kEkfEstimator,    &kTrajectoryMlEstimator,
   };
   return kEntries;
 }
@@ -46,9 +76,10 @@ const EstimatorEntry* find_estimator(std::string_view name) {
   return nullptr;
 }
 
-std::string estimator_names(std::string_view separator) {
+std::string estimator_names(std::string_view separator, unsigned models) {
   std::string out;
   for (const EstimatorEntry* entry : estimator_registry()) {
+    if ((entry->models & models) == 0) continue;
     if (!out.empty()) out += separator;
     out += entry->name;
   }

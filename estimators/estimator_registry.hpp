@@ -1,12 +1,16 @@
 // The estimator registry: the extension point of estimators/ (STYLE 3b).
 //
-// Every estimator of the paper model (DESIGN 3, 6) is an entry: a name, a
-// one-line summary citing its DESIGN tags, an options schema (key, default,
-// meaning) and a configure function that reads its options through an
-// OptionReader and returns a configured estimator with a batch and a
-// recursive form.  The config loader, the command line, `biasreg
-// estimators`, the benchmarks and the all-estimators tests iterate the
-// registry; none of them names an estimator.
+// Every estimator is an entry: a name, a one-line summary citing its DESIGN
+// tags, the models it solves, an options schema (key, default, meaning) and a
+// configure function that reads its options through an OptionReader and
+// returns a configured estimator.  A configured estimator of the paper model
+// (DESIGN 3, 6: one radar at the origin, range and bearing offsets, a GPS fix
+// at every step) has a batch form over observations and a recursive form
+// updated step by step; one of the general model (DESIGN 8) has a batch form
+// over reports and a runner evaluated on growing prefixes of one trial's
+// reports.  The config loaders, the command line, `biasreg estimators`, the
+// benchmarks and the all-estimators tests iterate the registry; none of them
+// names an estimator.
 //
 // Adding an estimator: one file pair that defines its EstimatorEntry (the
 // smallest is polar_wls.cpp), one line in estimator_registry.cpp, one test.
@@ -21,8 +25,10 @@
 #include <utility>
 #include <vector>
 
+#include "estimators/least_squares_solver.hpp"
 #include "estimators/observation.hpp"
 #include "estimators/recursive_estimator.hpp"
+#include "model/registration_setup.hpp"
 
 namespace biasreg::est {
 
@@ -56,18 +62,52 @@ class OptionReader {
   }
 };
 
-/// An estimator with its options read: makes batch solves and recursive runners.
+/// An estimate of the general model (DESIGN 8).
+struct RegistrationEstimate {
+  Eigen::VectorXd x;                ///< biases, then targets (model::ParameterLayout)
+  Eigen::MatrixXd bias_covariance;  ///< of x.head(bias_count)
+  LeastSquaresSummary summary;
+};
+
+/// A general-model estimator over one trial: evaluated on growing prefixes of
+/// the trial's reports (the reports stamped up to each evaluation time), free
+/// to reuse what it computed for the shorter prefix.
+class RegistrationRunner {
+ public:
+  virtual ~RegistrationRunner() = default;
+  /// A new trial.
+  virtual void reset() = 0;
+  /// The estimate from `reports`, which extend the previous call's.
+  virtual const RegistrationEstimate& update(std::span<const model::Report> reports) = 0;
+};
+
+/// An estimator with its options read.  It implements the forms of the models
+/// its entry names; calling another form is a programming error (it throws
+/// std::logic_error), which the callers rule out through the entry.
 class ConfiguredEstimator {
  public:
   virtual ~ConfiguredEstimator() = default;
-  /// All observations at once (`biasreg estimate`).
+  /// Paper model: all observations at once (`biasreg estimate`).
   virtual BiasEstimate estimate(std::span<const Observation> observations,
-                                const SensorNoise& noise) const = 0;
-  /// Steps 1..n, warm-started (the Monte-Carlo runner); sized for `steps`.
+                                const SensorNoise& noise) const;
+  /// Paper model: steps 1..n, warm-started (the Monte-Carlo runner); sized for `steps`.
   virtual std::unique_ptr<RecursiveEstimator> recursive(const SensorNoise& noise,
-                                                        int steps) const = 0;
+                                                        int steps) const;
+  /// General model: every report at once (`biasreg estimate --config`).  The
+  /// setup's biases are the known values; estimated ones are ignored.
+  virtual RegistrationEstimate estimate_general(const model::RegistrationSetup& setup,
+                                                std::span<const model::Report> reports) const;
+  /// General model: a runner for trials of up to `reports` reports of `setup`.
+  virtual std::unique_ptr<RegistrationRunner> runner(const model::RegistrationSetup& setup,
+                                                     std::size_t reports) const;
   /// The variant settings worth printing with a result, e.g. ("solver", "gauss-newton").
   virtual std::vector<std::pair<std::string, std::string>> settings() const { return {}; }
+};
+
+/// The models an estimator solves (EstimatorEntry::models, a bit set).
+enum ModelSupport : unsigned {
+  kPaperModel = 1,    ///< DESIGN 3, 6; on a general config where DESIGN 8's last point allows
+  kGeneralModel = 2,  ///< DESIGN 8
 };
 
 struct OptionHelp {
@@ -81,13 +121,23 @@ struct EstimatorEntry {
   std::string_view summary;  ///< one line, with its DESIGN tags
   std::span<const OptionHelp> options;
   std::unique_ptr<ConfiguredEstimator> (*configure)(OptionReader& options);
+  unsigned models = kPaperModel;
+  /// Paper model: the recursive form follows one target's track (a filter
+  /// state), so on a general config the scenario must have one target.
+  bool one_target = false;
+
+  bool solves_paper_model() const { return (models & kPaperModel) != 0; }
+  bool solves_general_model() const { return (models & kGeneralModel) != 0; }
+  /// "paper model", "general model" or "paper and general models".
+  std::string_view models_text() const;
 };
 
 /// Every registered estimator, in the order of DESIGN 6.
 std::span<const EstimatorEntry* const> estimator_registry();
 /// nullptr when no estimator has that name.
 const EstimatorEntry* find_estimator(std::string_view name);
-/// "wnls, taylor, ...": for messages and help.
-std::string estimator_names(std::string_view separator = ", ");
+/// "wnls, taylor, ...": for messages and help; `models` selects by ModelSupport.
+std::string estimator_names(std::string_view separator = ", ",
+                            unsigned models = kPaperModel | kGeneralModel);
 
 }  // namespace biasreg::est

@@ -191,4 +191,77 @@ RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setu
   return result;
 }
 
+// ------------------------------------------------------------ registry entry
+
+namespace {
+
+constexpr OptionHelp kTrajectoryMlOptions[] = {
+    {"solver", "gauss-newton", "or levenberg-marquardt"},
+    {"max_iterations", "200", "normal-equation evaluations per solve"},
+    {"step_tolerance", "1e-10", "|delta_i| <= tol max(1, |x_i|)"},
+};
+
+class TrajectoryMlRunner final : public RegistrationRunner {
+ public:
+  TrajectoryMlRunner(const model::RegistrationSetup& setup, const TrajectoryMlOptions& options)
+      : setup_(setup), options_(options) {}
+  void reset() override { have_start_ = false; }
+  const RegistrationEstimate& update(std::span<const model::Report> reports) override {
+    result_ = estimate_trajectory_ml(setup_, reports, options_, have_start_ ? &start_ : nullptr);
+    if (result_.summary.status != Status::singular && result_.x.allFinite()) {
+      start_ = result_.x;
+      have_start_ = true;
+    }
+    return result_;
+  }
+
+ private:
+  model::RegistrationSetup setup_;
+  TrajectoryMlOptions options_;
+  Eigen::VectorXd start_;
+  bool have_start_ = false;
+  RegistrationEstimate result_;
+};
+
+class ConfiguredTrajectoryMl final : public ConfiguredEstimator {
+ public:
+  explicit ConfiguredTrajectoryMl(const TrajectoryMlOptions& options) : options_(options) {}
+  RegistrationEstimate estimate_general(const model::RegistrationSetup& setup,
+                                        std::span<const model::Report> reports) const override {
+    return estimate_trajectory_ml(setup, reports, options_);
+  }
+  std::unique_ptr<RegistrationRunner> runner(const model::RegistrationSetup& setup,
+                                             std::size_t) const override {
+    return std::make_unique<TrajectoryMlRunner>(setup, options_);
+  }
+  std::vector<std::pair<std::string, std::string>> settings() const override {
+    return {{"solver", std::string(to_string(options_.solver.kind))}};
+  }
+
+ private:
+  TrajectoryMlOptions options_;
+};
+
+bool parse_model_solver(std::string_view name, SolverKind& kind) {
+  return parse_solver_kind(name, kind) && kind != SolverKind::steepest_descent;
+}
+
+std::unique_ptr<ConfiguredEstimator> configure_trajectory_ml(OptionReader& reader) {
+  TrajectoryMlOptions o;
+  o.solver.kind = reader.choice("solver", o.solver.kind, parse_model_solver,
+                                "gauss-newton, levenberg-marquardt");
+  o.solver.max_iterations =
+      reader.integer_in("max_iterations", o.solver.max_iterations, 1, 1000000);
+  o.solver.step_tolerance = reader.positive("step_tolerance", o.solver.step_tolerance);
+  return std::make_unique<ConfiguredTrajectoryMl>(o);
+}
+
+}  // namespace
+
+const EstimatorEntry kTrajectoryMlEstimator{
+    "trajectory-ml",
+    "trajectory maximum likelihood over every bias and target motion, targets eliminated by "
+    "Schur complement (DESIGN G3)",
+    kTrajectoryMlOptions, configure_trajectory_ml, kGeneralModel};
+
 }  // namespace biasreg::est

@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 #include <span>
 
+#include "estimators/estimator_registry.hpp"
 #include "estimators/least_squares_solver.hpp"
 #include "estimators/registration_problem.hpp"
 
@@ -22,12 +23,6 @@ namespace biasreg::est {
 
 struct TrajectoryMlOptions {
   LeastSquaresOptions solver;
-};
-
-struct RegistrationEstimate {
-  Eigen::VectorXd x;                ///< biases, then targets (model::ParameterLayout)
-  Eigen::MatrixXd bias_covariance;  ///< of x.head(bias_count)
-  LeastSquaresSummary summary;
 };
 
 /// The start described above.
@@ -44,5 +39,9 @@ RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setu
                                             std::span<const model::Report> reports,
                                             const TrajectoryMlOptions& options,
                                             const Eigen::VectorXd* start = nullptr);
+
+/// The registry entry `trajectory-ml` (estimator_registry.hpp).  Its runner
+/// starts each evaluation from the previous one's estimate.
+extern const EstimatorEntry kTrajectoryMlEstimator;
 
 }  // namespace biasreg::est

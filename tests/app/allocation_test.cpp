@@ -37,6 +37,7 @@ TEST(PerTrialLoop, AllocatesNothingAfterTheFirstTrial) {
   config.scenarios.push_back(ct);
   // Every registered estimator, and the variants with their own buffers.
   for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    if (!entry->solves_paper_model()) continue;
     config.estimators.push_back(make_estimator(entry->name));
   }
   config.estimators.push_back(make_estimator("wnls", "wnls-corrected", {{"weights", "corrected"}}));

@@ -33,6 +33,7 @@ RunConfig small_config(long trials, int steps) {
 // reweighted WNLS.
 void add_all_estimators(RunConfig& c) {
   for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    if (!entry->solves_paper_model()) continue;
     bool present = false;
     for (const EstimatorSpec& spec : c.estimators) present |= spec.kind() == entry->name;
     if (!present) c.estimators.push_back(make_estimator(entry->name));

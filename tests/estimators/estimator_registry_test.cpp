@@ -1,8 +1,9 @@
 // Every registered estimator (estimators/estimator_registry.hpp), with no list
-// of names: batch and recursive forms agree, the options schema matches the
-// parser, unknown options are refused.  Zero allocations per trial and thread
-// determinism are checked for every entry in app/allocation_test.cpp and
-// app/monte_carlo_test.cpp.
+// of names: for each model it solves, batch and recursive (runner) forms
+// agree, the options schema matches the parser, unknown options are refused.
+// Zero allocations per trial and thread determinism are checked for every
+// entry in app/allocation_test.cpp, app/monte_carlo_test.cpp and
+// app/general_cli_test.cpp.
 #include "estimators/estimator_registry.hpp"
 
 #include <fstream>
@@ -10,6 +11,8 @@
 #include "app/estimator_spec.hpp"
 #include "app/input_error.hpp"
 #include "app/observation_csv.hpp"
+#include "registration_test_helpers.hpp"
+#include "sim/registration_world.hpp"
 #include "test_helpers.hpp"
 
 namespace biasreg::app {
@@ -20,6 +23,24 @@ const est::SensorNoise kNoise{1.0, 0.01, 10.0};
 std::vector<est::Observation> dataset() {
   return read_observations(test::data_path("sample_paper_cv.csv"));
 }
+
+std::vector<const est::EstimatorEntry*> solving(unsigned models) {
+  std::vector<const est::EstimatorEntry*> out;
+  for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    if (entry->models & models) out.push_back(entry);
+  }
+  return out;
+}
+
+std::string test_name(const ::testing::TestParamInfo<const est::EstimatorEntry*>& info) {
+  std::string name(info.param->name);
+  for (char& c : name) {
+    if (c == '-') c = '_';
+  }
+  return name;
+}
+
+// ---------------------------------------------------------------- paper model
 
 class EveryEstimator : public ::testing::TestWithParam<const est::EstimatorEntry*> {};
 
@@ -57,7 +78,79 @@ TEST_P(EveryEstimator, DocumentedDefaultsAreTheDefaults) {
   }
 }
 
-TEST_P(EveryEstimator, UnknownOptionIsRefused) {
+INSTANTIATE_TEST_SUITE_P(Registry, EveryEstimator,
+                         ::testing::ValuesIn(solving(est::kPaperModel)), test_name);
+
+// -------------------------------------------------------------- general model
+
+// The ATC case (two radars, all four biases, ADS-B on two of three aircraft)
+// over 120 s, with noise.
+struct GeneralCase {
+  model::RegistrationSetup known = test::atc_setup();
+  std::vector<model::Report> reports;
+  GeneralCase() {
+    const model::RegistrationSetup truth = known;
+    const auto schedule = sim::report_schedule(truth, 120.0);
+    reports.resize(schedule.size());
+    sim::generate_reports(truth, schedule, 11, 0, 0, reports);
+    for (model::RadarSetup& radar : known.radars) radar.biases.setZero();  // all estimated
+  }
+};
+
+class EveryGeneralEstimator : public ::testing::TestWithParam<const est::EstimatorEntry*> {};
+
+// The runner evaluated on growing prefixes ends where the batch solve over
+// every report does, and a reset starts the same trial over.
+TEST_P(EveryGeneralEstimator, RunnerEqualsBatchAtTheLastEvaluation) {
+  const est::EstimatorEntry& entry = *GetParam();
+  const GeneralCase c;
+  const EstimatorSpec spec = make_estimator(entry.name);
+  const est::RegistrationEstimate batch = spec.estimator->estimate_general(c.known, c.reports);
+  ASSERT_EQ(batch.summary.status, est::Status::converged) << entry.name;
+  const int nb = model::ParameterLayout(c.known).bias_count();
+  ASSERT_EQ(batch.bias_covariance.rows(), nb) << entry.name;
+  ASSERT_TRUE(batch.x.allFinite() && batch.bias_covariance.allFinite()) << entry.name;
+  auto runner = spec.estimator->runner(c.known, c.reports.size());
+  Eigen::VectorXd last;
+  for (int pass = 0; pass < 2; ++pass) {
+    runner->reset();
+    for (std::size_t n : {c.reports.size() / 4, c.reports.size() / 2, c.reports.size()}) {
+      const est::RegistrationEstimate& r = runner->update(std::span(c.reports.data(), n));
+      ASSERT_NE(r.summary.status, est::Status::singular) << entry.name << " at " << n;
+    }
+    const Eigen::VectorXd x = runner->update(c.reports).x;
+    for (int i = 0; i < nb; ++i) {
+      const double sigma = std::sqrt(batch.bias_covariance(i, i));
+      EXPECT_NEAR(x[i], batch.x[i], 1e-3 * sigma) << entry.name << " bias " << i;
+    }
+    if (pass == 1) {
+      EXPECT_EQ(x, last) << entry.name << ": reset did not start over";
+    }
+    last = x;
+  }
+}
+
+TEST_P(EveryGeneralEstimator, DocumentedDefaultsAreTheDefaults) {
+  const est::EstimatorEntry& entry = *GetParam();
+  const GeneralCase c;
+  const Eigen::VectorXd plain =
+      make_estimator(entry.name).estimator->estimate_general(c.known, c.reports).x;
+  for (const est::OptionHelp& option : entry.options) {
+    const EstimatorSpec spec = make_estimator(
+        entry.name, "", {{std::string(option.key), std::string(option.default_value)}});
+    EXPECT_EQ(spec.estimator->estimate_general(c.known, c.reports).x, plain)
+        << entry.name << " " << option.key;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Registry, EveryGeneralEstimator,
+                         ::testing::ValuesIn(solving(est::kGeneralModel)), test_name);
+
+// ------------------------------------------------------------------ every one
+
+class AnyEstimator : public ::testing::TestWithParam<const est::EstimatorEntry*> {};
+
+TEST_P(AnyEstimator, UnknownOptionIsRefused) {
   const est::EstimatorEntry& entry = *GetParam();
   try {
     make_estimator(entry.name, "", {{"no_such_option", "1"}});
@@ -68,16 +161,32 @@ TEST_P(EveryEstimator, UnknownOptionIsRefused) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Registry, EveryEstimator,
+// An entry solves some model, and only the forms of the models it names exist.
+TEST_P(AnyEstimator, ImplementsTheFormsOfItsModels) {
+  const est::EstimatorEntry& entry = *GetParam();
+  EXPECT_TRUE(entry.solves_paper_model() || entry.solves_general_model()) << entry.name;
+  const EstimatorSpec spec = make_estimator(entry.name);
+  const GeneralCase c;
+  const auto rows = dataset();
+  if (!entry.solves_paper_model()) {
+    EXPECT_THROW(spec.estimator->estimate(rows, kNoise), std::logic_error) << entry.name;
+    EXPECT_THROW(spec.estimator->recursive(kNoise, 10), std::logic_error) << entry.name;
+  } else {
+    EXPECT_NE(spec.estimator->recursive(kNoise, 10), nullptr) << entry.name;
+  }
+  if (!entry.solves_general_model()) {
+    EXPECT_THROW(spec.estimator->estimate_general(c.known, c.reports), std::logic_error)
+        << entry.name;
+    EXPECT_THROW(spec.estimator->runner(c.known, 10), std::logic_error) << entry.name;
+  } else {
+    EXPECT_NE(spec.estimator->runner(c.known, 10), nullptr) << entry.name;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Registry, AnyEstimator,
                          ::testing::ValuesIn(est::estimator_registry().begin(),
                                              est::estimator_registry().end()),
-                         [](const auto& test_info) {
-                           std::string name(test_info.param->name);
-                           for (char& c : name) {
-                             if (c == '-') c = '_';
-                           }
-                           return name;
-                         });
+                         test_name);
 
 TEST(EstimatorRegistry, NamesAreUniqueAndFound) {
   for (const est::EstimatorEntry* entry : est::estimator_registry()) {
@@ -85,7 +194,10 @@ TEST(EstimatorRegistry, NamesAreUniqueAndFound) {
     EXPECT_FALSE(entry->summary.empty());
   }
   EXPECT_EQ(est::find_estimator("magic"), nullptr);
-  EXPECT_EQ(est::estimator_names(), "wnls, taylor, polar-wls, exact-ml, ekf");
+  // DESIGN 6's order, then the general model's.
+  EXPECT_EQ(est::estimator_names(", ", est::kPaperModel), "wnls, taylor, polar-wls, exact-ml, ekf");
+  EXPECT_EQ(est::estimator_names(", ", est::kGeneralModel), "trajectory-ml");
+  EXPECT_EQ(est::estimator_names(), "wnls, taylor, polar-wls, exact-ml, ekf, trajectory-ml");
 }
 
 }  // namespace
