@@ -55,6 +55,10 @@ struct ThreadWork {
   std::vector<model::Report> reports;
   std::vector<std::unique_ptr<est::RegistrationRunner>> general;
   std::vector<std::unique_ptr<est::RecursiveEstimator>> paper;
+  // The NEES's work, sized by the first trial.
+  Eigen::VectorXd error, scale, z;
+  Eigen::MatrixXd unit;
+  Eigen::LDLT<Eigen::MatrixXd> ldlt;
 };
 
 // A paper-model estimator over the paired reports (DESIGN 8, last point): the
@@ -111,7 +115,8 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t s
       const est::RegistrationEstimate& r = runner.update(upto);
       const bool usable = r.summary.status != est::Status::singular && r.x.allFinite();
       double* out = record + layout.at(e, k);
-      Eigen::VectorXd error = r.x.head(layout.biases) - w.beta;
+      Eigen::VectorXd& error = thread.error;
+      error = r.x.head(layout.biases) - w.beta;
       for (int i = 0; i < layout.biases; ++i) {
         if (w.is_bearing[static_cast<std::size_t>(i)]) error[i] = model::wrap_angle(error[i]);
         out[i] = error[i];
@@ -120,14 +125,15 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t s
       if (usable && r.bias_covariance.rows() == layout.biases) {
         // DESIGN R2 in unit-diagonal scaling: the biases span 1e-4 (gains) to
         // 1e2 (metres), too wide for an unscaled pivoting test.
-        const Eigen::VectorXd scale = r.bias_covariance.diagonal().cwiseSqrt();
+        Eigen::VectorXd& scale = thread.scale;
+        scale = r.bias_covariance.diagonal().cwiseSqrt();
         if (scale.allFinite() && scale.minCoeff() > 0.0) {
-          const Eigen::MatrixXd unit = scale.cwiseInverse().asDiagonal() * r.bias_covariance *
-                                       scale.cwiseInverse().asDiagonal();
-          const Eigen::LDLT<Eigen::MatrixXd> ldlt(unit);
-          const Eigen::VectorXd z = error.cwiseQuotient(scale);
-          if (ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 0.0) {
-            nees = z.dot(ldlt.solve(z));
+          thread.unit = scale.cwiseInverse().asDiagonal() * r.bias_covariance *
+                        scale.cwiseInverse().asDiagonal();
+          thread.ldlt.compute(thread.unit);
+          thread.z = error.cwiseQuotient(scale);
+          if (thread.ldlt.info() == Eigen::Success && thread.ldlt.vectorD().minCoeff() > 0.0) {
+            nees = thread.z.dot(thread.ldlt.solve(thread.z));
           }
         }
       }

@@ -64,18 +64,28 @@ void RegistrationProblem::accumulate(const model::Report& report, const Eigen::V
   const std::size_t j = static_cast<std::size_t>(report.target);
   const int m = layout_.target_size(report.target);
   const auto A_t = w.J_res_theta.leftCols(m);
-  Eigen::Matrix<double, 2, Eigen::Dynamic> A_b = Eigen::MatrixXd::Zero(2, layout_.bias_count());
+  system.target_target[j].noalias() += A_t.transpose() * A_t;
+  system.target_gradient[j].noalias() += A_t.transpose() * w.residual;
   if (report.from_radar) {
+    // The columns of the radar's estimated biases, scattered into U, W_j, g_b.
+    int kind[model::kBiasKinds], at[model::kBiasKinds];  // bias kind, its index in x
+    int count = 0;
     for (int k = 0; k < model::kBiasKinds; ++k) {
-      const int index = layout_.bias_index(report.sensor, static_cast<model::BiasKind>(k));
-      if (index >= 0) A_b.col(index) = w.J_res_b.col(k);
+      const int i = layout_.bias_index(report.sensor, static_cast<model::BiasKind>(k));
+      if (i >= 0) {
+        kind[count] = k;
+        at[count++] = i;
+      }
+    }
+    for (int a = 0; a < count; ++a) {
+      const auto column = w.J_res_b.col(kind[a]);
+      for (int b = 0; b < count; ++b) {
+        system.bias_bias(at[a], at[b]) += column.dot(w.J_res_b.col(kind[b]));
+      }
+      system.bias_gradient[at[a]] += column.dot(w.residual);
+      system.bias_target[j].row(at[a]).noalias() += column.transpose() * A_t;
     }
   }
-  system.bias_bias.noalias() += A_b.transpose() * A_b;
-  system.bias_gradient.noalias() += A_b.transpose() * w.residual;
-  system.target_target[j].noalias() += A_t.transpose() * A_t;
-  system.bias_target[j].noalias() += A_b.transpose() * A_t;
-  system.target_gradient[j].noalias() += A_t.transpose() * w.residual;
   system.cost += w.residual.squaredNorm();
   // Each whitened residual is a difference of O(value / sigma) terms; a few
   // ulps of that, times 2 |residual|, bounds its share of the cost's rounding.
@@ -112,27 +122,30 @@ void RegistrationProblem::dense(const ArrowheadSystem& system, Eigen::MatrixXd& 
 }
 
 bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout& layout,
-                     double damping, Eigen::VectorXd& delta, Eigen::MatrixXd* bias_covariance) {
+                     double damping, Eigen::VectorXd& delta, Eigen::MatrixXd* bias_covariance,
+                     ArrowheadWorkspace& work) {
   const int nb = layout.bias_count();
-  Eigen::MatrixXd S = system.bias_bias;
-  if (damping > 0.0) S.diagonal() += damping * system.bias_bias.diagonal();
-  Eigen::VectorXd rhs = -system.bias_gradient;
+  work.schur = system.bias_bias;
+  if (damping > 0.0) work.schur.diagonal() += damping * system.bias_bias.diagonal();
+  work.rhs = -system.bias_gradient;
   const std::size_t targets = system.target_target.size();
-  std::vector<Eigen::LDLT<Eigen::MatrixXd>> blocks(targets);
+  work.blocks.resize(targets);
+  work.v_inv_wt.resize(targets);
   for (std::size_t j = 0; j < targets; ++j) {
-    Eigen::MatrixXd V = system.target_target[j];
-    if (damping > 0.0) V.diagonal() += damping * system.target_target[j].diagonal();
-    blocks[j].compute(V);
-    if (blocks[j].info() != Eigen::Success || !(blocks[j].vectorD().minCoeff() > 0.0)) return false;
-    const Eigen::MatrixXd V_inv_Wt = blocks[j].solve(system.bias_target[j].transpose());
-    S.noalias() -= system.bias_target[j] * V_inv_Wt;
-    rhs.noalias() += V_inv_Wt.transpose() * system.target_gradient[j];
+    work.damped = system.target_target[j];
+    if (damping > 0.0) work.damped.diagonal() += damping * system.target_target[j].diagonal();
+    Eigen::LDLT<TargetMatrix>& block = work.blocks[j];
+    block.compute(work.damped);
+    if (block.info() != Eigen::Success || !(block.vectorD().minCoeff() > 0.0)) return false;
+    work.v_inv_wt[j] = block.solve(system.bias_target[j].transpose());
+    work.schur.noalias() -= system.bias_target[j] * work.v_inv_wt[j];
+    work.rhs.noalias() += work.v_inv_wt[j].transpose() * system.target_gradient[j];
   }
-  delta.setZero(layout.size());
   if (nb > 0) {
-    const Eigen::LDLT<Eigen::MatrixXd> schur(S);
+    Eigen::LDLT<Eigen::MatrixXd>& schur = work.schur_ldlt;
+    schur.compute(work.schur);
     if (schur.info() != Eigen::Success || !(schur.vectorD().minCoeff() > 0.0)) return false;
-    delta.head(nb) = schur.solve(rhs);
+    delta.head(nb) = schur.solve(work.rhs);
     if (bias_covariance) *bias_covariance = schur.solve(Eigen::MatrixXd::Identity(nb, nb));
   } else if (bias_covariance) {
     bias_covariance->resize(0, 0);
@@ -140,10 +153,18 @@ bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout
   for (std::size_t j = 0; j < targets; ++j) {
     const int o = layout.target_offset(static_cast<int>(j));
     // V_j delta_j = -(g_j + W_j^T delta_b)
-    delta.segment(o, layout.target_size(static_cast<int>(j))) = blocks[j].solve(
-        -(system.target_gradient[j] + system.bias_target[j].transpose() * delta.head(nb)));
+    work.target_rhs = -system.target_gradient[j];
+    work.target_rhs.noalias() -= system.bias_target[j].transpose() * delta.head(nb);
+    delta.segment(o, layout.target_size(static_cast<int>(j))) = work.blocks[j].solve(work.target_rhs);
   }
   return delta.allFinite();
+}
+
+bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout& layout,
+                     double damping, Eigen::VectorXd& delta, Eigen::MatrixXd* bias_covariance) {
+  ArrowheadWorkspace work;
+  delta.setZero(layout.size());
+  return solve_arrowhead(system, layout, damping, delta, bias_covariance, work);
 }
 
 }  // namespace biasreg::est

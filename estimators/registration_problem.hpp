@@ -15,6 +15,7 @@
 // the bound of G4 at the truth).
 #pragma once
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <span>
 #include <vector>
@@ -23,12 +24,18 @@
 
 namespace biasreg::est {
 
+/// A target's block: at most kMaxMotionParameters square, never on the heap.
+using TargetMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0,
+                                   model::kMaxMotionParameters, model::kMaxMotionParameters>;
+using TargetVector =
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, model::kMaxMotionParameters, 1>;
+
 struct ArrowheadSystem {
-  Eigen::MatrixXd bias_bias;                   ///< U
-  Eigen::VectorXd bias_gradient;               ///< A_b^T residual
-  std::vector<Eigen::MatrixXd> target_target;  ///< V_j
-  std::vector<Eigen::MatrixXd> bias_target;    ///< W_j
-  std::vector<Eigen::VectorXd> target_gradient;
+  Eigen::MatrixXd bias_bias;                  ///< U
+  Eigen::VectorXd bias_gradient;              ///< A_b^T residual
+  std::vector<TargetMatrix> target_target;    ///< V_j
+  std::vector<Eigen::MatrixXd> bias_target;   ///< W_j
+  std::vector<TargetVector> target_gradient;  ///< A_j^T residual
   double cost = 0.0;        ///< sum of squared whitened residuals
   double cost_noise = 0.0;  ///< a bound on the rounding of cost
 };
@@ -40,6 +47,8 @@ class RegistrationProblem {
   const model::ParameterLayout& layout() const { return layout_; }
   const model::RegistrationSetup& setup() const { return setup_; }
   std::span<const model::Report> reports() const { return reports_; }
+  /// Other reports of the same setup (e.g. a longer prefix of a trial).
+  void set_reports(std::span<const model::Report> reports) { reports_ = reports; }
 
   /// The whitened residual of one report and its Jacobians with respect to
   /// the report's radar's four biases and its target's motion parameters.
@@ -69,9 +78,25 @@ class RegistrationProblem {
   model::ParameterLayout layout_;
 };
 
+/// What solve_arrowhead works in, sized by its first solve: later solves of
+/// the same shape allocate nothing.
+struct ArrowheadWorkspace {
+  Eigen::MatrixXd schur;                 ///< S
+  Eigen::VectorXd rhs;                   ///< -(g_b - sum W_j V_j^-1 g_j)
+  std::vector<Eigen::LDLT<TargetMatrix>> blocks;  ///< of V_j (damped)
+  std::vector<Eigen::MatrixXd> v_inv_wt;  ///< V_j^-1 W_j^T
+  Eigen::LDLT<Eigen::MatrixXd> schur_ldlt;
+  TargetMatrix damped;
+  TargetVector target_rhs;
+};
+
 /// Solves (H + damping diag(H)) delta = -g by the Schur complement; false
 /// when a block is singular.  `bias_covariance` receives S^-1 (undamped when
-/// damping is 0).
+/// damping is 0).  delta must have the layout's size.
+bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout& layout,
+                     double damping, Eigen::VectorXd& delta, Eigen::MatrixXd* bias_covariance,
+                     ArrowheadWorkspace& work);
+/// The same with a workspace of its own (allocates; delta is resized).
 bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout& layout,
                      double damping, Eigen::VectorXd& delta, Eigen::MatrixXd* bias_covariance);
 

@@ -3,6 +3,7 @@
 
 #include <Eigen/QR>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -11,26 +12,20 @@
 namespace biasreg::est {
 namespace {
 
-// The solver's view of the problem: the arrowhead system at the last
-// linearisation.
-class TrajectoryMlProblem {
+// Up to 32 values, on the stack.
+class Chunks {
  public:
-  explicit TrajectoryMlProblem(const RegistrationProblem& problem) : problem_(problem) {}
-  int size() const { return problem_.layout().size(); }
-  double linearize(const Eigen::VectorXd& x) {
-    problem_.linearize(x, system_);
-    return system_.cost;
-  }
-  double cost_noise() const { return system_.cost_noise; }
-  bool step(double damping, Eigen::VectorXd& delta) {
-    return solve_arrowhead(system_, problem_.layout(), damping, delta, nullptr);
-  }
-  double trial_cost(const Eigen::VectorXd& x) const { return problem_.cost(x); }
-  const ArrowheadSystem& system() const { return system_; }
+  void push_back(double v) { values_[size_++] = v; }
+  double back() const { return values_[size_ - 1]; }
+  bool empty() const { return size_ == 0; }
+  std::size_t size() const { return size_; }
+  double operator[](std::size_t i) const { return values_[i]; }
+  const double* begin() const { return values_.data(); }
+  const double* end() const { return values_.data() + size_; }
 
  private:
-  const RegistrationProblem& problem_;
-  ArrowheadSystem system_;
+  std::array<double, 32> values_{};
+  std::size_t size_ = 0;
 };
 
 // Least-squares line p(t) = a + b t through the points; b = 0 for one point.
@@ -81,7 +76,7 @@ model::MotionParameters fit_motion(model::MotionKind kind, std::span<const doubl
       const std::size_t n = times_s.size();
       const std::size_t chunks = std::min<std::size_t>(32, n / 3);
       if (chunks >= 2) {
-        std::vector<double> t_mid, h_mid, speeds;
+        Chunks t_mid, h_mid, speeds;
         for (std::size_t c = 0; c < chunks; ++c) {
           const std::size_t first = c * n / chunks, last = (c + 1) * n / chunks;
           Eigen::Vector2d ac, bc;
@@ -130,12 +125,12 @@ model::MotionParameters fit_motion(model::MotionKind kind, std::span<const doubl
   return theta;
 }
 
-Eigen::VectorXd initial_guess(const RegistrationProblem& problem) {
+void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch) {
   const model::RegistrationSetup& setup = problem.setup();
   const model::ParameterLayout& layout = problem.layout();
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(layout.size());  // estimated biases start at 0
-  std::vector<double> times;
-  std::vector<Eigen::Vector2d> points;
+  x.setZero(layout.size());  // estimated biases start at 0
+  std::vector<double>& times = scratch.times;
+  std::vector<Eigen::Vector2d>& points = scratch.points;
   for (std::size_t j = 0; j < setup.targets.size(); ++j) {
     times.clear();
     points.clear();
@@ -161,34 +156,67 @@ Eigen::VectorXd initial_guess(const RegistrationProblem& problem) {
     x.segment(layout.target_offset(static_cast<int>(j)), m) =
         fit_motion(setup.targets[j].kind, times, points).head(m);
   }
+}
+
+Eigen::VectorXd initial_guess(const RegistrationProblem& problem) {
+  Eigen::VectorXd x;
+  StartScratch scratch;
+  initial_guess(problem, x, scratch);
   return x;
+}
+
+TrajectoryMlSolver::TrajectoryMlSolver(const model::RegistrationSetup& setup,
+                                       const TrajectoryMlOptions& options)
+    : setup_(setup), options_(options), problem_(setup_, {}) {
+  const int n = problem_.layout().size();
+  delta_.setZero(n);
+  trial_.setZero(n);
+  result_.x.setZero(n);
+}
+
+double TrajectoryMlSolver::linearize(const Eigen::VectorXd& x) {
+  problem_.linearize(x, system_);
+  return system_.cost;
+}
+
+bool TrajectoryMlSolver::step(double damping, Eigen::VectorXd& delta) {
+  return solve_arrowhead(system_, problem_.layout(), damping, delta, nullptr, work_);
+}
+
+double TrajectoryMlSolver::trial_cost(const Eigen::VectorXd& x) const { return problem_.cost(x); }
+
+const RegistrationEstimate& TrajectoryMlSolver::solve(std::span<const model::Report> reports,
+                                                      const Eigen::VectorXd* start) {
+  problem_.set_reports(reports);
+  if (start) {
+    result_.x = *start;
+  } else {
+    initial_guess(problem_, result_.x, scratch_);
+  }
+  result_.summary = solve_least_squares(*this, result_.x, delta_, trial_, options_.solver);
+  if (result_.summary.status != Status::singular) {
+    linearize(result_.x);  // the information at the solution
+    if (!solve_arrowhead(system_, problem_.layout(), 0.0, delta_, &result_.bias_covariance,
+                         work_)) {
+      result_.summary.status = Status::singular;
+    }
+  }
+  // Report bearing biases wrapped, as everywhere.
+  const model::ParameterLayout& layout = problem_.layout();
+  for (int i = 0; i < layout.bias_count(); ++i) {
+    if (layout.biases()[static_cast<std::size_t>(i)].kind == model::BiasKind::bearing_bias) {
+      result_.x[i] = model::wrap_angle(result_.x[i]);
+    }
+  }
+  return result_;
 }
 
 RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setup,
                                             std::span<const model::Report> reports,
                                             const TrajectoryMlOptions& options,
                                             const Eigen::VectorXd* start) {
-  const RegistrationProblem problem(setup, reports);
-  RegistrationEstimate result;
-  result.x = start ? *start : initial_guess(problem);
-  TrajectoryMlProblem solver_problem(problem);
-  result.summary = solve_least_squares(solver_problem, result.x, options.solver);
-  if (result.summary.status != Status::singular) {
-    solver_problem.linearize(result.x);  // the information at the solution
-    Eigen::VectorXd delta;
-    if (!solve_arrowhead(solver_problem.system(), problem.layout(), 0.0, delta,
-                         &result.bias_covariance)) {
-      result.summary.status = Status::singular;
-    }
-  }
-  // Report bearing biases wrapped, as everywhere.
-  for (int i = 0; i < problem.layout().bias_count(); ++i) {
-    if (problem.layout().biases()[static_cast<std::size_t>(i)].kind ==
-        model::BiasKind::bearing_bias) {
-      result.x[i] = model::wrap_angle(result.x[i]);
-    }
-  }
-  return result;
+  TrajectoryMlSolver solver(setup, options);
+  return solver.solve(reports, start);
 }
 
 // ------------------------------------------------------------ registry entry
@@ -201,26 +229,26 @@ constexpr OptionHelp kTrajectoryMlOptions[] = {
     {"step_tolerance", "1e-10", "|delta_i| <= tol max(1, |x_i|)"},
 };
 
+// Each evaluation starts from the previous one's estimate; after the first
+// trial nothing is allocated.
 class TrajectoryMlRunner final : public RegistrationRunner {
  public:
   TrajectoryMlRunner(const model::RegistrationSetup& setup, const TrajectoryMlOptions& options)
-      : setup_(setup), options_(options) {}
+      : solver_(setup, options) {}
   void reset() override { have_start_ = false; }
   const RegistrationEstimate& update(std::span<const model::Report> reports) override {
-    result_ = estimate_trajectory_ml(setup_, reports, options_, have_start_ ? &start_ : nullptr);
-    if (result_.summary.status != Status::singular && result_.x.allFinite()) {
-      start_ = result_.x;
+    const RegistrationEstimate& result = solver_.solve(reports, have_start_ ? &start_ : nullptr);
+    if (result.summary.status != Status::singular && result.x.allFinite()) {
+      start_ = result.x;
       have_start_ = true;
     }
-    return result_;
+    return result;
   }
 
  private:
-  model::RegistrationSetup setup_;
-  TrajectoryMlOptions options_;
+  TrajectoryMlSolver solver_;
   Eigen::VectorXd start_;
   bool have_start_ = false;
-  RegistrationEstimate result_;
 };
 
 class ConfiguredTrajectoryMl final : public ConfiguredEstimator {

@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 #include <span>
+#include <vector>
 
 #include "estimators/estimator_registry.hpp"
 #include "estimators/least_squares_solver.hpp"
@@ -27,6 +28,12 @@ struct TrajectoryMlOptions {
 
 /// The start described above.
 Eigen::VectorXd initial_guess(const RegistrationProblem& problem);
+/// The same into x, with buffers kept between calls.
+struct StartScratch {
+  std::vector<double> times;
+  std::vector<Eigen::Vector2d> points;
+};
+void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch);
 
 /// Fits a motion of `kind` to positions p_k at times t_k (least squares; for a
 /// constant turn an approximate closed form that the solver refines).
@@ -39,6 +46,35 @@ RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setu
                                             std::span<const model::Report> reports,
                                             const TrajectoryMlOptions& options,
                                             const Eigen::VectorXd* start = nullptr);
+
+/// One setup's solves, with every buffer kept between them: after the first
+/// solve of a given number of reports or fewer, a solve allocates nothing.
+/// Not copyable (the problem refers to the setup it holds).
+class TrajectoryMlSolver {
+ public:
+  TrajectoryMlSolver(const model::RegistrationSetup& setup, const TrajectoryMlOptions& options);
+  TrajectoryMlSolver(const TrajectoryMlSolver&) = delete;
+  TrajectoryMlSolver& operator=(const TrajectoryMlSolver&) = delete;
+  /// From `start` (a full x) or, when null, from initial_guess().
+  const RegistrationEstimate& solve(std::span<const model::Report> reports,
+                                    const Eigen::VectorXd* start);
+
+  // The solver's interface (least_squares_solver.hpp).
+  double linearize(const Eigen::VectorXd& x);
+  double cost_noise() const { return system_.cost_noise; }
+  bool step(double damping, Eigen::VectorXd& delta);
+  double trial_cost(const Eigen::VectorXd& x) const;
+
+ private:
+  model::RegistrationSetup setup_;
+  TrajectoryMlOptions options_;
+  RegistrationProblem problem_;
+  ArrowheadSystem system_;
+  ArrowheadWorkspace work_;
+  Eigen::VectorXd delta_, trial_;
+  StartScratch scratch_;
+  RegistrationEstimate result_;
+};
 
 /// The registry entry `trajectory-ml` (estimator_registry.hpp).  Its runner
 /// starts each evaluation from the previous one's estimate.

@@ -37,5 +37,6 @@ gtest_discover_tests(biasreg_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 # operator new, so it is a program of its own.
 add_executable(biasreg_allocation_test app/allocation_test.cpp)
 target_include_directories(biasreg_allocation_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(biasreg_allocation_test PRIVATE BIASREG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(biasreg_allocation_test PRIVATE biasreg::app GTest::gtest biasreg_flags)
 gtest_discover_tests(biasreg_allocation_test DISCOVERY_TIMEOUT 60)

@@ -6,7 +6,9 @@
 #include <cstdlib>
 #include <new>
 
+#include "app/general_config.hpp"
 #include "app/monte_carlo.hpp"
+#include "sim/registration_world.hpp"
 
 namespace {
 std::atomic<long> g_allocations{0};
@@ -51,6 +53,46 @@ TEST(PerTrialLoop, AllocatesNothingAfterTheFirstTrial) {
   for (long trial = 1; trial <= 20; ++trial) runner.run(0, truth, trial, record.data());
   EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_GT(before, 0);  // the counter does count
+}
+
+// Every general-model estimator's runner over trials of configs/atc.toml (two
+// radars, all four biases, five aircraft, ADS-B on three), evaluated every
+// 40 s as `biasreg run` does: trials after the first allocate nothing.
+TEST(GeneralRunner, AllocatesNothingAfterTheFirstTrial) {
+  const GeneralConfig config = load_general_config(BIASREG_SOURCE_DIR "/configs/atc.toml");
+  const model::RegistrationSetup truth = config.truth(0);
+  model::RegistrationSetup known = truth;
+  for (model::RadarSetup& radar : known.radars) radar.biases.setZero();
+  const auto schedule = sim::report_schedule(truth, config.duration_s);
+  std::vector<std::size_t> prefix;
+  for (int k = 1; k <= config.evaluations(); ++k) {
+    std::size_t n = 0;
+    while (n < schedule.size() && schedule[n].time_s <= config.evaluation_time(k) + 1e-9) ++n;
+    prefix.push_back(n);
+  }
+  std::vector<model::Report> reports(schedule.size());
+  int runners = 0;
+  for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    if (!entry->solves_general_model()) continue;
+    ++runners;
+    const EstimatorSpec spec = make_estimator(entry->name);
+    auto runner = spec.estimator->runner(known, schedule.size());
+    const long start = g_allocations.load();
+    long before = 0;
+    for (long trial = 0; trial <= 3; ++trial) {
+      if (trial == 1) before = g_allocations.load();  // trial 0 sizes the buffers
+      sim::generate_reports(truth, schedule, config.seed, 0, static_cast<std::uint64_t>(trial),
+                            reports);
+      runner->reset();
+      for (std::size_t n : prefix) {
+        const est::RegistrationEstimate& r = runner->update(std::span(reports.data(), n));
+        ASSERT_EQ(r.summary.status, est::Status::converged) << entry->name;
+      }
+    }
+    EXPECT_EQ(g_allocations.load() - before, 0) << entry->name;
+    EXPECT_GT(before - start, 0) << "the counter does count";
+  }
+  EXPECT_GT(runners, 0);
 }
 
 }  // namespace
