@@ -38,6 +38,18 @@ StepResidual step_residual(const Observation& obs, const Eigen::Vector2d& p, con
   return s;
 }
 
+// |f_k|^2 alone, to the bits of step_residual's.
+double step_cost(const Observation& obs, const Eigen::Vector2d& p, const Bias& beta,
+                 const SensorNoise& noise) {
+  const Eigen::Vector2d z = model::radar_measurement(Eigen::Vector2d::Zero(), p,
+                                                     model::RadarBiases(beta[0], beta[1], 0, 0));
+  const Eigen::Vector2d whiten(1.0 / noise.sigma_range_m, 1.0 / noise.sigma_bearing_rad);
+  Eigen::Vector4d f;
+  f << (obs.range_m - z[0]) * whiten[0], wrap_angle(obs.bearing_rad - z[1]) * whiten[1],
+      (obs.gps_m - p) / noise.sigma_gps_m;
+  return f.squaredNorm();
+}
+
 Eigen::Vector2d position(const Eigen::Map<Eigen::VectorXd>& x, std::size_t k) {
   return x.segment<2>(2 + 2 * static_cast<Eigen::Index>(k));
 }
@@ -144,7 +156,7 @@ double ExactMlProblem::trial_cost(const Vector& x) const {
   const Bias beta = x.head<2>();
   double cost = 0.0;
   for (std::size_t k = 0; k < observations_.size(); ++k) {
-    cost += step_residual(observations_[k], position(x, k), beta, noise_).f.squaredNorm();
+    cost += step_cost(observations_[k], position(x, k), beta, noise_);
   }
   return cost;
 }

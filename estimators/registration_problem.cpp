@@ -40,6 +40,25 @@ RegistrationProblem::Whitened RegistrationProblem::whiten(const model::Report& r
   return w;
 }
 
+Eigen::Vector2d RegistrationProblem::residual(const model::Report& report,
+                                              const Eigen::VectorXd& x) const {
+  const int j = report.target;
+  const model::TargetSetup& target = setup_.targets[static_cast<std::size_t>(j)];
+  const model::MotionParameters theta = layout_.target_parameters(j, x);
+  if (report.from_radar) {
+    const model::RadarSetup& radar = setup_.radars[static_cast<std::size_t>(report.sensor)];
+    const Eigen::Vector2d z = model::report_measurement(radar.site_m, target.kind, theta,
+                                                        report.time_s,
+                                                        layout_.radar_biases(report.sensor, x));
+    return {(report.value[0] - z[0]) * (1.0 / radar.sigma_range_m),
+            model::wrap_angle(report.value[1] - z[1]) * (1.0 / radar.sigma_bearing_rad)};
+  }
+  const double inverse_sigma =
+      1.0 / setup_.references[static_cast<std::size_t>(report.sensor)].sigma_m;
+  return (report.value - model::motion_position(target.kind, theta, report.time_s)) *
+         inverse_sigma;
+}
+
 void RegistrationProblem::clear(ArrowheadSystem& system) const {
   const int nb = layout_.bias_count();
   const std::size_t targets = setup_.targets.size();
@@ -100,7 +119,7 @@ void RegistrationProblem::linearize(const Eigen::VectorXd& x, ArrowheadSystem& s
 
 double RegistrationProblem::cost(const Eigen::VectorXd& x) const {
   double cost = 0.0;
-  for (const model::Report& report : reports_) cost += whiten(report, x).residual.squaredNorm();
+  for (const model::Report& report : reports_) cost += residual(report, x).squaredNorm();
   return cost;
 }
 

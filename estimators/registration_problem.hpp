@@ -58,6 +58,8 @@ class RegistrationProblem {
     Eigen::Matrix<double, 2, model::kMaxMotionParameters> J_res_theta;
   };
   Whitened whiten(const model::Report& report, const Eigen::VectorXd& x) const;
+  /// Its residual alone (no Jacobians), to the same bits.
+  Eigen::Vector2d residual(const model::Report& report, const Eigen::VectorXd& x) const;
 
   /// Cost and normal equations at x.
   void linearize(const Eigen::VectorXd& x, ArrowheadSystem& system) const;

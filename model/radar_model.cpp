@@ -15,13 +15,20 @@ bool parse_bias_kind(std::string_view name, BiasKind& kind) {
   return false;
 }
 
+Eigen::Vector2d radar_measurement(const Eigen::Vector2d& site_m, const Eigen::Vector2d& position_m,
+                                  const RadarBiases& biases) {
+  const Eigen::Vector2d q = position_m - site_m;
+  return {(1.0 + biases[2]) * q.norm() + biases[0],
+          std::atan2(q.y(), q.x()) + biases[1]};  // DESIGN G1
+}
+
 RadarPrediction predict_radar(const Eigen::Vector2d& site_m, const Eigen::Vector2d& position_m,
                               const Eigen::Vector2d& velocity_mps, const RadarBiases& biases) {
   const Eigen::Vector2d q = position_m - site_m;
   const double range = q.norm();
   const double gain = 1.0 + biases[2];
   RadarPrediction out;
-  out.z << gain * range + biases[0], std::atan2(q.y(), q.x()) + biases[1];  // DESIGN G1
+  out.z = radar_measurement(site_m, position_m, biases);
   // d|q|/dq = q^T / |q|,  d atan2 / dq = (-q_y, q_x) / |q|^2.
   out.J_z_p.row(0) = gain * q.transpose() / range;
   out.J_z_p.row(1) = Eigen::RowVector2d(-q.y(), q.x()) / (range * range);
@@ -39,6 +46,12 @@ ReportPrediction predict_report(const Eigen::Vector2d& site_m, MotionKind kind,
   const MotionState state = evaluate_motion(kind, theta, stamp_s - biases[3]);
   const RadarPrediction radar = predict_radar(site_m, state.position_m, state.velocity_mps, biases);
   return {radar.z, radar.J_z_p * state.J_p_theta, radar.J_z_b};
+}
+
+Eigen::Vector2d report_measurement(const Eigen::Vector2d& site_m, MotionKind kind,
+                                   const MotionParameters& theta, double stamp_s,
+                                   const RadarBiases& biases) {
+  return radar_measurement(site_m, motion_position(kind, theta, stamp_s - biases[3]), biases);
 }
 
 }  // namespace biasreg::model

@@ -41,6 +41,10 @@ struct RadarPrediction {
 RadarPrediction predict_radar(const Eigen::Vector2d& site_m, const Eigen::Vector2d& position_m,
                               const Eigen::Vector2d& velocity_mps, const RadarBiases& biases);
 
+/// The z of predict_radar alone (no Jacobians), to the same bits: for costs.
+Eigen::Vector2d radar_measurement(const Eigen::Vector2d& site_m, const Eigen::Vector2d& position_m,
+                                  const RadarBiases& biases);
+
 /// A whole report: the target's motion evaluated at t - tau, then G1.
 struct ReportPrediction {
   Eigen::Vector2d z;
@@ -50,5 +54,9 @@ struct ReportPrediction {
 ReportPrediction predict_report(const Eigen::Vector2d& site_m, MotionKind kind,
                                 const MotionParameters& theta, double stamp_s,
                                 const RadarBiases& biases);
+/// Its z alone, to the same bits.
+Eigen::Vector2d report_measurement(const Eigen::Vector2d& site_m, MotionKind kind,
+                                   const MotionParameters& theta, double stamp_s,
+                                   const RadarBiases& biases);
 
 }  // namespace biasreg::model
