@@ -17,23 +17,46 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// One trial's record: per estimator and evaluation, the bias errors, NEES,
-// converged and iterations; then one time per estimator.
-struct GeneralLayout {
-  int biases, evaluations, estimators;
-  std::size_t per_evaluation() const { return static_cast<std::size_t>(biases) + 3; }
-  std::size_t size() const {
-    return static_cast<std::size_t>(estimators) *
-           (static_cast<std::size_t>(evaluations) * per_evaluation() + 1);
+// One estimator at one evaluation of one trial; its bias errors (estimate -
+// truth, bearings wrapped) are beside it in GeneralRecords.
+struct EvaluationRecord {
+  double nees;  // DESIGN R2 over every estimated bias; NaN without a covariance
+  bool converged;
+  int iterations;
+};
+
+// The records of a block of trials: per trial, estimator and evaluation an
+// EvaluationRecord and `biases` errors; per trial and estimator the seconds.
+class GeneralRecords {
+ public:
+  GeneralRecords(int biases, int evaluations, int estimators, long trials)
+      : biases_(static_cast<std::size_t>(biases)),
+        evaluations_(static_cast<std::size_t>(evaluations)),
+        estimators_(static_cast<std::size_t>(estimators)),
+        records_(static_cast<std::size_t>(trials) * estimators_ * evaluations_),
+        errors_(records_.size() * biases_),
+        seconds_(static_cast<std::size_t>(trials) * estimators_) {}
+  int biases() const { return static_cast<int>(biases_); }
+  int evaluations() const { return static_cast<int>(evaluations_); }
+  int estimators() const { return static_cast<int>(estimators_); }
+  EvaluationRecord& record(long trial, int e, int k) { return records_[index(trial, e, k)]; }
+  std::span<double> errors(long trial, int e, int k) {
+    return std::span(errors_).subspan(index(trial, e, k) * biases_, biases_);
   }
-  std::size_t at(int e, int k) const {
-    return static_cast<std::size_t>(e) *
-               (static_cast<std::size_t>(evaluations) * per_evaluation() + 1) +
-           static_cast<std::size_t>(k) * per_evaluation();
+  double& seconds(long trial, int e) {
+    return seconds_[static_cast<std::size_t>(trial) * estimators_ + static_cast<std::size_t>(e)];
   }
-  std::size_t seconds(int e) const {
-    return at(e, 0) + static_cast<std::size_t>(evaluations) * per_evaluation();
+
+ private:
+  std::size_t index(long trial, int e, int k) const {
+    return (static_cast<std::size_t>(trial) * estimators_ + static_cast<std::size_t>(e)) *
+               evaluations_ +
+           static_cast<std::size_t>(k);
   }
+  std::size_t biases_, evaluations_, estimators_;
+  std::vector<EvaluationRecord> records_;
+  std::vector<double> errors_;
+  std::vector<double> seconds_;
 };
 
 struct ScenarioWork {
@@ -63,15 +86,14 @@ struct ThreadWork {
 
 // A paper-model estimator over the paired reports (DESIGN 8, last point): the
 // radar's report and the reference fix as one step, the site moved to the origin.
-void run_paper_estimator(const ScenarioWork& w, int e, const GeneralLayout& layout,
-                         const std::vector<model::Report>& reports,
-                         est::RecursiveEstimator& estimator, double* record) {
+void run_paper_estimator(const ScenarioWork& w, int e, const std::vector<model::Report>& reports,
+                         est::RecursiveEstimator& estimator, GeneralRecords& records, long slot) {
   const PaperPairs& pairs = w.pairs[static_cast<std::size_t>(e)];
   const Eigen::Vector2d site = w.truth.radars[0].site_m;
   estimator.reset();
   std::size_t done = 0;
   est::BiasEstimate r;
-  for (int k = 0; k < layout.evaluations; ++k) {
+  for (int k = 0; k < records.evaluations(); ++k) {
     const std::size_t upto =
         w.pair_prefix[static_cast<std::size_t>(e)][static_cast<std::size_t>(k)];
     for (; done < upto; ++done) {
@@ -79,50 +101,51 @@ void run_paper_estimator(const ScenarioWork& w, int e, const GeneralLayout& layo
       const model::Report& fix = reports[pairs.pairs[done].second];
       r = estimator.update({radar.time_s, radar.value[0], radar.value[1], fix.value - site});
     }
-    double* out = record + layout.at(e, k);
     const Eigen::Vector2d error(r.bias[0] - w.beta[0], model::wrap_angle(r.bias[1] - w.beta[1]));
-    out[0] = error[0];
-    out[1] = error[1];
+    const std::span<double> errors = records.errors(slot, e, k);
+    errors[0] = error[0];
+    errors[1] = error[1];
     const double det = r.covariance.determinant();
-    out[2] = det > 0.0 && std::isfinite(det) ? error.dot(r.covariance.inverse() * error)
-                                             : std::numeric_limits<double>::quiet_NaN();
-    out[3] = r.status == est::Status::converged ? 1.0 : 0.0;
-    out[4] = r.iterations;
+    records.record(slot, e, k) = {det > 0.0 && std::isfinite(det)
+                                      ? error.dot(r.covariance.inverse() * error)
+                                      : std::numeric_limits<double>::quiet_NaN(),
+                                  r.status == est::Status::converged, r.iterations};
   }
 }
 
 void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t scenario, long trial,
-               const GeneralLayout& layout, ThreadWork& thread, const std::atomic<int>* stop,
-               double* record) {
+               ThreadWork& thread, const std::atomic<int>* stop, GeneralRecords& records,
+               long slot) {
   std::vector<model::Report>& reports = thread.reports;
   sim::generate_reports(w.truth, w.schedule, config.seed, scenario,
                         static_cast<std::uint64_t>(trial), reports);
-  for (int e = 0; e < layout.estimators; ++e) {
+  const int biases = records.biases();
+  for (int e = 0; e < records.estimators(); ++e) {
     const auto start = Clock::now();
     const GeneralEstimatorSpec& spec = config.estimators[static_cast<std::size_t>(e)];
     if (spec.paired) {
-      run_paper_estimator(w, e, layout, reports, *thread.paper[static_cast<std::size_t>(e)],
-                          record);
-      record[layout.seconds(e)] = std::chrono::duration<double>(Clock::now() - start).count();
+      run_paper_estimator(w, e, reports, *thread.paper[static_cast<std::size_t>(e)], records,
+                          slot);
+      records.seconds(slot, e) = std::chrono::duration<double>(Clock::now() - start).count();
       continue;
     }
     est::RegistrationRunner& runner = *thread.general[static_cast<std::size_t>(e)];
     runner.reset();
-    for (int k = 0; k < layout.evaluations; ++k) {
+    for (int k = 0; k < records.evaluations(); ++k) {
       if (stop && stop->load(std::memory_order_relaxed) != 0) return;  // results discarded
       const std::span<const model::Report> upto(reports.data(),
                                                 w.prefix[static_cast<std::size_t>(k)]);
       const est::RegistrationEstimate& r = runner.update(upto);
       const bool usable = r.summary.status != est::Status::singular && r.x.allFinite();
-      double* out = record + layout.at(e, k);
+      const std::span<double> errors = records.errors(slot, e, k);
       Eigen::VectorXd& error = thread.error;
-      error = r.x.head(layout.biases) - w.beta;
-      for (int i = 0; i < layout.biases; ++i) {
+      error = r.x.head(biases) - w.beta;
+      for (int i = 0; i < biases; ++i) {
         if (w.is_bearing[static_cast<std::size_t>(i)]) error[i] = model::wrap_angle(error[i]);
-        out[i] = error[i];
+        errors[static_cast<std::size_t>(i)] = error[i];
       }
       double nees = std::numeric_limits<double>::quiet_NaN();
-      if (usable && r.bias_covariance.rows() == layout.biases) {
+      if (usable && r.bias_covariance.rows() == biases) {
         // DESIGN R2 in unit-diagonal scaling: the biases span 1e-4 (gains) to
         // 1e2 (metres), too wide for an unscaled pivoting test.
         Eigen::VectorXd& scale = thread.scale;
@@ -137,11 +160,10 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t s
           }
         }
       }
-      out[layout.biases] = nees;
-      out[layout.biases + 1] = r.summary.status == est::Status::converged ? 1.0 : 0.0;
-      out[layout.biases + 2] = r.summary.iterations;
+      records.record(slot, e, k) = {nees, r.summary.status == est::Status::converged,
+                                    r.summary.iterations};
     }
-    record[layout.seconds(e)] = std::chrono::duration<double>(Clock::now() - start).count();
+    records.seconds(slot, e) = std::chrono::duration<double>(Clock::now() - start).count();
   }
 }
 
@@ -174,11 +196,10 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
     result.name = config.scenarios[s].name;
     result.trials = config.trials;
     result.truth = w.truth;
-    const GeneralLayout layout{parameters.bias_count(), config.evaluations(),
-                               static_cast<int>(config.estimators.size())};
+    const int biases = parameters.bias_count(), evaluations = config.evaluations();
     est::RegistrationBoundAccumulator bound_so_far(w.truth);  // DESIGN G4, report by report
     std::size_t bounded = 0;
-    for (int k = 1; k <= layout.evaluations; ++k) {
+    for (int k = 1; k <= evaluations; ++k) {
       const double t = config.evaluation_time(k);
       result.times_s.push_back(t);
       const auto end =
@@ -188,22 +209,22 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
       for (; bounded < w.prefix.back(); ++bounded) bound_so_far.add(w.schedule[bounded]);
       const Eigen::MatrixXd bound = bound_so_far.bound();
       result.bound_variance.push_back(
-          bound.rows() == layout.biases
+          bound.rows() == biases
               ? Eigen::VectorXd(bound.diagonal())
-              : Eigen::VectorXd::Constant(layout.biases, std::numeric_limits<double>::infinity()));
+              : Eigen::VectorXd::Constant(biases, std::numeric_limits<double>::infinity()));
     }
     for (const GeneralEstimatorSpec& spec : config.estimators) {
       GeneralEstimatorResult er;
       er.name = spec.name();
-      er.evaluations.resize(static_cast<std::size_t>(layout.evaluations));
+      er.evaluations.resize(static_cast<std::size_t>(evaluations));
       for (GeneralEvaluationStats& st : er.evaluations) {
-        st.error.resize(static_cast<std::size_t>(layout.biases));
+        st.error.resize(static_cast<std::size_t>(biases));
       }
       result.estimators.push_back(std::move(er));
     }
 
     const long block = std::min<long>(std::max<long>(8L * threads, 64L), config.trials);
-    std::vector<double> records(static_cast<std::size_t>(block) * layout.size());
+    GeneralRecords records(biases, evaluations, static_cast<int>(config.estimators.size()), block);
     for (const GeneralEstimatorSpec& spec : config.estimators) {
       w.pairs.emplace_back();
       w.pair_prefix.emplace_back();
@@ -241,27 +262,25 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
       const long count = std::min(block, config.trials - first);
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
       for (long i = 0; i < count; ++i) {
-        run_trial(config, w, s, first + i, layout,
-                  buffers[static_cast<std::size_t>(omp_get_thread_num())], options.stop,
-                  records.data() + static_cast<std::size_t>(i) * layout.size());
+        run_trial(config, w, s, first + i, buffers[static_cast<std::size_t>(omp_get_thread_num())],
+                  options.stop, records, i);
       }
       for (long i = 0; i < count; ++i) {  // trial order
-        const double* rec = records.data() + static_cast<std::size_t>(i) * layout.size();
-        for (int e = 0; e < layout.estimators; ++e) {
+        for (int e = 0; e < records.estimators(); ++e) {
           GeneralEstimatorResult& er = result.estimators[static_cast<std::size_t>(e)];
-          for (int k = 0; k < layout.evaluations; ++k) {
-            const double* out = rec + layout.at(e, k);
+          for (int k = 0; k < evaluations; ++k) {
+            const EvaluationRecord& rec = records.record(i, e, k);
+            const std::span<const double> errors = records.errors(i, e, k);
             GeneralEvaluationStats& st = er.evaluations[static_cast<std::size_t>(k)];
-            for (int b = 0; b < layout.biases; ++b) {
-              st.error[static_cast<std::size_t>(b)].add(Eigen::Matrix<double, 1, 1>(out[b]));
+            for (int b = 0; b < biases; ++b) {
+              st.error[static_cast<std::size_t>(b)].add(
+                  Eigen::Matrix<double, 1, 1>(errors[static_cast<std::size_t>(b)]));
             }
-            if (std::isfinite(out[layout.biases])) {
-              st.nees.add(Eigen::Matrix<double, 1, 1>(out[layout.biases]));
-            }
-            st.converged += out[layout.biases + 1] > 0.5 ? 1 : 0;
-            st.iterations += out[layout.biases + 2];
+            if (std::isfinite(rec.nees)) st.nees.add(Eigen::Matrix<double, 1, 1>(rec.nees));
+            st.converged += rec.converged ? 1 : 0;
+            st.iterations += rec.iterations;
           }
-          er.seconds += rec[layout.seconds(e)];
+          er.seconds += records.seconds(i, e);
         }
       }
       done += count;

@@ -18,30 +18,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Layout of one trial's record (doubles).
-constexpr int kMomentFields = 7;     // e (2), M3 (2), M4 (3)
-constexpr int kEstimatorFields = 5;  // error (2), nees, converged, iterations
-
-struct RecordLayout {
-  int steps;
-  int estimators;
-  std::size_t size() const {
-    return static_cast<std::size_t>(steps) * (kMomentFields + kEstimatorFields * estimators) +
-           static_cast<std::size_t>(estimators);  // + seconds per estimator
-  }
-  std::size_t moment(int k) const { return static_cast<std::size_t>(k) * kMomentFields; }
-  std::size_t estimator(int e, int k) const {
-    return static_cast<std::size_t>(steps) * kMomentFields +
-           (static_cast<std::size_t>(e) * static_cast<std::size_t>(steps) +
-            static_cast<std::size_t>(k)) *
-               kEstimatorFields;
-  }
-  std::size_t seconds(int e) const {
-    return static_cast<std::size_t>(steps) * (kMomentFields + kEstimatorFields * estimators) +
-           static_cast<std::size_t>(e);
-  }
-};
-
 double nees_of(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) {
   const double det = covariance.determinant();
   if (!(det > 0.0) || !std::isfinite(det)) return std::numeric_limits<double>::quiet_NaN();
@@ -50,25 +26,22 @@ double nees_of(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) 
 
 // Folds step k of trials [0, count) of a block into the statistics, in trial
 // order.  Steps are independent, so threads may fold different steps.
-void fold_step(const RecordLayout& layout, const double* records, long count, int k,
-               ScenarioResult& result) {
+void fold_step(TrialRecords& records, long count, int k, ScenarioResult& result) {
   MomentStepStats& ms = result.moments[static_cast<std::size_t>(k)];
   for (long i = 0; i < count; ++i) {
-    const double* m = records + static_cast<std::size_t>(i) * layout.size() + layout.moment(k);
-    ms.error.add(Eigen::Vector2d(m[0], m[1]));
-    ms.cond_mean.add(Eigen::Vector2d(m[2], m[3]));
-    ms.cond_covariance.add(Eigen::Vector3d(m[4], m[5], m[6]));
+    const MomentRecord& m = records.trial(i).moments[static_cast<std::size_t>(k)];
+    ms.error.add(m.error);
+    ms.cond_mean.add(m.cond_mean);
+    ms.cond_covariance.add(m.cond_covariance);
   }
-  for (int j = 0; j < layout.estimators; ++j) {
-    EstimatorStepStats& st =
-        result.estimators[static_cast<std::size_t>(j)].steps[static_cast<std::size_t>(k)];
+  for (std::size_t j = 0; j < result.estimators.size(); ++j) {
+    EstimatorStepStats& st = result.estimators[j].steps[static_cast<std::size_t>(k)];
     for (long i = 0; i < count; ++i) {
-      const double* out =
-          records + static_cast<std::size_t>(i) * layout.size() + layout.estimator(j, k);
-      st.error.add(Eigen::Vector2d(out[0], out[1]));
-      if (std::isfinite(out[2])) st.nees.add(Eigen::Matrix<double, 1, 1>(out[2]));
-      st.converged += out[3] > 0.5 ? 1 : 0;
-      st.iterations += out[4];
+      const EstimateRecord& r = records.trial(i).estimate(static_cast<int>(j), k);
+      st.error.add(r.error);
+      if (std::isfinite(r.nees)) st.nees.add(Eigen::Matrix<double, 1, 1>(r.nees));
+      st.converged += r.converged ? 1 : 0;
+      st.iterations += r.iterations;
     }
   }
 }
@@ -118,8 +91,8 @@ ScenarioResult prepare(const RunConfig& config, const ScenarioConfig& scenario) 
 // Trials per block: about 1 MiB of records (each block costs a fork and two
 // barriers), at least 8 per thread while records are small, at least one per
 // thread when a record alone is large (long runs), at most the run.
-long block_trials(const RecordLayout& layout, int threads, long trials) {
-  const std::size_t record_bytes = layout.size() * sizeof(double);
+long block_trials(int steps, int estimators, int threads, long trials) {
+  const std::size_t record_bytes = TrialRecords::bytes_per_trial(steps, estimators);
   const long by_size = static_cast<long>((1u << 20) / record_bytes);
   const long minimum = by_size >= 8L * threads ? 8L * threads : static_cast<long>(threads);
   return std::min(std::clamp<long>(by_size, minimum, 4096L), std::max(trials, 1L));
@@ -127,21 +100,40 @@ long block_trials(const RecordLayout& layout, int threads, long trials) {
 
 }  // namespace
 
+TrialRecords::TrialRecords(int steps, int estimators, long trials)
+    : steps_(static_cast<std::size_t>(steps)),
+      estimators_(static_cast<std::size_t>(estimators)),
+      moments_(static_cast<std::size_t>(trials) * steps_),
+      estimates_(static_cast<std::size_t>(trials) * steps_ * estimators_),
+      seconds_(static_cast<std::size_t>(trials) * estimators_) {}
+
+TrialRecord TrialRecords::trial(long i) {
+  const std::size_t t = static_cast<std::size_t>(i);
+  return {std::span(moments_).subspan(t * steps_, steps_),
+          std::span(estimates_).subspan(t * steps_ * estimators_, steps_ * estimators_),
+          std::span(seconds_).subspan(t * estimators_, estimators_)};
+}
+
+std::size_t TrialRecords::bytes_per_trial(int steps, int estimators) {
+  const std::size_t n = static_cast<std::size_t>(steps), e = static_cast<std::size_t>(estimators);
+  return n * sizeof(MomentRecord) + n * e * sizeof(EstimateRecord) + e * sizeof(double);
+}
+
 double estimated_memory_bytes(const RunConfig& config, int threads) {
-  const RecordLayout layout{config.steps, static_cast<int>(config.estimators.size())};
+  const int estimator_count = static_cast<int>(config.estimators.size());
   const double steps = config.steps, estimators = static_cast<double>(config.estimators.size());
   const double statistics = static_cast<double>(config.scenarios.size()) * steps *
                             (sizeof(sim::TruthSample) + sizeof(MomentStepStats) + 96.0 +
                              estimators * sizeof(EstimatorStepStats));
-  const double records = static_cast<double>(block_trials(layout, threads, config.trials)) *
-                         static_cast<double>(layout.size() * sizeof(double));
+  const double records =
+      static_cast<double>(block_trials(config.steps, estimator_count, threads, config.trials)) *
+      static_cast<double>(TrialRecords::bytes_per_trial(config.steps, estimator_count));
   const double text = steps * (700.0 + 600.0 * estimators);  // one scenario's CSVs
   return statistics + records + text;
 }
 
 struct TrialRunner::Impl {
   RunConfig config;
-  RecordLayout layout;
   est::BearingNoiseFactors factors;
   Eigen::Vector2d u_bias;  // u(true bearing bias)
   std::vector<sim::SensorSample> samples;
@@ -152,7 +144,6 @@ struct TrialRunner::Impl {
 
 TrialRunner::TrialRunner(const RunConfig& config)
     : impl_(new Impl{config,
-                     {config.steps, static_cast<int>(config.estimators.size())},
                      est::BearingNoiseFactors(config.radar.sigma_bearing_rad),
                      est::unit(config.radar.bearing_bias_rad),
                      {},
@@ -167,66 +158,57 @@ TrialRunner::TrialRunner(const RunConfig& config)
 TrialRunner::~TrialRunner() = default;
 TrialRunner::TrialRunner(TrialRunner&&) noexcept = default;
 
-std::size_t TrialRunner::record_size() const { return impl_->layout.size(); }
-
 void TrialRunner::set_stop(const std::atomic<int>* stop) { impl_->stop = stop; }
 
 void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSample> truth,
-                      long trial, double* record) {
+                      long trial, const TrialRecord& record) {
   const RunConfig& config = impl_->config;
-  const RecordLayout& layout = impl_->layout;
   Impl& ws = *impl_;
+  const int steps = config.steps;
   const est::Bias beta_true(config.radar.range_bias_m, config.radar.bearing_bias_rad);
   const est::BearingNoiseFactors& factors = impl_->factors;
   sim::generate_trial(truth, config.radar, config.gps, config.seed, scenario_index,
                       static_cast<std::uint64_t>(trial), ws.samples);
-  for (int k = 0; k < layout.steps; ++k) {
+  for (int k = 0; k < steps; ++k) {
     const sim::SensorSample& s = ws.samples[static_cast<std::size_t>(k)];
     ws.observations[static_cast<std::size_t>(k)] = {truth[static_cast<std::size_t>(k)].time_s,
                                                     s.range_m, s.bearing_rad, s.gps_m};
     // Systematic error and its conditional model (DESIGN M3-M4 at the true beta).
-    double* m = record + layout.moment(k);
+    MomentRecord& m = record.moments[static_cast<std::size_t>(k)];
     const Eigen::Vector2d u = est::unit(s.bearing_rad);
     const Eigen::Vector2d e = s.range_m * u - truth[static_cast<std::size_t>(k)].position_m;
     const Eigen::Vector2d mu =
         est::conditional_error_mean(s.range_m, u, beta_true[0], impl_->u_bias, factors);
     const Eigen::Matrix2d P =
         est::conditional_error_covariance(s.range_m, u, config.radar.sigma_range_m, factors);
-    m[0] = e.x();
-    m[1] = e.y();
-    m[2] = mu.x();
-    m[3] = mu.y();
-    m[4] = P(0, 0);
-    m[5] = P(0, 1);
-    m[6] = P(1, 1);
+    m.error = e;
+    m.cond_mean = mu;
+    m.cond_covariance << P(0, 0), P(0, 1), P(1, 1);
   }
-  for (int j = 0; j < layout.estimators; ++j) {
+  for (int j = 0; j < static_cast<int>(ws.estimators.size()); ++j) {
     const auto start = Clock::now();
     est::RecursiveEstimator& estimator = *ws.estimators[static_cast<std::size_t>(j)];
     estimator.reset();
-    for (int k = 0; k < layout.steps; ++k) {
+    for (int k = 0; k < steps; ++k) {
       if (ws.stop && ws.stop->load(std::memory_order_relaxed) != 0) return;  // results discarded
       const est::BiasEstimate r = estimator.update(ws.observations[static_cast<std::size_t>(k)]);
       const Eigen::Vector2d error(r.bias[0] - beta_true[0],
                                   est::wrap_angle(r.bias[1] - beta_true[1]));
-      double* out = record + layout.estimator(j, k);
-      out[0] = error[0];
-      out[1] = error[1];
-      out[2] = nees_of(error, r.covariance);
-      out[3] = r.status == est::Status::converged ? 1.0 : 0.0;
-      out[4] = r.iterations;
+      record.estimate(j, k) = {error, nees_of(error, r.covariance),
+                               r.status == est::Status::converged, r.iterations};
     }
-    record[layout.seconds(j)] = std::chrono::duration<double>(Clock::now() - start).count();
+    record.seconds[static_cast<std::size_t>(j)] =
+        std::chrono::duration<double>(Clock::now() - start).count();
   }
 }
 
 std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options) {
   const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
-  const RecordLayout layout{config.steps, static_cast<int>(config.estimators.size())};
+  const int estimator_count = static_cast<int>(config.estimators.size());
   // Block size: about 1 MiB of records (each block costs a fork and two
   // barriers), at least 8 trials per thread, at most the run.
-  const long block = block_trials(layout, threads, config.trials);
-  std::vector<double> records(static_cast<std::size_t>(block) * layout.size());
+  const long block = block_trials(config.steps, estimator_count, threads, config.trials);
+  TrialRecords records(config.steps, estimator_count, block);
 
   // Each thread builds its own runner, so its buffers come from that thread's
   // malloc arena and never share a cache line with another thread's.
@@ -250,17 +232,15 @@ std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOp
       {
 #pragma omp for schedule(dynamic, 1)
         for (long i = 0; i < count; ++i) {
-          runners[static_cast<std::size_t>(omp_get_thread_num())]->run(
-              s, result.truth, first + i,
-              records.data() + static_cast<std::size_t>(i) * layout.size());
+          runners[static_cast<std::size_t>(omp_get_thread_num())]->run(s, result.truth, first + i,
+                                                                       records.trial(i));
         }
 #pragma omp for schedule(static)
-        for (int k = 0; k < layout.steps; ++k) fold_step(layout, records.data(), count, k, result);
+        for (int k = 0; k < config.steps; ++k) fold_step(records, count, k, result);
       }
       for (long i = 0; i < count; ++i) {  // trial order
-        for (int j = 0; j < layout.estimators; ++j) {
-          result.estimators[static_cast<std::size_t>(j)].seconds +=
-              records[static_cast<std::size_t>(i) * layout.size() + layout.seconds(j)];
+        for (std::size_t j = 0; j < result.estimators.size(); ++j) {
+          result.estimators[j].seconds += records.trial(i).seconds[j];
         }
       }
       done += count;

@@ -65,6 +65,47 @@ struct RunOptions {
   const std::atomic<int>* stop = nullptr;
 };
 
+/// One step of one trial: the systematic error and its conditional model
+/// (DESIGN M3-M4 at the true beta).
+struct MomentRecord {
+  Eigen::Vector2d error;            ///< p_m - p
+  Eigen::Vector2d cond_mean;        ///< M3
+  Eigen::Vector3d cond_covariance;  ///< M4 as (xx, xy, yy)
+};
+
+/// One estimator at one step of one trial.
+struct EstimateRecord {
+  Eigen::Vector2d error;  ///< estimate - truth, the bearing wrapped
+  double nees;            ///< DESIGN R2; NaN without a usable covariance
+  bool converged;
+  int iterations;
+};
+
+/// One trial's records: views into a TrialRecords block.
+struct TrialRecord {
+  std::span<MomentRecord> moments;      ///< per step
+  std::span<EstimateRecord> estimates;  ///< estimator-major
+  std::span<double> seconds;            ///< per estimator: time inside it
+  EstimateRecord& estimate(int estimator, int step) const {
+    return estimates[static_cast<std::size_t>(estimator) * moments.size() +
+                     static_cast<std::size_t>(step)];
+  }
+};
+
+/// The records of a block of trials, allocated once.
+class TrialRecords {
+ public:
+  TrialRecords(int steps, int estimators, long trials);
+  TrialRecord trial(long i);
+  static std::size_t bytes_per_trial(int steps, int estimators);
+
+ private:
+  std::size_t steps_, estimators_;
+  std::vector<MomentRecord> moments_;
+  std::vector<EstimateRecord> estimates_;
+  std::vector<double> seconds_;
+};
+
 /// One thread's machinery for trials (sample buffers, one recursive estimator
 /// per config entry), allocated once.  run() fills one trial's record and
 /// allocates nothing.
@@ -73,10 +114,8 @@ class TrialRunner {
   explicit TrialRunner(const RunConfig& config);
   ~TrialRunner();
   TrialRunner(TrialRunner&&) noexcept;
-  /// Doubles in one trial's record.
-  std::size_t record_size() const;
   void run(std::size_t scenario_index, std::span<const sim::TruthSample> truth, long trial,
-           double* record);
+           const TrialRecord& record);
   /// A flag checked between steps: non-zero ends run() early (RunOptions::stop).
   void set_stop(const std::atomic<int>* stop);
 

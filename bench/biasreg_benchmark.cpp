@@ -180,11 +180,12 @@ void paper_trial(benchmark::State& state) {
   const auto truth =
       sim::make_truth(config.scenarios[1].motion, config.steps, config.sample_time_s);
   app::TrialRunner runner(config);
-  std::vector<double> record(runner.record_size());
+  app::TrialRecords records(config.steps, static_cast<int>(config.estimators.size()), 1);
+  const app::TrialRecord record = records.trial(0);
   long trial = 0;
   for (auto _ : state) {
-    runner.run(1, truth, trial++, record.data());
-    benchmark::DoNotOptimize(record.data());
+    runner.run(1, truth, trial++, record);
+    benchmark::DoNotOptimize(record.estimates.data());
   }
 }
 BENCHMARK(paper_trial);

@@ -47,10 +47,10 @@ TEST(PerTrialLoop, AllocatesNothingAfterTheFirstTrial) {
 
   const auto truth = sim::make_truth(config.scenarios[0].motion, config.steps, 1.0);
   TrialRunner runner(config);
-  std::vector<double> record(runner.record_size());
-  runner.run(0, truth, 0, record.data());  // warm-up: buffers reach their capacity
+  TrialRecords records(config.steps, static_cast<int>(config.estimators.size()), 1);
+  runner.run(0, truth, 0, records.trial(0));  // warm-up: buffers reach their capacity
   const long before = g_allocations.load();
-  for (long trial = 1; trial <= 20; ++trial) runner.run(0, truth, trial, record.data());
+  for (long trial = 1; trial <= 20; ++trial) runner.run(0, truth, trial, records.trial(0));
   EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_GT(before, 0);  // the counter does count
 }
