@@ -160,6 +160,41 @@ TEST(GeneralRun, PaperEstimatorsRunOnThePaperCase) {
   }
 }
 
+// Every registered estimator, of either model, on the paper's case in the
+// general form (one target, so every paper-model estimator applies): results
+// are byte-identical for 1 and 3 threads.
+TEST(GeneralRun, EveryEstimatorIsThreadCountIndependent) {
+  std::string config =
+      "[run]\ntrials = 21\nduration_s = 49.0\nreport_period_s = 7.0\nseed = 5\n"
+      "[[radar]]\nname = \"radar\"\nsite_m = [100.0, -200.0]\nscan_period_s = 1.0\n"
+      "sigma_range_m = 1.0\nsigma_bearing_rad = 0.01\nrange_bias_m = 15.0\n"
+      "bearing_bias_rad = 0.3\n"
+      "[[reference]]\nname = \"gps\"\nperiod_s = 1.0\nsigma_m = 10.0\n"
+      "[[scenario]]\nname = \"cv\"\n[[scenario.target]]\nname = \"cv\"\n"
+      "motion = \"constant-velocity\"\nposition_m = [3000.0, 500.0]\n"
+      "velocity_mps = [-40.0, 20.0]\n";
+  int count = 0;
+  for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    config += fmt::format("[[estimator]]\nname = \"{0}\"\nkind = \"{0}\"\n", entry->name);
+    ++count;
+  }
+  TempDir dir;
+  dir.write("every.toml", config);
+  const ProgramResult one = run_biasreg("run every.toml --out one --threads 1", dir);
+  ASSERT_EQ(one.status, 0) << one.err;
+  const ProgramResult three = run_biasreg("run every.toml --out three --threads 3", dir);
+  ASSERT_EQ(three.status, 0) << three.err;
+  EXPECT_EQ(untimed_summary(read_file(dir.path() / "one" / "summary.json")),
+            untimed_summary(read_file(dir.path() / "three" / "summary.json")));
+  for (const char* file : {"errors.csv", "nees.csv"}) {
+    EXPECT_EQ(read_file(dir.path() / "one" / "cv" / file),
+              read_file(dir.path() / "three" / "cv" / file))
+        << file;
+  }
+  const auto summary = nlohmann::json::parse(read_file(dir.path() / "one" / "summary.json"));
+  EXPECT_EQ(summary["scenarios"][0]["estimators"].size(), static_cast<std::size_t>(count));
+}
+
 struct NotPaperCase {
   const char* name;
   std::string from, to;
