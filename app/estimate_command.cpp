@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -38,10 +39,42 @@ void run_estimate(const EstimateRequest& request, std::ostream& out) {
   out << doc.dump(2) << '\n';
 }
 
+namespace {
+
+// A radar's scan period where SENSORS.toml leaves it out: the median interval
+// between its successive reports of the same target (1 s without any).
+void fill_scan_periods(model::RegistrationSetup& setup, std::span<const model::Report> reports) {
+  for (std::size_t i = 0; i < setup.radars.size(); ++i) {
+    if (setup.radars[i].scan_period_s > 0.0) continue;
+    std::vector<std::vector<double>> stamps(setup.targets.size());
+    for (const model::Report& r : reports) {
+      if (r.from_radar && r.sensor == static_cast<int>(i)) {
+        stamps[static_cast<std::size_t>(r.target)].push_back(r.time_s);
+      }
+    }
+    std::vector<double> gaps;
+    for (std::vector<double>& t : stamps) {
+      std::sort(t.begin(), t.end());
+      for (std::size_t k = 1; k < t.size(); ++k) {
+        if (t[k] > t[k - 1]) gaps.push_back(t[k] - t[k - 1]);
+      }
+    }
+    if (gaps.empty()) {
+      setup.radars[i].scan_period_s = 1.0;
+      continue;
+    }
+    std::nth_element(gaps.begin(), gaps.begin() + static_cast<long>(gaps.size() / 2), gaps.end());
+    setup.radars[i].scan_period_s = gaps[gaps.size() / 2];
+  }
+}
+
+}  // namespace
+
 void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out) {
   std::vector<long> radar_lines;
-  const model::RegistrationSetup setup = load_sensors_config(request.config_path, radar_lines);
+  model::RegistrationSetup setup = load_sensors_config(request.config_path, radar_lines);
   const std::vector<model::Report> reports = read_reports(request.input_path, setup);
+  fill_scan_periods(setup, reports);
   const est::RegistrationProblem problem(setup, reports);
   const model::ParameterLayout& layout = problem.layout();
   const Eigen::VectorXd start = est::initial_guess(problem);
@@ -65,6 +98,13 @@ void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& o
                      fmt::format("radar[{}].estimate", radar), unobservable);
   }
 
+  if (const auto unsupported = request.estimator.entry->unsupported) {
+    const std::string why = unsupported(setup);
+    if (!why.empty()) {
+      throw InputError(request.config_path, 1, "--estimator",
+                       fmt::format("'{}' does not apply: {}", request.estimator.kind(), why));
+    }
+  }
   const est::RegistrationEstimate r = request.estimator.estimator->estimate_general(setup, reports);
   const bool finite = r.x.allFinite() && r.bias_covariance.allFinite();
   if (!finite) {
@@ -103,7 +143,7 @@ void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& o
   doc["reports"] = reports.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
   doc["targets"] = nlohmann::ordered_json::array();
-  for (std::size_t j = 0; j < setup.targets.size(); ++j) {
+  for (std::size_t j = 0; j < setup.targets.size() && r.x.size() == layout.size(); ++j) {
     nlohmann::ordered_json t;
     t["name"] = setup.targets[j].name;
     t["motion"] = model::to_string(setup.targets[j].kind);

@@ -64,6 +64,9 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
     if (!table.get("scan_period_s")) t.fail("scan_period_s", "missing (required)");
     r.scan_period_s = t.positive("scan_period_s", 1.0);
     r.scan_phase_s = t.non_negative("scan_phase_s", 0.0);
+  } else {
+    // Optional for recorded reports (0: taken from the reports' stamps).
+    r.scan_period_s = table.get("scan_period_s") ? t.positive("scan_period_s", 1.0) : 0.0;
   }
   if (!table.get("sigma_range_m")) t.fail("sigma_range_m", "missing (required)");
   if (!table.get("sigma_bearing_rad")) t.fail("sigma_bearing_rad", "missing (required)");
@@ -473,7 +476,16 @@ GeneralConfig load_general_config(const std::string& path) {
     const auto full = sim::report_schedule(truth, config.duration_s);
     for (std::size_t e = 0; e < config.estimators.size(); ++e) {
       const GeneralEstimatorSpec& spec = config.estimators[e];
-      if (!spec.paired) continue;
+      if (!spec.paired) {
+        const auto unsupported = spec.estimator.entry->unsupported;
+        const std::string why = unsupported ? unsupported(truth) : std::string();
+        if (!why.empty()) {
+          throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
+                           fmt::format("'{}' does not apply: {} (scenario '{}')",
+                                       spec.estimator.kind(), why, config.scenarios[s].name));
+        }
+        continue;
+      }
       PaperPairs pairs;
       const std::string why = paper_pairs(truth, full, spec.estimator.entry->one_target, pairs);
       if (!why.empty()) {

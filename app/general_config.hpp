@@ -70,9 +70,10 @@ struct GeneralConfig {
 };
 
 /// `biasreg estimate --config SENSORS.toml`: [[radar]] (name, site_m, sigmas,
-/// estimate, the known values of the other biases), [[reference]] (name,
-/// sigma_m), [[target]] (name, motion).  Scan and reference rates are not
-/// needed: the reports carry their stamps.  `lines` receives each radar's line.
+/// estimate, the known values of the other biases, optionally scan_period_s),
+/// [[reference]] (name, sigma_m), [[target]] (name, motion).  The reports
+/// carry their stamps; a radar without scan_period_s gets 0 here, for the
+/// caller to take from its reports.  `lines` receives each radar's line.
 model::RegistrationSetup load_sensors_config(const std::string& path, std::vector<long>& lines);
 
 /// True when the file is in the general form (it is parsed, not validated).

@@ -5,6 +5,7 @@ add_library(biasreg_estimators
   estimator_registry.cpp
   error_model.cpp
   exact_ml.cpp
+  polar_regression.cpp
   polar_wls.cpp
   registration_bound.cpp
   registration_problem.cpp

@@ -5,6 +5,7 @@
 
 #include "estimators/ekf.hpp"
 #include "estimators/exact_ml.hpp"
+#include "estimators/polar_regression.hpp"
 #include "estimators/polar_wls.hpp"
 #include "estimators/taylor_ls.hpp"
 #include "estimators/trajectory_ml.hpp"
@@ -65,6 +66,7 @@ std::span<const EstimatorEntry* const> estimator_registry() {
   static const EstimatorEntry* const kEntries[] = {
       &kWnlsEstimator,    &kTaylorEstimator, &kPolarWlsEstimator,
       &kExactMlEstimator, &kEkfEstimator,    &kTrajectoryMlEstimator,
+      &kPolarRegressionEstimator,
   };
   return kEntries;
 }

@@ -64,7 +64,9 @@ class OptionReader {
 
 /// An estimate of the general model (DESIGN 8).
 struct RegistrationEstimate {
-  Eigen::VectorXd x;                ///< biases, then targets (model::ParameterLayout)
+  /// The estimated biases, then, from an estimator that fits them, the
+  /// targets' motion parameters (model::ParameterLayout); else the biases alone.
+  Eigen::VectorXd x;
   Eigen::MatrixXd bias_covariance;  ///< of x.head(bias_count)
   LeastSquaresSummary summary;
 };
@@ -125,6 +127,9 @@ struct EstimatorEntry {
   /// Paper model: the recursive form follows one target's track (a filter
   /// state), so on a general config the scenario must have one target.
   bool one_target = false;
+  /// General model: why the estimator does not apply to a setup (the known
+  /// biases, references and targets of a config), or empty; null: it always does.
+  std::string (*unsupported)(const model::RegistrationSetup& setup) = nullptr;
 
   bool solves_paper_model() const { return (models & kPaperModel) != 0; }
   bool solves_general_model() const { return (models & kGeneralModel) != 0; }

@@ -75,9 +75,9 @@ TEST(GeneralRunner, AllocatesNothingAfterTheFirstTrial) {
   for (const est::EstimatorEntry* entry : est::estimator_registry()) {
     if (!entry->solves_general_model()) continue;
     ++runners;
+    const long start = g_allocations.load();
     const EstimatorSpec spec = make_estimator(entry->name);
     auto runner = spec.estimator->runner(known, schedule.size());
-    const long start = g_allocations.load();
     long before = 0;
     for (long trial = 0; trial <= 3; ++trial) {
       if (trial == 1) before = g_allocations.load();  // trial 0 sizes the buffers
