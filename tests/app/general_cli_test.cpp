@@ -195,6 +195,32 @@ TEST(GeneralRun, EveryEstimatorIsThreadCountIndependent) {
   EXPECT_EQ(summary["scenarios"][0]["estimators"].size(), static_cast<std::size_t>(count));
 }
 
+// An estimator is refused, before any trial, where its model does not apply.
+TEST(GeneralRun, EstimatorsAreRefusedWhereTheyDoNotApply) {
+  TempDir dir;
+  struct Case {
+    const char* config;
+    std::string estimator;
+    std::string expect;
+  };
+  for (const Case& c : {Case{"relative.toml", "polar-regression",
+                             "'polar-regression' does not apply: radar 'west' sees no target"},
+                        Case{"quick.toml", "trajectory-ml",
+                             "'trajectory-ml' solves the general model only"},
+                        Case{"quick.toml", "polar-regression",
+                             "'polar-regression' solves the general model only"}}) {
+    std::string text = read_file(config_path(c.config));
+    const auto at = text.find("kind = \"");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, text.find('\n', at) - at, "kind = \"" + c.estimator + "\"");
+    const ProgramResult r = run_biasreg("run '" + dir.write("bad.toml", text) + "' --out out", dir);
+    EXPECT_EQ(r.status, 2) << c.config << " " << c.estimator << ": " << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("field 'estimator[0].kind'"), std::string::npos) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
+  }
+}
+
 struct NotPaperCase {
   const char* name;
   std::string from, to;
