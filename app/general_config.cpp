@@ -175,7 +175,7 @@ model::RegistrationSetup load_sensors_config(const std::string& path, std::vecto
 }
 
 std::string paper_pairs(const model::RegistrationSetup& truth,
-                        std::span<const model::Report> schedule, bool single_target,
+                        std::span<const model::Report> schedule,
                         PaperPairs& out) {
   if (truth.radars.size() != 1) return "exactly one radar";
   const model::RadarSetup& radar = truth.radars[0];
@@ -185,7 +185,6 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
   if (radar.biases[2] != 0.0 || radar.biases[3] != 0.0) {
     return "range_gain and time_bias_s of 0 (the paper's radar has neither)";
   }
-  if (single_target && truth.targets.size() != 1) return "one target (its state is one track)";
   out.pairs.clear();
   for (std::size_t k = 0; k < schedule.size(); ++k) {
     const model::Report& r = schedule[k];
@@ -487,7 +486,7 @@ GeneralConfig load_general_config(const std::string& path) {
         continue;
       }
       PaperPairs pairs;
-      const std::string why = paper_pairs(truth, full, spec.estimator.entry->one_target, pairs);
+      const std::string why = paper_pairs(truth, full, pairs);
       if (!why.empty()) {
         throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
                          fmt::format("'{}' needs the paper's case (DESIGN 8): {} (scenario '{}')",

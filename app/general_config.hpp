@@ -44,7 +44,7 @@ struct PaperPairs {
 /// The pairs of a scenario's schedule for a paper-model estimator, or an
 /// error text saying why the paper model does not apply (DESIGN 8, last point).
 std::string paper_pairs(const model::RegistrationSetup& truth,
-                        std::span<const model::Report> schedule, bool single_target,
+                        std::span<const model::Report> schedule,
                         PaperPairs& out);
 
 struct GeneralConfig {

@@ -229,7 +229,7 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
       w.pairs.emplace_back();
       w.pair_prefix.emplace_back();
       if (!spec.paired) continue;
-      paper_pairs(w.truth, w.schedule, spec.estimator.entry->one_target,
+      paper_pairs(w.truth, w.schedule,
                   w.pairs.back());  // checked at load
       for (const double t : result.times_s) {
         std::size_t n = 0;

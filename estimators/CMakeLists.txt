@@ -8,6 +8,7 @@ add_library(biasreg_estimators
   polar_regression.cpp
   polar_wls.cpp
   registration_bound.cpp
+  registration_ekf.cpp
   registration_problem.cpp
   trajectory_ml.cpp
   taylor_ls.cpp

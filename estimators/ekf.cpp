@@ -5,6 +5,7 @@
 #include <Eigen/LU>
 #include <cmath>
 
+#include "estimators/registration_ekf.hpp"
 #include "model/radar_model.hpp"
 
 namespace biasreg::est {
@@ -153,11 +154,22 @@ namespace {
 constexpr OptionHelp kEkfOptions[] = {
     {"update", "extended", "unscented: the radar update by the unscented transform (UKF)"},
     {"accel_sigma_mps2", "1.5", "white-acceleration sigma of the NCV model"},
-    {"initial_velocity_sigma_mps", "50", "initial velocity uncertainty"},
+    {"initial_velocity_sigma_mps", "50", "initial velocity uncertainty (paper model)"},
     {"prior_range_bias_sigma_m", "100", "range-bias prior sigma"},
     {"prior_bearing_bias_sigma_rad", "1", "bearing-bias prior sigma"},
-    {"initial", "[0, 0]", "bias prior mean"},
+    {"prior_range_gain_sigma", "0.01", "range-gain prior sigma (general model)"},
+    {"prior_time_bias_sigma_s", "2", "time-bias prior sigma (general model)"},
+    {"initial", "[0, 0]", "bias prior mean (paper model)"},
 };
+
+RegistrationEkfOptions general_options(const EkfOptions& o) {
+  RegistrationEkfOptions g;
+  g.unscented = o.unscented;
+  g.accel_sigma_mps2 = o.accel_sigma_mps2;
+  g.prior_bias_sigma << o.prior_range_bias_sigma_m, o.prior_bearing_bias_sigma_rad,
+      o.prior_range_gain_sigma, o.prior_time_bias_sigma_s;
+  return g;
+}
 
 bool parse_update(std::string_view name, bool& unscented) {
   if (name != "extended" && name != "unscented") return false;
@@ -174,6 +186,14 @@ class ConfiguredEkf final : public ConfiguredEstimator {
   }
   std::unique_ptr<RecursiveEstimator> recursive(const SensorNoise& noise, int) const override {
     return std::make_unique<RecursiveEkf>(noise, options_);
+  }
+  RegistrationEstimate estimate_general(const model::RegistrationSetup& setup,
+                                        std::span<const model::Report> reports) const override {
+    return estimate_registration_ekf(setup, reports, general_options(options_));
+  }
+  std::unique_ptr<RegistrationRunner> runner(const model::RegistrationSetup& setup,
+                                             std::size_t) const override {
+    return make_registration_ekf_runner(setup, general_options(options_));
   }
   std::vector<std::pair<std::string, std::string>> settings() const override {
     return {{"update", options_.unscented ? "unscented" : "extended"}};
@@ -193,6 +213,9 @@ std::unique_ptr<ConfiguredEstimator> configure_ekf(OptionReader& reader) {
       reader.positive("prior_range_bias_sigma_m", o.prior_range_bias_sigma_m);
   o.prior_bearing_bias_sigma_rad =
       reader.positive("prior_bearing_bias_sigma_rad", o.prior_bearing_bias_sigma_rad);
+  o.prior_range_gain_sigma = reader.positive("prior_range_gain_sigma", o.prior_range_gain_sigma);
+  o.prior_time_bias_sigma_s =
+      reader.positive("prior_time_bias_sigma_s", o.prior_time_bias_sigma_s);
   o.initial = reader.vector2("initial").value_or(Bias::Zero());
   return std::make_unique<ConfiguredEkf>(o);
 }
@@ -200,8 +223,10 @@ std::unique_ptr<ConfiguredEstimator> configure_ekf(OptionReader& reader) {
 }  // namespace
 
 const EstimatorEntry kEkfEstimator{
-    "ekf",        "augmented-state EKF / UKF, bias in the filter state (DESIGN X2)",
-    kEkfOptions,  configure_ekf,
-    kPaperModel, /*one_target=*/true};
+    "ekf",
+    "augmented-state EKF / UKF, the biases in the filter state (DESIGN X2; general model G7)",
+    kEkfOptions,
+    configure_ekf,
+    kPaperModel | kGeneralModel};
 
 }  // namespace biasreg::est

@@ -31,10 +31,12 @@ namespace biasreg::est {
 struct EkfOptions {
   bool unscented = false;  ///< unscented radar update (UKF) instead of the EKF's
   double accel_sigma_mps2 = 1.5;
-  double initial_velocity_sigma_mps = 50.0;
+  double initial_velocity_sigma_mps = 50.0;  ///< paper model
   double prior_range_bias_sigma_m = 100.0;
   double prior_bearing_bias_sigma_rad = 1.0;
-  Bias initial = Bias::Zero();
+  double prior_range_gain_sigma = 1e-2;    ///< general model
+  double prior_time_bias_sigma_s = 2.0;    ///< general model
+  Bias initial = Bias::Zero();             ///< paper model
 };
 
 class RecursiveEkf final : public RecursiveEstimator {
@@ -68,7 +70,8 @@ class RecursiveEkf final : public RecursiveEstimator {
 BiasEstimate estimate_ekf(std::span<const Observation> observations, const SensorNoise& noise,
                           const EkfOptions& options);
 
-/// The registry entry `ekf` (estimator_registry.hpp).
+/// The registry entry `ekf`: the paper model (this file) and the general
+/// model (registration_ekf.hpp, DESIGN G7) (estimator_registry.hpp).
 extern const EstimatorEntry kEkfEstimator;
 
 }  // namespace biasreg::est

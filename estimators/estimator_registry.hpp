@@ -124,9 +124,6 @@ struct EstimatorEntry {
   std::span<const OptionHelp> options;
   std::unique_ptr<ConfiguredEstimator> (*configure)(OptionReader& options);
   unsigned models = kPaperModel;
-  /// Paper model: the recursive form follows one target's track (a filter
-  /// state), so on a general config the scenario must have one target.
-  bool one_target = false;
   /// General model: why the estimator does not apply to a setup (the known
   /// biases, references and targets of a config), or empty; null: it always does.
   std::string (*unsupported)(const model::RegistrationSetup& setup) = nullptr;

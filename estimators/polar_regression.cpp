@@ -255,7 +255,6 @@ const EstimatorEntry kPolarRegressionEstimator{
     {},
     configure_polar_regression,
     kGeneralModel,
-    false,
     polar_regression_unsupported};
 
 }  // namespace biasreg::est

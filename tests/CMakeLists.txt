@@ -16,6 +16,7 @@ add_executable(biasreg_tests
   estimators/public_dataset_test.cpp
   estimators/estimator_registry_test.cpp
   estimators/polar_regression_test.cpp
+  estimators/registration_ekf_test.cpp
   estimators/registration_problem_test.cpp
   estimators/registration_bound_test.cpp
   estimators/trajectory_ml_test.cpp

@@ -254,9 +254,7 @@ INSTANTIATE_TEST_SUITE_P(
                           "\"range_gain\"]\n",
                           "the radar estimates range_bias and bearing_bias only"},
                       NotPaperCase{"reference_off_stamp", "\nperiod_s = 1.0", "\nperiod_s = 2.0",
-                                   "a reference fix of target 'cv' at every radar stamp"},
-                      NotPaperCase{"ekf_pooled", "name = \"taylor\"\nkind = \"taylor\"",
-                                   "name = \"ekf\"\nkind = \"ekf\"", "one target"}),
+                                   "a reference fix of target 'cv' at every radar stamp"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 // DESIGN G5: a time bias with only stationary targets is refused naming the

@@ -196,7 +196,7 @@ TEST(EstimatorRegistry, NamesAreUniqueAndFound) {
   EXPECT_EQ(est::find_estimator("magic"), nullptr);
   // DESIGN 6's order, then the general model's.
   EXPECT_EQ(est::estimator_names(", ", est::kPaperModel), "wnls, taylor, polar-wls, exact-ml, ekf");
-  EXPECT_EQ(est::estimator_names(", ", est::kGeneralModel), "trajectory-ml, polar-regression");
+  EXPECT_EQ(est::estimator_names(", ", est::kGeneralModel), "ekf, trajectory-ml, polar-regression");
   EXPECT_EQ(est::estimator_names(),
             "wnls, taylor, polar-wls, exact-ml, ekf, trajectory-ml, polar-regression");
 }

@@ -1,0 +1,96 @@
+// The augmented-state filter on the general model.  DESIGN G7.
+//
+// State: every target's (p, v) at the current time, then every estimated bias
+// (model::ParameterLayout's order).  Reports are processed in stamp order:
+//   predict  every target to the stamp, nearly constant velocity with white
+//            acceleration sigma_a per axis (stationary targets keep v = 0 and
+//            no process noise);
+//   radar    DESIGN G1 with p(t - tau) = p - v tau (exact for constant
+//            velocity), range gain and offsets; bearing innovation wrapped;
+//   reference  z = p + n, linear.
+// The radar update is the EKF's linearisation or, with `unscented`, the
+// unscented transform over the states the report depends on (the target's and
+// the radar's estimated biases) with the rest updated through their
+// covariance with those.
+//
+// A target enters the filter at its second report from the sensor of its
+// first, with a later measured time (a stationary one at its first report): position and velocity from the two reports'
+// positions at their measured times (a radar report converted with the
+// current bias estimate), v = (g2 - g1) / (t2 - tau2 - t1 + tau1), p = g2 + v
+// tau2, with the covariance of that map (numerical Jacobians) over the two
+// reports' noise and the bias states, cross-covariances included.  The biases
+// start at 0 (known ones are not states) with the prior sigmas.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <span>
+#include <vector>
+
+#include "estimators/estimator_registry.hpp"
+#include "model/registration_setup.hpp"
+
+namespace biasreg::est {
+
+struct RegistrationEkfOptions {
+  bool unscented = false;
+  double accel_sigma_mps2 = 1.5;
+  /// Prior sigmas of (range_bias m, bearing_bias rad, range_gain, time_bias s).
+  Eigen::Vector4d prior_bias_sigma{100.0, 1.0, 1e-2, 2.0};
+};
+
+class RegistrationEkf {
+ public:
+  RegistrationEkf(const model::RegistrationSetup& setup, const RegistrationEkfOptions& options);
+  RegistrationEkf(const RegistrationEkf&) = delete;
+  RegistrationEkf& operator=(const RegistrationEkf&) = delete;
+  void reset();
+  /// The next report; stamps must not decrease.
+  void add(const model::Report& report);
+  /// The biases (x holds them alone) and their covariance after the reports so far.
+  const RegistrationEstimate& estimate();
+
+  int state_size() const { return static_cast<int>(x_.size()); }
+  const Eigen::VectorXd& state() const { return x_; }
+  const Eigen::MatrixXd& covariance() const { return P_; }
+
+ private:
+  int target_offset(int target) const { return 4 * target; }
+  int bias_state(int bias) const { return bias_offset_ + bias; }
+  model::RadarBiases radar_biases(int radar) const;
+  /// The target's position at the report's measured time, and that time.
+  Eigen::Vector2d measured_position(const model::Report& report, const Eigen::VectorXd& x,
+                                    double& time_s) const;
+  void predict_to(double time_s);
+  void initialize(int target, const model::Report& first, const model::Report& second);
+  void update_reference(const model::Report& report);
+  void update_radar(const model::Report& report);
+  /// x += K nu, P -= K S K' for a 2-row measurement over the states `index`.
+  void correct(const Eigen::Vector2d& innovation, const Eigen::Matrix2d& S);
+
+  model::RegistrationSetup setup_;
+  model::ParameterLayout layout_;
+  RegistrationEkfOptions options_;
+  int bias_offset_ = 0;
+  Eigen::VectorXd x_;
+  Eigen::MatrixXd P_;
+  double time_s_ = 0.0;
+  bool started_ = false;
+  std::vector<int> stage_;  // per target: 0 no report yet, 1 one report held, 2 in the filter
+  std::vector<model::Report> first_;
+  // One update's work: the states it touches, H over them, P H', the gain.
+  int index_[8] = {};
+  int count_ = 0;
+  Eigen::Matrix<double, 2, 8> H_;
+  Eigen::MatrixXd PHt_, K_;
+  RegistrationEstimate result_;
+};
+
+/// The general form of the `ekf` entry (ekf.hpp).
+std::unique_ptr<RegistrationRunner> make_registration_ekf_runner(
+    const model::RegistrationSetup& setup, const RegistrationEkfOptions& options);
+RegistrationEstimate estimate_registration_ekf(const model::RegistrationSetup& setup,
+                                               std::span<const model::Report> reports,
+                                               const RegistrationEkfOptions& options);
+
+}  // namespace biasreg::est

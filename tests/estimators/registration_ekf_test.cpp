@@ -1,0 +1,118 @@
+#include "estimators/registration_ekf.hpp"
+
+#include <Eigen/Dense>
+
+#include "model/radar_model.hpp"
+#include "registration_test_helpers.hpp"
+#include "sim/registration_world.hpp"
+#include "test_helpers.hpp"
+
+namespace biasreg::est {
+namespace {
+
+// Two radars estimating their offsets, gains and time biases known (non-zero),
+// three constant-velocity aircraft, and a reference on all of them so precise
+// (1e-9 m) that every target is known exactly once it is in the filter.  The
+// reference's fixes come first (radars scan at phase 0.5 s), so each target
+// enters the filter from two fixes.  The radar model is then linear in the
+// offsets and the filter is the linear-Gaussian posterior.
+model::RegistrationSetup linear_case() {
+  model::RegistrationSetup setup = test::atc_setup();
+  for (model::RadarSetup& radar : setup.radars) {
+    radar.estimated = {true, true, false, false};
+    radar.scan_phase_s = 0.5;
+  }
+  setup.targets[1] = {"a2", model::MotionKind::constant_velocity,
+                      test::motion({-10000.0, 30000.0, 200.0, -90.0})};
+  setup.references[0].sigma_m = 1e-9;
+  setup.references[0].targets = {0, 1, 2};
+  return setup;
+}
+
+TEST(RegistrationEkf, EqualsTheLinearGaussianPosteriorWhenTheModelIsLinear) {
+  const model::RegistrationSetup truth = linear_case();
+  const auto schedule = sim::report_schedule(truth, 120.0);
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(truth, schedule, 21, 0, 0, reports);
+  model::RegistrationSetup known = truth;
+  for (model::RadarSetup& radar : known.radars) radar.biases[0] = radar.biases[1] = 0.0;
+  RegistrationEkfOptions options;
+  options.accel_sigma_mps2 = 0.0;
+  // The posterior of each radar's offsets: prior N(0, diag(100^2, 1)), and a
+  // row z - h(p, known biases) = (dr, dth) + w for every radar report the
+  // filter uses (those after the target's second fix, at t >= 1).
+  const model::ParameterLayout layout(known);
+  Eigen::VectorXd posterior(layout.bias_count());
+  Eigen::MatrixXd posterior_covariance = Eigen::MatrixXd::Zero(4, 4);
+  for (int i = 0; i < 2; ++i) {
+    const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(i)];
+    Eigen::Matrix2d information = Eigen::Vector2d(1e-4, 1.0).asDiagonal();
+    Eigen::Vector2d weighted = Eigen::Vector2d::Zero();
+    const Eigen::Matrix2d R_inv = Eigen::Vector2d(1.0 / (radar.sigma_range_m * radar.sigma_range_m),
+                                                  1.0 / (radar.sigma_bearing_rad *
+                                                         radar.sigma_bearing_rad))
+                                      .asDiagonal();
+    for (const model::Report& r : reports) {
+      if (!r.from_radar || r.sensor != i || r.time_s < 1.0) continue;
+      const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
+      model::RadarBiases no_offsets = radar.biases;
+      no_offsets[0] = no_offsets[1] = 0.0;
+      const Eigen::Vector2d h =
+          model::report_measurement(radar.site_m, target.kind, target.theta, r.time_s, no_offsets);
+      const Eigen::Vector2d y(r.value[0] - h[0], model::wrap_angle(r.value[1] - h[1]));
+      information += R_inv;
+      weighted += R_inv * y;
+    }
+    const Eigen::Matrix2d covariance = information.inverse();
+    posterior.segment<2>(2 * i) = covariance * weighted;
+    posterior_covariance.block<2, 2>(2 * i, 2 * i) = covariance;
+  }
+  for (bool unscented : {false, true}) {
+    options.unscented = unscented;
+    RegistrationEkf filter(known, options);
+    for (const model::Report& r : reports) filter.add(r);
+    const RegistrationEstimate& e = filter.estimate();
+    ASSERT_EQ(e.summary.status, Status::converged);
+    for (int i = 0; i < 4; ++i) {
+      const double sigma = std::sqrt(posterior_covariance(i, i));
+      EXPECT_NEAR(e.x[i], posterior[i], 1e-6 * sigma) << i << " unscented " << unscented;
+      for (int k = 0; k < 4; ++k) {
+        EXPECT_NEAR(e.bias_covariance(i, k), posterior_covariance(i, k),
+                    1e-6 * sigma * std::sqrt(posterior_covariance(k, k)))
+            << i << "," << k << " unscented " << unscented;
+      }
+    }
+  }
+}
+
+// Honest covariance on constant-velocity and gently turning aircraft (the ATC
+// case, all four biases of both radars): over M = 100 trials the mean NEES of
+// 8 parameters has sd sqrt(2 * 8 / M) = 0.4, so 4 sd is 1.6 either side.
+TEST(RegistrationEkf, NeesIsInItsBandOnTheAtcCase) {
+  model::RegistrationSetup truth = test::atc_setup();
+  truth.references[0].targets = {0, 1, 2};
+  model::RegistrationSetup known = truth;
+  for (model::RadarSetup& radar : known.radars) radar.biases.setZero();
+  const auto schedule = sim::report_schedule(truth, 240.0);
+  std::vector<model::Report> reports(schedule.size());
+  const model::ParameterLayout layout(truth);
+  const Eigen::VectorXd beta = layout.pack(truth).head(layout.bias_count());
+  RegistrationEkf filter(known, {});
+  const int trials = 100;
+  double nees = 0.0;
+  for (int trial = 0; trial < trials; ++trial) {
+    sim::generate_reports(truth, schedule, 9, 0, static_cast<std::uint64_t>(trial), reports);
+    filter.reset();
+    for (const model::Report& r : reports) filter.add(r);
+    const RegistrationEstimate& e = filter.estimate();
+    Eigen::VectorXd error = e.x - beta;
+    error[1] = model::wrap_angle(error[1]);
+    error[5] = model::wrap_angle(error[5]);
+    nees += error.dot(e.bias_covariance.ldlt().solve(error)) / trials;
+  }
+  EXPECT_GT(nees, 8.0 - 1.6);
+  EXPECT_LT(nees, 8.0 + 1.6);
+}
+
+}  // namespace
+}  // namespace biasreg::est
