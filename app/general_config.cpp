@@ -293,14 +293,103 @@ std::string observability_problem(const model::RegistrationSetup& setup,
                      model::kBiasNames[static_cast<std::size_t>(b.kind)], why);
 }
 
+std::string set_numeric_key(toml::table& root, const std::string& path, double value) {
+  toml::table* table = &root;
+  std::size_t begin = 0;
+  while (true) {
+    const std::size_t dot = path.find('.', begin);
+    std::string segment = path.substr(begin, dot == std::string::npos ? std::string::npos : dot - begin);
+    long index = -1;
+    if (const auto open = segment.find('['); open != std::string::npos) {
+      const auto close = segment.find(']', open);
+      const std::string digits = segment.substr(open + 1, close - open - 1);
+      if (close != segment.size() - 1 || digits.empty() ||
+          digits.find_first_not_of("0123456789") != std::string::npos || digits.size() > 6) {
+        return fmt::format("'{}' is not a key path (key or key[index] between dots)", path);
+      }
+      index = std::stol(digits);
+      segment = segment.substr(0, open);
+    }
+    if (segment.empty()) return fmt::format("'{}' is not a key path", path);
+    if (dot == std::string::npos) {  // the key itself
+      if (index >= 0) return fmt::format("'{}' does not end in a numeric key", path);
+      toml::node* existing = table->get(segment);
+      if (existing && !existing->is_number()) {
+        return fmt::format("'{}' is not a numeric key", path);
+      }
+      if (existing && existing->is_integer() && value == std::floor(value) &&
+          std::abs(value) < 9007199254740992.0) {
+        table->insert_or_assign(segment, static_cast<std::int64_t>(value));
+      } else {
+        table->insert_or_assign(segment, value);
+      }
+      return {};
+    }
+    toml::node* node = table->get(segment);
+    if (index >= 0) {
+      toml::array* array = node ? node->as_array() : nullptr;
+      if (!array || index >= static_cast<long>(array->size()) ||
+          !(*array)[static_cast<std::size_t>(index)].is_table()) {
+        return fmt::format("'{}': there is no [[{}]] number {} (counting from 0)", path, segment,
+                           index);
+      }
+      table = (*array)[static_cast<std::size_t>(index)].as_table();
+    } else {
+      table = node ? node->as_table() : nullptr;
+      if (!table) return fmt::format("'{}': there is no table [{}]", path, segment);
+    }
+    begin = dot + 1;
+  }
+}
+
+namespace {
+GeneralConfig load_general_table(const std::string& path, const toml::table& root);
+}  // namespace
+
 GeneralConfig load_general_config(const std::string& path) {
   const toml::table root = parse_toml_file(path);
+  GeneralConfig config = load_general_table(path, root);
+  if (const toml::table* sweep = sub_table(path, root, "sweep")) {
+    TableReader t(path, *sweep, "sweep.");
+    config.sweep_parameter = t.required_string("parameter");
+    const toml::node* values = t.find("values");
+    if (!values) t.fail("values", "missing (required)");
+    const toml::array* array = values->as_array();
+    if (!array || array->empty()) t.fail("values", "expected a non-empty array of numbers");
+    if (array->size() > 1000) t.fail("values", "at most 1000 values");
+    for (const toml::node& v : *array) {
+      const std::optional<double> value = exact_number(v);
+      if (!v.is_number() || !value || !std::isfinite(*value)) {
+        throw InputError(path, line_of(v), "sweep.values",
+                         "expected a finite number (integers up to 2^53)");
+      }
+      config.sweep_values.push_back(*value);
+    }
+    t.finish();
+    for (double value : config.sweep_values) {  // every value must make a valid config
+      toml::table swept = root;
+      swept.erase("sweep");
+      const std::string error = set_numeric_key(swept, config.sweep_parameter, value);
+      if (!error.empty()) t.fail("parameter", error);
+      try {
+        config.sweep_configs.push_back(load_general_table(path, swept));
+      } catch (const InputError& e) {
+        t.fail("values", fmt::format("value {} makes {} wrong: {}", value,
+                                     e.field().empty() ? "the config" : e.field(), e.message()));
+      }
+    }
+  }
+  return config;
+}
+
+namespace {
+
+GeneralConfig load_general_table(const std::string& path, const toml::table& root) {
   GeneralConfig config;
   config.path = path;
   TableReader top(path, root, "");
-  for (const char* key : {"run", "radar", "reference", "scenario", "estimator"}) top.find(key);
-  if (root.get("sweep")) {
-    top.fail("sweep", "[sweep] is not available in the general form yet (only in the paper form)");
+  for (const char* key : {"run", "radar", "reference", "scenario", "estimator", "sweep"}) {
+    top.find(key);
   }
   if (root.get("gps")) top.fail("gps", "[gps] belongs to the paper form; use [[reference]] here");
   top.finish();
@@ -510,5 +599,7 @@ GeneralConfig load_general_config(const std::string& path) {
   }
   return config;
 }
+
+}  // namespace
 
 }  // namespace biasreg::app

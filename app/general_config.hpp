@@ -16,6 +16,12 @@
 #include "app/estimator_spec.hpp"
 #include "model/registration_setup.hpp"
 
+namespace toml {
+inline namespace v3 {
+class table;
+}
+}  // namespace toml
+
 namespace biasreg::app {
 
 struct GeneralScenario {
@@ -60,6 +66,12 @@ struct GeneralConfig {
   std::vector<long> reference_lines;  ///< line of each reference's `targets` (or table)
   std::vector<GeneralScenario> scenarios;
   std::vector<GeneralEstimatorSpec> estimators;
+  /// [sweep]: the dotted path of a numeric key (e.g. radar[0].time_bias_s,
+  /// scenario[0].target[1].speed_mps), its values, and the whole config at
+  /// each value (every one loaded and checked like this one).
+  std::string sweep_parameter;
+  std::vector<double> sweep_values;
+  std::vector<GeneralConfig> sweep_configs;
 
   /// Number of evaluation times, duration / report period.
   int evaluations() const;
@@ -80,6 +92,11 @@ model::RegistrationSetup load_sensors_config(const std::string& path, std::vecto
 bool is_general_form(const std::string& path);
 
 GeneralConfig load_general_config(const std::string& path);
+
+/// Sets the number at a dotted key path (segments `key` or `key[index]`) of a
+/// TOML document, adding the key to an existing table if it is absent.
+/// Returns an error text (empty on success).
+std::string set_numeric_key(toml::table& root, const std::string& path, double value);
 
 /// The G5 test of one setup over the given reports: empty when observable,
 /// else "radar 'r1': parameter 'time_bias' is not observable: ..." and, in

@@ -18,6 +18,7 @@ InputError::InputError(std::string file, long line, std::string field, const std
     : std::runtime_error(describe(file, line, field, message)),
       file_(std::move(file)),
       line_(line),
-      field_(std::move(field)) {}
+      field_(std::move(field)),
+      message_(message) {}
 
 }  // namespace biasreg::app

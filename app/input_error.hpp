@@ -14,11 +14,14 @@ class InputError : public std::runtime_error {
   const std::string& file() const { return file_; }
   long line() const { return line_; }
   const std::string& field() const { return field_; }
+  /// The message without the file, line and field.
+  const std::string& message() const { return message_; }
 
  private:
   std::string file_;
   long line_;
   std::string field_;
+  std::string message_;
 };
 
 }  // namespace biasreg::app

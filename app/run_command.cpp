@@ -270,13 +270,32 @@ int run_general(const RunRequest& request) {
   check_trials(request);
   if (request.trials) config.trials = *request.trials;
   if (request.seed) config.seed = *request.seed;
+  for (GeneralConfig& swept : config.sweep_configs) {
+    if (request.trials) swept.trials = *request.trials;
+    if (request.seed) swept.seed = *request.seed;
+  }
   return staged_run(request, [&](const fs::path& dir, RunOptions& options, Progress& progress) {
-    options.on_progress = [&](long done, long total) { progress(done, total); };
+    // One progress line over the base run and every sweep value.
+    const long runs = 1 + static_cast<long>(config.sweep_configs.size());
+    long runs_done = 0;
+    options.on_progress = [&](long done, long total) {
+      progress(runs_done * total + done, runs * total);
+    };
     const auto start = Clock::now();
     const auto results = run_general_monte_carlo(config, options);
     if (g_stop_signal.load() != 0) throw Interrupted{};
     write_general_run(dir, config, results,
                       std::chrono::duration<double>(Clock::now() - start).count());
+    if (!config.sweep_configs.empty()) {
+      std::vector<GeneralSweepPoint> points;
+      for (std::size_t v = 0; v < config.sweep_configs.size(); ++v) {
+        ++runs_done;
+        points.push_back(
+            {config.sweep_values[v], run_general_monte_carlo(config.sweep_configs[v], options)});
+        if (g_stop_signal.load() != 0) throw Interrupted{};
+      }
+      write_general_sweep(dir, points);
+    }
   });
 }
 

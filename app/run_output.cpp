@@ -308,6 +308,9 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
     summary["scenarios"].push_back(std::move(sj));
     trials_run += s.trials;
   }
+  if (!config.sweep_values.empty()) {
+    summary["sweep"] = {{"parameter", config.sweep_parameter}, {"values", config.sweep_values}};
+  }
   summary["seconds"] = wall_seconds;
   summary["trials_per_second"] =
       wall_seconds > 0.0 ? static_cast<double>(trials_run) / wall_seconds : 0.0;
@@ -326,6 +329,33 @@ void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>
             fmt::format("{},{},{},{},{},{},{},{},{},{}\n", num(p.value), s.name, e.name,
                         num(f.rmse[0]), num(f.rmse[1]), num(f.efficiency[0]), num(f.efficiency[1]),
                         num(f.nees), num(f.converged_fraction), num(e.seconds));
+      }
+    }
+  }
+  write_text(dir / "sweep.csv", text);
+}
+
+void write_general_sweep(const std::filesystem::path& dir,
+                         const std::vector<GeneralSweepPoint>& points) {
+  std::string text =
+      "value,scenario,estimator,radar,parameter,final_rmse,final_crlb_sqrt,efficiency,final_nees,"
+      "seconds\n";
+  for (const GeneralSweepPoint& point : points) {
+    for (const GeneralScenarioResult& s : point.results) {
+      const model::ParameterLayout layout(s.truth);
+      for (const GeneralEstimatorResult& e : s.estimators) {
+        const GeneralEvaluationStats& last = e.evaluations.back();
+        const double nees = last.nees.count() > 0 ? last.nees.mean()[0] : std::nan("");
+        for (int b = 0; b < layout.bias_count(); ++b) {
+          const model::BiasParameter& p = layout.biases()[static_cast<std::size_t>(b)];
+          const double rmse = std::sqrt(last.error[static_cast<std::size_t>(b)].mean_square()[0]);
+          const double bound = std::sqrt(s.bound_variance.back()[b]);
+          text += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", num(point.value), s.name, e.name,
+                              s.truth.radars[static_cast<std::size_t>(p.radar)].name,
+                              model::kBiasNames[static_cast<std::size_t>(p.kind)], num(rmse),
+                              num(bound), num(std::isfinite(bound) ? rmse / bound : std::nan("")),
+                              num(nees), num(e.seconds));
+        }
       }
     }
   }

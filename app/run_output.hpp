@@ -38,4 +38,14 @@ struct SweepPoint {
 /// DIR/sweep.csv.
 void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>& points);
 
+/// One value of a general-form sweep and its results.
+struct GeneralSweepPoint {
+  double value;
+  std::vector<GeneralScenarioResult> results;
+};
+/// DIR/sweep.csv of a general-form sweep: a row per value, scenario, estimator
+/// and estimated parameter at the final evaluation.
+void write_general_sweep(const std::filesystem::path& dir,
+                         const std::vector<GeneralSweepPoint>& points);
+
 }  // namespace biasreg::app

@@ -16,6 +16,7 @@ A run of the general form (DESIGN 8) gets instead, per scenario:
   geometry_<scenario>           radar sites, true tracks, which targets the references report
   errors_<scenario>             RMSE per parameter over time against sqrt(G4)
   nees_<scenario>               NEES over time with its 95 % band (dof = estimated biases)
+and, if the run had a [sweep]: sweep_efficiency (per parameter), sweep_nees
 """
 import argparse
 import json
@@ -202,6 +203,71 @@ def figures_sweep(results, out, fmt, written):
         save(fig, out, stem, fmt, written)
 
 
+def figures_general_sweep(results, summary, out, fmt, written):
+    """sweep_efficiency: RMSE / sqrt(G4) per parameter against the swept value,
+    one panel per (scenario, parameter); sweep_nees: final NEES per scenario."""
+    path = os.path.join(results, "sweep.csv")
+    if not os.path.exists(path):
+        return
+    s = read_csv(path)
+    parameter = summary.get("sweep", {}).get("parameter", "swept value")
+    scenarios = list(dict.fromkeys(s["scenario"].tolist()))
+    estimators = list(dict.fromkeys(s["estimator"].tolist()))
+    values_all = s["value"].astype(float)
+    log_x = bool(np.all(values_all > 0))
+    panels = []
+    for scenario in scenarios:
+        rows = s[s["scenario"] == scenario]
+        for key in dict.fromkeys(zip(rows["radar"].tolist(), rows["parameter"].tolist())):
+            panels.append((scenario, key))
+    cols = min(4, len(panels))
+    nrows = (len(panels) + cols - 1) // cols
+    fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False,
+                             constrained_layout=True)
+    for p, (scenario, (radar, name)) in enumerate(panels):
+        ax = axes[p // cols][p % cols]
+        for i, est in enumerate(estimators):
+            sel = (s["scenario"] == scenario) & (s["estimator"] == est) & (s["radar"] == radar) & (
+                s["parameter"] == name)
+            values = s["efficiency"][sel].astype(float)
+            if values.size == 0 or np.all(np.isnan(values)):
+                continue
+            ax.plot(s["value"][sel], values, marker="o", ms=3, ls=style(i), color=color(est, i), label=est)
+        ax.axhline(1.0, color="k", ls=":", lw=1)
+        ax.set_yscale("log")
+        if log_x:
+            ax.set_xscale("log")
+        ax.set_title(f"{scenario}: {radar} {name}", fontsize=9)
+        ax.set_xlabel(parameter)
+        ax.set_ylabel("RMSE / $\\sqrt{G4}$")
+        ax.grid(True, which="both", alpha=0.3)
+    for p in range(len(panels), nrows * cols):
+        axes[p // cols][p % cols].axis("off")
+    axes[0][0].legend(fontsize=7)
+    save(fig, out, "sweep_efficiency", fmt, written)
+
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.8 * len(scenarios), 3.8), squeeze=False,
+                             constrained_layout=True)
+    for col, scenario in enumerate(scenarios):
+        ax = axes[0][col]
+        dof = sum(1 for _ in dict.fromkeys(zip(s["radar"][s["scenario"] == scenario].tolist(),
+                                                  s["parameter"][s["scenario"] == scenario].tolist())))
+        for i, est in enumerate(estimators):
+            sel = (s["scenario"] == scenario) & (s["estimator"] == est)
+            values, at = s["final_nees"][sel].astype(float), s["value"][sel].astype(float)
+            _, first = np.unique(at, return_index=True)  # one row per value
+            ax.plot(at[first], values[first], marker="o", ms=3, ls=style(i), color=color(est, i), label=est)
+        ax.axhline(dof, color="k", ls=":", lw=1)
+        ax.set_yscale("log")
+        if log_x:
+            ax.set_xscale("log")
+        ax.set_title(f"{scenario}: final NEES (dof {dof})")
+        ax.set_xlabel(parameter)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    save(fig, out, "sweep_nees", fmt, written)
+
+
 def figures_general(results, summary, out, fmt, written):
     radars = summary["radars"]
     covered = set()
@@ -287,6 +353,7 @@ def main(argv):
     written = []
     if summary.get("form") == "general":
         figures_general(args.results, summary, out, args.format, written)
+        figures_general_sweep(args.results, summary, out, args.format, written)
         for path in written:
             print(path)
         return 0

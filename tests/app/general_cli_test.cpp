@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
+#include <tuple>
 
 #include "app/app_test_helpers.hpp"
 #include "estimators/registration_bound.hpp"
@@ -218,6 +219,44 @@ TEST(GeneralRun, EstimatorsAreRefusedWhereTheyDoNotApply) {
     EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("field 'estimator[0].kind'"), std::string::npos) << r.err;
     EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
+  }
+}
+
+// [sweep] in the general form: any numeric key by its path, a row per value,
+// scenario, estimator and estimated parameter; bad paths and values refused.
+TEST(GeneralRun, SweepOverATimeBiasWritesItsRows) {
+  TempDir dir;
+  std::string text = read_file(config_path("atc.toml"));
+  text += "\n[[estimator]]\nname = \"pr\"\nkind = \"polar-regression\"\n"
+          "\n[sweep]\nparameter = \"radar[1].time_bias_s\"\nvalues = [0.0, 1.5]\n";
+  const ProgramResult r =
+      run_biasreg("run '" + dir.write("sweep.toml", text) + "' --trials 12 --out out", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string csv = read_file(dir.path() / "out" / "sweep.csv");
+  const std::string header =
+      "value,scenario,estimator,radar,parameter,final_rmse,final_crlb_sqrt,efficiency,final_nees,"
+      "seconds\n";
+  ASSERT_EQ(csv.substr(0, header.size()), header);
+  // 2 values x 1 scenario x 2 estimators x 8 parameters.
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 2 * 2 * 8);
+  EXPECT_NE(csv.find("\n1.5,atc,pr,east,time_bias,"), std::string::npos);
+  EXPECT_NE(csv.find("\n0,atc,ml,west,range_bias,"), std::string::npos);
+  const auto summary = nlohmann::json::parse(read_file(dir.path() / "out" / "summary.json"));
+  EXPECT_EQ(summary["sweep"]["parameter"], "radar[1].time_bias_s");
+  for (const auto& [path, values, expect] :
+       {std::tuple<std::string, std::string, std::string>{
+            "radar[7].time_bias_s", "[1.0]", "there is no [[radar]] number 7"},
+        {"radar[0].name", "[1.0]", "'radar[0].name' is not a numeric key"},
+        {"scenario[0].target[1].speed_mps", "[-3.0]",
+         "value -3 makes scenario[0].target[1].speed_mps wrong: must be >= 0"},
+        {"radar[0].sigma_range_m", "[1e9]", "value 1000000000 makes radar[0].sigma_range_m wrong"}}) {
+    std::string bad = read_file(config_path("atc.toml"));
+    bad += "\n[sweep]\nparameter = \"" + path + "\"\nvalues = " + values + "\n";
+    const ProgramResult b = run_biasreg("run '" + dir.write("bad.toml", bad) + "' --out bad", dir);
+    EXPECT_EQ(b.status, 2) << path << ": " << b.err;
+    EXPECT_NE(b.err.find(expect), std::string::npos) << b.err;
+    EXPECT_NE(b.err.find("field 'sweep."), std::string::npos) << b.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "bad"));
   }
 }
 
