@@ -91,6 +91,22 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
       flag = true;
     }
   }
+  if (with_schedule) {
+    if (const auto names = t.string_array("neglect")) {
+      for (const std::string& name : *names) {
+        model::BiasKind kind;
+        if (!model::parse_bias_kind(name, kind)) {
+          t.fail("neglect", fmt::format("unknown parameter '{}' (expected range_bias, "
+                                        "bearing_bias, range_gain, time_bias)",
+                                        name));
+        }
+        const std::size_t k = static_cast<std::size_t>(kind);
+        if (r.estimated[k]) t.fail("neglect", fmt::format("'{}' is also estimated", name));
+        if (r.neglected[k]) t.fail("neglect", fmt::format("'{}' is listed twice", name));
+        r.neglected[k] = true;
+      }
+    }
+  }
   t.finish();
   return r;
 }
@@ -182,8 +198,9 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
   if (!radar.estimated[0] || !radar.estimated[1] || radar.estimated[2] || radar.estimated[3]) {
     return "the radar estimates range_bias and bearing_bias only";
   }
-  if (radar.biases[2] != 0.0 || radar.biases[3] != 0.0) {
-    return "range_gain and time_bias_s of 0 (the paper's radar has neither)";
+  if ((radar.biases[2] != 0.0 && !radar.neglected[2]) ||
+      (radar.biases[3] != 0.0 && !radar.neglected[3])) {
+    return "range_gain and time_bias_s of 0 or neglected (the paper's radar has neither)";
   }
   out.pairs.clear();
   for (std::size_t k = 0; k < schedule.size(); ++k) {

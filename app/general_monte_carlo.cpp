@@ -179,12 +179,7 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
     const auto scenario_start = Clock::now();
     ScenarioWork w;
     w.truth = config.truth(s);
-    w.known = w.truth;
-    for (model::RadarSetup& radar : w.known.radars) {
-      for (int b = 0; b < model::kBiasKinds; ++b) {
-        if (radar.estimated[static_cast<std::size_t>(b)]) radar.biases[b] = 0.0;
-      }
-    }
+    w.known = model::known_to_estimators(w.truth);
     w.schedule = sim::report_schedule(w.truth, config.duration_s);
     const model::ParameterLayout parameters(w.truth);
     w.beta = parameters.pack(w.truth).head(parameters.bias_count());

@@ -231,6 +231,13 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
       }
     }
     rj["estimate"] = std::move(estimate);
+    nlohmann::ordered_json neglect = nlohmann::ordered_json::array();
+    for (int k = 0; k < model::kBiasKinds; ++k) {
+      if (r.neglected[static_cast<std::size_t>(k)]) {
+        neglect.push_back(model::kBiasNames[static_cast<std::size_t>(k)]);
+      }
+    }
+    if (!neglect.empty()) rj["neglect"] = std::move(neglect);
     summary["radars"].push_back(std::move(rj));
   }
   summary["references"] = nlohmann::ordered_json::array();

@@ -64,4 +64,15 @@ MotionParameters ParameterLayout::target_parameters(int target, const Eigen::Vec
   return theta;
 }
 
+RegistrationSetup known_to_estimators(const RegistrationSetup& truth) {
+  RegistrationSetup known = truth;
+  for (RadarSetup& radar : known.radars) {
+    for (int b = 0; b < kBiasKinds; ++b) {
+      const std::size_t k = static_cast<std::size_t>(b);
+      if (radar.estimated[k] || radar.neglected[k]) radar.biases[b] = 0.0;
+    }
+  }
+  return known;
+}
+
 }  // namespace biasreg::model

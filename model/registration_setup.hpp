@@ -25,6 +25,9 @@ struct RadarSetup {
   double sigma_bearing_rad = 0.01;
   RadarBiases biases = RadarBiases::Zero();
   std::array<bool, kBiasKinds> estimated{true, true, false, false};
+  /// Not estimated and not known either: the estimators are told 0 while the
+  /// data carry `biases` (a bias they neglect).
+  std::array<bool, kBiasKinds> neglected{false, false, false, false};
 };
 
 /// DESIGN G2.
@@ -41,6 +44,11 @@ struct TargetSetup {
   MotionKind kind = MotionKind::stationary;
   MotionParameters theta = MotionParameters::Zero();  ///< truth in a simulation
 };
+
+struct RegistrationSetup;
+/// What the estimators are told of a true setup: estimated and neglected
+/// biases 0, the others at their values.
+RegistrationSetup known_to_estimators(const RegistrationSetup& truth);
 
 struct RegistrationSetup {
   std::vector<RadarSetup> radars;
