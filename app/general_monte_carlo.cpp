@@ -191,6 +191,7 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
     result.name = config.scenarios[s].name;
     result.trials = config.trials;
     result.truth = w.truth;
+    result.reports = w.schedule.size();
     const int biases = parameters.bias_count(), evaluations = config.evaluations();
     est::RegistrationBoundAccumulator bound_so_far(w.truth);  // DESIGN G4, report by report
     std::size_t bounded = 0;

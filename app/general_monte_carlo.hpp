@@ -32,6 +32,7 @@ struct GeneralScenarioResult {
   std::string name;
   long trials = 0;
   model::RegistrationSetup truth;
+  std::size_t reports = 0;                      ///< reports per trial
   std::vector<double> times_s;                  ///< evaluation times
   std::vector<Eigen::VectorXd> bound_variance;  ///< DESIGN G4 per evaluation
   std::vector<GeneralEstimatorResult> estimators;

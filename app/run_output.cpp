@@ -297,6 +297,9 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
           static_cast<double>(last.converged) / static_cast<double>(s.trials);
       ej["mean_iterations"] = last.iterations / static_cast<double>(s.trials);
       ej["seconds"] = e.seconds;
+      ej["us_per_report"] =
+          number_or_null(1e6 * e.seconds / static_cast<double>(s.trials) /
+                         static_cast<double>(std::max<std::size_t>(s.reports, 1)));
       estimators_json[e.name] = std::move(ej);
     }
     write_text(sdir / "errors.csv", errors);
@@ -306,6 +309,7 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
     sj["name"] = s.name;
     sj["trials"] = s.trials;
     sj["evaluations"] = s.times_s.size();
+    sj["reports_per_trial"] = s.reports;
     sj["seconds"] = s.seconds;
     sj["targets"] = nlohmann::ordered_json::array();
     for (const model::TargetSetup& target : s.truth.targets) {

@@ -7,6 +7,7 @@
 // process CPU time and a trials-per-second counter.  Data are generated once,
 // outside the timed loops.
 #include <benchmark/benchmark.h>
+#include <fmt/format.h>
 
 #include <string>
 #include <vector>
@@ -160,6 +161,51 @@ void register_estimator_benchmarks() {
         ->Unit(benchmark::kMillisecond);
   }
 }
+
+// One trajectory-ML iteration (DESIGN G3: normal equations by scattering every
+// report into the arrowhead, then the Schur solve) against the number of
+// targets: two radars with all four biases, ADS-B on every target, 120 s, so
+// reports grow with targets.  Linear in reports: us_per_report stays flat.
+void trajectory_ml_iteration(benchmark::State& state) {
+  const int targets = static_cast<int>(state.range(0));
+  model::RegistrationSetup truth;
+  model::RadarSetup west;
+  west.name = "west";
+  west.site_m = {-20000.0, 0.0};
+  west.scan_period_s = 4.0;
+  west.sigma_range_m = 25.0;
+  west.sigma_bearing_rad = 1e-3;
+  west.biases << 40.0, 0.004, 3e-4, 0.8;
+  west.estimated = {true, true, true, true};
+  model::RadarSetup east = west;
+  east.name = "east";
+  east.site_m = {20000.0, -3000.0};
+  east.scan_period_s = 5.0;
+  truth.radars = {west, east};
+  model::ReferenceSetup adsb{"adsb", 1.0, 0.0, 12.0, {}};
+  for (int j = 0; j < targets; ++j) {
+    const double a = 2.0 * 3.141592653589793 * j / targets;
+    model::MotionParameters theta = model::MotionParameters::Zero();
+    theta << 30000.0 * std::cos(a), 30000.0 * std::sin(a), -150.0 * std::sin(a + 0.3),
+        150.0 * std::cos(a + 0.3), 0.0;
+    truth.targets.push_back({fmt::format("t{}", j), model::MotionKind::constant_velocity, theta});
+    adsb.targets.push_back(j);
+  }
+  truth.references = {adsb};
+  const auto schedule = sim::report_schedule(truth, 120.0);
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(truth, schedule, 1, 0, 0, reports);
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  est::TrajectoryMlSolver solver(known, {});
+  const est::RegistrationEstimate start = solver.solve(reports, nullptr);  // at the optimum
+  Eigen::VectorXd x = start.x, delta = Eigen::VectorXd::Zero(x.size());
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(solver.linearize(x));
+    benchmark::DoNotOptimize(solver.step(0.0, delta));
+  }
+  per_report_counters(state, reports.size());
+}
+BENCHMARK(trajectory_ml_iteration)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Arg(16)->Unit(benchmark::kMicrosecond);
 
 void trial_generator(benchmark::State& state) {
   const auto truth = sim::make_truth(cv_motion(), 50, 1.0);
