@@ -38,6 +38,10 @@ RegistrationEkf::RegistrationEkf(const model::RegistrationSetup& setup,
   PHt_.setZero(n, 2);
   K_.setZero(n, 2);
   stage_.assign(static_cast<std::size_t>(targets), 0);
+  referenced_.assign(static_cast<std::size_t>(targets), false);
+  for (const model::ReferenceSetup& reference : setup_.references) {
+    for (int j : reference.targets) referenced_[static_cast<std::size_t>(j)] = true;
+  }
   first_.resize(static_cast<std::size_t>(targets));
   result_.x.setZero(layout_.bias_count());
   result_.bias_covariance.setZero(layout_.bias_count(), layout_.bias_count());
@@ -107,6 +111,9 @@ void RegistrationEkf::add(const model::Report& report) {
     }
     return;
   }
+  // A target a reference reports enters from the reference's fixes (linear);
+  // its radar reports before that are not used.
+  if (report.from_radar && referenced_[j]) return;
   const bool stationary = setup_.targets[j].kind == model::MotionKind::stationary;
   if (stage_[j] == 0 && !stationary) {
     first_[j] = report;

@@ -14,7 +14,10 @@
 // covariance with those.
 //
 // A target enters the filter at its second report from the sensor of its
-// first, with a later measured time (a stationary one at its first report): position and velocity from the two reports'
+// first, with a later measured time (a stationary one at its first report);
+// a target that a reference reports enters from the reference's fixes alone
+// (its earlier radar reports are not used), so that a large bias does not
+// make its entry nonlinear: position and velocity from the two reports'
 // positions at their measured times (a radar report converted with the
 // current bias estimate), v = (g2 - g1) / (t2 - tau2 - t1 + tau1), p = g2 + v
 // tau2, with the covariance of that map (numerical Jacobians) over the two
@@ -77,6 +80,7 @@ class RegistrationEkf {
   double time_s_ = 0.0;
   bool started_ = false;
   std::vector<int> stage_;  // per target: 0 no report yet, 1 one report held, 2 in the filter
+  std::vector<bool> referenced_;  // per target: a reference reports it
   std::vector<model::Report> first_;
   // One update's work: the states it touches, H over them, P H', the gain.
   int index_[8] = {};

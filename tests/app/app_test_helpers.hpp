@@ -68,7 +68,10 @@ inline std::string untimed_summary(const std::string& json) {
   doc.erase("trials_per_second");
   for (auto& s : doc["scenarios"]) {
     s.erase("seconds");
-    for (auto& [name, e] : s["estimators"].items()) e.erase("seconds");
+    for (auto& [name, e] : s["estimators"].items()) {
+      e.erase("seconds");
+      e.erase("us_per_report");
+    }
   }
   return doc.dump();
 }

@@ -227,8 +227,7 @@ TEST(GeneralRun, EstimatorsAreRefusedWhereTheyDoNotApply) {
 TEST(GeneralRun, SweepOverATimeBiasWritesItsRows) {
   TempDir dir;
   std::string text = read_file(config_path("atc.toml"));
-  text += "\n[[estimator]]\nname = \"pr\"\nkind = \"polar-regression\"\n"
-          "\n[sweep]\nparameter = \"radar[1].time_bias_s\"\nvalues = [0.0, 1.5]\n";
+  text += "\n[sweep]\nparameter = \"radar[1].time_bias_s\"\nvalues = [0.0, 1.5]\n";
   const ProgramResult r =
       run_biasreg("run '" + dir.write("sweep.toml", text) + "' --trials 12 --out out", dir);
   ASSERT_EQ(r.status, 0) << r.err;
@@ -237,9 +236,9 @@ TEST(GeneralRun, SweepOverATimeBiasWritesItsRows) {
       "value,scenario,estimator,radar,parameter,final_rmse,final_crlb_sqrt,efficiency,final_nees,"
       "seconds\n";
   ASSERT_EQ(csv.substr(0, header.size()), header);
-  // 2 values x 1 scenario x 2 estimators x 8 parameters.
-  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 2 * 2 * 8);
-  EXPECT_NE(csv.find("\n1.5,atc,pr,east,time_bias,"), std::string::npos);
+  // 2 values x 1 scenario x 4 estimators x 8 parameters.
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 2 * 4 * 8);
+  EXPECT_NE(csv.find("\n1.5,atc,polar-regression,east,time_bias,"), std::string::npos);
   EXPECT_NE(csv.find("\n0,atc,ml,west,range_bias,"), std::string::npos);
   const auto summary = nlohmann::json::parse(read_file(dir.path() / "out" / "summary.json"));
   EXPECT_EQ(summary["sweep"]["parameter"], "radar[1].time_bias_s");
