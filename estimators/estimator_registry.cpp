@@ -34,6 +34,21 @@ int OptionReader::integer_in(std::string_view key, int fallback, int minimum, in
   return static_cast<int>(value);
 }
 
+LeastSquaresOptions read_solver_options(OptionReader& reader, LeastSquaresOptions o,
+                                        bool steepest_descent) {
+  const auto parse = steepest_descent ? +[](std::string_view name, SolverKind& kind) {
+    return parse_solver_kind(name, kind);
+  } : +[](std::string_view name, SolverKind& kind) {
+    return parse_solver_kind(name, kind) && kind != SolverKind::steepest_descent;
+  };
+  o.kind = reader.choice("solver", o.kind, parse,
+                         steepest_descent ? "gauss-newton, levenberg-marquardt, steepest-descent"
+                                          : "gauss-newton, levenberg-marquardt");
+  o.max_iterations = reader.integer_in("max_iterations", o.max_iterations, 1, 1000000);
+  o.step_tolerance = reader.positive("step_tolerance", o.step_tolerance);
+  return o;
+}
+
 namespace {
 [[noreturn]] void not_this_model(const char* form) {
   throw std::logic_error(std::string("estimator without a ") + form + " form");

@@ -62,6 +62,12 @@ class OptionReader {
   }
 };
 
+/// The solver options every least-squares estimator takes (`solver`,
+/// `max_iterations`, `step_tolerance`), read over `defaults`; steepest descent
+/// only where the problem offers it.
+LeastSquaresOptions read_solver_options(OptionReader& reader, LeastSquaresOptions defaults,
+                                        bool steepest_descent);
+
 /// An estimate of the general model (DESIGN 8).
 struct RegistrationEstimate {
   /// The estimated biases, then, from an estimator that fits them, the

@@ -236,10 +236,6 @@ constexpr OptionHelp kExactMlOptions[] = {
     {"step_tolerance", "1e-10", "relative step on every unknown"},
 };
 
-bool parse_model_solver(std::string_view name, SolverKind& kind) {
-  return parse_solver_kind(name, kind) && kind != SolverKind::steepest_descent;
-}
-
 class ConfiguredExactMl final : public ConfiguredEstimator {
  public:
   explicit ConfiguredExactMl(const ExactMlOptions& options) : options_(options) {}
@@ -261,11 +257,7 @@ class ConfiguredExactMl final : public ConfiguredEstimator {
 
 std::unique_ptr<ConfiguredEstimator> configure_exact_ml(OptionReader& reader) {
   ExactMlOptions o;
-  o.solver.kind = reader.choice("solver", o.solver.kind, parse_model_solver,
-                                "gauss-newton, levenberg-marquardt");
-  o.solver.max_iterations =
-      reader.integer_in("max_iterations", o.solver.max_iterations, 1, 1000000);
-  o.solver.step_tolerance = reader.positive("step_tolerance", o.solver.step_tolerance);
+  o.solver = read_solver_options(reader, o.solver, false);
   return std::make_unique<ConfiguredExactMl>(o);
 }
 

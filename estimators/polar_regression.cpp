@@ -228,11 +228,7 @@ class ConfiguredPolarRegression final : public ConfiguredEstimator {
   RegistrationEstimate estimate_general(const model::RegistrationSetup& setup,
                                         std::span<const model::Report> reports) const override {
     // Recorded reports come in any order: the estimator takes them by stamp.
-    std::vector<model::Report> sorted(reports.begin(), reports.end());
-    std::stable_sort(sorted.begin(), sorted.end(),
-                     [](const model::Report& a, const model::Report& b) {
-                       return a.time_s < b.time_s;
-                     });
+    const std::vector<model::Report> sorted = model::sorted_by_stamp(reports);
     PolarRegression estimator(setup, sorted.size());
     for (const model::Report& r : sorted) estimator.add(r);
     return estimator.estimate();

@@ -410,11 +410,7 @@ RegistrationEstimate estimate_registration_ekf(const model::RegistrationSetup& s
                                                std::span<const model::Report> reports,
                                                const RegistrationEkfOptions& options) {
   // Recorded reports come in any order: the filter takes them by stamp.
-  std::vector<model::Report> sorted(reports.begin(), reports.end());
-  std::stable_sort(sorted.begin(), sorted.end(),
-                   [](const model::Report& a, const model::Report& b) {
-                     return a.time_s < b.time_s;
-                   });
+  const std::vector<model::Report> sorted = model::sorted_by_stamp(reports);
   RegistrationEkf filter(setup, options);
   for (const model::Report& r : sorted) filter.add(r);
   return filter.estimate();

@@ -270,17 +270,9 @@ class ConfiguredTrajectoryMl final : public ConfiguredEstimator {
   TrajectoryMlOptions options_;
 };
 
-bool parse_model_solver(std::string_view name, SolverKind& kind) {
-  return parse_solver_kind(name, kind) && kind != SolverKind::steepest_descent;
-}
-
 std::unique_ptr<ConfiguredEstimator> configure_trajectory_ml(OptionReader& reader) {
   TrajectoryMlOptions o;
-  o.solver.kind = reader.choice("solver", o.solver.kind, parse_model_solver,
-                                "gauss-newton, levenberg-marquardt");
-  o.solver.max_iterations =
-      reader.integer_in("max_iterations", o.solver.max_iterations, 1, 1000000);
-  o.solver.step_tolerance = reader.positive("step_tolerance", o.solver.step_tolerance);
+  o.solver = read_solver_options(reader, o.solver, false);
   return std::make_unique<ConfiguredTrajectoryMl>(o);
 }
 

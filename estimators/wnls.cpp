@@ -407,14 +407,10 @@ class ConfiguredWnls final : public ConfiguredEstimator {
 
 std::unique_ptr<ConfiguredEstimator> configure_wnls(OptionReader& reader) {
   WnlsOptions o;
-  o.solver.kind = reader.choice("solver", o.solver.kind, parse_solver_kind,
-                                "gauss-newton, levenberg-marquardt, steepest-descent");
+  o.solver = read_solver_options(reader, o.solver, true);
   o.conversion = reader.choice("conversion", o.conversion, parse_conversion, conversion_names());
   o.weights = reader.choice("weights", o.weights, parse_weighting, "measured, corrected");
   o.initial = reader.vector2("initial").value_or(Bias::Zero());
-  o.solver.max_iterations =
-      reader.integer_in("max_iterations", o.solver.max_iterations, 1, 1000000);
-  o.solver.step_tolerance = reader.positive("step_tolerance", o.solver.step_tolerance);
   return std::make_unique<ConfiguredWnls>(o);
 }
 

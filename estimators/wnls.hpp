@@ -49,7 +49,7 @@ std::string conversion_names(std::string_view separator = ", ");
 std::string_view to_string(Weighting weighting);
 
 struct WnlsOptions {
-  SolverOptions solver;
+  SolverOptions solver{SolverKind::gauss_newton, /*max_iterations=*/500};
   Conversion conversion = Conversion::conditional;
   Weighting weights = Weighting::measured;
   Bias initial = Bias::Zero();  ///< beta_hat_0

@@ -1,5 +1,7 @@
 #include "model/registration_setup.hpp"
 
+#include <algorithm>
+
 namespace biasreg::model {
 
 ParameterLayout::ParameterLayout(const RegistrationSetup& setup) : setup_(&setup) {
@@ -73,6 +75,13 @@ RegistrationSetup known_to_estimators(const RegistrationSetup& truth) {
     }
   }
   return known;
+}
+
+std::vector<Report> sorted_by_stamp(std::span<const Report> reports) {
+  std::vector<Report> sorted(reports.begin(), reports.end());
+  std::stable_sort(sorted.begin(), sorted.end(),
+                   [](const Report& a, const Report& b) { return a.time_s < b.time_s; });
+  return sorted;
 }
 
 }  // namespace biasreg::model

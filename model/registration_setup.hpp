@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <string>
+#include <span>
 #include <vector>
 
 #include "model/motion_model.hpp"
@@ -44,6 +45,11 @@ struct TargetSetup {
   MotionKind kind = MotionKind::stationary;
   MotionParameters theta = MotionParameters::Zero();  ///< truth in a simulation
 };
+
+struct Report;
+/// The reports in stamp order (stable: ties keep their order), for estimators
+/// that take recorded reports given in any order.
+std::vector<Report> sorted_by_stamp(std::span<const Report> reports);
 
 struct RegistrationSetup;
 /// What the estimators are told of a true setup: estimated and neglected
