@@ -62,3 +62,5 @@ if(BIASREG_BUILD_BENCH)
   biasreg_require(benchmark libbenchmark-dev)
   add_subdirectory(bench)
 endif()
+
+include(cmake/install.cmake)

@@ -12,7 +12,8 @@ add_library(biasreg_app
   run_config.cpp
   run_output.cpp)
 add_library(biasreg::app ALIAS biasreg_app)
-target_include_directories(biasreg_app PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(biasreg_app PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                            $<INSTALL_INTERFACE:include/biasreg>)
 target_link_libraries(biasreg_app
   PUBLIC biasreg::sim biasreg::estimators fmt::fmt nlohmann_json::nlohmann_json
          tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX

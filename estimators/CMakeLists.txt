@@ -14,5 +14,6 @@ add_library(biasreg_estimators
   taylor_ls.cpp
   wnls.cpp)
 add_library(biasreg::estimators ALIAS biasreg_estimators)
-target_include_directories(biasreg_estimators PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(biasreg_estimators PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                            $<INSTALL_INTERFACE:include/biasreg>)
 target_link_libraries(biasreg_estimators PUBLIC Eigen3::Eigen biasreg::model PRIVATE biasreg_flags)

@@ -42,3 +42,24 @@ target_include_directories(biasreg_allocation_test PRIVATE ${CMAKE_CURRENT_SOURC
 target_compile_definitions(biasreg_allocation_test PRIVATE BIASREG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(biasreg_allocation_test PRIVATE biasreg::app GTest::gtest biasreg_flags)
 gtest_discover_tests(biasreg_allocation_test DISCOVERY_TIMEOUT 60)
+
+# The installed package, used from a project of its own (examples/cpp_consumer).
+add_test(NAME Package.ConsumerFindsAndLinksTheInstalledPackage
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer_test.sh ${PROJECT_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR})
+set_tests_properties(Package.ConsumerFindsAndLinksTheInstalledPackage PROPERTIES TIMEOUT 300)
+
+# Every public header compiles on its own, included twice (its guard holds):
+# one translation unit per header, built with the tests.
+file(GLOB biasreg_public_headers RELATIVE ${PROJECT_SOURCE_DIR}
+     ${PROJECT_SOURCE_DIR}/model/*.hpp ${PROJECT_SOURCE_DIR}/sim/*.hpp
+     ${PROJECT_SOURCE_DIR}/estimators/*.hpp ${PROJECT_SOURCE_DIR}/app/*.hpp)
+set(biasreg_header_units)
+foreach(header ${biasreg_public_headers})
+  string(MAKE_C_IDENTIFIER ${header} unit)
+  set(file ${CMAKE_CURRENT_BINARY_DIR}/headers_alone/${unit}.cpp)
+  file(CONFIGURE OUTPUT ${file} CONTENT "#include \"${header}\"\n#include \"${header}\"\n")
+  list(APPEND biasreg_header_units ${file})
+endforeach()
+add_library(biasreg_headers_alone OBJECT ${biasreg_header_units})
+target_link_libraries(biasreg_headers_alone PRIVATE biasreg::app biasreg_flags)
