@@ -5,6 +5,7 @@ project(biasreg VERSION 0.1.0 LANGUAGES CXX)
 option(BIASREG_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(BIASREG_BUILD_BENCH "Build the Google Benchmark program" ON)
 option(BIASREG_NATIVE "Compile with -march=native (not portable)" OFF)
+option(BIASREG_BUILD_PYTHON "Build the Python module `biasreg` (pybind11)" ON)
 set(BIASREG_SANITIZE "" CACHE STRING "Sanitizers, e.g. address,undefined")
 
 set(CMAKE_CXX_STANDARD 20)
@@ -48,10 +49,26 @@ if(BIASREG_SANITIZE)
   target_link_options(biasreg_flags INTERFACE -fsanitize=${BIASREG_SANITIZE})
 endif()
 
+include(GNUInstallDirs)
 add_subdirectory(model)
 add_subdirectory(sim)
 add_subdirectory(estimators)
 add_subdirectory(app)
+if(BIASREG_BUILD_PYTHON)
+  # Debian's interpreter, the one with numpy (the first python3 on PATH may lack it).
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python for the module")
+  find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+  if(NOT Python3_FOUND)
+    message(FATAL_ERROR "biasreg's Python module needs python3-dev (apt-get install python3-dev), "
+                        "or configure with -DBIASREG_BUILD_PYTHON=OFF.")
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  biasreg_require(pybind11 pybind11-dev CONFIG)
+  # The libraries go into a shared module too.
+  set_target_properties(biasreg_model biasreg_sim biasreg_estimators biasreg_app
+                        PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  add_subdirectory(python)
+endif()
 
 if(BIASREG_BUILD_TESTS)
   enable_testing()

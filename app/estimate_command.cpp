@@ -14,7 +14,7 @@
 
 namespace biasreg::app {
 
-void run_estimate(const EstimateRequest& request, std::ostream& out) {
+std::string estimate_document(const EstimateRequest& request) {
   const std::vector<est::Observation> rows = read_observations(request.input_path);
   const est::BiasEstimate result = estimate_batch(request.estimator, rows, request.noise);
   if (!result.bias.allFinite() || !result.covariance.allFinite() ||
@@ -36,7 +36,11 @@ void run_estimate(const EstimateRequest& request, std::ostream& out) {
   doc["final_cost"] = result.final_cost;
   doc["steps"] = rows.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
-  out << doc.dump(2) << '\n';
+  return doc.dump(2);
+}
+
+void run_estimate(const EstimateRequest& request, std::ostream& out) {
+  out << estimate_document(request) << '\n';
 }
 
 namespace {
@@ -70,7 +74,7 @@ void fill_scan_periods(model::RegistrationSetup& setup, std::span<const model::R
 
 }  // namespace
 
-void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out) {
+std::string general_estimate_document(const GeneralEstimateRequest& request) {
   std::vector<long> radar_lines;
   model::RegistrationSetup setup = load_sensors_config(request.config_path, radar_lines);
   const std::vector<model::Report> reports = read_reports(request.input_path, setup);
@@ -154,7 +158,11 @@ void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& o
     }
     doc["targets"].push_back(std::move(t));
   }
-  out << doc.dump(2) << '\n';
+  return doc.dump(2);
+}
+
+void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out) {
+  out << general_estimate_document(request) << '\n';
 }
 
 }  // namespace biasreg::app

@@ -16,6 +16,8 @@ struct EstimateRequest {
 
 /// Reads, estimates and prints the JSON document.  Throws InputError on bad input.
 void run_estimate(const EstimateRequest& request, std::ostream& out);
+/// The same document as text (two-space indent, no final newline).
+std::string estimate_document(const EstimateRequest& request);
 
 /// The general model (DESIGN G3): `--config SENSORS.toml --input REPORTS.csv
 /// --estimator trajectory-ml`.
@@ -25,5 +27,6 @@ struct GeneralEstimateRequest {
   EstimatorSpec estimator;  ///< one of the general model
 };
 void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out);
+std::string general_estimate_document(const GeneralEstimateRequest& request);
 
 }  // namespace biasreg::app

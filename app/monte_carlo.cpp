@@ -119,6 +119,12 @@ std::size_t TrialRecords::bytes_per_trial(int steps, int estimators) {
   return n * sizeof(MomentRecord) + n * e * sizeof(EstimateRecord) + e * sizeof(double);
 }
 
+std::vector<ScenarioResult> scenario_bounds(const RunConfig& config) {
+  std::vector<ScenarioResult> out;
+  for (const ScenarioConfig& scenario : config.scenarios) out.push_back(prepare(config, scenario));
+  return out;
+}
+
 double estimated_memory_bytes(const RunConfig& config, int threads) {
   const int estimator_count = static_cast<int>(config.estimators.size());
   const double steps = config.steps, estimators = static_cast<double>(config.estimators.size());

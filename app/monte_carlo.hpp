@@ -126,6 +126,10 @@ class TrialRunner {
 
 std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options);
 
+/// Each scenario before any trial: its truth, the bounds C1 and G4 and the
+/// model moments M1-M2 per step (statistics empty).
+std::vector<ScenarioResult> scenario_bounds(const RunConfig& config);
+
 /// Bytes the run will hold at its peak (per-step statistics of every scenario,
 /// one block of trial records, one scenario's output text): an upper estimate
 /// for refusing what the machine cannot hold.

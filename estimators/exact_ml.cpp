@@ -85,7 +85,8 @@ void ExactMlProblem::add(const Observation& observation, const Bias& beta) {
       information.inverse() * (radar_information * radar_point + gps_information * observation.gps_m);
   observations_.push_back(observation);
   blocks_.emplace_back();
-  for (std::vector<double>* v : {&x_, &delta_, &trial_}) v->resize(x_.size() + 2);
+  const std::size_t size = x_.size() + 2;
+  for (std::vector<double>* v : {&x_, &delta_, &trial_}) v->resize(size);
   x_[x_.size() - 2] = start.x();
   x_[x_.size() - 1] = start.y();
 }

@@ -1,0 +1,576 @@
+// `import biasreg`: the harness from Python (pybind11).  The same readers,
+// checks and estimators as the command: array inputs are written to a
+// temporary CSV or TOML file and read by the command's own readers, so bad
+// input raises ValueError with the command's message (the file named
+// `arrays`, `config` or `sensors`, line N = row N - 1 of the arrays).
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "app/estimate_command.hpp"
+#include "app/estimator_spec.hpp"
+#include "app/input_error.hpp"
+#include "app/monte_carlo.hpp"
+#include "app/run_config.hpp"
+#include "app/run_output.hpp"
+#include "estimators/estimator_registry.hpp"
+#include "estimators/observation.hpp"
+#include "sim/trial_generator.hpp"
+
+namespace py = pybind11;
+namespace fs = std::filesystem;
+using namespace biasreg;
+
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+py::list as_list(const py::handle& h) { return py::list(py::reinterpret_borrow<py::object>(h)); }
+
+// A folder of its own for the files a call writes, removed with it.
+class Scratch {
+ public:
+  Scratch() {
+    std::string pattern = (fs::temp_directory_path() / "biasreg-py-XXXXXX").string();
+    if (!::mkdtemp(pattern.data())) throw std::runtime_error("cannot make a temporary folder");
+    dir_ = pattern;
+  }
+  ~Scratch() {
+    std::error_code ignored;
+    fs::remove_all(dir_, ignored);
+  }
+  Scratch(const Scratch&) = delete;
+  Scratch& operator=(const Scratch&) = delete;
+  std::string write(const std::string& name, const std::string& text) const {
+    const fs::path path = dir_ / name;
+    std::ofstream out(path, std::ios::binary);
+    out << text;
+    if (!out) throw std::runtime_error("cannot write " + path.string());
+    return path.string();
+  }
+  const fs::path& dir() const { return dir_; }
+  /// The message with this folder's files named by their bare names.
+  std::string local(const std::string& message) const {
+    std::string out = message;
+    const std::string prefix = dir_.string() + "/";
+    for (std::size_t at; (at = out.find(prefix)) != std::string::npos;) out.erase(at, prefix.size());
+    return out;
+  }
+
+ private:
+  fs::path dir_;
+};
+
+// ------------------------------------------------------- config as TOML text
+
+void put(toml::table& table, const std::string& key, const py::handle& value);
+
+toml::array to_array(const py::list& list) {
+  toml::array array;
+  for (const py::handle& item : list) {
+    if (py::isinstance<py::dict>(item)) {
+      toml::table t;
+      for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(item)) {
+        put(t, py::cast<std::string>(k), v);
+      }
+      array.push_back(std::move(t));
+    } else if (py::isinstance<py::bool_>(item)) {
+      array.push_back(py::cast<bool>(item));
+    } else if (py::isinstance<py::int_>(item)) {
+      array.push_back(py::cast<std::int64_t>(item));
+    } else if (py::isinstance<py::float_>(item)) {
+      array.push_back(py::cast<double>(item));
+    } else if (py::isinstance<py::str>(item)) {
+      array.push_back(py::cast<std::string>(item));
+    } else if (py::isinstance<py::list>(item) || py::isinstance<py::tuple>(item)) {
+      array.push_back(to_array(as_list(item)));
+    } else {
+      throw py::type_error("config: unsupported value " + py::cast<std::string>(py::repr(item)));
+    }
+  }
+  return array;
+}
+
+void put(toml::table& table, const std::string& key, const py::handle& value) {
+  if (py::isinstance<py::dict>(value)) {
+    toml::table t;
+    for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(value)) {
+      put(t, py::cast<std::string>(k), v);
+    }
+    table.insert_or_assign(key, std::move(t));
+  } else if (py::isinstance<py::bool_>(value)) {
+    table.insert_or_assign(key, py::cast<bool>(value));
+  } else if (py::isinstance<py::int_>(value)) {
+    table.insert_or_assign(key, py::cast<std::int64_t>(value));
+  } else if (py::isinstance<py::float_>(value)) {
+    table.insert_or_assign(key, py::cast<double>(value));
+  } else if (py::isinstance<py::str>(value)) {
+    table.insert_or_assign(key, py::cast<std::string>(value));
+  } else if (py::isinstance<py::list>(value) || py::isinstance<py::tuple>(value)) {
+    table.insert_or_assign(key, to_array(as_list(value)));
+  } else {
+    throw py::type_error("config: unsupported value for '" + key +
+                         "': " + py::cast<std::string>(py::repr(value)));
+  }
+}
+
+// A config given as a path, TOML text or a dict: the path of a file holding it.
+std::string config_file(const py::object& config, const Scratch& scratch, const char* name) {
+  if (py::isinstance<py::dict>(config)) {
+    toml::table root;
+    for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(config)) {
+      put(root, py::cast<std::string>(k), v);
+    }
+    std::ostringstream text;
+    text << root << '\n';
+    return scratch.write(name, text.str());
+  }
+  if (py::isinstance<py::str>(config) || py::hasattr(config, "__fspath__")) {
+    const std::string text = py::cast<std::string>(py::str(config));
+    if (text.find('\n') == std::string::npos && text.find('=') == std::string::npos) return text;
+    return scratch.write(name, text);
+  }
+  throw py::type_error("config: expected a path, TOML text or a dict");
+}
+
+// ------------------------------------------------------------------ arrays
+
+Array column(const py::object& values, const char* name, py::ssize_t n, py::ssize_t width = 1) {
+  Array a = py::cast<Array>(values);
+  const bool shape_ok = width == 1 ? a.ndim() == 1 && a.shape(0) == n
+                                   : a.ndim() == 2 && a.shape(0) == n && a.shape(1) == width;
+  if (!shape_ok) {
+    throw py::value_error(fmt::format("{}: expected shape ({}{}), found {} dimension(s)", name, n,
+                                      width == 1 ? "" : fmt::format(", {}", width), a.ndim()));
+  }
+  return a;
+}
+
+std::string number(double v) { return fmt::format("{:.17g}", v); }
+
+// The paper form's arrays as the CSV the command reads.
+std::string observations_csv(const py::object& time_s, const py::object& range_m,
+                             const py::object& bearing_rad, const py::object& gps_xy) {
+  const Array t = py::cast<Array>(time_s);
+  if (t.ndim() != 1) throw py::value_error("time_s: expected a one-dimensional array");
+  const py::ssize_t n = t.shape(0);
+  const Array r = column(range_m, "range_m", n), b = column(bearing_rad, "bearing_rad", n);
+  const Array g = column(gps_xy, "gps_xy", n, 2);
+  std::string csv = "time_s,range_m,bearing_rad,gps_x_m,gps_y_m\n";
+  for (py::ssize_t k = 0; k < n; ++k) {
+    csv += fmt::format("{},{},{},{},{}\n", number(t.at(k)), number(r.at(k)), number(b.at(k)),
+                       number(g.at(k, 0)), number(g.at(k, 1)));
+  }
+  return csv;
+}
+
+std::vector<std::pair<std::string, std::string>> option_text(const py::kwargs& options) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& [key, value] : options) {
+    std::string text;
+    if (py::isinstance<py::list>(value) || py::isinstance<py::tuple>(value) ||
+        py::isinstance<py::array>(value)) {
+      for (const py::handle& v : as_list(value)) {
+        if (!text.empty()) text += ",";
+        text += number(py::cast<double>(v));
+      }
+    } else if (py::isinstance<py::float_>(value)) {
+      text = number(py::cast<double>(value));
+    } else {
+      text = py::cast<std::string>(py::str(value));
+    }
+    out.emplace_back(py::cast<std::string>(key), text);
+  }
+  return out;
+}
+
+py::object json(const std::string& text) { return py::module_::import("json").attr("loads")(text); }
+
+// Runs `f`, turning the command's bad-input errors into ValueError with the
+// scratch files named by their bare names.
+template <class F>
+auto checked(const Scratch& scratch, F&& f) {
+  try {
+    return f();
+  } catch (const app::InputError& e) {
+    throw py::value_error(scratch.local(e.what()));
+  }
+}
+
+// ---------------------------------------------------------------- estimate
+
+py::object estimate(const py::object& time_s, const py::object& range_m,
+                    const py::object& bearing_rad, const py::object& gps_xy,
+                    const std::string& estimator, double sigma_range, double sigma_bearing,
+                    double sigma_gps, const py::kwargs& options) {
+  Scratch scratch;
+  app::EstimateRequest request;
+  request.input_path =
+      scratch.write("arrays", observations_csv(time_s, range_m, bearing_rad, gps_xy));
+  request.noise = {sigma_range, sigma_bearing, sigma_gps};
+  for (double s : {sigma_range, sigma_bearing, sigma_gps}) {
+    if (!(s > 0.0)) throw py::value_error(fmt::format("sigmas must be > 0, found {}", s));
+  }
+  return json(checked(scratch, [&] {
+    request.estimator = app::make_estimator(estimator, estimator, option_text(options));
+    if (!request.estimator.entry->solves_paper_model()) {
+      throw app::InputError("estimator", 0, "estimator",
+                            fmt::format("'{}' solves the {} only: use estimate_reports", estimator,
+                                        request.estimator.entry->models_text()));
+    }
+    return app::estimate_document(request);
+  }));
+}
+
+py::object estimate_reports(const py::dict& reports, const py::object& sensors,
+                            const std::string& estimator, const py::kwargs& options) {
+  Scratch scratch;
+  const Array t = py::cast<Array>(reports["time_s"]);
+  if (t.ndim() != 1) throw py::value_error("reports['time_s']: expected a one-dimensional array");
+  const py::ssize_t n = t.shape(0);
+  const py::list sensor = as_list(reports["sensor"]), target = as_list(reports["target"]);
+  if (static_cast<py::ssize_t>(sensor.size()) != n || static_cast<py::ssize_t>(target.size()) != n) {
+    throw py::value_error("reports: 'sensor' and 'target' must have one name per report");
+  }
+  auto optional_column = [&](const char* key) {
+    return reports.contains(key) ? column(reports[key], key, n) : Array(std::vector<py::ssize_t>{n});
+  };
+  Array range = optional_column("range_m"), bearing = optional_column("bearing_rad");
+  Array x = optional_column("x_m"), y = optional_column("y_m");
+  auto has = [&](const char* key) { return reports.contains(key); };
+  auto cell = [&](bool present, const Array& a, py::ssize_t k) {
+    return present && std::isfinite(a.at(k)) ? number(a.at(k)) : std::string();
+  };
+  std::string csv = "time_s,sensor,target,range_m,bearing_rad,x_m,y_m\n";
+  for (py::ssize_t k = 0; k < n; ++k) {
+    csv += fmt::format("{},{},{},{},{},{},{}\n", number(t.at(k)), py::cast<std::string>(sensor[k]),
+                       py::cast<std::string>(target[k]), cell(has("range_m"), range, k),
+                       cell(has("bearing_rad"), bearing, k), cell(has("x_m"), x, k),
+                       cell(has("y_m"), y, k));
+  }
+  app::GeneralEstimateRequest request;
+  request.input_path = scratch.write("arrays", csv);
+  request.config_path = config_file(sensors, scratch, "sensors");
+  return json(checked(scratch, [&] {
+    request.estimator = app::make_estimator(estimator, estimator, option_text(options));
+    if (!request.estimator.entry->solves_general_model()) {
+      throw app::InputError("estimator", 0, "estimator",
+                            fmt::format("'{}' solves the {} only: use estimate", estimator,
+                                        request.estimator.entry->models_text()));
+    }
+    return app::general_estimate_document(request);
+  }));
+}
+
+// -------------------------------------------------------- simulate, bound
+
+app::RunConfig load(const py::object& config, const Scratch& scratch) {
+  const std::string path = config_file(config, scratch, "config");
+  return checked(scratch, [&] { return app::load_config(path); });
+}
+
+py::dict simulate(const py::object& config, std::size_t scenario, long trial) {
+  Scratch scratch;
+  const app::RunConfig c = load(config, scratch);
+  if (scenario >= c.scenarios.size()) {
+    throw py::value_error(fmt::format("scenario {} of {}", scenario, c.scenarios.size()));
+  }
+  if (trial < 0) throw py::value_error("trial must be >= 0");
+  const auto truth = sim::make_truth(c.scenarios[scenario].motion, c.steps, c.sample_time_s);
+  std::vector<sim::SensorSample> samples(truth.size());
+  sim::generate_trial(truth, c.radar, c.gps, c.seed, scenario, static_cast<std::uint64_t>(trial),
+                      samples);
+  const auto n = static_cast<py::ssize_t>(truth.size());
+  Array time(n), range(n), bearing(n), gps({n, py::ssize_t{2}}), truth_xy({n, py::ssize_t{2}});
+  for (py::ssize_t k = 0; k < n; ++k) {
+    const auto& s = samples[static_cast<std::size_t>(k)];
+    const auto& p = truth[static_cast<std::size_t>(k)];
+    time.mutable_at(k) = p.time_s;
+    range.mutable_at(k) = s.range_m;
+    bearing.mutable_at(k) = s.bearing_rad;
+    gps.mutable_at(k, 0) = s.gps_m.x();
+    gps.mutable_at(k, 1) = s.gps_m.y();
+    truth_xy.mutable_at(k, 0) = p.position_m.x();
+    truth_xy.mutable_at(k, 1) = p.position_m.y();
+  }
+  py::dict out;
+  out["time_s"] = time;
+  out["range_m"] = range;
+  out["bearing_rad"] = bearing;
+  out["gps_xy"] = gps;
+  out["truth_xy"] = truth_xy;
+  return out;
+}
+
+py::dict bound(const py::object& config) {
+  Scratch scratch;
+  const app::RunConfig c = load(config, scratch);
+  py::dict out;
+  py::list scenarios;
+  for (const app::ScenarioResult& s : app::scenario_bounds(c)) {
+    const auto n = static_cast<py::ssize_t>(s.truth.size());
+    Array time(n), crlb({n, py::ssize_t{2}}), g4({n, py::ssize_t{2}});
+    for (py::ssize_t k = 0; k < n; ++k) {
+      const std::size_t i = static_cast<std::size_t>(k);
+      time.mutable_at(k) = s.truth[i].time_s;
+      for (int j = 0; j < 2; ++j) {
+        crlb.mutable_at(k, j) = std::sqrt(s.crlb_variance[i][j]);
+        g4.mutable_at(k, j) = std::sqrt(s.bound_variance[i][j]);
+      }
+    }
+    py::dict d;
+    d["name"] = s.name;
+    d["time_s"] = time;
+    d["crlb_sqrt"] = crlb;  // C1: (range m, bearing rad) per step
+    d["g4_sqrt"] = g4;      // G4, the motion model known
+    scenarios.append(d);
+  }
+  out["parameters"] = py::make_tuple("range_bias", "bearing_bias");
+  out["scenarios"] = scenarios;
+  return out;
+}
+
+// -------------------------------------------------------------------- run
+
+std::atomic<int> g_stop{0};  // 1: Ctrl-C, 2: a user estimator failed
+extern "C" void on_interrupt(int) { g_stop.store(1); }
+
+// The first exception a user estimator raised (in any thread), for run() to
+// raise again once the trials have stopped.
+struct Failure {
+  std::mutex mutex;
+  std::exception_ptr first;
+};
+Failure g_failure;
+
+// A Python callable as a paper-model estimator: at step n it gets the first n
+// steps as arrays and returns (bias, covariance).
+class PythonRecursive final : public est::RecursiveEstimator {
+ public:
+  PythonRecursive(py::object fn, int steps) : fn_(std::move(fn)) {
+    rows_.reserve(static_cast<std::size_t>(steps));
+  }
+  void reset() override { rows_.clear(); }
+  est::BiasEstimate update(const est::Observation& observation) override {
+    rows_.push_back(observation);
+    py::gil_scoped_acquire gil;
+    try {
+      return call();
+    } catch (...) {  // never out of the trial loop's threads: stop the run, keep the error
+      {
+        const std::lock_guard<std::mutex> lock(g_failure.mutex);
+        if (!g_failure.first) g_failure.first = std::current_exception();
+      }
+      g_stop.store(2);
+      est::BiasEstimate failed;
+      failed.bias.setConstant(std::numeric_limits<double>::quiet_NaN());
+      failed.status = est::Status::singular;
+      return failed;
+    }
+  }
+
+ private:
+  est::BiasEstimate call() {
+    const auto n = static_cast<py::ssize_t>(rows_.size());
+    Array t(n), r(n), b(n), g({n, py::ssize_t{2}});
+    for (py::ssize_t k = 0; k < n; ++k) {
+      const est::Observation& o = rows_[static_cast<std::size_t>(k)];
+      t.mutable_at(k) = o.time_s;
+      r.mutable_at(k) = o.range_m;
+      b.mutable_at(k) = o.bearing_rad;
+      g.mutable_at(k, 0) = o.gps_m.x();
+      g.mutable_at(k, 1) = o.gps_m.y();
+    }
+    const py::tuple answer = py::cast<py::tuple>(fn_(t, r, b, g));
+    if (answer.size() != 2) throw py::value_error("a user estimator returns (bias, covariance)");
+    const Array bias = column(answer[0], "bias", 2);
+    const Array cov = column(answer[1], "covariance", 2, 2);
+    est::BiasEstimate e;
+    e.bias << bias.at(0), bias.at(1);
+    e.covariance << cov.at(0, 0), cov.at(0, 1), cov.at(1, 0), cov.at(1, 1);
+    e.status = e.bias.allFinite() ? est::Status::converged : est::Status::singular;
+    e.iterations = 1;
+    return e;
+  }
+
+  py::object fn_;
+  std::vector<est::Observation> rows_;
+};
+
+class PythonEstimator final : public est::ConfiguredEstimator {
+ public:
+  explicit PythonEstimator(py::object fn) : fn_(std::move(fn)) {}
+  est::BiasEstimate estimate(std::span<const est::Observation> rows,
+                             const est::SensorNoise& noise) const override {
+    PythonRecursive r(fn_, static_cast<int>(rows.size()));
+    est::BiasEstimate e;
+    for (const est::Observation& o : rows) e = r.update(o);
+    (void)noise;
+    return e;
+  }
+  std::unique_ptr<est::RecursiveEstimator> recursive(const est::SensorNoise&,
+                                                     int steps) const override {
+    py::gil_scoped_acquire gil;  // copies the callable's reference
+    return std::make_unique<PythonRecursive>(fn_, steps);
+  }
+
+ private:
+  py::object fn_;
+};
+
+std::unique_ptr<est::ConfiguredEstimator> no_configure(est::OptionReader&) { return nullptr; }
+const est::EstimatorEntry kPythonEntry{"python", "an estimator written in Python", {},
+                                       no_configure};
+
+py::dict read_back(const fs::path& dir, const app::RunConfig& config) {
+  py::dict summary = py::cast<py::dict>(json([&] {
+    std::ifstream in(dir / "summary.json");
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }()));
+  py::module_ numpy = py::module_::import("numpy");
+  for (py::handle s : as_list(summary["scenarios"])) {
+    py::dict scenario = py::reinterpret_borrow<py::dict>(s);
+    const std::string name = py::cast<std::string>(scenario["name"]);
+    for (const char* file : {"rmse.csv", "nees.csv"}) {
+      const fs::path path = dir / name / file;
+      if (!fs::exists(path)) continue;
+      const py::object table = numpy.attr("genfromtxt")(
+          path.string(), py::arg("delimiter") = ",", py::arg("names") = true,
+          py::arg("dtype") = py::none(), py::arg("encoding") = "utf-8");
+      py::dict estimators = scenario["estimators"];
+      for (const app::EstimatorSpec& spec : config.estimators) {
+        if (!estimators.contains(spec.name)) continue;
+        py::dict e = estimators[py::str(spec.name)];
+        const py::object rows = table.attr("__getitem__")(
+            numpy.attr("equal")(table.attr("__getitem__")("estimator"), spec.name));
+        if (std::string(file) == "rmse.csv") {
+          e["rmse"] = numpy.attr("column_stack")(py::make_tuple(
+              rows.attr("__getitem__")("rmse_range_m"), rows.attr("__getitem__")("rmse_bearing_rad")));
+        } else {
+          e["nees"] = rows.attr("__getitem__")("nees");
+        }
+      }
+    }
+  }
+  return summary;
+}
+
+py::dict run(const py::object& config, std::optional<long> trials, std::optional<int> threads,
+             std::optional<std::uint64_t> seed, const py::dict& estimators,
+             const std::optional<std::string>& out) {
+  Scratch scratch;
+  app::RunConfig c = load(config, scratch);
+  if (trials) {
+    if (*trials < 1 || *trials > 1000000000) throw py::value_error("trials: 1 to 1e9");
+    c.trials = *trials;
+  }
+  if (seed) c.seed = *seed;
+  for (const auto& [name, fn] : estimators) {
+    if (!PyCallable_Check(fn.ptr())) throw py::type_error("estimators: values must be callables");
+    app::EstimatorSpec spec;
+    spec.name = py::cast<std::string>(name);
+    spec.entry = &kPythonEntry;
+    spec.estimator = std::make_shared<PythonEstimator>(py::reinterpret_borrow<py::object>(fn));
+    c.estimators.push_back(std::move(spec));
+  }
+  app::RunOptions options;
+  if (threads && (*threads < 1 || *threads > 1024)) throw py::value_error("threads: 1 to 1024");
+  options.threads = threads.value_or(0);
+  g_stop.store(0);
+  g_failure.first = nullptr;
+  options.stop = &g_stop;
+  std::vector<app::ScenarioResult> results;
+  std::exception_ptr failure;
+  {
+    void (*previous)(int) = std::signal(SIGINT, on_interrupt);
+    py::gil_scoped_release released;
+    try {
+      results = app::run_monte_carlo(c, options);
+    } catch (...) {
+      failure = std::current_exception();
+    }
+    std::signal(SIGINT, previous);
+  }
+  if (g_failure.first) failure = g_failure.first;
+  g_failure.first = nullptr;
+  if (failure) std::rethrow_exception(failure);  // a user estimator's error, with its traceback
+  if (g_stop.load() == 1) {
+    PyErr_SetNone(PyExc_KeyboardInterrupt);
+    throw py::error_already_set();
+  }
+  const fs::path dir = out ? fs::path(*out) : scratch.dir() / "out";
+  fs::create_directories(dir);
+  app::write_run(dir, c, results, 0.0);
+  return read_back(dir, c);
+}
+
+}  // namespace
+
+PYBIND11_MODULE(biasreg, m) {
+  m.doc() =
+      "biasreg: radar bias estimation (range and bearing offsets, the general registration "
+      "model), its Monte Carlo and its bounds.  The same estimators, checks and messages as "
+      "the `biasreg` command; bad input raises ValueError with the command's message.";
+  m.def("estimate", &estimate, py::arg("time_s"), py::arg("range_m"), py::arg("bearing_rad"),
+        py::arg("gps_xy"), py::arg("estimator") = "wnls", py::arg("sigma_range") = 1.0,
+        py::arg("sigma_bearing") = 0.01, py::arg("sigma_gps") = 10.0,
+        "Biases of the paper model from N steps: time_s, range_m, bearing_rad (length N) and\n"
+        "gps_xy (N x 2).  `estimator` is any paper-model estimator of `estimators()`, with its\n"
+        "options as keywords (e.g. solver='levenberg-marquardt').  Returns the dict of\n"
+        "`biasreg estimate`'s JSON: range_bias_m, bearing_bias_rad, covariance, converged,\n"
+        "status, iterations, final_cost, steps.");
+  m.def("estimate_reports", &estimate_reports, py::arg("reports"), py::arg("sensors"),
+        py::arg("estimator") = "trajectory-ml",
+        "Biases of the general model from recorded reports: `reports` is a dict of arrays\n"
+        "time_s, sensor and target (names), range_m and bearing_rad (radar rows; NaN elsewhere),\n"
+        "x_m and y_m (reference rows); `sensors` is SENSORS.toml as a path, TOML text or a dict.\n"
+        "Returns the dict of `biasreg estimate --config`'s JSON.");
+  m.def("simulate", &simulate, py::arg("config"), py::arg("scenario") = 0, py::arg("trial") = 0,
+        "One trial of a paper-form config (path, TOML text or dict), exactly the one `run`\n"
+        "draws: {'time_s', 'range_m', 'bearing_rad', 'gps_xy', 'truth_xy'} (N, N, N, N x 2,\n"
+        "N x 2).");
+  m.def("bound", &bound, py::arg("config"),
+        "The bounds of a paper-form config per scenario and step: 'crlb_sqrt' (C1) and\n"
+        "'g4_sqrt' (G4, the motion model known), each N x 2 (range m, bearing rad).");
+  m.def("run", &run, py::arg("config"), py::arg("trials") = py::none(),
+        py::arg("threads") = py::none(), py::arg("seed") = py::none(),
+        py::arg("estimators") = py::dict(), py::arg("out") = py::none(),
+        "The Monte Carlo of a paper-form config (path, TOML text or dict).  `estimators` adds\n"
+        "estimators written in Python: {'name': fn}, fn(time_s, range_m, bearing_rad, gps_xy)\n"
+        "called with the first n steps at each step n, returning (bias, covariance), scored\n"
+        "on the same trials as the built-in ones.  Returns a dict shaped like summary.json with\n"
+        "per-step arrays added to each estimator ('rmse': N x 2, 'nees': N); `out` also keeps\n"
+        "the output folder.  Releases the GIL; Ctrl-C stops it with KeyboardInterrupt.");
+  m.def(
+      "estimators",
+      [] {
+        py::dict out;
+        for (const est::EstimatorEntry* e : est::estimator_registry()) {
+          py::dict options;
+          for (const est::OptionHelp& o : e->options) {
+            options[py::str(std::string(o.key))] =
+                py::make_tuple(std::string(o.default_value), std::string(o.meaning));
+          }
+          out[py::str(std::string(e->name))] = py::dict(
+              py::arg("summary") = std::string(e->summary),
+              py::arg("models") = std::string(e->models_text()), py::arg("options") = options);
+        }
+        return out;
+      },
+      "Every registered estimator: its summary, models and options (default, meaning).");
+}
