@@ -188,14 +188,7 @@ std::string apply_parameter(RunConfig& config, const std::string& parameter, dou
 }
 
 RunConfig load_config(const std::string& path) {
-  if (!std::ifstream(path)) throw InputError(path, 0, "", "cannot open the file");
-  toml::table root;
-  try {
-    root = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    throw InputError(path, static_cast<long>(e.source().begin.line), "",
-                     fmt::format("TOML syntax error: {}", e.description()));
-  }
+  const toml::table root = parse_toml_file(path);
   RunConfig config;
   config.path = path;
 

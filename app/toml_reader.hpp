@@ -7,11 +7,17 @@
 #include <toml++/toml.h>
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
+#include <iterator>
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include "app/input_error.hpp"
@@ -219,14 +225,132 @@ inline std::vector<const toml::table*> table_array(const std::string& file, cons
   return tables;
 }
 
-/// Parses a TOML file; a missing file or a syntax error is an InputError.
+/// Message text on one line: control characters (a newline, a NUL) written
+/// as escapes, at most 300 characters.
+inline std::string one_line(std::string_view text) {
+  std::string out;
+  for (const char c : text.substr(0, 300)) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (byte < 0x20 || byte == 0x7f) {
+      out += fmt::format("\\x{:02x}", byte);
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+/// Where a TOML syntax error is: the key being parsed, guessed from the text
+/// of its line (`table.key` from the last table header before it and the text
+/// before '=' on that line, `table[i].key` under the i-th `[[table]]`, or the
+/// header itself when the line is one; "toml" when the text names no key), and
+/// the first control character of that line that TOML does not allow.
+struct SyntaxErrorPlace {
+  std::string field;
+  std::optional<std::pair<unsigned char, std::size_t>> control;  ///< (byte, column)
+};
+
+inline SyntaxErrorPlace syntax_error_place(const std::string& path, long line) {
+  constexpr std::size_t kKeep = 256;  // characters kept of each line
+  auto is_key = [](std::string_view key) {
+    if (key.empty()) return false;
+    for (const char c : key) {
+      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.' ||
+            c == '"' || c == '\'' || c == ' ' || c == '\t')) {
+        return false;
+      }
+    }
+    return true;
+  };
+  auto trim = [](std::string_view s) {
+    const auto first = s.find_first_not_of(" \t\r");
+    if (first == std::string_view::npos) return std::string_view{};
+    return s.substr(first, s.find_last_not_of(" \t\r") - first + 1);
+  };
+  std::map<std::string, long> arrays;  // [[name]] headers seen so far
+  // "scenario.target" under the i-th [[scenario]] is "scenario[i].target".
+  auto qualify = [&](const std::string& name) {
+    for (auto dot = name.rfind('.'); dot != std::string::npos && dot > 0;
+         dot = name.rfind('.', dot - 1)) {
+      const auto found = arrays.find(name.substr(0, dot));
+      if (found != arrays.end()) {
+        return fmt::format("{}[{}]{}", found->first, found->second - 1, name.substr(dot));
+      }
+    }
+    return name;
+  };
+  std::ifstream in(path, std::ios::binary);
+  std::string table, text;
+  long number = 1;
+  for (std::istreambuf_iterator<char> it(in), end; it != end; ++it) {
+    if (*it != '\n') {
+      if (text.size() < kKeep) text += *it;
+      continue;
+    }
+    if (number == line) break;
+    // A header line: the table the next keys belong to.
+    const std::string_view t = trim(text);
+    if (t.substr(0, 2) == "[[" && t.find("]]") != std::string_view::npos) {
+      const std::string name(trim(t.substr(2, t.find("]]") - 2)));
+      if (is_key(name)) {
+        const long index = arrays[name]++;
+        std::erase_if(arrays, [&](const auto& a) { return a.first.rfind(name + ".", 0) == 0; });
+        table = fmt::format("{}[{}]", qualify(name), index);
+      } else {
+        table.clear();
+      }
+    } else if (t.substr(0, 1) == "[" && t.find(']') != std::string_view::npos) {
+      const std::string name(trim(t.substr(1, t.find(']') - 1)));
+      table = is_key(name) ? qualify(name) : "";
+    }
+    text.clear();
+    ++number;
+  }
+  SyntaxErrorPlace place{"toml", std::nullopt};
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const auto byte = static_cast<unsigned char>(text[i]);
+    const bool crlf = byte == '\r' && i + 1 == text.size();
+    if ((byte < 0x20 && byte != '\t' && !crlf) || byte == 0x7f) {
+      place.control = std::make_pair(byte, i + 1);
+      break;
+    }
+  }
+  const std::string_view t = trim(text);
+  std::string_view key;
+  if (!t.empty() && t[0] == '[') {  // the header itself
+    key = t.substr(t.substr(0, 2) == "[[" ? 2 : 1);
+    key = trim(key.substr(0, key.find(']')));
+    if (is_key(key)) place.field = key;
+    return place;
+  }
+  if (const auto equals = t.find('='); equals != std::string_view::npos) {
+    key = trim(t.substr(0, equals));
+  }
+  if (is_key(key)) place.field = table.empty() ? std::string(key) : fmt::format("{}.{}", table, key);
+  return place;
+}
+
+/// Parses a TOML file; a missing file or a syntax error is an InputError
+/// naming the file, the line and the key being parsed (`toml` when unknown),
+/// on one line.
 inline toml::table parse_toml_file(const std::string& path) {
   if (!std::ifstream(path)) throw InputError(path, 0, "", "cannot open the file");
   try {
     return toml::parse_file(path);
   } catch (const toml::parse_error& e) {
-    throw InputError(path, static_cast<long>(e.source().begin.line), "",
-                     fmt::format("TOML syntax error: {}", e.description()));
+    // toml++'s text ends at a NUL it quotes: name the control character instead.
+    const long line = std::max(1L, static_cast<long>(e.source().begin.line));
+    const SyntaxErrorPlace place = syntax_error_place(path, line);
+    const std::string message =
+        place.control ? fmt::format("control character 0x{:02x} at column {} (TOML allows "
+                                    "none but tab)",
+                                    place.control->first, place.control->second)
+                      : one_line(e.description());
+    throw InputError(path, line, one_line(place.field), "TOML syntax error: " + message);
   }
 }
 
