@@ -305,5 +305,70 @@ TEST(Cli, UnknownSubcommandExitsTwo) {
   EXPECT_EQ(run_biasreg("frobnicate", dir).status, 2);
 }
 
+
+// A TOML syntax error names the file, the line and the key being parsed, on
+// one line, whichever form the config has and whatever bytes the text holds.
+struct BadToml {
+  const char* name;
+  const char* command;  // "run" or "estimate"
+  std::string text;
+  std::string expect;  // text the one error line must contain
+};
+void PrintTo(const BadToml& c, std::ostream* os) { *os << c.name; }
+class CliBadToml : public ::testing::TestWithParam<BadToml> {};
+
+TEST_P(CliBadToml, NamesFileLineAndFieldOnOneLine) {
+  TempDir dir;
+  const BadToml& c = GetParam();
+  const std::string config = dir.write("bad.toml", c.text);
+  const std::string args = std::string(c.command) == "run"
+                               ? "run '" + config + "' --out out"
+                               : "estimate --config '" + config + "' --input '" + kData + "'";
+  const ProgramResult r = run_biasreg(args, dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  ASSERT_FALSE(r.err.empty());
+  EXPECT_EQ(r.err.back(), '\n') << r.err;
+  EXPECT_TRUE(std::none_of(r.err.begin(), r.err.end() - 1,
+                           [](char ch) { return static_cast<unsigned char>(ch) < 0x20; }))
+      << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, CliBadToml,
+    ::testing::Values(
+        BadToml{"paper_key", "run", "[run]\ntrials = 10\n[gps]\nsigma_m = 1.0.0\n",
+                "bad.toml:4: field 'gps.sigma_m': TOML syntax error: "},
+        BadToml{"newline_in_message", "run", "[run]\ntrials = tru\n",
+                "bad.toml:2: field 'run.trials': TOML syntax error: "},
+        BadToml{"nul_in_message", "run", std::string("[run]\nseed = t\0\n", 15),
+                "bad.toml:2: field 'run.seed': TOML syntax error: control character 0x00 at "
+                "column 9"},
+        BadToml{"newline_in_string", "run", "[run]\nseed = \"abc\n\x01\"\n",
+                "bad.toml:2: field 'run.seed': TOML syntax error: "},
+        BadToml{"table_array", "run",
+                "[[scenario]]\nname = \"a\"\n[[scenario]]\nname = \"b\"\nmotion = x\n",
+                "bad.toml:5: field 'scenario[1].motion': TOML syntax error"},
+        BadToml{"header", "run", "[run]\ntrials = 1\n[radar\nsigma_range_m = 1\n",
+                "bad.toml:3: field 'radar': TOML syntax error"},
+        BadToml{"no_key", "run", "[run]\ntrials = 1\n+\n",
+                "bad.toml:3: field 'toml': TOML syntax error"},
+        BadToml{"general_form", "run",
+                "[run]\nduration_s = 10.0\n[[radar]]\nname = \"r\"\n[[reference]]\n"
+                "name = \"gps\"\nsigma_m = 1e\n",
+                "bad.toml:7: field 'reference[0].sigma_m': TOML syntax error"},
+        BadToml{"nested_table_array", "run",
+                "[[scenario]]\nname = \"a\"\n[[scenario]]\nname = \"b\"\n"
+                "[[scenario.target]]\nname = \"t\"\n[[scenario.target]]\nname = 't\n",
+                "bad.toml:8: field 'scenario[1].target[1].name': TOML syntax error"},
+        BadToml{"sensors_config", "estimate",
+                "[[radar]]\nname = \"r\"\nsite_m = [0.0, 0.0\n",
+                "bad.toml:3: field 'radar[0].site_m': TOML syntax error"}),
+    [](const auto& test_info) { return std::string(test_info.param.name); });
+
+
 }  // namespace
 }  // namespace biasreg::test
