@@ -1,6 +1,10 @@
 // The `biasreg` program itself: estimate output, and every bad input exits 2
 // with one message naming the file, line and field, and writes nothing.
+#include <fcntl.h>
+#include <linux/fs.h>
 #include <signal.h>
+#include <sys/ioctl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -369,6 +373,76 @@ INSTANTIATE_TEST_SUITE_P(
                 "bad.toml:3: field 'radar[0].site_m': TOML syntax error"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
+
+// A file that cannot be unlinked while this lives: its folder made read-only
+// (enough for a user), or the file made immutable (for root, who ignores
+// permissions; needs CAP_LINUX_IMMUTABLE and a file system that has the flag).
+// Both are undone through descriptors, wherever the folder has moved since.
+class Undeletable {
+ public:
+  explicit Undeletable(const std::filesystem::path& file) {
+    if (::geteuid() != 0) {
+      dir_fd_ = ::open(file.parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+      active_ = dir_fd_ >= 0 && ::fchmod(dir_fd_, 0555) == 0;
+      return;
+    }
+    file_fd_ = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+    int flags = 0;
+    if (file_fd_ >= 0 && ::ioctl(file_fd_, FS_IOC_GETFLAGS, &flags) == 0) {
+      flags |= FS_IMMUTABLE_FL;
+      active_ = ::ioctl(file_fd_, FS_IOC_SETFLAGS, &flags) == 0;
+    }
+  }
+  ~Undeletable() { release(); }
+  Undeletable(const Undeletable&) = delete;
+  Undeletable& operator=(const Undeletable&) = delete;
+  bool active() const { return active_; }
+  void release() {
+    if (active_ && dir_fd_ >= 0) ::fchmod(dir_fd_, 0755);
+    if (active_ && file_fd_ >= 0) {
+      int flags = 0;
+      if (::ioctl(file_fd_, FS_IOC_GETFLAGS, &flags) == 0) {
+        flags &= ~FS_IMMUTABLE_FL;
+        ::ioctl(file_fd_, FS_IOC_SETFLAGS, &flags);
+      }
+    }
+    active_ = false;
+    for (int* fd : {&dir_fd_, &file_fd_}) {
+      if (*fd >= 0) ::close(*fd);
+      *fd = -1;
+    }
+  }
+
+ private:
+  int dir_fd_ = -1, file_fd_ = -1;
+  bool active_ = false;
+};
+
+// The old DIR, swapped out by the exchange, cannot be removed: the run fails
+// with a message naming what is left, and the new results are in place.
+TEST(Cli, AFailedRemovalOfTheOldFolderIsReported) {
+  TempDir dir;
+  const std::string config = std::string(BIASREG_SOURCE_DIR) + "/configs/quick.toml";
+  ASSERT_EQ(run_biasreg("run '" + config + "' --out prev --trials 2", dir).status, 0);
+  std::filesystem::create_directory(dir.path() / "prev" / "keep");
+  dir.write("prev/keep/stuck.txt", "s");
+  Undeletable stuck(dir.path() / "prev" / "keep" / "stuck.txt");
+  if (!stuck.active()) {
+    GTEST_SKIP() << "cannot make a file undeletable here (root without CAP_LINUX_IMMUTABLE, or "
+                    "a file system without the immutable flag)";
+  }
+  const ProgramResult r = run_biasreg("run '" + config + "' --out prev --trials 3", dir);
+  stuck.release();
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_NE(r.err.find("the old folder could not be removed: '" + dir.path().string() +
+                       "/.prev.partial-"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  const auto summary = nlohmann::json::parse(read_file(dir.path() / "prev" / "summary.json"));
+  EXPECT_EQ(summary["scenarios"][0]["trials"], 3) << "the new results are in place";
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "prev" / "keep"));
+}
 
 }  // namespace
 }  // namespace biasreg::test
