@@ -5,6 +5,7 @@ project(biasreg VERSION 0.1.0 LANGUAGES CXX)
 option(BIASREG_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(BIASREG_BUILD_BENCH "Build the Google Benchmark program" ON)
 option(BIASREG_NATIVE "Compile with -march=native (not portable)" OFF)
+option(BIASREG_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 set(BIASREG_SANITIZE "" CACHE STRING "Sanitizers, e.g. address,undefined")
 
 set(CMAKE_CXX_STANDARD 20)
@@ -41,6 +42,9 @@ target_compile_options(biasreg_flags INTERFACE -Wall -Wextra -Wshadow -Wconversi
                                                $<$<CONFIG:Release>:-O3>)
 if(BIASREG_NATIVE)
   target_compile_options(biasreg_flags INTERFACE -march=native)
+endif()
+if(BIASREG_WERROR)
+  target_compile_options(biasreg_flags INTERFACE -Werror)
 endif()
 if(BIASREG_SANITIZE)
   target_compile_options(biasreg_flags INTERFACE -fsanitize=${BIASREG_SANITIZE}
