@@ -12,13 +12,14 @@ namespace {
 std::atomic<long> g_allocations{0};
 }
 
-void* operator new(std::size_t size) {
+// None of them inlined: GCC would pair an inlined malloc() or free() with
+// the other side's operator (-Wmismatched-new-delete), though all three are
+// these replacements.
+[[gnu::noinline]] void* operator new(std::size_t size) {
   ++g_allocations;
   if (void* p = std::malloc(size ? size : 1)) return p;
   throw std::bad_alloc();
 }
-// Not inlined: GCC would pair the caller's operator new with this free()
-// (-Wmismatched-new-delete), though both are the replacements above.
 [[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
 [[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
