@@ -3,8 +3,10 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <utility>
 
@@ -87,6 +89,37 @@ void place_polar_starts(RunConfig& config) {
   }
 }
 
+// The nearest and farthest a target comes to the radar over t in [0, end]:
+// a segment's for constant velocity; for a turn the tighter of its circle's
+// and of the distance it travels.  Every step lies on that path.
+std::pair<double, double> path_range_bounds(const sim::TargetMotion& m, double end_s) {
+  const Eigen::Vector2d& p0 = m.position_m;
+  const double r0 = p0.norm();
+  switch (m.kind) {
+    case sim::MotionKind::stationary:
+      return {r0, r0};
+    case sim::MotionKind::constant_velocity: {
+      const Eigen::Vector2d& v = m.velocity_mps;
+      const double vv = v.squaredNorm();
+      const double closest = vv > 0.0 ? std::clamp(-p0.dot(v) / vv, 0.0, end_s) : 0.0;
+      return {(p0 + closest * v).norm(), std::max(r0, (p0 + end_s * v).norm())};
+    }
+    case sim::MotionKind::constant_turn: {
+      const double travelled = std::abs(m.speed_mps) * end_s;
+      double nearest = r0 - travelled, farthest = r0 + travelled;
+      const double w = m.turn_rate_radps;
+      if (std::abs(w) >= 1e-300) {  // DESIGN S1: below that it is CV
+        const double radius = std::abs(m.speed_mps / w);
+        const double centre = (p0 + m.speed_mps / w * est::unit_normal(m.heading_rad)).norm();
+        nearest = std::max(nearest, std::abs(centre - radius));
+        farthest = std::min(farthest, centre + radius);
+      }
+      return {nearest, farthest};
+    }
+  }
+  return {0.0, std::numeric_limits<double>::infinity()};
+}
+
 // What keeps the model's arithmetic finite: sigmas and the sample time below
 // 1e6 (the bearing sigma below 10 rad), and every target between 1 mm and
 // 1e7 m from the radar at every step.  Empty when the world is sound, else
@@ -103,6 +136,13 @@ std::pair<std::string, std::string> world_problem(const RunConfig& c) {
             fmt::format("must be at most 10 rad, found {}", c.radar.sigma_bearing_rad)};
   }
   for (std::size_t i = 0; i < c.scenarios.size(); ++i) {
+    // A path well inside the limits has every step inside: no pass over up
+    // to 1e7 steps per scenario (and per sweep value).  Near a limit, or
+    // beyond it, the steps decide, one by one.
+    const auto [nearest, farthest] =
+        path_range_bounds(c.scenarios[i].motion, sim::step_time(c.steps, c.sample_time_s));
+    const double margin = 1e-9 * (c.scenarios[i].motion.position_m.norm() + farthest);
+    if (nearest > 1e-3 + margin && farthest < 1e7 - margin) continue;
     for (int k = 1; k <= c.steps; ++k) {
       const double t = sim::step_time(k, c.sample_time_s);
       const double range = c.scenarios[i].motion.position_at(t).norm();

@@ -1,5 +1,7 @@
 #include "app/run_config.hpp"
 
+#include <chrono>
+
 #include "app/app_test_helpers.hpp"
 #include "app/input_error.hpp"
 #include "test_helpers.hpp"
@@ -183,6 +185,49 @@ TEST(RunConfig, PolarStartPlacesTheTarget) {
                   Eigen::Vector2d(1000 * std::cos(0.5), 1000 * std::sin(0.5)), 1e-9);
   EXPECT_TRUE(apply_parameter(c, "scenario.range_m", 5000.0).empty());
   EXPECT_NEAR(c.scenarios[0].motion.position_m.norm(), 5000.0, 1e-9);
+}
+
+
+// Found by fuzzing (fuzz/findings/run_config-slow-validation.toml: the bearing
+// sweep at 1e7 steps of 0.1 ms): the range check walked every step of every
+// scenario once per sweep value, 12 s in a release build and over a minute
+// under the sanitizers before any error.  Paths well inside the limits are
+// now settled from their bounds.  The deadline is a hang guard, 100 times
+// what the load takes, not a speed measurement.
+TEST(RunConfig, LongSweptRunsAreCheckedWithoutWalkingEveryStep) {
+  const auto start = std::chrono::steady_clock::now();
+  const RunConfig c = load_config(std::string(BIASREG_SOURCE_DIR) +
+                                  "/fuzz/findings/run_config-slow-validation.toml");
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(c.steps, 10000000);
+  ASSERT_TRUE(c.sweep);
+  EXPECT_EQ(c.sweep->values.size(), 22u);
+  EXPECT_LT(seconds, 2.0);
+}
+
+// Where the bounds do not settle it, the steps still do: a turn whose circle
+// passes through the radar is refused only when a step comes within 1 mm, and
+// names that step.
+TEST(RunConfig, TargetsNearTheRadarAreJudgedByTheirSteps) {
+  test::TempDir dir;
+  auto config = [](const std::string& speed, const std::string& turn_rate) {
+    return "[run]\nsteps = 8\n[[scenario]]\nname = \"ct\"\nmotion = \"constant-turn\"\n"
+           "position_m = [100.0, 0.0]\nspeed_mps = " +
+           speed + "\nheading_rad = 1.5707963267948966\nturn_rate_radps = " + turn_rate +
+           "\n[[estimator]]\nname = \"w\"\nkind = \"wnls\"\n";
+  };
+  // Circles of radius 50 m (speed / turn rate) through the radar.  At 10 m/s
+  // the target would reach it at t = 5 pi s, long after the 8 steps (0 to 7 s).
+  EXPECT_NO_THROW(load_config(dir.write("near.toml", config("10.0", "0.2"))));
+  // At pi/7 rad/s it is there at t = 7 s, step 8.
+  try {
+    load_config(dir.write("at.toml", config("22.43994752564138", "0.4487989505128276")));
+    FAIL() << "a step at the radar was accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "scenario[0].position_m") << e.what();
+    EXPECT_NE(std::string(e.what()).find("at step 8"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
