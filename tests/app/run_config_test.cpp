@@ -99,7 +99,7 @@ INSTANTIATE_TEST_SUITE_P(
                   "scenario[0].name"},
         BadConfig{"long_name", "name = \"stationary\"", "name = \"" + std::string(150, 's') + "\"",
                   "scenario[0].name"},
-        BadConfig{"syntax_error", "[radar]", "[radar", ""}),
+        BadConfig{"syntax_error", "[radar]", "[radar", "radar"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 TEST(RunConfig, BadSolverLineIsTheSolverLine) {
