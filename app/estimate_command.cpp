@@ -77,8 +77,20 @@ void fill_scan_periods(model::RegistrationSetup& setup, std::span<const model::R
 std::string general_estimate_document(const GeneralEstimateRequest& request) {
   std::vector<long> radar_lines;
   model::RegistrationSetup setup = load_sensors_config(request.config_path, radar_lines);
-  const std::vector<model::Report> reports = read_reports(request.input_path, setup);
+  // In the simulator's order whatever the file's, so the rows' order never
+  // changes an answer, not even in its last digit.
+  const std::vector<model::Report> reports =
+      model::sorted_by_stamp(read_reports(request.input_path, setup));
   fill_scan_periods(setup, reports);
+  // The targets each reference reports: those it has rows of.
+  for (model::ReferenceSetup& reference : setup.references) reference.targets.clear();
+  for (const model::Report& r : reports) {
+    if (r.from_radar) continue;
+    std::vector<int>& targets = setup.references[static_cast<std::size_t>(r.sensor)].targets;
+    if (std::find(targets.begin(), targets.end(), r.target) == targets.end()) {
+      targets.push_back(r.target);
+    }
+  }
   const est::RegistrationProblem problem(setup, reports);
   const model::ParameterLayout& layout = problem.layout();
   const Eigen::VectorXd start = est::initial_guess(problem);
@@ -105,8 +117,9 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
   if (const auto unsupported = request.estimator.entry->unsupported) {
     const std::string why = unsupported(setup);
     if (!why.empty()) {
-      throw InputError(request.config_path, 1, "--estimator",
-                       fmt::format("'{}' does not apply: {}", request.estimator.kind(), why));
+      throw InputError("command line", 0, "--estimator",
+                       fmt::format("'{}' does not apply to {}: {}", request.estimator.kind(),
+                                   request.config_path, why));
     }
   }
   const est::RegistrationEstimate r = request.estimator.estimator->estimate_general(setup, reports);
@@ -143,7 +156,9 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
   doc["converged"] = converged;
   doc["status"] = finite ? est::to_string(r.summary.status) : "non-finite";
   doc["iterations"] = r.summary.iterations;
-  doc["final_cost"] = r.summary.final_cost;
+  doc["final_cost"] = std::isfinite(r.summary.final_cost)
+                          ? nlohmann::ordered_json(r.summary.final_cost)
+                          : nlohmann::ordered_json(nullptr);  // a filter has none
   doc["reports"] = reports.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
   doc["targets"] = nlohmann::ordered_json::array();

@@ -206,8 +206,13 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
   for (std::size_t k = 0; k < schedule.size(); ++k) {
     const model::Report& r = schedule[k];
     if (!r.from_radar) continue;
+    // The fix of the same stamp, to rounding (stamps are phase + n period).
+    const double tolerance = 1e-9 * std::max(1.0, std::abs(r.time_s));
     std::size_t match = schedule.size();
-    for (std::size_t m = k + 1; m < schedule.size() && schedule[m].time_s <= r.time_s; ++m) {
+    std::size_t first = k;
+    while (first > 0 && schedule[first - 1].time_s >= r.time_s - tolerance) --first;
+    for (std::size_t m = first; m < schedule.size() && schedule[m].time_s <= r.time_s + tolerance;
+         ++m) {
       if (!schedule[m].from_radar && schedule[m].target == r.target) {
         match = m;
         break;
@@ -310,7 +315,8 @@ std::string observability_problem(const model::RegistrationSetup& setup,
                      model::kBiasNames[static_cast<std::size_t>(b.kind)], why);
 }
 
-std::string set_numeric_key(toml::table& root, const std::string& path, double value) {
+std::string set_numeric_key(toml::table& root, const std::string& path, double value,
+                            bool integer) {
   toml::table* table = &root;
   std::size_t begin = 0;
   while (true) {
@@ -321,7 +327,8 @@ std::string set_numeric_key(toml::table& root, const std::string& path, double v
       const auto close = segment.find(']', open);
       const std::string digits = segment.substr(open + 1, close - open - 1);
       if (close != segment.size() - 1 || digits.empty() ||
-          digits.find_first_not_of("0123456789") != std::string::npos || digits.size() > 6) {
+          digits.find_first_not_of("0123456789") != std::string::npos || digits.size() > 6 ||
+          (digits.size() > 1 && digits[0] == '0')) {
         return fmt::format("'{}' is not a key path (key or key[index] between dots)", path);
       }
       index = std::stol(digits);
@@ -334,7 +341,7 @@ std::string set_numeric_key(toml::table& root, const std::string& path, double v
       if (existing && !existing->is_number()) {
         return fmt::format("'{}' is not a numeric key", path);
       }
-      if (existing && existing->is_integer() && value == std::floor(value) &&
+      if ((integer || (existing && existing->is_integer())) && value == std::floor(value) &&
           std::abs(value) < 9007199254740992.0) {
         table->insert_or_assign(segment, static_cast<std::int64_t>(value));
       } else {
@@ -374,6 +381,7 @@ GeneralConfig load_general_config(const std::string& path) {
     const toml::array* array = values->as_array();
     if (!array || array->empty()) t.fail("values", "expected a non-empty array of numbers");
     if (array->size() > 1000) t.fail("values", "at most 1000 values");
+    std::vector<bool> integers;
     for (const toml::node& v : *array) {
       const std::optional<double> value = exact_number(v);
       if (!v.is_number() || !value || !std::isfinite(*value)) {
@@ -381,12 +389,15 @@ GeneralConfig load_general_config(const std::string& path) {
                          "expected a finite number (integers up to 2^53)");
       }
       config.sweep_values.push_back(*value);
+      integers.push_back(v.is_integer());
     }
     t.finish();
-    for (double value : config.sweep_values) {  // every value must make a valid config
+    for (std::size_t i = 0; i < config.sweep_values.size(); ++i) {  // each must make a valid config
+      const double value = config.sweep_values[i];
       toml::table swept = root;
       swept.erase("sweep");
-      const std::string error = set_numeric_key(swept, config.sweep_parameter, value);
+      const std::string error =
+          set_numeric_key(swept, config.sweep_parameter, value, integers[i]);
       if (!error.empty()) t.fail("parameter", error);
       try {
         config.sweep_configs.push_back(load_general_table(path, swept));

@@ -15,6 +15,9 @@ namespace {
 
 // Shortest round-trip text of a double: exact, and the same on every run.
 std::string num(double x) { return fmt::format("{}", x); }
+// A statistic that may have no value (no trial had a usable covariance, a
+// bound not yet finite): an empty field rather than nan.
+std::string maybe(double x) { return std::isnan(x) ? std::string() : fmt::format("{}", x); }
 
 std::vector<double> pair(const Eigen::Vector2d& v) { return {v[0], v[1]}; }
 
@@ -279,7 +282,7 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
                                 num(std::sqrt(s.bound_variance[k][b])));
         }
         nees_csv += fmt::format("{},{},{}\n", num(s.times_s[k]), e.name,
-                                num(st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("")));
+                                maybe(st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("")));
       }
       const GeneralEvaluationStats& last = e.evaluations.back();
       nlohmann::ordered_json ej;
@@ -364,8 +367,8 @@ void write_general_sweep(const std::filesystem::path& dir,
           text += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", num(point.value), s.name, e.name,
                               s.truth.radars[static_cast<std::size_t>(p.radar)].name,
                               model::kBiasNames[static_cast<std::size_t>(p.kind)], num(rmse),
-                              num(bound), num(std::isfinite(bound) ? rmse / bound : std::nan("")),
-                              num(nees), num(e.seconds));
+                              num(bound), maybe(std::isfinite(bound) ? rmse / bound : std::nan("")),
+                              maybe(nees), num(e.seconds));
         }
       }
     }

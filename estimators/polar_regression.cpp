@@ -117,9 +117,13 @@ void PolarRegression::use(int radar, const model::Report& report, Pending& pendi
     stt += fixes[k].weight * ds * ds;
     stp += fixes[k].weight * ds * (fixes[k].position_m - p_mean);
   }
-  const Eigen::Vector2d v_g = stp / stt;
+  // A stationary target's track is a constant: no velocity to fit.
+  const bool stationary = setup_.targets[static_cast<std::size_t>(report.target)].kind ==
+                          model::MotionKind::stationary;
+  const Eigen::Vector2d v_g = stationary ? Eigen::Vector2d::Zero() : Eigen::Vector2d(stp / stt);
   const Eigen::Vector2d p_g = p_mean + v_g * (t - s_mean);
-  const double variance = 1.0 / w_sum + (t - s_mean) * (t - s_mean) / stt;  // per axis
+  const double variance =
+      1.0 / w_sum + (stationary ? 0.0 : (t - s_mean) * (t - s_mean) / stt);  // per axis
   // The reference in the radar's polar frame.
   const Eigen::Vector2d q = p_g - r.site_m;
   const double r_g = q.norm(), th_g = std::atan2(q.y(), q.x());

@@ -58,6 +58,7 @@ void RegistrationEkf::reset() {
   }
   std::fill(stage_.begin(), stage_.end(), 0);
   started_ = false;
+  radar_updates_ = 0;
   time_s_ = 0.0;
 }
 
@@ -244,6 +245,7 @@ void RegistrationEkf::update_reference(const model::Report& report) {
 }
 
 void RegistrationEkf::update_radar(const model::Report& report) {
+  ++radar_updates_;
   const model::RadarSetup& radar = setup_.radars[static_cast<std::size_t>(report.sensor)];
   const int o = target_offset(report.target);
   const bool moving =
@@ -373,8 +375,12 @@ const RegistrationEstimate& RegistrationEkf::estimate() {
   }
   result_.bias_covariance = P_.bottomRightCorner(nb, nb);
   result_.summary.iterations = 1;
-  result_.summary.status =
-      x_.allFinite() && P_.allFinite() ? Status::converged : Status::singular;
+  result_.summary.final_cost = result_.summary.initial_cost =
+      std::numeric_limits<double>::quiet_NaN();  // a filter minimises no cost
+  // No radar report used yet: the biases are still the prior.
+  result_.summary.status = x_.allFinite() && P_.allFinite() && radar_updates_ > 0
+                               ? Status::converged
+                               : Status::singular;
   return result_;
 }
 

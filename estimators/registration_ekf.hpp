@@ -79,6 +79,7 @@ class RegistrationEkf {
   Eigen::MatrixXd P_;
   double time_s_ = 0.0;
   bool started_ = false;
+  long radar_updates_ = 0;
   std::vector<int> stage_;  // per target: 0 no report yet, 1 one report held, 2 in the filter
   std::vector<bool> referenced_;  // per target: a reference reports it
   std::vector<model::Report> first_;

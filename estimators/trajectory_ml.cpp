@@ -140,6 +140,19 @@ void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, Start
         points.push_back(r.value);
       }
     }
+    // Fixes at fewer distinct stamps than the motion needs (1 stationary, 2
+    // constant velocity, 3 constant turn) do not determine it: the radar plots.
+    std::size_t distinct = 0;
+    for (std::size_t k = 0; k < times.size(); ++k) {
+      distinct += (k == 0 || times[k] != times[k - 1]) ? 1 : 0;
+    }
+    const std::size_t needed = setup.targets[j].kind == model::MotionKind::stationary      ? 1
+                               : setup.targets[j].kind == model::MotionKind::constant_turn ? 3
+                                                                                          : 2;
+    if (distinct < needed) {
+      times.clear();
+      points.clear();
+    }
     if (times.empty()) {  // no reference: the radar plots, de-biased as far as known
       for (const model::Report& r : problem.reports()) {
         if (r.target != static_cast<int>(j) || !r.from_radar) continue;

@@ -79,8 +79,14 @@ RegistrationSetup known_to_estimators(const RegistrationSetup& truth) {
 
 std::vector<Report> sorted_by_stamp(std::span<const Report> reports) {
   std::vector<Report> sorted(reports.begin(), reports.end());
-  std::stable_sort(sorted.begin(), sorted.end(),
-                   [](const Report& a, const Report& b) { return a.time_s < b.time_s; });
+  // Stamp, then radars before references, then sensor and target: a total
+  // order, so the rows' order in a file never changes a result.
+  std::stable_sort(sorted.begin(), sorted.end(), [](const Report& a, const Report& b) {
+    if (a.time_s != b.time_s) return a.time_s < b.time_s;
+    if (a.from_radar != b.from_radar) return a.from_radar;
+    if (a.sensor != b.sensor) return a.sensor < b.sensor;
+    return a.target < b.target;
+  });
   return sorted;
 }
 

@@ -47,8 +47,9 @@ struct TargetSetup {
 };
 
 struct Report;
-/// The reports in stamp order (stable: ties keep their order), for estimators
-/// that take recorded reports given in any order.
+/// The reports in stamp order, radars before references at one stamp, then by
+/// sensor and target (the simulator's schedule order), for estimators that
+/// take recorded reports given in any order.
 std::vector<Report> sorted_by_stamp(std::span<const Report> reports);
 
 struct RegistrationSetup;

@@ -388,6 +388,49 @@ Recorded record(const TempDir& dir) {
   return r;
 }
 
+// Every general-model estimator on the recorded reports: the references'
+// targets come from their rows (ADS-B reports a1 and a2), estimates within 5
+// sigma of the truth, and the same answer whatever the rows' order.
+TEST(GeneralEstimate, EveryGeneralEstimatorOnRecordedReports) {
+  TempDir dir;
+  const Recorded rec = record(dir);
+  std::string text = read_file(rec.reports);
+  const std::string header = text.substr(0, text.find('\n') + 1);
+  std::vector<std::string> lines;
+  for (std::size_t at = header.size(); at < text.size();) {
+    const std::size_t end = text.find('\n', at);
+    lines.push_back(text.substr(at, end - at + 1));
+    at = end + 1;
+  }
+  std::string shuffled = header;  // every third row first, then the rest
+  for (std::size_t k = 0; k < lines.size(); k += 3) shuffled += lines[k];
+  for (std::size_t k = 0; k < lines.size(); ++k) {
+    if (k % 3 != 0) shuffled += lines[k];
+  }
+  const std::string other = dir.write("shuffled.csv", shuffled);
+  const Eigen::VectorXd truth =
+      model::ParameterLayout(rec.truth).pack(rec.truth).head(8);
+  for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    if (!entry->solves_general_model()) continue;
+    const std::string command = "estimate --config '" + rec.sensors + "' --estimator " +
+                                std::string(entry->name) + " --input ";
+    const ProgramResult a = run_biasreg(command + "'" + rec.reports + "'", dir);
+    ASSERT_EQ(a.status, 0) << entry->name << ": " << a.err;
+    const ProgramResult b = run_biasreg(command + "'" + other + "'", dir);
+    ASSERT_EQ(b.status, 0) << entry->name << ": " << b.err;
+    EXPECT_EQ(a.out, b.out) << entry->name << ": the rows' order changed the answer";
+    const auto doc = nlohmann::json::parse(a.out);
+    EXPECT_EQ(doc["estimator"], entry->name);
+    ASSERT_EQ(doc["parameters"].size(), 8u) << entry->name;
+    for (std::size_t i = 0; i < 8; ++i) {
+      const auto& p = doc["parameters"][i];
+      const double estimate = p["estimate"].get<double>(), sigma = p["sigma"].get<double>();
+      EXPECT_LT(std::abs(estimate - truth[static_cast<Eigen::Index>(i)]), 5.0 * sigma)
+          << entry->name << " " << p["radar"] << " " << p["parameter"];
+    }
+  }
+}
+
 TEST(GeneralEstimate, MatchesTheLibrarySolve) {
   TempDir dir;
   const Recorded rec = record(dir);

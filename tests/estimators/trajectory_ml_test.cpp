@@ -26,6 +26,21 @@ TEST(TrajectoryMl, RecoversEveryBiasFromNoiseFreeReports) {
   }
 }
 
+// One reference fix per target (a reference every 500 s, 240 s of reports)
+// does not determine a target's motion: the start fits the radar plots
+// instead, and the solve recovers every bias from noise-free reports.
+TEST(TrajectoryMl, OneFixPerTargetStartsFromTheRadarPlots) {
+  model::RegistrationSetup truth = test::atc_setup();
+  truth.references[0].period_s = 500.0;
+  const auto reports = sim::report_schedule(truth, 240.0);
+  model::RegistrationSetup known = truth;
+  for (model::RadarSetup& radar : known.radars) radar.biases.setZero();
+  const RegistrationEstimate r = estimate_trajectory_ml(known, reports, {});
+  ASSERT_EQ(r.summary.status, Status::converged);
+  const Eigen::VectorXd x_true = model::ParameterLayout(truth).pack(truth);
+  for (int i = 0; i < 8; ++i) EXPECT_NEAR(r.x[i], x_true[i], 1e-6 * (1.0 + std::abs(x_true[i]))) << i;
+}
+
 // A target that loops more than once (8 rad at 0.02 rad/s over 400 s): the
 // start must still find the turn rate, or the solve ends in a far minimum.
 TEST(TrajectoryMl, FitMotionRecoversALoopingTurn) {
