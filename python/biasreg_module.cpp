@@ -494,6 +494,10 @@ py::dict run(const py::object& config, std::optional<long> trials, std::optional
   g_stop.store(0);
   g_failure.first = nullptr;
   options.stop = &g_stop;
+  struct Stopped {};
+  options.on_progress = [](long, long) {  // between blocks: end the run, not just the trials
+    if (g_stop.load() != 0) throw Stopped{};
+  };
   std::vector<app::ScenarioResult> results;
   std::exception_ptr failure;
   {
@@ -501,6 +505,7 @@ py::dict run(const py::object& config, std::optional<long> trials, std::optional
     py::gil_scoped_release released;
     try {
       results = app::run_monte_carlo(c, options);
+    } catch (const Stopped&) {  // g_stop says why
     } catch (...) {
       failure = std::current_exception();
     }

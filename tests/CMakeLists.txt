@@ -64,3 +64,12 @@ foreach(header ${biasreg_public_headers})
 endforeach()
 add_library(biasreg_headers_alone OBJECT ${biasreg_header_units})
 target_link_libraries(biasreg_headers_alone PRIVATE biasreg::app biasreg_flags)
+
+# The Python module (pytest), when it is built.
+if(BIASREG_BUILD_PYTHON)
+  add_test(NAME Python.pytest
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(Python.pytest PROPERTIES TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;BIASREG_PROGRAM=$<TARGET_FILE:biasreg>;BIASREG_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endif()
