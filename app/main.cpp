@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -60,7 +61,7 @@ int flushed_stdout() {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run_main(int argc, char** argv) {
   CLI::App app{"biasreg: radar range and bearing bias estimation, Monte Carlo and benchmarks"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "biasreg 0.1.0");
@@ -215,6 +216,15 @@ int main(int argc, char** argv) {
     return kBadInput;
   } catch (const std::exception& e) {
     std::cerr << "biasreg: error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+int main(int argc, char** argv) {
+  try {
+    return run_main(argc, argv);
+  } catch (...) {  // setting up the command line itself failed (e.g. out of memory)
+    std::fputs("biasreg: error: cannot start\n", stderr);
     return 1;
   }
 }

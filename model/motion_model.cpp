@@ -73,7 +73,7 @@ std::span<const std::string_view> parameter_names(MotionKind kind) {
 }
 
 Eigen::Vector2d motion_position(MotionKind kind, const MotionParameters& theta, double time_s) {
-  const Eigen::Vector2d p0(theta[0], theta[1]);
+  Eigen::Vector2d p0(theta[0], theta[1]);
   switch (kind) {
     case MotionKind::stationary:
       return p0;

@@ -72,4 +72,9 @@ if(BIASREG_BUILD_PYTHON)
                    ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(Python.pytest PROPERTIES TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;BIASREG_PROGRAM=$<TARGET_FILE:biasreg>;BIASREG_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  add_test(NAME Python.OwnEstimatorExample
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/examples/own_estimator.py
+                   --trials 20 --out ${CMAKE_CURRENT_BINARY_DIR}/own_estimator.png)
+  set_tests_properties(Python.OwnEstimatorExample PROPERTIES TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
 endif()

@@ -14,16 +14,34 @@ namespace {
 std::atomic<long> g_allocations{0};
 }
 
-// None of them inlined: GCC would pair an inlined malloc() or free() with
-// the other side's operator (-Wmismatched-new-delete), though all three are
+// Every form replaced, so that no allocation of the sanitizer's own is freed
+// here; none of them inlined: GCC would pair an inlined malloc() or free()
+// with the other side's operator (-Wmismatched-new-delete), though all are
 // these replacements.
 [[gnu::noinline]] void* operator new(std::size_t size) {
   ++g_allocations;
   if (void* p = std::malloc(size ? size : 1)) return p;
   throw std::bad_alloc();
 }
+[[gnu::noinline]] void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  ++g_allocations;  // e.g. std::stable_sort's buffer
+  return std::malloc(size ? size : 1);
+}
+[[gnu::noinline]] void* operator new[](std::size_t size) {
+  ++g_allocations;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+[[gnu::noinline]] void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
+  ++g_allocations;
+  return std::malloc(size ? size : 1);
+}
 [[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
 [[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete[](void* p) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
 
 namespace biasreg::app {
 namespace {
