@@ -1,5 +1,8 @@
 # The Monte-Carlo runner and the `biasreg` command: they join sim/ and estimators/.
 add_library(biasreg_app
+  blocked_run.cpp
+  checkpoint.cpp
+  cluster.cpp
   estimate_command.cpp
   estimator_spec.cpp
   general_config.cpp
@@ -17,7 +20,24 @@ target_include_directories(biasreg_app PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE
 target_link_libraries(biasreg_app
   PUBLIC biasreg::sim biasreg::estimators fmt::fmt nlohmann_json::nlohmann_json
          tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX
-  PRIVATE biasreg_flags)
+  PRIVATE biasreg_flags ${CMAKE_DL_LIBS})
+target_compile_definitions(biasreg_app PRIVATE BIASREG_VERSION="${PROJECT_VERSION}")
+
+# MPI as a plugin the program loads only when an MPI launcher started it
+# (app/cluster.hpp): built when Open MPI is found, and never linked into the
+# program, whose start-up and plain runs stay free of it.
+set(MPI_CXX_SKIP_MPICXX ON)  # the C API only
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND AND NOT BIASREG_SANITIZE)
+  add_library(biasreg_mpi MODULE mpi_cluster.cpp)
+  target_include_directories(biasreg_mpi PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(biasreg_mpi PRIVATE MPI::MPI_CXX biasreg_flags)
+  set_target_properties(biasreg_mpi PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set(BIASREG_HAVE_MPI ON PARENT_SCOPE)
+else()
+  message(STATUS "biasreg: Open MPI not found; `mpirun biasreg run` needs libopenmpi-dev")
+  set(BIASREG_HAVE_MPI OFF PARENT_SCOPE)
+endif()
 
 add_executable(biasreg main.cpp)
 target_link_libraries(biasreg PRIVATE biasreg::app CLI11::CLI11 biasreg_flags)

@@ -441,6 +441,10 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
     }
     config.seed = static_cast<std::uint64_t>(t.integer_at_least(
         "seed", static_cast<long long>(config.seed), 0, std::numeric_limits<long long>::max()));
+    if (run->get("block_trials")) {
+      config.block_trials =
+          static_cast<long>(t.integer_at_least("block_trials", 1, 1, 1000000000));
+    }
     t.finish();
   }
 

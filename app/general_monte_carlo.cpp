@@ -17,6 +17,11 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// A general trial costs milliseconds: blocks of at most 16 trials give a run of
+// a few hundred trials enough blocks to spread over processes, at a merge cost
+// far below a trial's.
+constexpr long kMaxBlockTrials = 16;
+
 // One estimator at one evaluation of one trial; its bias errors (estimate -
 // truth, bearings wrapped) are beside it in GeneralRecords.
 struct EvaluationRecord {
@@ -167,17 +172,95 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t s
   }
 }
 
+void save_statistics(const GeneralScenarioResult& r, FlatWriter& out) {
+  for (const GeneralEstimatorResult& e : r.estimators) {
+    for (const GeneralEvaluationStats& st : e.evaluations) {
+      for (const RunningMoments<1>& m : st.error) m.save(out);
+      st.nees.save(out);
+      out(static_cast<double>(st.converged));
+      out(st.iterations);
+    }
+    out(e.seconds);
+  }
+  out(r.seconds);
+}
+
+void load_statistics(GeneralScenarioResult& r, FlatReader& in) {
+  for (GeneralEstimatorResult& e : r.estimators) {
+    for (GeneralEvaluationStats& st : e.evaluations) {
+      for (RunningMoments<1>& m : st.error) m.load(in);
+      st.nees.load(in);
+      st.converged = static_cast<long>(in());
+      st.iterations = in();
+    }
+    e.seconds = in();
+  }
+  r.seconds = in();
+}
+
+void merge_statistics(GeneralScenarioResult& into, const GeneralScenarioResult& block) {
+  for (std::size_t e = 0; e < into.estimators.size(); ++e) {
+    for (std::size_t k = 0; k < into.estimators[e].evaluations.size(); ++k) {
+      GeneralEvaluationStats& st = into.estimators[e].evaluations[k];
+      const GeneralEvaluationStats& b = block.estimators[e].evaluations[k];
+      for (std::size_t i = 0; i < st.error.size(); ++i) st.error[i].merge(b.error[i]);
+      st.nees.merge(b.nees);
+      st.converged += b.converged;
+      st.iterations += b.iterations;
+    }
+    into.estimators[e].seconds += block.estimators[e].seconds;
+  }
+  into.seconds += block.seconds;
+}
+
+void clear_statistics(GeneralScenarioResult& r) {
+  for (GeneralEstimatorResult& e : r.estimators) {
+    for (GeneralEvaluationStats& st : e.evaluations) {
+      for (RunningMoments<1>& m : st.error) m = {};
+      st.nees = {};
+      st.converged = 0;
+      st.iterations = 0.0;
+    }
+    e.seconds = 0.0;
+  }
+  r.seconds = 0.0;
+}
+
+std::size_t record_bytes(const GeneralConfig& config) {
+  std::size_t biases = 0;
+  for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
+    biases = std::max<std::size_t>(
+        biases, static_cast<std::size_t>(model::ParameterLayout(config.truth(s)).bias_count()));
+  }
+  return config.estimators.size() * static_cast<std::size_t>(config.evaluations()) *
+             (sizeof(EvaluationRecord) + biases * sizeof(double)) +
+         config.estimators.size() * sizeof(double);
+}
+
 }  // namespace
 
-std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& config,
-                                                           const RunOptions& options) {
-  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
-  const long total = config.trials * static_cast<long>(config.scenarios.size());
-  long done = 0;
-  std::vector<GeneralScenarioResult> results;
+struct GeneralRun::Scenario {
+  ScenarioWork work;
+  int biases = 0;
+};
+
+// This process's buffers for one scenario's blocks.
+struct GeneralRun::Work {
+  std::vector<ThreadWork> threads;
+  std::unique_ptr<GeneralRecords> records;
+  GeneralScenarioResult block;  // one block's statistics
+};
+
+GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atomic<int>* stop)
+    : config_(config),
+      threads_(threads > 0 ? threads : omp_get_max_threads()),
+      stop_(stop),
+      block_(trials_per_block(config.block_trials, record_bytes(config), config.trials, 1,
+                              kMaxBlockTrials)),
+      per_scenario_(static_cast<std::size_t>((config.trials + block_ - 1) / block_)) {
   for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
-    const auto scenario_start = Clock::now();
-    ScenarioWork w;
+    auto scenario = std::make_unique<Scenario>();
+    ScenarioWork& w = scenario->work;
     w.truth = config.truth(s);
     w.known = model::known_to_estimators(w.truth);
     w.schedule = sim::report_schedule(w.truth, config.duration_s);
@@ -193,6 +276,7 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
     result.truth = w.truth;
     result.reports = w.schedule.size();
     const int biases = parameters.bias_count(), evaluations = config.evaluations();
+    scenario->biases = biases;
     est::RegistrationBoundAccumulator bound_so_far(w.truth);  // DESIGN G4, report by report
     std::size_t bounded = 0;
     for (int k = 1; k <= evaluations; ++k) {
@@ -218,15 +302,11 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
       }
       result.estimators.push_back(std::move(er));
     }
-
-    const long block = std::min<long>(std::max<long>(8L * threads, 64L), config.trials);
-    GeneralRecords records(biases, evaluations, static_cast<int>(config.estimators.size()), block);
     for (const GeneralEstimatorSpec& spec : config.estimators) {
       w.pairs.emplace_back();
       w.pair_prefix.emplace_back();
       if (!spec.paired) continue;
-      paper_pairs(w.truth, w.schedule,
-                  w.pairs.back());  // checked at load
+      paper_pairs(w.truth, w.schedule, w.pairs.back());  // checked at load
       for (const double t : result.times_s) {
         std::size_t n = 0;
         while (n < w.pairs.back().pairs.size() &&
@@ -236,11 +316,30 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
         w.pair_prefix.back().push_back(n);
       }
     }
-    std::vector<ThreadWork> buffers(static_cast<std::size_t>(threads));
-    for (ThreadWork& thread : buffers) {
+    results_.push_back(std::move(result));
+    scenarios_.push_back(std::move(scenario));
+  }
+}
+
+GeneralRun::~GeneralRun() = default;
+
+long GeneralRun::trials_in(std::size_t block) const {
+  const long first = static_cast<long>(block % per_scenario_) * block_;
+  return std::min(block_, config_.trials - first);
+}
+
+void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
+  const auto start = Clock::now();
+  const std::size_t s = block / per_scenario_;
+  const ScenarioWork& w = scenarios_[s]->work;
+  const int biases = scenarios_[s]->biases;
+  if (!work_ || work_for_ != s) {  // this scenario's buffers, once per process
+    work_ = std::make_unique<Work>();
+    work_->threads.resize(static_cast<std::size_t>(threads_));
+    for (ThreadWork& thread : work_->threads) {
       thread.reports.resize(w.schedule.size());
-      for (std::size_t e = 0; e < config.estimators.size(); ++e) {
-        const auto& spec = config.estimators[e];
+      for (std::size_t e = 0; e < config_.estimators.size(); ++e) {
+        const auto& spec = config_.estimators[e];
         if (!spec.paired) {
           thread.general.push_back(spec.estimator.estimator->runner(w.known, w.schedule.size()));
           thread.paper.push_back(nullptr);
@@ -254,38 +353,80 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
             make_recursive(spec.estimator, noise, static_cast<int>(w.pairs[e].pairs.size())));
       }
     }
-    for (long first = 0; first < config.trials; first += block) {
-      const long count = std::min(block, config.trials - first);
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
-      for (long i = 0; i < count; ++i) {
-        run_trial(config, w, s, first + i, buffers[static_cast<std::size_t>(omp_get_thread_num())],
-                  options.stop, records, i);
-      }
-      for (long i = 0; i < count; ++i) {  // trial order
-        for (int e = 0; e < records.estimators(); ++e) {
-          GeneralEstimatorResult& er = result.estimators[static_cast<std::size_t>(e)];
-          for (int k = 0; k < evaluations; ++k) {
-            const EvaluationRecord& rec = records.record(i, e, k);
-            const std::span<const double> errors = records.errors(i, e, k);
-            GeneralEvaluationStats& st = er.evaluations[static_cast<std::size_t>(k)];
-            for (int b = 0; b < biases; ++b) {
-              st.error[static_cast<std::size_t>(b)].add(
-                  Eigen::Matrix<double, 1, 1>(errors[static_cast<std::size_t>(b)]));
-            }
-            if (std::isfinite(rec.nees)) st.nees.add(Eigen::Matrix<double, 1, 1>(rec.nees));
-            st.converged += rec.converged ? 1 : 0;
-            st.iterations += rec.iterations;
-          }
-          er.seconds += records.seconds(i, e);
-        }
-      }
-      done += count;
-      if (options.on_progress) options.on_progress(done, total);
-    }
-    result.seconds = std::chrono::duration<double>(Clock::now() - scenario_start).count();
-    results.push_back(std::move(result));
+    work_->records = std::make_unique<GeneralRecords>(
+        biases, config_.evaluations(), static_cast<int>(config_.estimators.size()), block_);
+    work_->block = results_[s];  // the shape; only its statistics are used
+    work_for_ = s;
   }
-  return results;
+  GeneralRecords& records = *work_->records;
+  std::vector<ThreadWork>& buffers = work_->threads;
+  const long first = static_cast<long>(block % per_scenario_) * block_;
+  const long count = trials_in(block);
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
+  for (long i = 0; i < count; ++i) {
+    run_trial(config_, w, s, first + i, buffers[static_cast<std::size_t>(omp_get_thread_num())],
+              stop_, records, i);
+  }
+  GeneralScenarioResult& out = work_->block;
+  clear_statistics(out);
+  const int evaluations = records.evaluations();
+  for (long i = 0; i < count; ++i) {  // trial order
+    for (int e = 0; e < records.estimators(); ++e) {
+      GeneralEstimatorResult& er = out.estimators[static_cast<std::size_t>(e)];
+      for (int k = 0; k < evaluations; ++k) {
+        const EvaluationRecord& rec = records.record(i, e, k);
+        const std::span<const double> errors = records.errors(i, e, k);
+        GeneralEvaluationStats& st = er.evaluations[static_cast<std::size_t>(k)];
+        for (int b = 0; b < biases; ++b) {
+          st.error[static_cast<std::size_t>(b)].add(
+              Eigen::Matrix<double, 1, 1>(errors[static_cast<std::size_t>(b)]));
+        }
+        if (std::isfinite(rec.nees)) st.nees.add(Eigen::Matrix<double, 1, 1>(rec.nees));
+        st.converged += rec.converged ? 1 : 0;
+        st.iterations += rec.iterations;
+      }
+      er.seconds += records.seconds(i, e);
+    }
+  }
+  out.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  FlatWriter writer(statistics);
+  save_statistics(out, writer);
+}
+
+void GeneralRun::merge(std::size_t block, std::span<const double> statistics) {
+  const std::size_t s = block / per_scenario_;
+  GeneralScenarioResult& shape = merged_block_;
+  if (merged_for_ != s || shape.estimators.empty()) {
+    shape = results_[s];
+    merged_for_ = s;
+  }
+  FlatReader reader(statistics);
+  load_statistics(shape, reader);
+  reader.finish();
+  merge_statistics(results_[s], shape);
+}
+
+void GeneralRun::save(std::vector<double>& totals) const {
+  FlatWriter writer(totals);
+  for (const GeneralScenarioResult& r : results_) save_statistics(r, writer);
+}
+
+void GeneralRun::restore(std::span<const double> totals) {
+  FlatReader reader(totals);
+  for (GeneralScenarioResult& r : results_) load_statistics(r, reader);
+  reader.finish();
+}
+
+void GeneralRun::idle() { work_.reset(); }
+
+std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& config,
+                                                           const RunOptions& options) {
+  GeneralRun run(config, options.threads, options.stop);
+  ExecuteOptions execute_options;
+  execute_options.on_progress = options.on_progress;
+  execute_options.stop = options.stop;
+  execute(run, execute_options);
+  return std::move(run.results());
 }
 
 }  // namespace biasreg::app

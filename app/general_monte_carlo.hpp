@@ -2,13 +2,18 @@
 // x estimator of a general config over M trials, each estimator evaluated at
 // every multiple of the report period on the reports stamped up to then,
 // warm-started from its previous evaluation.  As in the paper runner, trials
-// run in blocks, each trial from its own stream, folded in trial order: every
-// statistic is bit-identical for any thread count.
+// run in fixed blocks, each trial from its own stream, folded in trial order
+// and the blocks merged in block order: every statistic is bit-identical for
+// any thread or process count.
 #pragma once
 
 #include <string>
 #include <vector>
 
+#include <atomic>
+#include <memory>
+
+#include "app/blocked_run.hpp"
 #include "app/general_config.hpp"
 #include "app/monte_carlo.hpp"
 #include "app/running_stats.hpp"
@@ -39,6 +44,42 @@ struct GeneralScenarioResult {
   double seconds = 0.0;
 };
 
+/// The general runner's blocks (as PaperRun's): block b is trials
+/// [j B, (j + 1) B) of scenario b / J.
+class GeneralRun final : public BlockedRun {
+ public:
+  /// threads 0: OpenMP's default.
+  GeneralRun(const GeneralConfig& config, int threads, const std::atomic<int>* stop);
+  ~GeneralRun() override;
+  GeneralRun(const GeneralRun&) = delete;
+  GeneralRun& operator=(const GeneralRun&) = delete;
+  std::size_t blocks() const override { return per_scenario_ * results_.size(); }
+  long trials_in(std::size_t block) const override;
+  void compute(std::size_t block, std::vector<double>& statistics) override;
+  void merge(std::size_t block, std::span<const double> statistics) override;
+  void save(std::vector<double>& totals) const override;
+  void restore(std::span<const double> totals) override;
+  void idle() override;
+  /// Every scenario's bounds and, once every block is merged, its statistics.
+  std::vector<GeneralScenarioResult>& results() { return results_; }
+
+ private:
+  struct Scenario;
+  struct Work;
+  GeneralConfig config_;
+  int threads_;
+  const std::atomic<int>* stop_;
+  long block_;                // trials per block
+  std::size_t per_scenario_;  // blocks per scenario
+  std::vector<GeneralScenarioResult> results_;
+  std::vector<std::unique_ptr<Scenario>> scenarios_;
+  std::unique_ptr<Work> work_;  // buffers for computing scenario work_for_'s blocks
+  std::size_t work_for_ = 0;
+  GeneralScenarioResult merged_block_;  // a block's statistics, as merged
+  std::size_t merged_for_ = 0;
+};
+
+/// The whole run in this process.
 std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& config,
                                                            const RunOptions& options);
 

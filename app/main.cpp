@@ -122,6 +122,13 @@ static int run_main(int argc, char** argv) {
   run->add_option("--seed", seed, "override run.seed");
   run->add_flag("--force", run_request.force,
                 "replace --out even if it holds files that are not a biasreg output");
+  run->add_option("--checkpoint", run_request.checkpoint,
+                  "save the merged statistics to FILE as the run goes, and resume from FILE "
+                  "when it exists (same config, trials and seed)");
+  run->add_option("--checkpoint-every", run_request.checkpoint_interval_s,
+                  "seconds of work between checkpoint saves")
+      ->default_val(5.0)
+      ->check(CLI::PositiveNumber);
 
   try {
     app.parse(argc, argv);

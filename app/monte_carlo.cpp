@@ -8,6 +8,7 @@
 #include <chrono>
 #include <memory>
 
+#include "app/blocked_run.hpp"
 #include "app/estimator_spec.hpp"
 #include "estimators/crlb.hpp"
 #include "estimators/error_model.hpp"
@@ -18,24 +19,28 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// A paper trial costs tens of microseconds: blocks of 16 to 4096 trials (about
+// 1 MiB of records) amortise a block's fork, barriers and message.
+constexpr long kMinBlockTrials = 16, kMaxBlockTrials = 4096;
+
 double nees_of(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) {
   const double det = covariance.determinant();
   if (!(det > 0.0) || !std::isfinite(det)) return std::numeric_limits<double>::quiet_NaN();
   return error.dot(covariance.inverse() * error);  // DESIGN R2
 }
 
-// Folds step k of trials [0, count) of a block into the statistics, in trial
-// order.  Steps are independent, so threads may fold different steps.
-void fold_step(TrialRecords& records, long count, int k, ScenarioResult& result) {
-  MomentStepStats& ms = result.moments[static_cast<std::size_t>(k)];
+// Folds step k of trials [0, count) of a block into the block's statistics,
+// in trial order.  Steps are independent, so threads may fold different steps.
+void fold_step(TrialRecords& records, long count, int k, ScenarioResult& block) {
+  MomentStepStats& ms = block.moments[static_cast<std::size_t>(k)];
   for (long i = 0; i < count; ++i) {
     const MomentRecord& m = records.trial(i).moments[static_cast<std::size_t>(k)];
     ms.error.add(m.error);
     ms.cond_mean.add(m.cond_mean);
     ms.cond_covariance.add(m.cond_covariance);
   }
-  for (std::size_t j = 0; j < result.estimators.size(); ++j) {
-    EstimatorStepStats& st = result.estimators[j].steps[static_cast<std::size_t>(k)];
+  for (std::size_t j = 0; j < block.estimators.size(); ++j) {
+    EstimatorStepStats& st = block.estimators[j].steps[static_cast<std::size_t>(k)];
     for (long i = 0; i < count; ++i) {
       const EstimateRecord& r = records.trial(i).estimate(static_cast<int>(j), k);
       st.error.add(r.error);
@@ -44,6 +49,74 @@ void fold_step(TrialRecords& records, long count, int k, ScenarioResult& result)
       st.iterations += r.iterations;
     }
   }
+}
+
+// A scenario's statistics as numbers (a block's, or the totals), and back.
+void save_statistics(const ScenarioResult& r, FlatWriter& out) {
+  for (const MomentStepStats& m : r.moments) {
+    m.error.save(out);
+    m.cond_mean.save(out);
+    m.cond_covariance.save(out);
+  }
+  for (const EstimatorResult& e : r.estimators) {
+    for (const EstimatorStepStats& st : e.steps) {
+      st.error.save(out);
+      st.nees.save(out);
+      out(static_cast<double>(st.converged));
+      out(st.iterations);
+    }
+    out(e.seconds);
+  }
+  out(r.seconds);
+}
+
+void load_statistics(ScenarioResult& r, FlatReader& in) {
+  for (MomentStepStats& m : r.moments) {
+    m.error.load(in);
+    m.cond_mean.load(in);
+    m.cond_covariance.load(in);
+  }
+  for (EstimatorResult& e : r.estimators) {
+    for (EstimatorStepStats& st : e.steps) {
+      st.error.load(in);
+      st.nees.load(in);
+      st.converged = static_cast<long>(in());
+      st.iterations = in();
+    }
+    e.seconds = in();
+  }
+  r.seconds = in();
+}
+
+// The statistics of a block that comes after those already in `into`.
+void merge_statistics(ScenarioResult& into, const ScenarioResult& block) {
+  for (std::size_t k = 0; k < into.moments.size(); ++k) {
+    into.moments[k].error.merge(block.moments[k].error);
+    into.moments[k].cond_mean.merge(block.moments[k].cond_mean);
+    into.moments[k].cond_covariance.merge(block.moments[k].cond_covariance);
+  }
+  for (std::size_t j = 0; j < into.estimators.size(); ++j) {
+    for (std::size_t k = 0; k < into.moments.size(); ++k) {
+      EstimatorStepStats& st = into.estimators[j].steps[k];
+      const EstimatorStepStats& b = block.estimators[j].steps[k];
+      st.error.merge(b.error);
+      st.nees.merge(b.nees);
+      st.converged += b.converged;
+      st.iterations += b.iterations;
+    }
+    into.estimators[j].seconds += block.estimators[j].seconds;
+  }
+  into.seconds += block.seconds;
+}
+
+// Empty statistics shaped like `shape`'s (steps, estimators).
+void clear_statistics(ScenarioResult& r) {
+  for (MomentStepStats& m : r.moments) m = {};
+  for (EstimatorResult& e : r.estimators) {
+    for (EstimatorStepStats& st : e.steps) st = {};
+    e.seconds = 0.0;
+  }
+  r.seconds = 0.0;
 }
 
 ScenarioResult prepare(const RunConfig& config, const ScenarioConfig& scenario) {
@@ -88,16 +161,6 @@ ScenarioResult prepare(const RunConfig& config, const ScenarioConfig& scenario) 
   return result;
 }
 
-// Trials per block: about 1 MiB of records (each block costs a fork and two
-// barriers), at least 8 per thread while records are small, at least one per
-// thread when a record alone is large (long runs), at most the run.
-long block_trials(int steps, int estimators, int threads, long trials) {
-  const std::size_t record_bytes = TrialRecords::bytes_per_trial(steps, estimators);
-  const long by_size = static_cast<long>((1u << 20) / record_bytes);
-  const long minimum = by_size >= 8L * threads ? 8L * threads : static_cast<long>(threads);
-  return std::min(std::clamp<long>(by_size, minimum, 4096L), std::max(trials, 1L));
-}
-
 }  // namespace
 
 TrialRecords::TrialRecords(int steps, int estimators, long trials)
@@ -131,9 +194,12 @@ double estimated_memory_bytes(const RunConfig& config, int threads) {
   const double statistics = static_cast<double>(config.scenarios.size()) * steps *
                             (sizeof(sim::TruthSample) + sizeof(MomentStepStats) + 96.0 +
                              estimators * sizeof(EstimatorStepStats));
+  const std::size_t record_bytes = TrialRecords::bytes_per_trial(config.steps, estimator_count);
   const double records =
-      static_cast<double>(block_trials(config.steps, estimator_count, threads, config.trials)) *
-      static_cast<double>(TrialRecords::bytes_per_trial(config.steps, estimator_count));
+      static_cast<double>(trials_per_block(config.block_trials, record_bytes, config.trials,
+                                           kMinBlockTrials, kMaxBlockTrials)) *
+      static_cast<double>(record_bytes);
+  (void)threads;  // one block of records whatever the threads
   const double text = steps * (700.0 + 600.0 * estimators);  // one scenario's CSVs
   return statistics + records + text;
 }
@@ -208,54 +274,98 @@ void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSamp
   }
 }
 
-std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options) {
-  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
-  const int estimator_count = static_cast<int>(config.estimators.size());
-  // Block size: about 1 MiB of records (each block costs a fork and two
-  // barriers), at least 8 trials per thread, at most the run.
-  const long block = block_trials(config.steps, estimator_count, threads, config.trials);
-  TrialRecords records(config.steps, estimator_count, block);
+PaperRun::PaperRun(const RunConfig& config, int threads, const std::atomic<int>* stop)
+    : config_(config),
+      threads_(threads > 0 ? threads : omp_get_max_threads()),
+      stop_(stop),
+      block_(trials_per_block(
+          config.block_trials,
+          TrialRecords::bytes_per_trial(config.steps, static_cast<int>(config.estimators.size())),
+          config.trials, kMinBlockTrials, kMaxBlockTrials)),
+      per_scenario_(static_cast<std::size_t>((config.trials + block_ - 1) / block_)),
+      results_(scenario_bounds(config)) {
+  block_result_ = results_.front();  // the shape; only its statistics are used
+}
 
-  // Each thread builds its own runner, so its buffers come from that thread's
-  // malloc arena and never share a cache line with another thread's.
-  std::vector<std::unique_ptr<TrialRunner>> runners(static_cast<std::size_t>(threads));
-#pragma omp parallel num_threads(threads)
-  {
-    auto runner = std::make_unique<TrialRunner>(config);
-    runner->set_stop(options.stop);
-    runners[static_cast<std::size_t>(omp_get_thread_num())] = std::move(runner);
-  }
+PaperRun::~PaperRun() = default;
 
-  const long total = config.trials * static_cast<long>(config.scenarios.size());
-  long done = 0;
-  std::vector<ScenarioResult> results;
-  for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
-    const auto start = Clock::now();
-    ScenarioResult result = prepare(config, config.scenarios[s]);
-    for (long first = 0; first < config.trials; first += block) {
-      const long count = std::min(block, config.trials - first);
-#pragma omp parallel num_threads(threads)
-      {
-#pragma omp for schedule(dynamic, 1)
-        for (long i = 0; i < count; ++i) {
-          runners[static_cast<std::size_t>(omp_get_thread_num())]->run(s, result.truth, first + i,
-                                                                       records.trial(i));
-        }
-#pragma omp for schedule(static)
-        for (int k = 0; k < config.steps; ++k) fold_step(records, count, k, result);
-      }
-      for (long i = 0; i < count; ++i) {  // trial order
-        for (std::size_t j = 0; j < result.estimators.size(); ++j) {
-          result.estimators[j].seconds += records.trial(i).seconds[j];
-        }
-      }
-      done += count;
-      if (options.on_progress) options.on_progress(done, total);
+long PaperRun::trials_in(std::size_t block) const {
+  const long first = static_cast<long>(block % per_scenario_) * block_;
+  return std::min(block_, config_.trials - first);
+}
+
+void PaperRun::compute(std::size_t block, std::vector<double>& statistics) {
+  if (runners_.empty()) {
+    records_ = std::make_unique<TrialRecords>(
+        config_.steps, static_cast<int>(config_.estimators.size()), block_);
+    // Each thread builds its own runner, so its buffers come from that thread's
+    // malloc arena and never share a cache line with another thread's.
+    runners_.resize(static_cast<std::size_t>(threads_));
+#pragma omp parallel num_threads(threads_)
+    {
+      auto runner = std::make_unique<TrialRunner>(config_);
+      runner->set_stop(stop_);
+      runners_[static_cast<std::size_t>(omp_get_thread_num())] = std::move(runner);
     }
-    result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
-    results.push_back(std::move(result));
   }
-  return results;
+  const auto start = Clock::now();
+  const std::size_t s = block / per_scenario_;
+  const long first = static_cast<long>(block % per_scenario_) * block_;
+  const long count = trials_in(block);
+  const std::vector<sim::TruthSample>& truth = results_[s].truth;
+  ScenarioResult& out = block_result_;
+  clear_statistics(out);
+  TrialRecords& records = *records_;
+#pragma omp parallel num_threads(threads_)
+  {
+#pragma omp for schedule(dynamic, 1)
+    for (long i = 0; i < count; ++i) {
+      runners_[static_cast<std::size_t>(omp_get_thread_num())]->run(s, truth, first + i,
+                                                                    records.trial(i));
+    }
+#pragma omp for schedule(static)
+    for (int k = 0; k < config_.steps; ++k) fold_step(records, count, k, out);
+  }
+  for (long i = 0; i < count; ++i) {  // trial order
+    for (std::size_t j = 0; j < out.estimators.size(); ++j) {
+      out.estimators[j].seconds += records.trial(i).seconds[j];
+    }
+  }
+  out.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  FlatWriter writer(statistics);
+  save_statistics(out, writer);
+}
+
+void PaperRun::merge(std::size_t block, std::span<const double> statistics) {
+  FlatReader reader(statistics);
+  load_statistics(block_result_, reader);
+  reader.finish();
+  merge_statistics(results_[block / per_scenario_], block_result_);
+}
+
+void PaperRun::save(std::vector<double>& totals) const {
+  FlatWriter writer(totals);
+  for (const ScenarioResult& r : results_) save_statistics(r, writer);
+}
+
+void PaperRun::restore(std::span<const double> totals) {
+  FlatReader reader(totals);
+  for (ScenarioResult& r : results_) load_statistics(r, reader);
+  reader.finish();
+}
+
+void PaperRun::idle() {
+  runners_.clear();
+  records_.reset();
+}
+
+std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options) {
+  PaperRun run(config, options.threads, options.stop);
+  ExecuteOptions execute_options;
+  execute_options.on_progress = options.on_progress;
+  execute_options.stop = options.stop;
+  execute(run, execute_options);
+  return std::move(run.results());
 }
 
 }  // namespace biasreg::app

@@ -1,10 +1,11 @@
 // The Monte-Carlo runner: every scenario x estimator of a config over M trials,
 // each estimator used recursively over steps 1..N.  DESIGN 4, 5.
 //
-// Trials run in blocks: OpenMP spreads a block's trials over threads, each trial
-// drawing from its own stream (seed, scenario, trial) and writing its per-step
-// record into its own slot; the block is then folded into Welford statistics in
-// trial order.  So every statistic is identical, bit for bit, for any thread
+// Trials run in fixed blocks (blocked_run.hpp): OpenMP spreads a block's trials
+// over threads, each trial drawing from its own stream (seed, scenario, trial)
+// and writing its per-step record into its own slot; the block is then folded
+// into Welford statistics in trial order, and the blocks merged in block order.
+// So every statistic is identical, bit for bit, for any thread or process
 // count, and memory depends on the block size, not on the number of trials.
 #pragma once
 
@@ -16,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "app/blocked_run.hpp"
 #include "app/run_config.hpp"
 #include "app/running_stats.hpp"
 #include "sim/trial_generator.hpp"
@@ -124,6 +126,38 @@ class TrialRunner {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The paper runner's blocks: block b is trials [j B, (j + 1) B) of scenario
+/// b / J (B trials per block, J blocks per scenario).
+class PaperRun final : public BlockedRun {
+ public:
+  /// threads 0: OpenMP's default.
+  PaperRun(const RunConfig& config, int threads, const std::atomic<int>* stop);
+  ~PaperRun() override;
+  PaperRun(const PaperRun&) = delete;
+  PaperRun& operator=(const PaperRun&) = delete;
+  std::size_t blocks() const override { return per_scenario_ * results_.size(); }
+  long trials_in(std::size_t block) const override;
+  void compute(std::size_t block, std::vector<double>& statistics) override;
+  void merge(std::size_t block, std::span<const double> statistics) override;
+  void save(std::vector<double>& totals) const override;
+  void restore(std::span<const double> totals) override;
+  void idle() override;
+  /// Every scenario's bounds and, once every block is merged, its statistics.
+  std::vector<ScenarioResult>& results() { return results_; }
+
+ private:
+  RunConfig config_;
+  int threads_;
+  const std::atomic<int>* stop_;
+  long block_;                // trials per block
+  std::size_t per_scenario_;  // blocks per scenario
+  std::vector<ScenarioResult> results_;
+  ScenarioResult block_result_;  // one block's statistics
+  std::unique_ptr<TrialRecords> records_;
+  std::vector<std::unique_ptr<TrialRunner>> runners_;  // per thread
+};
+
+/// The whole run in this process.
 std::vector<ScenarioResult> run_monte_carlo(const RunConfig& config, const RunOptions& options);
 
 /// Each scenario before any trial: its truth, the bounds C1 and G4 and the

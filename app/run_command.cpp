@@ -13,9 +13,13 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 #include <thread>
 
+#include "app/blocked_run.hpp"
+#include "app/checkpoint.hpp"
+#include "app/cluster.hpp"
 #include "app/general_config.hpp"
 #include "app/general_monte_carlo.hpp"
 #include "app/input_error.hpp"
@@ -220,41 +224,97 @@ class Progress {
   bool shown_ = false;
 };
 
+// The processes of the run: this one alone, or an MPI job's.
+struct Processes {
+  Cluster* cluster = nullptr;
+  int rank = 0;
+  bool started = false;  ///< the first block was announced (execute began)
+};
+
+int stopped_status() {
+  const int signal_number = g_stop_signal.load();
+  return 128 + (signal_number != 0 ? signal_number : SIGINT);
+}
+
 // What both forms share: the command line checked before any work, DIR locked
 // and staged, the signals, the progress line and the commit.  `body` runs the
-// Monte Carlo and writes into the staging directory.
+// Monte Carlo and (on the first process) writes into the staging directory.
 template <class Body>
-int staged_run(const RunRequest& request, Body&& body) {
+int staged_run(const RunRequest& request, Processes& processes, Body&& body) {
   const long max_threads = 4L * std::max(1u, std::thread::hardware_concurrency());
   if (request.threads && (*request.threads < 1 || *request.threads > max_threads)) {
     throw InputError("command line", 0, "--threads",
                      fmt::format("must be between 1 and {} (4 x the cores), found {}", max_threads,
                                  *request.threads));
   }
-  const fs::path target = checked_out_dir(request.out_dir, request.force);
+  if (request.checkpoint && request.checkpoint->empty()) {
+    throw InputError("command line", 0, "--checkpoint", "must not be empty");
+  }
   g_stop_signal.store(0);
   for (int signal_number : {SIGINT, SIGTERM, SIGHUP}) std::signal(signal_number, on_signal);
   std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit then fails the write (EFBIG), checked
   RunOptions options;
   options.threads = request.threads ? static_cast<int>(*request.threads) : 0;
   options.stop = &g_stop_signal;
+  if (processes.rank != 0) {  // computes its share; the first process writes
+    try {
+      body(fs::path(), options, nullptr);
+      return 0;
+    } catch (const Interrupted&) {
+      return stopped_status();
+    }
+  }
+  const fs::path target = checked_out_dir(request.out_dir, request.force);
   try {
     const OutputLock lock(target);
     StagedDirectory staged(target);
     Progress progress;
-    body(staged.path(), options, progress);
+    body(staged.path(), options, &progress);
     if (g_stop_signal.load() != 0) throw Interrupted{};
     const bool clean = staged.commit();
     progress.finish();
     return clean ? 0 : 1;
   } catch (const Interrupted&) {
     const int signal_number = g_stop_signal.load();
-    std::fprintf(stderr, "\nbiasreg: stopped by %s; nothing was written\n",
+    std::fprintf(stderr, "\nbiasreg: stopped by %s; nothing was written%s\n",
                  signal_number == SIGTERM  ? "SIGTERM"
                  : signal_number == SIGHUP ? "SIGHUP"
-                                           : "SIGINT");
-    return 128 + (signal_number != 0 ? signal_number : SIGINT);
+                 : signal_number == 0      ? "another process of the job"
+                                           : "SIGINT",
+                 request.checkpoint ? " (the checkpoint keeps the work done)" : "");
+    return stopped_status();
   }
+}
+
+// The checkpoint of a run (on the first process only), naming what its totals
+// depend on.
+std::optional<Checkpoint> make_checkpoint(const RunRequest& request, const Processes& processes,
+                                          const std::string& config_path, long trials,
+                                          std::uint64_t seed) {
+  if (!request.checkpoint || processes.rank != 0) return std::nullopt;
+  RunIdentity identity;
+  identity.config_path = config_path;
+  std::ifstream in(config_path, std::ios::binary);
+  identity.config_text.assign(std::istreambuf_iterator<char>(in), {});
+  identity.trials = trials;
+  identity.seed = seed;
+  return Checkpoint(*request.checkpoint, std::move(identity), request.checkpoint_interval_s);
+}
+
+// Runs every block of `runs` over the processes, merged on the first.
+// Throws Interrupted when the run stopped.
+void execute_all(std::vector<BlockedRun*> runs, Processes& processes, const RunOptions& options,
+                 Progress* progress, std::optional<Checkpoint>& checkpoint) {
+  RunSequence sequence(std::move(runs));
+  ExecuteOptions execute_options;
+  if (progress != nullptr) {
+    execute_options.on_progress = [progress](long done, long total) { (*progress)(done, total); };
+  }
+  execute_options.stop = options.stop;
+  execute_options.cluster = processes.cluster;
+  execute_options.checkpoint = checkpoint ? &*checkpoint : nullptr;
+  processes.started = true;  // execute announces the start (or its refusal) first of all
+  if (!execute(sequence, execute_options) || g_stop_signal.load() != 0) throw Interrupted{};
 }
 
 void check_trials(const RunRequest& request) {
@@ -265,7 +325,7 @@ void check_trials(const RunRequest& request) {
 }
 
 // The general form (DESIGN 8).
-int run_general(const RunRequest& request) {
+int run_general(const RunRequest& request, Processes& processes) {
   GeneralConfig config = load_general_config(request.config_path);
   check_trials(request);
   if (request.trials) config.trials = *request.trials;
@@ -274,35 +334,34 @@ int run_general(const RunRequest& request) {
     if (request.trials) swept.trials = *request.trials;
     if (request.seed) swept.seed = *request.seed;
   }
-  return staged_run(request, [&](const fs::path& dir, RunOptions& options, Progress& progress) {
-    // One progress line over the base run and every sweep value.
-    const long runs = 1 + static_cast<long>(config.sweep_configs.size());
-    long runs_done = 0;
-    options.on_progress = [&](long done, long total) {
-      progress(runs_done * total + done, runs * total);
-    };
+  return staged_run(request, processes, [&](const fs::path& dir, RunOptions& options,
+                                            Progress* progress) {
+    // The base run and every sweep value, as one sequence of blocks.
+    std::vector<std::unique_ptr<GeneralRun>> runs;
+    runs.push_back(std::make_unique<GeneralRun>(config, options.threads, options.stop));
+    for (const GeneralConfig& swept : config.sweep_configs) {
+      runs.push_back(std::make_unique<GeneralRun>(swept, options.threads, options.stop));
+    }
+    std::vector<BlockedRun*> parts;
+    for (const auto& run : runs) parts.push_back(run.get());
+    std::optional<Checkpoint> checkpoint =
+        make_checkpoint(request, processes, config.path, config.trials, config.seed);
     const auto start = Clock::now();
-    const auto results = run_general_monte_carlo(config, options);
-    if (g_stop_signal.load() != 0) throw Interrupted{};
-    write_general_run(dir, config, results,
+    execute_all(std::move(parts), processes, options, progress, checkpoint);
+    if (processes.rank != 0) return;
+    write_general_run(dir, config, runs[0]->results(),
                       std::chrono::duration<double>(Clock::now() - start).count());
     if (!config.sweep_configs.empty()) {
       std::vector<GeneralSweepPoint> points;
       for (std::size_t v = 0; v < config.sweep_configs.size(); ++v) {
-        ++runs_done;
-        points.push_back(
-            {config.sweep_values[v], run_general_monte_carlo(config.sweep_configs[v], options)});
-        if (g_stop_signal.load() != 0) throw Interrupted{};
+        points.push_back({config.sweep_values[v], std::move(runs[v + 1]->results())});
       }
       write_general_sweep(dir, points);
     }
   });
 }
 
-}  // namespace
-
-int run_monte_carlo_command(const RunRequest& request) {
-  if (is_general_form(request.config_path)) return run_general(request);
+int run_paper(const RunRequest& request, Processes& processes) {
   RunConfig config = load_config(request.config_path);
   check_trials(request);
   if (request.trials) config.trials = *request.trials;
@@ -319,39 +378,65 @@ int run_monte_carlo_command(const RunRequest& request) {
                                  "machine's {:.1f} GB: fewer steps, scenarios or estimators",
                                  needed / 1e9, memory / 1e9));
   }
-  return staged_run(request, [&](const fs::path& dir, RunOptions& options, Progress& progress) {
-    // One progress line over the base run and every sweep value.
-    const long runs = 1 + (config.sweep ? static_cast<long>(config.sweep->values.size()) : 0);
-    long runs_done = 0;
-    options.on_progress = [&](long done, long total) {
-      progress(runs_done * total + done, runs * total);
-    };
-    const auto start = Clock::now();
-    const std::vector<ScenarioResult> results = run_monte_carlo(config, options);
-    if (g_stop_signal.load() != 0) throw Interrupted{};
-    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-    write_run(dir, config, results, seconds);
+  return staged_run(request, processes, [&](const fs::path& dir, RunOptions& options,
+                                            Progress* progress) {
+    // The base run and every sweep value, as one sequence of blocks.
+    std::vector<std::unique_ptr<PaperRun>> runs;
+    runs.push_back(std::make_unique<PaperRun>(config, options.threads, options.stop));
     if (config.sweep) {
-      std::vector<SweepPoint> points;
       for (double value : config.sweep->values) {
-        ++runs_done;
         RunConfig swept = config;
         apply_parameter(swept, config.sweep->parameter, value);  // validated at load
-        const auto sweep_start = Clock::now();
-        std::vector<ScenarioResult> r = run_monte_carlo(swept, options);
-        if (g_stop_signal.load() != 0) throw Interrupted{};
-        points.push_back({value, std::move(r),
-                          std::chrono::duration<double>(Clock::now() - sweep_start).count()});
+        runs.push_back(std::make_unique<PaperRun>(swept, options.threads, options.stop));
+      }
+    }
+    std::vector<BlockedRun*> parts;
+    for (const auto& run : runs) parts.push_back(run.get());
+    std::optional<Checkpoint> checkpoint =
+        make_checkpoint(request, processes, config.path, config.trials, config.seed);
+    const auto start = Clock::now();
+    execute_all(std::move(parts), processes, options, progress, checkpoint);
+    if (processes.rank != 0) return;
+    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    write_run(dir, config, runs[0]->results(), seconds);
+    if (config.sweep) {
+      std::vector<SweepPoint> points;
+      for (std::size_t v = 0; v < config.sweep->values.size(); ++v) {
+        std::vector<ScenarioResult>& r = runs[v + 1]->results();
+        double point_seconds = 0.0;
+        for (const ScenarioResult& scenario : r) point_seconds += scenario.seconds;
+        points.push_back({config.sweep->values[v], std::move(r), point_seconds});
       }
       write_sweep(dir, points);
     }
     if (::isatty(STDERR_FILENO) == 1) {
       const double total = std::chrono::duration<double>(Clock::now() - start).count();
       std::fprintf(stderr,
-                   "biasreg: %ld trials x %zu scenarios x %ld run(s) in %.2f s; results in %s\n",
-                   config.trials, config.scenarios.size(), runs, total, request.out_dir.c_str());
+                   "biasreg: %ld trials x %zu scenarios x %zu run(s) in %.2f s; results in %s\n",
+                   config.trials, config.scenarios.size(), runs.size(), total,
+                   request.out_dir.c_str());
     }
   });
+}
+
+}  // namespace
+
+int run_monte_carlo_command(const RunRequest& request) {
+  const std::unique_ptr<Cluster> cluster = join_cluster();
+  Processes processes;
+  processes.cluster = cluster.get();
+  processes.rank = cluster ? cluster->rank() : 0;
+  try {
+    return is_general_form(request.config_path) ? run_general(request, processes)
+                                                : run_paper(request, processes);
+  } catch (const InputError&) {
+    if (processes.rank != 0) return 2;  // the first process says why
+    if (cluster && !processes.started) refuse_start(*cluster);
+    throw;
+  } catch (...) {
+    if (cluster && processes.rank == 0 && !processes.started) refuse_start(*cluster);
+    throw;
+  }
 }
 
 }  // namespace biasreg::app

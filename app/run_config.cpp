@@ -248,6 +248,10 @@ RunConfig load_config(const std::string& path) {
     config.sample_time_s = t.positive("sample_time_s", config.sample_time_s);
     config.seed = static_cast<std::uint64_t>(t.integer_at_least(
         "seed", static_cast<long long>(config.seed), 0, std::numeric_limits<long long>::max()));
+    if (run->get("block_trials")) {
+      config.block_trials =
+          static_cast<long>(t.integer_at_least("block_trials", 1, 1, 1000000000));
+    }
     t.finish();
   }
   if (const toml::table* radar = sub_table(path, root, "radar")) {

@@ -50,6 +50,18 @@ add_test(NAME Package.ConsumerFindsAndLinksTheInstalledPackage
                  ${PROJECT_SOURCE_DIR})
 set_tests_properties(Package.ConsumerFindsAndLinksTheInstalledPackage PROPERTIES TIMEOUT 300)
 
+# Scale-out: MPI processes and threads give the single process's bytes; a
+# checkpointed run killed with SIGKILL resumes to the same bytes.
+add_test(NAME Scale.MpiProcessesAndThreadsGiveTheSameOutputs
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scale/mpi_test.sh $<TARGET_FILE:biasreg>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scale_mpi)
+set_tests_properties(Scale.MpiProcessesAndThreadsGiveTheSameOutputs PROPERTIES
+                     SKIP_RETURN_CODE 77 TIMEOUT 900)
+add_test(NAME Scale.CheckpointKilledAndResumedEqualsUninterrupted
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scale/checkpoint_test.sh $<TARGET_FILE:biasreg>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scale_checkpoint)
+set_tests_properties(Scale.CheckpointKilledAndResumedEqualsUninterrupted PROPERTIES TIMEOUT 900)
+
 # Every public header compiles on its own, included twice (its guard holds):
 # one translation unit per header, built with the tests.
 file(GLOB biasreg_public_headers RELATIVE ${PROJECT_SOURCE_DIR}

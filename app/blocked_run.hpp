@@ -1,0 +1,90 @@
+// A Monte-Carlo run as a fixed sequence of blocks of trials.  DESIGN 5.
+//
+// A block's statistics come from its own trials alone, folded in trial order;
+// the totals are the blocks' statistics merged in block order.  The block
+// boundaries are a function of the config, never of the number of threads or
+// processes, so the totals are bit-identical however the blocks were spread,
+// and a run can stop after any merged block and resume from there.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace biasreg::app {
+
+class Cluster;
+class Checkpoint;
+
+class BlockedRun {
+ public:
+  virtual ~BlockedRun() = default;
+  virtual std::size_t blocks() const = 0;
+  virtual long trials_in(std::size_t block) const = 0;
+  /// Runs the block's trials (over this process's threads) and writes their
+  /// statistics, flat.  With the stop flag raised the result is incomplete.
+  virtual void compute(std::size_t block, std::vector<double>& statistics) = 0;
+  /// Adds a block's statistics to the totals; blocks come in order.
+  virtual void merge(std::size_t block, std::span<const double> statistics) = 0;
+  /// The totals of the blocks merged so far, flat, and back (checkpoints).
+  virtual void save(std::vector<double>& totals) const = 0;
+  virtual void restore(std::span<const double> totals) = 0;
+  /// This process will compute no more of this run's blocks: it may free
+  /// what it holds for computing them.
+  virtual void idle() {}
+};
+
+/// Runs one after the other as one run: a config and each of its sweep values.
+class RunSequence final : public BlockedRun {
+ public:
+  explicit RunSequence(std::vector<BlockedRun*> runs);
+  std::size_t blocks() const override { return offsets_.back(); }
+  long trials_in(std::size_t block) const override;
+  void compute(std::size_t block, std::vector<double>& statistics) override;
+  void merge(std::size_t block, std::span<const double> statistics) override;
+  void save(std::vector<double>& totals) const override;
+  void restore(std::span<const double> totals) override;
+  void idle() override;
+
+ private:
+  std::size_t part(std::size_t block) const;
+  std::size_t computing_ = 0;  // the run whose blocks were computed last
+  std::vector<BlockedRun*> runs_;
+  std::vector<std::size_t> offsets_;  // first block of each run, then the total
+};
+
+struct ExecuteOptions {
+  /// Called on the first process after each merged block with (trials merged,
+  /// trials in all); may throw to stop.
+  std::function<void(long, long)> on_progress;
+  /// Non-zero asks the run to stop (checked between blocks and inside trials).
+  const std::atomic<int>* stop = nullptr;
+  /// The processes sharing the run; null for this process alone.
+  Cluster* cluster = nullptr;
+  /// Saved by the first process every few seconds and at the end; null for none.
+  Checkpoint* checkpoint = nullptr;
+};
+
+/// Runs every block not yet merged (after a checkpoint's) and merges them in
+/// order on the first process, which alone then holds the totals.  Blocks are
+/// dealt round-robin over the processes; the others send each block's
+/// statistics to the first and keep nothing.  Returns false when stopped
+/// (stop flag, or another process stopped or failed): the totals are then
+/// incomplete.  Throws what on_progress or a checkpoint throws, after telling
+/// the other processes to stop.
+bool execute(BlockedRun& run, const ExecuteOptions& options);
+
+/// What the first process calls instead of execute() when it will not run:
+/// the others' execute() then returns false at once.
+void refuse_start(Cluster& cluster);
+
+/// Trials per block: `configured` when non-zero, else about 1 MiB of one
+/// trial's records (`record_bytes`) within [minimum, maximum]; at most the run.
+long trials_per_block(long configured, std::size_t record_bytes, long trials, long minimum,
+                      long maximum);
+
+}  // namespace biasreg::app

@@ -1,0 +1,53 @@
+// A run's merged statistics on disk (`biasreg run --checkpoint FILE`), so
+// that a run stopped by anything, SIGKILL included, resumes after the last
+// block saved and ends with the outputs an uninterrupted run writes.  DESIGN 5.
+//
+// The file is replaced atomically (written beside, synced, renamed): it is
+// always one whole checkpoint.  It names what the totals depend on (the
+// config's text, trials, seed, block plan and this program's version); a file
+// from any other run is refused.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "app/blocked_run.hpp"
+
+namespace biasreg::app {
+
+/// What a run's totals depend on, as the checkpoint records it.
+struct RunIdentity {
+  std::string config_path;
+  std::string config_text;  ///< the config file's bytes
+  long trials = 0;
+  std::uint64_t seed = 0;
+  std::size_t blocks = 0;  ///< the block plan, with the statistics' size
+  std::size_t values = 0;
+};
+
+class Checkpoint {
+ public:
+  Checkpoint(std::string path, RunIdentity identity, double interval_s);
+  /// 0 without a file; else restores `run`'s totals from it and returns the
+  /// blocks merged.  Throws InputError (exit 2) when the file is not a
+  /// checkpoint of this run, or is damaged.
+  std::size_t resume(BlockedRun& run);
+  /// Saves the totals of the first `merged` blocks when `interval_s` has
+  /// passed since the last save, or at once with `now`.  A failed save is
+  /// reported once on stderr and the run goes on (its outputs are unharmed).
+  void save(const BlockedRun& run, std::size_t merged, bool now);
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string header(std::size_t merged) const;
+  std::string path_;
+  RunIdentity identity_;
+  std::string fingerprint_;
+  std::chrono::steady_clock::duration interval_;
+  std::chrono::steady_clock::time_point last_;
+  bool warned_ = false;
+};
+
+}  // namespace biasreg::app

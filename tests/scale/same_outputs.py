@@ -1,0 +1,57 @@
+"""Exits non-zero unless two biasreg output folders are the same, byte for byte,
+except for timing: summary.json is compared without its timing fields, and
+sweep.csv without its seconds column.
+
+Usage: same_outputs.py DIR_A DIR_B
+"""
+import json
+import os
+import sys
+
+TIMING = {"seconds", "trials_per_second", "us_per_report"}
+
+
+def without_timing(node):
+    if isinstance(node, dict):
+        return {k: without_timing(v) for k, v in node.items() if k not in TIMING}
+    if isinstance(node, list):
+        return [without_timing(v) for v in node]
+    return node
+
+
+def sweep_rows(path):
+    lines = open(path, encoding="utf-8").read().splitlines()
+    header = lines[0].split(",")
+    keep = [i for i, name in enumerate(header) if name != "seconds"]
+    return [[row.split(",")[i] for i in keep] for row in lines]
+
+
+def files(root):
+    out = set()
+    for folder, _, names in os.walk(root):
+        for name in names:
+            out.add(os.path.relpath(os.path.join(folder, name), root))
+    return out
+
+
+def main(a, b):
+    fa, fb = files(a), files(b)
+    if fa != fb:
+        sys.exit(f"different files: only in {a}: {sorted(fa - fb)}; only in {b}: {sorted(fb - fa)}")
+    if not fa:
+        sys.exit(f"{a} is empty")
+    for name in sorted(fa):
+        pa, pb = os.path.join(a, name), os.path.join(b, name)
+        if os.path.basename(name) == "summary.json":
+            same = without_timing(json.load(open(pa))) == without_timing(json.load(open(pb)))
+        elif os.path.basename(name) == "sweep.csv":
+            same = sweep_rows(pa) == sweep_rows(pb)
+        else:
+            same = open(pa, "rb").read() == open(pb, "rb").read()
+        if not same:
+            sys.exit(f"{name} differs between {a} and {b}")
+    print(f"{len(fa)} files the same in {a} and {b}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2])
