@@ -358,11 +358,36 @@ struct Failure {
 };
 Failure g_failure;
 
+// A user estimator's callable, copied and freed by the runners while the GIL
+// is released: both take it.
+class Callable {
+ public:
+  explicit Callable(py::object fn) : fn_(std::move(fn)) {}
+  Callable(const Callable& other) {
+    py::gil_scoped_acquire gil;
+    fn_ = other.fn_;
+  }
+  Callable& operator=(const Callable&) = delete;
+  ~Callable() {
+    try {
+      py::gil_scoped_acquire gil;
+      fn_ = py::object();
+    } catch (...) {  // no thread state to be had: leak the reference rather than race on it
+      fn_.release();
+    }
+  }
+  /// With the GIL held.
+  const py::object& get() const { return fn_; }
+
+ private:
+  py::object fn_;
+};
+
 // A Python callable as a paper-model estimator: at step n it gets the first n
 // steps as arrays and returns (bias, covariance).
 class PythonRecursive final : public est::RecursiveEstimator {
  public:
-  PythonRecursive(py::object fn, int steps) : fn_(std::move(fn)) {
+  PythonRecursive(const Callable& fn, int steps) : fn_(fn) {
     rows_.reserve(static_cast<std::size_t>(steps));
   }
   void reset() override { rows_.clear(); }
@@ -396,7 +421,7 @@ class PythonRecursive final : public est::RecursiveEstimator {
       g.mutable_at(k, 0) = o.gps_m.x();
       g.mutable_at(k, 1) = o.gps_m.y();
     }
-    const py::tuple answer = py::cast<py::tuple>(fn_(t, r, b, g));
+    const py::tuple answer = py::cast<py::tuple>(fn_.get()(t, r, b, g));
     if (answer.size() != 2) throw py::value_error("a user estimator returns (bias, covariance)");
     const Array bias = column(answer[0], "bias", 2);
     const Array cov = column(answer[1], "covariance", 2, 2);
@@ -408,7 +433,7 @@ class PythonRecursive final : public est::RecursiveEstimator {
     return e;
   }
 
-  py::object fn_;
+  Callable fn_;
   std::vector<est::Observation> rows_;
 };
 
@@ -425,12 +450,11 @@ class PythonEstimator final : public est::ConfiguredEstimator {
   }
   std::unique_ptr<est::RecursiveEstimator> recursive(const est::SensorNoise&,
                                                      int steps) const override {
-    py::gil_scoped_acquire gil;  // copies the callable's reference
     return std::make_unique<PythonRecursive>(fn_, steps);
   }
 
  private:
-  py::object fn_;
+  Callable fn_;
 };
 
 std::unique_ptr<est::ConfiguredEstimator> no_configure(est::OptionReader&) { return nullptr; }
