@@ -7,6 +7,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -24,12 +25,16 @@
 
 #include "app/estimate_command.hpp"
 #include "app/estimator_spec.hpp"
+#include "app/general_config.hpp"
+#include "app/general_monte_carlo.hpp"
 #include "app/input_error.hpp"
 #include "app/monte_carlo.hpp"
 #include "app/run_config.hpp"
 #include "app/run_output.hpp"
 #include "estimators/estimator_registry.hpp"
 #include "estimators/observation.hpp"
+#include "estimators/registration_bound.hpp"
+#include "sim/registration_world.hpp"
 #include "sim/trial_generator.hpp"
 
 namespace py = pybind11;
@@ -279,18 +284,22 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
 
 // -------------------------------------------------------- simulate, bound
 
-app::RunConfig load(const py::object& config, const Scratch& scratch) {
-  const std::string path = config_file(config, scratch, "config");
+void check_scenario(long scenario, std::size_t scenarios) {
+  if (scenario < 0 || static_cast<std::size_t>(scenario) >= scenarios) {
+    throw py::value_error(fmt::format("scenario {}: the config has {} scenario(s), 0 to {}",
+                                      scenario, scenarios, scenarios - 1));
+  }
+}
+
+app::RunConfig load(const std::string& path, const Scratch& scratch) {
   return checked(scratch, [&] { return app::load_config(path); });
 }
 
-py::dict simulate(const py::object& config, std::size_t scenario, long trial) {
-  Scratch scratch;
-  const app::RunConfig c = load(config, scratch);
-  if (scenario >= c.scenarios.size()) {
-    throw py::value_error(fmt::format("scenario {} of {}", scenario, c.scenarios.size()));
-  }
-  if (trial < 0) throw py::value_error("trial must be >= 0");
+app::GeneralConfig load_general(const std::string& path, const Scratch& scratch) {
+  return checked(scratch, [&] { return app::load_general_config(path); });
+}
+
+py::dict simulate_paper(const app::RunConfig& c, std::size_t scenario, long trial) {
   const auto truth = sim::make_truth(c.scenarios[scenario].motion, c.steps, c.sample_time_s);
   std::vector<sim::SensorSample> samples(truth.size());
   sim::generate_trial(truth, c.radar, c.gps, c.seed, scenario, static_cast<std::uint64_t>(trial),
@@ -317,9 +326,7 @@ py::dict simulate(const py::object& config, std::size_t scenario, long trial) {
   return out;
 }
 
-py::dict bound(const py::object& config) {
-  Scratch scratch;
-  const app::RunConfig c = load(config, scratch);
+py::dict bound_paper(const app::RunConfig& c) {
   py::dict out;
   py::list scenarios;
   for (const app::ScenarioResult& s : app::scenario_bounds(c)) {
@@ -345,6 +352,191 @@ py::dict bound(const py::object& config) {
   return out;
 }
 
+// ------------------------------------------- the general form (DESIGN 8)
+
+// The estimated biases as errors.csv names them, (radar, parameter), in the
+// order of x (model::ParameterLayout).
+py::list parameter_names(const model::RegistrationSetup& setup) {
+  const model::ParameterLayout layout(setup);
+  py::list names;
+  for (const model::BiasParameter& b : layout.biases()) {
+    names.append(py::make_tuple(setup.radars[static_cast<std::size_t>(b.radar)].name,
+                                std::string(model::kBiasNames[static_cast<std::size_t>(b.kind)])));
+  }
+  return names;
+}
+
+// How many reports of the schedule the runner gives an estimator at each
+// evaluation time: those stamped up to it, with the runner's tolerance
+// (app/general_monte_carlo.cpp).
+std::vector<std::size_t> evaluation_prefixes(const app::GeneralConfig& c,
+                                             std::span<const model::Report> schedule) {
+  std::vector<std::size_t> prefix;
+  for (int k = 1; k <= c.evaluations(); ++k) {
+    const double t = c.evaluation_time(k);
+    const auto end =
+        std::upper_bound(schedule.begin(), schedule.end(), t + 1e-9,
+                         [](double time, const model::Report& r) { return time < r.time_s; });
+    prefix.push_back(static_cast<std::size_t>(end - schedule.begin()));
+  }
+  return prefix;
+}
+
+// Reports as arrays: the columns of the report CSV (app/report_csv.hpp), NaN
+// where a row has no value, and beside the names the indices of model::Report.
+// Made and used with the GIL held.
+class ReportColumns {
+ public:
+  explicit ReportColumns(const model::RegistrationSetup& setup)
+      : radars_(static_cast<std::int64_t>(setup.radars.size())) {
+    py::list sensors, targets;
+    for (const model::RadarSetup& r : setup.radars) sensors.append(r.name);
+    for (const model::ReferenceSetup& r : setup.references) sensors.append(r.name);
+    for (const model::TargetSetup& t : setup.targets) targets.append(t.name);
+    py::module_ numpy = py::module_::import("numpy");
+    sensor_names_ = numpy.attr("array")(sensors);
+    target_names_ = numpy.attr("array")(targets);
+  }
+
+  py::dict operator()(std::span<const model::Report> reports) const {
+    const auto n = static_cast<py::ssize_t>(reports.size());
+    constexpr double none = std::numeric_limits<double>::quiet_NaN();
+    Array time(n), range(n), bearing(n), x(n), y(n);
+    py::array_t<bool> from_radar(n);
+    py::array_t<std::int64_t> sensor(n), target(n), named(n);
+    auto t = time.mutable_unchecked<1>(), r = range.mutable_unchecked<1>(),
+         b = bearing.mutable_unchecked<1>(), xs = x.mutable_unchecked<1>(),
+         ys = y.mutable_unchecked<1>();
+    auto radar = from_radar.mutable_unchecked<1>();
+    auto s = sensor.mutable_unchecked<1>(), j = target.mutable_unchecked<1>(),
+         name = named.mutable_unchecked<1>();
+    for (py::ssize_t k = 0; k < n; ++k) {
+      const model::Report& report = reports[static_cast<std::size_t>(k)];
+      t(k) = report.time_s;
+      radar(k) = report.from_radar;
+      s(k) = report.sensor;
+      name(k) = report.from_radar ? report.sensor : radars_ + report.sensor;
+      j(k) = report.target;
+      r(k) = report.from_radar ? report.value[0] : none;
+      b(k) = report.from_radar ? report.value[1] : none;
+      xs(k) = report.from_radar ? none : report.value[0];
+      ys(k) = report.from_radar ? none : report.value[1];
+    }
+    py::dict out;
+    out["time_s"] = time;
+    out["sensor"] = sensor_names_.attr("take")(named);
+    out["target"] = target_names_.attr("take")(target);
+    out["range_m"] = range;
+    out["bearing_rad"] = bearing;
+    out["x_m"] = x;
+    out["y_m"] = y;
+    out["from_radar"] = from_radar;
+    out["sensor_index"] = sensor;  // into the radars or the references, by from_radar
+    out["target_index"] = target;
+    return out;
+  }
+
+ private:
+  std::int64_t radars_;
+  py::object sensor_names_, target_names_;  // radars, then references
+};
+
+// DESIGN G1, G2, 5: the trial the runner draws, from the same schedule and stream.
+py::dict simulate_general(const app::GeneralConfig& c, std::size_t scenario, long trial) {
+  const model::RegistrationSetup truth = c.truth(scenario);
+  const std::vector<model::Report> schedule = sim::report_schedule(truth, c.duration_s);
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(truth, schedule, c.seed, scenario, static_cast<std::uint64_t>(trial),
+                        reports);
+  py::dict out = ReportColumns(truth)(reports);
+  const auto n = static_cast<py::ssize_t>(reports.size());
+  Array truth_xy({n, py::ssize_t{2}});
+  auto xy = truth_xy.mutable_unchecked<2>();
+  for (py::ssize_t k = 0; k < n; ++k) {
+    const model::Report& r = reports[static_cast<std::size_t>(k)];
+    const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
+    const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, r.time_s);
+    xy(k, 0) = p.x();
+    xy(k, 1) = p.y();
+  }
+  const model::ParameterLayout layout(truth);
+  const Eigen::VectorXd beta = layout.pack(truth).head(layout.bias_count());
+  const std::vector<std::size_t> prefix = evaluation_prefixes(c, schedule);
+  const auto evaluations = static_cast<py::ssize_t>(prefix.size());
+  Array times(evaluations);
+  py::array_t<std::int64_t> counts(evaluations);
+  for (py::ssize_t k = 0; k < evaluations; ++k) {
+    times.mutable_at(k) = c.evaluation_time(static_cast<int>(k) + 1);
+    counts.mutable_at(k) = static_cast<std::int64_t>(prefix[static_cast<std::size_t>(k)]);
+  }
+  out["truth_xy"] = truth_xy;  // the report's target at the report's stamp
+  out["parameters"] = parameter_names(truth);
+  out["bias"] = Array(beta.size(), beta.data());
+  out["evaluation_time_s"] = times;
+  out["evaluation_reports"] = counts;  // reports stamped up to each evaluation time
+  return out;
+}
+
+// DESIGN G4 per evaluation time, report by report as in the runner; infinite
+// while the information is singular.
+py::dict bound_general(const app::GeneralConfig& c) {
+  py::list scenarios;
+  py::list parameters;
+  for (std::size_t s = 0; s < c.scenarios.size(); ++s) {
+    const model::RegistrationSetup truth = c.truth(s);
+    const std::vector<model::Report> schedule = sim::report_schedule(truth, c.duration_s);
+    const std::vector<std::size_t> prefix = evaluation_prefixes(c, schedule);
+    const int biases = model::ParameterLayout(truth).bias_count();
+    const auto evaluations = static_cast<py::ssize_t>(prefix.size());
+    Array time(evaluations), g4({evaluations, static_cast<py::ssize_t>(biases)});
+    est::RegistrationBoundAccumulator bound_so_far(truth);
+    std::size_t bounded = 0;
+    for (py::ssize_t k = 0; k < evaluations; ++k) {
+      time.mutable_at(k) = c.evaluation_time(static_cast<int>(k) + 1);
+      for (; bounded < prefix[static_cast<std::size_t>(k)]; ++bounded) {
+        bound_so_far.add(schedule[bounded]);
+      }
+      const Eigen::MatrixXd bound = bound_so_far.bound();
+      for (int b = 0; b < biases; ++b) {
+        g4.mutable_at(k, b) = bound.rows() == biases ? std::sqrt(bound(b, b))
+                                                     : std::numeric_limits<double>::infinity();
+      }
+    }
+    py::dict d;
+    d["name"] = c.scenarios[s].name;
+    d["time_s"] = time;
+    d["g4_sqrt"] = g4;
+    scenarios.append(d);
+    parameters = parameter_names(truth);  // the radars', the same in every scenario
+  }
+  py::dict out;
+  out["parameters"] = parameters;
+  out["scenarios"] = scenarios;
+  return out;
+}
+
+// Every function dispatches on the form of its config (DESIGN 8).
+py::dict simulate(const py::object& config, long scenario, long trial) {
+  Scratch scratch;
+  const std::string path = config_file(config, scratch, "config");
+  if (trial < 0) throw py::value_error(fmt::format("trial {}: must be >= 0", trial));
+  if (app::is_general_form(path)) {
+    const app::GeneralConfig c = load_general(path, scratch);
+    check_scenario(scenario, c.scenarios.size());
+    return simulate_general(c, static_cast<std::size_t>(scenario), trial);
+  }
+  const app::RunConfig c = load(path, scratch);
+  check_scenario(scenario, c.scenarios.size());
+  return simulate_paper(c, static_cast<std::size_t>(scenario), trial);
+}
+
+py::dict bound(const py::object& config) {
+  Scratch scratch;
+  const std::string path = config_file(config, scratch, "config");
+  if (app::is_general_form(path)) return bound_general(load_general(path, scratch));
+  return bound_paper(load(path, scratch));
+}
+
 // -------------------------------------------------------------------- run
 
 std::atomic<int> g_stop{0};  // 1: Ctrl-C, 2: a user estimator failed
@@ -357,6 +549,16 @@ struct Failure {
   std::exception_ptr first;
 };
 Failure g_failure;
+
+// Called with the GIL held from inside a user estimator's catch: keeps the
+// error and stops the run.
+void keep_failure() {
+  {
+    const std::lock_guard<std::mutex> lock(g_failure.mutex);
+    if (!g_failure.first) g_failure.first = std::current_exception();
+  }
+  g_stop.store(2);
+}
 
 // A user estimator's callable, copied and freed by the runners while the GIL
 // is released: both take it.
@@ -397,11 +599,7 @@ class PythonRecursive final : public est::RecursiveEstimator {
     try {
       return call();
     } catch (...) {  // never out of the trial loop's threads: stop the run, keep the error
-      {
-        const std::lock_guard<std::mutex> lock(g_failure.mutex);
-        if (!g_failure.first) g_failure.first = std::current_exception();
-      }
-      g_stop.store(2);
+      keep_failure();
       est::BiasEstimate failed;
       failed.bias.setConstant(std::numeric_limits<double>::quiet_NaN());
       failed.status = est::Status::singular;
@@ -437,9 +635,87 @@ class PythonRecursive final : public est::RecursiveEstimator {
   std::vector<est::Observation> rows_;
 };
 
+std::string shape_text(const py::array& a) {
+  std::string text = "(";
+  for (py::ssize_t d = 0; d < a.ndim(); ++d) {
+    text += fmt::format("{}{}", d > 0 ? ", " : "", a.shape(d));
+  }
+  return text + (a.ndim() == 1 ? ",)" : ")");
+}
+
+// A Python callable as a general-model estimator (DESIGN 8): at each
+// evaluation it gets the reports stamped up to then, as simulate() gives
+// them, and returns (biases, covariance) in the order of parameter_names().
+class PythonRunner final : public est::RegistrationRunner {
+ public:
+  PythonRunner(const Callable& fn, std::string name, const model::RegistrationSetup& setup)
+      : fn_(fn), name_(std::move(name)), biases_(model::ParameterLayout(setup).bias_count()) {
+    py::gil_scoped_acquire gil;
+    columns_ = std::make_unique<ReportColumns>(setup);
+    estimate_.x.resize(biases_);
+    estimate_.bias_covariance.resize(biases_, biases_);
+  }
+  PythonRunner(const PythonRunner&) = delete;
+  PythonRunner& operator=(const PythonRunner&) = delete;
+  ~PythonRunner() override {
+    try {
+      py::gil_scoped_acquire gil;
+      columns_.reset();
+    } catch (...) {  // as in ~Callable
+      static_cast<void>(columns_.release());
+    }
+  }
+  void reset() override {}
+  const est::RegistrationEstimate& update(std::span<const model::Report> reports) override {
+    py::gil_scoped_acquire gil;
+    try {
+      call(reports);
+    } catch (...) {  // as in PythonRecursive
+      keep_failure();
+      estimate_.x.setConstant(std::numeric_limits<double>::quiet_NaN());
+      estimate_.summary.status = est::Status::singular;
+    }
+    return estimate_;
+  }
+
+ private:
+  void call(std::span<const model::Report> reports) {
+    const py::object answer = fn_.get()((*columns_)(reports));
+    if (!py::isinstance<py::tuple>(answer) || py::len(answer) != 2) {
+      throw py::value_error(fmt::format("estimator '{}': returns (biases, covariance), found {}",
+                                        name_, py::cast<std::string>(py::repr(answer))));
+    }
+    const auto x = py::cast<Array>(answer.attr("__getitem__")(0));
+    const auto cov = py::cast<Array>(answer.attr("__getitem__")(1));
+    const py::ssize_t p = biases_;
+    if (x.ndim() != 1 || x.shape(0) != p) {
+      throw py::value_error(
+          fmt::format("estimator '{}': biases of shape {}, expected ({},): one per estimated bias",
+                      name_, shape_text(x), p));
+    }
+    if (cov.ndim() != 2 || cov.shape(0) != p || cov.shape(1) != p) {
+      throw py::value_error(fmt::format("estimator '{}': covariance of shape {}, expected ({}, {})",
+                                        name_, shape_text(cov), p, p));
+    }
+    for (py::ssize_t i = 0; i < p; ++i) {
+      estimate_.x[i] = x.at(i);
+      for (py::ssize_t k = 0; k < p; ++k) estimate_.bias_covariance(i, k) = cov.at(i, k);
+    }
+    estimate_.summary.status =
+        estimate_.x.allFinite() ? est::Status::converged : est::Status::singular;
+    estimate_.summary.iterations = 1;
+  }
+
+  Callable fn_;
+  std::string name_;
+  Eigen::Index biases_;
+  std::unique_ptr<ReportColumns> columns_;  // freed with the GIL held
+  est::RegistrationEstimate estimate_;
+};
+
 class PythonEstimator final : public est::ConfiguredEstimator {
  public:
-  explicit PythonEstimator(py::object fn) : fn_(std::move(fn)) {}
+  PythonEstimator(py::object fn, std::string name) : fn_(std::move(fn)), name_(std::move(name)) {}
   est::BiasEstimate estimate(std::span<const est::Observation> rows,
                              const est::SensorNoise& noise) const override {
     PythonRecursive r(fn_, static_cast<int>(rows.size()));
@@ -452,20 +728,89 @@ class PythonEstimator final : public est::ConfiguredEstimator {
                                                      int steps) const override {
     return std::make_unique<PythonRecursive>(fn_, steps);
   }
+  std::unique_ptr<est::RegistrationRunner> runner(const model::RegistrationSetup& setup,
+                                                  std::size_t) const override {
+    return std::make_unique<PythonRunner>(fn_, name_, setup);
+  }
 
  private:
   Callable fn_;
+  std::string name_;
 };
 
 std::unique_ptr<est::ConfiguredEstimator> no_configure(est::OptionReader&) { return nullptr; }
+constexpr unsigned kEitherModel = est::kPaperModel | est::kGeneralModel;
 const est::EstimatorEntry kPythonEntry{"python", "an estimator written in Python", {},
-                                       no_configure};
+                                       no_configure, kEitherModel};
+
+app::EstimatorSpec& spec_of(app::EstimatorSpec& spec) { return spec; }
+app::EstimatorSpec& spec_of(app::GeneralEstimatorSpec& spec) { return spec.estimator; }
+
+// The user estimators as specs of either form, named apart from the config's.
+template <class Spec>
+void add_user_estimators(const py::dict& estimators, std::vector<Spec>& specs) {
+  for (const auto& [key, fn] : estimators) {
+    if (!PyCallable_Check(fn.ptr())) throw py::type_error("estimators: values must be callables");
+    const auto name = py::cast<std::string>(key);
+    for (Spec& spec : specs) {
+      if (spec_of(spec).name == name) {
+        throw py::value_error(
+            fmt::format("estimators: '{}' is already an estimator of the config", name));
+      }
+    }
+    Spec spec;
+    spec_of(spec) = {
+        name, &kPythonEntry,
+        std::make_shared<PythonEstimator>(py::reinterpret_borrow<py::object>(fn), name)};
+    specs.push_back(std::move(spec));
+  }
+}
+
+// Runs `monte_carlo(options)` with the GIL released, Ctrl-C caught and the
+// stop flag given to the trials; then raises a user estimator's error, with
+// its traceback, or KeyboardInterrupt.
+template <class Results, class F>
+Results run_stoppable(std::optional<int> threads, F&& monte_carlo) {
+  app::RunOptions options;
+  if (threads && (*threads < 1 || *threads > 1024)) throw py::value_error("threads: 1 to 1024");
+  options.threads = threads.value_or(0);
+  g_stop.store(0);
+  g_failure.first = nullptr;
+  options.stop = &g_stop;
+  struct Stopped {};
+  options.on_progress = [](long, long) {  // between blocks: end the run, not just the trials
+    if (g_stop.load() != 0) throw Stopped{};
+  };
+  Results results;
+  std::exception_ptr failure;
+  {
+    void (*previous)(int) = std::signal(SIGINT, on_interrupt);
+    py::gil_scoped_release released;
+    try {
+      results = monte_carlo(options);
+    } catch (const Stopped&) {  // g_stop says why
+    } catch (...) {
+      failure = std::current_exception();
+    }
+    std::signal(SIGINT, previous);
+  }
+  if (g_failure.first) failure = g_failure.first;
+  g_failure.first = nullptr;
+  if (failure) std::rethrow_exception(failure);
+  if (g_stop.load() == 1) {
+    PyErr_SetNone(PyExc_KeyboardInterrupt);
+    throw py::error_already_set();
+  }
+  return results;
+}
+
+std::string file_text(const fs::path& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
 
 py::dict read_back(const fs::path& dir, const app::RunConfig& config) {
-  py::dict summary = py::cast<py::dict>(json([&] {
-    std::ifstream in(dir / "summary.json");
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  }()));
+  py::dict summary = py::cast<py::dict>(json(file_text(dir / "summary.json")));
   py::module_ numpy = py::module_::import("numpy");
   for (py::handle s : as_list(summary["scenarios"])) {
     py::dict scenario = py::reinterpret_borrow<py::dict>(s);
@@ -483,8 +828,9 @@ py::dict read_back(const fs::path& dir, const app::RunConfig& config) {
         const py::object rows = table.attr("__getitem__")(
             numpy.attr("equal")(table.attr("__getitem__")("estimator"), spec.name));
         if (std::string(file) == "rmse.csv") {
-          e["rmse"] = numpy.attr("column_stack")(py::make_tuple(
-              rows.attr("__getitem__")("rmse_range_m"), rows.attr("__getitem__")("rmse_bearing_rad")));
+          e["rmse"] = numpy.attr("column_stack")(
+              py::make_tuple(rows.attr("__getitem__")("rmse_range_m"),
+                             rows.attr("__getitem__")("rmse_bearing_rad")));
         } else {
           e["nees"] = rows.attr("__getitem__")("nees");
         }
@@ -494,58 +840,83 @@ py::dict read_back(const fs::path& dir, const app::RunConfig& config) {
   return summary;
 }
 
+// The general summary.json with, per scenario, the evaluation times and, per
+// estimator, errors.csv's rmse (E x P) and nees.csv's nees (E; NaN where no
+// trial had a usable covariance).
+py::dict read_back_general(const fs::path& dir,
+                           const std::vector<app::GeneralScenarioResult>& results) {
+  py::dict summary = py::cast<py::dict>(json(file_text(dir / "summary.json")));
+  py::module_ numpy = py::module_::import("numpy");
+  // One column of a CSV the writer made: its fields hold no commas or quotes.
+  auto read_column = [&](const fs::path& path, int column, const py::object& dtype) {
+    return numpy.attr("atleast_1d")(numpy.attr("genfromtxt")(
+        path.string(), py::arg("delimiter") = ",", py::arg("skip_header") = 1,
+        py::arg("usecols") = column, py::arg("dtype") = dtype, py::arg("encoding") = "utf-8"));
+  };
+  const py::object text = py::module_::import("builtins").attr("str");
+  const py::object real = numpy.attr("float64");
+  const py::list scenarios = as_list(summary["scenarios"]);
+  for (std::size_t s = 0; s < results.size(); ++s) {
+    const app::GeneralScenarioResult& result = results[s];
+    py::dict scenario = py::reinterpret_borrow<py::dict>(scenarios[s]);
+    const auto evaluations = static_cast<py::ssize_t>(result.times_s.size());
+    scenario["time_s"] = Array(evaluations, result.times_s.data());
+    const fs::path errors = dir / result.name / "errors.csv", nees = dir / result.name / "nees.csv";
+    const py::object errors_by = read_column(errors, 1, text), rmse = read_column(errors, 4, real);
+    const py::object nees_by = read_column(nees, 1, text), nees_value = read_column(nees, 2, real);
+    py::dict estimators = scenario["estimators"];
+    for (const app::GeneralEstimatorResult& e : result.estimators) {
+      py::dict d = estimators[py::str(e.name)];
+      auto rows = [&](const py::object& by, const py::object& values) {
+        return values.attr("__getitem__")(numpy.attr("equal")(by, e.name));
+      };
+      d["rmse"] = rows(errors_by, rmse).attr("reshape")(evaluations, -1);
+      d["nees"] = rows(nees_by, nees_value);
+    }
+  }
+  return summary;
+}
+
+py::dict run_paper(app::RunConfig c, std::optional<long> trials, std::optional<int> threads,
+                   std::optional<std::uint64_t> seed, const py::dict& estimators,
+                   const fs::path& dir) {
+  if (trials) c.trials = *trials;
+  if (seed) c.seed = *seed;
+  add_user_estimators(estimators, c.estimators);
+  const auto results = run_stoppable<std::vector<app::ScenarioResult>>(
+      threads, [&](const app::RunOptions& options) { return app::run_monte_carlo(c, options); });
+  fs::create_directories(dir);
+  app::write_run(dir, c, results, 0.0);
+  return read_back(dir, c);
+}
+
+// DESIGN 8.  The base run of the config, as the paper form's: a [sweep] runs
+// in the command only.
+py::dict run_general(app::GeneralConfig c, std::optional<long> trials, std::optional<int> threads,
+                     std::optional<std::uint64_t> seed, const py::dict& estimators,
+                     const fs::path& dir) {
+  if (trials) c.trials = *trials;
+  if (seed) c.seed = *seed;
+  add_user_estimators(estimators, c.estimators);
+  const auto results = run_stoppable<std::vector<app::GeneralScenarioResult>>(
+      threads,
+      [&](const app::RunOptions& options) { return app::run_general_monte_carlo(c, options); });
+  fs::create_directories(dir);
+  app::write_general_run(dir, c, results, 0.0);
+  return read_back_general(dir, results);
+}
+
 py::dict run(const py::object& config, std::optional<long> trials, std::optional<int> threads,
              std::optional<std::uint64_t> seed, const py::dict& estimators,
              const std::optional<std::string>& out) {
   Scratch scratch;
-  app::RunConfig c = load(config, scratch);
-  if (trials) {
-    if (*trials < 1 || *trials > 1000000000) throw py::value_error("trials: 1 to 1e9");
-    c.trials = *trials;
-  }
-  if (seed) c.seed = *seed;
-  for (const auto& [name, fn] : estimators) {
-    if (!PyCallable_Check(fn.ptr())) throw py::type_error("estimators: values must be callables");
-    app::EstimatorSpec spec;
-    spec.name = py::cast<std::string>(name);
-    spec.entry = &kPythonEntry;
-    spec.estimator = std::make_shared<PythonEstimator>(py::reinterpret_borrow<py::object>(fn));
-    c.estimators.push_back(std::move(spec));
-  }
-  app::RunOptions options;
-  if (threads && (*threads < 1 || *threads > 1024)) throw py::value_error("threads: 1 to 1024");
-  options.threads = threads.value_or(0);
-  g_stop.store(0);
-  g_failure.first = nullptr;
-  options.stop = &g_stop;
-  struct Stopped {};
-  options.on_progress = [](long, long) {  // between blocks: end the run, not just the trials
-    if (g_stop.load() != 0) throw Stopped{};
-  };
-  std::vector<app::ScenarioResult> results;
-  std::exception_ptr failure;
-  {
-    void (*previous)(int) = std::signal(SIGINT, on_interrupt);
-    py::gil_scoped_release released;
-    try {
-      results = app::run_monte_carlo(c, options);
-    } catch (const Stopped&) {  // g_stop says why
-    } catch (...) {
-      failure = std::current_exception();
-    }
-    std::signal(SIGINT, previous);
-  }
-  if (g_failure.first) failure = g_failure.first;
-  g_failure.first = nullptr;
-  if (failure) std::rethrow_exception(failure);  // a user estimator's error, with its traceback
-  if (g_stop.load() == 1) {
-    PyErr_SetNone(PyExc_KeyboardInterrupt);
-    throw py::error_already_set();
-  }
+  const std::string path = config_file(config, scratch, "config");
+  if (trials && (*trials < 1 || *trials > 1000000000)) throw py::value_error("trials: 1 to 1e9");
   const fs::path dir = out ? fs::path(*out) : scratch.dir() / "out";
-  fs::create_directories(dir);
-  app::write_run(dir, c, results, 0.0);
-  return read_back(dir, c);
+  if (app::is_general_form(path)) {
+    return run_general(load_general(path, scratch), trials, threads, seed, estimators, dir);
+  }
+  return run_paper(load(path, scratch), trials, threads, seed, estimators, dir);
 }
 
 }  // namespace
@@ -554,7 +925,9 @@ PYBIND11_MODULE(biasreg, m) {
   m.doc() =
       "biasreg: radar bias estimation (range and bearing offsets, the general registration "
       "model), its Monte Carlo and its bounds.  The same estimators, checks and messages as "
-      "the `biasreg` command; bad input raises ValueError with the command's message.";
+      "the `biasreg` command; bad input raises ValueError with the command's message.  "
+      "simulate, bound and run take a config of either form (the paper's one radar, or the "
+      "general form's [[radar]], [[reference]] and run.duration_s) and answer in its terms.";
   m.def("estimate", &estimate, py::arg("time_s"), py::arg("range_m"), py::arg("bearing_rad"),
         py::arg("gps_xy"), py::arg("estimator") = "wnls", py::arg("sigma_range") = 1.0,
         py::arg("sigma_bearing") = 0.01, py::arg("sigma_gps") = 10.0,
@@ -570,21 +943,38 @@ PYBIND11_MODULE(biasreg, m) {
         "x_m and y_m (reference rows); `sensors` is SENSORS.toml as a path, TOML text or a dict.\n"
         "Returns the dict of `biasreg estimate --config`'s JSON.");
   m.def("simulate", &simulate, py::arg("config"), py::arg("scenario") = 0, py::arg("trial") = 0,
-        "One trial of a paper-form config (path, TOML text or dict), exactly the one `run`\n"
-        "draws: {'time_s', 'range_m', 'bearing_rad', 'gps_xy', 'truth_xy'} (N, N, N, N x 2,\n"
-        "N x 2).");
+        "One trial of a config (path, TOML text or dict), exactly the one `run` draws.\n"
+        "Paper form: {'time_s', 'range_m', 'bearing_rad', 'gps_xy', 'truth_xy'} (N, N, N,\n"
+        "N x 2, N x 2).\n"
+        "General form: the N reports in stamp order as the columns of the report CSV,\n"
+        "'time_s', 'sensor', 'target' (names), 'range_m', 'bearing_rad' (radar rows, NaN\n"
+        "elsewhere), 'x_m', 'y_m' (reference rows), with 'from_radar', 'sensor_index' (into\n"
+        "the radars or the references) and 'target_index'; the truth: 'truth_xy' (N x 2, the\n"
+        "report's target at its stamp), 'parameters' [(radar, bias)] and 'bias' (P, their\n"
+        "true values); 'evaluation_time_s' and 'evaluation_reports' (E: how many reports an\n"
+        "estimator gets at each evaluation).  The report columns suit estimate_reports.");
   m.def("bound", &bound, py::arg("config"),
-        "The bounds of a paper-form config per scenario and step: 'crlb_sqrt' (C1) and\n"
-        "'g4_sqrt' (G4, the motion model known), each N x 2 (range m, bearing rad).");
+        "The bounds of a config per scenario.\n"
+        "Paper form, per step: 'crlb_sqrt' (C1) and 'g4_sqrt' (G4, the motion model known),\n"
+        "each N x 2 (range m, bearing rad).\n"
+        "General form, per evaluation time 'time_s' (E): 'g4_sqrt' (E x P, G4 per estimated\n"
+        "bias in the order of 'parameters' [(radar, bias)]; inf while not yet determined).");
   m.def("run", &run, py::arg("config"), py::arg("trials") = py::none(),
         py::arg("threads") = py::none(), py::arg("seed") = py::none(),
         py::arg("estimators") = py::dict(), py::arg("out") = py::none(),
-        "The Monte Carlo of a paper-form config (path, TOML text or dict).  `estimators` adds\n"
-        "estimators written in Python: {'name': fn}, fn(time_s, range_m, bearing_rad, gps_xy)\n"
-        "called with the first n steps at each step n, returning (bias, covariance), scored\n"
-        "on the same trials as the built-in ones.  Returns a dict shaped like summary.json with\n"
-        "per-step arrays added to each estimator ('rmse': N x 2, 'nees': N); `out` also keeps\n"
-        "the output folder.  Releases the GIL; Ctrl-C stops it with KeyboardInterrupt.");
+        "The Monte Carlo of a config (path, TOML text or dict), the base run without a\n"
+        "[sweep].  `estimators` adds estimators written in Python, {'name': fn}, scored on\n"
+        "the same trials as the config's:\n"
+        "Paper form: fn(time_s, range_m, bearing_rad, gps_xy) called with the first n steps\n"
+        "at each step n, returning (bias, covariance) (2, 2 x 2).\n"
+        "General form: fn(reports) called at each evaluation time with the reports stamped\n"
+        "up to it (a dict of arrays, the report columns of simulate), returning (biases,\n"
+        "covariance) (P, P x P) in the order of bound()'s 'parameters'.\n"
+        "Returns a dict shaped like summary.json with arrays added to each estimator: paper\n"
+        "form 'rmse' (N x 2) and 'nees' (N) per step; general form 'rmse' (E x P) and 'nees'\n"
+        "(E, NaN where no trial had a usable covariance) per evaluation, at the scenario's\n"
+        "'time_s' (E).  `out` also keeps the output folder.  Releases the GIL; Ctrl-C stops\n"
+        "it with KeyboardInterrupt; a user estimator's exception stops it and is raised.");
   m.def(
       "estimators",
       [] {

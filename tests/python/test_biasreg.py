@@ -9,6 +9,7 @@ import signal
 import subprocess
 import threading
 import time
+import tomllib
 
 import numpy as np
 import pytest
@@ -203,5 +204,316 @@ def test_bad_config_text_raises_the_commands_message():
 
 def test_help_and_stub():
     assert "paper model" in biasreg.estimate.__doc__
+    for f in (biasreg.simulate, biasreg.bound, biasreg.run):
+        assert "Paper form" in f.__doc__ and "General form" in f.__doc__, f.__name__
     assert set(biasreg.estimators()) >= {"wnls", "trajectory-ml", "polar-regression"}
     assert os.path.exists(os.path.join(os.path.dirname(biasreg.__file__), "biasreg.pyi"))
+
+
+# ------------------------------------------------------------ general form
+
+# Two radars (offsets estimated, P = 4), ADS-B on one of two targets, three
+# evaluations; a second scenario with one target.
+GENERAL = """
+[run]
+trials = 12
+duration_s = 60.0
+report_period_s = 20.0
+seed = 31
+
+[[radar]]
+name = "west"
+site_m = [-8000.0, 0.0]
+scan_period_s = 2.0
+sigma_range_m = 5.0
+sigma_bearing_rad = 0.002
+range_bias_m = 20.0
+bearing_bias_rad = 0.01
+
+[[radar]]
+name = "east"
+site_m = [8000.0, 1000.0]
+scan_period_s = 3.0
+scan_phase_s = 0.5
+sigma_range_m = 8.0
+sigma_bearing_rad = 0.003
+range_bias_m = -10.0
+bearing_bias_rad = -0.005
+
+[[reference]]
+name = "adsb"
+period_s = 2.0
+sigma_m = 10.0
+targets = ["a1"]
+
+[[scenario]]
+name = "two"
+
+[[scenario.target]]
+name = "a1"
+motion = "constant-velocity"
+position_m = [2000.0, 15000.0]
+velocity_mps = [-120.0, 30.0]
+
+[[scenario.target]]
+name = "a2"
+motion = "constant-velocity"
+position_m = [-3000.0, -12000.0]
+velocity_mps = [100.0, 80.0]
+
+[[scenario]]
+name = "one"
+
+[[scenario.target]]
+name = "a1"
+motion = "constant-velocity"
+position_m = [0.0, 20000.0]
+velocity_mps = [150.0, 0.0]
+
+[[estimator]]
+name = "ml"
+kind = "trajectory-ml"
+
+[[estimator]]
+name = "ekf"
+kind = "ekf"
+"""
+PARAMETERS = [("west", "range_bias"), ("west", "bearing_bias"), ("east", "range_bias"),
+              ("east", "bearing_bias")]
+REPORT_COLUMNS = ("time_s", "sensor", "target", "range_m", "bearing_rad", "x_m", "y_m",
+                  "from_radar", "sensor_index", "target_index")
+
+
+@pytest.fixture
+def general(tmp_path):
+    path = tmp_path / "general.toml"
+    path.write_text(GENERAL)
+    return str(path)
+
+
+def command_run(config, out, *args):
+    subprocess.run([PROGRAM, "run", config, "--out", str(out), *args], check=True,
+                   capture_output=True)
+    summary = json.load(open(out / "summary.json"))
+    tables = {}
+    for s in summary["scenarios"]:
+        errors = np.genfromtxt(out / s["name"] / "errors.csv", delimiter=",", names=True,
+                               dtype=None, encoding="utf-8")
+        nees = np.genfromtxt(out / s["name"] / "nees.csv", delimiter=",", names=True,
+                             dtype=None, encoding="utf-8")
+        tables[s["name"]] = errors, nees
+    return summary, tables
+
+
+def test_general_run_equals_the_command(general, tmp_path):
+    mine = biasreg.run(general, trials=20, seed=9, threads=2)
+    theirs, tables = command_run(general, tmp_path / "out", "--trials", "20", "--seed", "9")
+    assert mine["form"] == "general" and mine["seed"] == 9
+    assert [s["name"] for s in mine["scenarios"]] == ["two", "one"]
+    for m, t in zip(mine["scenarios"], theirs["scenarios"]):
+        errors, nees = tables[t["name"]]
+        assert m["trials"] == 20 and m["reports_per_trial"] == t["reports_per_trial"]
+        assert np.array_equal(m["time_s"], [20.0, 40.0, 60.0])
+        assert set(m["estimators"]) == set(t["estimators"]) == {"ml", "ekf"}
+        for name, e in t["estimators"].items():
+            me = m["estimators"][name]
+            for key in ("final_nees", "converged_fraction", "mean_iterations"):
+                assert me[key] == pytest.approx(e[key], rel=1e-12), (name, key)
+            for p, q in zip(me["parameters"], e["parameters"]):
+                assert (p["radar"], p["parameter"]) == (q["radar"], q["parameter"])
+                for key in ("truth", "final_rmse", "final_mean_error", "final_crlb_sqrt"):
+                    assert p[key] == pytest.approx(q[key], rel=1e-12), (name, key)
+            rows = errors[errors["estimator"] == name]
+            assert me["rmse"].shape == (3, 4)
+            assert np.allclose(me["rmse"], rows["rmse"].reshape(3, 4), rtol=1e-12, atol=0)
+            assert np.allclose(me["nees"], nees[nees["estimator"] == name]["nees"], rtol=1e-12,
+                               atol=0)
+
+
+def test_general_simulate_is_the_trial_run_draws(general):
+    seen = []
+
+    def probe(reports):
+        seen.append({key: np.copy(reports[key]) for key in reports})
+        return np.zeros(4), np.eye(4)
+
+    biasreg.run(general, trials=1, threads=1, estimators={"probe": probe})
+    assert len(seen) == 6  # one trial of two scenarios, three evaluations each
+    for scenario in (0, 1):
+        s = biasreg.simulate(general, scenario=scenario, trial=0)
+        assert s["parameters"] == PARAMETERS
+        n = len(s["time_s"])
+        for key in REPORT_COLUMNS:
+            assert s[key].shape == (n,), key
+        ends = s["evaluation_reports"]
+        assert np.array_equal(ends, [np.sum(s["time_s"] <= t + 1e-9) for t in (20.0, 40.0, 60.0)])
+        assert ends[-1] == n
+        for k, end in enumerate(ends):
+            given = seen[3 * scenario + k]
+            assert set(given) == set(REPORT_COLUMNS)
+            for key in REPORT_COLUMNS:
+                assert np.array_equal(given[key], s[key][:end], equal_nan=key.endswith("_m")
+                                      or key == "bearing_rad"), (scenario, k, key)
+
+
+def test_general_simulate_truth_explains_the_reports(general):
+    # DESIGN G1 without gains and time biases: range = |p - site| + range_bias + noise.
+    s = biasreg.simulate(general, scenario=0, trial=3)
+    bias = dict(zip(s["parameters"], s["bias"]))
+    assert bias == {("west", "range_bias"): 20.0, ("west", "bearing_bias"): 0.01,
+                    ("east", "range_bias"): -10.0, ("east", "bearing_bias"): -0.005}
+    for radar, site, sigma in (("west", (-8000.0, 0.0), 5.0), ("east", (8000.0, 1000.0), 8.0)):
+        rows = s["sensor"] == radar
+        assert np.all(s["from_radar"][rows]) and np.all(np.isnan(s["x_m"][rows]))
+        d = s["truth_xy"][rows] - site
+        noise = (s["range_m"][rows] - np.hypot(d[:, 0], d[:, 1]) - bias[(radar, "range_bias")])
+        # About 50 draws: RMS/sigma within 0.6 to 1.4 is beyond 3 sigma of chi.
+        assert 0.6 < np.sqrt(np.mean(noise**2)) / sigma < 1.4, radar
+    fixes = s["sensor"] == "adsb"
+    assert np.all(s["target"][fixes] == "a1") and np.all(np.isnan(s["range_m"][fixes]))
+    noise = np.column_stack([s["x_m"][fixes], s["y_m"][fixes]]) - s["truth_xy"][fixes]
+    assert 0.6 < np.sqrt(np.mean(noise**2)) / 10.0 < 1.4
+
+
+SENSORS = """
+[[radar]]
+name = "west"
+site_m = [-8000.0, 0.0]
+scan_period_s = 2.0
+sigma_range_m = 5.0
+sigma_bearing_rad = 0.002
+
+[[radar]]
+name = "east"
+site_m = [8000.0, 1000.0]
+scan_period_s = 3.0
+sigma_range_m = 8.0
+sigma_bearing_rad = 0.003
+
+[[reference]]
+name = "adsb"
+sigma_m = 10.0
+
+[[target]]
+name = "a1"
+motion = "constant-velocity"
+
+[[target]]
+name = "a2"
+motion = "constant-velocity"
+"""
+
+
+def test_estimate_reports_on_a_simulated_trial_meets_the_bound(general):
+    s = biasreg.simulate(general, scenario=0, trial=5)
+    g4 = biasreg.bound(general)["scenarios"][0]["g4_sqrt"][-1]
+    e = biasreg.estimate_reports(s, SENSORS)
+    assert [(p["radar"], p["parameter"]) for p in e["parameters"]] == PARAMETERS
+    for p, truth, bound in zip(e["parameters"], s["bias"], g4):
+        # DESIGN G4: the ML's sigma at its estimate is the bound at the truth up to
+        # the geometry moved by the estimate's error (here about 1e-5 of it).
+        assert p["sigma"] == pytest.approx(bound, rel=1e-3)
+        assert abs(p["estimate"] - truth) < 4.5 * bound
+
+
+COVARIANCE = np.diag([25.0, 4e-6, 64.0, 9e-6])
+
+
+def crude(reports):
+    """Per radar: the mean range residual against the first ADS-B fix's range, and
+    the mean bearing; a fixed covariance.  Not a good estimator, a simple one."""
+    fix = np.flatnonzero(reports["sensor"] == "adsb")[0]
+    out = []
+    for radar, site in (("west", (-8000.0, 0.0)), ("east", (8000.0, 1000.0))):
+        rows = (reports["sensor"] == radar) & (reports["target"] == "a1")
+        r0 = np.hypot(reports["x_m"][fix] - site[0], reports["y_m"][fix] - site[1])
+        out += [np.mean(reports["range_m"][rows]) - r0,
+                1e-3 * np.mean(reports["bearing_rad"][rows])]
+    return np.array(out), COVARIANCE
+
+
+def test_a_numpy_estimator_is_scored_like_numpy_scores_it(general):
+    trials = 8
+    out = biasreg.run(general, trials=trials, threads=2, estimators={"crude": crude})
+    for scenario in (0, 1):
+        errors = []
+        for trial in range(trials):
+            s = biasreg.simulate(general, scenario=scenario, trial=trial)
+            per_evaluation = []
+            for end in s["evaluation_reports"]:
+                biases, _ = crude({key: s[key][:end] for key in REPORT_COLUMNS})
+                per_evaluation.append(biases - s["bias"])  # small: no bearing wraps
+            errors.append(per_evaluation)
+        errors = np.array(errors)  # trials x E x P
+        rmse = np.sqrt(np.mean(errors**2, axis=0))
+        nees = np.mean(np.sum(errors**2 / np.diag(COVARIANCE), axis=2), axis=0)
+        e = out["scenarios"][scenario]["estimators"]["crude"]
+        assert np.allclose(e["rmse"], rmse, rtol=1e-12, atol=0)
+        assert np.allclose(e["nees"], nees, rtol=1e-12, atol=0)
+        assert e["final_nees"] == pytest.approx(nees[-1], rel=1e-12)
+        assert e["converged_fraction"] == 1.0
+
+
+def test_general_bound_equals_the_commands(general, tmp_path):
+    b = biasreg.bound(general)
+    assert b["parameters"] == PARAMETERS
+    _, tables = command_run(general, tmp_path / "out", "--trials", "2")
+    assert [s["name"] for s in b["scenarios"]] == ["two", "one"]
+    for s in b["scenarios"]:
+        errors, _ = tables[s["name"]]
+        rows = errors[errors["estimator"] == "ml"]
+        assert list(zip(rows["radar"][:4], rows["parameter"][:4])) == PARAMETERS
+        assert np.array_equal(s["time_s"], rows["time_s"][::4])
+        assert s["g4_sqrt"].shape == (3, 4)
+        assert np.allclose(s["g4_sqrt"], rows["crlb_sqrt"].reshape(3, 4), rtol=1e-12, atol=0)
+        assert np.all(np.diff(s["g4_sqrt"], axis=0) < 0)  # more reports, more information
+    # The same config as a dict.
+    same = biasreg.bound(tomllib.loads(GENERAL))
+    for s, t in zip(same["scenarios"], b["scenarios"]):
+        assert np.array_equal(s["g4_sqrt"], t["g4_sqrt"])
+
+
+def test_general_bad_input_raises_value_error(general):
+    with pytest.raises(ValueError, match=r"scenario 2: the config has 2 scenario\(s\), 0 to 1"):
+        biasreg.simulate(general, scenario=2)
+    with pytest.raises(ValueError, match=r"scenario -1"):
+        biasreg.simulate(QUICK, scenario=-1)
+
+    def wrong_covariance(reports):
+        return np.zeros(4), np.eye(3)
+
+    with pytest.raises(ValueError, match=r"estimator 'mine': covariance of shape \(3, 3\), "
+                                         r"expected \(4, 4\)"):
+        biasreg.run(general, trials=3, threads=2, estimators={"mine": wrong_covariance})
+
+    def wrong_biases(reports):
+        return np.zeros(2), np.eye(4)
+
+    with pytest.raises(ValueError, match=r"estimator 'mine': biases of shape \(2,\), expected "
+                                         r"\(4,\): one per estimated bias"):
+        biasreg.run(general, trials=1, estimators={"mine": wrong_biases})
+    with pytest.raises(ValueError, match="'ml' is already an estimator of the config"):
+        biasreg.run(general, trials=1, estimators={"ml": wrong_biases})
+    with pytest.raises(ValueError, match=r"config:\d+: field 'radar\[1\]\.scan_phaze_s': "
+                                         r"unknown key"):
+        biasreg.bound(GENERAL.replace("scan_phase_s", "scan_phaze_s"))
+
+
+def test_a_general_user_estimators_error_propagates(general):
+    def broken(reports):
+        raise ZeroDivisionError("mine failed")
+
+    with pytest.raises(ZeroDivisionError, match="mine failed"):
+        biasreg.run(general, trials=4, threads=2, estimators={"broken": broken})
+
+
+def test_ctrl_c_stops_a_general_run_promptly(general):
+    def interrupt():
+        time.sleep(0.3)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Thread(target=interrupt).start()
+    start = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        biasreg.run(general, trials=10**7, threads=1)
+    assert time.monotonic() - start < 5.0
