@@ -146,7 +146,7 @@ std::string config_file(const py::object& config, const Scratch& scratch, const 
     return scratch.write(name, text.str());
   }
   if (py::isinstance<py::str>(config) || py::hasattr(config, "__fspath__")) {
-    const std::string text = py::cast<std::string>(py::str(config));
+    std::string text = py::cast<std::string>(py::str(config));
     if (text.find('\n') == std::string::npos && text.find('=') == std::string::npos) return text;
     return scratch.write(name, text);
   }
