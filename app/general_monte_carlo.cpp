@@ -279,14 +279,12 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
     scenario->biases = biases;
     est::RegistrationBoundAccumulator bound_so_far(w.truth);  // DESIGN G4, report by report
     std::size_t bounded = 0;
+    w.prefix = evaluation_prefixes(config, w.schedule);
     for (int k = 1; k <= evaluations; ++k) {
-      const double t = config.evaluation_time(k);
-      result.times_s.push_back(t);
-      const auto end =
-          std::upper_bound(w.schedule.begin(), w.schedule.end(), t + 1e-9,
-                           [](double time, const model::Report& r) { return time < r.time_s; });
-      w.prefix.push_back(static_cast<std::size_t>(end - w.schedule.begin()));
-      for (; bounded < w.prefix.back(); ++bounded) bound_so_far.add(w.schedule[bounded]);
+      result.times_s.push_back(config.evaluation_time(k));
+      for (; bounded < w.prefix[static_cast<std::size_t>(k - 1)]; ++bounded) {
+        bound_so_far.add(w.schedule[bounded]);
+      }
       const Eigen::MatrixXd bound = bound_so_far.bound();
       result.bound_variance.push_back(
           bound.rows() == biases
@@ -322,6 +320,24 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
 }
 
 GeneralRun::~GeneralRun() = default;
+
+std::vector<GeneralScenarioResult> general_scenario_bounds(const GeneralConfig& config) {
+  GeneralRun run(config, 1, nullptr);  // buffers for trials are made only by compute()
+  return std::move(run.results());
+}
+
+std::vector<std::size_t> evaluation_prefixes(const GeneralConfig& config,
+                                             std::span<const model::Report> schedule) {
+  std::vector<std::size_t> prefix;
+  for (int k = 1; k <= config.evaluations(); ++k) {
+    const double t = config.evaluation_time(k);
+    const auto end =
+        std::upper_bound(schedule.begin(), schedule.end(), t + 1e-9,
+                         [](double time, const model::Report& r) { return time < r.time_s; });
+    prefix.push_back(static_cast<std::size_t>(end - schedule.begin()));
+  }
+  return prefix;
+}
 
 long GeneralRun::trials_in(std::size_t block) const {
   const long first = static_cast<long>(block % per_scenario_) * block_;

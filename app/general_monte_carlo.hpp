@@ -79,6 +79,15 @@ class GeneralRun final : public BlockedRun {
   std::size_t merged_for_ = 0;
 };
 
+/// Each scenario before any trial: its truth, evaluation times and the bound
+/// G4 per evaluation (statistics empty).
+std::vector<GeneralScenarioResult> general_scenario_bounds(const GeneralConfig& config);
+
+/// How many reports of `schedule` an estimator gets at each evaluation time:
+/// those stamped up to it (with a 1 ns tolerance for the stamps' rounding).
+std::vector<std::size_t> evaluation_prefixes(const GeneralConfig& config,
+                                             std::span<const model::Report> schedule);
+
 /// The whole run in this process.
 std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& config,
                                                            const RunOptions& options);

@@ -366,22 +366,6 @@ py::list parameter_names(const model::RegistrationSetup& setup) {
   return names;
 }
 
-// How many reports of the schedule the runner gives an estimator at each
-// evaluation time: those stamped up to it, with the runner's tolerance
-// (app/general_monte_carlo.cpp).
-std::vector<std::size_t> evaluation_prefixes(const app::GeneralConfig& c,
-                                             std::span<const model::Report> schedule) {
-  std::vector<std::size_t> prefix;
-  for (int k = 1; k <= c.evaluations(); ++k) {
-    const double t = c.evaluation_time(k);
-    const auto end =
-        std::upper_bound(schedule.begin(), schedule.end(), t + 1e-9,
-                         [](double time, const model::Report& r) { return time < r.time_s; });
-    prefix.push_back(static_cast<std::size_t>(end - schedule.begin()));
-  }
-  return prefix;
-}
-
 // Reports as arrays: the columns of the report CSV (app/report_csv.hpp), NaN
 // where a row has no value, and beside the names the indices of model::Report.
 // Made and used with the GIL held.
@@ -461,7 +445,7 @@ py::dict simulate_general(const app::GeneralConfig& c, std::size_t scenario, lon
   }
   const model::ParameterLayout layout(truth);
   const Eigen::VectorXd beta = layout.pack(truth).head(layout.bias_count());
-  const std::vector<std::size_t> prefix = evaluation_prefixes(c, schedule);
+  const std::vector<std::size_t> prefix = app::evaluation_prefixes(c, schedule);
   const auto evaluations = static_cast<py::ssize_t>(prefix.size());
   Array times(evaluations);
   py::array_t<std::int64_t> counts(evaluations);
@@ -482,32 +466,25 @@ py::dict simulate_general(const app::GeneralConfig& c, std::size_t scenario, lon
 py::dict bound_general(const app::GeneralConfig& c) {
   py::list scenarios;
   py::list parameters;
-  for (std::size_t s = 0; s < c.scenarios.size(); ++s) {
-    const model::RegistrationSetup truth = c.truth(s);
-    const std::vector<model::Report> schedule = sim::report_schedule(truth, c.duration_s);
-    const std::vector<std::size_t> prefix = evaluation_prefixes(c, schedule);
-    const int biases = model::ParameterLayout(truth).bias_count();
-    const auto evaluations = static_cast<py::ssize_t>(prefix.size());
+  const std::vector<app::GeneralScenarioResult> bounds = app::general_scenario_bounds(c);
+  for (std::size_t s = 0; s < bounds.size(); ++s) {
+    const app::GeneralScenarioResult& r = bounds[s];
+    const auto evaluations = static_cast<py::ssize_t>(r.times_s.size());
+    const auto biases = evaluations > 0 ? r.bound_variance[0].size() : 0;
     Array time(evaluations), g4({evaluations, static_cast<py::ssize_t>(biases)});
-    est::RegistrationBoundAccumulator bound_so_far(truth);
-    std::size_t bounded = 0;
     for (py::ssize_t k = 0; k < evaluations; ++k) {
-      time.mutable_at(k) = c.evaluation_time(static_cast<int>(k) + 1);
-      for (; bounded < prefix[static_cast<std::size_t>(k)]; ++bounded) {
-        bound_so_far.add(schedule[bounded]);
-      }
-      const Eigen::MatrixXd bound = bound_so_far.bound();
-      for (int b = 0; b < biases; ++b) {
-        g4.mutable_at(k, b) = bound.rows() == biases ? std::sqrt(bound(b, b))
-                                                     : std::numeric_limits<double>::infinity();
+      const std::size_t i = static_cast<std::size_t>(k);
+      time.mutable_at(k) = r.times_s[i];
+      for (Eigen::Index b = 0; b < biases; ++b) {
+        g4.mutable_at(k, b) = std::sqrt(r.bound_variance[i][b]);
       }
     }
     py::dict d;
-    d["name"] = c.scenarios[s].name;
+    d["name"] = r.name;
     d["time_s"] = time;
     d["g4_sqrt"] = g4;
     scenarios.append(d);
-    parameters = parameter_names(truth);  // the radars', the same in every scenario
+    parameters = parameter_names(r.truth);  // the radars', the same in every scenario
   }
   py::dict out;
   out["parameters"] = parameters;
