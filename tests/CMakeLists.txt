@@ -25,7 +25,8 @@ add_executable(biasreg_tests
   app/monte_carlo_test.cpp
   app/cli_test.cpp
   app/general_cli_test.cpp
-  app/general_config_test.cpp)
+  app/general_config_test.cpp
+  app/blocked_run_test.cpp)
 target_include_directories(biasreg_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
                                                  ${CMAKE_CURRENT_SOURCE_DIR}/estimators)
 target_compile_definitions(biasreg_tests PRIVATE

@@ -1,0 +1,256 @@
+// DESIGN 5: blocks merged in block order; a run saved after any block and
+// restored ends with the same bits; the checkpoint file round trip and its
+// refusals.
+#include "app/blocked_run.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <fstream>
+#include <random>
+
+#include "app/app_test_helpers.hpp"
+#include "app/checkpoint.hpp"
+#include "app/general_monte_carlo.hpp"
+#include "app/input_error.hpp"
+#include "app/monte_carlo.hpp"
+#include "app/running_stats.hpp"
+
+namespace biasreg::app {
+namespace {
+
+std::vector<Eigen::Vector2d> samples(int n, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(3.0, 2.0);
+  std::vector<Eigen::Vector2d> out;
+  for (int i = 0; i < n; ++i) {
+    const double a = normal(rng);
+    out.emplace_back(a, 0.5 * a + normal(rng));
+  }
+  return out;
+}
+
+TEST(RunningMoments, MergedBlocksEqualOneSequentialFoldToRounding) {
+  const auto xs = samples(1000, 1);
+  RunningMoments<2> sequential, merged;
+  for (const auto& x : xs) sequential.add(x);
+  for (std::size_t first = 0; first < xs.size(); first += 37) {  // uneven blocks
+    RunningMoments<2> block;
+    for (std::size_t i = first; i < std::min(xs.size(), first + 37); ++i) block.add(xs[i]);
+    merged.merge(block);
+  }
+  EXPECT_EQ(merged.count(), sequential.count());
+  // Both are within a few rounding errors of the exact moments: 1e-13 relative.
+  EXPECT_LT((merged.mean() - sequential.mean()).norm(), 1e-13 * sequential.mean().norm());
+  EXPECT_LT((merged.covariance() - sequential.covariance()).norm(),
+            1e-13 * sequential.covariance().norm());
+}
+
+TEST(RunningMoments, AnEmptySideMergesExactly) {
+  RunningMoments<2> block;
+  for (const auto& x : samples(10, 2)) block.add(x);
+  RunningMoments<2> empty, into;
+  into.merge(block);  // into an empty one: a copy
+  EXPECT_EQ(into.mean(), block.mean());
+  EXPECT_EQ(into.covariance(), block.covariance());
+  into.merge(empty);  // an empty one into it: unchanged
+  EXPECT_EQ(into.mean(), block.mean());
+  EXPECT_EQ(into.covariance(), block.covariance());
+  EXPECT_EQ(into.count(), 10);
+}
+
+TEST(RunningMoments, SavedAndLoadedExactly) {
+  RunningMoments<3> m;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 20; ++i) m.add(Eigen::Vector3d(u(rng), u(rng), u(rng)));
+  std::vector<double> flat;
+  FlatWriter writer(flat);
+  m.save(writer);
+  EXPECT_EQ(flat.size(), 1u + 3u + 9u);
+  RunningMoments<3> back;
+  FlatReader reader(flat);
+  back.load(reader);
+  reader.finish();
+  EXPECT_EQ(back.count(), m.count());
+  EXPECT_EQ(back.mean(), m.mean());
+  EXPECT_EQ(back.covariance(), m.covariance());
+  FlatReader short_reader(std::span<const double>(flat).first(5));
+  EXPECT_THROW(back.load(short_reader), std::runtime_error);
+}
+
+RunConfig paper_config() {
+  RunConfig c = load_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper.toml");
+  c.trials = 90;
+  c.steps = 12;
+  c.block_trials = 16;  // 6 blocks per scenario, the last one short
+  return c;
+}
+
+GeneralConfig general_config() {
+  GeneralConfig c = load_general_config(std::string(BIASREG_SOURCE_DIR) + "/configs/atc.toml");
+  c.trials = 7;
+  c.block_trials = 2;
+  return c;
+}
+
+std::vector<double> totals_of(const BlockedRun& run) {
+  std::vector<double> t;
+  run.save(t);
+  return t;
+}
+
+// Bitwise, NaN equal to NaN: the totals as bytes.
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+// The totals with every timing value (seconds) zeroed.
+template <class Run>
+std::vector<double> untimed_totals(Run& run) {
+  for (auto& r : run.results()) {
+    r.seconds = 0.0;
+    for (auto& e : r.estimators) e.seconds = 0.0;
+  }
+  return totals_of(run);
+}
+
+template <class Run, class Config>
+void expect_resumed_equal(const Config& config) {
+  Run whole(config, 1, nullptr);
+  ASSERT_GT(whole.blocks(), 3u);
+  ASSERT_TRUE(execute(whole, {}));
+  const std::vector<double> expected = untimed_totals(whole);
+
+  for (std::size_t stop_after : {std::size_t{1}, whole.blocks() / 2, whole.blocks() - 1}) {
+    Run first(config, 2, nullptr);
+    std::vector<double> statistics;
+    for (std::size_t b = 0; b < stop_after; ++b) {
+      first.compute(b, statistics);
+      first.merge(b, statistics);
+    }
+    Run second(config, 3, nullptr);  // another thread count
+    second.restore(totals_of(first));
+    for (std::size_t b = stop_after; b < second.blocks(); ++b) {
+      second.compute(b, statistics);
+      second.merge(b, statistics);
+    }
+    EXPECT_TRUE(same_bits(untimed_totals(second), expected)) << "after " << stop_after;
+  }
+  // The block statistics depend on nothing but the block: any order of
+  // computing, one order of merging.
+  Run reversed(config, 2, nullptr);
+  std::vector<std::vector<double>> blocks(reversed.blocks());
+  for (std::size_t b = reversed.blocks(); b-- > 0;) reversed.compute(b, blocks[b]);
+  for (std::size_t b = 0; b < reversed.blocks(); ++b) reversed.merge(b, blocks[b]);
+  EXPECT_TRUE(same_bits(untimed_totals(reversed), expected));
+}
+
+TEST(BlockedRun, PaperRunResumedFromAnyBlockEqualsUninterrupted) {
+  expect_resumed_equal<PaperRun>(paper_config());
+}
+
+TEST(BlockedRun, GeneralRunResumedFromAnyBlockEqualsUninterrupted) {
+  expect_resumed_equal<GeneralRun>(general_config());
+}
+
+TEST(BlockedRun, SequenceOfRunsNumbersTheirBlocksInOrder) {
+  RunConfig a = paper_config(), b = paper_config();
+  b.trials = 20;  // 2 blocks per scenario
+  PaperRun ra(a, 1, nullptr), rb(b, 1, nullptr);
+  RunSequence sequence({&ra, &rb});
+  EXPECT_EQ(sequence.blocks(), ra.blocks() + rb.blocks());
+  EXPECT_EQ(sequence.trials_in(ra.blocks() - 1), 90 - 5 * 16);
+  EXPECT_EQ(sequence.trials_in(ra.blocks() + 1), 4);
+  std::vector<double> totals = totals_of(sequence);
+  totals.push_back(0.0);
+  EXPECT_THROW(sequence.restore(totals), std::runtime_error);
+}
+
+TEST(BlockSize, FromTheConfigOnly) {
+  EXPECT_EQ(trials_per_block(0, 1024, 100000, 16, 4096), 1024);  // 1 MiB of records
+  EXPECT_EQ(trials_per_block(0, 1 << 22, 100000, 16, 4096), 16);
+  EXPECT_EQ(trials_per_block(0, 8, 100000, 16, 4096), 4096);
+  EXPECT_EQ(trials_per_block(0, 1024, 100, 16, 4096), 100);  // at most the run
+  EXPECT_EQ(trials_per_block(7, 1024, 100, 16, 4096), 7);    // run.block_trials
+}
+
+class CheckpointFile : public ::testing::Test {
+ protected:
+  RunIdentity identity() const {
+    return {"paper.toml", "[run]\ntrials = 90\n", config.trials, config.seed, 0, 0};
+  }
+  test::TempDir dir;
+  RunConfig config = paper_config();
+  std::string path = (dir.path() / "ck").string();
+};
+
+TEST_F(CheckpointFile, SavedAndResumed) {
+  PaperRun run(config, 1, nullptr);
+  Checkpoint checkpoint(path, identity(), 1e9);
+  EXPECT_EQ(checkpoint.resume(run), 0u);  // no file yet
+  std::vector<double> statistics;
+  for (std::size_t b = 0; b < 4; ++b) {
+    run.compute(b, statistics);
+    run.merge(b, statistics);
+  }
+  checkpoint.save(run, 4, false);  // not yet due: nothing written
+  EXPECT_FALSE(std::filesystem::exists(path));
+  checkpoint.save(run, 4, true);
+  PaperRun back(config, 1, nullptr);
+  Checkpoint again(path, identity(), 1e9);
+  EXPECT_EQ(again.resume(back), 4u);
+  EXPECT_TRUE(same_bits(totals_of(back), totals_of(run)));
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path()) ||
+              std::distance(std::filesystem::directory_iterator(dir.path()), {}) == 1)
+      << "a temporary file was left";
+}
+
+TEST_F(CheckpointFile, AnotherRunsIsRefused) {
+  PaperRun run(config, 1, nullptr);
+  Checkpoint checkpoint(path, identity(), 1e9);
+  checkpoint.resume(run);
+  checkpoint.save(run, 0, true);
+  for (int change = 0; change < 3; ++change) {
+    RunIdentity other = identity();
+    if (change == 0) other.config_text += "# a comment\n";
+    if (change == 1) other.seed += 1;
+    if (change == 2) other.trials += 1;
+    Checkpoint mismatched(path, other, 1e9);
+    try {
+      mismatched.resume(run);
+      ADD_FAILURE() << "change " << change << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("another run"), std::string::npos) << e.what();
+    }
+  }
+  RunConfig fewer_blocks = config;
+  fewer_blocks.block_trials = 32;
+  PaperRun other_plan(fewer_blocks, 1, nullptr);
+  Checkpoint planned(path, identity(), 1e9);
+  EXPECT_THROW(planned.resume(other_plan), InputError);
+}
+
+TEST_F(CheckpointFile, ADamagedOneIsRefused) {
+  PaperRun run(config, 1, nullptr);
+  Checkpoint checkpoint(path, identity(), 1e9);
+  checkpoint.resume(run);
+  std::vector<double> statistics;
+  run.compute(0, statistics);
+  run.merge(0, statistics);
+  checkpoint.save(run, 1, true);
+  std::string bytes = test::read_file(path);
+  bytes[bytes.size() / 2] ^= 0x10;  // one bit of the statistics
+  std::ofstream(path, std::ios::binary) << bytes;
+  try {
+    Checkpoint(path, identity(), 1e9).resume(run);
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("checksum"), std::string::npos) << e.what();
+  }
+  std::ofstream(path, std::ios::binary) << bytes.substr(0, bytes.size() - 100);
+  EXPECT_THROW(Checkpoint(path, identity(), 1e9).resume(run), InputError);
+}
+
+}  // namespace
+}  // namespace biasreg::app
