@@ -31,10 +31,10 @@ double nees_of(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) 
 
 // Folds step k of trials [0, count) of a block into the block's statistics,
 // in trial order.  Steps are independent, so threads may fold different steps.
-void fold_step(TrialRecords& records, long count, int k, ScenarioResult& block) {
+void fold_step(const TrialRecords& records, long count, int k, ScenarioResult& block) {
   MomentStepStats& ms = block.moments[static_cast<std::size_t>(k)];
   for (long i = 0; i < count; ++i) {
-    const MomentRecord& m = records.trial(i).moments[static_cast<std::size_t>(k)];
+    const MomentRecord& m = records.moment(i, k);
     ms.error.add(m.error);
     ms.cond_mean.add(m.cond_mean);
     ms.cond_covariance.add(m.cond_covariance);
@@ -42,7 +42,7 @@ void fold_step(TrialRecords& records, long count, int k, ScenarioResult& block) 
   for (std::size_t j = 0; j < block.estimators.size(); ++j) {
     EstimatorStepStats& st = block.estimators[j].steps[static_cast<std::size_t>(k)];
     for (long i = 0; i < count; ++i) {
-      const EstimateRecord& r = records.trial(i).estimate(static_cast<int>(j), k);
+      const EstimateRecord& r = records.estimate(i, static_cast<int>(j), k);
       st.error.add(r.error);
       if (std::isfinite(r.nees)) st.nees.add(Eigen::Matrix<double, 1, 1>(r.nees));
       st.converged += r.converged ? 1 : 0;
@@ -243,11 +243,12 @@ void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSamp
                       static_cast<std::uint64_t>(trial), ws.samples);
   for (int k = 0; k < steps; ++k) {
     const sim::SensorSample& s = ws.samples[static_cast<std::size_t>(k)];
+    // u(th_m) once for the moments and every estimator of the step.
+    const Eigen::Vector2d u = est::unit(s.bearing_rad);
     ws.observations[static_cast<std::size_t>(k)] = {truth[static_cast<std::size_t>(k)].time_s,
-                                                    s.range_m, s.bearing_rad, s.gps_m};
+                                                    s.range_m, s.bearing_rad, s.gps_m, u};
     // Systematic error and its conditional model (DESIGN M3-M4 at the true beta).
     MomentRecord& m = record.moments[static_cast<std::size_t>(k)];
-    const Eigen::Vector2d u = est::unit(s.bearing_rad);
     const Eigen::Vector2d e = s.range_m * u - truth[static_cast<std::size_t>(k)].position_m;
     const Eigen::Vector2d mu =
         est::conditional_error_mean(s.range_m, u, beta_true[0], impl_->u_bias, factors);

@@ -99,6 +99,15 @@ class TrialRecords {
  public:
   TrialRecords(int steps, int estimators, long trials);
   TrialRecord trial(long i);
+  /// Trial i's record of step k, and of estimator j at step k.
+  const MomentRecord& moment(long i, int k) const {
+    return moments_[static_cast<std::size_t>(i) * steps_ + static_cast<std::size_t>(k)];
+  }
+  const EstimateRecord& estimate(long i, int j, int k) const {
+    return estimates_[(static_cast<std::size_t>(i) * estimators_ + static_cast<std::size_t>(j)) *
+                          steps_ +
+                      static_cast<std::size_t>(k)];
+  }
   static std::size_t bytes_per_trial(int steps, int estimators);
 
  private:

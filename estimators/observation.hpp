@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string_view>
 
@@ -17,6 +18,10 @@ struct Observation {
   double range_m = 0.0;      ///< r_m
   double bearing_rad = 0.0;  ///< th_m, counter-clockwise from +x, may wrap at +-pi
   Eigen::Vector2d gps_m = Eigen::Vector2d::Zero();  ///< p_g
+  /// u(th_m) = (cos th_m, sin th_m) when the producer already has it (the
+  /// Monte-Carlo runner does), so that the estimators of a step share one
+  /// evaluation; NaN when not given.  See bearing_unit().
+  Eigen::Vector2d bearing_unit{std::numeric_limits<double>::quiet_NaN(), 0.0};
 };
 
 /// Standard deviations of the radar and GPS noise (DESIGN S2, S4).
@@ -49,6 +54,12 @@ using model::wrap_angle;  // (-pi, pi], DESIGN 1
 inline Eigen::Vector2d unit(double angle_rad) { return {std::cos(angle_rad), std::sin(angle_rad)}; }
 inline Eigen::Vector2d unit_normal(double angle_rad) {
   return {-std::sin(angle_rad), std::cos(angle_rad)};
+}
+
+/// u(th_m) of an observation: the producer's, or evaluated here.
+inline Eigen::Vector2d bearing_unit(const Observation& observation) {
+  return std::isnan(observation.bearing_unit.x()) ? unit(observation.bearing_rad)
+                                                  : observation.bearing_unit;
 }
 
 }  // namespace biasreg::est

@@ -5,8 +5,8 @@ namespace biasreg::est {
 
 void TaylorSums::add(const Observation& observation, const SensorNoise& noise) {
   const double r = observation.range_m;
-  const Eigen::Vector2d u = unit(observation.bearing_rad);
-  const Eigen::Vector2d u_perp = unit_normal(observation.bearing_rad);
+  const Eigen::Vector2d u = bearing_unit(observation);
+  const Eigen::Vector2d u_perp(-u.y(), u.x());  // unit_normal(), from the same cosine and sine
   // d = p_m - p_g with p_m = r u, so u^T d = r - u^T p_g and u'^T d = -u'^T p_g.
   along_ += r - u.dot(observation.gps_m);
   across_ += -r * u_perp.dot(observation.gps_m);

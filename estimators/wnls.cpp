@@ -49,8 +49,8 @@ WnlsRow WnlsModel::make_row(const Observation& observation, const Bias& beta) co
   WnlsRow row;
   row.range_m = observation.range_m;
   row.bearing_rad = observation.bearing_rad;
-  row.u = unit(observation.bearing_rad);
-  row.u_perp = unit_normal(observation.bearing_rad);
+  row.u = bearing_unit(observation);
+  row.u_perp << -row.u.y(), row.u.x();  // unit_normal(), from the same cosine and sine
   row.offset = -observation.gps_m;
   if (conversion_ == Conversion::conditional) {  // DESIGN E1
     row.offset += factors_.one_m_lambda2 * observation.range_m * row.u;
@@ -141,29 +141,33 @@ double WnlsBatchProblem::cost(const Bias& beta) const {
 // trial that ran before it on the same thread.
 void WnlsSums::clear() { *this = WnlsSums(kappa_); }
 
-Eigen::Vector2d WnlsSums::trig(double dth) const {
+[[gnu::always_inline]] inline Eigen::Vector2d WnlsSums::trig(double dth) const {
   // Solvers evaluate J at angles that differ by tiny steps (and warm starts
   // repeat the last angle), so cos/sin are usually one short rotation away
   // from the last ones: rotate by d = dth - last with the series of cos d and
   // sin d, exact in double precision for |d| <= 1e-3 (next terms d^8/8!,
   // d^9/9! < 1e-24).  An exact evaluation every 16 rotations bounds the
   // accumulated rounding to ~16 ulp.
+  // The cache is kept as scalars, read and written whole: a vector store
+  // followed by a scalar one and a vector load would stall store forwarding.
   const double d = dth - trig_angle_;
-  if (d == 0.0) return trig_value_;
+  if (d == 0.0) return {trig_cos_, trig_sin_};
   if (std::abs(d) <= 1e-3 && trig_chain_ < 16) {
     const double d2 = d * d;
     const double cd = 1.0 - 0.5 * d2 * (1.0 - (1.0 / 12.0) * d2 * (1.0 - (1.0 / 30.0) * d2));
     const double sd =
         d * (1.0 - (1.0 / 6.0) * d2 * (1.0 - (1.0 / 20.0) * d2 * (1.0 - (1.0 / 42.0) * d2)));
-    const Eigen::Vector2d& v = trig_value_;
-    trig_value_ = Eigen::Vector2d(v.x() * cd - v.y() * sd, v.y() * cd + v.x() * sd);
+    const double c = trig_cos_, s = trig_sin_;
+    trig_cos_ = c * cd - s * sd;
+    trig_sin_ = s * cd + c * sd;
     ++trig_chain_;
   } else {
-    trig_value_ = Eigen::Vector2d(std::cos(dth), std::sin(dth));
+    trig_cos_ = std::cos(dth);
+    trig_sin_ = std::sin(dth);
     trig_chain_ = 0;
   }
   trig_angle_ = dth;
-  return trig_value_;
+  return {trig_cos_, trig_sin_};
 }
 
 void WnlsSums::add(const WnlsRow& row) {
@@ -193,7 +197,7 @@ struct WnlsSums::Shifted {
   double offset_u[2], offset_perp[2], u_u[3], u_perp[3], perp_perp[3];
 };
 
-WnlsSums::Shifted WnlsSums::shifted(const Bias& beta) const {
+[[gnu::always_inline]] inline WnlsSums::Shifted WnlsSums::shifted(const Bias& beta) const {
   const double dr = beta[0];
   auto shift2 = [dr](const double(&s)[2], double(&out)[2]) {
     out[0] = s[0];
@@ -213,7 +217,7 @@ WnlsSums::Shifted WnlsSums::shifted(const Bias& beta) const {
   return s;
 }
 
-NormalEquations WnlsSums::normal(const Bias& beta) const {
+[[gnu::always_inline]] inline NormalEquations WnlsSums::normal(const Bias& beta) const {
   const Shifted s = shifted(beta);
   const Eigen::Vector2d cs = trig(beta[1]);
   const double C = cs.x();

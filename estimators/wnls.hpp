@@ -140,7 +140,8 @@ class WnlsSums {
   // The last angle whose cosine and sine were taken, and how many short
   // rotations away from an exact std::cos/std::sin it is.
   mutable double trig_angle_ = 0.0;
-  mutable Eigen::Vector2d trig_value_{1.0, 0.0};
+  mutable double trig_cos_ = 1.0;
+  mutable double trig_sin_ = 0.0;
   mutable int trig_chain_ = 0;
 };
 
