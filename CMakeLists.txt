@@ -41,7 +41,7 @@ endif()
 # Warnings and optimisation shared by every target of the project.
 add_library(biasreg_flags INTERFACE)
 target_compile_options(biasreg_flags INTERFACE -Wall -Wextra -Wshadow -Wconversion
-                                               $<$<CONFIG:Release>:-O3>)
+                                               $<$<CONFIG:Release>:-O3 -fno-math-errno>)
 if(BIASREG_NATIVE)
   target_compile_options(biasreg_flags INTERFACE -march=native)
 endif()

@@ -82,7 +82,7 @@ long trials_per_block(long configured, std::size_t record_bytes, long trials, lo
                       long maximum) {
   if (configured > 0) return std::min(configured, std::max(trials, 1L));
   const long by_size =
-      static_cast<long>((std::size_t{1} << 20) / std::max<std::size_t>(record_bytes, 1));
+      static_cast<long>((std::size_t{1} << 18) / std::max<std::size_t>(record_bytes, 1));
   return std::min(std::clamp<long>(by_size, minimum, maximum), std::max(trials, 1L));
 }
 

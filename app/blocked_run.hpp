@@ -82,7 +82,7 @@ bool execute(BlockedRun& run, const ExecuteOptions& options);
 /// the others' execute() then returns false at once.
 void refuse_start(Cluster& cluster);
 
-/// Trials per block: `configured` when non-zero, else about 1 MiB of one
+/// Trials per block: `configured` when non-zero, else about 256 KiB of one
 /// trial's records (`record_bytes`) within [minimum, maximum]; at most the run.
 long trials_per_block(long configured, std::size_t record_bytes, long trials, long minimum,
                       long maximum);

@@ -59,7 +59,7 @@ struct GeneralConfig {
   double duration_s = 0.0;       ///< reports stamped 0 <= t <= duration
   double report_period_s = 0.0;  ///< estimates at every multiple of it up to duration
   std::uint64_t seed = 2016;
-  long block_trials = 0;  ///< trials per block (DESIGN 5); 0: about 1 MiB of records
+  long block_trials = 0;  ///< trials per block (DESIGN 5); 0: about 256 KiB of records
   std::vector<model::RadarSetup> radars;                    ///< biases: the truth
   std::vector<model::ReferenceSetup> references;            ///< targets resolved per scenario
   std::vector<std::vector<std::string>> reference_targets;  ///< empty: every target

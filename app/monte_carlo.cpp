@@ -20,34 +20,87 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // A paper trial costs tens of microseconds: blocks of 16 to 4096 trials (about
-// 1 MiB of records) amortise a block's fork, barriers and message.
+// 256 KiB of records, which stay in a core's L2 cache from the trials to the
+// fold) amortise a block's fork, barriers and message.
 constexpr long kMinBlockTrials = 16, kMaxBlockTrials = 4096;
 
 double nees_of(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) {
   const double det = covariance.determinant();
   if (!(det > 0.0) || !std::isfinite(det)) return std::numeric_limits<double>::quiet_NaN();
-  return error.dot(covariance.inverse() * error);  // DESIGN R2
+  // DESIGN R2: e^T C^-1 e with the 2 x 2 inverse written out (one division).
+  const double e0 = error[0], e1 = error[1];
+  return (covariance(1, 1) * e0 * e0 - (covariance(0, 1) + covariance(1, 0)) * e0 * e1 +
+          covariance(0, 0) * e1 * e1) /
+         det;
 }
 
-// Folds step k of trials [0, count) of a block into the block's statistics,
-// in trial order.  Steps are independent, so threads may fold different steps.
+// Folds step k of trials [0, count) of a block into the block's (empty)
+// statistics: the sums, then the co-moments about the means, in trial order
+// (two passes, one division per mean, instead of a Welford update with its
+// divisions per sample).  Steps are independent, so threads may fold
+// different steps.
 void fold_step(const TrialRecords& records, long count, int k, ScenarioResult& block) {
-  MomentStepStats& ms = block.moments[static_cast<std::size_t>(k)];
-  for (long i = 0; i < count; ++i) {
-    const MomentRecord& m = records.moment(i, k);
-    ms.error.add(m.error);
-    ms.cond_mean.add(m.cond_mean);
-    ms.cond_covariance.add(m.cond_covariance);
+  if (count == 0) return;
+  const double n = static_cast<double>(count);
+  {
+    Eigen::Vector2d error = Eigen::Vector2d::Zero(), cond_mean = Eigen::Vector2d::Zero();
+    Eigen::Vector3d cond_covariance = Eigen::Vector3d::Zero();
+    for (long i = 0; i < count; ++i) {
+      const MomentRecord& m = records.moment(i, k);
+      error += m.error;
+      cond_mean += m.cond_mean;
+      cond_covariance += m.cond_covariance;
+    }
+    error /= n;
+    cond_mean /= n;
+    cond_covariance /= n;
+    Eigen::Matrix2d error_c = Eigen::Matrix2d::Zero(), cond_mean_c = Eigen::Matrix2d::Zero();
+    Eigen::Matrix3d cond_covariance_c = Eigen::Matrix3d::Zero();
+    for (long i = 0; i < count; ++i) {
+      const MomentRecord& m = records.moment(i, k);
+      const Eigen::Vector2d a = m.error - error, b = m.cond_mean - cond_mean;
+      const Eigen::Vector3d c = m.cond_covariance - cond_covariance;
+      error_c += a * a.transpose();
+      cond_mean_c += b * b.transpose();
+      cond_covariance_c += c * c.transpose();
+    }
+    MomentStepStats& ms = block.moments[static_cast<std::size_t>(k)];
+    ms.error = RunningMoments<2>::of(count, error, error_c);
+    ms.cond_mean = RunningMoments<2>::of(count, cond_mean, cond_mean_c);
+    ms.cond_covariance = RunningMoments<3>::of(count, cond_covariance, cond_covariance_c);
   }
   for (std::size_t j = 0; j < block.estimators.size(); ++j) {
-    EstimatorStepStats& st = block.estimators[j].steps[static_cast<std::size_t>(k)];
+    const int e = static_cast<int>(j);
+    Eigen::Vector2d error = Eigen::Vector2d::Zero();
+    double nees = 0.0;
+    long nees_count = 0, converged = 0;
+    double iterations = 0.0;
     for (long i = 0; i < count; ++i) {
-      const EstimateRecord& r = records.estimate(i, static_cast<int>(j), k);
-      st.error.add(r.error);
-      if (std::isfinite(r.nees)) st.nees.add(Eigen::Matrix<double, 1, 1>(r.nees));
-      st.converged += r.converged ? 1 : 0;
-      st.iterations += r.iterations;
+      const EstimateRecord& r = records.estimate(i, e, k);
+      error += r.error;
+      if (std::isfinite(r.nees)) {  // DESIGN R2: over trials with a usable covariance
+        nees += r.nees;
+        ++nees_count;
+      }
+      converged += r.converged ? 1 : 0;
+      iterations += r.iterations;
     }
+    error /= n;
+    if (nees_count > 0) nees /= static_cast<double>(nees_count);
+    Eigen::Matrix2d error_c = Eigen::Matrix2d::Zero();
+    double nees_c = 0.0;
+    for (long i = 0; i < count; ++i) {
+      const EstimateRecord& r = records.estimate(i, e, k);
+      const Eigen::Vector2d a = r.error - error;
+      error_c += a * a.transpose();
+      if (std::isfinite(r.nees)) nees_c += (r.nees - nees) * (r.nees - nees);
+    }
+    EstimatorStepStats& st = block.estimators[j].steps[static_cast<std::size_t>(k)];
+    st.error = RunningMoments<2>::of(count, error, error_c);
+    st.nees = RunningMoments<1>::of(nees_count, Eigen::Matrix<double, 1, 1>(nees),
+                                    Eigen::Matrix<double, 1, 1>(nees_c));
+    st.converged = converged;
+    st.iterations = iterations;
   }
 }
 

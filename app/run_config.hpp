@@ -34,7 +34,7 @@ struct RunConfig {
   int steps = 50;
   double sample_time_s = 1.0;
   std::uint64_t seed = 2016;
-  /// Trials per block (DESIGN 5); 0: about 1 MiB of records.  The statistics
+  /// Trials per block (DESIGN 5); 0: about 256 KiB of records.  The statistics
   /// depend on it (in their last bits), never on threads or processes.
   long block_trials = 0;
   sim::RadarParams radar;

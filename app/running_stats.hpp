@@ -24,6 +24,16 @@ class RunningMoments {
     mean_ += delta / static_cast<double>(count_);
     comoment_ += delta * (x - mean_).transpose();
   }
+  /// The accumulator of n samples with this mean and co-moment (sum of the
+  /// outer products of the deviations from the mean), as a block of samples
+  /// folded in two passes gives them.
+  static RunningMoments of(long n, const Vector& mean, const Matrix& comoment) {
+    RunningMoments m;
+    m.count_ = n;
+    m.mean_ = mean;
+    m.comoment_ = comoment;
+    return m;
+  }
   /// Adds the samples another accumulator has seen (they come after this
   /// one's).  An empty side is an exact copy of the other.
   void merge(const RunningMoments& other) {

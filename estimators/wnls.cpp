@@ -141,35 +141,6 @@ double WnlsBatchProblem::cost(const Bias& beta) const {
 // trial that ran before it on the same thread.
 void WnlsSums::clear() { *this = WnlsSums(kappa_); }
 
-[[gnu::always_inline]] inline Eigen::Vector2d WnlsSums::trig(double dth) const {
-  // Solvers evaluate J at angles that differ by tiny steps (and warm starts
-  // repeat the last angle), so cos/sin are usually one short rotation away
-  // from the last ones: rotate by d = dth - last with the series of cos d and
-  // sin d, exact in double precision for |d| <= 1e-3 (next terms d^8/8!,
-  // d^9/9! < 1e-24).  An exact evaluation every 16 rotations bounds the
-  // accumulated rounding to ~16 ulp.
-  // The cache is kept as scalars, read and written whole: a vector store
-  // followed by a scalar one and a vector load would stall store forwarding.
-  const double d = dth - trig_angle_;
-  if (d == 0.0) return {trig_cos_, trig_sin_};
-  if (std::abs(d) <= 1e-3 && trig_chain_ < 16) {
-    const double d2 = d * d;
-    const double cd = 1.0 - 0.5 * d2 * (1.0 - (1.0 / 12.0) * d2 * (1.0 - (1.0 / 30.0) * d2));
-    const double sd =
-        d * (1.0 - (1.0 / 6.0) * d2 * (1.0 - (1.0 / 20.0) * d2 * (1.0 - (1.0 / 42.0) * d2)));
-    const double c = trig_cos_, s = trig_sin_;
-    trig_cos_ = c * cd - s * sd;
-    trig_sin_ = s * cd + c * sd;
-    ++trig_chain_;
-  } else {
-    trig_cos_ = std::cos(dth);
-    trig_sin_ = std::sin(dth);
-    trig_chain_ = 0;
-  }
-  trig_angle_ = dth;
-  return {trig_cos_, trig_sin_};
-}
-
 void WnlsSums::add(const WnlsRow& row) {
   const Eigen::Vector2d Wc = row.weight * row.offset;
   const Eigen::Vector2d Wu = row.weight * row.u;
@@ -190,62 +161,6 @@ void WnlsSums::add(const WnlsRow& row) {
     u_perp_[j] += powers[j] * up;
     perp_perp_[j] += powers[j] * pp;
   }
-}
-
-struct WnlsSums::Shifted {
-  // sum (r - dr)^m X for m = 0, 1 (offset terms) and m = 0, 1, 2 (the others).
-  double offset_u[2], offset_perp[2], u_u[3], u_perp[3], perp_perp[3];
-};
-
-[[gnu::always_inline]] inline WnlsSums::Shifted WnlsSums::shifted(const Bias& beta) const {
-  const double dr = beta[0];
-  auto shift2 = [dr](const double(&s)[2], double(&out)[2]) {
-    out[0] = s[0];
-    out[1] = s[1] - dr * s[0];
-  };
-  auto shift3 = [dr](const double(&s)[3], double(&out)[3]) {
-    out[0] = s[0];
-    out[1] = s[1] - dr * s[0];
-    out[2] = s[2] - 2.0 * dr * s[1] + dr * dr * s[0];
-  };
-  Shifted s;
-  shift2(offset_u_, s.offset_u);
-  shift2(offset_perp_, s.offset_perp);
-  shift3(u_u_, s.u_u);
-  shift3(u_perp_, s.u_perp);
-  shift3(perp_perp_, s.perp_perp);
-  return s;
-}
-
-[[gnu::always_inline]] inline NormalEquations WnlsSums::normal(const Bias& beta) const {
-  const Shifted s = shifted(beta);
-  const Eigen::Vector2d cs = trig(beta[1]);
-  const double C = cs.x();
-  const double S = cs.y();
-  const double k = kappa_;
-  // Sums of (r - dr)^m times c^T W v, c^T W w, v^T W v, v^T W w, w^T W w with
-  // v = C u - S u', w = -(C u' + S u)  (see rotate()).
-  auto cWv = [&](int m) { return C * s.offset_u[m] - S * s.offset_perp[m]; };
-  auto cWw = [&](int m) { return -(C * s.offset_perp[m] + S * s.offset_u[m]); };
-  auto vWv = [&](int m) {
-    return C * C * s.u_u[m] - 2.0 * C * S * s.u_perp[m] + S * S * s.perp_perp[m];
-  };
-  auto vWw = [&](int m) {
-    return -((C * C - S * S) * s.u_perp[m] + C * S * (s.u_u[m] - s.perp_perp[m]));
-  };
-  auto wWw = [&](int m) {
-    return C * C * s.perp_perp[m] + 2.0 * C * S * s.u_perp[m] + S * S * s.u_u[m];
-  };
-  NormalEquations ne;
-  ne.cost = offset_offset_ + 2.0 * k * cWv(1) + k * k * vWv(2);  // DESIGN E3
-  ne.gradient << -k * cWv(0) - k * k * vWv(1), k * cWw(1) + k * k * vWw(2);
-  const double h_rb = -k * k * vWw(1);
-  ne.hessian << k * k * vWv(0), h_rb, h_rb, k * k * wWw(2);
-  const double magnitude = std::abs(offset_offset_) +
-                           2.0 * k * (std::abs(s.offset_u[1]) + std::abs(s.offset_perp[1])) +
-                           k * k * (s.u_u[2] + 2.0 * std::abs(s.u_perp[2]) + s.perp_perp[2]);
-  ne.cost_noise = 8.0 * kEpsilon * magnitude;
-  return ne;
 }
 
 double WnlsSums::cost(const Bias& beta) const {

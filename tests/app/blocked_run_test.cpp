@@ -168,10 +168,10 @@ TEST(BlockedRun, SequenceOfRunsNumbersTheirBlocksInOrder) {
 }
 
 TEST(BlockSize, FromTheConfigOnly) {
-  EXPECT_EQ(trials_per_block(0, 1024, 100000, 16, 4096), 1024);  // 1 MiB of records
+  EXPECT_EQ(trials_per_block(0, 1024, 100000, 16, 4096), 256);  // 256 KiB of records
   EXPECT_EQ(trials_per_block(0, 1 << 22, 100000, 16, 4096), 16);
   EXPECT_EQ(trials_per_block(0, 8, 100000, 16, 4096), 4096);
-  EXPECT_EQ(trials_per_block(0, 1024, 100, 16, 4096), 100);  // at most the run
+  EXPECT_EQ(trials_per_block(0, 256, 100, 16, 4096), 100);  // at most the run
   EXPECT_EQ(trials_per_block(7, 1024, 100, 16, 4096), 7);    // run.block_trials
 }
 
