@@ -273,6 +273,7 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
     GeneralScenarioResult result;
     result.name = config.scenarios[s].name;
     result.trials = config.trials;
+    result.block_trials = block_;
     result.truth = w.truth;
     result.reports = w.schedule.size();
     const int biases = parameters.bias_count(), evaluations = config.evaluations();

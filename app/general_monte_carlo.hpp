@@ -36,6 +36,7 @@ struct GeneralEstimatorResult {
 struct GeneralScenarioResult {
   std::string name;
   long trials = 0;
+  long block_trials = 0;  ///< trials per block (DESIGN 5)
   model::RegistrationSetup truth;
   std::size_t reports = 0;                      ///< reports per trial
   std::vector<double> times_s;                  ///< evaluation times

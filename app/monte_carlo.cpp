@@ -338,6 +338,7 @@ PaperRun::PaperRun(const RunConfig& config, int threads, const std::atomic<int>*
           config.trials, kMinBlockTrials, kMaxBlockTrials)),
       per_scenario_(static_cast<std::size_t>((config.trials + block_ - 1) / block_)),
       results_(scenario_bounds(config)) {
+  for (ScenarioResult& r : results_) r.block_trials = block_;
   block_result_ = results_.front();  // the shape; only its statistics are used
 }
 

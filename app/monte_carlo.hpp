@@ -46,6 +46,7 @@ struct EstimatorResult {
 struct ScenarioResult {
   std::string name;
   long trials = 0;
+  long block_trials = 0;  ///< trials per block (DESIGN 5)
   std::vector<sim::TruthSample> truth;
   std::vector<Eigen::Vector2d> crlb_variance;  ///< C1 per step
   /// G4 per step (the motion model known; inf where the data do not yet

@@ -202,6 +202,7 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
     nlohmann::ordered_json sj;
     sj["name"] = s.name;
     sj["trials"] = s.trials;
+    sj["block_trials"] = s.block_trials;
     sj["steps"] = steps;
     sj["seconds"] = s.seconds;
     sj["estimators"] = std::move(estimators_json);
@@ -311,6 +312,7 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
     nlohmann::ordered_json sj;
     sj["name"] = s.name;
     sj["trials"] = s.trials;
+    sj["block_trials"] = s.block_trials;
     sj["evaluations"] = s.times_s.size();
     sj["reports_per_trial"] = s.reports;
     sj["seconds"] = s.seconds;

@@ -14,6 +14,7 @@
 
 #include "app/estimator_spec.hpp"
 #include "app/general_config.hpp"
+#include "app/general_monte_carlo.hpp"
 #include "app/monte_carlo.hpp"
 #include "app/run_config.hpp"
 #include "estimators/trajectory_ml.hpp"
@@ -62,9 +63,11 @@ void batch(benchmark::State& state, const app::EstimatorSpec& spec) {
   state.SetComplexityN(state.range(0));
 }
 
+// One recursive trial of n steps (the estimate at every step, warm-started).
 void recursive_trial(benchmark::State& state, const app::EstimatorSpec& spec) {
-  const auto rows = observations(50);
-  const auto estimator = app::make_recursive(spec, kNoise, 50);
+  const int steps = static_cast<int>(state.range(0));
+  const auto rows = observations(steps);
+  const auto estimator = app::make_recursive(spec, kNoise, steps);
   for (auto _ : state) {
     estimator->reset();
     for (const auto& row : rows) benchmark::DoNotOptimize(estimator->update(row));
@@ -144,7 +147,11 @@ void register_estimator_benchmarks() {
         ->Arg(50)
         ->Arg(200)
         ->Arg(1000);
-    benchmark::RegisterBenchmark(("recursive_trial/" + name).c_str(), recursive_trial, spec);
+    benchmark::RegisterBenchmark(("recursive_trial/" + name).c_str(), recursive_trial, spec)
+        ->Arg(50)
+        ->Arg(200)
+        ->Arg(1000)
+        ->Unit(benchmark::kMicrosecond);
   }
   static std::vector<app::EstimatorSpec> general;
   for (const est::EstimatorEntry* entry : est::estimator_registry()) {
@@ -251,6 +258,35 @@ void paper_run(benchmark::State& state) {
 }
 BENCHMARK(paper_run)->Arg(1)->Arg(2)->UseRealTime()->MeasureProcessCPUTime()->Unit(
     benchmark::kMillisecond);
+
+// What the first process spends on one block of another's (DESIGN 5): the
+// merge of its statistics into the totals; and the block's size on the wire.
+// With the per-block compute time they are the scaling model's inputs
+// (scripts/scaling.sh).
+template <class Run, class Config>
+void block_merge(benchmark::State& state, const Config& config) {
+  Run run(config, 1, nullptr);
+  std::vector<double> statistics;
+  run.compute(0, statistics);
+  for (auto _ : state) {
+    run.merge(0, statistics);
+    benchmark::ClobberMemory();
+  }
+  state.counters["bytes_per_block"] = static_cast<double>(statistics.size() * sizeof(double));
+  state.counters["trials_per_block"] = static_cast<double>(run.trials_in(0));
+}
+
+void block_merge_paper(benchmark::State& state) {
+  block_merge<app::PaperRun>(state, app::load_config(BIASREG_SOURCE_DIR "/configs/paper.toml"));
+}
+BENCHMARK(block_merge_paper);
+
+void block_merge_general(benchmark::State& state) {
+  app::GeneralConfig config = app::load_general_config(BIASREG_SOURCE_DIR "/configs/atc.toml");
+  config.trials = 16;
+  block_merge<app::GeneralRun>(state, config);
+}
+BENCHMARK(block_merge_general)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

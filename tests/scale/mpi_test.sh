@@ -39,4 +39,31 @@ check() {  # config, trials
 check paper.toml 200
 check sweep_range.toml 40
 check sweep_reference_period.toml 6
+
+# A bad config: one message (from the first process), exit 2, nothing written.
+printf '[run]\ntrials = 0\n' > bad.toml
+set +e
+mpirun --allow-run-as-root --oversubscribe -n 3 "$exe" run bad.toml --out bad > bad.out 2> bad.err
+status=$?
+set -e
+[ "$status" -ne 0 ] || { echo "a bad config was accepted"; exit 1; }
+[ "$(grep -c '^biasreg: ' bad.err)" -eq 1 ] || { cat bad.err; echo "not one message"; exit 1; }
+grep -q "bad.toml:2: field 'run.trials'" bad.err || { cat bad.err; exit 1; }
+[ ! -e bad ] || { echo "a bad config wrote its DIR"; exit 1; }
+
+# SIGTERM to mpirun mid-run: every process stops, nothing is left.
+mpirun --allow-run-as-root --oversubscribe -n 2 "$exe" run paper.toml --trials 2000000 \
+  --threads 1 --out stopped 2> stopped.err &
+pid=$!
+sleep 2
+kill -TERM "$pid"
+set +e
+wait "$pid"
+status=$?
+set -e
+[ "$status" -ne 0 ] || { echo "a stopped run exited 0"; exit 1; }
+grep -q "nothing was written" stopped.err || { cat stopped.err; exit 1; }
+if ls -A | grep -q -e '^stopped$' -e '^\.stopped'; then ls -A; echo "a stopped run left files"; exit 1; fi
+pgrep -f "biasreg run paper.toml --trials 2000000" && { echo "processes left running"; exit 1; }
+
 echo "every output identical for 1-3 processes x 1-2 threads"
