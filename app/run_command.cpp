@@ -266,8 +266,8 @@ int staged_run(const RunRequest& request, Processes& processes, Body&& body) {
   }
   const fs::path target = checked_out_dir(request.out_dir, request.force);
   try {
+    StagedDirectory staged(target);  // makes DIR's missing parents (removed on failure)
     const OutputLock lock(target);
-    StagedDirectory staged(target);
     Progress progress;
     body(staged.path(), options, &progress);
     if (g_stop_signal.load() != 0) throw Interrupted{};

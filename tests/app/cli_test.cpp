@@ -287,6 +287,18 @@ TEST(Cli, ASecondRunToTheSameFolderIsRefused) {
   EXPECT_NE(second.err.find("another biasreg run is writing"), std::string::npos) << second.err;
 }
 
+// --out in folders that do not exist yet: they are made, and the lock beside
+// DIR is removed at the end.
+TEST(Cli, MissingParentFoldersOfOutAreMade) {
+  TempDir dir;
+  const ProgramResult made = run_biasreg(
+      "run '" + std::string(BIASREG_SOURCE_DIR) + "/configs/quick.toml' --trials 2 --out new/a/out",
+      dir);
+  EXPECT_EQ(made.status, 0) << made.err;
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "new/a/out/summary.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "new/a/.out.lock"));
+}
+
 TEST(Cli, EstimateReadsAHeaderWithAByteOrderMark) {
   TempDir dir;
   const std::string path = dir.write("bom.csv", "\xEF\xBB\xBF" + read_file(kData));
