@@ -91,7 +91,7 @@ void refuse_start(Cluster& cluster) {
   cluster.broadcast(start);
 }
 
-bool execute(BlockedRun& run, const ExecuteOptions& options) {
+Outcome execute(BlockedRun& run, const ExecuteOptions& options) {
   Cluster* cluster = options.cluster;
   const int rank = cluster ? cluster->rank() : 0;
   const int size = cluster ? cluster->size() : 1;
@@ -114,17 +114,19 @@ bool execute(BlockedRun& run, const ExecuteOptions& options) {
   }
   if (cluster != nullptr) cluster->broadcast(start);
   if (refused) std::rethrow_exception(refused);
-  if (start.size() != 1 || start[0] < 0.0) return false;
+  if (start.size() != 1 || start[0] < 0.0) return Outcome::ended_by_first;
   const auto first = static_cast<std::size_t>(start[0]);
 
   std::vector<double> statistics, message;
   int tag = 0;
   if (rank != 0) {  // a worker: blocks first + rank, + size, ...
     double status = kEndComplete;
+    bool told = false;  // the first process said stop
     try {
       for (std::size_t b = first + static_cast<std::size_t>(rank); b < blocks;
            b += static_cast<std::size_t>(size)) {
-        if (stopped() || (cluster->poll(0, tag, message) && tag == kStop)) {
+        if (cluster->poll(0, tag, message) && tag == kStop) told = true;
+        if (told || stopped()) {
           status = kEndStopped;
           break;
         }
@@ -144,8 +146,9 @@ bool execute(BlockedRun& run, const ExecuteOptions& options) {
     cluster->send(0, kEnd, end);
     cluster->flush();
     run.idle();
-    if (status == kEndFailed) throw std::runtime_error("this process failed (above)");
-    return status == kEndComplete;
+    if (status == kEndFailed) return Outcome::failed;
+    if (status == kEndStopped) return told ? Outcome::ended_by_first : Outcome::stopped;
+    return Outcome::complete;
   }
 
   // The first process: its own blocks and the workers', merged in block order.
@@ -178,11 +181,6 @@ bool execute(BlockedRun& run, const ExecuteOptions& options) {
       }
     }
     if (cluster != nullptr) cluster->flush();
-    for (int w = 1; w < size; ++w) {
-      if (ended[static_cast<std::size_t>(w)] == kEndFailed) {
-        throw std::runtime_error(fmt::format("process {} of {} failed", w, size));
-      }
-    }
   };
 
   long total = 0, done = 0;
@@ -190,6 +188,10 @@ bool execute(BlockedRun& run, const ExecuteOptions& options) {
     total += run.trials_in(b);
     if (b < first) done += run.trials_in(b);
   }
+  std::size_t merged = first;
+  const auto save_now = [&] {  // what is merged, kept (a stop loses no finished block)
+    if (options.checkpoint != nullptr) options.checkpoint->save(run, merged, true);
+  };
   bool complete = true;
   try {
     for (std::size_t b = first; b < blocks; ++b) {
@@ -215,18 +217,28 @@ bool execute(BlockedRun& run, const ExecuteOptions& options) {
         statistics.pop_back();
       }
       run.merge(b, statistics);
+      merged = b + 1;
       done += run.trials_in(b);
-      if (options.checkpoint != nullptr) options.checkpoint->save(run, b + 1, false);
+      if (options.checkpoint != nullptr) options.checkpoint->save(run, merged, false);
       if (options.on_progress) options.on_progress(done, total);
     }
   } catch (...) {
+    save_now();
     finish_workers(false);
     throw;
   }
+  if (!complete) save_now();
   finish_workers(complete);
   run.idle();
-  if (complete && options.checkpoint != nullptr) options.checkpoint->save(run, blocks, true);
-  return complete;
+  for (int w = 1; w < size; ++w) {
+    if (ended[static_cast<std::size_t>(w)] == kEndFailed) {
+      throw std::runtime_error(
+          fmt::format("process {} of {} failed (its message is above)", w, size));
+    }
+  }
+  if (!complete) return Outcome::stopped;
+  if (options.checkpoint != nullptr) options.checkpoint->save(run, blocks, true);
+  return Outcome::complete;
 }
 
 }  // namespace biasreg::app

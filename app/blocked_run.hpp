@@ -9,8 +9,10 @@
 
 #include <atomic>
 #include <cstddef>
+#include <exception>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <span>
 #include <string>
 #include <vector>
@@ -69,18 +71,47 @@ struct ExecuteOptions {
   Checkpoint* checkpoint = nullptr;
 };
 
+enum class Outcome {
+  complete,        ///< every block merged (on the first process: the totals are whole)
+  stopped,         ///< this process's stop flag, or (first process) a worker stopped
+  ended_by_first,  ///< a worker the first process ended: it refused to start, or
+                   ///< stopped; the first process reports why
+  failed,          ///< a worker's error (printed by it)
+};
+
 /// Runs every block not yet merged (after a checkpoint's) and merges them in
 /// order on the first process, which alone then holds the totals.  Blocks are
 /// dealt round-robin over the processes; the others send each block's
-/// statistics to the first and keep nothing.  Returns false when stopped
-/// (stop flag, or another process stopped or failed): the totals are then
-/// incomplete.  Throws what on_progress or a checkpoint throws, after telling
-/// the other processes to stop.
-bool execute(BlockedRun& run, const ExecuteOptions& options);
+/// statistics to the first and keep nothing.  A stop saves the checkpoint of
+/// what is merged.  Throws what on_progress or a checkpoint throws, and (first
+/// process) when a worker failed, after telling the other processes to stop.
+Outcome execute(BlockedRun& run, const ExecuteOptions& options);
 
 /// What the first process calls instead of execute() when it will not run:
-/// the others' execute() then returns false at once.
+/// the others' execute() then returns Outcome::ended_by_first at once.
 void refuse_start(Cluster& cluster);
+
+/// The first exception any thread of an OpenMP region threw, to throw again
+/// after the region (an exception must not leave one: std::terminate).
+class RegionErrors {
+ public:
+  template <class Body>
+  void run(Body&& body) noexcept {
+    try {
+      body();
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      if (!first_) first_ = std::current_exception();
+    }
+  }
+  void rethrow() const {
+    if (first_) std::rethrow_exception(first_);
+  }
+
+ private:
+  std::mutex mutex_;
+  std::exception_ptr first_;
+};
 
 /// Trials per block: `configured` when non-zero, else about 256 KiB of one
 /// trial's records (`record_bytes`) within [minimum, maximum]; at most the run.

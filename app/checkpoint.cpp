@@ -53,19 +53,54 @@ bool write_all(int fd, const char* data, std::size_t size) {
   return ::fsync(fd) == 0;
 }
 
+// A hash of this program's own file: a checkpoint written by another build
+// (whose numbers may differ in their last bits) is refused.
+std::string program_hash() {
+  std::ifstream in("/proc/self/exe", std::ios::binary);
+  std::vector<char> chunk(std::size_t{1} << 20);
+  std::uint64_t hash = 14695981039346656037ull;
+  while (in) {
+    in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    hash = fnv1a(chunk.data(), static_cast<std::size_t>(in.gcount()), hash);
+  }
+  return hex(hash);
+}
+
 }  // namespace
 
 Checkpoint::Checkpoint(std::string path, RunIdentity identity, double interval_s)
     : path_(std::move(path)),
       identity_(std::move(identity)),
+      program_(program_hash()),
       interval_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
           std::chrono::duration<double>(interval_s))),
-      last_(std::chrono::steady_clock::now()) {}
+      last_(std::chrono::steady_clock::now()) {
+  namespace fs = std::filesystem;
+  std::error_code error;
+  const fs::path file = fs::absolute(path_, error);
+  if (fs::exists(file, error) && !fs::is_regular_file(file, error)) {
+    throw InputError(path_, 0, "--checkpoint", "is not a regular file (a folder?)");
+  }
+  lock_ = std::make_unique<FileLock>(
+      fs::path(file.string() + ".lock"), "--checkpoint",
+      fmt::format("another biasreg run is using the checkpoint '{}'", path_));
+  remove_leftovers(file.parent_path(), file.filename().string() + ".partial-");
+  // A save must be possible: write and remove a file where the saves go.
+  const std::string probe = fmt::format("{}.partial-{}", file.string(), ::getpid());
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    throw InputError(path_, 0, "--checkpoint",
+                     fmt::format("cannot be written: {}", std::strerror(errno)));
+  }
+  ::close(fd);
+  ::unlink(probe.c_str());
+}
 
 std::string Checkpoint::header(std::size_t merged) const {
   return fmt::format(
-      "{}\nversion {}\nconfig {}\ntrials {}\nseed {}\nfingerprint {}\nmerged {} of {}\nvalues {}\n",
-      kMagic, BIASREG_VERSION, identity_.config_path, identity_.trials, identity_.seed,
+      "{}\nversion {}\nbuild {}\nconfig {}\ntrials {}\nseed {}\nfingerprint {}\nmerged {} of "
+      "{}\nvalues {}\n",
+      kMagic, BIASREG_VERSION, program_, identity_.config_path, identity_.trials, identity_.seed,
       fingerprint_, merged, identity_.blocks, identity_.values);
 }
 
@@ -75,8 +110,9 @@ std::size_t Checkpoint::resume(BlockedRun& run) {
   identity_.blocks = run.blocks();
   identity_.values = totals.size();
   {
-    const std::string id = fmt::format("{}\n{}\n{}\n{}\n{}\n", BIASREG_VERSION, identity_.trials,
-                                       identity_.seed, identity_.blocks, identity_.values);
+    const std::string id =
+        fmt::format("{}\n{}\n{}\n{}\n{}\n{}\n", BIASREG_VERSION, program_, identity_.trials,
+                    identity_.seed, identity_.blocks, identity_.values);
     fingerprint_ = hex(fnv1a(identity_.config_text.data(), identity_.config_text.size(),
                              fnv1a(id.data(), id.size())));
   }
@@ -97,21 +133,32 @@ std::size_t Checkpoint::resume(BlockedRun& run) {
   }
   const std::string bytes((std::istreambuf_iterator<char>(in)), {});
   const std::size_t end = bytes.find("\n\n");
-  if (bytes.rfind(kMagic, 0) != 0 || end == std::string::npos) throw damaged("no header");
+  if (bytes.rfind(kMagic, 0) != 0) {
+    throw InputError(path_, 0, "--checkpoint",
+                     "is not a biasreg checkpoint (it does not begin with the checkpoint "
+                     "header); give another --checkpoint");
+  }
+  if (end == std::string::npos) throw damaged("its header is cut short");
   std::map<std::string, std::string> fields;
   std::istringstream lines(bytes.substr(0, end + 1));
   for (std::string line; std::getline(lines, line);) {
     const std::size_t space = line.find(' ');
     if (space != std::string::npos) fields[line.substr(0, space)] = line.substr(space + 1);
   }
+  for (const char* key : {"version", "build", "config", "trials", "seed", "fingerprint",
+                          "merged", "values"}) {
+    if (fields[key].empty()) throw damaged(fmt::format("no '{}' in its header", key));
+  }
   if (fields["fingerprint"] != fingerprint_) {
     throw InputError(
         path_, 0, "--checkpoint",
-        fmt::format("is a checkpoint of another run (written by biasreg {} for '{}', trials {}, "
-                    "seed {}; this is biasreg {} for '{}', trials {}, seed {}; or the config's "
-                    "text differs); give another --checkpoint, or remove it to start afresh",
-                    fields["version"], fields["config"], fields["trials"], fields["seed"],
-                    BIASREG_VERSION, identity_.config_path, identity_.trials, identity_.seed));
+        fmt::format("is a checkpoint of another run (written by biasreg {} build {} for '{}', "
+                    "trials {}, seed {}; this is biasreg {} build {} for '{}', trials {}, seed "
+                    "{}; or the config's text differs); give another --checkpoint, or remove it "
+                    "to start afresh",
+                    fields["version"], fields["build"], fields["config"], fields["trials"],
+                    fields["seed"], BIASREG_VERSION, program_, identity_.config_path,
+                    identity_.trials, identity_.seed));
   }
   std::size_t merged = 0, blocks = 0, values = 0;
   if (std::sscanf(fields["merged"].c_str(), "%zu of %zu", &merged, &blocks) != 2 ||

@@ -4,16 +4,18 @@
 //
 // The file is replaced atomically (written beside, synced, renamed): it is
 // always one whole checkpoint.  It names what the totals depend on (the
-// config's text, trials, seed, block plan and this program's version); a file
-// from any other run is refused.
+// config's text, trials, seed, block plan, this program's version and build);
+// a file from any other run is refused.
 #pragma once
 
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "app/blocked_run.hpp"
+#include "app/file_lock.hpp"
 
 namespace biasreg::app {
 
@@ -29,6 +31,10 @@ struct RunIdentity {
 
 class Checkpoint {
  public:
+  /// Before any work: FILE must be a regular file or absent, in a folder this
+  /// process can write; it is locked for the run (a second run with the same
+  /// FILE is refused) and what killed runs left beside it is removed.
+  /// Throws InputError (exit 2) otherwise.
   Checkpoint(std::string path, RunIdentity identity, double interval_s);
   /// 0 without a file; else restores `run`'s totals from it and returns the
   /// blocks merged.  Throws InputError (exit 2) when the file is not a
@@ -44,10 +50,12 @@ class Checkpoint {
   std::string header(std::size_t merged) const;
   std::string path_;
   RunIdentity identity_;
+  std::string program_;  // a hash of this program's file: its build
   std::string fingerprint_;
   std::chrono::steady_clock::duration interval_;
   std::chrono::steady_clock::time_point last_;
   bool warned_ = false;
+  std::unique_ptr<FileLock> lock_;
 };
 
 }  // namespace biasreg::app

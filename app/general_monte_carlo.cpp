@@ -379,11 +379,15 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
   std::vector<ThreadWork>& buffers = work_->threads;
   const long first = static_cast<long>(block % per_scenario_) * block_;
   const long count = trials_in(block);
+  RegionErrors thrown;
 #pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
   for (long i = 0; i < count; ++i) {
-    run_trial(config_, w, s, first + i, buffers[static_cast<std::size_t>(omp_get_thread_num())],
-              stop_, records, i);
+    thrown.run([&] {
+      run_trial(config_, w, s, first + i,
+                buffers[static_cast<std::size_t>(omp_get_thread_num())], stop_, records, i);
+    });
   }
+  thrown.rethrow();
   GeneralScenarioResult& out = work_->block;
   clear_statistics(out);
   const int evaluations = records.evaluations();

@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -125,10 +126,9 @@ static int run_main(int argc, char** argv) {
   run->add_option("--checkpoint", run_request.checkpoint,
                   "save the merged statistics to FILE as the run goes, and resume from FILE "
                   "when it exists (same config, trials and seed)");
-  run->add_option("--checkpoint-every", run_request.checkpoint_interval_s,
-                  "seconds of work between checkpoint saves")
-      ->default_val(5.0)
-      ->check(CLI::PositiveNumber);
+  std::optional<std::string> checkpoint_every;
+  run->add_option("--checkpoint-every", checkpoint_every,
+                  "seconds of work between checkpoint saves (default 5, 0.001 to 1e6)");
 
   try {
     app.parse(argc, argv);
@@ -208,6 +208,21 @@ static int run_main(int argc, char** argv) {
       return flushed_stdout();
     }
     if (trials) run_request.trials = whole_number("--trials", *trials);
+    if (checkpoint_every) {
+      char* end = nullptr;
+      const double seconds = std::strtod(checkpoint_every->c_str(), &end);
+      if (checkpoint_every->empty() || *end != '\0' || !(seconds >= 0.001 && seconds <= 1e6)) {
+        throw biasreg::app::InputError(
+            "command line", 0, "--checkpoint-every",
+            fmt::format("must be a number of seconds from 0.001 to 1e6, found '{}'",
+                        *checkpoint_every));
+      }
+      if (!run_request.checkpoint) {
+        throw biasreg::app::InputError("command line", 0, "--checkpoint-every",
+                                       "needs --checkpoint FILE");
+      }
+      run_request.checkpoint_interval_s = seconds;
+    }
     if (threads) run_request.threads = whole_number("--threads", *threads);
     if (seed) {
       const long long value = whole_number("--seed", *seed);

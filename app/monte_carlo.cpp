@@ -356,11 +356,16 @@ void PaperRun::compute(std::size_t block, std::vector<double>& statistics) {
     // Each thread builds its own runner, so its buffers come from that thread's
     // malloc arena and never share a cache line with another thread's.
     runners_.resize(static_cast<std::size_t>(threads_));
+    RegionErrors errors;
 #pragma omp parallel num_threads(threads_)
-    {
+    errors.run([&] {
       auto runner = std::make_unique<TrialRunner>(config_);
       runner->set_stop(stop_);
       runners_[static_cast<std::size_t>(omp_get_thread_num())] = std::move(runner);
+    });
+    if (std::any_of(runners_.begin(), runners_.end(), [](const auto& r) { return !r; })) {
+      runners_.clear();
+      errors.rethrow();
     }
   }
   const auto start = Clock::now();
@@ -371,16 +376,20 @@ void PaperRun::compute(std::size_t block, std::vector<double>& statistics) {
   ScenarioResult& out = block_result_;
   clear_statistics(out);
   TrialRecords& records = *records_;
+  RegionErrors errors;
 #pragma omp parallel num_threads(threads_)
   {
 #pragma omp for schedule(dynamic, 1)
     for (long i = 0; i < count; ++i) {
-      runners_[static_cast<std::size_t>(omp_get_thread_num())]->run(s, truth, first + i,
-                                                                    records.trial(i));
+      errors.run([&] {
+        runners_[static_cast<std::size_t>(omp_get_thread_num())]->run(s, truth, first + i,
+                                                                      records.trial(i));
+      });
     }
 #pragma omp for schedule(static)
     for (int k = 0; k < config_.steps; ++k) fold_step(records, count, k, out);
   }
+  errors.rethrow();
   for (long i = 0; i < count; ++i) {  // trial order
     for (std::size_t j = 0; j < out.estimators.size(); ++j) {
       out.estimators[j].seconds += records.trial(i).seconds[j];

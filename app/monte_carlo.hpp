@@ -4,7 +4,8 @@
 // Trials run in fixed blocks (blocked_run.hpp): OpenMP spreads a block's trials
 // over threads, each trial drawing from its own stream (seed, scenario, trial)
 // and writing its per-step record into its own slot; the block is then folded
-// into Welford statistics in trial order, and the blocks merged in block order.
+// into statistics in trial order (two passes: means, then co-moments), and the
+// blocks merged in block order.
 // So every statistic is identical, bit for bit, for any thread or process
 // count, and memory depends on the block size, not on the number of trials.
 #pragma once

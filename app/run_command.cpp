@@ -2,7 +2,6 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
-#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -20,6 +19,7 @@
 #include "app/blocked_run.hpp"
 #include "app/checkpoint.hpp"
 #include "app/cluster.hpp"
+#include "app/file_lock.hpp"
 #include "app/general_config.hpp"
 #include "app/general_monte_carlo.hpp"
 #include "app/input_error.hpp"
@@ -38,6 +38,12 @@ std::atomic<int> g_stop_signal{0};
 extern "C" void on_signal(int signal_number) { g_stop_signal.store(signal_number); }
 
 struct Interrupted {};
+// A process other than the first that ends with this status and no message:
+// the first process, or its own earlier line, says why.  (A worker that exits
+// non-zero at once can make the launcher kill the first before it prints.)
+struct EndedQuietly {
+  int status;
+};
 
 // Makes a directory's entries durable; with `whole_file_system`, also every
 // file written in it (one syncfs costs one journal commit, where an fsync per
@@ -91,35 +97,6 @@ fs::path checked_out_dir(const std::string& out_dir, bool force) {
   }
   return target;
 }
-
-// One run at a time per DIR: an exclusive lock on .DIR.lock beside it; a
-// second run to the same DIR is refused, never interleaved.
-class OutputLock {
- public:
-  explicit OutputLock(const fs::path& target)
-      : path_(target.parent_path() / fmt::format(".{}.lock", target.filename().string())) {
-    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0) {
-      bad_out(fmt::format("cannot create the lock '{}': {}", path_.string(), std::strerror(errno)));
-    }
-    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      ::close(fd_);
-      fd_ = -1;
-      bad_out(fmt::format("another biasreg run is writing '{}'", target.string()));
-    }
-  }
-  ~OutputLock() {
-    if (fd_ < 0) return;
-    ::unlink(path_.c_str());  // still holding the lock
-    ::close(fd_);
-  }
-  OutputLock(const OutputLock&) = delete;
-  OutputLock& operator=(const OutputLock&) = delete;
-
- private:
-  fs::path path_;
-  int fd_ = -1;
-};
 
 // A sibling temporary directory that replaces DIR in one atomic exchange only
 // when everything is written; removed otherwise (error, exception, signal),
@@ -262,12 +239,30 @@ int staged_run(const RunRequest& request, Processes& processes, Body&& body) {
       return 0;
     } catch (const Interrupted&) {
       return stopped_status();
+    } catch (const EndedQuietly& e) {
+      return e.status;
     }
   }
   const fs::path target = checked_out_dir(request.out_dir, request.force);
+  if (request.checkpoint) {  // DIR is replaced at the end: the checkpoint must outlive it
+    std::error_code error;
+    const fs::path file = fs::weakly_canonical(fs::absolute(*request.checkpoint), error);
+    for (fs::path p = file.parent_path(); !error && !p.empty(); p = p.parent_path()) {
+      if (p == target) {
+        throw InputError("command line", 0, "--checkpoint",
+                         fmt::format("'{}' is inside --out '{}', which the run replaces",
+                                     *request.checkpoint, request.out_dir));
+      }
+      if (p == p.parent_path()) break;
+    }
+  }
   try {
     StagedDirectory staged(target);  // makes DIR's missing parents (removed on failure)
-    const OutputLock lock(target);
+    // One run at a time per DIR: a lock on .DIR.lock beside it.
+    const std::string name = target.filename().string();
+    const FileLock lock(target.parent_path() / fmt::format(".{}.lock", name), "--out",
+                        fmt::format("another biasreg run is writing '{}'", target.string()));
+    remove_leftovers(target.parent_path(), fmt::format(".{}.partial-", name));
     Progress progress;
     body(staged.path(), options, &progress);
     if (g_stop_signal.load() != 0) throw Interrupted{};
@@ -288,23 +283,25 @@ int staged_run(const RunRequest& request, Processes& processes, Body&& body) {
 
 // The checkpoint of a run (on the first process only), naming what its totals
 // depend on.
-std::optional<Checkpoint> make_checkpoint(const RunRequest& request, const Processes& processes,
-                                          const std::string& config_path, long trials,
-                                          std::uint64_t seed) {
-  if (!request.checkpoint || processes.rank != 0) return std::nullopt;
+std::unique_ptr<Checkpoint> make_checkpoint(const RunRequest& request,
+                                            const Processes& processes,
+                                            const std::string& config_path, long trials,
+                                            std::uint64_t seed) {
+  if (!request.checkpoint || processes.rank != 0) return nullptr;
   RunIdentity identity;
   identity.config_path = config_path;
   std::ifstream in(config_path, std::ios::binary);
   identity.config_text.assign(std::istreambuf_iterator<char>(in), {});
   identity.trials = trials;
   identity.seed = seed;
-  return Checkpoint(*request.checkpoint, std::move(identity), request.checkpoint_interval_s);
+  return std::make_unique<Checkpoint>(*request.checkpoint, std::move(identity),
+                                      request.checkpoint_interval_s);
 }
 
 // Runs every block of `runs` over the processes, merged on the first.
 // Throws Interrupted when the run stopped.
 void execute_all(std::vector<BlockedRun*> runs, Processes& processes, const RunOptions& options,
-                 Progress* progress, std::optional<Checkpoint>& checkpoint) {
+                 Progress* progress, Checkpoint* checkpoint) {
   RunSequence sequence(std::move(runs));
   ExecuteOptions execute_options;
   if (progress != nullptr) {
@@ -312,9 +309,19 @@ void execute_all(std::vector<BlockedRun*> runs, Processes& processes, const RunO
   }
   execute_options.stop = options.stop;
   execute_options.cluster = processes.cluster;
-  execute_options.checkpoint = checkpoint ? &*checkpoint : nullptr;
+  execute_options.checkpoint = checkpoint;
   processes.started = true;  // execute announces the start (or its refusal) first of all
-  if (!execute(sequence, execute_options) || g_stop_signal.load() != 0) throw Interrupted{};
+  switch (execute(sequence, execute_options)) {
+    case Outcome::complete:
+      if (g_stop_signal.load() != 0) throw Interrupted{};
+      return;
+    case Outcome::stopped:
+      throw Interrupted{};
+    case Outcome::ended_by_first:
+      throw EndedQuietly{0};  // the first process says why
+    case Outcome::failed:
+      throw EndedQuietly{1};  // this process printed its error
+  }
 }
 
 void check_trials(const RunRequest& request) {
@@ -344,10 +351,10 @@ int run_general(const RunRequest& request, Processes& processes) {
     }
     std::vector<BlockedRun*> parts;
     for (const auto& run : runs) parts.push_back(run.get());
-    std::optional<Checkpoint> checkpoint =
+    const std::unique_ptr<Checkpoint> checkpoint =
         make_checkpoint(request, processes, config.path, config.trials, config.seed);
     const auto start = Clock::now();
-    execute_all(std::move(parts), processes, options, progress, checkpoint);
+    execute_all(std::move(parts), processes, options, progress, checkpoint.get());
     if (processes.rank != 0) return;
     write_general_run(dir, config, runs[0]->results(),
                       std::chrono::duration<double>(Clock::now() - start).count());
@@ -392,10 +399,10 @@ int run_paper(const RunRequest& request, Processes& processes) {
     }
     std::vector<BlockedRun*> parts;
     for (const auto& run : runs) parts.push_back(run.get());
-    std::optional<Checkpoint> checkpoint =
+    const std::unique_ptr<Checkpoint> checkpoint =
         make_checkpoint(request, processes, config.path, config.trials, config.seed);
     const auto start = Clock::now();
-    execute_all(std::move(parts), processes, options, progress, checkpoint);
+    execute_all(std::move(parts), processes, options, progress, checkpoint.get());
     if (processes.rank != 0) return;
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     write_run(dir, config, runs[0]->results(), seconds);
@@ -430,7 +437,9 @@ int run_monte_carlo_command(const RunRequest& request) {
     return is_general_form(request.config_path) ? run_general(request, processes)
                                                 : run_paper(request, processes);
   } catch (const InputError&) {
-    if (processes.rank != 0) return 2;  // the first process says why
+    // Every process reads the same config and command line and fails alike;
+    // the first one prints the message and exits 2.
+    if (processes.rank != 0) return 0;
     if (cluster && !processes.started) refuse_start(*cluster);
     throw;
   } catch (...) {

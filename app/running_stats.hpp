@@ -1,7 +1,8 @@
-// Welford's running mean and (co)variance, updated in trial order within a
-// block of trials, and blocks merged in block order (Chan, Golub and LeVeque's
-// pairwise update), so the result depends on the block boundaries alone, never
-// on how trials and blocks were spread over threads and processes.  DESIGN 5.
+// Running mean and (co)variance: updated sample by sample (Welford) or set
+// from a block's two-pass moments, and blocks merged in block order (Chan,
+// Golub and LeVeque's pairwise update), so the result depends on the block
+// boundaries alone, never on how trials and blocks were spread over threads
+// and processes.  DESIGN 5.
 #pragma once
 
 #include <Eigen/Core>

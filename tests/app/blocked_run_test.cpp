@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <random>
@@ -119,7 +120,7 @@ template <class Run, class Config>
 void expect_resumed_equal(const Config& config) {
   Run whole(config, 1, nullptr);
   ASSERT_GT(whole.blocks(), 3u);
-  ASSERT_TRUE(execute(whole, {}));
+  ASSERT_EQ(execute(whole, {}), Outcome::complete);
   const std::vector<double> expected = untimed_totals(whole);
 
   for (std::size_t stop_after : {std::size_t{1}, whole.blocks() / 2, whole.blocks() - 1}) {
@@ -185,32 +186,57 @@ class CheckpointFile : public ::testing::Test {
   std::string path = (dir.path() / "ck").string();
 };
 
-TEST_F(CheckpointFile, SavedAndResumed) {
-  PaperRun run(config, 1, nullptr);
-  Checkpoint checkpoint(path, identity(), 1e9);
-  EXPECT_EQ(checkpoint.resume(run), 0u);  // no file yet
+// The totals of the first `blocks` blocks of `run`, saved to `path`.
+void save_blocks(PaperRun& run, const std::string& path, const RunIdentity& identity,
+                 std::size_t blocks) {
+  Checkpoint checkpoint(path, identity, 1e9);
+  checkpoint.resume(run);
   std::vector<double> statistics;
-  for (std::size_t b = 0; b < 4; ++b) {
+  for (std::size_t b = 0; b < blocks; ++b) {
     run.compute(b, statistics);
     run.merge(b, statistics);
   }
-  checkpoint.save(run, 4, false);  // not yet due: nothing written
+  checkpoint.save(run, blocks, false);  // not yet due: nothing written
   EXPECT_FALSE(std::filesystem::exists(path));
-  checkpoint.save(run, 4, true);
+  checkpoint.save(run, blocks, true);
+}
+
+TEST_F(CheckpointFile, SavedAndResumed) {
+  PaperRun run(config, 1, nullptr);
+  save_blocks(run, path, identity(), 4);
   PaperRun back(config, 1, nullptr);
   Checkpoint again(path, identity(), 1e9);
   EXPECT_EQ(again.resume(back), 4u);
   EXPECT_TRUE(same_bits(totals_of(back), totals_of(run)));
-  EXPECT_TRUE(std::filesystem::is_empty(dir.path()) ||
-              std::distance(std::filesystem::directory_iterator(dir.path()), {}) == 1)
-      << "a temporary file was left";
+  std::vector<std::string> left;
+  for (const auto& entry : std::filesystem::directory_iterator(dir.path())) {
+    left.push_back(entry.path().filename().string());
+  }
+  std::sort(left.begin(), left.end());
+  EXPECT_EQ(left, (std::vector<std::string>{"ck", "ck.lock"}));  // no temporary file
+}
+
+TEST_F(CheckpointFile, ASecondUserAtOnceIsRefused) {
+  Checkpoint first(path, identity(), 1e9);
+  try {
+    Checkpoint second(path, identity(), 1e9);
+    ADD_FAILURE() << "two runs on one checkpoint";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("another biasreg run is using"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST_F(CheckpointFile, AFolderOrAnUnwritablePlaceIsRefusedBeforeAnyWork) {
+  std::filesystem::create_directory(dir.path() / "folder");
+  EXPECT_THROW(Checkpoint((dir.path() / "folder").string(), identity(), 1e9), InputError);
+  EXPECT_THROW(Checkpoint((dir.path() / "missing" / "ck").string(), identity(), 1e9),
+               InputError);
 }
 
 TEST_F(CheckpointFile, AnotherRunsIsRefused) {
   PaperRun run(config, 1, nullptr);
-  Checkpoint checkpoint(path, identity(), 1e9);
-  checkpoint.resume(run);
-  checkpoint.save(run, 0, true);
+  save_blocks(run, path, identity(), 0);
   for (int change = 0; change < 3; ++change) {
     RunIdentity other = identity();
     if (change == 0) other.config_text += "# a comment\n";
@@ -231,25 +257,28 @@ TEST_F(CheckpointFile, AnotherRunsIsRefused) {
   EXPECT_THROW(planned.resume(other_plan), InputError);
 }
 
-TEST_F(CheckpointFile, ADamagedOneIsRefused) {
+TEST_F(CheckpointFile, ADamagedOneOrAnotherFileIsRefused) {
   PaperRun run(config, 1, nullptr);
-  Checkpoint checkpoint(path, identity(), 1e9);
-  checkpoint.resume(run);
-  std::vector<double> statistics;
-  run.compute(0, statistics);
-  run.merge(0, statistics);
-  checkpoint.save(run, 1, true);
-  std::string bytes = test::read_file(path);
-  bytes[bytes.size() / 2] ^= 0x10;  // one bit of the statistics
-  std::ofstream(path, std::ios::binary) << bytes;
-  try {
-    Checkpoint(path, identity(), 1e9).resume(run);
-    ADD_FAILURE() << "accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("checksum"), std::string::npos) << e.what();
-  }
-  std::ofstream(path, std::ios::binary) << bytes.substr(0, bytes.size() - 100);
-  EXPECT_THROW(Checkpoint(path, identity(), 1e9).resume(run), InputError);
+  save_blocks(run, path, identity(), 1);
+  const std::string bytes = test::read_file(path);
+  const auto refusal = [&](const std::string& content) {
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << content;
+    try {
+      Checkpoint(path, identity(), 1e9).resume(run);
+      return std::string("accepted");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+  };
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x10;  // one bit of the statistics
+  EXPECT_NE(refusal(flipped).find("checksum"), std::string::npos);
+  EXPECT_NE(refusal(bytes.substr(0, bytes.size() - 100)).find("truncated"), std::string::npos);
+  EXPECT_NE(refusal("biasreg checkpoint 1\n\n").find("no 'version'"), std::string::npos);
+  // Not a checkpoint at all (a config given by mistake): never "remove it".
+  const std::string other = refusal("[run]\ntrials = 5\n");
+  EXPECT_NE(other.find("is not a biasreg checkpoint"), std::string::npos) << other;
+  EXPECT_EQ(other.find("remove"), std::string::npos) << other;
 }
 
 }  // namespace

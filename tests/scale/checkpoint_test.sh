@@ -31,9 +31,26 @@ echo "killed with $done of $total blocks in the checkpoint"
 [ "$done" -gt 0 ] && [ "$done" -lt "$total" ] || { echo "no midway checkpoint"; exit 1; }
 [ ! -e resumed ] || { echo "a killed run left its DIR"; exit 1; }
 
+ls -A | grep -q '^\.resumed\.partial-' || { echo "the killed run left no staging folder?"; }
 cp ck ck.midway
 "$exe" run paper.toml --trials "$trials" --threads 2 --out resumed --checkpoint ck
 $same whole resumed
+# The resumed run removed what the killed one left beside DIR and FILE.
+if ls -A | grep -q -e '^\.resumed\.partial-' -e '^ck\.partial-' -e '^ck\.lock$'; then
+  ls -A; echo "leftovers of the killed run"; exit 1
+fi
+
+# SIGTERM saves what is merged at once (not only every --checkpoint-every).
+"${run[@]}" --out termed --checkpoint ck.term --checkpoint-every 1000 2> term.err &
+pid=$!
+sleep 1
+kill -TERM "$pid"
+wait "$pid" && { echo "the run ended before SIGTERM"; exit 1; } || true
+grep -q "the checkpoint keeps the work done" term.err || { cat term.err; exit 1; }
+sed -n 's/^merged \([0-9]*\) of .*/\1/p' ck.term | grep -q '^[1-9]' ||
+  { echo "SIGTERM saved no block"; exit 1; }
+"$exe" run paper.toml --trials "$trials" --threads 1 --out termed --checkpoint ck.term
+$same whole termed
 
 # Under mpirun from the same midway checkpoint, when MPI is built.
 if command -v mpirun >/dev/null && [ -f "$(dirname "$exe")/libbiasreg_mpi.so" ]; then
@@ -63,6 +80,10 @@ cmp ck.midway ck.other  # left as it was
 sed 's/^seed = 2016$/seed = 7/' paper.toml > other_seed.toml
 refused "is a checkpoint of another run" \
   "$exe" run other_seed.toml --trials "$trials" --out refused --checkpoint ck.other
+refused "is inside --out" \
+  "$exe" run paper.toml --trials "$trials" --out refused --checkpoint refused/ck
+refused "must be a number of seconds" \
+  "$exe" run paper.toml --out refused --checkpoint ck.other --checkpoint-every nan
 head -c 2000 ck.midway > ck.short
 refused "is not a whole biasreg checkpoint" \
   "$exe" run paper.toml --trials "$trials" --out refused --checkpoint ck.short
