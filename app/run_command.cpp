@@ -298,6 +298,14 @@ std::unique_ptr<Checkpoint> make_checkpoint(const RunRequest& request,
                                       request.checkpoint_interval_s);
 }
 
+template <class Run>
+std::vector<BlockedRun*> parts_of(const std::vector<std::unique_ptr<Run>>& runs) {
+  std::vector<BlockedRun*> parts;
+  parts.reserve(runs.size());
+  for (const auto& run : runs) parts.push_back(run.get());
+  return parts;
+}
+
 // Runs every block of `runs` over the processes, merged on the first.
 // Throws Interrupted when the run stopped.
 void execute_all(std::vector<BlockedRun*> runs, Processes& processes, const RunOptions& options,
@@ -349,12 +357,10 @@ int run_general(const RunRequest& request, Processes& processes) {
     for (const GeneralConfig& swept : config.sweep_configs) {
       runs.push_back(std::make_unique<GeneralRun>(swept, options.threads, options.stop));
     }
-    std::vector<BlockedRun*> parts;
-    for (const auto& run : runs) parts.push_back(run.get());
     const std::unique_ptr<Checkpoint> checkpoint =
         make_checkpoint(request, processes, config.path, config.trials, config.seed);
     const auto start = Clock::now();
-    execute_all(std::move(parts), processes, options, progress, checkpoint.get());
+    execute_all(parts_of(runs), processes, options, progress, checkpoint.get());
     if (processes.rank != 0) return;
     write_general_run(dir, config, runs[0]->results(),
                       std::chrono::duration<double>(Clock::now() - start).count());
@@ -397,12 +403,10 @@ int run_paper(const RunRequest& request, Processes& processes) {
         runs.push_back(std::make_unique<PaperRun>(swept, options.threads, options.stop));
       }
     }
-    std::vector<BlockedRun*> parts;
-    for (const auto& run : runs) parts.push_back(run.get());
     const std::unique_ptr<Checkpoint> checkpoint =
         make_checkpoint(request, processes, config.path, config.trials, config.seed);
     const auto start = Clock::now();
-    execute_all(std::move(parts), processes, options, progress, checkpoint.get());
+    execute_all(parts_of(runs), processes, options, progress, checkpoint.get());
     if (processes.rank != 0) return;
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     write_run(dir, config, runs[0]->results(), seconds);
