@@ -173,8 +173,8 @@ Outcome execute(BlockedRun& run, const ExecuteOptions& options) {
       if (!complete) cluster->send(w, kStop, {});
       while (ended[static_cast<std::size_t>(w)] < 0.0) {
         if (cluster->poll(w, tag, message)) {
-          if (tag == kEnd) ended[static_cast<std::size_t>(w)] = message.empty() ? kEndFailed
-                                                                                : message[0];
+          if (tag == kEnd)
+            ended[static_cast<std::size_t>(w)] = message.empty() ? kEndFailed : message[0];
         } else {
           std::this_thread::sleep_for(std::chrono::microseconds(200));
         }

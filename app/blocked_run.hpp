@@ -7,6 +7,7 @@
 // and a run can stop after any merged block and resume from there.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <cstddef>
 #include <exception>
@@ -38,6 +39,34 @@ class BlockedRun {
   /// This process will compute no more of this run's blocks: it may free
   /// what it holds for computing them.
   virtual void idle() {}
+};
+
+/// Where the blocks of a run of S scenarios x M trials lie: block b is trials
+/// [j B, (j + 1) B) of scenario b / J, with B trials per block and J =
+/// ceil(M / B) blocks per scenario (the last one of a scenario may be short).
+class BlockPlan {
+ public:
+  BlockPlan(std::size_t scenarios, long trials, long trials_per_block)
+      : scenarios_(scenarios),
+        trials_(trials),
+        per_block_(trials_per_block),
+        per_scenario_(
+            static_cast<std::size_t>((trials + trials_per_block - 1) / trials_per_block)) {}
+  std::size_t blocks() const { return per_scenario_ * scenarios_; }
+  long trials_per_block() const { return per_block_; }
+  std::size_t scenario(std::size_t block) const { return block / per_scenario_; }
+  long first_trial(std::size_t block) const {
+    return static_cast<long>(block % per_scenario_) * per_block_;
+  }
+  long trials_in(std::size_t block) const {
+    return std::min(per_block_, trials_ - first_trial(block));
+  }
+
+ private:
+  std::size_t scenarios_;
+  long trials_;
+  long per_block_;
+  std::size_t per_scenario_;
 };
 
 /// Runs one after the other as one run: a config and each of its sweep values.

@@ -145,8 +145,8 @@ std::size_t Checkpoint::resume(BlockedRun& run) {
     const std::size_t space = line.find(' ');
     if (space != std::string::npos) fields[line.substr(0, space)] = line.substr(space + 1);
   }
-  for (const char* key : {"version", "build", "config", "trials", "seed", "fingerprint",
-                          "merged", "values"}) {
+  for (const char* key :
+       {"version", "build", "config", "trials", "seed", "fingerprint", "merged", "values"}) {
     if (fields[key].empty()) throw damaged(fmt::format("no '{}' in its header", key));
   }
   if (fields["fingerprint"] != fingerprint_) {
@@ -210,7 +210,8 @@ void Checkpoint::save(const BlockedRun& run, std::size_t merged, bool now) {
   }
   ::unlink(temporary.c_str());
   if (!warned_) {
-    std::fprintf(stderr, "\nbiasreg: warning: cannot save the checkpoint '%s': %s (the run goes on)\n",
+    std::fprintf(stderr,
+                 "\nbiasreg: warning: cannot save the checkpoint '%s': %s (the run goes on)\n",
                  path_.c_str(), std::strerror(error));
     warned_ = true;
   }

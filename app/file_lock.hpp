@@ -26,9 +26,9 @@ class FileLock {
       : path_(std::move(path)) {
     fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd_ < 0) {
-      throw InputError("command line", 0, field,
-                       fmt::format("cannot create the lock '{}': {}", path_.string(),
-                                   std::strerror(errno)));
+      throw InputError(
+          "command line", 0, field,
+          fmt::format("cannot create the lock '{}': {}", path_.string(), std::strerror(errno)));
     }
     if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
       ::close(fd_);

@@ -255,9 +255,9 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
     : config_(config),
       threads_(threads > 0 ? threads : omp_get_max_threads()),
       stop_(stop),
-      block_(trials_per_block(config.block_trials, record_bytes(config), config.trials, 1,
-                              kMaxBlockTrials)),
-      per_scenario_(static_cast<std::size_t>((config.trials + block_ - 1) / block_)) {
+      plan_(config.scenarios.size(), config.trials,
+            trials_per_block(config.block_trials, record_bytes(config), config.trials, 1,
+                             kMaxBlockTrials)) {
   for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
     auto scenario = std::make_unique<Scenario>();
     ScenarioWork& w = scenario->work;
@@ -273,7 +273,7 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
     GeneralScenarioResult result;
     result.name = config.scenarios[s].name;
     result.trials = config.trials;
-    result.block_trials = block_;
+    result.block_trials = plan_.trials_per_block();
     result.truth = w.truth;
     result.reports = w.schedule.size();
     const int biases = parameters.bias_count(), evaluations = config.evaluations();
@@ -340,14 +340,10 @@ std::vector<std::size_t> evaluation_prefixes(const GeneralConfig& config,
   return prefix;
 }
 
-long GeneralRun::trials_in(std::size_t block) const {
-  const long first = static_cast<long>(block % per_scenario_) * block_;
-  return std::min(block_, config_.trials - first);
-}
 
 void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
   const auto start = Clock::now();
-  const std::size_t s = block / per_scenario_;
+  const std::size_t s = plan_.scenario(block);
   const ScenarioWork& w = scenarios_[s]->work;
   const int biases = scenarios_[s]->biases;
   if (!work_ || work_for_ != s) {  // this scenario's buffers, once per process
@@ -371,13 +367,14 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
       }
     }
     work_->records = std::make_unique<GeneralRecords>(
-        biases, config_.evaluations(), static_cast<int>(config_.estimators.size()), block_);
+        biases, config_.evaluations(), static_cast<int>(config_.estimators.size()),
+        plan_.trials_per_block());
     work_->block = results_[s];  // the shape; only its statistics are used
     work_for_ = s;
   }
   GeneralRecords& records = *work_->records;
   std::vector<ThreadWork>& buffers = work_->threads;
-  const long first = static_cast<long>(block % per_scenario_) * block_;
+  const long first = plan_.first_trial(block);
   const long count = trials_in(block);
   RegionErrors thrown;
 #pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
@@ -415,7 +412,7 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
 }
 
 void GeneralRun::merge(std::size_t block, std::span<const double> statistics) {
-  const std::size_t s = block / per_scenario_;
+  const std::size_t s = plan_.scenario(block);
   GeneralScenarioResult& shape = merged_block_;
   if (merged_for_ != s || shape.estimators.empty()) {
     shape = results_[s];

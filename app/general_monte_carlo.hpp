@@ -54,8 +54,8 @@ class GeneralRun final : public BlockedRun {
   ~GeneralRun() override;
   GeneralRun(const GeneralRun&) = delete;
   GeneralRun& operator=(const GeneralRun&) = delete;
-  std::size_t blocks() const override { return per_scenario_ * results_.size(); }
-  long trials_in(std::size_t block) const override;
+  std::size_t blocks() const override { return plan_.blocks(); }
+  long trials_in(std::size_t block) const override { return plan_.trials_in(block); }
   void compute(std::size_t block, std::vector<double>& statistics) override;
   void merge(std::size_t block, std::span<const double> statistics) override;
   void save(std::vector<double>& totals) const override;
@@ -70,8 +70,7 @@ class GeneralRun final : public BlockedRun {
   GeneralConfig config_;
   int threads_;
   const std::atomic<int>* stop_;
-  long block_;                // trials per block
-  std::size_t per_scenario_;  // blocks per scenario
+  BlockPlan plan_;
   std::vector<GeneralScenarioResult> results_;
   std::vector<std::unique_ptr<Scenario>> scenarios_;
   std::unique_ptr<Work> work_;  // buffers for computing scenario work_for_'s blocks

@@ -332,27 +332,23 @@ PaperRun::PaperRun(const RunConfig& config, int threads, const std::atomic<int>*
     : config_(config),
       threads_(threads > 0 ? threads : omp_get_max_threads()),
       stop_(stop),
-      block_(trials_per_block(
-          config.block_trials,
-          TrialRecords::bytes_per_trial(config.steps, static_cast<int>(config.estimators.size())),
-          config.trials, kMinBlockTrials, kMaxBlockTrials)),
-      per_scenario_(static_cast<std::size_t>((config.trials + block_ - 1) / block_)),
+      plan_(config.scenarios.size(), config.trials,
+            trials_per_block(config.block_trials,
+                             TrialRecords::bytes_per_trial(
+                                 config.steps, static_cast<int>(config.estimators.size())),
+                             config.trials, kMinBlockTrials, kMaxBlockTrials)),
       results_(scenario_bounds(config)) {
-  for (ScenarioResult& r : results_) r.block_trials = block_;
+  for (ScenarioResult& r : results_) r.block_trials = plan_.trials_per_block();
   block_result_ = results_.front();  // the shape; only its statistics are used
 }
 
 PaperRun::~PaperRun() = default;
 
-long PaperRun::trials_in(std::size_t block) const {
-  const long first = static_cast<long>(block % per_scenario_) * block_;
-  return std::min(block_, config_.trials - first);
-}
 
 void PaperRun::compute(std::size_t block, std::vector<double>& statistics) {
   if (runners_.empty()) {
     records_ = std::make_unique<TrialRecords>(
-        config_.steps, static_cast<int>(config_.estimators.size()), block_);
+        config_.steps, static_cast<int>(config_.estimators.size()), plan_.trials_per_block());
     // Each thread builds its own runner, so its buffers come from that thread's
     // malloc arena and never share a cache line with another thread's.
     runners_.resize(static_cast<std::size_t>(threads_));
@@ -369,8 +365,8 @@ void PaperRun::compute(std::size_t block, std::vector<double>& statistics) {
     }
   }
   const auto start = Clock::now();
-  const std::size_t s = block / per_scenario_;
-  const long first = static_cast<long>(block % per_scenario_) * block_;
+  const std::size_t s = plan_.scenario(block);
+  const long first = plan_.first_trial(block);
   const long count = trials_in(block);
   const std::vector<sim::TruthSample>& truth = results_[s].truth;
   ScenarioResult& out = block_result_;
@@ -404,7 +400,7 @@ void PaperRun::merge(std::size_t block, std::span<const double> statistics) {
   FlatReader reader(statistics);
   load_statistics(block_result_, reader);
   reader.finish();
-  merge_statistics(results_[block / per_scenario_], block_result_);
+  merge_statistics(results_[plan_.scenario(block)], block_result_);
 }
 
 void PaperRun::save(std::vector<double>& totals) const {

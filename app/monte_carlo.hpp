@@ -146,8 +146,8 @@ class PaperRun final : public BlockedRun {
   ~PaperRun() override;
   PaperRun(const PaperRun&) = delete;
   PaperRun& operator=(const PaperRun&) = delete;
-  std::size_t blocks() const override { return per_scenario_ * results_.size(); }
-  long trials_in(std::size_t block) const override;
+  std::size_t blocks() const override { return plan_.blocks(); }
+  long trials_in(std::size_t block) const override { return plan_.trials_in(block); }
   void compute(std::size_t block, std::vector<double>& statistics) override;
   void merge(std::size_t block, std::span<const double> statistics) override;
   void save(std::vector<double>& totals) const override;
@@ -160,8 +160,7 @@ class PaperRun final : public BlockedRun {
   RunConfig config_;
   int threads_;
   const std::atomic<int>* stop_;
-  long block_;                // trials per block
-  std::size_t per_scenario_;  // blocks per scenario
+  BlockPlan plan_;
   std::vector<ScenarioResult> results_;
   ScenarioResult block_result_;  // one block's statistics
   std::unique_ptr<TrialRecords> records_;

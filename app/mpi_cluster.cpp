@@ -90,27 +90,28 @@ class MpiCluster final : public Cluster {
 
   bool poll(int from, int& tag, std::vector<double>& data) override {
     return guarded("receiving a message", [&] {
-    int arrived = 0;
-    MPI_Status status;
-    check(MPI_Iprobe(from, MPI_ANY_TAG, MPI_COMM_WORLD, &arrived, &status), "MPI_Iprobe");
-    if (arrived == 0) return false;
-    int count = 0;
-    check(MPI_Get_count(&status, MPI_DOUBLE, &count), "MPI_Get_count");
-    data.resize(static_cast<std::size_t>(count));
-    check(MPI_Recv(data.data(), count, MPI_DOUBLE, from, status.MPI_TAG, MPI_COMM_WORLD,
-                   MPI_STATUS_IGNORE),
-          "MPI_Recv");
-    tag = status.MPI_TAG;
-    return true;
+      int arrived = 0;
+      MPI_Status status;
+      check(MPI_Iprobe(from, MPI_ANY_TAG, MPI_COMM_WORLD, &arrived, &status), "MPI_Iprobe");
+      if (arrived == 0) return false;
+      int count = 0;
+      check(MPI_Get_count(&status, MPI_DOUBLE, &count), "MPI_Get_count");
+      data.resize(static_cast<std::size_t>(count));
+      check(MPI_Recv(data.data(), count, MPI_DOUBLE, from, status.MPI_TAG, MPI_COMM_WORLD,
+                     MPI_STATUS_IGNORE),
+            "MPI_Recv");
+      tag = status.MPI_TAG;
+      return true;
     });
   }
 
   void broadcast(std::vector<double>& data) override {
     guarded("a broadcast", [&] {
-    long n = static_cast<long>(data.size());
-    check(MPI_Bcast(&n, 1, MPI_LONG, 0, MPI_COMM_WORLD), "MPI_Bcast");
-    data.resize(static_cast<std::size_t>(n));
-    check(MPI_Bcast(data.data(), static_cast<int>(n), MPI_DOUBLE, 0, MPI_COMM_WORLD), "MPI_Bcast");
+      long n = static_cast<long>(data.size());
+      check(MPI_Bcast(&n, 1, MPI_LONG, 0, MPI_COMM_WORLD), "MPI_Bcast");
+      data.resize(static_cast<std::size_t>(n));
+      check(MPI_Bcast(data.data(), static_cast<int>(n), MPI_DOUBLE, 0, MPI_COMM_WORLD),
+            "MPI_Bcast");
     });
   }
 

@@ -173,7 +173,7 @@ TEST(BlockSize, FromTheConfigOnly) {
   EXPECT_EQ(trials_per_block(0, 1 << 22, 100000, 16, 4096), 16);
   EXPECT_EQ(trials_per_block(0, 8, 100000, 16, 4096), 4096);
   EXPECT_EQ(trials_per_block(0, 256, 100, 16, 4096), 100);  // at most the run
-  EXPECT_EQ(trials_per_block(7, 1024, 100, 16, 4096), 7);    // run.block_trials
+  EXPECT_EQ(trials_per_block(7, 1024, 100, 16, 4096), 7);   // run.block_trials
 }
 
 class CheckpointFile : public ::testing::Test {
@@ -230,8 +230,7 @@ TEST_F(CheckpointFile, ASecondUserAtOnceIsRefused) {
 TEST_F(CheckpointFile, AFolderOrAnUnwritablePlaceIsRefusedBeforeAnyWork) {
   std::filesystem::create_directory(dir.path() / "folder");
   EXPECT_THROW(Checkpoint((dir.path() / "folder").string(), identity(), 1e9), InputError);
-  EXPECT_THROW(Checkpoint((dir.path() / "missing" / "ck").string(), identity(), 1e9),
-               InputError);
+  EXPECT_THROW(Checkpoint((dir.path() / "missing" / "ck").string(), identity(), 1e9), InputError);
 }
 
 TEST_F(CheckpointFile, AnotherRunsIsRefused) {
