@@ -233,7 +233,7 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
 bool is_general_form(const std::string& path) {
   toml::table root;
   try {
-    root = toml::parse_file(path);
+    root = parse_toml_file(path);
   } catch (const std::exception&) {
     return false;  // the loader reports it
   }

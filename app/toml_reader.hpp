@@ -338,9 +338,41 @@ inline SyntaxErrorPlace syntax_error_place(const std::string& path, long line) {
 /// naming the file, the line and the key being parsed (`toml` when unknown),
 /// on one line.
 inline toml::table parse_toml_file(const std::string& path) {
-  if (!std::ifstream(path)) throw InputError(path, 0, "", "cannot open the file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "", "cannot open the file");
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  // TOML allows no control character but tab anywhere (CR only before LF).
+  // toml++ never sees one: its parser asserts on some (one inside a table
+  // header).  The text before the first one's line is parsed alone, so that
+  // an earlier error is still the one reported.
+  long line_number = 1;
+  std::size_t line_start = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const auto byte = static_cast<unsigned char>(text[i]);
+    if (byte == '\n') {
+      ++line_number;
+      line_start = i + 1;
+      continue;
+    }
+    const bool crlf = byte == '\r' && i + 1 < text.size() && text[i + 1] == '\n';
+    if ((byte < 0x20 && byte != '\t' && !crlf) || byte == 0x7f) {
+      try {
+        (void)toml::parse(std::string_view(text).substr(0, line_start), path);
+      } catch (const toml::parse_error& e) {
+        const long line = std::max(1L, static_cast<long>(e.source().begin.line));
+        if (line < line_number) {
+          throw InputError(path, line, one_line(syntax_error_place(path, line).field),
+                           "TOML syntax error: " + one_line(e.description()));
+        }
+      }
+      throw InputError(path, line_number, one_line(syntax_error_place(path, line_number).field),
+                       fmt::format("TOML syntax error: control character 0x{:02x} at column {} "
+                                   "(TOML allows none but tab)",
+                                   byte, i - line_start + 1));
+    }
+  }
   try {
-    return toml::parse_file(path);
+    return toml::parse(text, path);
   } catch (const toml::parse_error& e) {
     // toml++'s text ends at a NUL it quotes: name the control character instead.
     const long line = std::max(1L, static_cast<long>(e.source().begin.line));

@@ -365,6 +365,10 @@ INSTANTIATE_TEST_SUITE_P(
                 "column 9"},
         BadToml{"newline_in_string", "run", "[run]\nseed = \"abc\n\x01\"\n",
                 "bad.toml:2: field 'run.seed': TOML syntax error: "},
+        // A control character in a table header (toml++'s parser asserts on it;
+        // it is refused before the parser sees it).
+        BadToml{"control_in_header", "run", "[run]\ntrials = 5\n[[\x01scenario]]\nname = \"a\"\n",
+                "bad.toml:3: field 'toml': TOML syntax error: control character 0x01 at column 3"},
         BadToml{"table_array", "run",
                 "[[scenario]]\nname = \"a\"\n[[scenario]]\nname = \"b\"\nmotion = x\n",
                 "bad.toml:5: field 'scenario[1].motion': TOML syntax error"},
