@@ -43,9 +43,15 @@ model::TargetSetup read_target(TableReader& t, const toml::table& table) {
       for (const char* key : {"speed_mps", "heading_rad", "turn_rate_radps"}) {
         if (!table.get(key)) t.fail(key, "missing (required for constant-turn)");
       }
-      target.theta.tail<3>() << t.non_negative("speed_mps", 0.0), t.number("heading_rad", 0.0),
-          t.number("turn_rate_radps", 0.0);
+    {
+      // Each value read before any is stored: a bad one throws out of no
+      // half-filled comma initializer (which asserts on unwinding).
+      const double speed = t.non_negative("speed_mps", 0.0);
+      const double heading = t.number("heading_rad", 0.0);
+      const double turn_rate = t.number("turn_rate_radps", 0.0);
+      target.theta.tail<3>() << speed, heading, turn_rate;
       break;
+    }
   }
   t.finish();
   return target;
@@ -74,8 +80,14 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
   r.sigma_bearing_rad = t.positive("sigma_bearing_rad", 0.01);
   if (r.sigma_range_m > 1e6) t.fail("sigma_range_m", "must be at most 1e6 m");
   if (r.sigma_bearing_rad > 10.0) t.fail("sigma_bearing_rad", "must be at most 10 rad");
-  r.biases << t.number("range_bias_m", 0.0), t.number("bearing_bias_rad", 0.0),
-      t.number("range_gain", 0.0), t.number("time_bias_s", 0.0);
+  {
+    // Read before any is stored (a bad value must not unwind a comma initializer).
+    const double range_bias = t.number("range_bias_m", 0.0);
+    const double bearing_bias = t.number("bearing_bias_rad", 0.0);
+    const double range_gain = t.number("range_gain", 0.0);
+    const double time_bias = t.number("time_bias_s", 0.0);
+    r.biases << range_bias, bearing_bias, range_gain, time_bias;
+  }
   if (!(r.biases[2] > -1.0)) t.fail("range_gain", "must be > -1");
   if (const auto names = t.string_array("estimate")) {
     r.estimated = {false, false, false, false};

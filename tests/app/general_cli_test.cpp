@@ -134,7 +134,14 @@ INSTANTIATE_TEST_SUITE_P(
                       BadGeneral{"huge_reference_sigma", "sigma_m = 12.0", "sigma_m = 1e300",
                                  "field 'reference[0].sigma_m': must be at most 1e6 m"},
                       BadGeneral{"target_too_far", "position_m = [30000.0, 20000.0]",
-                                 "position_m = [3e7, 20000.0]", "the model needs 1 m to 1e7 m"}),
+                                 "position_m = [3e7, 20000.0]", "the model needs 1 m to 1e7 m"},
+                      // Bad values among several read into one vector (a
+                      // radar's biases, a turn's speed, heading and rate): the
+                      // message, and no assertion while unwinding (debug builds).
+                      BadGeneral{"bias_not_a_number", "range_bias_m = 40.0",
+                                 "range_bias_m = \"x\"", "field 'radar[0].range_bias_m'"},
+                      BadGeneral{"turn_speed_not_a_number", "speed_mps = 200.0",
+                                 "speed_mps = \"fast\"", "field 'scenario[0].target[1].speed_mps'"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 // DESIGN 8, last point: the paper's estimators run on the paper's case written
