@@ -13,6 +13,7 @@
 #include "estimators/crlb.hpp"
 #include "estimators/error_model.hpp"
 #include "estimators/registration_bound.hpp"
+#include "sim/vector_math.hpp"
 
 namespace biasreg::app {
 namespace {
@@ -263,6 +264,7 @@ struct TrialRunner::Impl {
   Eigen::Vector2d u_bias;  // u(true bearing bias)
   std::vector<sim::SensorSample> samples;
   std::vector<est::Observation> observations;
+  std::vector<double> bearings, bearing_sin, bearing_cos;
   std::vector<std::unique_ptr<est::RecursiveEstimator>> estimators;
   const std::atomic<int>* stop = nullptr;
 };
@@ -273,9 +275,15 @@ TrialRunner::TrialRunner(const RunConfig& config)
                      est::unit(config.radar.bearing_bias_rad),
                      {},
                      {},
+                     {},
+                     {},
+                     {},
                      {}}) {
   impl_->samples.resize(static_cast<std::size_t>(config.steps));
   impl_->observations.resize(static_cast<std::size_t>(config.steps));
+  impl_->bearings.resize(static_cast<std::size_t>(config.steps));
+  impl_->bearing_sin.resize(static_cast<std::size_t>(config.steps));
+  impl_->bearing_cos.resize(static_cast<std::size_t>(config.steps));
   for (const EstimatorSpec& spec : config.estimators) {
     impl_->estimators.push_back(make_recursive(spec, config.noise(), config.steps));
   }
@@ -294,10 +302,16 @@ void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSamp
   const est::BearingNoiseFactors& factors = impl_->factors;
   sim::generate_trial(truth, config.radar, config.gps, config.seed, scenario_index,
                       static_cast<std::uint64_t>(trial), ws.samples);
+  // u(th_m) once for the moments and every estimator of the step, the whole
+  // trial's together.
+  for (int k = 0; k < steps; ++k) {
+    ws.bearings[static_cast<std::size_t>(k)] = ws.samples[static_cast<std::size_t>(k)].bearing_rad;
+  }
+  sim::sincos_each(ws.bearings, ws.bearing_sin, ws.bearing_cos);
   for (int k = 0; k < steps; ++k) {
     const sim::SensorSample& s = ws.samples[static_cast<std::size_t>(k)];
-    // u(th_m) once for the moments and every estimator of the step.
-    const Eigen::Vector2d u = est::unit(s.bearing_rad);
+    const Eigen::Vector2d u(ws.bearing_cos[static_cast<std::size_t>(k)],
+                            ws.bearing_sin[static_cast<std::size_t>(k)]);
     ws.observations[static_cast<std::size_t>(k)] = {truth[static_cast<std::size_t>(k)].time_s,
                                                     s.range_m, s.bearing_rad, s.gps_m, u};
     // Systematic error and its conditional model (DESIGN M3-M4 at the true beta).

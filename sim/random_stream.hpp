@@ -2,15 +2,15 @@
 //
 // Each (seed, scenario, trial) owns its own Philox4x64-10 stream (Random123), so a
 // trial's numbers depend neither on the thread that runs it nor on the schedule.
-// The uniform and normal transforms are written here, not taken from <random>,
-// so the streams are the same with every compiler and standard library.
+// The uniform and normal transforms are written here (random_stream.cpp), not
+// taken from <random>, so the streams are the same with every compiler and
+// standard library.
 #pragma once
 
 #include <Random123/philox.h>
 
-#include <cmath>
 #include <cstdint>
-#include <numbers>
+#include <span>
 
 namespace biasreg::sim {
 
@@ -22,12 +22,12 @@ class RandomStream {
   }
 
   /// Four independent N(0, 1) draws from one Philox block (two Box-Muller pairs).
-  void normals4(double out[4]) {
-    const auto block = generator_(counter_, key_);
-    ++counter_[0];
-    box_muller(block[0], block[1], out[0], out[1]);
-    box_muller(block[2], block[3], out[2], out[3]);
-  }
+  void normals4(double out[4]) { normals(std::span<double>(out, 4)); }
+
+  /// The draws of the next out.size() / 4 blocks (a multiple of 4), the same
+  /// as that many normals4 calls, with the logarithms and the sines and
+  /// cosines of a batch taken together (vector_math.hpp).
+  void normals(std::span<double> out);
 
   /// Uniform on (0, 1]: 53 random bits, never 0 so log() is finite.
   static double to_unit_interval(std::uint64_t bits) {
@@ -35,13 +35,6 @@ class RandomStream {
   }
 
  private:
-  static void box_muller(std::uint64_t a, std::uint64_t b, double& z0, double& z1) {
-    const double radius = std::sqrt(-2.0 * std::log(to_unit_interval(a)));
-    const double angle = 2.0 * std::numbers::pi * to_unit_interval(b);
-    z0 = radius * std::cos(angle);
-    z1 = radius * std::sin(angle);
-  }
-
   r123::Philox4x64 generator_;
   r123::Philox4x64::key_type key_;
   r123::Philox4x64::ctr_type counter_;

@@ -3,6 +3,7 @@ include(GoogleTest)
 add_executable(biasreg_tests
   sim/target_motion_test.cpp
   sim/random_stream_test.cpp
+  sim/vector_math_test.cpp
   sim/trial_generator_test.cpp
   model/motion_model_test.cpp
   model/radar_model_test.cpp

@@ -1,0 +1,170 @@
+#include "sim/vector_math.hpp"
+
+#include <cassert>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+
+#if BIASREG_HAVE_LIBMVEC
+#include <immintrin.h>
+
+// glibc's vector function ABI (libmvec): "b" is SSE with two lanes, "d" AVX2
+// with four.  The sincos variants take the lanes' output addresses as a vector.
+extern "C" {
+__m128d _ZGVbN2v_log(__m128d x);
+void _ZGVbN2vvv_sincos(__m128d x, __m128i sin_addresses, __m128i cos_addresses);
+[[gnu::target("avx2,fma")]] __m256d _ZGVdN4v_log(__m256d x);
+[[gnu::target("avx2,fma")]] void _ZGVdN4vvv_sincos(__m256d x, __m256i sin_addresses,
+                                                     __m256i cos_addresses);
+}
+#endif
+
+namespace biasreg::sim {
+namespace {
+
+void log_scalar(const double* x, double* out, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) out[i] = std::log(x[i]);
+}
+
+void sincos_scalar(const double* x, double* s, double* c, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) {
+    s[i] = std::sin(x[i]);
+    c[i] = std::cos(x[i]);
+  }
+}
+
+#if BIASREG_HAVE_LIBMVEC
+
+// Runs `kernel` on whole groups of `Lanes` values; the last, partial group is
+// padded with `fill` (a value every function takes quietly) in a local copy.
+template <std::size_t Lanes, class Kernel>
+void in_groups(const double* x, std::size_t n, double fill, double* a, double* b, Kernel kernel) {
+  std::size_t i = 0;
+  for (; i + Lanes <= n; i += Lanes) kernel(x + i, a + i, b == nullptr ? nullptr : b + i);
+  if (i == n) return;
+  double in[Lanes], out_a[Lanes], out_b[Lanes];
+  for (std::size_t j = 0; j < Lanes; ++j) in[j] = i + j < n ? x[i + j] : fill;
+  kernel(in, out_a, b == nullptr ? nullptr : out_b);
+  for (std::size_t j = 0; i + j < n; ++j) {
+    a[i + j] = out_a[j];
+    if (b != nullptr) b[i + j] = out_b[j];
+  }
+}
+
+long long address(double* p) { return static_cast<long long>(reinterpret_cast<std::intptr_t>(p)); }
+
+void log_sse(const double* x, double* out, std::size_t n) {
+  in_groups<2>(x, n, 1.0, out, nullptr, [](const double* in, double* o, double*) {
+    _mm_storeu_pd(o, _ZGVbN2v_log(_mm_loadu_pd(in)));
+  });
+}
+
+void sincos_sse(const double* x, double* s, double* c, std::size_t n) {
+  in_groups<2>(x, n, 0.0, s, c, [](const double* in, double* so, double* co) {
+    _ZGVbN2vvv_sincos(_mm_loadu_pd(in), _mm_set_epi64x(address(so + 1), address(so)),
+                      _mm_set_epi64x(address(co + 1), address(co)));
+  });
+}
+
+[[gnu::target("avx2,fma")]] void log4(const double* in, double* out) {
+  _mm256_storeu_pd(out, _ZGVdN4v_log(_mm256_loadu_pd(in)));
+}
+
+[[gnu::target("avx2,fma")]] void sincos4(const double* in, double* s, double* c) {
+  const __m256i lanes = _mm256_setr_epi64x(0, 8, 16, 24);  // byte offsets of the lanes
+  _ZGVdN4vvv_sincos(_mm256_loadu_pd(in), _mm256_add_epi64(_mm256_set1_epi64x(address(s)), lanes),
+                    _mm256_add_epi64(_mm256_set1_epi64x(address(c)), lanes));
+  // libmvec returns from sincos with the upper halves of the ymm registers in
+  // use; clear them, or every later SSE-to-AVX switch (libm's own functions)
+  // pays a state transition of tens of cycles.
+  _mm256_zeroupper();
+}
+
+void log_avx2(const double* x, double* out, std::size_t n) {
+  in_groups<4>(x, n, 1.0, out, nullptr, [](const double* in, double* o, double*) { log4(in, o); });
+}
+
+void sincos_avx2(const double* x, double* s, double* c, std::size_t n) {
+  in_groups<4>(x, n, 0.0, s, c,
+               [](const double* in, double* so, double* co) { sincos4(in, so, co); });
+}
+
+#endif
+
+}  // namespace
+
+bool vector_math_available(VectorMath kind) {
+  switch (kind) {
+    case VectorMath::scalar:
+      return true;
+#if BIASREG_HAVE_LIBMVEC
+    case VectorMath::sse:
+      return true;
+    case VectorMath::avx2:
+      return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+    case VectorMath::sse:
+    case VectorMath::avx2:
+      return false;
+#endif
+  }
+  return false;
+}
+
+VectorMath vector_math_in_use() {
+  static const VectorMath kind = vector_math_available(VectorMath::avx2)  ? VectorMath::avx2
+                                 : vector_math_available(VectorMath::sse) ? VectorMath::sse
+                                                                          : VectorMath::scalar;
+  return kind;
+}
+
+std::string_view to_string(VectorMath kind) {
+  switch (kind) {
+    case VectorMath::scalar:
+      return "scalar";
+    case VectorMath::sse:
+      return "sse";
+    case VectorMath::avx2:
+      return "avx2";
+  }
+  return "?";
+}
+
+void log_each(std::span<const double> x, std::span<double> out, VectorMath kind) {
+  assert(out.size() == x.size() && vector_math_available(kind));
+  switch (kind) {
+#if BIASREG_HAVE_LIBMVEC
+    case VectorMath::avx2:
+      return log_avx2(x.data(), out.data(), x.size());
+    case VectorMath::sse:
+      return log_sse(x.data(), out.data(), x.size());
+#endif
+    default:
+      return log_scalar(x.data(), out.data(), x.size());
+  }
+}
+
+void sincos_each(std::span<const double> x, std::span<double> sin_out, std::span<double> cos_out,
+                 VectorMath kind) {
+  assert(sin_out.size() == x.size() && cos_out.size() == x.size() && vector_math_available(kind));
+  switch (kind) {
+#if BIASREG_HAVE_LIBMVEC
+    case VectorMath::avx2:
+      return sincos_avx2(x.data(), sin_out.data(), cos_out.data(), x.size());
+    case VectorMath::sse:
+      return sincos_sse(x.data(), sin_out.data(), cos_out.data(), x.size());
+#endif
+    default:
+      return sincos_scalar(x.data(), sin_out.data(), cos_out.data(), x.size());
+  }
+}
+
+void log_each(std::span<const double> x, std::span<double> out) {
+  log_each(x, out, vector_math_in_use());
+}
+
+void sincos_each(std::span<const double> x, std::span<double> sin_out, std::span<double> cos_out) {
+  sincos_each(x, sin_out, cos_out, vector_math_in_use());
+}
+
+}  // namespace biasreg::sim

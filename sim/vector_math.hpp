@@ -1,0 +1,35 @@
+// Logarithm, sine and cosine of many values at once, for the draws of a trial
+// and the unit vectors of its bearings (DESIGN 5).
+//
+// On x86-64 with glibc these are glibc's vector math library (libmvec): four
+// lanes with AVX2 where the processor has it, two with SSE otherwise, at a
+// fraction of the time of the scalar calls and within 4 ulp of them.  Each
+// lane's result depends on its own input alone, so a value never depends on
+// the batch it was computed in or its place there.  Elsewhere they are
+// std::log, std::sin and std::cos.
+#pragma once
+
+#include <span>
+#include <string_view>
+
+namespace biasreg::sim {
+
+enum class VectorMath { scalar, sse, avx2 };
+
+/// What this build and processor can use; `scalar` always.
+bool vector_math_available(VectorMath kind);
+/// The widest available: what log_each and sincos_each use.
+VectorMath vector_math_in_use();
+std::string_view to_string(VectorMath kind);
+
+/// out[i] = log(x[i]); the spans have one size.
+void log_each(std::span<const double> x, std::span<double> out);
+/// sin_out[i] = sin(x[i]) and cos_out[i] = cos(x[i]); the spans have one size.
+void sincos_each(std::span<const double> x, std::span<double> sin_out, std::span<double> cos_out);
+
+/// The same with a given implementation, which must be available (for tests).
+void log_each(std::span<const double> x, std::span<double> out, VectorMath kind);
+void sincos_each(std::span<const double> x, std::span<double> sin_out, std::span<double> cos_out,
+                 VectorMath kind);
+
+}  // namespace biasreg::sim

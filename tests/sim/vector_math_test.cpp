@@ -1,0 +1,149 @@
+#include "sim/vector_math.hpp"
+
+#include <Random123/philox.h>
+
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <vector>
+
+#include "sim/random_stream.hpp"
+#include "test_helpers.hpp"
+
+namespace biasreg::sim {
+namespace {
+
+constexpr VectorMath kKinds[] = {VectorMath::scalar, VectorMath::sse, VectorMath::avx2};
+
+// |a - b| in units in the last place of b.
+double ulps(double a, double b) {
+  const double spacing = std::nextafter(std::abs(b), INFINITY) - std::abs(b);
+  return std::abs(a - b) / spacing;
+}
+
+// The inputs the project feeds them: uniforms on (0, 1] with their extremes,
+// Box-Muller angles on (0, 2 pi], bearings on [-pi, pi].
+std::vector<double> uniforms() {
+  std::vector<double> x = {0x1.0p-53, 0x1.0p-40, 0.5, 1.0 - 0x1.0p-53, 1.0};
+  for (std::uint64_t bits = 0x9e3779b97f4a7c15ULL; x.size() < 4003;
+       bits = bits * 6364136223846793005ULL + 1442695040888963407ULL) {
+    x.push_back(RandomStream::to_unit_interval(bits));
+  }
+  return x;
+}
+
+std::vector<double> angles() {
+  std::vector<double> x;
+  for (double u : uniforms()) {
+    x.push_back(2.0 * std::numbers::pi * u);
+    x.push_back(std::numbers::pi * (2.0 * u - 1.0));
+  }
+  return x;
+}
+
+TEST(VectorMath, ScalarAndSseAlwaysThereAndTheWidestIsUsed) {
+  EXPECT_TRUE(vector_math_available(VectorMath::scalar));
+  VectorMath widest = VectorMath::scalar;
+  for (VectorMath kind : kKinds) {
+    if (vector_math_available(kind)) widest = kind;
+  }
+  EXPECT_EQ(vector_math_in_use(), widest) << to_string(vector_math_in_use());
+}
+
+// libmvec's documented accuracy is 4 ulp against the correctly rounded value;
+// against glibc's scalar functions (themselves within 1 ulp) allow 5.
+TEST(VectorMath, EveryImplementationIsWithinUlpsOfTheScalarFunctions) {
+  const std::vector<double> u = uniforms(), a = angles();
+  for (VectorMath kind : kKinds) {
+    if (!vector_math_available(kind)) continue;
+    SCOPED_TRACE(std::string(to_string(kind)));
+    std::vector<double> out(u.size());
+    log_each(u, out, kind);
+    double worst = 0.0;
+    for (std::size_t i = 0; i < u.size(); ++i) {
+      if (u[i] == 1.0) {
+        EXPECT_EQ(out[i], 0.0);
+      } else {
+        worst = std::max(worst, ulps(out[i], std::log(u[i])));
+      }
+    }
+    EXPECT_LE(worst, 5.0) << "log";
+    std::vector<double> s(a.size()), c(a.size());
+    sincos_each(a, s, c, kind);
+    double worst_sin = 0.0, worst_cos = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      // Near a zero of sin or cos the function is ~|x - x0|; its ulp there is
+      // tiny, so measure against the spacing at 1 (the result's scale) too.
+      worst_sin = std::max(worst_sin, std::min(ulps(s[i], std::sin(a[i])),
+                                               std::abs(s[i] - std::sin(a[i])) / 0x1.0p-53));
+      worst_cos = std::max(worst_cos, std::min(ulps(c[i], std::cos(a[i])),
+                                               std::abs(c[i] - std::cos(a[i])) / 0x1.0p-53));
+    }
+    EXPECT_LE(worst_sin, 5.0) << "sin";
+    EXPECT_LE(worst_cos, 5.0) << "cos";
+  }
+}
+
+// A value's result may not depend on the batch: its size, its other values or
+// the value's place in it (the runs' bytes rest on this).
+TEST(VectorMath, AValueGivesTheSameBitsInAnyBatch) {
+  const std::vector<double> a = angles();
+  const std::size_t n = 37;  // not a multiple of any lane count
+  for (VectorMath kind : kKinds) {
+    if (!vector_math_available(kind)) continue;
+    SCOPED_TRACE(std::string(to_string(kind)));
+    std::vector<double> whole_log(n), whole_sin(n), whole_cos(n);
+    std::vector<double> magnitudes(a.begin(), a.begin() + n);
+    for (double& m : magnitudes) m = std::abs(m) / (2.0 * std::numbers::pi + 1.0);  // in [0, 1)
+    log_each(magnitudes, whole_log, kind);
+    sincos_each({a.data(), n}, whole_sin, whole_cos, kind);
+    for (std::size_t shift = 1; shift < 4; ++shift) {
+      for (std::size_t i = 0; i + shift <= n; i += shift) {
+        double l[4], s[4], c[4];
+        log_each({magnitudes.data() + i, shift}, {l, shift}, kind);
+        sincos_each({a.data() + i, shift}, {s, shift}, {c, shift}, kind);
+        for (std::size_t j = 0; j < shift; ++j) {
+          EXPECT_EQ(l[j], whole_log[i + j]);
+          EXPECT_EQ(s[j], whole_sin[i + j]);
+          EXPECT_EQ(c[j], whole_cos[i + j]);
+        }
+      }
+    }
+  }
+}
+
+// The batched stream is the transform of its blocks, block after block: words
+// (a, b, c, d) give sqrt(-2 log U(a)) (cos, sin)(2 pi U(b)), then the same of
+// (c, d), here with the scalar functions.
+TEST(RandomStream, BatchedDrawsAreTheBoxMullerTransformOfSuccessiveBlocks) {
+  const std::uint64_t seed = 2016, scenario = 2, trial = 9;
+  RandomStream batched(seed, scenario, trial), single(seed, scenario, trial);
+  std::vector<double> draws(4 * 70);  // more than one internal batch, and a partial one
+  batched.normals(draws);
+  r123::Philox4x64 philox;
+  const r123::Philox4x64::key_type key = {{seed, 0x62696173726567ULL}};
+  r123::Philox4x64::ctr_type counter = {{0, trial, scenario, 0}};
+  double worst = 0.0;
+  for (std::size_t b = 0; b < draws.size() / 4; ++b) {
+    const auto block = philox(counter, key);
+    ++counter[0];
+    for (int pair = 0; pair < 2; ++pair) {
+      const double radius =
+          std::sqrt(-2.0 * std::log(RandomStream::to_unit_interval(block[2 * pair])));
+      const double angle =
+          2.0 * std::numbers::pi * RandomStream::to_unit_interval(block[2 * pair + 1]);
+      const double expected[2] = {radius * std::cos(angle), radius * std::sin(angle)};
+      for (int j = 0; j < 2; ++j) {
+        const double got = draws[4 * b + 2 * static_cast<std::size_t>(pair) + j];
+        worst = std::max(worst, std::abs(got - expected[j]) / std::max(1.0, std::abs(radius)));
+      }
+    }
+    double four[4];
+    single.normals4(four);
+    for (int j = 0; j < 4; ++j) EXPECT_EQ(four[j], draws[4 * b + static_cast<std::size_t>(j)]);
+  }
+  EXPECT_LE(worst, 1e-14);
+}
+
+}  // namespace
+}  // namespace biasreg::sim
