@@ -103,6 +103,7 @@ LeastSquaresSummary solve_least_squares(Problem& problem, Vector& x, Vector& del
     }
     const double accept_bound = cost + problem.cost_noise();
     bool accepted = false;
+    int small = -1;  // step_is_small(delta, trial) once known, else -1
     double trial_cost = cost;
     if (lm) {
       bool solvable = false;
@@ -131,13 +132,15 @@ LeastSquaresSummary solve_least_squares(Problem& problem, Vector& x, Vector& del
         break;
       }
       trial = x + delta;
-      if (!descent && step_is_small(delta, trial, options.step_tolerance)) {
-        accepted = true;  // below the tolerance: J cannot change beyond rounding
+      if (!descent) {
+        small = step_is_small(delta, trial, options.step_tolerance) ? 1 : 0;
+        accepted = small == 1;  // below the tolerance: J cannot change beyond rounding
       }
       for (int halving = 0; halving < 60 && !accepted; ++halving) {
         if (halving > 0) {
           delta *= 0.5;
           trial = x + delta;
+          small = -1;
         }
         trial_cost = problem.trial_cost(trial);
         accepted = trial_cost <= accept_bound;
@@ -150,7 +153,8 @@ LeastSquaresSummary solve_least_squares(Problem& problem, Vector& x, Vector& del
     stalled = !descent && trial_cost >= cost - problem.cost_noise() ? stalled + 1 : 0;
     x = trial;
     cost = trial_cost;
-    if (stalled >= kStalledSteps || step_is_small(delta, x, options.step_tolerance)) {
+    if (stalled >= kStalledSteps ||
+        (small >= 0 ? small == 1 : step_is_small(delta, x, options.step_tolerance))) {
       summary.status = Status::converged;
       break;
     }

@@ -162,10 +162,12 @@ inline Eigen::Vector2d WnlsSums::trig(double dth) const {
   const double d = dth - trig_angle_;
   if (d == 0.0) return {trig_cos_, trig_sin_};
   if (std::abs(d) <= 1e-3 && trig_chain_ < 16) {
+    // In Estrin's form, (1 - d^2/2) + d^4 (1/24 - d^2/720) and the like: the
+    // solve waits on these, and two short chains end sooner than one long one.
     const double d2 = d * d;
-    const double cd = 1.0 - 0.5 * d2 * (1.0 - (1.0 / 12.0) * d2 * (1.0 - (1.0 / 30.0) * d2));
-    const double sd =
-        d * (1.0 - (1.0 / 6.0) * d2 * (1.0 - (1.0 / 20.0) * d2 * (1.0 - (1.0 / 42.0) * d2)));
+    const double d4 = d2 * d2;
+    const double cd = (1.0 - 0.5 * d2) + d4 * (1.0 / 24.0 - (1.0 / 720.0) * d2);
+    const double sd = d * ((1.0 - (1.0 / 6.0) * d2) + d4 * (1.0 / 120.0 - (1.0 / 5040.0) * d2));
     const double c = trig_cos_, s = trig_sin_;
     trig_cos_ = c * cd - s * sd;
     trig_sin_ = s * cd + c * sd;
