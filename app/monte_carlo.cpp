@@ -35,6 +35,22 @@ double nees_of(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) 
          det;
 }
 
+// C += a a^T on the upper triangle; the lower is mirrored once the sum is
+// done (the same bits as the full product, at two thirds of its work in 3-D).
+template <int N>
+void add_outer_upper(Eigen::Matrix<double, N, N>& c, const Eigen::Matrix<double, N, 1>& a) {
+  for (int j = 0; j < N; ++j) {
+    for (int i = 0; i <= j; ++i) c(i, j) += a[i] * a[j];
+  }
+}
+template <int N>
+Eigen::Matrix<double, N, N> mirrored(Eigen::Matrix<double, N, N> c) {
+  for (int j = 0; j < N; ++j) {
+    for (int i = j + 1; i < N; ++i) c(i, j) = c(j, i);
+  }
+  return c;
+}
+
 // Folds step k of trials [0, count) of a block into the block's (empty)
 // statistics: the sums, then the co-moments about the means, in trial order
 // (two passes, one division per mean, instead of a Welford update with its
@@ -61,14 +77,15 @@ void fold_step(const TrialRecords& records, long count, int k, ScenarioResult& b
       const MomentRecord& m = records.moment(i, k);
       const Eigen::Vector2d a = m.error - error, b = m.cond_mean - cond_mean;
       const Eigen::Vector3d c = m.cond_covariance - cond_covariance;
-      error_c += a * a.transpose();
-      cond_mean_c += b * b.transpose();
-      cond_covariance_c += c * c.transpose();
+      add_outer_upper(error_c, a);
+      add_outer_upper(cond_mean_c, b);
+      add_outer_upper(cond_covariance_c, c);
     }
     MomentStepStats& ms = block.moments[static_cast<std::size_t>(k)];
-    ms.error = RunningMoments<2>::of(count, error, error_c);
-    ms.cond_mean = RunningMoments<2>::of(count, cond_mean, cond_mean_c);
-    ms.cond_covariance = RunningMoments<3>::of(count, cond_covariance, cond_covariance_c);
+    ms.error = RunningMoments<2>::of(count, error, mirrored(error_c));
+    ms.cond_mean = RunningMoments<2>::of(count, cond_mean, mirrored(cond_mean_c));
+    ms.cond_covariance =
+        RunningMoments<3>::of(count, cond_covariance, mirrored(cond_covariance_c));
   }
   for (std::size_t j = 0; j < block.estimators.size(); ++j) {
     const int e = static_cast<int>(j);
@@ -93,11 +110,11 @@ void fold_step(const TrialRecords& records, long count, int k, ScenarioResult& b
     for (long i = 0; i < count; ++i) {
       const EstimateRecord& r = records.estimate(i, e, k);
       const Eigen::Vector2d a = r.error - error;
-      error_c += a * a.transpose();
+      add_outer_upper(error_c, a);
       if (std::isfinite(r.nees)) nees_c += (r.nees - nees) * (r.nees - nees);
     }
     EstimatorStepStats& st = block.estimators[j].steps[static_cast<std::size_t>(k)];
-    st.error = RunningMoments<2>::of(count, error, error_c);
+    st.error = RunningMoments<2>::of(count, error, mirrored(error_c));
     st.nees = RunningMoments<1>::of(nees_count, Eigen::Matrix<double, 1, 1>(nees),
                                     Eigen::Matrix<double, 1, 1>(nees_c));
     st.converged = converged;
