@@ -9,13 +9,16 @@
 #include <immintrin.h>
 
 // glibc's vector function ABI (libmvec): "b" is SSE with two lanes, "d" AVX2
-// with four.  The sincos variants take the lanes' output addresses as a vector.
+// with four.  The sincos variants take the lanes' output addresses as a
+// vector.  Declared under names of our own, bound to libmvec's by asm labels.
 extern "C" {
-__m128d _ZGVbN2v_log(__m128d x);
-void _ZGVbN2vvv_sincos(__m128d x, __m128i sin_addresses, __m128i cos_addresses);
-[[gnu::target("avx2,fma")]] __m256d _ZGVdN4v_log(__m256d x);
-[[gnu::target("avx2,fma")]] void _ZGVdN4vvv_sincos(__m256d x, __m256i sin_addresses,
-                                                     __m256i cos_addresses);
+__m128d mvec_log_sse(__m128d x) __asm__("_ZGVbN2v_log");
+void mvec_sincos_sse(__m128d x, __m128i sin_addresses, __m128i cos_addresses) __asm__(
+    "_ZGVbN2vvv_sincos");
+[[gnu::target("avx2,fma")]] __m256d mvec_log_avx2(__m256d x) __asm__("_ZGVdN4v_log");
+[[gnu::target("avx2,fma")]] void mvec_sincos_avx2(__m256d x, __m256i sin_addresses,
+                                                    __m256i cos_addresses) __asm__(
+    "_ZGVdN4vvv_sincos");
 }
 #endif
 
@@ -55,25 +58,25 @@ long long address(double* p) { return static_cast<long long>(reinterpret_cast<st
 
 void log_sse(const double* x, double* out, std::size_t n) {
   in_groups<2>(x, n, 1.0, out, nullptr, [](const double* in, double* o, double*) {
-    _mm_storeu_pd(o, _ZGVbN2v_log(_mm_loadu_pd(in)));
+    _mm_storeu_pd(o, mvec_log_sse(_mm_loadu_pd(in)));
   });
 }
 
 void sincos_sse(const double* x, double* s, double* c, std::size_t n) {
   in_groups<2>(x, n, 0.0, s, c, [](const double* in, double* so, double* co) {
-    _ZGVbN2vvv_sincos(_mm_loadu_pd(in), _mm_set_epi64x(address(so + 1), address(so)),
+    mvec_sincos_sse(_mm_loadu_pd(in), _mm_set_epi64x(address(so + 1), address(so)),
                       _mm_set_epi64x(address(co + 1), address(co)));
   });
 }
 
 [[gnu::target("avx2,fma")]] void log4(const double* in, double* out) {
-  _mm256_storeu_pd(out, _ZGVdN4v_log(_mm256_loadu_pd(in)));
+  _mm256_storeu_pd(out, mvec_log_avx2(_mm256_loadu_pd(in)));
 }
 
 [[gnu::target("avx2,fma")]] void sincos4(const double* in, double* s, double* c) {
   const __m256i lanes = _mm256_setr_epi64x(0, 8, 16, 24);  // byte offsets of the lanes
-  _ZGVdN4vvv_sincos(_mm256_loadu_pd(in), _mm256_add_epi64(_mm256_set1_epi64x(address(s)), lanes),
-                    _mm256_add_epi64(_mm256_set1_epi64x(address(c)), lanes));
+  mvec_sincos_avx2(_mm256_loadu_pd(in), _mm256_add_epi64(_mm256_set1_epi64x(address(s)), lanes),
+                   _mm256_add_epi64(_mm256_set1_epi64x(address(c)), lanes));
   // libmvec returns from sincos with the upper halves of the ymm registers in
   // use; clear them, or every later SSE-to-AVX switch (libm's own functions)
   // pays a state transition of tens of cycles.
@@ -95,14 +98,15 @@ void sincos_avx2(const double* x, double* s, double* c, std::size_t n) {
 
 bool vector_math_available(VectorMath kind) {
   switch (kind) {
-    case VectorMath::scalar:
-      return true;
 #if BIASREG_HAVE_LIBMVEC
+    case VectorMath::scalar:
     case VectorMath::sse:
       return true;
     case VectorMath::avx2:
       return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 #else
+    case VectorMath::scalar:
+      return true;
     case VectorMath::sse:
     case VectorMath::avx2:
       return false;
