@@ -64,6 +64,12 @@ add_test(NAME Scale.CheckpointKilledAndResumedEqualsUninterrupted
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scale_checkpoint)
 set_tests_properties(Scale.CheckpointKilledAndResumedEqualsUninterrupted PROPERTIES TIMEOUT 900)
 
+# scripts/compare_outputs.py, the tolerance comparison of two output folders.
+add_test(NAME Scripts.CompareOutputsReportsWhatDiffers
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_outputs_test.sh $<TARGET_FILE:biasreg>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scripts_compare)
+set_tests_properties(Scripts.CompareOutputsReportsWhatDiffers PROPERTIES TIMEOUT 300)
+
 # Every public header compiles on its own, included twice (its guard holds):
 # one translation unit per header, built with the tests.
 file(GLOB biasreg_public_headers RELATIVE ${PROJECT_SOURCE_DIR}
