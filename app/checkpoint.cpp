@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "app/input_error.hpp"
+#include "sim/vector_math.hpp"
 
 #ifndef BIASREG_VERSION
 #define BIASREG_VERSION "unknown"
@@ -25,6 +26,10 @@ namespace biasreg::app {
 namespace {
 
 constexpr const char* kMagic = "biasreg checkpoint 1";
+
+// The vector math path of the draws (sim/vector_math.hpp): its kernels differ
+// in their last bits, so blocks of one path may not be merged with another's.
+std::string_view math() { return sim::to_string(sim::vector_math_in_use()); }
 
 // FNV-1a, 64 bits: a fingerprint against accidents, not against tampering.
 std::uint64_t fnv1a(const void* data, std::size_t size,
@@ -98,10 +103,10 @@ Checkpoint::Checkpoint(std::string path, RunIdentity identity, double interval_s
 
 std::string Checkpoint::header(std::size_t merged) const {
   return fmt::format(
-      "{}\nversion {}\nbuild {}\nconfig {}\ntrials {}\nseed {}\nfingerprint {}\nmerged {} of "
-      "{}\nvalues {}\n",
-      kMagic, BIASREG_VERSION, program_, identity_.config_path, identity_.trials, identity_.seed,
-      fingerprint_, merged, identity_.blocks, identity_.values);
+      "{}\nversion {}\nbuild {}\nmath {}\nconfig {}\ntrials {}\nseed {}\nfingerprint {}\n"
+      "merged {} of {}\nvalues {}\n",
+      kMagic, BIASREG_VERSION, program_, math(), identity_.config_path, identity_.trials,
+      identity_.seed, fingerprint_, merged, identity_.blocks, identity_.values);
 }
 
 std::size_t Checkpoint::resume(BlockedRun& run) {
@@ -111,8 +116,8 @@ std::size_t Checkpoint::resume(BlockedRun& run) {
   identity_.values = totals.size();
   {
     const std::string id =
-        fmt::format("{}\n{}\n{}\n{}\n{}\n{}\n", BIASREG_VERSION, program_, identity_.trials,
-                    identity_.seed, identity_.blocks, identity_.values);
+        fmt::format("{}\n{}\n{}\n{}\n{}\n{}\n{}\n", BIASREG_VERSION, program_, math(),
+                    identity_.trials, identity_.seed, identity_.blocks, identity_.values);
     fingerprint_ = hex(fnv1a(identity_.config_text.data(), identity_.config_text.size(),
                              fnv1a(id.data(), id.size())));
   }
@@ -146,19 +151,20 @@ std::size_t Checkpoint::resume(BlockedRun& run) {
     if (space != std::string::npos) fields[line.substr(0, space)] = line.substr(space + 1);
   }
   for (const char* key :
-       {"version", "build", "config", "trials", "seed", "fingerprint", "merged", "values"}) {
+       {"version", "build", "math", "config", "trials", "seed", "fingerprint", "merged",
+        "values"}) {
     if (fields[key].empty()) throw damaged(fmt::format("no '{}' in its header", key));
   }
   if (fields["fingerprint"] != fingerprint_) {
     throw InputError(
         path_, 0, "--checkpoint",
-        fmt::format("is a checkpoint of another run (written by biasreg {} build {} for '{}', "
-                    "trials {}, seed {}; this is biasreg {} build {} for '{}', trials {}, seed "
-                    "{}; or the config's text differs); give another --checkpoint, or remove it "
-                    "to start afresh",
-                    fields["version"], fields["build"], fields["config"], fields["trials"],
-                    fields["seed"], BIASREG_VERSION, program_, identity_.config_path,
-                    identity_.trials, identity_.seed));
+        fmt::format("is a checkpoint of another run (written by biasreg {} build {} with {} "
+                    "vector math for '{}', trials {}, seed {}; this is biasreg {} build {} with "
+                    "{} vector math for '{}', trials {}, seed {}; or the config's text "
+                    "differs); give another --checkpoint, or remove it to start afresh",
+                    fields["version"], fields["build"], fields["math"], fields["config"],
+                    fields["trials"], fields["seed"], BIASREG_VERSION, program_, math(),
+                    identity_.config_path, identity_.trials, identity_.seed));
   }
   std::size_t merged = 0, blocks = 0, values = 0;
   if (std::sscanf(fields["merged"].c_str(), "%zu of %zu", &merged, &blocks) != 2 ||

@@ -26,6 +26,7 @@
 #include "app/monte_carlo.hpp"
 #include "app/run_config.hpp"
 #include "app/run_output.hpp"
+#include "sim/vector_math.hpp"
 
 namespace biasreg::app {
 namespace {
@@ -226,6 +227,9 @@ int staged_run(const RunRequest& request, Processes& processes, Body&& body) {
   }
   if (request.checkpoint && request.checkpoint->empty()) {
     throw InputError("command line", 0, "--checkpoint", "must not be empty");
+  }
+  if (const std::string problem = sim::vector_math_env_problem(); !problem.empty()) {
+    throw InputError("environment", 0, "BIASREG_VECTOR_MATH", problem);
   }
   g_stop_signal.store(0);
   for (int signal_number : {SIGINT, SIGTERM, SIGHUP}) std::signal(signal_number, on_signal);

@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "sim/vector_math.hpp"
+
 namespace biasreg::app {
 namespace {
 
@@ -106,6 +108,7 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
   nlohmann::ordered_json summary;
   summary["config"] = config.path;
   summary["seed"] = config.seed;
+  summary["vector_math"] = sim::to_string(sim::vector_math_in_use());  // DESIGN 5
   summary["true_bias"] = {config.radar.range_bias_m, config.radar.bearing_bias_rad};
   if (config.sweep) {
     summary["sweep"] = {{"parameter", config.sweep->parameter}, {"values", config.sweep->values}};
@@ -221,6 +224,7 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
   summary["config"] = config.path;
   summary["form"] = "general";
   summary["seed"] = config.seed;
+  summary["vector_math"] = sim::to_string(sim::vector_math_in_use());  // DESIGN 5
   summary["duration_s"] = config.duration_s;
   summary["report_period_s"] = config.report_period_s;
   summary["radars"] = nlohmann::ordered_json::array();

@@ -147,30 +147,36 @@ class WnlsSums {
   mutable int trig_chain_ = 0;
 };
 
+/// (cos, sin)(a + d) from c = cos a and s = sin a, for |d| <= 1e-3: the
+/// series of cos d and sin d to d^6 and d^7 are exact in double precision
+/// there (the next terms, d^8/8! and d^9/9!, are below 1e-24).  In Estrin's
+/// form, (1 - d^2/2) + d^4 (1/24 - d^2/720) and the like: the solve waits on
+/// these, and two short chains end sooner than one long one.
+[[gnu::always_inline]] inline void rotate_by_small_angle(double d, double c, double s,
+                                                         double& cos_out, double& sin_out) {
+  const double d2 = d * d;
+  const double d4 = d2 * d2;
+  const double cd = (1.0 - 0.5 * d2) + d4 * (1.0 / 24.0 - (1.0 / 720.0) * d2);
+  const double sd = d * ((1.0 - (1.0 / 6.0) * d2) + d4 * (1.0 / 120.0 - (1.0 / 5040.0) * d2));
+  cos_out = c * cd - s * sd;
+  sin_out = s * cd + c * sd;
+}
+
 // The running sums' normal equations, inline: they are the inner loop of the
 // recursive solve at every step of every trial.
 
 inline Eigen::Vector2d WnlsSums::trig(double dth) const {
   // Solvers evaluate J at angles that differ by tiny steps (and warm starts
   // repeat the last angle), so cos/sin are usually one short rotation away
-  // from the last ones: rotate by d = dth - last with the series of cos d and
-  // sin d, exact in double precision for |d| <= 1e-3 (next terms d^8/8!,
-  // d^9/9! < 1e-24).  An exact evaluation every 16 rotations bounds the
-  // accumulated rounding to ~16 ulp.
+  // from the last ones: rotate by d = dth - last (rotate_by_small_angle).  An
+  // exact evaluation every 16 rotations bounds the accumulated rounding to
+  // ~16 ulp.
   // The cache is kept as scalars, read and written whole: a vector store
   // followed by a scalar one and a vector load would stall store forwarding.
   const double d = dth - trig_angle_;
   if (d == 0.0) return {trig_cos_, trig_sin_};
   if (std::abs(d) <= 1e-3 && trig_chain_ < 16) {
-    // In Estrin's form, (1 - d^2/2) + d^4 (1/24 - d^2/720) and the like: the
-    // solve waits on these, and two short chains end sooner than one long one.
-    const double d2 = d * d;
-    const double d4 = d2 * d2;
-    const double cd = (1.0 - 0.5 * d2) + d4 * (1.0 / 24.0 - (1.0 / 720.0) * d2);
-    const double sd = d * ((1.0 - (1.0 / 6.0) * d2) + d4 * (1.0 / 120.0 - (1.0 / 5040.0) * d2));
-    const double c = trig_cos_, s = trig_sin_;
-    trig_cos_ = c * cd - s * sd;
-    trig_sin_ = s * cd + c * sd;
+    rotate_by_small_angle(d, trig_cos_, trig_sin_, trig_cos_, trig_sin_);
     ++trig_chain_;
   } else {
     trig_cos_ = std::cos(dth);

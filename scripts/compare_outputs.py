@@ -3,15 +3,20 @@
 
 Every CSV cell and every summary.json value of DIR_A is compared with the one
 at the same place in DIR_B. Numbers may differ by at most TOL relative (to the
-larger magnitude of the two); text, the set of files and the shape of the
-tables must match exactly. Iteration means, converged fractions and other
+larger magnitude of the two) or by at most ABS absolute (for values near
+zero, such as mean errors); text, the set of files, the shape of the tables
+and every other file's bytes must match exactly. Iteration means, converged fractions and other
 counts are numbers like the rest, so a changed count shows as a large
 relative difference. Prints the largest relative differences; exit status 0
-when everything is within TOL, 1 otherwise, 2 on bad usage.
+when everything is within the tolerances, 1 otherwise, 2 on bad usage (a
+folder that is not a run's output: no summary.json, or one that does not
+parse).
 
-Usage: compare_outputs.py DIR_A DIR_B [--tolerance TOL] [--show N] [--ignore KEY ...]
-       (TOL default 1e-9, N default 5; KEY a summary.json key or CSV column
-       left out besides the timing ones, e.g. config or block_trials)
+Usage: compare_outputs.py DIR_A DIR_B [--tolerance TOL] [--abs-tolerance ABS]
+                          [--show N] [--ignore KEY ...]
+       (TOL default 1e-9, ABS default 0, N default 5; KEY a summary.json key,
+       CSV column or file name left out besides the timing ones, e.g. config,
+       block_trials or vector_math)
 """
 import argparse
 import json
@@ -30,9 +35,10 @@ def as_number(text):
 
 
 class Comparison:
-    def __init__(self, ignored=()):
+    def __init__(self, ignored=(), absolute=0.0):
         self.ignored = TIMING | set(ignored)
-        self.numbers = []   # (relative difference, place, a, b)
+        self.absolute = absolute
+        self.numbers = []   # (relative difference, place, a, b), beyond `absolute`
         self.mismatches = []  # (place, what)
 
     def value(self, a, b, place):
@@ -45,6 +51,8 @@ class Comparison:
             return
         if math.isinf(x) or math.isinf(y) or math.isnan(x) or math.isnan(y):
             self.numbers.append((math.inf, place, a, b))
+            return
+        if abs(x - y) <= self.absolute:
             return
         self.numbers.append((abs(x - y) / max(abs(x), abs(y)), place, a, b))
 
@@ -97,14 +105,18 @@ def main():
     parser.add_argument("b")
     parser.add_argument("--tolerance", type=float, default=1e-9)
     parser.add_argument("--show", type=int, default=5)
+    parser.add_argument("--abs-tolerance", type=float, default=0.0)
     parser.add_argument("--ignore", action="append", default=[])
     args = parser.parse_args()
     for folder in (args.a, args.b):
-        if not os.path.isdir(folder):
-            print(f"compare_outputs: {folder}: not a folder", file=sys.stderr)
+        if not os.path.isfile(os.path.join(folder, "summary.json")):
+            print(f"compare_outputs: {folder}: not a biasreg output folder (no summary.json)",
+                  file=sys.stderr)
             return 2
-    comparison = Comparison(args.ignore)
+    comparison = Comparison(args.ignore, args.abs_tolerance)
     names_a, names_b = files(args.a), files(args.b)
+    names_a = {n for n in names_a if os.path.basename(n) not in comparison.ignored}
+    names_b = {n for n in names_b if os.path.basename(n) not in comparison.ignored}
     for name in sorted(names_a ^ names_b):
         comparison.mismatches.append((name, "in one folder only"))
     for name in sorted(names_a & names_b):
@@ -112,12 +124,23 @@ def main():
         if name.endswith(".csv"):
             comparison.csv(path_a, path_b, name)
         elif name.endswith(".json"):
-            with open(path_a, encoding="utf-8") as fa, open(path_b, encoding="utf-8") as fb:
-                comparison.json(json.load(fa), json.load(fb), name)
+            documents = []
+            for path in (path_a, path_b):
+                try:
+                    with open(path, encoding="utf-8") as f:
+                        documents.append(json.load(f))
+                except (ValueError, UnicodeDecodeError) as error:
+                    print(f"compare_outputs: {path}: not JSON ({error})", file=sys.stderr)
+                    return 2
+            comparison.json(documents[0], documents[1], name)
+        else:
+            with open(path_a, "rb") as fa, open(path_b, "rb") as fb:
+                if fa.read() != fb.read():
+                    comparison.mismatches.append((name, "different bytes"))
     comparison.numbers.sort(key=lambda item: item[0], reverse=True)
     worst = comparison.numbers[0][0] if comparison.numbers else 0.0
     print(f"{len(comparison.numbers)} numbers differ; largest relative difference {worst:.3g}"
-          f" (tolerance {args.tolerance:g})")
+          f" (tolerance {args.tolerance:g}, absolute {args.abs_tolerance:g})")
     for relative, place, a, b in comparison.numbers[: args.show]:
         print(f"  {relative:.3g}  {place}: {a} against {b}")
     for place, what in comparison.mismatches[: args.show]:

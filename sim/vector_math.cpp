@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
+#include <string>
 
 #if BIASREG_HAVE_LIBMVEC
 #include <immintrin.h>
@@ -78,8 +80,9 @@ void sincos_sse(const double* x, double* s, double* c, std::size_t n) {
   mvec_sincos_avx2(_mm256_loadu_pd(in), _mm256_add_epi64(_mm256_set1_epi64x(address(s)), lanes),
                    _mm256_add_epi64(_mm256_set1_epi64x(address(c)), lanes));
   // libmvec returns from sincos with the upper halves of the ymm registers in
-  // use; clear them, or every later SSE-to-AVX switch (libm's own functions)
-  // pays a state transition of tens of cycles.
+  // use, and without this the call would be a tail call: clear them here, or
+  // every later switch from SSE code into libm's AVX code pays a state
+  // transition of tens of cycles.
   _mm256_zeroupper();
 }
 
@@ -115,11 +118,57 @@ bool vector_math_available(VectorMath kind) {
   return false;
 }
 
+namespace {
+
+VectorMath chosen_vector_math() {
+  VectorMath kind = VectorMath::scalar;
+  if (const char* pinned = std::getenv("BIASREG_VECTOR_MATH");
+      pinned != nullptr && parse_vector_math(pinned, kind) && vector_math_available(kind)) {
+    return kind;
+  }
+  return vector_math_available(VectorMath::avx2)  ? VectorMath::avx2
+         : vector_math_available(VectorMath::sse) ? VectorMath::sse
+                                                  : VectorMath::scalar;
+}
+
+}  // namespace
+
 VectorMath vector_math_in_use() {
-  static const VectorMath kind = vector_math_available(VectorMath::avx2)  ? VectorMath::avx2
-                                 : vector_math_available(VectorMath::sse) ? VectorMath::sse
-                                                                          : VectorMath::scalar;
+  static const VectorMath kind = chosen_vector_math();
   return kind;
+}
+
+bool parse_vector_math(std::string_view name, VectorMath& kind) {
+  for (VectorMath k : {VectorMath::scalar, VectorMath::sse, VectorMath::avx2}) {
+    if (name == to_string(k)) {
+      kind = k;
+      return true;
+    }
+  }
+  return false;
+}
+
+std::string vector_math_env_problem() {
+  const char* pinned = std::getenv("BIASREG_VECTOR_MATH");
+  if (pinned == nullptr) return "";
+  std::string available;
+  for (VectorMath k : {VectorMath::scalar, VectorMath::sse, VectorMath::avx2}) {
+    if (!vector_math_available(k)) continue;
+    if (!available.empty()) available.append(", ");
+    available.append(to_string(k));
+  }
+  VectorMath kind = VectorMath::scalar;
+  std::string problem = "'";
+  problem.append(pinned);
+  if (!parse_vector_math(pinned, kind)) {
+    problem.append("' is not one of scalar, sse, avx2 (available here: ");
+  } else if (!vector_math_available(kind)) {
+    problem.append("' is not available on this build and processor (available: ");
+  } else {
+    return "";
+  }
+  problem.append(available).append(")");
+  return problem;
 }
 
 std::string_view to_string(VectorMath kind) {

@@ -3,13 +3,19 @@
 //
 // On x86-64 with glibc these are glibc's vector math library (libmvec): four
 // lanes with AVX2 where the processor has it, two with SSE otherwise, at a
-// fraction of the time of the scalar calls and within 4 ulp of them.  Each
-// lane's result depends on its own input alone, so a value never depends on
-// the batch it was computed in or its place there.  Elsewhere they are
-// std::log, std::sin and std::cos.
+// fraction of the time of the scalar calls and within 4 ulp of the exact
+// values (5 of the scalar functions').  Each lane's result depends on its own
+// input alone, so a value never depends on the batch it was computed in or its
+// place there.  Elsewhere they are std::log, std::sin and std::cos.
+//
+// The AVX2 and SSE kernels differ in their last bits (the AVX2 ones use FMA),
+// so outputs are reproducible for one glibc and one path.  The environment
+// variable BIASREG_VECTOR_MATH (scalar, sse or avx2) pins the path, e.g. on a
+// cluster whose nodes differ; the program checks it (check_vector_math_env).
 #pragma once
 
 #include <span>
+#include <string>
 #include <string_view>
 
 namespace biasreg::sim {
@@ -18,9 +24,13 @@ enum class VectorMath { scalar, sse, avx2 };
 
 /// What this build and processor can use; `scalar` always.
 bool vector_math_available(VectorMath kind);
-/// The widest available: what log_each and sincos_each use.
+/// What log_each and sincos_each use: BIASREG_VECTOR_MATH's value when it is
+/// a valid, available one, else the widest available.
 VectorMath vector_math_in_use();
 std::string_view to_string(VectorMath kind);
+bool parse_vector_math(std::string_view name, VectorMath& kind);
+/// "" when BIASREG_VECTOR_MATH is unset or names an available path, else why not.
+std::string vector_math_env_problem();
 
 /// out[i] = log(x[i]); the spans have one size.
 void log_each(std::span<const double> x, std::span<double> out);

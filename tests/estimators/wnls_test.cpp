@@ -1,5 +1,7 @@
 #include "estimators/wnls.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <numbers>
 
 #include "estimators/crlb.hpp"
@@ -39,6 +41,25 @@ TEST_P(WnlsJacobian, MatchesCentralDifferences) {
 INSTANTIATE_TEST_SUITE_P(Conversions, WnlsJacobian,
                          ::testing::Values(Conversion::conditional, Conversion::classical,
                                            Conversion::unbiased, Conversion::posterior));
+
+// One small rotation against cos and sin of a + d in extended precision
+// (x86's 80-bit long double, so the reference's own rounding is ~1e-19): the
+// inputs' rounding and the series' own give at most ~2 units of 2^-53, while a
+// wrong d^4 coefficient (1/25 for 1/24) would give ~15 at |d| = 1e-3.
+TEST(WnlsSums, SmallRotationIsExactToRounding) {
+  double worst = 0.0;
+  for (int i = 0; i <= 200; ++i) {
+    const double a = -std::numbers::pi + 2.0 * std::numbers::pi * i / 200.0;
+    for (double d : {1e-3, -1e-3, 7.3e-4, -2.1e-4, 3e-6, -1e-9}) {
+      double c = 0.0, s = 0.0;
+      rotate_by_small_angle(d, std::cos(a), std::sin(a), c, s);
+      const long double exact = static_cast<long double>(a) + static_cast<long double>(d);
+      worst = std::max({worst, std::abs(static_cast<double>(c - std::cos(exact))),
+                        std::abs(static_cast<double>(s - std::sin(exact)))});
+    }
+  }
+  EXPECT_LE(worst, 4.0 * 0x1.0p-53);
+}
 
 // The running sums give the same cost, gradient and normal matrix as the rows.
 TEST(WnlsSums, EqualsBatchEvaluationAtAnyBeta) {

@@ -84,6 +84,16 @@ refused "is inside --out" \
   "$exe" run paper.toml --trials "$trials" --out refused --checkpoint refused/ck
 refused "must be a number of seconds" \
   "$exe" run paper.toml --out refused --checkpoint ck.other --checkpoint-every nan
+# The vector math path: a bad BIASREG_VECTOR_MATH, and a checkpoint of another path.
+refused "field 'BIASREG_VECTOR_MATH': 'avx3' is not one of scalar, sse, avx2" \
+  env BIASREG_VECTOR_MATH=avx3 "$exe" run paper.toml --trials "$trials" --out refused
+math="$(sed -n 's/^math //p' ck.midway)"
+if [ "$math" != scalar ]; then
+  refused "with $math vector math" env BIASREG_VECTOR_MATH=scalar \
+    "$exe" run paper.toml --trials "$trials" --out refused --checkpoint ck.other
+else
+  echo "only the scalar vector math here: the other-path refusal is not tried"
+fi
 head -c 2000 ck.midway > ck.short
 refused "is not a whole biasreg checkpoint" \
   "$exe" run paper.toml --trials "$trials" --out refused --checkpoint ck.short

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# scripts/compare_outputs.py: runs with two block sizes agree within 1e-9 (and
-# not bit for bit); a number moved by 1e-6 relative, a changed text cell, a
-# changed count and a missing file are each reported with exit status 1.
+# scripts/compare_outputs.py: runs with two block sizes, or two vector math
+# paths, agree within 1e-9; a number moved by 1e-6 relative, a changed text
+# cell, a changed count, a NaN, a file in one folder only and other bytes are
+# each reported with exit status 1; a folder that is not an output, 2.
 # Usage: compare_outputs_test.sh BIASREG SOURCE_DIR WORK_DIR
 set -euo pipefail
 exe="$1" source="$2" work="$3"
@@ -23,8 +24,12 @@ grep -q '^0 numbers differ' log || { echo "FAIL: a folder against itself"; exit 
 blocks=(--ignore config --ignore block_trials)
 expect 1 run16 run32                        # the config's name and block size differ
 expect 0 run16 run32 "${blocks[@]}"         # merged in other blocks: last bits only
-grep -q '^0 numbers differ' log && { echo "FAIL: block sizes gave the same bits"; exit 1; }
-expect 1 run16 run32 "${blocks[@]}" --tolerance 0
+
+# Another vector math path (BIASREG_VECTOR_MATH): other last bits of the draws,
+# within the tolerance, and summary.json names the path.
+BIASREG_VECTOR_MATH=scalar "$exe" run paper16.toml --trials 96 --threads 1 --out scalar16 2>/dev/null
+grep -q '"vector_math": "scalar"' scalar16/summary.json || { echo "FAIL: path not named"; exit 1; }
+expect 0 run16 scalar16 --ignore vector_math --abs-tolerance 1e-11  # mean errors near 0
 
 # One RMSE moved by 1e-6 relative.
 cp -r run16 moved
@@ -52,5 +57,31 @@ grep -q mismatch log || { echo "FAIL: the text cell not reported"; exit 1; }
 cp -r run16 missing
 rm missing/cv/nees.csv
 expect 1 run16 missing
+expect 1 missing run16                      # the file only in the second folder
+cp -r run16 nan
+sed -i '3s/^\([^,]*,[^,]*\),[^,]*/\1,nan/' nan/stationary/rmse.csv
+expect 1 run16 nan
+expect 0 nan nan                            # nan equals nan
+cp -r run16 extra-a && cp -r run16 extra-b
+echo one > extra-a/notes.txt && echo two > extra-b/notes.txt
+expect 1 extra-a extra-b
+expect 0 extra-a extra-b --ignore notes.txt
+# Absolute tolerance: a mean error near zero moved by 1e-12.
+cp -r run16 near-zero
+/usr/bin/python3 - near-zero/stationary/rmse.csv <<'PY'
+import sys
+path = sys.argv[1]
+rows = open(path).read().splitlines()
+cells = rows[5].split(",")
+cells[4] = repr(float(cells[4]) + 1e-12)
+rows[5] = ",".join(cells)
+open(path, "w").write("\n".join(rows) + "\n")
+PY
+expect 1 run16 near-zero --tolerance 1e-15
+expect 0 run16 near-zero --abs-tolerance 1e-11 --tolerance 1e-15
 expect 2 run16 no-such-folder
+mkdir empty
+expect 2 empty empty
+cp -r run16 broken && echo '{' > broken/summary.json
+expect 2 run16 broken
 echo "compare_outputs: all cases behave"

@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <numbers>
+#include <string>
 #include <vector>
 
 #include "sim/random_stream.hpp"
@@ -41,8 +43,15 @@ std::vector<double> angles() {
   return x;
 }
 
-TEST(VectorMath, ScalarAndSseAlwaysThereAndTheWidestIsUsed) {
+// On x86-64 with glibc the build must have found libmvec (libc6-dev ships it):
+// otherwise the vector paths would be silently gone and the tests below would
+// check the scalar functions alone.
+TEST(VectorMath, LibmvecIsThereOnGlibcX86AndTheWidestIsUsed) {
   EXPECT_TRUE(vector_math_available(VectorMath::scalar));
+#if defined(__x86_64__) && defined(__GLIBC__)
+  EXPECT_TRUE(vector_math_available(VectorMath::sse)) << "the build did not find libmvec";
+#endif
+  if (std::getenv("BIASREG_VECTOR_MATH") != nullptr) GTEST_SKIP() << "BIASREG_VECTOR_MATH is set";
   VectorMath widest = VectorMath::scalar;
   for (VectorMath kind : kKinds) {
     if (vector_math_available(kind)) widest = kind;
@@ -50,8 +59,26 @@ TEST(VectorMath, ScalarAndSseAlwaysThereAndTheWidestIsUsed) {
   EXPECT_EQ(vector_math_in_use(), widest) << to_string(vector_math_in_use());
 }
 
-// libmvec's documented accuracy is 4 ulp against the correctly rounded value;
-// against glibc's scalar functions (themselves within 1 ulp) allow 5.
+TEST(VectorMath, EnvironmentValueIsCheckedByName) {
+  VectorMath kind = VectorMath::avx2;
+  EXPECT_TRUE(parse_vector_math("sse", kind));
+  EXPECT_EQ(kind, VectorMath::sse);
+  EXPECT_FALSE(parse_vector_math("avx512", kind));
+  const char* before = std::getenv("BIASREG_VECTOR_MATH");
+  const std::string saved = before != nullptr ? before : "";
+  ::setenv("BIASREG_VECTOR_MATH", "avx512", 1);
+  EXPECT_NE(vector_math_env_problem().find("'avx512' is not one of scalar, sse, avx2"),
+            std::string::npos)
+      << vector_math_env_problem();
+  ::setenv("BIASREG_VECTOR_MATH", "scalar", 1);
+  EXPECT_EQ(vector_math_env_problem(), "");
+  ::unsetenv("BIASREG_VECTOR_MATH");
+  EXPECT_EQ(vector_math_env_problem(), "");
+  if (before != nullptr) ::setenv("BIASREG_VECTOR_MATH", saved.c_str(), 1);
+}
+
+// libmvec's documented accuracy is 4 ulp against the exact value; against
+// glibc's scalar functions (themselves within 1 ulp) allow 5.
 TEST(VectorMath, EveryImplementationIsWithinUlpsOfTheScalarFunctions) {
   const std::vector<double> u = uniforms(), a = angles();
   for (VectorMath kind : kKinds) {
