@@ -58,8 +58,9 @@ class Comparison:
 
     def json(self, a, b, place):
         if isinstance(a, dict) and isinstance(b, dict):
-            if set(a) != set(b):
-                self.mismatches.append((place, f"keys {sorted(set(a) ^ set(b))}"))
+            differing = (set(a) ^ set(b)) - self.ignored
+            if differing:
+                self.mismatches.append((place, f"keys {sorted(differing)}"))
             for key in a:
                 if key in b and key not in self.ignored:
                     self.json(a[key], b[key], f"{place}.{key}")

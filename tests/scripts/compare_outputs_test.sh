@@ -79,6 +79,9 @@ open(path, "w").write("\n".join(rows) + "\n")
 PY
 expect 1 run16 near-zero --tolerance 1e-15
 expect 0 run16 near-zero --abs-tolerance 1e-11 --tolerance 1e-15
+cp -r run16 key && sed -i '/"vector_math"/d' key/summary.json
+expect 1 run16 key                          # a key in one summary only
+expect 0 run16 key --ignore vector_math
 expect 2 run16 no-such-folder
 mkdir empty
 expect 2 empty empty
