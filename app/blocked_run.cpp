@@ -11,6 +11,7 @@
 
 #include "app/checkpoint.hpp"
 #include "app/cluster.hpp"
+#include "sim/vector_math.hpp"
 
 namespace biasreg::app {
 namespace {
@@ -101,8 +102,10 @@ Outcome execute(BlockedRun& run, const ExecuteOptions& options) {
   const std::size_t blocks = run.blocks();
 
   // The first block not merged: the first process resumes its checkpoint and
-  // tells the others (-1: it refused, and says why).
-  std::vector<double> start{0.0};
+  // tells the others (-1: it refused, and says why), with its vector math
+  // path, which every process must share (its kernels' last bits differ).
+  const auto math = sim::vector_math_in_use();
+  std::vector<double> start{0.0, static_cast<double>(math)};
   std::exception_ptr refused;
   if (rank == 0 && options.checkpoint != nullptr) {
     try {
@@ -114,7 +117,7 @@ Outcome execute(BlockedRun& run, const ExecuteOptions& options) {
   }
   if (cluster != nullptr) cluster->broadcast(start);
   if (refused) std::rethrow_exception(refused);
-  if (start.size() != 1 || start[0] < 0.0) return Outcome::ended_by_first;
+  if (start.size() != 2 || start[0] < 0.0) return Outcome::ended_by_first;
   const auto first = static_cast<std::size_t>(start[0]);
 
   std::vector<double> statistics, message;
@@ -123,6 +126,12 @@ Outcome execute(BlockedRun& run, const ExecuteOptions& options) {
     double status = kEndComplete;
     bool told = false;  // the first process said stop
     try {
+      if (start[1] != static_cast<double>(math)) {
+        throw std::runtime_error(fmt::format(
+            "its vector math path is {}, the first process's {}: blocks of two paths differ in "
+            "their last bits; set BIASREG_VECTOR_MATH to one path for every process",
+            sim::to_string(math), sim::to_string(static_cast<sim::VectorMath>(static_cast<int>(start[1])))));
+      }
       for (std::size_t b = first + static_cast<std::size_t>(rank); b < blocks;
            b += static_cast<std::size_t>(size)) {
         if (cluster->poll(0, tag, message) && tag == kStop) told = true;

@@ -228,7 +228,11 @@ int staged_run(const RunRequest& request, Processes& processes, Body&& body) {
   if (request.checkpoint && request.checkpoint->empty()) {
     throw InputError("command line", 0, "--checkpoint", "must not be empty");
   }
-  if (const std::string problem = sim::vector_math_env_problem(); !problem.empty()) {
+  // The first process's value is checked; another process's bad one leaves
+  // that process on its widest path, which the start of the run then checks
+  // against the first's (execute).
+  if (const std::string problem = sim::vector_math_env_problem();
+      !problem.empty() && processes.rank == 0) {
     throw InputError("environment", 0, "BIASREG_VECTOR_MATH", problem);
   }
   g_stop_signal.store(0);

@@ -2,7 +2,8 @@
 # Every output of `mpirun -n K biasreg run` (K = 1, 2, 3 oversubscribed, with 1
 # and 2 threads) is byte-identical to the single-process, single-thread run's,
 # timing fields aside: a paper config, a paper sweep, and a general sweep, each
-# with small blocks so that every process gets several.  Exits 77 (skipped)
+# with small blocks so that every process gets several.  Processes on two
+# vector math paths are refused.  Exits 77 (skipped)
 # when MPI is not installed or the MPI plugin was not built.
 # Usage: mpi_test.sh BIASREG SOURCE_DIR WORK_DIR
 set -euo pipefail
@@ -50,6 +51,24 @@ set -e
 [ "$(grep -c '^biasreg: ' bad.err)" -eq 1 ] || { cat bad.err; echo "not one message"; exit 1; }
 grep -q "bad.toml:2: field 'run.trials'" bad.err || { cat bad.err; exit 1; }
 [ ! -e bad ] || { echo "a bad config wrote its DIR"; exit 1; }
+
+# Processes on two vector math paths (BIASREG_VECTOR_MATH per process): the
+# second says so and the run fails with nothing written.
+if BIASREG_VECTOR_MATH=sse "$exe" run paper.toml --trials 16 --out sse.alone 2> sse.err; then
+set +e
+mpirun --allow-run-as-root --oversubscribe -n 1 -x BIASREG_VECTOR_MATH=scalar \
+  "$exe" run paper.toml --trials 200 --threads 1 --out mixed : \
+  -n 1 -x BIASREG_VECTOR_MATH=sse \
+  "$exe" run paper.toml --trials 200 --threads 1 --out mixed > mixed.out 2> mixed.err
+status=$?
+set -e
+[ "$status" -ne 0 ] || { cat mixed.err; echo "mixed vector math paths were accepted"; exit 1; }
+grep -q "process 1 of 2: error: its vector math path is sse, the first process's scalar" \
+  mixed.err || { cat mixed.err; exit 1; }
+[ ! -e mixed ] || { echo "a mixed-path run wrote its DIR"; exit 1; }
+else
+  cat sse.err; echo "no sse vector math here: the mixed-path run is not tried"
+fi
 
 # SIGTERM to mpirun mid-run: every process stops, nothing is left.
 mpirun --allow-run-as-root --oversubscribe -n 2 "$exe" run paper.toml --trials 2000000 \
