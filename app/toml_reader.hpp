@@ -334,6 +334,89 @@ inline SyntaxErrorPlace syntax_error_place(const std::string& path, long line) {
   return place;
 }
 
+/// The first byte of a TOML text that toml++ must not see, with its line
+/// (from 1), the offset of that line's start and why.  TOML allows no control
+/// character but tab anywhere (CR only before LF), and non-ASCII characters
+/// only inside strings and comments; toml++'s parser asserts on some control
+/// characters (one inside a table header) and reaches an unreachable branch
+/// of its own on some non-ASCII ones (U+00A1 to U+0499 right after a value).
+struct ForbiddenByte {
+  std::size_t offset;
+  long line;
+  std::size_t line_start;
+  std::string why;
+};
+
+inline std::optional<ForbiddenByte> first_forbidden_byte(std::string_view text) {
+  enum class In { bare, comment, basic, literal, multi_basic, multi_literal };
+  In in = In::bare;
+  long line = 1;
+  std::size_t line_start = 0;
+  auto starts = [&](std::size_t i, std::string_view what) { return text.substr(i, 3) == what; };
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const auto byte = static_cast<unsigned char>(text[i]);
+    if (byte == '\n') {
+      if (in == In::comment || in == In::basic || in == In::literal) in = In::bare;
+      ++line;
+      line_start = i + 1;
+      continue;
+    }
+    const bool crlf = byte == '\r' && i + 1 < text.size() && text[i + 1] == '\n';
+    if ((byte < 0x20 && byte != '\t' && !crlf) || byte == 0x7f) {
+      return ForbiddenByte{i, line, line_start,
+                           fmt::format("control character 0x{:02x} at column {} (TOML allows "
+                                       "none but tab)",
+                                       byte, i - line_start + 1)};
+    }
+    switch (in) {
+      case In::bare:
+        if (byte >= 0x80) {
+          return ForbiddenByte{i, line, line_start,
+                               fmt::format("non-ASCII character at column {} (TOML allows them "
+                                           "only in strings and comments)",
+                                           i - line_start + 1)};
+        }
+        if (byte == '#') {
+          in = In::comment;
+        } else if (starts(i, "\"\"\"")) {
+          in = In::multi_basic;
+          i += 2;
+        } else if (starts(i, "'''")) {
+          in = In::multi_literal;
+          i += 2;
+        } else if (byte == '"') {
+          in = In::basic;
+        } else if (byte == '\'') {
+          in = In::literal;
+        }
+        break;
+      case In::basic:
+      case In::multi_basic:
+        if (byte == '\\' && i + 1 < text.size() && (text[i + 1] == '"' || text[i + 1] == '\\')) {
+          ++i;  // an escaped quote or backslash
+        } else if (in == In::basic && byte == '"') {
+          in = In::bare;
+        } else if (in == In::multi_basic && starts(i, "\"\"\"")) {
+          in = In::bare;
+          i += 2;
+        }
+        break;
+      case In::literal:
+        if (byte == '\'') in = In::bare;
+        break;
+      case In::multi_literal:
+        if (starts(i, "'''")) {
+          in = In::bare;
+          i += 2;
+        }
+        break;
+      case In::comment:
+        break;
+    }
+  }
+  return std::nullopt;
+}
+
 /// Parses a TOML file; a missing file or a syntax error is an InputError
 /// naming the file, the line and the key being parsed (`toml` when unknown),
 /// on one line.
@@ -341,35 +424,22 @@ inline toml::table parse_toml_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", "cannot open the file");
   const std::string text((std::istreambuf_iterator<char>(in)), {});
-  // TOML allows no control character but tab anywhere (CR only before LF).
-  // toml++ never sees one: its parser asserts on some (one inside a table
-  // header).  The text before the first one's line is parsed alone, so that
-  // an earlier error is still the one reported.
-  long line_number = 1;
-  std::size_t line_start = 0;
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    const auto byte = static_cast<unsigned char>(text[i]);
-    if (byte == '\n') {
-      ++line_number;
-      line_start = i + 1;
-      continue;
-    }
-    const bool crlf = byte == '\r' && i + 1 < text.size() && text[i + 1] == '\n';
-    if ((byte < 0x20 && byte != '\t' && !crlf) || byte == 0x7f) {
-      try {
-        (void)toml::parse(std::string_view(text).substr(0, line_start), path);
-      } catch (const toml::parse_error& e) {
-        const long line = std::max(1L, static_cast<long>(e.source().begin.line));
-        if (line < line_number) {
-          throw InputError(path, line, one_line(syntax_error_place(path, line).field),
-                           "TOML syntax error: " + one_line(e.description()));
-        }
+  // toml++ never sees a forbidden byte (first_forbidden_byte).  The text
+  // before its line is parsed alone, so that an earlier error is still the
+  // one reported.
+  if (const auto forbidden = first_forbidden_byte(text)) {
+    try {
+      (void)toml::parse(std::string_view(text).substr(0, forbidden->line_start), path);
+    } catch (const toml::parse_error& e) {
+      const long line = std::max(1L, static_cast<long>(e.source().begin.line));
+      if (line < forbidden->line) {
+        throw InputError(path, line, one_line(syntax_error_place(path, line).field),
+                         "TOML syntax error: " + one_line(e.description()));
       }
-      throw InputError(path, line_number, one_line(syntax_error_place(path, line_number).field),
-                       fmt::format("TOML syntax error: control character 0x{:02x} at column {} "
-                                   "(TOML allows none but tab)",
-                                   byte, i - line_start + 1));
     }
+    throw InputError(path, forbidden->line,
+                     one_line(syntax_error_place(path, forbidden->line).field),
+                     "TOML syntax error: " + forbidden->why);
   }
   try {
     return toml::parse(text, path);

@@ -369,6 +369,17 @@ INSTANTIATE_TEST_SUITE_P(
         // it is refused before the parser sees it).
         BadToml{"control_in_header", "run", "[run]\ntrials = 5\n[[\x01scenario]]\nname = \"a\"\n",
                 "bad.toml:3: field 'toml': TOML syntax error: control character 0x01 at column 3"},
+        // A non-ASCII character outside strings and comments (toml++'s parser
+        // reaches an unreachable branch on U+0418 right after a value; found by
+        // the fuzzer), and after a comment and strings that hold some.
+        BadToml{"non_ascii_after_value", "run", "[run]\ntrials = 5.\xd0\x98\n",
+                "bad.toml:2: field 'run.trials': TOML syntax error: non-ASCII character at "
+                "column 12"},
+        BadToml{"non_ascii_after_strings", "run",
+                "# \xc3\xa9t\xc3\xa9\n[run]\nname = \"\xc3\xa9\\\"\"  # \xc3\xa9\n"
+                "other = '''\n\xc3\xa9'''\ntrials = 1\xc2\xa1\n",
+                "bad.toml:6: field 'run.trials': TOML syntax error: non-ASCII character at "
+                "column 11"},
         BadToml{"table_array", "run",
                 "[[scenario]]\nname = \"a\"\n[[scenario]]\nname = \"b\"\nmotion = x\n",
                 "bad.toml:5: field 'scenario[1].motion': TOML syntax error"},
