@@ -9,6 +9,7 @@
 
 #include <Random123/philox.h>
 
+#include <cstddef>
 #include <cstdint>
 #include <span>
 
@@ -28,6 +29,19 @@ class RandomStream {
   /// as that many normals4 calls, with the logarithms and the sines and
   /// cosines of a batch taken together (vector_math.hpp).
   void normals(std::span<double> out);
+
+  /// visit(k, z) for k = 0 .. count - 1, z the four draws of the k-th next
+  /// block; the blocks are drawn in batches.
+  template <class Visit>
+  void for_each_block(std::size_t count, Visit&& visit) {
+    constexpr std::size_t kBatch = 32;
+    double z[4 * kBatch];
+    for (std::size_t first = 0; first < count; first += kBatch) {
+      const std::size_t n = count - first < kBatch ? count - first : kBatch;
+      normals({z, 4 * n});
+      for (std::size_t j = 0; j < n; ++j) visit(first + j, static_cast<const double*>(z + 4 * j));
+    }
+  }
 
   /// Uniform on (0, 1]: 53 random bits, never 0 so log() is finite.
   static double to_unit_interval(std::uint64_t bits) {

@@ -64,26 +64,19 @@ void generate_reports(const model::RegistrationSetup& truth,
                       std::span<model::Report> out) {
   assert(out.size() == schedule.size());
   RandomStream stream(seed, scenario_index, trial_index);
-  constexpr std::size_t kBatch = 32;  // reports drawn together
-  double draws[4 * kBatch];
-  for (std::size_t first = 0; first < schedule.size(); first += kBatch) {
-    const std::size_t n = std::min(kBatch, schedule.size() - first);
-    stream.normals({draws, 4 * n});  // one block per report: the draws of report k never move
-    for (std::size_t j = 0; j < n; ++j) {
-      const std::size_t k = first + j;
-      const double* z = draws + 4 * j;
-      model::Report r = schedule[k];
-      if (r.from_radar) {
-        const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(r.sensor)];
-        r.value[0] += radar.sigma_range_m * z[0];
-        r.value[1] = model::wrap_angle(r.value[1] + radar.sigma_bearing_rad * z[1]);
-      } else {
-        r.value += truth.references[static_cast<std::size_t>(r.sensor)].sigma_m *
-                   Eigen::Vector2d(z[0], z[1]);
-      }
-      out[k] = r;
+  // One block per report: the draws of report k never move.
+  stream.for_each_block(schedule.size(), [&](std::size_t k, const double* z) {
+    model::Report r = schedule[k];
+    if (r.from_radar) {
+      const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(r.sensor)];
+      r.value[0] += radar.sigma_range_m * z[0];
+      r.value[1] = model::wrap_angle(r.value[1] + radar.sigma_bearing_rad * z[1]);
+    } else {
+      r.value += truth.references[static_cast<std::size_t>(r.sensor)].sigma_m *
+                 Eigen::Vector2d(z[0], z[1]);
     }
-  }
+    out[k] = r;
+  });
 }
 
 }  // namespace biasreg::sim

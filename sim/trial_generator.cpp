@@ -1,7 +1,6 @@
 // DESIGN S, S2-S4, 5.
 #include "sim/trial_generator.hpp"
 
-#include <algorithm>
 #include <cassert>
 #include <cmath>
 
@@ -31,19 +30,12 @@ void generate_trial(std::span<const TruthSample> truth, const RadarParams& radar
                     std::uint64_t trial_index, std::span<SensorSample> out) {
   assert(out.size() == truth.size());
   RandomStream stream(seed, scenario_index, trial_index);
-  constexpr std::size_t kBatch = 32;  // steps drawn together
-  double z[4 * kBatch];
-  for (std::size_t first = 0; first < truth.size(); first += kBatch) {
-    const std::size_t n = std::min(kBatch, truth.size() - first);
-    stream.normals({z, 4 * n});  // one block per step: the draws of step k never move
-    for (std::size_t j = 0; j < n; ++j) {
-      const std::size_t k = first + j;
-      const double* d = z + 4 * j;
-      const PolarMeasurement m =
-          measure_radar(truth[k].range_m, truth[k].bearing_rad, radar, d[0], d[1]);
-      out[k] = {m.range_m, m.bearing_rad, measure_gps(truth[k].position_m, gps, d[2], d[3])};
-    }
-  }
+  // One block per step: the draws of step k never move.
+  stream.for_each_block(truth.size(), [&](std::size_t k, const double* z) {
+    const PolarMeasurement m =
+        measure_radar(truth[k].range_m, truth[k].bearing_rad, radar, z[0], z[1]);
+    out[k] = {m.range_m, m.bearing_rad, measure_gps(truth[k].position_m, gps, z[2], z[3])};
+  });
 }
 
 }  // namespace biasreg::sim
