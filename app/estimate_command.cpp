@@ -4,15 +4,34 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "app/general_config.hpp"
+#include "app/general_monte_carlo.hpp"
 #include "app/input_error.hpp"
 #include "app/observation_csv.hpp"
 #include "app/report_csv.hpp"
+#include "estimators/registration_bound.hpp"
 #include "estimators/trajectory_ml.hpp"
 
 namespace biasreg::app {
+namespace {
+
+// DESIGN G8's test of a fit: its cost, degrees of freedom and threshold
+// (null where there is nothing to test).
+nlohmann::ordered_json fit_json(const est::FitTest& fit) {
+  auto number = [](double x) {
+    return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
+  };
+  nlohmann::ordered_json j;
+  j["cost"] = number(fit.cost);
+  j["degrees_of_freedom"] = fit.degrees_of_freedom;
+  j["threshold"] = number(fit.threshold);
+  return j;
+}
+
+}  // namespace
 
 std::string estimate_document(const EstimateRequest& request) {
   const std::vector<est::Observation> rows = read_observations(request.input_path);
@@ -34,6 +53,7 @@ std::string estimate_document(const EstimateRequest& request) {
   doc["converged"] = result.status == est::Status::converged;
   doc["status"] = est::to_string(result.status);
   doc["final_cost"] = result.final_cost;
+  doc["fit"] = fit_json(result.fit);
   doc["steps"] = rows.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
   return doc.dump(2);
@@ -113,6 +133,14 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
     throw InputError(request.config_path, radar_lines[static_cast<std::size_t>(radar)],
                      fmt::format("radar[{}].estimate", radar), unobservable);
   }
+  // DESIGN G9: weak directions, listed in the document (and warned of by the command).
+  nlohmann::ordered_json weak = nlohmann::ordered_json::array();
+  for (const est::UnobservableDirection& d :
+       est::unobservable_directions(at_start, reports, kWeakEigenvalue)) {
+    std::vector<std::string> names;
+    for (int i : d.parameters) names.push_back(layout.name(i));
+    weak.push_back({{"eigenvalue", d.eigenvalue}, {"parameters", names}});
+  }
 
   if (const auto unsupported = request.estimator.entry->unsupported) {
     const std::string why = unsupported(setup);
@@ -130,7 +158,12 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
                                  "overflow its arithmetic",
                                  request.estimator.kind(), est::to_string(r.summary.status)));
   }
-  const bool converged = finite && r.summary.status == est::Status::converged;
+  est::Status status = r.summary.status;
+  if (!weak.empty() && !request.estimator.entry->trusted_on_weak_geometry &&
+      status == est::Status::converged) {
+    status = est::Status::weak_geometry;  // DESIGN G9
+  }
+  const bool converged = finite && status == est::Status::converged;
   nlohmann::ordered_json doc;
   doc["estimator"] = request.estimator.kind();
   doc["parameters"] = nlohmann::ordered_json::array();
@@ -154,11 +187,13 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
   }
   doc["covariance"] = std::move(covariance);
   doc["converged"] = converged;
-  doc["status"] = finite ? est::to_string(r.summary.status) : "non-finite";
+  doc["status"] = finite ? est::to_string(status) : "non-finite";
   doc["iterations"] = r.summary.iterations;
   doc["final_cost"] = std::isfinite(r.summary.final_cost)
                           ? nlohmann::ordered_json(r.summary.final_cost)
-                          : nlohmann::ordered_json(nullptr);  // a filter has none
+                          : nlohmann::ordered_json(nullptr);
+  doc["fit"] = fit_json(r.summary.fit);
+  doc["weak_directions"] = std::move(weak);
   doc["reports"] = reports.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
   doc["targets"] = nlohmann::ordered_json::array();
@@ -177,7 +212,18 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
 }
 
 void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out) {
-  out << general_estimate_document(request) << '\n';
+  const std::string document = general_estimate_document(request);
+  for (const auto& d : nlohmann::ordered_json::parse(document)["weak_directions"]) {
+    std::string names;
+    for (const auto& name : d["parameters"]) {
+      names += (names.empty() ? "" : ", ") + name.get<std::string>();
+    }
+    std::fprintf(stderr,
+                 "biasreg: warning: a weak direction (DESIGN G9: scaled information eigenvalue "
+                 "%.1e, below %.0e): %s; estimates along it rest on little information\n",
+                 d["eigenvalue"].get<double>(), kWeakEigenvalue, names.c_str());
+  }
+  out << document << '\n';
 }
 
 }  // namespace biasreg::app

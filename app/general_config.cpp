@@ -43,15 +43,15 @@ model::TargetSetup read_target(TableReader& t, const toml::table& table) {
       for (const char* key : {"speed_mps", "heading_rad", "turn_rate_radps"}) {
         if (!table.get(key)) t.fail(key, "missing (required for constant-turn)");
       }
-    {
-      // Each value read before any is stored: a bad one throws out of no
-      // half-filled comma initializer (which asserts on unwinding).
-      const double speed = t.non_negative("speed_mps", 0.0);
-      const double heading = t.number("heading_rad", 0.0);
-      const double turn_rate = t.number("turn_rate_radps", 0.0);
-      target.theta.tail<3>() << speed, heading, turn_rate;
-      break;
-    }
+      {
+        // Each value read before any is stored: a bad one throws out of no
+        // half-filled comma initializer (which asserts on unwinding).
+        const double speed = t.non_negative("speed_mps", 0.0);
+        const double heading = t.number("heading_rad", 0.0);
+        const double turn_rate = t.number("turn_rate_radps", 0.0);
+        target.theta.tail<3>() << speed, heading, turn_rate;
+        break;
+      }
   }
   t.finish();
   return target;
@@ -203,8 +203,7 @@ model::RegistrationSetup load_sensors_config(const std::string& path, std::vecto
 }
 
 std::string paper_pairs(const model::RegistrationSetup& truth,
-                        std::span<const model::Report> schedule,
-                        PaperPairs& out) {
+                        std::span<const model::Report> schedule, PaperPairs& out) {
   if (truth.radars.size() != 1) return "exactly one radar";
   const model::RadarSetup& radar = truth.radars[0];
   if (!radar.estimated[0] || !radar.estimated[1] || radar.estimated[2] || radar.estimated[3]) {
@@ -333,7 +332,8 @@ std::string set_numeric_key(toml::table& root, const std::string& path, double v
   std::size_t begin = 0;
   while (true) {
     const std::size_t dot = path.find('.', begin);
-    std::string segment = path.substr(begin, dot == std::string::npos ? std::string::npos : dot - begin);
+    std::string segment =
+        path.substr(begin, dot == std::string::npos ? std::string::npos : dot - begin);
     long index = -1;
     if (const auto open = segment.find('['); open != std::string::npos) {
       const auto close = segment.find(']', open);
@@ -408,8 +408,7 @@ GeneralConfig load_general_config(const std::string& path) {
       const double value = config.sweep_values[i];
       toml::table swept = root;
       swept.erase("sweep");
-      const std::string error =
-          set_numeric_key(swept, config.sweep_parameter, value, integers[i]);
+      const std::string error = set_numeric_key(swept, config.sweep_parameter, value, integers[i]);
       if (!error.empty()) t.fail("parameter", error);
       try {
         config.sweep_configs.push_back(load_general_table(path, swept));
@@ -454,8 +453,7 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
     config.seed = static_cast<std::uint64_t>(t.integer_at_least(
         "seed", static_cast<long long>(config.seed), 0, std::numeric_limits<long long>::max()));
     if (run->get("block_trials")) {
-      config.block_trials =
-          static_cast<long>(t.integer_at_least("block_trials", 1, 1, 1000000000));
+      config.block_trials = static_cast<long>(t.integer_at_least("block_trials", 1, 1, 1000000000));
     }
     t.finish();
   }
@@ -552,8 +550,8 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
     spec.line = line_of(*estimators[e]);
     const est::EstimatorEntry* entry = est::find_estimator(kind);
     if (!entry) {
-      t.fail("kind", fmt::format("unknown estimator '{}' (expected {})", kind,
-                                 est::estimator_names()));
+      t.fail("kind",
+             fmt::format("unknown estimator '{}' (expected {})", kind, est::estimator_names()));
     }
     TomlOptionReader options(t);
     spec.estimator = EstimatorSpec{name, entry, entry->configure(options)};
@@ -626,19 +624,22 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
                                      spec.estimator.kind(), why, config.scenarios[s].name));
       }
     }
-    const auto schedule = sim::report_schedule(truth, config.evaluation_time(1));
+    // DESIGN G5 at the last evaluation: a radar that reports late is observable
+    // there, and its earlier evaluations have no value.
+    const double last = config.evaluation_time(config.evaluations());
+    const auto schedule = sim::report_schedule(truth, last);
     int radar = 0;
     const std::string problem = observability_problem(truth, schedule, radar);
     if (!problem.empty() && radar < 0) {
       throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
-                       fmt::format("{} (scenario '{}', first estimate at t = {} s)", problem,
-                                   config.scenarios[s].name, config.evaluation_time(1)));
+                       fmt::format("{} (scenario '{}', last estimate at t = {} s)", problem,
+                                   config.scenarios[s].name, last));
     }
     if (!problem.empty()) {
       throw InputError(path, config.estimate_lines[static_cast<std::size_t>(radar)],
                        fmt::format("radar[{}].estimate", radar),
-                       fmt::format("{} (scenario '{}', first estimate at t = {} s)", problem,
-                                   config.scenarios[s].name, config.evaluation_time(1)));
+                       fmt::format("{} (scenario '{}', last estimate at t = {} s)", problem,
+                                   config.scenarios[s].name, last));
     }
   }
   return config;

@@ -1,6 +1,8 @@
 // DESIGN 4, 5, G3, G4.
 #include "app/general_monte_carlo.hpp"
 
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <omp.h>
 
 #include <Eigen/Cholesky>
@@ -71,6 +73,7 @@ struct ScenarioWork {
   std::vector<std::size_t> prefix;  ///< reports stamped <= each evaluation time
   Eigen::VectorXd beta;             ///< the true estimated biases
   std::vector<bool> is_bearing;
+  bool weak = false;  ///< a weak direction (DESIGN G9) at the last evaluation
   // Per estimator, for the paper's estimators: the paired reports and how
   // many pairs are stamped <= each evaluation time.
   std::vector<PaperPairs> pairs;
@@ -129,8 +132,7 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t s
     const auto start = Clock::now();
     const GeneralEstimatorSpec& spec = config.estimators[static_cast<std::size_t>(e)];
     if (spec.paired) {
-      run_paper_estimator(w, e, reports, *thread.paper[static_cast<std::size_t>(e)], records,
-                          slot);
+      run_paper_estimator(w, e, reports, *thread.paper[static_cast<std::size_t>(e)], records, slot);
       records.seconds(slot, e) = std::chrono::duration<double>(Clock::now() - start).count();
       continue;
     }
@@ -165,7 +167,9 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t s
           }
         }
       }
-      records.record(slot, e, k) = {nees, r.summary.status == est::Status::converged,
+      // An estimator not trusted along a weak direction is not counted there.
+      const bool trusted = !w.weak || spec.estimator.entry->trusted_on_weak_geometry;
+      records.record(slot, e, k) = {nees, trusted && r.summary.status == est::Status::converged,
                                     r.summary.iterations};
     }
     records.seconds(slot, e) = std::chrono::duration<double>(Clock::now() - start).count();
@@ -177,6 +181,8 @@ void save_statistics(const GeneralScenarioResult& r, FlatWriter& out) {
     for (const GeneralEvaluationStats& st : e.evaluations) {
       for (const RunningMoments<1>& m : st.error) m.save(out);
       st.nees.save(out);
+      for (const RunningMoments<1>& m : st.error_converged) m.save(out);
+      st.nees_converged.save(out);
       out(static_cast<double>(st.converged));
       out(st.iterations);
     }
@@ -190,6 +196,8 @@ void load_statistics(GeneralScenarioResult& r, FlatReader& in) {
     for (GeneralEvaluationStats& st : e.evaluations) {
       for (RunningMoments<1>& m : st.error) m.load(in);
       st.nees.load(in);
+      for (RunningMoments<1>& m : st.error_converged) m.load(in);
+      st.nees_converged.load(in);
       st.converged = static_cast<long>(in());
       st.iterations = in();
     }
@@ -205,6 +213,10 @@ void merge_statistics(GeneralScenarioResult& into, const GeneralScenarioResult& 
       const GeneralEvaluationStats& b = block.estimators[e].evaluations[k];
       for (std::size_t i = 0; i < st.error.size(); ++i) st.error[i].merge(b.error[i]);
       st.nees.merge(b.nees);
+      for (std::size_t i = 0; i < st.error_converged.size(); ++i) {
+        st.error_converged[i].merge(b.error_converged[i]);
+      }
+      st.nees_converged.merge(b.nees_converged);
       st.converged += b.converged;
       st.iterations += b.iterations;
     }
@@ -218,6 +230,8 @@ void clear_statistics(GeneralScenarioResult& r) {
     for (GeneralEvaluationStats& st : e.evaluations) {
       for (RunningMoments<1>& m : st.error) m = {};
       st.nees = {};
+      for (RunningMoments<1>& m : st.error_converged) m = {};
+      st.nees_converged = {};
       st.converged = 0;
       st.iterations = 0.0;
     }
@@ -292,12 +306,22 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
               ? Eigen::VectorXd(bound.diagonal())
               : Eigen::VectorXd::Constant(biases, std::numeric_limits<double>::infinity()));
     }
+    // DESIGN G9 at the last evaluation (G5's refusals were made at load).
+    const std::span<const model::Report> all(w.schedule.data(), w.prefix.back());
+    for (const est::UnobservableDirection& d :
+         est::unobservable_directions(w.truth, all, kWeakEigenvalue)) {
+      WeakDirection weak{d.eigenvalue, {}};
+      for (int i : d.parameters) weak.parameters.push_back(parameters.name(i));
+      result.weak.push_back(std::move(weak));
+    }
+    w.weak = !result.weak.empty();
     for (const GeneralEstimatorSpec& spec : config.estimators) {
       GeneralEstimatorResult er;
       er.name = spec.name();
       er.evaluations.resize(static_cast<std::size_t>(evaluations));
       for (GeneralEvaluationStats& st : er.evaluations) {
         st.error.resize(static_cast<std::size_t>(biases));
+        st.error_converged.resize(static_cast<std::size_t>(biases));
       }
       result.estimators.push_back(std::move(er));
     }
@@ -327,6 +351,19 @@ std::vector<GeneralScenarioResult> general_scenario_bounds(const GeneralConfig& 
   return std::move(run.results());
 }
 
+std::string weak_direction_warning(const GeneralScenarioResult& scenario) {
+  if (scenario.weak.empty()) return {};
+  std::string text = fmt::format(
+      "warning: scenario '{}': {} weak direction(s) (DESIGN G9: scaled information eigenvalue "
+      "below {:.0e} at t = {} s)",
+      scenario.name, scenario.weak.size(), kWeakEigenvalue,
+      scenario.times_s.empty() ? 0.0 : scenario.times_s.back());
+  for (const WeakDirection& d : scenario.weak) {
+    text += fmt::format("; {:.1e}: {}", d.eigenvalue, fmt::join(d.parameters, ", "));
+  }
+  return text + "; estimates along it rest on little information";
+}
+
 std::vector<std::size_t> evaluation_prefixes(const GeneralConfig& config,
                                              std::span<const model::Report> schedule) {
   std::vector<std::size_t> prefix;
@@ -339,7 +376,6 @@ std::vector<std::size_t> evaluation_prefixes(const GeneralConfig& config,
   }
   return prefix;
 }
-
 
 void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
   const auto start = Clock::now();
@@ -366,9 +402,9 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
             make_recursive(spec.estimator, noise, static_cast<int>(w.pairs[e].pairs.size())));
       }
     }
-    work_->records = std::make_unique<GeneralRecords>(
-        biases, config_.evaluations(), static_cast<int>(config_.estimators.size()),
-        plan_.trials_per_block());
+    work_->records = std::make_unique<GeneralRecords>(biases, config_.evaluations(),
+                                                      static_cast<int>(config_.estimators.size()),
+                                                      plan_.trials_per_block());
     work_->block = results_[s];  // the shape; only its statistics are used
     work_for_ = s;
   }
@@ -380,8 +416,8 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
 #pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
   for (long i = 0; i < count; ++i) {
     thrown.run([&] {
-      run_trial(config_, w, s, first + i,
-                buffers[static_cast<std::size_t>(omp_get_thread_num())], stop_, records, i);
+      run_trial(config_, w, s, first + i, buffers[static_cast<std::size_t>(omp_get_thread_num())],
+                stop_, records, i);
     });
   }
   thrown.rethrow();
@@ -396,10 +432,14 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
         const std::span<const double> errors = records.errors(i, e, k);
         GeneralEvaluationStats& st = er.evaluations[static_cast<std::size_t>(k)];
         for (int b = 0; b < biases; ++b) {
-          st.error[static_cast<std::size_t>(b)].add(
-              Eigen::Matrix<double, 1, 1>(errors[static_cast<std::size_t>(b)]));
+          const Eigen::Matrix<double, 1, 1> error(errors[static_cast<std::size_t>(b)]);
+          st.error[static_cast<std::size_t>(b)].add(error);
+          if (rec.converged) st.error_converged[static_cast<std::size_t>(b)].add(error);
         }
-        if (std::isfinite(rec.nees)) st.nees.add(Eigen::Matrix<double, 1, 1>(rec.nees));
+        if (std::isfinite(rec.nees)) {
+          st.nees.add(Eigen::Matrix<double, 1, 1>(rec.nees));
+          if (rec.converged) st.nees_converged.add(Eigen::Matrix<double, 1, 1>(rec.nees));
+        }
         st.converged += rec.converged ? 1 : 0;
         st.iterations += rec.iterations;
       }

@@ -7,11 +7,10 @@
 // any thread or process count.
 #pragma once
 
-#include <string>
-#include <vector>
-
 #include <atomic>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "app/blocked_run.hpp"
 #include "app/general_config.hpp"
@@ -23,6 +22,9 @@ namespace biasreg::app {
 struct GeneralEvaluationStats {
   std::vector<RunningMoments<1>> error;  ///< per estimated bias: estimate - truth
   RunningMoments<1> nees;                ///< DESIGN R2 over all estimated biases
+  /// The same over the trials whose status is converged (DESIGN G8).
+  std::vector<RunningMoments<1>> error_converged;
+  RunningMoments<1> nees_converged;
   long converged = 0;
   double iterations = 0.0;
 };
@@ -33,6 +35,14 @@ struct GeneralEstimatorResult {
   double seconds = 0.0;  ///< time inside the estimator, summed over threads
 };
 
+/// DESIGN G9: a direction the data see only weakly (scaled eigenvalue below
+/// kWeakEigenvalue at the last evaluation) and the parameters leading it.
+struct WeakDirection {
+  double eigenvalue = 0.0;
+  std::vector<std::string> parameters;  ///< "radar 'a' bearing_bias", largest share first
+};
+inline constexpr double kWeakEigenvalue = 1e-4;
+
 struct GeneralScenarioResult {
   std::string name;
   long trials = 0;
@@ -41,6 +51,7 @@ struct GeneralScenarioResult {
   std::size_t reports = 0;                      ///< reports per trial
   std::vector<double> times_s;                  ///< evaluation times
   std::vector<Eigen::VectorXd> bound_variance;  ///< DESIGN G4 per evaluation
+  std::vector<WeakDirection> weak;              ///< DESIGN G9
   std::vector<GeneralEstimatorResult> estimators;
   double seconds = 0.0;
 };
@@ -79,8 +90,11 @@ class GeneralRun final : public BlockedRun {
   std::size_t merged_for_ = 0;
 };
 
-/// Each scenario before any trial: its truth, evaluation times and the bound
-/// G4 per evaluation (statistics empty).
+/// The G9 warning of a scenario's weak directions, one line, or empty.
+std::string weak_direction_warning(const GeneralScenarioResult& scenario);
+
+/// Each scenario before any trial: its truth, evaluation times, the bound
+/// G4 per evaluation and its weak directions (statistics empty).
 std::vector<GeneralScenarioResult> general_scenario_bounds(const GeneralConfig& config);
 
 /// How many reports of `schedule` an estimator gets at each evaluation time:

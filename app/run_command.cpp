@@ -347,6 +347,21 @@ void check_trials(const RunRequest& request) {
   }
 }
 
+// DESIGN G9: each distinct weak-direction warning of the runs once, on stderr.
+void warn_weak_directions(const std::vector<std::unique_ptr<GeneralRun>>& runs) {
+  std::vector<std::string> warned;
+  for (const auto& run : runs) {
+    for (const GeneralScenarioResult& scenario : run->results()) {
+      const std::string warning = weak_direction_warning(scenario);
+      if (warning.empty() || std::find(warned.begin(), warned.end(), warning) != warned.end()) {
+        continue;
+      }
+      std::fprintf(stderr, "biasreg: %s\n", warning.c_str());
+      warned.push_back(warning);
+    }
+  }
+}
+
 // The general form (DESIGN 8).
 int run_general(const RunRequest& request, Processes& processes) {
   GeneralConfig config = load_general_config(request.config_path);
@@ -365,6 +380,7 @@ int run_general(const RunRequest& request, Processes& processes) {
     for (const GeneralConfig& swept : config.sweep_configs) {
       runs.push_back(std::make_unique<GeneralRun>(swept, options.threads, options.stop));
     }
+    if (processes.rank == 0) warn_weak_directions(runs);
     const std::unique_ptr<Checkpoint> checkpoint =
         make_checkpoint(request, processes, config.path, config.trials, config.seed);
     const auto start = Clock::now();

@@ -280,11 +280,15 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
         for (int b = 0; b < layout.bias_count(); ++b) {
           const model::BiasParameter& p = layout.biases()[static_cast<std::size_t>(b)];
           const RunningMoments<1>& m = st.error[static_cast<std::size_t>(b)];
+          // Before the data can tell the biases (an infinite bound, e.g. a
+          // radar that has not reported yet) an estimate has no value (DESIGN G9).
+          const double bound = std::sqrt(s.bound_variance[k][b]);
+          const bool valued = std::isfinite(bound);
           errors += fmt::format("{},{},{},{},{},{},{}\n", num(s.times_s[k]), e.name,
                                 s.truth.radars[static_cast<std::size_t>(p.radar)].name,
                                 model::kBiasNames[static_cast<std::size_t>(p.kind)],
-                                num(std::sqrt(m.mean_square()[0])), num(m.mean()[0]),
-                                num(std::sqrt(s.bound_variance[k][b])));
+                                maybe(valued ? std::sqrt(m.mean_square()[0]) : std::nan("")),
+                                maybe(valued ? m.mean()[0] : std::nan("")), num(bound));
         }
         nees_csv += fmt::format("{},{},{}\n", num(s.times_s[k]), e.name,
                                 maybe(st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("")));
@@ -295,12 +299,23 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
       for (int b = 0; b < layout.bias_count(); ++b) {
         const model::BiasParameter& p = layout.biases()[static_cast<std::size_t>(b)];
         const RunningMoments<1>& m = last.error[static_cast<std::size_t>(b)];
-        ej["parameters"].push_back(parameter_json(
-            s.truth.radars[static_cast<std::size_t>(p.radar)].name,
-            model::kBiasNames[static_cast<std::size_t>(p.kind)], truth[b],
-            std::sqrt(m.mean_square()[0]), m.mean()[0], std::sqrt(s.bound_variance.back()[b])));
+        const double bound = std::sqrt(s.bound_variance.back()[b]);
+        nlohmann::ordered_json pj =
+            parameter_json(s.truth.radars[static_cast<std::size_t>(p.radar)].name,
+                           model::kBiasNames[static_cast<std::size_t>(p.kind)], truth[b],
+                           std::sqrt(m.mean_square()[0]), m.mean()[0], bound);
+        // DESIGN G8: over the converged trials alone (null when none).
+        const RunningMoments<1>& c = last.error_converged[static_cast<std::size_t>(b)];
+        const double rmse_converged = c.count() > 0 ? std::sqrt(c.mean_square()[0]) : std::nan("");
+        pj["final_rmse_converged"] = number_or_null(rmse_converged);
+        pj["final_efficiency_converged"] =
+            number_or_null(std::isfinite(bound) ? rmse_converged / bound : std::nan(""));
+        ej["parameters"].push_back(std::move(pj));
       }
       ej["final_nees"] = number_or_null(last.nees.count() > 0 ? last.nees.mean()[0] : std::nan(""));
+      // DESIGN G8: the same over the converged trials alone (null when none).
+      ej["final_nees_converged"] = number_or_null(
+          last.nees_converged.count() > 0 ? last.nees_converged.mean()[0] : std::nan(""));
       ej["converged_fraction"] =
           static_cast<double>(last.converged) / static_cast<double>(s.trials);
       ej["mean_iterations"] = last.iterations / static_cast<double>(s.trials);
@@ -323,6 +338,10 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
     sj["targets"] = nlohmann::ordered_json::array();
     for (const model::TargetSetup& target : s.truth.targets) {
       sj["targets"].push_back({{"name", target.name}, {"motion", model::to_string(target.kind)}});
+    }
+    sj["weak_directions"] = nlohmann::ordered_json::array();  // DESIGN G9
+    for (const WeakDirection& d : s.weak) {
+      sj["weak_directions"].push_back({{"eigenvalue", d.eigenvalue}, {"parameters", d.parameters}});
     }
     sj["estimators"] = std::move(estimators_json);
     summary["scenarios"].push_back(std::move(sj));
@@ -357,24 +376,35 @@ void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>
 
 void write_general_sweep(const std::filesystem::path& dir,
                          const std::vector<GeneralSweepPoint>& points) {
+  // The last three columns over the converged trials alone (DESIGN G8).
   std::string text =
       "value,scenario,estimator,radar,parameter,final_rmse,final_crlb_sqrt,efficiency,final_nees,"
-      "seconds\n";
+      "seconds,converged_fraction,efficiency_converged,final_nees_converged\n";
   for (const GeneralSweepPoint& point : points) {
     for (const GeneralScenarioResult& s : point.results) {
       const model::ParameterLayout layout(s.truth);
       for (const GeneralEstimatorResult& e : s.estimators) {
         const GeneralEvaluationStats& last = e.evaluations.back();
         const double nees = last.nees.count() > 0 ? last.nees.mean()[0] : std::nan("");
+        const double nees_converged =
+            last.nees_converged.count() > 0 ? last.nees_converged.mean()[0] : std::nan("");
+        const double converged =
+            static_cast<double>(last.converged) / static_cast<double>(s.trials);
         for (int b = 0; b < layout.bias_count(); ++b) {
           const model::BiasParameter& p = layout.biases()[static_cast<std::size_t>(b)];
           const double rmse = std::sqrt(last.error[static_cast<std::size_t>(b)].mean_square()[0]);
+          const RunningMoments<1>& c = last.error_converged[static_cast<std::size_t>(b)];
+          const double rmse_converged =
+              c.count() > 0 ? std::sqrt(c.mean_square()[0]) : std::nan("");
           const double bound = std::sqrt(s.bound_variance.back()[b]);
-          text += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", num(point.value), s.name, e.name,
-                              s.truth.radars[static_cast<std::size_t>(p.radar)].name,
+          const bool bounded = std::isfinite(bound);
+          text += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{}\n", num(point.value), s.name,
+                              e.name, s.truth.radars[static_cast<std::size_t>(p.radar)].name,
                               model::kBiasNames[static_cast<std::size_t>(p.kind)], num(rmse),
-                              num(bound), maybe(std::isfinite(bound) ? rmse / bound : std::nan("")),
-                              maybe(nees), num(e.seconds));
+                              num(bound), maybe(bounded ? rmse / bound : std::nan("")), maybe(nees),
+                              num(e.seconds), num(converged),
+                              maybe(bounded ? rmse_converged / bound : std::nan("")),
+                              maybe(nees_converged));
         }
       }
     }

@@ -5,6 +5,7 @@ add_library(biasreg_estimators
   estimator_registry.cpp
   error_model.cpp
   exact_ml.cpp
+  goodness_of_fit.cpp
   polar_regression.cpp
   polar_wls.cpp
   registration_bound.cpp
@@ -17,3 +18,4 @@ add_library(biasreg::estimators ALIAS biasreg_estimators)
 target_include_directories(biasreg_estimators PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                             $<INSTALL_INTERFACE:include/biasreg>)
 target_link_libraries(biasreg_estimators PUBLIC Eigen3::Eigen biasreg::model PRIVATE biasreg_flags)
+target_include_directories(biasreg_estimators SYSTEM PRIVATE ${BIASREG_BOOST_MATH_INCLUDE})

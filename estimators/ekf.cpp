@@ -5,6 +5,7 @@
 #include <Eigen/LU>
 #include <cmath>
 
+#include "estimators/goodness_of_fit.hpp"
 #include "estimators/registration_ekf.hpp"
 #include "model/radar_model.hpp"
 
@@ -45,7 +46,10 @@ void RecursiveEkf::correct(const Eigen::Matrix<double, Rows, 1>& innovation,
                            const Eigen::Matrix<double, Rows, 6>& H,
                            const Eigen::Matrix<double, Rows, Rows>& R) {
   const Eigen::Matrix<double, Rows, Rows> S = H * P_ * H.transpose() + R;
-  const Eigen::Matrix<double, 6, Rows> K = P_ * H.transpose() * S.inverse();
+  const Eigen::Matrix<double, Rows, Rows> S_inverse = S.inverse();
+  innovation_cost_ += innovation.dot(S_inverse * innovation);  // DESIGN G8
+  innovation_dof_ += Rows;
+  const Eigen::Matrix<double, 6, Rows> K = P_ * H.transpose() * S_inverse;
   x_ += K * innovation;
   const Covariance I_KH = Covariance::Identity() - K * H;
   P_ = I_KH * P_ * I_KH.transpose() + K * R * K.transpose();  // Joseph form
@@ -86,9 +90,12 @@ void RecursiveEkf::correct_radar_unscented(const Observation& obs) {
     S += wc * dz * dz.transpose();
     Pxz += wc * (chi.col(i) - x_) * dz.transpose();
   }
-  const Eigen::Matrix<double, n, 2> K = Pxz * S.inverse();
+  const Eigen::Matrix2d S_inverse = S.inverse();
+  const Eigen::Matrix<double, n, 2> K = Pxz * S_inverse;
   const Eigen::Vector2d innovation(obs.range_m - z_mean[0],
                                    wrap_angle(obs.bearing_rad - z_mean[1]));
+  innovation_cost_ += innovation.dot(S_inverse * innovation);  // DESIGN G8
+  innovation_dof_ += 2.0;
   x_ += K * innovation;
   P_ -= K * S * K.transpose();
   P_ = 0.5 * (P_ + P_.transpose()).eval();
@@ -97,6 +104,7 @@ void RecursiveEkf::correct_radar_unscented(const Observation& obs) {
 BiasEstimate RecursiveEkf::update(const Observation& obs) {
   const double gps_var = noise_.sigma_gps_m * noise_.sigma_gps_m;
   if (steps_ == 0) {
+    innovation_cost_ = innovation_dof_ = 0.0;
     x_ << obs.gps_m, 0.0, 0.0, options_.initial;
     P_.setZero();
     P_(0, 0) = P_(1, 1) = gps_var;
@@ -136,7 +144,11 @@ BiasEstimate RecursiveEkf::finish_step(const Observation& obs) {
   result.bias << x_[4], wrap_angle(x_[5]);
   result.covariance = P_.block<2, 2>(4, 4);
   result.iterations = 1;
-  result.status = Status::converged;
+  // A filter minimises no cost: its normalised innovations squared over the
+  // run, against their dimensions, are its fit (DESIGN G8).
+  result.final_cost = innovation_cost_;
+  result.fit = fit_test(innovation_cost_, innovation_dof_);
+  result.status = judged(Status::converged, result.fit);
   return result;
 }
 
@@ -214,8 +226,7 @@ std::unique_ptr<ConfiguredEstimator> configure_ekf(OptionReader& reader) {
   o.prior_bearing_bias_sigma_rad =
       reader.positive("prior_bearing_bias_sigma_rad", o.prior_bearing_bias_sigma_rad);
   o.prior_range_gain_sigma = reader.positive("prior_range_gain_sigma", o.prior_range_gain_sigma);
-  o.prior_time_bias_sigma_s =
-      reader.positive("prior_time_bias_sigma_s", o.prior_time_bias_sigma_s);
+  o.prior_time_bias_sigma_s = reader.positive("prior_time_bias_sigma_s", o.prior_time_bias_sigma_s);
   o.initial = reader.vector2("initial").value_or(Bias::Zero());
   return std::make_unique<ConfiguredEkf>(o);
 }
@@ -227,6 +238,8 @@ const EstimatorEntry kEkfEstimator{
     "augmented-state EKF / UKF, the biases in the filter state (DESIGN X2; general model G7)",
     kEkfOptions,
     configure_ekf,
-    kPaperModel | kGeneralModel};
+    kPaperModel | kGeneralModel,
+    nullptr,
+    false};  // overconfident along weak directions: NEES 29-166 against 4 at baselines of 200 m
 
 }  // namespace biasreg::est

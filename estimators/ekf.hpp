@@ -34,9 +34,9 @@ struct EkfOptions {
   double initial_velocity_sigma_mps = 50.0;  ///< paper model
   double prior_range_bias_sigma_m = 100.0;
   double prior_bearing_bias_sigma_rad = 1.0;
-  double prior_range_gain_sigma = 1e-2;    ///< general model
-  double prior_time_bias_sigma_s = 2.0;    ///< general model
-  Bias initial = Bias::Zero();             ///< paper model
+  double prior_range_gain_sigma = 1e-2;  ///< general model
+  double prior_time_bias_sigma_s = 2.0;  ///< general model
+  Bias initial = Bias::Zero();           ///< paper model
 };
 
 class RecursiveEkf final : public RecursiveEstimator {
@@ -65,6 +65,8 @@ class RecursiveEkf final : public RecursiveEstimator {
   Covariance P_ = Covariance::Zero();
   double last_time_s_ = 0.0;
   int steps_ = 0;
+  double innovation_cost_ = 0.0;  // sum of nu' S^-1 nu over the run (DESIGN G8)
+  double innovation_dof_ = 0.0;
 };
 
 BiasEstimate estimate_ekf(std::span<const Observation> observations, const SensorNoise& noise,

@@ -23,11 +23,13 @@ constexpr std::array<Named<Weighting>, 2> kWeightings{{
     {"measured", Weighting::measured},
     {"corrected", Weighting::corrected},
 }};
-constexpr std::array<Named<Status>, 4> kStatuses{{
+constexpr std::array<Named<Status>, 6> kStatuses{{
     {"converged", Status::converged},
     {"max-iterations", Status::max_iterations},
     {"singular", Status::singular},
     {"non-physical", Status::non_physical},
+    {"poor-fit", Status::poor_fit},
+    {"weak-geometry", Status::weak_geometry},
 }};
 
 }  // namespace

@@ -99,8 +99,7 @@ class ConfiguredEstimator {
   virtual BiasEstimate estimate(std::span<const Observation> observations,
                                 const SensorNoise& noise) const;
   /// Paper model: steps 1..n, warm-started (the Monte-Carlo runner); sized for `steps`.
-  virtual std::unique_ptr<RecursiveEstimator> recursive(const SensorNoise& noise,
-                                                        int steps) const;
+  virtual std::unique_ptr<RecursiveEstimator> recursive(const SensorNoise& noise, int steps) const;
   /// General model: every report at once (`biasreg estimate --config`).  The
   /// setup's biases are the known values; estimated ones are ignored.
   virtual RegistrationEstimate estimate_general(const model::RegistrationSetup& setup,
@@ -133,6 +132,11 @@ struct EstimatorEntry {
   /// General model: why the estimator does not apply to a setup (the known
   /// biases, references and targets of a config), or empty; null: it always does.
   std::string (*unsupported)(const model::RegistrationSetup& setup) = nullptr;
+  /// General model: false for an estimator whose claimed covariance cannot be
+  /// trusted along a weak direction (DESIGN G9), e.g. a filter that gains
+  /// spurious information there from its linearisation points.  On a setup
+  /// with a weak direction its results are `weak_geometry`, not converged.
+  bool trusted_on_weak_geometry = true;
 
   bool solves_paper_model() const { return (models & kPaperModel) != 0; }
   bool solves_general_model() const { return (models & kGeneralModel) != 0; }

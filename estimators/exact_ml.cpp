@@ -7,6 +7,7 @@
 
 #include "estimators/bias_solver.hpp"
 #include "estimators/error_model.hpp"
+#include "estimators/goodness_of_fit.hpp"
 #include "estimators/polar_wls.hpp"
 #include "model/radar_model.hpp"
 
@@ -25,8 +26,9 @@ struct StepResidual {
 // only; its GPS fix is a reference report of the target (G2).
 StepResidual step_residual(const Observation& obs, const Eigen::Vector2d& p, const Bias& beta,
                            const SensorNoise& noise) {
-  const model::RadarPrediction h = model::predict_radar(
-      Eigen::Vector2d::Zero(), p, Eigen::Vector2d::Zero(), model::RadarBiases(beta[0], beta[1], 0, 0));
+  const model::RadarPrediction h =
+      model::predict_radar(Eigen::Vector2d::Zero(), p, Eigen::Vector2d::Zero(),
+                           model::RadarBiases(beta[0], beta[1], 0, 0));
   const Eigen::Vector2d whiten(1.0 / noise.sigma_range_m, 1.0 / noise.sigma_bearing_rad);
   StepResidual s;
   s.f << (obs.range_m - h.z[0]) * whiten[0], wrap_angle(obs.bearing_rad - h.z[1]) * whiten[1],
@@ -81,8 +83,8 @@ void ExactMlProblem::add(const Observation& observation, const Bias& beta) {
   const double gps_information = 1.0 / (noise_.sigma_gps_m * noise_.sigma_gps_m);
   const Eigen::Matrix2d information =
       radar_information + gps_information * Eigen::Matrix2d::Identity();
-  const Eigen::Vector2d start =
-      information.inverse() * (radar_information * radar_point + gps_information * observation.gps_m);
+  const Eigen::Vector2d start = information.inverse() * (radar_information * radar_point +
+                                                         gps_information * observation.gps_m);
   observations_.push_back(observation);
   blocks_.emplace_back();
   const std::size_t size = x_.size() + 2;
@@ -93,7 +95,8 @@ void ExactMlProblem::add(const Observation& observation, const Bias& beta) {
 
 std::vector<Eigen::Vector2d> ExactMlProblem::positions() const {
   std::vector<Eigen::Vector2d> p;
-  for (std::size_t k = 0; k < observations_.size(); ++k) p.emplace_back(x_[2 + 2 * k], x_[3 + 2 * k]);
+  for (std::size_t k = 0; k < observations_.size(); ++k)
+    p.emplace_back(x_[2 + 2 * k], x_[3 + 2 * k]);
   return p;
 }
 
@@ -170,7 +173,8 @@ ExactMlProblem::Step ExactMlProblem::gauss_newton_step(const Bias& beta) {
   Step step;
   if (!this->step(0.0, delta)) return step;
   step.delta_beta = delta.head<2>();
-  for (std::size_t k = 0; k < observations_.size(); ++k) step.delta_positions.push_back(position(delta, k));
+  for (std::size_t k = 0; k < observations_.size(); ++k)
+    step.delta_positions.push_back(position(delta, k));
   return step;
 }
 
@@ -192,6 +196,10 @@ BiasEstimate ExactMlProblem::solve(const Bias& initial) {
       result.status = Status::singular;
     }
   }
+  // DESIGN G8: 4 residuals a step; unknowns beta and every step's position.
+  const double n = static_cast<double>(observations_.size());
+  result.fit = fit_test(result.final_cost, 2.0 * n - 2.0);
+  result.status = judged(result.status, result.fit);
   return result;
 }
 
@@ -220,11 +228,13 @@ void RecursiveExactMl::reset() {
 BiasEstimate RecursiveExactMl::update(const Observation& observation) {
   if (first_) {  // step 1: start from P1 on that step alone
     previous_ = estimate_polar_wls(std::span(&observation, 1), noise_).bias;
+    first_start_ = previous_;
     first_ = false;
   }
   problem_.add(observation, previous_);
   BiasEstimate result = problem_.solve(previous_);
-  previous_ = result.bias;
+  // DESIGN G8: a poor fit does not start the next step; step 1's start does.
+  previous_ = result.status == Status::poor_fit ? first_start_ : result.bias;
   result.bias[1] = wrap_angle(result.bias[1]);
   return result;
 }

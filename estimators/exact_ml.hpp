@@ -17,8 +17,8 @@
 #include <span>
 #include <vector>
 
-#include "estimators/least_squares_solver.hpp"
 #include "estimators/estimator_registry.hpp"
+#include "estimators/least_squares_solver.hpp"
 #include "estimators/observation.hpp"
 #include "estimators/recursive_estimator.hpp"
 
@@ -62,10 +62,10 @@ class ExactMlProblem {
   double trial_cost(const Vector& x) const;
 
  private:
-  struct Block {      // one step's terms at the last linearisation
-    Eigen::Matrix2d A;  // J_p^T J_p
-    Eigen::Matrix2d B;  // J_p^T J_beta
-    Eigen::Vector2d g;  // J_p^T f
+  struct Block {              // one step's terms at the last linearisation
+    Eigen::Matrix2d A;        // J_p^T J_p
+    Eigen::Matrix2d B;        // J_p^T J_beta
+    Eigen::Vector2d g;        // J_p^T f
     Eigen::Matrix2d a_inv_b;  // (A + mu diag A)^-1 B at the last step()
     Eigen::Vector2d a_inv_g;  // (A + mu diag A)^-1 g
   };
@@ -97,6 +97,7 @@ class RecursiveExactMl final : public RecursiveEstimator {
   SensorNoise noise_;
   ExactMlProblem problem_;
   Bias previous_ = Bias::Zero();
+  Bias first_start_ = Bias::Zero();  // step 1's start, for a step after a poor fit
   bool first_ = true;
 };
 

@@ -67,6 +67,8 @@ struct LeastSquaresSummary {
   double final_cost = 0.0;  ///< J at the returned x
   int iterations = 0;
   Status status = Status::max_iterations;
+  FitTest fit;       ///< DESIGN G8, filled by the estimator (goodness_of_fit.hpp)
+  int attempts = 0;  ///< starts tried (trajectory ML restarts, DESIGN G8); 0: no restarts
 };
 
 inline constexpr int kStalledSteps = 4;

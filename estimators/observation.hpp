@@ -36,8 +36,23 @@ using Bias = Eigen::Vector2d;
 
 /// `non_physical`: the solver stopped at a point that puts a target at or behind
 /// the radar (some r_m - dr <= 0), i.e. a mirror of the physical optimum (DESIGN E3).
-enum class Status { converged, max_iterations, singular, non_physical };
+/// `poor_fit`: the solve stopped, but its fit fails the goodness-of-fit test
+/// of DESIGN G8 (a local minimum, a diverged filter, a model that does not fit
+/// the data): never counted as converged (goodness_of_fit.hpp).
+/// `weak_geometry`: the setup has a weak direction (DESIGN G9) along which this
+/// estimator's covariance is not trustworthy (EstimatorEntry); not converged.
+enum class Status { converged, max_iterations, singular, non_physical, poor_fit, weak_geometry };
 std::string_view to_string(Status status);
+
+/// DESIGN G8: the final whitened cost of a fit (for a filter, the sum of its
+/// normalised innovations squared), its degrees of freedom, and the test's
+/// threshold chi2_dof^-1(1 - 1e-4); NaN threshold when there is nothing to
+/// test (no degree of freedom, or no cost).
+struct FitTest {
+  double cost = std::numeric_limits<double>::quiet_NaN();
+  double degrees_of_freedom = 0.0;
+  double threshold = std::numeric_limits<double>::quiet_NaN();
+};
 
 /// What every estimator returns, batch or recursive.
 struct BiasEstimate {
@@ -46,6 +61,7 @@ struct BiasEstimate {
   int iterations = 0;
   double final_cost = 0.0;
   Status status = Status::converged;
+  FitTest fit;  ///< DESIGN G8 (goodness_of_fit.hpp)
 };
 
 using model::wrap_angle;  // (-pi, pi], DESIGN 1

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "estimators/goodness_of_fit.hpp"
 #include "model/angles.hpp"
 
 namespace biasreg::est {
@@ -118,8 +119,8 @@ void PolarRegression::use(int radar, const model::Report& report, Pending& pendi
     stp += fixes[k].weight * ds * (fixes[k].position_m - p_mean);
   }
   // A stationary target's track is a constant: no velocity to fit.
-  const bool stationary = setup_.targets[static_cast<std::size_t>(report.target)].kind ==
-                          model::MotionKind::stationary;
+  const bool stationary =
+      setup_.targets[static_cast<std::size_t>(report.target)].kind == model::MotionKind::stationary;
   const Eigen::Vector2d v_g = stationary ? Eigen::Vector2d::Zero() : Eigen::Vector2d(stp / stt);
   const Eigen::Vector2d p_g = p_mean + v_g * (t - s_mean);
   const double variance =
@@ -156,7 +157,7 @@ const RegistrationEstimate& PolarRegression::estimate() {
   result_.summary.status = Status::converged;
   result_.x.setZero();
   result_.bias_covariance.setZero();
-  double cost = 0.0;
+  double cost = 0.0, dof = 0.0;
   for (std::size_t radar = 0; radar < setup_.radars.size(); ++radar) {
     int index[model::kBiasKinds], kind[model::kBiasKinds], m = 0;
     for (int k = 0; k < model::kBiasKinds; ++k) {
@@ -200,8 +201,11 @@ const RegistrationEstimate& PolarRegression::estimate() {
     }
     cost += yy_[radar];  // y'Wy - b' N^-1 b
     for (int a = 0; a < m; ++a) cost -= b[a] * beta[a];
+    dof += 2.0 * used_[radar] - m;  // two rows a report
   }
   result_.summary.final_cost = result_.summary.initial_cost = cost;
+  result_.summary.fit = fit_test(cost, dof);  // DESIGN G8
+  result_.summary.status = judged(result_.summary.status, result_.summary.fit);
   return result_;
 }
 

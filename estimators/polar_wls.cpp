@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "estimators/goodness_of_fit.hpp"
+
 namespace biasreg::est {
 
 void PolarWlsSums::add(const Observation& observation, const SensorNoise& noise) {
@@ -14,10 +16,14 @@ void PolarWlsSums::add(const Observation& observation, const SensorNoise& noise)
                                   gps_var / (gps_range_m * gps_range_m));
   const double bearing_diff = wrap_angle(observation.bearing_rad - gps_bearing_rad);
   if (count_ == 0) reference_rad_ = bearing_diff;
+  const double range_diff = observation.range_m - gps_range_m;
+  const double bearing_offset = wrap_angle(bearing_diff - reference_rad_);
   range_weight_ += w_range;
-  range_weighted_ += w_range * (observation.range_m - gps_range_m);
+  range_weighted_ += w_range * range_diff;
   bearing_weight_ += w_bearing;
-  bearing_weighted_ += w_bearing * wrap_angle(bearing_diff - reference_rad_);
+  bearing_weighted_ += w_bearing * bearing_offset;
+  range_squares_ += w_range * range_diff * range_diff;
+  bearing_squares_ += w_bearing * bearing_offset * bearing_offset;
   ++count_;
 }
 
@@ -26,7 +32,11 @@ BiasEstimate PolarWlsSums::estimate() const {
   result.bias << range_weighted_ / range_weight_,
       wrap_angle(reference_rad_ + bearing_weighted_ / bearing_weight_);
   result.covariance << 1.0 / range_weight_, 0.0, 0.0, 1.0 / bearing_weight_;
-  result.status = count_ > 0 ? Status::converged : Status::singular;
+  // DESIGN G8: the weighted residual sum, 2 n residuals, 2 unknowns.
+  result.final_cost = range_squares_ - range_weighted_ * range_weighted_ / range_weight_ +
+                      bearing_squares_ - bearing_weighted_ * bearing_weighted_ / bearing_weight_;
+  result.fit = fit_test(result.final_cost, 2.0 * count_ - 2.0);
+  result.status = count_ > 0 ? judged(Status::converged, result.fit) : Status::singular;
   return result;
 }
 

@@ -28,6 +28,8 @@ class PolarWlsSums {
   double range_weighted_ = 0.0;    // sum w_r (r_m - r_g)
   double bearing_weight_ = 0.0;    // sum w_th
   double bearing_weighted_ = 0.0;  // sum w_th (th_m - th_g - reference), wrapped
+  double range_squares_ = 0.0;     // sum w_r (r_m - r_g)^2, for the fit (DESIGN G8)
+  double bearing_squares_ = 0.0;   // sum w_th (th_m - th_g - reference)^2, wrapped
 };
 
 BiasEstimate estimate_polar_wls(std::span<const Observation> observations,

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "estimators/goodness_of_fit.hpp"
 #include "model/radar_model.hpp"
 
 namespace biasreg::est {
@@ -52,13 +53,16 @@ void RegistrationEkf::reset() {
   x_.setZero();
   P_.setZero();
   for (int i = 0; i < layout_.bias_count(); ++i) {
-    const double s = options_.prior_bias_sigma[static_cast<int>(
-        layout_.biases()[static_cast<std::size_t>(i)].kind)];
+    const double s =
+        options_
+            .prior_bias_sigma[static_cast<int>(layout_.biases()[static_cast<std::size_t>(i)].kind)];
     P_(bias_state(i), bias_state(i)) = s * s;
   }
   std::fill(stage_.begin(), stage_.end(), 0);
   started_ = false;
   radar_updates_ = 0;
+  innovation_cost_ = 0.0;
+  innovation_dof_ = 0.0;
   time_s_ = 0.0;
 }
 
@@ -123,8 +127,8 @@ void RegistrationEkf::add(const model::Report& report) {
   }
   // The second point from the same sensor, so that its biases mostly cancel
   // in the velocity.
-  if (stage_[j] == 1 && (first_[j].from_radar != report.from_radar ||
-                         first_[j].sensor != report.sensor)) {
+  if (stage_[j] == 1 &&
+      (first_[j].from_radar != report.from_radar || first_[j].sensor != report.sensor)) {
     return;
   }
   initialize(report.target, stage_[j] == 1 ? first_[j] : report, report);
@@ -212,7 +216,8 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
   // through the biases: P_tx = J_b P_bx.
   const int o = target_offset(target);
   Eigen::Matrix4d R = Eigen::Matrix4d::Zero();
-  R.topLeftCorner<2, 2>() = stage_[static_cast<std::size_t>(target)] == 0 ? Eigen::Matrix2d::Zero() : R1;
+  R.topLeftCorner<2, 2>() =
+      stage_[static_cast<std::size_t>(target)] == 0 ? Eigen::Matrix2d::Zero() : R1;
   R.bottomRightCorner<2, 2>() = R2;
   Eigen::Matrix4d block = J_z * R * J_z.transpose();
   for (int a = 0; a < m; ++a) {
@@ -319,9 +324,8 @@ void RegistrationEkf::update_radar(const model::Report& report) {
       }
       // Cross-covariance of every state with z through the sub-state:
       // P_xz = P_xs Pss^-1 Psz, Pss^-1 = D^-1 C^-1 D^-1.
-      const SubMatrix G =
-          scale.cwiseInverse().asDiagonal() *
-          llt.solve(SubMatrix(scale.cwiseInverse().asDiagonal() * Psz.topRows(m)));
+      const SubMatrix G = scale.cwiseInverse().asDiagonal() *
+                          llt.solve(SubMatrix(scale.cwiseInverse().asDiagonal() * Psz.topRows(m)));
       PHt_.setZero();
       for (int a = 0; a < m; ++a) PHt_.noalias() += P_.col(index_[a]) * G.row(a);
       innovation << report.value[0] - z_mean[0], model::wrap_angle(report.value[1] - z_mean[1]);
@@ -354,7 +358,10 @@ void RegistrationEkf::update_radar(const model::Report& report) {
 void RegistrationEkf::correct(const Eigen::Vector2d& innovation, const Eigen::Matrix2d& S) {
   const double det = S.determinant();
   if (!(det > 0.0) || !std::isfinite(det)) return;
-  K_.noalias() = PHt_ * S.inverse();
+  const Eigen::Matrix2d S_inverse = S.inverse();
+  innovation_cost_ += innovation.dot(S_inverse * innovation);  // DESIGN G8
+  innovation_dof_ += 2.0;
+  K_.noalias() = PHt_ * S_inverse;
   x_.noalias() += K_ * innovation;
   P_.noalias() -= K_ * PHt_.transpose();
   // Keep P symmetric against rounding (P -= K S K' is symmetric in exact arithmetic).
@@ -375,11 +382,13 @@ const RegistrationEstimate& RegistrationEkf::estimate() {
   }
   result_.bias_covariance = P_.bottomRightCorner(nb, nb);
   result_.summary.iterations = 1;
-  result_.summary.final_cost = result_.summary.initial_cost =
-      std::numeric_limits<double>::quiet_NaN();  // a filter minimises no cost
+  // A filter minimises no cost: its cost is the sum of its normalised
+  // innovations squared, tested against their dimensions (DESIGN G8).
+  result_.summary.final_cost = result_.summary.initial_cost = innovation_cost_;
+  result_.summary.fit = fit_test(innovation_cost_, innovation_dof_);
   // No radar report used yet: the biases are still the prior.
   result_.summary.status = x_.allFinite() && P_.allFinite() && radar_updates_ > 0
-                               ? Status::converged
+                               ? judged(Status::converged, result_.summary.fit)
                                : Status::singular;
   return result_;
 }

@@ -80,7 +80,9 @@ class RegistrationEkf {
   double time_s_ = 0.0;
   bool started_ = false;
   long radar_updates_ = 0;
-  std::vector<int> stage_;  // per target: 0 no report yet, 1 one report held, 2 in the filter
+  double innovation_cost_ = 0.0;  // sum of nu' S^-1 nu over the updates
+  double innovation_dof_ = 0.0;   // their dimensions
+  std::vector<int> stage_;        // per target: 0 no report yet, 1 one report held, 2 in the filter
   std::vector<bool> referenced_;  // per target: a reference reports it
   std::vector<model::Report> first_;
   // One update's work: the states it touches, H over them, P H', the gain.

@@ -1,6 +1,8 @@
 // DESIGN B1-B2.
 #include "estimators/taylor_ls.hpp"
 
+#include "estimators/goodness_of_fit.hpp"
+
 namespace biasreg::est {
 
 void TaylorSums::add(const Observation& observation, const SensorNoise& noise) {
@@ -8,12 +10,18 @@ void TaylorSums::add(const Observation& observation, const SensorNoise& noise) {
   const Eigen::Vector2d u = bearing_unit(observation);
   const Eigen::Vector2d u_perp(-u.y(), u.x());  // unit_normal(), from the same cosine and sine
   // d = p_m - p_g with p_m = r u, so u^T d = r - u^T p_g and u'^T d = -u'^T p_g.
-  along_ += r - u.dot(observation.gps_m);
-  across_ += -r * u_perp.dot(observation.gps_m);
+  const double along = r - u.dot(observation.gps_m), across = -u_perp.dot(observation.gps_m);
+  along_ += along;
+  across_ += r * across;
   range2_ += r * r;
   const double gps_var = noise.sigma_gps_m * noise.sigma_gps_m;
   const double bearing_var = noise.sigma_bearing_rad * noise.sigma_bearing_rad;
   across_var_ += r * r * (r * r * bearing_var + gps_var);
+  along2_ += along * along;
+  const double w = 1.0 / (r * r * bearing_var + gps_var);
+  across_w_ += w * r * r;
+  across_wd_ += w * r * across;
+  across_wdd_ += w * across * across;
   range_var_ = noise.sigma_range_m * noise.sigma_range_m + gps_var;
   ++count_;
 }
@@ -21,10 +29,15 @@ void TaylorSums::add(const Observation& observation, const SensorNoise& noise) {
 BiasEstimate TaylorSums::estimate() const {
   BiasEstimate result;
   const double n = static_cast<double>(count_);
-  result.bias << along_ / n, wrap_angle(across_ / range2_);  // DESIGN B2
+  const double dr = along_ / n, dth = across_ / range2_;
+  result.bias << dr, wrap_angle(dth);  // DESIGN B2
   result.covariance << range_var_ / n, 0.0, 0.0, across_var_ / (range2_ * range2_);
   result.iterations = 0;  // closed form
-  result.status = count_ > 0 && range2_ > 0.0 ? Status::converged : Status::singular;
+  result.final_cost = (along2_ - 2.0 * dr * along_ + dr * dr * n) / range_var_ + across_wdd_ -
+                      2.0 * dth * across_wd_ + dth * dth * across_w_;
+  result.fit = fit_test(result.final_cost, 2.0 * n - 2.0);
+  result.status =
+      count_ > 0 && range2_ > 0.0 ? judged(Status::converged, result.fit) : Status::singular;
   return result;
 }
 

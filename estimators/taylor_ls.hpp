@@ -8,6 +8,7 @@
 //   var(dr) = (s_r^2 + s_g^2) / n,
 //   var(dth) = sum r^2 (r^2 s_th^2 + s_g^2) / (sum r^2)^2.
 // It ignores the linearisation bias, so its NEES is far above 2: by design.
+// Its fit (DESIGN G8) is the residual of B1 whitened by that same noise.
 #pragma once
 
 #include <span>
@@ -32,6 +33,12 @@ class TaylorSums {
   double range2_ = 0.0;      // sum r_m^2
   double across_var_ = 0.0;  // sum r_m^2 (r_m^2 s_th^2 + s_g^2)
   double range_var_ = 0.0;   // s_r^2 + s_g^2
+  // DESIGN G8: the residual whitened in the beam frame, u^T d - dr over
+  // s_r^2 + s_g^2 and u'^T d - r_m dth over r_m^2 s_th^2 + s_g^2.
+  double along2_ = 0.0;      // sum (u^T d)^2
+  double across_w_ = 0.0;    // sum w r_m^2
+  double across_wd_ = 0.0;   // sum w r_m u'^T d
+  double across_wdd_ = 0.0;  // sum w (u'^T d)^2
 };
 
 BiasEstimate estimate_taylor(std::span<const Observation> observations, const SensorNoise& noise);

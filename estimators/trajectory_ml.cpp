@@ -7,6 +7,7 @@
 #include <cmath>
 #include <vector>
 
+#include "estimators/goodness_of_fit.hpp"
 #include "model/radar_model.hpp"
 
 namespace biasreg::est {
@@ -125,10 +126,9 @@ model::MotionParameters fit_motion(model::MotionKind kind, std::span<const doubl
   return theta;
 }
 
-void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch) {
+void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch) {
   const model::RegistrationSetup& setup = problem.setup();
   const model::ParameterLayout& layout = problem.layout();
-  x.setZero(layout.size());  // estimated biases start at 0
   std::vector<double>& times = scratch.times;
   std::vector<Eigen::Vector2d>& points = scratch.points;
   for (std::size_t j = 0; j < setup.targets.size(); ++j) {
@@ -148,7 +148,7 @@ void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, Start
     }
     const std::size_t needed = setup.targets[j].kind == model::MotionKind::stationary      ? 1
                                : setup.targets[j].kind == model::MotionKind::constant_turn ? 3
-                                                                                          : 2;
+                                                                                           : 2;
     if (distinct < needed) {
       times.clear();
       points.clear();
@@ -169,6 +169,176 @@ void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, Start
     x.segment(layout.target_offset(static_cast<int>(j)), m) =
         fit_motion(setup.targets[j].kind, times, points).head(m);
   }
+}
+
+namespace {
+
+// The track's position at t by linear interpolation between the points that
+// bracket it; false outside the track or across a gap of more than a minute.
+bool interpolate(std::span<const TrackPoint> track, double t, Eigen::Vector2d& p) {
+  if (track.empty() || t < track.front().time_s || t > track.back().time_s) return false;
+  const auto after =
+      std::upper_bound(track.begin(), track.end(), t,
+                       [](double time, const TrackPoint& q) { return time < q.time_s; });
+  if (after == track.end()) {
+    p = track.back().position_m;
+    return true;
+  }
+  const TrackPoint& b = *after;
+  const TrackPoint& a = *(after - 1);
+  const double gap = b.time_s - a.time_s;
+  if (!(gap <= 60.0)) return false;
+  const double f = gap > 0.0 ? (t - a.time_s) / gap : 0.0;
+  p = a.position_m + f * (b.position_m - a.position_m);
+  return true;
+}
+
+// Radar i's plot converted to a position with the biases b, at its measured time.
+TrackPoint plot_position(const model::RadarSetup& radar, const model::Report& r,
+                         const model::RadarBiases& b) {
+  const double range = (r.value[0] - b[0]) / (1.0 + b[2]);
+  const double bearing = r.value[1] - b[1];
+  return {r.time_s - b[3],
+          radar.site_m + range * Eigen::Vector2d(std::cos(bearing), std::sin(bearing))};
+}
+
+// The angle of the rotation about the origin that best maps the q_k onto the
+// p_k in least squares (2-D Procrustes): atan2(sum q x p, sum q . p).
+struct RotationSums {
+  double cross = 0.0, dot = 0.0;
+  long count = 0;
+  void add(const Eigen::Vector2d& q, const Eigen::Vector2d& p) {
+    cross += q.x() * p.y() - q.y() * p.x();
+    dot += q.dot(p);
+    ++count;
+  }
+  double angle() const { return std::atan2(cross, dot); }
+};
+
+}  // namespace
+
+// DESIGN G8's start: each radar's bearing bias from a closed-form alignment
+// of its plots (converted with the biases known so far) to the reference's
+// fixes of the same targets, a rotation about its site; a radar that no
+// reference meets is aligned to the first radar's picture by a 2-D rigid fit
+// (rotation psi and translation T, Procrustes).  For a picture P_k = s_k +
+// R(e_k)(p - s_k) left rotated by e_k about its site, the fit of radar i onto
+// radar d gives psi = e_d - e_i and R(e_d)(s_i - s_d) = T - s_d + R(psi) s_i:
+// the translation tells the first radar's own rotation e_d, weighted over the
+// radars by the baseline's square.  Range, gain and time biases are left to
+// the full solve.
+void align_bearings(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch) {
+  const model::RegistrationSetup& setup = problem.setup();
+  const model::ParameterLayout& layout = problem.layout();
+  const std::size_t radars = setup.radars.size(), targets = setup.targets.size();
+  std::vector<std::vector<TrackPoint>>& fixes = scratch.fixes;
+  std::vector<std::vector<TrackPoint>>& plot_tracks = scratch.plots;  // radar-major
+  fixes.resize(targets);
+  plot_tracks.resize(radars * targets);
+  for (auto& track : fixes) track.clear();
+  for (auto& track : plot_tracks) track.clear();
+  auto plots = [&](std::size_t i, std::size_t j) -> std::vector<TrackPoint>& {
+    return plot_tracks[i * targets + j];
+  };
+  for (const model::Report& r : problem.reports()) {
+    const std::size_t j = static_cast<std::size_t>(r.target);
+    if (!r.from_radar) {
+      fixes[j].push_back({r.time_s, r.value});
+      continue;
+    }
+    const std::size_t i = static_cast<std::size_t>(r.sensor);
+    plots(i, j).push_back(plot_position(setup.radars[i], r, layout.radar_biases(r.sensor, x)));
+  }
+  // One radar's plots of one target are in stamp order, so in measured-time
+  // order too (one time bias); fixes in stamp order.  Reports given otherwise
+  // are sorted here (std::sort: a stable sort would allocate).
+  auto by_time = [](const TrackPoint& a, const TrackPoint& b) { return a.time_s < b.time_s; };
+  for (auto* tracks : {&plot_tracks, &fixes}) {
+    for (auto& track : *tracks) {
+      if (!std::is_sorted(track.begin(), track.end(), by_time)) {
+        std::sort(track.begin(), track.end(), by_time);
+      }
+    }
+  }
+  std::vector<double>& rotation = scratch.rotation;  // e_i, left in radar i's picture
+  std::vector<double>& psi = scratch.psi;
+  rotation.assign(radars, 0.0);
+  psi.assign(radars, 0.0);
+  std::vector<char>& aligned = scratch.aligned;
+  std::vector<char>& fitted = scratch.fitted;
+  aligned.assign(radars, 0);
+  fitted.assign(radars, 0);
+  for (std::size_t i = 0; i < radars; ++i) {
+    RotationSums sums;
+    const Eigen::Vector2d& site = setup.radars[i].site_m;
+    for (std::size_t j = 0; j < targets; ++j) {
+      for (const TrackPoint& q : plots(i, j)) {
+        Eigen::Vector2d p;
+        if (interpolate(fixes[j], q.time_s, p)) sums.add(q.position_m - site, p - site);
+      }
+    }
+    if (sums.count >= 2) {
+      rotation[i] = -sums.angle();
+      aligned[i] = 1;
+    }
+  }
+  // Radars no reference meets: a rigid fit onto the first radar's picture.
+  const std::size_t d = 0;
+  double sin_sum = 0.0, cos_sum = 0.0;
+  for (std::size_t i = 0; i < radars; ++i) {
+    if (aligned[i] || i == d) continue;
+    auto& pairs = scratch.pairs;  // (P_i, P_d)
+    pairs.clear();
+    for (std::size_t j = 0; j < targets; ++j) {
+      for (const TrackPoint& q : plots(i, j)) {
+        Eigen::Vector2d p;
+        if (interpolate(plots(d, j), q.time_s, p)) pairs.emplace_back(q.position_m, p);
+      }
+    }
+    if (pairs.size() < 3) continue;
+    Eigen::Vector2d q_mean = Eigen::Vector2d::Zero(), p_mean = Eigen::Vector2d::Zero();
+    for (const auto& [q, p] : pairs) {
+      q_mean += q / static_cast<double>(pairs.size());
+      p_mean += p / static_cast<double>(pairs.size());
+    }
+    RotationSums sums;
+    for (const auto& [q, p] : pairs) sums.add(q - q_mean, p - p_mean);
+    psi[i] = sums.angle();
+    fitted[i] = 1;
+    const double c = std::cos(psi[i]), sn = std::sin(psi[i]);
+    auto rotate = [&](const Eigen::Vector2d& v) {
+      return Eigen::Vector2d(c * v.x() - sn * v.y(), sn * v.x() + c * v.y());
+    };
+    const Eigen::Vector2d T = p_mean - rotate(q_mean);
+    const Eigen::Vector2d& s_i = setup.radars[i].site_m;
+    const Eigen::Vector2d& s_d = setup.radars[d].site_m;
+    const Eigen::Vector2d baseline = s_i - s_d, w = T - s_d + rotate(s_i);
+    const double weight = baseline.squaredNorm();
+    if (weight > 0.0) {
+      const double e_d =
+          model::wrap_angle(std::atan2(w.y(), w.x()) - std::atan2(baseline.y(), baseline.x()));
+      sin_sum += weight * std::sin(e_d);
+      cos_sum += weight * std::cos(e_d);
+    }
+  }
+  const int d_bearing = layout.bias_index(static_cast<int>(d), model::BiasKind::bearing_bias);
+  if (!aligned[d]) {
+    rotation[d] =
+        d_bearing >= 0 && (sin_sum != 0.0 || cos_sum != 0.0) ? std::atan2(sin_sum, cos_sum) : 0.0;
+  }
+  for (std::size_t i = 0; i < radars; ++i) {
+    if (fitted[i]) rotation[i] = rotation[d] - psi[i];
+  }
+  for (std::size_t i = 0; i < radars; ++i) {
+    const int at = layout.bias_index(static_cast<int>(i), model::BiasKind::bearing_bias);
+    if (at >= 0) x[at] = model::wrap_angle(x[at] + rotation[i]);
+  }
+}
+
+void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch) {
+  x.setZero(problem.layout().size());   // estimated biases start at 0 ...
+  align_bearings(problem, x, scratch);  // ... but the bearings, aligned
+  fit_targets(problem, x, scratch);
 }
 
 Eigen::VectorXd initial_guess(const RegistrationProblem& problem) {
@@ -198,14 +368,7 @@ bool TrajectoryMlSolver::step(double damping, Eigen::VectorXd& delta) {
 
 double TrajectoryMlSolver::trial_cost(const Eigen::VectorXd& x) const { return problem_.cost(x); }
 
-const RegistrationEstimate& TrajectoryMlSolver::solve(std::span<const model::Report> reports,
-                                                      const Eigen::VectorXd* start) {
-  problem_.set_reports(reports);
-  if (start) {
-    result_.x = *start;
-  } else {
-    initial_guess(problem_, result_.x, scratch_);
-  }
+void TrajectoryMlSolver::solve_from_x() {
   result_.summary = solve_least_squares(*this, result_.x, delta_, trial_, options_.solver);
   if (result_.summary.status != Status::singular) {
     linearize(result_.x);  // the information at the solution
@@ -214,6 +377,54 @@ const RegistrationEstimate& TrajectoryMlSolver::solve(std::span<const model::Rep
       result_.summary.status = Status::singular;
     }
   }
+  // DESIGN G8: 2 residuals a report, every unknown of x.
+  const double dof = 2.0 * static_cast<double>(problem_.reports().size()) -
+                     static_cast<double>(problem_.layout().size());
+  result_.summary.fit = fit_test(result_.summary.final_cost, dof);
+  result_.summary.status = judged(result_.summary.status, result_.summary.fit);
+}
+
+const RegistrationEstimate& TrajectoryMlSolver::solve(std::span<const model::Report> reports,
+                                                      const Eigen::VectorXd* start) {
+  problem_.set_reports(reports);
+  // The attempts, until one passes G8: the given start, the aligned start,
+  // then the aligned start turned by each of kTurns (every estimated bearing
+  // bias at once: the common rotation is what the alignment cannot see
+  // without a reference), keeping the lowest cost.
+  bool have_best = false;
+  const int attempts = 2 + static_cast<int>(kTurns.size());
+  for (int a = start ? 0 : 1; a < attempts; ++a) {
+    if (a == 0) {
+      result_.x = *start;
+    } else {
+      result_.x.setZero(problem_.layout().size());
+      align_bearings(problem_, result_.x, scratch_);
+      if (a >= 2) turn_bearings(result_.x, kTurns[static_cast<std::size_t>(a - 2)]);
+      fit_targets(problem_, result_.x, scratch_);
+    }
+    solve_from_x();
+    ++result_.summary.attempts;
+    if (result_.summary.status == Status::converged) {
+      if (have_best) result_.summary.attempts += best_.summary.attempts;
+      have_best = false;
+      break;
+    }
+    const bool better = !have_best || (result_.summary.status != Status::singular &&
+                                       (best_.summary.status == Status::singular ||
+                                        result_.summary.final_cost < best_.summary.final_cost));
+    if (better) {
+      const int tried = have_best ? best_.summary.attempts : 0;
+      best_ = result_;
+      best_.summary.attempts += tried;
+    } else {
+      best_.summary.attempts += result_.summary.attempts;
+    }
+    have_best = true;
+    // A start that cannot be solved, or a fit that fails for want of a
+    // model (the same cost from a different basin), gains nothing from more turns.
+    if (a >= 1 && result_.summary.status == Status::singular) break;
+  }
+  if (have_best) result_ = best_;
   // Report bearing biases wrapped, as everywhere.
   const model::ParameterLayout& layout = problem_.layout();
   for (int i = 0; i < layout.bias_count(); ++i) {
@@ -222,6 +433,15 @@ const RegistrationEstimate& TrajectoryMlSolver::solve(std::span<const model::Rep
     }
   }
   return result_;
+}
+
+void TrajectoryMlSolver::turn_bearings(Eigen::VectorXd& x, double angle) const {
+  const model::ParameterLayout& layout = problem_.layout();
+  for (int i = 0; i < layout.bias_count(); ++i) {
+    if (layout.biases()[static_cast<std::size_t>(i)].kind == model::BiasKind::bearing_bias) {
+      x[i] = model::wrap_angle(x[i] + angle);
+    }
+  }
 }
 
 RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setup,
@@ -242,8 +462,8 @@ constexpr OptionHelp kTrajectoryMlOptions[] = {
     {"step_tolerance", "1e-10", "|delta_i| <= tol max(1, |x_i|)"},
 };
 
-// Each evaluation starts from the previous one's estimate; after the first
-// trial nothing is allocated.
+// Each evaluation starts from the previous one's estimate when that one
+// converged; after the first trial nothing is allocated.
 class TrajectoryMlRunner final : public RegistrationRunner {
  public:
   TrajectoryMlRunner(const model::RegistrationSetup& setup, const TrajectoryMlOptions& options)
@@ -251,7 +471,8 @@ class TrajectoryMlRunner final : public RegistrationRunner {
   void reset() override { have_start_ = false; }
   const RegistrationEstimate& update(std::span<const model::Report> reports) override {
     const RegistrationEstimate& result = solver_.solve(reports, have_start_ ? &start_ : nullptr);
-    if (result.summary.status != Status::singular && result.x.allFinite()) {
+    // DESIGN G8: only a fit that passes its test starts the next evaluation.
+    if (result.summary.status == Status::converged && result.x.allFinite()) {
       start_ = result.x;
       have_start_ = true;
     }

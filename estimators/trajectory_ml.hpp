@@ -7,12 +7,18 @@
 // iteration.  Covariance: the bias block of the inverse Gauss-Newton
 // information at the solution.
 //
-// The start uses no truth: estimated biases 0, known ones at their values;
-// each target's motion fitted to its reference fixes, or, for a target no
-// reference reports, to its radar plots converted with those biases.
+// The start uses no truth (DESIGN G8): estimated biases 0, known ones at
+// their values, but each estimated bearing bias from a closed-form alignment
+// of the radar's plots to the reference (a rotation about its site) or to the
+// first radar's picture (a 2-D rigid fit); each target's motion fitted to its
+// reference fixes, or, for a target no reference reports, to its radar plots
+// converted with those biases.  A solve whose fit fails the test of G8 starts
+// again from there (when it was warm-started) and from rotated starts, and
+// keeps the lowest cost; it ends `poor_fit` when none passes.
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <span>
 #include <vector>
 
@@ -26,14 +32,28 @@ struct TrajectoryMlOptions {
   LeastSquaresOptions solver;
 };
 
+/// A track as (measured time, position) points in time order.
+struct TrackPoint {
+  double time_s;
+  Eigen::Vector2d position_m;
+};
+
 /// The start described above.
 Eigen::VectorXd initial_guess(const RegistrationProblem& problem);
 /// The same into x, with buffers kept between calls.
 struct StartScratch {
   std::vector<double> times;
   std::vector<Eigen::Vector2d> points;
+  std::vector<std::vector<TrackPoint>> fixes, plots;
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> pairs;
+  std::vector<double> rotation, psi;
+  std::vector<char> aligned, fitted;
 };
 void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch);
+/// Its parts: the estimated bearing biases aligned in closed form (added to
+/// x's), then every target's motion fitted with x's biases.
+void align_bearings(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch);
+void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch);
 
 /// Fits a motion of `kind` to positions p_k at times t_k (least squares; for a
 /// constant turn an approximate closed form that the solver refines).
@@ -55,9 +75,14 @@ class TrajectoryMlSolver {
   TrajectoryMlSolver(const model::RegistrationSetup& setup, const TrajectoryMlOptions& options);
   TrajectoryMlSolver(const TrajectoryMlSolver&) = delete;
   TrajectoryMlSolver& operator=(const TrajectoryMlSolver&) = delete;
-  /// From `start` (a full x) or, when null, from initial_guess().
+  /// From `start` (a full x) or, when null, from initial_guess(); then, while
+  /// the fit fails G8, from the restarts described above.
   const RegistrationEstimate& solve(std::span<const model::Report> reports,
                                     const Eigen::VectorXd* start);
+
+  /// The common turns of the bearing biases tried after the aligned start.
+  static constexpr std::array<double, 3> kTurns{1.5707963267948966, -1.5707963267948966,
+                                                3.141592653589793};
 
   // The solver's interface (least_squares_solver.hpp).
   double linearize(const Eigen::VectorXd& x);
@@ -66,6 +91,8 @@ class TrajectoryMlSolver {
   double trial_cost(const Eigen::VectorXd& x) const;
 
  private:
+  void solve_from_x();  // result_ from result_.x, judged by G8
+  void turn_bearings(Eigen::VectorXd& x, double angle) const;
   model::RegistrationSetup setup_;
   TrajectoryMlOptions options_;
   RegistrationProblem problem_;
@@ -73,7 +100,7 @@ class TrajectoryMlSolver {
   ArrowheadWorkspace work_;
   Eigen::VectorXd delta_, trial_;
   StartScratch scratch_;
-  RegistrationEstimate result_;
+  RegistrationEstimate result_, best_;
 };
 
 /// The registry entry `trajectory-ml` (estimator_registry.hpp).  Its runner

@@ -6,6 +6,7 @@
 #include <limits>
 #include <numbers>
 
+#include "estimators/goodness_of_fit.hpp"
 #include "estimators/polar_wls.hpp"
 
 namespace biasreg::est {
@@ -177,8 +178,12 @@ double WnlsSums::cost(const Bias& beta) const {
 
 namespace {
 
-BiasEstimate finish(BiasEstimate result) {
+// Wraps the bearing and applies DESIGN G8 over the 2 n residuals of n steps
+// (2 unknowns).
+BiasEstimate finish(BiasEstimate result, std::size_t steps) {
   result.bias[1] = wrap_angle(result.bias[1]);
+  result.fit = fit_test(result.final_cost, 2.0 * static_cast<double>(steps) - 2.0);
+  result.status = judged(result.status, result.fit);
   return result;
 }
 
@@ -248,7 +253,7 @@ BiasEstimate estimate_wnls(std::span<const Observation> observations, const Sens
       }
     }
   }
-  return finish(best);
+  return finish(best, rows.size());
 }
 
 RecursiveWnls::RecursiveWnls(const SensorNoise& noise, const WnlsOptions& options, int capacity)
@@ -285,9 +290,12 @@ BiasEstimate RecursiveWnls::update(const Observation& observation) {
     result = solve_physical(problem, previous_, options_.solver, min_range_m_, mean_range_m,
                             options_.mirror_restart);
   }
-  // Warm start from the unwrapped estimate, report it wrapped.
-  previous_ = result.bias;
-  return finish(result);
+  const Bias unwrapped = result.bias;
+  // Warm start from the unwrapped estimate, report it wrapped; a poor fit
+  // (DESIGN G8) starts the next step from the initial guess instead.
+  result = finish(result, static_cast<std::size_t>(steps_));
+  previous_ = result.status == Status::poor_fit ? options_.initial : unwrapped;
+  return result;
 }
 
 // ------------------------------------------------------------ registry entry

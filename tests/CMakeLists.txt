@@ -8,6 +8,7 @@ add_executable(biasreg_tests
   model/motion_model_test.cpp
   model/radar_model_test.cpp
   estimators/error_model_test.cpp
+  estimators/goodness_of_fit_test.cpp
   estimators/wnls_test.cpp
   estimators/taylor_ls_test.cpp
   estimators/crlb_test.cpp

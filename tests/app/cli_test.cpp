@@ -43,7 +43,14 @@ TEST(Cli, EstimateVariantsRun) {
         "--conversion unbiased", "--conversion posterior", "--weights corrected"}) {
     const ProgramResult r = run_biasreg("estimate --input '" + kData + "' " + args, dir);
     EXPECT_EQ(r.status, 0) << args << ": " << r.err;
-    EXPECT_TRUE(nlohmann::json::parse(r.out)["converged"].get<bool>()) << args;
+    const auto doc = nlohmann::json::parse(r.out);
+    // The Taylor baseline's linearisation misfits the moving target (DESIGN
+    // B1): its fit fails G8, and the document says so with the numbers.
+    const bool taylor = std::string(args) == "--estimator taylor";
+    EXPECT_EQ(doc["converged"].get<bool>(), !taylor) << args;
+    EXPECT_EQ(doc["status"], taylor ? "poor-fit" : "converged") << args;
+    EXPECT_EQ(doc["fit"]["cost"].get<double>() > doc["fit"]["threshold"].get<double>(), taylor)
+        << args;
   }
 }
 
@@ -321,7 +328,6 @@ TEST(Cli, UnknownSubcommandExitsTwo) {
   EXPECT_EQ(run_biasreg("frobnicate", dir).status, 2);
 }
 
-
 // A TOML syntax error names the file, the line and the key being parsed, on
 // one line, whichever form the config has and whatever bytes the text holds.
 struct BadToml {
@@ -347,9 +353,9 @@ TEST_P(CliBadToml, NamesFileLineAndFieldOnOneLine) {
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   ASSERT_FALSE(r.err.empty());
   EXPECT_EQ(r.err.back(), '\n') << r.err;
-  EXPECT_TRUE(std::none_of(r.err.begin(), r.err.end() - 1,
-                           [](char ch) { return static_cast<unsigned char>(ch) < 0x20; }))
-      << r.err;
+  EXPECT_TRUE(std::none_of(r.err.begin(), r.err.end() - 1, [](char ch) {
+    return static_cast<unsigned char>(ch) < 0x20;
+  })) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
 }
 
@@ -395,11 +401,9 @@ INSTANTIATE_TEST_SUITE_P(
                 "[[scenario]]\nname = \"a\"\n[[scenario]]\nname = \"b\"\n"
                 "[[scenario.target]]\nname = \"t\"\n[[scenario.target]]\nname = 't\n",
                 "bad.toml:8: field 'scenario[1].target[1].name': TOML syntax error"},
-        BadToml{"sensors_config", "estimate",
-                "[[radar]]\nname = \"r\"\nsite_m = [0.0, 0.0\n",
+        BadToml{"sensors_config", "estimate", "[[radar]]\nname = \"r\"\nsite_m = [0.0, 0.0\n",
                 "bad.toml:3: field 'radar[0].site_m': TOML syntax error"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
-
 
 // A file that cannot be unlinked while this lives: its folder made read-only
 // (enough for a user), or the file made immutable (for root, who ignores

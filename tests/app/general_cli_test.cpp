@@ -113,35 +113,35 @@ TEST_P(GeneralBadConfig, ExitsTwoBeforeAnyTrial) {
 
 INSTANTIATE_TEST_SUITE_P(
     Cases, GeneralBadConfig,
-    ::testing::Values(BadGeneral{"period_not_dividing", "report_period_s = 40.0",
-                                 "report_period_s = 70.0", "field 'run.report_period_s'"},
-                      BadGeneral{"unknown_bias", "\"range_gain\", \"time_bias\"]\n\n[[radar]]",
-                                 "\"gain\"]\n\n[[radar]]", "unknown parameter 'gain'"},
-                      BadGeneral{"unknown_reference_target", "targets = [\"a1\", \"a2\", \"a3\"]",
-                                 "targets = [\"a1\", \"zz\"]", "unknown target 'zz'"},
-                      BadGeneral{"paper_estimator", "kind = \"trajectory-ml\"", "kind = \"wnls\"",
-                                 "field 'estimator[0].kind'"},
-                      BadGeneral{"missing_site", "site_m = [20000.0, -3000.0]\n", "",
-                                 "radar[1].site_m"},
-                      BadGeneral{"unknown_key", "scan_phase_s = 0.5", "scan_phaze_s = 0.5",
-                                 "field 'radar[1].scan_phaze_s': unknown key"},
-                      BadGeneral{"duplicate_sensor", "name = \"east\"", "name = \"west\"",
-                                 "duplicate sensor name 'west'"},
-                      BadGeneral{"turn_without_speed", "speed_mps = 200.0", "speed_mps = 0.0",
-                                 "field 'scenario[0].target': target 'a2'"},
-                      BadGeneral{"too_many_reports", "scan_period_s = 4.0", "scan_period_s = 1e-5",
-                                 "reports per trial (at most 2e6)"},
-                      BadGeneral{"huge_reference_sigma", "sigma_m = 12.0", "sigma_m = 1e300",
-                                 "field 'reference[0].sigma_m': must be at most 1e6 m"},
-                      BadGeneral{"target_too_far", "position_m = [30000.0, 20000.0]",
-                                 "position_m = [3e7, 20000.0]", "the model needs 1 m to 1e7 m"},
-                      // Bad values among several read into one vector (a
-                      // radar's biases, a turn's speed, heading and rate): the
-                      // message, and no assertion while unwinding (debug builds).
-                      BadGeneral{"bias_not_a_number", "range_bias_m = 40.0",
-                                 "range_bias_m = \"x\"", "field 'radar[0].range_bias_m'"},
-                      BadGeneral{"turn_speed_not_a_number", "speed_mps = 200.0",
-                                 "speed_mps = \"fast\"", "field 'scenario[0].target[1].speed_mps'"}),
+    ::testing::Values(
+        BadGeneral{"period_not_dividing", "report_period_s = 40.0", "report_period_s = 70.0",
+                   "field 'run.report_period_s'"},
+        BadGeneral{"unknown_bias", "\"range_gain\", \"time_bias\"]\n\n[[radar]]",
+                   "\"gain\"]\n\n[[radar]]", "unknown parameter 'gain'"},
+        BadGeneral{"unknown_reference_target", "targets = [\"a1\", \"a2\", \"a3\"]",
+                   "targets = [\"a1\", \"zz\"]", "unknown target 'zz'"},
+        BadGeneral{"paper_estimator", "kind = \"trajectory-ml\"", "kind = \"wnls\"",
+                   "field 'estimator[0].kind'"},
+        BadGeneral{"missing_site", "site_m = [20000.0, -3000.0]\n", "", "radar[1].site_m"},
+        BadGeneral{"unknown_key", "scan_phase_s = 0.5", "scan_phaze_s = 0.5",
+                   "field 'radar[1].scan_phaze_s': unknown key"},
+        BadGeneral{"duplicate_sensor", "name = \"east\"", "name = \"west\"",
+                   "duplicate sensor name 'west'"},
+        BadGeneral{"turn_without_speed", "speed_mps = 200.0", "speed_mps = 0.0",
+                   "field 'scenario[0].target': target 'a2'"},
+        BadGeneral{"too_many_reports", "scan_period_s = 4.0", "scan_period_s = 1e-5",
+                   "reports per trial (at most 2e6)"},
+        BadGeneral{"huge_reference_sigma", "sigma_m = 12.0", "sigma_m = 1e300",
+                   "field 'reference[0].sigma_m': must be at most 1e6 m"},
+        BadGeneral{"target_too_far", "position_m = [30000.0, 20000.0]",
+                   "position_m = [3e7, 20000.0]", "the model needs 1 m to 1e7 m"},
+        // Bad values among several read into one vector (a
+        // radar's biases, a turn's speed, heading and rate): the
+        // message, and no assertion while unwinding (debug builds).
+        BadGeneral{"bias_not_a_number", "range_bias_m = 40.0", "range_bias_m = \"x\"",
+                   "field 'radar[0].range_bias_m'"},
+        BadGeneral{"turn_speed_not_a_number", "speed_mps = 200.0", "speed_mps = \"fast\"",
+                   "field 'scenario[0].target[1].speed_mps'"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 // DESIGN 8, last point: the paper's estimators run on the paper's case written
@@ -211,12 +211,12 @@ TEST(GeneralRun, EstimatorsAreRefusedWhereTheyDoNotApply) {
     std::string estimator;
     std::string expect;
   };
-  for (const Case& c : {Case{"relative.toml", "polar-regression",
-                             "'polar-regression' does not apply: radar 'west' sees no target"},
-                        Case{"quick.toml", "trajectory-ml",
-                             "'trajectory-ml' solves the general model only"},
-                        Case{"quick.toml", "polar-regression",
-                             "'polar-regression' solves the general model only"}}) {
+  for (const Case& c :
+       {Case{"relative.toml", "polar-regression",
+             "'polar-regression' does not apply: radar 'west' sees no target"},
+        Case{"quick.toml", "trajectory-ml", "'trajectory-ml' solves the general model only"},
+        Case{"quick.toml", "polar-regression",
+             "'polar-regression' solves the general model only"}}) {
     std::string text = read_file(config_path(c.config));
     const auto at = text.find("kind = \"");
     ASSERT_NE(at, std::string::npos);
@@ -241,7 +241,7 @@ TEST(GeneralRun, SweepOverATimeBiasWritesItsRows) {
   const std::string csv = read_file(dir.path() / "out" / "sweep.csv");
   const std::string header =
       "value,scenario,estimator,radar,parameter,final_rmse,final_crlb_sqrt,efficiency,final_nees,"
-      "seconds\n";
+      "seconds,converged_fraction,efficiency_converged,final_nees_converged\n";
   ASSERT_EQ(csv.substr(0, header.size()), header);
   // 2 values x 1 scenario x 4 estimators x 8 parameters.
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 2 * 4 * 8);
@@ -250,12 +250,13 @@ TEST(GeneralRun, SweepOverATimeBiasWritesItsRows) {
   const auto summary = nlohmann::json::parse(read_file(dir.path() / "out" / "summary.json"));
   EXPECT_EQ(summary["sweep"]["parameter"], "radar[1].time_bias_s");
   for (const auto& [path, values, expect] :
-       {std::tuple<std::string, std::string, std::string>{
-            "radar[7].time_bias_s", "[1.0]", "there is no [[radar]] number 7"},
+       {std::tuple<std::string, std::string, std::string>{"radar[7].time_bias_s", "[1.0]",
+                                                          "there is no [[radar]] number 7"},
         {"radar[0].name", "[1.0]", "'radar[0].name' is not a numeric key"},
         {"scenario[0].target[1].speed_mps", "[-3.0]",
          "value -3 makes scenario[0].target[1].speed_mps wrong: must be >= 0"},
-        {"radar[0].sigma_range_m", "[1e9]", "value 1000000000 makes radar[0].sigma_range_m wrong"}}) {
+        {"radar[0].sigma_range_m", "[1e9]",
+         "value 1000000000 makes radar[0].sigma_range_m wrong"}}) {
     std::string bad = read_file(config_path("atc.toml"));
     bad += "\n[sweep]\nparameter = \"" + path + "\"\nvalues = " + values + "\n";
     const ProgramResult b = run_biasreg("run '" + dir.write("bad.toml", bad) + "' --out bad", dir);
@@ -352,6 +353,139 @@ kind = "trajectory-ml"
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
 }
 
+// ------------------------------------------------ goodness of fit, weak geometry
+
+// Two radars without a reference (test::relative_setup's shape) as a config:
+// radar b at `site_b`, its first scan at `phase_b`, radar a's bearing bias.
+std::string relative_config(double bearing_bias_a, const std::string& site_b, double phase_b,
+                            int trials) {
+  return fmt::format(R"(
+[run]
+trials = {}
+duration_s = 200.0
+report_period_s = 40.0
+seed = 77
+[[radar]]
+name = "a"
+site_m = [-15000.0, 0.0]
+scan_period_s = 4.0
+sigma_range_m = 20.0
+sigma_bearing_rad = 0.001
+range_bias_m = 30.0
+bearing_bias_rad = {}
+estimate = ["range_bias", "bearing_bias"]
+[[radar]]
+name = "b"
+site_m = {}
+scan_period_s = 5.0
+scan_phase_s = {}
+sigma_range_m = 25.0
+sigma_bearing_rad = 0.0012
+range_bias_m = -20.0
+bearing_bias_rad = 0.01
+estimate = ["range_bias", "bearing_bias"]
+[[scenario]]
+name = "s"
+[[scenario.target]]
+name = "t1"
+motion = "constant-velocity"
+position_m = [20000.0, 25000.0]
+velocity_mps = [-150.0, 30.0]
+[[scenario.target]]
+name = "t2"
+motion = "constant-turn"
+position_m = [-5000.0, 30000.0]
+speed_mps = 200.0
+heading_rad = -0.5
+turn_rate_radps = 0.01
+[[scenario.target]]
+name = "t3"
+motion = "constant-velocity"
+position_m = [0.0, -20000.0]
+velocity_mps = [120.0, 150.0]
+[[estimator]]
+name = "ml"
+kind = "trajectory-ml"
+[[estimator]]
+name = "ekf"
+kind = "ekf"
+)",
+                     trials, bearing_bias_a, site_b, phase_b);
+}
+
+// DESIGN G8 in the summary: at a 1 rad bearing bias without a reference the
+// filter diverges in every trial and says so (converged 0, the statistics of
+// its converged trials null), while trajectory ML converges at the truth in
+// every trial (its converged statistics are then its statistics).
+TEST(GeneralRun, ConvergedStatisticsLeaveOutPoorFits) {
+  TempDir dir;
+  const std::string path = dir.write("lm.toml", relative_config(1.0, "[15000.0, 2000.0]", 1.0, 40));
+  const ProgramResult r = run_biasreg("run '" + path + "' --out out", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto summary = nlohmann::json::parse(read_file(dir.path() / "out" / "summary.json"));
+  const auto& s = summary["scenarios"][0];
+  EXPECT_TRUE(s["weak_directions"].empty());
+  const auto& ml = s["estimators"]["ml"];
+  EXPECT_EQ(ml["converged_fraction"].get<double>(), 1.0);
+  EXPECT_EQ(ml["final_nees_converged"], ml["final_nees"]);
+  // 40 trials of 4 parameters: NEES ~ chi2(160)/40, 1e-4 band 2.6-5.8.
+  EXPECT_LT(ml["final_nees"].get<double>(), 5.8);
+  for (const auto& p : ml["parameters"]) {
+    EXPECT_EQ(p["final_rmse_converged"], p["final_rmse"]);
+    // RMSE^2 / G4 ~ chi2(40)/40: below 1.53 in efficiency with probability 1 - 1e-4.
+    EXPECT_LT(p["final_efficiency_converged"].get<double>(), 1.53) << p["parameter"];
+  }
+  const auto& ekf = s["estimators"]["ekf"];
+  EXPECT_EQ(ekf["converged_fraction"].get<double>(), 0.0);
+  EXPECT_TRUE(ekf["final_nees_converged"].is_null());
+  EXPECT_GT(ekf["final_nees"].get<double>(), 100.0);
+  for (const auto& p : ekf["parameters"]) EXPECT_TRUE(p["final_rmse_converged"].is_null());
+}
+
+// DESIGN G9: radars 200 m apart without a reference see a common rotation
+// only weakly.  One warning names the direction's parameters, the summary
+// lists it, and the filter (overconfident along it) is not counted converged.
+TEST(GeneralRun, WeakDirectionIsWarnedAndListed) {
+  TempDir dir;
+  const std::string path =
+      dir.write("weak.toml", relative_config(0.05, "[-14800.0, 0.0]", 1.0, 10));
+  const ProgramResult r = run_biasreg("run '" + path + "' --out out", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: scenario 's': 1 weak direction(s)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("radar 'a' bearing_bias"), std::string::npos) << r.err;
+  const auto summary = nlohmann::json::parse(read_file(dir.path() / "out" / "summary.json"));
+  const auto& weak = summary["scenarios"][0]["weak_directions"];
+  ASSERT_EQ(weak.size(), 1u);
+  EXPECT_LT(weak[0]["eigenvalue"].get<double>(), 1e-4);
+  EXPECT_GT(weak[0]["eigenvalue"].get<double>(), 1e-9);
+  bool names_bearing = false;
+  for (const auto& name : weak[0]["parameters"]) {
+    names_bearing =
+        names_bearing || name.get<std::string>().find("bearing_bias") != std::string::npos;
+  }
+  EXPECT_TRUE(names_bearing) << weak;
+  const auto& estimators = summary["scenarios"][0]["estimators"];
+  EXPECT_EQ(estimators["ekf"]["converged_fraction"].get<double>(), 0.0);
+  EXPECT_GT(estimators["ml"]["converged_fraction"].get<double>(), 0.5);
+}
+
+// DESIGN G5 and G9 are judged at the last evaluation: a radar whose first
+// scan comes at 100 s runs, and before it reports (40 and 80 s) the errors
+// have no value while the bound is infinite.
+TEST(GeneralRun, LateRadarRunsAndItsEarlyEvaluationsHaveNoValue) {
+  TempDir dir;
+  const std::string path =
+      dir.write("late.toml", relative_config(0.05, "[15000.0, 2000.0]", 100.0, 10));
+  const ProgramResult r = run_biasreg("run '" + path + "' --out out", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string errors = read_file(dir.path() / "out" / "s" / "errors.csv");
+  EXPECT_NE(errors.find("\n40,ml,a,range_bias,,,inf\n"), std::string::npos) << errors;
+  EXPECT_NE(errors.find("\n80,ml,b,bearing_bias,,,inf\n"), std::string::npos) << errors;
+  EXPECT_EQ(errors.find("\n200,ml,a,range_bias,,"), std::string::npos) << errors;
+  const auto summary = nlohmann::json::parse(read_file(dir.path() / "out" / "summary.json"));
+  EXPECT_EQ(summary["scenarios"][0]["estimators"]["ml"]["converged_fraction"].get<double>(), 1.0);
+}
+
 // ---------------------------------------------------------------- estimate
 
 // Writes a trial of the air-traffic case as SENSORS.toml + REPORTS.csv.
@@ -415,8 +549,7 @@ TEST(GeneralEstimate, EveryGeneralEstimatorOnRecordedReports) {
     if (k % 3 != 0) shuffled += lines[k];
   }
   const std::string other = dir.write("shuffled.csv", shuffled);
-  const Eigen::VectorXd truth =
-      model::ParameterLayout(rec.truth).pack(rec.truth).head(8);
+  const Eigen::VectorXd truth = model::ParameterLayout(rec.truth).pack(rec.truth).head(8);
   for (const est::EstimatorEntry* entry : est::estimator_registry()) {
     if (!entry->solves_general_model()) continue;
     const std::string command = "estimate --config '" + rec.sensors + "' --estimator " +
@@ -526,6 +659,48 @@ motion = "constant-velocity"
   EXPECT_NE(r.err.find("target 't' has 2 report(s), fewer than the 4 parameters"),
             std::string::npos)
       << r.err;
+}
+
+}  // namespace
+}  // namespace biasreg::test
+
+namespace biasreg::test {
+namespace {
+
+// DESIGN G8 in `estimate`: the fit's cost, degrees of freedom and threshold
+// are in the document; reports whose noise is ten times what SENSORS.toml
+// says fail the test, `"converged": false` with status `poor-fit`.
+TEST(GeneralEstimate, PoorFitIsReportedWithItsCostAndThreshold) {
+  TempDir dir;
+  const Recorded rec = record(dir);
+  for (bool understated : {false, true}) {
+    std::string sensors = read_file(rec.sensors);
+    if (understated) {
+      for (const auto& [from, to] :
+           {std::pair<std::string, std::string>{"sigma_range_m = 20\n", "sigma_range_m = 2\n"},
+            {"sigma_bearing_rad = 0.001\n", "sigma_bearing_rad = 0.0001\n"},
+            {"sigma_m = 12.0\n", "sigma_m = 1.2\n"}}) {
+        for (auto at = sensors.find(from); at != std::string::npos; at = sensors.find(from)) {
+          sensors.replace(at, from.size(), to);
+        }
+      }
+    }
+    const std::string path = dir.write("sensors_fit.toml", sensors);
+    const ProgramResult r = run_biasreg(
+        "estimate --config '" + path + "' --input '" + rec.reports + "' --estimator trajectory-ml",
+        dir);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto doc = nlohmann::json::parse(r.out);
+    const auto& fit = doc["fit"];
+    const double cost = fit["cost"].get<double>(), threshold = fit["threshold"].get<double>();
+    EXPECT_EQ(cost, doc["final_cost"].get<double>());
+    EXPECT_EQ(
+        fit["degrees_of_freedom"].get<double>(),
+        2.0 * static_cast<double>(rec.rows.size()) - model::ParameterLayout(rec.truth).size());
+    EXPECT_EQ(doc["converged"].get<bool>(), !understated) << sensors;
+    EXPECT_EQ(doc["status"], understated ? "poor-fit" : "converged");
+    EXPECT_EQ(cost > threshold, understated);
+  }
 }
 
 }  // namespace

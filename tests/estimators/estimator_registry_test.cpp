@@ -6,6 +6,7 @@
 // app/general_cli_test.cpp.
 #include "estimators/estimator_registry.hpp"
 
+#include <cmath>
 #include <fstream>
 
 #include "app/estimator_spec.hpp"
@@ -50,7 +51,9 @@ TEST_P(EveryEstimator, RecursiveEqualsBatchAtTheLastStep) {
   const auto rows = dataset();
   const EstimatorSpec spec = make_estimator(entry.name);
   const est::BiasEstimate batch = estimate_batch(spec, rows, kNoise);
-  ASSERT_EQ(batch.status, est::Status::converged) << entry.name;
+  // The Taylor baseline's linearisation misfits a moving target (DESIGN B1): poor fit.
+  ASSERT_TRUE(batch.status == est::Status::converged || batch.status == est::Status::poor_fit)
+      << entry.name << ": " << est::to_string(batch.status);
   ASSERT_TRUE(batch.bias.allFinite() && batch.covariance.allFinite()) << entry.name;
   auto recursive = make_recursive(spec, kNoise, static_cast<int>(rows.size()));
   est::BiasEstimate last;
@@ -78,8 +81,39 @@ TEST_P(EveryEstimator, DocumentedDefaultsAreTheDefaults) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Registry, EveryEstimator,
-                         ::testing::ValuesIn(solving(est::kPaperModel)), test_name);
+// DESIGN G8: every estimator states its fit (2 n - 2 degrees of freedom for
+// a solve over n steps, 4 n - 2 innovations for the filter), and data whose noise
+// is ten times what the estimator is told fail it: `poor-fit`, never converged.
+TEST_P(EveryEstimator, UnderstatedNoiseIsPoorFit) {
+  const est::EstimatorEntry& entry = *GetParam();
+  const auto rows = dataset();
+  const double n = static_cast<double>(rows.size());
+  const EstimatorSpec spec = make_estimator(entry.name);
+  const est::BiasEstimate honest = estimate_batch(spec, rows, kNoise);
+  // A solve: 2 n residuals, 2 unknowns (or 4 n and 2 n + 2 for exact ML); the
+  // filter: a radar innovation a step and a GPS one from the second.
+  EXPECT_TRUE(honest.fit.degrees_of_freedom == 2.0 * n - 2.0 ||
+              honest.fit.degrees_of_freedom == 4.0 * n - 2.0)
+      << entry.name << ": " << honest.fit.degrees_of_freedom;
+  EXPECT_TRUE(std::isfinite(honest.fit.threshold)) << entry.name;
+  EXPECT_EQ(honest.fit.cost, honest.final_cost) << entry.name;
+  const est::SensorNoise understated{kNoise.sigma_range_m / 10.0, kNoise.sigma_bearing_rad / 10.0,
+                                     kNoise.sigma_gps_m / 10.0};
+  const est::BiasEstimate r = estimate_batch(spec, rows, understated);
+  EXPECT_EQ(r.status, est::Status::poor_fit) << entry.name;
+  EXPECT_GT(r.fit.cost, r.fit.threshold) << entry.name;
+  // Step by step too, once there are degrees of freedom to test.
+  auto recursive = make_recursive(spec, understated, static_cast<int>(rows.size()));
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const est::BiasEstimate step = recursive->update(rows[k]);
+    if (k >= 10) {
+      EXPECT_NE(step.status, est::Status::converged) << entry.name << " step " << k;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Registry, EveryEstimator, ::testing::ValuesIn(solving(est::kPaperModel)),
+                         test_name);
 
 // -------------------------------------------------------------- general model
 
@@ -141,6 +175,27 @@ TEST_P(EveryGeneralEstimator, DocumentedDefaultsAreTheDefaults) {
     EXPECT_EQ(spec.estimator->estimate_general(c.known, c.reports).x, plain)
         << entry.name << " " << option.key;
   }
+}
+
+// DESIGN G8 on the general model: honest data pass the fit test, and the
+// same reports with every sigma told ten times too small fail it.
+TEST_P(EveryGeneralEstimator, UnderstatedNoiseIsPoorFit) {
+  const est::EstimatorEntry& entry = *GetParam();
+  const GeneralCase c;
+  const EstimatorSpec spec = make_estimator(entry.name);
+  const est::RegistrationEstimate honest = spec.estimator->estimate_general(c.known, c.reports);
+  EXPECT_EQ(honest.summary.status, est::Status::converged) << entry.name;
+  EXPECT_GT(honest.summary.fit.degrees_of_freedom, 0.0) << entry.name;
+  EXPECT_LE(honest.summary.fit.cost, honest.summary.fit.threshold) << entry.name;
+  model::RegistrationSetup understated = c.known;
+  for (model::RadarSetup& radar : understated.radars) {
+    radar.sigma_range_m /= 10.0;
+    radar.sigma_bearing_rad /= 10.0;
+  }
+  for (model::ReferenceSetup& reference : understated.references) reference.sigma_m /= 10.0;
+  const est::RegistrationEstimate r = spec.estimator->estimate_general(understated, c.reports);
+  EXPECT_EQ(r.summary.status, est::Status::poor_fit) << entry.name;
+  EXPECT_GT(r.summary.fit.cost, r.summary.fit.threshold) << entry.name;
 }
 
 INSTANTIATE_TEST_SUITE_P(Registry, EveryGeneralEstimator,

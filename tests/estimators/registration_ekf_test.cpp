@@ -48,10 +48,10 @@ TEST(RegistrationEkf, EqualsTheLinearGaussianPosteriorWhenTheModelIsLinear) {
     const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(i)];
     Eigen::Matrix2d information = Eigen::Vector2d(1e-4, 1.0).asDiagonal();
     Eigen::Vector2d weighted = Eigen::Vector2d::Zero();
-    const Eigen::Matrix2d R_inv = Eigen::Vector2d(1.0 / (radar.sigma_range_m * radar.sigma_range_m),
-                                                  1.0 / (radar.sigma_bearing_rad *
-                                                         radar.sigma_bearing_rad))
-                                      .asDiagonal();
+    const Eigen::Matrix2d R_inv =
+        Eigen::Vector2d(1.0 / (radar.sigma_range_m * radar.sigma_range_m),
+                        1.0 / (radar.sigma_bearing_rad * radar.sigma_bearing_rad))
+            .asDiagonal();
     for (const model::Report& r : reports) {
       if (!r.from_radar || r.sensor != i || r.time_s < 1.0) continue;
       const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
@@ -72,7 +72,10 @@ TEST(RegistrationEkf, EqualsTheLinearGaussianPosteriorWhenTheModelIsLinear) {
     RegistrationEkf filter(known, options);
     for (const model::Report& r : reports) filter.add(r);
     const RegistrationEstimate& e = filter.estimate();
-    ASSERT_EQ(e.summary.status, Status::converged);
+    // A 1e-9 m reference is below what the covariance's arithmetic resolves
+    // beside biases known to 100 m: its innovations' normalisation is rounding,
+    // so the fit test (DESIGN G8) is not meaningful here; the estimate is.
+    ASSERT_TRUE(e.summary.status == Status::converged || e.summary.status == Status::poor_fit);
     for (int i = 0; i < 4; ++i) {
       const double sigma = std::sqrt(posterior_covariance(i, i));
       EXPECT_NEAR(e.x[i], posterior[i], 1e-6 * sigma) << i << " unscented " << unscented;
@@ -112,6 +115,34 @@ TEST(RegistrationEkf, NeesIsInItsBandOnTheAtcCase) {
   }
   EXPECT_GT(nees, 8.0 - 1.6);
   EXPECT_LT(nees, 8.0 + 1.6);
+}
+
+}  // namespace
+}  // namespace biasreg::est
+
+namespace biasreg::est {
+namespace {
+
+// DESIGN G8 for a filter: without a reference the filter linearises a 1 rad
+// bearing bias badly and diverges (estimates ~100 sigma off); the sum of its
+// normalised innovations squared fails the test in every trial, so it is
+// `poor-fit`, never converged.  With no bearing bias the same filter passes.
+TEST(RegistrationEkf, DivergenceIsPoorFit) {
+  for (double bias : {1.0, 0.0}) {
+    const model::RegistrationSetup truth = test::relative_setup(bias);
+    const model::RegistrationSetup known = model::known_to_estimators(truth);
+    const auto schedule = sim::report_schedule(truth, test::kRelativeDuration);
+    std::vector<model::Report> reports(schedule.size());
+    for (std::uint64_t trial = 0; trial < 10; ++trial) {
+      sim::generate_reports(truth, schedule, 5, 0, trial, reports);
+      const RegistrationEstimate r = estimate_registration_ekf(known, reports, {});
+      EXPECT_EQ(r.summary.status, bias > 0.0 ? Status::poor_fit : Status::converged)
+          << "bias " << bias << " trial " << trial;
+      // Two innovations a report once its target is in the filter.
+      EXPECT_GT(r.summary.fit.degrees_of_freedom, 1.8 * static_cast<double>(reports.size()));
+      EXPECT_LE(r.summary.fit.degrees_of_freedom, 2.0 * static_cast<double>(reports.size()));
+    }
+  }
 }
 
 }  // namespace

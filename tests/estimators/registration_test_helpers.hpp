@@ -68,4 +68,36 @@ inline model::RegistrationSetup atc_setup() {
   return setup;
 }
 
+/// Relative registration with a large angle: two radars 30 km apart, no
+/// reference, radar a's bearing bias `bearing_bias_rad`, range and bearing
+/// offsets estimated on both, three aircraft (one turning), 200 s.  From zero
+/// biases the solve falls into a far local minimum (DESIGN G8).
+inline model::RegistrationSetup relative_setup(double bearing_bias_rad) {
+  model::RegistrationSetup setup;
+  model::RadarSetup a, b;
+  a.name = "a";
+  a.site_m = {-15000.0, 0.0};
+  a.scan_period_s = 4.0;
+  a.sigma_range_m = 20.0;
+  a.sigma_bearing_rad = 1e-3;
+  a.biases << 30.0, bearing_bias_rad, 0.0, 0.0;
+  b = a;
+  b.name = "b";
+  b.site_m = {15000.0, 2000.0};
+  b.scan_period_s = 5.0;
+  b.scan_phase_s = 1.0;
+  b.sigma_range_m = 25.0;
+  b.sigma_bearing_rad = 1.2e-3;
+  b.biases << -20.0, 0.01, 0.0, 0.0;
+  setup.radars = {a, b};
+  setup.targets.push_back(
+      {"t1", model::MotionKind::constant_velocity, motion({20000.0, 25000.0, -150.0, 30.0})});
+  setup.targets.push_back(
+      {"t2", model::MotionKind::constant_turn, motion({-5000.0, 30000.0, 200.0, -0.5, 0.01})});
+  setup.targets.push_back(
+      {"t3", model::MotionKind::constant_velocity, motion({0.0, -20000.0, 120.0, 150.0})});
+  return setup;
+}
+inline constexpr double kRelativeDuration = 200.0;
+
 }  // namespace biasreg::test

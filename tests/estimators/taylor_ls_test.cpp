@@ -62,5 +62,35 @@ TEST(TaylorLs, CovarianceIsTheSandwich) {
   EXPECT_NEAR(r.covariance(1, 1), (r2 * 1e-4 + 100.0) / (4.0 * r2), 1e-15);
 }
 
+// DESIGN G8: the fit is B1's residual d - H beta at the estimate, whitened in
+// the beam frame by the same noise as the covariance (s_r^2 + s_g^2 along
+// u, r^2 s_th^2 + s_g^2 along u'), written out row by row here.
+TEST(TaylorLs, FitIsTheWhitenedResidualOfB1) {
+  const SensorNoise noise{1.0, 0.01, 10.0};
+  const auto rows = test::noisy(test::straight_path({3000.0, 500.0}, {-40.0, 20.0}, 50),
+                                Bias(15.0, 0.3), noise, 4);
+  const BiasEstimate r = estimate_taylor(rows, noise);
+  double cost = 0.0;
+  for (const Observation& obs : rows) {
+    const Eigen::Vector2d u = unit(obs.bearing_rad), u_perp = unit_normal(obs.bearing_rad);
+    const Eigen::Vector2d d = obs.range_m * u - obs.gps_m;
+    const Eigen::Vector2d e = d - u * r.bias[0] - obs.range_m * u_perp * r.bias[1];
+    const double g2 = noise.sigma_gps_m * noise.sigma_gps_m;
+    cost +=
+        u.dot(e) * u.dot(e) / (noise.sigma_range_m * noise.sigma_range_m + g2) +
+        u_perp.dot(e) * u_perp.dot(e) /
+            (obs.range_m * obs.range_m * noise.sigma_bearing_rad * noise.sigma_bearing_rad + g2);
+  }
+  EXPECT_NEAR(r.final_cost, cost, 1e-8 * cost);
+  EXPECT_EQ(r.fit.degrees_of_freedom, 2.0 * 50 - 2.0);
+  // The moving target's linearisation error (r dth^2 / 2 changes with r) is
+  // far beyond the noise: the baseline's fit is poor, as its answer is off.
+  EXPECT_EQ(r.status, Status::poor_fit);
+  // Without a bearing bias the linearisation is exact and the fit passes.
+  const auto exact = test::noisy(test::straight_path({3000.0, 500.0}, {-40.0, 20.0}, 50),
+                                 Bias(15.0, 0.0), noise, 4);
+  EXPECT_EQ(estimate_taylor(exact, noise).status, Status::converged);
+}
+
 }  // namespace
 }  // namespace biasreg::est

@@ -38,7 +38,8 @@ TEST(TrajectoryMl, OneFixPerTargetStartsFromTheRadarPlots) {
   const RegistrationEstimate r = estimate_trajectory_ml(known, reports, {});
   ASSERT_EQ(r.summary.status, Status::converged);
   const Eigen::VectorXd x_true = model::ParameterLayout(truth).pack(truth);
-  for (int i = 0; i < 8; ++i) EXPECT_NEAR(r.x[i], x_true[i], 1e-6 * (1.0 + std::abs(x_true[i]))) << i;
+  for (int i = 0; i < 8; ++i)
+    EXPECT_NEAR(r.x[i], x_true[i], 1e-6 * (1.0 + std::abs(x_true[i]))) << i;
 }
 
 // A target that loops more than once (8 rad at 0.02 rad/s over 400 s): the
@@ -103,6 +104,99 @@ TEST(TrajectoryMl, ReachesTheBoundOnTheAirTrafficCase) {
     EXPECT_LE(efficiency, 1.30) << layout.name(i);
   }
   EXPECT_NEAR(nees, 8.0, 3.9 * std::sqrt(16.0 / kTrials));
+}
+
+}  // namespace
+}  // namespace biasreg::est
+
+namespace biasreg::est {
+namespace {
+
+struct RelativeTrial {
+  model::RegistrationSetup truth, known;
+  std::vector<model::Report> reports;
+  RelativeTrial(double bearing_bias_rad, std::uint64_t trial)
+      : truth(test::relative_setup(bearing_bias_rad)), known(model::known_to_estimators(truth)) {
+    const auto schedule = sim::report_schedule(truth, test::kRelativeDuration);
+    reports.resize(schedule.size());
+    sim::generate_reports(truth, schedule, 77, 0, trial, reports);
+  }
+  // The NEES of the estimated biases against the estimate's own covariance.
+  double nees(const RegistrationEstimate& r) const {
+    const model::ParameterLayout layout(truth);
+    Eigen::VectorXd error =
+        r.x.head(layout.bias_count()) - layout.pack(truth).head(layout.bias_count());
+    for (int i = 0; i < layout.bias_count(); ++i) {
+      if (layout.biases()[static_cast<std::size_t>(i)].kind == model::BiasKind::bearing_bias) {
+        error[i] = model::wrap_angle(error[i]);
+      }
+    }
+    return error.dot(r.bias_covariance.lu().solve(error));
+  }
+};
+
+// DESIGN G8: two radars, no reference, a bearing bias of 1 rad and a turning
+// aircraft.  From zero biases Gauss-Newton ends in a far minimum (cost ~10^5
+// on ~250 residuals, estimates tens of sigma off); the aligned start finds the
+// right one in every trial: converged, its NEES below chi2_4's 1e-4 quantile
+// (23.5; all 20 trials pass with probability 0.998).
+TEST(TrajectoryMl, AlignedStartFindsTheRightMinimumWithoutAReference) {
+  for (std::uint64_t trial = 0; trial < 20; ++trial) {
+    const RelativeTrial c(1.0, trial);
+    const RegistrationEstimate r = estimate_trajectory_ml(c.known, c.reports, {});
+    ASSERT_EQ(r.summary.status, Status::converged) << "trial " << trial;
+    EXPECT_LT(c.nees(r), 23.5) << "trial " << trial;
+    EXPECT_LE(r.summary.fit.cost, r.summary.fit.threshold);
+    EXPECT_EQ(r.summary.fit.degrees_of_freedom,
+              2.0 * static_cast<double>(c.reports.size()) - model::ParameterLayout(c.known).size());
+  }
+}
+
+// The far minimum itself fails the fit test.  On the first evaluation's
+// reports (40 s) Gauss-Newton from zero biases ends there (the old start,
+// which the runner then carried forward); the solve rejects it and restarts
+// from the aligned start, which is right.
+TEST(TrajectoryMl, LocalMinimumIsRejectedAndRestarted) {
+  int rejected = 0;
+  for (std::uint64_t trial = 0; trial < 10; ++trial) {
+    const RelativeTrial c(1.0, trial);
+    std::size_t n = 0;
+    while (n < c.reports.size() && c.reports[n].time_s <= 40.0) ++n;
+    const std::span<const model::Report> first(c.reports.data(), n);
+    const RegistrationProblem problem(c.known, first);
+    Eigen::VectorXd zero_start = Eigen::VectorXd::Zero(problem.layout().size());
+    StartScratch scratch;
+    fit_targets(problem, zero_start, scratch);  // the start before alignment
+    TrajectoryMlSolver solver(c.known, {});
+    const RegistrationEstimate& r = solver.solve(first, &zero_start);
+    EXPECT_EQ(r.summary.status, Status::converged) << "trial " << trial;
+    EXPECT_LT(c.nees(r), 23.5) << "trial " << trial;
+    rejected += r.summary.attempts >= 2;
+  }
+  EXPECT_GE(rejected, 5) << "the zero start's far minimum was accepted";
+}
+
+// Every common turn of the bearings: the alignment recovers a bias anywhere
+// on the circle, so the solve ends at the truth from -3 to 3 rad.
+TEST(TrajectoryMl, AlignmentFindsBearingBiasesAroundTheCircle) {
+  for (double bias : {-3.0, -2.0, -0.5, 0.5, 2.0, 3.0}) {
+    const RelativeTrial c(bias, 1);
+    const RegistrationProblem problem(c.known, c.reports);
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(problem.layout().size());
+    StartScratch scratch;
+    align_bearings(problem, x, scratch);
+    const model::ParameterLayout& layout = problem.layout();
+    // The start is within 0.05 rad of both radars' bearing biases.
+    for (int i = 0; i < 2; ++i) {
+      const int at = layout.bias_index(i, model::BiasKind::bearing_bias);
+      EXPECT_NEAR(model::wrap_angle(x[at] - c.truth.radars[static_cast<std::size_t>(i)].biases[1]),
+                  0.0, 0.05)
+          << "bias " << bias << " radar " << i;
+    }
+    const RegistrationEstimate r = estimate_trajectory_ml(c.known, c.reports, {});
+    EXPECT_EQ(r.summary.status, Status::converged) << bias;
+    EXPECT_LT(c.nees(r), 23.5) << bias;
+  }
 }
 
 }  // namespace

@@ -349,7 +349,8 @@ Eigen::Vector2d crlb_sqrt(const std::vector<sim::TruthSample>& truth) {
 }
 
 // The recursive estimator (warm start from (0, 0), DESIGN 3) ends every step
-// at the physical optimum for any bearing bias (DESIGN E3, the mirror), on all
+// at the physical optimum (converged, or a poor fit, DESIGN G8) for any
+// bearing bias (DESIGN E3, the mirror), on all
 // three targets, and stays at the bound.  M = 40 trials per cell: for an
 // efficient estimator RMSE^2 / CRLB ~ chi2(40) / 40, whose 1 - 1e-5 quantile
 // is 1.95 (z = 4.26), so RMSE <= 1.40 sqrt(CRLB); the `measured` weights lose
@@ -377,7 +378,7 @@ TEST(RecursiveWnls, StaysPhysicalAndAtTheBoundOverTheWholeCircle) {
         options.weights = v.weights;
         RecursiveWnls recursive(kPaperNoise, options, 50);
         Eigen::Vector2d squared = Eigen::Vector2d::Zero();
-        int not_converged = 0, not_physical = 0;
+        int not_converged = 0, poor_fit = 0, not_physical = 0;
         for (int trial = 0; trial < kTrials; ++trial) {
           const auto rows = trial_rows(truth, beta, static_cast<std::uint64_t>(trial));
           recursive.reset();
@@ -386,7 +387,8 @@ TEST(RecursiveWnls, StaysPhysicalAndAtTheBoundOverTheWholeCircle) {
           for (const Observation& obs : rows) {
             min_range_m = std::min(min_range_m, obs.range_m);
             r = recursive.update(obs);
-            not_converged += r.status != Status::converged;
+            poor_fit += r.status == Status::poor_fit;
+            not_converged += r.status != Status::converged && r.status != Status::poor_fit;
             not_physical += min_range_m - r.bias[0] <= 0.0;
           }
           const Eigen::Vector2d error(r.bias[0] - beta[0], wrap_angle(r.bias[1] - beta[1]));
@@ -398,6 +400,14 @@ TEST(RecursiveWnls, StaysPhysicalAndAtTheBoundOverTheWholeCircle) {
                                   "/" + std::string(to_string(v.weights));
         EXPECT_EQ(not_physical, 0) << where;
         EXPECT_EQ(not_converged, 0) << where;
+        // DESIGN G8: the `measured` weights misdescribe the residual once the
+        // bias turns the beam (DESIGN E2's known flaw): their fit fails at
+        // large angles, by design of the test.  The other weights fail it at
+        // its false-alarm rate, 1e-4 per solve: 2000 solves a cell, so at most
+        // 4 (Poisson(0.2) exceeds 4 with probability 3e-6).
+        if (v.weights != Weighting::measured) {
+          EXPECT_LE(poor_fit, 4) << where;
+        }
         EXPECT_LE(efficiency[0], v.efficiency_bound) << where;
         EXPECT_LE(efficiency[1], v.efficiency_bound) << where;
       }
@@ -469,7 +479,9 @@ TEST(RecursiveWnls, ConvergesAtLongRange) {
     recursive.reset();
     for (std::size_t n = 1; n <= rows.size(); ++n) {
       const BiasEstimate r = recursive.update(rows[n - 1]);
-      ASSERT_EQ(r.status, Status::converged) << "trial " << trial << " n=" << n;
+      // The solve stops (at 50 km the conversion's bias may fail its fit, DESIGN G8).
+      ASSERT_TRUE(r.status == Status::converged || r.status == Status::poor_fit)
+          << "trial " << trial << " n=" << n << ": " << to_string(r.status);
       EXPECT_LT(r.iterations, 50) << "trial " << trial << " n=" << n;
     }
   }
