@@ -12,6 +12,10 @@
 // of freedom (n <= p) or no cost there is nothing to test: the status stands.
 #pragma once
 
+#include <array>
+#include <atomic>
+#include <cstddef>
+
 #include "estimators/observation.hpp"
 
 namespace biasreg::est {
@@ -19,12 +23,33 @@ namespace biasreg::est {
 /// The test's false-alarm probability per solve.
 inline constexpr double kFitFalseAlarm = 1e-4;
 
+namespace detail {
+/// Thresholds of integer degrees of freedom below kCachedThresholds, each
+/// computed on first use (0: not yet; a race computes one twice, the same).
+inline constexpr std::size_t kCachedThresholds = 16384;
+extern std::array<std::atomic<double>, kCachedThresholds> g_thresholds;
+double compute_threshold(double degrees_of_freedom);  // and cache it
+}  // namespace detail
+
 /// chi2_dof^-1(1 - kFitFalseAlarm); NaN for dof < 1.  Integer degrees of
-/// freedom up to 16383 are computed once per process and kept (thread-safe).
-double fit_threshold(double degrees_of_freedom);
+/// freedom up to 16383 are computed once per process and kept (thread-safe);
+/// a lookup is inline, for the per-step tests of the paper's recursions.
+inline double fit_threshold(double degrees_of_freedom) {
+  if (degrees_of_freedom >= 1.0 &&
+      degrees_of_freedom < static_cast<double>(detail::kCachedThresholds)) {
+    const auto whole = static_cast<std::size_t>(degrees_of_freedom);
+    if (static_cast<double>(whole) == degrees_of_freedom) {
+      const double value = detail::g_thresholds[whole].load(std::memory_order_relaxed);
+      if (value != 0.0) return value;
+    }
+  }
+  return detail::compute_threshold(degrees_of_freedom);
+}
 
 /// The test of a fit with this cost and these degrees of freedom.
-FitTest fit_test(double cost, double degrees_of_freedom);
+inline FitTest fit_test(double cost, double degrees_of_freedom) {
+  return {cost, degrees_of_freedom, fit_threshold(degrees_of_freedom)};
+}
 
 /// True when the test fails (a threshold exists and the cost, or a NaN cost,
 /// does not stay below it).

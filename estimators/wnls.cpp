@@ -180,11 +180,10 @@ namespace {
 
 // Wraps the bearing and applies DESIGN G8 over the 2 n residuals of n steps
 // (2 unknowns).
-BiasEstimate finish(BiasEstimate result, std::size_t steps) {
+void finish(BiasEstimate& result, std::size_t steps) {
   result.bias[1] = wrap_angle(result.bias[1]);
   result.fit = fit_test(result.final_cost, 2.0 * static_cast<double>(steps) - 2.0);
   result.status = judged(result.status, result.fit);
-  return result;
 }
 
 // DESIGN E3, the mirror: a solution is physical when every r_m - dr > 0.
@@ -253,7 +252,8 @@ BiasEstimate estimate_wnls(std::span<const Observation> observations, const Sens
       }
     }
   }
-  return finish(best, rows.size());
+  finish(best, rows.size());
+  return best;
 }
 
 RecursiveWnls::RecursiveWnls(const SensorNoise& noise, const WnlsOptions& options, int capacity)
@@ -293,7 +293,7 @@ BiasEstimate RecursiveWnls::update(const Observation& observation) {
   const Bias unwrapped = result.bias;
   // Warm start from the unwrapped estimate, report it wrapped; a poor fit
   // (DESIGN G8) starts the next step from the initial guess instead.
-  result = finish(result, static_cast<std::size_t>(steps_));
+  finish(result, static_cast<std::size_t>(steps_));
   previous_ = result.status == Status::poor_fit ? options_.initial : unwrapped;
   return result;
 }
