@@ -71,6 +71,10 @@ add_test(NAME Scripts.CompareOutputsReportsWhatDiffers
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scripts_compare)
 set_tests_properties(Scripts.CompareOutputsReportsWhatDiffers PROPERTIES TIMEOUT 300)
 
+# Every relative link of the README and docs/ resolves; the README stays short.
+add_test(NAME Docs.LinksResolve
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/doc_links_test.py ${PROJECT_SOURCE_DIR})
+
 # Every public header compiles on its own, included twice (its guard holds):
 # one translation unit per header, built with the tests.
 file(GLOB biasreg_public_headers RELATIVE ${PROJECT_SOURCE_DIR}

@@ -517,3 +517,15 @@ def test_ctrl_c_stops_a_general_run_promptly(general):
     with pytest.raises(KeyboardInterrupt):
         biasreg.run(general, trials=10**7, threads=1)
     assert time.monotonic() - start < 5.0
+
+
+def test_readme_quick_start_runs(monkeypatch, capsys):
+    """The README's Python block, as written, from the repository's root."""
+    with open(os.path.join(SOURCE, "README.md"), encoding="utf-8") as f:
+        text = f.read()
+    block = text.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(SOURCE)
+    exec(compile(block, "README.md", "exec"), {})
+    printed = capsys.readouterr().out.split("\n")
+    nees = float(printed[0].split()[0])
+    assert 4.0 < nees < 12.0  # 8 parameters, 50 trials: chi2(400)/50, far inside
