@@ -80,23 +80,19 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
   r.sigma_bearing_rad = t.positive("sigma_bearing_rad", 0.01);
   if (r.sigma_range_m > 1e6) t.fail("sigma_range_m", "must be at most 1e6 m");
   if (r.sigma_bearing_rad > 10.0) t.fail("sigma_bearing_rad", "must be at most 10 rad");
-  {
-    // Read before any is stored (a bad value must not unwind a comma initializer).
-    const double range_bias = t.number("range_bias_m", 0.0);
-    const double bearing_bias = t.number("bearing_bias_rad", 0.0);
-    const double range_gain = t.number("range_gain", 0.0);
-    const double time_bias = t.number("time_bias_s", 0.0);
-    r.biases << range_bias, bearing_bias, range_gain, time_bias;
+  for (const model::BiasKindInfo& info : model::kBiasTable) {  // each kind's value, by its key
+    r.biases[static_cast<int>(info.kind)] = t.number(std::string(info.config_key), 0.0);
   }
-  if (!(r.biases[2] > -1.0)) t.fail("range_gain", "must be > -1");
+  if (!(r.biases[static_cast<int>(model::BiasKind::range_gain)] > -1.0)) {
+    t.fail(std::string(model::bias_info(model::BiasKind::range_gain).config_key), "must be > -1");
+  }
   if (const auto names = t.string_array("estimate")) {
-    r.estimated = {false, false, false, false};
+    r.estimated.fill(false);
     for (const std::string& name : *names) {
       model::BiasKind kind;
       if (!model::parse_bias_kind(name, kind)) {
-        t.fail("estimate", fmt::format("unknown parameter '{}' (expected range_bias, "
-                                       "bearing_bias, range_gain, time_bias)",
-                                       name));
+        t.fail("estimate",
+               fmt::format("unknown parameter '{}' (expected {})", name, model::bias_names_text()));
       }
       bool& flag = r.estimated[static_cast<std::size_t>(kind)];
       if (flag) t.fail("estimate", fmt::format("'{}' is listed twice", name));
@@ -108,9 +104,8 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
       for (const std::string& name : *names) {
         model::BiasKind kind;
         if (!model::parse_bias_kind(name, kind)) {
-          t.fail("neglect", fmt::format("unknown parameter '{}' (expected range_bias, "
-                                        "bearing_bias, range_gain, time_bias)",
-                                        name));
+          t.fail("neglect", fmt::format("unknown parameter '{}' (expected {})", name,
+                                        model::bias_names_text()));
         }
         const std::size_t k = static_cast<std::size_t>(kind);
         if (r.estimated[k]) t.fail("neglect", fmt::format("'{}' is also estimated", name));

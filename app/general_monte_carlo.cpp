@@ -281,7 +281,7 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
     const model::ParameterLayout parameters(w.truth);
     w.beta = parameters.pack(w.truth).head(parameters.bias_count());
     for (const model::BiasParameter& b : parameters.biases()) {
-      w.is_bearing.push_back(b.kind == model::BiasKind::bearing_bias);
+      w.is_bearing.push_back(model::bias_info(b.kind).wraps);
     }
 
     GeneralScenarioResult result;

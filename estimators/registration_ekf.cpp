@@ -12,8 +12,10 @@
 namespace biasreg::est {
 namespace {
 
-using SubMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 8, 8>;
-using SubVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 8, 1>;
+// The states one radar update touches: a target's p and v, its radar's biases.
+constexpr int kMaxSub = 4 + model::kBiasKinds;
+using SubMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxSub, kMaxSub>;
+using SubVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxSub, 1>;
 
 Eigen::Matrix2d report_noise(const model::RegistrationSetup& setup, const model::Report& r) {
   if (r.from_radar) {
@@ -142,13 +144,16 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
   const bool stationary =
       setup_.targets[static_cast<std::size_t>(target)].kind == model::MotionKind::stationary;
   // Inputs: z1 (2), z2 (2), then the bias states the reports depend on.
-  int bias_states[8], m = 0;
+  // Two reports' radars' estimated biases at most.
+  std::array<int, 2 * model::kBiasKinds> bias_states{};
+  int m = 0;
   for (const model::Report* r : {&first, &second}) {
     if (!r->from_radar) continue;
     for (int k = 0; k < model::kBiasKinds; ++k) {
       const int i = layout_.bias_index(r->sensor, static_cast<model::BiasKind>(k));
-      if (i >= 0 && std::find(bias_states, bias_states + m, bias_state(i)) == bias_states + m) {
-        bias_states[m++] = bias_state(i);
+      if (i >= 0 && std::find(bias_states.begin(), bias_states.begin() + m, bias_state(i)) ==
+                        bias_states.begin() + m) {
+        bias_states[static_cast<std::size_t>(m++)] = bias_state(i);
       }
     }
   }
@@ -186,7 +191,8 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
   if (!map(state)) return;  // no later measured time yet: wait for another report
   // Steps: a thousandth of each input's sigma.
   Eigen::Matrix4d J_z = Eigen::Matrix4d::Zero();
-  Eigen::Matrix<double, 4, 8> J_b = Eigen::Matrix<double, 4, 8>::Zero();
+  Eigen::Matrix<double, 4, 2 * model::kBiasKinds> J_b =
+      Eigen::Matrix<double, 4, 2 * model::kBiasKinds>::Zero();
   const Eigen::Matrix2d R1 = report_noise(setup_, first), R2 = report_noise(setup_, second);
   const Eigen::Vector4d z_step(1e-3 * std::sqrt(R1(0, 0)), 1e-3 * std::sqrt(R1(1, 1)),
                                1e-3 * std::sqrt(R2(0, 0)), 1e-3 * std::sqrt(R2(1, 1)));
@@ -305,8 +311,8 @@ void RegistrationEkf::update_radar(const model::Report& report) {
       const Eigen::Vector2d centre = at_point(s);
       const double w = 1.0 / (2.0 * m);
       Eigen::Vector2d z_mean = Eigen::Vector2d::Zero();
-      Eigen::Matrix<double, 2, 17> Z;
-      Eigen::Matrix<double, 8, 17> D;  // chi - s
+      Eigen::Matrix<double, 2, 2 * kMaxSub + 1> Z;
+      Eigen::Matrix<double, kMaxSub, 2 * kMaxSub + 1> D;  // chi - s
       for (int i = 0; i < 2 * m + 1; ++i) {
         SubVector delta = SubVector::Zero(m);
         if (i > 0) delta = (i <= m ? 1.0 : -1.0) * L.col((i - 1) % m);
@@ -315,7 +321,7 @@ void RegistrationEkf::update_radar(const model::Report& report) {
         D.col(i).head(m) = delta;
         if (i > 0) z_mean += w * Z.col(i);
       }
-      Eigen::Matrix<double, 8, 2> Psz = Eigen::Matrix<double, 8, 2>::Zero();
+      Eigen::Matrix<double, kMaxSub, 2> Psz = Eigen::Matrix<double, kMaxSub, 2>::Zero();
       for (int i = 0; i < 2 * m + 1; ++i) {
         const double wc = i == 0 ? 2.0 : w;
         const Eigen::Vector2d dz = Z.col(i) - z_mean;

@@ -27,6 +27,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <array>
 #include <span>
 #include <vector>
 
@@ -38,8 +39,17 @@ namespace biasreg::est {
 struct RegistrationEkfOptions {
   bool unscented = false;
   double accel_sigma_mps2 = 1.5;
-  /// Prior sigmas of (range_bias m, bearing_bias rad, range_gain, time_bias s).
-  Eigen::Vector4d prior_bias_sigma{100.0, 1.0, 1e-2, 2.0};
+  /// Prior sigmas of the bias kinds (range_bias m, bearing_bias rad, ...),
+  /// by default the bias table's.
+  model::RadarBiases prior_bias_sigma = default_prior();
+
+  static model::RadarBiases default_prior() {
+    model::RadarBiases sigma;
+    for (const model::BiasKindInfo& info : model::kBiasTable) {
+      sigma[static_cast<int>(info.kind)] = info.prior_sigma;
+    }
+    return sigma;
+  }
 };
 
 class RegistrationEkf {
@@ -85,10 +95,12 @@ class RegistrationEkf {
   std::vector<int> stage_;        // per target: 0 no report yet, 1 one report held, 2 in the filter
   std::vector<bool> referenced_;  // per target: a reference reports it
   std::vector<model::Report> first_;
-  // One update's work: the states it touches, H over them, P H', the gain.
-  int index_[8] = {};
+  // One update's work: the states it touches (a target's p and v, its
+  // radar's estimated biases), H over them, P H', the gain.
+  static constexpr int kMaxTouched = 4 + model::kBiasKinds;
+  std::array<int, kMaxTouched> index_{};
   int count_ = 0;
-  Eigen::Matrix<double, 2, 8> H_;
+  Eigen::Matrix<double, 2, kMaxTouched> H_;
   Eigen::MatrixXd PHt_, K_;
   RegistrationEstimate result_;
 };

@@ -27,8 +27,7 @@ namespace biasreg::est {
 /// A target's block: at most kMaxMotionParameters square, never on the heap.
 using TargetMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0,
                                    model::kMaxMotionParameters, model::kMaxMotionParameters>;
-using TargetVector =
-    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, model::kMaxMotionParameters, 1>;
+using TargetVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, model::kMaxMotionParameters, 1>;
 
 struct ArrowheadSystem {
   Eigen::MatrixXd bias_bias;                  ///< U
@@ -36,8 +35,8 @@ struct ArrowheadSystem {
   std::vector<TargetMatrix> target_target;    ///< V_j
   std::vector<Eigen::MatrixXd> bias_target;   ///< W_j
   std::vector<TargetVector> target_gradient;  ///< A_j^T residual
-  double cost = 0.0;        ///< sum of squared whitened residuals
-  double cost_noise = 0.0;  ///< a bound on the rounding of cost
+  double cost = 0.0;                          ///< sum of squared whitened residuals
+  double cost_noise = 0.0;                    ///< a bound on the rounding of cost
 };
 
 class RegistrationProblem {
@@ -54,7 +53,7 @@ class RegistrationProblem {
   /// the report's radar's four biases and its target's motion parameters.
   struct Whitened {
     Eigen::Vector2d residual;
-    Eigen::Matrix<double, 2, 4> J_res_b;  ///< zero for a reference fix
+    Eigen::Matrix<double, 2, model::kBiasKinds> J_res_b;  ///< zero for a reference fix
     Eigen::Matrix<double, 2, model::kMaxMotionParameters> J_res_theta;
   };
   Whitened whiten(const model::Report& report, const Eigen::VectorXd& x) const;
@@ -83,10 +82,10 @@ class RegistrationProblem {
 /// What solve_arrowhead works in, sized by its first solve: later solves of
 /// the same shape allocate nothing.
 struct ArrowheadWorkspace {
-  Eigen::MatrixXd schur;                 ///< S
-  Eigen::VectorXd rhs;                   ///< -(g_b - sum W_j V_j^-1 g_j)
+  Eigen::MatrixXd schur;                          ///< S
+  Eigen::VectorXd rhs;                            ///< -(g_b - sum W_j V_j^-1 g_j)
   std::vector<Eigen::LDLT<TargetMatrix>> blocks;  ///< of V_j (damped)
-  std::vector<Eigen::MatrixXd> v_inv_wt;  ///< V_j^-1 W_j^T
+  std::vector<Eigen::MatrixXd> v_inv_wt;          ///< V_j^-1 W_j^T
   Eigen::LDLT<Eigen::MatrixXd> schur_ldlt;
   TargetMatrix damped;
   TargetVector target_rhs;

@@ -5,6 +5,23 @@
 
 namespace biasreg::model {
 
+// The table's rows are in enumerator order (bias_info indexes it).
+static_assert([] {
+  for (std::size_t k = 0; k < kBiasTable.size(); ++k) {
+    if (static_cast<std::size_t>(kBiasTable[k].kind) != k) return false;
+  }
+  return true;
+}());
+
+std::string bias_names_text() {
+  std::string text;
+  for (const BiasKindInfo& info : kBiasTable) {
+    if (!text.empty()) text += ", ";
+    text += info.name;
+  }
+  return text;
+}
+
 bool parse_bias_kind(std::string_view name, BiasKind& kind) {
   for (int i = 0; i < kBiasKinds; ++i) {
     if (kBiasNames[static_cast<std::size_t>(i)] == name) {

@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <string>
 #include <string_view>
 
 #include "model/angles.hpp"
@@ -22,18 +23,46 @@ namespace biasreg::model {
 /// names, outputs).
 enum class BiasKind { range_bias = 0, bearing_bias = 1, range_gain = 2, time_bias = 3 };
 inline constexpr int kBiasKinds = 4;
-inline constexpr std::array<std::string_view, kBiasKinds> kBiasNames{"range_bias", "bearing_bias",
-                                                                     "range_gain", "time_bias"};
+
+/// The bias table: each kind once, with what loaders, messages, outputs and
+/// estimators need of it.  Everything sized by a bias count takes it from
+/// kBiasKinds; a new kind is a row here, an enumerator above, and its
+/// column in the measurement function.
+struct BiasKindInfo {
+  BiasKind kind;
+  std::string_view name;        ///< in `estimate` lists and outputs
+  std::string_view config_key;  ///< its true or known value in a config
+  std::string_view unit;
+  bool wraps;          ///< an angle: differences wrapped to (-pi, pi]
+  double prior_sigma;  ///< a filter's default prior (DESIGN G7)
+};
+inline constexpr std::array<BiasKindInfo, kBiasKinds> kBiasTable{{
+    {BiasKind::range_bias, "range_bias", "range_bias_m", "m", false, 100.0},
+    {BiasKind::bearing_bias, "bearing_bias", "bearing_bias_rad", "rad", true, 1.0},
+    {BiasKind::range_gain, "range_gain", "range_gain", "", false, 1e-2},
+    {BiasKind::time_bias, "time_bias", "time_bias_s", "s", false, 2.0},
+}};
+inline constexpr const BiasKindInfo& bias_info(BiasKind kind) {
+  return kBiasTable[static_cast<std::size_t>(kind)];
+}
+/// The names alone, in table order.
+inline constexpr std::array<std::string_view, kBiasKinds> kBiasNames = [] {
+  std::array<std::string_view, kBiasKinds> names{};
+  for (std::size_t k = 0; k < names.size(); ++k) names[k] = kBiasTable[k].name;
+  return names;
+}();
+/// "range_bias, bearing_bias, ...", for messages.
+std::string bias_names_text();
 bool parse_bias_kind(std::string_view name, BiasKind& kind);
 
-using RadarBiases = Eigen::Vector4d;  ///< (dr m, dth rad, g, tau s)
+using RadarBiases = Eigen::Matrix<double, kBiasKinds, 1>;  ///< (dr m, dth rad, g, tau s)
 
 /// h(q, b) without noise, the bearing not wrapped, and its Jacobians with
 /// respect to the target position (at the measured time) and the biases.
 struct RadarPrediction {
-  Eigen::Vector2d z;                  ///< (range m, bearing rad)
-  Eigen::Matrix2d J_z_p;              ///< d z / d p(t - tau)
-  Eigen::Matrix<double, 2, 4> J_z_b;  ///< d z / d b (the tau column through -v)
+  Eigen::Vector2d z;                           ///< (range m, bearing rad)
+  Eigen::Matrix2d J_z_p;                       ///< d z / d p(t - tau)
+  Eigen::Matrix<double, 2, kBiasKinds> J_z_b;  ///< d z / d b (the tau column through -v)
 };
 
 /// DESIGN G1 for a target at `position_m` moving at `velocity_mps` at the
@@ -49,7 +78,7 @@ Eigen::Vector2d radar_measurement(const Eigen::Vector2d& site_m, const Eigen::Ve
 struct ReportPrediction {
   Eigen::Vector2d z;
   Eigen::Matrix<double, 2, kMaxMotionParameters> J_z_theta;
-  Eigen::Matrix<double, 2, 4> J_z_b;
+  Eigen::Matrix<double, 2, kBiasKinds> J_z_b;
 };
 ReportPrediction predict_report(const Eigen::Vector2d& site_m, MotionKind kind,
                                 const MotionParameters& theta, double stamp_s,

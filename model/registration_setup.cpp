@@ -6,7 +6,8 @@ namespace biasreg::model {
 
 ParameterLayout::ParameterLayout(const RegistrationSetup& setup) : setup_(&setup) {
   for (std::size_t i = 0; i < setup.radars.size(); ++i) {
-    std::array<int, kBiasKinds> index{-1, -1, -1, -1};
+    std::array<int, kBiasKinds> index{};
+    index.fill(-1);  // known
     for (int k = 0; k < kBiasKinds; ++k) {
       if (setup.radars[i].estimated[static_cast<std::size_t>(k)]) {
         index[static_cast<std::size_t>(k)] = static_cast<int>(biases_.size());

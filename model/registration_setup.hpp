@@ -6,8 +6,8 @@
 
 #include <Eigen/Core>
 #include <array>
-#include <string>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "model/motion_model.hpp"
@@ -25,10 +25,18 @@ struct RadarSetup {
   double sigma_range_m = 1.0;
   double sigma_bearing_rad = 0.01;
   RadarBiases biases = RadarBiases::Zero();
-  std::array<bool, kBiasKinds> estimated{true, true, false, false};
+  /// By default the offsets are estimated, every other kind is known.
+  std::array<bool, kBiasKinds> estimated = default_estimated();
   /// Not estimated and not known either: the estimators are told 0 while the
   /// data carry `biases` (a bias they neglect).
-  std::array<bool, kBiasKinds> neglected{false, false, false, false};
+  std::array<bool, kBiasKinds> neglected{};
+
+  static constexpr std::array<bool, kBiasKinds> default_estimated() {
+    std::array<bool, kBiasKinds> flags{};
+    flags[static_cast<std::size_t>(BiasKind::range_bias)] = true;
+    flags[static_cast<std::size_t>(BiasKind::bearing_bias)] = true;
+    return flags;
+  }
 };
 
 /// DESIGN G2.

@@ -7,6 +7,7 @@ add_executable(biasreg_tests
   sim/trial_generator_test.cpp
   model/motion_model_test.cpp
   model/radar_model_test.cpp
+  model/bias_table_test.cpp
   estimators/error_model_test.cpp
   estimators/goodness_of_fit_test.cpp
   estimators/wnls_test.cpp
