@@ -17,6 +17,7 @@ add_library(biasreg_app
   toml_implementation.cpp)
 add_library(biasreg::app ALIAS biasreg_app)
 target_include_directories(biasreg_app PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                            $<INSTALL_INTERFACE:include>
                                             $<INSTALL_INTERFACE:include/biasreg>)
 # fmt header-only and toml++ compiled into this library (toml_implementation.cpp):
 # the program then loads neither libfmt nor libtomlplusplus, nor, with the C++

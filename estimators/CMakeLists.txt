@@ -16,6 +16,7 @@ add_library(biasreg_estimators
   wnls.cpp)
 add_library(biasreg::estimators ALIAS biasreg_estimators)
 target_include_directories(biasreg_estimators PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                            $<INSTALL_INTERFACE:include>
                                             $<INSTALL_INTERFACE:include/biasreg>)
 target_link_libraries(biasreg_estimators PUBLIC Eigen3::Eigen biasreg::model PRIVATE biasreg_flags)
 target_include_directories(biasreg_estimators SYSTEM PRIVATE ${BIASREG_BOOST_MATH_INCLUDE})

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "estimators/wnls.hpp"
+#include <biasreg/estimators/wnls.hpp>
 
 int main(int argc, char** argv) {
   if (argc != 2) {
