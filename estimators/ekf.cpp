@@ -240,6 +240,7 @@ const EstimatorEntry kEkfEstimator{
     configure_ekf,
     kPaperModel | kGeneralModel,
     nullptr,
-    false};  // overconfident along weak directions: NEES 29-166 against 4 at baselines of 200 m
+    false};  // overconfident along weak directions (DESIGN G9): NEES 29-166 against 4
+BIASREG_REGISTER_ESTIMATOR(kEkfEstimator, 50);
 
 }  // namespace biasreg::est

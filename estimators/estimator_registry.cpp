@@ -3,14 +3,6 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "estimators/ekf.hpp"
-#include "estimators/exact_ml.hpp"
-#include "estimators/polar_regression.hpp"
-#include "estimators/polar_wls.hpp"
-#include "estimators/taylor_ls.hpp"
-#include "estimators/trajectory_ml.hpp"
-#include "estimators/wnls.hpp"
-
 namespace biasreg::est {
 
 double OptionReader::positive(std::string_view key, double fallback) {
@@ -76,13 +68,17 @@ std::string_view EstimatorEntry::models_text() const {
   return solves_general_model() ? "general model" : "paper model";
 }
 
+// The registered entries, from the list the build generates.
+#define BIASREG_ENTRY(entry) extern const EstimatorEntry entry;
+#include "estimators/estimator_list.inc"
+#undef BIASREG_ENTRY
+
 std::span<const EstimatorEntry* const> estimator_registry() {
-  // One line per estimator.
+#define BIASREG_ENTRY(entry) &entry,
   static const EstimatorEntry* const kEntries[] = {
-      &kWnlsEstimator,    &kTaylorEstimator, &kPolarWlsEstimator,
-      &kExactMlEstimator, &kEkfEstimator,    &kTrajectoryMlEstimator,
-      &kPolarRegressionEstimator,
+#include "estimators/estimator_list.inc"
   };
+#undef BIASREG_ENTRY
   return kEntries;
 }
 

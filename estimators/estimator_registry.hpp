@@ -12,8 +12,9 @@
 // benchmarks and the all-estimators tests iterate the registry; none of them
 // names an estimator.
 //
-// Adding an estimator: one file pair that defines its EstimatorEntry (the
-// smallest is polar_wls.cpp), one line in estimator_registry.cpp, one test.
+// Adding an estimator: one file pair that defines its EstimatorEntry and
+// registers it with BIASREG_REGISTER_ESTIMATOR (the smallest is
+// polar_wls.cpp), and one test; nothing else is edited.
 #pragma once
 
 #include <Eigen/Core>
@@ -144,7 +145,15 @@ struct EstimatorEntry {
   std::string_view models_text() const;
 };
 
-/// Every registered estimator, in the order of DESIGN 6.
+/// Registers `entry` (a const EstimatorEntry defined just above, at namespace
+/// biasreg::est scope) at position `rank` of the registry.  The build reads
+/// these lines from estimators/*.cpp and generates the registry's list
+/// (estimators/CMakeLists.txt); an entry defined without one, or two entries
+/// at one rank, stop the configuration with a message.
+#define BIASREG_REGISTER_ESTIMATOR(entry, rank) \
+  static_assert((rank) > 0 && sizeof(entry) > 0, "a registry rank is positive")
+
+/// Every registered estimator, in rank order (that of DESIGN 6).
 std::span<const EstimatorEntry* const> estimator_registry();
 /// nullptr when no estimator has that name.
 const EstimatorEntry* find_estimator(std::string_view name);

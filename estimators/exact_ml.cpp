@@ -277,5 +277,6 @@ std::unique_ptr<ConfiguredEstimator> configure_exact_ml(OptionReader& reader) {
 const EstimatorEntry kExactMlEstimator{
     "exact-ml", "exact maximum likelihood, positions eliminated by Schur complement (DESIGN X1)",
     kExactMlOptions, configure_exact_ml};
+BIASREG_REGISTER_ESTIMATOR(kExactMlEstimator, 40);
 
 }  // namespace biasreg::est

@@ -260,5 +260,6 @@ const EstimatorEntry kPolarRegressionEstimator{
     configure_polar_regression,
     kGeneralModel,
     polar_regression_unsupported};
+BIASREG_REGISTER_ESTIMATOR(kPolarRegressionEstimator, 70);
 
 }  // namespace biasreg::est

@@ -77,5 +77,6 @@ const EstimatorEntry kPolarWlsEstimator{
     "polar-domain weighted least squares, closed form (DESIGN P1)",
     {},
     configure_polar_wls};
+BIASREG_REGISTER_ESTIMATOR(kPolarWlsEstimator, 30);
 
 }  // namespace biasreg::est

@@ -76,5 +76,6 @@ const EstimatorEntry kTaylorEstimator{
     "Taylor-linearised least squares, the paper's baseline (DESIGN B1-B2)",
     {},
     configure_taylor};
+BIASREG_REGISTER_ESTIMATOR(kTaylorEstimator, 20);
 
 }  // namespace biasreg::est

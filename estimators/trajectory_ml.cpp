@@ -517,5 +517,6 @@ const EstimatorEntry kTrajectoryMlEstimator{
     "trajectory maximum likelihood over every bias and target motion, targets eliminated by "
     "Schur complement (DESIGN G3)",
     kTrajectoryMlOptions, configure_trajectory_ml, kGeneralModel};
+BIASREG_REGISTER_ESTIMATOR(kTrajectoryMlEstimator, 60);
 
 }  // namespace biasreg::est

@@ -346,5 +346,6 @@ std::unique_ptr<ConfiguredEstimator> configure_wnls(OptionReader& reader) {
 const EstimatorEntry kWnlsEstimator{"wnls",
                                     "the paper's weighted nonlinear least squares (DESIGN E1-E5)",
                                     kWnlsOptions, configure_wnls};
+BIASREG_REGISTER_ESTIMATOR(kWnlsEstimator, 10);
 
 }  // namespace biasreg::est

@@ -1,35 +1,10 @@
 include(GoogleTest)
 
-add_executable(biasreg_tests
-  sim/target_motion_test.cpp
-  sim/random_stream_test.cpp
-  sim/vector_math_test.cpp
-  sim/trial_generator_test.cpp
-  model/motion_model_test.cpp
-  model/radar_model_test.cpp
-  model/bias_table_test.cpp
-  estimators/error_model_test.cpp
-  estimators/goodness_of_fit_test.cpp
-  estimators/wnls_test.cpp
-  estimators/taylor_ls_test.cpp
-  estimators/crlb_test.cpp
-  estimators/polar_wls_test.cpp
-  estimators/exact_ml_test.cpp
-  estimators/ekf_test.cpp
-  estimators/public_dataset_test.cpp
-  estimators/estimator_registry_test.cpp
-  estimators/polar_regression_test.cpp
-  estimators/registration_ekf_test.cpp
-  estimators/registration_problem_test.cpp
-  estimators/registration_bound_test.cpp
-  estimators/trajectory_ml_test.cpp
-  app/observation_csv_test.cpp
-  app/run_config_test.cpp
-  app/monte_carlo_test.cpp
-  app/cli_test.cpp
-  app/general_cli_test.cpp
-  app/general_config_test.cpp
-  app/blocked_run_test.cpp)
+# Every *_test.cpp below here is in the suite (a test of its own program,
+# app/allocation_test.cpp, aside): a new test file needs no edit here.
+file(GLOB_RECURSE biasreg_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+list(REMOVE_ITEM biasreg_test_sources ${CMAKE_CURRENT_SOURCE_DIR}/app/allocation_test.cpp)
+add_executable(biasreg_tests ${biasreg_test_sources})
 target_include_directories(biasreg_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
                                                  ${CMAKE_CURRENT_SOURCE_DIR}/estimators)
 target_compile_definitions(biasreg_tests PRIVATE
