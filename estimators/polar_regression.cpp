@@ -2,6 +2,7 @@
 #include "estimators/polar_regression.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 
@@ -9,6 +10,22 @@
 #include "model/angles.hpp"
 
 namespace biasreg::est {
+
+namespace {
+
+int track_degree(model::MotionKind kind) {
+  switch (kind) {
+    case model::MotionKind::stationary:
+      return 0;
+    case model::MotionKind::constant_velocity:
+      return 1;
+    case model::MotionKind::constant_turn:
+      return 2;
+  }
+  return 1;
+}
+
+}  // namespace
 
 std::string polar_regression_unsupported(const model::RegistrationSetup& setup) {
   bool any_reference = false;
@@ -37,11 +54,37 @@ PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::siz
       normal_(setup_.radars.size()),
       rhs_(setup_.radars.size()),
       yy_(setup_.radars.size()),
-      used_(setup_.radars.size()) {
+      used_(setup_.radars.size()),
+      radar_noise_(setup_.radars.size()),
+      blocks_(setup_.radars.size()),
+      shares_(setup_.targets.size()) {
   for (const model::ReferenceSetup& reference : setup_.references) {
     for (int j : reference.targets) referenced_[static_cast<std::size_t>(j)] = true;
   }
   for (auto& f : fixes_) f.reserve(reports);
+  bias_count_ = layout_.bias_count();
+  share_stride_ = 4 * static_cast<std::size_t>(bias_count_);
+  for (std::size_t i = 0; i < blocks_.size(); ++i) {
+    RadarBlock& block = blocks_[i];
+    for (int k = 0; k < model::kBiasKinds; ++k) {
+      const int at = layout_.bias_index(static_cast<int>(i), static_cast<model::BiasKind>(k));
+      if (at < 0) continue;
+      if (block.count == 0) block.offset = at;
+      block.kind[block.count++] = k;
+    }
+  }
+  const Eigen::Index n = bias_count_;
+  share_xx_.setZero(n, n);
+  share_xy_.setZero(n, n);
+  share_yy_.setZero(n, n);
+  xc_.setZero(n, 2);
+  xd_.setZero(n, 2);
+  yc_.setZero(n, 2);
+  yd_.setZero(n, 2);
+  inverse_normal_.setZero(n, n);
+  middle_.setZero(n, n);
+  work_.setZero(n, n);
+  tau_.setZero(n);
   for (Pending& p : pending_) p.reports.reserve(reports);
   result_.x.setZero(layout_.bias_count());
   result_.bias_covariance.setZero(layout_.bias_count(), layout_.bias_count());
@@ -50,6 +93,10 @@ PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::siz
 
 void PolarRegression::reset() {
   for (auto& f : fixes_) f.clear();
+  for (auto& s : shares_) s.clear();
+  share_xx_.setZero();
+  share_xy_.setZero();
+  share_yy_.setZero();
   for (Pending& p : pending_) {
     p.reports.clear();
     p.next = p.left = 0;
@@ -57,6 +104,7 @@ void PolarRegression::reset() {
   for (std::size_t i = 0; i < normal_.size(); ++i) {
     normal_[i].setZero();
     rhs_[i].setZero();
+    radar_noise_[i].setZero();
     yy_[i] = 0.0;
     used_[i] = 0;
   }
@@ -73,6 +121,7 @@ void PolarRegression::add(const model::Report& report) {
   }
   const double sigma = setup_.references[static_cast<std::size_t>(report.sensor)].sigma_m;
   fixes_[j].push_back({report.time_s, report.value, 1.0 / (sigma * sigma)});
+  shares_[j].resize(shares_[j].size() + share_stride_, 0.0);
   for (int i = 0; i < static_cast<int>(setup_.radars.size()); ++i) drain(i, report.target);
 }
 
@@ -90,6 +139,39 @@ void PolarRegression::drain(int radar, int target) {
   }
 }
 
+// The weighted least-squares polynomial p(s) = sum_n b_n (s - t)^n of
+// `degree` through fixes lo..hi: its value and slope at t are p_g = sum_f
+// c_f p_f and v_g = sum_f d_f p_f, with (c_f, d_f) = w_f (rows 0, 1 of
+// P^-1) phi(t_f - t), P = sum_f w_f phi phi', phi(s) = (1, s, s^2).
+PolarRegression::LocalTrack PolarRegression::fit_track(const std::vector<Fix>& fixes,
+                                                       std::size_t lo, std::size_t hi, double t,
+                                                       int degree) {
+  LocalTrack track;
+  track.lo = lo;
+  track.hi = hi;
+  track.time_s = t;
+  const int n = degree + 1;
+  Eigen::Matrix3d design = Eigen::Matrix3d::Zero();
+  for (std::size_t k = lo; k <= hi; ++k) {
+    const Eigen::Vector3d phi = LocalTrack::powers(fixes[k].time_s - t);
+    design.noalias() += fixes[k].weight * phi * phi.transpose();
+  }
+  // Fixed-size inverses (the normal matrix of up to three coefficients).
+  Eigen::Matrix3d inverse = Eigen::Matrix3d::Zero();
+  if (n == 1) inverse(0, 0) = 1.0 / design(0, 0);
+  if (n == 2) inverse.topLeftCorner<2, 2>() = design.topLeftCorner<2, 2>().inverse();
+  if (n == 3) inverse = design.inverse();
+  track.to_track = inverse.topRows<2>();
+  track.position_m.setZero();
+  track.velocity_mps.setZero();
+  for (std::size_t k = lo; k <= hi; ++k) {
+    track.position_m += track.position_coefficient(fixes[k]) * fixes[k].position_m;
+    track.velocity_mps += track.velocity_coefficient(fixes[k]) * fixes[k].position_m;
+  }
+  track.variance = inverse(0, 0);
+  return track;
+}
+
 void PolarRegression::use(int radar, const model::Report& report, Pending& pending) {
   const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(report.target)];
   const model::RadarSetup& r = setup_.radars[static_cast<std::size_t>(radar)];
@@ -101,30 +183,18 @@ void PolarRegression::use(int radar, const model::Report& report, Pending& pendi
   std::size_t lo = i0, hi = i0 + 1;
   while (lo > 0 && fixes[lo - 1].time_s >= t - half) --lo;
   while (hi + 1 < fixes.size() && fixes[hi + 1].time_s <= t + half) ++hi;
-  // Weighted line p(s) = a + b (s - s_mean), evaluated at t.
-  double w_sum = 0.0, s_mean = 0.0;
-  Eigen::Vector2d p_mean = Eigen::Vector2d::Zero();
-  for (std::size_t k = lo; k <= hi; ++k) {
-    w_sum += fixes[k].weight;
-    s_mean += fixes[k].weight * fixes[k].time_s;
-    p_mean += fixes[k].weight * fixes[k].position_m;
+  // A stationary target's track is a constant, a straight one's a line, a
+  // turning one's a parabola (the line's error there, a/2 times the window's
+  // spread of times squared, is a bias shared by all its stamps).
+  const int degree = track_degree(setup_.targets[static_cast<std::size_t>(report.target)].kind);
+  if (static_cast<int>(hi - lo) < degree) {
+    if (lo > 0) --lo;
+    if (static_cast<int>(hi - lo) < degree && hi + 1 < fixes.size()) ++hi;
+    if (static_cast<int>(hi - lo) < degree) return;  // the start of the reference track
   }
-  s_mean /= w_sum;
-  p_mean /= w_sum;
-  double stt = 0.0;
-  Eigen::Vector2d stp = Eigen::Vector2d::Zero();
-  for (std::size_t k = lo; k <= hi; ++k) {
-    const double ds = fixes[k].time_s - s_mean;
-    stt += fixes[k].weight * ds * ds;
-    stp += fixes[k].weight * ds * (fixes[k].position_m - p_mean);
-  }
-  // A stationary target's track is a constant: no velocity to fit.
-  const bool stationary =
-      setup_.targets[static_cast<std::size_t>(report.target)].kind == model::MotionKind::stationary;
-  const Eigen::Vector2d v_g = stationary ? Eigen::Vector2d::Zero() : Eigen::Vector2d(stp / stt);
-  const Eigen::Vector2d p_g = p_mean + v_g * (t - s_mean);
-  const double variance =
-      1.0 / w_sum + (stationary ? 0.0 : (t - s_mean) * (t - s_mean) / stt);  // per axis
+  const LocalTrack track = fit_track(fixes, lo, hi, t, degree);
+  const Eigen::Vector2d& p_g = track.position_m;
+  const Eigen::Vector2d& v_g = track.velocity_mps;
   // The reference in the radar's polar frame.
   const Eigen::Vector2d q = p_g - r.site_m;
   const double r_g = q.norm(), th_g = std::atan2(q.y(), q.x());
@@ -140,15 +210,72 @@ void PolarRegression::use(int radar, const model::Report& report, Pending& pendi
     y_bearing -= a_bearing[k] * r.biases[k];
     a_range[k] = a_bearing[k] = 0.0;
   }
-  const double w_range = 1.0 / (r.sigma_range_m * r.sigma_range_m + variance);
-  const double w_bearing =
-      1.0 / (r.sigma_bearing_rad * r.sigma_bearing_rad + variance / (r_g * r_g));
+  const double s2_range = r.sigma_range_m * r.sigma_range_m;
+  const double s2_bearing = r.sigma_bearing_rad * r.sigma_bearing_rad;
+  const double w_range = 1.0 / (s2_range + track.variance);
+  const double w_bearing = 1.0 / (s2_bearing + track.variance / (r_g * r_g));
   const std::size_t i = static_cast<std::size_t>(radar);
   normal_[i].noalias() += w_range * a_range * a_range.transpose();
   normal_[i].noalias() += w_bearing * a_bearing * a_bearing.transpose();
   rhs_[i] += w_range * y_range * a_range + w_bearing * y_bearing * a_bearing;
   yy_[i] += w_range * y_range * y_range + w_bearing * y_bearing * y_bearing;
   ++used_[i];
+  // The radar's own noise, and the fixes' through the line: a fix's error n_f
+  // moves this report's rows by -(c_f - tau d_f) s' n_f, s = u (range),
+  // u_perp / r_g (bearing).
+  radar_noise_[i].noalias() += (w_range * w_range * s2_range) * a_range * a_range.transpose();
+  radar_noise_[i].noalias() +=
+      (w_bearing * w_bearing * s2_bearing) * a_bearing * a_bearing.transpose();
+  Eigen::Matrix<double, 4, 2> z;
+  z.noalias() = (w_range * a_range) * u.transpose();
+  z.noalias() += (w_bearing * a_bearing / r_g) * u_perp.transpose();
+  share(radar, report.target, track, z);
+}
+
+// Adds one report's shares z (over the four biases) c_f z and d_f z to X_f and
+// Y_f of each fix of its line, and their products to S_XX, S_XY, S_YY (DESIGN
+// G6, header): with x = c_f z, y = d_f z and X_f, Y_f before the report,
+// S_AB += A_f b' + a B_f' + a b' summed over the fixes.
+void PolarRegression::share(int radar, int target, const LocalTrack& track,
+                            const Eigen::Matrix<double, 4, 2>& z_kinds) {
+  const RadarBlock& block = blocks_[static_cast<std::size_t>(radar)];
+  if (block.count == 0) return;
+  const Eigen::Index o = block.offset, m = block.count;
+  Eigen::Matrix<double, 4, 2> z = Eigen::Matrix<double, 4, 2>::Zero();
+  for (int a = 0; a < block.count; ++a) z.row(a) = z_kinds.row(block.kind[a]);
+  const auto zb = z.topRows(m);
+  const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(target)];
+  std::vector<double>& shares = shares_[static_cast<std::size_t>(target)];
+  xc_.setZero();
+  xd_.setZero();
+  yc_.setZero();
+  yd_.setZero();
+  double cc = 0.0, cd = 0.0, dd = 0.0;
+  for (std::size_t f = track.lo; f <= track.hi; ++f) {
+    const double sigma2 = 1.0 / fixes[f].weight;
+    const double c = track.position_coefficient(fixes[f]);
+    const double d = track.velocity_coefficient(fixes[f]);
+    ShareMap x(shares.data() + f * share_stride_, bias_count_, 2);
+    ShareMap y(shares.data() + f * share_stride_ + 2 * bias_count_, bias_count_, 2);
+    xc_ += (sigma2 * c) * x;
+    xd_ += (sigma2 * d) * x;
+    yc_ += (sigma2 * c) * y;
+    yd_ += (sigma2 * d) * y;
+    cc += sigma2 * c * c;
+    cd += sigma2 * c * d;
+    dd += sigma2 * d * d;
+    x.middleRows(o, m) += c * zb;
+    y.middleRows(o, m) += d * zb;
+  }
+  const auto add = [&](Eigen::MatrixXd& s, const Eigen::MatrixXd& left,
+                       const Eigen::MatrixXd& right, double scale) {
+    s.middleCols(o, m) += left.lazyProduct(zb.transpose());
+    s.middleRows(o, m) += zb.lazyProduct(right.transpose());
+    s.block(o, o, m, m) += (scale * zb).lazyProduct(zb.transpose());
+  };
+  add(share_xx_, xc_, xc_, cc);
+  add(share_xy_, xd_, yc_, cd);
+  add(share_yy_, yd_, yd_, dd);
 }
 
 const RegistrationEstimate& PolarRegression::estimate() {
@@ -157,6 +284,8 @@ const RegistrationEstimate& PolarRegression::estimate() {
   result_.summary.status = Status::converged;
   result_.x.setZero();
   result_.bias_covariance.setZero();
+  inverse_normal_.setZero();
+  middle_.setZero();
   double cost = 0.0, dof = 0.0;
   for (std::size_t radar = 0; radar < setup_.radars.size(); ++radar) {
     int index[model::kBiasKinds], kind[model::kBiasKinds], m = 0;
@@ -193,16 +322,33 @@ const RegistrationEstimate& PolarRegression::estimate() {
     const Eigen::Matrix4d covariance =
         scale.asDiagonal() * ldlt.solve(Eigen::Matrix4d::Identity()) * scale.asDiagonal();
     const Eigen::Vector4d beta = covariance * b;
+    double tau = setup_.radars[radar].biases[static_cast<int>(model::BiasKind::time_bias)];
+    for (int a = 0; a < m; ++a) {
+      if (kind[a] == static_cast<int>(model::BiasKind::time_bias)) tau = beta[a];
+    }
     for (int a = 0; a < m; ++a) {
       result_.x[index[a]] = kind[a] == static_cast<int>(model::BiasKind::bearing_bias)
                                 ? model::wrap_angle(beta[a])
                                 : beta[a];
-      for (int c = 0; c < m; ++c) result_.bias_covariance(index[a], index[c]) = covariance(a, c);
+      tau_[index[a]] = tau;
+      for (int c = 0; c < m; ++c) {
+        inverse_normal_(index[a], index[c]) = covariance(a, c);
+        middle_(index[a], index[c]) = radar_noise_[radar](kind[a], kind[c]);
+      }
     }
     cost += yy_[radar];  // y'Wy - b' N^-1 b
     for (int a = 0; a < m; ++a) cost -= b[a] * beta[a];
     dof += 2.0 * used_[radar] - m;  // two rows a report
   }
+  // The sandwich H^-1 M H^-1 (header), M = radar noise + S_XX - T S_XY' - S_XY T + T S_YY T.
+  for (Eigen::Index a = 0; a < bias_count_; ++a) {
+    for (Eigen::Index c = 0; c < bias_count_; ++c) {
+      middle_(a, c) += share_xx_(a, c) - tau_[a] * share_xy_(c, a) - share_xy_(a, c) * tau_[c] +
+                       tau_[a] * share_yy_(a, c) * tau_[c];
+    }
+  }
+  work_.noalias() = middle_ * inverse_normal_;
+  result_.bias_covariance.noalias() = inverse_normal_ * work_;
   result_.summary.final_cost = result_.summary.initial_cost = cost;
   result_.summary.fit = fit_test(cost, dof);  // DESIGN G8
   result_.summary.status = judged(result_.summary.status, result_.summary.fit);

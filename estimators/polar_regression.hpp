@@ -1,20 +1,50 @@
 // Polar regression on the general model.  DESIGN G6 (generalises P1).
 //
-// For each radar report stamped t of a target that a reference reports, a
-// weighted straight line through the target's reference fixes within half the
-// radar's scan period of t (and at least the fixes bracketing t) gives the
-// reference position p_g and velocity v_g at t, and the variance v of p_g per
-// axis.  In the radar's polar frame (r_g, th_g, rdot_g, thdot_g) the radar's
+// Local track.  For each radar report stamped t of a target that a reference
+// reports, a weighted least-squares polynomial through the target's reference
+// fixes f within half the radar's scan period of t (and at least the fixes
+// bracketing t) gives the reference position p_g and velocity v_g at t:
+//   p_g = sum_f c_f p_f,  v_g = sum_f d_f p_f,  variance of p_g per axis
+//   v = sum_f s_f^2 c_f^2,
+// with (c_f, d_f) from the fit's coefficients.  The polynomial is a constant
+// for a stationary target, a line for a straight one and a parabola for a
+// turning one (given at least three fixes, one more taken from either side if
+// needed): a line through a turn of acceleration a is off by about a/2 times
+// the window's mean squared time offset, the same bias for every stamp.
+//
+// Rows.  In the radar's polar frame (r_g, th_g, rdot_g, thdot_g; u the unit
+// vector from the site to p_g, u_perp it turned by +90 degrees) the radar's
 // biases enter linearly,
 //   r_m - r_g        = dr + g r_g - rdot_g tau   (weight 1 / (s_r^2 + v)),
 //   wrap(th_m - th_g) = dth - thdot_g tau         (weight 1 / (s_th^2 + v / r_g^2)),
-// with the known biases moved to the left.  Each radar's estimated biases are
-// the weighted least-squares solution of its 4 x 4 normal equations: closed
-// form, O(1) per report.  A report is used once a fix later than t + T/2
-// exists (its window is complete) and a fix at or before t does; reports of
-// targets no reference reports are not used.  The approximations
-// (interpolation, the neglected g tau and errors in v_g) are what the harness
-// measures against G4.
+// row a_k, weight w_k, with the known biases moved to the left.  Each radar's
+// estimated biases solve its normal equations N beta = sum_k w_k a_k y_k
+// (N = sum_k w_k a_k a_k^T): closed form, O(1) per report.
+//
+// Covariance.  The rows' errors are not independent: a fix's error n_f
+// (covariance s_f^2 I) reaches every row whose track used it, through
+// p_g - v_g tau, as -(c_kf - tau d_kf) s_k^T n_f with s_k = u (range row) or
+// u_perp / r_g (bearing row); so the rows of neighbouring stamps of one radar
+// and of the other radars share errors, and the radars' estimates are
+// correlated.  With every radar's estimated biases in x (N block-diagonal),
+// x - x_hat = N^-1 sum_k w_k a_k e_k and the claimed covariance is the sandwich
+//   C = N^-1 M N^-1,
+//   M = sum_k w_k^2 s_radar,k^2 a_k a_k^T + sum_f s_f^2 G_f G_f^T,
+//   G_f = sum_{k used f} w_k a_k (c_kf - tau d_kf) s_k^T = X_f - T Y_f,
+// X_f = sum w a c s^T, Y_f = sum w a d s^T, T = diag(the time bias of each
+// bias's radar: its estimate, or its known value).  The sum over fixes is kept
+// as S_XX, S_XY, S_YY (S_AB = sum_f s_f^2 A_f B_f^T): a report adding x to
+// X_f and y to Y_f adds X_f y^T + x Y_f^T + x y^T to S_XY (X_f, Y_f before
+// it), so M = radar part + S_XX - T S_XY^T - S_XY T + T S_YY T at any prefix,
+// for O(biases^2) per report.  Neglected there: the range gain's share
+// g u^T n_f, and the turn of u and change of r_g with n_f in the tau term
+// (relative size |thdot_g tau| and |rdot_g tau| / r_g).
+//
+// A report is used once a fix later than t + T/2 exists (its window is
+// complete) and a fix at or before t does; reports of targets no reference
+// reports are not used.  The approximations (interpolation, the neglected
+// g tau, the time bias to first order) are what the harness measures against
+// G4.
 #pragma once
 
 #include <Eigen/Core>
@@ -56,8 +86,32 @@ class PolarRegression {
     std::size_t next = 0;  // the first not yet used or dropped
     std::size_t left = 0;  // a fix index at or before the window's start
   };
+  // The local track at t from fixes lo..hi (DESIGN G6): p_g = sum c_f p_f, v_g = sum d_f p_f.
+  struct LocalTrack {
+    std::size_t lo = 0, hi = 0;
+    double time_s = 0.0;
+    Eigen::Matrix<double, 2, 3> to_track;  // rows 0, 1 of the fit's P^-1
+    Eigen::Vector2d position_m, velocity_mps;
+    double variance = 0.0;  // of position_m, per axis
+    static Eigen::Vector3d powers(double s) { return {1.0, s, s * s}; }
+    double position_coefficient(const Fix& f) const {
+      return f.weight * to_track.row(0).dot(powers(f.time_s - time_s));
+    }
+    double velocity_coefficient(const Fix& f) const {
+      return f.weight * to_track.row(1).dot(powers(f.time_s - time_s));
+    }
+  };
+  struct RadarBlock {  // a radar's estimated biases in x
+    int offset = 0, count = 0;
+    int kind[model::kBiasKinds] = {};
+  };
+  using ShareMap = Eigen::Map<Eigen::MatrixXd>;
+  static LocalTrack fit_track(const std::vector<Fix>& fixes, std::size_t lo, std::size_t hi,
+                              double t, int degree);
   void drain(int radar, int target);
   void use(int radar, const model::Report& report, Pending& pending);
+  void share(int radar, int target, const LocalTrack& track,
+             const Eigen::Matrix<double, 4, 2>& z_kinds);
 
   model::RegistrationSetup setup_;
   model::ParameterLayout layout_;
@@ -70,6 +124,16 @@ class PolarRegression {
   std::vector<Eigen::Vector4d> rhs_;
   std::vector<double> yy_;
   std::vector<int> used_;
+  std::vector<Eigen::Matrix4d> radar_noise_;  // sum w^2 s^2 a a^T
+  std::vector<RadarBlock> blocks_;
+  Eigen::Index bias_count_ = 0;
+  // Per target, per fix: X_f then Y_f (bias_count x 2 each, column-major).
+  std::size_t share_stride_ = 0;
+  std::vector<std::vector<double>> shares_;
+  Eigen::MatrixXd share_xx_, share_xy_, share_yy_;  // S_XX, S_XY, S_YY
+  Eigen::MatrixXd xc_, xd_, yc_, yd_;               // share(): sums over a line's fixes
+  Eigen::MatrixXd inverse_normal_, middle_, work_;  // estimate(): H^-1, M
+  Eigen::VectorXd tau_;                             // each bias's radar's time bias
   RegistrationEstimate result_;
 };
 
