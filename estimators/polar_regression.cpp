@@ -13,6 +13,16 @@ namespace biasreg::est {
 
 namespace {
 
+// A linearised row's neglected time-bias term may reach this fraction of its
+// sigma for |tau| up to the bound; beyond, the row takes the exact model.
+constexpr double kLinearTolerance = 0.1;
+// A row whose target can come nearer the site than this many sigmas of its
+// local track is not used.
+constexpr double kNearestInSigmas = 10.0;
+// Gauss-Newton over the exact rows: steps, and the last step's size in sigmas.
+constexpr int kMaxIterations = 20;
+constexpr double kStepTolerance = 1e-9;
+
 int track_degree(model::MotionKind kind) {
   switch (kind) {
     case model::MotionKind::stationary:
@@ -45,8 +55,10 @@ std::string polar_regression_unsupported(const model::RegistrationSetup& setup) 
   return {};
 }
 
-PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::size_t reports)
+PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::size_t reports,
+                                 const PolarRegressionOptions& options)
     : setup_(setup),
+      options_(options),
       layout_(setup_),
       fixes_(setup_.targets.size()),
       referenced_(setup_.targets.size(), false),
@@ -57,13 +69,16 @@ PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::siz
       used_(setup_.radars.size()),
       radar_noise_(setup_.radars.size()),
       blocks_(setup_.radars.size()),
-      shares_(setup_.targets.size()) {
+      shares_(setup_.targets.size()),
+      exact_(setup_.radars.size()),
+      solved_(setup_.radars.size()),
+      solution_biases_(setup_.radars.size()) {
   for (const model::ReferenceSetup& reference : setup_.references) {
     for (int j : reference.targets) referenced_[static_cast<std::size_t>(j)] = true;
   }
   for (auto& f : fixes_) f.reserve(reports);
   bias_count_ = layout_.bias_count();
-  share_stride_ = 4 * static_cast<std::size_t>(bias_count_);
+  share_stride_ = 6 * static_cast<std::size_t>(bias_count_);
   for (std::size_t i = 0; i < blocks_.size(); ++i) {
     RadarBlock& block = blocks_[i];
     for (int k = 0; k < model::kBiasKinds; ++k) {
@@ -81,11 +96,13 @@ PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::siz
   xd_.setZero(n, 2);
   yc_.setZero(n, 2);
   yd_.setZero(n, 2);
+  fix_share_.setZero(n, 2);
   inverse_normal_.setZero(n, n);
   middle_.setZero(n, n);
   work_.setZero(n, n);
   tau_.setZero(n);
   for (Pending& p : pending_) p.reports.reserve(reports);
+  for (auto& rows : exact_) rows.reserve(reports);
   result_.x.setZero(layout_.bias_count());
   result_.bias_covariance.setZero(layout_.bias_count(), layout_.bias_count());
   reset();
@@ -105,6 +122,7 @@ void PolarRegression::reset() {
     normal_[i].setZero();
     rhs_[i].setZero();
     radar_noise_[i].setZero();
+    exact_[i].clear();
     yy_[i] = 0.0;
     used_[i] = 0;
   }
@@ -215,6 +233,34 @@ void PolarRegression::use(int radar, const model::Report& report, Pending& pendi
   const double w_range = 1.0 / (s2_range + track.variance);
   const double w_bearing = 1.0 / (s2_bearing + track.variance / (r_g * r_g));
   const std::size_t i = static_cast<std::size_t>(radar);
+  // Near the site (header): the time-bias term's neglected part, 1/2 tau^2
+  // times the second derivative of the range (at most |v_g|^2 / r) or of the
+  // bearing (|v_g|^2 / r^2) over |tau| <= the bound, must be small against
+  // the row's sigma; otherwise the row takes the exact model, and a row whose
+  // target may come within a few sigmas of its track from the site none.
+  const double tau_bound = r.estimated[static_cast<std::size_t>(model::BiasKind::time_bias)]
+                               ? options_.time_bias_bound_s
+                               : std::abs(r.biases[static_cast<int>(model::BiasKind::time_bias)]);
+  const double speed = v_g.norm(), nearest = r_g - speed * tau_bound;
+  if (nearest < kNearestInSigmas * std::sqrt(track.variance)) return;
+  const double range_error = 0.5 * tau_bound * tau_bound * speed * speed / nearest;
+  if (range_error * range_error * w_range > kLinearTolerance * kLinearTolerance ||
+      (range_error / nearest) * (range_error / nearest) * w_bearing >
+          kLinearTolerance * kLinearTolerance) {
+    if (blocks_[i].count == 0) return;
+    ExactRow row{report.target, track, report.value, 0.0, 0.0, 0.0};
+    for (std::size_t f = lo; f <= hi; ++f) {
+      const double sigma2 = 1.0 / fixes[f].weight;
+      const double c = track.position_coefficient(fixes[f]);
+      const double d = track.velocity_coefficient(fixes[f]);
+      row.cc += sigma2 * c * c;
+      row.cd += sigma2 * c * d;
+      row.dd += sigma2 * d * d;
+    }
+    exact_[i].push_back(row);
+    ++used_[i];
+    return;
+  }
   normal_[i].noalias() += w_range * a_range * a_range.transpose();
   normal_[i].noalias() += w_bearing * a_bearing * a_bearing.transpose();
   rhs_[i] += w_range * y_range * a_range + w_bearing * y_bearing * a_bearing;
@@ -267,8 +313,7 @@ void PolarRegression::share(int radar, int target, const LocalTrack& track,
     x.middleRows(o, m) += c * zb;
     y.middleRows(o, m) += d * zb;
   }
-  const auto add = [&](Eigen::MatrixXd& s, const Eigen::MatrixXd& left,
-                       const Eigen::MatrixXd& right, double scale) {
+  const auto add = [&](Eigen::MatrixXd& s, const Share& left, const Share& right, double scale) {
     s.middleCols(o, m) += left.lazyProduct(zb.transpose());
     s.middleRows(o, m) += zb.lazyProduct(right.transpose());
     s.block(o, o, m, m) += (scale * zb).lazyProduct(zb.transpose());
@@ -276,6 +321,176 @@ void PolarRegression::share(int radar, int target, const LocalTrack& track,
   add(share_xx_, xc_, xc_, cc);
   add(share_xy_, xd_, yc_, cd);
   add(share_yy_, yd_, yd_, dd);
+}
+
+// The exact model of a row kept near a site at the radar's biases b:
+// q = p_g - v_g tau - site, h = ((1 + g) |q| + dr, atan2(q) + dth), its
+// Jacobians, and its weights with the track's variance at t - tau.
+PolarRegression::ExactRowAt PolarRegression::evaluate(const ExactRow& row,
+                                                      const model::RadarSetup& radar,
+                                                      const model::RadarBiases& b) {
+  const double dr = b[0], dth = b[1], g = b[2], tau = b[3];
+  const Eigen::Vector2d q = row.track.position_m - row.track.velocity_mps * tau - radar.site_m;
+  const double range = q.norm();
+  const Eigen::Vector2d u = q / range, u_perp(-u.y(), u.x());
+  const Eigen::Vector2d& v_g = row.track.velocity_mps;
+  ExactRowAt at;
+  at.tau = tau;
+  at.residual = {row.measured[0] - ((1.0 + g) * range + dr),
+                 model::wrap_angle(row.measured[1] - std::atan2(q.y(), q.x()) - dth)};
+  at.J_range = {1.0, 0.0, range, -(1.0 + g) * u.dot(v_g)};
+  at.J_bearing = {0.0, 1.0, 0.0, -u_perp.dot(v_g) / range};
+  at.s_range = (1.0 + g) * u;
+  at.s_bearing = u_perp / range;
+  const double variance = row.cc - 2.0 * tau * row.cd + tau * tau * row.dd;
+  at.w_range = 1.0 / (radar.sigma_range_m * radar.sigma_range_m + (1.0 + g) * (1.0 + g) * variance);
+  at.w_bearing =
+      1.0 / (radar.sigma_bearing_rad * radar.sigma_bearing_rad + variance / (range * range));
+  return at;
+}
+
+// The radar's four biases: the known ones from the setup, the estimated ones
+// from beta (in the block's order).
+model::RadarBiases PolarRegression::biases_at(int radar, const Eigen::Vector4d& beta) const {
+  const RadarBlock& block = blocks_[static_cast<std::size_t>(radar)];
+  model::RadarBiases b = setup_.radars[static_cast<std::size_t>(radar)].biases;
+  for (int a = 0; a < block.count; ++a) b[block.kind[a]] = beta[a];
+  return b;
+}
+
+// H^-1 over the first m biases, H scaled to unit diagonal first (metres,
+// radians and gains differ by 10^7); false when H is singular.
+bool PolarRegression::invert(const Eigen::Matrix4d& H, int m, Eigen::Matrix4d& inverse) {
+  Eigen::Vector4d scale = Eigen::Vector4d::Ones();
+  for (int a = 0; a < m; ++a) {
+    if (!(H(a, a) > 0.0)) return false;
+    scale[a] = 1.0 / std::sqrt(H(a, a));
+  }
+  const Eigen::Matrix4d unit = scale.asDiagonal() * H * scale.asDiagonal();
+  Eigen::Matrix4d block = Eigen::Matrix4d::Identity();
+  block.topLeftCorner(m, m) = unit.topLeftCorner(m, m);
+  const Eigen::LDLT<Eigen::Matrix4d> ldlt(block);
+  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12)) return false;
+  inverse = scale.asDiagonal() * ldlt.solve(Eigen::Matrix4d::Identity()) * scale.asDiagonal();
+  return true;
+}
+
+// Radar i's estimated biases: the closed form over its linearised rows, then,
+// if it keeps exact rows, Gauss-Newton over the linearised rows' quadratic and
+// the exact rows from there (weights re-evaluated at each step).
+PolarRegression::RadarSolution PolarRegression::solve(int radar) const {
+  const std::size_t i = static_cast<std::size_t>(radar);
+  const RadarBlock& block = blocks_[i];
+  const model::RadarSetup& r = setup_.radars[i];
+  const int m = block.count;
+  Eigen::Matrix4d N = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d b = Eigen::Vector4d::Zero();
+  for (int a = 0; a < m; ++a) {
+    b[a] = rhs_[i][block.kind[a]];
+    for (int c = 0; c < m; ++c) N(a, c) = normal_[i](block.kind[a], block.kind[c]);
+  }
+  RadarSolution s;
+  const bool enough = used_[i] * 2 >= m;
+  Eigen::Matrix4d inverse;
+  const bool linear = enough && invert(N, m, inverse);
+  if (linear) s.beta = inverse * b;
+  if (exact_[i].empty()) {
+    if (!linear) return s;
+    s.informed = s.converged = true;
+    s.covariance = inverse;
+    s.biases = biases_at(radar, s.beta);
+    s.cost = yy_[i] - b.dot(s.beta);  // y'Wy - b' N^-1 b
+    return s;
+  }
+  bool small = false;
+  while (true) {
+    s.biases = biases_at(radar, s.beta);
+    Eigen::Matrix4d H = N;
+    Eigen::Vector4d gradient = b - N * s.beta;
+    s.cost = yy_[i] - 2.0 * b.dot(s.beta) + s.beta.dot(N * s.beta);
+    for (const ExactRow& row : exact_[i]) {
+      const ExactRowAt at = evaluate(row, r, s.biases);
+      Eigen::Vector4d J_range = Eigen::Vector4d::Zero(), J_bearing = Eigen::Vector4d::Zero();
+      for (int a = 0; a < m; ++a) {
+        J_range[a] = at.J_range[block.kind[a]];
+        J_bearing[a] = at.J_bearing[block.kind[a]];
+      }
+      H.noalias() += at.w_range * J_range * J_range.transpose();
+      H.noalias() += at.w_bearing * J_bearing * J_bearing.transpose();
+      gradient += at.w_range * at.residual[0] * J_range + at.w_bearing * at.residual[1] * J_bearing;
+      s.cost += at.w_range * at.residual[0] * at.residual[0] +
+                at.w_bearing * at.residual[1] * at.residual[1];
+    }
+    if (!enough || !invert(H, m, inverse)) return s;
+    if (small || s.iterations == kMaxIterations) break;
+    const Eigen::Vector4d delta = inverse * gradient;
+    s.beta += delta;
+    ++s.iterations;
+    small = true;
+    for (int a = 0; a < m; ++a) {
+      small = small && std::abs(delta[a]) <= kStepTolerance * std::sqrt(inverse(a, a));
+    }
+  }
+  s.informed = true;
+  s.converged = small;
+  s.covariance = inverse;
+  return s;
+}
+
+// The exact rows' terms of M at the solution: their radar noise, and their
+// shares of each fix's G_f, added to the linear rows' (X_f - T Y_f) fix by fix.
+void PolarRegression::add_exact_rows_to_middle() {
+  for (std::size_t i = 0; i < exact_.size(); ++i) {
+    if (!solved_[i]) continue;
+    const RadarBlock& block = blocks_[i];
+    const Eigen::Index o = block.offset, m = block.count;
+    for (const ExactRow& row : exact_[i]) {
+      const ExactRowAt at = evaluate(row, setup_.radars[i], solution_biases_[i]);
+      Eigen::Vector4d J_range = Eigen::Vector4d::Zero(), J_bearing = Eigen::Vector4d::Zero();
+      for (int a = 0; a < block.count; ++a) {
+        J_range[a] = at.J_range[block.kind[a]];
+        J_bearing[a] = at.J_bearing[block.kind[a]];
+      }
+      const double s2_range = setup_.radars[i].sigma_range_m * setup_.radars[i].sigma_range_m;
+      const double s2_bearing =
+          setup_.radars[i].sigma_bearing_rad * setup_.radars[i].sigma_bearing_rad;
+      middle_.block(o, o, m, m) +=
+          ((at.w_range * at.w_range * s2_range) * J_range * J_range.transpose() +
+           (at.w_bearing * at.w_bearing * s2_bearing) * J_bearing * J_bearing.transpose())
+              .topLeftCorner(m, m);
+      Eigen::Matrix<double, 4, 2> z;
+      z.noalias() = (at.w_range * J_range) * at.s_range.transpose();
+      z.noalias() += (at.w_bearing * J_bearing) * at.s_bearing.transpose();
+      const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(row.target)];
+      std::vector<double>& shares = shares_[static_cast<std::size_t>(row.target)];
+      for (std::size_t f = row.track.lo; f <= row.track.hi; ++f) {
+        const double coefficient = row.track.position_coefficient(fixes[f]) -
+                                   at.tau * row.track.velocity_coefficient(fixes[f]);
+        ShareMap near(shares.data() + f * share_stride_ + 4 * bias_count_, bias_count_, 2);
+        near.middleRows(o, m) += coefficient * z.topRows(m);
+      }
+    }
+  }
+  // Each fix once: its near share is cleared once added.
+  for (std::size_t i = 0; i < exact_.size(); ++i) {
+    if (!solved_[i]) continue;
+    for (const ExactRow& row : exact_[i]) {
+      const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(row.target)];
+      std::vector<double>& shares = shares_[static_cast<std::size_t>(row.target)];
+      for (std::size_t f = row.track.lo; f <= row.track.hi; ++f) {
+        double* share = shares.data() + f * share_stride_;
+        ShareMap near(share + 4 * bias_count_, bias_count_, 2);
+        if (near.isZero(0.0)) continue;
+        const ShareMap x(share, bias_count_, 2), y(share + 2 * bias_count_, bias_count_, 2);
+        // (G + N)(G + N)' - G G' = (G + N/2) N' + N (G + N/2)', G = X_f - T Y_f.
+        fix_share_ = x - tau_.asDiagonal() * y + 0.5 * near;
+        const double sigma2 = 1.0 / fixes[f].weight;
+        middle_ += sigma2 * fix_share_.lazyProduct(near.transpose());
+        middle_ += sigma2 * near.lazyProduct(fix_share_.transpose());
+        near.setZero();
+      }
+    }
+  }
 }
 
 const RegistrationEstimate& PolarRegression::estimate() {
@@ -286,67 +501,45 @@ const RegistrationEstimate& PolarRegression::estimate() {
   result_.bias_covariance.setZero();
   inverse_normal_.setZero();
   middle_.setZero();
+  tau_.setZero();
   double cost = 0.0, dof = 0.0;
   for (std::size_t radar = 0; radar < setup_.radars.size(); ++radar) {
-    int index[model::kBiasKinds], kind[model::kBiasKinds], m = 0;
-    for (int k = 0; k < model::kBiasKinds; ++k) {
-      const int at = layout_.bias_index(static_cast<int>(radar), static_cast<model::BiasKind>(k));
-      if (at >= 0) {
-        index[m] = at;
-        kind[m++] = k;
-      }
-    }
-    if (m == 0) continue;
-    Eigen::Matrix4d N = Eigen::Matrix4d::Zero();
-    Eigen::Vector4d b = Eigen::Vector4d::Zero();
-    for (int a = 0; a < m; ++a) {
-      b[a] = rhs_[radar][kind[a]];
-      for (int c = 0; c < m; ++c) N(a, c) = normal_[radar](kind[a], kind[c]);
-    }
-    // The estimated block, scaled to unit diagonal (metres, radians and gains
-    // differ by 10^7), then factorised.
-    Eigen::Vector4d scale = Eigen::Vector4d::Ones();
-    bool informed = used_[radar] * 2 >= m;
-    for (int a = 0; a < m; ++a) {
-      informed = informed && N(a, a) > 0.0;
-      scale[a] = N(a, a) > 0.0 ? 1.0 / std::sqrt(N(a, a)) : 0.0;
-    }
-    const Eigen::Matrix4d unit = scale.asDiagonal() * N * scale.asDiagonal();
-    Eigen::Matrix4d block = Eigen::Matrix4d::Identity();
-    block.topLeftCorner(m, m) = unit.topLeftCorner(m, m);
-    const Eigen::LDLT<Eigen::Matrix4d> ldlt(block);
-    if (!informed || ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12)) {
+    const RadarBlock& block = blocks_[radar];
+    solved_[radar] = false;
+    if (block.count == 0) continue;
+    const RadarSolution solution = solve(static_cast<int>(radar));
+    if (!solution.informed) {
       result_.summary.status = Status::singular;
       continue;
     }
-    const Eigen::Matrix4d covariance =
-        scale.asDiagonal() * ldlt.solve(Eigen::Matrix4d::Identity()) * scale.asDiagonal();
-    const Eigen::Vector4d beta = covariance * b;
-    double tau = setup_.radars[radar].biases[static_cast<int>(model::BiasKind::time_bias)];
-    for (int a = 0; a < m; ++a) {
-      if (kind[a] == static_cast<int>(model::BiasKind::time_bias)) tau = beta[a];
-    }
-    for (int a = 0; a < m; ++a) {
-      result_.x[index[a]] = kind[a] == static_cast<int>(model::BiasKind::bearing_bias)
-                                ? model::wrap_angle(beta[a])
-                                : beta[a];
-      tau_[index[a]] = tau;
-      for (int c = 0; c < m; ++c) {
-        inverse_normal_(index[a], index[c]) = covariance(a, c);
-        middle_(index[a], index[c]) = radar_noise_[radar](kind[a], kind[c]);
+    if (!solution.converged) result_.summary.status = Status::max_iterations;
+    result_.summary.iterations = std::max(result_.summary.iterations, solution.iterations);
+    solved_[radar] = true;
+    solution_biases_[radar] = solution.biases;
+    const double tau = solution.biases[static_cast<int>(model::BiasKind::time_bias)];
+    for (int a = 0; a < block.count; ++a) {
+      const Eigen::Index at = block.offset + a;
+      result_.x[at] = block.kind[a] == static_cast<int>(model::BiasKind::bearing_bias)
+                          ? model::wrap_angle(solution.beta[a])
+                          : solution.beta[a];
+      tau_[at] = tau;
+      for (int c = 0; c < block.count; ++c) {
+        inverse_normal_(at, block.offset + c) = solution.covariance(a, c);
+        middle_(at, block.offset + c) = radar_noise_[radar](block.kind[a], block.kind[c]);
       }
     }
-    cost += yy_[radar];  // y'Wy - b' N^-1 b
-    for (int a = 0; a < m; ++a) cost -= b[a] * beta[a];
-    dof += 2.0 * used_[radar] - m;  // two rows a report
+    cost += solution.cost;
+    dof += 2.0 * used_[radar] - block.count;  // two rows a report
   }
-  // The sandwich H^-1 M H^-1 (header), M = radar noise + S_XX - T S_XY' - S_XY T + T S_YY T.
+  // The sandwich H^-1 M H^-1 (header), M = radar noise + S_XX - T S_XY' - S_XY T + T S_YY T
+  // + the exact rows' terms.
   for (Eigen::Index a = 0; a < bias_count_; ++a) {
     for (Eigen::Index c = 0; c < bias_count_; ++c) {
       middle_(a, c) += share_xx_(a, c) - tau_[a] * share_xy_(c, a) - share_xy_(a, c) * tau_[c] +
                        tau_[a] * share_yy_(a, c) * tau_[c];
     }
   }
+  add_exact_rows_to_middle();
   work_.noalias() = middle_ * inverse_normal_;
   result_.bias_covariance.noalias() = inverse_normal_ * work_;
   result_.summary.final_cost = result_.summary.initial_cost = cost;
@@ -361,8 +554,9 @@ namespace {
 
 class PolarRegressionRunner final : public RegistrationRunner {
  public:
-  PolarRegressionRunner(const model::RegistrationSetup& setup, std::size_t reports)
-      : estimator_(setup, reports) {}
+  PolarRegressionRunner(const model::RegistrationSetup& setup, std::size_t reports,
+                        const PolarRegressionOptions& options)
+      : estimator_(setup, reports, options) {}
   void reset() override {
     estimator_.reset();
     consumed_ = 0;
@@ -379,22 +573,34 @@ class PolarRegressionRunner final : public RegistrationRunner {
 
 class ConfiguredPolarRegression final : public ConfiguredEstimator {
  public:
+  explicit ConfiguredPolarRegression(const PolarRegressionOptions& options) : options_(options) {}
   RegistrationEstimate estimate_general(const model::RegistrationSetup& setup,
                                         std::span<const model::Report> reports) const override {
     // Recorded reports come in any order: the estimator takes them by stamp.
     const std::vector<model::Report> sorted = model::sorted_by_stamp(reports);
-    PolarRegression estimator(setup, sorted.size());
+    PolarRegression estimator(setup, sorted.size(), options_);
     for (const model::Report& r : sorted) estimator.add(r);
     return estimator.estimate();
   }
   std::unique_ptr<RegistrationRunner> runner(const model::RegistrationSetup& setup,
                                              std::size_t reports) const override {
-    return std::make_unique<PolarRegressionRunner>(setup, reports);
+    return std::make_unique<PolarRegressionRunner>(setup, reports, options_);
   }
+
+ private:
+  PolarRegressionOptions options_;
 };
 
-std::unique_ptr<ConfiguredEstimator> configure_polar_regression(OptionReader&) {
-  return std::make_unique<ConfiguredPolarRegression>();
+constexpr OptionHelp kPolarRegressionOptions[] = {
+    {"time_bias_bound_s", "1",
+     "largest |time bias| the linearised rows must hold for; rows near a site beyond it take "
+     "the exact model"},
+};
+
+std::unique_ptr<ConfiguredEstimator> configure_polar_regression(OptionReader& reader) {
+  PolarRegressionOptions options;
+  options.time_bias_bound_s = reader.non_negative("time_bias_bound_s", options.time_bias_bound_s);
+  return std::make_unique<ConfiguredPolarRegression>(options);
 }
 
 }  // namespace
@@ -402,7 +608,7 @@ std::unique_ptr<ConfiguredEstimator> configure_polar_regression(OptionReader&) {
 const EstimatorEntry kPolarRegressionEstimator{
     "polar-regression",
     "each radar's biases regressed on a locally fitted reference track, closed form (DESIGN G6)",
-    {},
+    kPolarRegressionOptions,
     configure_polar_regression,
     kGeneralModel,
     polar_regression_unsupported};

@@ -21,6 +21,22 @@
 // estimated biases solve its normal equations N beta = sum_k w_k a_k y_k
 // (N = sum_k w_k a_k a_k^T): closed form, O(1) per report.
 //
+// Near a site.  The rows neglect 1/2 tau^2 times the second derivative of the
+// range or bearing along the track, at most |v_g|^2 / r and |v_g|^2 / r^2 for
+// r the least range over |tau| <= tau_max (r = r_g - |v_g| tau_max; tau_max =
+// options.time_bias_bound_s, or the known |tau| of a radar that does not
+// estimate it).  A row where that could exceed kLinearTolerance (0.1) of its
+// sigma (with 1 mrad of bearing noise, a target at 200 m/s within about 14 km
+// of the site for tau_max = 1 s) keeps its track instead and takes the exact
+// model at the current biases,
+//   h = ((1 + g) |q| + dr, atan2(q) + dth),  q = p_g - v_g tau - site,
+// weights with the track's variance at t - tau (sum_f s_f^2 (c_f - tau d_f)^2)
+// and |q|: each estimate runs Gauss-Newton over the linearised rows' normal
+// equations and these rows from the closed form's solution, O(exact rows) per
+// iteration.  A row whose target may come within kNearestInSigmas sigmas of
+// its track from the site (r < 10 sqrt(v)) is not used: there the track's
+// error is no longer a small angle.
+//
 // Covariance.  The rows' errors are not independent: a fix's error n_f
 // (covariance s_f^2 I) reaches every row whose track used it, through
 // p_g - v_g tau, as -(c_kf - tau d_kf) s_k^T n_f with s_k = u (range row) or
@@ -36,15 +52,18 @@
 // as S_XX, S_XY, S_YY (S_AB = sum_f s_f^2 A_f B_f^T): a report adding x to
 // X_f and y to Y_f adds X_f y^T + x Y_f^T + x y^T to S_XY (X_f, Y_f before
 // it), so M = radar part + S_XX - T S_XY^T - S_XY T + T S_YY T at any prefix,
-// for O(biases^2) per report.  Neglected there: the range gain's share
-// g u^T n_f, and the turn of u and change of r_g with n_f in the tau term
-// (relative size |thdot_g tau| and |rdot_g tau| / r_g).
+// for O(biases^2) per report.  An exact row enters N and M with its
+// Jacobians at the solution in place of a_k and with s = (1 + g) u,
+// u_perp / |q| at q; its shares of G_f are added fix by fix at each estimate.
+// Neglected in the linearised rows: the range gain's share g u^T n_f, and the
+// turn of u and change of r_g with n_f in the tau term (relative size
+// |thdot_g tau| and |rdot_g tau| / r_g, small where those rows are used).
 //
 // A report is used once a fix later than t + T/2 exists (its window is
 // complete) and a fix at or before t does; reports of targets no reference
 // reports are not used.  The approximations (interpolation, the neglected
-// g tau, the time bias to first order) are what the harness measures against
-// G4.
+// g tau, the time bias to first order away from the sites, the errors of
+// v_g in the weights) are what the harness measures against G4.
 #pragma once
 
 #include <Eigen/Core>
@@ -61,12 +80,20 @@ namespace biasreg::est {
 /// radar with an estimated bias must see a target that a reference reports.
 std::string polar_regression_unsupported(const model::RegistrationSetup& setup);
 
+struct PolarRegressionOptions {
+  /// The largest |tau| (s) for which a linearised row's neglected time-bias
+  /// term must stay small (header); a radar whose time bias is known uses it.
+  double time_bias_bound_s = 1.0;
+};
+
 /// The estimator over reports in stamp order, fed report by report.
 class PolarRegression {
  public:
-  /// Buffers for up to `reports` reports.  The setup's biases are the known
-  /// values (estimated ones are ignored).
-  PolarRegression(const model::RegistrationSetup& setup, std::size_t reports);
+  /// Buffers for up to `reports` reports (the fixes' shares grow with the
+  /// first trial's fixes and keep their room).  The setup's biases are the
+  /// known values (estimated ones are ignored).
+  PolarRegression(const model::RegistrationSetup& setup, std::size_t reports,
+                  const PolarRegressionOptions& options = {});
   PolarRegression(const PolarRegression&) = delete;
   PolarRegression& operator=(const PolarRegression&) = delete;
   void reset();
@@ -105,15 +132,44 @@ class PolarRegression {
     int offset = 0, count = 0;
     int kind[model::kBiasKinds] = {};
   };
-  using ShareMap = Eigen::Map<Eigen::MatrixXd>;
+  struct ExactRow {  // a report near a site, for the exact model (header)
+    int target;
+    LocalTrack track;
+    Eigen::Vector2d measured;  // r_m, th_m
+    double cc, cd, dd;         // sum_f s_f^2 (c_f^2, c_f d_f, d_f^2)
+  };
+  struct ExactRowAt {                    // an exact row at given biases
+    Eigen::Vector4d J_range, J_bearing;  // dh / d(dr, dth, g, tau)
+    Eigen::Vector2d residual;            // measured - h, the bearing wrapped
+    double w_range, w_bearing;
+    Eigen::Vector2d s_range, s_bearing;  // dh / dp_g
+    double tau;
+  };
+  struct RadarSolution {
+    bool informed = false, converged = false;
+    int iterations = 1;
+    Eigen::Vector4d beta = Eigen::Vector4d::Zero();  // the estimated biases, block order
+    Eigen::Matrix4d covariance;                      // H^-1 over them
+    model::RadarBiases biases;                       // all four
+    double cost = 0.0;
+  };
+  using Share = Eigen::Matrix<double, Eigen::Dynamic, 2>;  // bias_count x 2
+  using ShareMap = Eigen::Map<Share>;
   static LocalTrack fit_track(const std::vector<Fix>& fixes, std::size_t lo, std::size_t hi,
                               double t, int degree);
   void drain(int radar, int target);
   void use(int radar, const model::Report& report, Pending& pending);
   void share(int radar, int target, const LocalTrack& track,
              const Eigen::Matrix<double, 4, 2>& z_kinds);
+  static ExactRowAt evaluate(const ExactRow& row, const model::RadarSetup& radar,
+                             const model::RadarBiases& biases);
+  static bool invert(const Eigen::Matrix4d& H, int m, Eigen::Matrix4d& inverse);
+  model::RadarBiases biases_at(int radar, const Eigen::Vector4d& beta) const;
+  RadarSolution solve(int radar) const;
+  void add_exact_rows_to_middle();
 
   model::RegistrationSetup setup_;
+  PolarRegressionOptions options_;
   model::ParameterLayout layout_;
   std::vector<std::vector<Fix>> fixes_;  // per target, in stamp order
   std::vector<bool> referenced_;         // per target
@@ -127,11 +183,16 @@ class PolarRegression {
   std::vector<Eigen::Matrix4d> radar_noise_;  // sum w^2 s^2 a a^T
   std::vector<RadarBlock> blocks_;
   Eigen::Index bias_count_ = 0;
-  // Per target, per fix: X_f then Y_f (bias_count x 2 each, column-major).
+  // Per target, per fix: X_f, Y_f, then the exact rows' share (zero between
+  // estimates), bias_count x 2 each, column-major.
   std::size_t share_stride_ = 0;
   std::vector<std::vector<double>> shares_;
+  std::vector<std::vector<ExactRow>> exact_;  // per radar
+  std::vector<bool> solved_;                  // per radar, at the last estimate
+  std::vector<model::RadarBiases> solution_biases_;
   Eigen::MatrixXd share_xx_, share_xy_, share_yy_;  // S_XX, S_XY, S_YY
-  Eigen::MatrixXd xc_, xd_, yc_, yd_;               // share(): sums over a line's fixes
+  Share xc_, xd_, yc_, yd_;                         // share(): sums over a line's fixes
+  Share fix_share_;                                 // X_f - T Y_f
   Eigen::MatrixXd inverse_normal_, middle_, work_;  // estimate(): H^-1, M
   Eigen::VectorXd tau_;                             // each bias's radar's time bias
   RegistrationEstimate result_;

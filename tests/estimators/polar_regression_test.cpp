@@ -24,34 +24,49 @@ struct Case {
   }
 };
 
+// The ATC radars with ADS-B at 1 s on three aircraft, a3 flying over the west
+// site: at t = 100 s it passes `miss_m` from it at 200 m/s.
+model::RegistrationSetup overflight_setup(double miss_m) {
+  model::RegistrationSetup setup = test::atc_setup();
+  setup.references[0].targets = {0, 1, 2};
+  setup.targets[2].theta = test::motion({-40000.0, miss_m, 200.0, 0.0});
+  return setup;
+}
+
 // The estimate and its claimed covariance written out densely (DESIGN G6):
-// each usable radar report's two rows over every estimated bias, the
-// reference track at its stamp fitted by a dense solve of its own (a line,
-// a parabola for a turning target), then one weighted least-squares solve and
-// the sandwich H^-1 A' W E E' W A H^-1, E the rows' errors per unit noise
-// source: each row's radar noise, each fix's x and y through the fit's
-// pseudo-inverse.
+// each usable radar report's local track by a dense solve of its own (a
+// line, a parabola for a turning target), its two rows over every estimated
+// bias, linearised or, near a site, exact (the rule of the header, with the
+// default time-bias bound); a dense Gauss-Newton over all rows from the
+// linearised rows' solution; then the sandwich H^-1 A' E E' A H^-1 of the
+// whitened rows, E their errors per unit noise source: each row's radar
+// noise, each fix's x and y through the fit's pseudo-inverse.
 struct DenseReference {
   Eigen::VectorXd x;
   Eigen::MatrixXd covariance;        // the sandwich
   Eigen::MatrixXd independent_rows;  // H^-1, the rows taken as independent
+  int exact_reports = 0, dropped_reports = 0;
 };
 
 DenseReference dense_reference(const model::RegistrationSetup& setup,
                                std::span<const model::Report> reports) {
+  const double time_bias_bound_s = PolarRegressionOptions{}.time_bias_bound_s;
   const model::ParameterLayout layout(setup);
-  struct Row {
-    int radar;
-    Eigen::RowVectorXd a;
-    double y, s2_radar, s2_reference;
-    Eigen::Vector2d direction;  // of p_g - v_g tau's error into the row
-    std::vector<std::pair<std::size_t, Eigen::Vector2d>> fixes;  // fix, (c_f, d_f)
-  };
-  std::vector<Row> rows;
   std::vector<const model::Report*> all_fixes;
   for (const model::Report& f : reports) {
     if (!f.from_radar) all_fixes.push_back(&f);
   }
+  const auto sigma_of = [&](std::size_t f) {
+    return setup.references[static_cast<std::size_t>(all_fixes[f]->sensor)].sigma_m;
+  };
+  struct Used {
+    const model::Report* report;
+    Eigen::Vector2d p_g, v_g;
+    std::vector<std::pair<std::size_t, Eigen::Vector2d>> fixes;  // fix, (c_f, d_f)
+    bool exact;
+  };
+  DenseReference dense;
+  std::vector<Used> used;
   for (const model::Report& r : reports) {
     if (!r.from_radar) continue;
     std::vector<std::size_t> fixes;  // indices into all_fixes
@@ -77,85 +92,118 @@ DenseReference dense_reference(const model::RegistrationSetup& setup,
     // Weighted polynomial p(s) = p_g + v_g (s - t) + ..., both axes at once.
     const auto n = static_cast<Eigen::Index>(hi - lo + 1);
     Eigen::MatrixXd X(n, degree + 1), P(n, 2);
-    Eigen::VectorXd sigma(n);
     for (Eigen::Index k = 0; k < n; ++k) {
-      const model::Report& f = *all_fixes[fixes[lo + static_cast<std::size_t>(k)]];
-      sigma[k] = setup.references[static_cast<std::size_t>(f.sensor)].sigma_m;
-      for (int c = 0; c <= degree; ++c) X(k, c) = std::pow(f.time_s - t, c) / sigma[k];
-      P.row(k) = f.value.transpose() / sigma[k];
+      const std::size_t f = fixes[lo + static_cast<std::size_t>(k)];
+      for (int c = 0; c <= degree; ++c)
+        X(k, c) = std::pow(all_fixes[f]->time_s - t, c) / sigma_of(f);
+      P.row(k) = all_fixes[f]->value.transpose() / sigma_of(f);
     }
     const Eigen::MatrixXd pinv = X.completeOrthogonalDecomposition().pseudoInverse();
     const Eigen::MatrixXd track = pinv * P;  // rows: p_g', v_g', ...
-    const Eigen::Vector2d p_g = track.row(0).transpose();
-    const Eigen::Vector2d v_g =
-        degree > 0 ? Eigen::Vector2d(track.row(1).transpose()) : Eigen::Vector2d::Zero();
+    Used u{&r,
+           track.row(0).transpose(),
+           degree > 0 ? Eigen::Vector2d(track.row(1).transpose()) : Eigen::Vector2d::Zero(),
+           {},
+           false};
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const std::size_t f = fixes[lo + static_cast<std::size_t>(k)];
+      u.fixes.emplace_back(f, Eigen::Vector2d(pinv(0, k) / sigma_of(f),
+                                              degree > 0 ? pinv(1, k) / sigma_of(f) : 0.0));
+    }
+    // Near the site: too near, or the exact model.
     const double variance = pinv.row(0).squaredNorm();
-    const Eigen::Vector2d q = p_g - radar.site_m;
-    const double r_g = q.norm();
-    const Eigen::Vector2d u = q / r_g, u_perp(-u.y(), u.x());
-    const Eigen::Vector4d range_row(1.0, 0.0, r_g, -u.dot(v_g));
-    const Eigen::Vector4d bearing_row(0.0, 1.0, 0.0, -u_perp.dot(v_g) / r_g);
-    Row range{r.sensor,
-              Eigen::RowVectorXd::Zero(layout.bias_count()),
-              r.value[0] - r_g,
-              radar.sigma_range_m * radar.sigma_range_m,
-              variance,
-              u,
-              {}};
-    Row bearing{r.sensor,
-                range.a,
-                model::wrap_angle(r.value[1] - std::atan2(q.y(), q.x())),
-                radar.sigma_bearing_rad * radar.sigma_bearing_rad,
-                variance / (r_g * r_g),
-                u_perp / r_g,
-                {}};
-    for (int k = 0; k < model::kBiasKinds; ++k) {
-      const int i = layout.bias_index(r.sensor, static_cast<model::BiasKind>(k));
-      if (i >= 0) {
-        range.a[i] = range_row[k];
-        bearing.a[i] = bearing_row[k];
+    const double r_g = (u.p_g - radar.site_m).norm();
+    const double bound = radar.estimated[3] ? time_bias_bound_s : std::abs(radar.biases[3]);
+    const double nearest = r_g - u.v_g.norm() * bound;
+    if (nearest < 10.0 * std::sqrt(variance)) {
+      ++dense.dropped_reports;
+      continue;
+    }
+    const double range_error = 0.5 * bound * bound * u.v_g.squaredNorm() / nearest;
+    const double s2_range = radar.sigma_range_m * radar.sigma_range_m + variance;
+    const double s2_bearing =
+        radar.sigma_bearing_rad * radar.sigma_bearing_rad + variance / (r_g * r_g);
+    u.exact = range_error > 0.1 * std::sqrt(s2_range) ||
+              range_error / nearest > 0.1 * std::sqrt(s2_bearing);
+    dense.exact_reports += u.exact ? 1 : 0;
+    used.push_back(u);
+  }
+  // The whitened rows at x: residuals, Jacobians and errors per unit noise.
+  const auto rows = static_cast<Eigen::Index>(2 * used.size());
+  const auto sources = rows + 2 * static_cast<Eigen::Index>(all_fixes.size());
+  Eigen::MatrixXd A(rows, layout.bias_count()), E(rows, sources);
+  Eigen::VectorXd residual(rows);
+  const auto rows_at = [&](const Eigen::VectorXd& x, bool linear_only) {
+    A.setZero();
+    E.setZero();
+    residual.setZero();
+    for (std::size_t k = 0; k < used.size(); ++k) {
+      const Used& u = used[k];
+      if (linear_only && u.exact) continue;
+      const model::RadarSetup& radar = setup.radars[static_cast<std::size_t>(u.report->sensor)];
+      const model::RadarBiases b = layout.radar_biases(u.report->sensor, x);
+      const double tau = b[3];
+      Eigen::Vector2d h, s_range, s_bearing;
+      Eigen::Vector4d J_range, J_bearing;
+      double variance = 0.0;
+      for (const auto& [f, cd] : u.fixes) {
+        const double coefficient = cd[0] - (u.exact ? tau : 0.0) * cd[1];
+        variance += sigma_of(f) * sigma_of(f) * coefficient * coefficient;
+      }
+      if (!u.exact) {
+        const Eigen::Vector2d q = u.p_g - radar.site_m;
+        const double r_g = q.norm();
+        const Eigen::Vector2d e = q / r_g, e_perp(-e.y(), e.x());
+        J_range << 1.0, 0.0, r_g, -e.dot(u.v_g);
+        J_bearing << 0.0, 1.0, 0.0, -e_perp.dot(u.v_g) / r_g;
+        h << r_g + J_range.dot(b), std::atan2(q.y(), q.x()) + J_bearing.dot(b);
+        s_range = e;
+        s_bearing = e_perp / r_g;
       } else {
-        range.y -= range_row[k] * radar.biases[k];
-        bearing.y -= bearing_row[k] * radar.biases[k];
+        const Eigen::Vector2d q = u.p_g - u.v_g * tau - radar.site_m;
+        const double range = q.norm();
+        const Eigen::Vector2d e = q / range, e_perp(-e.y(), e.x());
+        J_range << 1.0, 0.0, range, -(1.0 + b[2]) * e.dot(u.v_g);
+        J_bearing << 0.0, 1.0, 0.0, -e_perp.dot(u.v_g) / range;
+        h << (1.0 + b[2]) * range + b[0], std::atan2(q.y(), q.x()) + b[1];
+        s_range = (1.0 + b[2]) * e;
+        s_bearing = e_perp / range;
+      }
+      const double r_g = (u.p_g - u.v_g * (u.exact ? tau : 0.0) - radar.site_m).norm();
+      const double gain2 = u.exact ? (1.0 + b[2]) * (1.0 + b[2]) : 1.0;
+      const double s_radar[2] = {radar.sigma_range_m, radar.sigma_bearing_rad};
+      const double whiten[2] = {1.0 / std::sqrt(s_radar[0] * s_radar[0] + gain2 * variance),
+                                1.0 / std::sqrt(s_radar[1] * s_radar[1] + variance / (r_g * r_g))};
+      const Eigen::Vector4d J[2] = {J_range, J_bearing};
+      const Eigen::Vector2d s[2] = {s_range, s_bearing};
+      for (int row = 0; row < 2; ++row) {
+        const auto at = static_cast<Eigen::Index>(2 * k) + row;
+        const double difference = u.report->value[row] - h[row];
+        residual[at] = whiten[row] * (row == 1 ? model::wrap_angle(difference) : difference);
+        for (int kind = 0; kind < model::kBiasKinds; ++kind) {
+          const int i = layout.bias_index(u.report->sensor, static_cast<model::BiasKind>(kind));
+          if (i >= 0) A(at, i) = whiten[row] * J[row][kind];
+        }
+        E(at, at) = whiten[row] * s_radar[row];
+        for (const auto& [f, cd] : u.fixes) {
+          const Eigen::Vector2d share = -whiten[row] * (cd[0] - tau * cd[1]) * sigma_of(f) * s[row];
+          E(at, rows + 2 * static_cast<Eigen::Index>(f)) = share.x();
+          E(at, rows + 2 * static_cast<Eigen::Index>(f) + 1) = share.y();
+        }
       }
     }
-    for (Eigen::Index k = 0; k < n; ++k) {
-      const Eigen::Vector2d cd(pinv(0, k) / sigma[k], degree > 0 ? pinv(1, k) / sigma[k] : 0.0);
-      range.fixes.emplace_back(fixes[lo + static_cast<std::size_t>(k)], cd);
+  };
+  dense.x = Eigen::VectorXd::Zero(layout.bias_count());
+  for (int iteration = 0; iteration < 50; ++iteration) {
+    rows_at(dense.x, iteration == 0);
+    const Eigen::VectorXd step = A.colPivHouseholderQr().solve(residual);
+    dense.x += step;
+    if (iteration > 0 && (step.array().abs() <= 1e-14 * (1.0 + dense.x.array().abs())).all()) {
+      break;
     }
-    bearing.fixes = range.fixes;
-    rows.push_back(range);
-    rows.push_back(bearing);
   }
-  const auto m = static_cast<Eigen::Index>(rows.size());
-  Eigen::MatrixXd A(m, layout.bias_count());
-  Eigen::VectorXd y(m), w(m);
-  for (Eigen::Index k = 0; k < m; ++k) {
-    const Row& row = rows[static_cast<std::size_t>(k)];
-    w[k] = 1.0 / (row.s2_radar + row.s2_reference);
-    A.row(k) = std::sqrt(w[k]) * row.a;
-    y[k] = std::sqrt(w[k]) * row.y;
-  }
-  DenseReference dense;
-  dense.x = A.colPivHouseholderQr().solve(y);
+  rows_at(dense.x, false);
   dense.independent_rows = (A.transpose() * A).inverse();
-  // Each row's error per unit noise source (whitened by its weight).
-  const auto sources = m + 2 * static_cast<Eigen::Index>(all_fixes.size());
-  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(m, sources);
-  for (Eigen::Index k = 0; k < m; ++k) {
-    const Row& row = rows[static_cast<std::size_t>(k)];
-    const model::RadarSetup& radar = setup.radars[static_cast<std::size_t>(row.radar)];
-    const int tau_index = layout.bias_index(row.radar, model::BiasKind::time_bias);
-    const double tau = tau_index >= 0 ? dense.x[tau_index] : radar.biases[3];
-    E(k, k) = std::sqrt(w[k] * row.s2_radar);
-    for (const auto& [f, cd] : row.fixes) {
-      const double sigma = setup.references[static_cast<std::size_t>(all_fixes[f]->sensor)].sigma_m;
-      const Eigen::Vector2d share =
-          -std::sqrt(w[k]) * (cd[0] - tau * cd[1]) * sigma * row.direction;
-      E(k, m + 2 * static_cast<Eigen::Index>(f)) = share.x();
-      E(k, m + 2 * static_cast<Eigen::Index>(f) + 1) = share.y();
-    }
-  }
   const Eigen::MatrixXd gain = dense.independent_rows * A.transpose() * E;
   dense.covariance = gain * gain.transpose();
   return dense;
@@ -196,6 +244,29 @@ TEST(PolarRegression, EqualsADenseLeastSquaresSolve) {
   }
   EXPECT_TRUE(CovarianceNear(e.bias_covariance, dense.covariance, 1e-10));
   EXPECT_FALSE(CovarianceNear(dense.independent_rows, dense.covariance, 0.01));
+}
+
+// Near the west site the time bias moves the target's bearing by up to a
+// radian: there the rows take the exact model (and the nearest stamps none),
+// and the estimate and the sandwich still equal the dense solve's.
+TEST(PolarRegression, EqualsADenseSolveNearASite) {
+  const model::RegistrationSetup truth = overflight_setup(150.0);
+  const auto schedule = sim::report_schedule(truth, 160.0);
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(truth, schedule, 5, 0, 0, reports);
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  const DenseReference dense = dense_reference(known, reports);
+  EXPECT_GT(dense.exact_reports, 10);
+  EXPECT_GT(dense.dropped_reports, 0);
+  PolarRegression estimator(known, reports.size());
+  for (const model::Report& r : reports) estimator.add(r);
+  const RegistrationEstimate& e = estimator.estimate();
+  ASSERT_EQ(e.summary.status, Status::converged);
+  EXPECT_GT(e.summary.iterations, 1);
+  for (Eigen::Index i = 0; i < dense.x.size(); ++i) {
+    EXPECT_NEAR(e.x[i], dense.x[i], 1e-8 * std::sqrt(dense.covariance(i, i))) << i;
+  }
+  EXPECT_TRUE(CovarianceNear(e.bias_covariance, dense.covariance, 1e-10));
 }
 
 // Noise-free reports: the linearised model is exact up to its neglected
@@ -296,6 +367,16 @@ TEST(PolarRegression, ClaimedCovarianceMatchesItsErrorsWithSparseFixes) {
   constexpr int kTrials = 1000;
   const double d = 8.0;
   EXPECT_NEAR(mean_nees(truth, 240.0, kTrials), d, 4.0 * std::sqrt(2.0 * d / kTrials));
+}
+
+// An aircraft passing 60 m from the west site (the shape of
+// configs/regression_near_site.toml): linearised there, the rows gave a NEES
+// of 42 of 8 with the sandwich covariance (the west time bias 10 sigma off).
+TEST(PolarRegression, ClaimedCovarianceMatchesItsErrorsNearASite) {
+  constexpr int kTrials = 500;
+  const double d = 8.0;
+  EXPECT_NEAR(mean_nees(overflight_setup(60.0), 200.0, kTrials), d,
+              4.0 * std::sqrt(2.0 * d / kTrials));
 }
 
 TEST(PolarRegression, NeedsAReference) {
