@@ -593,8 +593,8 @@ class ConfiguredPolarRegression final : public ConfiguredEstimator {
 
 constexpr OptionHelp kPolarRegressionOptions[] = {
     {"time_bias_bound_s", "1",
-     "largest |time bias| the linearised rows must hold for; rows near a site beyond it take "
-     "the exact model"},
+     "largest |time bias| (s) the first-order rows must hold for; rows near a site where they "
+     "would not take the exact model"},
 };
 
 std::unique_ptr<ConfiguredEstimator> configure_polar_regression(OptionReader& reader) {
@@ -607,7 +607,8 @@ std::unique_ptr<ConfiguredEstimator> configure_polar_regression(OptionReader& re
 
 const EstimatorEntry kPolarRegressionEstimator{
     "polar-regression",
-    "each radar's biases regressed on a locally fitted reference track, closed form (DESIGN G6)",
+    "each radar's biases regressed on a locally fitted reference track, closed form away from "
+    "the sites (DESIGN G6)",
     kPolarRegressionOptions,
     configure_polar_regression,
     kGeneralModel,

@@ -244,6 +244,20 @@ TEST(PolarRegression, EqualsADenseLeastSquaresSolve) {
   }
   EXPECT_TRUE(CovarianceNear(e.bias_covariance, dense.covariance, 1e-10));
   EXPECT_FALSE(CovarianceNear(dense.independent_rows, dense.covariance, 0.01));
+  // The radars' estimates are correlated through the fixes they share (a
+  // correlation of 0.04 here; H^-1 has no cross-radar block).
+  const model::ParameterLayout layout(c.known);
+  double cross = 0.0;
+  for (Eigen::Index i = 0; i < dense.x.size(); ++i) {
+    for (Eigen::Index k = 0; k < dense.x.size(); ++k) {
+      if (layout.biases()[static_cast<std::size_t>(i)].radar == 0 &&
+          layout.biases()[static_cast<std::size_t>(k)].radar == 1) {
+        cross = std::max(cross, std::abs(e.bias_covariance(i, k)) /
+                                    std::sqrt(e.bias_covariance(i, i) * e.bias_covariance(k, k)));
+      }
+    }
+  }
+  EXPECT_GT(cross, 0.02);
 }
 
 // Near the west site the time bias moves the target's bearing by up to a
