@@ -352,12 +352,16 @@ double mean_nees(const model::RegistrationSetup& truth, double duration_s, int t
   std::vector<model::Report> reports(schedule.size());
   PolarRegression estimator(known, reports.size());
   double sum = 0.0;
+  int poor = 0;
   for (int trial = 0; trial < trials; ++trial) {
     sim::generate_reports(truth, schedule, 11, 0, static_cast<std::uint64_t>(trial), reports);
     estimator.reset();
     for (const model::Report& r : reports) estimator.add(r);
     const RegistrationEstimate& e = estimator.estimate();
-    EXPECT_EQ(e.summary.status, Status::converged);
+    // DESIGN G8 fails a consistent fit once in 10^4: at most 2 of up to 2000
+    // trials (Poisson(0.2) exceeds 2 with probability 1e-3).
+    poor += e.summary.status == Status::poor_fit;
+    EXPECT_NE(e.summary.status, Status::singular) << "trial " << trial;
     Eigen::VectorXd error = e.x - beta;
     for (Eigen::Index i = 0; i < error.size(); ++i) {
       if (layout.biases()[static_cast<std::size_t>(i)].kind == model::BiasKind::bearing_bias) {
@@ -366,6 +370,7 @@ double mean_nees(const model::RegistrationSetup& truth, double duration_s, int t
     }
     sum += error.dot(e.bias_covariance.ldlt().solve(error));
   }
+  EXPECT_LE(poor, 2) << "poor fits in " << trials << " trials";
   return sum / trials;
 }
 
