@@ -213,7 +213,8 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
 
 void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out) {
   const std::string document = general_estimate_document(request);
-  for (const auto& d : nlohmann::ordered_json::parse(document)["weak_directions"]) {
+  const nlohmann::ordered_json parsed = nlohmann::ordered_json::parse(document);
+  for (const auto& d : parsed["weak_directions"]) {
     std::string names;
     for (const auto& name : d["parameters"]) {
       names += (names.empty() ? "" : ", ") + name.get<std::string>();
