@@ -74,7 +74,7 @@ std::string_view EstimatorEntry::models_text() const {
 #undef BIASREG_ENTRY
 
 std::span<const EstimatorEntry* const> estimator_registry() {
-#define BIASREG_ENTRY(entry) &entry,
+#define BIASREG_ENTRY(entry) &(entry),
   static const EstimatorEntry* const kEntries[] = {
 #include "estimators/estimator_list.inc"
   };

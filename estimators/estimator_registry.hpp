@@ -151,7 +151,7 @@ struct EstimatorEntry {
 /// (estimators/CMakeLists.txt); an entry defined without one, or two entries
 /// at one rank, stop the configuration with a message.
 #define BIASREG_REGISTER_ESTIMATOR(entry, rank) \
-  static_assert((rank) > 0 && sizeof(entry) > 0, "a registry rank is positive")
+  static_assert((rank) > 0, #entry ": a registry rank is positive")
 
 /// Every registered estimator, in rank order (that of DESIGN 6).
 std::span<const EstimatorEntry* const> estimator_registry();

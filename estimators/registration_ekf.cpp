@@ -145,15 +145,13 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
       setup_.targets[static_cast<std::size_t>(target)].kind == model::MotionKind::stationary;
   // Inputs: z1 (2), z2 (2), then the bias states the reports depend on.
   // Two reports' radars' estimated biases at most.
-  std::array<int, 2 * model::kBiasKinds> bias_states{};
-  int m = 0;
+  int bias_states[2 * model::kBiasKinds] = {}, m = 0;
   for (const model::Report* r : {&first, &second}) {
     if (!r->from_radar) continue;
     for (int k = 0; k < model::kBiasKinds; ++k) {
       const int i = layout_.bias_index(r->sensor, static_cast<model::BiasKind>(k));
-      if (i >= 0 && std::find(bias_states.begin(), bias_states.begin() + m, bias_state(i)) ==
-                        bias_states.begin() + m) {
-        bias_states[static_cast<std::size_t>(m++)] = bias_state(i);
+      if (i >= 0 && std::find(bias_states, bias_states + m, bias_state(i)) == bias_states + m) {
+        bias_states[m++] = bias_state(i);
       }
     }
   }

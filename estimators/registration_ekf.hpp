@@ -98,7 +98,7 @@ class RegistrationEkf {
   // One update's work: the states it touches (a target's p and v, its
   // radar's estimated biases), H over them, P H', the gain.
   static constexpr int kMaxTouched = 4 + model::kBiasKinds;
-  std::array<int, kMaxTouched> index_{};
+  int index_[kMaxTouched] = {};
   int count_ = 0;
   Eigen::Matrix<double, 2, kMaxTouched> H_;
   Eigen::MatrixXd PHt_, K_;
