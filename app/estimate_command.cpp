@@ -72,7 +72,7 @@ void fill_scan_periods(model::RegistrationSetup& setup, std::span<const model::R
     if (setup.radars[i].scan_period_s > 0.0) continue;
     std::vector<std::vector<double>> stamps(setup.targets.size());
     for (const model::Report& r : reports) {
-      if (r.from_radar && r.sensor == static_cast<int>(i)) {
+      if (r.sensor == setup.radar_sensor(static_cast<int>(i))) {
         stamps[static_cast<std::size_t>(r.target)].push_back(r.time_s);
       }
     }
@@ -105,8 +105,9 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
   // The targets each reference reports: those it has rows of.
   for (model::ReferenceSetup& reference : setup.references) reference.targets.clear();
   for (const model::Report& r : reports) {
-    if (r.from_radar) continue;
-    std::vector<int>& targets = setup.references[static_cast<std::size_t>(r.sensor)].targets;
+    const int reference = setup.reference_of(r.sensor);
+    if (reference < 0) continue;
+    std::vector<int>& targets = setup.references[static_cast<std::size_t>(reference)].targets;
     if (std::find(targets.begin(), targets.end(), r.target) == targets.end()) {
       targets.push_back(r.target);
     }

@@ -211,7 +211,7 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
   out.pairs.clear();
   for (std::size_t k = 0; k < schedule.size(); ++k) {
     const model::Report& r = schedule[k];
-    if (!r.from_radar) continue;
+    if (truth.radar_of(r.sensor) < 0) continue;
     // The fix of the same stamp, to rounding (stamps are phase + n period).
     const double tolerance = 1e-9 * std::max(1.0, std::abs(r.time_s));
     std::size_t match = schedule.size();
@@ -219,7 +219,7 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
     while (first > 0 && schedule[first - 1].time_s >= r.time_s - tolerance) --first;
     for (std::size_t m = first; m < schedule.size() && schedule[m].time_s <= r.time_s + tolerance;
          ++m) {
-      if (!schedule[m].from_radar && schedule[m].target == r.target) {
+      if (truth.reference_of(schedule[m].sensor) >= 0 && schedule[m].target == r.target) {
         match = m;
         break;
       }
@@ -228,7 +228,9 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
       return fmt::format("a reference fix of target '{}' at every radar stamp (none at t = {} s)",
                          truth.targets[static_cast<std::size_t>(r.target)].name, r.time_s);
     }
-    const double sigma = truth.references[static_cast<std::size_t>(schedule[match].sensor)].sigma_m;
+    const double sigma =
+        truth.references[static_cast<std::size_t>(truth.reference_of(schedule[match].sensor))]
+            .sigma_m;
     if (out.pairs.empty()) out.sigma_reference_m = sigma;
     if (sigma != out.sigma_reference_m) return "one reference sigma for every paired fix";
     out.pairs.emplace_back(k, match);
@@ -583,9 +585,10 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
     const model::RegistrationSetup truth = config.truth(s);
     // A target at a radar's site has no bearing (G1 divides by |q|).
     for (const model::Report& r : sim::report_schedule(truth, config.duration_s)) {
-      if (!r.from_radar) continue;
+      if (truth.radar_of(r.sensor) < 0) continue;
       const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
-      const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(r.sensor)];
+      const model::RadarSetup& radar =
+          truth.radars[static_cast<std::size_t>(truth.radar_of(r.sensor))];
       const double range =
           (model::motion_position(target.kind, target.theta, r.time_s - radar.biases[3]) -
            radar.site_m)

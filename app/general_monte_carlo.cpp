@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <limits>
+#include <optional>
 
 #include "estimators/registration_bound.hpp"
 #include "sim/registration_world.hpp"
@@ -69,6 +70,7 @@ class GeneralRecords {
 struct ScenarioWork {
   model::RegistrationSetup truth;
   model::RegistrationSetup known;  ///< what the estimators know: estimated biases zeroed
+  std::optional<model::Sensors> sensors;  ///< the truth's, which draw the noise
   std::vector<model::Report> schedule;
   std::vector<std::size_t> prefix;  ///< reports stamped <= each evaluation time
   Eigen::VectorXd beta;             ///< the true estimated biases
@@ -125,7 +127,7 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t s
                ThreadWork& thread, const std::atomic<int>* stop, GeneralRecords& records,
                long slot) {
   std::vector<model::Report>& reports = thread.reports;
-  sim::generate_reports(w.truth, w.schedule, config.seed, scenario,
+  sim::generate_reports(*w.sensors, w.schedule, config.seed, scenario,
                         static_cast<std::uint64_t>(trial), reports);
   const int biases = records.biases();
   for (int e = 0; e < records.estimators(); ++e) {
@@ -277,6 +279,7 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
     ScenarioWork& w = scenario->work;
     w.truth = config.truth(s);
     w.known = model::known_to_estimators(w.truth);
+    w.sensors.emplace(w.truth);
     w.schedule = sim::report_schedule(w.truth, config.duration_s);
     const model::ParameterLayout parameters(w.truth);
     w.beta = parameters.pack(w.truth).head(parameters.bias_count());

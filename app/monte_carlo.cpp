@@ -218,8 +218,9 @@ ScenarioResult prepare(const RunConfig& config, const ScenarioConfig& scenario) 
   setup.targets.push_back({scenario.name, scenario.motion.kind, scenario.motion.parameters()});
   est::RegistrationBoundAccumulator bound(setup);
   for (const sim::TruthSample& t : result.truth) {
-    bound.add({t.time_s, true, 0, 0, Eigen::Vector2d::Zero()});  // values unused by the bound
-    bound.add({t.time_s, false, 0, 0, Eigen::Vector2d::Zero()});
+    // The values are unused by the bound.
+    bound.add({t.time_s, setup.radar_sensor(0), 0, Eigen::Vector2d::Zero()});
+    bound.add({t.time_s, setup.reference_sensor(0), 0, Eigen::Vector2d::Zero()});
     const Eigen::MatrixXd b = bound.bound();
     result.bound_variance.push_back(b.rows() == 2 ? Eigen::Vector2d(b.diagonal())
                                                   : Eigen::Vector2d::Constant(INFINITY));

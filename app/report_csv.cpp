@@ -89,14 +89,16 @@ std::vector<model::Report> read_reports(const std::string& path,
       throw InputError(path, line_number, "target",
                        fmt::format("unknown target '{}'", CsvLines::printable(fields[2])));
     }
-    r.from_radar = radar >= 0;
-    r.sensor = r.from_radar ? radar : reference;
-    const std::size_t filled = r.from_radar ? 3 : 5, empty = r.from_radar ? 5 : 3;
+    // The file's two kinds of row are the plane's two sensors: a radar row
+    // fills range and bearing, a reference row x and y.
+    const bool radar_row = radar >= 0;
+    r.sensor = radar_row ? setup.radar_sensor(radar) : setup.reference_sensor(reference);
+    const std::size_t filled = radar_row ? 3 : 5, empty = radar_row ? 5 : 3;
     for (std::size_t c = empty; c < empty + 2; ++c) {
       if (!fields[c].empty()) {
         throw InputError(
             path, line_number, kColumns[c],
-            fmt::format("must be empty for a {} row", r.from_radar ? "radar" : "reference"));
+            fmt::format("must be empty for a {} row", radar_row ? "radar" : "reference"));
       }
     }
     r.value = Eigen::Vector2d(number(filled), number(filled + 1));
@@ -104,12 +106,12 @@ std::vector<model::Report> read_reports(const std::string& path,
       throw InputError(path, line_number, "time_s",
                        fmt::format("|time| must be at most 1e9 s, found {}", r.time_s));
     }
-    const double largest = r.from_radar ? r.value[0] : r.value.cwiseAbs().maxCoeff();
-    if (largest > 1e7 || (r.from_radar && std::abs(r.value[1]) > 100.0)) {
+    const double largest = radar_row ? r.value[0] : r.value.cwiseAbs().maxCoeff();
+    if (largest > 1e7 || (radar_row && std::abs(r.value[1]) > 100.0)) {
       throw InputError(path, line_number, kColumns[filled],
                        "beyond the model's range (|distances| <= 1e7 m, |bearings| <= 100 rad)");
     }
-    if (r.from_radar && !(r.value[0] > 0.0)) {
+    if (radar_row && !(r.value[0] > 0.0)) {
       throw InputError(path, line_number, "range_m",
                        fmt::format("range must be positive, found {}", r.value[0]));
     }

@@ -131,13 +131,16 @@ void PolarRegression::reset() {
 void PolarRegression::add(const model::Report& report) {
   const std::size_t j = static_cast<std::size_t>(report.target);
   if (!referenced_[j]) return;
-  if (report.from_radar) {
-    pending_[static_cast<std::size_t>(report.sensor) * setup_.targets.size() + j].reports.push_back(
-        report);
-    drain(report.sensor, report.target);
+  // The regression is of the plane's radars on its references (DESIGN G6):
+  // it reads the sensor's place in the setup, not a model.
+  const int radar = setup_.radar_of(report.sensor);
+  if (radar >= 0) {
+    pending_[static_cast<std::size_t>(radar) * setup_.targets.size() + j].reports.push_back(report);
+    drain(radar, report.target);
     return;
   }
-  const double sigma = setup_.references[static_cast<std::size_t>(report.sensor)].sigma_m;
+  const double sigma =
+      setup_.references[static_cast<std::size_t>(setup_.reference_of(report.sensor))].sigma_m;
   fixes_[j].push_back({report.time_s, report.value, 1.0 / (sigma * sigma)});
   shares_[j].resize(shares_[j].size() + share_stride_, 0.0);
   for (int i = 0; i < static_cast<int>(setup_.radars.size()); ++i) drain(i, report.target);

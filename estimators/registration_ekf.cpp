@@ -3,6 +3,7 @@
 
 #include <Eigen/LU>
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <limits>
 
@@ -17,22 +18,11 @@ constexpr int kMaxSub = 4 + model::kBiasKinds;
 using SubMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxSub, kMaxSub>;
 using SubVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxSub, 1>;
 
-Eigen::Matrix2d report_noise(const model::RegistrationSetup& setup, const model::Report& r) {
-  if (r.from_radar) {
-    const model::RadarSetup& radar = setup.radars[static_cast<std::size_t>(r.sensor)];
-    return Eigen::Vector2d(radar.sigma_range_m * radar.sigma_range_m,
-                           radar.sigma_bearing_rad * radar.sigma_bearing_rad)
-        .asDiagonal();
-  }
-  const double s = setup.references[static_cast<std::size_t>(r.sensor)].sigma_m;
-  return s * s * Eigen::Matrix2d::Identity();
-}
-
 }  // namespace
 
 RegistrationEkf::RegistrationEkf(const model::RegistrationSetup& setup,
                                  const RegistrationEkfOptions& options)
-    : setup_(setup), layout_(setup_), options_(options) {
+    : setup_(setup), layout_(setup_), sensors_(setup_), options_(options) {
   const int targets = static_cast<int>(setup_.targets.size());
   bias_offset_ = 4 * targets;
   const int n = bias_offset_ + layout_.bias_count();
@@ -62,19 +52,27 @@ void RegistrationEkf::reset() {
   }
   std::fill(stage_.begin(), stage_.end(), 0);
   started_ = false;
-  radar_updates_ = 0;
+  biased_updates_ = 0;
   innovation_cost_ = 0.0;
   innovation_dof_ = 0.0;
   time_s_ = 0.0;
 }
 
-model::RadarBiases RegistrationEkf::radar_biases(int radar) const {
+model::RadarBiases RegistrationEkf::sensor_biases(int sensor) const {
+  const int radar = setup_.radar_of(sensor);
+  if (radar < 0) return model::RadarBiases::Zero();
   model::RadarBiases b = setup_.radars[static_cast<std::size_t>(radar)].biases;
   for (int k = 0; k < model::kBiasKinds; ++k) {
     const int i = layout_.bias_index(radar, static_cast<model::BiasKind>(k));
     if (i >= 0) b[k] = x_[bias_state(i)];
   }
   return b;
+}
+
+Eigen::Matrix2d RegistrationEkf::noise(const model::Report& report) const {
+  const model::SensorModel& sensor = sensors_[report.sensor];
+  assert(sensor.dimension() == 2);  // the filter's updates are 2-row
+  return Eigen::Vector2d(sensor.noise().variance()).asDiagonal();
 }
 
 void RegistrationEkf::predict_to(double time_s) {
@@ -111,16 +109,12 @@ void RegistrationEkf::add(const model::Report& report) {
   predict_to(report.time_s);
   const std::size_t j = static_cast<std::size_t>(report.target);
   if (stage_[j] == 2) {
-    if (report.from_radar) {
-      update_radar(report);
-    } else {
-      update_reference(report);
-    }
+    update(report);
     return;
   }
   // A target a reference reports enters from the reference's fixes (linear);
-  // its radar reports before that are not used.
-  if (report.from_radar && referenced_[j]) return;
+  // its biased reports before that are not used.
+  if (sensors_[report.sensor].has_biases() && referenced_[j]) return;
   const bool stationary = setup_.targets[j].kind == model::MotionKind::stationary;
   if (stage_[j] == 0 && !stationary) {
     first_[j] = report;
@@ -129,10 +123,7 @@ void RegistrationEkf::add(const model::Report& report) {
   }
   // The second point from the same sensor, so that its biases mostly cancel
   // in the velocity.
-  if (stage_[j] == 1 &&
-      (first_[j].from_radar != report.from_radar || first_[j].sensor != report.sensor)) {
-    return;
-  }
+  if (stage_[j] == 1 && first_[j].sensor != report.sensor) return;
   initialize(report.target, stage_[j] == 1 ? first_[j] : report, report);
 }
 
@@ -147,30 +138,22 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
   // Two reports' radars' estimated biases at most.
   int bias_states[2 * model::kBiasKinds] = {}, m = 0;
   for (const model::Report* r : {&first, &second}) {
-    if (!r->from_radar) continue;
     for (int k = 0; k < model::kBiasKinds; ++k) {
-      const int i = layout_.bias_index(r->sensor, static_cast<model::BiasKind>(k));
+      const int i = layout_.sensor_bias_index(r->sensor, static_cast<model::BiasKind>(k));
       if (i >= 0 && std::find(bias_states, bias_states + m, bias_state(i)) == bias_states + m) {
         bias_states[m++] = bias_state(i);
       }
     }
   }
-  auto position_at = [&](const model::Report& r, const Eigen::Vector2d& z, double& time_s,
+  auto position_at = [&](const model::Report& r, const model::Measurement& z, double& time_s,
                          double& tau) {
-    if (!r.from_radar) {
-      time_s = r.time_s;
-      tau = 0.0;
-      return z;
-    }
-    const model::RadarBiases b = radar_biases(r.sensor);
-    tau = b[3];
-    time_s = r.time_s - tau;
-    const double range = (z[0] - b[0]) / (1.0 + b[2]);
-    const double bearing = z[1] - b[1];
-    return Eigen::Vector2d(setup_.radars[static_cast<std::size_t>(r.sensor)].site_m +
-                           range * Eigen::Vector2d(std::cos(bearing), std::sin(bearing)));
+    const model::SensorModel& sensor = sensors_[r.sensor];
+    const model::RadarBiases b = sensor_biases(r.sensor);
+    tau = b[static_cast<int>(model::BiasKind::time_bias)];
+    time_s = sensor.measured_time(r.time_s, b);
+    return sensor.locate(z, b);
   };
-  Eigen::Vector2d z1 = first.value, z2 = second.value;
+  model::Measurement z1 = first.value, z2 = second.value;
   auto map = [&](Eigen::Vector4d& out) {
     double t1, tau1, t2, tau2;
     const Eigen::Vector2d g1 = position_at(first, z1, t1, tau1);
@@ -191,12 +174,12 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
   Eigen::Matrix4d J_z = Eigen::Matrix4d::Zero();
   Eigen::Matrix<double, 4, 2 * model::kBiasKinds> J_b =
       Eigen::Matrix<double, 4, 2 * model::kBiasKinds>::Zero();
-  const Eigen::Matrix2d R1 = report_noise(setup_, first), R2 = report_noise(setup_, second);
+  const Eigen::Matrix2d R1 = noise(first), R2 = noise(second);
   const Eigen::Vector4d z_step(1e-3 * std::sqrt(R1(0, 0)), 1e-3 * std::sqrt(R1(1, 1)),
                                1e-3 * std::sqrt(R2(0, 0)), 1e-3 * std::sqrt(R2(1, 1)));
   Eigen::Vector4d plus, minus;
   for (int k = 0; k < 4; ++k) {
-    Eigen::Vector2d& z = k < 2 ? z1 : z2;
+    model::Measurement& z = k < 2 ? z1 : z2;
     const double saved = z[k % 2];
     z[k % 2] = saved + z_step[k];
     map(plus);
@@ -240,41 +223,30 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
   stage_[static_cast<std::size_t>(target)] = 2;
 }
 
-void RegistrationEkf::update_reference(const model::Report& report) {
-  const int o = target_offset(report.target);
-  count_ = 2;
-  index_[0] = o;
-  index_[1] = o + 1;
-  H_.setZero();
-  H_(0, 0) = H_(1, 1) = 1.0;
-  const Eigen::Vector2d innovation = report.value - x_.segment<2>(o);
-  const Eigen::Matrix2d S = P_.block<2, 2>(o, o) + report_noise(setup_, report);
-  PHt_ = P_.middleCols<2>(o);
-  correct(innovation, S);
-}
-
-void RegistrationEkf::update_radar(const model::Report& report) {
-  ++radar_updates_;
-  const model::RadarSetup& radar = setup_.radars[static_cast<std::size_t>(report.sensor)];
+void RegistrationEkf::update(const model::Report& report) {
+  const model::SensorModel& sensor = sensors_[report.sensor];
+  const model::DiagonalNoise& noise_model = sensor.noise();
+  if (sensor.has_biases()) ++biased_updates_;
   const int o = target_offset(report.target);
   const bool moving =
       setup_.targets[static_cast<std::size_t>(report.target)].kind != model::MotionKind::stationary;
-  const model::RadarBiases b = radar_biases(report.sensor);
+  const model::RadarBiases b = sensor_biases(report.sensor);
+  const int tau = static_cast<int>(model::BiasKind::time_bias);
   // The states the report depends on, and d z / d those.
   count_ = 0;
   int bias_kind[model::kBiasKinds], biases = 0;
   for (int k = 0; k < (moving ? 4 : 2); ++k) index_[count_++] = o + k;
   for (int k = 0; k < model::kBiasKinds; ++k) {
-    const int i = layout_.bias_index(report.sensor, static_cast<model::BiasKind>(k));
+    const int i = layout_.sensor_bias_index(report.sensor, static_cast<model::BiasKind>(k));
     if (i >= 0) {
       bias_kind[biases++] = k;
       index_[count_++] = bias_state(i);
     }
   }
-  const Eigen::Matrix2d R = report_noise(setup_, report);
+  const Eigen::Matrix2d R = noise(report);
   auto measure = [&](const Eigen::Vector2d& p, const Eigen::Vector2d& v,
                      const model::RadarBiases& biases_now) {
-    return model::radar_measurement(radar.site_m, p - v * biases_now[3], biases_now);
+    return Eigen::Vector2d(sensor.measure(p - v * biases_now[tau], v, biases_now));
   };
   Eigen::Vector2d innovation;
   Eigen::Matrix2d S = R;
@@ -315,7 +287,9 @@ void RegistrationEkf::update_radar(const model::Report& report) {
         SubVector delta = SubVector::Zero(m);
         if (i > 0) delta = (i <= m ? 1.0 : -1.0) * L.col((i - 1) % m);
         const Eigen::Vector2d zi = at_point(s + delta);
-        Z.col(i) << zi[0], centre[1] + model::wrap_angle(zi[1] - centre[1]);
+        for (int r = 0; r < 2; ++r) {  // angles about the centre point's
+          Z(r, i) = noise_model.wraps(r) ? centre[r] + model::wrap_angle(zi[r] - centre[r]) : zi[r];
+        }
         D.col(i).head(m) = delta;
         if (i > 0) z_mean += w * Z.col(i);
       }
@@ -332,23 +306,25 @@ void RegistrationEkf::update_radar(const model::Report& report) {
                           llt.solve(SubMatrix(scale.cwiseInverse().asDiagonal() * Psz.topRows(m)));
       PHt_.setZero();
       for (int a = 0; a < m; ++a) PHt_.noalias() += P_.col(index_[a]) * G.row(a);
-      innovation << report.value[0] - z_mean[0], model::wrap_angle(report.value[1] - z_mean[1]);
+      innovation = noise_model.difference(report.value, z_mean);
       correct(innovation, S);
       return;
     }
     S = R;  // not factorisable: the extended update below
   }
   const Eigen::Vector2d p = x_.segment<2>(o), v = x_.segment<2>(o + 2);
-  const model::RadarPrediction h = model::predict_radar(radar.site_m, p - v * b[3], v, b);
+  model::PositionJacobian J_h_p;
+  model::BiasJacobian J_h_b;
+  const model::Measurement h = sensor.measure(p - v * b[tau], v, b, &J_h_p, &J_h_b);
   H_.setZero();
-  H_.leftCols<2>() = h.J_z_p;
+  H_.leftCols<2>() = J_h_p.topRows<2>();
   int c = 2;
   if (moving) {
-    H_.block<2, 2>(0, 2) = -b[3] * h.J_z_p;
+    H_.block<2, 2>(0, 2) = -b[tau] * J_h_p.topRows<2>();
     c = 4;
   }
-  for (int a = 0; a < biases; ++a) H_.col(c + a) = h.J_z_b.col(bias_kind[a]);
-  innovation << report.value[0] - h.z[0], model::wrap_angle(report.value[1] - h.z[1]);
+  for (int a = 0; a < biases; ++a) H_.col(c + a) = J_h_b.col(bias_kind[a]).head<2>();
+  innovation = noise_model.difference(report.value, h);
   PHt_.setZero();
   for (int a = 0; a < count_; ++a) PHt_.noalias() += P_.col(index_[a]) * H_.col(a).transpose();
   for (int a = 0; a < count_; ++a) {
@@ -391,7 +367,7 @@ const RegistrationEstimate& RegistrationEkf::estimate() {
   result_.summary.final_cost = result_.summary.initial_cost = innovation_cost_;
   result_.summary.fit = fit_test(innovation_cost_, innovation_dof_);
   // No radar report used yet: the biases are still the prior.
-  result_.summary.status = x_.allFinite() && P_.allFinite() && radar_updates_ > 0
+  result_.summary.status = x_.allFinite() && P_.allFinite() && biased_updates_ > 0
                                ? judged(Status::converged, result_.summary.fit)
                                : Status::singular;
   return result_;

@@ -70,26 +70,28 @@ class RegistrationEkf {
  private:
   int target_offset(int target) const { return 4 * target; }
   int bias_state(int bias) const { return bias_offset_ + bias; }
-  model::RadarBiases radar_biases(int radar) const;
-  /// The target's position at the report's measured time, and that time.
-  Eigen::Vector2d measured_position(const model::Report& report, const Eigen::VectorXd& x,
-                                    double& time_s) const;
+  /// A sensor's biases at the filter's state (a sensor without biases: 0).
+  model::RadarBiases sensor_biases(int sensor) const;
+  /// The report's noise covariance, from its sensor's noise model.
+  Eigen::Matrix2d noise(const model::Report& report) const;
   void predict_to(double time_s);
   void initialize(int target, const model::Report& first, const model::Report& second);
-  void update_reference(const model::Report& report);
-  void update_radar(const model::Report& report);
+  /// The update by one report of a target in the filter, through its
+  /// sensor's measurement model.
+  void update(const model::Report& report);
   /// x += K nu, P -= K S K' for a 2-row measurement over the states `index`.
   void correct(const Eigen::Vector2d& innovation, const Eigen::Matrix2d& S);
 
   model::RegistrationSetup setup_;
   model::ParameterLayout layout_;
+  model::Sensors sensors_;
   RegistrationEkfOptions options_;
   int bias_offset_ = 0;
   Eigen::VectorXd x_;
   Eigen::MatrixXd P_;
   double time_s_ = 0.0;
   bool started_ = false;
-  long radar_updates_ = 0;
+  long biased_updates_ = 0;  // updates by reports that carry biases
   double innovation_cost_ = 0.0;  // sum of nu' S^-1 nu over the updates
   double innovation_dof_ = 0.0;   // their dimensions
   std::vector<int> stage_;        // per target: 0 no report yet, 1 one report held, 2 in the filter

@@ -12,51 +12,31 @@ namespace biasreg::est {
 
 RegistrationProblem::RegistrationProblem(const model::RegistrationSetup& setup,
                                          std::span<const model::Report> reports)
-    : setup_(setup), reports_(reports), layout_(setup) {}
+    : setup_(setup), reports_(reports), layout_(setup), sensors_(setup) {}
 
 RegistrationProblem::Whitened RegistrationProblem::whiten(const model::Report& report,
                                                           const Eigen::VectorXd& x) const {
+  const model::TargetSetup& target = setup_.targets[static_cast<std::size_t>(report.target)];
+  const model::SensorModel& sensor = sensors_[report.sensor];
+  model::MotionJacobian J_h_theta;  // zero rows past the dimension, filled by predict
+  model::BiasJacobian J_h_b;
+  const model::Measurement h =
+      sensor.predict(target.kind, layout_.target_parameters(report.target, x), report.time_s,
+                     layout_.sensor_biases(report.sensor, x), &J_h_theta, &J_h_b);
   Whitened w;
-  const int j = report.target;
-  const model::TargetSetup& target = setup_.targets[static_cast<std::size_t>(j)];
-  const model::MotionParameters theta = layout_.target_parameters(j, x);
-  if (report.from_radar) {
-    const model::RadarSetup& radar = setup_.radars[static_cast<std::size_t>(report.sensor)];
-    const model::ReportPrediction h = model::predict_report(
-        radar.site_m, target.kind, theta, report.time_s, layout_.radar_biases(report.sensor, x));
-    const Eigen::Vector2d inverse_sigma(1.0 / radar.sigma_range_m, 1.0 / radar.sigma_bearing_rad);
-    w.residual << (report.value[0] - h.z[0]) * inverse_sigma[0],
-        model::wrap_angle(report.value[1] - h.z[1]) * inverse_sigma[1];  // DESIGN G3
-    w.J_res_b = -(inverse_sigma.asDiagonal() * h.J_z_b);
-    w.J_res_theta = -(inverse_sigma.asDiagonal() * h.J_z_theta);
-  } else {
-    const double inverse_sigma =
-        1.0 / setup_.references[static_cast<std::size_t>(report.sensor)].sigma_m;
-    const model::MotionState s = model::evaluate_motion(target.kind, theta, report.time_s);
-    w.residual = (report.value - s.position_m) * inverse_sigma;  // DESIGN G2, G3
-    w.J_res_b.setZero();
-    w.J_res_theta = -inverse_sigma * s.J_p_theta;
-  }
+  w.residual = sensor.noise().whiten(report.value, h);  // DESIGN G3
+  w.J_res_b = sensor.noise().whitened_jacobian(J_h_b);
+  w.J_res_theta = sensor.noise().whitened_jacobian(J_h_theta);
   return w;
 }
 
-Eigen::Vector2d RegistrationProblem::residual(const model::Report& report,
-                                              const Eigen::VectorXd& x) const {
-  const int j = report.target;
-  const model::TargetSetup& target = setup_.targets[static_cast<std::size_t>(j)];
-  const model::MotionParameters theta = layout_.target_parameters(j, x);
-  if (report.from_radar) {
-    const model::RadarSetup& radar = setup_.radars[static_cast<std::size_t>(report.sensor)];
-    const Eigen::Vector2d z = model::report_measurement(radar.site_m, target.kind, theta,
-                                                        report.time_s,
-                                                        layout_.radar_biases(report.sensor, x));
-    return {(report.value[0] - z[0]) * (1.0 / radar.sigma_range_m),
-            model::wrap_angle(report.value[1] - z[1]) * (1.0 / radar.sigma_bearing_rad)};
-  }
-  const double inverse_sigma =
-      1.0 / setup_.references[static_cast<std::size_t>(report.sensor)].sigma_m;
-  return (report.value - model::motion_position(target.kind, theta, report.time_s)) *
-         inverse_sigma;
+model::WhitenedResidual RegistrationProblem::residual(const model::Report& report,
+                                                 const Eigen::VectorXd& x) const {
+  const model::TargetSetup& target = setup_.targets[static_cast<std::size_t>(report.target)];
+  const model::SensorModel& sensor = sensors_[report.sensor];
+  return sensor.noise().whiten(
+      report.value, sensor.predict(target.kind, layout_.target_parameters(report.target, x),
+                                   report.time_s, layout_.sensor_biases(report.sensor, x)));
 }
 
 void RegistrationProblem::clear(ArrowheadSystem& system) const {
@@ -85,25 +65,23 @@ void RegistrationProblem::accumulate(const model::Report& report, const Eigen::V
   const auto A_t = w.J_res_theta.leftCols(m);
   system.target_target[j].noalias() += A_t.transpose() * A_t;
   system.target_gradient[j].noalias() += A_t.transpose() * w.residual;
-  if (report.from_radar) {
-    // The columns of the radar's estimated biases, scattered into U, W_j, g_b.
-    int kind[model::kBiasKinds], at[model::kBiasKinds];  // bias kind, its index in x
-    int count = 0;
-    for (int k = 0; k < model::kBiasKinds; ++k) {
-      const int i = layout_.bias_index(report.sensor, static_cast<model::BiasKind>(k));
-      if (i >= 0) {
-        kind[count] = k;
-        at[count++] = i;
-      }
+  // The columns of the sensor's estimated biases, scattered into U, W_j, g_b.
+  int kind[model::kBiasKinds], at[model::kBiasKinds];  // bias kind, its index in x
+  int count = 0;
+  for (int k = 0; k < model::kBiasKinds; ++k) {
+    const int i = layout_.sensor_bias_index(report.sensor, static_cast<model::BiasKind>(k));
+    if (i >= 0) {
+      kind[count] = k;
+      at[count++] = i;
     }
-    for (int a = 0; a < count; ++a) {
-      const auto column = w.J_res_b.col(kind[a]);
-      for (int b = 0; b < count; ++b) {
-        system.bias_bias(at[a], at[b]) += column.dot(w.J_res_b.col(kind[b]));
-      }
-      system.bias_gradient[at[a]] += column.dot(w.residual);
-      system.bias_target[j].row(at[a]).noalias() += column.transpose() * A_t;
+  }
+  for (int a = 0; a < count; ++a) {
+    const auto column = w.J_res_b.col(kind[a]);
+    for (int b = 0; b < count; ++b) {
+      system.bias_bias(at[a], at[b]) += column.dot(w.J_res_b.col(kind[b]));
     }
+    system.bias_gradient[at[a]] += column.dot(w.residual);
+    system.bias_target[j].row(at[a]).noalias() += column.transpose() * A_t;
   }
   system.cost += w.residual.squaredNorm();
   // Each whitened residual is a difference of O(value / sigma) terms; a few

@@ -1,8 +1,8 @@
 // The whitened least-squares problem of the general model and its arrowhead
 // normal equations.  DESIGN G3, G4.
 //
-// Residuals, each divided by its sigma: a radar report gives
-// (r_m - h_r, wrap(th_m - h_th)) / (s_r, s_th) with h from DESIGN G1; a
+// Residuals, whitened by the report's sensor's noise model: a radar report
+// gives (r_m - h_r, wrap(th_m - h_th)) / (s_r, s_th) with h from DESIGN G1; a
 // reference fix gives (p_g - p_j(t)) / s_l.  A report depends on its radar's
 // estimated biases and on one target's motion parameters, so the normal matrix
 // H = A^T A is an arrowhead:
@@ -49,16 +49,21 @@ class RegistrationProblem {
   /// Other reports of the same setup (e.g. a longer prefix of a trial).
   void set_reports(std::span<const model::Report> reports) { reports_ = reports; }
 
+  /// The models of the setup's sensors (a report's `sensor` indexes them).
+  const model::Sensors& sensors() const { return sensors_; }
+
   /// The whitened residual of one report and its Jacobians with respect to
-  /// the report's radar's four biases and its target's motion parameters.
+  /// the report's sensor's four biases (zero for a sensor without biases)
+  /// and its target's motion parameters.
+  /// Rows past the sensor's dimension are zero.
   struct Whitened {
-    Eigen::Vector2d residual;
-    Eigen::Matrix<double, 2, model::kBiasKinds> J_res_b;  ///< zero for a reference fix
-    Eigen::Matrix<double, 2, model::kMaxMotionParameters> J_res_theta;
+    model::WhitenedResidual residual;
+    model::BiasJacobian J_res_b;
+    model::MotionJacobian J_res_theta;
   };
   Whitened whiten(const model::Report& report, const Eigen::VectorXd& x) const;
   /// Its residual alone (no Jacobians), to the same bits.
-  Eigen::Vector2d residual(const model::Report& report, const Eigen::VectorXd& x) const;
+  model::WhitenedResidual residual(const model::Report& report, const Eigen::VectorXd& x) const;
 
   /// Cost and normal equations at x.
   void linearize(const Eigen::VectorXd& x, ArrowheadSystem& system) const;
@@ -77,6 +82,7 @@ class RegistrationProblem {
   const model::RegistrationSetup& setup_;
   std::span<const model::Report> reports_;
   model::ParameterLayout layout_;
+  model::Sensors sensors_;
 };
 
 /// What solve_arrowhead works in, sized by its first solve: later solves of

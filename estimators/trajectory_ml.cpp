@@ -135,9 +135,10 @@ void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartSc
     times.clear();
     points.clear();
     for (const model::Report& r : problem.reports()) {
-      if (r.target == static_cast<int>(j) && !r.from_radar) {
+      const model::SensorModel& sensor = problem.sensors()[r.sensor];
+      if (r.target == static_cast<int>(j) && !sensor.has_biases()) {
         times.push_back(r.time_s);
-        points.push_back(r.value);
+        points.push_back(sensor.locate(r.value, model::RadarBiases::Zero()));
       }
     }
     // Fixes at fewer distinct stamps than the motion needs (1 stationary, 2
@@ -155,14 +156,11 @@ void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartSc
     }
     if (times.empty()) {  // no reference: the radar plots, de-biased as far as known
       for (const model::Report& r : problem.reports()) {
-        if (r.target != static_cast<int>(j) || !r.from_radar) continue;
-        const model::RadarSetup& radar = setup.radars[static_cast<std::size_t>(r.sensor)];
-        const model::RadarBiases b = layout.radar_biases(r.sensor, x);
-        const double range = (r.value[0] - b[0]) / (1.0 + b[2]);
-        const double bearing = r.value[1] - b[1];
-        times.push_back(r.time_s - b[3]);
-        points.push_back(radar.site_m +
-                         range * Eigen::Vector2d(std::cos(bearing), std::sin(bearing)));
+        const model::SensorModel& sensor = problem.sensors()[r.sensor];
+        if (r.target != static_cast<int>(j) || !sensor.has_biases()) continue;
+        const model::RadarBiases b = layout.sensor_biases(r.sensor, x);
+        times.push_back(sensor.measured_time(r.time_s, b));
+        points.push_back(sensor.locate(r.value, b));
       }
     }
     const int m = layout.target_size(static_cast<int>(j));
@@ -193,13 +191,10 @@ bool interpolate(std::span<const TrackPoint> track, double t, Eigen::Vector2d& p
   return true;
 }
 
-// Radar i's plot converted to a position with the biases b, at its measured time.
-TrackPoint plot_position(const model::RadarSetup& radar, const model::Report& r,
-                         const model::RadarBiases& b) {
-  const double range = (r.value[0] - b[0]) / (1.0 + b[2]);
-  const double bearing = r.value[1] - b[1];
-  return {r.time_s - b[3],
-          radar.site_m + range * Eigen::Vector2d(std::cos(bearing), std::sin(bearing))};
+// A report converted to a position with the biases b, at its measured time.
+TrackPoint located(const model::SensorModel& sensor, const model::Report& r,
+                   const model::RadarBiases& b) {
+  return {sensor.measured_time(r.time_s, b), sensor.locate(r.value, b)};
 }
 
 // The angle of the rotation about the origin that best maps the q_k onto the
@@ -242,12 +237,14 @@ void align_bearings(const RegistrationProblem& problem, Eigen::VectorXd& x, Star
   };
   for (const model::Report& r : problem.reports()) {
     const std::size_t j = static_cast<std::size_t>(r.target);
-    if (!r.from_radar) {
-      fixes[j].push_back({r.time_s, r.value});
+    const model::SensorModel& sensor = problem.sensors()[r.sensor];
+    const model::RadarBiases b = layout.sensor_biases(r.sensor, x);
+    if (!sensor.has_biases()) {
+      fixes[j].push_back(located(sensor, r, b));
       continue;
     }
-    const std::size_t i = static_cast<std::size_t>(r.sensor);
-    plots(i, j).push_back(plot_position(setup.radars[i], r, layout.radar_biases(r.sensor, x)));
+    const std::size_t i = static_cast<std::size_t>(setup.radar_of(r.sensor));
+    plots(i, j).push_back(located(sensor, r, b));
   }
   // One radar's plots of one target are in stamp order, so in measured-time
   // order too (one time bias); fixes in stamp order.  Reports given otherwise
@@ -377,9 +374,12 @@ void TrajectoryMlSolver::solve_from_x() {
       result_.summary.status = Status::singular;
     }
   }
-  // DESIGN G8: 2 residuals a report, every unknown of x.
-  const double dof = 2.0 * static_cast<double>(problem_.reports().size()) -
-                     static_cast<double>(problem_.layout().size());
+  // DESIGN G8: every residual of every report, less every unknown of x.
+  double residuals = 0.0;
+  for (const model::Report& r : problem_.reports()) {
+    residuals += problem_.sensors()[r.sensor].dimension();
+  }
+  const double dof = residuals - static_cast<double>(problem_.layout().size());
   result_.summary.fit = fit_test(result_.summary.final_cost, dof);
   result_.summary.status = judged(result_.summary.status, result_.summary.fit);
 }

@@ -1,4 +1,5 @@
-add_library(biasreg_model motion_model.cpp radar_model.cpp registration_setup.cpp)
+add_library(biasreg_model motion_model.cpp radar_model.cpp registration_setup.cpp
+                          sensor_model.cpp)
 add_library(biasreg::model ALIAS biasreg_model)
 target_include_directories(biasreg_model PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                             $<INSTALL_INTERFACE:include>

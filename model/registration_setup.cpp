@@ -61,6 +61,17 @@ RadarBiases ParameterLayout::radar_biases(int radar, const Eigen::VectorXd& x) c
   return b;
 }
 
+RadarBiases ParameterLayout::sensor_biases(int sensor, const Eigen::VectorXd& x) const {
+  const int radar = setup_->radar_of(sensor);
+  return radar < 0 ? RadarBiases::Zero() : radar_biases(radar, x);
+}
+
+const std::string& RegistrationSetup::sensor_name(int sensor) const {
+  const int radar = radar_of(sensor);
+  return radar >= 0 ? radars[static_cast<std::size_t>(radar)].name
+                    : references[static_cast<std::size_t>(reference_of(sensor))].name;
+}
+
 MotionParameters ParameterLayout::target_parameters(int target, const Eigen::VectorXd& x) const {
   MotionParameters theta = MotionParameters::Zero();
   theta.head(target_size(target)) = x.segment(target_offset(target), target_size(target));
@@ -80,11 +91,10 @@ RegistrationSetup known_to_estimators(const RegistrationSetup& truth) {
 
 std::vector<Report> sorted_by_stamp(std::span<const Report> reports) {
   std::vector<Report> sorted(reports.begin(), reports.end());
-  // Stamp, then radars before references, then sensor and target: a total
+  // Stamp, then sensor (radars before references) and target: a total
   // order, so the rows' order in a file never changes a result.
   std::stable_sort(sorted.begin(), sorted.end(), [](const Report& a, const Report& b) {
     if (a.time_s != b.time_s) return a.time_s < b.time_s;
-    if (a.from_radar != b.from_radar) return a.from_radar;
     if (a.sensor != b.sensor) return a.sensor < b.sensor;
     return a.target < b.target;
   });

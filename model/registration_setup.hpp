@@ -12,6 +12,7 @@
 
 #include "model/motion_model.hpp"
 #include "model/radar_model.hpp"
+#include "model/sensor_model.hpp"
 
 namespace biasreg::model {
 
@@ -69,15 +70,32 @@ struct RegistrationSetup {
   std::vector<RadarSetup> radars;
   std::vector<ReferenceSetup> references;
   std::vector<TargetSetup> targets;
+
+  /// Sensor indices, as reports and Sensors use them: the radars in order,
+  /// then the references.
+  int sensor_count() const { return static_cast<int>(radars.size() + references.size()); }
+  int radar_sensor(int radar) const { return radar; }
+  int reference_sensor(int reference) const { return static_cast<int>(radars.size()) + reference; }
+  /// The radar a sensor index names, or -1.
+  int radar_of(int sensor) const {
+    return sensor >= 0 && sensor < static_cast<int>(radars.size()) ? sensor : -1;
+  }
+  /// The reference a sensor index names, or -1.
+  int reference_of(int sensor) const {
+    const int l = sensor - static_cast<int>(radars.size());
+    return l >= 0 && l < static_cast<int>(references.size()) ? l : -1;
+  }
+  /// Its name in the config.
+  const std::string& sensor_name(int sensor) const;
 };
 
-/// One report: a radar's (range m, bearing rad) or a reference's (x m, y m).
+/// One report: a sensor's measurement of a target, in the sensor's units
+/// (the plane's radar: range m, bearing rad; its reference: x m, y m).
 struct Report {
   double time_s = 0.0;  ///< the stamp
-  bool from_radar = true;
-  int sensor = 0;  ///< index into radars or references
+  int sensor = 0;       ///< RegistrationSetup::radar_sensor or reference_sensor
   int target = 0;
-  Eigen::Vector2d value = Eigen::Vector2d::Zero();
+  Measurement value;  ///< of the sensor's dimension
 };
 
 /// One estimated bias.
@@ -106,6 +124,13 @@ class ParameterLayout {
   Eigen::VectorXd pack(const RegistrationSetup& setup) const;
   /// Radar i's four biases: the known ones from the setup, the rest from x.
   RadarBiases radar_biases(int radar, const Eigen::VectorXd& x) const;
+  /// A sensor's biases the same way (a reference has none: zero).
+  RadarBiases sensor_biases(int sensor, const Eigen::VectorXd& x) const;
+  /// Index in x of a sensor's bias, or -1 when it is known or it has none.
+  int sensor_bias_index(int sensor, BiasKind kind) const {
+    const int radar = setup_->radar_of(sensor);
+    return radar < 0 ? -1 : bias_index(radar, kind);
+  }
   MotionParameters target_parameters(int target, const Eigen::VectorXd& x) const;
 
  private:

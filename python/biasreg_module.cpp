@@ -380,42 +380,42 @@ class ReportColumns {
     py::module_ numpy = py::module_::import("numpy");
     sensor_names_ = numpy.attr("array")(sensors);
     target_names_ = numpy.attr("array")(targets);
+    kind_names_ = numpy.attr("array")(py::make_tuple("radar", "reference"));
   }
 
   py::dict operator()(std::span<const model::Report> reports) const {
     const auto n = static_cast<py::ssize_t>(reports.size());
     constexpr double none = std::numeric_limits<double>::quiet_NaN();
     Array time(n), range(n), bearing(n), x(n), y(n);
-    py::array_t<bool> from_radar(n);
-    py::array_t<std::int64_t> sensor(n), target(n), named(n);
+    py::array_t<std::int64_t> sensor(n), target(n), kind(n);
     auto t = time.mutable_unchecked<1>(), r = range.mutable_unchecked<1>(),
          b = bearing.mutable_unchecked<1>(), xs = x.mutable_unchecked<1>(),
          ys = y.mutable_unchecked<1>();
-    auto radar = from_radar.mutable_unchecked<1>();
     auto s = sensor.mutable_unchecked<1>(), j = target.mutable_unchecked<1>(),
-         name = named.mutable_unchecked<1>();
+         k_of = kind.mutable_unchecked<1>();
     for (py::ssize_t k = 0; k < n; ++k) {
       const model::Report& report = reports[static_cast<std::size_t>(k)];
+      // The report CSV's columns: a radar's two values, or a reference's.
+      const bool radar = report.sensor < radars_;
       t(k) = report.time_s;
-      radar(k) = report.from_radar;
       s(k) = report.sensor;
-      name(k) = report.from_radar ? report.sensor : radars_ + report.sensor;
+      k_of(k) = radar ? 0 : 1;
       j(k) = report.target;
-      r(k) = report.from_radar ? report.value[0] : none;
-      b(k) = report.from_radar ? report.value[1] : none;
-      xs(k) = report.from_radar ? none : report.value[0];
-      ys(k) = report.from_radar ? none : report.value[1];
+      r(k) = radar ? report.value[0] : none;
+      b(k) = radar ? report.value[1] : none;
+      xs(k) = radar ? none : report.value[0];
+      ys(k) = radar ? none : report.value[1];
     }
     py::dict out;
     out["time_s"] = time;
-    out["sensor"] = sensor_names_.attr("take")(named);
+    out["sensor"] = sensor_names_.attr("take")(sensor);
     out["target"] = target_names_.attr("take")(target);
     out["range_m"] = range;
     out["bearing_rad"] = bearing;
     out["x_m"] = x;
     out["y_m"] = y;
-    out["from_radar"] = from_radar;
-    out["sensor_index"] = sensor;  // into the radars or the references, by from_radar
+    out["sensor_kind"] = kind_names_.attr("take")(kind);
+    out["sensor_index"] = sensor;  // into the radars, then the references
     out["target_index"] = target;
     return out;
   }
@@ -423,6 +423,7 @@ class ReportColumns {
  private:
   std::int64_t radars_;
   py::object sensor_names_, target_names_;  // radars, then references
+  py::object kind_names_;
 };
 
 // DESIGN G1, G2, 5: the trial the runner draws, from the same schedule and stream.
@@ -925,8 +926,9 @@ PYBIND11_MODULE(biasreg, m) {
         "N x 2, N x 2).\n"
         "General form: the N reports in stamp order as the columns of the report CSV,\n"
         "'time_s', 'sensor', 'target' (names), 'range_m', 'bearing_rad' (radar rows, NaN\n"
-        "elsewhere), 'x_m', 'y_m' (reference rows), with 'from_radar', 'sensor_index' (into\n"
-        "the radars or the references) and 'target_index'; the truth: 'truth_xy' (N x 2, the\n"
+        "elsewhere), 'x_m', 'y_m' (reference rows), with 'sensor_kind' ('radar' or\n"
+        "'reference'), 'sensor_index' (into the radars, then the references) and\n"
+        "'target_index'; the truth: 'truth_xy' (N x 2, the\n"
         "report's target at its stamp), 'parameters' [(radar, bias)] and 'bias' (P, their\n"
         "true values); 'evaluation_time_s' and 'evaluation_reports' (E: how many reports an\n"
         "estimator gets at each evaluation).  The report columns suit estimate_reports.");

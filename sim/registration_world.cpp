@@ -26,30 +26,29 @@ void for_each_stamp(double period_s, double phase_s, double duration_s, F&& f) {
 
 std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth,
                                            double duration_s) {
+  const model::Sensors sensors(truth);
   std::vector<model::Report> reports;
+  auto add = [&](int sensor, int target, double t, const model::RadarBiases& biases) {
+    const model::SensorModel& model = sensors[sensor];
+    const model::TargetSetup& setup = truth.targets[static_cast<std::size_t>(target)];
+    model::Measurement z = model.predict(setup.kind, setup.theta, t, biases);  // DESIGN G1, G2
+    model.noise().wrap(z);
+    reports.push_back({t, sensor, target, z});
+  };
   for (std::size_t i = 0; i < truth.radars.size(); ++i) {
     const model::RadarSetup& radar = truth.radars[i];
+    const int sensor = truth.radar_sensor(static_cast<int>(i));
     for_each_stamp(radar.scan_period_s, radar.scan_phase_s, duration_s, [&](double t) {
       for (std::size_t j = 0; j < truth.targets.size(); ++j) {
-        const model::TargetSetup& target = truth.targets[j];
-        const model::ReportPrediction h = model::predict_report(
-            radar.site_m, target.kind, target.theta, t, radar.biases);  // DESIGN G1
-        reports.push_back({t,
-                           true,
-                           static_cast<int>(i),
-                           static_cast<int>(j),
-                           {h.z[0], model::wrap_angle(h.z[1])}});
+        add(sensor, static_cast<int>(j), t, radar.biases);
       }
     });
   }
   for (std::size_t l = 0; l < truth.references.size(); ++l) {
     const model::ReferenceSetup& reference = truth.references[l];
+    const int sensor = truth.reference_sensor(static_cast<int>(l));
     for_each_stamp(reference.period_s, reference.phase_s, duration_s, [&](double t) {
-      for (int j : reference.targets) {
-        const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(j)];
-        reports.push_back({t, false, static_cast<int>(l), j,
-                           model::motion_position(target.kind, target.theta, t)});  // DESIGN G2
-      }
+      for (int j : reference.targets) add(sensor, j, t, model::RadarBiases::Zero());
     });
   }
   std::stable_sort(
@@ -58,25 +57,24 @@ std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth
   return reports;
 }
 
-void generate_reports(const model::RegistrationSetup& truth,
-                      std::span<const model::Report> schedule, std::uint64_t seed,
-                      std::uint64_t scenario_index, std::uint64_t trial_index,
-                      std::span<model::Report> out) {
+void generate_reports(const model::Sensors& sensors, std::span<const model::Report> schedule,
+                      std::uint64_t seed, std::uint64_t scenario_index,
+                      std::uint64_t trial_index, std::span<model::Report> out) {
   assert(out.size() == schedule.size());
   RandomStream stream(seed, scenario_index, trial_index);
   // One block per report: the draws of report k never move.
   stream.for_each_block(schedule.size(), [&](std::size_t k, const double* z) {
-    model::Report r = schedule[k];
-    if (r.from_radar) {
-      const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(r.sensor)];
-      r.value[0] += radar.sigma_range_m * z[0];
-      r.value[1] = model::wrap_angle(r.value[1] + radar.sigma_bearing_rad * z[1]);
-    } else {
-      r.value += truth.references[static_cast<std::size_t>(r.sensor)].sigma_m *
-                 Eigen::Vector2d(z[0], z[1]);
-    }
-    out[k] = r;
+    model::Report& r = out[k];
+    r = schedule[k];
+    sensors[r.sensor].noise().perturb(r.value, z);
   });
+}
+
+void generate_reports(const model::RegistrationSetup& truth,
+                      std::span<const model::Report> schedule, std::uint64_t seed,
+                      std::uint64_t scenario_index, std::uint64_t trial_index,
+                      std::span<model::Report> out) {
+  generate_reports(model::Sensors(truth), schedule, seed, scenario_index, trial_index, out);
 }
 
 }  // namespace biasreg::sim

@@ -18,8 +18,12 @@ namespace biasreg::sim {
 std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth,
                                            double duration_s);
 
-/// Fills `out` (same size as `schedule`) with one trial's noisy reports.
-/// Does not allocate.
+/// Fills `out` (same size as `schedule`) with one trial's noisy reports:
+/// each sensor's noise model perturbs its reports.  Does not allocate.
+void generate_reports(const model::Sensors& sensors, std::span<const model::Report> schedule,
+                      std::uint64_t seed, std::uint64_t scenario_index,
+                      std::uint64_t trial_index, std::span<model::Report> out);
+/// The same for the sensors of `truth` (builds them: allocates).
 void generate_reports(const model::RegistrationSetup& truth,
                       std::span<const model::Report> schedule, std::uint64_t seed,
                       std::uint64_t scenario_index, std::uint64_t trial_index,

@@ -92,6 +92,7 @@ TEST(GeneralRunner, AllocatesNothingAfterTheFirstTrial) {
     prefix.push_back(n);
   }
   std::vector<model::Report> reports(schedule.size());
+  const model::Sensors sensors(truth);
   int runners = 0;
   for (const est::EstimatorEntry* entry : est::estimator_registry()) {
     if (!entry->solves_general_model()) continue;
@@ -102,7 +103,7 @@ TEST(GeneralRunner, AllocatesNothingAfterTheFirstTrial) {
     long before = 0;
     for (long trial = 0; trial <= 3; ++trial) {
       if (trial == 1) before = g_allocations.load();  // trial 0 sizes the buffers
-      sim::generate_reports(truth, schedule, config.seed, 0, static_cast<std::uint64_t>(trial),
+      sim::generate_reports(sensors, schedule, config.seed, 0, static_cast<std::uint64_t>(trial),
                             reports);
       runner->reset();
       for (std::size_t n : prefix) {

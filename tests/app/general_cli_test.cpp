@@ -517,10 +517,10 @@ Recorded record(const TempDir& dir) {
   std::string csv = "time_s,sensor,target,range_m,bearing_rad,x_m,y_m\n";
   // Reverse order: rows may come in any order.
   for (auto it = r.rows.rbegin(); it != r.rows.rend(); ++it) {
-    const std::string sensor =
-        it->from_radar ? r.truth.radars[static_cast<std::size_t>(it->sensor)].name : "adsb";
+    const bool radar = r.truth.radar_of(it->sensor) >= 0;
+    const std::string sensor = r.truth.sensor_name(it->sensor);
     const std::string target = r.truth.targets[static_cast<std::size_t>(it->target)].name;
-    csv += it->from_radar ? fmt::format("{},{},{},{},{},,\n", it->time_s, sensor, target,
+    csv += radar ? fmt::format("{},{},{},{},{},,\n", it->time_s, sensor, target,
                                         it->value[0], it->value[1])
                           : fmt::format("{},{},{},,,{},{}\n", it->time_s, sensor, target,
                                         it->value[0], it->value[1]);

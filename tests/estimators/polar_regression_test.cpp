@@ -54,10 +54,11 @@ DenseReference dense_reference(const model::RegistrationSetup& setup,
   const model::ParameterLayout layout(setup);
   std::vector<const model::Report*> all_fixes;
   for (const model::Report& f : reports) {
-    if (!f.from_radar) all_fixes.push_back(&f);
+    if (setup.reference_of(f.sensor) >= 0) all_fixes.push_back(&f);
   }
   const auto sigma_of = [&](std::size_t f) {
-    return setup.references[static_cast<std::size_t>(all_fixes[f]->sensor)].sigma_m;
+    return setup.references[static_cast<std::size_t>(setup.reference_of(all_fixes[f]->sensor))]
+        .sigma_m;
   };
   struct Used {
     const model::Report* report;
@@ -68,12 +69,12 @@ DenseReference dense_reference(const model::RegistrationSetup& setup,
   DenseReference dense;
   std::vector<Used> used;
   for (const model::Report& r : reports) {
-    if (!r.from_radar) continue;
+    if (setup.radar_of(r.sensor) < 0) continue;
     std::vector<std::size_t> fixes;  // indices into all_fixes
     for (std::size_t k = 0; k < all_fixes.size(); ++k) {
       if (all_fixes[k]->target == r.target) fixes.push_back(k);
     }
-    const model::RadarSetup& radar = setup.radars[static_cast<std::size_t>(r.sensor)];
+    const model::RadarSetup& radar = setup.radars[static_cast<std::size_t>(setup.radar_of(r.sensor))];
     const auto time = [&](std::size_t k) { return all_fixes[fixes[k]]->time_s; };
     const double t = r.time_s, half = 0.5 * radar.scan_period_s;
     if (fixes.empty() || !(time(fixes.size() - 1) > t + half) || time(0) > t) continue;

@@ -53,7 +53,7 @@ TEST(RegistrationEkf, EqualsTheLinearGaussianPosteriorWhenTheModelIsLinear) {
                         1.0 / (radar.sigma_bearing_rad * radar.sigma_bearing_rad))
             .asDiagonal();
     for (const model::Report& r : reports) {
-      if (!r.from_radar || r.sensor != i || r.time_s < 1.0) continue;
+      if (r.sensor != truth.radar_sensor(i) || r.time_s < 1.0) continue;
       const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
       model::RadarBiases no_offsets = radar.biases;
       no_offsets[0] = no_offsets[1] = 0.0;

@@ -43,12 +43,10 @@ TEST(RegistrationProblem, WhitenedJacobianMatchesCentralDifferences) {
           return problem.whiten(report, y).residual;
         },
         x, step);
-    Eigen::MatrixXd analytic = Eigen::MatrixXd::Zero(2, layout.size());
-    if (report.from_radar) {
-      for (int k = 0; k < model::kBiasKinds; ++k) {
-        const int index = layout.bias_index(report.sensor, static_cast<model::BiasKind>(k));
-        if (index >= 0) analytic.col(index) = w.J_res_b.col(k);
-      }
+    Eigen::MatrixXd analytic = Eigen::MatrixXd::Zero(model::kMaxMeasurement, layout.size());
+    for (int k = 0; k < model::kBiasKinds; ++k) {
+      const int index = layout.sensor_bias_index(report.sensor, static_cast<model::BiasKind>(k));
+      if (index >= 0) analytic.col(index) = w.J_res_b.col(k);
     }
     const int o = layout.target_offset(report.target), m = layout.target_size(report.target);
     analytic.middleCols(o, m) = w.J_res_theta.leftCols(m);
@@ -56,7 +54,7 @@ TEST(RegistrationProblem, WhitenedJacobianMatchesCentralDifferences) {
     for (int c = 0; c < layout.size(); ++c) {
       EXPECT_VEC_NEAR(analytic.col(c), numeric.col(c),
                       1e-6 * (1e-3 + numeric.col(c).cwiseAbs().maxCoeff()))
-          << layout.name(c) << (report.from_radar ? " radar" : " reference")
+          << layout.name(c) << " " << n.setup.sensor_name(report.sensor)
           << " t=" << report.time_s;
     }
   }

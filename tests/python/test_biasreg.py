@@ -281,7 +281,7 @@ kind = "ekf"
 PARAMETERS = [("west", "range_bias"), ("west", "bearing_bias"), ("east", "range_bias"),
               ("east", "bearing_bias")]
 REPORT_COLUMNS = ("time_s", "sensor", "target", "range_m", "bearing_rad", "x_m", "y_m",
-                  "from_radar", "sensor_index", "target_index")
+                  "sensor_kind", "sensor_index", "target_index")
 
 
 @pytest.fixture
@@ -364,7 +364,7 @@ def test_general_simulate_truth_explains_the_reports(general):
                     ("east", "range_bias"): -10.0, ("east", "bearing_bias"): -0.005}
     for radar, site, sigma in (("west", (-8000.0, 0.0), 5.0), ("east", (8000.0, 1000.0), 8.0)):
         rows = s["sensor"] == radar
-        assert np.all(s["from_radar"][rows]) and np.all(np.isnan(s["x_m"][rows]))
+        assert np.all(s["sensor_kind"][rows] == "radar") and np.all(np.isnan(s["x_m"][rows]))
         d = s["truth_xy"][rows] - site
         noise = (s["range_m"][rows] - np.hypot(d[:, 0], d[:, 1]) - bias[(radar, "range_bias")])
         # About 50 draws: RMS/sigma within 0.6 to 1.4 is beyond 3 sigma of chi.

@@ -1,0 +1,174 @@
+// The sensor seam (DESIGN G1-G3): each kind of sensor is one measurement
+// model behind one interface, and a report names its sensor, not its kind.
+//
+// A model states its dimension and its noise, predicts a report's measurement
+// h(theta, b) with Jacobians filled only when asked (as a cost function's
+// `jacobians == nullptr` means cost only), and maps a measurement back to a
+// position (for starts).  Its noise model whitens and wraps, so no estimator
+// divides by a sigma or wraps an angle itself.  The plane's radar (G1) and
+// reference (G2) are the two models today; a radar with altitude or a
+// geodetic reference is a sibling class.
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <memory>
+#include <vector>
+
+#include "model/angles.hpp"
+#include "model/motion_model.hpp"
+#include "model/radar_model.hpp"
+
+namespace biasreg::model {
+
+struct RegistrationSetup;
+
+/// The largest measurement a sensor gives: 2 today (the plane's radar and
+/// reference).  A radar with altitude raises it to 3; the types below are
+/// written for any value, and the solves' fixed sizes follow it.
+inline constexpr int kMaxMeasurement = 2;
+using Measurement = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxMeasurement, 1>;
+/// Jacobians are fixed at kMaxMeasurement rows, those past the sensor's
+/// dimension zero: the products of a solve then have fixed sizes.
+/// d h / d (a target's motion parameters); columns past the kind's count zero.
+using MotionJacobian = Eigen::Matrix<double, kMaxMeasurement, kMaxMotionParameters>;
+/// d h / d (the sensor's biases, in bias-table order).
+using BiasJacobian = Eigen::Matrix<double, kMaxMeasurement, kBiasKinds>;
+/// d h / d (a target's position in the plane at the measured time).
+using PositionJacobian = Eigen::Matrix<double, kMaxMeasurement, 2>;
+/// A whitened residual the same way: entries past the dimension zero.
+using WhitenedResidual = Eigen::Matrix<double, kMaxMeasurement, 1>;
+
+/// Independent Gaussian noise on each component; angle components wrap to
+/// (-pi, pi].  It does all whitening and wrapping (DESIGN G3).
+class DiagonalNoise {
+ public:
+  DiagonalNoise() = default;
+  /// One sigma per component and whether it is an angle.
+  DiagonalNoise(const Measurement& sigma, const std::array<bool, kMaxMeasurement>& wraps);
+  int dimension() const { return static_cast<int>(sigma_.size()); }
+  const Measurement& sigma() const { return sigma_; }
+  Measurement variance() const { return sigma_.cwiseProduct(sigma_); }
+  bool wraps(int component) const { return wraps_[static_cast<std::size_t>(component)]; }
+  /// z - h, angles wrapped: an innovation.
+  Measurement difference(const Measurement& z, const Measurement& h) const {
+    const int n = std::min(dimension(), kMaxMeasurement);  // (tells the compiler the bound)
+    Measurement d(n);
+    for (int i = 0; i < n; ++i) {
+      d[i] = wraps_[static_cast<std::size_t>(i)] ? wrap_angle(z[i] - h[i]) : z[i] - h[i];
+    }
+    return d;
+  }
+  /// (z - h) / sigma, angles wrapped: the whitened residual (DESIGN G3).
+  WhitenedResidual whiten(const Measurement& z, const Measurement& h) const {
+    WhitenedResidual r = WhitenedResidual::Zero();
+    const int n = std::min(dimension(), kMaxMeasurement);
+    for (int i = 0; i < n; ++i) {
+      const double d = z[i] - h[i];
+      r[i] = (wraps_[static_cast<std::size_t>(i)] ? wrap_angle(d) : d) * inverse_sigma_[i];
+    }
+    return r;
+  }
+  /// -J / sigma row by row: the whitened residual's Jacobian from h's.
+  template <class Jacobian>
+  Jacobian whitened_jacobian(const Jacobian& J_h) const {
+    return -(inverse_sigma_.asDiagonal() * J_h);
+  }
+  /// Angles wrapped in place.
+  void wrap(Measurement& z) const;
+  /// z + sigma * normals, angles wrapped: a noisy measurement (the simulator).
+  void perturb(Measurement& z, const double* normals) const;
+
+ private:
+  Measurement sigma_;
+  WhitenedResidual inverse_sigma_ = WhitenedResidual::Zero();  ///< zero past the dimension
+  std::array<bool, kMaxMeasurement> wraps_{};
+};
+
+/// One sensor's measurement model.
+class SensorModel {
+ public:
+  virtual ~SensorModel() = default;
+  int dimension() const { return noise_.dimension(); }
+  const DiagonalNoise& noise() const { return noise_; }
+  /// Whether its reports carry biases (a radar's plots) or are taken as
+  /// unbiased (a reference's fixes).
+  virtual bool has_biases() const = 0;
+  /// The true time of a report stamped `stamp_s` (a time bias shifts it).
+  virtual double measured_time(double stamp_s, const RadarBiases& biases) const = 0;
+  /// h for a target moving as (kind, theta), a report stamped `stamp_s`,
+  /// angles not wrapped; the Jacobians only where not null, the value the
+  /// same bits either way.
+  virtual Measurement predict(MotionKind kind, const MotionParameters& theta, double stamp_s,
+                              const RadarBiases& biases, MotionJacobian* J_h_theta = nullptr,
+                              BiasJacobian* J_h_b = nullptr) const = 0;
+  /// h for a target at `position_m` moving at `velocity_mps` at the measured
+  /// time, and d h / d position (a filter's state), d h / d b where not null.
+  virtual Measurement measure(const Eigen::Vector2d& position_m,
+                              const Eigen::Vector2d& velocity_mps, const RadarBiases& biases,
+                              PositionJacobian* J_h_p = nullptr,
+                              BiasJacobian* J_h_b = nullptr) const = 0;
+  /// Where a measurement puts its target at the measured time, the biases
+  /// taken out (noise ignored): the inverse of `measure`, for starts.
+  virtual Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const = 0;
+
+ protected:
+  explicit SensorModel(DiagonalNoise noise) : noise_(std::move(noise)) {}
+
+ private:
+  DiagonalNoise noise_;
+};
+
+/// DESIGN G1: (range m, bearing rad) from a site in the plane.
+class PlaneRadarModel final : public SensorModel {
+ public:
+  PlaneRadarModel(const Eigen::Vector2d& site_m, double sigma_range_m, double sigma_bearing_rad);
+  bool has_biases() const override { return true; }
+  double measured_time(double stamp_s, const RadarBiases& biases) const override {
+    return stamp_s - biases[static_cast<int>(BiasKind::time_bias)];
+  }
+  Measurement predict(MotionKind kind, const MotionParameters& theta, double stamp_s,
+                      const RadarBiases& biases, MotionJacobian* J_h_theta,
+                      BiasJacobian* J_h_b) const override;
+  Measurement measure(const Eigen::Vector2d& position_m, const Eigen::Vector2d& velocity_mps,
+                      const RadarBiases& biases, PositionJacobian* J_h_p,
+                      BiasJacobian* J_h_b) const override;
+  Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const override;
+
+ private:
+  Eigen::Vector2d site_m_;
+};
+
+/// DESIGN G2: a position fix (x m, y m) in the plane, no biases.
+class PlaneReferenceModel final : public SensorModel {
+ public:
+  explicit PlaneReferenceModel(double sigma_m);
+  bool has_biases() const override { return false; }
+  double measured_time(double stamp_s, const RadarBiases&) const override { return stamp_s; }
+  Measurement predict(MotionKind kind, const MotionParameters& theta, double stamp_s,
+                      const RadarBiases& biases, MotionJacobian* J_h_theta,
+                      BiasJacobian* J_h_b) const override;
+  Measurement measure(const Eigen::Vector2d& position_m, const Eigen::Vector2d& velocity_mps,
+                      const RadarBiases& biases, PositionJacobian* J_h_p,
+                      BiasJacobian* J_h_b) const override;
+  Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const override;
+};
+
+/// A setup's sensors as models, indexed as reports index them: the radars
+/// in order, then the references (RegistrationSetup::radar_sensor,
+/// reference_sensor).  Built once per setup (it allocates); it copies what
+/// it needs, so later edits of the setup do not reach it.
+class Sensors {
+ public:
+  explicit Sensors(const RegistrationSetup& setup);
+  int size() const { return static_cast<int>(models_.size()); }
+  const SensorModel& operator[](int sensor) const {
+    return *models_[static_cast<std::size_t>(sensor)];
+  }
+
+ private:
+  std::vector<std::unique_ptr<const SensorModel>> models_;
+};
+
+}  // namespace biasreg::model
