@@ -16,18 +16,22 @@ std::string option_keys(const est::EstimatorEntry& entry) {
   return out;
 }
 
+std::string option_flag(std::string_view key) {
+  std::string flag = "--" + std::string(key);
+  for (char& c : flag) c = c == '_' ? '-' : c;
+  return flag;
+}
+
 EstimatorSpec make_estimator(std::string_view kind, std::string name,
-                             const std::vector<std::pair<std::string, std::string>>& options) {
+                             const std::vector<OptionText>& options) {
   const est::EstimatorEntry* entry = est::find_estimator(kind);
   if (!entry) {
     throw InputError("command line", 0, "--estimator",
                      fmt::format("unknown value '{}' (expected {})", kind, est::estimator_names()));
   }
   std::vector<TextOptionReader::Option> text;
-  // The command line's own flags for the wnls axes; `--set KEY=VALUE` for the rest.
-  for (const auto& [key, value] : options) {
-    const bool own_flag = key == "solver" || key == "conversion" || key == "weights";
-    text.push_back({key, value, own_flag ? "--" + key : "--set " + key});
+  for (const OptionText& o : options) {
+    text.push_back({o.key, o.value, o.source.empty() ? "--set " + o.key : o.source});
   }
   TextOptionReader reader(std::move(text));
   EstimatorSpec spec{name.empty() ? std::string(kind) : std::move(name), entry,

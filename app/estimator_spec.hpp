@@ -20,10 +20,20 @@ struct EstimatorSpec {
   std::string_view kind() const { return entry->name; }
 };
 
-/// The estimator `kind` with options given as (key, value) text, e.g.
+/// One option as text, and where it came from for messages (the command
+/// line's flag; empty: `--set KEY`).
+struct OptionText {
+  std::string key, value;
+  std::string source = {};
+};
+
+/// The estimator `kind` with options given as text, e.g.
 /// {{"weights", "corrected"}}; throws InputError on a bad or unknown option.
 EstimatorSpec make_estimator(std::string_view kind, std::string name = {},
-                             const std::vector<std::pair<std::string, std::string>>& options = {});
+                             const std::vector<OptionText>& options = {});
+
+/// The command-line flag of an option key: "--" and the key, '_' as '-'.
+std::string option_flag(std::string_view key);
 
 /// All rows at once (`biasreg estimate`).
 est::BiasEstimate estimate_batch(const EstimatorSpec& spec,

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
+#include <map>
 #include <optional>
 #include <string>
 #include <utility>
@@ -18,7 +19,7 @@
 #include "app/observation_csv.hpp"
 #include "app/report_csv.hpp"
 #include "app/run_command.hpp"
-#include "estimators/wnls.hpp"
+#include "estimators/estimator_registry.hpp"
 
 namespace {
 
@@ -60,6 +61,26 @@ int flushed_stdout() {
   return 1;
 }
 
+// A flag of `estimate` for one options-schema key, its help the estimators
+// that take the key, what it means to each and its default there.
+struct SchemaFlag {
+  std::string help;
+  std::optional<std::string> value;
+};
+
+void add_schema_flags(CLI::App& estimate, std::map<std::string, SchemaFlag, std::less<>>& flags) {
+  for (const biasreg::est::EstimatorEntry* entry : biasreg::est::estimator_registry()) {
+    for (const biasreg::est::OptionHelp& o : entry->options) {
+      SchemaFlag& flag = flags[std::string(o.key)];
+      if (!flag.help.empty()) flag.help += "; ";
+      flag.help += fmt::format("{}: {} (default {})", entry->name, o.meaning, o.default_value);
+    }
+  }
+  for (auto& [key, flag] : flags) {
+    estimate.add_option(biasreg::app::option_flag(key), flag.value, flag.help);
+  }
+}
+
 }  // namespace
 
 static int run_main(int argc, char** argv) {
@@ -71,7 +92,6 @@ static int run_main(int argc, char** argv) {
   auto* estimate = app.add_subcommand("estimate", "estimate the biases from a recorded CSV");
   biasreg::app::EstimateRequest request;
   std::string estimator_name = "wnls";  // with --config: trajectory-ml
-  std::optional<std::string> solver, conversion, weights;
   std::vector<std::string> settings;
   biasreg::app::GeneralEstimateRequest general;
   estimate
@@ -89,11 +109,9 @@ static int run_main(int argc, char** argv) {
                        biasreg::est::estimator_names(", ", biasreg::est::kGeneralModel) +
                        " (see `biasreg estimators`)")
       ->capture_default_str();
-  estimate->add_option("--solver", solver,
-                       "wnls: gauss-newton|levenberg-marquardt|steepest-descent; exact-ml and "
-                       "trajectory-ml: the first two");
-  estimate->add_option("--conversion", conversion, "wnls: " + biasreg::est::conversion_names("|"));
-  estimate->add_option("--weights", weights, "wnls: measured|corrected");
+  // Every key of every estimator's options schema is a flag of its own.
+  std::map<std::string, SchemaFlag, std::less<>> schema_flags;
+  add_schema_flags(*estimate, schema_flags);
   estimate->add_option("--set", settings,
                        "KEY=VALUE: any option of the estimator (see `biasreg estimators`)");
   estimate->add_option("--sigma-range", request.noise.sigma_range_m, "radar range sigma (m)")
@@ -162,17 +180,17 @@ static int run_main(int argc, char** argv) {
             "command line", 0, option,
             fmt::format("unknown value '{}' (expected {})", value, expected));
       };
-      std::vector<std::pair<std::string, std::string>> options;
-      if (solver) options.emplace_back("solver", *solver);
-      if (conversion) options.emplace_back("conversion", *conversion);
-      if (weights) options.emplace_back("weights", *weights);
+      std::vector<biasreg::app::OptionText> options;
+      for (const auto& [key, flag] : schema_flags) {
+        if (flag.value) options.push_back({key, *flag.value, biasreg::app::option_flag(key)});
+      }
       for (const std::string& setting : settings) {
         const auto equals = setting.find('=');
         if (equals == std::string::npos || equals == 0) {
           throw biasreg::app::InputError("command line", 0, "--set",
                                          fmt::format("expected KEY=VALUE, found '{}'", setting));
         }
-        options.emplace_back(setting.substr(0, equals), setting.substr(equals + 1));
+        options.push_back({setting.substr(0, equals), setting.substr(equals + 1)});
       }
       const bool with_config = !general.config_path.empty();
       if (with_config && estimate->count("--estimator") == 0) estimator_name = "trajectory-ml";

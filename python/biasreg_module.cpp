@@ -184,8 +184,8 @@ std::string observations_csv(const py::object& time_s, const py::object& range_m
   return csv;
 }
 
-std::vector<std::pair<std::string, std::string>> option_text(const py::kwargs& options) {
-  std::vector<std::pair<std::string, std::string>> out;
+std::vector<app::OptionText> option_text(const py::kwargs& options) {
+  std::vector<app::OptionText> out;
   for (const auto& [key, value] : options) {
     std::string text;
     if (py::isinstance<py::list>(value) || py::isinstance<py::tuple>(value) ||
@@ -199,7 +199,7 @@ std::vector<std::pair<std::string, std::string>> option_text(const py::kwargs& o
     } else {
       text = py::cast<std::string>(py::str(value));
     }
-    out.emplace_back(py::cast<std::string>(key), text);
+    out.push_back({py::cast<std::string>(key), text});
   }
   return out;
 }

@@ -13,6 +13,8 @@
 #include <nlohmann/json.hpp>
 
 #include "app/app_test_helpers.hpp"
+#include "app/estimator_spec.hpp"
+#include "estimators/estimator_registry.hpp"
 #include "test_helpers.hpp"
 
 namespace biasreg::test {
@@ -52,6 +54,33 @@ TEST(Cli, EstimateVariantsRun) {
     EXPECT_EQ(doc["fit"]["cost"].get<double>() > doc["fit"]["threshold"].get<double>(), taylor)
         << args;
   }
+}
+
+// Every key of every estimator's options schema is a flag of `estimate`
+// (the key with '-' for '_'), and a flag sets the option as `--set` does.
+TEST(Cli, EveryOptionsSchemaKeyIsAFlag) {
+  TempDir dir;
+  const ProgramResult help = run_biasreg("estimate --help", dir);
+  ASSERT_EQ(help.status, 0) << help.err;
+  int keys = 0;
+  for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    for (const est::OptionHelp& o : entry->options) {
+      ++keys;
+      EXPECT_NE(help.out.find(app::option_flag(o.key) + " "), std::string::npos)
+          << entry->name << " " << o.key;
+    }
+  }
+  EXPECT_GT(keys, 10);
+  const auto by_flag = nlohmann::json::parse(
+      run_biasreg("estimate --input '" + kData + "' --estimator ekf --accel-sigma-mps2 3", dir)
+          .out);
+  const auto by_set = nlohmann::json::parse(
+      run_biasreg("estimate --input '" + kData + "' --estimator ekf --set accel_sigma_mps2=3", dir)
+          .out);
+  const auto plain = nlohmann::json::parse(
+      run_biasreg("estimate --input '" + kData + "' --estimator ekf", dir).out);
+  EXPECT_EQ(by_flag["range_bias_m"], by_set["range_bias_m"]);
+  EXPECT_NE(by_flag["range_bias_m"], plain["range_bias_m"]);
 }
 
 TEST(Cli, SigmaOptionsChangeTheWeights) {
@@ -125,7 +154,11 @@ INSTANTIATE_TEST_SUITE_P(
         BadEstimate{"bad_set_value", "", "--estimator ekf --set accel_sigma_mps2=x",
                     "field '--set accel_sigma_mps2'"},
         BadEstimate{"steepest_exact_ml", "", "--estimator exact-ml --solver steepest-descent",
-                    "--solver"}),
+                    "--solver"},
+        BadEstimate{"bad_schema_flag", "", "--estimator ekf --accel-sigma-mps2 x",
+                    "field '--accel-sigma-mps2'"},
+        BadEstimate{"schema_flag_not_taken", "", "--estimator wnls --accel-sigma-mps2 1",
+                    "estimator 'wnls' takes no option 'accel_sigma_mps2'"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 // A write cut short by a file-size limit (as by a full disk) fails the run
