@@ -151,7 +151,7 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
                                    request.config_path, why));
     }
   }
-  const est::RegistrationEstimate r = request.estimator.estimator->estimate_general(setup, reports);
+  const est::RegistrationEstimate r = request.estimator.estimator->general()->estimate_general(setup, reports);
   const bool finite = r.x.allFinite() && r.bias_covariance.allFinite();
   if (!finite) {
     throw InputError(request.input_path, 0, "",

@@ -43,12 +43,12 @@ EstimatorSpec make_estimator(std::string_view kind, std::string name,
 est::BiasEstimate estimate_batch(const EstimatorSpec& spec,
                                  std::span<const est::Observation> observations,
                                  const est::SensorNoise& noise) {
-  return spec.estimator->estimate(observations, noise);
+  return spec.estimator->paper()->estimate(observations, noise);
 }
 
 std::unique_ptr<est::RecursiveEstimator> make_recursive(const EstimatorSpec& spec,
                                                         const est::SensorNoise& noise, int steps) {
-  return spec.estimator->recursive(noise, steps);
+  return spec.estimator->paper()->recursive(noise, steps);
 }
 
 }  // namespace biasreg::app

@@ -393,7 +393,7 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
       for (std::size_t e = 0; e < config_.estimators.size(); ++e) {
         const auto& spec = config_.estimators[e];
         if (!spec.paired) {
-          thread.general.push_back(spec.estimator.estimator->runner(w.known, w.schedule.size()));
+          thread.general.push_back(spec.estimator.estimator->general()->runner(w.known, w.schedule.size()));
           thread.paper.push_back(nullptr);
           continue;
         }

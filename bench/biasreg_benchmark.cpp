@@ -103,7 +103,7 @@ void per_report_counters(benchmark::State& state, std::size_t reports) {
 void general_batch(benchmark::State& state, const app::EstimatorSpec& spec) {
   const AtcTrial trial(static_cast<double>(state.range(0)));
   for (auto _ : state) {
-    benchmark::DoNotOptimize(spec.estimator->estimate_general(trial.known, trial.reports));
+    benchmark::DoNotOptimize(spec.estimator->general()->estimate_general(trial.known, trial.reports));
   }
   per_report_counters(state, trial.reports.size());
 }
@@ -112,7 +112,7 @@ void general_batch(benchmark::State& state, const app::EstimatorSpec& spec) {
 // 240 s, evaluated every 40 s on the reports so far.
 void general_trial(benchmark::State& state, const app::EstimatorSpec& spec) {
   const AtcTrial trial(240.0);
-  auto runner = spec.estimator->runner(trial.known, trial.reports.size());
+  auto runner = spec.estimator->general()->runner(trial.known, trial.reports.size());
   std::vector<std::size_t> prefix;
   for (int k = 1; k <= 6; ++k) {
     std::size_t n = 0;

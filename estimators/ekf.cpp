@@ -189,7 +189,7 @@ bool parse_update(std::string_view name, bool& unscented) {
   return true;
 }
 
-class ConfiguredEkf final : public ConfiguredEstimator {
+class ConfiguredEkf final : public EstimatorForms<PaperModelForms, GeneralModelForms> {
  public:
   explicit ConfiguredEkf(const EkfOptions& options) : options_(options) {}
   BiasEstimate estimate(std::span<const Observation> observations,
@@ -238,7 +238,7 @@ const EstimatorEntry kEkfEstimator{
     "augmented-state EKF / UKF, the biases in the filter state (DESIGN X2; general model G7)",
     kEkfOptions,
     configure_ekf,
-    kPaperModel | kGeneralModel,
+    ConfiguredEkf::kModels,
     nullptr,
     false};  // overconfident along weak directions (DESIGN G9): NEES 29-166 against 4
 BIASREG_REGISTER_ESTIMATOR(kEkfEstimator, 50);

@@ -41,27 +41,6 @@ LeastSquaresOptions read_solver_options(OptionReader& reader, LeastSquaresOption
   return o;
 }
 
-namespace {
-[[noreturn]] void not_this_model(const char* form) {
-  throw std::logic_error(std::string("estimator without a ") + form + " form");
-}
-}  // namespace
-
-BiasEstimate ConfiguredEstimator::estimate(std::span<const Observation>,
-                                           const SensorNoise&) const {
-  not_this_model("paper-model batch");
-}
-std::unique_ptr<RecursiveEstimator> ConfiguredEstimator::recursive(const SensorNoise&, int) const {
-  not_this_model("paper-model recursive");
-}
-RegistrationEstimate ConfiguredEstimator::estimate_general(const model::RegistrationSetup&,
-                                                           std::span<const model::Report>) const {
-  not_this_model("general-model batch");
-}
-std::unique_ptr<RegistrationRunner> ConfiguredEstimator::runner(const model::RegistrationSetup&,
-                                                                std::size_t) const {
-  not_this_model("general-model");
-}
 
 std::string_view EstimatorEntry::models_text() const {
   if (solves_paper_model() && solves_general_model()) return "paper and general models";

@@ -23,6 +23,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -90,32 +91,72 @@ class RegistrationRunner {
   virtual const RegistrationEstimate& update(std::span<const model::Report> reports) = 0;
 };
 
-/// An estimator with its options read.  It implements the forms of the models
-/// its entry names; calling another form is a programming error (it throws
-/// std::logic_error), which the callers rule out through the entry.
-class ConfiguredEstimator {
- public:
-  virtual ~ConfiguredEstimator() = default;
-  /// Paper model: all observations at once (`biasreg estimate`).
-  virtual BiasEstimate estimate(std::span<const Observation> observations,
-                                const SensorNoise& noise) const;
-  /// Paper model: steps 1..n, warm-started (the Monte-Carlo runner); sized for `steps`.
-  virtual std::unique_ptr<RecursiveEstimator> recursive(const SensorNoise& noise, int steps) const;
-  /// General model: every report at once (`biasreg estimate --config`).  The
-  /// setup's biases are the known values; estimated ones are ignored.
-  virtual RegistrationEstimate estimate_general(const model::RegistrationSetup& setup,
-                                                std::span<const model::Report> reports) const;
-  /// General model: a runner for trials of up to `reports` reports of `setup`.
-  virtual std::unique_ptr<RegistrationRunner> runner(const model::RegistrationSetup& setup,
-                                                     std::size_t reports) const;
-  /// The variant settings worth printing with a result, e.g. ("solver", "gauss-newton").
-  virtual std::vector<std::pair<std::string, std::string>> settings() const { return {}; }
-};
-
 /// The models an estimator solves (EstimatorEntry::models, a bit set).
 enum ModelSupport : unsigned {
   kPaperModel = 1,    ///< DESIGN 3, 6; on a general config where DESIGN 8's last point allows
   kGeneralModel = 2,  ///< DESIGN 8
+};
+
+/// The two forms of the paper model, both to be written (pure virtual).
+class PaperModelForms {
+ public:
+  virtual ~PaperModelForms() = default;
+  /// All observations at once (`biasreg estimate`).
+  virtual BiasEstimate estimate(std::span<const Observation> observations,
+                                const SensorNoise& noise) const = 0;
+  /// Steps 1..n, warm-started (the Monte-Carlo runner); sized for `steps`.
+  virtual std::unique_ptr<RecursiveEstimator> recursive(const SensorNoise& noise,
+                                                        int steps) const = 0;
+};
+
+/// The two forms of the general model, both to be written (pure virtual).
+class GeneralModelForms {
+ public:
+  virtual ~GeneralModelForms() = default;
+  /// Every report at once (`biasreg estimate --config`).  The setup's biases
+  /// are the known values; estimated ones are ignored.
+  virtual RegistrationEstimate estimate_general(const model::RegistrationSetup& setup,
+                                                std::span<const model::Report> reports) const = 0;
+  /// A runner for trials of up to `reports` reports of `setup`.
+  virtual std::unique_ptr<RegistrationRunner> runner(const model::RegistrationSetup& setup,
+                                                     std::size_t reports) const = 0;
+};
+
+/// An estimator with its options read: the forms of the models it solves.
+class ConfiguredEstimator {
+ public:
+  virtual ~ConfiguredEstimator() = default;
+  /// Its paper-model forms, or null when it does not solve the paper model.
+  virtual const PaperModelForms* paper() const = 0;
+  /// Its general-model forms, or null.
+  virtual const GeneralModelForms* general() const = 0;
+  /// The variant settings worth printing with a result, e.g. ("solver", "gauss-newton").
+  virtual std::vector<std::pair<std::string, std::string>> settings() const { return {}; }
+};
+
+/// The base of an estimator that solves the models of `Forms`
+/// (PaperModelForms, GeneralModelForms or both): each form of each is a pure
+/// virtual, so one left out stops the build where the estimator is made.
+template <class... Forms>
+class EstimatorForms : public ConfiguredEstimator, public Forms... {
+ public:
+  static constexpr unsigned kModels =
+      ((std::is_same_v<Forms, PaperModelForms> ? unsigned{kPaperModel} : 0u) | ... | 0u) |
+      ((std::is_same_v<Forms, GeneralModelForms> ? unsigned{kGeneralModel} : 0u) | ... | 0u);
+  const PaperModelForms* paper() const final {
+    if constexpr ((kModels & kPaperModel) != 0) {
+      return this;
+    } else {
+      return nullptr;
+    }
+  }
+  const GeneralModelForms* general() const final {
+    if constexpr ((kModels & kGeneralModel) != 0) {
+      return this;
+    } else {
+      return nullptr;
+    }
+  }
 };
 
 struct OptionHelp {
@@ -129,6 +170,7 @@ struct EstimatorEntry {
   std::string_view summary;  ///< one line, with its DESIGN tags
   std::span<const OptionHelp> options;
   std::unique_ptr<ConfiguredEstimator> (*configure)(OptionReader& options);
+  /// What `configure` returns solves (write Configured::kModels).
   unsigned models = kPaperModel;
   /// General model: why the estimator does not apply to a setup (the known
   /// biases, references and targets of a config), or empty; null: it always does.

@@ -247,7 +247,7 @@ constexpr OptionHelp kExactMlOptions[] = {
     {"step_tolerance", "1e-10", "relative step on every unknown"},
 };
 
-class ConfiguredExactMl final : public ConfiguredEstimator {
+class ConfiguredExactMl final : public EstimatorForms<PaperModelForms> {
  public:
   explicit ConfiguredExactMl(const ExactMlOptions& options) : options_(options) {}
   BiasEstimate estimate(std::span<const Observation> observations,
@@ -276,7 +276,7 @@ std::unique_ptr<ConfiguredEstimator> configure_exact_ml(OptionReader& reader) {
 
 const EstimatorEntry kExactMlEstimator{
     "exact-ml", "exact maximum likelihood, positions eliminated by Schur complement (DESIGN X1)",
-    kExactMlOptions, configure_exact_ml};
+    kExactMlOptions, configure_exact_ml, ConfiguredExactMl::kModels};
 BIASREG_REGISTER_ESTIMATOR(kExactMlEstimator, 40);
 
 }  // namespace biasreg::est

@@ -574,7 +574,7 @@ class PolarRegressionRunner final : public RegistrationRunner {
   std::size_t consumed_ = 0;
 };
 
-class ConfiguredPolarRegression final : public ConfiguredEstimator {
+class ConfiguredPolarRegression final : public EstimatorForms<GeneralModelForms> {
  public:
   explicit ConfiguredPolarRegression(const PolarRegressionOptions& options) : options_(options) {}
   RegistrationEstimate estimate_general(const model::RegistrationSetup& setup,
@@ -614,7 +614,7 @@ const EstimatorEntry kPolarRegressionEstimator{
     "the sites (DESIGN G6)",
     kPolarRegressionOptions,
     configure_polar_regression,
-    kGeneralModel,
+    ConfiguredPolarRegression::kModels,
     polar_regression_unsupported};
 BIASREG_REGISTER_ESTIMATOR(kPolarRegressionEstimator, 70);
 

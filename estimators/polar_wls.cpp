@@ -55,7 +55,7 @@ BiasEstimate RecursivePolarWls::update(const Observation& observation) {
 // The registry entry: the smallest there is, a closed form without options.
 namespace {
 
-class ConfiguredPolarWls final : public ConfiguredEstimator {
+class ConfiguredPolarWls final : public EstimatorForms<PaperModelForms> {
  public:
   BiasEstimate estimate(std::span<const Observation> observations,
                         const SensorNoise& noise) const override {
@@ -76,7 +76,7 @@ const EstimatorEntry kPolarWlsEstimator{
     "polar-wls",
     "polar-domain weighted least squares, closed form (DESIGN P1)",
     {},
-    configure_polar_wls};
+    configure_polar_wls, ConfiguredPolarWls::kModels};
 BIASREG_REGISTER_ESTIMATOR(kPolarWlsEstimator, 30);
 
 }  // namespace biasreg::est

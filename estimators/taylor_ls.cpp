@@ -54,7 +54,7 @@ BiasEstimate RecursiveTaylor::update(const Observation& observation) {
 
 namespace {
 
-class ConfiguredTaylor final : public ConfiguredEstimator {
+class ConfiguredTaylor final : public EstimatorForms<PaperModelForms> {
  public:
   BiasEstimate estimate(std::span<const Observation> observations,
                         const SensorNoise& noise) const override {
@@ -75,7 +75,7 @@ const EstimatorEntry kTaylorEstimator{
     "taylor",
     "Taylor-linearised least squares, the paper's baseline (DESIGN B1-B2)",
     {},
-    configure_taylor};
+    configure_taylor, ConfiguredTaylor::kModels};
 BIASREG_REGISTER_ESTIMATOR(kTaylorEstimator, 20);
 
 }  // namespace biasreg::est

@@ -485,7 +485,7 @@ class TrajectoryMlRunner final : public RegistrationRunner {
   bool have_start_ = false;
 };
 
-class ConfiguredTrajectoryMl final : public ConfiguredEstimator {
+class ConfiguredTrajectoryMl final : public EstimatorForms<GeneralModelForms> {
  public:
   explicit ConfiguredTrajectoryMl(const TrajectoryMlOptions& options) : options_(options) {}
   RegistrationEstimate estimate_general(const model::RegistrationSetup& setup,
@@ -516,7 +516,7 @@ const EstimatorEntry kTrajectoryMlEstimator{
     "trajectory-ml",
     "trajectory maximum likelihood over every bias and target motion, targets eliminated by "
     "Schur complement (DESIGN G3)",
-    kTrajectoryMlOptions, configure_trajectory_ml, kGeneralModel};
+    kTrajectoryMlOptions, configure_trajectory_ml, ConfiguredTrajectoryMl::kModels};
 BIASREG_REGISTER_ESTIMATOR(kTrajectoryMlEstimator, 60);
 
 }  // namespace biasreg::est

@@ -311,7 +311,7 @@ constexpr OptionHelp kWnlsOptions[] = {
     {"step_tolerance", "1e-10", "|delta_i| <= tol max(1, |beta_i|)"},
 };
 
-class ConfiguredWnls final : public ConfiguredEstimator {
+class ConfiguredWnls final : public EstimatorForms<PaperModelForms> {
  public:
   explicit ConfiguredWnls(const WnlsOptions& options) : options_(options) {}
   BiasEstimate estimate(std::span<const Observation> observations,
@@ -345,7 +345,7 @@ std::unique_ptr<ConfiguredEstimator> configure_wnls(OptionReader& reader) {
 
 const EstimatorEntry kWnlsEstimator{"wnls",
                                     "the paper's weighted nonlinear least squares (DESIGN E1-E5)",
-                                    kWnlsOptions, configure_wnls};
+                                    kWnlsOptions, configure_wnls, ConfiguredWnls::kModels};
 BIASREG_REGISTER_ESTIMATOR(kWnlsEstimator, 10);
 
 }  // namespace biasreg::est

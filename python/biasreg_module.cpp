@@ -691,7 +691,8 @@ class PythonRunner final : public est::RegistrationRunner {
   est::RegistrationEstimate estimate_;
 };
 
-class PythonEstimator final : public est::ConfiguredEstimator {
+class PythonEstimator final
+    : public est::EstimatorForms<est::PaperModelForms, est::GeneralModelForms> {
  public:
   PythonEstimator(py::object fn, std::string name) : fn_(std::move(fn)), name_(std::move(name)) {}
   est::BiasEstimate estimate(std::span<const est::Observation> rows,
@@ -706,6 +707,13 @@ class PythonEstimator final : public est::ConfiguredEstimator {
                                                      int steps) const override {
     return std::make_unique<PythonRecursive>(fn_, steps);
   }
+  est::RegistrationEstimate estimate_general(
+      const model::RegistrationSetup& setup,
+      std::span<const model::Report> reports) const override {
+    PythonRunner r(fn_, name_, setup);
+    r.reset();
+    return r.update(reports);
+  }
   std::unique_ptr<est::RegistrationRunner> runner(const model::RegistrationSetup& setup,
                                                   std::size_t) const override {
     return std::make_unique<PythonRunner>(fn_, name_, setup);
@@ -717,9 +725,8 @@ class PythonEstimator final : public est::ConfiguredEstimator {
 };
 
 std::unique_ptr<est::ConfiguredEstimator> no_configure(est::OptionReader&) { return nullptr; }
-constexpr unsigned kEitherModel = est::kPaperModel | est::kGeneralModel;
 const est::EstimatorEntry kPythonEntry{"python", "an estimator written in Python", {},
-                                       no_configure, kEitherModel};
+                                       no_configure, PythonEstimator::kModels};
 
 app::EstimatorSpec& spec_of(app::EstimatorSpec& spec) { return spec; }
 app::EstimatorSpec& spec_of(app::GeneralEstimatorSpec& spec) { return spec.estimator; }

@@ -47,6 +47,14 @@ add_test(NAME Scripts.CompareOutputsReportsWhatDiffers
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scripts_compare)
 set_tests_properties(Scripts.CompareOutputsReportsWhatDiffers PROPERTIES TIMEOUT 300)
 
+# An estimator that leaves out a form of its models does not compile.
+get_target_property(biasreg_eigen_includes Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+list(GET biasreg_eigen_includes 0 biasreg_eigen_include)
+add_test(NAME Registry.ForgottenFormIsACompileError
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/estimators/forms/forms_compile_test.sh
+                 ${CMAKE_CXX_COMPILER} ${PROJECT_SOURCE_DIR} ${biasreg_eigen_include})
+set_tests_properties(Registry.ForgottenFormIsACompileError PROPERTIES TIMEOUT 300)
+
 # Every relative link of the README and docs/ resolves; the README stays short.
 add_test(NAME Docs.LinksResolve
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/doc_links_test.py ${PROJECT_SOURCE_DIR})

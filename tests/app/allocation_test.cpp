@@ -99,7 +99,7 @@ TEST(GeneralRunner, AllocatesNothingAfterTheFirstTrial) {
     ++runners;
     const long start = g_allocations.load();
     const EstimatorSpec spec = make_estimator(entry->name);
-    auto runner = spec.estimator->runner(known, schedule.size());
+    auto runner = spec.estimator->general()->runner(known, schedule.size());
     long before = 0;
     for (long trial = 0; trial <= 3; ++trial) {
       if (trial == 1) before = g_allocations.load();  // trial 0 sizes the buffers

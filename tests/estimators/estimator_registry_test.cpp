@@ -139,12 +139,12 @@ TEST_P(EveryGeneralEstimator, RunnerEqualsBatchAtTheLastEvaluation) {
   const est::EstimatorEntry& entry = *GetParam();
   const GeneralCase c;
   const EstimatorSpec spec = make_estimator(entry.name);
-  const est::RegistrationEstimate batch = spec.estimator->estimate_general(c.known, c.reports);
+  const est::RegistrationEstimate batch = spec.estimator->general()->estimate_general(c.known, c.reports);
   ASSERT_EQ(batch.summary.status, est::Status::converged) << entry.name;
   const int nb = model::ParameterLayout(c.known).bias_count();
   ASSERT_EQ(batch.bias_covariance.rows(), nb) << entry.name;
   ASSERT_TRUE(batch.x.allFinite() && batch.bias_covariance.allFinite()) << entry.name;
-  auto runner = spec.estimator->runner(c.known, c.reports.size());
+  auto runner = spec.estimator->general()->runner(c.known, c.reports.size());
   Eigen::VectorXd last;
   for (int pass = 0; pass < 2; ++pass) {
     runner->reset();
@@ -168,11 +168,11 @@ TEST_P(EveryGeneralEstimator, DocumentedDefaultsAreTheDefaults) {
   const est::EstimatorEntry& entry = *GetParam();
   const GeneralCase c;
   const Eigen::VectorXd plain =
-      make_estimator(entry.name).estimator->estimate_general(c.known, c.reports).x;
+      make_estimator(entry.name).estimator->general()->estimate_general(c.known, c.reports).x;
   for (const est::OptionHelp& option : entry.options) {
     const EstimatorSpec spec = make_estimator(
         entry.name, "", {{std::string(option.key), std::string(option.default_value)}});
-    EXPECT_EQ(spec.estimator->estimate_general(c.known, c.reports).x, plain)
+    EXPECT_EQ(spec.estimator->general()->estimate_general(c.known, c.reports).x, plain)
         << entry.name << " " << option.key;
   }
 }
@@ -183,7 +183,7 @@ TEST_P(EveryGeneralEstimator, UnderstatedNoiseIsPoorFit) {
   const est::EstimatorEntry& entry = *GetParam();
   const GeneralCase c;
   const EstimatorSpec spec = make_estimator(entry.name);
-  const est::RegistrationEstimate honest = spec.estimator->estimate_general(c.known, c.reports);
+  const est::RegistrationEstimate honest = spec.estimator->general()->estimate_general(c.known, c.reports);
   EXPECT_EQ(honest.summary.status, est::Status::converged) << entry.name;
   EXPECT_GT(honest.summary.fit.degrees_of_freedom, 0.0) << entry.name;
   EXPECT_LE(honest.summary.fit.cost, honest.summary.fit.threshold) << entry.name;
@@ -193,7 +193,7 @@ TEST_P(EveryGeneralEstimator, UnderstatedNoiseIsPoorFit) {
     radar.sigma_bearing_rad /= 10.0;
   }
   for (model::ReferenceSetup& reference : understated.references) reference.sigma_m /= 10.0;
-  const est::RegistrationEstimate r = spec.estimator->estimate_general(understated, c.reports);
+  const est::RegistrationEstimate r = spec.estimator->general()->estimate_general(understated, c.reports);
   EXPECT_EQ(r.summary.status, est::Status::poor_fit) << entry.name;
   EXPECT_GT(r.summary.fit.cost, r.summary.fit.threshold) << entry.name;
 }
@@ -223,18 +223,15 @@ TEST_P(AnyEstimator, ImplementsTheFormsOfItsModels) {
   const EstimatorSpec spec = make_estimator(entry.name);
   const GeneralCase c;
   const auto rows = dataset();
-  if (!entry.solves_paper_model()) {
-    EXPECT_THROW(spec.estimator->estimate(rows, kNoise), std::logic_error) << entry.name;
-    EXPECT_THROW(spec.estimator->recursive(kNoise, 10), std::logic_error) << entry.name;
-  } else {
-    EXPECT_NE(spec.estimator->recursive(kNoise, 10), nullptr) << entry.name;
+  // The entry's models are what its configured estimator implements.
+  EXPECT_EQ(spec.estimator->paper() != nullptr, entry.solves_paper_model()) << entry.name;
+  EXPECT_EQ(spec.estimator->general() != nullptr, entry.solves_general_model()) << entry.name;
+  if (entry.solves_paper_model()) {
+    EXPECT_NE(spec.estimator->paper()->recursive(kNoise, 10), nullptr) << entry.name;
+    EXPECT_EQ(spec.estimator->paper()->estimate(rows, kNoise).bias.size(), 2) << entry.name;
   }
-  if (!entry.solves_general_model()) {
-    EXPECT_THROW(spec.estimator->estimate_general(c.known, c.reports), std::logic_error)
-        << entry.name;
-    EXPECT_THROW(spec.estimator->runner(c.known, 10), std::logic_error) << entry.name;
-  } else {
-    EXPECT_NE(spec.estimator->runner(c.known, 10), nullptr) << entry.name;
+  if (entry.solves_general_model()) {
+    EXPECT_NE(spec.estimator->general()->runner(c.known, 10), nullptr) << entry.name;
   }
 }
 
