@@ -1,20 +1,23 @@
 # The Monte-Carlo runner and the `biasreg` command: they join sim/ and estimators/.
+# Rooms by job: config/ (the TOML configs and estimator options), run/ (the
+# Monte-Carlo runners, blocks, checkpoints, processes), io/ (CSV readers,
+# output writers, files, input errors), cli/ (the commands and main).
 add_library(biasreg_app
-  blocked_run.cpp
-  checkpoint.cpp
-  cluster.cpp
-  estimate_command.cpp
-  estimator_spec.cpp
-  general_config.cpp
-  general_monte_carlo.cpp
-  input_error.cpp
-  monte_carlo.cpp
-  observation_csv.cpp
-  report_csv.cpp
-  run_command.cpp
-  run_config.cpp
-  run_output.cpp
-  toml_implementation.cpp)
+  cli/estimate_command.cpp
+  cli/run_command.cpp
+  config/estimator_spec.cpp
+  config/general_config.cpp
+  config/run_config.cpp
+  config/toml_implementation.cpp
+  io/input_error.cpp
+  io/observation_csv.cpp
+  io/report_csv.cpp
+  io/run_output.cpp
+  run/blocked_run.cpp
+  run/checkpoint.cpp
+  run/cluster.cpp
+  run/general_monte_carlo.cpp
+  run/monte_carlo.cpp)
 add_library(biasreg::app ALIAS biasreg_app)
 target_include_directories(biasreg_app PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                             $<INSTALL_INTERFACE:include>
@@ -30,12 +33,12 @@ target_compile_definitions(biasreg_app PUBLIC TOML_HEADER_ONLY=0)
 target_compile_definitions(biasreg_app PRIVATE BIASREG_VERSION="${PROJECT_VERSION}")
 
 # MPI as a plugin the program loads only when an MPI launcher started it
-# (app/cluster.hpp): built when Open MPI is found, and never linked into the
+# (app/run/cluster.hpp): built when Open MPI is found, and never linked into the
 # program, whose start-up and plain runs stay free of it.
 set(MPI_CXX_SKIP_MPICXX ON)  # the C API only
 find_package(MPI COMPONENTS CXX QUIET)
 if(MPI_CXX_FOUND AND NOT BIASREG_SANITIZE)
-  add_library(biasreg_mpi MODULE mpi_cluster.cpp)
+  add_library(biasreg_mpi MODULE run/mpi_cluster.cpp)
   target_include_directories(biasreg_mpi PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(biasreg_mpi PRIVATE MPI::MPI_CXX biasreg_flags)
   set_target_properties(biasreg_mpi PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
@@ -45,7 +48,7 @@ else()
   set(BIASREG_HAVE_MPI OFF PARENT_SCOPE)
 endif()
 
-add_executable(biasreg main.cpp)
+add_executable(biasreg cli/main.cpp)
 target_link_libraries(biasreg PRIVATE biasreg::app CLI11::CLI11 biasreg_flags)
 # Start-up: the C++ runtime linked in, so the loader maps and relocates fewer
 # shared objects (the program starts in about 1 ms more than an empty one).

@@ -12,11 +12,11 @@
 #include <string>
 #include <vector>
 
-#include "app/estimator_spec.hpp"
-#include "app/general_config.hpp"
-#include "app/general_monte_carlo.hpp"
-#include "app/monte_carlo.hpp"
-#include "app/run_config.hpp"
+#include "app/config/estimator_spec.hpp"
+#include "app/config/general_config.hpp"
+#include "app/run/general_monte_carlo.hpp"
+#include "app/run/monte_carlo.hpp"
+#include "app/config/run_config.hpp"
 #include "estimators/trajectory_ml.hpp"
 #include "sim/registration_world.hpp"
 #include "sim/trial_generator.hpp"

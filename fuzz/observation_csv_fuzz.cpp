@@ -3,8 +3,8 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "app/input_error.hpp"
-#include "app/observation_csv.hpp"
+#include "app/io/input_error.hpp"
+#include "app/io/observation_csv.hpp"
 #include "fuzz/fuzz_input.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

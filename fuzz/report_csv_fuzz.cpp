@@ -5,8 +5,8 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "app/input_error.hpp"
-#include "app/report_csv.hpp"
+#include "app/io/input_error.hpp"
+#include "app/io/report_csv.hpp"
 #include "fuzz/fuzz_input.hpp"
 
 namespace {

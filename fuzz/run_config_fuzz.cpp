@@ -4,9 +4,9 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "app/general_config.hpp"
-#include "app/input_error.hpp"
-#include "app/run_config.hpp"
+#include "app/config/general_config.hpp"
+#include "app/io/input_error.hpp"
+#include "app/config/run_config.hpp"
 #include "fuzz/fuzz_input.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -23,14 +23,14 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
-#include "app/estimate_command.hpp"
-#include "app/estimator_spec.hpp"
-#include "app/general_config.hpp"
-#include "app/general_monte_carlo.hpp"
-#include "app/input_error.hpp"
-#include "app/monte_carlo.hpp"
-#include "app/run_config.hpp"
-#include "app/run_output.hpp"
+#include "app/cli/estimate_command.hpp"
+#include "app/config/estimator_spec.hpp"
+#include "app/config/general_config.hpp"
+#include "app/run/general_monte_carlo.hpp"
+#include "app/io/input_error.hpp"
+#include "app/run/monte_carlo.hpp"
+#include "app/config/run_config.hpp"
+#include "app/io/run_output.hpp"
 #include "estimators/estimator_registry.hpp"
 #include "estimators/observation.hpp"
 #include "estimators/registration_bound.hpp"
@@ -366,7 +366,7 @@ py::list parameter_names(const model::RegistrationSetup& setup) {
   return names;
 }
 
-// Reports as arrays: the columns of the report CSV (app/report_csv.hpp), NaN
+// Reports as arrays: the columns of the report CSV (app/io/report_csv.hpp), NaN
 // where a row has no value, and beside the names the indices of model::Report.
 // Made and used with the GIL held.
 class ReportColumns {

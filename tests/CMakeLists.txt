@@ -63,7 +63,7 @@ add_test(NAME Docs.LinksResolve
 # one translation unit per header, built with the tests.
 file(GLOB biasreg_public_headers RELATIVE ${PROJECT_SOURCE_DIR}
      ${PROJECT_SOURCE_DIR}/model/*.hpp ${PROJECT_SOURCE_DIR}/sim/*.hpp
-     ${PROJECT_SOURCE_DIR}/estimators/*.hpp ${PROJECT_SOURCE_DIR}/app/*.hpp)
+     ${PROJECT_SOURCE_DIR}/estimators/*.hpp ${PROJECT_SOURCE_DIR}/app/*/*.hpp)
 set(biasreg_header_units)
 foreach(header ${biasreg_public_headers})
   string(MAKE_C_IDENTIFIER ${header} unit)

@@ -6,8 +6,8 @@
 #include <cstdlib>
 #include <new>
 
-#include "app/general_config.hpp"
-#include "app/monte_carlo.hpp"
+#include "app/config/general_config.hpp"
+#include "app/run/monte_carlo.hpp"
 #include "sim/registration_world.hpp"
 
 namespace {

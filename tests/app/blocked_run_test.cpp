@@ -1,7 +1,7 @@
 // DESIGN 5: blocks merged in block order; a run saved after any block and
 // restored ends with the same bits; the checkpoint file round trip and its
 // refusals.
-#include "app/blocked_run.hpp"
+#include "app/run/blocked_run.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,11 +11,11 @@
 #include <random>
 
 #include "app/app_test_helpers.hpp"
-#include "app/checkpoint.hpp"
-#include "app/general_monte_carlo.hpp"
-#include "app/input_error.hpp"
-#include "app/monte_carlo.hpp"
-#include "app/running_stats.hpp"
+#include "app/run/checkpoint.hpp"
+#include "app/run/general_monte_carlo.hpp"
+#include "app/io/input_error.hpp"
+#include "app/run/monte_carlo.hpp"
+#include "app/run/running_stats.hpp"
 
 namespace biasreg::app {
 namespace {

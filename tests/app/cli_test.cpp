@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/app_test_helpers.hpp"
-#include "app/estimator_spec.hpp"
+#include "app/config/estimator_spec.hpp"
 #include "estimators/estimator_registry.hpp"
 #include "test_helpers.hpp"
 

@@ -1,5 +1,5 @@
 // Pieces of the general config loader (DESIGN 8) on their own.
-#include "app/general_config.hpp"
+#include "app/config/general_config.hpp"
 
 #include <gtest/gtest.h>
 

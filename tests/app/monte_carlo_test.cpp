@@ -1,4 +1,4 @@
-#include "app/monte_carlo.hpp"
+#include "app/run/monte_carlo.hpp"
 
 #include <fmt/format.h>
 #include <signal.h>
@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "app/app_test_helpers.hpp"
-#include "app/run_output.hpp"
+#include "app/io/run_output.hpp"
 #include "estimators/error_model.hpp"
 #include "test_helpers.hpp"
 

@@ -1,7 +1,7 @@
-#include "app/observation_csv.hpp"
+#include "app/io/observation_csv.hpp"
 
 #include "app/app_test_helpers.hpp"
-#include "app/input_error.hpp"
+#include "app/io/input_error.hpp"
 #include "test_helpers.hpp"
 
 namespace biasreg::app {

@@ -1,9 +1,9 @@
-#include "app/run_config.hpp"
+#include "app/config/run_config.hpp"
 
 #include <chrono>
 
 #include "app/app_test_helpers.hpp"
-#include "app/input_error.hpp"
+#include "app/io/input_error.hpp"
 #include "test_helpers.hpp"
 
 namespace biasreg::app {

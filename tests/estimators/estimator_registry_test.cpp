@@ -9,9 +9,9 @@
 #include <cmath>
 #include <fstream>
 
-#include "app/estimator_spec.hpp"
-#include "app/input_error.hpp"
-#include "app/observation_csv.hpp"
+#include "app/config/estimator_spec.hpp"
+#include "app/io/input_error.hpp"
+#include "app/io/observation_csv.hpp"
 #include "registration_test_helpers.hpp"
 #include "sim/registration_world.hpp"
 #include "test_helpers.hpp"

@@ -3,8 +3,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "app/estimator_spec.hpp"
-#include "app/observation_csv.hpp"
+#include "app/config/estimator_spec.hpp"
+#include "app/io/observation_csv.hpp"
 #include "estimators/wnls.hpp"
 #include "test_helpers.hpp"
 

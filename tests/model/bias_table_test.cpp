@@ -8,7 +8,7 @@
 #include <string>
 
 #include "app/app_test_helpers.hpp"
-#include "app/general_config.hpp"
+#include "app/config/general_config.hpp"
 #include "estimators/registration_ekf.hpp"
 #include "model/radar_model.hpp"
 #include "model/registration_setup.hpp"

@@ -9,7 +9,7 @@
 #include <string_view>
 #include <vector>
 
-#include "app/input_error.hpp"
+#include "app/io/input_error.hpp"
 
 namespace biasreg::app {
 

@@ -14,11 +14,11 @@
 #include <utility>
 #include <vector>
 
-#include "app/estimate_command.hpp"
-#include "app/input_error.hpp"
-#include "app/observation_csv.hpp"
-#include "app/report_csv.hpp"
-#include "app/run_command.hpp"
+#include "app/cli/estimate_command.hpp"
+#include "app/io/input_error.hpp"
+#include "app/io/observation_csv.hpp"
+#include "app/io/report_csv.hpp"
+#include "app/cli/run_command.hpp"
 #include "estimators/estimator_registry.hpp"
 
 namespace {

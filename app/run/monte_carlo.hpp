@@ -18,9 +18,9 @@
 #include <string>
 #include <vector>
 
-#include "app/blocked_run.hpp"
-#include "app/run_config.hpp"
-#include "app/running_stats.hpp"
+#include "app/run/blocked_run.hpp"
+#include "app/config/run_config.hpp"
+#include "app/run/running_stats.hpp"
 #include "sim/trial_generator.hpp"
 
 namespace biasreg::app {

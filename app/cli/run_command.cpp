@@ -1,4 +1,4 @@
-#include "app/run_command.hpp"
+#include "app/cli/run_command.hpp"
 
 #include <fcntl.h>
 #include <fmt/format.h>
@@ -16,16 +16,16 @@
 #include <stdexcept>
 #include <thread>
 
-#include "app/blocked_run.hpp"
-#include "app/checkpoint.hpp"
-#include "app/cluster.hpp"
-#include "app/file_lock.hpp"
-#include "app/general_config.hpp"
-#include "app/general_monte_carlo.hpp"
-#include "app/input_error.hpp"
-#include "app/monte_carlo.hpp"
-#include "app/run_config.hpp"
-#include "app/run_output.hpp"
+#include "app/run/blocked_run.hpp"
+#include "app/run/checkpoint.hpp"
+#include "app/run/cluster.hpp"
+#include "app/io/file_lock.hpp"
+#include "app/config/general_config.hpp"
+#include "app/run/general_monte_carlo.hpp"
+#include "app/io/input_error.hpp"
+#include "app/run/monte_carlo.hpp"
+#include "app/config/run_config.hpp"
+#include "app/io/run_output.hpp"
 #include "sim/vector_math.hpp"
 
 namespace biasreg::app {

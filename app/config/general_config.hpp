@@ -13,7 +13,7 @@
 #include <utility>
 #include <vector>
 
-#include "app/estimator_spec.hpp"
+#include "app/config/estimator_spec.hpp"
 #include "model/registration_setup.hpp"
 
 namespace toml {

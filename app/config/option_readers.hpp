@@ -11,8 +11,8 @@
 #include <utility>
 #include <vector>
 
-#include "app/input_error.hpp"
-#include "app/toml_reader.hpp"
+#include "app/io/input_error.hpp"
+#include "app/config/toml_reader.hpp"
 #include "estimators/estimator_registry.hpp"
 
 namespace biasreg::app {

@@ -1,4 +1,4 @@
-#include "app/run_config.hpp"
+#include "app/config/run_config.hpp"
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
@@ -10,9 +10,9 @@
 #include <set>
 #include <utility>
 
-#include "app/input_error.hpp"
-#include "app/option_readers.hpp"
-#include "app/toml_reader.hpp"
+#include "app/io/input_error.hpp"
+#include "app/config/option_readers.hpp"
+#include "app/config/toml_reader.hpp"
 
 namespace biasreg::app {
 namespace {

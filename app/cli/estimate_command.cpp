@@ -1,4 +1,4 @@
-#include "app/estimate_command.hpp"
+#include "app/cli/estimate_command.hpp"
 
 #include <fmt/format.h>
 
@@ -7,11 +7,11 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
-#include "app/general_config.hpp"
-#include "app/general_monte_carlo.hpp"
-#include "app/input_error.hpp"
-#include "app/observation_csv.hpp"
-#include "app/report_csv.hpp"
+#include "app/config/general_config.hpp"
+#include "app/run/general_monte_carlo.hpp"
+#include "app/io/input_error.hpp"
+#include "app/io/observation_csv.hpp"
+#include "app/io/report_csv.hpp"
 #include "estimators/registration_bound.hpp"
 #include "estimators/trajectory_ml.hpp"
 

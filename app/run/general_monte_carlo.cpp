@@ -1,5 +1,5 @@
 // DESIGN 4, 5, G3, G4.
-#include "app/general_monte_carlo.hpp"
+#include "app/run/general_monte_carlo.hpp"
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>

@@ -1,4 +1,4 @@
-#include "app/cluster.hpp"
+#include "app/run/cluster.hpp"
 
 #include <dlfcn.h>
 #include <fmt/format.h>

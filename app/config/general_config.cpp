@@ -1,5 +1,5 @@
 // DESIGN 8 (G1, G2, G5): the general form of the configuration.
-#include "app/general_config.hpp"
+#include "app/config/general_config.hpp"
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -8,9 +8,9 @@
 #include <limits>
 #include <set>
 
-#include "app/input_error.hpp"
-#include "app/option_readers.hpp"
-#include "app/toml_reader.hpp"
+#include "app/io/input_error.hpp"
+#include "app/config/option_readers.hpp"
+#include "app/config/toml_reader.hpp"
 #include "estimators/registration_bound.hpp"
 #include "sim/registration_world.hpp"
 

@@ -1,4 +1,4 @@
-#include "app/report_csv.hpp"
+#include "app/io/report_csv.hpp"
 
 #include <fmt/format.h>
 
@@ -9,8 +9,8 @@
 #include <fstream>
 #include <string_view>
 
-#include "app/csv_lines.hpp"
-#include "app/input_error.hpp"
+#include "app/io/csv_lines.hpp"
+#include "app/io/input_error.hpp"
 
 namespace biasreg::app {
 namespace {

@@ -10,7 +10,7 @@
 #include <deque>
 #include <exception>
 
-#include "app/cluster.hpp"
+#include "app/run/cluster.hpp"
 
 namespace biasreg::app {
 namespace {

@@ -12,10 +12,10 @@
 #include <string>
 #include <vector>
 
-#include "app/blocked_run.hpp"
-#include "app/general_config.hpp"
-#include "app/monte_carlo.hpp"
-#include "app/running_stats.hpp"
+#include "app/run/blocked_run.hpp"
+#include "app/config/general_config.hpp"
+#include "app/run/monte_carlo.hpp"
+#include "app/run/running_stats.hpp"
 
 namespace biasreg::app {
 

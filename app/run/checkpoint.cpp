@@ -1,5 +1,5 @@
 // DESIGN 5 (checkpoints).
-#include "app/checkpoint.hpp"
+#include "app/run/checkpoint.hpp"
 
 #include <fcntl.h>
 #include <fmt/format.h>
@@ -15,7 +15,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "app/input_error.hpp"
+#include "app/io/input_error.hpp"
 #include "sim/vector_math.hpp"
 
 #ifndef BIASREG_VERSION

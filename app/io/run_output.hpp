@@ -6,10 +6,10 @@
 #include <string>
 #include <vector>
 
-#include "app/general_config.hpp"
-#include "app/general_monte_carlo.hpp"
-#include "app/monte_carlo.hpp"
-#include "app/run_config.hpp"
+#include "app/config/general_config.hpp"
+#include "app/run/general_monte_carlo.hpp"
+#include "app/run/monte_carlo.hpp"
+#include "app/config/run_config.hpp"
 
 namespace biasreg::app {
 

@@ -1,4 +1,4 @@
-#include "app/input_error.hpp"
+#include "app/io/input_error.hpp"
 
 #include <fmt/format.h>
 

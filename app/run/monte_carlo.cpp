@@ -1,5 +1,5 @@
 // DESIGN 4, 5; moments DESIGN M1-M4; bound DESIGN C1; NEES DESIGN R2.
-#include "app/monte_carlo.hpp"
+#include "app/run/monte_carlo.hpp"
 
 #include <omp.h>
 
@@ -8,8 +8,8 @@
 #include <chrono>
 #include <memory>
 
-#include "app/blocked_run.hpp"
-#include "app/estimator_spec.hpp"
+#include "app/run/blocked_run.hpp"
+#include "app/config/estimator_spec.hpp"
 #include "estimators/crlb.hpp"
 #include "estimators/error_model.hpp"
 #include "estimators/registration_bound.hpp"

@@ -14,7 +14,7 @@
 #include <filesystem>
 #include <string>
 
-#include "app/input_error.hpp"
+#include "app/io/input_error.hpp"
 
 namespace biasreg::app {
 

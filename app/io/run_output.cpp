@@ -1,4 +1,4 @@
-#include "app/run_output.hpp"
+#include "app/io/run_output.hpp"
 
 #include <fcntl.h>
 #include <fmt/format.h>

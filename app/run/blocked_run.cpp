@@ -1,5 +1,5 @@
 // DESIGN 5: fixed blocks, merged in block order, over threads and processes.
-#include "app/blocked_run.hpp"
+#include "app/run/blocked_run.hpp"
 
 #include <fmt/format.h>
 
@@ -9,8 +9,8 @@
 #include <stdexcept>
 #include <thread>
 
-#include "app/checkpoint.hpp"
-#include "app/cluster.hpp"
+#include "app/run/checkpoint.hpp"
+#include "app/run/cluster.hpp"
 #include "sim/vector_math.hpp"
 
 namespace biasreg::app {

@@ -4,7 +4,7 @@
 #include <ostream>
 #include <string>
 
-#include "app/estimator_spec.hpp"
+#include "app/config/estimator_spec.hpp"
 
 namespace biasreg::app {
 

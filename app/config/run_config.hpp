@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "app/estimator_spec.hpp"
+#include "app/config/estimator_spec.hpp"
 #include "estimators/observation.hpp"
 #include "sim/gps.hpp"
 #include "sim/radar.hpp"

@@ -1,9 +1,9 @@
-#include "app/estimator_spec.hpp"
+#include "app/config/estimator_spec.hpp"
 
 #include <fmt/format.h>
 
-#include "app/input_error.hpp"
-#include "app/option_readers.hpp"
+#include "app/io/input_error.hpp"
+#include "app/config/option_readers.hpp"
 
 namespace biasreg::app {
 

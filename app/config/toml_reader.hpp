@@ -20,7 +20,7 @@
 #include <utility>
 #include <vector>
 
-#include "app/input_error.hpp"
+#include "app/io/input_error.hpp"
 
 namespace biasreg::app {
 
