@@ -7,12 +7,15 @@ add_library(biasreg_app
   cli/run_command.cpp
   config/estimator_spec.cpp
   config/general_config.cpp
+  config/observability.cpp
   config/run_config.cpp
   config/toml_implementation.cpp
+  config/toml_path.cpp
   io/input_error.cpp
   io/observation_csv.cpp
   io/report_csv.cpp
   io/run_output.cpp
+  io/staged_directory.cpp
   run/blocked_run.cpp
   run/checkpoint.cpp
   run/cluster.cpp

@@ -14,9 +14,9 @@
 
 #include "app/config/estimator_spec.hpp"
 #include "app/config/general_config.hpp"
+#include "app/config/run_config.hpp"
 #include "app/run/general_monte_carlo.hpp"
 #include "app/run/monte_carlo.hpp"
-#include "app/config/run_config.hpp"
 #include "estimators/trajectory_ml.hpp"
 #include "sim/registration_world.hpp"
 #include "sim/trial_generator.hpp"

@@ -5,8 +5,8 @@
 #include <cstdint>
 
 #include "app/config/general_config.hpp"
-#include "app/io/input_error.hpp"
 #include "app/config/run_config.hpp"
+#include "app/io/input_error.hpp"
 #include "fuzz/fuzz_input.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -8,10 +8,11 @@
 #include <nlohmann/json.hpp>
 
 #include "app/config/general_config.hpp"
-#include "app/run/general_monte_carlo.hpp"
+#include "app/config/observability.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/observation_csv.hpp"
 #include "app/io/report_csv.hpp"
+#include "app/run/general_monte_carlo.hpp"
 #include "estimators/registration_bound.hpp"
 #include "estimators/trajectory_ml.hpp"
 

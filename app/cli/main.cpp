@@ -15,10 +15,10 @@
 #include <vector>
 
 #include "app/cli/estimate_command.hpp"
+#include "app/cli/run_command.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/observation_csv.hpp"
 #include "app/io/report_csv.hpp"
-#include "app/cli/run_command.hpp"
 #include "estimators/estimator_registry.hpp"
 
 namespace {

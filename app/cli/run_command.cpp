@@ -16,16 +16,17 @@
 #include <stdexcept>
 #include <thread>
 
+#include "app/config/general_config.hpp"
+#include "app/config/run_config.hpp"
+#include "app/io/file_lock.hpp"
+#include "app/io/input_error.hpp"
+#include "app/io/run_output.hpp"
+#include "app/io/staged_directory.hpp"
 #include "app/run/blocked_run.hpp"
 #include "app/run/checkpoint.hpp"
 #include "app/run/cluster.hpp"
-#include "app/io/file_lock.hpp"
-#include "app/config/general_config.hpp"
 #include "app/run/general_monte_carlo.hpp"
-#include "app/io/input_error.hpp"
 #include "app/run/monte_carlo.hpp"
-#include "app/config/run_config.hpp"
-#include "app/io/run_output.hpp"
 #include "sim/vector_math.hpp"
 
 namespace biasreg::app {
@@ -44,130 +45,6 @@ struct Interrupted {};
 // non-zero at once can make the launcher kill the first before it prints.)
 struct EndedQuietly {
   int status;
-};
-
-// Makes a directory's entries durable; with `whole_file_system`, also every
-// file written in it (one syncfs costs one journal commit, where an fsync per
-// file costs one each).
-void sync_directory(const fs::path& dir, bool whole_file_system = false) {
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0 || (whole_file_system ? ::syncfs(fd) : ::fsync(fd)) != 0) {
-    const int error = errno;
-    if (fd >= 0) ::close(fd);
-    throw std::runtime_error(
-        fmt::format("cannot sync the directory '{}': {}", dir.string(), std::strerror(error)));
-  }
-  ::close(fd);
-}
-
-[[noreturn]] void bad_out(const std::string& message) {
-  throw InputError("command line", 0, "--out", message);
-}
-
-// DIR as the run will write it, checked before any work: not '.', '..', '/',
-// the working directory or one of its ancestors, not a file, and (unless
-// --force) not a folder of someone else's files: an earlier output has a
-// summary.json.
-fs::path checked_out_dir(const std::string& out_dir, bool force) {
-  if (out_dir.empty()) bad_out("must not be empty");
-  std::error_code error;
-  fs::path target = fs::weakly_canonical(fs::absolute(out_dir), error);
-  if (error) bad_out(fmt::format("cannot resolve '{}': {}", out_dir, error.message()));
-  if (target.filename().empty()) target = target.parent_path();
-  const std::string name = target.filename().string();
-  if (name.empty() || name == "." || name == ".." || target == target.root_path()) {
-    bad_out(fmt::format("'{}' cannot be replaced by the results", out_dir));
-  }
-  const fs::path cwd = fs::weakly_canonical(fs::current_path(), error);
-  for (fs::path p = cwd; !p.empty(); p = p.parent_path()) {
-    if (p == target) {
-      bad_out(fmt::format("'{}' is the working directory or holds it", out_dir));
-    }
-    if (p == p.parent_path()) break;
-  }
-  if (name.size() > 200) bad_out("the folder name is longer than 200 characters");
-  if (fs::exists(target, error) && !fs::is_directory(target, error)) {
-    bad_out(fmt::format("'{}' exists and is not a directory", out_dir));
-  }
-  if (!force && fs::is_directory(target, error) && !fs::is_empty(target, error) &&
-      !fs::exists(target / "summary.json", error)) {
-    bad_out(
-        fmt::format("'{}' holds files that are not a biasreg output; give --force to "
-                    "replace it anyway",
-                    out_dir));
-  }
-  return target;
-}
-
-// A sibling temporary directory that replaces DIR in one atomic exchange only
-// when everything is written; removed otherwise (error, exception, signal),
-// together with any parent folder made for it.
-class StagedDirectory {
- public:
-  explicit StagedDirectory(const fs::path& target) : target_(target) {
-    staging_ = target_.parent_path() /
-               fmt::format(".{}.partial-{}", target_.filename().string(), ::getpid());
-    try {
-      for (fs::path p = target_.parent_path(); !fs::exists(p); p = p.parent_path()) {
-        created_ = p;  // the outermost folder this run makes
-      }
-      fs::create_directories(target_.parent_path());
-      fs::remove_all(staging_);
-      fs::create_directory(staging_);
-    } catch (const fs::filesystem_error& e) {
-      remove_created();
-      bad_out(fmt::format("cannot create '{}': {}", target_.string(), e.code().message()));
-    }
-  }
-  ~StagedDirectory() {
-    if (committed_) return;
-    std::error_code ignored;
-    fs::remove_all(staging_, ignored);
-    remove_created();
-  }
-  StagedDirectory(const StagedDirectory&) = delete;
-  StagedDirectory& operator=(const StagedDirectory&) = delete;
-  const fs::path& path() const { return staging_; }
-
-  /// Returns false when the old DIR could not be removed after the exchange
-  /// (the new results are in place; the leftover is named on stderr).
-  bool commit() {
-    sync_directory(staging_, true);  // every file and name durable before the exchange
-    if (fs::exists(target_)) {
-      // A reader sees the old DIR or the new one, never neither.
-      if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) !=
-          0) {
-        throw std::runtime_error(
-            fmt::format("cannot replace '{}': {}", target_.string(), std::strerror(errno)));
-      }
-      committed_ = true;
-      sync_directory(target_.parent_path());
-      std::error_code error;
-      fs::remove_all(staging_, error);  // now the old DIR
-      if (error || fs::exists(staging_)) {
-        std::fprintf(stderr,
-                     "biasreg: error: the results are in '%s', but the old folder could "
-                     "not be removed: '%s' (%s)\n",
-                     target_.c_str(), staging_.c_str(), error.message().c_str());
-        return false;
-      }
-      return true;
-    }
-    fs::rename(staging_, target_);
-    committed_ = true;
-    sync_directory(target_.parent_path());
-    return true;
-  }
-
- private:
-  void remove_created() {
-    std::error_code ignored;
-    if (!created_.empty()) fs::remove_all(created_, ignored);
-  }
-  fs::path target_;
-  fs::path staging_;
-  fs::path created_;
-  bool committed_ = false;
 };
 
 // "trials done, rate, ETA" on stderr, only on a terminal, after the first

@@ -2,8 +2,8 @@
 
 #include <fmt/format.h>
 
-#include "app/io/input_error.hpp"
 #include "app/config/option_readers.hpp"
+#include "app/io/input_error.hpp"
 
 namespace biasreg::app {
 

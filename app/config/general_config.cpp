@@ -8,9 +8,11 @@
 #include <limits>
 #include <set>
 
-#include "app/io/input_error.hpp"
+#include "app/config/observability.hpp"
 #include "app/config/option_readers.hpp"
+#include "app/config/toml_path.hpp"
 #include "app/config/toml_reader.hpp"
+#include "app/io/input_error.hpp"
 #include "estimators/registration_bound.hpp"
 #include "sim/registration_world.hpp"
 
@@ -250,129 +252,6 @@ bool is_general_form(const std::string& path) {
   if (root.get("reference")) return true;
   const toml::node* run = root.get("run");
   return run && run->is_table() && run->as_table()->get("duration_s");
-}
-
-std::string observability_problem(const model::RegistrationSetup& setup,
-                                  std::span<const model::Report> reports, int& radar) {
-  const auto directions = est::unobservable_directions(setup, reports);
-  if (directions.empty()) return {};
-  const model::ParameterLayout layout(setup);
-  const est::UnobservableDirection& d = directions.front();
-  // Blame a bias only when it carries a real share of the direction (at least
-  // half of its largest component); otherwise the direction is the targets'.
-  int bias = -1;
-  double largest = 0.0;
-  for (Eigen::Index i = 0; i < d.direction.size(); ++i) {
-    largest = std::max(largest, std::abs(d.direction[i]));
-  }
-  double best = 0.0;
-  for (int i = 0; i < layout.bias_count(); ++i) {
-    const double size = std::abs(d.direction[i]);
-    if (size >= 0.5 * largest && size > best) {
-      best = size;
-      bias = i;
-    }
-  }
-  if (bias < 0) {
-    radar = -1;
-    return fmt::format(
-        "{} is not observable: {} (eigenvalue {:.1e} of the scaled information)",
-        layout.name(d.parameters.front()),
-        d.eigenvalue == 0.0 ? "no report depends on it" : "the reports leave it undetermined",
-        d.eigenvalue);
-  }
-  const model::BiasParameter& b = layout.biases()[static_cast<std::size_t>(bias)];
-  radar = b.radar;
-  std::string why;
-  if (d.eigenvalue == 0.0) {
-    why = "no report depends on it";
-    if (b.kind == model::BiasKind::time_bias) why += " (a time bias needs a moving target)";
-  } else {
-    std::vector<std::string> others;
-    for (int i : d.parameters) {
-      if (i != bias) others.push_back(layout.name(i));
-    }
-    why = others.empty() ? fmt::format(
-                               "the data leave it undetermined (eigenvalue {:.1e} of the "
-                               "scaled information)",
-                               d.eigenvalue)
-                         : fmt::format(
-                               "it cannot be told apart from {} (eigenvalue {:.1e} of the "
-                               "scaled information)",
-                               fmt::join(others, ", "), d.eigenvalue);
-  }
-  // The other directions, each by its largest bias component.
-  std::vector<std::string> also;
-  for (std::size_t k = 1; k < directions.size(); ++k) {
-    int leader = -1;
-    double size = 0.0;
-    for (int i = 0; i < layout.bias_count(); ++i) {
-      if (std::abs(directions[k].direction[i]) > size) {
-        size = std::abs(directions[k].direction[i]);
-        leader = i;
-      }
-    }
-    if (leader >= 0 && leader != bias) also.push_back(layout.name(leader));
-  }
-  if (!also.empty()) {
-    why += fmt::format("; {} more direction(s) are not observable either, led by {}", also.size(),
-                       fmt::join(also, ", "));
-  }
-  return fmt::format("radar '{}': parameter '{}' is not observable: {}",
-                     setup.radars[static_cast<std::size_t>(b.radar)].name,
-                     model::kBiasNames[static_cast<std::size_t>(b.kind)], why);
-}
-
-std::string set_numeric_key(toml::table& root, const std::string& path, double value,
-                            bool integer) {
-  toml::table* table = &root;
-  std::size_t begin = 0;
-  while (true) {
-    const std::size_t dot = path.find('.', begin);
-    std::string segment =
-        path.substr(begin, dot == std::string::npos ? std::string::npos : dot - begin);
-    long index = -1;
-    if (const auto open = segment.find('['); open != std::string::npos) {
-      const auto close = segment.find(']', open);
-      const std::string digits = segment.substr(open + 1, close - open - 1);
-      if (close != segment.size() - 1 || digits.empty() ||
-          digits.find_first_not_of("0123456789") != std::string::npos || digits.size() > 6 ||
-          (digits.size() > 1 && digits[0] == '0')) {
-        return fmt::format("'{}' is not a key path (key or key[index] between dots)", path);
-      }
-      index = std::stol(digits);
-      segment = segment.substr(0, open);
-    }
-    if (segment.empty()) return fmt::format("'{}' is not a key path", path);
-    if (dot == std::string::npos) {  // the key itself
-      if (index >= 0) return fmt::format("'{}' does not end in a numeric key", path);
-      toml::node* existing = table->get(segment);
-      if (existing && !existing->is_number()) {
-        return fmt::format("'{}' is not a numeric key", path);
-      }
-      if ((integer || (existing && existing->is_integer())) && value == std::floor(value) &&
-          std::abs(value) < 9007199254740992.0) {
-        table->insert_or_assign(segment, static_cast<std::int64_t>(value));
-      } else {
-        table->insert_or_assign(segment, value);
-      }
-      return {};
-    }
-    toml::node* node = table->get(segment);
-    if (index >= 0) {
-      toml::array* array = node ? node->as_array() : nullptr;
-      if (!array || index >= static_cast<long>(array->size()) ||
-          !(*array)[static_cast<std::size_t>(index)].is_table()) {
-        return fmt::format("'{}': there is no [[{}]] number {} (counting from 0)", path, segment,
-                           index);
-      }
-      table = (*array)[static_cast<std::size_t>(index)].as_table();
-    } else {
-      table = node ? node->as_table() : nullptr;
-      if (!table) return fmt::format("'{}': there is no table [{}]", path, segment);
-    }
-    begin = dot + 1;
-  }
 }
 
 namespace {

@@ -94,17 +94,4 @@ bool is_general_form(const std::string& path);
 
 GeneralConfig load_general_config(const std::string& path);
 
-/// Sets the number at a dotted key path (segments `key` or `key[index]`) of a
-/// TOML document, adding the key to an existing table if it is absent.
-/// An integer value (`integer`, e.g. from `values = [3]`) stays an integer.
-/// Returns an error text (empty on success).
-std::string set_numeric_key(toml::table& root, const std::string& path, double value,
-                            bool integer = false);
-
-/// The G5 test of one setup over the given reports: empty when observable,
-/// else "radar 'r1': parameter 'time_bias' is not observable: ..." and, in
-/// `radar`, the radar it names.
-std::string observability_problem(const model::RegistrationSetup& setup,
-                                  std::span<const model::Report> reports, int& radar);
-
 }  // namespace biasreg::app

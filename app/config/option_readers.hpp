@@ -11,8 +11,8 @@
 #include <utility>
 #include <vector>
 
-#include "app/io/input_error.hpp"
 #include "app/config/toml_reader.hpp"
+#include "app/io/input_error.hpp"
 #include "estimators/estimator_registry.hpp"
 
 namespace biasreg::app {

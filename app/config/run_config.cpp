@@ -10,9 +10,9 @@
 #include <set>
 #include <utility>
 
-#include "app/io/input_error.hpp"
 #include "app/config/option_readers.hpp"
 #include "app/config/toml_reader.hpp"
+#include "app/io/input_error.hpp"
 
 namespace biasreg::app {
 namespace {

@@ -7,9 +7,9 @@
 #include <vector>
 
 #include "app/config/general_config.hpp"
+#include "app/config/run_config.hpp"
 #include "app/run/general_monte_carlo.hpp"
 #include "app/run/monte_carlo.hpp"
-#include "app/config/run_config.hpp"
 
 namespace biasreg::app {
 

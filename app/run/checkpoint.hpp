@@ -14,8 +14,8 @@
 #include <memory>
 #include <string>
 
-#include "app/run/blocked_run.hpp"
 #include "app/io/file_lock.hpp"
+#include "app/run/blocked_run.hpp"
 
 namespace biasreg::app {
 

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "app/run/blocked_run.hpp"
 #include "app/config/general_config.hpp"
+#include "app/run/blocked_run.hpp"
 #include "app/run/monte_carlo.hpp"
 #include "app/run/running_stats.hpp"
 

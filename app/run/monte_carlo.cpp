@@ -8,8 +8,8 @@
 #include <chrono>
 #include <memory>
 
-#include "app/run/blocked_run.hpp"
 #include "app/config/estimator_spec.hpp"
+#include "app/run/blocked_run.hpp"
 #include "estimators/crlb.hpp"
 #include "estimators/error_model.hpp"
 #include "estimators/registration_bound.hpp"

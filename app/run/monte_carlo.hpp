@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "app/run/blocked_run.hpp"
 #include "app/config/run_config.hpp"
+#include "app/run/blocked_run.hpp"
 #include "app/run/running_stats.hpp"
 #include "sim/trial_generator.hpp"
 

@@ -11,9 +11,9 @@
 #include <random>
 
 #include "app/app_test_helpers.hpp"
+#include "app/io/input_error.hpp"
 #include "app/run/checkpoint.hpp"
 #include "app/run/general_monte_carlo.hpp"
-#include "app/io/input_error.hpp"
 #include "app/run/monte_carlo.hpp"
 #include "app/run/running_stats.hpp"
 

@@ -1,5 +1,6 @@
 // Pieces of the general config loader (DESIGN 8) on their own.
 #include "app/config/general_config.hpp"
+#include "app/config/toml_path.hpp"
 
 #include <gtest/gtest.h>
 

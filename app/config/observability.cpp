@@ -1,0 +1,86 @@
+// DESIGN G5: the observability problem of a setup, in words.
+#include "app/config/observability.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "estimators/registration_bound.hpp"
+
+namespace biasreg::app {
+
+std::string observability_problem(const model::RegistrationSetup& setup,
+                                  std::span<const model::Report> reports, int& radar) {
+  const auto directions = est::unobservable_directions(setup, reports);
+  if (directions.empty()) return {};
+  const model::ParameterLayout layout(setup);
+  const est::UnobservableDirection& d = directions.front();
+  // Blame a bias only when it carries a real share of the direction (at least
+  // half of its largest component); otherwise the direction is the targets'.
+  int bias = -1;
+  double largest = 0.0;
+  for (Eigen::Index i = 0; i < d.direction.size(); ++i) {
+    largest = std::max(largest, std::abs(d.direction[i]));
+  }
+  double best = 0.0;
+  for (int i = 0; i < layout.bias_count(); ++i) {
+    const double size = std::abs(d.direction[i]);
+    if (size >= 0.5 * largest && size > best) {
+      best = size;
+      bias = i;
+    }
+  }
+  if (bias < 0) {
+    radar = -1;
+    return fmt::format(
+        "{} is not observable: {} (eigenvalue {:.1e} of the scaled information)",
+        layout.name(d.parameters.front()),
+        d.eigenvalue == 0.0 ? "no report depends on it" : "the reports leave it undetermined",
+        d.eigenvalue);
+  }
+  const model::BiasParameter& b = layout.biases()[static_cast<std::size_t>(bias)];
+  radar = b.radar;
+  std::string why;
+  if (d.eigenvalue == 0.0) {
+    why = "no report depends on it";
+    if (b.kind == model::BiasKind::time_bias) why += " (a time bias needs a moving target)";
+  } else {
+    std::vector<std::string> others;
+    for (int i : d.parameters) {
+      if (i != bias) others.push_back(layout.name(i));
+    }
+    why = others.empty() ? fmt::format(
+                               "the data leave it undetermined (eigenvalue {:.1e} of the "
+                               "scaled information)",
+                               d.eigenvalue)
+                         : fmt::format(
+                               "it cannot be told apart from {} (eigenvalue {:.1e} of the "
+                               "scaled information)",
+                               fmt::join(others, ", "), d.eigenvalue);
+  }
+  // The other directions, each by its largest bias component.
+  std::vector<std::string> also;
+  for (std::size_t k = 1; k < directions.size(); ++k) {
+    int leader = -1;
+    double size = 0.0;
+    for (int i = 0; i < layout.bias_count(); ++i) {
+      if (std::abs(directions[k].direction[i]) > size) {
+        size = std::abs(directions[k].direction[i]);
+        leader = i;
+      }
+    }
+    if (leader >= 0 && leader != bias) also.push_back(layout.name(leader));
+  }
+  if (!also.empty()) {
+    why += fmt::format("; {} more direction(s) are not observable either, led by {}", also.size(),
+                       fmt::join(also, ", "));
+  }
+  return fmt::format("radar '{}': parameter '{}' is not observable: {}",
+                     setup.radars[static_cast<std::size_t>(b.radar)].name,
+                     model::kBiasNames[static_cast<std::size_t>(b.kind)], why);
+}
+
+}  // namespace biasreg::app

@@ -1,0 +1,18 @@
+// The sweep's TOML path editor: a number set at a dotted key path of a
+// parsed document (DESIGN 8: `[sweep] parameter = "radar[0].sigma_range_m"`).
+#pragma once
+
+#include <string>
+
+#include "app/config/toml_reader.hpp"
+
+namespace biasreg::app {
+
+/// Sets the number at a dotted key path (segments `key` or `key[index]`) of a
+/// TOML document, adding the key to an existing table if it is absent.
+/// An integer value (`integer`, e.g. from `values = [3]`) stays an integer.
+/// Returns an error text (empty on success).
+std::string set_numeric_key(toml::table& root, const std::string& path, double value,
+                            bool integer = false);
+
+}  // namespace biasreg::app
