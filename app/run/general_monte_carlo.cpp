@@ -12,6 +12,7 @@
 #include <limits>
 #include <optional>
 
+#include "app/run/nees.hpp"
 #include "estimators/registration_bound.hpp"
 #include "sim/registration_world.hpp"
 
@@ -89,9 +90,8 @@ struct ThreadWork {
   std::vector<std::unique_ptr<est::RegistrationRunner>> general;
   std::vector<std::unique_ptr<est::RecursiveEstimator>> paper;
   // The NEES's work, sized by the first trial.
-  Eigen::VectorXd error, scale, z;
-  Eigen::MatrixXd unit;
-  Eigen::LDLT<Eigen::MatrixXd> ldlt;
+  Eigen::VectorXd error;
+  NeesWork nees;
 };
 
 // A paper-model estimator over the paired reports (DESIGN 8, last point): the
@@ -115,11 +115,8 @@ void run_paper_estimator(const ScenarioWork& w, int e, const std::vector<model::
     const std::span<double> errors = records.errors(slot, e, k);
     errors[0] = error[0];
     errors[1] = error[1];
-    const double det = r.covariance.determinant();
-    records.record(slot, e, k) = {det > 0.0 && std::isfinite(det)
-                                      ? error.dot(r.covariance.inverse() * error)
-                                      : std::numeric_limits<double>::quiet_NaN(),
-                                  r.status == est::Status::converged, r.iterations};
+    records.record(slot, e, k) = {nees(error, r.covariance), r.status == est::Status::converged,
+                                  r.iterations};
   }
 }
 
@@ -153,25 +150,11 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t s
         if (w.is_bearing[static_cast<std::size_t>(i)]) error[i] = model::wrap_angle(error[i]);
         errors[static_cast<std::size_t>(i)] = error[i];
       }
-      double nees = std::numeric_limits<double>::quiet_NaN();
-      if (usable && r.bias_covariance.rows() == biases) {
-        // DESIGN R2 in unit-diagonal scaling: the biases span 1e-4 (gains) to
-        // 1e2 (metres), too wide for an unscaled pivoting test.
-        Eigen::VectorXd& scale = thread.scale;
-        scale = r.bias_covariance.diagonal().cwiseSqrt();
-        if (scale.allFinite() && scale.minCoeff() > 0.0) {
-          thread.unit = scale.cwiseInverse().asDiagonal() * r.bias_covariance *
-                        scale.cwiseInverse().asDiagonal();
-          thread.ldlt.compute(thread.unit);
-          thread.z = error.cwiseQuotient(scale);
-          if (thread.ldlt.info() == Eigen::Success && thread.ldlt.vectorD().minCoeff() > 0.0) {
-            nees = thread.z.dot(thread.ldlt.solve(thread.z));
-          }
-        }
-      }
+      const double nees_value = usable ? nees(error, r.bias_covariance, thread.nees)
+                                       : std::numeric_limits<double>::quiet_NaN();
       // An estimator not trusted along a weak direction is not counted there.
       const bool trusted = !w.weak || spec.estimator.entry->trusted_on_weak_geometry;
-      records.record(slot, e, k) = {nees, trusted && r.summary.status == est::Status::converged,
+      records.record(slot, e, k) = {nees_value, trusted && r.summary.status == est::Status::converged,
                                     r.summary.iterations};
     }
     records.seconds(slot, e) = std::chrono::duration<double>(Clock::now() - start).count();

@@ -10,6 +10,7 @@
 
 #include "app/config/estimator_spec.hpp"
 #include "app/run/blocked_run.hpp"
+#include "app/run/nees.hpp"
 #include "estimators/crlb.hpp"
 #include "estimators/error_model.hpp"
 #include "estimators/registration_bound.hpp"
@@ -24,16 +25,6 @@ using Clock = std::chrono::steady_clock;
 // 256 KiB of records, which stay in a core's L2 cache from the trials to the
 // fold) amortise a block's fork, barriers and message.
 constexpr long kMinBlockTrials = 16, kMaxBlockTrials = 4096;
-
-double nees_of(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) {
-  const double det = covariance.determinant();
-  if (!(det > 0.0) || !std::isfinite(det)) return std::numeric_limits<double>::quiet_NaN();
-  // DESIGN R2: e^T C^-1 e with the 2 x 2 inverse written out (one division).
-  const double e0 = error[0], e1 = error[1];
-  return (covariance(1, 1) * e0 * e0 - (covariance(0, 1) + covariance(1, 0)) * e0 * e1 +
-          covariance(0, 0) * e1 * e1) /
-         det;
-}
 
 // C += a a^T on the upper triangle; the lower is mirrored once the sum is
 // done (the same bits as the full product, at two thirds of its work in 3-D).
@@ -352,7 +343,7 @@ void TrialRunner::run(std::size_t scenario_index, std::span<const sim::TruthSamp
       const est::BiasEstimate r = estimator.update(ws.observations[static_cast<std::size_t>(k)]);
       const Eigen::Vector2d error(r.bias[0] - beta_true[0],
                                   est::wrap_angle(r.bias[1] - beta_true[1]));
-      record.estimate(j, k) = {error, nees_of(error, r.covariance),
+      record.estimate(j, k) = {error, nees(error, r.covariance),
                                r.status == est::Status::converged, r.iterations};
     }
     record.seconds[static_cast<std::size_t>(j)] =
