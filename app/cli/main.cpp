@@ -81,73 +81,188 @@ void add_schema_flags(CLI::App& estimate, std::map<std::string, SchemaFlag, std:
   }
 }
 
-}  // namespace
-
-static int run_main(int argc, char** argv) {
-  CLI::App app{"biasreg: radar range and bearing bias estimation, Monte Carlo and benchmarks"};
-  app.require_subcommand(1);
-  app.set_version_flag("--version", "biasreg 0.1.0");
-
-  // ---- estimate
-  auto* estimate = app.add_subcommand("estimate", "estimate the biases from a recorded CSV");
+// `estimate`'s command line, parsed into these.
+struct EstimateArgs {
+  CLI::App* command = nullptr;
   biasreg::app::EstimateRequest request;
   std::string estimator_name = "wnls";  // with --config: trajectory-ml
   std::vector<std::string> settings;
+  std::map<std::string, SchemaFlag, std::less<>> schema_flags;
   biasreg::app::GeneralEstimateRequest general;
+};
+
+void add_estimate_command(CLI::App& app, EstimateArgs& a) {
+  auto* estimate = app.add_subcommand("estimate", "estimate the biases from a recorded CSV");
+  a.command = estimate;
   estimate
-      ->add_option("--input", request.input_path,
+      ->add_option("--input", a.request.input_path,
                    "CSV: " + std::string(biasreg::app::kObservationHeader) +
                        " (with --config: " + biasreg::app::kReportHeader + ")")
       ->required();
-  estimate->add_option("--config", general.config_path,
+  estimate->add_option("--config", a.general.config_path,
                        "SENSORS.toml of the general model ([[radar]], [[reference]], [[target]]); "
                        "the estimator defaults to trajectory-ml");
   estimate
-      ->add_option("--estimator", estimator_name,
+      ->add_option("--estimator", a.estimator_name,
                    "paper model: " + biasreg::est::estimator_names(", ", biasreg::est::kPaperModel) +
                        "; with --config: " +
                        biasreg::est::estimator_names(", ", biasreg::est::kGeneralModel) +
                        " (see `biasreg estimators`)")
       ->capture_default_str();
   // Every key of every estimator's options schema is a flag of its own.
-  std::map<std::string, SchemaFlag, std::less<>> schema_flags;
-  add_schema_flags(*estimate, schema_flags);
-  estimate->add_option("--set", settings,
+  add_schema_flags(*estimate, a.schema_flags);
+  estimate->add_option("--set", a.settings,
                        "KEY=VALUE: any option of the estimator (see `biasreg estimators`)");
-  estimate->add_option("--sigma-range", request.noise.sigma_range_m, "radar range sigma (m)")
+  estimate->add_option("--sigma-range", a.request.noise.sigma_range_m, "radar range sigma (m)")
       ->check(kPositive)
       ->capture_default_str();
   estimate
-      ->add_option("--sigma-bearing", request.noise.sigma_bearing_rad, "radar bearing sigma (rad)")
+      ->add_option("--sigma-bearing", a.request.noise.sigma_bearing_rad,
+                   "radar bearing sigma (rad)")
       ->check(kPositive)
       ->capture_default_str();
-  estimate->add_option("--sigma-gps", request.noise.sigma_gps_m, "GPS sigma per axis (m)")
+  estimate->add_option("--sigma-gps", a.request.noise.sigma_gps_m, "GPS sigma per axis (m)")
       ->check(kPositive)
       ->capture_default_str();
+}
 
-  // ---- estimators
-  auto* estimators = app.add_subcommand("estimators", "list the estimators and their options");
+// The options as text: each schema flag given, then each --set KEY=VALUE.
+std::vector<biasreg::app::OptionText> estimate_options(const EstimateArgs& a) {
+  std::vector<biasreg::app::OptionText> options;
+  for (const auto& [key, flag] : a.schema_flags) {
+    if (flag.value) options.push_back({key, *flag.value, biasreg::app::option_flag(key)});
+  }
+  for (const std::string& setting : a.settings) {
+    const auto equals = setting.find('=');
+    if (equals == std::string::npos || equals == 0) {
+      throw biasreg::app::InputError("command line", 0, "--set",
+                                     fmt::format("expected KEY=VALUE, found '{}'", setting));
+    }
+    options.push_back({setting.substr(0, equals), setting.substr(equals + 1)});
+  }
+  return options;
+}
 
-  // ---- run
+// The estimator fits the form: with --config one of the general model, its
+// sigmas from SENSORS.toml; without, one of the paper model.
+void check_estimator_form(EstimateArgs& a, bool with_config) {
+  if (with_config && a.command->count("--estimator") == 0) a.estimator_name = "trajectory-ml";
+  const biasreg::est::EstimatorEntry* entry = biasreg::est::find_estimator(a.estimator_name);
+  if (entry && with_config && !entry->solves_general_model()) {
+    throw biasreg::app::InputError(
+        "command line", 0, "--estimator",
+        fmt::format("unknown value '{}' (expected with --config an estimator of the general "
+                    "model: {})",
+                    a.estimator_name,
+                    biasreg::est::estimator_names(", ", biasreg::est::kGeneralModel)));
+  }
+  if (entry && !with_config && !entry->solves_paper_model()) {
+    throw biasreg::app::InputError(
+        "command line", 0, "--estimator",
+        fmt::format("'{}' solves the {} only: give the sensors with --config SENSORS.toml",
+                    a.estimator_name, entry->models_text()));
+  }
+  if (!with_config) return;
+  for (const char* flag : {"--sigma-range", "--sigma-bearing", "--sigma-gps"}) {
+    if (a.command->count(flag) > 0) {
+      throw biasreg::app::InputError("command line", 0, flag,
+                                     "with --config the sigmas come from SENSORS.toml");
+    }
+  }
+}
+
+int run_estimate_command(EstimateArgs& a) {
+  const std::vector<biasreg::app::OptionText> options = estimate_options(a);
+  const bool with_config = !a.general.config_path.empty();
+  check_estimator_form(a, with_config);
+  auto spec = biasreg::app::make_estimator(a.estimator_name, a.estimator_name, options);
+  if (with_config) {
+    a.general.input_path = a.request.input_path;
+    a.general.estimator = std::move(spec);
+    biasreg::app::run_general_estimate(a.general, std::cout);
+  } else {
+    a.request.estimator = std::move(spec);
+    biasreg::app::run_estimate(a.request, std::cout);
+  }
+  return flushed_stdout();
+}
+
+int print_estimators() {
+  for (const biasreg::est::EstimatorEntry* entry : biasreg::est::estimator_registry()) {
+    std::cout << fmt::format("{}: {} [{}]\n", entry->name, entry->summary, entry->models_text());
+    for (const biasreg::est::OptionHelp& o : entry->options) {
+      std::cout << fmt::format("    {:<30} default {:<14} {}\n", o.key, o.default_value,
+                               o.meaning);
+    }
+  }
+  return flushed_stdout();
+}
+
+// `run`'s command line, parsed into these.
+struct RunArgs {
+  biasreg::app::RunRequest request;
+  std::optional<std::string> trials, threads, seed, checkpoint_every;
+};
+
+void add_run_command(CLI::App& app, RunArgs& a) {
   auto* run = app.add_subcommand("run", "run the Monte Carlo of a TOML config");
-  biasreg::app::RunRequest run_request;
-  std::optional<std::string> trials, threads, seed;
-  run->add_option("config", run_request.config_path, "TOML config (see configs/paper.toml)")
+  run->add_option("config", a.request.config_path, "TOML config (see configs/paper.toml)")
       ->required();
-  run->add_option("--out", run_request.out_dir, "output directory (replaced atomically)")
+  run->add_option("--out", a.request.out_dir, "output directory (replaced atomically)")
       ->required();
-  run->add_option("--trials", trials, "override run.trials");
-  run->add_option("--threads", threads, "OpenMP threads (default: all cores)");
-  run->add_option("--seed", seed, "override run.seed");
-  run->add_flag("--force", run_request.force,
+  run->add_option("--trials", a.trials, "override run.trials");
+  run->add_option("--threads", a.threads, "OpenMP threads (default: all cores)");
+  run->add_option("--seed", a.seed, "override run.seed");
+  run->add_flag("--force", a.request.force,
                 "replace --out even if it holds files that are not a biasreg output");
-  run->add_option("--checkpoint", run_request.checkpoint,
+  run->add_option("--checkpoint", a.request.checkpoint,
                   "save the merged statistics to FILE as the run goes, and resume from FILE "
                   "when it exists (same config, trials and seed)");
-  std::optional<std::string> checkpoint_every;
-  run->add_option("--checkpoint-every", checkpoint_every,
+  run->add_option("--checkpoint-every", a.checkpoint_every,
                   "seconds of work between checkpoint saves (default 5, 0.001 to 1e6)");
+}
 
+int run_run_command(RunArgs& a) {
+  biasreg::app::RunRequest& request = a.request;
+  if (a.trials) request.trials = whole_number("--trials", *a.trials);
+  if (a.checkpoint_every) {
+    char* end = nullptr;
+    const double seconds = std::strtod(a.checkpoint_every->c_str(), &end);
+    if (a.checkpoint_every->empty() || *end != '\0' || !(seconds >= 0.001 && seconds <= 1e6)) {
+      throw biasreg::app::InputError(
+          "command line", 0, "--checkpoint-every",
+          fmt::format("must be a number of seconds from 0.001 to 1e6, found '{}'",
+                      *a.checkpoint_every));
+    }
+    if (!request.checkpoint) {
+      throw biasreg::app::InputError("command line", 0, "--checkpoint-every",
+                                     "needs --checkpoint FILE");
+    }
+    request.checkpoint_interval_s = seconds;
+  }
+  if (a.threads) request.threads = whole_number("--threads", *a.threads);
+  if (a.seed) {
+    const long long value = whole_number("--seed", *a.seed);
+    if (value < 0) {
+      throw biasreg::app::InputError("command line", 0, "--seed",
+                                     fmt::format("must be >= 0, found {}", value));
+    }
+    request.seed = static_cast<std::uint64_t>(value);
+  }
+  return biasreg::app::run_monte_carlo_command(request);
+}
+
+}  // namespace
+
+static int run_main(int argc, char** argv) {
+  CLI::App app{"biasreg: radar range and bearing bias estimation, Monte Carlo and benchmarks"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "biasreg 0.1.0");
+  EstimateArgs estimate;
+  add_estimate_command(app, estimate);
+  auto* estimators = app.add_subcommand("estimators", "list the estimators and their options");
+  RunArgs run;
+  add_run_command(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -160,97 +275,10 @@ static int run_main(int argc, char** argv) {
     std::cerr << "biasreg: " << e.what() << "\n";
     return kBadInput;
   }
-
   try {
-    if (estimators->parsed()) {
-      for (const biasreg::est::EstimatorEntry* entry : biasreg::est::estimator_registry()) {
-        std::cout << fmt::format("{}: {} [{}]\n", entry->name, entry->summary,
-                                 entry->models_text());
-        for (const biasreg::est::OptionHelp& o : entry->options) {
-          std::cout << fmt::format("    {:<30} default {:<14} {}\n", o.key, o.default_value,
-                                   o.meaning);
-        }
-      }
-      return flushed_stdout();
-    }
-    if (estimate->parsed()) {
-      auto fail = [](const std::string& option, const std::string& value,
-                     std::string_view expected) {
-        throw biasreg::app::InputError(
-            "command line", 0, option,
-            fmt::format("unknown value '{}' (expected {})", value, expected));
-      };
-      std::vector<biasreg::app::OptionText> options;
-      for (const auto& [key, flag] : schema_flags) {
-        if (flag.value) options.push_back({key, *flag.value, biasreg::app::option_flag(key)});
-      }
-      for (const std::string& setting : settings) {
-        const auto equals = setting.find('=');
-        if (equals == std::string::npos || equals == 0) {
-          throw biasreg::app::InputError("command line", 0, "--set",
-                                         fmt::format("expected KEY=VALUE, found '{}'", setting));
-        }
-        options.push_back({setting.substr(0, equals), setting.substr(equals + 1)});
-      }
-      const bool with_config = !general.config_path.empty();
-      if (with_config && estimate->count("--estimator") == 0) estimator_name = "trajectory-ml";
-      const biasreg::est::EstimatorEntry* entry = biasreg::est::find_estimator(estimator_name);
-      if (entry && with_config && !entry->solves_general_model()) {
-        fail("--estimator", estimator_name,
-             "with --config an estimator of the general model: " +
-                 biasreg::est::estimator_names(", ", biasreg::est::kGeneralModel));
-      }
-      if (entry && !with_config && !entry->solves_paper_model()) {
-        throw biasreg::app::InputError(
-            "command line", 0, "--estimator",
-            fmt::format("'{}' solves the {} only: give the sensors with --config SENSORS.toml",
-                        estimator_name, entry->models_text()));
-      }
-      if (with_config) {
-        for (const char* flag : {"--sigma-range", "--sigma-bearing", "--sigma-gps"}) {
-          if (estimate->count(flag) > 0) {
-            throw biasreg::app::InputError("command line", 0, flag,
-                                           "with --config the sigmas come from SENSORS.toml");
-          }
-        }
-      }
-      auto spec = biasreg::app::make_estimator(estimator_name, estimator_name, options);
-      if (with_config) {
-        general.input_path = request.input_path;
-        general.estimator = std::move(spec);
-        biasreg::app::run_general_estimate(general, std::cout);
-      } else {
-        request.estimator = std::move(spec);
-        biasreg::app::run_estimate(request, std::cout);
-      }
-      return flushed_stdout();
-    }
-    if (trials) run_request.trials = whole_number("--trials", *trials);
-    if (checkpoint_every) {
-      char* end = nullptr;
-      const double seconds = std::strtod(checkpoint_every->c_str(), &end);
-      if (checkpoint_every->empty() || *end != '\0' || !(seconds >= 0.001 && seconds <= 1e6)) {
-        throw biasreg::app::InputError(
-            "command line", 0, "--checkpoint-every",
-            fmt::format("must be a number of seconds from 0.001 to 1e6, found '{}'",
-                        *checkpoint_every));
-      }
-      if (!run_request.checkpoint) {
-        throw biasreg::app::InputError("command line", 0, "--checkpoint-every",
-                                       "needs --checkpoint FILE");
-      }
-      run_request.checkpoint_interval_s = seconds;
-    }
-    if (threads) run_request.threads = whole_number("--threads", *threads);
-    if (seed) {
-      const long long value = whole_number("--seed", *seed);
-      if (value < 0) {
-        throw biasreg::app::InputError("command line", 0, "--seed",
-                                       fmt::format("must be >= 0, found {}", value));
-      }
-      run_request.seed = static_cast<std::uint64_t>(value);
-    }
-    return biasreg::app::run_monte_carlo_command(run_request);
+    if (estimators->parsed()) return print_estimators();
+    if (estimate.command->parsed()) return run_estimate_command(estimate);
+    return run_run_command(run);
   } catch (const biasreg::app::InputError& e) {
     std::cerr << "biasreg: " << e.what() << "\n";
     return kBadInput;

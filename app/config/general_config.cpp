@@ -299,16 +299,8 @@ GeneralConfig load_general_config(const std::string& path) {
 
 namespace {
 
-GeneralConfig load_general_table(const std::string& path, const toml::table& root) {
-  GeneralConfig config;
-  config.path = path;
-  TableReader top(path, root, "");
-  for (const char* key : {"run", "radar", "reference", "scenario", "estimator", "sweep"}) {
-    top.find(key);
-  }
-  if (root.get("gps")) top.fail("gps", "[gps] belongs to the paper form; use [[reference]] here");
-  top.finish();
-
+// [run]: trials, duration, report period, seed, block size.
+void read_run(const std::string& path, const toml::table& root, GeneralConfig& config) {
   const toml::table* run = sub_table(path, root, "run");
   if (!run) throw InputError(path, 1, "run", "missing: the general form needs [run]");
   {
@@ -333,8 +325,11 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
     }
     t.finish();
   }
+}
 
-  std::set<std::string> sensors;
+// [[radar]]: each radar, its name a new sensor name.
+void read_radars(const std::string& path, const toml::table& root, GeneralConfig& config,
+                 std::set<std::string>& sensors) {
   const auto radars = table_array(path, root, "radar");
   if (radars.empty()) throw InputError(path, 1, "radar", "missing: at least one [[radar]]");
   for (std::size_t i = 0; i < radars.size(); ++i) {
@@ -345,6 +340,11 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
                        fmt::format("duplicate sensor name '{}'", config.radars.back().name));
     }
   }
+}
+
+// [[reference]]: each reference and the targets it reports.
+void read_references(const std::string& path, const toml::table& root, GeneralConfig& config,
+                     std::set<std::string>& sensors) {
   const auto references = table_array(path, root, "reference");
   for (std::size_t l = 0; l < references.size(); ++l) {
     TableReader t(path, *references[l], fmt::format("reference[{}].", l));
@@ -370,7 +370,10 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
     t.finish();
     config.references.push_back(std::move(ref));
   }
+}
 
+// [[scenario]] with its [[scenario.target]]s; every reference's targets exist.
+void read_scenarios(const std::string& path, const toml::table& root, GeneralConfig& config) {
   std::set<std::string> names;
   const auto scenarios = table_array(path, root, "scenario");
   if (scenarios.empty())
@@ -409,8 +412,11 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
     }
     config.scenarios.push_back(std::move(scenario));
   }
+}
 
-  names.clear();
+// [[estimator]]: name, kind and the kind's options.
+void read_estimators(const std::string& path, const toml::table& root, GeneralConfig& config) {
+  std::set<std::string> names;
   const auto estimators = table_array(path, root, "estimator");
   if (estimators.empty())
     throw InputError(path, 1, "estimator", "missing: at least one [[estimator]]");
@@ -435,8 +441,10 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
     t.finish();
     config.estimators.push_back(std::move(spec));
   }
+}
 
-  // Bounded work: the number of reports a trial holds, before making them.
+// Bounded work: the number of reports a trial holds, before making them.
+void check_report_counts(const std::string& path, const GeneralConfig& config) {
   for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
     double reports = 0.0;
     const double targets = static_cast<double>(config.scenarios[s].targets.size());
@@ -457,68 +465,90 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
                       reports));
     }
   }
+}
 
-  // DESIGN G5 before any trial, on the reports up to the first evaluation
-  // (information only grows after it).
-  for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
-    const model::RegistrationSetup truth = config.truth(s);
-    // A target at a radar's site has no bearing (G1 divides by |q|).
-    for (const model::Report& r : sim::report_schedule(truth, config.duration_s)) {
-      if (truth.radar_of(r.sensor) < 0) continue;
-      const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
-      const model::RadarSetup& radar =
-          truth.radars[static_cast<std::size_t>(truth.radar_of(r.sensor))];
-      const double range =
-          (model::motion_position(target.kind, target.theta, r.time_s - radar.biases[3]) -
-           radar.site_m)
-              .norm();
-      if (!(range >= 1.0 && range <= 1e7)) {
-        throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
-                         fmt::format("target '{}' is {} m from radar '{}' at t = {} s: the model "
-                                     "needs 1 m to 1e7 m",
-                                     target.name, range, radar.name, r.time_s));
-      }
-    }
-    // The paper's estimators only where their model holds.
-    const auto full = sim::report_schedule(truth, config.duration_s);
-    for (std::size_t e = 0; e < config.estimators.size(); ++e) {
-      const GeneralEstimatorSpec& spec = config.estimators[e];
-      if (!spec.paired) {
-        const auto unsupported = spec.estimator.entry->unsupported;
-        const std::string why = unsupported ? unsupported(truth) : std::string();
-        if (!why.empty()) {
-          throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
-                           fmt::format("'{}' does not apply: {} (scenario '{}')",
-                                       spec.estimator.kind(), why, config.scenarios[s].name));
-        }
-        continue;
-      }
-      PaperPairs pairs;
-      const std::string why = paper_pairs(truth, full, pairs);
-      if (!why.empty()) {
-        throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
-                         fmt::format("'{}' needs the paper's case (DESIGN 8): {} (scenario '{}')",
-                                     spec.estimator.kind(), why, config.scenarios[s].name));
-      }
-    }
-    // DESIGN G5 at the last evaluation: a radar that reports late is observable
-    // there, and its earlier evaluations have no value.
-    const double last = config.evaluation_time(config.evaluations());
-    const auto schedule = sim::report_schedule(truth, last);
-    int radar = 0;
-    const std::string problem = observability_problem(truth, schedule, radar);
-    if (!problem.empty() && radar < 0) {
+// One scenario before any trial: every target 1 m to 1e7 m from every
+// radar, every estimator applicable, and DESIGN G5 at the last evaluation.
+void check_scenario(const std::string& path, const GeneralConfig& config, std::size_t s) {
+  const model::RegistrationSetup truth = config.truth(s);
+  // A target at a radar's site has no bearing (G1 divides by |q|).
+  for (const model::Report& r : sim::report_schedule(truth, config.duration_s)) {
+    if (truth.radar_of(r.sensor) < 0) continue;
+    const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
+    const model::RadarSetup& radar =
+        truth.radars[static_cast<std::size_t>(truth.radar_of(r.sensor))];
+    const double range =
+        (model::motion_position(target.kind, target.theta, r.time_s - radar.biases[3]) -
+         radar.site_m)
+            .norm();
+    if (!(range >= 1.0 && range <= 1e7)) {
       throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
-                       fmt::format("{} (scenario '{}', last estimate at t = {} s)", problem,
-                                   config.scenarios[s].name, last));
-    }
-    if (!problem.empty()) {
-      throw InputError(path, config.estimate_lines[static_cast<std::size_t>(radar)],
-                       fmt::format("radar[{}].estimate", radar),
-                       fmt::format("{} (scenario '{}', last estimate at t = {} s)", problem,
-                                   config.scenarios[s].name, last));
+                       fmt::format("target '{}' is {} m from radar '{}' at t = {} s: the model "
+                                   "needs 1 m to 1e7 m",
+                                   target.name, range, radar.name, r.time_s));
     }
   }
+  // The paper's estimators only where their model holds.
+  const auto full = sim::report_schedule(truth, config.duration_s);
+  for (std::size_t e = 0; e < config.estimators.size(); ++e) {
+    const GeneralEstimatorSpec& spec = config.estimators[e];
+    if (!spec.paired) {
+      const auto unsupported = spec.estimator.entry->unsupported;
+      const std::string why = unsupported ? unsupported(truth) : std::string();
+      if (!why.empty()) {
+        throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
+                         fmt::format("'{}' does not apply: {} (scenario '{}')",
+                                     spec.estimator.kind(), why, config.scenarios[s].name));
+      }
+      continue;
+    }
+    PaperPairs pairs;
+    const std::string why = paper_pairs(truth, full, pairs);
+    if (!why.empty()) {
+      throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
+                       fmt::format("'{}' needs the paper's case (DESIGN 8): {} (scenario '{}')",
+                                   spec.estimator.kind(), why, config.scenarios[s].name));
+    }
+  }
+  // DESIGN G5 at the last evaluation: a radar that reports late is observable
+  // there, and its earlier evaluations have no value.
+  const double last = config.evaluation_time(config.evaluations());
+  const auto schedule = sim::report_schedule(truth, last);
+  int radar = 0;
+  const std::string problem = observability_problem(truth, schedule, radar);
+  if (!problem.empty() && radar < 0) {
+    throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
+                     fmt::format("{} (scenario '{}', last estimate at t = {} s)", problem,
+                                 config.scenarios[s].name, last));
+  }
+  if (!problem.empty()) {
+    throw InputError(path, config.estimate_lines[static_cast<std::size_t>(radar)],
+                     fmt::format("radar[{}].estimate", radar),
+                     fmt::format("{} (scenario '{}', last estimate at t = {} s)", problem,
+                                 config.scenarios[s].name, last));
+  }
+}
+
+GeneralConfig load_general_table(const std::string& path, const toml::table& root) {
+  GeneralConfig config;
+  config.path = path;
+  TableReader top(path, root, "");
+  for (const char* key : {"run", "radar", "reference", "scenario", "estimator", "sweep"}) {
+    top.find(key);
+  }
+  if (root.get("gps")) top.fail("gps", "[gps] belongs to the paper form; use [[reference]] here");
+  top.finish();
+
+  read_run(path, root, config);
+  std::set<std::string> sensors;
+  read_radars(path, root, config, sensors);
+  read_references(path, root, config, sensors);
+  read_scenarios(path, root, config);
+  read_estimators(path, root, config);
+  check_report_counts(path, config);
+  // DESIGN G5 before any trial, on the reports up to the last evaluation
+  // (information only grows until then).
+  for (std::size_t s = 0; s < config.scenarios.size(); ++s) check_scenario(path, config, s);
   return config;
 }
 
