@@ -92,18 +92,18 @@ void refuse_start(Cluster& cluster) {
   cluster.broadcast(start);
 }
 
-Outcome execute(BlockedRun& run, const ExecuteOptions& options) {
-  Cluster* cluster = options.cluster;
-  const int rank = cluster ? cluster->rank() : 0;
-  const int size = cluster ? cluster->size() : 1;
-  const auto stopped = [&] {
-    return options.stop != nullptr && options.stop->load(std::memory_order_relaxed) != 0;
-  };
-  const std::size_t blocks = run.blocks();
+namespace {
 
-  // The first block not merged: the first process resumes its checkpoint and
-  // tells the others (-1: it refused, and says why), with its vector math
-  // path, which every process must share (its kernels' last bits differ).
+bool stop_asked(const ExecuteOptions& options) {
+  return options.stop != nullptr && options.stop->load(std::memory_order_relaxed) != 0;
+}
+
+// The first block not merged: the first process resumes its checkpoint and
+// tells the others (-1: it refused, and says why), with its vector math
+// path, which every process must share (its kernels' last bits differ).
+// Returns {first block, the first process's path}, or an empty vector when
+// the first process refused.
+std::vector<double> agree_on_start(BlockedRun& run, const ExecuteOptions& options, int rank) {
   const auto math = sim::vector_math_in_use();
   std::vector<double> start{0.0, static_cast<double>(math)};
   std::exception_ptr refused;
@@ -115,139 +115,179 @@ Outcome execute(BlockedRun& run, const ExecuteOptions& options) {
       start[0] = -1.0;
     }
   }
-  if (cluster != nullptr) cluster->broadcast(start);
+  if (options.cluster != nullptr) options.cluster->broadcast(start);
   if (refused) std::rethrow_exception(refused);
-  if (start.size() != 2 || start[0] < 0.0) return Outcome::ended_by_first;
-  const auto first = static_cast<std::size_t>(start[0]);
+  if (start.size() != 2 || start[0] < 0.0) return {};
+  return start;
+}
 
+// A worker: blocks first + rank, + size, ..., each sent to the first process
+// with its number; then its end status.
+Outcome run_worker(BlockedRun& run, const ExecuteOptions& options, std::size_t first,
+                   double first_math) {
+  Cluster& cluster = *options.cluster;
+  const int rank = cluster.rank(), size = cluster.size();
+  const auto math = sim::vector_math_in_use();
   std::vector<double> statistics, message;
   int tag = 0;
-  if (rank != 0) {  // a worker: blocks first + rank, + size, ...
-    double status = kEndComplete;
-    bool told = false;  // the first process said stop
-    try {
-      if (start[1] != static_cast<double>(math)) {
-        throw std::runtime_error(fmt::format(
-            "its vector math path is {}, the first process's {}: blocks of two paths differ in "
-            "their last bits; set BIASREG_VECTOR_MATH to one path for every process",
-            sim::to_string(math), sim::to_string(static_cast<sim::VectorMath>(static_cast<int>(start[1])))));
-      }
-      for (std::size_t b = first + static_cast<std::size_t>(rank); b < blocks;
-           b += static_cast<std::size_t>(size)) {
-        if (cluster->poll(0, tag, message) && tag == kStop) told = true;
-        if (told || stopped()) {
-          status = kEndStopped;
-          break;
-        }
-        run.compute(b, statistics);
-        if (stopped()) {
-          status = kEndStopped;
-          break;
-        }
-        statistics.push_back(static_cast<double>(b));
-        cluster->send(0, kData, statistics);
-      }
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "biasreg: process %d of %d: error: %s\n", rank, size, e.what());
-      status = kEndFailed;
+  double status = kEndComplete;
+  bool told = false;  // the first process said stop
+  try {
+    if (first_math != static_cast<double>(math)) {
+      throw std::runtime_error(fmt::format(
+          "its vector math path is {}, the first process's {}: blocks of two paths differ in "
+          "their last bits; set BIASREG_VECTOR_MATH to one path for every process",
+          sim::to_string(math),
+          sim::to_string(static_cast<sim::VectorMath>(static_cast<int>(first_math)))));
     }
-    const double end[] = {status};
-    cluster->send(0, kEnd, end);
-    cluster->flush();
-    run.idle();
-    if (status == kEndFailed) return Outcome::failed;
-    if (status == kEndStopped) return told ? Outcome::ended_by_first : Outcome::stopped;
+    for (std::size_t b = first + static_cast<std::size_t>(rank); b < run.blocks();
+         b += static_cast<std::size_t>(size)) {
+      if (cluster.poll(0, tag, message) && tag == kStop) told = true;
+      if (told || stop_asked(options)) {
+        status = kEndStopped;
+        break;
+      }
+      run.compute(b, statistics);
+      if (stop_asked(options)) {
+        status = kEndStopped;
+        break;
+      }
+      statistics.push_back(static_cast<double>(b));
+      cluster.send(0, kData, statistics);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "biasreg: process %d of %d: error: %s\n", rank, size, e.what());
+    status = kEndFailed;
+  }
+  const double end[] = {status};
+  cluster.send(0, kEnd, end);
+  cluster.flush();
+  run.idle();
+  if (status == kEndFailed) return Outcome::failed;
+  if (status == kEndStopped) return told ? Outcome::ended_by_first : Outcome::stopped;
+  return Outcome::complete;
+}
+
+// The first process: its own blocks and the workers', merged in block order.
+class FirstProcess {
+ public:
+  FirstProcess(BlockedRun& run, const ExecuteOptions& options)
+      : run_(run),
+        options_(options),
+        cluster_(options.cluster),
+        size_(cluster_ ? cluster_->size() : 1),
+        ended_(static_cast<std::size_t>(size_), -1.0) {}
+
+  Outcome merge_from(std::size_t first) {
+    long total = 0, done = 0;
+    for (std::size_t b = 0; b < run_.blocks(); ++b) {
+      total += run_.trials_in(b);
+      if (b < first) done += run_.trials_in(b);
+    }
+    std::size_t merged = first;
+    bool complete = true;
+    try {
+      for (std::size_t b = first; b < run_.blocks() && complete; ++b) {
+        complete = block(b, first);
+        if (!complete) break;
+        run_.merge(b, statistics_);
+        merged = b + 1;
+        done += run_.trials_in(b);
+        if (options_.checkpoint != nullptr) options_.checkpoint->save(run_, merged, false);
+        if (options_.on_progress) options_.on_progress(done, total);
+      }
+    } catch (...) {
+      save(merged);
+      finish_workers(false);
+      throw;
+    }
+    if (!complete) save(merged);
+    finish_workers(complete);
+    run_.idle();
+    for (int w = 1; w < size_; ++w) {
+      if (ended_[static_cast<std::size_t>(w)] == kEndFailed) {
+        throw std::runtime_error(
+            fmt::format("process {} of {} failed (its message is above)", w, size_));
+      }
+    }
+    if (!complete) return Outcome::stopped;
+    if (options_.checkpoint != nullptr) options_.checkpoint->save(run_, run_.blocks(), true);
     return Outcome::complete;
   }
 
-  // The first process: its own blocks and the workers', merged in block order.
-  std::vector<double> ended(static_cast<std::size_t>(size), -1.0);  // each worker's kEnd
-  const auto receive = [&](int from, std::vector<double>& out) {
+ private:
+  // Block b's statistics, computed here or received from its owner; false
+  // when the run stops first.
+  bool block(std::size_t b, std::size_t first) {
+    const int owner = static_cast<int>((b - first) % static_cast<std::size_t>(size_));
+    if (stop_asked(options_)) return false;
+    if (owner == 0) {
+      run_.compute(b, statistics_);
+      return !stop_asked(options_);
+    }
+    if (!receive(owner, statistics_)) return false;
+    if (statistics_.empty() || statistics_.back() != static_cast<double>(b)) {
+      throw std::logic_error(fmt::format("process {} sent another block than {}", owner, b));
+    }
+    statistics_.pop_back();
+    return true;
+  }
+
+  // What is merged, kept (a stop loses no finished block).
+  void save(std::size_t merged) {
+    if (options_.checkpoint != nullptr) options_.checkpoint->save(run_, merged, true);
+  }
+
+  bool receive(int from, std::vector<double>& out) {
     for (;;) {
-      if (cluster->poll(from, tag, out)) {
-        if (tag == kData) return true;
-        if (tag == kEnd) {
-          ended[static_cast<std::size_t>(from)] = out.empty() ? kEndFailed : out[0];
+      if (cluster_->poll(from, tag_, out)) {
+        if (tag_ == kData) return true;
+        if (tag_ == kEnd) {
+          ended_[static_cast<std::size_t>(from)] = out.empty() ? kEndFailed : out[0];
           return false;
         }
       }
-      if (stopped()) return false;
+      if (stop_asked(options_)) return false;
       std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
-  };
+  }
+
   // Every worker told to stop (unless done) and heard to its end.
-  const auto finish_workers = [&](bool complete) {
-    for (int w = 1; w < size; ++w) {
-      if (ended[static_cast<std::size_t>(w)] >= 0.0) continue;
-      if (!complete) cluster->send(w, kStop, {});
-      while (ended[static_cast<std::size_t>(w)] < 0.0) {
-        if (cluster->poll(w, tag, message)) {
-          if (tag == kEnd)
-            ended[static_cast<std::size_t>(w)] = message.empty() ? kEndFailed : message[0];
+  void finish_workers(bool complete) {
+    for (int w = 1; w < size_; ++w) {
+      if (ended_[static_cast<std::size_t>(w)] >= 0.0) continue;
+      if (!complete) cluster_->send(w, kStop, {});
+      while (ended_[static_cast<std::size_t>(w)] < 0.0) {
+        if (cluster_->poll(w, tag_, message_)) {
+          if (tag_ == kEnd) {
+            ended_[static_cast<std::size_t>(w)] = message_.empty() ? kEndFailed : message_[0];
+          }
         } else {
           std::this_thread::sleep_for(std::chrono::microseconds(200));
         }
       }
     }
-    if (cluster != nullptr) cluster->flush();
-  };
+    if (cluster_ != nullptr) cluster_->flush();
+  }
 
-  long total = 0, done = 0;
-  for (std::size_t b = 0; b < blocks; ++b) {
-    total += run.trials_in(b);
-    if (b < first) done += run.trials_in(b);
-  }
-  std::size_t merged = first;
-  const auto save_now = [&] {  // what is merged, kept (a stop loses no finished block)
-    if (options.checkpoint != nullptr) options.checkpoint->save(run, merged, true);
-  };
-  bool complete = true;
-  try {
-    for (std::size_t b = first; b < blocks; ++b) {
-      const int owner = static_cast<int>((b - first) % static_cast<std::size_t>(size));
-      if (stopped()) {
-        complete = false;
-        break;
-      }
-      if (owner == 0) {
-        run.compute(b, statistics);
-        if (stopped()) {
-          complete = false;
-          break;
-        }
-      } else {
-        if (!receive(owner, statistics)) {
-          complete = false;
-          break;
-        }
-        if (statistics.empty() || statistics.back() != static_cast<double>(b)) {
-          throw std::logic_error(fmt::format("process {} sent another block than {}", owner, b));
-        }
-        statistics.pop_back();
-      }
-      run.merge(b, statistics);
-      merged = b + 1;
-      done += run.trials_in(b);
-      if (options.checkpoint != nullptr) options.checkpoint->save(run, merged, false);
-      if (options.on_progress) options.on_progress(done, total);
-    }
-  } catch (...) {
-    save_now();
-    finish_workers(false);
-    throw;
-  }
-  if (!complete) save_now();
-  finish_workers(complete);
-  run.idle();
-  for (int w = 1; w < size; ++w) {
-    if (ended[static_cast<std::size_t>(w)] == kEndFailed) {
-      throw std::runtime_error(
-          fmt::format("process {} of {} failed (its message is above)", w, size));
-    }
-  }
-  if (!complete) return Outcome::stopped;
-  if (options.checkpoint != nullptr) options.checkpoint->save(run, blocks, true);
-  return Outcome::complete;
+  BlockedRun& run_;
+  const ExecuteOptions& options_;
+  Cluster* cluster_;
+  int size_;
+  std::vector<double> ended_;  // each worker's kEnd status, -1 until heard
+  std::vector<double> statistics_, message_;
+  int tag_ = 0;
+};
+
+}  // namespace
+
+Outcome execute(BlockedRun& run, const ExecuteOptions& options) {
+  const int rank = options.cluster ? options.cluster->rank() : 0;
+  const std::vector<double> start = agree_on_start(run, options, rank);
+  if (start.empty()) return Outcome::ended_by_first;
+  const auto first = static_cast<std::size_t>(start[0]);
+  if (rank != 0) return run_worker(run, options, first, start[1]);
+  return FirstProcess(run, options).merge_from(first);
 }
 
 }  // namespace biasreg::app
