@@ -91,9 +91,10 @@ FinalMetrics final_metrics(const ScenarioResult& scenario, const EstimatorResult
   return m;
 }
 
-void write_run(const std::filesystem::path& dir, const RunConfig& config,
-               const std::vector<ScenarioResult>& results, double wall_seconds) {
-  // A statistic that overflowed is a failed run, not a `nan` in a CSV.
+namespace {
+
+// A statistic that overflowed is a failed run, not a `nan` in a CSV.
+void check_finite(const std::vector<ScenarioResult>& results) {
   for (const ScenarioResult& s : results) {
     for (const EstimatorResult& e : s.estimators) {
       for (std::size_t k = 0; k < e.steps.size(); ++k) {
@@ -105,6 +106,134 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
       }
     }
   }
+}
+
+void write_trajectory(const std::filesystem::path& sdir, const ScenarioResult& s) {
+  std::string trajectory = "step,time_s,x_m,y_m\n";
+  for (std::size_t k = 0; k < s.truth.size(); ++k) {
+    trajectory += fmt::format("{},{},{},{}\n", k + 1, num(s.truth[k].time_s),
+                              num(s.truth[k].position_m.x()), num(s.truth[k].position_m.y()));
+  }
+  write_text(sdir / "trajectory.csv", trajectory);
+}
+
+// DESIGN M1-M4: Monte-Carlo, model and conditional moments per step.
+void write_moments(const std::filesystem::path& sdir, const ScenarioResult& s) {
+  std::string moments =
+      "step,mc_mean_x,mc_mean_y,model_mean_x,model_mean_y,cond_mean_x,cond_mean_y,"
+      "mc_cov_xx,mc_cov_xy,mc_cov_yy,model_cov_xx,model_cov_xy,model_cov_yy,"
+      "cond_cov_xx,cond_cov_xy,cond_cov_yy\n";
+  for (std::size_t k = 0; k < s.truth.size(); ++k) {
+    const MomentStepStats& m = s.moments[k];
+    const Eigen::Matrix2d mc = m.error.covariance();
+    const Eigen::Matrix2d& model = s.model_covariance[k];
+    const Eigen::Vector3d cond = m.cond_covariance.mean();
+    moments += fmt::format(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", k + 1, num(m.error.mean().x()),
+        num(m.error.mean().y()), num(s.model_mean[k].x()), num(s.model_mean[k].y()),
+        num(m.cond_mean.mean().x()), num(m.cond_mean.mean().y()), num(mc(0, 0)), num(mc(0, 1)),
+        num(mc(1, 1)), num(model(0, 0)), num(model(0, 1)), num(model(1, 1)), num(cond[0]),
+        num(cond[1]), num(cond[2]));
+  }
+  write_text(sdir / "moments.csv", moments);
+}
+
+// The step tables of every estimator: rmse.csv and estimates.csv by step,
+// errors.csv and nees.csv by time as the general form writes them.
+struct StepTables {
+  std::string rmse =
+      "step,estimator,rmse_range_m,rmse_bearing_rad,mean_err_range_m,mean_err_bearing_rad,"
+      "crlb_sqrt_range_m,crlb_sqrt_bearing_rad,nees\n";
+  std::string estimates =
+      "step,estimator,mean_range_bias_m,std_range_bias_m,mean_bearing_bias_rad,"
+      "std_bearing_bias_rad\n";
+  std::string errors = kErrorsHeader, nees = kNeesHeader;
+};
+
+void add_step_rows(const RunConfig& config, const ScenarioResult& s, const EstimatorResult& e,
+                   StepTables& t) {
+  const std::size_t steps = s.truth.size();
+  for (std::size_t k = 0; k < steps; ++k) {
+    const EstimatorStepStats& st = e.steps[k];
+    const Eigen::Vector2d r = st.error.mean_square().cwiseSqrt();
+    const Eigen::Vector2d mean = st.error.mean();
+    const Eigen::Vector2d bound = s.bound_variance[k].cwiseSqrt();  // DESIGN G4
+    const std::string time = num(s.truth[k].time_s);
+    t.errors += fmt::format("{},{},radar,range_bias,{},{},{}\n", time, e.name, num(r[0]),
+                            num(mean[0]), num(bound[0]));
+    t.errors += fmt::format("{},{},radar,bearing_bias,{},{},{}\n", time, e.name, num(r[1]),
+                            num(mean[1]), num(bound[1]));
+    t.nees += fmt::format("{},{},{}\n", time, e.name,
+                          num(st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("")));
+  }
+  for (std::size_t k = 0; k < steps; ++k) {
+    const EstimatorStepStats& st = e.steps[k];
+    const Eigen::Vector2d r = st.error.mean_square().cwiseSqrt();
+    const Eigen::Vector2d mean = st.error.mean();
+    const Eigen::Vector2d bound = s.crlb_variance[k].cwiseSqrt();
+    const double nees = st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("");
+    t.rmse += fmt::format("{},{},{},{},{},{},{},{},{}\n", k + 1, e.name, num(r[0]), num(r[1]),
+                          num(mean[0]), num(mean[1]), num(bound[0]), num(bound[1]), num(nees));
+    const Eigen::Vector2d sd = st.error.covariance().diagonal().cwiseSqrt();
+    t.estimates += fmt::format("{},{},{},{},{},{}\n", k + 1, e.name,
+                               num(config.radar.range_bias_m + mean[0]), num(sd[0]),
+                               num(config.radar.bearing_bias_rad + mean[1]), num(sd[1]));
+  }
+}
+
+// summary.json's entry of one paper-model estimator.
+nlohmann::ordered_json estimator_json(const RunConfig& config, const ScenarioResult& s,
+                                      const EstimatorResult& e) {
+  const FinalMetrics f = final_metrics(s, e);
+  nlohmann::ordered_json ej;
+  const Eigen::Vector2d g4 = s.bound_variance.back().cwiseSqrt();
+  ej["parameters"] = {parameter_json("radar", "range_bias", config.radar.range_bias_m, f.rmse[0],
+                                     f.mean_error[0], g4[0]),
+                      parameter_json("radar", "bearing_bias", config.radar.bearing_bias_rad,
+                                     f.rmse[1], f.mean_error[1], g4[1])};
+  ej["final_rmse"] = pair(f.rmse);
+  ej["final_mean_error"] = pair(f.mean_error);
+  ej["final_crlb_sqrt"] = pair(f.crlb_sqrt);
+  ej["final_efficiency"] = pair(f.efficiency);
+  ej["final_nees"] = std::isfinite(f.nees) ? nlohmann::ordered_json(f.nees) : nullptr;
+  ej["converged_fraction"] = f.converged_fraction;
+  ej["mean_iterations"] = f.mean_iterations;
+  ej["seconds"] = e.seconds;
+  return ej;
+}
+
+// One scenario's folder; its summary.json entry.
+nlohmann::ordered_json write_scenario(const std::filesystem::path& dir, const RunConfig& config,
+                                      const ScenarioResult& s) {
+  const std::filesystem::path sdir = dir / s.name;
+  std::filesystem::create_directories(sdir);
+  write_trajectory(sdir, s);
+  write_moments(sdir, s);
+  StepTables tables;
+  nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
+  for (const EstimatorResult& e : s.estimators) {
+    add_step_rows(config, s, e, tables);
+    estimators_json[e.name] = estimator_json(config, s, e);
+  }
+  write_text(sdir / "rmse.csv", tables.rmse);
+  write_text(sdir / "estimates.csv", tables.estimates);
+  write_text(sdir / "errors.csv", tables.errors);
+  write_text(sdir / "nees.csv", tables.nees);
+  nlohmann::ordered_json sj;
+  sj["name"] = s.name;
+  sj["trials"] = s.trials;
+  sj["block_trials"] = s.block_trials;
+  sj["steps"] = s.truth.size();
+  sj["seconds"] = s.seconds;
+  sj["estimators"] = std::move(estimators_json);
+  return sj;
+}
+
+}  // namespace
+
+void write_run(const std::filesystem::path& dir, const RunConfig& config,
+               const std::vector<ScenarioResult>& results, double wall_seconds) {
+  check_finite(results);
   nlohmann::ordered_json summary;
   summary["config"] = config.path;
   summary["seed"] = config.seed;
@@ -116,100 +245,7 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
   summary["scenarios"] = nlohmann::ordered_json::array();
   long trials_run = 0;
   for (const ScenarioResult& s : results) {
-    const std::filesystem::path sdir = dir / s.name;
-    std::filesystem::create_directories(sdir);
-    const std::size_t steps = s.truth.size();
-
-    std::string trajectory = "step,time_s,x_m,y_m\n";
-    for (std::size_t k = 0; k < steps; ++k) {
-      trajectory += fmt::format("{},{},{},{}\n", k + 1, num(s.truth[k].time_s),
-                                num(s.truth[k].position_m.x()), num(s.truth[k].position_m.y()));
-    }
-    write_text(sdir / "trajectory.csv", trajectory);
-
-    std::string moments =
-        "step,mc_mean_x,mc_mean_y,model_mean_x,model_mean_y,cond_mean_x,cond_mean_y,"
-        "mc_cov_xx,mc_cov_xy,mc_cov_yy,model_cov_xx,model_cov_xy,model_cov_yy,"
-        "cond_cov_xx,cond_cov_xy,cond_cov_yy\n";
-    for (std::size_t k = 0; k < steps; ++k) {
-      const MomentStepStats& m = s.moments[k];
-      const Eigen::Matrix2d mc = m.error.covariance();
-      const Eigen::Matrix2d& model = s.model_covariance[k];
-      const Eigen::Vector3d cond = m.cond_covariance.mean();
-      moments += fmt::format(
-          "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", k + 1, num(m.error.mean().x()),
-          num(m.error.mean().y()), num(s.model_mean[k].x()), num(s.model_mean[k].y()),
-          num(m.cond_mean.mean().x()), num(m.cond_mean.mean().y()), num(mc(0, 0)), num(mc(0, 1)),
-          num(mc(1, 1)), num(model(0, 0)), num(model(0, 1)), num(model(1, 1)), num(cond[0]),
-          num(cond[1]), num(cond[2]));
-    }
-    write_text(sdir / "moments.csv", moments);
-
-    std::string rmse =
-        "step,estimator,rmse_range_m,rmse_bearing_rad,mean_err_range_m,mean_err_bearing_rad,"
-        "crlb_sqrt_range_m,crlb_sqrt_bearing_rad,nees\n";
-    std::string estimates =
-        "step,estimator,mean_range_bias_m,std_range_bias_m,mean_bearing_bias_rad,"
-        "std_bearing_bias_rad\n";
-    std::string errors = kErrorsHeader, nees_csv = kNeesHeader;
-    nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
-    for (const EstimatorResult& e : s.estimators) {
-      for (std::size_t k = 0; k < steps; ++k) {
-        const EstimatorStepStats& st = e.steps[k];
-        const Eigen::Vector2d r = st.error.mean_square().cwiseSqrt();
-        const Eigen::Vector2d mean = st.error.mean();
-        const Eigen::Vector2d bound = s.bound_variance[k].cwiseSqrt();  // DESIGN G4
-        const std::string time = num(s.truth[k].time_s);
-        errors += fmt::format("{},{},radar,range_bias,{},{},{}\n", time, e.name, num(r[0]),
-                              num(mean[0]), num(bound[0]));
-        errors += fmt::format("{},{},radar,bearing_bias,{},{},{}\n", time, e.name, num(r[1]),
-                              num(mean[1]), num(bound[1]));
-        nees_csv += fmt::format("{},{},{}\n", time, e.name,
-                                num(st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("")));
-      }
-      for (std::size_t k = 0; k < steps; ++k) {
-        const EstimatorStepStats& st = e.steps[k];
-        const Eigen::Vector2d r = st.error.mean_square().cwiseSqrt();
-        const Eigen::Vector2d mean = st.error.mean();
-        const Eigen::Vector2d bound = s.crlb_variance[k].cwiseSqrt();
-        const double nees = st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("");
-        rmse += fmt::format("{},{},{},{},{},{},{},{},{}\n", k + 1, e.name, num(r[0]), num(r[1]),
-                            num(mean[0]), num(mean[1]), num(bound[0]), num(bound[1]), num(nees));
-        const Eigen::Vector2d sd = st.error.covariance().diagonal().cwiseSqrt();
-        estimates += fmt::format("{},{},{},{},{},{}\n", k + 1, e.name,
-                                 num(config.radar.range_bias_m + mean[0]), num(sd[0]),
-                                 num(config.radar.bearing_bias_rad + mean[1]), num(sd[1]));
-      }
-      const FinalMetrics f = final_metrics(s, e);
-      nlohmann::ordered_json ej;
-      const Eigen::Vector2d g4 = s.bound_variance.back().cwiseSqrt();
-      ej["parameters"] = {parameter_json("radar", "range_bias", config.radar.range_bias_m,
-                                         f.rmse[0], f.mean_error[0], g4[0]),
-                          parameter_json("radar", "bearing_bias", config.radar.bearing_bias_rad,
-                                         f.rmse[1], f.mean_error[1], g4[1])};
-      ej["final_rmse"] = pair(f.rmse);
-      ej["final_mean_error"] = pair(f.mean_error);
-      ej["final_crlb_sqrt"] = pair(f.crlb_sqrt);
-      ej["final_efficiency"] = pair(f.efficiency);
-      ej["final_nees"] = std::isfinite(f.nees) ? nlohmann::ordered_json(f.nees) : nullptr;
-      ej["converged_fraction"] = f.converged_fraction;
-      ej["mean_iterations"] = f.mean_iterations;
-      ej["seconds"] = e.seconds;
-      estimators_json[e.name] = std::move(ej);
-    }
-    write_text(sdir / "rmse.csv", rmse);
-    write_text(sdir / "estimates.csv", estimates);
-    write_text(sdir / "errors.csv", errors);
-    write_text(sdir / "nees.csv", nees_csv);
-
-    nlohmann::ordered_json sj;
-    sj["name"] = s.name;
-    sj["trials"] = s.trials;
-    sj["block_trials"] = s.block_trials;
-    sj["steps"] = steps;
-    sj["seconds"] = s.seconds;
-    sj["estimators"] = std::move(estimators_json);
-    summary["scenarios"].push_back(std::move(sj));
+    summary["scenarios"].push_back(write_scenario(dir, config, s));
     trials_run += s.trials;
   }
   summary["seconds"] = wall_seconds;
@@ -218,16 +254,10 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
   write_text(dir / "summary.json", summary.dump(2) + "\n");
 }
 
-void write_general_run(const std::filesystem::path& dir, const GeneralConfig& config,
-                       const std::vector<GeneralScenarioResult>& results, double wall_seconds) {
-  nlohmann::ordered_json summary;
-  summary["config"] = config.path;
-  summary["form"] = "general";
-  summary["seed"] = config.seed;
-  summary["vector_math"] = sim::to_string(sim::vector_math_in_use());  // DESIGN 5
-  summary["duration_s"] = config.duration_s;
-  summary["report_period_s"] = config.report_period_s;
-  summary["radars"] = nlohmann::ordered_json::array();
+namespace {
+
+nlohmann::ordered_json radars_json(const GeneralConfig& config) {
+  nlohmann::ordered_json radars = nlohmann::ordered_json::array();
   for (const model::RadarSetup& r : config.radars) {
     nlohmann::ordered_json rj;
     rj["name"] = r.name;
@@ -246,8 +276,136 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
       }
     }
     if (!neglect.empty()) rj["neglect"] = std::move(neglect);
-    summary["radars"].push_back(std::move(rj));
+    radars.push_back(std::move(rj));
   }
+  return radars;
+}
+
+// Each target's path, sampled 200 times over the run (the figures' map).
+void write_geometry(const std::filesystem::path& sdir, const GeneralConfig& config,
+                    const GeneralScenarioResult& s) {
+  std::string geometry = "time_s,target,x_m,y_m\n";
+  constexpr int kSamples = 200;
+  for (const model::TargetSetup& target : s.truth.targets) {
+    for (int i = 0; i <= kSamples; ++i) {
+      const double t = config.duration_s * i / kSamples;
+      const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, t);
+      geometry += fmt::format("{},{},{},{}\n", num(t), target.name, num(p.x()), num(p.y()));
+    }
+  }
+  write_text(sdir / "geometry.csv", geometry);
+}
+
+// errors.csv and nees.csv rows of one estimator, at every evaluation time.
+void add_evaluation_rows(const model::ParameterLayout& layout, const GeneralScenarioResult& s,
+                         const GeneralEstimatorResult& e, std::string& errors,
+                         std::string& nees_csv) {
+  for (std::size_t k = 0; k < s.times_s.size(); ++k) {
+    const GeneralEvaluationStats& st = e.evaluations[k];
+    for (int b = 0; b < layout.bias_count(); ++b) {
+      const model::BiasParameter& p = layout.biases()[static_cast<std::size_t>(b)];
+      const RunningMoments<1>& m = st.error[static_cast<std::size_t>(b)];
+      // Before the data can tell the biases (an infinite bound, e.g. a
+      // radar that has not reported yet) an estimate has no value (DESIGN G9).
+      const double bound = std::sqrt(s.bound_variance[k][b]);
+      const bool valued = std::isfinite(bound);
+      errors += fmt::format("{},{},{},{},{},{},{}\n", num(s.times_s[k]), e.name,
+                            s.truth.radars[static_cast<std::size_t>(p.radar)].name,
+                            model::kBiasNames[static_cast<std::size_t>(p.kind)],
+                            maybe(valued ? std::sqrt(m.mean_square()[0]) : std::nan("")),
+                            maybe(valued ? m.mean()[0] : std::nan("")), num(bound));
+    }
+    nees_csv += fmt::format("{},{},{}\n", num(s.times_s[k]), e.name,
+                            maybe(st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("")));
+  }
+}
+
+// summary.json's entry of one estimator, at the last evaluation.
+nlohmann::ordered_json general_estimator_json(const model::ParameterLayout& layout,
+                                              const Eigen::VectorXd& truth,
+                                              const GeneralScenarioResult& s,
+                                              const GeneralEstimatorResult& e) {
+  const GeneralEvaluationStats& last = e.evaluations.back();
+  nlohmann::ordered_json ej;
+  ej["parameters"] = nlohmann::ordered_json::array();
+  for (int b = 0; b < layout.bias_count(); ++b) {
+    const model::BiasParameter& p = layout.biases()[static_cast<std::size_t>(b)];
+    const RunningMoments<1>& m = last.error[static_cast<std::size_t>(b)];
+    const double bound = std::sqrt(s.bound_variance.back()[b]);
+    nlohmann::ordered_json pj =
+        parameter_json(s.truth.radars[static_cast<std::size_t>(p.radar)].name,
+                       model::kBiasNames[static_cast<std::size_t>(p.kind)], truth[b],
+                       std::sqrt(m.mean_square()[0]), m.mean()[0], bound);
+    // DESIGN G8: over the converged trials alone (null when none).
+    const RunningMoments<1>& c = last.error_converged[static_cast<std::size_t>(b)];
+    const double rmse_converged = c.count() > 0 ? std::sqrt(c.mean_square()[0]) : std::nan("");
+    pj["final_rmse_converged"] = number_or_null(rmse_converged);
+    pj["final_efficiency_converged"] =
+        number_or_null(std::isfinite(bound) ? rmse_converged / bound : std::nan(""));
+    ej["parameters"].push_back(std::move(pj));
+  }
+  ej["final_nees"] = number_or_null(last.nees.count() > 0 ? last.nees.mean()[0] : std::nan(""));
+  // DESIGN G8: the same over the converged trials alone (null when none).
+  ej["final_nees_converged"] = number_or_null(
+      last.nees_converged.count() > 0 ? last.nees_converged.mean()[0] : std::nan(""));
+  ej["converged_fraction"] =
+      static_cast<double>(last.converged) / static_cast<double>(s.trials);
+  ej["mean_iterations"] = last.iterations / static_cast<double>(s.trials);
+  ej["seconds"] = e.seconds;
+  ej["us_per_report"] =
+      number_or_null(1e6 * e.seconds / static_cast<double>(s.trials) /
+                     static_cast<double>(std::max<std::size_t>(s.reports, 1)));
+  return ej;
+}
+
+// One scenario's folder; its summary.json entry.
+nlohmann::ordered_json write_general_scenario(const std::filesystem::path& dir,
+                                              const GeneralConfig& config,
+                                              const GeneralScenarioResult& s) {
+  const std::filesystem::path sdir = dir / s.name;
+  std::filesystem::create_directories(sdir);
+  const model::ParameterLayout layout(s.truth);
+  const Eigen::VectorXd truth = layout.pack(s.truth);
+  write_geometry(sdir, config, s);
+  std::string errors = kErrorsHeader, nees_csv = kNeesHeader;
+  nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
+  for (const GeneralEstimatorResult& e : s.estimators) {
+    add_evaluation_rows(layout, s, e, errors, nees_csv);
+    estimators_json[e.name] = general_estimator_json(layout, truth, s, e);
+  }
+  write_text(sdir / "errors.csv", errors);
+  write_text(sdir / "nees.csv", nees_csv);
+  nlohmann::ordered_json sj;
+  sj["name"] = s.name;
+  sj["trials"] = s.trials;
+  sj["block_trials"] = s.block_trials;
+  sj["evaluations"] = s.times_s.size();
+  sj["reports_per_trial"] = s.reports;
+  sj["seconds"] = s.seconds;
+  sj["targets"] = nlohmann::ordered_json::array();
+  for (const model::TargetSetup& target : s.truth.targets) {
+    sj["targets"].push_back({{"name", target.name}, {"motion", model::to_string(target.kind)}});
+  }
+  sj["weak_directions"] = nlohmann::ordered_json::array();  // DESIGN G9
+  for (const WeakDirection& d : s.weak) {
+    sj["weak_directions"].push_back({{"eigenvalue", d.eigenvalue}, {"parameters", d.parameters}});
+  }
+  sj["estimators"] = std::move(estimators_json);
+  return sj;
+}
+
+}  // namespace
+
+void write_general_run(const std::filesystem::path& dir, const GeneralConfig& config,
+                       const std::vector<GeneralScenarioResult>& results, double wall_seconds) {
+  nlohmann::ordered_json summary;
+  summary["config"] = config.path;
+  summary["form"] = "general";
+  summary["seed"] = config.seed;
+  summary["vector_math"] = sim::to_string(sim::vector_math_in_use());  // DESIGN 5
+  summary["duration_s"] = config.duration_s;
+  summary["report_period_s"] = config.report_period_s;
+  summary["radars"] = radars_json(config);
   summary["references"] = nlohmann::ordered_json::array();
   for (std::size_t l = 0; l < config.references.size(); ++l) {
     summary["references"].push_back({{"name", config.references[l].name},
@@ -257,94 +415,7 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
   summary["scenarios"] = nlohmann::ordered_json::array();
   long trials_run = 0;
   for (const GeneralScenarioResult& s : results) {
-    const std::filesystem::path sdir = dir / s.name;
-    std::filesystem::create_directories(sdir);
-    const model::ParameterLayout layout(s.truth);
-    const Eigen::VectorXd truth = layout.pack(s.truth);
-    std::string geometry = "time_s,target,x_m,y_m\n";
-    constexpr int kSamples = 200;
-    for (const model::TargetSetup& target : s.truth.targets) {
-      for (int i = 0; i <= kSamples; ++i) {
-        const double t = config.duration_s * i / kSamples;
-        const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, t);
-        geometry += fmt::format("{},{},{},{}\n", num(t), target.name, num(p.x()), num(p.y()));
-      }
-    }
-    write_text(sdir / "geometry.csv", geometry);
-
-    std::string errors = kErrorsHeader, nees_csv = kNeesHeader;
-    nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
-    for (const GeneralEstimatorResult& e : s.estimators) {
-      for (std::size_t k = 0; k < s.times_s.size(); ++k) {
-        const GeneralEvaluationStats& st = e.evaluations[k];
-        for (int b = 0; b < layout.bias_count(); ++b) {
-          const model::BiasParameter& p = layout.biases()[static_cast<std::size_t>(b)];
-          const RunningMoments<1>& m = st.error[static_cast<std::size_t>(b)];
-          // Before the data can tell the biases (an infinite bound, e.g. a
-          // radar that has not reported yet) an estimate has no value (DESIGN G9).
-          const double bound = std::sqrt(s.bound_variance[k][b]);
-          const bool valued = std::isfinite(bound);
-          errors += fmt::format("{},{},{},{},{},{},{}\n", num(s.times_s[k]), e.name,
-                                s.truth.radars[static_cast<std::size_t>(p.radar)].name,
-                                model::kBiasNames[static_cast<std::size_t>(p.kind)],
-                                maybe(valued ? std::sqrt(m.mean_square()[0]) : std::nan("")),
-                                maybe(valued ? m.mean()[0] : std::nan("")), num(bound));
-        }
-        nees_csv += fmt::format("{},{},{}\n", num(s.times_s[k]), e.name,
-                                maybe(st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("")));
-      }
-      const GeneralEvaluationStats& last = e.evaluations.back();
-      nlohmann::ordered_json ej;
-      ej["parameters"] = nlohmann::ordered_json::array();
-      for (int b = 0; b < layout.bias_count(); ++b) {
-        const model::BiasParameter& p = layout.biases()[static_cast<std::size_t>(b)];
-        const RunningMoments<1>& m = last.error[static_cast<std::size_t>(b)];
-        const double bound = std::sqrt(s.bound_variance.back()[b]);
-        nlohmann::ordered_json pj =
-            parameter_json(s.truth.radars[static_cast<std::size_t>(p.radar)].name,
-                           model::kBiasNames[static_cast<std::size_t>(p.kind)], truth[b],
-                           std::sqrt(m.mean_square()[0]), m.mean()[0], bound);
-        // DESIGN G8: over the converged trials alone (null when none).
-        const RunningMoments<1>& c = last.error_converged[static_cast<std::size_t>(b)];
-        const double rmse_converged = c.count() > 0 ? std::sqrt(c.mean_square()[0]) : std::nan("");
-        pj["final_rmse_converged"] = number_or_null(rmse_converged);
-        pj["final_efficiency_converged"] =
-            number_or_null(std::isfinite(bound) ? rmse_converged / bound : std::nan(""));
-        ej["parameters"].push_back(std::move(pj));
-      }
-      ej["final_nees"] = number_or_null(last.nees.count() > 0 ? last.nees.mean()[0] : std::nan(""));
-      // DESIGN G8: the same over the converged trials alone (null when none).
-      ej["final_nees_converged"] = number_or_null(
-          last.nees_converged.count() > 0 ? last.nees_converged.mean()[0] : std::nan(""));
-      ej["converged_fraction"] =
-          static_cast<double>(last.converged) / static_cast<double>(s.trials);
-      ej["mean_iterations"] = last.iterations / static_cast<double>(s.trials);
-      ej["seconds"] = e.seconds;
-      ej["us_per_report"] =
-          number_or_null(1e6 * e.seconds / static_cast<double>(s.trials) /
-                         static_cast<double>(std::max<std::size_t>(s.reports, 1)));
-      estimators_json[e.name] = std::move(ej);
-    }
-    write_text(sdir / "errors.csv", errors);
-    write_text(sdir / "nees.csv", nees_csv);
-
-    nlohmann::ordered_json sj;
-    sj["name"] = s.name;
-    sj["trials"] = s.trials;
-    sj["block_trials"] = s.block_trials;
-    sj["evaluations"] = s.times_s.size();
-    sj["reports_per_trial"] = s.reports;
-    sj["seconds"] = s.seconds;
-    sj["targets"] = nlohmann::ordered_json::array();
-    for (const model::TargetSetup& target : s.truth.targets) {
-      sj["targets"].push_back({{"name", target.name}, {"motion", model::to_string(target.kind)}});
-    }
-    sj["weak_directions"] = nlohmann::ordered_json::array();  // DESIGN G9
-    for (const WeakDirection& d : s.weak) {
-      sj["weak_directions"].push_back({{"eigenvalue", d.eigenvalue}, {"parameters", d.parameters}});
-    }
-    sj["estimators"] = std::move(estimators_json);
-    summary["scenarios"].push_back(std::move(sj));
+    summary["scenarios"].push_back(write_general_scenario(dir, config, s));
     trials_run += s.trials;
   }
   if (!config.sweep_values.empty()) {
