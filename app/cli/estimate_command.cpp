@@ -93,6 +93,122 @@ void fill_scan_periods(model::RegistrationSetup& setup, std::span<const model::R
   }
 }
 
+
+// The targets each reference reports: those it has rows of.
+void fill_reference_targets(model::RegistrationSetup& setup,
+                            std::span<const model::Report> reports) {
+  for (model::ReferenceSetup& reference : setup.references) reference.targets.clear();
+  for (const model::Report& r : reports) {
+    const int reference = setup.reference_of(r.sensor);
+    if (reference < 0) continue;
+    std::vector<int>& targets = setup.references[static_cast<std::size_t>(reference)].targets;
+    if (std::find(targets.begin(), targets.end(), r.target) == targets.end()) {
+      targets.push_back(r.target);
+    }
+  }
+}
+
+// DESIGN G5 at the start (the information depends on the geometry, which the
+// start already has): an unobservable bias is bad input; G9's weak
+// directions are returned for the document.
+nlohmann::ordered_json check_observability(const GeneralEstimateRequest& request,
+                                           const est::RegistrationProblem& problem,
+                                           const std::vector<long>& radar_lines) {
+  const model::ParameterLayout& layout = problem.layout();
+  const Eigen::VectorXd start = est::initial_guess(problem);
+  model::RegistrationSetup at_start = problem.setup();
+  for (std::size_t i = 0; i < at_start.radars.size(); ++i) {
+    at_start.radars[i].biases = layout.radar_biases(static_cast<int>(i), start);
+  }
+  for (std::size_t j = 0; j < at_start.targets.size(); ++j) {
+    at_start.targets[j].theta = layout.target_parameters(static_cast<int>(j), start);
+  }
+  int radar = 0;
+  const std::string unobservable = observability_problem(at_start, problem.reports(), radar);
+  if (!unobservable.empty() && radar < 0) {
+    throw InputError(request.config_path, 1, "target", unobservable);
+  }
+  if (!unobservable.empty()) {
+    throw InputError(request.config_path, radar_lines[static_cast<std::size_t>(radar)],
+                     fmt::format("radar[{}].estimate", radar), unobservable);
+  }
+  nlohmann::ordered_json weak = nlohmann::ordered_json::array();
+  for (const est::UnobservableDirection& d :
+       est::unobservable_directions(at_start, problem.reports(), kWeakEigenvalue)) {
+    std::vector<std::string> names;
+    for (int i : d.parameters) names.push_back(layout.name(i));
+    weak.push_back({{"eigenvalue", d.eigenvalue}, {"parameters", names}});
+  }
+  return weak;
+}
+
+// The estimate, refused where the estimator does not apply or overflows.
+est::RegistrationEstimate checked_estimate(const GeneralEstimateRequest& request,
+                                           const model::RegistrationSetup& setup,
+                                           std::span<const model::Report> reports) {
+  if (const auto unsupported = request.estimator.entry->unsupported) {
+    const std::string why = unsupported(setup);
+    if (!why.empty()) {
+      throw InputError("command line", 0, "--estimator",
+                       fmt::format("'{}' does not apply to {}: {}", request.estimator.kind(),
+                                   request.config_path, why));
+    }
+  }
+  est::RegistrationEstimate r =
+      request.estimator.estimator->general()->estimate_general(setup, reports);
+  if (!r.x.allFinite() || !r.bias_covariance.allFinite()) {
+    throw InputError(request.input_path, 0, "",
+                     fmt::format("the {} estimate is not finite (status {}): these reports "
+                                 "overflow its arithmetic",
+                                 request.estimator.kind(), est::to_string(r.summary.status)));
+  }
+  return r;
+}
+
+// The biases with their sigmas, and their covariance.
+void add_biases(const model::ParameterLayout& layout, const model::RegistrationSetup& setup,
+                const est::RegistrationEstimate& r, nlohmann::ordered_json& doc) {
+  doc["parameters"] = nlohmann::ordered_json::array();
+  const int nb = layout.bias_count();
+  const bool with_covariance = r.bias_covariance.rows() == nb;
+  for (int i = 0; i < nb; ++i) {
+    const model::BiasParameter& b = layout.biases()[static_cast<std::size_t>(i)];
+    nlohmann::ordered_json p;
+    p["radar"] = setup.radars[static_cast<std::size_t>(b.radar)].name;
+    p["parameter"] = model::kBiasNames[static_cast<std::size_t>(b.kind)];
+    p["estimate"] = r.x[i];
+    p["sigma"] = with_covariance ? nlohmann::ordered_json(std::sqrt(r.bias_covariance(i, i)))
+                                 : nlohmann::ordered_json(nullptr);
+    doc["parameters"].push_back(std::move(p));
+  }
+  nlohmann::ordered_json covariance = nlohmann::ordered_json::array();
+  for (int i = 0; i < nb && with_covariance; ++i) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
+    for (int k = 0; k < nb; ++k) row.push_back(r.bias_covariance(i, k));
+    covariance.push_back(std::move(row));
+  }
+  doc["covariance"] = std::move(covariance);
+}
+
+// Each target's estimated motion parameters.
+nlohmann::ordered_json targets_json(const model::ParameterLayout& layout,
+                                    const model::RegistrationSetup& setup,
+                                    const est::RegistrationEstimate& r) {
+  nlohmann::ordered_json targets = nlohmann::ordered_json::array();
+  for (std::size_t j = 0; j < setup.targets.size() && r.x.size() == layout.size(); ++j) {
+    nlohmann::ordered_json t;
+    t["name"] = setup.targets[j].name;
+    t["motion"] = model::to_string(setup.targets[j].kind);
+    const auto names = model::parameter_names(setup.targets[j].kind);
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      t[std::string(names[k])] =
+          r.x[layout.target_offset(static_cast<int>(j)) + static_cast<int>(k)];
+    }
+    targets.push_back(std::move(t));
+  }
+  return targets;
+}
+
 }  // namespace
 
 std::string general_estimate_document(const GeneralEstimateRequest& request) {
@@ -103,93 +219,22 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
   const std::vector<model::Report> reports =
       model::sorted_by_stamp(read_reports(request.input_path, setup));
   fill_scan_periods(setup, reports);
-  // The targets each reference reports: those it has rows of.
-  for (model::ReferenceSetup& reference : setup.references) reference.targets.clear();
-  for (const model::Report& r : reports) {
-    const int reference = setup.reference_of(r.sensor);
-    if (reference < 0) continue;
-    std::vector<int>& targets = setup.references[static_cast<std::size_t>(reference)].targets;
-    if (std::find(targets.begin(), targets.end(), r.target) == targets.end()) {
-      targets.push_back(r.target);
-    }
-  }
+  fill_reference_targets(setup, reports);
   const est::RegistrationProblem problem(setup, reports);
   const model::ParameterLayout& layout = problem.layout();
-  const Eigen::VectorXd start = est::initial_guess(problem);
-
-  // DESIGN G5 at the start: the information depends on the geometry, which
-  // the start already has.
-  model::RegistrationSetup at_start = setup;
-  for (std::size_t i = 0; i < at_start.radars.size(); ++i) {
-    at_start.radars[i].biases = layout.radar_biases(static_cast<int>(i), start);
-  }
-  for (std::size_t j = 0; j < at_start.targets.size(); ++j) {
-    at_start.targets[j].theta = layout.target_parameters(static_cast<int>(j), start);
-  }
-  int radar = 0;
-  const std::string unobservable = observability_problem(at_start, reports, radar);
-  if (!unobservable.empty() && radar < 0) {
-    throw InputError(request.config_path, 1, "target", unobservable);
-  }
-  if (!unobservable.empty()) {
-    throw InputError(request.config_path, radar_lines[static_cast<std::size_t>(radar)],
-                     fmt::format("radar[{}].estimate", radar), unobservable);
-  }
   // DESIGN G9: weak directions, listed in the document (and warned of by the command).
-  nlohmann::ordered_json weak = nlohmann::ordered_json::array();
-  for (const est::UnobservableDirection& d :
-       est::unobservable_directions(at_start, reports, kWeakEigenvalue)) {
-    std::vector<std::string> names;
-    for (int i : d.parameters) names.push_back(layout.name(i));
-    weak.push_back({{"eigenvalue", d.eigenvalue}, {"parameters", names}});
-  }
-
-  if (const auto unsupported = request.estimator.entry->unsupported) {
-    const std::string why = unsupported(setup);
-    if (!why.empty()) {
-      throw InputError("command line", 0, "--estimator",
-                       fmt::format("'{}' does not apply to {}: {}", request.estimator.kind(),
-                                   request.config_path, why));
-    }
-  }
-  const est::RegistrationEstimate r = request.estimator.estimator->general()->estimate_general(setup, reports);
-  const bool finite = r.x.allFinite() && r.bias_covariance.allFinite();
-  if (!finite) {
-    throw InputError(request.input_path, 0, "",
-                     fmt::format("the {} estimate is not finite (status {}): these reports "
-                                 "overflow its arithmetic",
-                                 request.estimator.kind(), est::to_string(r.summary.status)));
-  }
+  nlohmann::ordered_json weak = check_observability(request, problem, radar_lines);
+  const est::RegistrationEstimate r = checked_estimate(request, setup, reports);
   est::Status status = r.summary.status;
   if (!weak.empty() && !request.estimator.entry->trusted_on_weak_geometry &&
       status == est::Status::converged) {
     status = est::Status::weak_geometry;  // DESIGN G9
   }
-  const bool converged = finite && status == est::Status::converged;
   nlohmann::ordered_json doc;
   doc["estimator"] = request.estimator.kind();
-  doc["parameters"] = nlohmann::ordered_json::array();
-  const int nb = layout.bias_count();
-  for (int i = 0; i < nb; ++i) {
-    const model::BiasParameter& b = layout.biases()[static_cast<std::size_t>(i)];
-    nlohmann::ordered_json p;
-    p["radar"] = setup.radars[static_cast<std::size_t>(b.radar)].name;
-    p["parameter"] = model::kBiasNames[static_cast<std::size_t>(b.kind)];
-    p["estimate"] = finite ? nlohmann::ordered_json(r.x[i]) : nlohmann::ordered_json(nullptr);
-    p["sigma"] = finite && r.bias_covariance.rows() == nb
-                     ? nlohmann::ordered_json(std::sqrt(r.bias_covariance(i, i)))
-                     : nlohmann::ordered_json(nullptr);
-    doc["parameters"].push_back(std::move(p));
-  }
-  nlohmann::ordered_json covariance = nlohmann::ordered_json::array();
-  for (int i = 0; i < nb && finite && r.bias_covariance.rows() == nb; ++i) {
-    nlohmann::ordered_json row = nlohmann::ordered_json::array();
-    for (int k = 0; k < nb; ++k) row.push_back(r.bias_covariance(i, k));
-    covariance.push_back(std::move(row));
-  }
-  doc["covariance"] = std::move(covariance);
-  doc["converged"] = converged;
-  doc["status"] = finite ? est::to_string(status) : "non-finite";
+  add_biases(layout, setup, r, doc);
+  doc["converged"] = status == est::Status::converged;
+  doc["status"] = est::to_string(status);
   doc["iterations"] = r.summary.iterations;
   doc["final_cost"] = std::isfinite(r.summary.final_cost)
                           ? nlohmann::ordered_json(r.summary.final_cost)
@@ -198,18 +243,7 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
   doc["weak_directions"] = std::move(weak);
   doc["reports"] = reports.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
-  doc["targets"] = nlohmann::ordered_json::array();
-  for (std::size_t j = 0; j < setup.targets.size() && r.x.size() == layout.size(); ++j) {
-    nlohmann::ordered_json t;
-    t["name"] = setup.targets[j].name;
-    t["motion"] = model::to_string(setup.targets[j].kind);
-    const auto names = model::parameter_names(setup.targets[j].kind);
-    for (std::size_t k = 0; k < names.size(); ++k) {
-      t[std::string(names[k])] =
-          r.x[layout.target_offset(static_cast<int>(j)) + static_cast<int>(k)];
-    }
-    doc["targets"].push_back(std::move(t));
-  }
+  doc["targets"] = targets_json(layout, setup, r);
   return doc.dump(2);
 }
 
