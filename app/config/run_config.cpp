@@ -232,15 +232,10 @@ std::string apply_parameter(RunConfig& config, const std::string& parameter, dou
       parameter);
 }
 
-RunConfig load_config(const std::string& path) {
-  const toml::table root = parse_toml_file(path);
-  RunConfig config;
-  config.path = path;
+namespace {
 
-  TableReader top(path, root, "");
-  for (const char* key : {"run", "radar", "gps", "scenario", "estimator", "sweep"}) top.find(key);
-  top.finish();
-
+// [run], [radar], [gps]: each optional, each key with its default.
+void read_run_radar_gps(const std::string& path, const toml::table& root, RunConfig& config) {
   if (const toml::table* run = sub_table(path, root, "run")) {
     TableReader t(path, *run, "run.");
     config.trials = static_cast<long>(t.integer_at_least("trials", config.trials, 1, 1000000000));
@@ -268,7 +263,10 @@ RunConfig load_config(const std::string& path) {
     config.gps.sigma_m = t.positive("sigma_m", config.gps.sigma_m);
     t.finish();
   }
+}
 
+// [[scenario]]s, then the world they make (a target at the radar, ...).
+void read_scenarios(const std::string& path, const toml::table& root, RunConfig& config) {
   std::set<std::string> names;
   const auto scenarios = table_array(path, root, "scenario");
   // A missing table has no line of its own: report line 1, the document.
@@ -295,8 +293,11 @@ RunConfig load_config(const std::string& path) {
     }
     throw InputError(path, line, field, message);
   }
+}
 
-  names.clear();
+// [[estimator]]s, named apart.
+void read_estimators(const std::string& path, const toml::table& root, RunConfig& config) {
+  std::set<std::string> names;
   const auto estimators = table_array(path, root, "estimator");
   if (estimators.empty())
     throw InputError(path, 1, "estimator", "missing: at least one [[estimator]]");
@@ -307,7 +308,10 @@ RunConfig load_config(const std::string& path) {
                        fmt::format("duplicate estimator name '{}'", config.estimators.back().name));
     }
   }
+}
 
+// [sweep]: a parameter and its values, each of which must make a valid config.
+void read_sweep(const std::string& path, const toml::table& root, RunConfig& config) {
   if (const toml::table* sweep = sub_table(path, root, "sweep")) {
     TableReader t(path, *sweep, "sweep.");
     SweepConfig s;
@@ -335,6 +339,22 @@ RunConfig load_config(const std::string& path) {
     }
     config.sweep = std::move(s);
   }
+}
+
+}  // namespace
+
+RunConfig load_config(const std::string& path) {
+  const toml::table root = parse_toml_file(path);
+  RunConfig config;
+  config.path = path;
+
+  TableReader top(path, root, "");
+  for (const char* key : {"run", "radar", "gps", "scenario", "estimator", "sweep"}) top.find(key);
+  top.finish();
+  read_run_radar_gps(path, root, config);
+  read_scenarios(path, root, config);
+  read_estimators(path, root, config);
+  read_sweep(path, root, config);
   return config;
 }
 
