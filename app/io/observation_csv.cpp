@@ -22,6 +22,53 @@ constexpr double kMaxTime = 1e9;      // s
 constexpr std::array<const char*, 5> kColumns = {"time_s", "range_m", "bearing_rad", "gps_x_m",
                                                  "gps_y_m"};
 
+// The five numbers of a data row, each finite.
+std::array<double, 5> parse_fields(const std::string& path, long line_number,
+                                   std::string_view text) {
+  std::array<double, 5> values{};
+  std::size_t field = 0;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = text.find(',', start);
+    const std::string_view raw = trim(text.substr(
+        start, comma == std::string_view::npos ? std::string_view::npos : comma - start));
+    if (field < values.size()) {
+      double value = 0.0;
+      const auto [end, ec] = std::from_chars(raw.data(), raw.data() + raw.size(), value);
+      if (raw.empty() || ec != std::errc() || end != raw.data() + raw.size()) {
+        throw InputError(path, line_number, kColumns[field],
+                         fmt::format("not a number: '{}'", CsvLines::printable(raw)));
+      }
+      if (!std::isfinite(value)) {
+        throw InputError(path, line_number, kColumns[field],
+                         fmt::format("not a finite number: '{}'", CsvLines::printable(raw)));
+      }
+      values[field] = value;
+    }
+    ++field;
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+  if (field != values.size()) {
+    throw InputError(
+        path, line_number, field < values.size() ? kColumns[field] : "row",
+        fmt::format("expected {} comma-separated fields, found {}", values.size(), field));
+  }
+  return values;
+}
+
+// Bounds that keep every estimator's arithmetic finite.
+void check_bounds(const std::string& path, long line_number, const std::array<double, 5>& values) {
+  if (values[1] <= 0.0 || values[1] > kMaxDistance) {
+    throw InputError(path, line_number, "range_m",
+                     fmt::format("range must be in (0, 1e7] m, found {}", values[1]));
+  }
+  if (std::abs(values[0]) > kMaxTime) {
+    throw InputError(path, line_number, "time_s",
+                     fmt::format("|time| must be at most 1e9 s, found {}", values[0]));
+  }
+}
+
 }  // namespace
 
 std::vector<est::Observation> read_observations(const std::string& path) {
@@ -38,44 +85,8 @@ std::vector<est::Observation> read_observations(const std::string& path) {
     const long line_number = lines.number();
     const std::string_view text = trim(line);
     if (text.empty()) continue;
-    std::array<double, 5> values{};
-    std::size_t field = 0;
-    std::size_t start = 0;
-    while (true) {
-      const std::size_t comma = text.find(',', start);
-      const std::string_view raw = trim(text.substr(
-          start, comma == std::string_view::npos ? std::string_view::npos : comma - start));
-      if (field < values.size()) {
-        double value = 0.0;
-        const auto [end, ec] = std::from_chars(raw.data(), raw.data() + raw.size(), value);
-        if (raw.empty() || ec != std::errc() || end != raw.data() + raw.size()) {
-          throw InputError(path, line_number, kColumns[field],
-                           fmt::format("not a number: '{}'", CsvLines::printable(raw)));
-        }
-        if (!std::isfinite(value)) {
-          throw InputError(path, line_number, kColumns[field],
-                           fmt::format("not a finite number: '{}'", CsvLines::printable(raw)));
-        }
-        values[field] = value;
-      }
-      ++field;
-      if (comma == std::string_view::npos) break;
-      start = comma + 1;
-    }
-    if (field != values.size()) {
-      throw InputError(
-          path, line_number, field < values.size() ? kColumns[field] : "row",
-          fmt::format("expected {} comma-separated fields, found {}", values.size(), field));
-    }
-    // Bounds that keep every estimator's arithmetic finite.
-    if (values[1] <= 0.0 || values[1] > kMaxDistance) {
-      throw InputError(path, line_number, "range_m",
-                       fmt::format("range must be in (0, 1e7] m, found {}", values[1]));
-    }
-    if (std::abs(values[0]) > kMaxTime) {
-      throw InputError(path, line_number, "time_s",
-                       fmt::format("|time| must be at most 1e9 s, found {}", values[0]));
-    }
+    const std::array<double, 5> values = parse_fields(path, line_number, text);
+    check_bounds(path, line_number, values);
     if (!rows.empty() && values[0] < rows.back().time_s) {
       throw InputError(
           path, line_number, "time_s",

@@ -109,6 +109,30 @@ std::string Checkpoint::header(std::size_t merged) const {
       identity_.seed, fingerprint_, merged, identity_.blocks, identity_.values);
 }
 
+namespace {
+
+// "key value" lines of a checkpoint's header, by key.
+std::map<std::string, std::string> header_fields(const std::string& header) {
+  std::map<std::string, std::string> fields;
+  std::istringstream lines(header);
+  for (std::string line; std::getline(lines, line);) {
+    const std::size_t space = line.find(' ');
+    if (space != std::string::npos) fields[line.substr(0, space)] = line.substr(space + 1);
+  }
+  return fields;
+}
+
+std::string whole_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    throw InputError(path, 0, "--checkpoint",
+                     fmt::format("cannot be read: {}", std::strerror(errno)));
+  }
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+}  // namespace
+
 std::size_t Checkpoint::resume(BlockedRun& run) {
   std::vector<double> totals;
   run.save(totals);
@@ -131,12 +155,7 @@ std::size_t Checkpoint::resume(BlockedRun& run) {
                                   "the run again",
                                   why));
   };
-  std::ifstream in(path_, std::ios::binary);
-  if (!in) {
-    throw InputError(path_, 0, "--checkpoint",
-                     fmt::format("cannot be read: {}", std::strerror(errno)));
-  }
-  const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  const std::string bytes = whole_file(path_);
   const std::size_t end = bytes.find("\n\n");
   if (bytes.rfind(kMagic, 0) != 0) {
     throw InputError(path_, 0, "--checkpoint",
@@ -144,12 +163,7 @@ std::size_t Checkpoint::resume(BlockedRun& run) {
                      "header); give another --checkpoint");
   }
   if (end == std::string::npos) throw damaged("its header is cut short");
-  std::map<std::string, std::string> fields;
-  std::istringstream lines(bytes.substr(0, end + 1));
-  for (std::string line; std::getline(lines, line);) {
-    const std::size_t space = line.find(' ');
-    if (space != std::string::npos) fields[line.substr(0, space)] = line.substr(space + 1);
-  }
+  std::map<std::string, std::string> fields = header_fields(bytes.substr(0, end + 1));
   for (const char* key :
        {"version", "build", "math", "config", "trials", "seed", "fingerprint", "merged",
         "values"}) {
