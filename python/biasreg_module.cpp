@@ -789,74 +789,69 @@ Results run_stoppable(std::optional<int> threads, F&& monte_carlo) {
   return results;
 }
 
-std::string file_text(const fs::path& path) {
-  std::ifstream in(path);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
 
-py::dict read_back(const fs::path& dir, const app::RunConfig& config) {
-  py::dict summary = py::cast<py::dict>(json(file_text(dir / "summary.json")));
-  py::module_ numpy = py::module_::import("numpy");
-  for (py::handle s : as_list(summary["scenarios"])) {
-    py::dict scenario = py::reinterpret_borrow<py::dict>(s);
-    const std::string name = py::cast<std::string>(scenario["name"]);
-    for (const char* file : {"rmse.csv", "nees.csv"}) {
-      const fs::path path = dir / name / file;
-      if (!fs::exists(path)) continue;
-      const py::object table = numpy.attr("genfromtxt")(
-          path.string(), py::arg("delimiter") = ",", py::arg("names") = true,
-          py::arg("dtype") = py::none(), py::arg("encoding") = "utf-8");
-      py::dict estimators = scenario["estimators"];
-      for (const app::EstimatorSpec& spec : config.estimators) {
-        if (!estimators.contains(spec.name)) continue;
-        py::dict e = estimators[py::str(spec.name)];
-        const py::object rows = table.attr("__getitem__")(
-            numpy.attr("equal")(table.attr("__getitem__")("estimator"), spec.name));
-        if (std::string(file) == "rmse.csv") {
-          e["rmse"] = numpy.attr("column_stack")(
-              py::make_tuple(rows.attr("__getitem__")("rmse_range_m"),
-                             rows.attr("__getitem__")("rmse_bearing_rad")));
-        } else {
-          e["nees"] = rows.attr("__getitem__")("nees");
-        }
+// summary.json's document with, per estimator, the RMSE per step (N x 2) and
+// the NEES per step (N; NaN where no trial had a usable covariance): the
+// numbers of rmse.csv and nees.csv, taken from the results themselves.
+py::dict paper_results(const app::RunConfig& config,
+                       const std::vector<app::ScenarioResult>& results) {
+  py::dict summary = py::cast<py::dict>(json(app::run_summary(config, results, 0.0).dump()));
+  const py::list scenarios = as_list(summary["scenarios"]);
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    py::dict estimators = py::reinterpret_borrow<py::dict>(scenarios[i])["estimators"];
+    for (const app::EstimatorResult& e : results[i].estimators) {
+      const auto steps = static_cast<py::ssize_t>(e.steps.size());
+      Array rmse({steps, py::ssize_t{2}}), nees(steps);
+      auto r = rmse.mutable_unchecked<2>();
+      auto n = nees.mutable_unchecked<1>();
+      for (py::ssize_t k = 0; k < steps; ++k) {
+        const app::EstimatorStepStats& st = e.steps[static_cast<std::size_t>(k)];
+        const Eigen::Vector2d root = st.error.mean_square().cwiseSqrt();
+        r(k, 0) = root[0];
+        r(k, 1) = root[1];
+        n(k) = st.nees.count() > 0 ? st.nees.mean()[0] : kNone;
       }
+      py::dict d = estimators[py::str(e.name)];
+      d["rmse"] = rmse;
+      d["nees"] = nees;
     }
   }
   return summary;
 }
 
 // The general summary.json with, per scenario, the evaluation times and, per
-// estimator, errors.csv's rmse (E x P) and nees.csv's nees (E; NaN where no
-// trial had a usable covariance).
-py::dict read_back_general(const fs::path& dir,
-                           const std::vector<app::GeneralScenarioResult>& results) {
-  py::dict summary = py::cast<py::dict>(json(file_text(dir / "summary.json")));
-  py::module_ numpy = py::module_::import("numpy");
-  // One column of a CSV the writer made: its fields hold no commas or quotes.
-  auto read_column = [&](const fs::path& path, int column, const py::object& dtype) {
-    return numpy.attr("atleast_1d")(numpy.attr("genfromtxt")(
-        path.string(), py::arg("delimiter") = ",", py::arg("skip_header") = 1,
-        py::arg("usecols") = column, py::arg("dtype") = dtype, py::arg("encoding") = "utf-8"));
-  };
-  const py::object text = py::module_::import("builtins").attr("str");
-  const py::object real = numpy.attr("float64");
+// estimator, errors.csv's rmse (E x P; NaN before the data tell a bias) and
+// nees.csv's nees (E; NaN where no trial had a usable covariance).
+py::dict general_results(const app::GeneralConfig& config,
+                         const std::vector<app::GeneralScenarioResult>& results) {
+  py::dict summary =
+      py::cast<py::dict>(json(app::general_run_summary(config, results, 0.0).dump()));
   const py::list scenarios = as_list(summary["scenarios"]);
   for (std::size_t s = 0; s < results.size(); ++s) {
     const app::GeneralScenarioResult& result = results[s];
     py::dict scenario = py::reinterpret_borrow<py::dict>(scenarios[s]);
     const auto evaluations = static_cast<py::ssize_t>(result.times_s.size());
     scenario["time_s"] = Array(evaluations, result.times_s.data());
-    const fs::path errors = dir / result.name / "errors.csv", nees = dir / result.name / "nees.csv";
-    const py::object errors_by = read_column(errors, 1, text), rmse = read_column(errors, 4, real);
-    const py::object nees_by = read_column(nees, 1, text), nees_value = read_column(nees, 2, real);
     py::dict estimators = scenario["estimators"];
     for (const app::GeneralEstimatorResult& e : result.estimators) {
+      const auto biases = static_cast<py::ssize_t>(e.evaluations.front().error.size());
+      Array rmse({evaluations, biases}), nees(evaluations);
+      auto r = rmse.mutable_unchecked<2>();
+      auto n = nees.mutable_unchecked<1>();
+      for (py::ssize_t k = 0; k < evaluations; ++k) {
+        const app::GeneralEvaluationStats& st = e.evaluations[static_cast<std::size_t>(k)];
+        for (py::ssize_t b = 0; b < biases; ++b) {
+          const bool valued =
+              std::isfinite(std::sqrt(result.bound_variance[static_cast<std::size_t>(k)][b]));
+          r(k, b) = valued ? std::sqrt(st.error[static_cast<std::size_t>(b)].mean_square()[0])
+                           : kNone;
+        }
+        n(k) = st.nees.count() > 0 ? st.nees.mean()[0] : kNone;
+      }
       py::dict d = estimators[py::str(e.name)];
-      auto rows = [&](const py::object& by, const py::object& values) {
-        return values.attr("__getitem__")(numpy.attr("equal")(by, e.name));
-      };
-      d["rmse"] = rows(errors_by, rmse).attr("reshape")(evaluations, -1);
-      d["nees"] = rows(nees_by, nees_value);
+      d["rmse"] = rmse;
+      d["nees"] = nees;
     }
   }
   return summary;
@@ -864,31 +859,35 @@ py::dict read_back_general(const fs::path& dir,
 
 py::dict run_paper(app::RunConfig c, std::optional<long> trials, std::optional<int> threads,
                    std::optional<std::uint64_t> seed, const py::dict& estimators,
-                   const fs::path& dir) {
+                   const std::optional<std::string>& out) {
   if (trials) c.trials = *trials;
   if (seed) c.seed = *seed;
   add_user_estimators(estimators, c.estimators);
   const auto results = run_stoppable<std::vector<app::ScenarioResult>>(
       threads, [&](const app::RunOptions& options) { return app::run_monte_carlo(c, options); });
-  fs::create_directories(dir);
-  app::write_run(dir, c, results, 0.0);
-  return read_back(dir, c);
+  if (out) {
+    fs::create_directories(*out);
+    app::write_run(*out, c, results, 0.0);
+  }
+  return paper_results(c, results);
 }
 
 // DESIGN 8.  The base run of the config, as the paper form's: a [sweep] runs
 // in the command only.
 py::dict run_general(app::GeneralConfig c, std::optional<long> trials, std::optional<int> threads,
                      std::optional<std::uint64_t> seed, const py::dict& estimators,
-                     const fs::path& dir) {
+                     const std::optional<std::string>& out) {
   if (trials) c.trials = *trials;
   if (seed) c.seed = *seed;
   add_user_estimators(estimators, c.estimators);
   const auto results = run_stoppable<std::vector<app::GeneralScenarioResult>>(
       threads,
       [&](const app::RunOptions& options) { return app::run_general_monte_carlo(c, options); });
-  fs::create_directories(dir);
-  app::write_general_run(dir, c, results, 0.0);
-  return read_back_general(dir, results);
+  if (out) {
+    fs::create_directories(*out);
+    app::write_general_run(*out, c, results, 0.0);
+  }
+  return general_results(c, results);
 }
 
 py::dict run(const py::object& config, std::optional<long> trials, std::optional<int> threads,
@@ -897,11 +896,10 @@ py::dict run(const py::object& config, std::optional<long> trials, std::optional
   Scratch scratch;
   const std::string path = config_file(config, scratch, "config");
   if (trials && (*trials < 1 || *trials > 1000000000)) throw py::value_error("trials: 1 to 1e9");
-  const fs::path dir = out ? fs::path(*out) : scratch.dir() / "out";
   if (app::is_general_form(path)) {
-    return run_general(load_general(path, scratch), trials, threads, seed, estimators, dir);
+    return run_general(load_general(path, scratch), trials, threads, seed, estimators, out);
   }
-  return run_paper(load(path, scratch), trials, threads, seed, estimators, dir);
+  return run_paper(load(path, scratch), trials, threads, seed, estimators, out);
 }
 
 }  // namespace
@@ -959,7 +957,9 @@ PYBIND11_MODULE(biasreg, m) {
         "Returns a dict shaped like summary.json with arrays added to each estimator: paper\n"
         "form 'rmse' (N x 2) and 'nees' (N) per step; general form 'rmse' (E x P) and 'nees'\n"
         "(E, NaN where no trial had a usable covariance) per evaluation, at the scenario's\n"
-        "'time_s' (E).  `out` also keeps the output folder.  Releases the GIL; Ctrl-C stops\n"
+        "'time_s' (E), taken from the results in memory.  `out` also writes the output folder\n"
+        "as `biasreg run --out` does (nothing is written without it).  Releases the GIL;\n"
+        "Ctrl-C stops\n"
         "it with KeyboardInterrupt; a user estimator's exception stops it and is raised.");
   m.def(
       "estimators",

@@ -202,23 +202,27 @@ nlohmann::ordered_json estimator_json(const RunConfig& config, const ScenarioRes
   return ej;
 }
 
-// One scenario's folder; its summary.json entry.
-nlohmann::ordered_json write_scenario(const std::filesystem::path& dir, const RunConfig& config,
-                                      const ScenarioResult& s) {
+// One scenario's folder.
+void write_scenario_files(const std::filesystem::path& dir, const RunConfig& config,
+                          const ScenarioResult& s) {
   const std::filesystem::path sdir = dir / s.name;
   std::filesystem::create_directories(sdir);
   write_trajectory(sdir, s);
   write_moments(sdir, s);
   StepTables tables;
-  nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
-  for (const EstimatorResult& e : s.estimators) {
-    add_step_rows(config, s, e, tables);
-    estimators_json[e.name] = estimator_json(config, s, e);
-  }
+  for (const EstimatorResult& e : s.estimators) add_step_rows(config, s, e, tables);
   write_text(sdir / "rmse.csv", tables.rmse);
   write_text(sdir / "estimates.csv", tables.estimates);
   write_text(sdir / "errors.csv", tables.errors);
   write_text(sdir / "nees.csv", tables.nees);
+}
+
+// One scenario's summary.json entry.
+nlohmann::ordered_json scenario_json(const RunConfig& config, const ScenarioResult& s) {
+  nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
+  for (const EstimatorResult& e : s.estimators) {
+    estimators_json[e.name] = estimator_json(config, s, e);
+  }
   nlohmann::ordered_json sj;
   sj["name"] = s.name;
   sj["trials"] = s.trials;
@@ -231,8 +235,9 @@ nlohmann::ordered_json write_scenario(const std::filesystem::path& dir, const Ru
 
 }  // namespace
 
-void write_run(const std::filesystem::path& dir, const RunConfig& config,
-               const std::vector<ScenarioResult>& results, double wall_seconds) {
+nlohmann::ordered_json run_summary(const RunConfig& config,
+                                   const std::vector<ScenarioResult>& results,
+                                   double wall_seconds) {
   check_finite(results);
   nlohmann::ordered_json summary;
   summary["config"] = config.path;
@@ -245,12 +250,19 @@ void write_run(const std::filesystem::path& dir, const RunConfig& config,
   summary["scenarios"] = nlohmann::ordered_json::array();
   long trials_run = 0;
   for (const ScenarioResult& s : results) {
-    summary["scenarios"].push_back(write_scenario(dir, config, s));
+    summary["scenarios"].push_back(scenario_json(config, s));
     trials_run += s.trials;
   }
   summary["seconds"] = wall_seconds;
   summary["trials_per_second"] =
       wall_seconds > 0.0 ? static_cast<double>(trials_run) / wall_seconds : 0.0;
+  return summary;
+}
+
+void write_run(const std::filesystem::path& dir, const RunConfig& config,
+               const std::vector<ScenarioResult>& results, double wall_seconds) {
+  const nlohmann::ordered_json summary = run_summary(config, results, wall_seconds);
+  for (const ScenarioResult& s : results) write_scenario_files(dir, config, s);
   write_text(dir / "summary.json", summary.dump(2) + "\n");
 }
 
@@ -358,23 +370,29 @@ nlohmann::ordered_json general_estimator_json(const model::ParameterLayout& layo
   return ej;
 }
 
-// One scenario's folder; its summary.json entry.
-nlohmann::ordered_json write_general_scenario(const std::filesystem::path& dir,
-                                              const GeneralConfig& config,
-                                              const GeneralScenarioResult& s) {
+// One scenario's folder.
+void write_general_scenario_files(const std::filesystem::path& dir, const GeneralConfig& config,
+                                  const GeneralScenarioResult& s) {
   const std::filesystem::path sdir = dir / s.name;
   std::filesystem::create_directories(sdir);
   const model::ParameterLayout layout(s.truth);
-  const Eigen::VectorXd truth = layout.pack(s.truth);
   write_geometry(sdir, config, s);
   std::string errors = kErrorsHeader, nees_csv = kNeesHeader;
-  nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
   for (const GeneralEstimatorResult& e : s.estimators) {
     add_evaluation_rows(layout, s, e, errors, nees_csv);
-    estimators_json[e.name] = general_estimator_json(layout, truth, s, e);
   }
   write_text(sdir / "errors.csv", errors);
   write_text(sdir / "nees.csv", nees_csv);
+}
+
+// One scenario's summary.json entry.
+nlohmann::ordered_json general_scenario_json(const GeneralScenarioResult& s) {
+  const model::ParameterLayout layout(s.truth);
+  const Eigen::VectorXd truth = layout.pack(s.truth);
+  nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
+  for (const GeneralEstimatorResult& e : s.estimators) {
+    estimators_json[e.name] = general_estimator_json(layout, truth, s, e);
+  }
   nlohmann::ordered_json sj;
   sj["name"] = s.name;
   sj["trials"] = s.trials;
@@ -396,8 +414,9 @@ nlohmann::ordered_json write_general_scenario(const std::filesystem::path& dir,
 
 }  // namespace
 
-void write_general_run(const std::filesystem::path& dir, const GeneralConfig& config,
-                       const std::vector<GeneralScenarioResult>& results, double wall_seconds) {
+nlohmann::ordered_json general_run_summary(const GeneralConfig& config,
+                                           const std::vector<GeneralScenarioResult>& results,
+                                           double wall_seconds) {
   nlohmann::ordered_json summary;
   summary["config"] = config.path;
   summary["form"] = "general";
@@ -415,7 +434,7 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
   summary["scenarios"] = nlohmann::ordered_json::array();
   long trials_run = 0;
   for (const GeneralScenarioResult& s : results) {
-    summary["scenarios"].push_back(write_general_scenario(dir, config, s));
+    summary["scenarios"].push_back(general_scenario_json(s));
     trials_run += s.trials;
   }
   if (!config.sweep_values.empty()) {
@@ -424,6 +443,13 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
   summary["seconds"] = wall_seconds;
   summary["trials_per_second"] =
       wall_seconds > 0.0 ? static_cast<double>(trials_run) / wall_seconds : 0.0;
+  return summary;
+}
+
+void write_general_run(const std::filesystem::path& dir, const GeneralConfig& config,
+                       const std::vector<GeneralScenarioResult>& results, double wall_seconds) {
+  const nlohmann::ordered_json summary = general_run_summary(config, results, wall_seconds);
+  for (const GeneralScenarioResult& s : results) write_general_scenario_files(dir, config, s);
   write_text(dir / "summary.json", summary.dump(2) + "\n");
 }
 

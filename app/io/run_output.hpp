@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,15 @@ struct FinalMetrics {
   double mean_iterations;
 };
 FinalMetrics final_metrics(const ScenarioResult& scenario, const EstimatorResult& estimator);
+
+/// summary.json's document (throws when a statistic overflowed).
+nlohmann::ordered_json run_summary(const RunConfig& config,
+                                   const std::vector<ScenarioResult>& results,
+                                   double wall_seconds);
+/// The general form's.
+nlohmann::ordered_json general_run_summary(const GeneralConfig& config,
+                                           const std::vector<GeneralScenarioResult>& results,
+                                           double wall_seconds);
 
 /// summary.json and DIR/<scenario>/{rmse,moments,estimates,trajectory,errors,nees}.csv.
 void write_run(const std::filesystem::path& dir, const RunConfig& config,
