@@ -30,6 +30,7 @@ EstimatorSpec make_estimator(std::string_view kind, std::string name,
                      fmt::format("unknown value '{}' (expected {})", kind, est::estimator_names()));
   }
   std::vector<TextOptionReader::Option> text;
+  text.reserve(options.size());
   for (const OptionText& o : options) {
     text.push_back({o.key, o.value, o.source.empty() ? "--set " + o.key : o.source});
   }
