@@ -55,6 +55,13 @@ add_test(NAME Registry.ForgottenFormIsACompileError
                  ${CMAKE_CXX_COMPILER} ${PROJECT_SOURCE_DIR} ${biasreg_eigen_include})
 set_tests_properties(Registry.ForgottenFormIsACompileError PROPERTIES TIMEOUT 300)
 
+# CONTRIBUTING's recipe on a copy of the sources: an estimator's file pair and
+# its test, nothing else edited, are registered, in the suite and compile.
+add_test(NAME Registry.AddingAnEstimatorIsOneFilePairAndOneTest
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/estimators/recipe/recipe_test.sh
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CXX_COMPILER} ${biasreg_eigen_include})
+set_tests_properties(Registry.AddingAnEstimatorIsOneFilePairAndOneTest PROPERTIES TIMEOUT 300)
+
 # Every relative link of the README and docs/ resolves; the README stays short.
 add_test(NAME Docs.LinksResolve
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/doc_links_test.py ${PROJECT_SOURCE_DIR})
