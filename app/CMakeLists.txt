@@ -20,8 +20,8 @@ add_library(biasreg_app
   run/checkpoint.cpp
   run/cluster.cpp
   run/general_monte_carlo.cpp
-  run/monte_carlo.cpp
-  run/nees.cpp)
+  run/nees.cpp
+  run/step_moments.cpp)
 add_library(biasreg::app ALIAS biasreg_app)
 target_include_directories(biasreg_app PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                             $<INSTALL_INTERFACE:include>

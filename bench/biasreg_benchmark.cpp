@@ -16,7 +16,6 @@
 #include "app/config/general_config.hpp"
 #include "app/config/run_config.hpp"
 #include "app/run/general_monte_carlo.hpp"
-#include "app/run/monte_carlo.hpp"
 #include "estimators/trajectory_ml.hpp"
 #include "sim/registration_world.hpp"
 #include "sim/trial_generator.hpp"
@@ -226,22 +225,25 @@ void trial_generator(benchmark::State& state) {
 }
 BENCHMARK(trial_generator);
 
-// One whole trial of the paper's runner (all three targets' work is the same
-// shape): generation, moments, wnls and taylor over 50 recursive steps.
+// A block of 64 trials of the paper's run through the one runner (the
+// constant-velocity target): generation, pairs, moments, wnls and taylor over
+// 50 recursive steps, the fold; per trial.
 void paper_trial(benchmark::State& state) {
-  const app::RunConfig config = app::load_config(BIASREG_SOURCE_DIR "/configs/paper.toml");
-  const auto truth =
-      sim::make_truth(config.scenarios[1].motion, config.steps, config.sample_time_s);
-  app::TrialRunner runner(config);
-  app::TrialRecords records(config.steps, static_cast<int>(config.estimators.size()), 1);
-  const app::TrialRecord record = records.trial(0);
-  long trial = 0;
+  app::RunConfig config = app::load_config(BIASREG_SOURCE_DIR "/configs/paper.toml");
+  config.trials = 64;
+  config.block_trials = 64;
+  app::GeneralRun run(app::general_form(config), 1, nullptr);
+  std::vector<double> statistics;
   for (auto _ : state) {
-    runner.run(1, truth, trial++, record);
-    benchmark::DoNotOptimize(record.estimates.data());
+    run.compute(1, statistics);  // scenario 1: cv
+    benchmark::DoNotOptimize(statistics.data());
   }
+  state.SetItemsProcessed(state.iterations() * config.trials);
+  state.counters["us_per_trial"] = benchmark::Counter(
+      static_cast<double>(config.trials),
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
-BENCHMARK(paper_trial);
+BENCHMARK(paper_trial)->Unit(benchmark::kMicrosecond);
 
 // The paper's run (3 targets x trials x 50 steps, wnls + taylor, moments, CRLB).
 void paper_run(benchmark::State& state) {
@@ -249,8 +251,9 @@ void paper_run(benchmark::State& state) {
   config.trials = 1000;
   app::RunOptions options;
   options.threads = static_cast<int>(state.range(0));
+  const app::GeneralConfig general = app::general_form(config);
   for (auto _ : state) {
-    benchmark::DoNotOptimize(app::run_monte_carlo(config, options));
+    benchmark::DoNotOptimize(app::run_general_monte_carlo(general, options));
   }
   const double trials = static_cast<double>(config.trials * 3);
   state.counters["trials_per_s"] =
@@ -277,7 +280,8 @@ void block_merge(benchmark::State& state, const Config& config) {
 }
 
 void block_merge_paper(benchmark::State& state) {
-  block_merge<app::PaperRun>(state, app::load_config(BIASREG_SOURCE_DIR "/configs/paper.toml"));
+  block_merge<app::GeneralRun>(
+      state, app::general_form(app::load_config(BIASREG_SOURCE_DIR "/configs/paper.toml")));
 }
 BENCHMARK(block_merge_paper);
 

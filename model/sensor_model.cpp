@@ -31,13 +31,6 @@ void DiagonalNoise::wrap(Measurement& z) const {
   }
 }
 
-void DiagonalNoise::perturb(Measurement& z, const double* normals) const {
-  for (Eigen::Index i = 0; i < z.size(); ++i) {
-    z[i] += sigma_[i] * normals[i];
-    if (wraps_[static_cast<std::size_t>(i)]) z[i] = wrap_angle(z[i]);
-  }
-}
-
 PlaneRadarModel::PlaneRadarModel(const Eigen::Vector2d& site_m, double sigma_range_m,
                                  double sigma_bearing_rad)
     : SensorModel(DiagonalNoise(Eigen::Vector2d(sigma_range_m, sigma_bearing_rad),

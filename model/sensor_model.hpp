@@ -78,7 +78,13 @@ class DiagonalNoise {
   /// Angles wrapped in place.
   void wrap(Measurement& z) const;
   /// z + sigma * normals, angles wrapped: a noisy measurement (the simulator).
-  void perturb(Measurement& z, const double* normals) const;
+  void perturb(Measurement& z, const double* normals) const {
+    const int n = std::min(static_cast<int>(z.size()), kMaxMeasurement);
+    for (int i = 0; i < n; ++i) {
+      z[i] += sigma_[i] * normals[i];
+      if (wraps_[static_cast<std::size_t>(i)]) z[i] = wrap_angle(z[i]);
+    }
+  }
 
  private:
   Measurement sigma_;

@@ -30,7 +30,6 @@
 #include "app/io/input_error.hpp"
 #include "app/io/run_output.hpp"
 #include "app/run/general_monte_carlo.hpp"
-#include "app/run/monte_carlo.hpp"
 #include "estimators/estimator_registry.hpp"
 #include "estimators/observation.hpp"
 #include "estimators/registration_bound.hpp"
@@ -329,14 +328,14 @@ py::dict simulate_paper(const app::RunConfig& c, std::size_t scenario, long tria
 py::dict bound_paper(const app::RunConfig& c) {
   py::dict out;
   py::list scenarios;
-  for (const app::ScenarioResult& s : app::scenario_bounds(c)) {
-    const auto n = static_cast<py::ssize_t>(s.truth.size());
+  for (const app::GeneralScenarioResult& s : app::general_scenario_bounds(app::general_form(c))) {
+    const auto n = static_cast<py::ssize_t>(s.times_s.size());
     Array time(n), crlb({n, py::ssize_t{2}}), g4({n, py::ssize_t{2}});
     for (py::ssize_t k = 0; k < n; ++k) {
       const std::size_t i = static_cast<std::size_t>(k);
-      time.mutable_at(k) = s.truth[i].time_s;
+      time.mutable_at(k) = s.times_s[i];
       for (int j = 0; j < 2; ++j) {
-        crlb.mutable_at(k, j) = std::sqrt(s.crlb_variance[i][j]);
+        crlb.mutable_at(k, j) = std::sqrt(s.steps->crlb_variance[i][j]);
         g4.mutable_at(k, j) = std::sqrt(s.bound_variance[i][j]);
       }
     }
@@ -795,22 +794,21 @@ constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
 // the NEES per step (N; NaN where no trial had a usable covariance): the
 // numbers of rmse.csv and nees.csv, taken from the results themselves.
 py::dict paper_results(const app::RunConfig& config,
-                       const std::vector<app::ScenarioResult>& results) {
+                       const std::vector<app::GeneralScenarioResult>& results) {
   py::dict summary = py::cast<py::dict>(json(app::run_summary(config, results, 0.0).dump()));
   const py::list scenarios = as_list(summary["scenarios"]);
   for (std::size_t i = 0; i < results.size(); ++i) {
     py::dict estimators = py::reinterpret_borrow<py::dict>(scenarios[i])["estimators"];
-    for (const app::EstimatorResult& e : results[i].estimators) {
-      const auto steps = static_cast<py::ssize_t>(e.steps.size());
+    for (const app::GeneralEstimatorResult& e : results[i].estimators) {
+      const auto steps = static_cast<py::ssize_t>(e.evaluations.size());
       Array rmse({steps, py::ssize_t{2}}), nees(steps);
       auto r = rmse.mutable_unchecked<2>();
       auto n = nees.mutable_unchecked<1>();
       for (py::ssize_t k = 0; k < steps; ++k) {
-        const app::EstimatorStepStats& st = e.steps[static_cast<std::size_t>(k)];
-        const Eigen::Vector2d root = st.error.mean_square().cwiseSqrt();
-        r(k, 0) = root[0];
-        r(k, 1) = root[1];
-        n(k) = st.nees.count() > 0 ? st.nees.mean()[0] : kNone;
+        const app::PaperStep st = app::paper_step(e.evaluations[static_cast<std::size_t>(k)]);
+        r(k, 0) = st.rmse[0];
+        r(k, 1) = st.rmse[1];
+        n(k) = st.nees;  // NaN: none
       }
       py::dict d = estimators[py::str(e.name)];
       d["rmse"] = rmse;
@@ -863,8 +861,10 @@ py::dict run_paper(app::RunConfig c, std::optional<long> trials, std::optional<i
   if (trials) c.trials = *trials;
   if (seed) c.seed = *seed;
   add_user_estimators(estimators, c.estimators);
-  const auto results = run_stoppable<std::vector<app::ScenarioResult>>(
-      threads, [&](const app::RunOptions& options) { return app::run_monte_carlo(c, options); });
+  const app::GeneralConfig general = app::general_form(c);
+  const auto results = run_stoppable<std::vector<app::GeneralScenarioResult>>(
+      threads,
+      [&](const app::RunOptions& options) { return app::run_general_monte_carlo(general, options); });
   if (out) {
     fs::create_directories(*out);
     app::write_run(*out, c, results, 0.0);

@@ -61,13 +61,33 @@ void generate_reports(const model::Sensors& sensors, std::span<const model::Repo
                       std::uint64_t seed, std::uint64_t scenario_index,
                       std::uint64_t trial_index, std::span<model::Report> out) {
   assert(out.size() == schedule.size());
+  // The trial's normals as one sequence, each report taking its sensor's
+  // dimension of them in schedule order.  The paper's case (a radar report
+  // and a reference fix at each stamp) so draws the four numbers of step k
+  // from block k, as the paper's world does (DESIGN S).
+  std::size_t blocks = 0;  // of four normals
+  for (const model::Report& r : schedule) blocks += static_cast<std::size_t>(r.value.size());
+  blocks = (blocks + 3) / 4;
   RandomStream stream(seed, scenario_index, trial_index);
-  // One block per report: the draws of report k never move.
-  stream.for_each_block(schedule.size(), [&](std::size_t k, const double* z) {
+  constexpr std::size_t kBatch = 32;  // blocks drawn together
+  double z[4 * kBatch + model::kMaxMeasurement];
+  std::size_t next = 0, end = 0;  // the undrawn normals are z[next, end)
+  for (std::size_t k = 0; k < schedule.size(); ++k) {
+    const std::size_t dimension = static_cast<std::size_t>(schedule[k].value.size());
+    if (end - next < dimension) {
+      std::copy(z + next, z + end, z);
+      end -= next;
+      next = 0;
+      const std::size_t n = std::min(kBatch, blocks);
+      stream.normals({z + end, 4 * n});
+      end += 4 * n;
+      blocks -= n;
+    }
     model::Report& r = out[k];
     r = schedule[k];
-    sensors[r.sensor].noise().perturb(r.value, z);
-  });
+    sensors[r.sensor].noise().perturb(r.value, z + next);
+    next += dimension;
+  }
 }
 
 void generate_reports(const model::RegistrationSetup& truth,

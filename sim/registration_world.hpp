@@ -1,8 +1,9 @@
 // The general registration world (DESIGN G1, G2): every radar reports every
 // target at each of its scans, every reference reports its targets at its own
 // rate, all stamped within [0, duration].  One trial's reports draw from the
-// trial's own counter-based stream (DESIGN 5), one Philox block per report in
-// schedule order, so they do not depend on threads or schedule.
+// trial's own counter-based stream (DESIGN 5), each report taking its
+// dimension of the stream's normals in schedule order, so they depend neither
+// on threads nor on the schedule of the work.
 #pragma once
 
 #include <cstdint>

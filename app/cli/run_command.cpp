@@ -26,7 +26,6 @@
 #include "app/run/checkpoint.hpp"
 #include "app/run/cluster.hpp"
 #include "app/run/general_monte_carlo.hpp"
-#include "app/run/monte_carlo.hpp"
 #include "sim/vector_math.hpp"
 
 namespace biasreg::app {
@@ -239,6 +238,21 @@ void warn_weak_directions(const std::vector<std::unique_ptr<GeneralRun>>& runs) 
   }
 }
 
+// What the run will hold, against half of this machine's memory (`key`: the
+// config's field that sizes it).
+void check_memory(const std::vector<GeneralConfig>& runs, const std::string& key) {
+  const double memory =
+      static_cast<double>(::sysconf(_SC_PHYS_PAGES)) * static_cast<double>(::sysconf(_SC_PAGESIZE));
+  double needed = 0.0;
+  for (const GeneralConfig& run : runs) needed = std::max(needed, estimated_memory_bytes(run));
+  if (memory > 0.0 && needed > 0.5 * memory) {
+    throw InputError(runs.front().path, 1, key,
+                     fmt::format("the run needs about {:.1f} GB, more than half of this "
+                                 "machine's {:.1f} GB: fewer steps, scenarios or estimators",
+                                 needed / 1e9, memory / 1e9));
+  }
+}
+
 // The general form (DESIGN 8).
 int run_general(const RunRequest& request, Processes& processes) {
   GeneralConfig config = load_general_config(request.config_path);
@@ -249,6 +263,9 @@ int run_general(const RunRequest& request, Processes& processes) {
     if (request.trials) swept.trials = *request.trials;
     if (request.seed) swept.seed = *request.seed;
   }
+  std::vector<GeneralConfig> all{config};
+  all.insert(all.end(), config.sweep_configs.begin(), config.sweep_configs.end());
+  check_memory(all, "run.duration_s");
   return staged_run(request, processes, [&](const fs::path& dir, RunOptions& options,
                                             Progress* progress) {
     // The base run and every sweep value, as one sequence of blocks.
@@ -275,34 +292,28 @@ int run_general(const RunRequest& request, Processes& processes) {
   });
 }
 
+// The paper form (DESIGN 6): shorthand for its general form, written with the
+// paper's step tables.
 int run_paper(const RunRequest& request, Processes& processes) {
   RunConfig config = load_config(request.config_path);
   check_trials(request);
   if (request.trials) config.trials = *request.trials;
   if (request.seed) config.seed = *request.seed;
-  // What the run will hold, against half of this machine's memory.
-  const double memory =
-      static_cast<double>(::sysconf(_SC_PHYS_PAGES)) * static_cast<double>(::sysconf(_SC_PAGESIZE));
-  const int threads = request.threads ? static_cast<int>(*request.threads)
-                                      : static_cast<int>(std::thread::hardware_concurrency());
-  const double needed = estimated_memory_bytes(config, std::max(threads, 1));
-  if (memory > 0.0 && needed > 0.5 * memory) {
-    throw InputError(config.path, 1, "run.steps",
-                     fmt::format("the run needs about {:.1f} GB, more than half of this "
-                                 "machine's {:.1f} GB: fewer steps, scenarios or estimators",
-                                 needed / 1e9, memory / 1e9));
+  // The base run and every sweep value.
+  std::vector<GeneralConfig> general{general_form(config)};
+  if (config.sweep) {
+    for (double value : config.sweep->values) {
+      RunConfig swept = config;
+      apply_parameter(swept, config.sweep->parameter, value);  // validated at load
+      general.push_back(general_form(swept));
+    }
   }
+  check_memory(general, "run.steps");
   return staged_run(request, processes, [&](const fs::path& dir, RunOptions& options,
                                             Progress* progress) {
-    // The base run and every sweep value, as one sequence of blocks.
-    std::vector<std::unique_ptr<PaperRun>> runs;
-    runs.push_back(std::make_unique<PaperRun>(config, options.threads, options.stop));
-    if (config.sweep) {
-      for (double value : config.sweep->values) {
-        RunConfig swept = config;
-        apply_parameter(swept, config.sweep->parameter, value);  // validated at load
-        runs.push_back(std::make_unique<PaperRun>(swept, options.threads, options.stop));
-      }
+    std::vector<std::unique_ptr<GeneralRun>> runs;
+    for (const GeneralConfig& c : general) {
+      runs.push_back(std::make_unique<GeneralRun>(c, options.threads, options.stop));
     }
     const std::unique_ptr<Checkpoint> checkpoint =
         make_checkpoint(request, processes, config.path, config.trials, config.seed);
@@ -314,9 +325,9 @@ int run_paper(const RunRequest& request, Processes& processes) {
     if (config.sweep) {
       std::vector<SweepPoint> points;
       for (std::size_t v = 0; v < config.sweep->values.size(); ++v) {
-        std::vector<ScenarioResult>& r = runs[v + 1]->results();
+        std::vector<GeneralScenarioResult>& r = runs[v + 1]->results();
         double point_seconds = 0.0;
-        for (const ScenarioResult& scenario : r) point_seconds += scenario.seconds;
+        for (const GeneralScenarioResult& scenario : r) point_seconds += scenario.seconds;
         points.push_back({config.sweep->values[v], std::move(r), point_seconds});
       }
       write_sweep(dir, points);

@@ -123,11 +123,12 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
 }  // namespace
 
 int GeneralConfig::evaluations() const {
-  return static_cast<int>(std::lround(duration_s / report_period_s));
+  return static_cast<int>(std::lround(duration_s / report_period_s)) + (evaluate_at_start ? 1 : 0);
 }
 
 double GeneralConfig::evaluation_time(int k) const {
-  return k == evaluations() ? duration_s : static_cast<double>(k) * report_period_s;
+  return k == evaluations() ? duration_s
+                            : static_cast<double>(evaluate_at_start ? k - 1 : k) * report_period_s;
 }
 
 model::RegistrationSetup GeneralConfig::truth(std::size_t scenario) const {

@@ -58,6 +58,12 @@ struct GeneralConfig {
   long trials = 200;
   double duration_s = 0.0;       ///< reports stamped 0 <= t <= duration
   double report_period_s = 0.0;  ///< estimates at every multiple of it up to duration
+  /// The paper form's steps: a first evaluation at t = 0 too (step 1), so
+  /// duration / period + 1 evaluations.
+  bool evaluate_at_start = false;
+  /// The paper form's step view (DESIGN M1-M4, C1; app/run/step_moments.hpp)
+  /// beside the estimators: set only for the paper's case.
+  bool step_moments = false;
   std::uint64_t seed = 2016;
   long block_trials = 0;  ///< trials per block (DESIGN 5); 0: about 256 KiB of records
   std::vector<model::RadarSetup> radars;                    ///< biases: the truth
@@ -76,7 +82,8 @@ struct GeneralConfig {
 
   /// Number of evaluation times, duration / report period.
   int evaluations() const;
-  /// Evaluation time k = 1..evaluations().
+  /// Evaluation time k = 1..evaluations(): k periods (k - 1 with
+  /// evaluate_at_start), the last one the duration.
   double evaluation_time(int k) const;
   /// Radars, references and the scenario's targets, at the true values.
   model::RegistrationSetup truth(std::size_t scenario) const;

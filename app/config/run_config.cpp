@@ -358,4 +358,32 @@ RunConfig load_config(const std::string& path) {
   return config;
 }
 
+GeneralConfig general_form(const RunConfig& config) {
+  GeneralConfig g;
+  g.path = config.path;
+  g.trials = config.trials;
+  g.seed = config.seed;
+  g.block_trials = config.block_trials;
+  g.duration_s = static_cast<double>(config.steps - 1) * config.sample_time_s;
+  g.report_period_s = config.sample_time_s;
+  g.evaluate_at_start = true;
+  g.step_moments = true;
+  model::RadarSetup radar;
+  radar.name = "radar";
+  radar.scan_period_s = config.sample_time_s;
+  radar.sigma_range_m = config.radar.sigma_range_m;
+  radar.sigma_bearing_rad = config.radar.sigma_bearing_rad;
+  radar.biases << config.radar.range_bias_m, config.radar.bearing_bias_rad, 0.0, 0.0;
+  g.radars.push_back(radar);
+  g.references.push_back({"gps", config.sample_time_s, 0.0, config.gps.sigma_m, {}});
+  g.reference_targets.emplace_back();  // every target
+  g.estimate_lines.push_back(0);
+  g.reference_lines.push_back(0);
+  for (const ScenarioConfig& s : config.scenarios) {
+    g.scenarios.push_back({s.name, {{s.name, s.motion.kind, s.motion.parameters()}}, 0});
+  }
+  for (const EstimatorSpec& spec : config.estimators) g.estimators.push_back({spec, true, 0});
+  return g;
+}
+
 }  // namespace biasreg::app

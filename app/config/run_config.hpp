@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "app/config/estimator_spec.hpp"
+#include "app/config/general_config.hpp"
 #include "estimators/observation.hpp"
 #include "sim/gps.hpp"
 #include "sim/radar.hpp"
@@ -49,6 +50,13 @@ struct RunConfig {
 };
 
 RunConfig load_config(const std::string& path);
+
+/// The general form the paper form is shorthand for (DESIGN 8, last point):
+/// one radar "radar" at the origin with the offsets estimated, scanning every
+/// sample time from t = 0; a reference "gps" fixing the target at every scan;
+/// each scenario's target alone; evaluations at every step (the first at
+/// t = 0) with the step view of the moments; the estimators on the pairs.
+GeneralConfig general_form(const RunConfig& config);
 
 /// Sets the numeric key named by a sweep's dotted path.  Returns an error text
 /// (empty on success) so the loader can report it at the sweep's line.

@@ -77,15 +77,29 @@ constexpr const char* kNeesHeader = "time_s,estimator,nees\n";
 
 }  // namespace
 
-FinalMetrics final_metrics(const ScenarioResult& scenario, const EstimatorResult& estimator) {
-  const EstimatorStepStats& last = estimator.steps.back();
+PaperStep paper_step(const GeneralEvaluationStats& st) {
+  PaperStep p;
+  for (int i = 0; i < 2; ++i) {
+    const RunningMoments<1>& m = st.error[static_cast<std::size_t>(i)];
+    p.rmse[i] = std::sqrt(m.mean_square()[0]);
+    p.mean_error[i] = m.mean()[0];
+    p.sd[i] = std::sqrt(m.covariance()(0, 0));
+  }
+  p.nees = st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("");
+  return p;
+}
+
+FinalMetrics final_metrics(const GeneralScenarioResult& scenario,
+                           const GeneralEstimatorResult& estimator) {
+  const GeneralEvaluationStats& last = estimator.evaluations.back();
+  const PaperStep step = paper_step(last);
   FinalMetrics m;
-  m.rmse = last.error.mean_square().cwiseSqrt();
-  m.mean_error = last.error.mean();
-  m.crlb_sqrt = scenario.crlb_variance.back().cwiseSqrt();
+  m.rmse = step.rmse;
+  m.mean_error = step.mean_error;
+  m.crlb_sqrt = scenario.steps->crlb_variance.back().cwiseSqrt();
   m.efficiency = m.rmse.cwiseQuotient(m.crlb_sqrt);
-  m.nees = last.nees.count() > 0 ? last.nees.mean()[0] : std::nan("");
-  const double trials = static_cast<double>(last.error.count());
+  m.nees = step.nees;
+  const double trials = static_cast<double>(last.error[0].count());
   m.converged_fraction = static_cast<double>(last.converged) / trials;
   m.mean_iterations = last.iterations / trials;
   return m;
@@ -94,11 +108,12 @@ FinalMetrics final_metrics(const ScenarioResult& scenario, const EstimatorResult
 namespace {
 
 // A statistic that overflowed is a failed run, not a `nan` in a CSV.
-void check_finite(const std::vector<ScenarioResult>& results) {
-  for (const ScenarioResult& s : results) {
-    for (const EstimatorResult& e : s.estimators) {
-      for (std::size_t k = 0; k < e.steps.size(); ++k) {
-        if (!e.steps[k].error.mean_square().allFinite()) {
+void check_finite(const std::vector<GeneralScenarioResult>& results) {
+  for (const GeneralScenarioResult& s : results) {
+    for (const GeneralEstimatorResult& e : s.estimators) {
+      for (std::size_t k = 0; k < e.evaluations.size(); ++k) {
+        const PaperStep step = paper_step(e.evaluations[k]);
+        if (!step.rmse.allFinite()) {
           throw std::runtime_error(fmt::format(
               "the errors of '{}' in scenario '{}' are not finite at step {}: the run overflowed",
               e.name, s.name, k + 1));
@@ -108,7 +123,7 @@ void check_finite(const std::vector<ScenarioResult>& results) {
   }
 }
 
-void write_trajectory(const std::filesystem::path& sdir, const ScenarioResult& s) {
+void write_trajectory(const std::filesystem::path& sdir, const StepMoments& s) {
   std::string trajectory = "step,time_s,x_m,y_m\n";
   for (std::size_t k = 0; k < s.truth.size(); ++k) {
     trajectory += fmt::format("{},{},{},{}\n", k + 1, num(s.truth[k].time_s),
@@ -118,7 +133,7 @@ void write_trajectory(const std::filesystem::path& sdir, const ScenarioResult& s
 }
 
 // DESIGN M1-M4: Monte-Carlo, model and conditional moments per step.
-void write_moments(const std::filesystem::path& sdir, const ScenarioResult& s) {
+void write_moments(const std::filesystem::path& sdir, const StepMoments& s) {
   std::string moments =
       "step,mc_mean_x,mc_mean_y,model_mean_x,model_mean_y,cond_mean_x,cond_mean_y,"
       "mc_cov_xx,mc_cov_xy,mc_cov_yy,model_cov_xx,model_cov_xy,model_cov_yy,"
@@ -150,31 +165,31 @@ struct StepTables {
   std::string errors = kErrorsHeader, nees = kNeesHeader;
 };
 
-void add_step_rows(const RunConfig& config, const ScenarioResult& s, const EstimatorResult& e,
-                   StepTables& t) {
-  const std::size_t steps = s.truth.size();
+void add_step_rows(const RunConfig& config, const GeneralScenarioResult& s,
+                   const GeneralEstimatorResult& e, StepTables& t) {
+  const std::vector<sim::TruthSample>& truth = s.steps->truth;
+  const std::size_t steps = truth.size();
   for (std::size_t k = 0; k < steps; ++k) {
-    const EstimatorStepStats& st = e.steps[k];
-    const Eigen::Vector2d r = st.error.mean_square().cwiseSqrt();
-    const Eigen::Vector2d mean = st.error.mean();
+    const PaperStep st = paper_step(e.evaluations[k]);
+    const Eigen::Vector2d r = st.rmse;
+    const Eigen::Vector2d mean = st.mean_error;
     const Eigen::Vector2d bound = s.bound_variance[k].cwiseSqrt();  // DESIGN G4
-    const std::string time = num(s.truth[k].time_s);
+    const std::string time = num(truth[k].time_s);
     t.errors += fmt::format("{},{},radar,range_bias,{},{},{}\n", time, e.name, num(r[0]),
                             num(mean[0]), num(bound[0]));
     t.errors += fmt::format("{},{},radar,bearing_bias,{},{},{}\n", time, e.name, num(r[1]),
                             num(mean[1]), num(bound[1]));
-    t.nees += fmt::format("{},{},{}\n", time, e.name,
-                          num(st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("")));
+    t.nees += fmt::format("{},{},{}\n", time, e.name, num(st.nees));
   }
   for (std::size_t k = 0; k < steps; ++k) {
-    const EstimatorStepStats& st = e.steps[k];
-    const Eigen::Vector2d r = st.error.mean_square().cwiseSqrt();
-    const Eigen::Vector2d mean = st.error.mean();
-    const Eigen::Vector2d bound = s.crlb_variance[k].cwiseSqrt();
-    const double nees = st.nees.count() > 0 ? st.nees.mean()[0] : std::nan("");
+    const PaperStep st = paper_step(e.evaluations[k]);
+    const Eigen::Vector2d r = st.rmse;
+    const Eigen::Vector2d mean = st.mean_error;
+    const Eigen::Vector2d bound = s.steps->crlb_variance[k].cwiseSqrt();
+    const double nees = st.nees;
     t.rmse += fmt::format("{},{},{},{},{},{},{},{},{}\n", k + 1, e.name, num(r[0]), num(r[1]),
                           num(mean[0]), num(mean[1]), num(bound[0]), num(bound[1]), num(nees));
-    const Eigen::Vector2d sd = st.error.covariance().diagonal().cwiseSqrt();
+    const Eigen::Vector2d sd = st.sd;
     t.estimates += fmt::format("{},{},{},{},{},{}\n", k + 1, e.name,
                                num(config.radar.range_bias_m + mean[0]), num(sd[0]),
                                num(config.radar.bearing_bias_rad + mean[1]), num(sd[1]));
@@ -182,8 +197,8 @@ void add_step_rows(const RunConfig& config, const ScenarioResult& s, const Estim
 }
 
 // summary.json's entry of one paper-model estimator.
-nlohmann::ordered_json estimator_json(const RunConfig& config, const ScenarioResult& s,
-                                      const EstimatorResult& e) {
+nlohmann::ordered_json estimator_json(const RunConfig& config, const GeneralScenarioResult& s,
+                                      const GeneralEstimatorResult& e) {
   const FinalMetrics f = final_metrics(s, e);
   nlohmann::ordered_json ej;
   const Eigen::Vector2d g4 = s.bound_variance.back().cwiseSqrt();
@@ -204,13 +219,13 @@ nlohmann::ordered_json estimator_json(const RunConfig& config, const ScenarioRes
 
 // One scenario's folder.
 void write_scenario_files(const std::filesystem::path& dir, const RunConfig& config,
-                          const ScenarioResult& s) {
+                          const GeneralScenarioResult& s) {
   const std::filesystem::path sdir = dir / s.name;
   std::filesystem::create_directories(sdir);
-  write_trajectory(sdir, s);
-  write_moments(sdir, s);
+  write_trajectory(sdir, *s.steps);
+  write_moments(sdir, *s.steps);
   StepTables tables;
-  for (const EstimatorResult& e : s.estimators) add_step_rows(config, s, e, tables);
+  for (const GeneralEstimatorResult& e : s.estimators) add_step_rows(config, s, e, tables);
   write_text(sdir / "rmse.csv", tables.rmse);
   write_text(sdir / "estimates.csv", tables.estimates);
   write_text(sdir / "errors.csv", tables.errors);
@@ -218,16 +233,16 @@ void write_scenario_files(const std::filesystem::path& dir, const RunConfig& con
 }
 
 // One scenario's summary.json entry.
-nlohmann::ordered_json scenario_json(const RunConfig& config, const ScenarioResult& s) {
+nlohmann::ordered_json scenario_json(const RunConfig& config, const GeneralScenarioResult& s) {
   nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
-  for (const EstimatorResult& e : s.estimators) {
+  for (const GeneralEstimatorResult& e : s.estimators) {
     estimators_json[e.name] = estimator_json(config, s, e);
   }
   nlohmann::ordered_json sj;
   sj["name"] = s.name;
   sj["trials"] = s.trials;
   sj["block_trials"] = s.block_trials;
-  sj["steps"] = s.truth.size();
+  sj["steps"] = s.steps->truth.size();
   sj["seconds"] = s.seconds;
   sj["estimators"] = std::move(estimators_json);
   return sj;
@@ -236,7 +251,7 @@ nlohmann::ordered_json scenario_json(const RunConfig& config, const ScenarioResu
 }  // namespace
 
 nlohmann::ordered_json run_summary(const RunConfig& config,
-                                   const std::vector<ScenarioResult>& results,
+                                   const std::vector<GeneralScenarioResult>& results,
                                    double wall_seconds) {
   check_finite(results);
   nlohmann::ordered_json summary;
@@ -249,7 +264,7 @@ nlohmann::ordered_json run_summary(const RunConfig& config,
   }
   summary["scenarios"] = nlohmann::ordered_json::array();
   long trials_run = 0;
-  for (const ScenarioResult& s : results) {
+  for (const GeneralScenarioResult& s : results) {
     summary["scenarios"].push_back(scenario_json(config, s));
     trials_run += s.trials;
   }
@@ -260,9 +275,9 @@ nlohmann::ordered_json run_summary(const RunConfig& config,
 }
 
 void write_run(const std::filesystem::path& dir, const RunConfig& config,
-               const std::vector<ScenarioResult>& results, double wall_seconds) {
+               const std::vector<GeneralScenarioResult>& results, double wall_seconds) {
   const nlohmann::ordered_json summary = run_summary(config, results, wall_seconds);
-  for (const ScenarioResult& s : results) write_scenario_files(dir, config, s);
+  for (const GeneralScenarioResult& s : results) write_scenario_files(dir, config, s);
   write_text(dir / "summary.json", summary.dump(2) + "\n");
 }
 
@@ -458,8 +473,8 @@ void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>
       "value,scenario,estimator,final_rmse_range_m,final_rmse_bearing_rad,efficiency_range,"
       "efficiency_bearing,final_nees,converged_fraction,seconds\n";
   for (const SweepPoint& p : points) {
-    for (const ScenarioResult& s : p.results) {
-      for (const EstimatorResult& e : s.estimators) {
+    for (const GeneralScenarioResult& s : p.results) {
+      for (const GeneralEstimatorResult& e : s.estimators) {
         const FinalMetrics f = final_metrics(s, e);
         text +=
             fmt::format("{},{},{},{},{},{},{},{},{},{}\n", num(p.value), s.name, e.name,

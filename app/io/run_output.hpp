@@ -10,7 +10,6 @@
 #include "app/config/general_config.hpp"
 #include "app/config/run_config.hpp"
 #include "app/run/general_monte_carlo.hpp"
-#include "app/run/monte_carlo.hpp"
 
 namespace biasreg::app {
 
@@ -21,11 +20,21 @@ struct FinalMetrics {
   double converged_fraction;
   double mean_iterations;
 };
-FinalMetrics final_metrics(const ScenarioResult& scenario, const EstimatorResult& estimator);
+FinalMetrics final_metrics(const GeneralScenarioResult& scenario,
+                           const GeneralEstimatorResult& estimator);
 
-/// summary.json's document (throws when a statistic overflowed).
+/// A paper-model estimator's numbers at one evaluation (its two biases:
+/// range, bearing).
+struct PaperStep {
+  Eigen::Vector2d rmse, mean_error, sd;
+  double nees;  ///< NaN when no trial had a usable covariance
+};
+PaperStep paper_step(const GeneralEvaluationStats& evaluation);
+
+/// summary.json's document of a paper-form run (its results carry the step
+/// view; throws when a statistic overflowed).
 nlohmann::ordered_json run_summary(const RunConfig& config,
-                                   const std::vector<ScenarioResult>& results,
+                                   const std::vector<GeneralScenarioResult>& results,
                                    double wall_seconds);
 /// The general form's.
 nlohmann::ordered_json general_run_summary(const GeneralConfig& config,
@@ -34,7 +43,7 @@ nlohmann::ordered_json general_run_summary(const GeneralConfig& config,
 
 /// summary.json and DIR/<scenario>/{rmse,moments,estimates,trajectory,errors,nees}.csv.
 void write_run(const std::filesystem::path& dir, const RunConfig& config,
-               const std::vector<ScenarioResult>& results, double wall_seconds);
+               const std::vector<GeneralScenarioResult>& results, double wall_seconds);
 
 /// The general form: summary.json and DIR/<scenario>/{errors,nees,geometry}.csv.
 void write_general_run(const std::filesystem::path& dir, const GeneralConfig& config,
@@ -42,7 +51,7 @@ void write_general_run(const std::filesystem::path& dir, const GeneralConfig& co
 
 struct SweepPoint {
   double value;
-  std::vector<ScenarioResult> results;
+  std::vector<GeneralScenarioResult> results;
   double seconds;
 };
 /// DIR/sweep.csv.

@@ -12,19 +12,17 @@
 #include <limits>
 #include <optional>
 
+#include "app/config/estimator_spec.hpp"
 #include "app/run/nees.hpp"
+#include "estimators/recursive_estimator.hpp"
 #include "estimators/registration_bound.hpp"
 #include "sim/registration_world.hpp"
+#include "sim/vector_math.hpp"
 
 namespace biasreg::app {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-// A general trial costs milliseconds: blocks of at most 16 trials give a run of
-// a few hundred trials enough blocks to spread over processes, at a merge cost
-// far below a trial's.
-constexpr long kMaxBlockTrials = 16;
 
 // One estimator at one evaluation of one trial; its bias errors (estimate -
 // truth, bearings wrapped) are beside it in GeneralRecords.
@@ -35,25 +33,46 @@ struct EvaluationRecord {
 };
 
 // The records of a block of trials: per trial, estimator and evaluation an
-// EvaluationRecord and `biases` errors; per trial and estimator the seconds.
+// EvaluationRecord and `biases` errors; per trial and estimator the seconds;
+// per trial and evaluation the step view's MomentRecord (when it is on).
 class GeneralRecords {
  public:
-  GeneralRecords(int biases, int evaluations, int estimators, long trials)
+  GeneralRecords(int biases, int evaluations, int estimators, bool moments, long trials)
       : biases_(static_cast<std::size_t>(biases)),
         evaluations_(static_cast<std::size_t>(evaluations)),
         estimators_(static_cast<std::size_t>(estimators)),
         records_(static_cast<std::size_t>(trials) * estimators_ * evaluations_),
         errors_(records_.size() * biases_),
-        seconds_(static_cast<std::size_t>(trials) * estimators_) {}
+        seconds_(static_cast<std::size_t>(trials) * estimators_),
+        moments_(moments ? static_cast<std::size_t>(trials) * evaluations_ : 0) {}
+  /// What a trial's records take, for sizing the blocks.
+  static std::size_t bytes_per_trial(int biases, int evaluations, int estimators, bool moments) {
+    const std::size_t e = static_cast<std::size_t>(estimators);
+    const std::size_t n = static_cast<std::size_t>(evaluations);
+    return e * n * (sizeof(EvaluationRecord) + static_cast<std::size_t>(biases) * sizeof(double)) +
+           e * sizeof(double) + (moments ? n * sizeof(MomentRecord) : 0);
+  }
   int biases() const { return static_cast<int>(biases_); }
   int evaluations() const { return static_cast<int>(evaluations_); }
   int estimators() const { return static_cast<int>(estimators_); }
   EvaluationRecord& record(long trial, int e, int k) { return records_[index(trial, e, k)]; }
+  const EvaluationRecord& record(long trial, int e, int k) const {
+    return records_[index(trial, e, k)];
+  }
   std::span<double> errors(long trial, int e, int k) {
     return std::span(errors_).subspan(index(trial, e, k) * biases_, biases_);
   }
+  const double* errors_of(long trial, int e, int k) const {
+    return errors_.data() + index(trial, e, k) * biases_;
+  }
   double& seconds(long trial, int e) {
     return seconds_[static_cast<std::size_t>(trial) * estimators_ + static_cast<std::size_t>(e)];
+  }
+  MomentRecord& moment(long trial, std::size_t k) {
+    return moments_[static_cast<std::size_t>(trial) * evaluations_ + k];
+  }
+  const MomentRecord& moment(long trial, std::size_t k) const {
+    return moments_[static_cast<std::size_t>(trial) * evaluations_ + k];
   }
 
  private:
@@ -66,6 +85,7 @@ class GeneralRecords {
   std::vector<EvaluationRecord> records_;
   std::vector<double> errors_;
   std::vector<double> seconds_;
+  std::vector<MomentRecord> moments_;
 };
 
 struct ScenarioWork {
@@ -77,16 +97,21 @@ struct ScenarioWork {
   Eigen::VectorXd beta;             ///< the true estimated biases
   std::vector<bool> is_bearing;
   bool weak = false;  ///< a weak direction (DESIGN G9) at the last evaluation
-  // Per estimator, for the paper's estimators: the paired reports and how
-  // many pairs are stamped <= each evaluation time.
-  std::vector<PaperPairs> pairs;
-  std::vector<std::vector<std::size_t>> pair_prefix;
+  // For the paper's estimators and the step view: the radar's reports paired
+  // with the reference fixes, and how many pairs are stamped <= each
+  // evaluation time.
+  bool paired = false;
+  PaperPairs pairs;
+  std::vector<std::size_t> pair_prefix;
 };
 
-// One thread's buffers: the trial's reports, and per estimator its runner (a
-// general-model one, or a paper-model recursive one on the paired reports).
+// One thread's buffers: the trial's reports, the pairs as the paper's
+// observations, and per estimator its runner (a general-model one, or a
+// paper-model recursive one on the pairs).
 struct ThreadWork {
   std::vector<model::Report> reports;
+  std::vector<double> bearings, bearing_sin, bearing_cos;
+  std::vector<est::Observation> observations;
   std::vector<std::unique_ptr<est::RegistrationRunner>> general;
   std::vector<std::unique_ptr<est::RecursiveEstimator>> paper;
   // The NEES's work, sized by the first trial.
@@ -94,22 +119,40 @@ struct ThreadWork {
   NeesWork nees;
 };
 
-// A paper-model estimator over the paired reports (DESIGN 8, last point): the
-// radar's report and the reference fix as one step, the site moved to the origin.
-void run_paper_estimator(const ScenarioWork& w, int e, const std::vector<model::Report>& reports,
-                         est::RecursiveEstimator& estimator, GeneralRecords& records, long slot) {
-  const PaperPairs& pairs = w.pairs[static_cast<std::size_t>(e)];
+bool stopped(const std::atomic<int>* stop) {
+  return stop != nullptr && stop->load(std::memory_order_relaxed) != 0;
+}
+
+// The pairs as the paper's observations (DESIGN 8, last point): the radar's
+// report and the reference fix as one step, the site moved to the origin;
+// u(bearing) once for every estimator and the step view, the trial's together.
+void pair_observations(const ScenarioWork& w, ThreadWork& thread) {
+  const std::vector<std::pair<std::size_t, std::size_t>>& pairs = w.pairs.pairs;
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    thread.bearings[i] = thread.reports[pairs[i].first].value[1];
+  }
+  sim::sincos_each(thread.bearings, thread.bearing_sin, thread.bearing_cos);
   const Eigen::Vector2d site = w.truth.radars[0].site_m;
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const model::Report& radar = thread.reports[pairs[i].first];
+    const model::Report& fix = thread.reports[pairs[i].second];
+    thread.observations[i] = {radar.time_s, radar.value[0], radar.value[1], fix.value - site,
+                              Eigen::Vector2d(thread.bearing_cos[i], thread.bearing_sin[i])};
+  }
+}
+
+// A paper-model estimator over the pairs.  False when the run was stopped.
+bool run_paper_estimator(const ScenarioWork& w, int e, const ThreadWork& thread,
+                         est::RecursiveEstimator& estimator, const std::atomic<int>* stop,
+                         GeneralRecords& records, long slot) {
   estimator.reset();
   std::size_t done = 0;
   est::BiasEstimate r;
   for (int k = 0; k < records.evaluations(); ++k) {
-    const std::size_t upto =
-        w.pair_prefix[static_cast<std::size_t>(e)][static_cast<std::size_t>(k)];
-    for (; done < upto; ++done) {
-      const model::Report& radar = reports[pairs.pairs[done].first];
-      const model::Report& fix = reports[pairs.pairs[done].second];
-      r = estimator.update({radar.time_s, radar.value[0], radar.value[1], fix.value - site});
+    for (const std::size_t upto = w.pair_prefix[static_cast<std::size_t>(k)]; done < upto;
+         ++done) {
+      if (stopped(stop)) return false;  // results discarded
+      r = estimator.update(thread.observations[done]);
     }
     const Eigen::Vector2d error(r.bias[0] - w.beta[0], model::wrap_angle(r.bias[1] - w.beta[1]));
     const std::span<double> errors = records.errors(slot, e, k);
@@ -118,46 +161,184 @@ void run_paper_estimator(const ScenarioWork& w, int e, const std::vector<model::
     records.record(slot, e, k) = {nees(error, r.covariance), r.status == est::Status::converged,
                                   r.iterations};
   }
+  return true;
 }
 
-void run_trial(const GeneralConfig& config, const ScenarioWork& w, std::size_t scenario, long trial,
-               ThreadWork& thread, const std::atomic<int>* stop, GeneralRecords& records,
-               long slot) {
-  std::vector<model::Report>& reports = thread.reports;
-  sim::generate_reports(*w.sensors, w.schedule, config.seed, scenario,
-                        static_cast<std::uint64_t>(trial), reports);
+// A general-model estimator at every evaluation.  False when the run was stopped.
+bool run_general_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpec& spec,
+                           ThreadWork& thread, const std::atomic<int>* stop,
+                           GeneralRecords& records, long slot) {
   const int biases = records.biases();
+  est::RegistrationRunner& runner = *thread.general[static_cast<std::size_t>(e)];
+  runner.reset();
+  for (int k = 0; k < records.evaluations(); ++k) {
+    if (stopped(stop)) return false;  // results discarded
+    const std::span<const model::Report> upto(thread.reports.data(),
+                                              w.prefix[static_cast<std::size_t>(k)]);
+    const est::RegistrationEstimate& r = runner.update(upto);
+    const bool usable = r.summary.status != est::Status::singular && r.x.allFinite();
+    const std::span<double> errors = records.errors(slot, e, k);
+    Eigen::VectorXd& error = thread.error;
+    error = r.x.head(biases) - w.beta;
+    for (int i = 0; i < biases; ++i) {
+      if (w.is_bearing[static_cast<std::size_t>(i)]) error[i] = model::wrap_angle(error[i]);
+      errors[static_cast<std::size_t>(i)] = error[i];
+    }
+    const double nees_value = usable ? nees(error, r.bias_covariance, thread.nees)
+                                     : std::numeric_limits<double>::quiet_NaN();
+    // An estimator not trusted along a weak direction is not counted there.
+    const bool trusted = !w.weak || spec.estimator.entry->trusted_on_weak_geometry;
+    records.record(slot, e, k) = {nees_value, trusted && r.summary.status == est::Status::converged,
+                                  r.summary.iterations};
+  }
+  return true;
+}
+
+void run_trial(const GeneralConfig& config, const ScenarioWork& w, const StepMoments* steps,
+               std::size_t scenario, long trial, ThreadWork& thread, const std::atomic<int>* stop,
+               GeneralRecords& records, long slot) {
+  sim::generate_reports(*w.sensors, w.schedule, config.seed, scenario,
+                        static_cast<std::uint64_t>(trial), thread.reports);
+  if (w.paired) pair_observations(w, thread);
+  if (steps != nullptr) {  // the step view: one pair per evaluation
+    for (std::size_t k = 0; k < steps->truth.size(); ++k) {
+      steps->record(k, thread.observations[k], records.moment(slot, k));
+    }
+  }
   for (int e = 0; e < records.estimators(); ++e) {
     const auto start = Clock::now();
     const GeneralEstimatorSpec& spec = config.estimators[static_cast<std::size_t>(e)];
-    if (spec.paired) {
-      run_paper_estimator(w, e, reports, *thread.paper[static_cast<std::size_t>(e)], records, slot);
-      records.seconds(slot, e) = std::chrono::duration<double>(Clock::now() - start).count();
-      continue;
-    }
-    est::RegistrationRunner& runner = *thread.general[static_cast<std::size_t>(e)];
-    runner.reset();
-    for (int k = 0; k < records.evaluations(); ++k) {
-      if (stop && stop->load(std::memory_order_relaxed) != 0) return;  // results discarded
-      const std::span<const model::Report> upto(reports.data(),
-                                                w.prefix[static_cast<std::size_t>(k)]);
-      const est::RegistrationEstimate& r = runner.update(upto);
-      const bool usable = r.summary.status != est::Status::singular && r.x.allFinite();
-      const std::span<double> errors = records.errors(slot, e, k);
-      Eigen::VectorXd& error = thread.error;
-      error = r.x.head(biases) - w.beta;
-      for (int i = 0; i < biases; ++i) {
-        if (w.is_bearing[static_cast<std::size_t>(i)]) error[i] = model::wrap_angle(error[i]);
-        errors[static_cast<std::size_t>(i)] = error[i];
-      }
-      const double nees_value = usable ? nees(error, r.bias_covariance, thread.nees)
-                                       : std::numeric_limits<double>::quiet_NaN();
-      // An estimator not trusted along a weak direction is not counted there.
-      const bool trusted = !w.weak || spec.estimator.entry->trusted_on_weak_geometry;
-      records.record(slot, e, k) = {nees_value, trusted && r.summary.status == est::Status::converged,
-                                    r.summary.iterations};
-    }
+    const bool done =
+        spec.paired
+            ? run_paper_estimator(w, e, thread, *thread.paper[static_cast<std::size_t>(e)], stop,
+                                  records, slot)
+            : run_general_estimator(w, e, spec, thread, stop, records, slot);
+    if (!done) return;
     records.seconds(slot, e) = std::chrono::duration<double>(Clock::now() - start).count();
+  }
+}
+
+// Where the records of one estimator and evaluation lie, trial after trial.
+struct RecordColumn {
+  const EvaluationRecord* record;
+  std::size_t record_stride;
+  const double* errors;
+  std::size_t errors_stride;
+  long count;      // trials
+  long converged;  // of them, converged
+};
+
+// Folds N biases from `first` (and with the first chunk the NEES) of one
+// estimator and evaluation, in trial order: the means over every trial and
+// over the converged ones, then the co-moments about them (two passes, one
+// division per mean).  When every trial converged, or none did, the
+// converged ones' moments are those of all, or empty: not summed again.
+template <int N>
+void fold_chunk(const RecordColumn& c, int first, GeneralEvaluationStats& st) {
+  using Scalar = Eigen::Matrix<double, 1, 1>;
+  const bool some = c.converged > 0 && c.converged < c.count;
+  const bool with_nees = first == 0;
+  double mean[N] = {}, mean_c[N] = {}, nees = 0.0, nees_c = 0.0;
+  long finite = 0, finite_c = 0;
+  for (long i = 0; i < c.count; ++i) {
+    const EvaluationRecord& r = c.record[static_cast<std::size_t>(i) * c.record_stride];
+    const double* x = c.errors + static_cast<std::size_t>(i) * c.errors_stride + first;
+    for (int j = 0; j < N; ++j) mean[j] += x[j];
+    const bool in_c = some && r.converged;
+    if (in_c) {
+      for (int j = 0; j < N; ++j) mean_c[j] += x[j];
+    }
+    if (with_nees && std::isfinite(r.nees)) {  // DESIGN R2: a usable covariance
+      nees += r.nees;
+      ++finite;
+      if (in_c) {
+        nees_c += r.nees;
+        ++finite_c;
+      }
+    }
+  }
+  for (int j = 0; j < N; ++j) {
+    mean[j] /= static_cast<double>(c.count);
+    if (some) mean_c[j] /= static_cast<double>(c.converged);
+  }
+  if (finite > 0) nees /= static_cast<double>(finite);
+  if (finite_c > 0) nees_c /= static_cast<double>(finite_c);
+  double m2[N] = {}, m2_c[N] = {}, nees_m2 = 0.0, nees_m2_c = 0.0;
+  for (long i = 0; i < c.count; ++i) {
+    const EvaluationRecord& r = c.record[static_cast<std::size_t>(i) * c.record_stride];
+    const double* x = c.errors + static_cast<std::size_t>(i) * c.errors_stride + first;
+    for (int j = 0; j < N; ++j) m2[j] += (x[j] - mean[j]) * (x[j] - mean[j]);
+    const bool in_c = some && r.converged;
+    if (in_c) {
+      for (int j = 0; j < N; ++j) m2_c[j] += (x[j] - mean_c[j]) * (x[j] - mean_c[j]);
+    }
+    if (with_nees && std::isfinite(r.nees)) {
+      nees_m2 += (r.nees - nees) * (r.nees - nees);
+      if (in_c) nees_m2_c += (r.nees - nees_c) * (r.nees - nees_c);
+    }
+  }
+  const RunningMoments<1> empty;
+  for (int j = 0; j < N; ++j) {
+    const std::size_t b = static_cast<std::size_t>(first + j);
+    st.error[b] = RunningMoments<1>::of(c.count, Scalar(mean[j]), Scalar(m2[j]));
+    st.error_converged[b] =
+        some ? RunningMoments<1>::of(c.converged, Scalar(mean_c[j]), Scalar(m2_c[j]))
+             : (c.converged > 0 ? st.error[b] : empty);
+  }
+  if (with_nees) {
+    st.nees = RunningMoments<1>::of(finite, Scalar(nees), Scalar(nees_m2));
+    st.nees_converged = some ? RunningMoments<1>::of(finite_c, Scalar(nees_c), Scalar(nees_m2_c))
+                             : (c.converged > 0 ? st.nees : empty);
+  }
+}
+
+// Folds evaluation k of trials [0, count) of a block into the block's (empty)
+// statistics.  Evaluations are independent, so threads may fold different ones.
+void fold_evaluation(const GeneralRecords& records, long count, int k,
+                     GeneralScenarioResult& block) {
+  if (count == 0) return;
+  const int biases = records.biases();
+  const std::size_t slots =
+      static_cast<std::size_t>(records.estimators()) * static_cast<std::size_t>(records.evaluations());
+  for (int e = 0; e < records.estimators(); ++e) {
+    GeneralEvaluationStats& st =
+        block.estimators[static_cast<std::size_t>(e)].evaluations[static_cast<std::size_t>(k)];
+    RecordColumn column{&records.record(0, e, k), slots, records.errors_of(0, e, k),
+                        slots * static_cast<std::size_t>(biases), count, 0};
+    for (long i = 0; i < count; ++i) {
+      const EvaluationRecord& r = records.record(i, e, k);
+      column.converged += r.converged ? 1 : 0;
+      st.iterations += r.iterations;
+    }
+    st.converged = column.converged;
+    // Chunks of at most four biases, each with its loops unrolled.
+    int first = 0;
+    do {
+      switch (std::min(biases - first, 4)) {
+        case 0:  // no bias: the NEES alone
+          fold_chunk<0>(column, first, st);
+          break;
+        case 1:
+          fold_chunk<1>(column, first, st);
+          break;
+        case 2:
+          fold_chunk<2>(column, first, st);
+          break;
+        case 3:
+          fold_chunk<3>(column, first, st);
+          break;
+        default:
+          fold_chunk<4>(column, first, st);
+          break;
+      }
+      first += 4;
+    } while (first < biases);
+  }
+  if (block.steps) {
+    block.steps->fold(static_cast<std::size_t>(k), count,
+                      [&](long i) -> const MomentRecord& {
+                        return records.moment(i, static_cast<std::size_t>(k));
+                      });
   }
 }
 
@@ -173,6 +354,7 @@ void save_statistics(const GeneralScenarioResult& r, FlatWriter& out) {
     }
     out(e.seconds);
   }
+  if (r.steps) r.steps->save(out);
   out(r.seconds);
 }
 
@@ -188,6 +370,7 @@ void load_statistics(GeneralScenarioResult& r, FlatReader& in) {
     }
     e.seconds = in();
   }
+  if (r.steps) r.steps->load(in);
   r.seconds = in();
 }
 
@@ -207,6 +390,7 @@ void merge_statistics(GeneralScenarioResult& into, const GeneralScenarioResult& 
     }
     into.estimators[e].seconds += block.estimators[e].seconds;
   }
+  if (into.steps) into.steps->merge(*block.steps);
   into.seconds += block.seconds;
 }
 
@@ -222,18 +406,36 @@ void clear_statistics(GeneralScenarioResult& r) {
     }
     e.seconds = 0.0;
   }
+  if (r.steps) r.steps->clear();
   r.seconds = 0.0;
 }
 
-std::size_t record_bytes(const GeneralConfig& config) {
-  std::size_t biases = 0;
+// The most biases a scenario estimates.
+int max_biases(const GeneralConfig& config) {
+  int biases = 0;
   for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
-    biases = std::max<std::size_t>(
-        biases, static_cast<std::size_t>(model::ParameterLayout(config.truth(s)).bias_count()));
+    biases = std::max(biases, model::ParameterLayout(config.truth(s)).bias_count());
   }
-  return config.estimators.size() * static_cast<std::size_t>(config.evaluations()) *
-             (sizeof(EvaluationRecord) + biases * sizeof(double)) +
-         config.estimators.size() * sizeof(double);
+  return biases;
+}
+
+std::size_t record_bytes(const GeneralConfig& config) {
+  return GeneralRecords::bytes_per_trial(max_biases(config), config.evaluations(),
+                                         static_cast<int>(config.estimators.size()),
+                                         config.step_moments);
+}
+
+// A trial of paper-model estimators only costs tens of microseconds: blocks of
+// 16 to 4096 trials (about 256 KiB of records, which stay in a core's L2 cache
+// from the trials to the fold) amortise a block's fork, barriers and message.
+// A trial of a general-model estimator costs milliseconds: blocks of at most
+// 16 trials give a run of a few hundred trials enough blocks to spread over
+// processes, at a merge cost far below a trial's.
+long block_size(const GeneralConfig& config) {
+  const bool cheap = std::all_of(config.estimators.begin(), config.estimators.end(),
+                                 [](const GeneralEstimatorSpec& spec) { return spec.paired; });
+  return trials_per_block(config.block_trials, record_bytes(config), config.trials,
+                          cheap ? 16 : 1, cheap ? 4096 : 16);
 }
 
 }  // namespace
@@ -254,9 +456,7 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
     : config_(config),
       threads_(threads > 0 ? threads : omp_get_max_threads()),
       stop_(stop),
-      plan_(config.scenarios.size(), config.trials,
-            trials_per_block(config.block_trials, record_bytes(config), config.trials, 1,
-                             kMaxBlockTrials)) {
+      plan_(config.scenarios.size(), config.trials, block_size(config)) {
   for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
     auto scenario = std::make_unique<Scenario>();
     ScenarioWork& w = scenario->work;
@@ -311,20 +511,20 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
       }
       result.estimators.push_back(std::move(er));
     }
-    for (const GeneralEstimatorSpec& spec : config.estimators) {
-      w.pairs.emplace_back();
-      w.pair_prefix.emplace_back();
-      if (!spec.paired) continue;
-      paper_pairs(w.truth, w.schedule, w.pairs.back());  // checked at load
+    w.paired = config.step_moments ||
+               std::any_of(config.estimators.begin(), config.estimators.end(),
+                           [](const GeneralEstimatorSpec& spec) { return spec.paired; });
+    if (w.paired) {
+      paper_pairs(w.truth, w.schedule, w.pairs);  // checked at load
       for (const double t : result.times_s) {
         std::size_t n = 0;
-        while (n < w.pairs.back().pairs.size() &&
-               w.schedule[w.pairs.back().pairs[n].first].time_s <= t + 1e-9) {
+        while (n < w.pairs.pairs.size() && w.schedule[w.pairs.pairs[n].first].time_s <= t + 1e-9) {
           ++n;
         }
-        w.pair_prefix.back().push_back(n);
+        w.pair_prefix.push_back(n);
       }
     }
+    if (config.step_moments) result.steps.emplace(w.truth, result.times_s);
     results_.push_back(std::move(result));
     scenarios_.push_back(std::move(scenario));
   }
@@ -363,34 +563,50 @@ std::vector<std::size_t> evaluation_prefixes(const GeneralConfig& config,
   return prefix;
 }
 
+// One thread's buffers for scenario w's trials, and its estimators.
+ThreadWork make_thread_work(const GeneralConfig& config, const ScenarioWork& w) {
+  ThreadWork thread;
+  thread.reports.resize(w.schedule.size());
+  const std::size_t pairs = w.pairs.pairs.size();
+  thread.bearings.resize(pairs);
+  thread.bearing_sin.resize(pairs);
+  thread.bearing_cos.resize(pairs);
+  thread.observations.resize(pairs);
+  for (const GeneralEstimatorSpec& spec : config.estimators) {
+    if (!spec.paired) {
+      thread.general.push_back(
+          spec.estimator.estimator->general()->runner(w.known, w.schedule.size()));
+      thread.paper.push_back(nullptr);
+      continue;
+    }
+    const model::RadarSetup& radar = w.truth.radars[0];
+    const est::SensorNoise noise{radar.sigma_range_m, radar.sigma_bearing_rad,
+                                 w.pairs.sigma_reference_m};
+    thread.general.push_back(nullptr);
+    thread.paper.push_back(make_recursive(spec.estimator, noise, static_cast<int>(pairs)));
+  }
+  return thread;
+}
+
 void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
   const auto start = Clock::now();
   const std::size_t s = plan_.scenario(block);
   const ScenarioWork& w = scenarios_[s]->work;
-  const int biases = scenarios_[s]->biases;
   if (!work_ || work_for_ != s) {  // this scenario's buffers, once per process
     work_ = std::make_unique<Work>();
-    work_->threads.resize(static_cast<std::size_t>(threads_));
-    for (ThreadWork& thread : work_->threads) {
-      thread.reports.resize(w.schedule.size());
-      for (std::size_t e = 0; e < config_.estimators.size(); ++e) {
-        const auto& spec = config_.estimators[e];
-        if (!spec.paired) {
-          thread.general.push_back(spec.estimator.estimator->general()->runner(w.known, w.schedule.size()));
-          thread.paper.push_back(nullptr);
-          continue;
-        }
-        const est::SensorNoise noise{w.truth.radars[0].sigma_range_m,
-                                     w.truth.radars[0].sigma_bearing_rad,
-                                     w.pairs[e].sigma_reference_m};
-        thread.general.push_back(nullptr);
-        thread.paper.push_back(
-            make_recursive(spec.estimator, noise, static_cast<int>(w.pairs[e].pairs.size())));
-      }
-    }
-    work_->records = std::make_unique<GeneralRecords>(biases, config_.evaluations(),
-                                                      static_cast<int>(config_.estimators.size()),
-                                                      plan_.trials_per_block());
+    // Each thread builds its own buffers, so they come from that thread's
+    // malloc arena and never share a cache line with another thread's.
+    std::vector<std::optional<ThreadWork>> threads(static_cast<std::size_t>(threads_));
+    RegionErrors thrown;
+#pragma omp parallel num_threads(threads_)
+    thrown.run([&] {
+      threads[static_cast<std::size_t>(omp_get_thread_num())] = make_thread_work(config_, w);
+    });
+    thrown.rethrow();
+    for (std::optional<ThreadWork>& thread : threads) work_->threads.push_back(std::move(*thread));
+    work_->records = std::make_unique<GeneralRecords>(
+        scenarios_[s]->biases, config_.evaluations(), static_cast<int>(config_.estimators.size()),
+        config_.step_moments, plan_.trials_per_block());
     work_->block = results_[s];  // the shape; only its statistics are used
     work_for_ = s;
   }
@@ -398,38 +614,27 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
   std::vector<ThreadWork>& buffers = work_->threads;
   const long first = plan_.first_trial(block);
   const long count = trials_in(block);
-  RegionErrors thrown;
-#pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
-  for (long i = 0; i < count; ++i) {
-    thrown.run([&] {
-      run_trial(config_, w, s, first + i, buffers[static_cast<std::size_t>(omp_get_thread_num())],
-                stop_, records, i);
-    });
-  }
-  thrown.rethrow();
   GeneralScenarioResult& out = work_->block;
   clear_statistics(out);
+  const StepMoments* steps = results_[s].steps ? &*results_[s].steps : nullptr;
   const int evaluations = records.evaluations();
+  RegionErrors thrown;
+#pragma omp parallel num_threads(threads_)
+  {
+#pragma omp for schedule(dynamic, 1)
+    for (long i = 0; i < count; ++i) {
+      thrown.run([&] {
+        run_trial(config_, w, steps, s, first + i,
+                  buffers[static_cast<std::size_t>(omp_get_thread_num())], stop_, records, i);
+      });
+    }
+#pragma omp for schedule(static)
+    for (int k = 0; k < evaluations; ++k) fold_evaluation(records, count, k, out);
+  }
+  thrown.rethrow();
   for (long i = 0; i < count; ++i) {  // trial order
     for (int e = 0; e < records.estimators(); ++e) {
-      GeneralEstimatorResult& er = out.estimators[static_cast<std::size_t>(e)];
-      for (int k = 0; k < evaluations; ++k) {
-        const EvaluationRecord& rec = records.record(i, e, k);
-        const std::span<const double> errors = records.errors(i, e, k);
-        GeneralEvaluationStats& st = er.evaluations[static_cast<std::size_t>(k)];
-        for (int b = 0; b < biases; ++b) {
-          const Eigen::Matrix<double, 1, 1> error(errors[static_cast<std::size_t>(b)]);
-          st.error[static_cast<std::size_t>(b)].add(error);
-          if (rec.converged) st.error_converged[static_cast<std::size_t>(b)].add(error);
-        }
-        if (std::isfinite(rec.nees)) {
-          st.nees.add(Eigen::Matrix<double, 1, 1>(rec.nees));
-          if (rec.converged) st.nees_converged.add(Eigen::Matrix<double, 1, 1>(rec.nees));
-        }
-        st.converged += rec.converged ? 1 : 0;
-        st.iterations += rec.iterations;
-      }
-      er.seconds += records.seconds(i, e);
+      out.estimators[static_cast<std::size_t>(e)].seconds += records.seconds(i, e);
     }
   }
   out.seconds = std::chrono::duration<double>(Clock::now() - start).count();
@@ -471,6 +676,22 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
   execute_options.stop = options.stop;
   execute(run, execute_options);
   return std::move(run.results());
+}
+
+double estimated_memory_bytes(const GeneralConfig& config) {
+  const double evaluations = config.evaluations();
+  const double estimators = static_cast<double>(config.estimators.size());
+  const double biases = max_biases(config);
+  const double per_evaluation =
+      estimators * (sizeof(GeneralEvaluationStats) + 2.0 * biases * sizeof(RunningMoments<1>)) +
+      biases * sizeof(double) +
+      (config.step_moments ? sizeof(sim::TruthSample) + sizeof(MomentStepStats) + 96.0 : 0.0);
+  const double statistics = static_cast<double>(config.scenarios.size()) * evaluations *
+                            per_evaluation;
+  const double records =
+      static_cast<double>(block_size(config)) * static_cast<double>(record_bytes(config));
+  const double text = evaluations * (700.0 + 600.0 * estimators * std::max(1.0, biases / 2.0));
+  return statistics + records + text;
 }
 
 }  // namespace biasreg::app

@@ -8,14 +8,16 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "app/config/general_config.hpp"
 #include "app/run/blocked_run.hpp"
-#include "app/run/monte_carlo.hpp"
 #include "app/run/running_stats.hpp"
+#include "app/run/step_moments.hpp"
 
 namespace biasreg::app {
 
@@ -53,7 +55,19 @@ struct GeneralScenarioResult {
   std::vector<Eigen::VectorXd> bound_variance;  ///< DESIGN G4 per evaluation
   std::vector<WeakDirection> weak;              ///< DESIGN G9
   std::vector<GeneralEstimatorResult> estimators;
+  /// The paper form's step view (config.step_moments), evaluation k being step k.
+  std::optional<StepMoments> steps;
   double seconds = 0.0;
+};
+
+struct RunOptions {
+  int threads = 0;  ///< 0: OpenMP's default
+  /// Called after each block with (trials done, trials in all); may throw to stop.
+  std::function<void(long, long)> on_progress;
+  /// Non-zero asks the run to stop: trials check it between evaluations (the
+  /// paper's estimators between steps), so a long trial ends soon; the
+  /// results are then incomplete.
+  const std::atomic<int>* stop = nullptr;
 };
 
 /// The general runner's blocks (as PaperRun's): block b is trials
@@ -105,5 +119,10 @@ std::vector<std::size_t> evaluation_prefixes(const GeneralConfig& config,
 /// The whole run in this process.
 std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& config,
                                                            const RunOptions& options);
+
+/// Bytes the run will hold at its peak (every scenario's statistics, one
+/// block of trial records, one scenario's output text): an upper estimate for
+/// refusing what the machine cannot hold.
+double estimated_memory_bytes(const GeneralConfig& config);
 
 }  // namespace biasreg::app

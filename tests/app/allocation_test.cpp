@@ -7,7 +7,8 @@
 #include <new>
 
 #include "app/config/general_config.hpp"
-#include "app/run/monte_carlo.hpp"
+#include "app/config/run_config.hpp"
+#include "app/run/general_monte_carlo.hpp"
 #include "sim/registration_world.hpp"
 
 namespace {
@@ -46,9 +47,13 @@ std::atomic<long> g_allocations{0};
 namespace biasreg::app {
 namespace {
 
-TEST(PerTrialLoop, AllocatesNothingAfterTheFirstTrial) {
+// The paper form's trials through the one runner (its step view on), every
+// paper-model estimator on the pairs: blocks after the first allocate nothing.
+TEST(PerTrialLoop, AllocatesNothingAfterTheFirstBlock) {
   RunConfig config;
   config.steps = 50;
+  config.trials = 64;
+  config.block_trials = 16;
   ScenarioConfig ct;
   ct.name = "ct";
   ct.motion = {sim::MotionKind::constant_turn,
@@ -66,12 +71,12 @@ TEST(PerTrialLoop, AllocatesNothingAfterTheFirstTrial) {
   config.estimators.push_back(make_estimator("wnls", "wnls-corrected", {{"weights", "corrected"}}));
   config.estimators.push_back(make_estimator("ekf", "ukf", {{"update", "unscented"}}));
 
-  const auto truth = sim::make_truth(config.scenarios[0].motion, config.steps, 1.0);
-  TrialRunner runner(config);
-  TrialRecords records(config.steps, static_cast<int>(config.estimators.size()), 1);
-  runner.run(0, truth, 0, records.trial(0));  // warm-up: buffers reach their capacity
+  GeneralRun run(general_form(config), 1, nullptr);
+  ASSERT_EQ(run.blocks(), 4u);
+  std::vector<double> statistics;
+  run.compute(0, statistics);  // warm-up: buffers reach their capacity
   const long before = g_allocations.load();
-  for (long trial = 1; trial <= 20; ++trial) runner.run(0, truth, trial, records.trial(0));
+  for (std::size_t block = 1; block < run.blocks(); ++block) run.compute(block, statistics);
   EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_GT(before, 0);  // the counter does count
 }

@@ -11,10 +11,10 @@
 #include <random>
 
 #include "app/app_test_helpers.hpp"
+#include "app/config/run_config.hpp"
 #include "app/io/input_error.hpp"
 #include "app/run/checkpoint.hpp"
 #include "app/run/general_monte_carlo.hpp"
-#include "app/run/monte_carlo.hpp"
 #include "app/run/running_stats.hpp"
 
 namespace biasreg::app {
@@ -80,12 +80,13 @@ TEST(RunningMoments, SavedAndLoadedExactly) {
   EXPECT_THROW(back.load(short_reader), std::runtime_error);
 }
 
-RunConfig paper_config() {
+// The paper form's run (its general form, with the step view).
+GeneralConfig paper_config() {
   RunConfig c = load_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper.toml");
   c.trials = 90;
   c.steps = 12;
   c.block_trials = 16;  // 6 blocks per scenario, the last one short
-  return c;
+  return general_form(c);
 }
 
 GeneralConfig general_config() {
@@ -147,8 +148,8 @@ void expect_resumed_equal(const Config& config) {
   EXPECT_TRUE(same_bits(untimed_totals(reversed), expected));
 }
 
-TEST(BlockedRun, PaperRunResumedFromAnyBlockEqualsUninterrupted) {
-  expect_resumed_equal<PaperRun>(paper_config());
+TEST(BlockedRun, PaperFormResumedFromAnyBlockEqualsUninterrupted) {
+  expect_resumed_equal<GeneralRun>(paper_config());
 }
 
 TEST(BlockedRun, GeneralRunResumedFromAnyBlockEqualsUninterrupted) {
@@ -156,9 +157,9 @@ TEST(BlockedRun, GeneralRunResumedFromAnyBlockEqualsUninterrupted) {
 }
 
 TEST(BlockedRun, SequenceOfRunsNumbersTheirBlocksInOrder) {
-  RunConfig a = paper_config(), b = paper_config();
+  GeneralConfig a = paper_config(), b = paper_config();
   b.trials = 20;  // 2 blocks per scenario
-  PaperRun ra(a, 1, nullptr), rb(b, 1, nullptr);
+  GeneralRun ra(a, 1, nullptr), rb(b, 1, nullptr);
   RunSequence sequence({&ra, &rb});
   EXPECT_EQ(sequence.blocks(), ra.blocks() + rb.blocks());
   EXPECT_EQ(sequence.trials_in(ra.blocks() - 1), 90 - 5 * 16);
@@ -182,12 +183,12 @@ class CheckpointFile : public ::testing::Test {
     return {"paper.toml", "[run]\ntrials = 90\n", config.trials, config.seed, 0, 0};
   }
   test::TempDir dir;
-  RunConfig config = paper_config();
+  GeneralConfig config = paper_config();
   std::string path = (dir.path() / "ck").string();
 };
 
 // The totals of the first `blocks` blocks of `run`, saved to `path`.
-void save_blocks(PaperRun& run, const std::string& path, const RunIdentity& identity,
+void save_blocks(GeneralRun& run, const std::string& path, const RunIdentity& identity,
                  std::size_t blocks) {
   Checkpoint checkpoint(path, identity, 1e9);
   checkpoint.resume(run);
@@ -202,9 +203,9 @@ void save_blocks(PaperRun& run, const std::string& path, const RunIdentity& iden
 }
 
 TEST_F(CheckpointFile, SavedAndResumed) {
-  PaperRun run(config, 1, nullptr);
+  GeneralRun run(config, 1, nullptr);
   save_blocks(run, path, identity(), 4);
-  PaperRun back(config, 1, nullptr);
+  GeneralRun back(config, 1, nullptr);
   Checkpoint again(path, identity(), 1e9);
   EXPECT_EQ(again.resume(back), 4u);
   EXPECT_TRUE(same_bits(totals_of(back), totals_of(run)));
@@ -234,7 +235,7 @@ TEST_F(CheckpointFile, AFolderOrAnUnwritablePlaceIsRefusedBeforeAnyWork) {
 }
 
 TEST_F(CheckpointFile, AnotherRunsIsRefused) {
-  PaperRun run(config, 1, nullptr);
+  GeneralRun run(config, 1, nullptr);
   save_blocks(run, path, identity(), 0);
   for (int change = 0; change < 3; ++change) {
     RunIdentity other = identity();
@@ -249,15 +250,15 @@ TEST_F(CheckpointFile, AnotherRunsIsRefused) {
       EXPECT_NE(std::string(e.what()).find("another run"), std::string::npos) << e.what();
     }
   }
-  RunConfig fewer_blocks = config;
+  GeneralConfig fewer_blocks = config;
   fewer_blocks.block_trials = 32;
-  PaperRun other_plan(fewer_blocks, 1, nullptr);
+  GeneralRun other_plan(fewer_blocks, 1, nullptr);
   Checkpoint planned(path, identity(), 1e9);
   EXPECT_THROW(planned.resume(other_plan), InputError);
 }
 
 TEST_F(CheckpointFile, ADamagedOneOrAnotherFileIsRefused) {
-  PaperRun run(config, 1, nullptr);
+  GeneralRun run(config, 1, nullptr);
   save_blocks(run, path, identity(), 1);
   const std::string bytes = test::read_file(path);
   const auto refusal = [&](const std::string& content) {

@@ -1,4 +1,4 @@
-#include "app/run/monte_carlo.hpp"
+#include "app/run/general_monte_carlo.hpp"
 
 #include <fmt/format.h>
 #include <signal.h>
@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "app/app_test_helpers.hpp"
+#include "app/config/run_config.hpp"
 #include "app/io/run_output.hpp"
 #include "estimators/error_model.hpp"
 #include "test_helpers.hpp"
@@ -21,6 +22,12 @@ namespace biasreg::app {
 namespace {
 
 namespace fs = std::filesystem;
+
+// The paper form's run: its general form through the one runner.
+std::vector<GeneralScenarioResult> run_monte_carlo(const RunConfig& config,
+                                                   const RunOptions& options) {
+  return run_general_monte_carlo(general_form(config), options);
+}
 
 RunConfig small_config(long trials, int steps) {
   RunConfig c = load_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper.toml");
@@ -73,8 +80,8 @@ TEST(MonteCarlo, SeedChangesTheResults) {
   RunConfig a = small_config(20, 5), b = a;
   b.seed = 7;
   const auto ra = run_monte_carlo(a, {}), rb = run_monte_carlo(b, {});
-  EXPECT_NE(ra[0].estimators[0].steps.back().error.mean()[0],
-            rb[0].estimators[0].steps.back().error.mean()[0]);
+  EXPECT_NE(ra[0].estimators[0].evaluations.back().error[0].mean()[0],
+            rb[0].estimators[0].evaluations.back().error[0].mean()[0]);
 }
 
 // Monte-Carlo moments of e against M1-M2.  With M trials the sample mean has
@@ -86,18 +93,19 @@ TEST(MonteCarlo, MomentsMatchTheModel) {
   const RunConfig config = small_config(4000, 6);
   const auto results = run_monte_carlo(config, {});
   const double M = static_cast<double>(config.trials);
-  for (const ScenarioResult& s : results) {
+  for (const GeneralScenarioResult& r : results) {
+    const StepMoments& s = *r.steps;
     for (std::size_t k = 0; k < s.truth.size(); ++k) {
       const MomentStepStats& m = s.moments[k];
       const Eigen::Matrix2d& C = s.model_covariance[k];
       const Eigen::Matrix2d mc = m.error.covariance();
       for (int i = 0; i < 2; ++i) {
         const double se_mean = std::sqrt(C(i, i) / M);
-        EXPECT_NEAR(m.error.mean()[i], s.model_mean[k][i], 5 * se_mean) << s.name << " step " << k;
-        EXPECT_NEAR(m.cond_mean.mean()[i], s.model_mean[k][i], 5 * se_mean) << s.name;
+        EXPECT_NEAR(m.error.mean()[i], s.model_mean[k][i], 5 * se_mean) << r.name << " step " << k;
+        EXPECT_NEAR(m.cond_mean.mean()[i], s.model_mean[k][i], 5 * se_mean) << r.name;
         for (int j = 0; j < 2; ++j) {
           const double se_cov = std::sqrt((C(i, j) * C(i, j) + C(i, i) * C(j, j)) / M);
-          EXPECT_NEAR(mc(i, j), C(i, j), 5 * se_cov) << s.name << " step " << k << " " << i << j;
+          EXPECT_NEAR(mc(i, j), C(i, j), 5 * se_cov) << r.name << " step " << k << " " << i << j;
         }
       }
       const Eigen::Vector3d cond = m.cond_covariance.mean();
@@ -117,12 +125,12 @@ TEST(MonteCarlo, NeesOfConsistentEstimatorsIsTwo) {
   add_all_estimators(config);
   const auto results = run_monte_carlo(config, {});
   const double M = static_cast<double>(config.trials);
-  for (const ScenarioResult& s : results) {
-    for (const EstimatorResult& e : s.estimators) {
+  for (const GeneralScenarioResult& s : results) {
+    for (const GeneralEstimatorResult& e : s.estimators) {
       // Inconsistent by design: the paper's measured weights (DESIGN E2) and the
       // Taylor baseline; the EKF's motion model is approximate on the ct target.
       if (e.name == "wnls" || e.name == "taylor" || e.name == "ekf") continue;
-      EXPECT_NEAR(e.steps.back().nees.mean()[0], 2.0, 4 * 2.0 / std::sqrt(M))
+      EXPECT_NEAR(e.evaluations.back().nees.mean()[0], 2.0, 4 * 2.0 / std::sqrt(M))
           << s.name << " " << e.name;
     }
   }
