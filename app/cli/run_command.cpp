@@ -312,6 +312,7 @@ int run_paper(const RunRequest& request, Processes& processes) {
   return staged_run(request, processes, [&](const fs::path& dir, RunOptions& options,
                                             Progress* progress) {
     std::vector<std::unique_ptr<GeneralRun>> runs;
+    runs.reserve(general.size());
     for (const GeneralConfig& c : general) {
       runs.push_back(std::make_unique<GeneralRun>(c, options.threads, options.stop));
     }

@@ -279,7 +279,7 @@ void fold_chunk(const RecordColumn& c, int first, GeneralEvaluationStats& st) {
   }
   const RunningMoments<1> empty;
   for (int j = 0; j < N; ++j) {
-    const std::size_t b = static_cast<std::size_t>(first + j);
+    const std::size_t b = static_cast<std::size_t>(first) + static_cast<std::size_t>(j);
     st.error[b] = RunningMoments<1>::of(c.count, Scalar(mean[j]), Scalar(m2[j]));
     st.error_converged[b] =
         some ? RunningMoments<1>::of(c.converged, Scalar(mean_c[j]), Scalar(m2_c[j]))
