@@ -1,10 +1,11 @@
-// The Monte-Carlo runner of the general model (DESIGN 8, 4, 5): every scenario
-// x estimator of a general config over M trials, each estimator evaluated at
-// every multiple of the report period on the reports stamped up to then,
-// warm-started from its previous evaluation.  As in the paper runner, trials
-// run in fixed blocks, each trial from its own stream, folded in trial order
-// and the blocks merged in block order: every statistic is bit-identical for
-// any thread or process count.
+// The one Monte-Carlo runner (DESIGN 8, 4, 5): every scenario x estimator of a
+// general config over M trials, each estimator evaluated at every multiple of
+// the report period on the reports stamped up to then, warm-started from its
+// previous evaluation.  A paper-form config runs as its general form
+// (general_form), with the step view of its moments beside the estimators.
+// Trials run in fixed blocks, each trial from its own stream, folded in trial
+// order and the blocks merged in block order: every statistic is
+// bit-identical for any thread or process count.
 #pragma once
 
 #include <atomic>
@@ -70,8 +71,8 @@ struct RunOptions {
   const std::atomic<int>* stop = nullptr;
 };
 
-/// The general runner's blocks (as PaperRun's): block b is trials
-/// [j B, (j + 1) B) of scenario b / J.
+/// The runner's blocks: block b is trials [j B, (j + 1) B) of scenario b / J
+/// (B trials per block, J blocks per scenario).
 class GeneralRun final : public BlockedRun {
  public:
   /// threads 0: OpenMP's default.
