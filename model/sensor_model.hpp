@@ -78,11 +78,14 @@ class DiagonalNoise {
   /// Angles wrapped in place.
   void wrap(Measurement& z) const;
   /// z + sigma * normals, angles wrapped: a noisy measurement (the simulator).
-  void perturb(Measurement& z, const double* normals) const {
-    const int n = std::min(static_cast<int>(z.size()), kMaxMeasurement);
+  void perturb(Measurement& z, const double* normals) const { perturb(z, normals, z); }
+  /// out = h + sigma * normals, angles wrapped (out of h's size; may be h).
+  void perturb(const Measurement& h, const double* normals, Measurement& out) const {
+    const int n = std::min(static_cast<int>(h.size()), kMaxMeasurement);
+    if (out.size() != n) out.resize(n);
     for (int i = 0; i < n; ++i) {
-      z[i] += sigma_[i] * normals[i];
-      if (wraps_[static_cast<std::size_t>(i)]) z[i] = wrap_angle(z[i]);
+      const double z = h[i] + sigma_[i] * normals[i];
+      out[i] = wraps_[static_cast<std::size_t>(i)] ? wrap_angle(z) : z;
     }
   }
 

@@ -83,9 +83,12 @@ void generate_reports(const model::Sensors& sensors, std::span<const model::Repo
       end += 4 * n;
       blocks -= n;
     }
+    const model::Report& h = schedule[k];
     model::Report& r = out[k];
-    r = schedule[k];
-    sensors[r.sensor].noise().perturb(r.value, z + next);
+    r.time_s = h.time_s;
+    r.sensor = h.sensor;
+    r.target = h.target;
+    sensors[h.sensor].noise().perturb(h.value, z + next, r.value);
     next += dimension;
   }
 }

@@ -145,21 +145,34 @@ void pair_observations(const ScenarioWork& w, ThreadWork& thread) {
 bool run_paper_estimator(const ScenarioWork& w, int e, const ThreadWork& thread,
                          est::RecursiveEstimator& estimator, const std::atomic<int>* stop,
                          GeneralRecords& records, long slot) {
-  estimator.reset();
-  std::size_t done = 0;
-  est::BiasEstimate r;
-  for (int k = 0; k < records.evaluations(); ++k) {
-    for (const std::size_t upto = w.pair_prefix[static_cast<std::size_t>(k)]; done < upto;
-         ++done) {
-      if (stopped(stop)) return false;  // results discarded
-      r = estimator.update(thread.observations[done]);
-    }
+  const auto record = [&](int k, const est::BiasEstimate& r) {
     const Eigen::Vector2d error(r.bias[0] - w.beta[0], model::wrap_angle(r.bias[1] - w.beta[1]));
     const std::span<double> errors = records.errors(slot, e, k);
     errors[0] = error[0];
     errors[1] = error[1];
     records.record(slot, e, k) = {nees(error, r.covariance), r.status == est::Status::converged,
                                   r.iterations};
+  };
+  estimator.reset();
+  std::size_t done = 0;
+  for (int k = 0; k < records.evaluations(); ++k) {
+    const std::size_t upto = w.pair_prefix[static_cast<std::size_t>(k)];
+    if (done == upto) {  // no new pair: the estimate stands (none yet: the empty one)
+      if (k == 0) {
+        record(k, est::BiasEstimate{});
+      } else {
+        records.record(slot, e, k) = records.record(slot, e, k - 1);
+        const std::span<double> previous = records.errors(slot, e, k - 1);
+        std::copy(previous.begin(), previous.end(), records.errors(slot, e, k).begin());
+      }
+      continue;
+    }
+    for (; done + 1 < upto; ++done) {
+      if (stopped(stop)) return false;  // results discarded
+      estimator.update(thread.observations[done]);
+    }
+    if (stopped(stop)) return false;
+    record(k, estimator.update(thread.observations[done++]));
   }
   return true;
 }
@@ -224,57 +237,59 @@ struct RecordColumn {
   std::size_t record_stride;
   const double* errors;
   std::size_t errors_stride;
-  long count;      // trials
-  long converged;  // of them, converged
+  long count;  // trials
 };
 
-// Folds N biases from `first` (and with the first chunk the NEES) of one
-// estimator and evaluation, in trial order: the means over every trial and
-// over the converged ones, then the co-moments about them (two passes, one
-// division per mean).  When every trial converged, or none did, the
-// converged ones' moments are those of all, or empty: not summed again.
-template <int N>
-void fold_chunk(const RecordColumn& c, int first, GeneralEvaluationStats& st) {
+// Folds N biases from `first` of one estimator and evaluation (and, with
+// kNees, the NEES: DESIGN R2, over the trials with a usable covariance), in
+// trial order: the means over every trial and over the `converged` ones, then
+// the co-moments about them (two passes, one division per mean).  When every
+// trial converged, or none did, the converged ones' moments are those of all,
+// or empty: not summed again.
+template <int N, bool kNees>
+void fold_chunk(const RecordColumn& c, int first, long converged, GeneralEvaluationStats& st) {
   using Scalar = Eigen::Matrix<double, 1, 1>;
-  const bool some = c.converged > 0 && c.converged < c.count;
-  const bool with_nees = first == 0;
-  double mean[N] = {}, mean_c[N] = {}, nees = 0.0, nees_c = 0.0;
+  constexpr int M = N > 0 ? N : 1;
+  const bool some = converged > 0 && converged < c.count;
+  double mean[M] = {}, mean_c[M] = {}, nees = 0.0, nees_c = 0.0;
   long finite = 0, finite_c = 0;
-  for (long i = 0; i < c.count; ++i) {
-    const EvaluationRecord& r = c.record[static_cast<std::size_t>(i) * c.record_stride];
-    const double* x = c.errors + static_cast<std::size_t>(i) * c.errors_stride + first;
-    for (int j = 0; j < N; ++j) mean[j] += x[j];
-    const bool in_c = some && r.converged;
-    if (in_c) {
-      for (int j = 0; j < N; ++j) mean_c[j] += x[j];
-    }
-    if (with_nees && std::isfinite(r.nees)) {  // DESIGN R2: a usable covariance
-      nees += r.nees;
-      ++finite;
-      if (in_c) {
-        nees_c += r.nees;
-        ++finite_c;
+  {
+    for (long i = 0; i < c.count; ++i) {
+      const EvaluationRecord* r = c.record + static_cast<std::size_t>(i) * c.record_stride;
+      const double* x = c.errors + static_cast<std::size_t>(i) * c.errors_stride + first;
+      for (int j = 0; j < N; ++j) mean[j] += x[j];
+      if (some && r->converged) {
+        for (int j = 0; j < N; ++j) mean_c[j] += x[j];
+      }
+      if (kNees && std::isfinite(r->nees)) {
+        nees += r->nees;
+        ++finite;
+        if (r->converged) {
+          nees_c += r->nees;
+          ++finite_c;
+        }
       }
     }
   }
   for (int j = 0; j < N; ++j) {
     mean[j] /= static_cast<double>(c.count);
-    if (some) mean_c[j] /= static_cast<double>(c.converged);
+    if (some) mean_c[j] /= static_cast<double>(converged);
   }
   if (finite > 0) nees /= static_cast<double>(finite);
   if (finite_c > 0) nees_c /= static_cast<double>(finite_c);
-  double m2[N] = {}, m2_c[N] = {}, nees_m2 = 0.0, nees_m2_c = 0.0;
-  for (long i = 0; i < c.count; ++i) {
-    const EvaluationRecord& r = c.record[static_cast<std::size_t>(i) * c.record_stride];
-    const double* x = c.errors + static_cast<std::size_t>(i) * c.errors_stride + first;
-    for (int j = 0; j < N; ++j) m2[j] += (x[j] - mean[j]) * (x[j] - mean[j]);
-    const bool in_c = some && r.converged;
-    if (in_c) {
-      for (int j = 0; j < N; ++j) m2_c[j] += (x[j] - mean_c[j]) * (x[j] - mean_c[j]);
-    }
-    if (with_nees && std::isfinite(r.nees)) {
-      nees_m2 += (r.nees - nees) * (r.nees - nees);
-      if (in_c) nees_m2_c += (r.nees - nees_c) * (r.nees - nees_c);
+  double m2[M] = {}, m2_c[M] = {}, nees_m2 = 0.0, nees_m2_c = 0.0;
+  {
+    for (long i = 0; i < c.count; ++i) {
+      const EvaluationRecord* r = c.record + static_cast<std::size_t>(i) * c.record_stride;
+      const double* x = c.errors + static_cast<std::size_t>(i) * c.errors_stride + first;
+      for (int j = 0; j < N; ++j) m2[j] += (x[j] - mean[j]) * (x[j] - mean[j]);
+      if (some && r->converged) {
+        for (int j = 0; j < N; ++j) m2_c[j] += (x[j] - mean_c[j]) * (x[j] - mean_c[j]);
+      }
+      if (kNees && std::isfinite(r->nees)) {
+        nees_m2 += (r->nees - nees) * (r->nees - nees);
+        if (r->converged) nees_m2_c += (r->nees - nees_c) * (r->nees - nees_c);
+      }
     }
   }
   const RunningMoments<1> empty;
@@ -282,13 +297,34 @@ void fold_chunk(const RecordColumn& c, int first, GeneralEvaluationStats& st) {
     const std::size_t b = static_cast<std::size_t>(first) + static_cast<std::size_t>(j);
     st.error[b] = RunningMoments<1>::of(c.count, Scalar(mean[j]), Scalar(m2[j]));
     st.error_converged[b] =
-        some ? RunningMoments<1>::of(c.converged, Scalar(mean_c[j]), Scalar(m2_c[j]))
-             : (c.converged > 0 ? st.error[b] : empty);
+        some ? RunningMoments<1>::of(converged, Scalar(mean_c[j]), Scalar(m2_c[j]))
+             : (converged > 0 ? st.error[b] : empty);
   }
-  if (with_nees) {
+  if (kNees) {
     st.nees = RunningMoments<1>::of(finite, Scalar(nees), Scalar(nees_m2));
-    st.nees_converged = some ? RunningMoments<1>::of(finite_c, Scalar(nees_c), Scalar(nees_m2_c))
-                             : (c.converged > 0 ? st.nees : empty);
+    st.nees_converged = RunningMoments<1>::of(finite_c, Scalar(nees_c), Scalar(nees_m2_c));
+  }
+}
+
+// The chunk of n (at most 4) biases from `first`, with the NEES on the first.
+void fold_biases(const RecordColumn& c, int first, int n, long converged,
+                 GeneralEvaluationStats& st) {
+  const bool nees = first == 0;
+  switch (n) {
+    case 0:  // no bias: the NEES alone
+      return fold_chunk<0, true>(c, first, converged, st);
+    case 1:
+      return nees ? fold_chunk<1, true>(c, first, converged, st)
+                  : fold_chunk<1, false>(c, first, converged, st);
+    case 2:
+      return nees ? fold_chunk<2, true>(c, first, converged, st)
+                  : fold_chunk<2, false>(c, first, converged, st);
+    case 3:
+      return nees ? fold_chunk<3, true>(c, first, converged, st)
+                  : fold_chunk<3, false>(c, first, converged, st);
+    default:
+      return nees ? fold_chunk<4, true>(c, first, converged, st)
+                  : fold_chunk<4, false>(c, first, converged, st);
   }
 }
 
@@ -303,34 +339,20 @@ void fold_evaluation(const GeneralRecords& records, long count, int k,
   for (int e = 0; e < records.estimators(); ++e) {
     GeneralEvaluationStats& st =
         block.estimators[static_cast<std::size_t>(e)].evaluations[static_cast<std::size_t>(k)];
-    RecordColumn column{&records.record(0, e, k), slots, records.errors_of(0, e, k),
-                        slots * static_cast<std::size_t>(biases), count, 0};
+    const RecordColumn column{&records.record(0, e, k), slots, records.errors_of(0, e, k),
+                              slots * static_cast<std::size_t>(biases), count};
+    long converged = 0;
+    double iterations = 0.0;
     for (long i = 0; i < count; ++i) {
-      const EvaluationRecord& r = records.record(i, e, k);
-      column.converged += r.converged ? 1 : 0;
-      st.iterations += r.iterations;
+      const EvaluationRecord& r = column.record[static_cast<std::size_t>(i) * slots];
+      converged += r.converged ? 1 : 0;
+      iterations += r.iterations;
     }
-    st.converged = column.converged;
-    // Chunks of at most four biases, each with its loops unrolled.
-    int first = 0;
+    st.converged = converged;
+    st.iterations = iterations;
+    int first = 0;  // chunks of at most four biases, each with its loops unrolled
     do {
-      switch (std::min(biases - first, 4)) {
-        case 0:  // no bias: the NEES alone
-          fold_chunk<0>(column, first, st);
-          break;
-        case 1:
-          fold_chunk<1>(column, first, st);
-          break;
-        case 2:
-          fold_chunk<2>(column, first, st);
-          break;
-        case 3:
-          fold_chunk<3>(column, first, st);
-          break;
-        default:
-          fold_chunk<4>(column, first, st);
-          break;
-      }
+      fold_biases(column, first, std::min(biases - first, 4), converged, st);
       first += 4;
     } while (first < biases);
   }
@@ -563,9 +585,9 @@ std::vector<std::size_t> evaluation_prefixes(const GeneralConfig& config,
   return prefix;
 }
 
-// One thread's buffers for scenario w's trials, and its estimators.
-ThreadWork make_thread_work(const GeneralConfig& config, const ScenarioWork& w) {
-  ThreadWork thread;
+// One thread's buffers for scenario w's trials, and its estimators, made in
+// place (a NeesWork is not copied: its factorisation is not yet made).
+void make_thread_work(const GeneralConfig& config, const ScenarioWork& w, ThreadWork& thread) {
   thread.reports.resize(w.schedule.size());
   const std::size_t pairs = w.pairs.pairs.size();
   thread.bearings.resize(pairs);
@@ -585,7 +607,6 @@ ThreadWork make_thread_work(const GeneralConfig& config, const ScenarioWork& w) 
     thread.general.push_back(nullptr);
     thread.paper.push_back(make_recursive(spec.estimator, noise, static_cast<int>(pairs)));
   }
-  return thread;
 }
 
 void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
@@ -596,14 +617,18 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
     work_ = std::make_unique<Work>();
     // Each thread builds its own buffers, so they come from that thread's
     // malloc arena and never share a cache line with another thread's.
-    std::vector<std::optional<ThreadWork>> threads(static_cast<std::size_t>(threads_));
+    work_->threads.resize(static_cast<std::size_t>(threads_));
     RegionErrors thrown;
 #pragma omp parallel num_threads(threads_)
     thrown.run([&] {
-      threads[static_cast<std::size_t>(omp_get_thread_num())] = make_thread_work(config_, w);
+      make_thread_work(config_, w, work_->threads[static_cast<std::size_t>(omp_get_thread_num())]);
     });
-    thrown.rethrow();
-    for (std::optional<ThreadWork>& thread : threads) work_->threads.push_back(std::move(*thread));
+    try {
+      thrown.rethrow();
+    } catch (...) {
+      work_.reset();  // no half-made buffers for the next block
+      throw;
+    }
     work_->records = std::make_unique<GeneralRecords>(
         scenarios_[s]->biases, config_.evaluations(), static_cast<int>(config_.estimators.size()),
         config_.step_moments, plan_.trials_per_block());
