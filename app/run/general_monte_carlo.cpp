@@ -8,6 +8,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <limits>
 #include <optional>
@@ -141,17 +142,21 @@ void pair_observations(const ScenarioWork& w, ThreadWork& thread) {
   }
 }
 
-// A paper-model estimator over the pairs.  False when the run was stopped.
+// A paper-model estimator over the pairs (its two biases, range and
+// bearing, the scenario's only ones).  False when the run was stopped.
 bool run_paper_estimator(const ScenarioWork& w, int e, const ThreadWork& thread,
                          est::RecursiveEstimator& estimator, const std::atomic<int>* stop,
                          GeneralRecords& records, long slot) {
+  assert(records.biases() == 2);  // paper_pairs: one radar, offsets only
+  EvaluationRecord* out = &records.record(slot, e, 0);  // evaluation k at out[k]
+  double* errors = records.errors(slot, e, 0).data();   // and its errors at 2 k
   const auto record = [&](int k, const est::BiasEstimate& r) {
-    const Eigen::Vector2d error(r.bias[0] - w.beta[0], model::wrap_angle(r.bias[1] - w.beta[1]));
-    const std::span<double> errors = records.errors(slot, e, k);
-    errors[0] = error[0];
-    errors[1] = error[1];
-    records.record(slot, e, k) = {nees(error, r.covariance), r.status == est::Status::converged,
-                                  r.iterations};
+    const double range = r.bias[0] - w.beta[0];
+    const double bearing = model::wrap_angle(r.bias[1] - w.beta[1]);
+    errors[2 * k] = range;
+    errors[2 * k + 1] = bearing;
+    out[k] = {nees(Eigen::Vector2d(range, bearing), r.covariance),
+              r.status == est::Status::converged, r.iterations};
   };
   estimator.reset();
   std::size_t done = 0;
@@ -161,9 +166,9 @@ bool run_paper_estimator(const ScenarioWork& w, int e, const ThreadWork& thread,
       if (k == 0) {
         record(k, est::BiasEstimate{});
       } else {
-        records.record(slot, e, k) = records.record(slot, e, k - 1);
-        const std::span<double> previous = records.errors(slot, e, k - 1);
-        std::copy(previous.begin(), previous.end(), records.errors(slot, e, k).begin());
+        out[k] = out[k - 1];
+        errors[2 * k] = errors[2 * k - 2];
+        errors[2 * k + 1] = errors[2 * k - 1];
       }
       continue;
     }
