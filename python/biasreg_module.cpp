@@ -34,7 +34,6 @@
 #include "estimators/observation.hpp"
 #include "estimators/registration_bound.hpp"
 #include "sim/registration_world.hpp"
-#include "sim/trial_generator.hpp"
 
 namespace py = pybind11;
 namespace fs = std::filesystem;
@@ -298,23 +297,29 @@ app::GeneralConfig load_general(const std::string& path, const Scratch& scratch)
   return checked(scratch, [&] { return app::load_general_config(path); });
 }
 
+// The paper form's trial in its own columns: drawn by the general world from
+// the config's general form (a radar report and a GPS fix per step).
 py::dict simulate_paper(const app::RunConfig& c, std::size_t scenario, long trial) {
-  const auto truth = sim::make_truth(c.scenarios[scenario].motion, c.steps, c.sample_time_s);
-  std::vector<sim::SensorSample> samples(truth.size());
-  sim::generate_trial(truth, c.radar, c.gps, c.seed, scenario, static_cast<std::uint64_t>(trial),
-                      samples);
-  const auto n = static_cast<py::ssize_t>(truth.size());
+  const app::GeneralConfig general = app::general_form(c);
+  const model::RegistrationSetup truth = general.truth(scenario);
+  const std::vector<model::Report> schedule = sim::report_schedule(truth, general.duration_s);
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(truth, schedule, c.seed, scenario, static_cast<std::uint64_t>(trial),
+                        reports);
+  const auto n = static_cast<py::ssize_t>(reports.size() / 2);
   Array time(n), range(n), bearing(n), gps({n, py::ssize_t{2}}), truth_xy({n, py::ssize_t{2}});
+  const model::TargetSetup& target = truth.targets.front();
   for (py::ssize_t k = 0; k < n; ++k) {
-    const auto& s = samples[static_cast<std::size_t>(k)];
-    const auto& p = truth[static_cast<std::size_t>(k)];
-    time.mutable_at(k) = p.time_s;
-    range.mutable_at(k) = s.range_m;
-    bearing.mutable_at(k) = s.bearing_rad;
-    gps.mutable_at(k, 0) = s.gps_m.x();
-    gps.mutable_at(k, 1) = s.gps_m.y();
-    truth_xy.mutable_at(k, 0) = p.position_m.x();
-    truth_xy.mutable_at(k, 1) = p.position_m.y();
+    const model::Report& radar = reports[2 * static_cast<std::size_t>(k)];
+    const model::Report& fix = reports[2 * static_cast<std::size_t>(k) + 1];
+    const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, radar.time_s);
+    time.mutable_at(k) = radar.time_s;
+    range.mutable_at(k) = radar.value[0];
+    bearing.mutable_at(k) = radar.value[1];
+    gps.mutable_at(k, 0) = fix.value[0];
+    gps.mutable_at(k, 1) = fix.value[1];
+    truth_xy.mutable_at(k, 0) = p.x();
+    truth_xy.mutable_at(k, 1) = p.y();
   }
   py::dict out;
   out["time_s"] = time;
