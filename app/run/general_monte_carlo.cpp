@@ -150,7 +150,7 @@ bool run_paper_estimator(const ScenarioWork& w, int e, const ThreadWork& thread,
   assert(records.biases() == 2);  // paper_pairs: one radar, offsets only
   EvaluationRecord* out = &records.record(slot, e, 0);  // evaluation k at out[k]
   double* errors = records.errors(slot, e, 0).data();   // and its errors at 2 k
-  const auto record = [&](int k, const est::BiasEstimate& r) {
+  const auto record = [&](std::size_t k, const est::BiasEstimate& r) {
     const double range = r.bias[0] - w.beta[0];
     const double bearing = model::wrap_angle(r.bias[1] - w.beta[1]);
     errors[2 * k] = range;
@@ -160,8 +160,8 @@ bool run_paper_estimator(const ScenarioWork& w, int e, const ThreadWork& thread,
   };
   estimator.reset();
   std::size_t done = 0;
-  for (int k = 0; k < records.evaluations(); ++k) {
-    const std::size_t upto = w.pair_prefix[static_cast<std::size_t>(k)];
+  for (std::size_t k = 0; k < static_cast<std::size_t>(records.evaluations()); ++k) {
+    const std::size_t upto = w.pair_prefix[k];
     if (done == upto) {  // no new pair: the estimate stands (none yet: the empty one)
       if (k == 0) {
         record(k, est::BiasEstimate{});
@@ -254,7 +254,7 @@ struct RecordColumn {
 template <int N, bool kNees>
 void fold_chunk(const RecordColumn& c, int first, long converged, GeneralEvaluationStats& st) {
   using Scalar = Eigen::Matrix<double, 1, 1>;
-  constexpr int M = N > 0 ? N : 1;
+  constexpr int M = std::max(N, 1);  // no zero-length arrays
   const bool some = converged > 0 && converged < c.count;
   double mean[M] = {}, mean_c[M] = {}, nees = 0.0, nees_c = 0.0;
   long finite = 0, finite_c = 0;
