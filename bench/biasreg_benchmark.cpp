@@ -229,7 +229,7 @@ BENCHMARK(trial_generator);
 // constant-velocity target): generation, pairs, moments, wnls and taylor over
 // 50 recursive steps, the fold; per trial.
 void paper_trial(benchmark::State& state) {
-  app::RunConfig config = app::load_config(BIASREG_SOURCE_DIR "/configs/paper.toml");
+  app::RunConfig config = app::load_paper_config(BIASREG_SOURCE_DIR "/configs/paper.toml");
   config.trials = 64;
   config.block_trials = 64;
   app::GeneralRun run(app::general_form(config), 1, nullptr);
@@ -247,7 +247,7 @@ BENCHMARK(paper_trial)->Unit(benchmark::kMicrosecond);
 
 // The paper's run (3 targets x trials x 50 steps, wnls + taylor, moments, CRLB).
 void paper_run(benchmark::State& state) {
-  app::RunConfig config = app::load_config(BIASREG_SOURCE_DIR "/configs/paper.toml");
+  app::RunConfig config = app::load_paper_config(BIASREG_SOURCE_DIR "/configs/paper.toml");
   config.trials = 1000;
   app::RunOptions options;
   options.threads = static_cast<int>(state.range(0));
@@ -281,7 +281,7 @@ void block_merge(benchmark::State& state, const Config& config) {
 
 void block_merge_paper(benchmark::State& state) {
   block_merge<app::GeneralRun>(
-      state, app::general_form(app::load_config(BIASREG_SOURCE_DIR "/configs/paper.toml")));
+      state, app::general_form(app::load_paper_config(BIASREG_SOURCE_DIR "/configs/paper.toml")));
 }
 BENCHMARK(block_merge_paper);
 

@@ -26,7 +26,6 @@
 #include "app/cli/estimate_command.hpp"
 #include "app/config/estimator_spec.hpp"
 #include "app/config/general_config.hpp"
-#include "app/config/run_config.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/run_output.hpp"
 #include "app/run/general_monte_carlo.hpp"
@@ -289,20 +288,15 @@ void check_scenario(long scenario, std::size_t scenarios) {
   }
 }
 
-app::RunConfig load(const std::string& path, const Scratch& scratch) {
-  return checked(scratch, [&] { return app::load_config(path); });
-}
-
-app::GeneralConfig load_general(const std::string& path, const Scratch& scratch) {
-  return checked(scratch, [&] { return app::load_general_config(path); });
+app::GeneralConfig load(const std::string& path, const Scratch& scratch) {
+  return checked(scratch, [&] { return app::load_run_config(path); });
 }
 
 // The paper form's trial in its own columns: drawn by the general world from
 // the config's general form (a radar report and a GPS fix per step).
-py::dict simulate_paper(const app::RunConfig& c, std::size_t scenario, long trial) {
-  const app::GeneralConfig general = app::general_form(c);
-  const model::RegistrationSetup truth = general.truth(scenario);
-  const std::vector<model::Report> schedule = sim::report_schedule(truth, general.duration_s);
+py::dict simulate_paper(const app::GeneralConfig& c, std::size_t scenario, long trial) {
+  const model::RegistrationSetup truth = c.truth(scenario);
+  const std::vector<model::Report> schedule = sim::report_schedule(truth, c.duration_s);
   std::vector<model::Report> reports(schedule.size());
   sim::generate_reports(truth, schedule, c.seed, scenario, static_cast<std::uint64_t>(trial),
                         reports);
@@ -330,10 +324,10 @@ py::dict simulate_paper(const app::RunConfig& c, std::size_t scenario, long tria
   return out;
 }
 
-py::dict bound_paper(const app::RunConfig& c) {
+py::dict bound_paper(const app::GeneralConfig& c) {
   py::dict out;
   py::list scenarios;
-  for (const app::GeneralScenarioResult& s : app::general_scenario_bounds(app::general_form(c))) {
+  for (const app::GeneralScenarioResult& s : app::general_scenario_bounds(c)) {
     const auto n = static_cast<py::ssize_t>(s.times_s.size());
     Array time(n), crlb({n, py::ssize_t{2}}), g4({n, py::ssize_t{2}});
     for (py::ssize_t k = 0; k < n; ++k) {
@@ -502,21 +496,17 @@ py::dict simulate(const py::object& config, long scenario, long trial) {
   Scratch scratch;
   const std::string path = config_file(config, scratch, "config");
   if (trial < 0) throw py::value_error(fmt::format("trial {}: must be >= 0", trial));
-  if (app::is_general_form(path)) {
-    const app::GeneralConfig c = load_general(path, scratch);
-    check_scenario(scenario, c.scenarios.size());
-    return simulate_general(c, static_cast<std::size_t>(scenario), trial);
-  }
-  const app::RunConfig c = load(path, scratch);
+  const app::GeneralConfig c = load(path, scratch);
   check_scenario(scenario, c.scenarios.size());
-  return simulate_paper(c, static_cast<std::size_t>(scenario), trial);
+  const auto index = static_cast<std::size_t>(scenario);
+  return c.step_moments ? simulate_paper(c, index, trial) : simulate_general(c, index, trial);
 }
 
 py::dict bound(const py::object& config) {
   Scratch scratch;
   const std::string path = config_file(config, scratch, "config");
-  if (app::is_general_form(path)) return bound_general(load_general(path, scratch));
-  return bound_paper(load(path, scratch));
+  const app::GeneralConfig c = load(path, scratch);
+  return c.step_moments ? bound_paper(c) : bound_general(c);
 }
 
 // -------------------------------------------------------------------- run
@@ -732,25 +722,24 @@ std::unique_ptr<est::ConfiguredEstimator> no_configure(est::OptionReader&) { ret
 const est::EstimatorEntry kPythonEntry{"python", "an estimator written in Python", {},
                                        no_configure, PythonEstimator::kModels};
 
-app::EstimatorSpec& spec_of(app::EstimatorSpec& spec) { return spec; }
-app::EstimatorSpec& spec_of(app::GeneralEstimatorSpec& spec) { return spec.estimator; }
-
-// The user estimators as specs of either form, named apart from the config's.
-template <class Spec>
-void add_user_estimators(const py::dict& estimators, std::vector<Spec>& specs) {
+// The user estimators beside the config's, named apart from them; on the
+// paired reports in the paper form.
+void add_user_estimators(const py::dict& estimators, app::GeneralConfig& config) {
+  std::vector<app::GeneralEstimatorSpec>& specs = config.estimators;
   for (const auto& [key, fn] : estimators) {
     if (!PyCallable_Check(fn.ptr())) throw py::type_error("estimators: values must be callables");
     const auto name = py::cast<std::string>(key);
-    for (Spec& spec : specs) {
-      if (spec_of(spec).name == name) {
+    for (const app::GeneralEstimatorSpec& spec : specs) {
+      if (spec.name() == name) {
         throw py::value_error(
             fmt::format("estimators: '{}' is already an estimator of the config", name));
       }
     }
-    Spec spec;
-    spec_of(spec) = {
+    app::GeneralEstimatorSpec spec;
+    spec.estimator = {
         name, &kPythonEntry,
         std::make_shared<PythonEstimator>(py::reinterpret_borrow<py::object>(fn), name)};
+    spec.paired = config.step_moments;
     specs.push_back(std::move(spec));
   }
 }
@@ -798,7 +787,7 @@ constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
 // summary.json's document with, per estimator, the RMSE per step (N x 2) and
 // the NEES per step (N; NaN where no trial had a usable covariance): the
 // numbers of rmse.csv and nees.csv, taken from the results themselves.
-py::dict paper_results(const app::RunConfig& config,
+py::dict paper_results(const app::GeneralConfig& config,
                        const std::vector<app::GeneralScenarioResult>& results) {
   py::dict summary = py::cast<py::dict>(json(app::run_summary(config, results, 0.0).dump()));
   const py::list scenarios = as_list(summary["scenarios"]);
@@ -860,39 +849,25 @@ py::dict general_results(const app::GeneralConfig& config,
   return summary;
 }
 
-py::dict run_paper(app::RunConfig c, std::optional<long> trials, std::optional<int> threads,
-                   std::optional<std::uint64_t> seed, const py::dict& estimators,
-                   const std::optional<std::string>& out) {
+// DESIGN 8.  The base run of the config: a [sweep] runs in the command only.
+py::dict run_config(app::GeneralConfig c, std::optional<long> trials, std::optional<int> threads,
+                    std::optional<std::uint64_t> seed, const py::dict& estimators,
+                    const std::optional<std::string>& out) {
   if (trials) c.trials = *trials;
   if (seed) c.seed = *seed;
-  add_user_estimators(estimators, c.estimators);
-  const app::GeneralConfig general = app::general_form(c);
-  const auto results = run_stoppable<std::vector<app::GeneralScenarioResult>>(
-      threads,
-      [&](const app::RunOptions& options) { return app::run_general_monte_carlo(general, options); });
-  if (out) {
-    fs::create_directories(*out);
-    app::write_run(*out, c, results, 0.0);
-  }
-  return paper_results(c, results);
-}
-
-// DESIGN 8.  The base run of the config, as the paper form's: a [sweep] runs
-// in the command only.
-py::dict run_general(app::GeneralConfig c, std::optional<long> trials, std::optional<int> threads,
-                     std::optional<std::uint64_t> seed, const py::dict& estimators,
-                     const std::optional<std::string>& out) {
-  if (trials) c.trials = *trials;
-  if (seed) c.seed = *seed;
-  add_user_estimators(estimators, c.estimators);
+  add_user_estimators(estimators, c);
   const auto results = run_stoppable<std::vector<app::GeneralScenarioResult>>(
       threads,
       [&](const app::RunOptions& options) { return app::run_general_monte_carlo(c, options); });
   if (out) {
     fs::create_directories(*out);
-    app::write_general_run(*out, c, results, 0.0);
+    if (c.step_moments) {
+      app::write_run(*out, c, results, 0.0);
+    } else {
+      app::write_general_run(*out, c, results, 0.0);
+    }
   }
-  return general_results(c, results);
+  return c.step_moments ? paper_results(c, results) : general_results(c, results);
 }
 
 py::dict run(const py::object& config, std::optional<long> trials, std::optional<int> threads,
@@ -901,10 +876,7 @@ py::dict run(const py::object& config, std::optional<long> trials, std::optional
   Scratch scratch;
   const std::string path = config_file(config, scratch, "config");
   if (trials && (*trials < 1 || *trials > 1000000000)) throw py::value_error("trials: 1 to 1e9");
-  if (app::is_general_form(path)) {
-    return run_general(load_general(path, scratch), trials, threads, seed, estimators, out);
-  }
-  return run_paper(load(path, scratch), trials, threads, seed, estimators, out);
+  return run_config(load(path, scratch), trials, threads, seed, estimators, out);
 }
 
 }  // namespace

@@ -17,7 +17,6 @@
 #include <thread>
 
 #include "app/config/general_config.hpp"
-#include "app/config/run_config.hpp"
 #include "app/io/file_lock.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/run_output.hpp"
@@ -253,91 +252,53 @@ void check_memory(const std::vector<GeneralConfig>& runs, const std::string& key
   }
 }
 
-// The general form (DESIGN 8).
-int run_general(const RunRequest& request, Processes& processes) {
-  GeneralConfig config = load_general_config(request.config_path);
+// Either form (DESIGN 8; the paper form as its general form, written with the
+// paper's step tables): the base run and every sweep value, as one sequence
+// of blocks.
+int run_config(const RunRequest& request, Processes& processes) {
+  GeneralConfig config = load_run_config(request.config_path);
   check_trials(request);
-  if (request.trials) config.trials = *request.trials;
-  if (request.seed) config.seed = *request.seed;
-  for (GeneralConfig& swept : config.sweep_configs) {
-    if (request.trials) swept.trials = *request.trials;
-    if (request.seed) swept.seed = *request.seed;
-  }
+  const bool paper = config.step_moments;
   std::vector<GeneralConfig> all{config};
   all.insert(all.end(), config.sweep_configs.begin(), config.sweep_configs.end());
-  check_memory(all, "run.duration_s");
+  for (GeneralConfig& c : all) {
+    if (request.trials) c.trials = *request.trials;
+    if (request.seed) c.seed = *request.seed;
+  }
+  check_memory(all, paper ? "run.steps" : "run.duration_s");
   return staged_run(request, processes, [&](const fs::path& dir, RunOptions& options,
                                             Progress* progress) {
-    // The base run and every sweep value, as one sequence of blocks.
     std::vector<std::unique_ptr<GeneralRun>> runs;
-    runs.push_back(std::make_unique<GeneralRun>(config, options.threads, options.stop));
-    for (const GeneralConfig& swept : config.sweep_configs) {
-      runs.push_back(std::make_unique<GeneralRun>(swept, options.threads, options.stop));
+    runs.reserve(all.size());
+    for (const GeneralConfig& c : all) {
+      runs.push_back(std::make_unique<GeneralRun>(c, options.threads, options.stop));
     }
     if (processes.rank == 0) warn_weak_directions(runs);
     const std::unique_ptr<Checkpoint> checkpoint =
-        make_checkpoint(request, processes, config.path, config.trials, config.seed);
-    const auto start = Clock::now();
-    execute_all(parts_of(runs), processes, options, progress, checkpoint.get());
-    if (processes.rank != 0) return;
-    write_general_run(dir, config, runs[0]->results(),
-                      std::chrono::duration<double>(Clock::now() - start).count());
-    if (!config.sweep_configs.empty()) {
-      std::vector<GeneralSweepPoint> points;
-      for (std::size_t v = 0; v < config.sweep_configs.size(); ++v) {
-        points.push_back({config.sweep_values[v], std::move(runs[v + 1]->results())});
-      }
-      write_general_sweep(dir, points);
-    }
-  });
-}
-
-// The paper form (DESIGN 6): shorthand for its general form, written with the
-// paper's step tables.
-int run_paper(const RunRequest& request, Processes& processes) {
-  RunConfig config = load_config(request.config_path);
-  check_trials(request);
-  if (request.trials) config.trials = *request.trials;
-  if (request.seed) config.seed = *request.seed;
-  // The base run and every sweep value.
-  std::vector<GeneralConfig> general{general_form(config)};
-  if (config.sweep) {
-    for (double value : config.sweep->values) {
-      RunConfig swept = config;
-      apply_parameter(swept, config.sweep->parameter, value);  // validated at load
-      general.push_back(general_form(swept));
-    }
-  }
-  check_memory(general, "run.steps");
-  return staged_run(request, processes, [&](const fs::path& dir, RunOptions& options,
-                                            Progress* progress) {
-    std::vector<std::unique_ptr<GeneralRun>> runs;
-    runs.reserve(general.size());
-    for (const GeneralConfig& c : general) {
-      runs.push_back(std::make_unique<GeneralRun>(c, options.threads, options.stop));
-    }
-    const std::unique_ptr<Checkpoint> checkpoint =
-        make_checkpoint(request, processes, config.path, config.trials, config.seed);
+        make_checkpoint(request, processes, config.path, all[0].trials, all[0].seed);
     const auto start = Clock::now();
     execute_all(parts_of(runs), processes, options, progress, checkpoint.get());
     if (processes.rank != 0) return;
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-    write_run(dir, config, runs[0]->results(), seconds);
-    if (config.sweep) {
-      std::vector<SweepPoint> points;
-      for (std::size_t v = 0; v < config.sweep->values.size(); ++v) {
-        std::vector<GeneralScenarioResult>& r = runs[v + 1]->results();
-        double point_seconds = 0.0;
-        for (const GeneralScenarioResult& scenario : r) point_seconds += scenario.seconds;
-        points.push_back({config.sweep->values[v], std::move(r), point_seconds});
-      }
-      write_sweep(dir, points);
+    std::vector<SweepPoint> points;
+    for (std::size_t v = 0; v < config.sweep_values.size(); ++v) {
+      std::vector<GeneralScenarioResult>& r = runs[v + 1]->results();
+      double point_seconds = 0.0;
+      for (const GeneralScenarioResult& scenario : r) point_seconds += scenario.seconds;
+      points.push_back({config.sweep_values[v], std::move(r), point_seconds});
+    }
+    if (paper) {
+      write_run(dir, all[0], runs[0]->results(), seconds);
+      if (!points.empty()) write_sweep(dir, points);
+    } else {
+      write_general_run(dir, all[0], runs[0]->results(), seconds);
+      if (!points.empty()) write_general_sweep(dir, points);
     }
     if (::isatty(STDERR_FILENO) == 1) {
       const double total = std::chrono::duration<double>(Clock::now() - start).count();
       std::fprintf(stderr,
                    "biasreg: %ld trials x %zu scenarios x %zu run(s) in %.2f s; results in %s\n",
-                   config.trials, config.scenarios.size(), runs.size(), total,
+                   all[0].trials, config.scenarios.size(), runs.size(), total,
                    request.out_dir.c_str());
     }
   });
@@ -351,8 +312,7 @@ int run_monte_carlo_command(const RunRequest& request) {
   processes.cluster = cluster.get();
   processes.rank = cluster ? cluster->rank() : 0;
   try {
-    return is_general_form(request.config_path) ? run_general(request, processes)
-                                                : run_paper(request, processes);
+    return run_config(request, processes);
   } catch (const InputError&) {
     // Every process reads the same config and command line and fails alike;
     // the first one prints the message and exits 2.

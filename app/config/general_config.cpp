@@ -259,42 +259,53 @@ namespace {
 GeneralConfig load_general_table(const std::string& path, const toml::table& root);
 }  // namespace
 
+void read_sweep(const std::string& path, const toml::table& root, const SweepEdit& edit,
+                const std::function<GeneralConfig(const toml::table&)>& load,
+                GeneralConfig& config) {
+  const toml::table* sweep = sub_table(path, root, "sweep");
+  if (!sweep) return;
+  TableReader t(path, *sweep, "sweep.");
+  config.sweep_parameter = t.required_string("parameter");
+  const toml::node* values = t.find("values");
+  if (!values) t.fail("values", "missing (required)");
+  const toml::array* array = values->as_array();
+  if (!array || array->empty()) t.fail("values", "expected a non-empty array of numbers");
+  if (array->size() > 1000) t.fail("values", "at most 1000 values");
+  std::vector<bool> integers;
+  for (const toml::node& v : *array) {
+    const std::optional<double> value = exact_number(v);
+    if (!v.is_number() || !value || !std::isfinite(*value)) {
+      throw InputError(path, line_of(v), "sweep.values",
+                       "expected a finite number (integers up to 2^53)");
+    }
+    config.sweep_values.push_back(*value);
+    integers.push_back(v.is_integer());
+  }
+  t.finish();
+  for (std::size_t i = 0; i < config.sweep_values.size(); ++i) {  // each must make a valid config
+    const double value = config.sweep_values[i];
+    toml::table swept = root;
+    swept.erase("sweep");
+    const std::string error = edit(swept, config.sweep_parameter, value, integers[i]);
+    if (!error.empty()) t.fail("parameter", error);
+    try {
+      config.sweep_configs.push_back(load(swept));
+    } catch (const InputError& e) {
+      t.fail("values", fmt::format("value {} makes {} wrong: {}", value,
+                                   e.field().empty() ? "the config" : e.field(), e.message()));
+    }
+  }
+}
+
 GeneralConfig load_general_config(const std::string& path) {
   const toml::table root = parse_toml_file(path);
   GeneralConfig config = load_general_table(path, root);
-  if (const toml::table* sweep = sub_table(path, root, "sweep")) {
-    TableReader t(path, *sweep, "sweep.");
-    config.sweep_parameter = t.required_string("parameter");
-    const toml::node* values = t.find("values");
-    if (!values) t.fail("values", "missing (required)");
-    const toml::array* array = values->as_array();
-    if (!array || array->empty()) t.fail("values", "expected a non-empty array of numbers");
-    if (array->size() > 1000) t.fail("values", "at most 1000 values");
-    std::vector<bool> integers;
-    for (const toml::node& v : *array) {
-      const std::optional<double> value = exact_number(v);
-      if (!v.is_number() || !value || !std::isfinite(*value)) {
-        throw InputError(path, line_of(v), "sweep.values",
-                         "expected a finite number (integers up to 2^53)");
-      }
-      config.sweep_values.push_back(*value);
-      integers.push_back(v.is_integer());
-    }
-    t.finish();
-    for (std::size_t i = 0; i < config.sweep_values.size(); ++i) {  // each must make a valid config
-      const double value = config.sweep_values[i];
-      toml::table swept = root;
-      swept.erase("sweep");
-      const std::string error = set_numeric_key(swept, config.sweep_parameter, value, integers[i]);
-      if (!error.empty()) t.fail("parameter", error);
-      try {
-        config.sweep_configs.push_back(load_general_table(path, swept));
-      } catch (const InputError& e) {
-        t.fail("values", fmt::format("value {} makes {} wrong: {}", value,
-                                     e.field().empty() ? "the config" : e.field(), e.message()));
-      }
-    }
-  }
+  read_sweep(
+      path, root,
+      [](toml::table& document, const std::string& parameter, double value, bool integer) {
+        return set_numeric_key(document, parameter, value, integer);
+      },
+      [&](const toml::table& document) { return load_general_table(path, document); }, config);
   return config;
 }
 

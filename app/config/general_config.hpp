@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -100,5 +101,20 @@ model::RegistrationSetup load_sensors_config(const std::string& path, std::vecto
 bool is_general_form(const std::string& path);
 
 GeneralConfig load_general_config(const std::string& path);
+
+/// The one sweep mechanism of both forms (DESIGN 4, 8): `[sweep]`'s parameter
+/// and values (at most 1000), and at each value the config that `load` reads
+/// from the document with that value set by `edit` (which returns an error
+/// text, empty on success; `integer`: the value was written as an integer).
+/// A value that makes the config wrong is refused at `sweep.values`.
+using SweepEdit = std::function<std::string(toml::table& document, const std::string& parameter,
+                                            double value, bool integer)>;
+void read_sweep(const std::string& path, const toml::table& root, const SweepEdit& edit,
+                const std::function<GeneralConfig(const toml::table&)>& load,
+                GeneralConfig& config);
+
+/// A run config of either form, its sweep expanded: the paper form read as
+/// shorthand for its general form (run_config.hpp, general_form).
+GeneralConfig load_run_config(const std::string& path);
 
 }  // namespace biasreg::app

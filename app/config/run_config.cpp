@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "app/config/option_readers.hpp"
+#include "app/config/toml_path.hpp"
 #include "app/config/toml_reader.hpp"
 #include "app/io/input_error.hpp"
 
@@ -162,78 +163,6 @@ std::pair<std::string, std::string> world_problem(const RunConfig& c) {
   return {};
 }
 
-}  // namespace
-
-std::string apply_parameter(RunConfig& config, const std::string& parameter, double value) {
-  auto positive = [&](double& target) -> std::string {
-    if (!(value > 0.0)) return fmt::format("value {} must be > 0 for {}", value, parameter);
-    target = value;
-    return {};
-  };
-  if (parameter == "radar.range_bias_m") {
-    config.radar.range_bias_m = value;
-    return {};
-  }
-  if (parameter == "radar.bearing_bias_rad") {
-    config.radar.bearing_bias_rad = value;
-    return {};
-  }
-  if (parameter == "radar.sigma_range_m") return positive(config.radar.sigma_range_m);
-  if (parameter == "radar.sigma_bearing_rad") return positive(config.radar.sigma_bearing_rad);
-  if (parameter == "gps.sigma_m") return positive(config.gps.sigma_m);
-  if (parameter == "run.sample_time_s") return positive(config.sample_time_s);
-  if (parameter == "run.steps") {
-    if (value < 1.0 || value != std::floor(value) || value > 1e7) {
-      return fmt::format("value {} must be a whole number >= 1 for run.steps", value);
-    }
-    config.steps = static_cast<int>(value);
-    return {};
-  }
-  // scenario.KEY (every scenario) or scenario.NAME.KEY (one).
-  if (parameter.rfind("scenario.", 0) == 0) {
-    std::string rest = parameter.substr(9);
-    std::string only;
-    if (const auto dot = rest.find('.'); dot != std::string::npos) {
-      only = rest.substr(0, dot);
-      rest = rest.substr(dot + 1);
-    }
-    bool matched = false;
-    for (ScenarioConfig& s : config.scenarios) {
-      if (!only.empty() && s.name != only) continue;
-      sim::TargetMotion& m = s.motion;
-      if (rest == "range_m" && s.start_range_m) {
-        if (!(value > 0.0)) return fmt::format("value {} must be > 0 for {}", value, parameter);
-        s.start_range_m = value;
-      } else if (rest == "bearing_rad" && s.start_bearing_rad) {
-        s.start_bearing_rad = value;
-      } else if (rest == "speed_mps" && m.kind == sim::MotionKind::constant_turn) {
-        m.speed_mps = value;
-      } else if (rest == "turn_rate_radps" && m.kind == sim::MotionKind::constant_turn) {
-        m.turn_rate_radps = value;
-      } else if (rest == "heading_rad" && m.kind == sim::MotionKind::constant_turn) {
-        m.heading_rad = value;
-      } else {
-        continue;
-      }
-      matched = true;
-    }
-    place_polar_starts(config);
-    if (!matched) {
-      return fmt::format(
-          "no scenario has the numeric key '{}' (sweepable: range_m and "
-          "bearing_rad of polar starts, speed_mps, heading_rad, turn_rate_radps)",
-          rest);
-    }
-    return {};
-  }
-  return fmt::format(
-      "'{}' is not a sweepable numeric key (run.steps, run.sample_time_s, "
-      "radar.*, gps.sigma_m, scenario[.NAME].KEY)",
-      parameter);
-}
-
-namespace {
-
 // [run], [radar], [gps]: each optional, each key with its default.
 void read_run_radar_gps(const std::string& path, const toml::table& root, RunConfig& config) {
   if (const toml::table* run = sub_table(path, root, "run")) {
@@ -310,51 +239,70 @@ void read_estimators(const std::string& path, const toml::table& root, RunConfig
   }
 }
 
-// [sweep]: a parameter and its values, each of which must make a valid config.
-void read_sweep(const std::string& path, const toml::table& root, RunConfig& config) {
-  if (const toml::table* sweep = sub_table(path, root, "sweep")) {
-    TableReader t(path, *sweep, "sweep.");
-    SweepConfig s;
-    s.parameter = t.required_string("parameter");
-    const toml::node* values = t.find("values");
-    if (!values) t.fail("values", "missing (required)");
-    const toml::array* array = values->as_array();
-    if (!array || array->empty()) t.fail("values", "expected a non-empty array of numbers");
-    for (const toml::node& v : *array) {
-      const std::optional<double> value = exact_number(v);
-      if (!v.is_number() || !value || !std::isfinite(*value)) {
-        throw InputError(path, line_of(v), "sweep.values",
-                         "expected a finite number (integers up to 2^53)");
-      }
-      s.values.push_back(*value);
-    }
-    t.finish();
-    for (double value : s.values) {  // every value must make a valid config
-      RunConfig probe = config;
-      const std::string error = apply_parameter(probe, s.parameter, value);
-      if (!error.empty()) t.fail(error.rfind("value", 0) == 0 ? "values" : "parameter", error);
-      if (const auto [field, message] = world_problem(probe); !field.empty()) {
-        t.fail("values", fmt::format("value {} makes {} wrong: {}", value, field, message));
-      }
-    }
-    config.sweep = std::move(s);
-  }
-}
-
-}  // namespace
-
-RunConfig load_config(const std::string& path) {
-  const toml::table root = parse_toml_file(path);
+RunConfig read_paper_table(const std::string& path, const toml::table& root) {
   RunConfig config;
   config.path = path;
-
   TableReader top(path, root, "");
   for (const char* key : {"run", "radar", "gps", "scenario", "estimator", "sweep"}) top.find(key);
   top.finish();
   read_run_radar_gps(path, root, config);
   read_scenarios(path, root, config);
   read_estimators(path, root, config);
-  read_sweep(path, root, config);
+  return config;
+}
+
+}  // namespace
+
+std::string set_paper_key(toml::table& document, const std::string& parameter, double value,
+                          bool integer) {
+  const std::string table = parameter.substr(0, parameter.find('.'));
+  if (parameter.rfind("scenario.", 0) != 0) {
+    if ((table == "run" || table == "radar" || table == "gps") && !document.get(table)) {
+      document.insert(table, toml::table{});
+    }
+    return set_numeric_key(document, parameter, value, integer);
+  }
+  // scenario.KEY (every scenario that has it) or scenario.NAME.KEY (one).
+  std::string key = parameter.substr(9);
+  std::string only;
+  if (const auto dot = key.find('.'); dot != std::string::npos) {
+    only = key.substr(0, dot);
+    key = key.substr(dot + 1);
+  }
+  toml::array* scenarios = document.get("scenario") ? document.get("scenario")->as_array() : nullptr;
+  bool matched = false;
+  for (std::size_t i = 0; scenarios && i < scenarios->size(); ++i) {
+    const toml::table* s = (*scenarios)[i].as_table();
+    if (!s || !s->get(key) || (!only.empty() && s->get("name") &&
+                               s->get("name")->value<std::string>() != only)) {
+      continue;
+    }
+    const std::string error =
+        set_numeric_key(document, fmt::format("scenario[{}].{}", i, key), value, integer);
+    if (!error.empty()) return error;
+    matched = true;
+  }
+  if (!matched) {
+    return fmt::format("no scenario{} has the numeric key '{}' (scenario.KEY or "
+                       "scenario.NAME.KEY: a key the scenario sets)",
+                       only.empty() ? std::string() : fmt::format(" named '{}'", only), key);
+  }
+  return {};
+}
+
+RunConfig load_paper_config(const std::string& path) {
+  return read_paper_table(path, parse_toml_file(path));
+}
+
+GeneralConfig load_run_config(const std::string& path) {
+  if (is_general_form(path)) return load_general_config(path);
+  const toml::table root = parse_toml_file(path);
+  GeneralConfig config = general_form(read_paper_table(path, root));
+  read_sweep(path, root, set_paper_key,
+             [&](const toml::table& document) {
+               return general_form(read_paper_table(path, document));
+             },
+             config);
   return config;
 }
 

@@ -24,11 +24,6 @@ struct ScenarioConfig {
   std::optional<double> start_range_m, start_bearing_rad;
 };
 
-struct SweepConfig {
-  std::string parameter;  ///< dotted path, e.g. "radar.bearing_bias_rad"
-  std::vector<double> values;
-};
-
 struct RunConfig {
   std::string path;
   long trials = 1000;
@@ -42,14 +37,14 @@ struct RunConfig {
   sim::GpsParams gps;
   std::vector<ScenarioConfig> scenarios;
   std::vector<EstimatorSpec> estimators;
-  std::optional<SweepConfig> sweep;
 
   est::SensorNoise noise() const {
     return {radar.sigma_range_m, radar.sigma_bearing_rad, gps.sigma_m};
   }
 };
 
-RunConfig load_config(const std::string& path);
+/// The paper form's file, without its [sweep] (load_run_config expands that).
+RunConfig load_paper_config(const std::string& path);
 
 /// The general form the paper form is shorthand for (DESIGN 8, last point):
 /// one radar "radar" at the origin with the offsets estimated, scanning every
@@ -58,8 +53,10 @@ RunConfig load_config(const std::string& path);
 /// t = 0) with the step view of the moments; the estimators on the pairs.
 GeneralConfig general_form(const RunConfig& config);
 
-/// Sets the numeric key named by a sweep's dotted path.  Returns an error text
-/// (empty on success) so the loader can report it at the sweep's line.
-std::string apply_parameter(RunConfig& config, const std::string& parameter, double value);
+/// Sets a paper-form sweep parameter in the document: `run.KEY`, `radar.KEY`
+/// or `gps.KEY` (the table added if absent), `scenario.KEY` in every scenario
+/// that has KEY, `scenario.NAME.KEY` in the one named.  Returns an error text.
+std::string set_paper_key(toml::table& document, const std::string& parameter, double value,
+                          bool integer);
 
 }  // namespace biasreg::app

@@ -165,7 +165,7 @@ struct StepTables {
   std::string errors = kErrorsHeader, nees = kNeesHeader;
 };
 
-void add_step_rows(const RunConfig& config, const GeneralScenarioResult& s,
+void add_step_rows(const GeneralConfig& config, const GeneralScenarioResult& s,
                    const GeneralEstimatorResult& e, StepTables& t) {
   const std::vector<sim::TruthSample>& truth = s.steps->truth;
   const std::size_t steps = truth.size();
@@ -191,20 +191,20 @@ void add_step_rows(const RunConfig& config, const GeneralScenarioResult& s,
                           num(mean[0]), num(mean[1]), num(bound[0]), num(bound[1]), num(nees));
     const Eigen::Vector2d sd = st.sd;
     t.estimates += fmt::format("{},{},{},{},{},{}\n", k + 1, e.name,
-                               num(config.radar.range_bias_m + mean[0]), num(sd[0]),
-                               num(config.radar.bearing_bias_rad + mean[1]), num(sd[1]));
+                               num(config.radars[0].biases[0] + mean[0]), num(sd[0]),
+                               num(config.radars[0].biases[1] + mean[1]), num(sd[1]));
   }
 }
 
 // summary.json's entry of one paper-model estimator.
-nlohmann::ordered_json estimator_json(const RunConfig& config, const GeneralScenarioResult& s,
+nlohmann::ordered_json estimator_json(const GeneralConfig& config, const GeneralScenarioResult& s,
                                       const GeneralEstimatorResult& e) {
   const FinalMetrics f = final_metrics(s, e);
   nlohmann::ordered_json ej;
   const Eigen::Vector2d g4 = s.bound_variance.back().cwiseSqrt();
-  ej["parameters"] = {parameter_json("radar", "range_bias", config.radar.range_bias_m, f.rmse[0],
+  ej["parameters"] = {parameter_json("radar", "range_bias", config.radars[0].biases[0], f.rmse[0],
                                      f.mean_error[0], g4[0]),
-                      parameter_json("radar", "bearing_bias", config.radar.bearing_bias_rad,
+                      parameter_json("radar", "bearing_bias", config.radars[0].biases[1],
                                      f.rmse[1], f.mean_error[1], g4[1])};
   ej["final_rmse"] = pair(f.rmse);
   ej["final_mean_error"] = pair(f.mean_error);
@@ -218,7 +218,7 @@ nlohmann::ordered_json estimator_json(const RunConfig& config, const GeneralScen
 }
 
 // One scenario's folder.
-void write_scenario_files(const std::filesystem::path& dir, const RunConfig& config,
+void write_scenario_files(const std::filesystem::path& dir, const GeneralConfig& config,
                           const GeneralScenarioResult& s) {
   const std::filesystem::path sdir = dir / s.name;
   std::filesystem::create_directories(sdir);
@@ -233,7 +233,7 @@ void write_scenario_files(const std::filesystem::path& dir, const RunConfig& con
 }
 
 // One scenario's summary.json entry.
-nlohmann::ordered_json scenario_json(const RunConfig& config, const GeneralScenarioResult& s) {
+nlohmann::ordered_json scenario_json(const GeneralConfig& config, const GeneralScenarioResult& s) {
   nlohmann::ordered_json estimators_json = nlohmann::ordered_json::object();
   for (const GeneralEstimatorResult& e : s.estimators) {
     estimators_json[e.name] = estimator_json(config, s, e);
@@ -250,7 +250,7 @@ nlohmann::ordered_json scenario_json(const RunConfig& config, const GeneralScena
 
 }  // namespace
 
-nlohmann::ordered_json run_summary(const RunConfig& config,
+nlohmann::ordered_json run_summary(const GeneralConfig& config,
                                    const std::vector<GeneralScenarioResult>& results,
                                    double wall_seconds) {
   check_finite(results);
@@ -258,9 +258,9 @@ nlohmann::ordered_json run_summary(const RunConfig& config,
   summary["config"] = config.path;
   summary["seed"] = config.seed;
   summary["vector_math"] = sim::to_string(sim::vector_math_in_use());  // DESIGN 5
-  summary["true_bias"] = {config.radar.range_bias_m, config.radar.bearing_bias_rad};
-  if (config.sweep) {
-    summary["sweep"] = {{"parameter", config.sweep->parameter}, {"values", config.sweep->values}};
+  summary["true_bias"] = {config.radars[0].biases[0], config.radars[0].biases[1]};
+  if (!config.sweep_values.empty()) {
+    summary["sweep"] = {{"parameter", config.sweep_parameter}, {"values", config.sweep_values}};
   }
   summary["scenarios"] = nlohmann::ordered_json::array();
   long trials_run = 0;
@@ -274,7 +274,7 @@ nlohmann::ordered_json run_summary(const RunConfig& config,
   return summary;
 }
 
-void write_run(const std::filesystem::path& dir, const RunConfig& config,
+void write_run(const std::filesystem::path& dir, const GeneralConfig& config,
                const std::vector<GeneralScenarioResult>& results, double wall_seconds) {
   const nlohmann::ordered_json summary = run_summary(config, results, wall_seconds);
   for (const GeneralScenarioResult& s : results) write_scenario_files(dir, config, s);
@@ -487,12 +487,12 @@ void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>
 }
 
 void write_general_sweep(const std::filesystem::path& dir,
-                         const std::vector<GeneralSweepPoint>& points) {
+                         const std::vector<SweepPoint>& points) {
   // The last three columns over the converged trials alone (DESIGN G8).
   std::string text =
       "value,scenario,estimator,radar,parameter,final_rmse,final_crlb_sqrt,efficiency,final_nees,"
       "seconds,converged_fraction,efficiency_converged,final_nees_converged\n";
-  for (const GeneralSweepPoint& point : points) {
+  for (const SweepPoint& point : points) {
     for (const GeneralScenarioResult& s : point.results) {
       const model::ParameterLayout layout(s.truth);
       for (const GeneralEstimatorResult& e : s.estimators) {

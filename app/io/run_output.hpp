@@ -8,7 +8,6 @@
 #include <vector>
 
 #include "app/config/general_config.hpp"
-#include "app/config/run_config.hpp"
 #include "app/run/general_monte_carlo.hpp"
 
 namespace biasreg::app {
@@ -33,7 +32,7 @@ PaperStep paper_step(const GeneralEvaluationStats& evaluation);
 
 /// summary.json's document of a paper-form run (its results carry the step
 /// view; throws when a statistic overflowed).
-nlohmann::ordered_json run_summary(const RunConfig& config,
+nlohmann::ordered_json run_summary(const GeneralConfig& config,
                                    const std::vector<GeneralScenarioResult>& results,
                                    double wall_seconds);
 /// The general form's.
@@ -42,29 +41,23 @@ nlohmann::ordered_json general_run_summary(const GeneralConfig& config,
                                            double wall_seconds);
 
 /// summary.json and DIR/<scenario>/{rmse,moments,estimates,trajectory,errors,nees}.csv.
-void write_run(const std::filesystem::path& dir, const RunConfig& config,
+void write_run(const std::filesystem::path& dir, const GeneralConfig& config,
                const std::vector<GeneralScenarioResult>& results, double wall_seconds);
 
 /// The general form: summary.json and DIR/<scenario>/{errors,nees,geometry}.csv.
 void write_general_run(const std::filesystem::path& dir, const GeneralConfig& config,
                        const std::vector<GeneralScenarioResult>& results, double wall_seconds);
 
+/// One value of a sweep and its results (`seconds`: the scenarios' sum).
 struct SweepPoint {
   double value;
   std::vector<GeneralScenarioResult> results;
   double seconds;
 };
-/// DIR/sweep.csv.
+/// DIR/sweep.csv of a paper-form sweep.
 void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>& points);
-
-/// One value of a general-form sweep and its results.
-struct GeneralSweepPoint {
-  double value;
-  std::vector<GeneralScenarioResult> results;
-};
 /// DIR/sweep.csv of a general-form sweep: a row per value, scenario, estimator
 /// and estimated parameter at the final evaluation.
-void write_general_sweep(const std::filesystem::path& dir,
-                         const std::vector<GeneralSweepPoint>& points);
+void write_general_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>& points);
 
 }  // namespace biasreg::app

@@ -82,7 +82,7 @@ TEST(RunningMoments, SavedAndLoadedExactly) {
 
 // The paper form's run (its general form, with the step view).
 GeneralConfig paper_config() {
-  RunConfig c = load_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper.toml");
+  RunConfig c = load_paper_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper.toml");
   c.trials = 90;
   c.steps = 12;
   c.block_trials = 16;  // 6 blocks per scenario, the last one short

@@ -16,7 +16,7 @@ namespace {
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 RunConfig paper() {
-  RunConfig c = load_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper.toml");
+  RunConfig c = load_paper_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper.toml");
   c.steps = 40;
   c.sample_time_s = 0.7;  // stamps that are not integers
   return c;

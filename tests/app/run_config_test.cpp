@@ -18,7 +18,7 @@ long replace_line(std::string& text, const std::string& old_line, const std::str
 }
 
 TEST(RunConfig, PaperConfigIsThePapersSetup) {
-  const RunConfig c = load_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper.toml");
+  const RunConfig c = load_paper_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper.toml");
   EXPECT_EQ(c.trials, 1000);
   EXPECT_EQ(c.steps, 50);
   EXPECT_EQ(c.seed, 2016u);
@@ -53,7 +53,7 @@ TEST_P(RunConfigBad, NamesLineAndKey) {
   test::TempDir dir;
   const auto path = dir.write("bad.toml", text);
   try {
-    load_config(path);
+    load_paper_config(path);
     FAIL() << "accepted: " << c.name;
   } catch (const InputError& e) {
     EXPECT_EQ(e.file(), path);
@@ -109,7 +109,7 @@ TEST(RunConfig, BadSolverLineIsTheSolverLine) {
       replace_line(text, "name = \"taylor\"", "name = \"taylor\"\nsolver = \"gauss-newton\"");
   test::TempDir dir;
   try {
-    load_config(dir.write("bad.toml", text));
+    load_paper_config(dir.write("bad.toml", text));
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(e.line(), line + 1) << e.what();
@@ -121,7 +121,7 @@ TEST(RunConfig, DuplicateNamesAreRejected) {
   std::string text = test::paper_config();
   replace_line(text, "name = \"cv\"", "name = \"stationary\"");
   test::TempDir dir;
-  EXPECT_THROW(load_config(dir.write("bad.toml", text)), InputError);
+  EXPECT_THROW(load_paper_config(dir.write("bad.toml", text)), InputError);
 }
 
 TEST(RunConfig, MissingEstimatorsAreNamed) {
@@ -129,7 +129,7 @@ TEST(RunConfig, MissingEstimatorsAreNamed) {
   text = text.substr(0, text.find("[[estimator]]"));
   test::TempDir dir;
   try {
-    load_config(dir.write("bad.toml", text));
+    load_paper_config(dir.write("bad.toml", text));
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(e.line(), 1);
@@ -142,7 +142,7 @@ TEST(RunConfig, MissingRequiredKeyNamesItsTable) {
   const long line = replace_line(text, "motion = \"constant-velocity\"", "");
   test::TempDir dir;
   try {
-    load_config(dir.write("bad.toml", text));
+    load_paper_config(dir.write("bad.toml", text));
     FAIL();
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "scenario[1].motion") << e.what();
@@ -151,42 +151,65 @@ TEST(RunConfig, MissingRequiredKeyNamesItsTable) {
 }
 
 TEST(RunConfig, MissingFileIsAnInputError) {
-  EXPECT_THROW(load_config("/nonexistent/paper.toml"), InputError);
+  EXPECT_THROW(load_paper_config("/nonexistent/paper.toml"), InputError);
 }
 
+// The paper form's sweep is the general form's mechanism: the key set in the
+// document, the document read again, its general form the sweep's config.
 TEST(RunConfig, SweepIsValidatedAndApplied) {
   std::string text = test::paper_config() +
                      "\n[sweep]\nparameter = \"radar.bearing_bias_rad\"\nvalues = [0.0, 0.1]\n";
   test::TempDir dir;
-  RunConfig c = load_config(dir.write("sweep.toml", text));
-  ASSERT_TRUE(c.sweep);
-  EXPECT_EQ(c.sweep->values.size(), 2u);
-  EXPECT_TRUE(apply_parameter(c, "radar.bearing_bias_rad", 0.1).empty());
-  EXPECT_DOUBLE_EQ(c.radar.bearing_bias_rad, 0.1);
-  EXPECT_FALSE(apply_parameter(c, "radar.nothing", 1.0).empty());
-  EXPECT_FALSE(apply_parameter(c, "gps.sigma_m", -1.0).empty());
+  const GeneralConfig c = load_run_config(dir.write("sweep.toml", text));
+  EXPECT_TRUE(c.step_moments);
+  EXPECT_EQ(c.sweep_parameter, "radar.bearing_bias_rad");
+  ASSERT_EQ(c.sweep_configs.size(), 2u);
+  EXPECT_EQ(c.sweep_configs[0].radars[0].biases[1], 0.0);
+  EXPECT_EQ(c.sweep_configs[1].radars[0].biases[1], 0.1);
+  EXPECT_EQ(c.sweep_configs[1].radars[0].biases[0], c.radars[0].biases[0]);
+  EXPECT_TRUE(c.sweep_configs[1].step_moments);
 
-  std::string bad =
-      test::paper_config() + "\n[sweep]\nparameter = \"radar.color\"\nvalues = [1.0]\n";
-  try {
-    load_config(dir.write("bad.toml", bad));
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.field(), "sweep.parameter") << e.what();
-  }
+  const auto refused = [&](const std::string& parameter, const std::string& values,
+                           const std::string& field, const std::string& says) {
+    const std::string bad = test::paper_config() + "\n[sweep]\nparameter = \"" + parameter +
+                            "\"\nvalues = " + values + "\n";
+    try {
+      load_run_config(dir.write("bad.toml", bad));
+      ADD_FAILURE() << parameter << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.field(), field) << e.what();
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  };
+  refused("radar.color", "[1.0]", "sweep.values", "radar.color");  // an unknown key
+  refused("gps.sigma_m", "[1.0, -1.0]", "sweep.values", "value -1 makes gps.sigma_m wrong");
+  refused("scenario.nothing", "[1.0]", "sweep.parameter", "no scenario has the numeric key");
+  refused("scenario.name", "[1.0]", "sweep.parameter", "not a numeric key");
+  refused("run.steps", "[2.5]", "sweep.values", "run.steps");
+  std::string many = "[";
+  for (int i = 0; i <= 1000; ++i) many += i == 0 ? "1.0" : ", 1.0";
+  refused("gps.sigma_m", many + "]", "sweep.values", "at most 1000 values");
 }
 
+// scenario.KEY edits every scenario that sets KEY; scenario.NAME.KEY the one.
 TEST(RunConfig, PolarStartPlacesTheTarget) {
   std::string text = test::paper_config();
   replace_line(text, "position_m = [2000.0, 2000.0]", "range_m = 1000.0\nbearing_rad = 0.5");
   test::TempDir dir;
-  RunConfig c = load_config(dir.write("polar.toml", text));
+  const RunConfig c = load_paper_config(dir.write("polar.toml", text));
   EXPECT_VEC_NEAR(c.scenarios[0].motion.position_m,
                   Eigen::Vector2d(1000 * std::cos(0.5), 1000 * std::sin(0.5)), 1e-9);
-  EXPECT_TRUE(apply_parameter(c, "scenario.range_m", 5000.0).empty());
-  EXPECT_NEAR(c.scenarios[0].motion.position_m.norm(), 5000.0, 1e-9);
+  for (const std::string& parameter :
+       {std::string("scenario.range_m"), "scenario." + c.scenarios[0].name + ".range_m"}) {
+    const GeneralConfig g = load_run_config(dir.write(
+        "sweep.toml", text + "\n[sweep]\nparameter = \"" + parameter + "\"\nvalues = [5000.0]\n"));
+    ASSERT_EQ(g.sweep_configs.size(), 1u);
+    const model::TargetSetup& target = g.sweep_configs[0].scenarios[0].targets[0];
+    EXPECT_NEAR(model::motion_position(target.kind, target.theta, 0.0).norm(), 5000.0, 1e-9);
+    EXPECT_EQ(g.sweep_configs[0].scenarios[1].targets[0].theta,
+              g.scenarios[1].targets[0].theta);  // a start without range_m is left alone
+  }
 }
-
 
 // Found by fuzzing (fuzz/findings/run_config-slow-validation.toml: the bearing
 // sweep at 1e7 steps of 0.1 ms): the range check walked every step of every
@@ -196,13 +219,12 @@ TEST(RunConfig, PolarStartPlacesTheTarget) {
 // what the load takes, not a speed measurement.
 TEST(RunConfig, LongSweptRunsAreCheckedWithoutWalkingEveryStep) {
   const auto start = std::chrono::steady_clock::now();
-  const RunConfig c = load_config(std::string(BIASREG_SOURCE_DIR) +
-                                  "/fuzz/findings/run_config-slow-validation.toml");
+  const GeneralConfig c = load_run_config(std::string(BIASREG_SOURCE_DIR) +
+                                         "/fuzz/findings/run_config-slow-validation.toml");
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  EXPECT_EQ(c.steps, 10000000);
-  ASSERT_TRUE(c.sweep);
-  EXPECT_EQ(c.sweep->values.size(), 22u);
+  EXPECT_EQ(c.evaluations(), 10000000);
+  EXPECT_EQ(c.sweep_configs.size(), 22u);
   EXPECT_LT(seconds, 2.0);
 }
 
@@ -219,10 +241,10 @@ TEST(RunConfig, TargetsNearTheRadarAreJudgedByTheirSteps) {
   };
   // Circles of radius 50 m (speed / turn rate) through the radar.  At 10 m/s
   // the target would reach it at t = 5 pi s, long after the 8 steps (0 to 7 s).
-  EXPECT_NO_THROW(load_config(dir.write("near.toml", config("10.0", "0.2"))));
+  EXPECT_NO_THROW(load_paper_config(dir.write("near.toml", config("10.0", "0.2"))));
   // At pi/7 rad/s it is there at t = 7 s, step 8.
   try {
-    load_config(dir.write("at.toml", config("22.43994752564138", "0.4487989505128276")));
+    load_paper_config(dir.write("at.toml", config("22.43994752564138", "0.4487989505128276")));
     FAIL() << "a step at the radar was accepted";
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "scenario[0].position_m") << e.what();
