@@ -80,7 +80,7 @@ struct AtcTrial {
   std::vector<model::Report> reports;
   explicit AtcTrial(double seconds) {
     const app::GeneralConfig config =
-        app::load_general_config(BIASREG_SOURCE_DIR "/configs/atc.toml");
+        app::load_run_config(BIASREG_SOURCE_DIR "/configs/atc.toml");
     const model::RegistrationSetup truth = config.truth(0);
     const auto schedule = sim::report_schedule(truth, seconds);
     reports.resize(schedule.size());
@@ -286,7 +286,7 @@ void block_merge_paper(benchmark::State& state) {
 BENCHMARK(block_merge_paper);
 
 void block_merge_general(benchmark::State& state) {
-  app::GeneralConfig config = app::load_general_config(BIASREG_SOURCE_DIR "/configs/atc.toml");
+  app::GeneralConfig config = app::load_run_config(BIASREG_SOURCE_DIR "/configs/atc.toml");
   config.trials = 16;
   block_merge<app::GeneralRun>(state, config);
 }

@@ -26,6 +26,7 @@
 #include "app/cli/estimate_command.hpp"
 #include "app/config/estimator_spec.hpp"
 #include "app/config/general_config.hpp"
+#include "app/config/toml_reader.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/run_output.hpp"
 #include "app/run/general_monte_carlo.hpp"
@@ -78,7 +79,7 @@ class Scratch {
   fs::path dir_;
 };
 
-// ------------------------------------------------------- config as TOML text
+// ------------------------------------------------------- config as a document
 
 void put(toml::table& table, const std::string& key, const py::handle& value);
 
@@ -131,21 +132,31 @@ void put(toml::table& table, const std::string& key, const py::handle& value) {
   }
 }
 
-// A config given as a path, TOML text or a dict: the path of a file holding it.
-std::string config_file(const py::object& config, const Scratch& scratch, const char* name) {
+// A config given as a path, TOML text or a dict, parsed: `source` names it in
+// messages (the path, or `name` for a text or a dict, whose messages then
+// give the text's line or the dict's key path).
+struct Document {
+  std::string source;
+  toml::table root;
+};
+Document config_document(const py::object& config, const char* name) {
   if (py::isinstance<py::dict>(config)) {
-    toml::table root;
+    Document d{name, {}};
     for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(config)) {
-      put(root, py::cast<std::string>(k), v);
+      put(d.root, py::cast<std::string>(k), v);
     }
-    std::ostringstream text;
-    text << root << '\n';
-    return scratch.write(name, text.str());
+    return d;
   }
   if (py::isinstance<py::str>(config) || py::hasattr(config, "__fspath__")) {
     std::string text = py::cast<std::string>(py::str(config));
-    if (text.find('\n') == std::string::npos && text.find('=') == std::string::npos) return text;
-    return scratch.write(name, text);
+    try {
+      if (text.find('\n') == std::string::npos && text.find('=') == std::string::npos) {
+        return {text, app::parse_toml_file(text)};
+      }
+      return {name, app::parse_toml_text(text, name)};
+    } catch (const app::InputError& e) {
+      throw py::value_error(e.what());
+    }
   }
   throw py::type_error("config: expected a path, TOML text or a dict");
 }
@@ -267,7 +278,9 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
   }
   app::GeneralEstimateRequest request;
   request.input_path = scratch.write("arrays", csv);
-  request.config_path = config_file(sensors, scratch, "sensors");
+  Document document = config_document(sensors, "sensors");
+  request.config_path = document.source;
+  request.sensors = std::make_shared<const toml::table>(std::move(document.root));
   return json(checked(scratch, [&] {
     request.estimator = app::make_estimator(estimator, estimator, option_text(options));
     if (!request.estimator.entry->solves_general_model()) {
@@ -288,8 +301,13 @@ void check_scenario(long scenario, std::size_t scenarios) {
   }
 }
 
-app::GeneralConfig load(const std::string& path, const Scratch& scratch) {
-  return checked(scratch, [&] { return app::load_run_config(path); });
+app::GeneralConfig load(const py::object& config) {
+  const Document d = config_document(config, "config");
+  try {
+    return app::load_run_config(d.source, d.root);
+  } catch (const app::InputError& e) {
+    throw py::value_error(e.what());
+  }
 }
 
 // The paper form's trial in its own columns: drawn by the general world from
@@ -493,19 +511,15 @@ py::dict bound_general(const app::GeneralConfig& c) {
 
 // Every function dispatches on the form of its config (DESIGN 8).
 py::dict simulate(const py::object& config, long scenario, long trial) {
-  Scratch scratch;
-  const std::string path = config_file(config, scratch, "config");
   if (trial < 0) throw py::value_error(fmt::format("trial {}: must be >= 0", trial));
-  const app::GeneralConfig c = load(path, scratch);
+  const app::GeneralConfig c = load(config);
   check_scenario(scenario, c.scenarios.size());
   const auto index = static_cast<std::size_t>(scenario);
   return c.step_moments ? simulate_paper(c, index, trial) : simulate_general(c, index, trial);
 }
 
 py::dict bound(const py::object& config) {
-  Scratch scratch;
-  const std::string path = config_file(config, scratch, "config");
-  const app::GeneralConfig c = load(path, scratch);
+  const app::GeneralConfig c = load(config);
   return c.step_moments ? bound_paper(c) : bound_general(c);
 }
 
@@ -873,10 +887,8 @@ py::dict run_config(app::GeneralConfig c, std::optional<long> trials, std::optio
 py::dict run(const py::object& config, std::optional<long> trials, std::optional<int> threads,
              std::optional<std::uint64_t> seed, const py::dict& estimators,
              const std::optional<std::string>& out) {
-  Scratch scratch;
-  const std::string path = config_file(config, scratch, "config");
   if (trials && (*trials < 1 || *trials > 1000000000)) throw py::value_error("trials: 1 to 1e9");
-  return run_config(load(path, scratch), trials, threads, seed, estimators, out);
+  return run_config(load(config), trials, threads, seed, estimators, out);
 }
 
 }  // namespace

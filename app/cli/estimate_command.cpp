@@ -213,7 +213,9 @@ nlohmann::ordered_json targets_json(const model::ParameterLayout& layout,
 
 std::string general_estimate_document(const GeneralEstimateRequest& request) {
   std::vector<long> radar_lines;
-  model::RegistrationSetup setup = load_sensors_config(request.config_path, radar_lines);
+  model::RegistrationSetup setup =
+      request.sensors ? load_sensors_config(request.config_path, *request.sensors, radar_lines)
+                      : load_sensors_config(request.config_path, radar_lines);
   // In the simulator's order whatever the file's, so the rows' order never
   // changes an answer, not even in its last digit.
   const std::vector<model::Report> reports =

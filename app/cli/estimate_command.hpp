@@ -1,10 +1,17 @@
 // `biasreg estimate`: the biases from all rows of a recorded CSV, as JSON.  DESIGN 6.
 #pragma once
 
+#include <memory>
 #include <ostream>
 #include <string>
 
 #include "app/config/estimator_spec.hpp"
+
+namespace toml {
+inline namespace v3 {
+class table;
+}
+}  // namespace toml
 
 namespace biasreg::app {
 
@@ -22,7 +29,10 @@ std::string estimate_document(const EstimateRequest& request);
 /// The general model (DESIGN G3): `--config SENSORS.toml --input REPORTS.csv
 /// --estimator trajectory-ml`.
 struct GeneralEstimateRequest {
-  std::string config_path;
+  std::string config_path;  ///< the sensors file, or the name of `sensors`
+  /// The sensors' document when it is already parsed (the Python module):
+  /// then config_path only names it.
+  std::shared_ptr<const toml::table> sensors;
   std::string input_path;
   EstimatorSpec estimator;  ///< one of the general model
 };

@@ -149,7 +149,11 @@ model::RegistrationSetup GeneralConfig::truth(std::size_t scenario) const {
 }
 
 model::RegistrationSetup load_sensors_config(const std::string& path, std::vector<long>& lines) {
-  const toml::table root = parse_toml_file(path);
+  return load_sensors_config(path, parse_toml_file(path), lines);
+}
+
+model::RegistrationSetup load_sensors_config(const std::string& path, const toml::table& root,
+                                             std::vector<long>& lines) {
   TableReader top(path, root, "");
   for (const char* key : {"radar", "reference", "target"}) top.find(key);
   top.finish();
@@ -241,13 +245,7 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
   return {};
 }
 
-bool is_general_form(const std::string& path) {
-  toml::table root;
-  try {
-    root = parse_toml_file(path);
-  } catch (const std::exception&) {
-    return false;  // the loader reports it
-  }
+bool is_general_form(const toml::table& root) {
   const toml::node* radar = root.get("radar");
   if (radar && radar->is_array()) return true;
   if (root.get("reference")) return true;
@@ -297,8 +295,7 @@ void read_sweep(const std::string& path, const toml::table& root, const SweepEdi
   }
 }
 
-GeneralConfig load_general_config(const std::string& path) {
-  const toml::table root = parse_toml_file(path);
+GeneralConfig load_general_config(const std::string& path, const toml::table& root) {
   GeneralConfig config = load_general_table(path, root);
   read_sweep(
       path, root,

@@ -96,11 +96,15 @@ struct GeneralConfig {
 /// carry their stamps; a radar without scan_period_s gets 0 here, for the
 /// caller to take from its reports.  `lines` receives each radar's line.
 model::RegistrationSetup load_sensors_config(const std::string& path, std::vector<long>& lines);
+/// The same of a parsed document (`source` names it in messages).
+model::RegistrationSetup load_sensors_config(const std::string& source, const toml::table& root,
+                                             std::vector<long>& lines);
 
-/// True when the file is in the general form (it is parsed, not validated).
-bool is_general_form(const std::string& path);
+/// True when a document is in the general form (told, not validated).
+bool is_general_form(const toml::table& root);
 
-GeneralConfig load_general_config(const std::string& path);
+/// The general form's document, its sweep expanded.
+GeneralConfig load_general_config(const std::string& source, const toml::table& root);
 
 /// The one sweep mechanism of both forms (DESIGN 4, 8): `[sweep]`'s parameter
 /// and values (at most 1000), and at each value the config that `load` reads
@@ -114,7 +118,10 @@ void read_sweep(const std::string& path, const toml::table& root, const SweepEdi
                 GeneralConfig& config);
 
 /// A run config of either form, its sweep expanded: the paper form read as
-/// shorthand for its general form (run_config.hpp, general_form).
+/// shorthand for its general form (run_config.hpp, general_form).  The file,
+/// or a parsed document (`source` names it in messages: the Python module's
+/// dicts and texts).
 GeneralConfig load_run_config(const std::string& path);
+GeneralConfig load_run_config(const std::string& source, const toml::table& root);
 
 }  // namespace biasreg::app

@@ -295,8 +295,11 @@ RunConfig load_paper_config(const std::string& path) {
 }
 
 GeneralConfig load_run_config(const std::string& path) {
-  if (is_general_form(path)) return load_general_config(path);
-  const toml::table root = parse_toml_file(path);
+  return load_run_config(path, parse_toml_file(path));
+}
+
+GeneralConfig load_run_config(const std::string& path, const toml::table& root) {
+  if (is_general_form(root)) return load_general_config(path, root);
   GeneralConfig config = general_form(read_paper_table(path, root));
   read_sweep(path, root, set_paper_key,
              [&](const toml::table& document) {

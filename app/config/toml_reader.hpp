@@ -254,7 +254,7 @@ struct SyntaxErrorPlace {
   std::optional<std::pair<unsigned char, std::size_t>> control;  ///< (byte, column)
 };
 
-inline SyntaxErrorPlace syntax_error_place(const std::string& path, long line) {
+inline SyntaxErrorPlace syntax_error_place(std::string_view document, long line) {
   constexpr std::size_t kKeep = 256;  // characters kept of each line
   auto is_key = [](std::string_view key) {
     if (key.empty()) return false;
@@ -283,12 +283,11 @@ inline SyntaxErrorPlace syntax_error_place(const std::string& path, long line) {
     }
     return name;
   };
-  std::ifstream in(path, std::ios::binary);
   std::string table, text;
   long number = 1;
-  for (std::istreambuf_iterator<char> it(in), end; it != end; ++it) {
-    if (*it != '\n') {
-      if (text.size() < kKeep) text += *it;
+  for (const char c : document) {
+    if (c != '\n') {
+      if (text.size() < kKeep) text += c;
       continue;
     }
     if (number == line) break;
@@ -417,43 +416,47 @@ inline std::optional<ForbiddenByte> first_forbidden_byte(std::string_view text) 
   return std::nullopt;
 }
 
-/// Parses a TOML file; a missing file or a syntax error is an InputError
-/// naming the file, the line and the key being parsed (`toml` when unknown),
-/// on one line.
-inline toml::table parse_toml_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, "", "cannot open the file");
-  const std::string text((std::istreambuf_iterator<char>(in)), {});
+/// Parses a TOML text read from `source` (a file's path, or a name for text
+/// given otherwise); a syntax error is an InputError naming the source, the
+/// line and the key being parsed (`toml` when unknown), on one line.
+inline toml::table parse_toml_text(const std::string& text, const std::string& source) {
   // toml++ never sees a forbidden byte (first_forbidden_byte).  The text
   // before its line is parsed alone, so that an earlier error is still the
   // one reported.
   if (const auto forbidden = first_forbidden_byte(text)) {
     try {
-      (void)toml::parse(std::string_view(text).substr(0, forbidden->line_start), path);
+      (void)toml::parse(std::string_view(text).substr(0, forbidden->line_start), source);
     } catch (const toml::parse_error& e) {
       const long line = std::max(1L, static_cast<long>(e.source().begin.line));
       if (line < forbidden->line) {
-        throw InputError(path, line, one_line(syntax_error_place(path, line).field),
+        throw InputError(source, line, one_line(syntax_error_place(text, line).field),
                          "TOML syntax error: " + one_line(e.description()));
       }
     }
-    throw InputError(path, forbidden->line,
-                     one_line(syntax_error_place(path, forbidden->line).field),
+    throw InputError(source, forbidden->line,
+                     one_line(syntax_error_place(text, forbidden->line).field),
                      "TOML syntax error: " + forbidden->why);
   }
   try {
-    return toml::parse(text, path);
+    return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     // toml++'s text ends at a NUL it quotes: name the control character instead.
     const long line = std::max(1L, static_cast<long>(e.source().begin.line));
-    const SyntaxErrorPlace place = syntax_error_place(path, line);
+    const SyntaxErrorPlace place = syntax_error_place(text, line);
     const std::string message =
         place.control ? fmt::format("control character 0x{:02x} at column {} (TOML allows "
                                     "none but tab)",
                                     place.control->first, place.control->second)
                       : one_line(e.description());
-    throw InputError(path, line, one_line(place.field), "TOML syntax error: " + message);
+    throw InputError(source, line, one_line(place.field), "TOML syntax error: " + message);
   }
+}
+
+/// The same of a file; a missing one is an InputError too.
+inline toml::table parse_toml_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "", "cannot open the file");
+  return parse_toml_text(std::string((std::istreambuf_iterator<char>(in)), {}), path);
 }
 
 }  // namespace biasreg::app

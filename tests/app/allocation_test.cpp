@@ -85,7 +85,7 @@ TEST(PerTrialLoop, AllocatesNothingAfterTheFirstBlock) {
 // radars, all four biases, five aircraft, ADS-B on three), evaluated every
 // 40 s as `biasreg run` does: trials after the first allocate nothing.
 TEST(GeneralRunner, AllocatesNothingAfterTheFirstTrial) {
-  const GeneralConfig config = load_general_config(BIASREG_SOURCE_DIR "/configs/atc.toml");
+  const GeneralConfig config = load_run_config(BIASREG_SOURCE_DIR "/configs/atc.toml");
   const model::RegistrationSetup truth = config.truth(0);
   model::RegistrationSetup known = truth;
   for (model::RadarSetup& radar : known.radars) radar.biases.setZero();

@@ -90,7 +90,7 @@ GeneralConfig paper_config() {
 }
 
 GeneralConfig general_config() {
-  GeneralConfig c = load_general_config(std::string(BIASREG_SOURCE_DIR) + "/configs/atc.toml");
+  GeneralConfig c = load_run_config(std::string(BIASREG_SOURCE_DIR) + "/configs/atc.toml");
   c.trials = 7;
   c.block_trials = 2;
   return c;

@@ -82,7 +82,7 @@ TEST(PaperForm, TheStepViewIsThePapersTruthAndBound) {
 // it belongs to the paper form's tables.
 TEST(PaperForm, OnlyThePaperFormHasTheStepView) {
   const GeneralConfig general =
-      load_general_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper_general.toml");
+      load_run_config(std::string(BIASREG_SOURCE_DIR) + "/configs/paper_general.toml");
   EXPECT_FALSE(general.step_moments);
   for (const GeneralScenarioResult& r : general_scenario_bounds(general)) {
     EXPECT_FALSE(r.steps.has_value());

@@ -84,7 +84,7 @@ TEST(BiasTable, ConfigReadsEveryKindsKey) {
                            "motion = \"constant-velocity\"\nposition_m = [10000.0, 5000.0]\n"
                            "velocity_mps = [100.0, 50.0]\n[[estimator]]\nname = \"ml\"\n"
                            "kind = \"trajectory-ml\"\n";
-  const app::GeneralConfig config = app::load_general_config(dir.write("all.toml", text));
+  const app::GeneralConfig config = app::load_run_config(dir.write("all.toml", text));
   for (const BiasKindInfo& info : kBiasTable) {
     EXPECT_DOUBLE_EQ(config.radars[0].biases[static_cast<int>(info.kind)],
                      0.001 * (1.0 + static_cast<double>(info.kind)))

@@ -202,6 +202,22 @@ def test_bad_config_text_raises_the_commands_message():
         biasreg.run("[run]\ntrials = -3\n")
 
 
+def test_config_dict_is_read_in_memory():
+    """A dict is the document itself: a bad value is named by its key path
+    (it has no lines), and a good one runs as the file does, to the bit."""
+    with open(QUICK, "rb") as f:
+        quick = tomllib.load(f)
+    quick["run"]["trials"] = -3
+    with pytest.raises(ValueError, match=r"^config: field 'run.trials': must be between 1"):
+        biasreg.run(quick)
+    quick["run"]["trials"] = 3
+    from_dict = biasreg.run(quick, threads=1)
+    from_file = biasreg.run(QUICK, trials=3, threads=1)
+    for a, b in zip(from_dict["scenarios"], from_file["scenarios"]):
+        for name, e in a["estimators"].items():
+            assert np.array_equal(e["rmse"], b["estimators"][name]["rmse"])
+
+
 def test_help_and_stub():
     assert "paper model" in biasreg.estimate.__doc__
     for f in (biasreg.simulate, biasreg.bound, biasreg.run):
