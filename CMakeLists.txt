@@ -38,6 +38,13 @@ find_path(BIASREG_BOOST_MATH_INCLUDE boost/math/distributions/chi_squared.hpp)
 if(NOT BIASREG_BOOST_MATH_INCLUDE)
   message(FATAL_ERROR "biasreg needs Boost.Math: install the Debian package 'libboost-dev'.")
 endif()
+# GeographicLib: every geodetic computation of the earth model (DESIGN A1-A3).
+find_library(BIASREG_GEOGRAPHICLIB GeographicLib)
+find_path(BIASREG_GEOGRAPHICLIB_INCLUDE GeographicLib/AzimuthalEquidistant.hpp)
+if(NOT BIASREG_GEOGRAPHICLIB OR NOT BIASREG_GEOGRAPHICLIB_INCLUDE)
+  message(FATAL_ERROR "biasreg needs GeographicLib: install the Debian package "
+                      "'libgeographiclib-dev', or run ./scripts/test.sh which does it.")
+endif()
 find_path(BIASREG_RANDOM123_INCLUDE Random123/philox.h)
 if(NOT BIASREG_RANDOM123_INCLUDE)
   message(FATAL_ERROR "biasreg needs Random123: install the Debian package 'librandom123-dev'.")

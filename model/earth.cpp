@@ -1,0 +1,130 @@
+// DESIGN A1-A3.
+#include "model/earth.hpp"
+
+#include <GeographicLib/AzimuthalEquidistant.hpp>
+#include <GeographicLib/Ellipsoid.hpp>
+#include <GeographicLib/Geocentric.hpp>
+#include <GeographicLib/Geodesic.hpp>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <vector>
+
+namespace biasreg::model {
+namespace {
+
+constexpr double kDegree = std::numbers::pi / 180.0;
+
+Eigen::Matrix3d rotation_of(const std::vector<double>& M) {  // row-major, ENU -> ECEF
+  Eigen::Matrix3d R;
+  R << M[0], M[1], M[2], M[3], M[4], M[5], M[6], M[7], M[8];
+  return R;
+}
+
+}  // namespace
+
+Eigen::Vector3d ecef_of(const Geodetic& point) {
+  Eigen::Vector3d p;
+  GeographicLib::Geocentric::WGS84().Forward(point.lat_deg, point.lon_deg, point.height_m, p.x(),
+                                             p.y(), p.z());
+  return p;
+}
+
+Geodetic geodetic_of(const Eigen::Vector3d& ecef_m) {
+  Geodetic g;
+  GeographicLib::Geocentric::WGS84().Reverse(ecef_m.x(), ecef_m.y(), ecef_m.z(), g.lat_deg,
+                                             g.lon_deg, g.height_m);
+  return g;
+}
+
+Eigen::Matrix3d ecef_R_enu(double lat_deg, double lon_deg) {
+  double x = 0.0, y = 0.0, z = 0.0;
+  std::vector<double> M(9);
+  GeographicLib::Geocentric::WGS84().Forward(lat_deg, lon_deg, 0.0, x, y, z, M);
+  return rotation_of(M);
+}
+
+EarthFrame::EarthFrame(double centre_lat_deg, double centre_lon_deg)
+    : lat0_(centre_lat_deg), lon0_(centre_lon_deg) {
+  if (!(std::abs(lat0_) <= 90.0) || !(std::abs(lon0_) <= 540.0)) {
+    throw std::invalid_argument("the centre's latitude must be in [-90, 90] degrees and its "
+                                "longitude in [-540, 540]");
+  }
+}
+
+Eigen::Vector2d EarthFrame::plane_of(double lat_deg, double lon_deg) const {
+  Eigen::Vector2d xy;
+  const GeographicLib::AzimuthalEquidistant projection(GeographicLib::Geodesic::WGS84());
+  projection.Forward(lat0_, lon0_, lat_deg, lon_deg, xy.x(), xy.y());
+  return xy;
+}
+
+Geodetic EarthFrame::geodetic_at(const Eigen::Vector2d& plane_m, double height_m) const {
+  Geodetic g;
+  g.height_m = height_m;
+  const GeographicLib::AzimuthalEquidistant projection(GeographicLib::Geodesic::WGS84());
+  projection.Reverse(lat0_, lon0_, plane_m.x(), plane_m.y(), g.lat_deg, g.lon_deg);
+  return g;
+}
+
+Eigen::Vector3d EarthFrame::ecef_at(const Eigen::Vector2d& plane_m, double height_m,
+                                    Eigen::Matrix3d* J_p_xyh) const {
+  double lat = 0.0, lon = 0.0, azi_deg = 0.0, rk = 1.0;
+  const GeographicLib::AzimuthalEquidistant projection(GeographicLib::Geodesic::WGS84());
+  projection.Reverse(lat0_, lon0_, plane_m.x(), plane_m.y(), lat, lon, azi_deg, rk);
+  Eigen::Vector3d p;
+  std::vector<double> M(J_p_xyh != nullptr ? 9 : 0);
+  GeographicLib::Geocentric::WGS84().Forward(lat, lon, height_m, p.x(), p.y(), p.z(), M);
+  if (J_p_xyh == nullptr) return p;
+  // The plane's radial direction (azimuth azi0 at the centre) maps to the
+  // geodesic's direction azi at the point with scale 1, the perpendicular to
+  // its perpendicular with scale rk: J_g_xy, ground (east, north) metres on
+  // the ellipsoid per plane metre.
+  // At the centre itself (s12 = 0) the limits: rk = 1, the two azimuths one.
+  const bool centre = !(plane_m.squaredNorm() > 0.0);
+  if (centre || !std::isfinite(rk)) rk = 1.0;
+  const double azi = azi_deg * kDegree;
+  const double azi0 = centre ? azi : std::atan2(plane_m.x(), plane_m.y());
+  const Eigen::Vector2d radial0(std::sin(azi0), std::cos(azi0)), across0(std::cos(azi0),
+                                                                         -std::sin(azi0));
+  const Eigen::Vector2d radial(std::sin(azi), std::cos(azi)), across(std::cos(azi),
+                                                                     -std::sin(azi));
+  const Eigen::Matrix2d J_g_xy = radial * radial0.transpose() + rk * across * across0.transpose();
+  // At height h a ground metre east moves the point (N + h) / N metres, one
+  // north (M + h) / M (N, M: the transverse and meridional radii of curvature).
+  const GeographicLib::Ellipsoid& ellipsoid = GeographicLib::Ellipsoid::WGS84();
+  const double N = ellipsoid.TransverseCurvatureRadius(lat);
+  const double Mr = ellipsoid.MeridionalCurvatureRadius(lat);
+  Eigen::Matrix3d J_enu_xyh = Eigen::Matrix3d::Zero();
+  J_enu_xyh.row(0).head<2>() = (N + height_m) / N * J_g_xy.row(0);
+  J_enu_xyh.row(1).head<2>() = (Mr + height_m) / Mr * J_g_xy.row(1);
+  J_enu_xyh(2, 2) = 1.0;
+  *J_p_xyh = rotation_of(M) * J_enu_xyh;
+  return p;
+}
+
+SiteFrame::SiteFrame(const Geodetic& site)
+    : s_(ecef_of(site)), R_(ecef_R_enu(site.lat_deg, site.lon_deg)) {}
+
+Eigen::Vector3d SiteFrame::enu_of(const Eigen::Vector3d& ecef_m) const {
+  return R_.transpose() * (ecef_m - s_);
+}
+
+Eigen::Vector2d SiteFrame::slant_azimuth(const Eigen::Vector3d& ecef_m,
+                                         Eigen::Matrix<double, 2, 3>* J_za_p) const {
+  const Eigen::Vector3d q = enu_of(ecef_m);
+  const double range = q.norm();
+  double azimuth = std::atan2(q.x(), q.y());  // clockwise from north
+  if (azimuth < 0.0) azimuth += 2.0 * std::numbers::pi;
+  if (azimuth >= 2.0 * std::numbers::pi) azimuth = 0.0;  // -0 rounded up
+  if (J_za_p != nullptr) {
+    const double horizontal2 = q.x() * q.x() + q.y() * q.y();
+    Eigen::Matrix<double, 2, 3> J_za_q;
+    J_za_q.row(0) = q.transpose() / range;
+    J_za_q.row(1) << q.y() / horizontal2, -q.x() / horizontal2, 0.0;
+    *J_za_p = J_za_q * R_.transpose();
+  }
+  return {range, azimuth};
+}
+
+}  // namespace biasreg::model
