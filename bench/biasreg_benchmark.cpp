@@ -17,6 +17,7 @@
 #include "app/config/run_config.hpp"
 #include "app/run/general_monte_carlo.hpp"
 #include "estimators/trajectory_ml.hpp"
+#include "model/earth_radar_model.hpp"
 #include "sim/registration_world.hpp"
 #include "sim/trial_generator.hpp"
 
@@ -212,6 +213,40 @@ void trajectory_ml_iteration(benchmark::State& state) {
   per_report_counters(state, reports.size());
 }
 BENCHMARK(trajectory_ml_iteration)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Arg(16)->Unit(benchmark::kMicrosecond);
+
+// One radar report's prediction with every Jacobian, in the plane (DESIGN G1)
+// and on the earth (DESIGN A2-A3: the projection, ECEF, the site's ENU): the
+// earth's cost per report against the plane's.
+void report_prediction_plane(benchmark::State& state) {
+  model::MotionParameters theta = model::MotionParameters::Zero();
+  theta << 42000.0, 18000.0, 210.0, 2.1, 0.02;
+  const model::RadarBiases b(35.0, 0.002, 2e-4, 0.8);
+  double stamp = 0.0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(model::predict_report(Eigen::Vector2d(-30000.0, 20000.0),
+                                                   model::MotionKind::constant_turn, theta,
+                                                   stamp, b));
+    stamp += 1e-3;
+  }
+}
+BENCHMARK(report_prediction_plane);
+
+void report_prediction_earth(benchmark::State& state) {
+  const model::EarthFrame frame(45.8, 16.0);
+  const model::SiteFrame site({45.55, 15.7, 420.0});
+  model::EarthTrack track;
+  track.kind = model::MotionKind::constant_turn;
+  track.theta << 42000.0, 18000.0, 210.0, 2.1, 0.02;
+  track.height_m = 9500.0;
+  track.climb_mps = 7.5;
+  const model::RadarBiases b(35.0, 0.002, 2e-4, 0.8);
+  double stamp = 0.0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(model::predict_earth_report(frame, site, track, stamp, b));
+    stamp += 1e-3;
+  }
+}
+BENCHMARK(report_prediction_earth);
 
 void trial_generator(benchmark::State& state) {
   const auto truth = sim::make_truth(cv_motion(), 50, 1.0);
