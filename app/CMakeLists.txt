@@ -5,6 +5,7 @@
 add_library(biasreg_app
   cli/estimate_command.cpp
   cli/run_command.cpp
+  cli/simulate_command.cpp
   config/estimator_spec.cpp
   config/general_config.cpp
   config/observability.cpp

@@ -1,4 +1,5 @@
-// The `biasreg` command: `estimate` (recorded data) and `run` (Monte Carlo).
+// The `biasreg` command: `estimate` (recorded data), `run` (Monte Carlo) and
+// `simulate` (one trial as recorded data).
 // DESIGN 6.  Bad input: one message on stderr, exit status 2, nothing written.
 #include <fmt/format.h>
 
@@ -16,6 +17,7 @@
 
 #include "app/cli/estimate_command.hpp"
 #include "app/cli/run_command.hpp"
+#include "app/cli/simulate_command.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/observation_csv.hpp"
 #include "app/io/report_csv.hpp"
@@ -252,6 +254,33 @@ int run_run_command(RunArgs& a) {
   return biasreg::app::run_monte_carlo_command(request);
 }
 
+// `simulate`'s command line, parsed into these.
+struct SimulateArgs {
+  CLI::App* command = nullptr;
+  biasreg::app::SimulateRequest request;
+  std::optional<std::string> trial;
+};
+
+void add_simulate_command(CLI::App& app, SimulateArgs& a) {
+  auto* simulate = app.add_subcommand(
+      "simulate", "write one trial of a TOML config as recorded data (reports.csv, truth.csv, "
+                  "sensors.toml)");
+  a.command = simulate;
+  simulate->add_option("config", a.request.config_path, "TOML config of either form")
+      ->required();
+  simulate->add_option("--out", a.request.out_dir, "output directory (replaced atomically)")
+      ->required();
+  simulate->add_option("--scenario", a.request.scenario, "scenario name (default: the first)");
+  simulate->add_option("--trial", a.trial, "trial number, as `run` numbers them (default 0)");
+  simulate->add_flag("--force", a.request.force,
+                     "replace --out even if it holds files that are not a biasreg output");
+}
+
+int run_simulate(SimulateArgs& a) {
+  if (a.trial) a.request.trial = whole_number("--trial", *a.trial);
+  return biasreg::app::run_simulate_command(a.request);
+}
+
 }  // namespace
 
 static int run_main(int argc, char** argv) {
@@ -263,6 +292,8 @@ static int run_main(int argc, char** argv) {
   auto* estimators = app.add_subcommand("estimators", "list the estimators and their options");
   RunArgs run;
   add_run_command(app, run);
+  SimulateArgs simulate;
+  add_simulate_command(app, simulate);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -278,6 +309,7 @@ static int run_main(int argc, char** argv) {
   try {
     if (estimators->parsed()) return print_estimators();
     if (estimate.command->parsed()) return run_estimate_command(estimate);
+    if (simulate.command->parsed()) return run_simulate(simulate);
     return run_run_command(run);
   } catch (const biasreg::app::InputError& e) {
     std::cerr << "biasreg: " << e.what() << "\n";

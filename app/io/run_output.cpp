@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "app/io/staged_directory.hpp"
 #include "sim/vector_math.hpp"
 
 namespace biasreg::app {
@@ -22,34 +23,6 @@ std::string num(double x) { return fmt::format("{}", x); }
 std::string maybe(double x) { return std::isnan(x) ? std::string() : fmt::format("{}", x); }
 
 std::vector<double> pair(const Eigen::Vector2d& v) { return {v[0], v[1]}; }
-
-// The whole file or an exception naming it and the OS error: every write
-// checked (a short write is continued, EINTR retried), then close, so a full
-// disk or a file-size limit can never leave a cut file behind a successful
-// exit.  Durability comes once for the whole directory: the run command syncs
-// its file system (syncfs) before the staged directory replaces DIR.
-void write_text(const std::filesystem::path& path, const std::string& text) {
-  auto fail = [&](int error) {
-    throw std::runtime_error(
-        fmt::format("cannot write '{}': {}", path.string(), std::strerror(error)));
-  };
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) fail(errno);
-  const char* data = text.data();
-  std::size_t left = text.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, data, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int error = errno;
-      ::close(fd);
-      fail(error);
-    }
-    data += n;
-    left -= static_cast<std::size_t>(n);
-  }
-  if (::close(fd) != 0) fail(errno);
-}
 
 nlohmann::ordered_json number_or_null(double x) {
   return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);

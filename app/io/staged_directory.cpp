@@ -36,6 +36,29 @@ void sync_directory(const fs::path& dir, bool whole_file_system) {
   ::close(fd);
 }
 
+void write_text(const fs::path& path, const std::string& text) {
+  auto fail = [&](int error) {
+    throw std::runtime_error(
+        fmt::format("cannot write '{}': {}", path.string(), std::strerror(error)));
+  };
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) fail(errno);
+  const char* data = text.data();
+  std::size_t left = text.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, data, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const int error = errno;
+      ::close(fd);
+      fail(error);
+    }
+    data += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  if (::close(fd) != 0) fail(errno);
+}
+
 fs::path checked_out_dir(const std::string& out_dir, bool force) {
   if (out_dir.empty()) bad_out("must not be empty");
   std::error_code error;

@@ -13,6 +13,12 @@ namespace biasreg::app {
 /// file costs one each).
 void sync_directory(const std::filesystem::path& dir, bool whole_file_system = false);
 
+/// The whole file or an exception naming it and the OS error: every write
+/// checked (a short write continued, EINTR retried), then close, so a full
+/// disk or a file-size limit never leaves a cut file behind a successful
+/// exit.  Durability comes once for the whole directory (StagedDirectory).
+void write_text(const std::filesystem::path& path, const std::string& text);
+
 /// DIR as the run will write it, checked before any work: not '.', '..', '/',
 /// the working directory or one of its ancestors, not a file, and (unless
 /// `force`) not a folder of someone else's files: an earlier output has a

@@ -1,0 +1,136 @@
+#include "app/cli/simulate_command.hpp"
+
+#include <fmt/format.h>
+
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "app/config/general_config.hpp"
+#include "app/io/input_error.hpp"
+#include "app/io/report_csv.hpp"
+#include "app/io/staged_directory.hpp"
+#include "sim/registration_world.hpp"
+
+namespace biasreg::app {
+namespace {
+
+// Shortest round-trip text of a double.
+std::string num(double x) { return fmt::format("{}", x); }
+// The same as a TOML float (a bare "1" would be an integer).
+std::string toml_float(double x) {
+  std::string text = num(x);
+  if (text.find_first_of(".eEn") == std::string::npos) text += ".0";
+  return text;
+}
+
+std::size_t scenario_index(const GeneralConfig& config, const std::optional<std::string>& name) {
+  if (!name) return 0;
+  std::string names;
+  for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
+    if (config.scenarios[s].name == *name) return s;
+    names += (s == 0 ? "" : ", ") + config.scenarios[s].name;
+  }
+  throw InputError("command line", 0, "--scenario",
+                   fmt::format("unknown scenario '{}' (the config has {})", *name, names));
+}
+
+std::string reports_csv(const model::RegistrationSetup& truth,
+                        const std::vector<model::Report>& reports) {
+  std::string csv = std::string(kReportHeader) + "\n";
+  for (const model::Report& r : reports) {
+    const std::string first = num(r.value[0]), second = num(r.value[1]);
+    const bool radar = truth.radar_of(r.sensor) >= 0;
+    csv += fmt::format("{},{},{},{},{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor),
+                       truth.targets[static_cast<std::size_t>(r.target)].name,
+                       radar ? first : "", radar ? second : "", radar ? "" : first,
+                       radar ? "" : second);
+  }
+  return csv;
+}
+
+std::string truth_csv(const model::RegistrationSetup& truth,
+                      const std::vector<model::Report>& reports) {
+  std::string csv = "time_s,sensor,target,x_m,y_m\n";
+  for (const model::Report& r : reports) {
+    const int radar = truth.radar_of(r.sensor);
+    const double tau =
+        radar >= 0 ? truth.radars[static_cast<std::size_t>(radar)]
+                         .biases[static_cast<int>(model::BiasKind::time_bias)]
+                   : 0.0;
+    const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
+    const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, r.time_s - tau);
+    csv += fmt::format("{},{},{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor), target.name,
+                       num(p.x()), num(p.y()));
+  }
+  return csv;
+}
+
+// What the estimators are told (model::known_to_estimators), as SENSORS.toml.
+std::string sensors_toml(const GeneralConfig& config, const model::RegistrationSetup& truth,
+                         const std::string& scenario) {
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  std::string text = fmt::format(
+      "# The sensors of {}, scenario '{}', as `biasreg estimate --config` reads them\n"
+      "# (written by `biasreg simulate`): the estimated biases' true values are left out.\n",
+      config.path, scenario);
+  for (const model::RadarSetup& r : known.radars) {
+    text += fmt::format("\n[[radar]]\nname = \"{}\"\nsite_m = [{}, {}]\nscan_period_s = {}\n",
+                        r.name, toml_float(r.site_m.x()), toml_float(r.site_m.y()),
+                        toml_float(r.scan_period_s));
+    text += fmt::format("sigma_range_m = {}\nsigma_bearing_rad = {}\n",
+                        toml_float(r.sigma_range_m), toml_float(r.sigma_bearing_rad));
+    std::string estimate;
+    for (const model::BiasKindInfo& info : model::kBiasTable) {
+      const auto k = static_cast<std::size_t>(info.kind);
+      if (r.estimated[k]) {
+        estimate += fmt::format("{}\"{}\"", estimate.empty() ? "" : ", ", info.name);
+      } else if (r.biases[static_cast<int>(k)] != 0.0) {  // a known value
+        text += fmt::format("{} = {}\n", info.config_key, toml_float(r.biases[static_cast<int>(k)]));
+      }
+    }
+    text += fmt::format("estimate = [{}]\n", estimate);
+  }
+  for (const model::ReferenceSetup& l : known.references) {
+    text += fmt::format("\n[[reference]]\nname = \"{}\"\nsigma_m = {}\n", l.name,
+                        toml_float(l.sigma_m));
+  }
+  for (const model::TargetSetup& t : known.targets) {
+    text += fmt::format("\n[[target]]\nname = \"{}\"\nmotion = \"{}\"\n", t.name,
+                        model::to_string(t.kind));
+  }
+  return text;
+}
+
+}  // namespace
+
+int run_simulate_command(const SimulateRequest& request) {
+  if (request.trial < 0) {
+    throw InputError("command line", 0, "--trial",
+                     fmt::format("must be >= 0, found {}", request.trial));
+  }
+  const GeneralConfig config = load_run_config(request.config_path);
+  const std::size_t s = scenario_index(config, request.scenario);
+  const std::filesystem::path target = checked_out_dir(request.out_dir, request.force);
+  const model::RegistrationSetup truth = config.truth(s);
+  const std::vector<model::Report> schedule = sim::report_schedule(truth, config.duration_s);
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(truth, schedule, config.seed, s,
+                        static_cast<std::uint64_t>(request.trial), reports);
+
+  nlohmann::ordered_json summary;
+  summary["config"] = config.path;
+  summary["form"] = config.step_moments ? "paper" : "general";
+  summary["seed"] = config.seed;
+  summary["scenario"] = config.scenarios[s].name;
+  summary["trial"] = request.trial;
+  summary["duration_s"] = config.duration_s;
+  summary["reports"] = reports.size();
+  StagedDirectory staged(target);
+  write_text(staged.path() / "reports.csv", reports_csv(truth, reports));
+  write_text(staged.path() / "truth.csv", truth_csv(truth, reports));
+  write_text(staged.path() / "sensors.toml", sensors_toml(config, truth, config.scenarios[s].name));
+  write_text(staged.path() / "summary.json", summary.dump(2) + "\n");
+  return staged.commit() ? 0 : 1;
+}
+
+}  // namespace biasreg::app

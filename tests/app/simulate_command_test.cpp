@@ -1,0 +1,116 @@
+// `biasreg simulate` through the real program: the trial `run` draws, as the
+// recorded data `estimate --config` reads.
+#include <fmt/format.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "app/app_test_helpers.hpp"
+#include "app/config/general_config.hpp"
+#include "app/io/report_csv.hpp"
+#include "sim/registration_world.hpp"
+#include "test_helpers.hpp"
+
+namespace biasreg::test {
+namespace {
+
+std::string config_path(const std::string& name) {
+  return (std::filesystem::path(BIASREG_SOURCE_DIR) / "configs" / name).string();
+}
+
+// The reports read back are the world's draws for that trial, bit for bit,
+// and truth.csv is each target where it was when measured.
+TEST(Simulate, WritesTheTrialRunDraws) {
+  TempDir dir;
+  const ProgramResult r =
+      run_biasreg("simulate '" + config_path("atc.toml") + "' --trial 5 --out sim", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const app::GeneralConfig config = app::load_run_config(config_path("atc.toml"));
+  const model::RegistrationSetup truth = config.truth(0);
+  const std::vector<model::Report> schedule = sim::report_schedule(truth, config.duration_s);
+  std::vector<model::Report> drawn(schedule.size());
+  sim::generate_reports(truth, schedule, config.seed, 0, 5, drawn);
+  const std::vector<model::Report> read =
+      app::read_reports((dir.path() / "sim" / "reports.csv").string(), truth);
+  ASSERT_EQ(read.size(), drawn.size());
+  for (std::size_t i = 0; i < read.size(); ++i) {
+    EXPECT_EQ(read[i].time_s, drawn[i].time_s);
+    EXPECT_EQ(read[i].sensor, drawn[i].sensor);
+    EXPECT_EQ(read[i].target, drawn[i].target);
+    EXPECT_EQ(read[i].value, drawn[i].value) << i;
+  }
+  std::istringstream lines(read_file(dir.path() / "sim" / "truth.csv"));
+  std::string line;
+  std::getline(lines, line);
+  EXPECT_EQ(line, "time_s,sensor,target,x_m,y_m");
+  for (const model::Report& report : drawn) {
+    ASSERT_TRUE(std::getline(lines, line));
+    const int radar = truth.radar_of(report.sensor);
+    const double tau = radar >= 0 ? truth.radars[static_cast<std::size_t>(radar)].biases[3] : 0.0;
+    const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(report.target)];
+    const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, report.time_s - tau);
+    EXPECT_EQ(line, fmt::format("{},{},{},{},{}", report.time_s, truth.sensor_name(report.sensor),
+                                target.name, p.x(), p.y()));
+  }
+  const auto summary = nlohmann::json::parse(read_file(dir.path() / "sim" / "summary.json"));
+  EXPECT_EQ(summary["trial"], 5);
+  EXPECT_EQ(summary["scenario"], "atc");
+  EXPECT_EQ(summary["reports"], drawn.size());
+}
+
+// simulate, then estimate --config on what it wrote: every bias within 4 of
+// its sigmas of the truth (8 biases: a false alarm about 5e-4 per run), and
+// the sensors file tells no estimated bias's value.
+TEST(Simulate, EstimateOnItsOutputsFindsTheBiases) {
+  TempDir dir;
+  for (const char* file : {"atc.toml", "quick.toml"}) {
+    const ProgramResult r =
+        run_biasreg(fmt::format("simulate '{}' --trial 2 --out sim --force", config_path(file)), dir);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const std::string sensors = read_file(dir.path() / "sim" / "sensors.toml");
+    EXPECT_EQ(sensors.find("range_bias_m"), std::string::npos) << sensors;
+    EXPECT_EQ(sensors.find("bearing_bias_rad"), std::string::npos) << sensors;
+    const ProgramResult e = run_biasreg(
+        "estimate --config sim/sensors.toml --input sim/reports.csv", dir);
+    ASSERT_EQ(e.status, 0) << e.err;
+    const auto doc = nlohmann::json::parse(e.out);
+    const app::GeneralConfig config = app::load_run_config(config_path(file));
+    const model::RegistrationSetup truth = config.truth(0);
+    ASSERT_FALSE(doc["parameters"].empty());
+    for (const auto& p : doc["parameters"]) {
+      double true_value = std::nan("");
+      for (const model::RadarSetup& radar : truth.radars) {
+        if (radar.name != p["radar"]) continue;
+        model::BiasKind kind;
+        ASSERT_TRUE(model::parse_bias_kind(p["parameter"].get<std::string>(), kind));
+        true_value = radar.biases[static_cast<int>(kind)];
+      }
+      EXPECT_LT(std::abs(p["estimate"].get<double>() - true_value), 4.0 * p["sigma"].get<double>())
+          << file << " " << p["radar"] << " " << p["parameter"];
+    }
+  }
+}
+
+// Bad input: one message, exit 2, nothing written.
+TEST(Simulate, BadInputWritesNothing) {
+  TempDir dir;
+  for (const auto& [args, says] :
+       {std::pair{std::string("--scenario nowhere"), std::string("field '--scenario': unknown "
+                                                                 "scenario 'nowhere'")},
+        std::pair{std::string("--trial -1"), std::string("field '--trial': must be >= 0")},
+        std::pair{std::string("--trial x"), std::string("field '--trial': expected a whole")}}) {
+    const ProgramResult r = run_biasreg(
+        fmt::format("simulate '{}' {} --out sim", config_path("atc.toml"), args), dir);
+    EXPECT_EQ(r.status, 2) << args;
+    EXPECT_NE(r.err.find(says), std::string::npos) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "sim")) << args;
+  }
+  const ProgramResult bad = run_biasreg("simulate nowhere.toml --out sim", dir);
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("nowhere.toml: cannot open the file"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "sim"));
+}
+
+}  // namespace
+}  // namespace biasreg::test
