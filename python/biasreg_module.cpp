@@ -150,9 +150,11 @@ Document config_document(const py::object& config, const char* name) {
   if (py::isinstance<py::str>(config) || py::hasattr(config, "__fspath__")) {
     std::string text = py::cast<std::string>(py::str(config));
     try {
-      if (text.find('\n') == std::string::npos && text.find('=') == std::string::npos) {
-        return {text, app::parse_toml_file(text)};
-      }
+      // A path names a file (even `a=b.toml`); text has a line break or a key.
+      std::error_code error;
+      const bool file = text.find('\n') == std::string::npos &&
+                        (fs::exists(text, error) || text.find('=') == std::string::npos);
+      if (file) return {text, app::parse_toml_file(text)};
       return {name, app::parse_toml_text(text, name)};
     } catch (const app::InputError& e) {
       throw py::value_error(e.what());
@@ -237,7 +239,9 @@ py::object estimate(const py::object& time_s, const py::object& range_m,
       scratch.write("arrays", observations_csv(time_s, range_m, bearing_rad, gps_xy));
   request.noise = {sigma_range, sigma_bearing, sigma_gps};
   for (double s : {sigma_range, sigma_bearing, sigma_gps}) {
-    if (!(s > 0.0)) throw py::value_error(fmt::format("sigmas must be > 0, found {}", s));
+    if (!(s >= app::kMinSigma && s <= 1e6)) {
+      throw py::value_error(fmt::format("sigmas must be from 1e-9 to 1e6, found {}", s));
+    }
   }
   return json(checked(scratch, [&] {
     request.estimator = app::make_estimator(estimator, estimator, option_text(options));
@@ -869,6 +873,11 @@ py::dict run_config(app::GeneralConfig c, std::optional<long> trials, std::optio
                     const std::optional<std::string>& out) {
   if (trials) c.trials = *trials;
   if (seed) c.seed = *seed;
+  try {
+    app::check_memory({c});  // as the command refuses it
+  } catch (const app::InputError& e) {
+    throw py::value_error(e.what());
+  }
   add_user_estimators(estimators, c);
   const auto results = run_stoppable<std::vector<app::GeneralScenarioResult>>(
       threads,

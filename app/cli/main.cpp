@@ -18,6 +18,7 @@
 #include "app/cli/estimate_command.hpp"
 #include "app/cli/run_command.hpp"
 #include "app/cli/simulate_command.hpp"
+#include "app/config/toml_reader.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/observation_csv.hpp"
 #include "app/io/report_csv.hpp"
@@ -27,7 +28,7 @@ namespace {
 
 constexpr int kBadInput = 2;
 
-// CLI11 validator: a finite number > 0.
+// CLI11 validator: a sigma, a finite number in [1e-9, 1e6].
 const CLI::Validator kPositive(
     [](std::string& text) -> std::string {
       double value = 0.0;
@@ -35,8 +36,8 @@ const CLI::Validator kPositive(
       if (text.empty() || ec != std::errc() || end != text.data() + text.size()) {
         return fmt::format("not a number: '{}'", text);
       }
-      if (!std::isfinite(value) || value <= 0.0 || value > 1e6) {
-        return fmt::format("must be a number in (0, 1e6], found '{}'", text);
+      if (!(value >= biasreg::app::kMinSigma && value <= 1e6)) {
+        return fmt::format("must be a number from 1e-9 to 1e6, found '{}'", text);
       }
       return {};
     },

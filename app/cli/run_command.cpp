@@ -237,21 +237,6 @@ void warn_weak_directions(const std::vector<std::unique_ptr<GeneralRun>>& runs) 
   }
 }
 
-// What the run will hold, against half of this machine's memory (`key`: the
-// config's field that sizes it).
-void check_memory(const std::vector<GeneralConfig>& runs, const std::string& key) {
-  const double memory =
-      static_cast<double>(::sysconf(_SC_PHYS_PAGES)) * static_cast<double>(::sysconf(_SC_PAGESIZE));
-  double needed = 0.0;
-  for (const GeneralConfig& run : runs) needed = std::max(needed, estimated_memory_bytes(run));
-  if (memory > 0.0 && needed > 0.5 * memory) {
-    throw InputError(runs.front().path, 1, key,
-                     fmt::format("the run needs about {:.1f} GB, more than half of this "
-                                 "machine's {:.1f} GB: fewer steps, scenarios or estimators",
-                                 needed / 1e9, memory / 1e9));
-  }
-}
-
 // Either form (DESIGN 8; the paper form as its general form, written with the
 // paper's step tables): the base run and every sweep value, as one sequence
 // of blocks.
@@ -265,7 +250,7 @@ int run_config(const RunRequest& request, Processes& processes) {
     if (request.trials) c.trials = *request.trials;
     if (request.seed) c.seed = *request.seed;
   }
-  check_memory(all, paper ? "run.steps" : "run.duration_s");
+  check_memory(all);
   return staged_run(request, processes, [&](const fs::path& dir, RunOptions& options,
                                             Progress* progress) {
     std::vector<std::unique_ptr<GeneralRun>> runs;

@@ -78,10 +78,8 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
   }
   if (!table.get("sigma_range_m")) t.fail("sigma_range_m", "missing (required)");
   if (!table.get("sigma_bearing_rad")) t.fail("sigma_bearing_rad", "missing (required)");
-  r.sigma_range_m = t.positive("sigma_range_m", 1.0);
-  r.sigma_bearing_rad = t.positive("sigma_bearing_rad", 0.01);
-  if (r.sigma_range_m > 1e6) t.fail("sigma_range_m", "must be at most 1e6 m");
-  if (r.sigma_bearing_rad > 10.0) t.fail("sigma_bearing_rad", "must be at most 10 rad");
+  r.sigma_range_m = t.sigma("sigma_range_m", 1.0, 1e6, "1e6 m");
+  r.sigma_bearing_rad = t.sigma("sigma_bearing_rad", 0.01, 10.0, "10 rad");
   for (const model::BiasKindInfo& info : model::kBiasTable) {  // each kind's value, by its key
     r.biases[static_cast<int>(info.kind)] = t.number(std::string(info.config_key), 0.0);
   }
@@ -178,8 +176,7 @@ model::RegistrationSetup load_sensors_config(const std::string& path, const toml
       t.fail("name", fmt::format("duplicate sensor name '{}'", ref.name));
     }
     if (!references[l]->get("sigma_m")) t.fail("sigma_m", "missing (required)");
-    ref.sigma_m = t.positive("sigma_m", 10.0);
-    if (ref.sigma_m > 1e6) t.fail("sigma_m", "must be at most 1e6 m");
+    ref.sigma_m = t.sigma("sigma_m", 10.0, 1e6, "1e6 m");
     t.finish();
     setup.references.push_back(std::move(ref));
   }
@@ -367,8 +364,7 @@ void read_references(const std::string& path, const toml::table& root, GeneralCo
     if (!references[l]->get("sigma_m")) t.fail("sigma_m", "missing (required)");
     ref.period_s = t.positive("period_s", 1.0);
     ref.phase_s = t.non_negative("phase_s", 0.0);
-    ref.sigma_m = t.positive("sigma_m", 10.0);
-    if (ref.sigma_m > 1e6) t.fail("sigma_m", "must be at most 1e6 m");
+    ref.sigma_m = t.sigma("sigma_m", 10.0, 1e6, "1e6 m");
     const auto listed = t.string_array("targets");
     if (listed && listed->empty()) {
       t.fail("targets",

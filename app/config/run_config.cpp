@@ -126,20 +126,13 @@ std::pair<double, double> path_range_bounds(const sim::TargetMotion& m, double e
   return {0.0, std::numeric_limits<double>::infinity()};
 }
 
-// What keeps the model's arithmetic finite: sigmas and the sample time below
-// 1e6 (the bearing sigma below 10 rad), and every target between 1 mm and
-// 1e7 m from the radar at every step.  Empty when the world is sound, else
+// What keeps the model's arithmetic finite (the sigmas are read in range): the
+// sample time below 1e6, and every target between 1 mm and 1e7 m from the
+// radar at every step.  Empty when the world is sound, else
 // (field, message).
 std::pair<std::string, std::string> world_problem(const RunConfig& c) {
-  const std::pair<const char*, double> limits[] = {{"run.sample_time_s", c.sample_time_s},
-                                                   {"radar.sigma_range_m", c.radar.sigma_range_m},
-                                                   {"gps.sigma_m", c.gps.sigma_m}};
-  for (const auto& [field, value] : limits) {
-    if (value > 1e6) return {field, fmt::format("must be at most 1e6, found {}", value)};
-  }
-  if (c.radar.sigma_bearing_rad > 10.0) {
-    return {"radar.sigma_bearing_rad",
-            fmt::format("must be at most 10 rad, found {}", c.radar.sigma_bearing_rad)};
+  if (c.sample_time_s > 1e6) {
+    return {"run.sample_time_s", fmt::format("must be at most 1e6, found {}", c.sample_time_s)};
   }
   for (std::size_t i = 0; i < c.scenarios.size(); ++i) {
     // A path well inside the limits has every step inside: no pass over up
@@ -182,14 +175,14 @@ void read_run_radar_gps(const std::string& path, const toml::table& root, RunCon
     TableReader t(path, *radar, "radar.");
     config.radar.range_bias_m = t.number("range_bias_m", config.radar.range_bias_m);
     config.radar.bearing_bias_rad = t.number("bearing_bias_rad", config.radar.bearing_bias_rad);
-    config.radar.sigma_range_m = t.positive("sigma_range_m", config.radar.sigma_range_m);
+    config.radar.sigma_range_m = t.sigma("sigma_range_m", config.radar.sigma_range_m, 1e6, "1e6 m");
     config.radar.sigma_bearing_rad =
-        t.positive("sigma_bearing_rad", config.radar.sigma_bearing_rad);
+        t.sigma("sigma_bearing_rad", config.radar.sigma_bearing_rad, 10.0, "10 rad");
     t.finish();
   }
   if (const toml::table* gps = sub_table(path, root, "gps")) {
     TableReader t(path, *gps, "gps.");
-    config.gps.sigma_m = t.positive("sigma_m", config.gps.sigma_m);
+    config.gps.sigma_m = t.sigma("sigma_m", config.gps.sigma_m, 1e6, "1e6 m");
     t.finish();
   }
 }

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
@@ -23,6 +24,9 @@
 #include "app/io/input_error.hpp"
 
 namespace biasreg::app {
+
+/// The smallest noise sigma a config or the command line may give (m, rad).
+inline constexpr double kMinSigma = 1e-9;
 
 inline long line_of(const toml::node& node) { return static_cast<long>(node.source().begin.line); }
 
@@ -90,6 +94,16 @@ class TableReader {
   double positive(const std::string& key, double fallback) {
     const double value = number(key, fallback);
     if (!(value > 0.0)) fail(key, fmt::format("must be > 0, found {}", value));
+    return value;
+  }
+
+  /// A noise sigma: from 1e-9 (below it the whitened residuals and the
+  /// information overflow) up to `max`, written `max_text` with its unit.
+  double sigma(const std::string& key, double fallback, double max, const char* max_text) {
+    const double value = number(key, fallback);
+    if (!(value >= kMinSigma && value <= max)) {
+      fail(key, fmt::format("must be between 1e-9 and {}, found {}", max_text, value));
+    }
     return value;
   }
 
@@ -452,11 +466,29 @@ inline toml::table parse_toml_text(const std::string& text, const std::string& s
   }
 }
 
-/// The same of a file; a missing one is an InputError too.
+/// The most a config file may hold: a stream such as /dev/zero is refused
+/// after this much, not read until memory runs out.
+inline constexpr std::size_t kMaxConfigBytes = 16u << 20;
+
+/// The same of a file; a missing one, a folder, or one over 16 MiB is an
+/// InputError too.
 inline toml::table parse_toml_file(const std::string& path) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) {
+    throw InputError(path, 0, "", "is a folder, not a TOML file");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", "cannot open the file");
-  return parse_toml_text(std::string((std::istreambuf_iterator<char>(in)), {}), path);
+  std::string text;
+  char chunk[1 << 16];
+  while (text.size() <= kMaxConfigBytes && in.read(chunk, sizeof chunk).gcount() > 0) {
+    text.append(chunk, static_cast<std::size_t>(in.gcount()));
+  }
+  if (in.bad()) throw InputError(path, 0, "", "cannot read the file");
+  if (text.size() > kMaxConfigBytes) {
+    throw InputError(path, 0, "", "holds more than 16 MiB: not a config (a config is a few KiB)");
+  }
+  return parse_toml_text(text, path);
 }
 
 }  // namespace biasreg::app

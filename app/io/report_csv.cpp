@@ -101,10 +101,12 @@ model::Report parse_row(const std::string& path, long line_number, const Fields&
     throw InputError(path, line_number, "time_s",
                      fmt::format("|time| must be at most 1e9 s, found {}", r.time_s));
   }
-  const double largest = radar_row ? r.value[0] : r.value.cwiseAbs().maxCoeff();
-  if (largest > 1e7 || (radar_row && std::abs(r.value[1]) > 100.0)) {
-    throw InputError(path, line_number, kColumns[filled],
-                     "beyond the model's range (|distances| <= 1e7 m, |bearings| <= 100 rad)");
+  for (std::size_t i = 0; i < 2; ++i) {  // the column that is out of range is named
+    const bool bearing = radar_row && i == 1;
+    if (std::abs(r.value[static_cast<int>(i)]) > (bearing ? 100.0 : 1e7)) {
+      throw InputError(path, line_number, kColumns[filled + i],
+                       "beyond the model's range (|distances| <= 1e7 m, |bearings| <= 100 rad)");
+    }
   }
   if (radar_row && !(r.value[0] > 0.0)) {
     throw InputError(path, line_number, "range_m",

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <omp.h>
+#include <unistd.h>
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
@@ -14,6 +15,7 @@
 #include <optional>
 
 #include "app/config/estimator_spec.hpp"
+#include "app/io/input_error.hpp"
 #include "app/run/nees.hpp"
 #include "estimators/recursive_estimator.hpp"
 #include "estimators/registration_bound.hpp"
@@ -722,6 +724,20 @@ double estimated_memory_bytes(const GeneralConfig& config) {
       static_cast<double>(block_size(config)) * static_cast<double>(record_bytes(config));
   const double text = evaluations * (700.0 + 600.0 * estimators * std::max(1.0, biases / 2.0));
   return statistics + records + text;
+}
+
+void check_memory(const std::vector<GeneralConfig>& runs) {
+  if (runs.empty()) return;
+  const double memory =
+      static_cast<double>(::sysconf(_SC_PHYS_PAGES)) * static_cast<double>(::sysconf(_SC_PAGESIZE));
+  double needed = 0.0;
+  for (const GeneralConfig& run : runs) needed = std::max(needed, estimated_memory_bytes(run));
+  if (memory > 0.0 && needed > 0.5 * memory) {
+    throw InputError(runs.front().path, 1, runs.front().step_moments ? "run.steps" : "run.duration_s",
+                     fmt::format("the run needs about {:.1f} GB, more than half of this "
+                                 "machine's {:.1f} GB: fewer steps, scenarios or estimators",
+                                 needed / 1e9, memory / 1e9));
+  }
 }
 
 }  // namespace biasreg::app

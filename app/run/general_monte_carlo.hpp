@@ -125,5 +125,9 @@ std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& 
 /// block of trial records, one scenario's output text): an upper estimate for
 /// refusing what the machine cannot hold.
 double estimated_memory_bytes(const GeneralConfig& config);
+/// Refuses (InputError at the field that sizes it: run.steps in the paper
+/// form, run.duration_s in the general) a run whose largest part needs more
+/// than half of this machine's memory.
+void check_memory(const std::vector<GeneralConfig>& runs);
 
 }  // namespace biasreg::app

@@ -132,7 +132,10 @@ INSTANTIATE_TEST_SUITE_P(
         BadGeneral{"too_many_reports", "scan_period_s = 4.0", "scan_period_s = 1e-5",
                    "reports per trial (at most 2e6)"},
         BadGeneral{"huge_reference_sigma", "sigma_m = 12.0", "sigma_m = 1e300",
-                   "field 'reference[0].sigma_m': must be at most 1e6 m"},
+                   "field 'reference[0].sigma_m': must be between 1e-9 and 1e6 m"},
+        // 1e-300 made the whitened residuals overflow: null bounds in summary.json.
+        BadGeneral{"tiny_bearing_sigma", "sigma_bearing_rad = 0.001", "sigma_bearing_rad = 1e-300",
+                   "field 'radar[0].sigma_bearing_rad': must be between 1e-9 and 10 rad"},
         BadGeneral{"target_too_far", "position_m = [30000.0, 20000.0]",
                    "position_m = [3e7, 20000.0]", "the model needs 1 m to 1e7 m"},
         // Bad values among several read into one vector (a
@@ -635,7 +638,11 @@ INSTANTIATE_TEST_SUITE_P(
         BadReports{"reference_with_range", "1.0,adsb,a1,30000,,1,2", "field 'range_m'"},
         BadReports{"non_finite", "1.0,west,a1,inf,0.5,,", "not a finite number"},
         BadReports{"text", "1.0,west,a1,far,0.5,,", "not a number: 'far'"},
-        BadReports{"columns", "1.0,west,a1,30000", "expected 7 comma-separated fields"}),
+        BadReports{"columns", "1.0,west,a1,30000", "expected 7 comma-separated fields"},
+        // The column out of range is the one named (a bad bearing was blamed on range_m).
+        BadReports{"bearing_out_of_range", "1.0,west,a1,30000,500,,", "field 'bearing_rad': beyond"},
+        BadReports{"range_out_of_range", "1.0,west,a1,3e7,0.5,,", "field 'range_m': beyond"},
+        BadReports{"y_out_of_range", "1.0,adsb,a1,,,10,-2e7", "field 'y_m': beyond"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 TEST(GeneralEstimate, TooFewReportsForATarget) {

@@ -154,6 +154,23 @@ TEST(RunConfig, MissingFileIsAnInputError) {
   EXPECT_THROW(load_paper_config("/nonexistent/paper.toml"), InputError);
 }
 
+// A folder and an endless stream are refused at once with a message of their
+// own (a folder gave exit 1 `basic_filebuf::underflow`, /dev/zero was read
+// until memory ran out).
+TEST(RunConfig, FoldersAndEndlessStreamsAreRefusedAtOnce) {
+  test::TempDir dir;
+  for (const auto& [path, says] : {std::pair{dir.path().string(), std::string("is a folder")},
+                                   std::pair{std::string("/dev/zero"), std::string("16 MiB")}}) {
+    try {
+      load_run_config(path);
+      ADD_FAILURE() << path << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), path);
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  }
+}
+
 // The paper form's sweep is the general form's mechanism: the key set in the
 // document, the document read again, its general form the sweep's config.
 TEST(RunConfig, SweepIsValidatedAndApplied) {

@@ -545,3 +545,25 @@ def test_readme_quick_start_runs(monkeypatch, capsys):
     printed = capsys.readouterr().out.split("\n")
     nees = float(printed[0].split()[0])
     assert 4.0 < nees < 12.0  # 8 parameters, 50 trials: chi2(400)/50, far inside
+
+
+def test_a_path_with_an_equals_sign_is_a_path(tmp_path):
+    """`a=b.toml` names a file when one is there (it was parsed as TOML text)."""
+    path = tmp_path / "a=b.toml"
+    with open(QUICK) as f:
+        path.write_text(f.read())
+    same = biasreg.bound(str(path))
+    for a, b in zip(same["scenarios"], biasreg.bound(QUICK)["scenarios"]):
+        assert np.array_equal(a["crlb_sqrt"], b["crlb_sqrt"])
+
+
+def test_run_refuses_what_memory_cannot_hold():
+    """As the command does, before anything is allocated: 64 scenarios of
+    1e7 steps need hundreds of GB."""
+    scenarios = "".join(
+        f'[[scenario]]\nname = "s{i}"\nmotion = "stationary"\nposition_m = [2000.0, 2000.0]\n'
+        for i in range(64))
+    text = ("[run]\nsteps = 10000000\nsample_time_s = 0.001\n" + scenarios +
+            '[[estimator]]\nname = "w"\nkind = "wnls"\n')
+    with pytest.raises(ValueError, match=r"config:1: field 'run.steps': the run needs about"):
+        biasreg.run(text, trials=1)
