@@ -29,6 +29,7 @@
 #include "app/config/toml_reader.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/run_output.hpp"
+#include "app/io/staged_directory.hpp"
 #include "app/run/general_monte_carlo.hpp"
 #include "estimators/estimator_registry.hpp"
 #include "estimators/observation.hpp"
@@ -873,8 +874,15 @@ py::dict run_config(app::GeneralConfig c, std::optional<long> trials, std::optio
                     const std::optional<std::string>& out) {
   if (trials) c.trials = *trials;
   if (seed) c.seed = *seed;
+  // Refused as the command refuses them, before any work: what memory cannot
+  // hold, and an `out` the command would not replace.
+  fs::path target;
   try {
-    app::check_memory({c});  // as the command refuses it
+    app::check_memory({c});
+    if (out) {
+      target = app::checked_out_dir(*out, false);
+      if (!c.path.empty()) app::check_outside(target, *out, c.path, "the config");
+    }
   } catch (const app::InputError& e) {
     throw py::value_error(e.what());
   }
@@ -882,13 +890,14 @@ py::dict run_config(app::GeneralConfig c, std::optional<long> trials, std::optio
   const auto results = run_stoppable<std::vector<app::GeneralScenarioResult>>(
       threads,
       [&](const app::RunOptions& options) { return app::run_general_monte_carlo(c, options); });
-  if (out) {
-    fs::create_directories(*out);
+  if (out) {  // staged and exchanged in one step, as the command writes DIR
+    app::StagedDirectory staged(target);
     if (c.step_moments) {
-      app::write_run(*out, c, results, 0.0);
+      app::write_run(staged.path(), c, results, 0.0);
     } else {
-      app::write_general_run(*out, c, results, 0.0);
+      app::write_general_run(staged.path(), c, results, 0.0);
     }
+    staged.commit();
   }
   return c.step_moments ? paper_results(c, results) : general_results(c, results);
 }

@@ -127,17 +127,10 @@ int staged_run(const RunRequest& request, Processes& processes, Body&& body) {
     }
   }
   const fs::path target = checked_out_dir(request.out_dir, request.force);
-  if (request.checkpoint) {  // DIR is replaced at the end: the checkpoint must outlive it
-    std::error_code error;
-    const fs::path file = fs::weakly_canonical(fs::absolute(*request.checkpoint), error);
-    for (fs::path p = file.parent_path(); !error && !p.empty(); p = p.parent_path()) {
-      if (p == target) {
-        throw InputError("command line", 0, "--checkpoint",
-                         fmt::format("'{}' is inside --out '{}', which the run replaces",
-                                     *request.checkpoint, request.out_dir));
-      }
-      if (p == p.parent_path()) break;
-    }
+  // DIR is replaced at the end: the config and the checkpoint must outlive it.
+  check_outside(target, request.out_dir, request.config_path, "the config");
+  if (request.checkpoint) {
+    check_outside(target, request.out_dir, *request.checkpoint, "the checkpoint");
   }
   try {
     StagedDirectory staged(target);  // makes DIR's missing parents (removed on failure)

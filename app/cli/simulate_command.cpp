@@ -111,6 +111,7 @@ int run_simulate_command(const SimulateRequest& request) {
   const GeneralConfig config = load_run_config(request.config_path);
   const std::size_t s = scenario_index(config, request.scenario);
   const std::filesystem::path target = checked_out_dir(request.out_dir, request.force);
+  check_outside(target, request.out_dir, request.config_path, "the config");
   const model::RegistrationSetup truth = config.truth(s);
   const std::vector<model::Report> schedule = sim::report_schedule(truth, config.duration_s);
   std::vector<model::Report> reports(schedule.size());

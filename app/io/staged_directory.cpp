@@ -8,6 +8,8 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <system_error>
 
@@ -59,9 +61,32 @@ void write_text(const fs::path& path, const std::string& text) {
   if (::close(fd) != 0) fail(errno);
 }
 
+namespace {
+
+// True when DIR/summary.json is one biasreg wrote: a JSON object naming its
+// config and seed (`{}`, or a user's own summary.json, is not).
+bool holds_biasreg_summary(const fs::path& dir) {
+  std::error_code error;
+  const fs::path file = dir / "summary.json";
+  if (!fs::is_regular_file(file, error) || fs::file_size(file, error) > (64u << 20)) return false;
+  std::ifstream in(file, std::ios::binary);
+  const nlohmann::json summary = nlohmann::json::parse(in, nullptr, false);
+  return summary.is_object() && summary.contains("config") && summary["config"].is_string() &&
+         summary.contains("seed") && summary["seed"].is_number_unsigned();
+}
+
+}  // namespace
+
 fs::path checked_out_dir(const std::string& out_dir, bool force) {
   if (out_dir.empty()) bad_out("must not be empty");
   std::error_code error;
+  // A link named as DIR would have its target replaced (another user's
+  // folder, planted in a shared one): refused, never followed.
+  fs::path named = fs::absolute(out_dir).lexically_normal();
+  if (named.filename().empty()) named = named.parent_path();  // "link/" is the link too
+  if (fs::is_symlink(named, error)) {
+    bad_out(fmt::format("'{}' is a symbolic link: give the folder itself", out_dir));
+  }
   fs::path target = fs::weakly_canonical(fs::absolute(out_dir), error);
   if (error) bad_out(fmt::format("cannot resolve '{}': {}", out_dir, error.message()));
   if (target.filename().empty()) target = target.parent_path();
@@ -81,13 +106,26 @@ fs::path checked_out_dir(const std::string& out_dir, bool force) {
     bad_out(fmt::format("'{}' exists and is not a directory", out_dir));
   }
   if (!force && fs::is_directory(target, error) && !fs::is_empty(target, error) &&
-      !fs::exists(target / "summary.json", error)) {
+      !holds_biasreg_summary(target)) {
     bad_out(
         fmt::format("'{}' holds files that are not a biasreg output; give --force to "
                     "replace it anyway",
                     out_dir));
   }
   return target;
+}
+
+void check_outside(const fs::path& target, const std::string& out_dir, const std::string& file,
+                   const std::string& what) {
+  std::error_code error;
+  const fs::path canonical = fs::weakly_canonical(fs::absolute(file), error);
+  for (fs::path p = canonical.parent_path(); !error && !p.empty(); p = p.parent_path()) {
+    if (p == target) {
+      bad_out(fmt::format("{} '{}' is inside --out '{}', which the run replaces", what, file,
+                          out_dir));
+    }
+    if (p == p.parent_path()) break;
+  }
 }
 
 StagedDirectory::StagedDirectory(const fs::path& target) : target_(target) {

@@ -25,6 +25,12 @@ void write_text(const std::filesystem::path& path, const std::string& text);
 /// summary.json.  Throws InputError (field --out).
 std::filesystem::path checked_out_dir(const std::string& out_dir, bool force);
 
+/// Refuses a file that replacing DIR (`target`, given as `out_dir`) would
+/// delete: the config, a checkpoint.  `what` names it in the message
+/// ("the config 'res/my.toml' is inside --out 'res', which the run replaces").
+void check_outside(const std::filesystem::path& target, const std::string& out_dir,
+                   const std::string& file, const std::string& what);
+
 /// A sibling temporary directory that replaces DIR in one atomic exchange only
 /// when everything is written; removed otherwise (error, exception, signal),
 /// together with any parent folder made for it.

@@ -267,6 +267,44 @@ TEST(Cli, ForeignFolderNeedsForce) {
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "new"));
 }
 
+// What replacing --out would wrongly take: a folder whose summary.json is not
+// biasreg's (`{}` beside a user's files), the folder a planted link points
+// to, the config itself.  Each refused with exit 2, nothing touched.
+TEST(Cli, OutNeverReplacesWhatIsNotItsOwn) {
+  TempDir dir;
+  const std::string quick = std::string(BIASREG_SOURCE_DIR) + "/configs/quick.toml";
+  std::filesystem::create_directory(dir.path() / "mine");
+  dir.write("mine/summary.json", "{}");
+  dir.write("mine/notes.txt", "n");
+  ProgramResult r = run_biasreg("run '" + quick + "' --trials 2 --out mine", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("not a biasreg output; give --force"), std::string::npos) << r.err;
+  EXPECT_EQ(read_file(dir.path() / "mine" / "notes.txt"), "n");
+
+  std::filesystem::create_directory(dir.path() / "victim");
+  dir.write("victim/results.csv", "r");
+  std::filesystem::create_directory_symlink(dir.path() / "victim", dir.path() / "shared");
+  for (const char* force : {"", " --force", "/ --force"}) {
+    r = run_biasreg("run '" + quick + "' --trials 2 --out shared" + force, dir);
+    EXPECT_EQ(r.status, 2) << force;
+    EXPECT_NE(r.err.find("field '--out': 'shared"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("is a symbolic link"), std::string::npos) << r.err;
+    EXPECT_EQ(read_file(dir.path() / "victim" / "results.csv"), "r");
+    EXPECT_TRUE(std::filesystem::is_symlink(dir.path() / "shared"));
+  }
+
+  std::filesystem::create_directory(dir.path() / "res");
+  const std::string own = dir.write("res/my.toml", read_file(quick));
+  for (const std::string command : {"run res/my.toml --trials 2 --out res --force",
+                                    "simulate res/my.toml --out res --force"}) {
+    r = run_biasreg(command, dir);
+    EXPECT_EQ(r.status, 2) << command;
+    EXPECT_NE(r.err.find("the config 'res/my.toml' is inside --out 'res'"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(read_file(own), read_file(quick));
+  }
+}
+
 // quick.toml with exact ML at 3000 steps: trials long enough to signal into.
 std::string long_config(const TempDir& dir) {
   std::string text = read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs/quick.toml");

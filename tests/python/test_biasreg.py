@@ -567,3 +567,25 @@ def test_run_refuses_what_memory_cannot_hold():
             '[[estimator]]\nname = "w"\nkind = "wnls"\n')
     with pytest.raises(ValueError, match=r"config:1: field 'run.steps': the run needs about"):
         biasreg.run(text, trials=1)
+
+
+def test_run_out_follows_the_commands_rules(tmp_path, monkeypatch):
+    """`out` is replaced in one step as `biasreg run --out` replaces it: the
+    working directory and a folder of a user's files are refused before the
+    run, and nothing of an earlier output is left behind."""
+    res = tmp_path / "res"
+    biasreg.run(QUICK, trials=3, out=str(res))
+    assert json.loads((res / "summary.json").read_text())["seed"] == 2016
+    (res / "stale").mkdir()
+    biasreg.run(QUICK, trials=3, out=str(res))
+    assert not (res / "stale").exists() and (res / "cv" / "rmse.csv").exists()
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("t")
+    with pytest.raises(ValueError, match="not a biasreg output"):
+        biasreg.run(QUICK, trials=3, out=str(mine))
+    assert (mine / "thesis.tex").read_text() == "t"
+    monkeypatch.chdir(mine)
+    with pytest.raises(ValueError, match="is the working directory"):
+        biasreg.run(QUICK, trials=3, out=".")
+    assert sorted(os.listdir(mine)) == ["thesis.tex"]
