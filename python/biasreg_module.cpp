@@ -8,6 +8,7 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -530,33 +531,68 @@ py::dict bound(const py::object& config) {
 
 // -------------------------------------------------------------------- run
 
-std::atomic<int> g_stop{0};  // 1: Ctrl-C, 2: a user estimator failed
-extern "C" void on_interrupt(int) { g_stop.store(1); }
-
-// The first exception a user estimator raised (in any thread), for run() to
-// raise again once the trials have stopped.
-struct Failure {
+// One run()'s stop flag and first error: its own, so that runs in several
+// Python threads, or a run inside a user estimator, never see each other's.
+struct RunState {
+  std::atomic<int> stop{0};  // 1: Ctrl-C, 2: a user estimator failed
   std::mutex mutex;
-  std::exception_ptr first;
-};
-Failure g_failure;
-
-// Called with the GIL held from inside a user estimator's catch: keeps the
-// error and stops the run.
-void keep_failure() {
-  {
-    const std::lock_guard<std::mutex> lock(g_failure.mutex);
-    if (!g_failure.first) g_failure.first = std::current_exception();
+  std::exception_ptr first;  // the first exception a user estimator raised
+  /// Called with the GIL held from inside a user estimator's catch: keeps
+  /// the error and stops the run.
+  void keep_failure() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      if (!first) first = std::current_exception();
+    }
+    stop.store(2);
   }
-  g_stop.store(2);
+};
+
+// The runs under way, for Ctrl-C to stop them all: slots a signal handler
+// may read (lock-free atomics), taken and given back by ActiveRun.
+constexpr std::size_t kRunSlots = 64;
+std::array<std::atomic<RunState*>, kRunSlots> g_active_runs{};
+extern "C" void on_interrupt(int) {
+  for (std::atomic<RunState*>& slot : g_active_runs) {
+    if (RunState* run = slot.load()) run->stop.store(1);
+  }
 }
+
+// A run registered for Ctrl-C; the first installs the handler, the last puts
+// the one before it back (whatever order overlapping runs end in).
+class ActiveRun {
+ public:
+  explicit ActiveRun(RunState* run) : run_(run) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    for (slot_ = 0; slot_ < kRunSlots; ++slot_) {
+      RunState* empty = nullptr;
+      if (g_active_runs[slot_].compare_exchange_strong(empty, run)) break;
+    }
+    if (slot_ == kRunSlots) throw std::runtime_error("more than 64 runs at once");
+    if (users_++ == 0) previous_ = std::signal(SIGINT, on_interrupt);
+  }
+  ~ActiveRun() {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    g_active_runs[slot_].store(nullptr);
+    if (--users_ == 0) std::signal(SIGINT, previous_);
+  }
+  ActiveRun(const ActiveRun&) = delete;
+  ActiveRun& operator=(const ActiveRun&) = delete;
+
+ private:
+  RunState* run_;
+  std::size_t slot_ = 0;
+  static inline std::mutex mutex_;
+  static inline int users_ = 0;
+  static inline void (*previous_)(int) = SIG_DFL;
+};
 
 // A user estimator's callable, copied and freed by the runners while the GIL
 // is released: both take it.
 class Callable {
  public:
-  explicit Callable(py::object fn) : fn_(std::move(fn)) {}
-  Callable(const Callable& other) {
+  Callable(py::object fn, std::shared_ptr<RunState> run) : fn_(std::move(fn)), run_(std::move(run)) {}
+  Callable(const Callable& other) : run_(other.run_) {
     py::gil_scoped_acquire gil;
     fn_ = other.fn_;
   }
@@ -571,9 +607,12 @@ class Callable {
   }
   /// With the GIL held.
   const py::object& get() const { return fn_; }
+  /// The run it is called in.
+  RunState& run() const { return *run_; }
 
  private:
   py::object fn_;
+  std::shared_ptr<RunState> run_;
 };
 
 // A Python callable as a paper-model estimator: at step n it gets the first n
@@ -590,7 +629,7 @@ class PythonRecursive final : public est::RecursiveEstimator {
     try {
       return call();
     } catch (...) {  // never out of the trial loop's threads: stop the run, keep the error
-      keep_failure();
+      fn_.run().keep_failure();
       est::BiasEstimate failed;
       failed.bias.setConstant(std::numeric_limits<double>::quiet_NaN());
       failed.status = est::Status::singular;
@@ -662,7 +701,7 @@ class PythonRunner final : public est::RegistrationRunner {
     try {
       call(reports);
     } catch (...) {  // as in PythonRecursive
-      keep_failure();
+      fn_.run().keep_failure();
       estimate_.x.setConstant(std::numeric_limits<double>::quiet_NaN());
       estimate_.summary.status = est::Status::singular;
     }
@@ -707,7 +746,8 @@ class PythonRunner final : public est::RegistrationRunner {
 class PythonEstimator final
     : public est::EstimatorForms<est::PaperModelForms, est::GeneralModelForms> {
  public:
-  PythonEstimator(py::object fn, std::string name) : fn_(std::move(fn)), name_(std::move(name)) {}
+  PythonEstimator(py::object fn, std::string name, std::shared_ptr<RunState> run)
+      : fn_(std::move(fn), std::move(run)), name_(std::move(name)) {}
   est::BiasEstimate estimate(std::span<const est::Observation> rows,
                              const est::SensorNoise& noise) const override {
     PythonRecursive r(fn_, static_cast<int>(rows.size()));
@@ -743,7 +783,8 @@ const est::EstimatorEntry kPythonEntry{"python", "an estimator written in Python
 
 // The user estimators beside the config's, named apart from them; on the
 // paired reports in the paper form.
-void add_user_estimators(const py::dict& estimators, app::GeneralConfig& config) {
+void add_user_estimators(const py::dict& estimators, app::GeneralConfig& config,
+                         const std::shared_ptr<RunState>& run) {
   std::vector<app::GeneralEstimatorSpec>& specs = config.estimators;
   for (const auto& [key, fn] : estimators) {
     if (!PyCallable_Check(fn.ptr())) throw py::type_error("estimators: values must be callables");
@@ -757,7 +798,7 @@ void add_user_estimators(const py::dict& estimators, app::GeneralConfig& config)
     app::GeneralEstimatorSpec spec;
     spec.estimator = {
         name, &kPythonEntry,
-        std::make_shared<PythonEstimator>(py::reinterpret_borrow<py::object>(fn), name)};
+        std::make_shared<PythonEstimator>(py::reinterpret_borrow<py::object>(fn), name, run)};
     spec.paired = config.step_moments;
     specs.push_back(std::move(spec));
   }
@@ -767,34 +808,30 @@ void add_user_estimators(const py::dict& estimators, app::GeneralConfig& config)
 // stop flag given to the trials; then raises a user estimator's error, with
 // its traceback, or KeyboardInterrupt.
 template <class Results, class F>
-Results run_stoppable(std::optional<int> threads, F&& monte_carlo) {
+Results run_stoppable(std::optional<int> threads, RunState& run, F&& monte_carlo) {
   app::RunOptions options;
   if (threads && (*threads < 1 || *threads > 1024)) throw py::value_error("threads: 1 to 1024");
   options.threads = threads.value_or(0);
-  g_stop.store(0);
-  g_failure.first = nullptr;
-  options.stop = &g_stop;
+  options.stop = &run.stop;
   struct Stopped {};
-  options.on_progress = [](long, long) {  // between blocks: end the run, not just the trials
-    if (g_stop.load() != 0) throw Stopped{};
+  options.on_progress = [&run](long, long) {  // between blocks: end the run, not just the trials
+    if (run.stop.load() != 0) throw Stopped{};
   };
   Results results;
   std::exception_ptr failure;
   {
-    void (*previous)(int) = std::signal(SIGINT, on_interrupt);
+    const ActiveRun active(&run);
     py::gil_scoped_release released;
     try {
       results = monte_carlo(options);
-    } catch (const Stopped&) {  // g_stop says why
+    } catch (const Stopped&) {  // run.stop says why
     } catch (...) {
       failure = std::current_exception();
     }
-    std::signal(SIGINT, previous);
   }
-  if (g_failure.first) failure = g_failure.first;
-  g_failure.first = nullptr;
+  if (run.first) failure = run.first;
   if (failure) std::rethrow_exception(failure);
-  if (g_stop.load() == 1) {
+  if (run.stop.load() != 0) {  // Ctrl-C (a failure was raised above)
     PyErr_SetNone(PyExc_KeyboardInterrupt);
     throw py::error_already_set();
   }
@@ -886,9 +923,10 @@ py::dict run_config(app::GeneralConfig c, std::optional<long> trials, std::optio
   } catch (const app::InputError& e) {
     throw py::value_error(e.what());
   }
-  add_user_estimators(estimators, c);
+  const auto run = std::make_shared<RunState>();
+  add_user_estimators(estimators, c, run);
   const auto results = run_stoppable<std::vector<app::GeneralScenarioResult>>(
-      threads,
+      threads, *run,
       [&](const app::RunOptions& options) { return app::run_general_monte_carlo(c, options); });
   if (out) {  // staged and exchanged in one step, as the command writes DIR
     app::StagedDirectory staged(target);

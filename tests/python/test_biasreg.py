@@ -589,3 +589,59 @@ def test_run_out_follows_the_commands_rules(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match="is the working directory"):
         biasreg.run(QUICK, trials=3, out=".")
     assert sorted(os.listdir(mine)) == ["thesis.tex"]
+
+
+def test_runs_in_two_threads_keep_their_own_errors_and_results():
+    """Each run() has its own stop flag and error slot: run A's estimator
+    error is raised in A, and B, beside it, returns its own numbers."""
+    solo = biasreg.run(QUICK, trials=20, threads=1)
+
+    def broken(t, r, b, g):
+        time.sleep(0.01)
+        raise ZeroDivisionError("A failed")
+
+    outcome = {}
+
+    def run_a():
+        try:
+            biasreg.run(QUICK, trials=200, threads=1, estimators={"broken": broken})
+            outcome["a"] = "returned"
+        except ZeroDivisionError as e:
+            outcome["a"] = str(e)
+
+    def run_b():
+        outcome["b"] = biasreg.run(QUICK, trials=20, threads=1)
+
+    threads = [threading.Thread(target=run_a), threading.Thread(target=run_b)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert outcome["a"] == "A failed"
+    for a, b in zip(outcome["b"]["scenarios"], solo["scenarios"]):
+        for name, e in a["estimators"].items():
+            assert np.array_equal(e["rmse"], b["estimators"][name]["rmse"])
+
+
+def test_a_run_inside_a_user_estimator_and_ctrl_c_after_it():
+    """A user estimator may call run() itself (it crashed the interpreter), and
+    after overlapping runs Ctrl-C still interrupts (the handler they restored
+    out of order ignored it)."""
+    inner = []
+
+    def nested(t, r, b, g):
+        if not inner:
+            inner.append(biasreg.run(QUICK, trials=2, threads=2))
+        return np.zeros(2), np.eye(2)
+
+    biasreg.run(QUICK, trials=4, threads=2, estimators={"nested": nested})
+    assert inner and len(inner[0]["scenarios"]) == 3
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+    def interrupt():
+        time.sleep(0.3)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Thread(target=interrupt).start()
+    with pytest.raises(KeyboardInterrupt):
+        biasreg.run(QUICK, trials=10**7, threads=1)
