@@ -28,6 +28,7 @@
 #include "app/config/estimator_spec.hpp"
 #include "app/config/general_config.hpp"
 #include "app/config/toml_reader.hpp"
+#include "app/io/csv_lines.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/run_output.hpp"
 #include "app/io/staged_directory.hpp"
@@ -85,19 +86,29 @@ class Scratch {
 
 void put(toml::table& table, const std::string& key, const py::handle& value);
 
+// A Python int as TOML's (64-bit) integer, or a ValueError naming where.
+std::int64_t checked_integer(const py::handle& value, const std::string& where) {
+  try {
+    return py::cast<std::int64_t>(value);
+  } catch (const py::cast_error&) {
+    throw py::value_error(fmt::format("config: {} in '{}' is beyond a 64-bit integer",
+                                      py::cast<std::string>(py::repr(value)), where));
+  }
+}
+
 toml::array to_array(const py::list& list) {
   toml::array array;
   for (const py::handle& item : list) {
     if (py::isinstance<py::dict>(item)) {
       toml::table t;
       for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(item)) {
-        put(t, py::cast<std::string>(k), v);
+        put(t, py::str(k), v);
       }
       array.push_back(std::move(t));
     } else if (py::isinstance<py::bool_>(item)) {
       array.push_back(py::cast<bool>(item));
     } else if (py::isinstance<py::int_>(item)) {
-      array.push_back(py::cast<std::int64_t>(item));
+      array.push_back(checked_integer(item, "an array"));
     } else if (py::isinstance<py::float_>(item)) {
       array.push_back(py::cast<double>(item));
     } else if (py::isinstance<py::str>(item)) {
@@ -115,13 +126,13 @@ void put(toml::table& table, const std::string& key, const py::handle& value) {
   if (py::isinstance<py::dict>(value)) {
     toml::table t;
     for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(value)) {
-      put(t, py::cast<std::string>(k), v);
+      put(t, py::str(k), v);
     }
     table.insert_or_assign(key, std::move(t));
   } else if (py::isinstance<py::bool_>(value)) {
     table.insert_or_assign(key, py::cast<bool>(value));
   } else if (py::isinstance<py::int_>(value)) {
-    table.insert_or_assign(key, py::cast<std::int64_t>(value));
+    table.insert_or_assign(key, checked_integer(value, key));
   } else if (py::isinstance<py::float_>(value)) {
     table.insert_or_assign(key, py::cast<double>(value));
   } else if (py::isinstance<py::str>(value)) {
@@ -145,7 +156,7 @@ Document config_document(const py::object& config, const char* name) {
   if (py::isinstance<py::dict>(config)) {
     Document d{name, {}};
     for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(config)) {
-      put(d.root, py::cast<std::string>(k), v);
+      put(d.root, py::str(k), v);
     }
     return d;
   }
@@ -275,10 +286,20 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
   auto cell = [&](bool present, const Array& a, py::ssize_t k) {
     return present && std::isfinite(a.at(k)) ? number(a.at(k)) : std::string();
   };
+  // A name is text (str() of a number too) of the config's rule: a comma or a
+  // line break would change the rows the command reads.
+  auto name_at = [](const py::list& names, const char* column, py::ssize_t k) {
+    const std::string name = py::str(names[static_cast<std::size_t>(k)]);
+    if (!app::valid_name(name)) {
+      throw py::value_error(fmt::format("reports['{}'][{}]: '{}': {}", column, k,
+                                        app::CsvLines::printable(name), app::kNameRule));
+    }
+    return name;
+  };
   std::string csv = "time_s,sensor,target,range_m,bearing_rad,x_m,y_m\n";
   for (py::ssize_t k = 0; k < n; ++k) {
-    csv += fmt::format("{},{},{},{},{},{},{}\n", number(t.at(k)), py::cast<std::string>(sensor[k]),
-                       py::cast<std::string>(target[k]), cell(has("range_m"), range, k),
+    csv += fmt::format("{},{},{},{},{},{},{}\n", number(t.at(k)), name_at(sensor, "sensor", k),
+                       name_at(target, "target", k), cell(has("range_m"), range, k),
                        cell(has("bearing_rad"), bearing, k), cell(has("x_m"), x, k),
                        cell(has("y_m"), y, k));
   }
@@ -788,7 +809,11 @@ void add_user_estimators(const py::dict& estimators, app::GeneralConfig& config,
   std::vector<app::GeneralEstimatorSpec>& specs = config.estimators;
   for (const auto& [key, fn] : estimators) {
     if (!PyCallable_Check(fn.ptr())) throw py::type_error("estimators: values must be callables");
-    const auto name = py::cast<std::string>(key);
+    const std::string name = py::str(key);
+    if (!app::valid_name(name)) {  // before the run, not when its outputs are written
+      throw py::value_error(fmt::format("estimators: '{}': {}", app::CsvLines::printable(name),
+                                        app::kNameRule));
+    }
     for (const app::GeneralEstimatorSpec& spec : specs) {
       if (spec.name() == name) {
         throw py::value_error(

@@ -55,6 +55,15 @@ long long whole_number(const char* option, const std::string& text) {
   return value;
 }
 
+// A message as the terminal should show it: a config's control characters
+// (an escape sequence, say) shown as '?', never sent to the terminal.
+std::string printable(std::string text) {
+  for (char& c : text) {
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  }
+  return text;
+}
+
 // 0 once stdout holds everything printed; 1 with a message if it could not
 // (e.g. `> /dev/full`).
 int flushed_stdout() {
@@ -304,7 +313,7 @@ static int run_main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "biasreg: " << e.what() << "\n";
+    std::cerr << "biasreg: " << printable(e.what()) << "\n";
     return kBadInput;
   }
   try {
@@ -313,10 +322,10 @@ static int run_main(int argc, char** argv) {
     if (simulate.command->parsed()) return run_simulate(simulate);
     return run_run_command(run);
   } catch (const biasreg::app::InputError& e) {
-    std::cerr << "biasreg: " << e.what() << "\n";
+    std::cerr << "biasreg: " << printable(e.what()) << "\n";
     return kBadInput;
   } catch (const std::exception& e) {
-    std::cerr << "biasreg: error: " << e.what() << "\n";
+    std::cerr << "biasreg: error: " << printable(e.what()) << "\n";
     return 1;
   }
 }

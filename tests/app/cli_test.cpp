@@ -305,6 +305,21 @@ TEST(Cli, OutNeverReplacesWhatIsNotItsOwn) {
   }
 }
 
+// A config's control characters never reach the terminal: an escape
+// sequence in a value the message quotes is shown as '?'.
+TEST(Cli, MessagesShowNoControlCharacters) {
+  TempDir dir;
+  std::string text = read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs/quick.toml");
+  text.replace(text.find("kind = \"taylor\""), 15, "kind = \"\\u001b[2J\\u0007x\"");
+  const ProgramResult r = run_biasreg("run '" + dir.write("esc.toml", text) + "' --out out", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("unknown estimator '?[2J?x'"), std::string::npos) << r.err;
+  ASSERT_FALSE(r.err.empty());
+  for (std::size_t i = 0; i + 1 < r.err.size(); ++i) {
+    EXPECT_GE(static_cast<unsigned char>(r.err[i]), 0x20) << "byte " << i;
+  }
+}
+
 // quick.toml with exact ML at 3000 steps: trials long enough to signal into.
 std::string long_config(const TempDir& dir) {
   std::string text = read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs/quick.toml");

@@ -645,3 +645,34 @@ def test_a_run_inside_a_user_estimator_and_ctrl_c_after_it():
     threading.Thread(target=interrupt).start()
     with pytest.raises(KeyboardInterrupt):
         biasreg.run(QUICK, trials=10**7, threads=1)
+
+
+def test_names_and_numbers_are_checked_before_the_run(tmp_path):
+    """A user estimator's name, a report's sensor or target name follow the
+    config's rule up front (a comma changed the rows read); a number is a
+    sensor name as its text; an integer beyond 64 bits is a ValueError."""
+    def mine(t, r, b, g):
+        return np.zeros(2), np.eye(2)
+
+    with pytest.raises(ValueError, match=r"estimators: 'a,b': use letters"):
+        biasreg.run(QUICK, trials=2, estimators={"a,b": mine})
+    reports, sensors, _, _ = general_case(tmp_path)
+    bad = dict(reports)
+    bad["target"] = ["cv"] * (len(bad["target"]) - 1) + ["cv,x"]
+    with pytest.raises(ValueError, match=r"reports\['target'\]\[\d+\]: 'cv,x': use letters"):
+        biasreg.estimate_reports(bad, sensors)
+    with open(QUICK, "rb") as f:
+        quick = tomllib.load(f)
+    quick["run"]["seed"] = 2**70
+    with pytest.raises(ValueError, match=r"beyond a 64-bit integer"):
+        biasreg.run(quick, trials=2)
+
+
+def test_a_covariance_that_is_not_positive_definite_has_no_nees():
+    """-I gives no NEES (it gave -1): the trial is left out of the NEES."""
+    def negative(t, r, b, g):
+        return np.array([15.0, 0.3]), -np.eye(2)
+
+    out = biasreg.run(QUICK, trials=3, threads=1, estimators={"negative": negative})
+    for s in out["scenarios"]:
+        assert np.all(np.isnan(s["estimators"]["negative"]["nees"]))
