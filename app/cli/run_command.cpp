@@ -13,7 +13,9 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <stdexcept>
+#include <string_view>
 #include <thread>
 
 #include "app/config/general_config.hpp"
@@ -182,12 +184,34 @@ std::vector<BlockedRun*> parts_of(const std::vector<std::unique_ptr<Run>>& runs)
   return parts;
 }
 
+// What every process of a job must run alike (compared with the first's when
+// the run starts): the config's bytes, the trials and seed after the command
+// line's, and the build.  Each 64-bit value as two exact 32-bit halves.
+std::vector<std::pair<std::string, double>> run_identity(const std::string& config_path,
+                                                         long trials, std::uint64_t seed) {
+  auto fnv1a = [](std::string_view bytes) {
+    std::uint64_t h = 14695981039346656037ull;
+    for (const char c : bytes) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+    return h;
+  };
+  std::ifstream in(config_path, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  const std::uint64_t config = fnv1a(text), build = fnv1a(__VERSION__ " biasreg 0.1.0");
+  auto high = [](std::uint64_t v) { return static_cast<double>(v >> 32); };
+  auto low = [](std::uint64_t v) { return static_cast<double>(v & 0xffffffffu); };
+  return {{"config text", high(config)}, {"config text", low(config)},
+          {"trials", static_cast<double>(trials)}, {"seed", high(seed)}, {"seed", low(seed)},
+          {"build", high(build)}, {"build", low(build)}};
+}
+
 // Runs every block of `runs` over the processes, merged on the first.
 // Throws Interrupted when the run stopped.
 void execute_all(std::vector<BlockedRun*> runs, Processes& processes, const RunOptions& options,
-                 Progress* progress, Checkpoint* checkpoint) {
+                 Progress* progress, Checkpoint* checkpoint,
+                 std::vector<std::pair<std::string, double>> identity) {
   RunSequence sequence(std::move(runs));
   ExecuteOptions execute_options;
+  execute_options.identity = std::move(identity);
   if (progress != nullptr) {
     execute_options.on_progress = [progress](long done, long total) { (*progress)(done, total); };
   }
@@ -255,7 +279,8 @@ int run_config(const RunRequest& request, Processes& processes) {
     const std::unique_ptr<Checkpoint> checkpoint =
         make_checkpoint(request, processes, config.path, all[0].trials, all[0].seed);
     const auto start = Clock::now();
-    execute_all(parts_of(runs), processes, options, progress, checkpoint.get());
+    execute_all(parts_of(runs), processes, options, progress, checkpoint.get(),
+                run_identity(config.path, all[0].trials, all[0].seed));
     if (processes.rank != 0) return;
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     std::vector<SweepPoint> points;

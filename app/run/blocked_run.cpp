@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <numeric>
 #include <stdexcept>
@@ -99,13 +100,15 @@ bool stop_asked(const ExecuteOptions& options) {
 }
 
 // The first block not merged: the first process resumes its checkpoint and
-// tells the others (-1: it refused, and says why), with its vector math
-// path, which every process must share (its kernels' last bits differ).
-// Returns {first block, the first process's path}, or an empty vector when
-// the first process refused.
+// tells the others (-1: it refused, and says why), with its vector math path
+// (every process must share it: its kernels' last bits differ), its block
+// count and its identity values.  Returns {first block, path, blocks,
+// identity...}, or an empty vector when the first process refused.
 std::vector<double> agree_on_start(BlockedRun& run, const ExecuteOptions& options, int rank) {
   const auto math = sim::vector_math_in_use();
-  std::vector<double> start{0.0, static_cast<double>(math)};
+  std::vector<double> start{0.0, static_cast<double>(math), static_cast<double>(run.blocks())};
+  for (const auto& entry : options.identity) start.push_back(entry.second);
+  const std::size_t size = start.size();
   std::exception_ptr refused;
   if (rank == 0 && options.checkpoint != nullptr) {
     try {
@@ -117,28 +120,50 @@ std::vector<double> agree_on_start(BlockedRun& run, const ExecuteOptions& option
   }
   if (options.cluster != nullptr) options.cluster->broadcast(start);
   if (refused) std::rethrow_exception(refused);
-  if (start.size() != 2 || start[0] < 0.0) return {};
+  if (start.empty() || start[0] < 0.0) return {};
+  if (start.size() != size) start.resize(size, std::nan(""));  // compared by the worker
   return start;
+}
+
+// Why this worker's run is not the first process's (empty when it is).
+std::string disagreement(BlockedRun& run, const ExecuteOptions& options,
+                         const std::vector<double>& start) {
+  const auto math = sim::vector_math_in_use();
+  if (start[1] != static_cast<double>(math)) {
+    return fmt::format(
+        "its vector math path is {}, the first process's {}: blocks of two paths differ in "
+        "their last bits; set BIASREG_VECTOR_MATH to one path for every process",
+        sim::to_string(math), sim::to_string(static_cast<sim::VectorMath>(static_cast<int>(start[1]))));
+  }
+  for (std::size_t i = 0; i < options.identity.size(); ++i) {
+    if (start[3 + i] != options.identity[i].second) {
+      return fmt::format("its {} is not the first process's: every process of a job must run "
+                         "the same config, trials and seed with the same build",
+                         options.identity[i].first);
+    }
+  }
+  if (start[2] != static_cast<double>(run.blocks())) {
+    return fmt::format("its run has {} blocks, the first process's {}: every process of a job "
+                       "must run the same config, trials and seed",
+                       run.blocks(), start[2]);
+  }
+  return {};
 }
 
 // A worker: blocks first + rank, + size, ..., each sent to the first process
 // with its number; then its end status.
-Outcome run_worker(BlockedRun& run, const ExecuteOptions& options, std::size_t first,
-                   double first_math) {
+Outcome run_worker(BlockedRun& run, const ExecuteOptions& options,
+                   const std::vector<double>& start) {
   Cluster& cluster = *options.cluster;
   const int rank = cluster.rank(), size = cluster.size();
-  const auto math = sim::vector_math_in_use();
+  const auto first = static_cast<std::size_t>(start[0]);
   std::vector<double> statistics, message;
   int tag = 0;
   double status = kEndComplete;
   bool told = false;  // the first process said stop
   try {
-    if (first_math != static_cast<double>(math)) {
-      throw std::runtime_error(fmt::format(
-          "its vector math path is {}, the first process's {}: blocks of two paths differ in "
-          "their last bits; set BIASREG_VECTOR_MATH to one path for every process",
-          sim::to_string(math),
-          sim::to_string(static_cast<sim::VectorMath>(static_cast<int>(first_math)))));
+    if (const std::string why = disagreement(run, options, start); !why.empty()) {
+      throw std::runtime_error(why);
     }
     for (std::size_t b = first + static_cast<std::size_t>(rank); b < run.blocks();
          b += static_cast<std::size_t>(size)) {
@@ -285,9 +310,8 @@ Outcome execute(BlockedRun& run, const ExecuteOptions& options) {
   const int rank = options.cluster ? options.cluster->rank() : 0;
   const std::vector<double> start = agree_on_start(run, options, rank);
   if (start.empty()) return Outcome::ended_by_first;
-  const auto first = static_cast<std::size_t>(start[0]);
-  if (rank != 0) return run_worker(run, options, first, start[1]);
-  return FirstProcess(run, options).merge_from(first);
+  if (rank != 0) return run_worker(run, options, start);
+  return FirstProcess(run, options).merge_from(static_cast<std::size_t>(start[0]));
 }
 
 }  // namespace biasreg::app

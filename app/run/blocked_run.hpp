@@ -16,6 +16,7 @@
 #include <mutex>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace biasreg::app {
@@ -98,6 +99,11 @@ struct ExecuteOptions {
   Cluster* cluster = nullptr;
   /// Saved by the first process every few seconds and at the end; null for none.
   Checkpoint* checkpoint = nullptr;
+  /// What every process of a job must agree on (e.g. the config's bytes, the
+  /// trials, the seed, the build), each a number exact in a double: a worker
+  /// whose values differ from the first process's refuses, naming the first
+  /// that differs.  The block plan is compared besides.
+  std::vector<std::pair<std::string, double>> identity;
 };
 
 enum class Outcome {

@@ -70,6 +70,23 @@ else
   cat sse.err; echo "no sse vector math here: the mixed-path run is not tried"
 fi
 
+# A rank given another seed, other trials or another config text: it names
+# what differs and the run fails with nothing written (it was merged silently).
+sed 's/^seed = 2016$/seed = 7/' paper.toml > other.toml
+for other in "paper.toml --seed 7" "paper.toml --trials 180" "other.toml"; do
+  set +e
+  # shellcheck disable=SC2086
+  mpirun --allow-run-as-root --oversubscribe -n 2 "$exe" run paper.toml --trials 200 --threads 1 \
+    --out differ : -n 1 "$exe" run $other --threads 1 --out differ $( [ "$other" = "paper.toml --trials 180" ] || echo --trials 200 ) \
+    > differ.out 2> differ.err
+  status=$?
+  set -e
+  [ "$status" -ne 0 ] || { cat differ.err; echo "a rank running '$other' was merged"; exit 1; }
+  grep -q "process 2 of 3: error: its \(seed\|trials\|config text\) is not the first process's" \
+    differ.err || { cat differ.err; exit 1; }
+  [ ! -e differ ] || { echo "a run with a differing rank wrote its DIR"; exit 1; }
+done
+
 # SIGTERM to mpirun mid-run: every process stops, nothing is left.
 mpirun --allow-run-as-root --oversubscribe -n 2 "$exe" run paper.toml --trials 2000000 \
   --threads 1 --out stopped 2> stopped.err &
