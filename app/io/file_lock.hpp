@@ -24,7 +24,9 @@ class FileLock {
   /// `field` of the command line with `busy` when another process holds it.
   FileLock(std::filesystem::path path, const std::string& field, const std::string& busy)
       : path_(std::move(path)) {
-    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    // Never through a link planted in its name (it would create or lock the
+    // link's target): O_NOFOLLOW refuses one.
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_NOFOLLOW | O_CLOEXEC, 0644);
     if (fd_ < 0) {
       throw InputError(
           "command line", 0, field,

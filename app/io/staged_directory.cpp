@@ -136,8 +136,11 @@ StagedDirectory::StagedDirectory(const fs::path& target) : target_(target) {
       created_ = p;  // the outermost folder this run makes
     }
     fs::create_directories(target_.parent_path());
-    fs::remove_all(staging_);
-    fs::create_directory(staging_);
+    fs::remove_all(staging_);  // a link planted in its name goes, never its target
+    if (!fs::create_directory(staging_)) {  // planted again in between: not written through
+      throw fs::filesystem_error("it appeared while being made", staging_,
+                                 std::make_error_code(std::errc::file_exists));
+    }
   } catch (const fs::filesystem_error& e) {
     remove_created();
     bad_out(fmt::format("cannot create '{}': {}", target_.string(), e.code().message()));

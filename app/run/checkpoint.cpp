@@ -92,7 +92,8 @@ Checkpoint::Checkpoint(std::string path, RunIdentity identity, double interval_s
   remove_leftovers(file.parent_path(), file.filename().string() + ".partial-");
   // A save must be possible: write and remove a file where the saves go.
   const std::string probe = fmt::format("{}.partial-{}", file.string(), ::getpid());
-  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  ::unlink(probe.c_str());  // a name planted there (a link) goes, never its target
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
   if (fd < 0) {
     throw InputError(path_, 0, "--checkpoint",
                      fmt::format("cannot be written: {}", std::strerror(errno)));
@@ -207,8 +208,13 @@ void Checkpoint::save(const BlockedRun& run, std::size_t merged, bool now) {
   bytes.append(reinterpret_cast<const char*>(totals.data()), totals.size() * sizeof(double));
   bytes += hex(fnv1a(bytes.data(), bytes.size())) + "\n";
 
+  // A fresh file of this process's own: a link planted in its name is
+  // removed, not followed, and one planted again in between makes the open
+  // fail (O_EXCL) rather than write through it.
   const std::string temporary = fmt::format("{}.partial-{}", path_, ::getpid());
-  const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  ::unlink(temporary.c_str());
+  const int fd =
+      ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
   bool ok = fd >= 0 && write_all(fd, bytes.data(), bytes.size());
   int error = ok ? 0 : errno;
   if (fd >= 0 && ::close(fd) != 0 && ok) {

@@ -3,7 +3,9 @@
 // refusals.
 #include "app/run/blocked_run.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstring>
@@ -215,6 +217,28 @@ TEST_F(CheckpointFile, SavedAndResumed) {
   }
   std::sort(left.begin(), left.end());
   EXPECT_EQ(left, (std::vector<std::string>{"ck", "ck.lock"}));  // no temporary file
+}
+
+// Links planted in the names the checkpoint writes beside FILE (another user
+// in a shared folder): the save's temporary replaces the link, never writes
+// through it, and a link as the lock is refused; their targets are untouched.
+TEST_F(CheckpointFile, PlantedLinksAreNeverWrittenThrough) {
+  const std::filesystem::path victim = dir.path() / "victim";
+  { std::ofstream(victim) << "v"; }
+  std::filesystem::permissions(victim, std::filesystem::perms::owner_read |
+                                           std::filesystem::perms::owner_write);
+  std::filesystem::create_symlink(victim, fmt::format("{}.partial-{}", path, ::getpid()));
+  GeneralRun run(config, 1, nullptr);
+  save_blocks(run, path, identity(), 2);
+  EXPECT_EQ(test::read_file(victim), "v");
+  EXPECT_TRUE(std::filesystem::is_regular_file(path));
+  EXPECT_FALSE(std::filesystem::is_symlink(path));
+
+  const std::string other = (dir.path() / "ck2").string();
+  const std::filesystem::path target = dir.path() / "made-by-the-lock";
+  std::filesystem::create_symlink(target, other + ".lock");
+  EXPECT_THROW(Checkpoint(other, identity(), 1e9), InputError);
+  EXPECT_FALSE(std::filesystem::exists(target));
 }
 
 TEST_F(CheckpointFile, ASecondUserAtOnceIsRefused) {

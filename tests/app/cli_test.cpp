@@ -293,6 +293,14 @@ TEST(Cli, OutNeverReplacesWhatIsNotItsOwn) {
     EXPECT_TRUE(std::filesystem::is_symlink(dir.path() / "shared"));
   }
 
+  // A link planted as the lock beside --out: refused, its target not made.
+  std::filesystem::create_symlink(dir.path() / "made-by-the-lock", dir.path() / ".locked.lock");
+  r = run_biasreg("run '" + quick + "' --trials 2 --out locked", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("cannot create the lock"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "made-by-the-lock"));
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "locked"));
+
   std::filesystem::create_directory(dir.path() / "res");
   const std::string own = dir.write("res/my.toml", read_file(quick));
   for (const std::string command : {"run res/my.toml --trials 2 --out res --force",
