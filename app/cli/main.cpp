@@ -230,6 +230,9 @@ void add_run_command(CLI::App& app, RunArgs& a) {
   run->add_option("--checkpoint", a.request.checkpoint,
                   "save the merged statistics to FILE as the run goes, and resume from FILE "
                   "when it exists (same config, trials and seed)");
+  run->add_flag("--yes", a.request.yes,
+                "run even when the first block says the run would take more than a day "
+                "(without it, or --checkpoint, such a run stops there)");
   run->add_option("--checkpoint-every", a.checkpoint_every,
                   "seconds of work between checkpoint saves (default 5, 0.001 to 1e6)");
 }

@@ -40,6 +40,11 @@ std::atomic<int> g_stop_signal{0};
 extern "C" void on_signal(int signal_number) { g_stop_signal.store(signal_number); }
 
 struct Interrupted {};
+// The first blocks say the run would take longer than a day (seconds).
+struct TooLong {
+  double seconds;
+};
+constexpr double kLongRunSeconds = 86400.0;
 // A process other than the first that ends with this status and no message:
 // the first process, or its own earlier line, says why.  (A worker that exits
 // non-zero at once can make the launcher kill the first before it prints.)
@@ -51,12 +56,27 @@ struct EndedQuietly {
 // second, at most four times a second.
 class Progress {
  public:
-  Progress() : start_(Clock::now()), enabled_(::isatty(STDERR_FILENO) == 1) {}
+  /// `guard_long`: stop (TooLong) when the blocks merged in the first second
+  /// after the first one say the run would take more than a day.
+  explicit Progress(bool guard_long)
+      : start_(Clock::now()), enabled_(::isatty(STDERR_FILENO) == 1), guard_long_(guard_long) {}
   void operator()(long done, long total) {
     if (g_stop_signal.load() != 0) throw Interrupted{};
-    if (!enabled_) return;
     const auto now = Clock::now();
     const double elapsed = std::chrono::duration<double>(now - start_).count();
+    if (guard_long_) {  // judged once, on the rate of the blocks after the first
+      if (first_done_ < 0) {
+        first_ = now;
+        first_done_ = done;
+      } else if (const double dt = std::chrono::duration<double>(now - first_).count();
+                 dt >= 1.0 && done > first_done_) {
+        guard_long_ = false;
+        const double rate = static_cast<double>(done - first_done_) / dt;
+        const double expected = elapsed + static_cast<double>(total - done) / rate;
+        if (expected > kLongRunSeconds) throw TooLong{expected};
+      }
+    }
+    if (!enabled_) return;
     if (elapsed < 1.0 || (shown_ && now - last_ < std::chrono::milliseconds(250))) return;
     last_ = now;
     const double rate = static_cast<double>(done) / elapsed;
@@ -76,6 +96,9 @@ class Progress {
   Clock::time_point start_;
   Clock::time_point last_;
   bool enabled_;
+  bool guard_long_;
+  Clock::time_point first_;  // the first block's merge, and the trials then
+  long first_done_ = -1;
   bool shown_ = false;
 };
 
@@ -141,12 +164,18 @@ int staged_run(const RunRequest& request, Processes& processes, Body&& body) {
     const FileLock lock(target.parent_path() / fmt::format(".{}.lock", name), "--out",
                         fmt::format("another biasreg run is writing '{}'", target.string()));
     remove_leftovers(target.parent_path(), fmt::format(".{}.partial-", name));
-    Progress progress;
+    Progress progress(!request.yes && !request.checkpoint);
     body(staged.path(), options, &progress);
     if (g_stop_signal.load() != 0) throw Interrupted{};
     const bool clean = staged.commit();
     progress.finish();
     return clean ? 0 : 1;
+  } catch (const TooLong& e) {
+    throw InputError(request.config_path, 0, "run.trials",
+                     fmt::format("the run would take about {:.1f} days (from its first blocks): "
+                                 "give --checkpoint FILE to run it in parts, or --yes to run it "
+                                 "anyway; nothing was written",
+                                 e.seconds / 86400.0));
   } catch (const Interrupted&) {
     const int signal_number = g_stop_signal.load();
     std::fprintf(stderr, "\nbiasreg: stopped by %s; nothing was written%s\n",

@@ -17,6 +17,9 @@ struct RunRequest {
   /// Save the merged statistics to this file and resume from it (DESIGN 5).
   std::optional<std::string> checkpoint;
   double checkpoint_interval_s = 5.0;  ///< seconds of work between saves
+  /// Run even when the first block says the run would take over a day (without
+  /// it, and without a checkpoint, such a run stops there, exit 2).
+  bool yes = false;
 };
 
 /// Returns the exit status: 0; 1 when a write failed (an earlier DIR is left as

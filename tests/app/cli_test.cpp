@@ -336,6 +336,22 @@ std::string long_config(const TempDir& dir) {
   return dir.write("long.toml", text);
 }
 
+// A run whose first blocks say it would take days stops there with exit 2
+// and nothing written, naming --checkpoint and --yes.
+TEST(Cli, ARunOfDaysIsStoppedAfterItsFirstBlock) {
+  TempDir dir;
+  std::string text = read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs/quick.toml");
+  text.replace(text.find("steps = 50"), 10, "steps = 300");
+  text.replace(text.find("kind = \"taylor\""), 15, "kind = \"exact-ml\"");
+  const ProgramResult r = run_biasreg(
+      "run '" + dir.write("days.toml", text) + "' --trials 1000000000 --out out", dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("field 'run.trials': the run would take about"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--checkpoint FILE"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--yes"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "out"));
+}
+
 // `biasreg run CONFIG --out out` in `dir`, in the background.
 pid_t start_run(const TempDir& dir, const std::string& config) {
   const pid_t pid = ::fork();
