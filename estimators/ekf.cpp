@@ -218,15 +218,14 @@ class ConfiguredEkf final : public EstimatorForms<PaperModelForms, GeneralModelF
 std::unique_ptr<ConfiguredEstimator> configure_ekf(OptionReader& reader) {
   EkfOptions o;
   o.unscented = reader.choice("update", o.unscented, parse_update, "extended, unscented");
-  o.accel_sigma_mps2 = reader.non_negative("accel_sigma_mps2", o.accel_sigma_mps2);
+  o.accel_sigma_mps2 = reader.sigma("accel_sigma_mps2", o.accel_sigma_mps2, true);
   o.initial_velocity_sigma_mps =
-      reader.positive("initial_velocity_sigma_mps", o.initial_velocity_sigma_mps);
-  o.prior_range_bias_sigma_m =
-      reader.positive("prior_range_bias_sigma_m", o.prior_range_bias_sigma_m);
+      reader.sigma("initial_velocity_sigma_mps", o.initial_velocity_sigma_mps);
+  o.prior_range_bias_sigma_m = reader.sigma("prior_range_bias_sigma_m", o.prior_range_bias_sigma_m);
   o.prior_bearing_bias_sigma_rad =
-      reader.positive("prior_bearing_bias_sigma_rad", o.prior_bearing_bias_sigma_rad);
-  o.prior_range_gain_sigma = reader.positive("prior_range_gain_sigma", o.prior_range_gain_sigma);
-  o.prior_time_bias_sigma_s = reader.positive("prior_time_bias_sigma_s", o.prior_time_bias_sigma_s);
+      reader.sigma("prior_bearing_bias_sigma_rad", o.prior_bearing_bias_sigma_rad);
+  o.prior_range_gain_sigma = reader.sigma("prior_range_gain_sigma", o.prior_range_gain_sigma);
+  o.prior_time_bias_sigma_s = reader.sigma("prior_time_bias_sigma_s", o.prior_time_bias_sigma_s);
   o.initial = reader.vector2("initial").value_or(Bias::Zero());
   return std::make_unique<ConfiguredEkf>(o);
 }

@@ -1,5 +1,7 @@
 #include "estimators/estimator_registry.hpp"
 
+#include <sstream>
+
 #include <cmath>
 #include <stdexcept>
 
@@ -14,6 +16,17 @@ double OptionReader::positive(std::string_view key, double fallback) {
 double OptionReader::non_negative(std::string_view key, double fallback) {
   const double value = number(key).value_or(fallback);
   if (!(value >= 0.0)) fail(key, "must be >= 0, found " + std::to_string(value));
+  return value;
+}
+
+double OptionReader::sigma(std::string_view key, double fallback, bool zero_allowed) {
+  const double value = number(key).value_or(fallback);
+  if (!((value >= 1e-9 || (zero_allowed && value == 0.0)) && value <= 1e6)) {
+    std::ostringstream found;
+    found << value;
+    fail(key, std::string("must be ") + (zero_allowed ? "0 or " : "") +
+                  "between 1e-9 and 1e6, found " + found.str());
+  }
   return value;
 }
 

@@ -49,6 +49,9 @@ class OptionReader {
   /// Checked reads built on the above.
   double positive(std::string_view key, double fallback);
   double non_negative(std::string_view key, double fallback);
+  /// A sigma: from 1e-9 (0 too with `zero_allowed`) to 1e6 in its unit, so
+  /// that its square and its inverse stay finite.
+  double sigma(std::string_view key, double fallback, bool zero_allowed = false);
   int integer_in(std::string_view key, int fallback, int minimum, int maximum);
   /// A name parsed by `parse` (e.g. parse_conversion); `expected` lists the names.
   template <class Enum>

@@ -149,6 +149,10 @@ INSTANTIATE_TEST_SUITE_P(
         BadEstimate{"non_finite_result", kHeader + "0,3000,0.1,0,0\n", "--estimator ekf",
                     "estimate is not finite"},
         BadEstimate{"huge_sigma", "", "--sigma-gps 1e300", "--sigma-gps"},
+        // A sigma whose square or inverse is not finite ran and said "not finite".
+        BadEstimate{"tiny_sigma", "", "--sigma-range 1e-320", "--sigma-range"},
+        BadEstimate{"huge_option_sigma", "", "--estimator ekf --set accel_sigma_mps2=1e300",
+                    "field '--set accel_sigma_mps2': must be 0 or between 1e-9 and 1e6"},
         BadEstimate{"nul_byte", kHeader + std::string("0,3000,0.1,3,\0", 15) + "\n", "",
                     "field 'gps_y_m': not a number: '?"},
         BadEstimate{"bad_set_value", "", "--estimator ekf --set accel_sigma_mps2=x",
