@@ -31,6 +31,7 @@
 #include "app/io/csv_lines.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/run_output.hpp"
+#include "app/io/file_lock.hpp"
 #include "app/io/staged_directory.hpp"
 #include "app/run/general_monte_carlo.hpp"
 #include "estimators/estimator_registry.hpp"
@@ -161,12 +162,14 @@ Document config_document(const py::object& config, const char* name) {
     return d;
   }
   if (py::isinstance<py::str>(config) || py::hasattr(config, "__fspath__")) {
-    std::string text = py::cast<std::string>(py::str(config));
+    const bool path_object = !py::isinstance<py::str>(config);  // a pathlib.Path: a path
+    std::string text = py::cast<std::string>(
+        path_object ? py::module_::import("os").attr("fspath")(config) : py::str(config));
     try {
       // A path names a file (even `a=b.toml`); text has a line break or a key.
       std::error_code error;
-      const bool file = text.find('\n') == std::string::npos &&
-                        (fs::exists(text, error) || text.find('=') == std::string::npos);
+      const bool file = path_object || (text.find('\n') == std::string::npos &&
+                                        (fs::exists(text, error) || text.find('=') == std::string::npos));
       if (file) return {text, app::parse_toml_file(text)};
       return {name, app::parse_toml_text(text, name)};
     } catch (const app::InputError& e) {
@@ -954,6 +957,14 @@ py::dict run_config(app::GeneralConfig c, std::optional<long> trials, std::optio
       threads, *run,
       [&](const app::RunOptions& options) { return app::run_general_monte_carlo(c, options); });
   if (out) {  // staged and exchanged in one step, as the command writes DIR
+    std::unique_ptr<app::FileLock> lock;  // one writer of DIR at a time, as the command
+    try {
+      lock = std::make_unique<app::FileLock>(
+          target.parent_path() / fmt::format(".{}.lock", target.filename().string()), "out",
+          fmt::format("another biasreg run is writing '{}'", target.string()));
+    } catch (const app::InputError& e) {
+      throw py::value_error(e.what());
+    }
     app::StagedDirectory staged(target);
     if (c.step_moments) {
       app::write_run(staged.path(), c, results, 0.0);

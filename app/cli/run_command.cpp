@@ -56,10 +56,15 @@ struct EndedQuietly {
 // second, at most four times a second.
 class Progress {
  public:
-  /// `guard_long`: stop (TooLong) when the blocks merged in the first second
-  /// after the first one say the run would take more than a day.
-  explicit Progress(bool guard_long)
-      : start_(Clock::now()), enabled_(::isatty(STDERR_FILENO) == 1), guard_long_(guard_long) {}
+  /// `guard_trials` (0: none), the base run's trials: stop (TooLong) when the
+  /// blocks merged in the first second after the first one say the base run
+  /// alone would take more than a day (a sweep's values are not judged: their
+  /// cost per trial may differ from the base run's).
+  explicit Progress(long guard_trials)
+      : start_(Clock::now()),
+        enabled_(::isatty(STDERR_FILENO) == 1),
+        guard_long_(guard_trials > 0),
+        guard_trials_(guard_trials) {}
   void operator()(long done, long total) {
     if (g_stop_signal.load() != 0) throw Interrupted{};
     const auto now = Clock::now();
@@ -72,7 +77,8 @@ class Progress {
                  dt >= 1.0 && done > first_done_) {
         guard_long_ = false;
         const double rate = static_cast<double>(done - first_done_) / dt;
-        const double expected = elapsed + static_cast<double>(total - done) / rate;
+        const long left = std::max(0L, std::min(guard_trials_, total) - done);
+        const double expected = elapsed + static_cast<double>(left) / rate;
         if (expected > kLongRunSeconds) throw TooLong{expected};
       }
     }
@@ -97,6 +103,7 @@ class Progress {
   Clock::time_point last_;
   bool enabled_;
   bool guard_long_;
+  long guard_trials_;
   Clock::time_point first_;  // the first block's merge, and the trials then
   long first_done_ = -1;
   bool shown_ = false;
@@ -115,10 +122,11 @@ int stopped_status() {
 }
 
 // What both forms share: the command line checked before any work, DIR locked
-// and staged, the signals, the progress line and the commit.  `body` runs the
+// and staged, the signals, the progress line (and the one-day guard on the
+// base run's `guarded_trials`) and the commit.  `body` runs the
 // Monte Carlo and (on the first process) writes into the staging directory.
 template <class Body>
-int staged_run(const RunRequest& request, Processes& processes, Body&& body) {
+int staged_run(const RunRequest& request, Processes& processes, long guarded_trials, Body&& body) {
   const long max_threads = 4L * std::max(1u, std::thread::hardware_concurrency());
   if (request.threads && (*request.threads < 1 || *request.threads > max_threads)) {
     throw InputError("command line", 0, "--threads",
@@ -164,7 +172,7 @@ int staged_run(const RunRequest& request, Processes& processes, Body&& body) {
     const FileLock lock(target.parent_path() / fmt::format(".{}.lock", name), "--out",
                         fmt::format("another biasreg run is writing '{}'", target.string()));
     remove_leftovers(target.parent_path(), fmt::format(".{}.partial-", name));
-    Progress progress(!request.yes && !request.checkpoint);
+    Progress progress(request.yes || request.checkpoint ? 0 : guarded_trials);
     body(staged.path(), options, &progress);
     if (g_stop_signal.load() != 0) throw Interrupted{};
     const bool clean = staged.commit();
@@ -225,7 +233,7 @@ std::vector<std::pair<std::string, double>> run_identity(const std::string& conf
   };
   std::ifstream in(config_path, std::ios::binary);
   const std::string text((std::istreambuf_iterator<char>(in)), {});
-  const std::uint64_t config = fnv1a(text), build = fnv1a(__VERSION__ " biasreg 0.1.0");
+  const std::uint64_t config = fnv1a(text), build = program_file_hash();
   auto high = [](std::uint64_t v) { return static_cast<double>(v >> 32); };
   auto low = [](std::uint64_t v) { return static_cast<double>(v & 0xffffffffu); };
   return {{"config text", high(config)}, {"config text", low(config)},
@@ -297,7 +305,8 @@ int run_config(const RunRequest& request, Processes& processes) {
     if (request.seed) c.seed = *request.seed;
   }
   check_memory(all);
-  return staged_run(request, processes, [&](const fs::path& dir, RunOptions& options,
+  const long base_trials = all[0].trials * static_cast<long>(all[0].scenarios.size());
+  return staged_run(request, processes, base_trials, [&](const fs::path& dir, RunOptions& options,
                                             Progress* progress) {
     std::vector<std::unique_ptr<GeneralRun>> runs;
     runs.reserve(all.size());
@@ -309,7 +318,9 @@ int run_config(const RunRequest& request, Processes& processes) {
         make_checkpoint(request, processes, config.path, all[0].trials, all[0].seed);
     const auto start = Clock::now();
     execute_all(parts_of(runs), processes, options, progress, checkpoint.get(),
-                run_identity(config.path, all[0].trials, all[0].seed));
+                processes.cluster != nullptr
+                    ? run_identity(config.path, all[0].trials, all[0].seed)
+                    : std::vector<std::pair<std::string, double>>{});
     if (processes.rank != 0) return;
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     std::vector<SweepPoint> points;

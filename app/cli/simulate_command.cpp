@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <vector>
 
@@ -69,10 +70,14 @@ std::string truth_csv(const model::RegistrationSetup& truth,
 std::string sensors_toml(const GeneralConfig& config, const model::RegistrationSetup& truth,
                          const std::string& scenario) {
   const model::RegistrationSetup known = model::known_to_estimators(truth);
+  std::string path = config.path;  // in a comment: no line break may end it
+  for (char& c : path) {
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  }
   std::string text = fmt::format(
       "# The sensors of {}, scenario '{}', as `biasreg estimate --config` reads them\n"
       "# (written by `biasreg simulate`): the estimated biases' true values are left out.\n",
-      config.path, scenario);
+      path, scenario);
   for (const model::RadarSetup& r : known.radars) {
     text += fmt::format("\n[[radar]]\nname = \"{}\"\nsite_m = [{}, {}]\nscan_period_s = {}\n",
                         r.name, toml_float(r.site_m.x()), toml_float(r.site_m.y()),
@@ -101,6 +106,28 @@ std::string sensors_toml(const GeneralConfig& config, const model::RegistrationS
   return text;
 }
 
+// The first drawn report `estimate --config` would refuse (a range drawn <= 0
+// by a target near its radar with a wide sigma, say), as a message; empty
+// when every report reads back.
+std::string unreadable_report(const model::RegistrationSetup& truth,
+                              const std::vector<model::Report>& reports) {
+  for (const model::Report& r : reports) {
+    const bool radar = truth.radar_of(r.sensor) >= 0;
+    const bool bad = std::abs(r.time_s) > 1e9 ||
+                     (radar ? !(r.value[0] > 0.0) || r.value[0] > 1e7 || std::abs(r.value[1]) > 100.0
+                            : std::abs(r.value[0]) > 1e7 || std::abs(r.value[1]) > 1e7);
+    if (bad) {
+      return fmt::format("the report of '{}' on '{}' at t = {} s is ({}, {}), which recorded data "
+                         "may not hold (ranges in (0, 1e7] m, |bearings| <= 100 rad, |x|, |y| <= "
+                         "1e7 m): a smaller sigma or a target farther from the radar",
+                         truth.sensor_name(r.sensor),
+                         truth.targets[static_cast<std::size_t>(r.target)].name, r.time_s,
+                         r.value[0], r.value[1]);
+    }
+  }
+  return {};
+}
+
 }  // namespace
 
 int run_simulate_command(const SimulateRequest& request) {
@@ -117,6 +144,9 @@ int run_simulate_command(const SimulateRequest& request) {
   std::vector<model::Report> reports(schedule.size());
   sim::generate_reports(truth, schedule, config.seed, s,
                         static_cast<std::uint64_t>(request.trial), reports);
+  if (const std::string why = unreadable_report(truth, reports); !why.empty()) {
+    throw InputError(config.path, 0, "", fmt::format("trial {}: {}", request.trial, why));
+  }
 
   nlohmann::ordered_json summary;
   summary["config"] = config.path;

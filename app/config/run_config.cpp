@@ -258,7 +258,7 @@ std::string set_paper_key(toml::table& document, const std::string& parameter, d
   // scenario.KEY (every scenario that has it) or scenario.NAME.KEY (one).
   std::string key = parameter.substr(9);
   std::string only;
-  if (const auto dot = key.find('.'); dot != std::string::npos) {
+  if (const auto dot = key.rfind('.'); dot != std::string::npos) {  // names may hold dots
     only = key.substr(0, dot);
     key = key.substr(dot + 1);
   }

@@ -58,9 +58,13 @@ bool write_all(int fd, const char* data, std::size_t size) {
   return ::fsync(fd) == 0;
 }
 
-// A hash of this program's own file: a checkpoint written by another build
-// (whose numbers may differ in their last bits) is refused.
-std::string program_hash() {
+// A checkpoint written by another build (whose numbers may differ in their
+// last bits) is refused.
+std::string program_hash() { return hex(program_file_hash()); }
+
+}  // namespace
+
+std::uint64_t program_file_hash() {
   std::ifstream in("/proc/self/exe", std::ios::binary);
   std::vector<char> chunk(std::size_t{1} << 20);
   std::uint64_t hash = 14695981039346656037ull;
@@ -68,10 +72,8 @@ std::string program_hash() {
     in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
     hash = fnv1a(chunk.data(), static_cast<std::size_t>(in.gcount()), hash);
   }
-  return hex(hash);
+  return hash;
 }
-
-}  // namespace
 
 Checkpoint::Checkpoint(std::string path, RunIdentity identity, double interval_s)
     : path_(std::move(path)),

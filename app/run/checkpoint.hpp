@@ -19,6 +19,9 @@
 
 namespace biasreg::app {
 
+/// A hash (FNV-1a) of this program's own file: its build.
+std::uint64_t program_file_hash();
+
 /// What a run's totals depend on, as the checkpoint records it.
 struct RunIdentity {
   std::string config_path;

@@ -228,6 +228,18 @@ TEST(RunConfig, PolarStartPlacesTheTarget) {
   }
 }
 
+// A scenario's name may hold dots: scenario.NAME.KEY splits at the last one.
+TEST(RunConfig, SweepNamesAScenarioWithDots) {
+  std::string text = test::paper_config();
+  replace_line(text, "position_m = [2000.0, 2000.0]", "range_m = 1000.0\nbearing_rad = 0.5");
+  replace_line(text, "name = \"stationary\"", "name = \"st.1\"");
+  test::TempDir dir;
+  const GeneralConfig g = load_run_config(dir.write(
+      "dots.toml", text + "\n[sweep]\nparameter = \"scenario.st.1.range_m\"\nvalues = [7000.0]\n"));
+  const model::TargetSetup& target = g.sweep_configs.at(0).scenarios[0].targets[0];
+  EXPECT_NEAR(model::motion_position(target.kind, target.theta, 0.0).norm(), 7000.0, 1e-9);
+}
+
 // Found by fuzzing (fuzz/findings/run_config-slow-validation.toml: the bearing
 // sweep at 1e7 steps of 0.1 ms): the range check walked every step of every
 // scenario once per sweep value, 12 s in a release build and over a minute

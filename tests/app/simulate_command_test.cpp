@@ -95,6 +95,15 @@ TEST(Simulate, EstimateOnItsOutputsFindsTheBiases) {
 // Bad input: one message, exit 2, nothing written.
 TEST(Simulate, BadInputWritesNothing) {
   TempDir dir;
+  // A trial whose draws recorded data may not hold (ranges of a 100 km sigma
+  // below zero), which `estimate` would refuse: refused here.
+  std::string wide = read_file(config_path("atc.toml"));
+  wide.replace(wide.find("sigma_range_m = 25.0"), 20, "sigma_range_m = 1e5");
+  const ProgramResult w =
+      run_biasreg("simulate '" + dir.write("wide.toml", wide) + "' --out sim", dir);
+  EXPECT_EQ(w.status, 2);
+  EXPECT_NE(w.err.find("which recorded data may not hold"), std::string::npos) << w.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "sim"));
   for (const auto& [args, says] :
        {std::pair{std::string("--scenario nowhere"), std::string("field '--scenario': unknown "
                                                                  "scenario 'nowhere'")},

@@ -548,7 +548,12 @@ def test_readme_quick_start_runs(monkeypatch, capsys):
 
 
 def test_a_path_with_an_equals_sign_is_a_path(tmp_path):
-    """`a=b.toml` names a file when one is there (it was parsed as TOML text)."""
+    """`a=b.toml` names a file when one is there (it was parsed as TOML text),
+    and a pathlib.Path is always a path."""
+    import pathlib
+    assert biasreg.bound(pathlib.Path(QUICK))["scenarios"][0]["name"] == "stationary"
+    with pytest.raises(ValueError, match="cannot open the file"):
+        biasreg.bound(pathlib.Path(tmp_path / "x=y.toml"))
     path = tmp_path / "a=b.toml"
     with open(QUICK) as f:
         path.write_text(f.read())
