@@ -37,7 +37,7 @@ Geodetic geodetic_of(const Eigen::Vector3d& ecef_m) {
   return g;
 }
 
-Eigen::Matrix3d ecef_R_enu(double lat_deg, double lon_deg) {
+Eigen::Matrix3d enu_axes_in_ecef(double lat_deg, double lon_deg) {
   double x = 0.0, y = 0.0, z = 0.0;
   std::vector<double> M(9);
   GeographicLib::Geocentric::WGS84().Forward(lat_deg, lon_deg, 0.0, x, y, z, M);
@@ -104,7 +104,7 @@ Eigen::Vector3d EarthFrame::ecef_at(const Eigen::Vector2d& plane_m, double heigh
 }
 
 SiteFrame::SiteFrame(const Geodetic& site)
-    : s_(ecef_of(site)), R_(ecef_R_enu(site.lat_deg, site.lon_deg)) {}
+    : s_(ecef_of(site)), R_(enu_axes_in_ecef(site.lat_deg, site.lon_deg)) {}
 
 Eigen::Vector3d SiteFrame::enu_of(const Eigen::Vector3d& ecef_m) const {
   return R_.transpose() * (ecef_m - s_);

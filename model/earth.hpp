@@ -26,8 +26,8 @@ Eigen::Vector3d ecef_of(const Geodetic& point);
 /// The geodetic point of ECEF coordinates.
 Geodetic geodetic_of(const Eigen::Vector3d& ecef_m);
 /// The rotation whose columns are the local east, north and up at a latitude
-/// and longitude, in ECEF (ECEF_R_enu: v_ecef = R v_enu).
-Eigen::Matrix3d ecef_R_enu(double lat_deg, double lon_deg);
+/// and longitude, in ECEF (v_ecef = R v_enu).
+Eigen::Matrix3d enu_axes_in_ecef(double lat_deg, double lon_deg);
 
 /// DESIGN A1-A2: the system centre and its azimuthal equidistant plane.
 class EarthFrame {
@@ -64,7 +64,7 @@ class SiteFrame {
 
  private:
   Eigen::Vector3d s_;
-  Eigen::Matrix3d R_;  ///< ecef_R_enu at the site
+  Eigen::Matrix3d R_;  ///< enu_axes_in_ecef at the site
 };
 
 }  // namespace biasreg::model

@@ -292,7 +292,7 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
   // A name is text (str() of a number too) of the config's rule: a comma or a
   // line break would change the rows the command reads.
   auto name_at = [](const py::list& names, const char* column, py::ssize_t k) {
-    const std::string name = py::str(names[static_cast<std::size_t>(k)]);
+    std::string name = py::str(names[static_cast<std::size_t>(k)]);
     if (!app::valid_name(name)) {
       throw py::value_error(fmt::format("reports['{}'][{}]: '{}': {}", column, k,
                                         app::CsvLines::printable(name), app::kNameRule));

@@ -270,7 +270,7 @@ std::string set_paper_key(toml::table& document, const std::string& parameter, d
                                s->get("name")->value<std::string>() != only)) {
       continue;
     }
-    const std::string error =
+    std::string error =
         set_numeric_key(document, fmt::format("scenario[{}].{}", i, key), value, integer);
     if (!error.empty()) return error;
     matched = true;

@@ -97,7 +97,7 @@ TEST(Earth, EcefMatchesTheTextbookFormula) {
 
 TEST(Earth, EnuAxesMatchTheTextbookFormula) {
   for (const Point& p : kPoints) {
-    const Eigen::Matrix3d R = ecef_R_enu(p.lat, p.lon);
+    const Eigen::Matrix3d R = enu_axes_in_ecef(p.lat, p.lon);
     EXPECT_VEC_NEAR(R, textbook_enu_axes(p.lat, p.lon), 1e-15);
     EXPECT_VEC_NEAR(R.transpose() * R, Eigen::Matrix3d::Identity(), 1e-15);
   }
