@@ -76,6 +76,11 @@ inline std::string untimed_summary(const std::string& json) {
   return doc.dump();
 }
 
+/// configs/NAME of the source tree.
+inline std::string config_path(const std::string& name) {
+  return (std::filesystem::path(BIASREG_SOURCE_DIR) / "configs" / name).string();
+}
+
 /// The paper config with the given text substituted for a line, for bad-config tests.
 inline std::string paper_config() {
   return read_file(std::filesystem::path(BIASREG_SOURCE_DIR) / "configs" / "paper.toml");

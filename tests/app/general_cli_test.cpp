@@ -14,10 +14,6 @@
 namespace biasreg::test {
 namespace {
 
-std::string config_path(const std::string& name) {
-  return (std::filesystem::path(BIASREG_SOURCE_DIR) / "configs" / name).string();
-}
-
 // configs/atc.toml: every output file, the per-parameter summary against G4,
 // byte-identical results for 1 and 2 threads.
 TEST(GeneralRun, AtcConfigWritesItsOutputs) {

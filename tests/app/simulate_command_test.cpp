@@ -15,10 +15,6 @@
 namespace biasreg::test {
 namespace {
 
-std::string config_path(const std::string& name) {
-  return (std::filesystem::path(BIASREG_SOURCE_DIR) / "configs" / name).string();
-}
-
 // The reports read back are the world's draws for that trial, bit for bit,
 // and truth.csv is each target where it was when measured.
 TEST(Simulate, WritesTheTrialRunDraws) {
