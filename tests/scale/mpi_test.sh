@@ -52,20 +52,26 @@ set -e
 grep -q "bad.toml:2: field 'run.trials'" bad.err || { cat bad.err; exit 1; }
 [ ! -e bad ] || { echo "a bad config wrote its DIR"; exit 1; }
 
+# An MPI job that must fail: `refused PATTERN DIR MPIRUN-ARGS...` runs it,
+# and checks that it failed, printed PATTERN and wrote no DIR.
+refused() {
+  local pattern="$1" dir="$2"
+  shift 2
+  set +e
+  mpirun --allow-run-as-root --oversubscribe "$@" > "$dir.out" 2> "$dir.err"
+  local status=$?
+  set -e
+  [ "$status" -ne 0 ] || { cat "$dir.err"; echo "accepted: $*"; exit 1; }
+  grep -q "$pattern" "$dir.err" || { cat "$dir.err"; exit 1; }
+  [ ! -e "$dir" ] || { echo "a refused job wrote $dir: $*"; exit 1; }
+}
+
 # Processes on two vector math paths (BIASREG_VECTOR_MATH per process): the
 # second says so and the run fails with nothing written.
 if BIASREG_VECTOR_MATH=sse "$exe" run paper.toml --trials 16 --out sse.alone 2> sse.err; then
-set +e
-mpirun --allow-run-as-root --oversubscribe -n 1 -x BIASREG_VECTOR_MATH=scalar \
-  "$exe" run paper.toml --trials 200 --threads 1 --out mixed : \
-  -n 1 -x BIASREG_VECTOR_MATH=sse \
-  "$exe" run paper.toml --trials 200 --threads 1 --out mixed > mixed.out 2> mixed.err
-status=$?
-set -e
-[ "$status" -ne 0 ] || { cat mixed.err; echo "mixed vector math paths were accepted"; exit 1; }
-grep -q "process 1 of 2: error: its vector math path is sse, the first process's scalar" \
-  mixed.err || { cat mixed.err; exit 1; }
-[ ! -e mixed ] || { echo "a mixed-path run wrote its DIR"; exit 1; }
+  refused "process 1 of 2: error: its vector math path is sse, the first process's scalar" mixed \
+    -n 1 -x BIASREG_VECTOR_MATH=scalar "$exe" run paper.toml --trials 200 --threads 1 --out mixed \
+    : -n 1 -x BIASREG_VECTOR_MATH=sse "$exe" run paper.toml --trials 200 --threads 1 --out mixed
 else
   cat sse.err; echo "no sse vector math here: the mixed-path run is not tried"
 fi
@@ -73,18 +79,11 @@ fi
 # A rank given another seed, other trials or another config text: it names
 # what differs and the run fails with nothing written (it was merged silently).
 sed 's/^seed = 2016$/seed = 7/' paper.toml > other.toml
-for other in "paper.toml --seed 7" "paper.toml --trials 180" "other.toml"; do
-  set +e
+differs="process 2 of 3: error: its \\(seed\\|trials\\|config text\\) is not the first process's"
+for other in "paper.toml --seed 7 --trials 200" "paper.toml --trials 180" "other.toml --trials 200"; do
   # shellcheck disable=SC2086
-  mpirun --allow-run-as-root --oversubscribe -n 2 "$exe" run paper.toml --trials 200 --threads 1 \
-    --out differ : -n 1 "$exe" run $other --threads 1 --out differ $( [ "$other" = "paper.toml --trials 180" ] || echo --trials 200 ) \
-    > differ.out 2> differ.err
-  status=$?
-  set -e
-  [ "$status" -ne 0 ] || { cat differ.err; echo "a rank running '$other' was merged"; exit 1; }
-  grep -q "process 2 of 3: error: its \(seed\|trials\|config text\) is not the first process's" \
-    differ.err || { cat differ.err; exit 1; }
-  [ ! -e differ ] || { echo "a run with a differing rank wrote its DIR"; exit 1; }
+  refused "$differs" differ -n 2 "$exe" run paper.toml --trials 200 --threads 1 --out differ \
+    : -n 1 "$exe" run $other --threads 1 --out differ
 done
 
 # SIGTERM to mpirun mid-run: every process stops, nothing is left.
