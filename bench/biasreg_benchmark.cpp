@@ -193,7 +193,7 @@ void trajectory_ml_iteration(benchmark::State& state) {
   for (int j = 0; j < targets; ++j) {
     const double a = 2.0 * 3.141592653589793 * j / targets;
     model::MotionParameters theta = model::MotionParameters::Zero();
-    theta << 30000.0 * std::cos(a), 30000.0 * std::sin(a), -150.0 * std::sin(a + 0.3),
+    theta.head<5>() << 30000.0 * std::cos(a), 30000.0 * std::sin(a), -150.0 * std::sin(a + 0.3),
         150.0 * std::cos(a + 0.3), 0.0;
     truth.targets.push_back({fmt::format("t{}", j), model::MotionKind::constant_velocity, theta});
     adsb.targets.push_back(j);
@@ -219,7 +219,7 @@ BENCHMARK(trajectory_ml_iteration)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Arg(16)->Uni
 // earth's cost per report against the plane's.
 void report_prediction_plane(benchmark::State& state) {
   model::MotionParameters theta = model::MotionParameters::Zero();
-  theta << 42000.0, 18000.0, 210.0, 2.1, 0.02;
+  theta.head<5>() << 42000.0, 18000.0, 210.0, 2.1, 0.02;
   const model::RadarBiases b(35.0, 0.002, 2e-4, 0.8);
   double stamp = 0.0;
   for (auto _ : state) {
@@ -236,7 +236,7 @@ void report_prediction_earth(benchmark::State& state) {
   const model::SiteFrame site({45.55, 15.7, 420.0});
   model::EarthTrack track;
   track.kind = model::MotionKind::constant_turn;
-  track.theta << 42000.0, 18000.0, 210.0, 2.1, 0.02;
+  track.theta.head<5>() << 42000.0, 18000.0, 210.0, 2.1, 0.02;
   track.height_m = 9500.0;
   track.climb_mps = 7.5;
   const model::RadarBiases b(35.0, 0.002, 2e-4, 0.8);

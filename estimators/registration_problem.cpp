@@ -57,37 +57,67 @@ void RegistrationProblem::clear(ArrowheadSystem& system) const {
   system.cost_noise = 0.0;
 }
 
-void RegistrationProblem::accumulate(const model::Report& report, const Eigen::VectorXd& x,
-                                     ArrowheadSystem& system) const {
-  const Whitened w = whiten(report, x);
+namespace {
+
+// One report's terms with its sensor's R rows fixed at compile time: the
+// whitened Jacobians are R x n, so a 2-row sensor pays nothing for the
+// 3-row one beside it.
+template <int R>
+void accumulate_rows(const model::SensorModel& sensor, const model::Report& report,
+                     const model::TargetSetup& target, const model::ParameterLayout& layout,
+                     const Eigen::VectorXd& x, ArrowheadSystem& system) {
+  model::MotionJacobian J_h_theta;
+  model::BiasJacobian J_h_b;
+  const model::Measurement h =
+      sensor.predict(target.kind, layout.target_parameters(report.target, x), report.time_s,
+                     layout.sensor_biases(report.sensor, x), &J_h_theta, &J_h_b);
+  const Eigen::Matrix<double, R, 1> residual =
+      sensor.noise().whiten(report.value, h).template head<R>();  // DESIGN G3
+  const Eigen::Matrix<double, R, model::kBiasKinds> A_b = sensor.noise().whitened_rows<R>(J_h_b);
+  const Eigen::Matrix<double, R, model::kMaxMotionParameters> A_theta =
+      sensor.noise().whitened_rows<R>(J_h_theta);
   const std::size_t j = static_cast<std::size_t>(report.target);
-  const int m = layout_.target_size(report.target);
-  const auto A_t = w.J_res_theta.leftCols(m);
+  const int m = layout.target_size(report.target);
+  const auto A_t = A_theta.leftCols(m);
   system.target_target[j].noalias() += A_t.transpose() * A_t;
-  system.target_gradient[j].noalias() += A_t.transpose() * w.residual;
+  system.target_gradient[j].noalias() += A_t.transpose() * residual;
   // The columns of the sensor's estimated biases, scattered into U, W_j, g_b.
   int kind[model::kBiasKinds], at[model::kBiasKinds];  // bias kind, its index in x
   int count = 0;
   for (int k = 0; k < model::kBiasKinds; ++k) {
-    const int i = layout_.sensor_bias_index(report.sensor, static_cast<model::BiasKind>(k));
+    const int i = layout.sensor_bias_index(report.sensor, static_cast<model::BiasKind>(k));
     if (i >= 0) {
       kind[count] = k;
       at[count++] = i;
     }
   }
   for (int a = 0; a < count; ++a) {
-    const auto column = w.J_res_b.col(kind[a]);
+    const auto column = A_b.col(kind[a]);
     for (int b = 0; b < count; ++b) {
-      system.bias_bias(at[a], at[b]) += column.dot(w.J_res_b.col(kind[b]));
+      system.bias_bias(at[a], at[b]) += column.dot(A_b.col(kind[b]));
     }
-    system.bias_gradient[at[a]] += column.dot(w.residual);
+    system.bias_gradient[at[a]] += column.dot(residual);
     system.bias_target[j].row(at[a]).noalias() += column.transpose() * A_t;
   }
-  system.cost += w.residual.squaredNorm();
+  system.cost += residual.squaredNorm();
   // Each whitened residual is a difference of O(value / sigma) terms; a few
   // ulps of that, times 2 |residual|, bounds its share of the cost's rounding.
   system.cost_noise += 64.0 * std::numeric_limits<double>::epsilon() *
-                       (w.residual.squaredNorm() + w.residual.cwiseAbs().sum() + 1.0);
+                       (residual.squaredNorm() + residual.cwiseAbs().sum() + 1.0);
+}
+
+}  // namespace
+
+void RegistrationProblem::accumulate(const model::Report& report, const Eigen::VectorXd& x,
+                                     ArrowheadSystem& system) const {
+  const model::SensorModel& sensor = sensors_[report.sensor];
+  const model::TargetSetup& target = setup_.targets[static_cast<std::size_t>(report.target)];
+  static_assert(model::kMaxMeasurement == 3, "a dimension below has no case");
+  if (sensor.dimension() == 2) {
+    accumulate_rows<2>(sensor, report, target, layout_, x, system);
+  } else {
+    accumulate_rows<3>(sensor, report, target, layout_, x, system);
+  }
 }
 
 void RegistrationProblem::linearize(const Eigen::VectorXd& x, ArrowheadSystem& system) const {

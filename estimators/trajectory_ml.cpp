@@ -66,7 +66,7 @@ model::MotionParameters fit_motion(model::MotionKind kind, std::span<const doubl
       break;
     }
     case model::MotionKind::constant_velocity:
-      theta << a, b, 0.0;
+      theta.head<4>() << a, b;
       break;
     case model::MotionKind::constant_turn: {
       // Headings of straight-line fits to consecutive chunks of the track,
@@ -112,7 +112,7 @@ model::MotionParameters fit_motion(model::MotionKind kind, std::span<const doubl
           speed = mean_speed * (half_arc != 0.0 ? half_arc / std::sin(half_arc) : 1.0);
         }
       }
-      theta << 0.0, 0.0, speed, heading, turn_rate;
+      theta.head<5>() << 0.0, 0.0, speed, heading, turn_rate;
       // Given the rest, the best start position is the mean offset.
       Eigen::Vector2d offset = Eigen::Vector2d::Zero();
       for (std::size_t k = 0; k < times_s.size(); ++k) {

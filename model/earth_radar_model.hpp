@@ -31,7 +31,7 @@ struct EarthTrack {
 /// The report and its Jacobians: z = (slant range m, azimuth rad, altitude m).
 struct EarthReportPrediction {
   Eigen::Vector3d z;
-  Eigen::Matrix<double, 3, kMaxMotionParameters> J_z_theta;  ///< columns past the kind's zero
+  Eigen::Matrix<double, 3, kMaxPlaneParameters> J_z_theta;  ///< columns past the kind's zero
   Eigen::Matrix<double, 3, 2> J_z_vertical;                  ///< d z / d (h0, climb)
   Eigen::Matrix<double, 3, kBiasKinds> J_z_b;
 };

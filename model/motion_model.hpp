@@ -25,7 +25,11 @@ enum class MotionKind { stationary, constant_velocity, constant_turn };
 bool parse_motion_kind(std::string_view name, MotionKind& kind);
 std::string_view to_string(MotionKind kind);
 
-inline constexpr int kMaxMotionParameters = 5;
+/// S1's parameters of a horizontal track: at most 5 (constant turn).
+inline constexpr int kMaxPlaneParameters = 5;
+/// A target's parameters: its horizontal track's, then on the earth its
+/// height and climb (DESIGN A2): at most 7.
+inline constexpr int kMaxMotionParameters = kMaxPlaneParameters + 2;
 using MotionParameters = Eigen::Matrix<double, kMaxMotionParameters, 1>;  ///< first n used
 
 /// Number of parameters of a motion kind (2, 4, 5).
@@ -37,7 +41,7 @@ struct MotionState {
   Eigen::Vector2d position_m;
   Eigen::Vector2d velocity_mps;
   /// d position / d theta; columns past parameter_count(kind) are zero.
-  Eigen::Matrix<double, 2, kMaxMotionParameters> J_p_theta;
+  Eigen::Matrix<double, 2, kMaxPlaneParameters> J_p_theta;
 };
 
 /// Position, velocity and (when `with_jacobian`) d p / d theta at time t.

@@ -77,7 +77,7 @@ Eigen::Vector2d radar_measurement(const Eigen::Vector2d& site_m, const Eigen::Ve
 /// A whole report: the target's motion evaluated at t - tau, then G1.
 struct ReportPrediction {
   Eigen::Vector2d z;
-  Eigen::Matrix<double, 2, kMaxMotionParameters> J_z_theta;
+  Eigen::Matrix<double, 2, kMaxPlaneParameters> J_z_theta;
   Eigen::Matrix<double, 2, kBiasKinds> J_z_b;
 };
 ReportPrediction predict_report(const Eigen::Vector2d& site_m, MotionKind kind,

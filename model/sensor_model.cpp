@@ -10,11 +10,12 @@
 namespace biasreg::model {
 namespace {
 
-// A plane sensor's 2-row Jacobian into the seam's kMaxMeasurement rows.
+// A plane sensor's 2-row Jacobian into the seam's kMaxMeasurement rows (and
+// its first columns).
 template <class Jacobian, class Rows>
 void set_plane_rows(Jacobian& J, const Rows& rows) {
   J.setZero();
-  J.template topRows<2>() = rows;
+  J.template topLeftCorner<2, Rows::ColsAtCompileTime>() = rows;
 }
 
 }  // namespace

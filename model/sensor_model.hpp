@@ -27,18 +27,22 @@ struct RegistrationSetup;
 /// The largest measurement a sensor gives: 2 today (the plane's radar and
 /// reference).  A radar with altitude raises it to 3; the types below are
 /// written for any value, and the solves' fixed sizes follow it.
-inline constexpr int kMaxMeasurement = 2;
+inline constexpr int kMaxMeasurement = 3;
 using Measurement = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxMeasurement, 1>;
-/// Jacobians are fixed at kMaxMeasurement rows, those past the sensor's
-/// dimension zero: the products of a solve then have fixed sizes.
+/// Jacobians have a fixed number of rows, kJacobianRows: kMaxMeasurement
+/// padded to whole SIMD packets of two doubles (a column of three would
+/// straddle packets: the plane's products ran at half speed).  Rows past
+/// the sensor's dimension are zero, so the products of a solve have fixed
+/// sizes.
+inline constexpr int kJacobianRows = (kMaxMeasurement + 1) / 2 * 2;
 /// d h / d (a target's motion parameters); columns past the kind's count zero.
-using MotionJacobian = Eigen::Matrix<double, kMaxMeasurement, kMaxMotionParameters>;
+using MotionJacobian = Eigen::Matrix<double, kJacobianRows, kMaxMotionParameters>;
 /// d h / d (the sensor's biases, in bias-table order).
-using BiasJacobian = Eigen::Matrix<double, kMaxMeasurement, kBiasKinds>;
+using BiasJacobian = Eigen::Matrix<double, kJacobianRows, kBiasKinds>;
 /// d h / d (a target's position in the plane at the measured time).
-using PositionJacobian = Eigen::Matrix<double, kMaxMeasurement, 2>;
+using PositionJacobian = Eigen::Matrix<double, kJacobianRows, 2>;
 /// A whitened residual the same way: entries past the dimension zero.
-using WhitenedResidual = Eigen::Matrix<double, kMaxMeasurement, 1>;
+using WhitenedResidual = Eigen::Matrix<double, kJacobianRows, 1>;
 
 /// Independent Gaussian noise on each component; angle components wrap to
 /// (-pi, pi].  It does all whitening and wrapping (DESIGN G3).
@@ -53,7 +57,8 @@ class DiagonalNoise {
   bool wraps(int component) const { return wraps_[static_cast<std::size_t>(component)]; }
   /// z - h, angles wrapped: an innovation.
   Measurement difference(const Measurement& z, const Measurement& h) const {
-    const int n = std::min(dimension(), kMaxMeasurement);  // (tells the compiler the bound)
+    // z's size is the dimension; naming it and the bound tells the compiler both.
+    const int n = std::min(static_cast<int>(z.size()), kMaxMeasurement);
     Measurement d(n);
     for (int i = 0; i < n; ++i) {
       d[i] = wraps_[static_cast<std::size_t>(i)] ? wrap_angle(z[i] - h[i]) : z[i] - h[i];
@@ -63,7 +68,7 @@ class DiagonalNoise {
   /// (z - h) / sigma, angles wrapped: the whitened residual (DESIGN G3).
   WhitenedResidual whiten(const Measurement& z, const Measurement& h) const {
     WhitenedResidual r = WhitenedResidual::Zero();
-    const int n = std::min(dimension(), kMaxMeasurement);
+    const int n = std::min(static_cast<int>(z.size()), kMaxMeasurement);
     for (int i = 0; i < n; ++i) {
       const double d = z[i] - h[i];
       r[i] = (wraps_[static_cast<std::size_t>(i)] ? wrap_angle(d) : d) * inverse_sigma_[i];
@@ -74,6 +79,12 @@ class DiagonalNoise {
   template <class Jacobian>
   Jacobian whitened_jacobian(const Jacobian& J_h) const {
     return -(inverse_sigma_.asDiagonal() * J_h);
+  }
+  /// The same for the first R rows alone (R the sensor's dimension, known
+  /// where the caller has dispatched on it).
+  template <int R, class Jacobian>
+  Eigen::Matrix<double, R, Jacobian::ColsAtCompileTime> whitened_rows(const Jacobian& J_h) const {
+    return -(inverse_sigma_.template head<R>().asDiagonal() * J_h.template topRows<R>());
   }
   /// Angles wrapped in place.
   void wrap(Measurement& z) const;

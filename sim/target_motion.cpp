@@ -9,7 +9,7 @@ model::MotionParameters TargetMotion::parameters() const {
   if (kind == MotionKind::constant_velocity) {
     theta.segment<2>(2) = velocity_mps;
   } else if (kind == MotionKind::constant_turn) {
-    theta.tail<3>() << speed_mps, heading_rad, turn_rate_radps;
+    theta.segment<3>(2) << speed_mps, heading_rad, turn_rate_radps;
   }
   return theta;
 }

@@ -51,7 +51,7 @@ model::TargetSetup read_target(TableReader& t, const toml::table& table) {
         const double speed = t.non_negative("speed_mps", 0.0);
         const double heading = t.number("heading_rad", 0.0);
         const double turn_rate = t.number("turn_rate_radps", 0.0);
-        target.theta.tail<3>() << speed, heading, turn_rate;
+        target.theta.segment<3>(2) << speed, heading, turn_rate;
         break;
       }
   }

@@ -43,7 +43,7 @@ TEST(RegistrationProblem, WhitenedJacobianMatchesCentralDifferences) {
           return problem.whiten(report, y).residual;
         },
         x, step);
-    Eigen::MatrixXd analytic = Eigen::MatrixXd::Zero(model::kMaxMeasurement, layout.size());
+    Eigen::MatrixXd analytic = Eigen::MatrixXd::Zero(model::kJacobianRows, layout.size());
     for (int k = 0; k < model::kBiasKinds; ++k) {
       const int index = layout.sensor_bias_index(report.sensor, static_cast<model::BiasKind>(k));
       if (index >= 0) analytic.col(index) = w.J_res_b.col(k);

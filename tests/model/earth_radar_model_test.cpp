@@ -25,7 +25,7 @@ EarthTrack track(MotionKind kind) {
       t.theta.head<4>() << -35000.0, 60000.0, 180.0, -95.0;
       break;
     case MotionKind::constant_turn:
-      t.theta << 42000.0, 18000.0, 210.0, 2.1, 0.02;
+      t.theta.head<5>() << 42000.0, 18000.0, 210.0, 2.1, 0.02;
       break;
   }
   return t;
@@ -97,7 +97,7 @@ TEST(EarthRadarModel, JacobiansMatchCentralDifferences) {
       EXPECT_NEAR(analytic(2, c) * step[c], numeric(2, c) * step[c], 1e-9)
           << "altitude, column " << c;
     }
-    EXPECT_TRUE(h.J_z_theta.rightCols(kMaxMotionParameters - n).isZero());
+    EXPECT_TRUE(h.J_z_theta.rightCols(kMaxPlaneParameters - n).isZero());
   }
 }
 

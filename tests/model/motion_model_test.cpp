@@ -42,7 +42,7 @@ TEST_P(MotionJacobian, MatchesCentralDifferences) {
     // Truncation ~ h^2 |p'''| with |p'''| up to v t^3 (turn rate): 1e-12 * 250 * 1.4e7.
     EXPECT_VEC_NEAR(s.J_p_theta.leftCols(n), numeric, 1e-5 * (1.0 + numeric.cwiseAbs().maxCoeff()))
         << "t=" << t;
-    EXPECT_TRUE(s.J_p_theta.rightCols(kMaxMotionParameters - n).isZero()) << "t=" << t;
+    EXPECT_TRUE(s.J_p_theta.rightCols(kMaxPlaneParameters - n).isZero()) << "t=" << t;
     const Eigen::Vector2d velocity =
         (motion_position(c.kind, c.theta, t + 1e-4) - motion_position(c.kind, c.theta, t - 1e-4)) /
         2e-4;

@@ -40,8 +40,9 @@ TEST(RadarModel, JacobiansMatchCentralDifferences) {
   for (MotionKind kind :
        {MotionKind::stationary, MotionKind::constant_velocity, MotionKind::constant_turn}) {
     MotionParameters theta;
-    theta << 30000.0, 20000.0, -180.0, 40.0, 0.0;
-    if (kind == MotionKind::constant_turn) theta.tail<3>() << 220.0, 2.5, 0.01;
+    theta.setZero();
+    theta.head<5>() << 30000.0, 20000.0, -180.0, 40.0, 0.0;
+    if (kind == MotionKind::constant_turn) theta.segment<3>(2) << 220.0, 2.5, 0.01;
     const int n = parameter_count(kind);
     const RadarBiases b(40.0, 0.004, 3e-4, 0.8);
     const double stamp = 61.0;

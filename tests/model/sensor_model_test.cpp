@@ -16,7 +16,7 @@ constexpr double kPi = std::numbers::pi;
 
 MotionParameters turning() {
   MotionParameters theta = MotionParameters::Zero();
-  theta << 4000.0, -2500.0, 180.0, 0.7, 0.02;  // x0, y0, speed, heading, turn rate
+  theta.head<5>() << 4000.0, -2500.0, 180.0, 0.7, 0.02;  // x0, y0, speed, heading, turn rate
   return theta;
 }
 
@@ -74,7 +74,7 @@ TEST(SensorModel, PredictJacobiansMatchCentralDifferences) {
         b0, Eigen::Vector4d(1e-3, 1e-7, 1e-7, 1e-5));
     expect_columns_near(J_b.topRows(model.dimension()), numeric_b);
     // Rows past the dimension are zero.
-    EXPECT_TRUE(J_theta.bottomRows(kMaxMeasurement - model.dimension()).isZero(0.0));
+    EXPECT_TRUE(J_theta.bottomRows(kJacobianRows - model.dimension()).isZero(0.0));
   }
 }
 
