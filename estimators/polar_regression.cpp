@@ -38,6 +38,10 @@ int track_degree(model::MotionKind kind) {
 }  // namespace
 
 std::string polar_regression_unsupported(const model::RegistrationSetup& setup) {
+  if (setup.world.earth) {
+    return "it regresses the plane's range and bearing; on the earth (frame = \"wgs84\") use "
+           "trajectory-ml";
+  }
   bool any_reference = false;
   for (const model::ReferenceSetup& reference : setup.references) {
     any_reference = any_reference || !reference.targets.empty();

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 #include <vector>
 
 #include "estimators/goodness_of_fit.hpp"
@@ -126,6 +127,49 @@ model::MotionParameters fit_motion(model::MotionKind kind, std::span<const doubl
   return theta;
 }
 
+namespace {
+
+// On the earth (DESIGN A2): a target's height at t = 0 and climb (or its
+// height alone) by a least-squares line through the heights its reports
+// give (fixes first, else the SSR altitudes); 0 when none does (a PSR's
+// plots alone: the solve finds it, where the data determine it).
+template <class Segment>
+void fit_height(const RegistrationProblem& problem, int target, Segment vertical,
+                StartScratch& scratch) {
+  std::vector<double>& t = scratch.height_times;
+  std::vector<double>& h = scratch.heights;
+  t.clear();
+  h.clear();
+  for (const bool fixes : {true, false}) {
+    for (const model::Report& r : problem.reports()) {
+      const model::SensorModel& sensor = problem.sensors()[r.sensor];
+      if (r.target != target || sensor.has_biases() == fixes) continue;
+      if (const std::optional<double> height = sensor.located_height(r.value)) {
+        t.push_back(r.time_s);
+        h.push_back(*height);
+      }
+    }
+    if (!t.empty()) break;
+  }
+  vertical.setZero();
+  if (t.empty()) return;
+  double tm = 0.0, hm = 0.0;
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    tm += t[k] / static_cast<double>(t.size());
+    hm += h[k] / static_cast<double>(t.size());
+  }
+  double stt = 0.0, sth = 0.0;
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    stt += (t[k] - tm) * (t[k] - tm);
+    sth += (t[k] - tm) * (h[k] - hm);
+  }
+  const double climb = vertical.size() > 1 && stt > 0.0 ? sth / stt : 0.0;
+  vertical[0] = hm - climb * tm;
+  if (vertical.size() > 1) vertical[1] = climb;
+}
+
+}  // namespace
+
 void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch) {
   const model::RegistrationSetup& setup = problem.setup();
   const model::ParameterLayout& layout = problem.layout();
@@ -163,9 +207,11 @@ void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartSc
         points.push_back(sensor.locate(r.value, b));
       }
     }
+    const int plane = model::parameter_count(setup.targets[j].kind);
     const int m = layout.target_size(static_cast<int>(j));
-    x.segment(layout.target_offset(static_cast<int>(j)), m) =
-        fit_motion(setup.targets[j].kind, times, points).head(m);
+    const int offset = layout.target_offset(static_cast<int>(j));
+    x.segment(offset, plane) = fit_motion(setup.targets[j].kind, times, points).head(plane);
+    if (m > plane) fit_height(problem, static_cast<int>(j), x.segment(offset + plane, m - plane), scratch);
   }
 }
 
@@ -328,7 +374,9 @@ void align_bearings(const RegistrationProblem& problem, Eigen::VectorXd& x, Star
   }
   for (std::size_t i = 0; i < radars; ++i) {
     const int at = layout.bias_index(static_cast<int>(i), model::BiasKind::bearing_bias);
-    if (at >= 0) x[at] = model::wrap_angle(x[at] + rotation[i]);
+    // A counter-clockwise turn of the picture is a clockwise azimuth's -.
+    const double sense = problem.sensors()[setup.radar_sensor(static_cast<int>(i))].angle_sense();
+    if (at >= 0) x[at] = model::wrap_angle(x[at] + sense * rotation[i]);
   }
 }
 

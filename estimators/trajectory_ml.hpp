@@ -48,6 +48,7 @@ struct StartScratch {
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> pairs;
   std::vector<double> rotation, psi;
   std::vector<char> aligned, fitted;
+  std::vector<double> height_times, heights;
 };
 void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch);
 /// Its parts: the estimated bearing biases aligned in closed form (added to

@@ -56,6 +56,8 @@ class SiteFrame {
   const Eigen::Vector3d& ecef_m() const { return s_; }
   /// q = R^T (p - s): an ECEF point in the site's east, north, up.
   Eigen::Vector3d enu_of(const Eigen::Vector3d& ecef_m) const;
+  /// s + R q: the ECEF point of the site's east, north, up q.
+  Eigen::Vector3d ecef_of_enu(const Eigen::Vector3d& enu_m) const { return s_ + R_ * enu_m; }
   /// Slant range |q| (m) and azimuth atan2(q_e, q_n) (rad, clockwise from
   /// north, in [0, 2 pi)) of an ECEF point; J_za_p = d (range, azimuth) /
   /// d ECEF when asked.  The azimuth is undefined straight above the site.

@@ -10,6 +10,7 @@ constexpr std::array<std::string_view, 2> kStationaryNames{"x_m", "y_m"};
 constexpr std::array<std::string_view, 4> kVelocityNames{"x_m", "y_m", "vx_mps", "vy_mps"};
 constexpr std::array<std::string_view, 5> kTurnNames{"x_m", "y_m", "speed_mps", "heading_rad",
                                                      "turn_rate_radps"};
+constexpr std::array<std::string_view, 2> kVerticalNames{"height_m", "climb_mps"};
 
 Eigen::Vector2d unit(double a) { return {std::cos(a), std::sin(a)}; }
 Eigen::Vector2d unit_normal(double a) { return {-std::sin(a), std::cos(a)}; }
@@ -70,6 +71,15 @@ std::span<const std::string_view> parameter_names(MotionKind kind) {
       return kTurnNames;
   }
   return {};
+}
+
+int vertical_parameter_count(MotionKind kind) {
+  return kind == MotionKind::stationary ? 1 : 2;
+}
+
+std::span<const std::string_view> vertical_parameter_names(MotionKind kind) {
+  return std::span<const std::string_view>(kVerticalNames)
+      .first(static_cast<std::size_t>(vertical_parameter_count(kind)));
 }
 
 Eigen::Vector2d motion_position(MotionKind kind, const MotionParameters& theta, double time_s) {

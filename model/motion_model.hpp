@@ -36,6 +36,11 @@ using MotionParameters = Eigen::Matrix<double, kMaxMotionParameters, 1>;  ///< f
 int parameter_count(MotionKind kind);
 /// Their names, e.g. "x_m", "heading_rad".
 std::span<const std::string_view> parameter_names(MotionKind kind);
+/// On the earth (DESIGN A2) the parameters after the track's: a stationary
+/// target's height (1), a moving one's height at t = 0 and climb (2).
+int vertical_parameter_count(MotionKind kind);
+/// Their names: "height_m", then "climb_mps".
+std::span<const std::string_view> vertical_parameter_names(MotionKind kind);
 
 struct MotionState {
   Eigen::Vector2d position_m;

@@ -13,18 +13,18 @@ static_assert([] {
   return true;
 }());
 
-std::string bias_names_text() {
+std::string bias_names_text(bool earth) {
   std::string text;
   for (const BiasKindInfo& info : kBiasTable) {
     if (!text.empty()) text += ", ";
-    text += info.name;
+    text += bias_name(info.kind, earth);
   }
   return text;
 }
 
-bool parse_bias_kind(std::string_view name, BiasKind& kind) {
+bool parse_bias_kind(std::string_view name, BiasKind& kind, bool earth) {
   for (int i = 0; i < kBiasKinds; ++i) {
-    if (kBiasNames[static_cast<std::size_t>(i)] == name) {
+    if (bias_name(static_cast<BiasKind>(i), earth) == name) {
       kind = static_cast<BiasKind>(i);
       return true;
     }

@@ -35,12 +35,21 @@ struct BiasKindInfo {
   std::string_view unit;
   bool wraps;          ///< an angle: differences wrapped to (-pi, pi]
   double prior_sigma;  ///< a filter's default prior (DESIGN G7)
+  /// On the earth (DESIGN A3, A7): its name, its config key and the factor
+  /// from that key's unit to SI (the angle is the azimuth's, in degrees).
+  std::string_view earth_name;
+  std::string_view earth_config_key;
+  double earth_config_to_si;
 };
 inline constexpr std::array<BiasKindInfo, kBiasKinds> kBiasTable{{
-    {BiasKind::range_bias, "range_bias", "range_bias_m", "m", false, 100.0},
-    {BiasKind::bearing_bias, "bearing_bias", "bearing_bias_rad", "rad", true, 1.0},
-    {BiasKind::range_gain, "range_gain", "range_gain", "", false, 1e-2},
-    {BiasKind::time_bias, "time_bias", "time_bias_s", "s", false, 2.0},
+    {BiasKind::range_bias, "range_bias", "range_bias_m", "m", false, 100.0, "range_bias",
+     "range_bias_m", 1.0},
+    {BiasKind::bearing_bias, "bearing_bias", "bearing_bias_rad", "rad", true, 1.0, "azimuth_bias",
+     "azimuth_bias_deg", 3.14159265358979323846 / 180.0},
+    {BiasKind::range_gain, "range_gain", "range_gain", "", false, 1e-2, "range_gain", "range_gain",
+     1.0},
+    {BiasKind::time_bias, "time_bias", "time_bias_s", "s", false, 2.0, "time_bias", "time_bias_s",
+     1.0},
 }};
 inline constexpr const BiasKindInfo& bias_info(BiasKind kind) {
   return kBiasTable[static_cast<std::size_t>(kind)];
@@ -51,9 +60,14 @@ inline constexpr std::array<std::string_view, kBiasKinds> kBiasNames = [] {
   for (std::size_t k = 0; k < names.size(); ++k) names[k] = kBiasTable[k].name;
   return names;
 }();
-/// "range_bias, bearing_bias, ...", for messages.
-std::string bias_names_text();
-bool parse_bias_kind(std::string_view name, BiasKind& kind);
+/// A kind's name in the plane or, with `earth`, on the earth (azimuth_bias).
+inline constexpr std::string_view bias_name(BiasKind kind, bool earth) {
+  return earth ? bias_info(kind).earth_name : bias_info(kind).name;
+}
+/// "range_bias, bearing_bias, ...", for messages (the earth's names with `earth`).
+std::string bias_names_text(bool earth = false);
+/// A kind by its name in the plane, or on the earth with `earth`.
+bool parse_bias_kind(std::string_view name, BiasKind& kind, bool earth = false);
 
 using RadarBiases = Eigen::Matrix<double, kBiasKinds, 1>;  ///< (dr m, dth rad, g, tau s)
 

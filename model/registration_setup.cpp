@@ -19,7 +19,8 @@ ParameterLayout::ParameterLayout(const RegistrationSetup& setup) : setup_(&setup
   size_ = static_cast<int>(biases_.size());
   for (const TargetSetup& target : setup.targets) {
     target_offset_.push_back(size_);
-    target_size_.push_back(parameter_count(target.kind));
+    target_size_.push_back(parameter_count(target.kind) +
+                           (setup.world.earth ? vertical_parameter_count(target.kind) : 0));
     size_ += target_size_.back();
   }
 }
@@ -28,13 +29,17 @@ std::string ParameterLayout::name(int index) const {
   if (index < bias_count()) {
     const BiasParameter& b = biases_[static_cast<std::size_t>(index)];
     return "radar '" + setup_->radars[static_cast<std::size_t>(b.radar)].name + "' " +
-           std::string(kBiasNames[static_cast<std::size_t>(b.kind)]);
+           std::string(setup_->bias_name(b.kind));
   }
   for (std::size_t j = 0; j < target_offset_.size(); ++j) {
     const int local = index - target_offset_[j];
     if (local >= 0 && local < target_size_[j]) {
+      const MotionKind kind = setup_->targets[j].kind;
+      const int plane = parameter_count(kind);
       return "target '" + setup_->targets[j].name + "' " +
-             std::string(parameter_names(setup_->targets[j].kind)[static_cast<std::size_t>(local)]);
+             std::string(local < plane
+                             ? parameter_names(kind)[static_cast<std::size_t>(local)]
+                             : vertical_parameter_names(kind)[static_cast<std::size_t>(local - plane)]);
     }
   }
   return "parameter " + std::to_string(index);
@@ -64,6 +69,11 @@ RadarBiases ParameterLayout::radar_biases(int radar, const Eigen::VectorXd& x) c
 RadarBiases ParameterLayout::sensor_biases(int sensor, const Eigen::VectorXd& x) const {
   const int radar = setup_->radar_of(sensor);
   return radar < 0 ? RadarBiases::Zero() : radar_biases(radar, x);
+}
+
+int RegistrationSetup::target_parameter_count(int target) const {
+  const MotionKind kind = targets[static_cast<std::size_t>(target)].kind;
+  return parameter_count(kind) + (world.earth ? vertical_parameter_count(kind) : 0);
 }
 
 const std::string& RegistrationSetup::sensor_name(int sensor) const {

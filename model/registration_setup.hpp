@@ -10,17 +10,36 @@
 #include <string>
 #include <vector>
 
+#include "model/earth.hpp"
 #include "model/motion_model.hpp"
 #include "model/radar_model.hpp"
 #include "model/sensor_model.hpp"
 
 namespace biasreg::model {
 
-/// DESIGN G1.  `biases` are the truth in a simulation and, for an estimator,
-/// the known values of the biases it does not estimate.
+/// DESIGN A1: the plane of section 8 (the default), or the WGS-84 earth
+/// with its system centre, whose azimuthal equidistant plane carries the
+/// targets' horizontal tracks.
+struct WorldSetup {
+  bool earth = false;
+  double centre_lat_deg = 0.0;
+  double centre_lon_deg = 0.0;
+  EarthFrame frame() const { return {centre_lat_deg, centre_lon_deg}; }
+};
+
+/// DESIGN G1 (A3 on the earth).  `biases` are the truth in a simulation and,
+/// for an estimator, the known values of the biases it does not estimate.
+/// On the earth the angle is the azimuth, clockwise from north.
 struct RadarSetup {
   std::string name;
+  /// In the plane, the site; on the earth, the site's point on the centre's
+  /// plane (for starts and messages; the model uses `site`).
   Eigen::Vector2d site_m = Eigen::Vector2d::Zero();
+  Geodetic site;  ///< on the earth: latitude, longitude, antenna height
+  /// On the earth: an SSR reports the pressure altitude as a third row
+  /// (sigma_altitude_m); a PSR does not.
+  bool reports_altitude = false;
+  double sigma_altitude_m = 0.0;
   double scan_period_s = 1.0;  ///< T_i (simulation schedule)
   double scan_phase_s = 0.0;   ///< phi_i
   double sigma_range_m = 1.0;
@@ -47,8 +66,11 @@ struct ReferenceSetup {
   double phase_s = 0.0;
   double sigma_m = 10.0;
   std::vector<int> targets;  ///< indices of the targets it reports
+  double sigma_height_m = 10.0;  ///< on the earth (DESIGN A4)
 };
 
+/// A target's parameters at t = 0: its track's (S1, on the centre's plane
+/// on the earth), then on the earth its height and, moving, its climb.
 struct TargetSetup {
   std::string name;
   MotionKind kind = MotionKind::stationary;
@@ -67,6 +89,7 @@ struct RegistrationSetup;
 RegistrationSetup known_to_estimators(const RegistrationSetup& truth);
 
 struct RegistrationSetup {
+  WorldSetup world;
   std::vector<RadarSetup> radars;
   std::vector<ReferenceSetup> references;
   std::vector<TargetSetup> targets;
@@ -87,6 +110,11 @@ struct RegistrationSetup {
   }
   /// Its name in the config.
   const std::string& sensor_name(int sensor) const;
+  /// A target's number of parameters (its track's, and on the earth its
+  /// height and climb).
+  int target_parameter_count(int target) const;
+  /// A bias kind's name in this world (the earth's angle is azimuth_bias).
+  std::string_view bias_name(BiasKind kind) const { return model::bias_name(kind, world.earth); }
 };
 
 /// One report: a sensor's measurement of a target, in the sensor's units

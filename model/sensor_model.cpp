@@ -1,10 +1,13 @@
 // DESIGN G1-G3: the plane's sensors as measurement models.
 #include "model/sensor_model.hpp"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <stdexcept>
 
 #include "model/angles.hpp"
+#include "model/earth_radar_model.hpp"
 #include "model/registration_setup.hpp"
 
 namespace biasreg::model {
@@ -107,8 +110,133 @@ Eigen::Vector2d PlaneReferenceModel::locate(const Measurement& z, const RadarBia
   return z;
 }
 
+namespace {
+
+// A height and climb of theta after the track's n parameters (DESIGN A2).
+double climb_of(MotionKind kind, const MotionParameters& theta) {
+  return kind == MotionKind::stationary ? 0.0 : theta[parameter_count(kind) + 1];
+}
+
+[[noreturn]] void no_plane_position() {
+  throw std::logic_error("a sensor on the earth has no plane position model (the filters "
+                         "run in the plane only)");
+}
+
+}  // namespace
+
+EarthRadarModel::EarthRadarModel(const EarthFrame& frame, const Geodetic& site,
+                                 double sigma_range_m, double sigma_azimuth_rad,
+                                 bool reports_altitude, double sigma_altitude_m)
+    : SensorModel(reports_altitude
+                      ? DiagonalNoise(Eigen::Vector3d(sigma_range_m, sigma_azimuth_rad,
+                                                      sigma_altitude_m),
+                                      {false, true, false})
+                      : DiagonalNoise(Eigen::Vector2d(sigma_range_m, sigma_azimuth_rad),
+                                      {false, true})),
+      frame_(frame),
+      site_(site),
+      site_height_m_(site.height_m) {}
+
+Measurement EarthRadarModel::predict(MotionKind kind, const MotionParameters& theta,
+                                     double stamp_s, const RadarBiases& biases,
+                                     MotionJacobian* J_h_theta, BiasJacobian* J_h_b) const {
+  const int n = parameter_count(kind);
+  const EarthTrack track{kind, theta, theta[n], climb_of(kind, theta)};
+  const EarthReportPrediction p = predict_earth_report(frame_, site_, track, stamp_s, biases);
+  const int rows = dimension();
+  if (J_h_theta != nullptr) {
+    J_h_theta->setZero();
+    J_h_theta->topLeftCorner<3, kMaxPlaneParameters>() = p.J_z_theta;
+    J_h_theta->block<3, 1>(0, n) = p.J_z_vertical.col(0);
+    if (kind != MotionKind::stationary) J_h_theta->block<3, 1>(0, n + 1) = p.J_z_vertical.col(1);
+    if (rows == 2) J_h_theta->row(2).setZero();
+  }
+  if (J_h_b != nullptr) {
+    J_h_b->setZero();
+    J_h_b->topRows<3>() = p.J_z_b;
+    if (rows == 2) J_h_b->row(2).setZero();
+  }
+  return p.z.head(rows);
+}
+
+Measurement EarthRadarModel::measure(const Eigen::Vector2d&, const Eigen::Vector2d&,
+                                     const RadarBiases&, PositionJacobian*,
+                                     BiasJacobian*) const {
+  no_plane_position();
+}
+
+Eigen::Vector2d EarthRadarModel::locate(const Measurement& z, const RadarBiases& biases) const {
+  const double range = std::max((z[0] - biases[0]) / (1.0 + biases[2]), 0.0);
+  const double azimuth = z[1] - biases[1];
+  const double height = dimension() == 3 ? z[2] : site_height_m_;
+  // The ray that ends at that height: the earth's curvature takes the
+  // target below its up component, so a few passes on it.
+  double up = height - site_height_m_;
+  Eigen::Vector3d p = site_.ecef_m();
+  for (int pass = 0; pass < 4; ++pass) {
+    const double u = std::clamp(up, -range, range);
+    const double ground = std::sqrt(range * range - u * u);
+    p = site_.ecef_of_enu({ground * std::sin(azimuth), ground * std::cos(azimuth), u});
+    up += height - geodetic_of(p).height_m;
+  }
+  const Geodetic g = geodetic_of(p);
+  return frame_.plane_of(g.lat_deg, g.lon_deg);
+}
+
+std::optional<double> EarthRadarModel::located_height(const Measurement& z) const {
+  if (dimension() == 3) return z[2];
+  return std::nullopt;
+}
+
+EarthReferenceModel::EarthReferenceModel(double sigma_m, double sigma_height_m)
+    : SensorModel(DiagonalNoise(Eigen::Vector3d(sigma_m, sigma_m, sigma_height_m),
+                                {false, false, false})) {}
+
+Measurement EarthReferenceModel::predict(MotionKind kind, const MotionParameters& theta,
+                                         double stamp_s, const RadarBiases&,
+                                         MotionJacobian* J_h_theta, BiasJacobian* J_h_b) const {
+  const int n = parameter_count(kind);
+  const double height = theta[n] + climb_of(kind, theta) * stamp_s;  // DESIGN A2, A4
+  if (J_h_b != nullptr) J_h_b->setZero();
+  Measurement z(3);
+  if (J_h_theta == nullptr) {
+    z << motion_position(kind, theta, stamp_s), height;
+    return z;
+  }
+  const MotionState state = evaluate_motion(kind, theta, stamp_s);
+  J_h_theta->setZero();
+  J_h_theta->topLeftCorner<2, kMaxPlaneParameters>() = state.J_p_theta;
+  (*J_h_theta)(2, n) = 1.0;
+  if (kind != MotionKind::stationary) (*J_h_theta)(2, n + 1) = stamp_s;
+  z << state.position_m, height;
+  return z;
+}
+
+Measurement EarthReferenceModel::measure(const Eigen::Vector2d&, const Eigen::Vector2d&,
+                                         const RadarBiases&, PositionJacobian*,
+                                         BiasJacobian*) const {
+  no_plane_position();
+}
+
+Eigen::Vector2d EarthReferenceModel::locate(const Measurement& z, const RadarBiases&) const {
+  return z.head<2>();
+}
+
 Sensors::Sensors(const RegistrationSetup& setup) {
   models_.reserve(static_cast<std::size_t>(setup.sensor_count()));
+  if (setup.world.earth) {
+    const EarthFrame frame = setup.world.frame();
+    for (const RadarSetup& radar : setup.radars) {
+      models_.push_back(std::make_unique<EarthRadarModel>(
+          frame, radar.site, radar.sigma_range_m, radar.sigma_bearing_rad,
+          radar.reports_altitude, radar.sigma_altitude_m));
+    }
+    for (const ReferenceSetup& reference : setup.references) {
+      models_.push_back(
+          std::make_unique<EarthReferenceModel>(reference.sigma_m, reference.sigma_height_m));
+    }
+    return;
+  }
   for (const RadarSetup& radar : setup.radars) {
     models_.push_back(std::make_unique<PlaneRadarModel>(radar.site_m, radar.sigma_range_m,
                                                         radar.sigma_bearing_rad));

@@ -14,9 +14,11 @@
 #include <algorithm>
 #include <array>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "model/angles.hpp"
+#include "model/earth.hpp"
 #include "model/motion_model.hpp"
 #include "model/radar_model.hpp"
 
@@ -132,6 +134,12 @@ class SensorModel {
   /// Where a measurement puts its target at the measured time, the biases
   /// taken out (noise ignored): the inverse of `measure`, for starts.
   virtual Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const = 0;
+  /// The height a measurement gives its target (an SSR's altitude, a
+  /// geodetic fix's height), for starts; none in the plane.
+  virtual std::optional<double> located_height(const Measurement&) const { return std::nullopt; }
+  /// How the angle bias turns the located picture about the site: +1
+  /// counter-clockwise (the plane's bearing), -1 clockwise (the azimuth).
+  virtual double angle_sense() const { return 1.0; }
 
  protected:
   explicit SensorModel(DiagonalNoise noise) : noise_(std::move(noise)) {}
@@ -173,6 +181,57 @@ class PlaneReferenceModel final : public SensorModel {
                       const RadarBiases& biases, PositionJacobian* J_h_p,
                       BiasJacobian* J_h_b) const override;
   Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const override;
+};
+
+/// DESIGN A3: (slant range m, azimuth rad clockwise from north) from a
+/// geodetic site, and an SSR's pressure altitude (m) as a third row; the
+/// target's track on the centre's plane, its height and climb after it.
+/// No plane position model: `measure` throws std::logic_error (the filters
+/// do not run on the earth).
+class EarthRadarModel final : public SensorModel {
+ public:
+  /// `sigma_altitude_m` only when `reports_altitude` (an SSR).
+  EarthRadarModel(const EarthFrame& frame, const Geodetic& site, double sigma_range_m,
+                  double sigma_azimuth_rad, bool reports_altitude, double sigma_altitude_m);
+  bool has_biases() const override { return true; }
+  double measured_time(double stamp_s, const RadarBiases& biases) const override {
+    return stamp_s - biases[static_cast<int>(BiasKind::time_bias)];
+  }
+  Measurement predict(MotionKind kind, const MotionParameters& theta, double stamp_s,
+                      const RadarBiases& biases, MotionJacobian* J_h_theta,
+                      BiasJacobian* J_h_b) const override;
+  Measurement measure(const Eigen::Vector2d& position_m, const Eigen::Vector2d& velocity_mps,
+                      const RadarBiases& biases, PositionJacobian* J_h_p,
+                      BiasJacobian* J_h_b) const override;
+  /// The plot's point on the centre's plane, at its altitude (an SSR) or
+  /// level with the antenna (a PSR: no elevation is measured).
+  Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const override;
+  std::optional<double> located_height(const Measurement& z) const override;
+  double angle_sense() const override { return -1.0; }
+
+ private:
+  EarthFrame frame_;
+  SiteFrame site_;
+  double site_height_m_;
+};
+
+/// DESIGN A4: a geodetic fix as (east m, north m) on the centre's plane and
+/// the height above the ellipsoid (m), no biases.  Its horizontal sigma is
+/// per axis on the plane (within the projection's scale of the local east
+/// and north: 1 radially, 1 + (d / R)^2 / 6 across, 4e-4 at 300 km).
+class EarthReferenceModel final : public SensorModel {
+ public:
+  EarthReferenceModel(double sigma_m, double sigma_height_m);
+  bool has_biases() const override { return false; }
+  double measured_time(double stamp_s, const RadarBiases&) const override { return stamp_s; }
+  Measurement predict(MotionKind kind, const MotionParameters& theta, double stamp_s,
+                      const RadarBiases& biases, MotionJacobian* J_h_theta,
+                      BiasJacobian* J_h_b) const override;
+  Measurement measure(const Eigen::Vector2d& position_m, const Eigen::Vector2d& velocity_mps,
+                      const RadarBiases& biases, PositionJacobian* J_h_p,
+                      BiasJacobian* J_h_b) const override;
+  Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const override;
+  std::optional<double> located_height(const Measurement& z) const override { return z[2]; }
 };
 
 /// A setup's sensors as models, indexed as reports index them: the radars

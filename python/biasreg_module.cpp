@@ -407,7 +407,7 @@ py::list parameter_names(const model::RegistrationSetup& setup) {
   py::list names;
   for (const model::BiasParameter& b : layout.biases()) {
     names.append(py::make_tuple(setup.radars[static_cast<std::size_t>(b.radar)].name,
-                                std::string(model::kBiasNames[static_cast<std::size_t>(b.kind)])));
+                                std::string(setup.bias_name(b.kind))));
   }
   return names;
 }

@@ -175,7 +175,7 @@ void add_biases(const model::ParameterLayout& layout, const model::RegistrationS
     const model::BiasParameter& b = layout.biases()[static_cast<std::size_t>(i)];
     nlohmann::ordered_json p;
     p["radar"] = setup.radars[static_cast<std::size_t>(b.radar)].name;
-    p["parameter"] = model::kBiasNames[static_cast<std::size_t>(b.kind)];
+    p["parameter"] = setup.bias_name(b.kind);
     p["estimate"] = r.x[i];
     p["sigma"] = with_covariance ? nlohmann::ordered_json(std::sqrt(r.bias_covariance(i, i)))
                                  : nlohmann::ordered_json(nullptr);

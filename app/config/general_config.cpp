@@ -21,7 +21,55 @@ namespace {
 
 constexpr const char* kMotions = "stationary, constant-velocity, constant-turn";
 
-model::TargetSetup read_target(TableReader& t, const toml::table& table) {
+constexpr double kDegree = 3.14159265358979323846 / 180.0;
+
+// DESIGN A2, A7: a target on the earth, its track on the centre's plane
+// (east, north), a constant turn's heading clockwise from north and its turn
+// rate positive to the right (in degrees), then its height and climb.
+void read_earth_motion(TableReader& t, const toml::table& table, model::TargetSetup& target) {
+  for (const char* key : {"heading_rad", "turn_rate_radps"}) {
+    if (table.get(key)) {
+      t.fail(key, "in wgs84 a heading is heading_deg (clockwise from north) and a turn rate "
+                  "turn_rate_deg_s (positive to the right)");
+    }
+  }
+  switch (target.kind) {
+    case model::MotionKind::stationary:
+      break;
+    case model::MotionKind::constant_velocity: {
+      const auto velocity = t.vector2("velocity_mps");
+      if (!velocity) t.fail("velocity_mps", "missing (required for constant-velocity)");
+      target.theta.segment<2>(2) = *velocity;
+      break;
+    }
+    case model::MotionKind::constant_turn: {
+      for (const char* key : {"speed_mps", "heading_deg", "turn_rate_deg_s"}) {
+        if (!table.get(key)) t.fail(key, "missing (required for constant-turn)");
+      }
+      const double speed = t.non_negative("speed_mps", 0.0);
+      const double heading = t.number("heading_deg", 0.0);
+      const double turn_rate = t.number("turn_rate_deg_s", 0.0);
+      // The plane's heading is counter-clockwise from east, its turn rate
+      // positive to the left.
+      target.theta.segment<3>(2) << speed, (90.0 - heading) * kDegree, -turn_rate * kDegree;
+      break;
+    }
+  }
+  const int n = model::parameter_count(target.kind);
+  if (!table.get("height_m")) t.fail("height_m", "missing (required in wgs84)");
+  const double height = t.number("height_m", 0.0);
+  if (!(height >= -1000.0 && height <= 1e5)) t.fail("height_m", "must be in [-1000, 100000] m");
+  target.theta[n] = height;
+  if (target.kind == model::MotionKind::stationary) {
+    if (table.get("climb_mps")) t.fail("climb_mps", "a stationary target does not climb");
+  } else {
+    const double climb = t.number("climb_mps", 0.0);
+    if (!(std::abs(climb) <= 1000.0)) t.fail("climb_mps", "must be in [-1000, 1000] m/s");
+    target.theta[n + 1] = climb;
+  }
+}
+
+model::TargetSetup read_target(TableReader& t, const toml::table& table, bool earth) {
   model::TargetSetup target;
   target.name = t.required_string("name");
   if (!valid_name(target.name)) t.fail("name", kNameRule);
@@ -32,6 +80,11 @@ model::TargetSetup read_target(TableReader& t, const toml::table& table) {
   const auto position = t.vector2("position_m");
   if (!position) t.fail("position_m", "missing (required)");
   target.theta.head<2>() = *position;
+  if (earth) {
+    read_earth_motion(t, table, target);
+    t.finish();
+    return target;
+  }
   switch (target.kind) {
     case model::MotionKind::stationary:
       break;
@@ -59,15 +112,54 @@ model::TargetSetup read_target(TableReader& t, const toml::table& table) {
   return target;
 }
 
+// DESIGN A1, A3: a radar's site on the earth, its kind and its sigmas.
+void read_earth_site(TableReader& t, const toml::table& table, const model::WorldSetup& world,
+                     model::RadarSetup& r) {
+  if (table.get("site_m")) t.fail("site_m", "in wgs84 a site is site_deg = [lat, lon] and height_m");
+  const auto site = t.vector2("site_deg");
+  if (!site) t.fail("site_deg", "missing (required in wgs84: [latitude, longitude] in degrees)");
+  if (!(std::abs(site->x()) <= 90.0) || !(std::abs(site->y()) <= 180.0)) {
+    t.fail("site_deg", "latitude must be in [-90, 90] and longitude in [-180, 180] degrees");
+  }
+  const double height = t.number("height_m", 0.0);
+  if (!(height >= -1000.0 && height <= 1e4)) t.fail("height_m", "must be in [-1000, 10000] m");
+  r.site = {site->x(), site->y(), height};
+  r.site_m = world.frame().plane_of(site->x(), site->y());
+  const std::string kind = t.string("kind").value_or("");
+  if (kind != "ssr" && kind != "psr") {
+    t.fail("kind", kind.empty() ? "missing (required in wgs84: \"ssr\" or \"psr\")"
+                                : fmt::format("unknown kind '{}' (expected ssr, psr)", kind));
+  }
+  r.reports_altitude = kind == "ssr";
+  if (table.get("sigma_bearing_rad")) {
+    t.fail("sigma_bearing_rad", "in wgs84 the angle is the azimuth: sigma_azimuth_deg");
+  }
+  if (!table.get("sigma_range_m")) t.fail("sigma_range_m", "missing (required)");
+  if (!table.get("sigma_azimuth_deg")) t.fail("sigma_azimuth_deg", "missing (required)");
+  r.sigma_range_m = t.sigma("sigma_range_m", 1.0, 1e6, "1e6 m");
+  r.sigma_bearing_rad = t.sigma("sigma_azimuth_deg", 0.1, 360.0, "360 deg") * kDegree;
+  if (r.reports_altitude) {
+    if (!table.get("sigma_altitude_m")) t.fail("sigma_altitude_m", "missing (required for an ssr)");
+    r.sigma_altitude_m = t.sigma("sigma_altitude_m", 10.0, 1e5, "1e5 m");
+  } else if (table.get("sigma_altitude_m")) {
+    t.fail("sigma_altitude_m", "a psr reports no altitude");
+  }
+}
+
 model::RadarSetup read_radar(const std::string& file, const toml::table& table, std::size_t i,
-                             bool with_schedule = true) {
+                             const model::WorldSetup& world, bool with_schedule = true) {
   TableReader t(file, table, fmt::format("radar[{}].", i));
   model::RadarSetup r;
   r.name = t.required_string("name");
   if (!valid_name(r.name)) t.fail("name", kNameRule);
-  const auto site = t.vector2("site_m");
-  if (!site) t.fail("site_m", "missing (required)");
-  r.site_m = *site;
+  const bool earth = world.earth;
+  if (earth) {
+    read_earth_site(t, table, world, r);
+  } else {
+    const auto site = t.vector2("site_m");
+    if (!site) t.fail("site_m", "missing (required)");
+    r.site_m = *site;
+  }
   if (with_schedule) {
     if (!table.get("scan_period_s")) t.fail("scan_period_s", "missing (required)");
     r.scan_period_s = t.positive("scan_period_s", 1.0);
@@ -76,12 +168,20 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
     // Optional for recorded reports (0: taken from the reports' stamps).
     r.scan_period_s = table.get("scan_period_s") ? t.positive("scan_period_s", 1.0) : 0.0;
   }
-  if (!table.get("sigma_range_m")) t.fail("sigma_range_m", "missing (required)");
-  if (!table.get("sigma_bearing_rad")) t.fail("sigma_bearing_rad", "missing (required)");
-  r.sigma_range_m = t.sigma("sigma_range_m", 1.0, 1e6, "1e6 m");
-  r.sigma_bearing_rad = t.sigma("sigma_bearing_rad", 0.01, 10.0, "10 rad");
+  if (!earth) {
+    if (!table.get("sigma_range_m")) t.fail("sigma_range_m", "missing (required)");
+    if (!table.get("sigma_bearing_rad")) t.fail("sigma_bearing_rad", "missing (required)");
+    r.sigma_range_m = t.sigma("sigma_range_m", 1.0, 1e6, "1e6 m");
+    r.sigma_bearing_rad = t.sigma("sigma_bearing_rad", 0.01, 10.0, "10 rad");
+  }
   for (const model::BiasKindInfo& info : model::kBiasTable) {  // each kind's value, by its key
-    r.biases[static_cast<int>(info.kind)] = t.number(std::string(info.config_key), 0.0);
+    if (earth && info.earth_config_key != info.config_key && table.get(info.config_key)) {
+      t.fail(std::string(info.config_key),
+             fmt::format("in wgs84 this bias is {}", info.earth_config_key));
+    }
+    r.biases[static_cast<int>(info.kind)] =
+        earth ? t.number(std::string(info.earth_config_key), 0.0) * info.earth_config_to_si
+              : t.number(std::string(info.config_key), 0.0);
   }
   if (!(r.biases[static_cast<int>(model::BiasKind::range_gain)] > -1.0)) {
     t.fail(std::string(model::bias_info(model::BiasKind::range_gain).config_key), "must be > -1");
@@ -90,9 +190,9 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
     r.estimated.fill(false);
     for (const std::string& name : *names) {
       model::BiasKind kind;
-      if (!model::parse_bias_kind(name, kind)) {
-        t.fail("estimate",
-               fmt::format("unknown parameter '{}' (expected {})", name, model::bias_names_text()));
+      if (!model::parse_bias_kind(name, kind, earth)) {
+        t.fail("estimate", fmt::format("unknown parameter '{}' (expected {})", name,
+                                       model::bias_names_text(earth)));
       }
       bool& flag = r.estimated[static_cast<std::size_t>(kind)];
       if (flag) t.fail("estimate", fmt::format("'{}' is listed twice", name));
@@ -103,9 +203,9 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
     if (const auto names = t.string_array("neglect")) {
       for (const std::string& name : *names) {
         model::BiasKind kind;
-        if (!model::parse_bias_kind(name, kind)) {
+        if (!model::parse_bias_kind(name, kind, earth)) {
           t.fail("neglect", fmt::format("unknown parameter '{}' (expected {})", name,
-                                        model::bias_names_text()));
+                                        model::bias_names_text(earth)));
         }
         const std::size_t k = static_cast<std::size_t>(kind);
         if (r.estimated[k]) t.fail("neglect", fmt::format("'{}' is also estimated", name));
@@ -116,6 +216,46 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
   }
   t.finish();
   return r;
+}
+
+// [world] (DESIGN A1): frame = "plane" (the default) or "wgs84" with
+// centre_deg = [lat, lon], the system centre.
+model::WorldSetup read_world(const std::string& path, const toml::table& root) {
+  model::WorldSetup world;
+  const toml::table* table = sub_table(path, root, "world");
+  if (!table) return world;
+  TableReader t(path, *table, "world.");
+  const std::string frame = t.string("frame").value_or("plane");
+  if (frame != "plane" && frame != "wgs84") {
+    t.fail("frame", fmt::format("unknown frame '{}' (expected plane, wgs84)", frame));
+  }
+  world.earth = frame == "wgs84";
+  if (world.earth) {
+    const auto centre = t.vector2("centre_deg");
+    if (!centre) t.fail("centre_deg", "missing (required in wgs84: [latitude, longitude] in degrees)");
+    if (!(std::abs(centre->x()) <= 90.0) || !(std::abs(centre->y()) <= 180.0)) {
+      t.fail("centre_deg", "latitude must be in [-90, 90] and longitude in [-180, 180] degrees");
+    }
+    world.centre_lat_deg = centre->x();
+    world.centre_lon_deg = centre->y();
+  } else if (table->get("centre_deg")) {
+    t.fail("centre_deg", "only with frame = \"wgs84\"");
+  }
+  t.finish();
+  return world;
+}
+
+// A reference's sigmas: sigma_m (horizontal, per axis) and on the earth
+// sigma_height_m (default: sigma_m).
+void read_reference_sigmas(TableReader& t, const toml::table& table, bool earth,
+                           model::ReferenceSetup& ref) {
+  if (!table.get("sigma_m")) t.fail("sigma_m", "missing (required)");
+  ref.sigma_m = t.sigma("sigma_m", 10.0, 1e6, "1e6 m");
+  if (earth) {
+    ref.sigma_height_m = t.sigma("sigma_height_m", ref.sigma_m, 1e6, "1e6 m");
+  } else if (table.get("sigma_height_m")) {
+    t.fail("sigma_height_m", "only with [world] frame = \"wgs84\"");
+  }
 }
 
 }  // namespace
@@ -131,6 +271,7 @@ double GeneralConfig::evaluation_time(int k) const {
 
 model::RegistrationSetup GeneralConfig::truth(std::size_t scenario) const {
   model::RegistrationSetup setup;
+  setup.world = world;
   setup.radars = radars;
   setup.targets = scenarios[scenario].targets;
   for (std::size_t l = 0; l < references.size(); ++l) {
@@ -153,14 +294,15 @@ model::RegistrationSetup load_sensors_config(const std::string& path, std::vecto
 model::RegistrationSetup load_sensors_config(const std::string& path, const toml::table& root,
                                              std::vector<long>& lines) {
   TableReader top(path, root, "");
-  for (const char* key : {"radar", "reference", "target"}) top.find(key);
+  for (const char* key : {"world", "radar", "reference", "target"}) top.find(key);
   top.finish();
   model::RegistrationSetup setup;
+  setup.world = read_world(path, root);
   std::set<std::string> sensors, targets;
   const auto radars = table_array(path, root, "radar");
   if (radars.empty()) throw InputError(path, 1, "radar", "missing: at least one [[radar]]");
   for (std::size_t i = 0; i < radars.size(); ++i) {
-    setup.radars.push_back(read_radar(path, *radars[i], i, false));
+    setup.radars.push_back(read_radar(path, *radars[i], i, setup.world, false));
     lines.push_back(TableReader(path, *radars[i], "").line("estimate"));
     if (!sensors.insert(setup.radars.back().name).second) {
       throw InputError(path, line_of(*radars[i]), fmt::format("radar[{}].name", i),
@@ -175,8 +317,7 @@ model::RegistrationSetup load_sensors_config(const std::string& path, const toml
     if (!sensors.insert(ref.name).second) {
       t.fail("name", fmt::format("duplicate sensor name '{}'", ref.name));
     }
-    if (!references[l]->get("sigma_m")) t.fail("sigma_m", "missing (required)");
-    ref.sigma_m = t.sigma("sigma_m", 10.0, 1e6, "1e6 m");
+    read_reference_sigmas(t, *references[l], setup.world.earth, ref);
     t.finish();
     setup.references.push_back(std::move(ref));
   }
@@ -203,6 +344,7 @@ model::RegistrationSetup load_sensors_config(const std::string& path, const toml
 
 std::string paper_pairs(const model::RegistrationSetup& truth,
                         std::span<const model::Report> schedule, PaperPairs& out) {
+  if (truth.world.earth) return "the plane (frame = \"plane\"): the paper's radar is not on the earth";
   if (truth.radars.size() != 1) return "exactly one radar";
   const model::RadarSetup& radar = truth.radars[0];
   if (!radar.estimated[0] || !radar.estimated[1] || radar.estimated[2] || radar.estimated[3]) {
@@ -339,7 +481,7 @@ void read_radars(const std::string& path, const toml::table& root, GeneralConfig
   const auto radars = table_array(path, root, "radar");
   if (radars.empty()) throw InputError(path, 1, "radar", "missing: at least one [[radar]]");
   for (std::size_t i = 0; i < radars.size(); ++i) {
-    config.radars.push_back(read_radar(path, *radars[i], i));
+    config.radars.push_back(read_radar(path, *radars[i], i, config.world));
     config.estimate_lines.push_back(TableReader(path, *radars[i], "").line("estimate"));
     if (!sensors.insert(config.radars.back().name).second) {
       throw InputError(path, line_of(*radars[i]), fmt::format("radar[{}].name", i),
@@ -361,10 +503,9 @@ void read_references(const std::string& path, const toml::table& root, GeneralCo
       t.fail("name", fmt::format("duplicate sensor name '{}'", ref.name));
     }
     if (!references[l]->get("period_s")) t.fail("period_s", "missing (required)");
-    if (!references[l]->get("sigma_m")) t.fail("sigma_m", "missing (required)");
     ref.period_s = t.positive("period_s", 1.0);
     ref.phase_s = t.non_negative("phase_s", 0.0);
-    ref.sigma_m = t.sigma("sigma_m", 10.0, 1e6, "1e6 m");
+    read_reference_sigmas(t, *references[l], config.world.earth, ref);
     const auto listed = t.string_array("targets");
     if (listed && listed->empty()) {
       t.fail("targets",
@@ -400,7 +541,7 @@ void read_scenarios(const std::string& path, const toml::table& root, GeneralCon
     std::set<std::string> target_names;
     for (std::size_t j = 0; j < targets.size(); ++j) {
       TableReader tt(path, *targets[j], fmt::format("scenario[{}].target[{}].", s, j));
-      scenario.targets.push_back(read_target(tt, *targets[j]));
+      scenario.targets.push_back(read_target(tt, *targets[j], config.world.earth));
       if (!target_names.insert(scenario.targets.back().name).second) {
         tt.fail("name", fmt::format("duplicate target name '{}'", scenario.targets.back().name));
       }
@@ -476,16 +617,24 @@ void check_report_counts(const std::string& path, const GeneralConfig& config) {
 // radar, every estimator applicable, and DESIGN G5 at the last evaluation.
 void check_scenario(const std::string& path, const GeneralConfig& config, std::size_t s) {
   const model::RegistrationSetup truth = config.truth(s);
-  // A target at a radar's site has no bearing (G1 divides by |q|).
+  // A target at a radar's site has no bearing (G1 divides by |q|), one
+  // straight above it no azimuth (A3): 1 m horizontally at least.
+  const model::EarthFrame frame = truth.world.frame();
   for (const model::Report& r : sim::report_schedule(truth, config.duration_s)) {
     if (truth.radar_of(r.sensor) < 0) continue;
     const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
     const model::RadarSetup& radar =
         truth.radars[static_cast<std::size_t>(truth.radar_of(r.sensor))];
-    const double range =
-        (model::motion_position(target.kind, target.theta, r.time_s - radar.biases[3]) -
-         radar.site_m)
-            .norm();
+    const double t = r.time_s - radar.biases[3];
+    const Eigen::Vector2d track = model::motion_position(target.kind, target.theta, t);
+    double range = (track - radar.site_m).norm();
+    if (truth.world.earth) {
+      const int n = model::parameter_count(target.kind);
+      const double climb = target.kind == model::MotionKind::stationary ? 0.0 : target.theta[n + 1];
+      const Eigen::Vector3d q = model::SiteFrame(radar.site).enu_of(
+          frame.ecef_at(track, target.theta[n] + climb * t));
+      range = q.head<2>().norm();
+    }
     if (!(range >= 1.0 && range <= 1e7)) {
       throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
                        fmt::format("target '{}' is {} m from radar '{}' at t = {} s: the model "
@@ -538,13 +687,14 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
   GeneralConfig config;
   config.path = path;
   TableReader top(path, root, "");
-  for (const char* key : {"run", "radar", "reference", "scenario", "estimator", "sweep"}) {
+  for (const char* key : {"run", "world", "radar", "reference", "scenario", "estimator", "sweep"}) {
     top.find(key);
   }
   if (root.get("gps")) top.fail("gps", "[gps] belongs to the paper form; use [[reference]] here");
   top.finish();
 
   read_run(path, root, config);
+  config.world = read_world(path, root);
   std::set<std::string> sensors;
   read_radars(path, root, config, sensors);
   read_references(path, root, config, sensors);

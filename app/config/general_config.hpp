@@ -67,6 +67,7 @@ struct GeneralConfig {
   bool step_moments = false;
   std::uint64_t seed = 2016;
   long block_trials = 0;  ///< trials per block (DESIGN 5); 0: about 256 KiB of records
+  model::WorldSetup world;  ///< [world] (DESIGN A1): the plane unless frame = "wgs84"
   std::vector<model::RadarSetup> radars;                    ///< biases: the truth
   std::vector<model::ReferenceSetup> references;            ///< targets resolved per scenario
   std::vector<std::vector<std::string>> reference_targets;  ///< empty: every target

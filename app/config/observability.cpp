@@ -80,7 +80,7 @@ std::string observability_problem(const model::RegistrationSetup& setup,
   }
   return fmt::format("radar '{}': parameter '{}' is not observable: {}",
                      setup.radars[static_cast<std::size_t>(b.radar)].name,
-                     model::kBiasNames[static_cast<std::size_t>(b.kind)], why);
+                     setup.bias_name(b.kind), why);
 }
 
 }  // namespace biasreg::app

@@ -261,18 +261,23 @@ nlohmann::ordered_json radars_json(const GeneralConfig& config) {
   for (const model::RadarSetup& r : config.radars) {
     nlohmann::ordered_json rj;
     rj["name"] = r.name;
-    rj["site_m"] = {r.site_m.x(), r.site_m.y()};
+    rj["site_m"] = {r.site_m.x(), r.site_m.y()};  // on the earth: on the centre's plane
+    if (config.world.earth) {
+      rj["kind"] = r.reports_altitude ? "ssr" : "psr";
+      rj["site_deg"] = {r.site.lat_deg, r.site.lon_deg};
+      rj["height_m"] = r.site.height_m;
+    }
     nlohmann::ordered_json estimate = nlohmann::ordered_json::array();
     for (int k = 0; k < model::kBiasKinds; ++k) {
       if (r.estimated[static_cast<std::size_t>(k)]) {
-        estimate.push_back(model::kBiasNames[static_cast<std::size_t>(k)]);
+        estimate.push_back(model::bias_name(static_cast<model::BiasKind>(k), config.world.earth));
       }
     }
     rj["estimate"] = std::move(estimate);
     nlohmann::ordered_json neglect = nlohmann::ordered_json::array();
     for (int k = 0; k < model::kBiasKinds; ++k) {
       if (r.neglected[static_cast<std::size_t>(k)]) {
-        neglect.push_back(model::kBiasNames[static_cast<std::size_t>(k)]);
+        neglect.push_back(model::bias_name(static_cast<model::BiasKind>(k), config.world.earth));
       }
     }
     if (!neglect.empty()) rj["neglect"] = std::move(neglect);
@@ -311,7 +316,7 @@ void add_evaluation_rows(const model::ParameterLayout& layout, const GeneralScen
       const bool valued = std::isfinite(bound);
       errors += fmt::format("{},{},{},{},{},{},{}\n", num(s.times_s[k]), e.name,
                             s.truth.radars[static_cast<std::size_t>(p.radar)].name,
-                            model::kBiasNames[static_cast<std::size_t>(p.kind)],
+                            s.truth.bias_name(p.kind),
                             maybe(valued ? std::sqrt(m.mean_square()[0]) : std::nan("")),
                             maybe(valued ? m.mean()[0] : std::nan("")), num(bound));
     }
@@ -334,7 +339,7 @@ nlohmann::ordered_json general_estimator_json(const model::ParameterLayout& layo
     const double bound = std::sqrt(s.bound_variance.back()[b]);
     nlohmann::ordered_json pj =
         parameter_json(s.truth.radars[static_cast<std::size_t>(p.radar)].name,
-                       model::kBiasNames[static_cast<std::size_t>(p.kind)], truth[b],
+                       s.truth.bias_name(p.kind), truth[b],
                        std::sqrt(m.mean_square()[0]), m.mean()[0], bound);
     // DESIGN G8: over the converged trials alone (null when none).
     const RunningMoments<1>& c = last.error_converged[static_cast<std::size_t>(b)];
@@ -412,6 +417,10 @@ nlohmann::ordered_json general_run_summary(const GeneralConfig& config,
   summary["vector_math"] = sim::to_string(sim::vector_math_in_use());  // DESIGN 5
   summary["duration_s"] = config.duration_s;
   summary["report_period_s"] = config.report_period_s;
+  if (config.world.earth) {  // a plane config's summary is as before
+    summary["world"] = {{"frame", "wgs84"},
+                        {"centre_deg", {config.world.centre_lat_deg, config.world.centre_lon_deg}}};
+  }
   summary["radars"] = radars_json(config);
   summary["references"] = nlohmann::ordered_json::array();
   for (std::size_t l = 0; l < config.references.size(); ++l) {
@@ -485,7 +494,7 @@ void write_general_sweep(const std::filesystem::path& dir,
           const bool bounded = std::isfinite(bound);
           text += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{}\n", num(point.value), s.name,
                               e.name, s.truth.radars[static_cast<std::size_t>(p.radar)].name,
-                              model::kBiasNames[static_cast<std::size_t>(p.kind)], num(rmse),
+                              s.truth.bias_name(p.kind), num(rmse),
                               num(bound), maybe(bounded ? rmse / bound : std::nan("")), maybe(nees),
                               num(e.seconds), num(converged),
                               maybe(bounded ? rmse_converged / bound : std::nan("")),

@@ -68,6 +68,49 @@ inline model::RegistrationSetup atc_setup() {
   return setup;
 }
 
+/// DESIGN A: two SSRs on the earth about 45.8 N 16.0 E (150 km apart, on
+/// hills), all four biases each, ADS-B at 1 s on two of four aircraft at
+/// 7-11 km, climbing, descending and turning, 300 s.  Heading and turn rate
+/// are the plane's (counter-clockwise from east, positive to the left).
+inline model::RegistrationSetup earth_setup() {
+  model::RegistrationSetup setup;
+  setup.world = {true, 45.8, 16.0};
+  const model::EarthFrame frame = setup.world.frame();
+  model::RadarSetup north, south;
+  north.name = "north";
+  north.site = {45.90, 15.96, 1030.0};
+  north.reports_altitude = true;
+  north.scan_period_s = 4.0;
+  north.sigma_range_m = 40.0;
+  north.sigma_bearing_rad = 1e-3;
+  north.sigma_altitude_m = 10.0;
+  north.biases << 60.0, 0.0017, 3e-4, 0.5;
+  north.estimated = {true, true, true, true};
+  south = north;
+  south.name = "south";
+  south.site = {45.28, 14.20, 1390.0};
+  south.scan_period_s = 5.0;
+  south.scan_phase_s = 1.0;
+  south.biases << -40.0, -0.0009, -2e-4, -0.3;
+  for (model::RadarSetup* r : {&north, &south}) {
+    r->site_m = frame.plane_of(r->site.lat_deg, r->site.lon_deg);
+  }
+  setup.radars = {north, south};
+  model::ReferenceSetup adsb{"adsb", 1.0, 0.0, 15.0, {0, 1}};
+  adsb.sigma_height_m = 10.0;
+  setup.references.push_back(adsb);
+  setup.targets.push_back({"a1", model::MotionKind::constant_velocity,
+                           motion({-60000.0, 20000.0, 200.0, -30.0, 9000.0, 5.0})});
+  setup.targets.push_back({"a2", model::MotionKind::constant_turn,
+                           motion({-20000.0, -60000.0, 220.0, 1.05, -0.0035, 10500.0, 0.0})});
+  setup.targets.push_back({"a3", model::MotionKind::constant_velocity,
+                           motion({30000.0, 40000.0, -180.0, -120.0, 7000.0, -4.0})});
+  setup.targets.push_back({"a4", model::MotionKind::constant_turn,
+                           motion({-90000.0, -10000.0, 190.0, -0.52, 0.0026, 11000.0, 0.0})});
+  return setup;
+}
+inline constexpr double kEarthDuration = 300.0;
+
 /// Relative registration with a large angle: two radars 30 km apart, no
 /// reference, radar a's bearing bias `bearing_bias_rad`, range and bearing
 /// offsets estimated on both, three aircraft (one turning), 200 s.  From zero

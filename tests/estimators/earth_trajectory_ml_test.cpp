@@ -1,0 +1,60 @@
+// Trajectory ML on the earth (DESIGN A5): noise-free reports give every
+// bias back, and a Monte Carlo of noisy ones reaches the bound G4.
+#include <Eigen/LU>
+#include <cmath>
+
+#include "estimators/registration_bound.hpp"
+#include "estimators/trajectory_ml.hpp"
+#include "registration_test_helpers.hpp"
+#include "test_helpers.hpp"
+
+namespace biasreg::est {
+namespace {
+
+TEST(EarthTrajectoryMl, RecoversEveryBiasFromNoiseFreeReports) {
+  const model::RegistrationSetup truth = test::earth_setup();
+  const auto reports = sim::report_schedule(truth, test::kEarthDuration);
+  const RegistrationEstimate r =
+      estimate_trajectory_ml(model::known_to_estimators(truth), reports, {});
+  const model::ParameterLayout layout(truth);
+  const Eigen::VectorXd x = layout.pack(truth);
+  ASSERT_EQ(layout.bias_count(), 8);
+  for (int i = 0; i < layout.size(); ++i) {
+    EXPECT_NEAR(r.x[i], x[i], 1e-6 * (1.0 + std::abs(x[i]))) << layout.name(i);
+  }
+}
+
+// M = 60 trials: RMSE^2 / G4 per parameter ~ chi2(60)/60, whose 1e-4
+// quantiles are 0.32 and 1.68, so the efficiency lies in [0.57, 1.30]; the
+// mean NEES over 8 parameters has sd sqrt(2 x 8 / 60) = 0.52, band
+// 8 +- 3.9 x 0.52.
+TEST(EarthTrajectoryMl, ReachesTheBound) {
+  constexpr int kTrials = 60;
+  const model::RegistrationSetup truth = test::earth_setup();
+  const auto schedule = sim::report_schedule(truth, test::kEarthDuration);
+  const Eigen::MatrixXd bound = registration_bound(truth, schedule);
+  const model::ParameterLayout layout(truth);
+  const int nb = layout.bias_count();
+  const Eigen::VectorXd beta = layout.pack(truth).head(nb);
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  std::vector<model::Report> reports(schedule.size());
+  Eigen::VectorXd squared = Eigen::VectorXd::Zero(nb);
+  double nees = 0.0;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    sim::generate_reports(truth, schedule, 23, 0, static_cast<std::uint64_t>(trial), reports);
+    const RegistrationEstimate r = estimate_trajectory_ml(known, reports, {});
+    ASSERT_EQ(r.summary.status, Status::converged) << trial;
+    const Eigen::VectorXd error = r.x.head(nb) - beta;
+    squared += error.cwiseProduct(error) / kTrials;
+    nees += error.dot(r.bias_covariance.inverse() * error) / kTrials;
+  }
+  for (int i = 0; i < nb; ++i) {
+    const double efficiency = std::sqrt(squared[i] / bound(i, i));
+    EXPECT_GE(efficiency, 0.57) << layout.name(i);
+    EXPECT_LE(efficiency, 1.30) << layout.name(i);
+  }
+  EXPECT_NEAR(nees, 8.0, 3.9 * std::sqrt(16.0 / kTrials));
+}
+
+}  // namespace
+}  // namespace biasreg::est
