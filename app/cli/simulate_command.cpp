@@ -35,8 +35,39 @@ std::size_t scenario_index(const GeneralConfig& config, const std::optional<std:
                    fmt::format("unknown scenario '{}' (the config has {})", *name, names));
 }
 
+constexpr double kDegree = 3.14159265358979323846 / 180.0;
+
+// An azimuth in radians as degrees in [0, 360).
+double azimuth_degrees(double radians) {
+  double degrees = std::fmod(radians / kDegree, 360.0);
+  if (degrees < 0.0) degrees += 360.0;
+  return degrees >= 360.0 ? 0.0 : degrees;
+}
+
+// DESIGN A3, A4: radar rows (slant range, azimuth, an SSR's altitude),
+// reference rows (latitude, longitude, height of the fix).
+std::string earth_reports_csv(const model::RegistrationSetup& truth,
+                              const std::vector<model::Report>& reports) {
+  const model::EarthFrame frame = truth.world.frame();
+  std::string csv = std::string(kEarthReportHeader) + "\n";
+  for (const model::Report& r : reports) {
+    const std::string& target = truth.targets[static_cast<std::size_t>(r.target)].name;
+    if (truth.radar_of(r.sensor) >= 0) {
+      csv += fmt::format("{},{},{},{},{},{},,,\n", num(r.time_s), truth.sensor_name(r.sensor),
+                         target, num(r.value[0]), num(azimuth_degrees(r.value[1])),
+                         r.value.size() > 2 ? num(r.value[2]) : "");
+    } else {
+      const model::Geodetic g = frame.geodetic_at(r.value.head<2>(), r.value[2]);
+      csv += fmt::format("{},{},{},,,,{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor),
+                         target, num(g.lat_deg), num(g.lon_deg), num(g.height_m));
+    }
+  }
+  return csv;
+}
+
 std::string reports_csv(const model::RegistrationSetup& truth,
                         const std::vector<model::Report>& reports) {
+  if (truth.world.earth) return earth_reports_csv(truth, reports);
   std::string csv = std::string(kReportHeader) + "\n";
   for (const model::Report& r : reports) {
     const std::string first = num(r.value[0]), second = num(r.value[1]);
@@ -51,7 +82,10 @@ std::string reports_csv(const model::RegistrationSetup& truth,
 
 std::string truth_csv(const model::RegistrationSetup& truth,
                       const std::vector<model::Report>& reports) {
-  std::string csv = "time_s,sensor,target,x_m,y_m\n";
+  const bool earth = truth.world.earth;
+  const model::EarthFrame frame = truth.world.frame();
+  std::string csv = earth ? "time_s,sensor,target,lat_deg,lon_deg,height_m\n"
+                          : "time_s,sensor,target,x_m,y_m\n";
   for (const model::Report& r : reports) {
     const int radar = truth.radar_of(r.sensor);
     const double tau =
@@ -59,7 +93,17 @@ std::string truth_csv(const model::RegistrationSetup& truth,
                          .biases[static_cast<int>(model::BiasKind::time_bias)]
                    : 0.0;
     const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
-    const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, r.time_s - tau);
+    const double t = r.time_s - tau;
+    const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, t);
+    if (earth) {  // DESIGN A2: the track's point at the height h0 + climb t
+      const int n = model::parameter_count(target.kind);
+      const double climb =
+          target.kind == model::MotionKind::stationary ? 0.0 : target.theta[n + 1];
+      const model::Geodetic g = frame.geodetic_at(p, target.theta[n] + climb * t);
+      csv += fmt::format("{},{},{},{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor),
+                         target.name, num(g.lat_deg), num(g.lon_deg), num(g.height_m));
+      continue;
+    }
     csv += fmt::format("{},{},{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor), target.name,
                        num(p.x()), num(p.y()));
   }
@@ -78,19 +122,41 @@ std::string sensors_toml(const GeneralConfig& config, const model::RegistrationS
       "# The sensors of {}, scenario '{}', as `biasreg estimate --config` reads them\n"
       "# (written by `biasreg simulate`): the estimated biases' true values are left out.\n",
       path, scenario);
+  const bool earth = known.world.earth;
+  if (earth) {
+    text += fmt::format("\n[world]\nframe = \"wgs84\"\ncentre_deg = [{}, {}]\n",
+                        toml_float(known.world.centre_lat_deg),
+                        toml_float(known.world.centre_lon_deg));
+  }
   for (const model::RadarSetup& r : known.radars) {
-    text += fmt::format("\n[[radar]]\nname = \"{}\"\nsite_m = [{}, {}]\nscan_period_s = {}\n",
-                        r.name, toml_float(r.site_m.x()), toml_float(r.site_m.y()),
-                        toml_float(r.scan_period_s));
-    text += fmt::format("sigma_range_m = {}\nsigma_bearing_rad = {}\n",
-                        toml_float(r.sigma_range_m), toml_float(r.sigma_bearing_rad));
+    text += fmt::format("\n[[radar]]\nname = \"{}\"\n", r.name);
+    if (earth) {
+      text += fmt::format(
+          "kind = \"{}\"\nsite_deg = [{}, {}]\nheight_m = {}\nscan_period_s = {}\n"
+          "sigma_range_m = {}\nsigma_azimuth_deg = {}\n",
+          r.reports_altitude ? "ssr" : "psr", toml_float(r.site.lat_deg),
+          toml_float(r.site.lon_deg), toml_float(r.site.height_m), toml_float(r.scan_period_s),
+          toml_float(r.sigma_range_m), toml_float(r.sigma_bearing_rad / kDegree));
+      if (r.reports_altitude) {
+        text += fmt::format("sigma_altitude_m = {}\n", toml_float(r.sigma_altitude_m));
+      }
+    } else {
+      text += fmt::format("site_m = [{}, {}]\nscan_period_s = {}\n", toml_float(r.site_m.x()),
+                          toml_float(r.site_m.y()), toml_float(r.scan_period_s));
+      text += fmt::format("sigma_range_m = {}\nsigma_bearing_rad = {}\n",
+                          toml_float(r.sigma_range_m), toml_float(r.sigma_bearing_rad));
+    }
     std::string estimate;
     for (const model::BiasKindInfo& info : model::kBiasTable) {
       const auto k = static_cast<std::size_t>(info.kind);
+      const double value = r.biases[static_cast<int>(k)];
       if (r.estimated[k]) {
-        estimate += fmt::format("{}\"{}\"", estimate.empty() ? "" : ", ", info.name);
-      } else if (r.biases[static_cast<int>(k)] != 0.0) {  // a known value
-        text += fmt::format("{} = {}\n", info.config_key, toml_float(r.biases[static_cast<int>(k)]));
+        estimate += fmt::format("{}\"{}\"", estimate.empty() ? "" : ", ",
+                                model::bias_name(info.kind, earth));
+      } else if (value != 0.0) {  // a known value
+        text += earth ? fmt::format("{} = {}\n", info.earth_config_key,
+                                    toml_float(value / info.earth_config_to_si))
+                      : fmt::format("{} = {}\n", info.config_key, toml_float(value));
       }
     }
     text += fmt::format("estimate = [{}]\n", estimate);
@@ -98,6 +164,7 @@ std::string sensors_toml(const GeneralConfig& config, const model::RegistrationS
   for (const model::ReferenceSetup& l : known.references) {
     text += fmt::format("\n[[reference]]\nname = \"{}\"\nsigma_m = {}\n", l.name,
                         toml_float(l.sigma_m));
+    if (earth) text += fmt::format("sigma_height_m = {}\n", toml_float(l.sigma_height_m));
   }
   for (const model::TargetSetup& t : known.targets) {
     text += fmt::format("\n[[target]]\nname = \"{}\"\nmotion = \"{}\"\n", t.name,
@@ -113,6 +180,17 @@ std::string unreadable_report(const model::RegistrationSetup& truth,
                               const std::vector<model::Report>& reports) {
   for (const model::Report& r : reports) {
     const bool radar = truth.radar_of(r.sensor) >= 0;
+    if (truth.world.earth) {
+      if (std::abs(r.time_s) > 1e9 || (radar && !(r.value[0] > 0.0 && r.value[0] <= 1e7))) {
+        return fmt::format("the report of '{}' on '{}' at t = {} s has a slant range of {} m, "
+                           "which recorded data may not hold (in (0, 1e7] m): a smaller sigma "
+                           "or a target farther from the radar",
+                           truth.sensor_name(r.sensor),
+                           truth.targets[static_cast<std::size_t>(r.target)].name, r.time_s,
+                           r.value[0]);
+      }
+      continue;
+    }
     const bool bad = std::abs(r.time_s) > 1e9 ||
                      (radar ? !(r.value[0] > 0.0) || r.value[0] > 1e7 || std::abs(r.value[1]) > 100.0
                             : std::abs(r.value[0]) > 1e7 || std::abs(r.value[1]) > 1e7);

@@ -17,8 +17,21 @@ namespace {
 
 constexpr auto trim = &CsvLines::trim;
 
-constexpr std::array<const char*, 7> kColumns = {"time_s",      "sensor", "target", "range_m",
-                                                 "bearing_rad", "x_m",    "y_m"};
+constexpr double kDegree = 3.14159265358979323846 / 180.0;
+
+// A format's columns: the first three shared, then the radar's values, then
+// the reference's.
+struct Format {
+  std::array<const char*, 9> columns;
+  std::size_t count;      ///< of columns
+  std::size_t per_kind;   ///< values of a radar row, and of a reference row
+  bool earth;
+};
+constexpr Format kPlane{{"time_s", "sensor", "target", "range_m", "bearing_rad", "x_m", "y_m"},
+                        7, 2, false};
+constexpr Format kEarth{{"time_s", "sensor", "target", "range_m", "azimuth_deg", "altitude_m",
+                         "lat_deg", "lon_deg", "height_m"},
+                        9, 3, true};
 
 template <class Names>
 int index_of(const Names& items, std::string_view name) {
@@ -28,51 +41,75 @@ int index_of(const Names& items, std::string_view name) {
   return -1;
 }
 
-using Fields = std::array<std::string_view, 7>;
+using Fields = std::array<std::string_view, 9>;
 
-// The seven comma-separated fields of a data row.
-Fields split_fields(const std::string& path, long line_number, std::string_view text) {
+// The comma-separated fields of a data row.
+Fields split_fields(const Format& format, const std::string& path, long line_number,
+                    std::string_view text) {
   Fields fields;
   std::size_t field = 0, start = 0;
   while (true) {
     const std::size_t comma = text.find(',', start);
     const std::string_view raw = trim(text.substr(
         start, comma == std::string_view::npos ? std::string_view::npos : comma - start));
-    if (field < fields.size()) fields[field] = raw;
+    if (field < format.count) fields[field] = raw;
     ++field;
     if (comma == std::string_view::npos) break;
     start = comma + 1;
   }
-  if (field != fields.size()) {
-    throw InputError(path, line_number, field < fields.size() ? kColumns[field] : "row",
-                     fmt::format("expected 7 comma-separated fields, found {}", field));
+  if (field != format.count) {
+    throw InputError(path, line_number, field < format.count ? format.columns[field] : "row",
+                     fmt::format("expected {} comma-separated fields, found {}", format.count,
+                                 field));
   }
   return fields;
 }
 
 // Field `column` as a finite number.
-double number_at(const std::string& path, long line_number, const Fields& fields,
-                 std::size_t column) {
+double number_at(const Format& format, const std::string& path, long line_number,
+                 const Fields& fields, std::size_t column) {
   const std::string_view raw = fields[column];
   double value = 0.0;
   const auto [end, ec] = std::from_chars(raw.data(), raw.data() + raw.size(), value);
   if (raw.empty() || ec != std::errc() || end != raw.data() + raw.size()) {
-    throw InputError(path, line_number, kColumns[column],
+    throw InputError(path, line_number, format.columns[column],
                      fmt::format("not a number: '{}'", raw));
   }
   if (!std::isfinite(value)) {
-    throw InputError(path, line_number, kColumns[column],
+    throw InputError(path, line_number, format.columns[column],
                      fmt::format("not a finite number: '{}'", CsvLines::printable(raw)));
   }
   return value;
 }
 
+// A value's bounds, by column: what recorded data may hold.
+struct Bounds {
+  double low, high;
+  const char* text;
+};
+Bounds bounds_of(const Format& format, std::size_t column) {
+  const std::string_view name = format.columns[column];
+  if (name == "range_m") return {0.0, 1e7, "(0, 1e7] m"};
+  if (name == "bearing_rad") return {-100.0, 100.0, "|bearings| <= 100 rad"};
+  if (name == "azimuth_deg") return {-360.0, 360.0, "|azimuths| <= 360 deg"};
+  if (name == "lat_deg") return {-90.0, 90.0, "[-90, 90] deg"};
+  if (name == "lon_deg") return {-180.0, 360.0, "[-180, 360] deg"};
+  if (name == "altitude_m" || name == "height_m") return {-2000.0, 1e5, "[-2000, 1e5] m"};
+  return {-1e7, 1e7, "|distances| <= 1e7 m"};
+}
+
 // One row as a report of the setup's sensors and targets, its values in range.
-model::Report parse_row(const std::string& path, long line_number, const Fields& fields,
-                        const model::RegistrationSetup& setup) {
-  auto number = [&](std::size_t column) { return number_at(path, line_number, fields, column); };
+model::Report parse_row(const Format& format, const std::string& path, long line_number,
+                        const Fields& fields, const model::RegistrationSetup& setup) {
+  auto number = [&](std::size_t column) {
+    return number_at(format, path, line_number, fields, column);
+  };
   model::Report r;
   r.time_s = number(0);
+  if (std::abs(r.time_s) > 1e9) {
+    throw InputError(path, line_number, "time_s",
+                     fmt::format("|time| must be at most 1e9 s, found {}", r.time_s));
+  }
   const int radar = index_of(setup.radars, fields[1]);
   const int reference = index_of(setup.references, fields[1]);
   if (radar < 0 && reference < 0) {
@@ -84,33 +121,45 @@ model::Report parse_row(const std::string& path, long line_number, const Fields&
     throw InputError(path, line_number, "target",
                      fmt::format("unknown target '{}'", CsvLines::printable(fields[2])));
   }
-  // The file's two kinds of row are the plane's two sensors: a radar row
-  // fills range and bearing, a reference row x and y.
+  // A radar row fills the radar's values, a reference row the reference's;
+  // a PSR (no altitude) leaves its last value empty.
   const bool radar_row = radar >= 0;
   r.sensor = radar_row ? setup.radar_sensor(radar) : setup.reference_sensor(reference);
-  const std::size_t filled = radar_row ? 3 : 5, empty = radar_row ? 5 : 3;
-  for (std::size_t c = empty; c < empty + 2; ++c) {
+  const std::size_t first = radar_row ? 3 : 3 + format.per_kind;
+  const std::size_t other = radar_row ? 3 + format.per_kind : 3;
+  for (std::size_t c = other; c < other + format.per_kind; ++c) {
     if (!fields[c].empty()) {
       throw InputError(
-          path, line_number, kColumns[c],
+          path, line_number, format.columns[c],
           fmt::format("must be empty for a {} row", radar_row ? "radar" : "reference"));
     }
   }
-  r.value = Eigen::Vector2d(number(filled), number(filled + 1));
-  if (std::abs(r.time_s) > 1e9) {
-    throw InputError(path, line_number, "time_s",
-                     fmt::format("|time| must be at most 1e9 s, found {}", r.time_s));
-  }
-  for (std::size_t i = 0; i < 2; ++i) {  // the column that is out of range is named
-    const bool bearing = radar_row && i == 1;
-    if (std::abs(r.value[static_cast<int>(i)]) > (bearing ? 100.0 : 1e7)) {
-      throw InputError(path, line_number, kColumns[filled + i],
-                       "beyond the model's range (|distances| <= 1e7 m, |bearings| <= 100 rad)");
+  std::size_t values = format.per_kind;
+  if (format.earth && radar_row) {
+    const bool ssr = setup.radars[static_cast<std::size_t>(radar)].reports_altitude;
+    if (!ssr && !fields[5].empty()) {
+      throw InputError(path, line_number, "altitude_m", "must be empty for a psr's row");
     }
+    if (ssr && fields[5].empty()) {
+      throw InputError(path, line_number, "altitude_m", "missing (an ssr reports the altitude)");
+    }
+    values = ssr ? 3 : 2;
   }
-  if (radar_row && !(r.value[0] > 0.0)) {
-    throw InputError(path, line_number, "range_m",
-                     fmt::format("range must be positive, found {}", r.value[0]));
+  r.value.resize(static_cast<Eigen::Index>(values));
+  for (std::size_t i = 0; i < values; ++i) {  // the column that is out of range is named
+    const double v = number(first + i);
+    const Bounds b = bounds_of(format, first + i);
+    if (!(v >= b.low && v <= b.high) || (b.low == 0.0 && !(v > 0.0))) {
+      throw InputError(path, line_number, format.columns[first + i],
+                       fmt::format("beyond the model's range ({}), found {}", b.text, v));
+    }
+    r.value[static_cast<Eigen::Index>(i)] = v;
+  }
+  if (format.earth && radar_row) {
+    r.value[1] *= kDegree;
+  } else if (format.earth) {  // the fix on the centre's plane (DESIGN A4)
+    const Eigen::Vector2d xy = setup.world.frame().plane_of(r.value[0], r.value[1]);
+    r.value.head<2>() = xy;
   }
   return r;
 }
@@ -122,10 +171,13 @@ std::vector<model::Report> read_reports(const std::string& path,
   CsvLines lines(path);
   std::string_view line;
   if (!lines.next(line)) throw InputError(path, 1, "", "the file is empty (expected a header)");
-  if (trim(line) != kReportHeader) {
-    throw InputError(
-        path, 1, "header",
-        fmt::format("expected '{}', found '{}'", kReportHeader, CsvLines::printable(trim(line))));
+  const Format& format = setup.world.earth ? kEarth : kPlane;
+  const char* header = setup.world.earth ? kEarthReportHeader : kReportHeader;
+  if (trim(line) != header) {
+    throw InputError(path, 1, "header",
+                     fmt::format("expected '{}'{}, found '{}'", header,
+                                 setup.world.earth ? " (the sensors are in wgs84)" : "",
+                                 CsvLines::printable(trim(line))));
   }
   std::vector<model::Report> reports;
   std::vector<long> counts(setup.targets.size(), 0);
@@ -134,13 +186,14 @@ std::vector<model::Report> read_reports(const std::string& path,
     line_number = lines.number();
     const std::string_view text = trim(line);
     if (text.empty()) continue;
-    const model::Report r = parse_row(path, line_number, split_fields(path, line_number, text), setup);
+    const model::Report r =
+        parse_row(format, path, line_number, split_fields(format, path, line_number, text), setup);
     ++counts[static_cast<std::size_t>(r.target)];
     reports.push_back(r);
   }
   if (reports.empty()) throw InputError(path, line_number, "", "no data rows after the header");
   for (std::size_t j = 0; j < setup.targets.size(); ++j) {
-    const int needed = model::parameter_count(setup.targets[j].kind);
+    const int needed = setup.target_parameter_count(static_cast<int>(j));
     if (counts[j] < needed) {
       throw InputError(path, line_number, "target",
                        fmt::format("target '{}' has {} report(s), fewer than the {} parameters of "

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 
 #include "app/app_test_helpers.hpp"
@@ -11,6 +12,7 @@
 #include "app/io/report_csv.hpp"
 #include "sim/registration_world.hpp"
 #include "test_helpers.hpp"
+#include "textbook_earth.hpp"
 
 namespace biasreg::test {
 namespace {
@@ -60,13 +62,14 @@ TEST(Simulate, WritesTheTrialRunDraws) {
 // the sensors file tells no estimated bias's value.
 TEST(Simulate, EstimateOnItsOutputsFindsTheBiases) {
   TempDir dir;
-  for (const char* file : {"atc.toml", "quick.toml"}) {
+  for (const char* file : {"atc.toml", "quick.toml", "croatia.toml"}) {
     const ProgramResult r =
         run_biasreg(fmt::format("simulate '{}' --trial 2 --out sim --force", config_path(file)), dir);
     ASSERT_EQ(r.status, 0) << r.err;
     const std::string sensors = read_file(dir.path() / "sim" / "sensors.toml");
     EXPECT_EQ(sensors.find("range_bias_m"), std::string::npos) << sensors;
     EXPECT_EQ(sensors.find("bearing_bias_rad"), std::string::npos) << sensors;
+    EXPECT_EQ(sensors.find("azimuth_bias_deg"), std::string::npos) << sensors;
     const ProgramResult e = run_biasreg(
         "estimate --config sim/sensors.toml --input sim/reports.csv", dir);
     ASSERT_EQ(e.status, 0) << e.err;
@@ -79,13 +82,77 @@ TEST(Simulate, EstimateOnItsOutputsFindsTheBiases) {
       for (const model::RadarSetup& radar : truth.radars) {
         if (radar.name != p["radar"]) continue;
         model::BiasKind kind;
-        ASSERT_TRUE(model::parse_bias_kind(p["parameter"].get<std::string>(), kind));
+        ASSERT_TRUE(
+            model::parse_bias_kind(p["parameter"].get<std::string>(), kind, truth.world.earth));
         true_value = radar.biases[static_cast<int>(kind)];
       }
       EXPECT_LT(std::abs(p["estimate"].get<double>() - true_value), 4.0 * p["sigma"].get<double>())
           << file << " " << p["radar"] << " " << p["parameter"];
     }
   }
+}
+
+// The comma-separated fields of a CSV line.
+std::vector<std::string> fields_of(const std::string& line) {
+  std::vector<std::string> fields;
+  std::stringstream row(line);
+  std::string field;
+  while (std::getline(row, field, ',')) fields.push_back(field);
+  if (!line.empty() && line.back() == ',') fields.emplace_back();
+  return fields;
+}
+
+// DESIGN A3, A4 on the earth, the noise at the least sigma: every slant
+// range within 1e-3 m, azimuth within 1e-7 deg and altitude within 1e-3 m
+// of the textbook geometry (ECEF and ENU by their formulas, in the test) of
+// the truth.csv position with the radar's biases; every fix at its truth.
+TEST(Simulate, EarthReportsAreTheTextbookGeometry) {
+  TempDir dir;
+  const std::string quiet =
+      std::regex_replace(read_file(config_path("croatia.toml")),
+                         std::regex(R"((sigma_[a-z_]+) = [0-9.e+-]+)"), "$1 = 1e-9");
+  const std::string path = dir.write("quiet.toml", quiet);
+  const ProgramResult r = run_biasreg("simulate '" + path + "' --out sim", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const model::RegistrationSetup truth = app::load_run_config(path).truth(0);
+  std::istringstream reports(read_file(dir.path() / "sim" / "reports.csv"));
+  std::istringstream positions(read_file(dir.path() / "sim" / "truth.csv"));
+  std::string report, position;
+  std::getline(reports, report);
+  std::getline(positions, position);
+  EXPECT_EQ(report, app::kEarthReportHeader);
+  EXPECT_EQ(position, "time_s,sensor,target,lat_deg,lon_deg,height_m");
+  long radar_rows = 0, fix_rows = 0;
+  while (std::getline(reports, report)) {
+    ASSERT_TRUE(std::getline(positions, position));
+    const std::vector<std::string> z = fields_of(report), p = fields_of(position);
+    ASSERT_EQ(z.size(), 9u) << report;
+    ASSERT_EQ(p.size(), 6u) << position;
+    const double lat = std::stod(p[3]), lon = std::stod(p[4]), height = std::stod(p[5]);
+    const auto radar = std::find_if(truth.radars.begin(), truth.radars.end(),
+                                    [&](const model::RadarSetup& s) { return s.name == z[1]; });
+    if (radar == truth.radars.end()) {  // a fix: the truth itself
+      EXPECT_NEAR(std::stod(z[6]), lat, 1e-10) << report;
+      EXPECT_NEAR(std::stod(z[7]), lon, 1e-10) << report;
+      EXPECT_NEAR(std::stod(z[8]), height, 1e-3) << report;
+      ++fix_rows;
+      continue;
+    }
+    const model::Geodetic& s = radar->site;
+    const Eigen::Vector3d q =
+        textbook_enu_axes(s.lat_deg, s.lon_deg).transpose() *
+        (textbook_ecef(lat, lon, height) - textbook_ecef(s.lat_deg, s.lon_deg, s.height_m));
+    const model::RadarBiases& b = radar->biases;
+    const double range = (1.0 + b[2]) * q.norm() + b[0];
+    double azimuth = std::atan2(q.x(), q.y()) / kDegree + b[1] / kDegree;
+    azimuth = std::fmod(azimuth + 720.0, 360.0);
+    EXPECT_NEAR(std::stod(z[3]), range, 1e-3) << report;
+    EXPECT_NEAR(std::stod(z[4]), azimuth, 1e-7) << report;
+    EXPECT_NEAR(std::stod(z[5]), height, 1e-3) << report;
+    ++radar_rows;
+  }
+  EXPECT_GT(radar_rows, 2000);
+  EXPECT_GT(fix_rows, 1000);
 }
 
 // Bad input: one message, exit 2, nothing written.

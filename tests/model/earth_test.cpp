@@ -5,33 +5,16 @@
 
 #include "model/angles.hpp"
 #include "test_helpers.hpp"
+#include "textbook_earth.hpp"
 
 namespace biasreg::model {
 namespace {
 
-// WGS-84 by its defining constants, for the textbook formulas below: an
-// independent computation of what the model takes from GeographicLib.
-constexpr double kA = 6378137.0;
-constexpr double kF = 1.0 / 298.257223563;
-constexpr double kE2 = kF * (2.0 - kF);
-constexpr double kDeg = std::numbers::pi / 180.0;
-
-Eigen::Vector3d textbook_ecef(double lat_deg, double lon_deg, double h) {
-  const double phi = lat_deg * kDeg, lambda = lon_deg * kDeg;
-  const double N = kA / std::sqrt(1.0 - kE2 * std::sin(phi) * std::sin(phi));
-  return {(N + h) * std::cos(phi) * std::cos(lambda), (N + h) * std::cos(phi) * std::sin(lambda),
-          (N * (1.0 - kE2) + h) * std::sin(phi)};
-}
-
-// Columns east, north, up.
-Eigen::Matrix3d textbook_enu_axes(double lat_deg, double lon_deg) {
-  const double phi = lat_deg * kDeg, lambda = lon_deg * kDeg;
-  Eigen::Matrix3d R;
-  R.col(0) << -std::sin(lambda), std::cos(lambda), 0.0;
-  R.col(1) << -std::sin(phi) * std::cos(lambda), -std::sin(phi) * std::sin(lambda), std::cos(phi);
-  R.col(2) << std::cos(phi) * std::cos(lambda), std::cos(phi) * std::sin(lambda), std::sin(phi);
-  return R;
-}
+using test::textbook_ecef;
+using test::textbook_enu_axes;
+constexpr double kA = test::kWgs84A;
+constexpr double kF = test::kWgs84F;
+constexpr double kDeg = test::kDegree;
 
 // Vincenty's inverse formula (1975): the geodesic distance and the azimuth at
 // the first point (clockwise from north), to well under a millimetre below
