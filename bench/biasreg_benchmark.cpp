@@ -173,9 +173,12 @@ void register_estimator_benchmarks() {
 // report into the arrowhead, then the Schur solve) against the number of
 // targets: two radars with all four biases, ADS-B on every target, 120 s, so
 // reports grow with targets.  Linear in reports: us_per_report stays flat.
-void trajectory_ml_iteration(benchmark::State& state) {
+// The earth's variant (DESIGN A5) is the same traffic about 45.8 N 16.0 E,
+// the radars SSRs (three rows a plot), the aircraft at 9-12 km climbing.
+void trajectory_ml_iteration_in(benchmark::State& state, bool earth) {
   const int targets = static_cast<int>(state.range(0));
   model::RegistrationSetup truth;
+  truth.world = {earth, 45.8, 16.0};
   model::RadarSetup west;
   west.name = "west";
   west.site_m = {-20000.0, 0.0};
@@ -188,6 +191,14 @@ void trajectory_ml_iteration(benchmark::State& state) {
   east.name = "east";
   east.site_m = {20000.0, -3000.0};
   east.scan_period_s = 5.0;
+  if (earth) {
+    west.site = truth.world.frame().geodetic_at(west.site_m, 400.0);
+    east.site = truth.world.frame().geodetic_at(east.site_m, 250.0);
+    for (model::RadarSetup* r : {&west, &east}) {
+      r->reports_altitude = true;
+      r->sigma_altitude_m = 10.0;
+    }
+  }
   truth.radars = {west, east};
   model::ReferenceSetup adsb{"adsb", 1.0, 0.0, 12.0, {}};
   for (int j = 0; j < targets; ++j) {
@@ -195,6 +206,7 @@ void trajectory_ml_iteration(benchmark::State& state) {
     model::MotionParameters theta = model::MotionParameters::Zero();
     theta.head<5>() << 30000.0 * std::cos(a), 30000.0 * std::sin(a), -150.0 * std::sin(a + 0.3),
         150.0 * std::cos(a + 0.3), 0.0;
+    if (earth) theta.segment<2>(4) << 9000.0 + 200.0 * j, 3.0;  // height, climb
     truth.targets.push_back({fmt::format("t{}", j), model::MotionKind::constant_velocity, theta});
     adsb.targets.push_back(j);
   }
@@ -212,7 +224,12 @@ void trajectory_ml_iteration(benchmark::State& state) {
   }
   per_report_counters(state, reports.size());
 }
+void trajectory_ml_iteration(benchmark::State& state) { trajectory_ml_iteration_in(state, false); }
+void trajectory_ml_iteration_earth(benchmark::State& state) {
+  trajectory_ml_iteration_in(state, true);
+}
 BENCHMARK(trajectory_ml_iteration)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Arg(16)->Unit(benchmark::kMicrosecond);
+BENCHMARK(trajectory_ml_iteration_earth)->Arg(4)->Arg(16)->Unit(benchmark::kMicrosecond);
 
 // One radar report's prediction with every Jacobian, in the plane (DESIGN G1)
 // and on the earth (DESIGN A2-A3: the projection, ECEF, the site's ENU): the
