@@ -13,6 +13,7 @@
 #include "app/config/toml_path.hpp"
 #include "app/config/toml_reader.hpp"
 #include "app/io/input_error.hpp"
+#include "estimators/flat_earth.hpp"
 #include "estimators/registration_bound.hpp"
 #include "sim/registration_world.hpp"
 
@@ -23,38 +24,8 @@ constexpr const char* kMotions = "stationary, constant-velocity, constant-turn";
 
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
 
-// DESIGN A2, A7: a target on the earth, its track on the centre's plane
-// (east, north), a constant turn's heading clockwise from north and its turn
-// rate positive to the right (in degrees), then its height and climb.
-void read_earth_motion(TableReader& t, const toml::table& table, model::TargetSetup& target) {
-  for (const char* key : {"heading_rad", "turn_rate_radps"}) {
-    if (table.get(key)) {
-      t.fail(key, "in wgs84 a heading is heading_deg (clockwise from north) and a turn rate "
-                  "turn_rate_deg_s (positive to the right)");
-    }
-  }
-  switch (target.kind) {
-    case model::MotionKind::stationary:
-      break;
-    case model::MotionKind::constant_velocity: {
-      const auto velocity = t.vector2("velocity_mps");
-      if (!velocity) t.fail("velocity_mps", "missing (required for constant-velocity)");
-      target.theta.segment<2>(2) = *velocity;
-      break;
-    }
-    case model::MotionKind::constant_turn: {
-      for (const char* key : {"speed_mps", "heading_deg", "turn_rate_deg_s"}) {
-        if (!table.get(key)) t.fail(key, "missing (required for constant-turn)");
-      }
-      const double speed = t.non_negative("speed_mps", 0.0);
-      const double heading = t.number("heading_deg", 0.0);
-      const double turn_rate = t.number("turn_rate_deg_s", 0.0);
-      // The plane's heading is counter-clockwise from east, its turn rate
-      // positive to the left.
-      target.theta.segment<3>(2) << speed, (90.0 - heading) * kDegree, -turn_rate * kDegree;
-      break;
-    }
-  }
+// DESIGN A2: on the earth a target's height at t = 0 and, moving, its climb.
+void read_height_and_climb(TableReader& t, const toml::table& table, model::TargetSetup& target) {
   const int n = model::parameter_count(target.kind);
   if (!table.get("height_m")) t.fail("height_m", "missing (required in wgs84)");
   const double height = t.number("height_m", 0.0);
@@ -69,6 +40,10 @@ void read_earth_motion(TableReader& t, const toml::table& table, model::TargetSe
   }
 }
 
+// A target's motion.  On the earth (DESIGN A2, A7) its track is on the
+// centre's plane (east, north), a constant turn's heading clockwise from
+// north and its turn rate positive to the right, in degrees, then its
+// height and climb; in the plane a heading is counter-clockwise from +x.
 model::TargetSetup read_target(TableReader& t, const toml::table& table, bool earth) {
   model::TargetSetup target;
   target.name = t.required_string("name");
@@ -80,11 +55,14 @@ model::TargetSetup read_target(TableReader& t, const toml::table& table, bool ea
   const auto position = t.vector2("position_m");
   if (!position) t.fail("position_m", "missing (required)");
   target.theta.head<2>() = *position;
-  if (earth) {
-    read_earth_motion(t, table, target);
-    t.finish();
-    return target;
+  for (const char* key : {"heading_rad", "turn_rate_radps"}) {
+    if (earth && table.get(key)) {
+      t.fail(key, "in wgs84 a heading is heading_deg (clockwise from north) and a turn rate "
+                  "turn_rate_deg_s (positive to the right)");
+    }
   }
+  const char* heading_key = earth ? "heading_deg" : "heading_rad";
+  const char* turn_key = earth ? "turn_rate_deg_s" : "turn_rate_radps";
   switch (target.kind) {
     case model::MotionKind::stationary:
       break;
@@ -95,19 +73,24 @@ model::TargetSetup read_target(TableReader& t, const toml::table& table, bool ea
       break;
     }
     case model::MotionKind::constant_turn:
-      for (const char* key : {"speed_mps", "heading_rad", "turn_rate_radps"}) {
+      for (const char* key : {"speed_mps", heading_key, turn_key}) {
         if (!table.get(key)) t.fail(key, "missing (required for constant-turn)");
       }
       {
         // Each value read before any is stored: a bad one throws out of no
         // half-filled comma initializer (which asserts on unwinding).
         const double speed = t.non_negative("speed_mps", 0.0);
-        const double heading = t.number("heading_rad", 0.0);
-        const double turn_rate = t.number("turn_rate_radps", 0.0);
-        target.theta.segment<3>(2) << speed, heading, turn_rate;
+        const double heading = t.number(heading_key, 0.0);
+        const double turn_rate = t.number(turn_key, 0.0);
+        if (earth) {  // the plane's heading from east, its turn rate to the left
+          target.theta.segment<3>(2) << speed, (90.0 - heading) * kDegree, -turn_rate * kDegree;
+        } else {
+          target.theta.segment<3>(2) << speed, heading, turn_rate;
+        }
         break;
       }
   }
+  if (earth) read_height_and_climb(t, table, target);
   t.finish();
   return target;
 }
@@ -581,8 +564,22 @@ void read_estimators(const std::string& path, const toml::table& root, GeneralCo
       t.fail("kind",
              fmt::format("unknown estimator '{}' (expected {})", kind, est::estimator_names()));
     }
+    const std::string earth = t.string("earth").value_or("model");
+    if (earth != "model" && earth != "flat") {
+      t.fail("earth", fmt::format("unknown value '{}' (expected model, flat)", earth));
+    }
+    spec.flat_earth = earth == "flat";
+    if (spec.flat_earth && !config.world.earth) {
+      t.fail("earth", "\"flat\" is the earth's naive flat view: only with [world] frame = "
+                      "\"wgs84\"");
+    }
+    if (spec.flat_earth && !entry->solves_general_model()) {
+      t.fail("earth", fmt::format("\"flat\" is for an estimator of the general model, not '{}'",
+                                  kind));
+    }
     TomlOptionReader options(t);
     spec.estimator = EstimatorSpec{name, entry, entry->configure(options)};
+    if (spec.flat_earth) spec.estimator.estimator = est::on_flat_earth(spec.estimator.estimator);
     spec.paired = !entry->solves_general_model();
     t.finish();
     config.estimators.push_back(std::move(spec));
@@ -648,7 +645,9 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
     const GeneralEstimatorSpec& spec = config.estimators[e];
     if (!spec.paired) {
       const auto unsupported = spec.estimator.entry->unsupported;
-      const std::string why = unsupported ? unsupported(truth) : std::string();
+      const std::string why =
+          !unsupported ? std::string()
+                       : unsupported(spec.flat_earth ? est::flat_earth_setup(truth) : truth);
       if (!why.empty()) {
         throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
                          fmt::format("'{}' does not apply: {} (scenario '{}')",

@@ -37,6 +37,9 @@ struct GeneralEstimatorSpec {
   /// where DESIGN 8's last point allows it (one radar with offsets only, a
   /// reference fix on its stamps); false for a general-model estimator.
   bool paired = false;
+  /// DESIGN A6: `earth = "flat"`, the estimator run on the naive flat view
+  /// of the earth's data (estimators/flat_earth.hpp).
+  bool flat_earth = false;
   long line = 0;
   const std::string& name() const { return estimator.name; }
 };

@@ -8,8 +8,9 @@
 
 namespace biasreg::app {
 
-/// Sets the number at a dotted key path (segments `key` or `key[index]`) of a
-/// TOML document, adding the key to an existing table if it is absent.
+/// Sets the number at a dotted key path (segments `key`, `key[index]`, or
+/// `key[*]` for every table of the array) of a TOML document, adding the key
+/// to an existing table if it is absent.
 /// An integer value (`integer`, e.g. from `values = [3]`) stays an integer.
 /// Returns an error text (empty on success).
 std::string set_numeric_key(toml::table& root, const std::string& path, double value,

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace biasreg::test {
 
@@ -34,6 +35,19 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+/// The comma-separated fields of a CSV line (a trailing empty one too).
+inline std::vector<std::string> fields_of(const std::string& line) {
+  std::vector<std::string> fields;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    fields.push_back(line.substr(start, comma == std::string::npos ? std::string::npos
+                                                                   : comma - start));
+    if (comma == std::string::npos) return fields;
+    start = comma + 1;
+  }
+}
 
 inline std::string read_file(const std::filesystem::path& path) {
   std::ifstream in(path);

@@ -31,6 +31,25 @@ TEST(SetNumericKey, KeepsTheTypeAndRefusesOddPaths) {
   }
 }
 
+// `key[*]` sets the rest of the path in every table of the array, nested too;
+// a table of the array without the key gains it, a path through none fails.
+TEST(SetNumericKey, StarSetsEveryTableOfTheArray) {
+  toml::table root = toml::parse(
+      "[[scenario]]\nname = \"a\"\n[[scenario.target]]\nheight_m = 1.0\n"
+      "[[scenario.target]]\nname = \"t\"\n"
+      "[[scenario]]\nname = \"b\"\n[[scenario.target]]\nheight_m = 3.0\n");
+  EXPECT_EQ(set_numeric_key(root, "scenario[*].target[*].height_m", 9000.0), "");
+  EXPECT_EQ(root["scenario"][0]["target"][0]["height_m"].value<double>(), 9000.0);
+  EXPECT_EQ(root["scenario"][0]["target"][1]["height_m"].value<double>(), 9000.0);
+  EXPECT_EQ(root["scenario"][1]["target"][0]["height_m"].value<double>(), 9000.0);
+  EXPECT_EQ(set_numeric_key(root, "scenario[1].target[*].height_m", 5.0), "");
+  EXPECT_EQ(root["scenario"][0]["target"][0]["height_m"].value<double>(), 9000.0);
+  EXPECT_EQ(root["scenario"][1]["target"][0]["height_m"].value<double>(), 5.0);
+  for (const char* bad : {"radar[*].x", "scenario[*]", "scenario[**].x", "scenario[*].name"}) {
+    EXPECT_NE(set_numeric_key(root, bad, 1.0), "") << bad;
+  }
+}
+
 // A reference on the radar's stamps to rounding (radar phase 0.3 s, fixes
 // every 0.1 s) pairs each radar report with its fix.
 TEST(PaperPairs, MatchStampsToRounding) {

@@ -92,16 +92,6 @@ TEST(Simulate, EstimateOnItsOutputsFindsTheBiases) {
   }
 }
 
-// The comma-separated fields of a CSV line.
-std::vector<std::string> fields_of(const std::string& line) {
-  std::vector<std::string> fields;
-  std::stringstream row(line);
-  std::string field;
-  while (std::getline(row, field, ',')) fields.push_back(field);
-  if (!line.empty() && line.back() == ',') fields.emplace_back();
-  return fields;
-}
-
 // DESIGN A3, A4 on the earth, the noise at the least sigma: every slant
 // range within 1e-3 m, azimuth within 1e-7 deg and altitude within 1e-3 m
 // of the textbook geometry (ECEF and ENU by their formulas, in the test) of

@@ -3,6 +3,7 @@
 #include <Eigen/LU>
 
 #include "estimators/registration_bound.hpp"
+#include "ml_against_bound.hpp"
 #include "registration_test_helpers.hpp"
 #include "test_helpers.hpp"
 
@@ -79,31 +80,15 @@ TEST(TrajectoryMl, FitMotionRecoversATurn) {
 TEST(TrajectoryMl, ReachesTheBoundOnTheAirTrafficCase) {
   constexpr int kTrials = 60;
   const model::RegistrationSetup truth = test::atc_setup();
-  const auto schedule = sim::report_schedule(truth, 240.0);
-  const Eigen::MatrixXd bound = registration_bound(truth, schedule);
   const model::ParameterLayout layout(truth);
-  const int nb = layout.bias_count();
-  ASSERT_EQ(nb, 8);
-  const Eigen::VectorXd beta = layout.pack(truth).head(nb);
-  model::RegistrationSetup known = truth;  // what the estimator may know
-  for (model::RadarSetup& radar : known.radars) radar.biases.setZero();
-  std::vector<model::Report> reports(schedule.size());
-  Eigen::VectorXd squared = Eigen::VectorXd::Zero(nb);
-  double nees = 0.0;
-  for (int trial = 0; trial < kTrials; ++trial) {
-    sim::generate_reports(truth, schedule, 11, 0, static_cast<std::uint64_t>(trial), reports);
-    const RegistrationEstimate r = estimate_trajectory_ml(known, reports, {});
-    ASSERT_EQ(r.summary.status, Status::converged) << trial;
-    Eigen::VectorXd error = r.x.head(nb) - beta;
-    squared += error.cwiseProduct(error) / kTrials;
-    nees += error.dot(r.bias_covariance.inverse() * error) / kTrials;
+  ASSERT_EQ(layout.bias_count(), 8);
+  const test::AgainstBound r = test::trajectory_ml_against_bound(truth, 240.0, 11, kTrials);
+  EXPECT_EQ(r.not_converged, 0);
+  for (int i = 0; i < layout.bias_count(); ++i) {
+    EXPECT_GE(r.efficiency[i], 0.57) << layout.name(i);
+    EXPECT_LE(r.efficiency[i], 1.30) << layout.name(i);
   }
-  for (int i = 0; i < nb; ++i) {
-    const double efficiency = std::sqrt(squared[i] / bound(i, i));
-    EXPECT_GE(efficiency, 0.57) << layout.name(i);
-    EXPECT_LE(efficiency, 1.30) << layout.name(i);
-  }
-  EXPECT_NEAR(nees, 8.0, 3.9 * std::sqrt(16.0 / kTrials));
+  EXPECT_NEAR(r.nees, 8.0, 3.9 * std::sqrt(16.0 / kTrials));
 }
 
 }  // namespace
