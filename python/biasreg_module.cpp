@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -30,6 +31,7 @@
 #include "app/config/toml_reader.hpp"
 #include "app/io/csv_lines.hpp"
 #include "app/io/input_error.hpp"
+#include "app/io/report_csv.hpp"
 #include "app/io/run_output.hpp"
 #include "app/io/file_lock.hpp"
 #include "app/io/staged_directory.hpp"
@@ -283,11 +285,17 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
   auto optional_column = [&](const char* key) {
     return reports.contains(key) ? column(reports[key], key, n) : Array(std::vector<py::ssize_t>{n});
   };
-  Array range = optional_column("range_m"), bearing = optional_column("bearing_rad");
-  Array x = optional_column("x_m"), y = optional_column("y_m");
-  auto has = [&](const char* key) { return reports.contains(key); };
-  auto cell = [&](bool present, const Array& a, py::ssize_t k) {
-    return present && std::isfinite(a.at(k)) ? number(a.at(k)) : std::string();
+  // The earth's columns (report_csv.hpp) when the reports have them, else the plane's.
+  const bool earth = reports.contains("azimuth_deg") || reports.contains("lat_deg");
+  const std::vector<const char*> keys =
+      earth ? std::vector<const char*>{"range_m", "azimuth_deg", "altitude_m", "lat_deg",
+                                       "lon_deg", "height_m"}
+            : std::vector<const char*>{"range_m", "bearing_rad", "x_m", "y_m"};
+  std::vector<Array> values;
+  for (const char* key : keys) values.push_back(optional_column(key));
+  auto cell = [&](std::size_t c, py::ssize_t k) {
+    return reports.contains(keys[c]) && std::isfinite(values[c].at(k)) ? number(values[c].at(k))
+                                                                       : std::string();
   };
   // A name is text (str() of a number too) of the config's rule: a comma or a
   // line break would change the rows the command reads.
@@ -299,12 +307,12 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
     }
     return name;
   };
-  std::string csv = "time_s,sensor,target,range_m,bearing_rad,x_m,y_m\n";
+  std::string csv = std::string(earth ? app::kEarthReportHeader : app::kReportHeader) + "\n";
   for (py::ssize_t k = 0; k < n; ++k) {
-    csv += fmt::format("{},{},{},{},{},{},{}\n", number(t.at(k)), name_at(sensor, "sensor", k),
-                       name_at(target, "target", k), cell(has("range_m"), range, k),
-                       cell(has("bearing_rad"), bearing, k), cell(has("x_m"), x, k),
-                       cell(has("y_m"), y, k));
+    csv += fmt::format("{},{},{}", number(t.at(k)), name_at(sensor, "sensor", k),
+                       name_at(target, "target", k));
+    for (std::size_t c = 0; c < keys.size(); ++c) csv += "," + cell(c, k);
+    csv += "\n";
   }
   app::GeneralEstimateRequest request;
   request.input_path = scratch.write("arrays", csv);
@@ -418,7 +426,9 @@ py::list parameter_names(const model::RegistrationSetup& setup) {
 class ReportColumns {
  public:
   explicit ReportColumns(const model::RegistrationSetup& setup)
-      : radars_(static_cast<std::int64_t>(setup.radars.size())) {
+      : radars_(static_cast<std::int64_t>(setup.radars.size())),
+        earth_(setup.world.earth),
+        frame_(setup.world.frame()) {
     py::list sensors, targets;
     for (const model::RadarSetup& r : setup.radars) sensors.append(r.name);
     for (const model::ReferenceSetup& r : setup.references) sensors.append(r.name);
@@ -430,6 +440,7 @@ class ReportColumns {
   }
 
   py::dict operator()(std::span<const model::Report> reports) const {
+    if (earth_) return earth_columns(reports);
     const auto n = static_cast<py::ssize_t>(reports.size());
     constexpr double none = std::numeric_limits<double>::quiet_NaN();
     Array time(n), range(n), bearing(n), x(n), y(n);
@@ -467,7 +478,53 @@ class ReportColumns {
   }
 
  private:
+  // On the earth (DESIGN A3, A4) the columns of its report CSV: a radar's
+  // slant range, azimuth in degrees [0, 360) and an SSR's altitude, a fix's
+  // latitude, longitude and height.
+  py::dict earth_columns(std::span<const model::Report> reports) const {
+    const auto n = static_cast<py::ssize_t>(reports.size());
+    constexpr double none = std::numeric_limits<double>::quiet_NaN();
+    constexpr double degree = 3.14159265358979323846 / 180.0;
+    std::array<Array, 7> columns{Array(n), Array(n), Array(n), Array(n),
+                                 Array(n), Array(n), Array(n)};
+    py::array_t<std::int64_t> sensor(n), target(n), kind(n);
+    for (py::ssize_t k = 0; k < n; ++k) {
+      const model::Report& report = reports[static_cast<std::size_t>(k)];
+      const bool radar = report.sensor < radars_;
+      std::array<double, 7> row{report.time_s, none, none, none, none, none, none};
+      if (radar) {
+        double azimuth = std::fmod(report.value[1] / degree, 360.0);
+        if (azimuth < 0.0) azimuth += 360.0;
+        row[1] = report.value[0];
+        row[2] = azimuth >= 360.0 ? 0.0 : azimuth;
+        if (report.value.size() > 2) row[3] = report.value[2];
+      } else {
+        const model::Geodetic g = frame_.geodetic_at(report.value.head<2>(), report.value[2]);
+        row[4] = g.lat_deg;
+        row[5] = g.lon_deg;
+        row[6] = g.height_m;
+      }
+      for (std::size_t c = 0; c < row.size(); ++c) columns[c].mutable_at(k) = row[c];
+      sensor.mutable_at(k) = report.sensor;
+      target.mutable_at(k) = report.target;
+      kind.mutable_at(k) = radar ? 0 : 1;
+    }
+    py::dict out;
+    out["time_s"] = columns[0];
+    out["sensor"] = sensor_names_.attr("take")(sensor);
+    out["target"] = target_names_.attr("take")(target);
+    const char* names[] = {"range_m", "azimuth_deg", "altitude_m", "lat_deg", "lon_deg",
+                           "height_m"};
+    for (std::size_t c = 0; c < 6; ++c) out[names[c]] = columns[c + 1];
+    out["sensor_kind"] = kind_names_.attr("take")(kind);
+    out["sensor_index"] = sensor;
+    out["target_index"] = target;
+    return out;
+  }
+
   std::int64_t radars_;
+  bool earth_;
+  model::EarthFrame frame_;
   py::object sensor_names_, target_names_;  // radars, then references
   py::object kind_names_;
 };
@@ -1004,7 +1061,9 @@ PYBIND11_MODULE(biasreg, m) {
         py::arg("estimator") = "trajectory-ml",
         "Biases of the general model from recorded reports: `reports` is a dict of arrays\n"
         "time_s, sensor and target (names), range_m and bearing_rad (radar rows; NaN elsewhere),\n"
-        "x_m and y_m (reference rows); `sensors` is SENSORS.toml as a path, TOML text or a dict.\n"
+        "x_m and y_m (reference rows); on the earth range_m, azimuth_deg and altitude_m (radar\n"
+        "rows), lat_deg, lon_deg and height_m (fixes).  `sensors` is SENSORS.toml as a path,\n"
+        "TOML text or a dict.\n"
         "Returns the dict of `biasreg estimate --config`'s JSON.");
   m.def("simulate", &simulate, py::arg("config"), py::arg("scenario") = 0, py::arg("trial") = 0,
         "One trial of a config (path, TOML text or dict), exactly the one `run` draws.\n"

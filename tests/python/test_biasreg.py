@@ -681,3 +681,33 @@ def test_a_covariance_that_is_not_positive_definite_has_no_nees():
     out = biasreg.run(QUICK, trials=3, threads=1, estimators={"negative": negative})
     for s in out["scenarios"]:
         assert np.all(np.isnan(s["estimators"]["negative"]["nees"]))
+
+
+CROATIA = os.path.join(SOURCE, "configs", "croatia.toml")
+EARTH_COLUMNS = ("range_m", "azimuth_deg", "altitude_m", "lat_deg", "lon_deg", "height_m")
+
+
+def test_earth_simulate_gives_the_earths_columns_and_estimate_reports_reads_them(tmp_path):
+    # DESIGN A3, A4: a radar row has slant range, azimuth in [0, 360) and the
+    # SSR's altitude; a fix its latitude, longitude and height (NaN elsewhere),
+    # as reports.csv has them; estimate_reports on them finds every bias.
+    s = biasreg.simulate(CROATIA, trial=1)
+    radar = s["sensor_kind"] == "radar"
+    for key in EARTH_COLUMNS:
+        assert s[key].shape == s["time_s"].shape, key
+    assert np.all(np.isfinite(s["range_m"][radar])) and np.all(np.isnan(s["lat_deg"][radar]))
+    assert np.all((s["azimuth_deg"][radar] >= 0.0) & (s["azimuth_deg"][radar] < 360.0))
+    assert np.all(np.abs(s["lat_deg"][~radar] - 45.5) < 2.0)
+    assert "bearing_rad" not in s
+    sensors = tmp_path / "sim"
+    subprocess.run([PROGRAM, "simulate", CROATIA, "--trial", "1", "--out", str(sensors)],
+                   check=True, capture_output=True)
+    e = biasreg.estimate_reports(s, str(sensors / "sensors.toml"))
+    names = [(p["radar"], p["parameter"]) for p in e["parameters"]]
+    assert ("sljeme", "azimuth_bias") in names
+    for p, truth in zip(e["parameters"], s["bias"]):
+        assert abs(p["estimate"] - truth) < 4.5 * p["sigma"], p
+    theirs = command("estimate", "--config", str(sensors / "sensors.toml"), "--input",
+                     str(sensors / "reports.csv"))
+    for p, q in zip(e["parameters"], theirs["parameters"]):
+        assert p["estimate"] == pytest.approx(q["estimate"], rel=1e-9, abs=1e-12), p
