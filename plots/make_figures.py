@@ -17,6 +17,9 @@ A run of the general form (DESIGN 8) gets instead, per scenario:
   errors_<scenario>             RMSE per parameter over time against sqrt(G4)
   nees_<scenario>               NEES over time with its 95 % band (dof = estimated biases)
 and, if the run had a [sweep]: sweep_efficiency (per parameter), sweep_nees
+On the earth ([world] frame = "wgs84", DESIGN A) the geometry is a map (east
+and north in km on the centre's plane) and the errors are in the units ATC
+reads: range bias m, azimuth bias deg, gain m/NM, time bias s.
 """
 import argparse
 import json
@@ -30,6 +33,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 LINESTYLES = ("-", "--", "-.", ":")
+
+# On the earth, each bias in the unit users read: (factor from SI, unit).
+EARTH_UNITS = {"range_bias": (1.0, "m"), "azimuth_bias": (180.0 / np.pi, "deg"),
+               "range_gain": (1852.0, "m/NM"), "time_bias": (1.0, "s")}
 
 
 def read_csv(path):
@@ -270,6 +277,7 @@ def figures_general_sweep(results, summary, out, fmt, written):
 
 def figures_general(results, summary, out, fmt, written):
     radars = summary["radars"]
+    earth = "world" in summary
     covered = set()
     for ref in summary["references"]:
         covered.update(ref["targets"] or ["*"])
@@ -288,8 +296,14 @@ def figures_general(results, summary, out, fmt, written):
             ax.annotate(r["name"], (r["site_m"][0] / 1e3, r["site_m"][1] / 1e3),
                         textcoords="offset points", xytext=(6, 6))
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xlabel("x (km)")
-        ax.set_ylabel("y (km)")
+        if earth:
+            lat, lon = summary["world"]["centre_deg"]
+            ax.plot(0.0, 0.0, "k+", markersize=12)
+            ax.set_xlabel(f"east of {lat:.2f} N {lon:.2f} E (km, azimuthal equidistant)")
+            ax.set_ylabel("north (km)")
+        else:
+            ax.set_xlabel("x (km)")
+            ax.set_ylabel("y (km)")
         ax.set_title(f"{name}: radar sites (triangles) and true tracks (dots: t = 0)")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
@@ -305,13 +319,15 @@ def figures_general(results, summary, out, fmt, written):
         for n, (radar, parameter) in enumerate(keys):
             ax = axes[n // cols][n % cols]
             sel = (e["radar"] == radar) & (e["parameter"] == parameter)
+            factor, unit = EARTH_UNITS.get(parameter, (1.0, "")) if earth else (1.0, "")
             for i, est in enumerate(estimators):
                 rows = e[sel & (e["estimator"] == est)]
-                ax.semilogy(rows["time_s"], rows["rmse"], ls=style(i), color=color(est, i), marker="o",
-                            ms=3, label=est)
+                ax.semilogy(rows["time_s"], factor * rows["rmse"].astype(float), ls=style(i),
+                            color=color(est, i), marker="o", ms=3, label=est)
             first = e[sel & (e["estimator"] == estimators[0])]
-            ax.semilogy(first["time_s"], first["crlb_sqrt"], "k--", label="$\\sqrt{G4}$")
-            ax.set_title(f"{radar}: {parameter}", fontsize=9)
+            ax.semilogy(first["time_s"], factor * first["crlb_sqrt"].astype(float), "k--",
+                        label="$\\sqrt{G4}$")
+            ax.set_title(f"{radar}: {parameter}" + (f" ({unit})" if unit else ""), fontsize=9)
             ax.set_xlabel("time (s)")
             ax.grid(True, which="both", alpha=0.3)
         for n in range(len(keys), rows_n * cols):
