@@ -131,8 +131,8 @@ namespace {
 
 // On the earth (DESIGN A2): a target's height at t = 0 and climb (or its
 // height alone) by a least-squares line through the heights its reports
-// give (fixes first, else the SSR altitudes); 0 when none does (a PSR's
-// plots alone: the solve finds it, where the data determine it).
+// give (fixes first, else the SSR altitudes).
+constexpr double kEnRouteHeight = 9000.0;
 template <class Segment>
 void fit_height(const RegistrationProblem& problem, int target, Segment vertical,
                 StartScratch& scratch) {
@@ -152,7 +152,21 @@ void fit_height(const RegistrationProblem& problem, int target, Segment vertical
     if (!t.empty()) break;
   }
   vertical.setZero();
-  if (t.empty()) return;
+  if (t.empty()) {
+    // No height of its own (a PSR's plots alone): level with the rest of the
+    // traffic, or at an en-route height.  A start level with the radar (0)
+    // is a saddle: the slant range does not change with the height there.
+    double sum = 0.0;
+    long count = 0;
+    for (const model::Report& r : problem.reports()) {
+      if (const auto height = problem.sensors()[r.sensor].located_height(r.value)) {
+        sum += *height;
+        ++count;
+      }
+    }
+    vertical[0] = count > 0 ? sum / static_cast<double>(count) : kEnRouteHeight;
+    return;
+  }
   double tm = 0.0, hm = 0.0;
   for (std::size_t k = 0; k < t.size(); ++k) {
     tm += t[k] / static_cast<double>(t.size());

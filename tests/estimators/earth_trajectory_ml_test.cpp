@@ -23,6 +23,25 @@ TEST(EarthTrajectoryMl, RecoversEveryBiasFromNoiseFreeReports) {
   }
 }
 
+// Two PSRs (no altitude), two of the four aircraft without ADS-B: their
+// heights come from the slant ranges alone.  Started level with the radar
+// the solve sits on a saddle (the slant range does not change with the
+// height there); started at the referenced traffic's height it finds every
+// bias and both heights.
+TEST(EarthTrajectoryMl, PsrOnlyTargetsStartAtTheTrafficsHeight) {
+  model::RegistrationSetup truth = test::earth_setup();
+  for (model::RadarSetup& radar : truth.radars) radar.reports_altitude = false;
+  const auto reports = sim::report_schedule(truth, test::kEarthDuration);
+  const RegistrationEstimate r =
+      estimate_trajectory_ml(model::known_to_estimators(truth), reports, {});
+  EXPECT_EQ(r.summary.status, Status::converged);
+  const model::ParameterLayout layout(truth);
+  const Eigen::VectorXd x = layout.pack(truth);
+  for (int i = 0; i < layout.size(); ++i) {
+    EXPECT_NEAR(r.x[i], x[i], 1e-5 * (1.0 + std::abs(x[i]))) << layout.name(i);
+  }
+}
+
 // M = 60 trials: RMSE^2 / G4 per parameter ~ chi2(60)/60, whose 1e-4
 // quantiles are 0.32 and 1.68, so the efficiency lies in [0.57, 1.30]; the
 // mean NEES over 8 parameters has sd sqrt(2 x 8 / 60) = 0.52, band
