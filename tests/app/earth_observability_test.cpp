@@ -2,10 +2,12 @@
 // docs/reference.md ("What the earth's radars can tell") states it.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <cmath>
 
 #include "app/config/observability.hpp"
 #include "estimators/registration_bound.hpp"
+#include "estimators/trajectory_ml.hpp"
 #include "registration_test_helpers.hpp"
 
 namespace biasreg::app {
@@ -59,6 +61,26 @@ TEST(EarthObservability, OneRadarWithoutAReferenceStillTellsItsRangeBias) {
     const Eigen::MatrixXd bound =
         est::registration_bound(setup, sim::report_schedule(setup, test::kEarthDuration));
     EXPECT_LT(std::sqrt(bound(0, 0)), 100.0) << (ssr ? "ssr" : "psr");
+  }
+}
+
+// Two PSRs without a reference: the heights come from the slant ranges
+// alone, and each radar's range bias, azimuth bias and gain are still told,
+// each fit consistent with its own covariance (NEES over 6 biases below
+// chi2_6's 1e-4 quantile, 27.9, in each of 5 trials).
+TEST(EarthObservability, PsrsWithoutAReferenceTellTheirBiases) {
+  const model::RegistrationSetup truth = without_reference({true, true, true, false}, false, 2);
+  const auto schedule = sim::report_schedule(truth, test::kEarthDuration);
+  const model::ParameterLayout layout(truth);
+  const Eigen::VectorXd beta = layout.pack(truth).head(layout.bias_count());
+  std::vector<model::Report> reports(schedule.size());
+  for (std::uint64_t trial = 0; trial < 5; ++trial) {
+    sim::generate_reports(truth, schedule, 3, 0, trial, reports);
+    const est::RegistrationEstimate r =
+        est::estimate_trajectory_ml(model::known_to_estimators(truth), reports, {});
+    ASSERT_EQ(r.summary.status, est::Status::converged) << trial;
+    const Eigen::VectorXd error = r.x.head(layout.bias_count()) - beta;
+    EXPECT_LT(error.dot(r.bias_covariance.ldlt().solve(error)), 27.9) << trial;
   }
 }
 
