@@ -232,21 +232,13 @@ std::unique_ptr<ConfiguredEstimator> configure_ekf(OptionReader& reader) {
 
 }  // namespace
 
-namespace {
-std::string ekf_unsupported(const model::RegistrationSetup& setup) {
-  return setup.world.earth ? "the filter runs in the plane only; on the earth (frame = \"wgs84\") "
-                             "use trajectory-ml"
-                           : std::string();
-}
-}  // namespace
-
 const EstimatorEntry kEkfEstimator{
     "ekf",
     "augmented-state EKF / UKF, the biases in the filter state (DESIGN X2; general model G7)",
     kEkfOptions,
     configure_ekf,
     ConfiguredEkf::kModels,
-    ekf_unsupported,
+    nullptr,
     false};  // overconfident along weak directions (DESIGN G9): NEES 29-166 against 4
 BIASREG_REGISTER_ESTIMATOR(kEkfEstimator, 50);
 

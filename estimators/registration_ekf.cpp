@@ -6,6 +6,7 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "estimators/goodness_of_fit.hpp"
 #include "model/radar_model.hpp"
@@ -14,7 +15,14 @@ namespace biasreg::est {
 namespace {
 
 // The states one radar update touches: a target's p and v, its radar's biases.
-constexpr int kMaxSub = 4 + model::kBiasKinds;
+constexpr int kMaxSub = 6 + model::kBiasKinds;
+// A target's p and v (4 or 6), and a state of the map from two reports.
+constexpr int kMaxTargetStates = 6;
+using TargetState = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxTargetStates, 1>;
+using TargetBlock = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxTargetStates,
+                                  kMaxTargetStates>;
+// The height of a target first seen without one (a PSR's plots), and its sigma.
+constexpr double kUnseenHeight = 9000.0, kUnseenHeightSigma = 3000.0;
 using SubMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxSub, kMaxSub>;
 using SubVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxSub, 1>;
 
@@ -24,12 +32,16 @@ RegistrationEkf::RegistrationEkf(const model::RegistrationSetup& setup,
                                  const RegistrationEkfOptions& options)
     : setup_(setup), layout_(setup_), sensors_(setup_), options_(options) {
   const int targets = static_cast<int>(setup_.targets.size());
-  bias_offset_ = 4 * targets;
+  axes_ = setup_.world.earth ? 3 : 2;
+  target_states_ = 2 * axes_;
+  bias_offset_ = target_states_ * targets;
   const int n = bias_offset_ + layout_.bias_count();
   x_.setZero(n);
   P_.setZero(n, n);
   PHt_.setZero(n, 2);
   K_.setZero(n, 2);
+  PHt3_.setZero(n, 3);
+  K3_.setZero(n, 3);
   stage_.assign(static_cast<std::size_t>(targets), 0);
   referenced_.assign(static_cast<std::size_t>(targets), false);
   for (const model::ReferenceSetup& reference : setup_.references) {
@@ -69,10 +81,11 @@ model::RadarBiases RegistrationEkf::sensor_biases(int sensor) const {
   return b;
 }
 
-Eigen::Matrix2d RegistrationEkf::noise(const model::Report& report) const {
+template <int R>
+Eigen::Matrix<double, R, R> RegistrationEkf::noise(const model::Report& report) const {
   const model::SensorModel& sensor = sensors_[report.sensor];
-  assert(sensor.dimension() == 2);  // the filter's updates are 2-row
-  return Eigen::Vector2d(sensor.noise().variance()).asDiagonal();
+  assert(sensor.dimension() == R);
+  return Eigen::Matrix<double, R, 1>(sensor.noise().variance()).asDiagonal();
 }
 
 void RegistrationEkf::predict_to(double time_s) {
@@ -90,17 +103,17 @@ void RegistrationEkf::predict_to(double time_s) {
         setup_.targets[static_cast<std::size_t>(j)].kind == model::MotionKind::stationary) {
       continue;
     }
-    const int o = target_offset(j);
+    const int o = target_offset(j), a = axes_;
     // x <- F x, P <- F P F' + Q with F = [I dt I; 0 I] on the target's block.
-    x_.segment<2>(o) += dt * x_.segment<2>(o + 2);
-    P_.middleRows<2>(o) += dt * P_.middleRows<2>(o + 2);
-    P_.middleCols<2>(o) += dt * P_.middleCols<2>(o + 2);
+    x_.segment(o, a) += dt * x_.segment(o + a, a);
+    P_.middleRows(o, a) += dt * P_.middleRows(o + a, a);
+    P_.middleCols(o, a) += dt * P_.middleCols(o + a, a);
     const double dt2 = dt * dt;
-    for (int axis = 0; axis < 2; ++axis) {
+    for (int axis = 0; axis < a; ++axis) {
       P_(o + axis, o + axis) += q * dt2 * dt2 / 4.0;
-      P_(o + axis, o + 2 + axis) += q * dt2 * dt / 2.0;
-      P_(o + 2 + axis, o + axis) += q * dt2 * dt / 2.0;
-      P_(o + 2 + axis, o + 2 + axis) += q * dt2;
+      P_(o + axis, o + a + axis) += q * dt2 * dt / 2.0;
+      P_(o + a + axis, o + axis) += q * dt2 * dt / 2.0;
+      P_(o + a + axis, o + a + axis) += q * dt2;
     }
   }
 }
@@ -109,7 +122,11 @@ void RegistrationEkf::add(const model::Report& report) {
   predict_to(report.time_s);
   const std::size_t j = static_cast<std::size_t>(report.target);
   if (stage_[j] == 2) {
-    update(report);
+    if (sensors_[report.sensor].dimension() == 2) {
+      update<2>(report);
+    } else {
+      update<3>(report);
+    }
     return;
   }
   // A target a reference reports enters from the reference's fixes (linear);
@@ -134,8 +151,10 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
                                  const model::Report& second) {
   const bool stationary =
       setup_.targets[static_cast<std::size_t>(target)].kind == model::MotionKind::stationary;
-  // Inputs: z1 (2), z2 (2), then the bias states the reports depend on.
-  // Two reports' radars' estimated biases at most.
+  const bool same = stage_[static_cast<std::size_t>(target)] == 0;  // one report twice
+  const int a = axes_, D = target_states_;
+  // Inputs: z1, z2 (2 or 3 rows each), then the bias states the reports
+  // depend on: two reports' radars' estimated biases at most.
   int bias_states[2 * model::kBiasKinds] = {}, m = 0;
   for (const model::Report* r : {&first, &second}) {
     for (int k = 0; k < model::kBiasKinds; ++k) {
@@ -145,48 +164,65 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
       }
     }
   }
-  auto position_at = [&](const model::Report& r, const model::Measurement& z, double& time_s,
-                         double& tau) {
+  // A report's place at its measured time: on the earth its height too,
+  // when the report gives one.
+  bool height_seen = true;
+  auto place_at = [&](const model::Report& r, const model::Measurement& z, double& time_s,
+                      double& tau) {
     const model::SensorModel& sensor = sensors_[r.sensor];
     const model::RadarBiases b = sensor_biases(r.sensor);
     tau = b[static_cast<int>(model::BiasKind::time_bias)];
     time_s = sensor.measured_time(r.time_s, b);
-    return sensor.locate(z, b);
+    model::Place place;
+    place << sensor.locate(z, b), 0.0;
+    if (a == 3) {
+      const std::optional<double> height = sensor.located_height(z);
+      height_seen = height_seen && height.has_value();
+      place[2] = height.value_or(kUnseenHeight);
+    }
+    return place;
   };
   model::Measurement z1 = first.value, z2 = second.value;
-  auto map = [&](Eigen::Vector4d& out) {
+  const int d1 = static_cast<int>(z1.size()), d2 = static_cast<int>(z2.size());
+  auto map = [&](TargetState& out) {
     double t1, tau1, t2, tau2;
-    const Eigen::Vector2d g1 = position_at(first, z1, t1, tau1);
-    const Eigen::Vector2d g2 = position_at(second, z2, t2, tau2);
+    const model::Place g1 = place_at(first, z1, t1, tau1);
+    const model::Place g2 = place_at(second, z2, t2, tau2);
+    out.setZero(D);
     if (stationary) {
-      out << g2, 0.0, 0.0;
+      out.head(a) = g2.head(a);
       return true;
     }
     const double dt = t2 - t1;
     if (!(std::abs(dt) > 1e-6)) return false;
-    const Eigen::Vector2d v = (g2 - g1) / dt;
-    out << g2 + v * tau2, v;
+    const model::Place v = (g2 - g1) / dt;
+    out.head(a) = (g2 + v * tau2).head(a);
+    out.segment(a, a) = v.head(a);
     return true;
   };
-  Eigen::Vector4d state;
+  TargetState state;
   if (!map(state)) return;  // no later measured time yet: wait for another report
   // Steps: a thousandth of each input's sigma.
-  Eigen::Matrix4d J_z = Eigen::Matrix4d::Zero();
-  Eigen::Matrix<double, 4, 2 * model::kBiasKinds> J_b =
-      Eigen::Matrix<double, 4, 2 * model::kBiasKinds>::Zero();
-  const Eigen::Matrix2d R1 = noise(first), R2 = noise(second);
-  const Eigen::Vector4d z_step(1e-3 * std::sqrt(R1(0, 0)), 1e-3 * std::sqrt(R1(1, 1)),
-                               1e-3 * std::sqrt(R2(0, 0)), 1e-3 * std::sqrt(R2(1, 1)));
-  Eigen::Vector4d plus, minus;
-  for (int k = 0; k < 4; ++k) {
-    model::Measurement& z = k < 2 ? z1 : z2;
-    const double saved = z[k % 2];
-    z[k % 2] = saved + z_step[k];
+  constexpr int kMaxInputs = 2 * model::kMaxMeasurement;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxTargetStates, kMaxInputs> J_z(
+      D, d1 + d2);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxTargetStates,
+                2 * model::kBiasKinds>
+      J_b = Eigen::MatrixXd::Zero(D, 2 * model::kBiasKinds);
+  const model::Measurement var1 = sensors_[first.sensor].noise().variance();
+  const model::Measurement var2 = sensors_[second.sensor].noise().variance();
+  TargetState plus, minus;
+  for (int k = 0; k < d1 + d2; ++k) {
+    model::Measurement& z = k < d1 ? z1 : z2;
+    const int row = k < d1 ? k : k - d1;
+    const double step = 1e-3 * std::sqrt(k < d1 ? var1[row] : var2[row]);
+    const double saved = z[row];
+    z[row] = saved + step;
     map(plus);
-    z[k % 2] = saved - z_step[k];
+    z[row] = saved - step;
     map(minus);
-    z[k % 2] = saved;
-    J_z.col(k) = (plus - minus) / (2.0 * z_step[k]);
+    z[row] = saved;
+    J_z.col(k) = (plus - minus) / (2.0 * step);
   }
   for (int c = 0; c < m; ++c) {
     const int s = bias_states[c];
@@ -198,36 +234,40 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
     x_[s] = saved;
     J_b.col(c) = (plus - minus) / (2.0 * step);
   }
-  if (stage_[static_cast<std::size_t>(target)] == 0) J_z.rightCols<2>() += J_z.leftCols<2>();
+  if (same) J_z.rightCols(d2) += J_z.leftCols(d1);
   // The new block's covariance and its cross-covariance with every state,
   // through the biases: P_tx = J_b P_bx.
   const int o = target_offset(target);
-  Eigen::Matrix4d R = Eigen::Matrix4d::Zero();
-  R.topLeftCorner<2, 2>() =
-      stage_[static_cast<std::size_t>(target)] == 0 ? Eigen::Matrix2d::Zero() : R1;
-  R.bottomRightCorner<2, 2>() = R2;
-  Eigen::Matrix4d block = J_z * R * J_z.transpose();
-  for (int a = 0; a < m; ++a) {
-    for (int b = 0; b < m; ++b) {
-      block.noalias() += J_b.col(a) * P_(bias_states[a], bias_states[b]) * J_b.col(b).transpose();
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxInputs, 1> R(d1 + d2);
+  R << (same ? model::Measurement(model::Measurement::Zero(d1)) : var1), var2;
+  TargetBlock block = J_z * R.asDiagonal() * J_z.transpose();
+  for (int i = 0; i < m; ++i) {
+    for (int k = 0; k < m; ++k) {
+      block.noalias() += J_b.col(i) * P_(bias_states[i], bias_states[k]) * J_b.col(k).transpose();
     }
   }
-  for (int col = 0; col < P_.cols(); ++col) {
-    Eigen::Vector4d cross = Eigen::Vector4d::Zero();
-    for (int a = 0; a < m; ++a) cross += J_b.col(a) * P_(bias_states[a], col);
-    P_.block<4, 1>(o, col) = cross;
-    P_.block<1, 4>(col, o) = cross.transpose();
+  if (a == 3 && !height_seen) {  // a height no report gave: the prior's
+    block(2, 2) += kUnseenHeightSigma * kUnseenHeightSigma;
   }
-  P_.block<4, 4>(o, o) = 0.5 * (block + block.transpose());
-  x_.segment<4>(o) = state;
+  for (int col = 0; col < P_.cols(); ++col) {
+    TargetState cross = TargetState::Zero(D);
+    for (int i = 0; i < m; ++i) cross += J_b.col(i) * P_(bias_states[i], col);
+    P_.block(o, col, D, 1) = cross;
+    P_.block(col, o, 1, D) = cross.transpose();
+  }
+  P_.block(o, o, D, D) = 0.5 * (block + block.transpose());
+  x_.segment(o, D) = state;
   stage_[static_cast<std::size_t>(target)] = 2;
 }
 
+template <int R>
 void RegistrationEkf::update(const model::Report& report) {
+  using Vector = Eigen::Matrix<double, R, 1>;
+  using Matrix = Eigen::Matrix<double, R, R>;
   const model::SensorModel& sensor = sensors_[report.sensor];
   const model::DiagonalNoise& noise_model = sensor.noise();
   if (sensor.has_biases()) ++biased_updates_;
-  const int o = target_offset(report.target);
+  const int o = target_offset(report.target), a = axes_;
   const bool moving =
       setup_.targets[static_cast<std::size_t>(report.target)].kind != model::MotionKind::stationary;
   const model::RadarBiases b = sensor_biases(report.sensor);
@@ -235,7 +275,7 @@ void RegistrationEkf::update(const model::Report& report) {
   // The states the report depends on, and d z / d those.
   count_ = 0;
   int bias_kind[model::kBiasKinds], biases = 0;
-  for (int k = 0; k < (moving ? 4 : 2); ++k) index_[count_++] = o + k;
+  for (int k = 0; k < (moving ? 2 * a : a); ++k) index_[count_++] = o + k;
   for (int k = 0; k < model::kBiasKinds; ++k) {
     const int i = layout_.sensor_bias_index(report.sensor, static_cast<model::BiasKind>(k));
     if (i >= 0) {
@@ -243,13 +283,19 @@ void RegistrationEkf::update(const model::Report& report) {
       index_[count_++] = bias_state(i);
     }
   }
-  const Eigen::Matrix2d R = noise(report);
-  auto measure = [&](const Eigen::Vector2d& p, const Eigen::Vector2d& v,
+  Eigen::MatrixXd& PHt = R == 2 ? PHt_ : PHt3_;
+  Eigen::MatrixXd& K = R == 2 ? K_ : K3_;
+  const Matrix noise_covariance = noise<R>(report);
+  auto measure = [&](const model::Place& p, const model::Place& v,
                      const model::RadarBiases& biases_now) {
-    return Eigen::Vector2d(sensor.measure(p - v * biases_now[tau], v, biases_now));
+    return Vector(sensor.measure(p - v * biases_now[tau], v, biases_now));
   };
-  Eigen::Vector2d innovation;
-  Eigen::Matrix2d S = R;
+  // The target's place and rate (the plane's height 0).
+  model::Place p = model::Place::Zero(), v = model::Place::Zero();
+  p.head(a) = x_.segment(o, a);
+  v.head(a) = x_.segment(o + a, a);
+  Vector innovation;
+  Matrix S = noise_covariance;
   // Unscented: sigma points of the sub-state s (alpha 1, beta 2, kappa 0),
   // from the Cholesky factor of its covariance scaled to unit diagonal, so
   // states known to metres and biases known to kilometres factorise together.
@@ -258,92 +304,97 @@ void RegistrationEkf::update(const model::Report& report) {
     SubVector s(m), scale = SubVector::Ones(m);
     SubMatrix C(m, m);
     bool usable = true;
-    for (int a = 0; a < m; ++a) {
-      s[a] = x_[index_[a]];
-      const double variance = P_(index_[a], index_[a]);
+    for (int i = 0; i < m; ++i) {
+      s[i] = x_[index_[i]];
+      const double variance = P_(index_[i], index_[i]);
       usable = usable && variance > 0.0 && std::isfinite(variance);
-      if (usable) scale[a] = std::sqrt(variance);
+      if (usable) scale[i] = std::sqrt(variance);
     }
-    for (int a = 0; a < m && usable; ++a) {
-      for (int c = 0; c < m; ++c) C(a, c) = P_(index_[a], index_[c]) / (scale[a] * scale[c]);
+    for (int i = 0; i < m && usable; ++i) {
+      for (int c = 0; c < m; ++c) C(i, c) = P_(index_[i], index_[c]) / (scale[i] * scale[c]);
     }
     const Eigen::LLT<SubMatrix> llt(C);
     usable = usable && llt.info() == Eigen::Success;
     if (usable) {
       const SubMatrix L = scale.asDiagonal() * SubMatrix(llt.matrixL()) * std::sqrt(m);
+      const int motion = moving ? 2 * a : a;
       auto at_point = [&](const SubVector& chi) {
-        Eigen::Vector2d p = chi.head<2>(), v = Eigen::Vector2d::Zero();
-        if (moving) v = chi.segment<2>(2);
+        model::Place pp = model::Place::Zero(), vv = model::Place::Zero();
+        pp.head(a) = chi.head(a);
+        if (moving) vv.head(a) = chi.segment(a, a);
         model::RadarBiases bb = b;
-        for (int a = 0; a < biases; ++a) bb[bias_kind[a]] = chi[(moving ? 4 : 2) + a];
-        return measure(p, v, bb);
+        for (int i = 0; i < biases; ++i) bb[bias_kind[i]] = chi[motion + i];
+        return measure(pp, vv, bb);
       };
-      const Eigen::Vector2d centre = at_point(s);
+      const Vector centre = at_point(s);
       const double w = 1.0 / (2.0 * m);
-      Eigen::Vector2d z_mean = Eigen::Vector2d::Zero();
-      Eigen::Matrix<double, 2, 2 * kMaxSub + 1> Z;
+      Vector z_mean = Vector::Zero();
+      Eigen::Matrix<double, R, 2 * kMaxSub + 1> Z;
       Eigen::Matrix<double, kMaxSub, 2 * kMaxSub + 1> D;  // chi - s
       for (int i = 0; i < 2 * m + 1; ++i) {
         SubVector delta = SubVector::Zero(m);
         if (i > 0) delta = (i <= m ? 1.0 : -1.0) * L.col((i - 1) % m);
-        const Eigen::Vector2d zi = at_point(s + delta);
-        for (int r = 0; r < 2; ++r) {  // angles about the centre point's
+        const Vector zi = at_point(s + delta);
+        for (int r = 0; r < R; ++r) {  // angles about the centre point's
           Z(r, i) = noise_model.wraps(r) ? centre[r] + model::wrap_angle(zi[r] - centre[r]) : zi[r];
         }
         D.col(i).head(m) = delta;
         if (i > 0) z_mean += w * Z.col(i);
       }
-      Eigen::Matrix<double, kMaxSub, 2> Psz = Eigen::Matrix<double, kMaxSub, 2>::Zero();
+      Eigen::Matrix<double, kMaxSub, R> Psz = Eigen::Matrix<double, kMaxSub, R>::Zero();
       for (int i = 0; i < 2 * m + 1; ++i) {
         const double wc = i == 0 ? 2.0 : w;
-        const Eigen::Vector2d dz = Z.col(i) - z_mean;
+        const Vector dz = Z.col(i) - z_mean;
         S.noalias() += wc * dz * dz.transpose();
         Psz.topRows(m).noalias() += wc * D.col(i).head(m) * dz.transpose();
       }
       // Cross-covariance of every state with z through the sub-state:
       // P_xz = P_xs Pss^-1 Psz, Pss^-1 = D^-1 C^-1 D^-1.
-      const SubMatrix G = scale.cwiseInverse().asDiagonal() *
-                          llt.solve(SubMatrix(scale.cwiseInverse().asDiagonal() * Psz.topRows(m)));
-      PHt_.setZero();
-      for (int a = 0; a < m; ++a) PHt_.noalias() += P_.col(index_[a]) * G.row(a);
+      const Eigen::Matrix<double, Eigen::Dynamic, R, 0, kMaxSub, R> G =
+          scale.cwiseInverse().asDiagonal() *
+          llt.solve(SubMatrix(scale.cwiseInverse().asDiagonal() * Psz.topRows(m)));
+      PHt.setZero();
+      for (int i = 0; i < m; ++i) PHt.noalias() += P_.col(index_[i]) * G.row(i);
       innovation = noise_model.difference(report.value, z_mean);
-      correct(innovation, S);
+      correct<R>(innovation, S, PHt, K);
       return;
     }
-    S = R;  // not factorisable: the extended update below
+    S = noise_covariance;  // not factorisable: the extended update below
   }
-  const Eigen::Vector2d p = x_.segment<2>(o), v = x_.segment<2>(o + 2);
   model::PositionJacobian J_h_p;
   model::BiasJacobian J_h_b;
   const model::Measurement h = sensor.measure(p - v * b[tau], v, b, &J_h_p, &J_h_b);
-  H_.setZero();
-  H_.leftCols<2>() = J_h_p.topRows<2>();
-  int c = 2;
+  Eigen::Matrix<double, R, kMaxTouched> H = Eigen::Matrix<double, R, kMaxTouched>::Zero();
+  H.leftCols(a) = J_h_p.topLeftCorner(R, a);
+  int c = a;
   if (moving) {
-    H_.block<2, 2>(0, 2) = -b[tau] * J_h_p.topRows<2>();
-    c = 4;
+    H.middleCols(a, a) = -b[tau] * J_h_p.topLeftCorner(R, a);
+    c = 2 * a;
   }
-  for (int a = 0; a < biases; ++a) H_.col(c + a) = J_h_b.col(bias_kind[a]).head<2>();
+  for (int i = 0; i < biases; ++i) H.col(c + i) = J_h_b.col(bias_kind[i]).template head<R>();
   innovation = noise_model.difference(report.value, h);
-  PHt_.setZero();
-  for (int a = 0; a < count_; ++a) PHt_.noalias() += P_.col(index_[a]) * H_.col(a).transpose();
-  for (int a = 0; a < count_; ++a) {
+  PHt.setZero();
+  for (int i = 0; i < count_; ++i) PHt.noalias() += P_.col(index_[i]) * H.col(i).transpose();
+  for (int i = 0; i < count_; ++i) {
     for (int c2 = 0; c2 < count_; ++c2) {
-      S.noalias() += H_.col(a) * P_(index_[a], index_[c2]) * H_.col(c2).transpose();
+      S.noalias() += H.col(i) * P_(index_[i], index_[c2]) * H.col(c2).transpose();
     }
   }
-  correct(innovation, S);
+  correct<R>(innovation, S, PHt, K);
 }
 
-void RegistrationEkf::correct(const Eigen::Vector2d& innovation, const Eigen::Matrix2d& S) {
+template <int R>
+void RegistrationEkf::correct(const Eigen::Matrix<double, R, 1>& innovation,
+                              const Eigen::Matrix<double, R, R>& S, Eigen::MatrixXd& PHt,
+                              Eigen::MatrixXd& K) {
   const double det = S.determinant();
   if (!(det > 0.0) || !std::isfinite(det)) return;
-  const Eigen::Matrix2d S_inverse = S.inverse();
+  const Eigen::Matrix<double, R, R> S_inverse = S.inverse();
   innovation_cost_ += innovation.dot(S_inverse * innovation);  // DESIGN G8
-  innovation_dof_ += 2.0;
-  K_.noalias() = PHt_ * S_inverse;
-  x_.noalias() += K_ * innovation;
-  P_.noalias() -= K_ * PHt_.transpose();
+  innovation_dof_ += R;
+  K.noalias() = PHt * S_inverse;
+  x_.noalias() += K * innovation;
+  P_.noalias() -= K * PHt.transpose();
   // Keep P symmetric against rounding (P -= K S K' is symmetric in exact arithmetic).
   for (Eigen::Index c = 0; c < P_.cols(); ++c) {
     for (Eigen::Index r = c + 1; r < P_.rows(); ++r) {

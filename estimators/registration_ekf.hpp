@@ -1,12 +1,15 @@
 // The augmented-state filter on the general model.  DESIGN G7.
 //
 // State: every target's (p, v) at the current time, then every estimated bias
-// (model::ParameterLayout's order).  Reports are processed in stamp order:
+// (model::ParameterLayout's order).  In the plane p = (x, y); on the earth
+// (DESIGN A5) p = (x, y, h), the target's point on the centre's plane and its
+// height, the coordinates of its track (the centre's plane is its east and
+// north to within the projection's scale), v their rates.  Reports are processed in stamp order:
 //   predict  every target to the stamp, nearly constant velocity with white
 //            acceleration sigma_a per axis (stationary targets keep v = 0 and
 //            no process noise);
-//   radar    DESIGN G1 with p(t - tau) = p - v tau (exact for constant
-//            velocity), range gain and offsets; bearing innovation wrapped;
+//   radar    DESIGN G1 (A3) with p(t - tau) = p - v tau (exact for constant
+//            velocity), range gain and offsets; angle innovation wrapped;
 //   reference  z = p + n, linear.
 // The radar update is the EKF's linearisation or, with `unscented`, the
 // unscented transform over the states the report depends on (the target's and
@@ -21,8 +24,10 @@
 // positions at their measured times (a radar report converted with the
 // current bias estimate), v = (g2 - g1) / (t2 - tau2 - t1 + tau1), p = g2 + v
 // tau2, with the covariance of that map (numerical Jacobians) over the two
-// reports' noise and the bias states, cross-covariances included.  The biases
-// start at 0 (known ones are not states) with the prior sigmas.
+// reports' noise and the bias states, cross-covariances included.  On the
+// earth the height comes from the reports (a fix's, an SSR's altitude) or,
+// from a PSR's alone, is 9 km with a sigma of 3 km.  The biases start at 0
+// (known ones are not states) with the prior sigmas.
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -68,24 +73,30 @@ class RegistrationEkf {
   const Eigen::MatrixXd& covariance() const { return P_; }
 
  private:
-  int target_offset(int target) const { return 4 * target; }
+  int target_offset(int target) const { return target_states_ * target; }
   int bias_state(int bias) const { return bias_offset_ + bias; }
   /// A sensor's biases at the filter's state (a sensor without biases: 0).
   model::RadarBiases sensor_biases(int sensor) const;
-  /// The report's noise covariance, from its sensor's noise model.
-  Eigen::Matrix2d noise(const model::Report& report) const;
+  /// The report's noise covariance (R rows), from its sensor's noise model.
+  template <int R>
+  Eigen::Matrix<double, R, R> noise(const model::Report& report) const;
   void predict_to(double time_s);
   void initialize(int target, const model::Report& first, const model::Report& second);
   /// The update by one report of a target in the filter, through its
-  /// sensor's measurement model.
+  /// sensor's measurement model, for a sensor of R rows.
+  template <int R>
   void update(const model::Report& report);
-  /// x += K nu, P -= K S K' for a 2-row measurement over the states `index`.
-  void correct(const Eigen::Vector2d& innovation, const Eigen::Matrix2d& S);
+  /// x += K nu, P -= K S K' for an R-row measurement, P H' in `PHt`.
+  template <int R>
+  void correct(const Eigen::Matrix<double, R, 1>& innovation, const Eigen::Matrix<double, R, R>& S,
+               Eigen::MatrixXd& PHt, Eigen::MatrixXd& K);
 
   model::RegistrationSetup setup_;
   model::ParameterLayout layout_;
   model::Sensors sensors_;
   RegistrationEkfOptions options_;
+  int axes_ = 2;           ///< of p: 2 in the plane, 3 on the earth
+  int target_states_ = 4;  ///< p and v
   int bias_offset_ = 0;
   Eigen::VectorXd x_;
   Eigen::MatrixXd P_;
@@ -98,12 +109,11 @@ class RegistrationEkf {
   std::vector<bool> referenced_;  // per target: a reference reports it
   std::vector<model::Report> first_;
   // One update's work: the states it touches (a target's p and v, its
-  // radar's estimated biases), H over them, P H', the gain.
-  static constexpr int kMaxTouched = 4 + model::kBiasKinds;
+  // radar's estimated biases), P H' and the gain (2 and 3 rows).
+  static constexpr int kMaxTouched = 6 + model::kBiasKinds;
   int index_[kMaxTouched] = {};
   int count_ = 0;
-  Eigen::Matrix<double, 2, kMaxTouched> H_;
-  Eigen::MatrixXd PHt_, K_;
+  Eigen::MatrixXd PHt_, K_, PHt3_, K3_;
   RegistrationEstimate result_;
 };
 

@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
-#include <stdexcept>
+#include <numbers>
 
 #include "model/angles.hpp"
 #include "model/earth_radar_model.hpp"
@@ -59,14 +59,15 @@ Measurement PlaneRadarModel::predict(MotionKind kind, const MotionParameters& th
   return h.z;
 }
 
-Measurement PlaneRadarModel::measure(const Eigen::Vector2d& position_m,
-                                     const Eigen::Vector2d& velocity_mps,
+Measurement PlaneRadarModel::measure(const Place& position, const Place& velocity,
                                      const RadarBiases& biases, PositionJacobian* J_h_p,
                                      BiasJacobian* J_h_b) const {
+  const Eigen::Vector2d position_m = position.head<2>();
   if (J_h_p == nullptr && J_h_b == nullptr) {
     return radar_measurement(site_m_, position_m, biases);
   }
-  const RadarPrediction h = predict_radar(site_m_, position_m, velocity_mps, biases);
+  const RadarPrediction h =
+      predict_radar(site_m_, position_m, Eigen::Vector2d(velocity.head<2>()), biases);
   if (J_h_p != nullptr) {
     set_plane_rows(*J_h_p, h.J_z_p);
   }
@@ -95,15 +96,15 @@ Measurement PlaneReferenceModel::predict(MotionKind kind, const MotionParameters
   return state.position_m;
 }
 
-Measurement PlaneReferenceModel::measure(const Eigen::Vector2d& position_m,
-                                         const Eigen::Vector2d&, const RadarBiases&,
-                                         PositionJacobian* J_h_p, BiasJacobian* J_h_b) const {
+Measurement PlaneReferenceModel::measure(const Place& position, const Place&,
+                                         const RadarBiases&, PositionJacobian* J_h_p,
+                                         BiasJacobian* J_h_b) const {
   if (J_h_p != nullptr) {
     J_h_p->setZero();
-    J_h_p->topRows<2>().setIdentity();
+    J_h_p->topLeftCorner<2, 2>().setIdentity();
   }
   if (J_h_b != nullptr) J_h_b->setZero();
-  return position_m;
+  return position.head<2>();
 }
 
 Eigen::Vector2d PlaneReferenceModel::locate(const Measurement& z, const RadarBiases&) const {
@@ -117,9 +118,10 @@ double climb_of(MotionKind kind, const MotionParameters& theta) {
   return kind == MotionKind::stationary ? 0.0 : theta[parameter_count(kind) + 1];
 }
 
-[[noreturn]] void no_plane_position() {
-  throw std::logic_error("a sensor on the earth has no plane position model (the filters "
-                         "run in the plane only)");
+// [0, 2 pi), as predict_earth_report reports an azimuth.
+double azimuth_in_circle(double azimuth) {
+  azimuth -= 2.0 * std::numbers::pi * std::floor(azimuth / (2.0 * std::numbers::pi));
+  return azimuth >= 2.0 * std::numbers::pi ? 0.0 : azimuth;
 }
 
 }  // namespace
@@ -159,10 +161,39 @@ Measurement EarthRadarModel::predict(MotionKind kind, const MotionParameters& th
   return p.z.head(rows);
 }
 
-Measurement EarthRadarModel::measure(const Eigen::Vector2d&, const Eigen::Vector2d&,
-                                     const RadarBiases&, PositionJacobian*,
-                                     BiasJacobian*) const {
-  no_plane_position();
+Measurement EarthRadarModel::measure(const Place& position, const Place& velocity,
+                                     const RadarBiases& biases, PositionJacobian* J_h_p,
+                                     BiasJacobian* J_h_b) const {
+  const double dr = biases[0], dth = biases[1], g = biases[2];
+  const bool jacobians = J_h_p != nullptr || J_h_b != nullptr;
+  Eigen::Matrix3d J_p_xyh;
+  const Eigen::Vector3d p =
+      frame_.ecef_at(position.head<2>(), position[2], jacobians ? &J_p_xyh : nullptr);
+  Eigen::Matrix<double, 2, 3> J_za_p;
+  const Eigen::Vector2d za = site_.slant_azimuth(p, jacobians ? &J_za_p : nullptr);
+  const int rows = dimension();
+  Measurement z(rows);
+  z[0] = (1.0 + g) * za[0] + dr;  // DESIGN A3
+  z[1] = azimuth_in_circle(za[1] + dth);
+  if (rows == 3) z[2] = position[2];
+  if (!jacobians) return z;
+  Eigen::Matrix3d J_z_xyh = Eigen::Matrix3d::Zero();
+  J_z_xyh.topRows<2>() = J_za_p * J_p_xyh;
+  J_z_xyh.row(0) *= 1.0 + g;
+  J_z_xyh(2, 2) = 1.0;
+  if (rows == 2) J_z_xyh.row(2).setZero();
+  if (J_h_p != nullptr) {
+    J_h_p->setZero();
+    J_h_p->topRows<3>() = J_z_xyh;
+  }
+  if (J_h_b != nullptr) {
+    J_h_b->setZero();
+    (*J_h_b)(0, 0) = 1.0;
+    (*J_h_b)(1, 1) = 1.0;
+    (*J_h_b)(0, 2) = za[0];
+    J_h_b->block<3, 1>(0, 3) = -J_z_xyh * velocity;  // the time bias moves the measured time back
+  }
+  return z;
 }
 
 Eigen::Vector2d EarthRadarModel::locate(const Measurement& z, const RadarBiases& biases) const {
@@ -212,10 +243,15 @@ Measurement EarthReferenceModel::predict(MotionKind kind, const MotionParameters
   return z;
 }
 
-Measurement EarthReferenceModel::measure(const Eigen::Vector2d&, const Eigen::Vector2d&,
-                                         const RadarBiases&, PositionJacobian*,
-                                         BiasJacobian*) const {
-  no_plane_position();
+Measurement EarthReferenceModel::measure(const Place& position, const Place&,
+                                         const RadarBiases&, PositionJacobian* J_h_p,
+                                         BiasJacobian* J_h_b) const {
+  if (J_h_p != nullptr) {
+    J_h_p->setZero();
+    J_h_p->topRows<3>().setIdentity();
+  }
+  if (J_h_b != nullptr) J_h_b->setZero();
+  return position;
 }
 
 Eigen::Vector2d EarthReferenceModel::locate(const Measurement& z, const RadarBiases&) const {

@@ -41,8 +41,12 @@ inline constexpr int kJacobianRows = (kMaxMeasurement + 1) / 2 * 2;
 using MotionJacobian = Eigen::Matrix<double, kJacobianRows, kMaxMotionParameters>;
 /// d h / d (the sensor's biases, in bias-table order).
 using BiasJacobian = Eigen::Matrix<double, kJacobianRows, kBiasKinds>;
-/// d h / d (a target's position in the plane at the measured time).
-using PositionJacobian = Eigen::Matrix<double, kJacobianRows, 2>;
+/// A target's place for the filters (DESIGN G7, A5): (x, y) on the plane
+/// and, on the earth, its height above the ellipsoid (the plane's sensors
+/// ignore it); its rate the same way.
+using Place = Eigen::Vector3d;
+/// d h / d (a target's place at the measured time); the plane's third column zero.
+using PositionJacobian = Eigen::Matrix<double, kJacobianRows, 3>;
 /// A whitened residual the same way: entries past the dimension zero.
 using WhitenedResidual = Eigen::Matrix<double, kJacobianRows, 1>;
 
@@ -125,11 +129,10 @@ class SensorModel {
   virtual Measurement predict(MotionKind kind, const MotionParameters& theta, double stamp_s,
                               const RadarBiases& biases, MotionJacobian* J_h_theta = nullptr,
                               BiasJacobian* J_h_b = nullptr) const = 0;
-  /// h for a target at `position_m` moving at `velocity_mps` at the measured
+  /// h for a target at `position` moving at `velocity` at the measured
   /// time, and d h / d position (a filter's state), d h / d b where not null.
-  virtual Measurement measure(const Eigen::Vector2d& position_m,
-                              const Eigen::Vector2d& velocity_mps, const RadarBiases& biases,
-                              PositionJacobian* J_h_p = nullptr,
+  virtual Measurement measure(const Place& position, const Place& velocity,
+                              const RadarBiases& biases, PositionJacobian* J_h_p = nullptr,
                               BiasJacobian* J_h_b = nullptr) const = 0;
   /// Where a measurement puts its target at the measured time, the biases
   /// taken out (noise ignored): the inverse of `measure`, for starts.
@@ -159,9 +162,8 @@ class PlaneRadarModel final : public SensorModel {
   Measurement predict(MotionKind kind, const MotionParameters& theta, double stamp_s,
                       const RadarBiases& biases, MotionJacobian* J_h_theta,
                       BiasJacobian* J_h_b) const override;
-  Measurement measure(const Eigen::Vector2d& position_m, const Eigen::Vector2d& velocity_mps,
-                      const RadarBiases& biases, PositionJacobian* J_h_p,
-                      BiasJacobian* J_h_b) const override;
+  Measurement measure(const Place& position, const Place& velocity, const RadarBiases& biases,
+                      PositionJacobian* J_h_p, BiasJacobian* J_h_b) const override;
   Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const override;
 
  private:
@@ -177,17 +179,14 @@ class PlaneReferenceModel final : public SensorModel {
   Measurement predict(MotionKind kind, const MotionParameters& theta, double stamp_s,
                       const RadarBiases& biases, MotionJacobian* J_h_theta,
                       BiasJacobian* J_h_b) const override;
-  Measurement measure(const Eigen::Vector2d& position_m, const Eigen::Vector2d& velocity_mps,
-                      const RadarBiases& biases, PositionJacobian* J_h_p,
-                      BiasJacobian* J_h_b) const override;
+  Measurement measure(const Place& position, const Place& velocity, const RadarBiases& biases,
+                      PositionJacobian* J_h_p, BiasJacobian* J_h_b) const override;
   Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const override;
 };
 
 /// DESIGN A3: (slant range m, azimuth rad clockwise from north) from a
 /// geodetic site, and an SSR's pressure altitude (m) as a third row; the
 /// target's track on the centre's plane, its height and climb after it.
-/// No plane position model: `measure` throws std::logic_error (the filters
-/// do not run on the earth).
 class EarthRadarModel final : public SensorModel {
  public:
   /// `sigma_altitude_m` only when `reports_altitude` (an SSR).
@@ -200,9 +199,8 @@ class EarthRadarModel final : public SensorModel {
   Measurement predict(MotionKind kind, const MotionParameters& theta, double stamp_s,
                       const RadarBiases& biases, MotionJacobian* J_h_theta,
                       BiasJacobian* J_h_b) const override;
-  Measurement measure(const Eigen::Vector2d& position_m, const Eigen::Vector2d& velocity_mps,
-                      const RadarBiases& biases, PositionJacobian* J_h_p,
-                      BiasJacobian* J_h_b) const override;
+  Measurement measure(const Place& position, const Place& velocity, const RadarBiases& biases,
+                      PositionJacobian* J_h_p, BiasJacobian* J_h_b) const override;
   /// The plot's point on the centre's plane, at its altitude (an SSR) or
   /// level with the antenna (a PSR: no elevation is measured).
   Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const override;
@@ -227,9 +225,8 @@ class EarthReferenceModel final : public SensorModel {
   Measurement predict(MotionKind kind, const MotionParameters& theta, double stamp_s,
                       const RadarBiases& biases, MotionJacobian* J_h_theta,
                       BiasJacobian* J_h_b) const override;
-  Measurement measure(const Eigen::Vector2d& position_m, const Eigen::Vector2d& velocity_mps,
-                      const RadarBiases& biases, PositionJacobian* J_h_p,
-                      BiasJacobian* J_h_b) const override;
+  Measurement measure(const Place& position, const Place& velocity, const RadarBiases& biases,
+                      PositionJacobian* J_h_p, BiasJacobian* J_h_b) const override;
   Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const override;
   std::optional<double> located_height(const Measurement& z) const override { return z[2]; }
 };

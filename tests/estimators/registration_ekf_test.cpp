@@ -1,5 +1,7 @@
 #include "estimators/registration_ekf.hpp"
 
+#include "estimators/registration_bound.hpp"
+
 #include <Eigen/Dense>
 
 #include "model/radar_model.hpp"
@@ -115,6 +117,45 @@ TEST(RegistrationEkf, NeesIsInItsBandOnTheAtcCase) {
   }
   EXPECT_GT(nees, 8.0 - 1.6);
   EXPECT_LT(nees, 8.0 + 1.6);
+}
+
+// On the earth (DESIGN A5): the two SSRs with ADS-B on two of four climbing
+// and turning aircraft, each target's state its plane point and height with
+// their rates.  Over M = 60 trials the mean NEES of 8 parameters has sd
+// sqrt(2 * 8 / M) = 0.52, so 4 sd is 2.1 either side.  Its efficiency
+// against G4 is at least 0.57 (chi2(60)/60's 1e-4 quantile) and at most 1.4,
+// but the time biases': a filter does not smooth, and a time bias is told by
+// the whole track (2.1 for radar north's here), at most 2.5.
+TEST(RegistrationEkf, IsConsistentOnTheEarth) {
+  const model::RegistrationSetup truth = test::earth_setup();
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  const auto schedule = sim::report_schedule(truth, test::kEarthDuration);
+  const Eigen::MatrixXd bound = registration_bound(truth, schedule);
+  std::vector<model::Report> reports(schedule.size());
+  const model::ParameterLayout layout(truth);
+  const int nb = layout.bias_count();
+  const Eigen::VectorXd beta = layout.pack(truth).head(nb);
+  RegistrationEkf filter(known, {});
+  const int trials = 60;
+  double nees = 0.0;
+  Eigen::VectorXd squared = Eigen::VectorXd::Zero(nb);
+  for (int trial = 0; trial < trials; ++trial) {
+    sim::generate_reports(truth, schedule, 19, 0, static_cast<std::uint64_t>(trial), reports);
+    filter.reset();
+    for (const model::Report& r : reports) filter.add(r);
+    const RegistrationEstimate& e = filter.estimate();
+    ASSERT_EQ(e.summary.status, Status::converged) << trial;
+    const Eigen::VectorXd error = e.x - beta;
+    squared += error.cwiseProduct(error) / trials;
+    nees += error.dot(e.bias_covariance.ldlt().solve(error)) / trials;
+  }
+  for (int i = 0; i < nb; ++i) {
+    const double efficiency = std::sqrt(squared[i] / bound(i, i));
+    const bool time = layout.biases()[static_cast<std::size_t>(i)].kind == model::BiasKind::time_bias;
+    EXPECT_GE(efficiency, 0.57) << layout.name(i);
+    EXPECT_LE(efficiency, time ? 2.5 : 1.4) << layout.name(i);
+  }
+  EXPECT_NEAR(nees, 8.0, 2.1);
 }
 
 }  // namespace

@@ -142,8 +142,42 @@ TEST(EarthSensorModel, LocateInvertsAnSsrPlot) {
     EXPECT_EQ(*ssr.located_height(z), z[2]);
   }
   EXPECT_FALSE(all[1].model->located_height(Eigen::Vector2d(5e4, 1.0)).has_value());
-  EXPECT_THROW(ssr.measure(Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), all[0].biases),
-               std::logic_error);
+}
+
+// The filters' view (DESIGN A5): `measure` at the track's place and rate at
+// the measured time (x, y, height) is `predict`, its Jacobians against
+// central differences (the time bias's column through the rate).
+TEST(EarthSensorModel, MeasureAgreesWithPredict) {
+  for (const EarthCase& c : earth_cases()) {
+    const SensorModel& model = *c.model;
+    const Track track = tracks()[1];  // constant velocity, climbing
+    const double stamp = 30.0, t = model.measured_time(stamp, c.biases);
+    const Place position(track.theta[0] + track.theta[2] * t, track.theta[1] + track.theta[3] * t,
+                         track.theta[4] + track.theta[5] * t);
+    const Place velocity(track.theta[2], track.theta[3], track.theta[5]);
+    PositionJacobian J_p;
+    BiasJacobian J_b;
+    const Measurement z = model.measure(position, velocity, c.biases, &J_p, &J_b);
+    const Measurement h = model.predict(track.kind, track.theta, stamp, c.biases);
+    ASSERT_EQ(z.size(), h.size()) << c.name;
+    EXPECT_VEC_NEAR(z, h, 1e-6) << c.name;
+    const Eigen::MatrixXd numeric = test::central_difference(
+        [&](const Eigen::VectorXd& y) -> Eigen::VectorXd {
+          return model.measure(Place(y), velocity, c.biases);
+        },
+        Eigen::VectorXd(position), Eigen::Vector3d::Constant(1.0));
+    expect_columns_near(J_p.topRows(model.dimension()), numeric, c.name);
+    if (!model.has_biases()) continue;
+    // The time bias: the report of the place at t - tau, tau moved.
+    const Eigen::MatrixXd numeric_tau = test::central_difference(
+        [&](const Eigen::VectorXd& y) -> Eigen::VectorXd {
+          RadarBiases b = c.biases;
+          b[3] = y[0];
+          return model.measure(position - velocity * (y[0] - c.biases[3]), velocity, b);
+        },
+        Eigen::VectorXd::Constant(1, c.biases[3]), Eigen::VectorXd::Constant(1, 1e-4));
+    expect_columns_near(J_b.col(3).head(model.dimension()), numeric_tau, c.name);
+  }
 }
 
 // On the earth a target's parameters gain its height (and a moving one's

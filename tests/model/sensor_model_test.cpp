@@ -86,16 +86,18 @@ TEST(SensorModel, MeasureAndLocateAgreeWithPredict) {
     const double stamp = 12.0, time = model.measured_time(stamp, c.biases);
     const MotionState state = evaluate_motion(MotionKind::constant_turn, turning(), time);
     PositionJacobian J_p;
-    const Measurement z = model.measure(state.position_m, state.velocity_mps, c.biases, &J_p);
+    const Place position(state.position_m.x(), state.position_m.y(), 0.0);
+    const Place velocity(state.velocity_mps.x(), state.velocity_mps.y(), 0.0);
+    const Measurement z = model.measure(position, velocity, c.biases, &J_p);
     const Measurement h = model.predict(MotionKind::constant_turn, turning(), stamp, c.biases);
     EXPECT_VEC_NEAR(z, h, 1e-9);
     EXPECT_VEC_NEAR(model.locate(z, c.biases), state.position_m, 1e-7);
     const Eigen::MatrixXd numeric = test::central_difference(
         [&](const Eigen::VectorXd& p) -> Eigen::VectorXd {
-          return model.measure(Eigen::Vector2d(p), state.velocity_mps, c.biases);
+          return model.measure(Place(p), velocity, c.biases);
         },
-        state.position_m, Eigen::Vector2d::Constant(1e-3));
-    expect_columns_near(J_p.topRows(model.dimension()), numeric);
+        Eigen::VectorXd(position), Eigen::Vector3d::Constant(1e-3));
+    expect_columns_near(J_p.topRows(model.dimension()), numeric);  // the height's column zero
   }
 }
 
