@@ -143,9 +143,20 @@ Measurement EarthRadarModel::predict(MotionKind kind, const MotionParameters& th
                                      double stamp_s, const RadarBiases& biases,
                                      MotionJacobian* J_h_theta, BiasJacobian* J_h_b) const {
   const int n = parameter_count(kind);
+  const int rows = dimension();
+  if (J_h_theta == nullptr && J_h_b == nullptr) {  // a cost: the same arithmetic, no Jacobians
+    const double t = measured_time(stamp_s, biases);
+    const double height = theta[n] + climb_of(kind, theta) * t;
+    const Eigen::Vector2d za =
+        site_.slant_azimuth(frame_.ecef_at(motion_position(kind, theta, t), height));
+    Measurement z(rows);
+    z[0] = (1.0 + biases[2]) * za[0] + biases[0];
+    z[1] = azimuth_in_circle(za[1] + biases[1]);
+    if (rows == 3) z[2] = height;
+    return z;
+  }
   const EarthTrack track{kind, theta, theta[n], climb_of(kind, theta)};
   const EarthReportPrediction p = predict_earth_report(frame_, site_, track, stamp_s, biases);
-  const int rows = dimension();
   if (J_h_theta != nullptr) {
     J_h_theta->setZero();
     J_h_theta->topLeftCorner<3, kMaxPlaneParameters>() = p.J_z_theta;
