@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -139,6 +140,9 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
   if (earth) {
     read_earth_site(t, table, world, r);
   } else {
+    for (const char* key : {"site_deg", "kind", "sigma_azimuth_deg", "azimuth_bias_deg"}) {
+      if (table.get(key)) t.fail(key, "an earth key: it needs [world] frame = \"wgs84\"");
+    }
     const auto site = t.vector2("site_m");
     if (!site) t.fail("site_m", "missing (required)");
     r.site_m = *site;
@@ -610,33 +614,108 @@ void check_report_counts(const std::string& path, const GeneralConfig& config) {
   }
 }
 
-// One scenario before any trial: every target 1 m to 1e7 m from every
+// DESIGN A2 on the earth: every target's height within [-1000, 1e5] m over
+// the whole run (h0 + climb t is checked at both ends).
+void check_earth_heights(const std::string& path, const GeneralConfig& config, std::size_t s,
+                         const model::RegistrationSetup& truth) {
+  for (std::size_t j = 0; j < truth.targets.size(); ++j) {
+    const model::TargetSetup& target = truth.targets[j];
+    if (target.kind == model::MotionKind::stationary) continue;
+    const int n = model::parameter_count(target.kind);
+    const double end = target.theta[n] + target.theta[n + 1] * config.duration_s;
+    if (!(end >= -1000.0 && end <= 1e5)) {
+      throw InputError(path, config.scenarios[s].line,
+                       fmt::format("scenario[{}].target[{}].climb_mps", s, j),
+                       fmt::format("target '{}' would be at a height of {} m at t = {} s (heights "
+                                   "must stay in [-1000, 100000] m)",
+                                   target.name, end, config.duration_s));
+    }
+  }
+}
+
+// DESIGN A3: a report's slant range, refused where the model has no value:
+// a track beyond 1e7 m on the centre's plane, a target within 1 m
+// horizontally of the site (no azimuth), beyond 1e7 m, or below the site's
+// horizon (the line of sight more than 1 km under the ellipsoid).
+double earth_slant_range(const std::string& path, const GeneralConfig& config, std::size_t s,
+                         const model::RegistrationSetup& truth, const model::EarthFrame& frame,
+                         const model::SiteFrame& site, const model::Report& r,
+                         const Eigen::Vector2d& track, double t) {
+  const std::size_t j = static_cast<std::size_t>(r.target);
+  const model::TargetSetup& target = truth.targets[j];
+  const std::string& radar = truth.sensor_name(r.sensor);
+  auto fail = [&](const std::string& key, const std::string& why) {
+    throw InputError(path, config.scenarios[s].line,
+                     fmt::format("scenario[{}].target[{}]{}", s, j, key),
+                     fmt::format("target '{}' at t = {} s: {}", target.name, r.time_s, why));
+  };
+  if (!(track.norm() <= 1e7)) {
+    fail(".position_m", fmt::format("its track is {} m from the centre on the centre's plane "
+                                    "(at most 1e7 m)",
+                                    track.norm()));
+  }
+  const int n = model::parameter_count(target.kind);
+  const double climb = target.kind == model::MotionKind::stationary ? 0.0 : target.theta[n + 1];
+  const Eigen::Vector3d p = frame.ecef_at(track, target.theta[n] + climb * t);
+  const Eigen::Vector3d q = site.enu_of(p);
+  if (!(q.head<2>().norm() >= 1.0)) {
+    fail("", fmt::format("it is straight above radar '{}' ({} m horizontally): the azimuth is "
+                         "undefined there",
+                         radar, q.head<2>().norm()));
+  }
+  if (!(q.norm() <= 1e7)) {
+    fail(".position_m", fmt::format("it is {} m from radar '{}' (at most 1e7 m)", q.norm(), radar));
+  }
+  // The line of sight's point nearest the earth's centre, and its height.
+  const Eigen::Vector3d d = p - site.ecef_m();
+  const double f = std::clamp(-site.ecef_m().dot(d) / d.squaredNorm(), 0.0, 1.0);
+  const double lowest = model::geodetic_of(site.ecef_m() + f * d).height_m;
+  if (!(lowest >= -1000.0)) {
+    fail(".position_m", fmt::format("it is below radar '{}''s horizon (the line of sight passes "
+                                    "{:.0f} m under the ellipsoid)",
+                                    radar, -lowest));
+  }
+  return q.norm();
+}
+
+// One scenario before any trial:// One scenario before any trial: every target 1 m to 1e7 m from every
 // radar, every estimator applicable, and DESIGN G5 at the last evaluation.
 void check_scenario(const std::string& path, const GeneralConfig& config, std::size_t s) {
   const model::RegistrationSetup truth = config.truth(s);
-  // A target at a radar's site has no bearing (G1 divides by |q|), one
-  // straight above it no azimuth (A3): 1 m horizontally at least.
+  // A target at a radar's site has no bearing (G1 divides by |q|); on the
+  // earth also none straight above it, none below its horizon (A3).
   const model::EarthFrame frame = truth.world.frame();
+  std::vector<model::SiteFrame> sites;
+  if (truth.world.earth) {
+    for (const model::RadarSetup& radar : truth.radars) sites.emplace_back(radar.site);
+    check_earth_heights(path, config, s, truth);
+  }
   for (const model::Report& r : sim::report_schedule(truth, config.duration_s)) {
-    if (truth.radar_of(r.sensor) < 0) continue;
+    const int i = truth.radar_of(r.sensor);
+    if (i < 0) continue;
     const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
-    const model::RadarSetup& radar =
-        truth.radars[static_cast<std::size_t>(truth.radar_of(r.sensor))];
+    const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(i)];
     const double t = r.time_s - radar.biases[3];
     const Eigen::Vector2d track = model::motion_position(target.kind, target.theta, t);
     double range = (track - radar.site_m).norm();
     if (truth.world.earth) {
-      const int n = model::parameter_count(target.kind);
-      const double climb = target.kind == model::MotionKind::stationary ? 0.0 : target.theta[n + 1];
-      const Eigen::Vector3d q = model::SiteFrame(radar.site).enu_of(
-          frame.ecef_at(track, target.theta[n] + climb * t));
-      range = q.head<2>().norm();
-    }
-    if (!(range >= 1.0 && range <= 1e7)) {
+      range = earth_slant_range(path, config, s, truth, frame, sites[static_cast<std::size_t>(i)],
+                                r, track, t);
+    } else if (!(range >= 1.0 && range <= 1e7)) {
       throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
                        fmt::format("target '{}' is {} m from radar '{}' at t = {} s: the model "
                                    "needs 1 m to 1e7 m",
                                    target.name, range, radar.name, r.time_s));
+    }
+    // What it measures: a range that recorded data may hold.
+    const double measured = (1.0 + radar.biases[2]) * range + radar.biases[0];
+    if (!(measured > 0.0 && measured <= 1e7)) {
+      throw InputError(path, config.estimate_lines[static_cast<std::size_t>(i)],
+                       fmt::format("radar[{}].range_bias_m", i),
+                       fmt::format("radar '{}' would measure a range of {} m for target '{}' at "
+                                   "t = {} s ((1 + range_gain) r + range_bias must be in (0, 1e7] "
+                                   "m)",
+                                   radar.name, measured, target.name, r.time_s));
     }
   }
   // The paper's estimators only where their model holds.

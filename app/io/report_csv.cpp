@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <string_view>
+#include <tuple>
 
 #include "app/io/csv_lines.hpp"
 #include "app/io/input_error.hpp"
@@ -180,6 +181,7 @@ std::vector<model::Report> read_reports(const std::string& path,
                                  CsvLines::printable(trim(line))));
   }
   std::vector<model::Report> reports;
+  std::vector<long> lines_of;  // each report's line, for messages
   std::vector<long> counts(setup.targets.size(), 0);
   long line_number = 1;
   while (lines.next(line)) {
@@ -190,6 +192,7 @@ std::vector<model::Report> read_reports(const std::string& path,
         parse_row(format, path, line_number, split_fields(format, path, line_number, text), setup);
     ++counts[static_cast<std::size_t>(r.target)];
     reports.push_back(r);
+    lines_of.push_back(line_number);
   }
   if (reports.empty()) throw InputError(path, line_number, "", "no data rows after the header");
   for (std::size_t j = 0; j < setup.targets.size(); ++j) {
@@ -199,6 +202,25 @@ std::vector<model::Report> read_reports(const std::string& path,
                        fmt::format("target '{}' has {} report(s), fewer than the {} parameters of "
                                    "its motion",
                                    setup.targets[j].name, counts[j], needed));
+    }
+  }
+  // One report per (stamp, sensor, target): a repeated row would count twice
+  // and shrink every sigma.
+  std::vector<std::size_t> order(reports.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  auto key = [&](std::size_t k) {
+    return std::tuple(reports[k].time_s, reports[k].sensor, reports[k].target, lines_of[k]);
+  };
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
+  for (std::size_t k = 1; k < order.size(); ++k) {
+    const model::Report &a = reports[order[k - 1]], &b = reports[order[k]];
+    if (a.time_s == b.time_s && a.sensor == b.sensor && a.target == b.target) {
+      throw InputError(path, lines_of[order[k]], "time_s",
+                       fmt::format("a second report of '{}' on '{}' at t = {} s (the first is on "
+                                   "line {})",
+                                   setup.sensor_name(b.sensor),
+                                   setup.targets[static_cast<std::size_t>(b.target)].name,
+                                   b.time_s, lines_of[order[k - 1]]));
     }
   }
   std::stable_sort(

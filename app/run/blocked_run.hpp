@@ -130,13 +130,18 @@ void refuse_start(Cluster& cluster);
 /// after the region (an exception must not leave one: std::terminate).
 class RegionErrors {
  public:
+  /// Runs `body`, keeping its exception if it is the first by `order` (a
+  /// trial's number: the same error whatever the threads' timing).
   template <class Body>
-  void run(Body&& body) noexcept {
+  void run(Body&& body, long order = 0) noexcept {
     try {
       body();
     } catch (...) {
       const std::lock_guard<std::mutex> lock(mutex_);
-      if (!first_) first_ = std::current_exception();
+      if (!first_ || order < first_order_) {
+        first_ = std::current_exception();
+        first_order_ = order;
+      }
     }
   }
   void rethrow() const {
@@ -146,6 +151,7 @@ class RegionErrors {
  private:
   std::mutex mutex_;
   std::exception_ptr first_;
+  long first_order_ = 0;
 };
 
 /// Trials per block: `configured` when non-zero, else about 256 KiB of one

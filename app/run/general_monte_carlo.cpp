@@ -185,9 +185,16 @@ bool run_paper_estimator(const ScenarioWork& w, int e, const ThreadWork& thread,
 }
 
 // A general-model estimator at every evaluation.  False when the run was stopped.
+// `where` names the trial in a message: (the config, scenario, trial).
+struct TrialPlace {
+  const GeneralConfig& config;
+  std::size_t scenario;
+  long trial;
+};
+
 bool run_general_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpec& spec,
                            ThreadWork& thread, const std::atomic<int>* stop,
-                           GeneralRecords& records, long slot) {
+                           GeneralRecords& records, long slot, const TrialPlace& where) {
   const int biases = records.biases();
   est::RegistrationRunner& runner = *thread.general[static_cast<std::size_t>(e)];
   runner.reset();
@@ -196,6 +203,16 @@ bool run_general_estimator(const ScenarioWork& w, int e, const GeneralEstimatorS
     const std::span<const model::Report> upto(thread.reports.data(),
                                               w.prefix[static_cast<std::size_t>(k)]);
     const est::RegistrationEstimate& r = runner.update(upto);
+    if (!r.x.head(biases).allFinite()) {
+      // A result without a value (an estimator's overflow, a user's NaN):
+      // the run stops saying whose, not later as a statistic's overflow.
+      throw std::runtime_error(fmt::format(
+          "estimator '{}' gave a non-finite estimate (status {}) in scenario '{}', trial {}, at "
+          "t = {} s: nothing is written",
+          spec.name(), est::to_string(r.summary.status),
+          where.config.scenarios[where.scenario].name, where.trial,
+          where.config.evaluation_time(k + 1)));
+    }
     const bool usable = r.summary.status != est::Status::singular && r.x.allFinite();
     const std::span<double> errors = records.errors(slot, e, k);
     Eigen::VectorXd& error = thread.error;
@@ -232,7 +249,8 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, const StepMom
         spec.paired
             ? run_paper_estimator(w, e, thread, *thread.paper[static_cast<std::size_t>(e)], stop,
                                   records, slot)
-            : run_general_estimator(w, e, spec, thread, stop, records, slot);
+            : run_general_estimator(w, e, spec, thread, stop, records, slot,
+                                    {config, scenario, trial});
     if (!done) return;
     records.seconds(slot, e) = std::chrono::duration<double>(Clock::now() - start).count();
   }
@@ -655,10 +673,12 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
   {
 #pragma omp for schedule(dynamic, 1)
     for (long i = 0; i < count; ++i) {
-      thrown.run([&] {
-        run_trial(config_, w, steps, s, first + i,
-                  buffers[static_cast<std::size_t>(omp_get_thread_num())], stop_, records, i);
-      });
+      thrown.run(
+          [&] {
+            run_trial(config_, w, steps, s, first + i,
+                      buffers[static_cast<std::size_t>(omp_get_thread_num())], stop_, records, i);
+          },
+          first + i);
     }
 #pragma omp for schedule(static)
     for (int k = 0; k < evaluations; ++k) fold_evaluation(records, count, k, out);

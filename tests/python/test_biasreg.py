@@ -523,6 +523,23 @@ def test_a_general_user_estimators_error_propagates(general):
         biasreg.run(general, trials=4, threads=2, estimators={"broken": broken})
 
 
+def test_a_user_estimators_nan_names_the_estimator_and_trial(general):
+    # One NaN in one trial's estimate: the run stops saying whose it was, where
+    # (the first such trial whatever the threads), not "the run overflowed".
+    calls = []
+
+    def nan_once(reports):
+        calls.append(1)
+        x = np.zeros(4)
+        if len(calls) == 5:
+            x[2] = np.nan
+        return x, np.eye(4)
+
+    with pytest.raises(Exception, match=r"estimator 'nan_once' gave a non-finite estimate .* "
+                                        r"scenario '\w+', trial \d+, at t = \d+ s"):
+        biasreg.run(general, trials=4, threads=1, estimators={"nan_once": nan_once})
+
+
 def test_ctrl_c_stops_a_general_run_promptly(general):
     def interrupt():
         time.sleep(0.3)

@@ -1,0 +1,94 @@
+// Bad earth configs and recordings (DESIGN A): one message naming file, line
+// and field, exit 2, nothing written; the model's limits checked before any
+// trial, as `simulate` would find them after.
+#include <algorithm>
+#include <sstream>
+
+#include "app/app_test_helpers.hpp"
+#include "test_helpers.hpp"
+
+namespace biasreg::test {
+namespace {
+
+struct BadEarth {
+  const char* name;
+  std::string from, to;  // substitution in configs/croatia.toml
+  std::string expect;
+};
+void PrintTo(const BadEarth& c, std::ostream* os) { *os << c.name; }
+class EarthBadConfig : public ::testing::TestWithParam<BadEarth> {};
+
+TEST_P(EarthBadConfig, ExitsTwoBeforeAnyTrial) {
+  const BadEarth c = GetParam();
+  TempDir dir;
+  std::string text = read_file(config_path("croatia.toml"));
+  const auto at = text.find(c.from);
+  ASSERT_NE(at, std::string::npos) << c.from;
+  text.replace(at, c.from.size(), c.to);
+  const std::string path = dir.write("bad.toml", text);
+  for (const char* command : {"run", "simulate"}) {
+    const ProgramResult r = run_biasreg(std::string(command) + " '" + path + "' --out out", dir);
+    EXPECT_EQ(r.status, 2) << command << ": " << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << command << ": " << r.err;
+    EXPECT_NE(r.err.find("bad.toml:"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "out")) << command;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, EarthBadConfig,
+    ::testing::Values(
+        // 1000 km out at 11 km up: under the radars' horizon.
+        BadEarth{"below_horizon", "position_m = [90000.0, -60000.0]",
+                 "position_m = [1000000.0, -60000.0]", "field 'scenario[0].target[1].position_m'"},
+        // Beyond the centre's plane's reach (it would wrap round the earth).
+        BadEarth{"track_too_far", "position_m = [90000.0, -60000.0]",
+                 "position_m = [1e15, -60000.0]", "from the centre on the centre's plane"},
+        // A climb that takes the target under the ground by the end.
+        BadEarth{"climbs_underground", "climb_mps = -7.0", "climb_mps = -50.0",
+                 "field 'scenario[0].target[3].climb_mps'"},
+        // Every measured slant range negative.
+        BadEarth{"negative_ranges", "range_bias_m = 60.0", "range_bias_m = -1e6",
+                 "field 'radar[0].range_bias_m'"},
+        // An earth key in a plane config.
+        BadEarth{"earth_key_in_plane", "frame = \"wgs84\"", "frame = \"plane\"",
+                 "field 'world.centre_deg'"}),
+    [](const auto& test_info) { return std::string(test_info.param.name); });
+
+// A recording with one row twice: refused (it would count twice and shrink
+// every sigma), naming both lines.
+TEST(EarthRecording, ARepeatedRowIsRefused) {
+  TempDir dir;
+  const ProgramResult s =
+      run_biasreg("simulate '" + config_path("croatia.toml") + "' --out sim", dir);
+  ASSERT_EQ(s.status, 0) << s.err;
+  std::string csv = read_file(dir.path() / "sim" / "reports.csv");
+  const std::size_t second = csv.find('\n') + 1;
+  const std::string row = csv.substr(second, csv.find('\n', second) + 1 - second);
+  csv += row;
+  const std::string path = dir.write("twice.csv", csv);
+  const ProgramResult r = run_biasreg(
+      "estimate --config sim/sensors.toml --input '" + path + "'", dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_TRUE(r.out.empty());
+  EXPECT_NE(r.err.find("field 'time_s': a second report of"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("(the first is on line 2)"), std::string::npos) << r.err;
+}
+
+// Earth keys without [world] say what they need.
+TEST(EarthRecording, EarthKeysNeedTheWorld) {
+  TempDir dir;
+  const std::string path = dir.write(
+      "sensors.toml",
+      "[[radar]]\nname = \"r\"\nkind = \"ssr\"\nsite_deg = [45.0, 16.0]\nsigma_range_m = 30.0\n"
+      "sigma_azimuth_deg = 0.05\nsigma_altitude_m = 8.0\n[[target]]\nname = \"a\"\n"
+      "motion = \"stationary\"\n");
+  const std::string csv = dir.write("r.csv", "time_s,sensor,target,range_m,bearing_rad,x_m,y_m\n");
+  const ProgramResult r = run_biasreg("estimate --config '" + path + "' --input '" + csv + "'", dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("needs [world] frame = \"wgs84\""), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace biasreg::test
