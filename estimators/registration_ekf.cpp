@@ -208,7 +208,7 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
       D, d1 + d2);
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxTargetStates,
                 2 * model::kBiasKinds>
-      J_b = Eigen::MatrixXd::Zero(D, 2 * model::kBiasKinds);
+      J_b = Eigen::MatrixXd::Zero(D, Eigen::Index{2} * model::kBiasKinds);
   const model::Measurement var1 = sensors_[first.sensor].noise().variance();
   const model::Measurement var2 = sensors_[second.sensor].noise().variance();
   TargetState plus, minus;

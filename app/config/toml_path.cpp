@@ -56,8 +56,10 @@ std::string set_from(toml::table& root_table, const std::string& whole, std::siz
           return fmt::format("'{}': there is no [[{}]]", whole, segment);
         }
         for (toml::node& element : *array) {
-          if (!element.is_table()) return fmt::format("'{}': [[{}]] holds a non-table", whole, segment);
-          const std::string error = set_from(*element.as_table(), whole, dot + 1, value, integer);
+          if (!element.is_table()) {
+            return fmt::format("'{}': [[{}]] holds a non-table", whole, segment);
+          }
+          std::string error = set_from(*element.as_table(), whole, dot + 1, value, integer);
           if (!error.empty()) return error;
         }
         return {};
