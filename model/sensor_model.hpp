@@ -5,9 +5,9 @@
 // h(theta, b) with Jacobians filled only when asked (as a cost function's
 // `jacobians == nullptr` means cost only), and maps a measurement back to a
 // position (for starts).  Its noise model whitens and wraps, so no estimator
-// divides by a sigma or wraps an angle itself.  The plane's radar (G1) and
-// reference (G2) are the two models today; a radar with altitude or a
-// geodetic reference is a sibling class.
+// divides by a sigma or wraps an angle itself.  The models: the plane's radar
+// (G1) and reference (G2), and the earth's radar (A3: an SSR with its
+// altitude, a PSR without) and geodetic reference (A4).
 #pragma once
 
 #include <Eigen/Core>
@@ -26,9 +26,9 @@ namespace biasreg::model {
 
 struct RegistrationSetup;
 
-/// The largest measurement a sensor gives: 2 today (the plane's radar and
-/// reference).  A radar with altitude raises it to 3; the types below are
-/// written for any value, and the solves' fixed sizes follow it.
+/// The largest measurement a sensor gives: 3 (an SSR's slant range, azimuth
+/// and altitude; a geodetic fix).  The types below are written for any
+/// value, and the solves' fixed sizes follow it.
 inline constexpr int kMaxMeasurement = 3;
 using Measurement = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxMeasurement, 1>;
 /// Jacobians have a fixed number of rows, kJacobianRows: kMaxMeasurement

@@ -15,11 +15,23 @@
 namespace biasreg::app {
 namespace {
 
+constexpr double kDegree = 3.14159265358979323846 / 180.0;
+
 // Shortest round-trip text of a double.
 std::string num(double x) { return fmt::format("{}", x); }
 // The same as a TOML float (a bare "1" would be an integer).
 std::string toml_float(double x) {
   std::string text = num(x);
+  if (text.find_first_of(".eEn") == std::string::npos) text += ".0";
+  return text;
+}
+// An angle kept in radians, in degrees as a config gives it: 15 digits, so
+// that 0.06 deg comes back as 0.06 (the radians' round trip ends in ...99),
+// and read again it is the same radians.
+std::string toml_degrees(double radians) {
+  const double degrees = radians / kDegree;
+  std::string text = fmt::format("{:.15g}", degrees);
+  if (std::stod(text) * kDegree != radians) text = num(degrees);  // 15 digits would change it
   if (text.find_first_of(".eEn") == std::string::npos) text += ".0";
   return text;
 }
@@ -34,8 +46,6 @@ std::size_t scenario_index(const GeneralConfig& config, const std::optional<std:
   throw InputError("command line", 0, "--scenario",
                    fmt::format("unknown scenario '{}' (the config has {})", *name, names));
 }
-
-constexpr double kDegree = 3.14159265358979323846 / 180.0;
 
 // An azimuth in radians as degrees in [0, 360).
 double azimuth_degrees(double radians) {
@@ -136,7 +146,7 @@ std::string sensors_toml(const GeneralConfig& config, const model::RegistrationS
           "sigma_range_m = {}\nsigma_azimuth_deg = {}\n",
           r.reports_altitude ? "ssr" : "psr", toml_float(r.site.lat_deg),
           toml_float(r.site.lon_deg), toml_float(r.site.height_m), toml_float(r.scan_period_s),
-          toml_float(r.sigma_range_m), toml_float(r.sigma_bearing_rad / kDegree));
+          toml_float(r.sigma_range_m), toml_degrees(r.sigma_bearing_rad));
       if (r.reports_altitude) {
         text += fmt::format("sigma_altitude_m = {}\n", toml_float(r.sigma_altitude_m));
       }
@@ -155,7 +165,9 @@ std::string sensors_toml(const GeneralConfig& config, const model::RegistrationS
                                 model::bias_name(info.kind, earth));
       } else if (value != 0.0) {  // a known value
         text += earth ? fmt::format("{} = {}\n", info.earth_config_key,
-                                    toml_float(value / info.earth_config_to_si))
+                                    info.earth_config_to_si == 1.0
+                                        ? toml_float(value)
+                                        : toml_degrees(value))
                       : fmt::format("{} = {}\n", info.config_key, toml_float(value));
       }
     }

@@ -83,12 +83,7 @@ TEST(TrajectoryMl, ReachesTheBoundOnTheAirTrafficCase) {
   const model::ParameterLayout layout(truth);
   ASSERT_EQ(layout.bias_count(), 8);
   const test::AgainstBound r = test::trajectory_ml_against_bound(truth, 240.0, 11, kTrials);
-  EXPECT_EQ(r.not_converged, 0);
-  for (int i = 0; i < layout.bias_count(); ++i) {
-    EXPECT_GE(r.efficiency[i], 0.57) << layout.name(i);
-    EXPECT_LE(r.efficiency[i], 1.30) << layout.name(i);
-  }
-  EXPECT_NEAR(r.nees, 8.0, 3.9 * std::sqrt(16.0 / kTrials));
+  test::expect_at_bound(r, layout);
 }
 
 }  // namespace
