@@ -189,8 +189,9 @@ std::string sensors_toml(const GeneralConfig& config, const model::RegistrationS
 // by a target near its radar with a wide sigma, say), as a message; empty
 // when every report reads back.
 std::string unreadable_report(const model::RegistrationSetup& truth,
-                              const std::vector<model::Report>& reports) {
+                              const std::vector<model::Report>& reports, int& sensor) {
   for (const model::Report& r : reports) {
+    sensor = r.sensor;
     const bool radar = truth.radar_of(r.sensor) >= 0;
     if (truth.world.earth) {
       if (std::abs(r.time_s) > 1e9 || (radar && !(r.value[0] > 0.0 && r.value[0] <= 1e7))) {
@@ -234,8 +235,21 @@ int run_simulate_command(const SimulateRequest& request) {
   std::vector<model::Report> reports(schedule.size());
   sim::generate_reports(truth, schedule, config.seed, s,
                         static_cast<std::uint64_t>(request.trial), reports);
-  if (const std::string why = unreadable_report(truth, reports); !why.empty()) {
-    throw InputError(config.path, 0, "", fmt::format("trial {}: {}", request.trial, why));
+  int sensor = 0;
+  if (const std::string why = unreadable_report(truth, reports, sensor); !why.empty()) {
+    // Named at the sensor's noise, whose draw it is.
+    const int radar = truth.radar_of(sensor);
+    const bool in_general_form = !config.step_moments;
+    const long line =
+        radar >= 0 && in_general_form ? config.estimate_lines[static_cast<std::size_t>(radar)]
+        : radar < 0 && in_general_form
+            ? config.reference_lines[static_cast<std::size_t>(truth.reference_of(sensor))]
+            : 0;
+    const std::string field =
+        !in_general_form ? (radar >= 0 ? "radar.sigma_range_m" : "gps.sigma_m")
+        : radar >= 0     ? fmt::format("radar[{}].sigma_range_m", radar)
+                         : fmt::format("reference[{}].sigma_m", truth.reference_of(sensor));
+    throw InputError(config.path, line, field, fmt::format("trial {}: {}", request.trial, why));
   }
 
   nlohmann::ordered_json summary;

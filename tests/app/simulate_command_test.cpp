@@ -156,6 +156,7 @@ TEST(Simulate, BadInputWritesNothing) {
       run_biasreg("simulate '" + dir.write("wide.toml", wide) + "' --out sim", dir);
   EXPECT_EQ(w.status, 2);
   EXPECT_NE(w.err.find("which recorded data may not hold"), std::string::npos) << w.err;
+  EXPECT_NE(w.err.find("field 'radar[0].sigma_range_m'"), std::string::npos) << w.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "sim"));
   for (const auto& [args, says] :
        {std::pair{std::string("--scenario nowhere"), std::string("field '--scenario': unknown "
