@@ -13,6 +13,7 @@
 #include "app/io/observation_csv.hpp"
 #include "app/io/report_csv.hpp"
 #include "app/run/general_monte_carlo.hpp"
+#include "estimators/flat_earth.hpp"
 #include "estimators/registration_bound.hpp"
 #include "estimators/trajectory_ml.hpp"
 
@@ -146,16 +147,23 @@ nlohmann::ordered_json check_observability(const GeneralEstimateRequest& request
 est::RegistrationEstimate checked_estimate(const GeneralEstimateRequest& request,
                                            const model::RegistrationSetup& setup,
                                            std::span<const model::Report> reports) {
+  if (request.flat_earth && !setup.world.earth) {
+    throw InputError("command line", 0, "--earth",
+                     fmt::format("'flat' is the earth's naive flat view: {} is not in wgs84",
+                                 request.config_path));
+  }
   if (const auto unsupported = request.estimator.entry->unsupported) {
-    const std::string why = unsupported(setup);
+    const std::string why =
+        unsupported(request.flat_earth ? est::flat_earth_setup(setup) : setup);
     if (!why.empty()) {
       throw InputError("command line", 0, "--estimator",
                        fmt::format("'{}' does not apply to {}: {}", request.estimator.kind(),
                                    request.config_path, why));
     }
   }
-  est::RegistrationEstimate r =
-      request.estimator.estimator->general()->estimate_general(setup, reports);
+  const auto estimator = request.flat_earth ? est::on_flat_earth(request.estimator.estimator)
+                                            : request.estimator.estimator;
+  est::RegistrationEstimate r = estimator->general()->estimate_general(setup, reports);
   if (!r.x.allFinite() || !r.bias_covariance.allFinite()) {
     throw InputError(request.input_path, 0, "",
                      fmt::format("the {} estimate is not finite (status {}): these reports "

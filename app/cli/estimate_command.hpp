@@ -35,6 +35,8 @@ struct GeneralEstimateRequest {
   std::shared_ptr<const toml::table> sensors;
   std::string input_path;
   EstimatorSpec estimator;  ///< one of the general model
+  /// DESIGN A6 (`--earth flat`): the estimator on the flat view of earth data.
+  bool flat_earth = false;
 };
 void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out);
 std::string general_estimate_document(const GeneralEstimateRequest& request);

@@ -101,6 +101,7 @@ struct EstimateArgs {
   std::vector<std::string> settings;
   std::map<std::string, SchemaFlag, std::less<>> schema_flags;
   biasreg::app::GeneralEstimateRequest general;
+  std::string earth = "model";
 };
 
 void add_estimate_command(CLI::App& app, EstimateArgs& a) {
@@ -123,6 +124,12 @@ void add_estimate_command(CLI::App& app, EstimateArgs& a) {
       ->capture_default_str();
   // Every key of every estimator's options schema is a flag of its own.
   add_schema_flags(*estimate, a.schema_flags);
+  estimate
+      ->add_option("--earth", a.earth,
+                   "with --config in wgs84: model (the earth's), or flat (slant range as ground "
+                   "range on the centre's plane, DESIGN A6)")
+      ->check(CLI::IsMember({"model", "flat"}))
+      ->capture_default_str();
   estimate->add_option("--set", a.settings,
                        "KEY=VALUE: any option of the estimator (see `biasreg estimators`)");
   estimate->add_option("--sigma-range", a.request.noise.sigma_range_m, "radar range sigma (m)")
@@ -174,7 +181,12 @@ void check_estimator_form(EstimateArgs& a, bool with_config) {
         fmt::format("'{}' solves the {} only: give the sensors with --config SENSORS.toml",
                     a.estimator_name, entry->models_text()));
   }
+  if (!with_config && a.command->count("--earth") > 0) {
+    throw biasreg::app::InputError("command line", 0, "--earth",
+                                   "only with --config (the general model's sensors)");
+  }
   if (!with_config) return;
+  a.general.flat_earth = a.earth == "flat";
   for (const char* flag : {"--sigma-range", "--sigma-bearing", "--sigma-gps"}) {
     if (a.command->count(flag) > 0) {
       throw biasreg::app::InputError("command line", 0, flag,

@@ -2,6 +2,8 @@
 // and field, exit 2, nothing written; the model's limits checked before any
 // trial, as `simulate` would find them after.
 #include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "app/app_test_helpers.hpp"
@@ -74,6 +76,31 @@ TEST(EarthRecording, ARepeatedRowIsRefused) {
   EXPECT_TRUE(r.out.empty());
   EXPECT_NE(r.err.find("field 'time_s': a second report of"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("(the first is on line 2)"), std::string::npos) << r.err;
+}
+
+// `estimate --earth flat` (DESIGN A6) on a croatia trial: the flat view's
+// range biases are hundreds of metres off where the earth's model's are not;
+// on plane sensors, or without --config, it is refused.
+TEST(EarthRecording, EstimateOnTheFlatEarthIsFarOff) {
+  TempDir dir;
+  ASSERT_EQ(run_biasreg("simulate '" + config_path("croatia.toml") + "' --out sim", dir).status, 0);
+  const std::string args = "estimate --config sim/sensors.toml --input sim/reports.csv";
+  const ProgramResult model = run_biasreg(args, dir);
+  const ProgramResult flat = run_biasreg(args + " --earth flat", dir);
+  ASSERT_EQ(model.status, 0) << model.err;
+  ASSERT_EQ(flat.status, 0) << flat.err;
+  const auto m = nlohmann::json::parse(model.out), f = nlohmann::json::parse(flat.out);
+  ASSERT_EQ(m["parameters"][0]["parameter"], "range_bias");
+  ASSERT_EQ(f["parameters"][0]["parameter"], "range_bias");
+  const double truth = 60.0;  // sljeme's, in configs/croatia.toml
+  EXPECT_LT(std::abs(m["parameters"][0]["estimate"].get<double>() - truth),
+            4.0 * m["parameters"][0]["sigma"].get<double>());
+  EXPECT_GT(std::abs(f["parameters"][0]["estimate"].get<double>() - truth), 100.0);
+  ASSERT_EQ(run_biasreg("simulate '" + config_path("atc.toml") + "' --out plane", dir).status, 0);
+  const ProgramResult plane = run_biasreg(
+      "estimate --config plane/sensors.toml --input plane/reports.csv --earth flat", dir);
+  EXPECT_EQ(plane.status, 2);
+  EXPECT_NE(plane.err.find("field '--earth'"), std::string::npos) << plane.err;
 }
 
 // Earth keys without [world] say what they need.
