@@ -22,7 +22,7 @@ using TargetState = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxTargetStates
 using TargetBlock = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxTargetStates,
                                   kMaxTargetStates>;
 // The height of a target first seen without one (a PSR's plots), and its sigma.
-constexpr double kUnseenHeight = 9000.0, kUnseenHeightSigma = 3000.0;
+constexpr double kUnseenHeight = 9000.0, kUnseenHeightSigma = 3000.0, kUnseenClimbSigma = 15.0;
 using SubMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxSub, kMaxSub>;
 using SubVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxSub, 1>;
 
@@ -167,6 +167,7 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
   // A report's place at its measured time: on the earth its height too,
   // when the report gives one.
   bool height_seen = true;
+  double unseen = kUnseenHeight;  // the height given a plot without one
   auto place_at = [&](const model::Report& r, const model::Measurement& z, double& time_s,
                       double& tau) {
     const model::SensorModel& sensor = sensors_[r.sensor];
@@ -175,10 +176,11 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
     time_s = sensor.measured_time(r.time_s, b);
     model::Place place;
     place << sensor.locate(z, b), 0.0;
-    if (a == 3) {
+    if (a == 3) {  // a PSR's plot at the unseen height, so the place is consistent
       const std::optional<double> height = sensor.located_height(z);
       height_seen = height_seen && height.has_value();
-      place[2] = height.value_or(kUnseenHeight);
+      place[2] = height.value_or(unseen);
+      if (!height) place.head<2>() = sensor.locate_at_height(z, b, unseen);
     }
     return place;
   };
@@ -246,8 +248,17 @@ void RegistrationEkf::initialize(int target, const model::Report& first,
       block.noalias() += J_b.col(i) * P_(bias_states[i], bias_states[k]) * J_b.col(k).transpose();
     }
   }
-  if (a == 3 && !height_seen) {  // a height no report gave: the prior's
-    block(2, 2) += kUnseenHeightSigma * kUnseenHeightSigma;
+  if (a == 3 && !height_seen) {
+    // A height no report gave: its prior through the map (the plot's ground
+    // point moves with it), and a climb prior.
+    unseen = kUnseenHeight + 1.0;
+    map(plus);
+    unseen = kUnseenHeight - 1.0;
+    map(minus);
+    unseen = kUnseenHeight;
+    const TargetState column = (plus - minus) / 2.0;
+    block.noalias() += (kUnseenHeightSigma * kUnseenHeightSigma) * column * column.transpose();
+    if (!stationary) block(5, 5) += kUnseenClimbSigma * kUnseenClimbSigma;
   }
   for (int col = 0; col < P_.cols(); ++col) {
     TargetState cross = TargetState::Zero(D);

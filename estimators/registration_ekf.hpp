@@ -26,7 +26,9 @@
 // tau2, with the covariance of that map (numerical Jacobians) over the two
 // reports' noise and the bias states, cross-covariances included.  On the
 // earth the height comes from the reports (a fix's, an SSR's altitude) or,
-// from a PSR's alone, is 9 km with a sigma of 3 km.  The biases start at 0
+// from a PSR's alone, is 9 km with a sigma of 3 km (the plot located at it,
+// the sigma carried through that location) and its climb 0 with a sigma of
+// 15 m/s.  The biases start at 0
 // (known ones are not states) with the prior sigmas.
 #pragma once
 

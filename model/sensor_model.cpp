@@ -208,9 +208,14 @@ Measurement EarthRadarModel::measure(const Place& position, const Place& velocit
 }
 
 Eigen::Vector2d EarthRadarModel::locate(const Measurement& z, const RadarBiases& biases) const {
+  return locate_at_height(z, biases, site_height_m_);
+}
+
+Eigen::Vector2d EarthRadarModel::locate_at_height(const Measurement& z, const RadarBiases& biases,
+                                                  double height_m) const {
   const double range = std::max((z[0] - biases[0]) / (1.0 + biases[2]), 0.0);
   const double azimuth = z[1] - biases[1];
-  const double height = dimension() == 3 ? z[2] : site_height_m_;
+  const double height = dimension() == 3 ? z[2] : height_m;
   // The ray that ends at that height: the earth's curvature takes the
   // target below its up component, so a few passes on it.
   double up = height - site_height_m_;

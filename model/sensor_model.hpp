@@ -137,6 +137,12 @@ class SensorModel {
   /// Where a measurement puts its target at the measured time, the biases
   /// taken out (noise ignored): the inverse of `measure`, for starts.
   virtual Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const = 0;
+  /// `locate` for a target known to be at `height_m` where the measurement
+  /// gives no height (a PSR's plot); the plane's sensors ignore it.
+  virtual Eigen::Vector2d locate_at_height(const Measurement& z, const RadarBiases& biases,
+                                           double /*height_m*/) const {
+    return locate(z, biases);
+  }
   /// The height a measurement gives its target (an SSR's altitude, a
   /// geodetic fix's height), for starts; none in the plane.
   virtual std::optional<double> located_height(const Measurement&) const { return std::nullopt; }
@@ -204,6 +210,8 @@ class EarthRadarModel final : public SensorModel {
   /// The plot's point on the centre's plane, at its altitude (an SSR) or
   /// level with the antenna (a PSR: no elevation is measured).
   Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const override;
+  Eigen::Vector2d locate_at_height(const Measurement& z, const RadarBiases& biases,
+                                   double height_m) const override;
   std::optional<double> located_height(const Measurement& z) const override;
   double angle_sense() const override { return -1.0; }
 

@@ -208,9 +208,14 @@ nlohmann::ordered_json targets_json(const model::ParameterLayout& layout,
     t["name"] = setup.targets[j].name;
     t["motion"] = model::to_string(setup.targets[j].kind);
     const auto names = model::parameter_names(setup.targets[j].kind);
-    for (std::size_t k = 0; k < names.size(); ++k) {
-      t[std::string(names[k])] =
-          r.x[layout.target_offset(static_cast<int>(j)) + static_cast<int>(k)];
+    int k = 0;
+    for (const std::string_view name : names) {
+      t[std::string(name)] = r.x[layout.target_offset(static_cast<int>(j)) + k++];
+    }
+    if (setup.world.earth) {  // DESIGN A2: then its height (and climb)
+      for (const std::string_view name : model::vertical_parameter_names(setup.targets[j].kind)) {
+        t[std::string(name)] = r.x[layout.target_offset(static_cast<int>(j)) + k++];
+      }
     }
     targets.push_back(std::move(t));
   }
@@ -253,6 +258,7 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
   doc["weak_directions"] = std::move(weak);
   doc["reports"] = reports.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
+  if (request.flat_earth) doc["earth"] = "flat";  // DESIGN A6
   doc["targets"] = targets_json(layout, setup, r);
   return doc.dump(2);
 }

@@ -189,11 +189,25 @@ std::string sensors_toml(const GeneralConfig& config, const model::RegistrationS
 // by a target near its radar with a wide sigma, say), as a message; empty
 // when every report reads back.
 std::string unreadable_report(const model::RegistrationSetup& truth,
-                              const std::vector<model::Report>& reports, int& sensor) {
+                              const std::vector<model::Report>& reports, int& sensor,
+                              bool& height) {
   for (const model::Report& r : reports) {
     sensor = r.sensor;
+    height = false;
     const bool radar = truth.radar_of(r.sensor) >= 0;
     if (truth.world.earth) {
+      // The heights recorded data may hold (report_csv.hpp): an SSR's
+      // altitude, a fix's height.
+      const bool heights = r.value.size() < 3 || (r.value[2] >= -2000.0 && r.value[2] <= 1e5);
+      if (!heights) {
+        height = true;
+        return fmt::format("the report of '{}' on '{}' at t = {} s has a height of {} m, which "
+                           "recorded data may not hold (in [-2000, 1e5] m): a smaller sigma or "
+                           "a target farther from the limits",
+                           truth.sensor_name(r.sensor),
+                           truth.targets[static_cast<std::size_t>(r.target)].name, r.time_s,
+                           r.value[2]);
+      }
       if (std::abs(r.time_s) > 1e9 || (radar && !(r.value[0] > 0.0 && r.value[0] <= 1e7))) {
         return fmt::format("the report of '{}' on '{}' at t = {} s has a slant range of {} m, "
                            "which recorded data may not hold (in (0, 1e7] m): a smaller sigma "
@@ -236,7 +250,8 @@ int run_simulate_command(const SimulateRequest& request) {
   sim::generate_reports(truth, schedule, config.seed, s,
                         static_cast<std::uint64_t>(request.trial), reports);
   int sensor = 0;
-  if (const std::string why = unreadable_report(truth, reports, sensor); !why.empty()) {
+  bool height = false;
+  if (const std::string why = unreadable_report(truth, reports, sensor, height); !why.empty()) {
     // Named at the sensor's noise, whose draw it is.
     const int radar = truth.radar_of(sensor);
     const bool in_general_form = !config.step_moments;
@@ -245,10 +260,12 @@ int run_simulate_command(const SimulateRequest& request) {
         : radar < 0 && in_general_form
             ? config.reference_lines[static_cast<std::size_t>(truth.reference_of(sensor))]
             : 0;
+    const char* sigma = radar >= 0 ? (height ? "sigma_altitude_m" : "sigma_range_m")
+                                   : (height ? "sigma_height_m" : "sigma_m");
     const std::string field =
         !in_general_form ? (radar >= 0 ? "radar.sigma_range_m" : "gps.sigma_m")
-        : radar >= 0     ? fmt::format("radar[{}].sigma_range_m", radar)
-                         : fmt::format("reference[{}].sigma_m", truth.reference_of(sensor));
+        : radar >= 0     ? fmt::format("radar[{}].{}", radar, sigma)
+                         : fmt::format("reference[{}].{}", truth.reference_of(sensor), sigma);
     throw InputError(config.path, line, field, fmt::format("trial {}: {}", request.trial, why));
   }
 

@@ -656,7 +656,13 @@ double earth_slant_range(const std::string& path, const GeneralConfig& config, s
   }
   const int n = model::parameter_count(target.kind);
   const double climb = target.kind == model::MotionKind::stationary ? 0.0 : target.theta[n + 1];
-  const Eigen::Vector3d p = frame.ecef_at(track, target.theta[n] + climb * t);
+  const double height = target.theta[n] + climb * t;  // at the measured time
+  if (!(height >= -1000.0 && height <= 1e5)) {
+    fail(".climb_mps", fmt::format("its height when radar '{}' measures it is {} m (heights must "
+                                   "stay in [-1000, 100000] m)",
+                                   radar, height));
+  }
+  const Eigen::Vector3d p = frame.ecef_at(track, height);
   const Eigen::Vector3d q = site.enu_of(p);
   if (!(q.head<2>().norm() >= 1.0)) {
     fail("", fmt::format("it is straight above radar '{}' ({} m horizontally): the azimuth is "

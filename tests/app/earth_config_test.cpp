@@ -53,6 +53,10 @@ INSTANTIATE_TEST_SUITE_P(
         // Every measured slant range negative.
         BadEarth{"negative_ranges", "range_bias_m = 60.0", "range_bias_m = -1e6",
                  "field 'radar[0].range_bias_m'"},
+        // An early time bias: the radar measures the target before t = 0,
+        // below the ground.
+        BadEarth{"measured_underground", "time_bias_s = -0.3", "time_bias_s = 2000.0",
+                 "field 'scenario[0].target[0].climb_mps'"},
         // An earth key in a plane config.
         BadEarth{"earth_key_in_plane", "frame = \"wgs84\"", "frame = \"plane\"",
                  "field 'world.centre_deg'"}),
@@ -96,11 +100,36 @@ TEST(EarthRecording, EstimateOnTheFlatEarthIsFarOff) {
   EXPECT_LT(std::abs(m["parameters"][0]["estimate"].get<double>() - truth),
             4.0 * m["parameters"][0]["sigma"].get<double>());
   EXPECT_GT(std::abs(f["parameters"][0]["estimate"].get<double>() - truth), 100.0);
+  EXPECT_EQ(f["earth"], "flat");
+  // The fitted targets keep their height and climb (DESIGN A2).
+  ASSERT_FALSE(m["targets"].empty());
+  EXPECT_NEAR(m["targets"][0]["height_m"].get<double>(), 7000.0, 100.0);  // ctn123
+  EXPECT_NEAR(m["targets"][0]["climb_mps"].get<double>(), 8.0, 1.0);
   ASSERT_EQ(run_biasreg("simulate '" + config_path("atc.toml") + "' --out plane", dir).status, 0);
   const ProgramResult plane = run_biasreg(
       "estimate --config plane/sensors.toml --input plane/reports.csv --earth flat", dir);
   EXPECT_EQ(plane.status, 2);
   EXPECT_NE(plane.err.find("field '--earth'"), std::string::npos) << plane.err;
+}
+
+// A trial whose drawn altitudes leave what recorded data may hold (a target
+// 10 m under the limit, a sigma of 100 m): simulate refuses it at the sigma.
+TEST(EarthRecording, SimulateRefusesAltitudesARecordingCannotHold) {
+  TempDir dir;
+  std::string text = read_file(config_path("croatia.toml"));
+  text.replace(text.find("height_m = 11280.0"), 18, "height_m = 99990.0");
+  for (auto at = text.find("sigma_altitude_m = 8.0"); at != std::string::npos;
+       at = text.find("sigma_altitude_m = 8.0")) {
+    text.replace(at, 22, "sigma_altitude_m = 1.0");  // the others' draws stay inside
+  }
+  text.replace(text.find("sigma_altitude_m = 1.0"), 22, "sigma_altitude_m = 100.0");
+  text.replace(text.find("sigma_height_m = 10.0"), 21, "sigma_height_m = 1.0");
+  const std::string path = dir.write("high.toml", text);
+  const ProgramResult r = run_biasreg("simulate '" + path + "' --out sim", dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("(in [-2000, 1e5] m)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("field 'radar[0].sigma_altitude_m'"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "sim"));
 }
 
 // Earth keys without [world] say what they need.

@@ -126,8 +126,9 @@ TEST(RegistrationEkf, NeesIsInItsBandOnTheAtcCase) {
 // against G4 is at least 0.57 (chi2(60)/60's 1e-4 quantile) and at most 1.4,
 // but the time biases': a filter does not smooth, and a time bias is told by
 // the whole track (2.1 for radar north's here), at most 2.5.
-TEST(RegistrationEkf, IsConsistentOnTheEarth) {
-  const model::RegistrationSetup truth = test::earth_setup();
+void expect_consistent_on_the_earth(bool ssr) {
+  model::RegistrationSetup truth = test::earth_setup();
+  for (model::RadarSetup& radar : truth.radars) radar.reports_altitude = ssr;
   const model::RegistrationSetup known = model::known_to_estimators(truth);
   const auto schedule = sim::report_schedule(truth, test::kEarthDuration);
   const Eigen::MatrixXd bound = registration_bound(truth, schedule);
@@ -157,6 +158,13 @@ TEST(RegistrationEkf, IsConsistentOnTheEarth) {
   }
   EXPECT_NEAR(nees, 8.0, 2.1);
 }
+
+TEST(RegistrationEkf, IsConsistentOnTheEarth) { expect_consistent_on_the_earth(true); }
+
+// The same with PSRs: the two aircraft without ADS-B enter at 9 km (their
+// plots located there, the 3 km sigma carried through the location), and
+// the filter stays consistent.
+TEST(RegistrationEkf, IsConsistentOnTheEarthWithPsrs) { expect_consistent_on_the_earth(false); }
 
 }  // namespace
 }  // namespace biasreg::est
