@@ -22,7 +22,8 @@ using TargetState = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxTargetStates
 using TargetBlock = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxTargetStates,
                                   kMaxTargetStates>;
 // The height of a target first seen without one (a PSR's plots), and its sigma.
-constexpr double kUnseenHeight = 9000.0, kUnseenHeightSigma = 3000.0, kUnseenClimbSigma = 15.0;
+constexpr double kUnseenHeight = model::kEnRouteHeight_m, kUnseenHeightSigma = 3000.0,
+                 kUnseenClimbSigma = 15.0;
 using SubMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxSub, kMaxSub>;
 using SubVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxSub, 1>;
 

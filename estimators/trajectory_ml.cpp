@@ -132,7 +132,6 @@ namespace {
 // On the earth (DESIGN A2): a target's height at t = 0 and climb (or its
 // height alone) by a least-squares line through the heights its reports
 // give (fixes first, else the SSR altitudes).
-constexpr double kEnRouteHeight = 9000.0;
 template <class Segment>
 void fit_height(const RegistrationProblem& problem, int target, Segment vertical,
                 StartScratch& scratch) {
@@ -164,7 +163,7 @@ void fit_height(const RegistrationProblem& problem, int target, Segment vertical
         ++count;
       }
     }
-    vertical[0] = count > 0 ? sum / static_cast<double>(count) : kEnRouteHeight;
+    vertical[0] = count > 0 ? sum / static_cast<double>(count) : model::kEnRouteHeight_m;
     return;
   }
   double tm = 0.0, hm = 0.0;

@@ -41,6 +41,10 @@ std::span<const std::string_view> parameter_names(MotionKind kind);
 int vertical_parameter_count(MotionKind kind);
 /// Their names: "height_m", then "climb_mps".
 std::span<const std::string_view> vertical_parameter_names(MotionKind kind);
+/// The height given a target no report gives one (a PSR's plots alone):
+/// en-route traffic's, a start for the solves, not a measurement (DESIGN A5,
+/// docs/DESIGN.md 9 "Starts" and "The EKF").
+inline constexpr double kEnRouteHeight_m = 9000.0;
 
 struct MotionState {
   Eigen::Vector2d position_m;

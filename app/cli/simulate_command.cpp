@@ -199,22 +199,20 @@ std::string unreadable_report(const model::RegistrationSetup& truth,
       // The heights recorded data may hold (report_csv.hpp): an SSR's
       // altitude, a fix's height.
       const bool heights = r.value.size() < 3 || (r.value[2] >= -2000.0 && r.value[2] <= 1e5);
+      auto refused = [&](const char* what, double value, const char* limits) {
+        return fmt::format("the report of '{}' on '{}' at t = {} s has a {} of {} m, which "
+                           "recorded data may not hold (in {} m): a smaller sigma or a target "
+                           "farther from the limits",
+                           truth.sensor_name(r.sensor),
+                           truth.targets[static_cast<std::size_t>(r.target)].name, r.time_s, what,
+                           value, limits);
+      };
       if (!heights) {
         height = true;
-        return fmt::format("the report of '{}' on '{}' at t = {} s has a height of {} m, which "
-                           "recorded data may not hold (in [-2000, 1e5] m): a smaller sigma or "
-                           "a target farther from the limits",
-                           truth.sensor_name(r.sensor),
-                           truth.targets[static_cast<std::size_t>(r.target)].name, r.time_s,
-                           r.value[2]);
+        return refused("height", r.value[2], "[-2000, 1e5]");
       }
       if (std::abs(r.time_s) > 1e9 || (radar && !(r.value[0] > 0.0 && r.value[0] <= 1e7))) {
-        return fmt::format("the report of '{}' on '{}' at t = {} s has a slant range of {} m, "
-                           "which recorded data may not hold (in (0, 1e7] m): a smaller sigma "
-                           "or a target farther from the radar",
-                           truth.sensor_name(r.sensor),
-                           truth.targets[static_cast<std::size_t>(r.target)].name, r.time_s,
-                           r.value[0]);
+        return refused("slant range", r.value[0], "(0, 1e7]");
       }
       continue;
     }
