@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
-#include <regex>
 #include <sstream>
 
 #include "app/app_test_helpers.hpp"
@@ -98,9 +97,19 @@ TEST(Simulate, EstimateOnItsOutputsFindsTheBiases) {
 // the truth.csv position with the radar's biases; every fix at its truth.
 TEST(Simulate, EarthReportsAreTheTextbookGeometry) {
   TempDir dir;
-  const std::string quiet =
-      std::regex_replace(read_file(config_path("croatia.toml")),
-                         std::regex(R"((sigma_[a-z_]+) = [0-9.e+-]+)"), "$1 = 1e-9");
+  // Every sigma line of the config set to 1e-9, its comment kept.
+  std::istringstream original(read_file(config_path("croatia.toml")));
+  std::string quiet, line;
+  while (std::getline(original, line)) {
+    const std::size_t equals = line.find(" = ");
+    if (line.rfind("sigma_", 0) == 0 && equals != std::string::npos) {
+      const std::size_t comment = line.find('#');
+      line = line.substr(0, equals) + " = 1e-9" +
+             (comment == std::string::npos ? "" : "  " + line.substr(comment));
+    }
+    quiet += line + "\n";
+  }
+  ASSERT_NE(quiet.find("sigma_altitude_m = 1e-9"), std::string::npos);
   const std::string path = dir.write("quiet.toml", quiet);
   const ProgramResult r = run_biasreg("simulate '" + path + "' --out sim", dir);
   ASSERT_EQ(r.status, 0) << r.err;
