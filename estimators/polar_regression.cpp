@@ -38,10 +38,6 @@ int track_degree(model::MotionKind kind) {
 }  // namespace
 
 std::string polar_regression_unsupported(const model::RegistrationSetup& setup) {
-  if (setup.world.earth) {
-    return "it regresses the plane's range and bearing; on the earth (frame = \"wgs84\") use "
-           "trajectory-ml";
-  }
   bool any_reference = false;
   for (const model::ReferenceSetup& reference : setup.references) {
     any_reference = any_reference || !reference.targets.empty();
@@ -71,6 +67,7 @@ PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::siz
       rhs_(setup_.radars.size()),
       yy_(setup_.radars.size()),
       used_(setup_.radars.size()),
+      rows_(setup_.radars.size()),
       radar_noise_(setup_.radars.size()),
       blocks_(setup_.radars.size()),
       shares_(setup_.targets.size()),
@@ -81,8 +78,14 @@ PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::siz
     for (int j : reference.targets) referenced_[static_cast<std::size_t>(j)] = true;
   }
   for (auto& f : fixes_) f.reserve(reports);
+  if (setup_.world.earth) {
+    dim_ = 3;
+    earth_.emplace(setup_.world.frame());
+    sites_.reserve(setup_.radars.size());
+    for (const model::RadarSetup& radar : setup_.radars) sites_.emplace_back(radar.site);
+  }
   bias_count_ = layout_.bias_count();
-  share_stride_ = 6 * static_cast<std::size_t>(bias_count_);
+  share_stride_ = 3 * static_cast<std::size_t>(dim_ * bias_count_);
   for (std::size_t i = 0; i < blocks_.size(); ++i) {
     RadarBlock& block = blocks_[i];
     for (int k = 0; k < model::kBiasKinds; ++k) {
@@ -96,11 +99,13 @@ PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::siz
   share_xx_.setZero(n, n);
   share_xy_.setZero(n, n);
   share_yy_.setZero(n, n);
-  xc_.setZero(n, 2);
-  xd_.setZero(n, 2);
-  yc_.setZero(n, 2);
-  yd_.setZero(n, 2);
-  fix_share_.setZero(n, 2);
+  xc_.setZero(n, dim_);
+  xd_.setZero(n, dim_);
+  yc_.setZero(n, dim_);
+  yd_.setZero(n, dim_);
+  fix_share_.setZero(n, dim_);
+  x_up_.setZero(n);
+  y_up_.setZero(n);
   inverse_normal_.setZero(n, n);
   middle_.setZero(n, n);
   work_.setZero(n, n);
@@ -128,7 +133,7 @@ void PolarRegression::reset() {
     radar_noise_[i].setZero();
     exact_[i].clear();
     yy_[i] = 0.0;
-    used_[i] = 0;
+    used_[i] = rows_[i] = 0;
   }
 }
 
@@ -143,9 +148,19 @@ void PolarRegression::add(const model::Report& report) {
     drain(radar, report.target);
     return;
   }
-  const double sigma =
-      setup_.references[static_cast<std::size_t>(setup_.reference_of(report.sensor))].sigma_m;
-  fixes_[j].push_back({report.time_s, report.value, 1.0 / (sigma * sigma)});
+  const model::ReferenceSetup& reference =
+      setup_.references[static_cast<std::size_t>(setup_.reference_of(report.sensor))];
+  const double sigma = reference.sigma_m;
+  Fix fix{report.time_s, Eigen::Vector3d::Zero(), 1.0 / (sigma * sigma)};
+  if (earth_) {  // (x, y, h) on the centre's plane, taken to ECEF with its vertical
+    Eigen::Matrix3d J_p_xyh;
+    fix.position_m = earth_->ecef_at(report.value.head<2>(), report.value[2], &J_p_xyh);
+    fix.up = J_p_xyh.col(2);
+    fix.vertical_excess = reference.sigma_height_m * reference.sigma_height_m - sigma * sigma;
+  } else {
+    fix.position_m.head<2>() = report.value.head<2>();
+  }
+  fixes_[j].push_back(fix);
   shares_[j].resize(shares_[j].size() + share_stride_, 0.0);
   for (int i = 0; i < static_cast<int>(setup_.radars.size()); ++i) drain(i, report.target);
 }
@@ -190,8 +205,13 @@ PolarRegression::LocalTrack PolarRegression::fit_track(const std::vector<Fix>& f
   track.position_m.setZero();
   track.velocity_mps.setZero();
   for (std::size_t k = lo; k <= hi; ++k) {
-    track.position_m += track.position_coefficient(fixes[k]) * fixes[k].position_m;
+    const double c = track.position_coefficient(fixes[k]);
+    track.position_m += c * fixes[k].position_m;
     track.velocity_mps += track.velocity_coefficient(fixes[k]) * fixes[k].position_m;
+    if (fixes[k].vertical_excess != 0.0) {
+      track.vertical.noalias() +=
+          (c * c * fixes[k].vertical_excess) * fixes[k].up * fixes[k].up.transpose();
+    }
   }
   track.variance = inverse(0, 0);
   return track;
@@ -218,8 +238,25 @@ void PolarRegression::use(int radar, const model::Report& report, Pending& pendi
     if (static_cast<int>(hi - lo) < degree) return;  // the start of the reference track
   }
   const LocalTrack track = fit_track(fixes, lo, hi, t, degree);
-  const Eigen::Vector2d& p_g = track.position_m;
-  const Eigen::Vector2d& v_g = track.velocity_mps;
+  if (earth_) {
+    use_earth(radar, report, track);
+  } else {
+    use_plane(radar, report, track);
+  }
+}
+
+// The largest |tau| a linearised row must hold for (header): the option for
+// a radar that estimates its time bias, the known one's size otherwise.
+double PolarRegression::time_bias_bound(const model::RadarSetup& radar) const {
+  return radar.estimated[static_cast<std::size_t>(model::BiasKind::time_bias)]
+             ? options_.time_bias_bound_s
+             : std::abs(radar.biases[static_cast<int>(model::BiasKind::time_bias)]);
+}
+
+void PolarRegression::use_plane(int radar, const model::Report& report, const LocalTrack& track) {
+  const model::RadarSetup& r = setup_.radars[static_cast<std::size_t>(radar)];
+  const Eigen::Vector2d p_g = track.position_m.head<2>();
+  const Eigen::Vector2d v_g = track.velocity_mps.head<2>();
   // The reference in the radar's polar frame.
   const Eigen::Vector2d q = p_g - r.site_m;
   const double r_g = q.norm(), th_g = std::atan2(q.y(), q.x());
@@ -245,9 +282,7 @@ void PolarRegression::use(int radar, const model::Report& report, Pending& pendi
   // bearing (|v_g|^2 / r^2) over |tau| <= the bound, must be small against
   // the row's sigma; otherwise the row takes the exact model, and a row whose
   // target may come within a few sigmas of its track from the site none.
-  const double tau_bound = r.estimated[static_cast<std::size_t>(model::BiasKind::time_bias)]
-                               ? options_.time_bias_bound_s
-                               : std::abs(r.biases[static_cast<int>(model::BiasKind::time_bias)]);
+  const double tau_bound = time_bias_bound(r);
   const double speed = v_g.norm(), nearest = r_g - speed * tau_bound;
   if (nearest < kNearestInSigmas * std::sqrt(track.variance)) return;
   const double range_error = 0.5 * tau_bound * tau_bound * speed * speed / nearest;
@@ -255,8 +290,9 @@ void PolarRegression::use(int radar, const model::Report& report, Pending& pendi
       (range_error / nearest) * (range_error / nearest) * w_bearing >
           kLinearTolerance * kLinearTolerance) {
     if (blocks_[i].count == 0) return;
-    ExactRow row{report.target, track, report.value, 0.0, 0.0, 0.0};
-    for (std::size_t f = lo; f <= hi; ++f) {
+    ExactRow row{report.target, track, report.value.head<2>(), 0.0, 0.0, 0.0};
+    const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(report.target)];
+    for (std::size_t f = track.lo; f <= track.hi; ++f) {
       const double sigma2 = 1.0 / fixes[f].weight;
       const double c = track.position_coefficient(fixes[f]);
       const double d = track.velocity_coefficient(fixes[f]);
@@ -266,35 +302,112 @@ void PolarRegression::use(int radar, const model::Report& report, Pending& pendi
     }
     exact_[i].push_back(row);
     ++used_[i];
+    rows_[i] += 2;
     return;
   }
-  normal_[i].noalias() += w_range * a_range * a_range.transpose();
-  normal_[i].noalias() += w_bearing * a_bearing * a_bearing.transpose();
-  rhs_[i] += w_range * y_range * a_range + w_bearing * y_bearing * a_bearing;
-  yy_[i] += w_range * y_range * y_range + w_bearing * y_bearing * y_bearing;
-  ++used_[i];
-  // The radar's own noise, and the fixes' through the line: a fix's error n_f
-  // moves this report's rows by -(c_f - tau d_f) s' n_f, s = u (range),
-  // u_perp / r_g (bearing).
-  radar_noise_[i].noalias() += (w_range * w_range * s2_range) * a_range * a_range.transpose();
-  radar_noise_[i].noalias() +=
-      (w_bearing * w_bearing * s2_bearing) * a_bearing * a_bearing.transpose();
-  Eigen::Matrix<double, 4, 2> z;
+  const Row rows[] = {{a_range, y_range, w_range, s2_range},
+                      {a_bearing, y_bearing, w_bearing, s2_bearing}};
+  accumulate(i, rows, 2);
+  // The fixes' errors through the line: a fix's error n_f moves this
+  // report's rows by -(c_f - tau d_f) s' n_f, s = u (range), u_perp / r_g
+  // (bearing).
+  RowShares z(4, 2);
   z.noalias() = (w_range * a_range) * u.transpose();
   z.noalias() += (w_bearing * a_bearing / r_g) * u_perp.transpose();
   share(radar, report.target, track, z);
 }
 
+// DESIGN A5: the rows on the earth.  p_g and v_g are ECEF; the slant range
+// and azimuth come from the exact geometry at p_g, their rates and the
+// gradients s from its Jacobian.  A row's weight takes the track's
+// covariance along its gradient.  Near a site (the azimuth's second
+// derivative over the horizontal distance) the report is not used: the
+// plane's exact rows are not carried to the earth.  An SSR's altitude is not
+// used either: its row h_m - h_g = -hdot_g tau would take the climb rate
+// from the local fit of the fixes' heights, whose error (sigma_height
+// sqrt(2) / the fixes' spacing, 10-40 m/s) exceeds the climb itself, and
+// such an error in the variable pulls the time bias toward zero (the mean
+// NEES of the two SSRs' eight biases was 9.2 for 8 with sigma_height 60 m).
+void PolarRegression::use_earth(int radar, const model::Report& report, const LocalTrack& track) {
+  const std::size_t i = static_cast<std::size_t>(radar);
+  const model::RadarSetup& r = setup_.radars[i];
+  const model::SiteFrame& site = sites_[i];
+  const Eigen::Vector3d& p_g = track.position_m;
+  const Eigen::Vector3d& v_g = track.velocity_mps;
+  Eigen::Matrix<double, 2, 3> J_za_p;
+  const Eigen::Vector2d za = site.slant_azimuth(p_g, &J_za_p);
+  const double horizontal = site.enu_of(p_g).head<2>().norm();
+  const auto track_variance = [&](const Eigen::Vector3d& s) {
+    return track.variance * s.squaredNorm() + s.dot(track.vertical * s);
+  };
+  const Eigen::Vector3d s[2] = {J_za_p.row(0).transpose(), J_za_p.row(1).transpose()};
+  const double s2_range = r.sigma_range_m * r.sigma_range_m;
+  const double s2_azimuth = r.sigma_bearing_rad * r.sigma_bearing_rad;
+  Row rows[2] = {{{1.0, 0.0, za[0], -s[0].dot(v_g)}, report.value[0] - za[0],
+                  1.0 / (s2_range + track_variance(s[0])), s2_range},
+                 {{0.0, 1.0, 0.0, -s[1].dot(v_g)}, model::wrap_angle(report.value[1] - za[1]),
+                  1.0 / (s2_azimuth + track_variance(s[1])), s2_azimuth}};
+  // Near the site, as in the plane: the neglected 1/2 tau^2 times the second
+  // derivative of the slant range (at most |v_g|^2 / r) or of the azimuth
+  // (|v_g|^2 / rho^2, rho the horizontal distance) over |tau| <= the bound.
+  const double tau_bound = time_bias_bound(r);
+  const double speed = v_g.norm(), nearest = horizontal - speed * tau_bound;
+  if (nearest < kNearestInSigmas * std::sqrt(track.variance)) return;
+  const double second = 0.5 * tau_bound * tau_bound * speed * speed;
+  const double range_error = second / (za[0] - speed * tau_bound);
+  const double azimuth_error = second / (nearest * nearest);
+  if (range_error * range_error * rows[0].w > kLinearTolerance * kLinearTolerance ||
+      azimuth_error * azimuth_error * rows[1].w > kLinearTolerance * kLinearTolerance) {
+    return;
+  }
+  for (int k = 0; k < model::kBiasKinds; ++k) {  // known biases to the left
+    if (!r.estimated[static_cast<std::size_t>(k)]) {
+      for (Row& row : rows) {
+        row.y -= row.a[k] * r.biases[k];
+        row.a[k] = 0.0;
+      }
+    }
+  }
+  accumulate(i, rows, 2);
+  RowShares z(4, 3);
+  z.noalias() = (rows[0].w * rows[0].a) * s[0].transpose();
+  z.noalias() += (rows[1].w * rows[1].a) * s[1].transpose();
+  share(radar, report.target, track, z);
+}
+
+// A report's linearised rows into its radar's normal equations and, for the
+// sandwich, the radar's own noise sum w^2 s^2 a a'.
+void PolarRegression::accumulate(std::size_t radar, const Row* rows, int count) {
+  Eigen::Vector4d rhs = (rows[0].w * rows[0].y) * rows[0].a;
+  double yy = rows[0].w * rows[0].y * rows[0].y;
+  normal_[radar].noalias() += rows[0].w * rows[0].a * rows[0].a.transpose();
+  for (int k = 1; k < count; ++k) {
+    normal_[radar].noalias() += rows[k].w * rows[k].a * rows[k].a.transpose();
+    rhs += (rows[k].w * rows[k].y) * rows[k].a;
+    yy += rows[k].w * rows[k].y * rows[k].y;
+  }
+  rhs_[radar] += rhs;
+  yy_[radar] += yy;
+  ++used_[radar];
+  rows_[radar] += count;
+  for (int k = 0; k < count; ++k) {
+    radar_noise_[radar].noalias() +=
+        (rows[k].w * rows[k].w * rows[k].s2) * rows[k].a * rows[k].a.transpose();
+  }
+}
+
 // Adds one report's shares z (over the four biases) c_f z and d_f z to X_f and
 // Y_f of each fix of its line, and their products to S_XX, S_XY, S_YY (DESIGN
-// G6, header): with x = c_f z, y = d_f z and X_f, Y_f before the report,
-// S_AB += A_f b' + a B_f' + a b' summed over the fixes.
+// G6, header): with x = c_f z, y = d_f z, X_f, Y_f before the report and
+// Sigma_f the fix's covariance, S_AB += A_f Sigma_f b' + a Sigma_f B_f' +
+// a Sigma_f b' summed over the fixes.  Sigma_f = s_f^2 I in the plane; on the
+// earth its vertical excess adds e_f (A_f up_f) up_f' terms (Fix).
 void PolarRegression::share(int radar, int target, const LocalTrack& track,
-                            const Eigen::Matrix<double, 4, 2>& z_kinds) {
+                            const RowShares& z_kinds) {
   const RadarBlock& block = blocks_[static_cast<std::size_t>(radar)];
   if (block.count == 0) return;
   const Eigen::Index o = block.offset, m = block.count;
-  Eigen::Matrix<double, 4, 2> z = Eigen::Matrix<double, 4, 2>::Zero();
+  RowShares z = RowShares::Zero(4, dim_);
   for (int a = 0; a < block.count; ++a) z.row(a) = z_kinds.row(block.kind[a]);
   const auto zb = z.topRows(m);
   const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(target)];
@@ -304,12 +417,16 @@ void PolarRegression::share(int radar, int target, const LocalTrack& track,
   yc_.setZero();
   yd_.setZero();
   double cc = 0.0, cd = 0.0, dd = 0.0;
+  Eigen::Matrix3d vertical_cc = Eigen::Matrix3d::Zero(), vertical_cd = vertical_cc,
+                  vertical_dd = vertical_cc;
+  bool vertical = false;
   for (std::size_t f = track.lo; f <= track.hi; ++f) {
-    const double sigma2 = 1.0 / fixes[f].weight;
-    const double c = track.position_coefficient(fixes[f]);
-    const double d = track.velocity_coefficient(fixes[f]);
-    ShareMap x(shares.data() + f * share_stride_, bias_count_, 2);
-    ShareMap y(shares.data() + f * share_stride_ + 2 * bias_count_, bias_count_, 2);
+    const Fix& fix = fixes[f];
+    const double sigma2 = 1.0 / fix.weight;
+    const double c = track.position_coefficient(fix);
+    const double d = track.velocity_coefficient(fix);
+    ShareMap x(shares.data() + f * share_stride_, bias_count_, dim_);
+    ShareMap y(shares.data() + f * share_stride_ + dim_ * bias_count_, bias_count_, dim_);
     xc_ += (sigma2 * c) * x;
     xd_ += (sigma2 * d) * x;
     yc_ += (sigma2 * c) * y;
@@ -317,17 +434,33 @@ void PolarRegression::share(int radar, int target, const LocalTrack& track,
     cc += sigma2 * c * c;
     cd += sigma2 * c * d;
     dd += sigma2 * d * d;
+    if (fix.vertical_excess != 0.0) {
+      vertical = true;
+      const double e = fix.vertical_excess;
+      x_up_.noalias() = x * fix.up;
+      y_up_.noalias() = y * fix.up;
+      xc_.noalias() += (e * c) * x_up_ * fix.up.transpose();
+      xd_.noalias() += (e * d) * x_up_ * fix.up.transpose();
+      yc_.noalias() += (e * c) * y_up_ * fix.up.transpose();
+      yd_.noalias() += (e * d) * y_up_ * fix.up.transpose();
+      const Eigen::Matrix3d up_up = fix.up * fix.up.transpose();
+      vertical_cc += (e * c * c) * up_up;
+      vertical_cd += (e * c * d) * up_up;
+      vertical_dd += (e * d * d) * up_up;
+    }
     x.middleRows(o, m) += c * zb;
     y.middleRows(o, m) += d * zb;
   }
-  const auto add = [&](Eigen::MatrixXd& s, const Share& left, const Share& right, double scale) {
+  const auto add = [&](Eigen::MatrixXd& s, const Share& left, const Share& right, double scale,
+                       const Eigen::Matrix3d& excess) {
     s.middleCols(o, m) += left.lazyProduct(zb.transpose());
     s.middleRows(o, m) += zb.lazyProduct(right.transpose());
     s.block(o, o, m, m) += (scale * zb).lazyProduct(zb.transpose());
+    if (vertical) s.block(o, o, m, m) += zb * excess * zb.transpose();
   };
-  add(share_xx_, xc_, xc_, cc);
-  add(share_xy_, xd_, yc_, cd);
-  add(share_yy_, yd_, yd_, dd);
+  add(share_xx_, xc_, xc_, cc, vertical_cc);
+  add(share_xy_, xd_, yc_, cd, vertical_cd);
+  add(share_yy_, yd_, yd_, dd, vertical_dd);
 }
 
 // The exact model of a row kept near a site at the radar's biases b:
@@ -337,10 +470,10 @@ PolarRegression::ExactRowAt PolarRegression::evaluate(const ExactRow& row,
                                                       const model::RadarSetup& radar,
                                                       const model::RadarBiases& b) {
   const double dr = b[0], dth = b[1], g = b[2], tau = b[3];
-  const Eigen::Vector2d q = row.track.position_m - row.track.velocity_mps * tau - radar.site_m;
+  const Eigen::Vector2d v_g = row.track.velocity_mps.head<2>();
+  const Eigen::Vector2d q = row.track.position_m.head<2>() - v_g * tau - radar.site_m;
   const double range = q.norm();
   const Eigen::Vector2d u = q / range, u_perp(-u.y(), u.x());
-  const Eigen::Vector2d& v_g = row.track.velocity_mps;
   ExactRowAt at;
   at.tau = tau;
   at.residual = {row.measured[0] - ((1.0 + g) * range + dr),
@@ -473,7 +606,8 @@ void PolarRegression::add_exact_rows_to_middle() {
       for (std::size_t f = row.track.lo; f <= row.track.hi; ++f) {
         const double coefficient = row.track.position_coefficient(fixes[f]) -
                                    at.tau * row.track.velocity_coefficient(fixes[f]);
-        ShareMap near(shares.data() + f * share_stride_ + 4 * bias_count_, bias_count_, 2);
+        ShareMap near(shares.data() + f * share_stride_ + 2 * dim_ * bias_count_, bias_count_,
+                      dim_);
         near.middleRows(o, m) += coefficient * z.topRows(m);
       }
     }
@@ -486,9 +620,9 @@ void PolarRegression::add_exact_rows_to_middle() {
       std::vector<double>& shares = shares_[static_cast<std::size_t>(row.target)];
       for (std::size_t f = row.track.lo; f <= row.track.hi; ++f) {
         double* share = shares.data() + f * share_stride_;
-        ShareMap near(share + 4 * bias_count_, bias_count_, 2);
+        ShareMap near(share + 2 * dim_ * bias_count_, bias_count_, dim_);
         if (near.isZero(0.0)) continue;
-        const ShareMap x(share, bias_count_, 2), y(share + 2 * bias_count_, bias_count_, 2);
+        const ShareMap x(share, bias_count_, dim_), y(share + dim_ * bias_count_, bias_count_, dim_);
         // (G + N)(G + N)' - G G' = (G + N/2) N' + N (G + N/2)', G = X_f - T Y_f.
         fix_share_ = x - tau_.asDiagonal() * y + 0.5 * near;
         const double sigma2 = 1.0 / fixes[f].weight;
@@ -536,7 +670,7 @@ const RegistrationEstimate& PolarRegression::estimate() {
       }
     }
     cost += solution.cost;
-    dof += 2.0 * used_[radar] - block.count;  // two rows a report
+    dof += static_cast<double>(rows_[radar] - block.count);
   }
   // The sandwich H^-1 M H^-1 (header), M = radar noise + S_XX - T S_XY' - S_XY T + T S_YY T
   // + the exact rows' terms.

@@ -59,6 +59,13 @@
 // turn of u and change of r_g with n_f in the tau term (relative size
 // |thdot_g tau| and |rdot_g tau| / r_g, small where those rows are used).
 //
+// On the earth (DESIGN A5) the fixes are taken to ECEF and fitted there; a
+// plot's rows are its slant range and azimuth against the exact geometry at
+// p_g (SiteFrame), s their gradients in ECEF, and a fix's covariance
+// s_f^2 I + (s_v^2 - s_f^2) up_f up_f' enters S_XX, S_XY, S_YY along its own
+// vertical.  An SSR's altitude is not a row, and a plot near a site whose
+// rows would not hold is left out (use_earth says why).
+//
 // A report is used once a fix later than t + T/2 exists (its window is
 // complete) and a fix at or before t does; reports of targets no reference
 // reports are not used.  The approximations (interpolation, the neglected
@@ -67,11 +74,13 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "estimators/estimator_registry.hpp"
+#include "model/earth.hpp"
 #include "model/registration_setup.hpp"
 
 namespace biasreg::est {
@@ -105,8 +114,12 @@ class PolarRegression {
  private:
   struct Fix {
     double time_s;
-    Eigen::Vector2d position_m;
-    double weight;  // 1 / sigma^2
+    Eigen::Vector3d position_m;  // (x, y, 0) in the plane, ECEF on the earth
+    double weight;               // 1 / sigma^2, the horizontal sigma on the earth
+    // On the earth the fix's covariance is sigma^2 I + vertical_excess up up'
+    // (sigma_height^2 - sigma^2 along its vertical); 0 in the plane.
+    double vertical_excess = 0.0;
+    Eigen::Vector3d up = Eigen::Vector3d::Zero();
   };
   struct Pending {  // one (radar, target) pair's radar reports awaiting their window
     std::vector<model::Report> reports;
@@ -118,8 +131,11 @@ class PolarRegression {
     std::size_t lo = 0, hi = 0;
     double time_s = 0.0;
     Eigen::Matrix<double, 2, 3> to_track;  // rows 0, 1 of the fit's P^-1
-    Eigen::Vector2d position_m, velocity_mps;
-    double variance = 0.0;  // of position_m, per axis
+    Eigen::Vector3d position_m, velocity_mps;
+    // The covariance of position_m: variance I + vertical (vertical zero in
+    // the plane, sum_f c_f^2 vertical_excess_f up_f up_f' on the earth).
+    double variance = 0.0;
+    Eigen::Matrix3d vertical = Eigen::Matrix3d::Zero();
     static Eigen::Vector3d powers(double s) { return {1.0, s, s * s}; }
     double position_coefficient(const Fix& f) const {
       return f.weight * to_track.row(0).dot(powers(f.time_s - time_s));
@@ -153,14 +169,22 @@ class PolarRegression {
     model::RadarBiases biases;                       // all four
     double cost = 0.0;
   };
-  using Share = Eigen::Matrix<double, Eigen::Dynamic, 2>;  // bias_count x 2
+  using Share = Eigen::MatrixXd;  // bias_count x the fixes' dimension (2 plane, 3 earth)
   using ShareMap = Eigen::Map<Share>;
+  using RowShares = Eigen::Matrix<double, 4, Eigen::Dynamic, 0, 4, 3>;  // z over the four kinds
+  struct Row {  // a linearised row over the four kinds, its datum, weight and sigma^2
+    Eigen::Vector4d a;
+    double y, w, s2;
+  };
   static LocalTrack fit_track(const std::vector<Fix>& fixes, std::size_t lo, std::size_t hi,
                               double t, int degree);
   void drain(int radar, int target);
   void use(int radar, const model::Report& report, Pending& pending);
-  void share(int radar, int target, const LocalTrack& track,
-             const Eigen::Matrix<double, 4, 2>& z_kinds);
+  void use_plane(int radar, const model::Report& report, const LocalTrack& track);
+  void use_earth(int radar, const model::Report& report, const LocalTrack& track);
+  double time_bias_bound(const model::RadarSetup& radar) const;
+  void accumulate(std::size_t radar, const Row* rows, int count);
+  void share(int radar, int target, const LocalTrack& track, const RowShares& z_kinds);
   static ExactRowAt evaluate(const ExactRow& row, const model::RadarSetup& radar,
                              const model::RadarBiases& biases);
   static bool invert(const Eigen::Matrix4d& H, int m, Eigen::Matrix4d& inverse);
@@ -171,6 +195,9 @@ class PolarRegression {
   model::RegistrationSetup setup_;
   PolarRegressionOptions options_;
   model::ParameterLayout layout_;
+  Eigen::Index dim_ = 2;                    // of a fix: 2 in the plane, 3 (ECEF) on the earth
+  std::optional<model::EarthFrame> earth_;  // the centre's plane, on the earth
+  std::vector<model::SiteFrame> sites_;     // per radar, on the earth
   std::vector<std::vector<Fix>> fixes_;  // per target, in stamp order
   std::vector<bool> referenced_;         // per target
   std::vector<Pending> pending_;         // radar-major
@@ -179,7 +206,7 @@ class PolarRegression {
   std::vector<Eigen::Matrix4d> normal_;
   std::vector<Eigen::Vector4d> rhs_;
   std::vector<double> yy_;
-  std::vector<int> used_;
+  std::vector<int> used_, rows_;  // reports and rows used
   std::vector<Eigen::Matrix4d> radar_noise_;  // sum w^2 s^2 a a^T
   std::vector<RadarBlock> blocks_;
   Eigen::Index bias_count_ = 0;
@@ -193,6 +220,7 @@ class PolarRegression {
   Eigen::MatrixXd share_xx_, share_xy_, share_yy_;  // S_XX, S_XY, S_YY
   Share xc_, xd_, yc_, yd_;                         // share(): sums over a line's fixes
   Share fix_share_;                                 // X_f - T Y_f
+  Eigen::VectorXd x_up_, y_up_;                     // share(): X_f up, Y_f up
   Eigen::MatrixXd inverse_normal_, middle_, work_;  // estimate(): H^-1, M
   Eigen::VectorXd tau_;                             // each bias's radar's time bias
   RegistrationEstimate result_;

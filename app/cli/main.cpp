@@ -110,7 +110,8 @@ void add_estimate_command(CLI::App& app, EstimateArgs& a) {
   estimate
       ->add_option("--input", a.request.input_path,
                    "CSV: " + std::string(biasreg::app::kObservationHeader) +
-                       " (with --config: " + biasreg::app::kReportHeader + ")")
+                       " (with --config: " + biasreg::app::kReportHeader + "; in wgs84: " +
+                       biasreg::app::kEarthReportHeader + ")")
       ->required();
   estimate->add_option("--config", a.general.config_path,
                        "SENSORS.toml of the general model ([[radar]], [[reference]], [[target]]); "

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "app/app_test_helpers.hpp"
+#include "app/config/general_config.hpp"
 #include "test_helpers.hpp"
 
 namespace biasreg::test {
@@ -110,6 +111,38 @@ TEST(EarthRecording, EstimateOnTheFlatEarthIsFarOff) {
       "estimate --config plane/sensors.toml --input plane/reports.csv --earth flat", dir);
   EXPECT_EQ(plane.status, 2);
   EXPECT_NE(plane.err.find("field '--earth'"), std::string::npos) << plane.err;
+}
+
+// DESIGN A5 on recorded data: `simulate` then `estimate --config` on a
+// croatia trial with each general estimator gives every bias within 4 of its
+// claimed sigmas of the truth (the config's, read here).
+TEST(EarthRecording, EveryGeneralEstimatorFindsTheBiases) {
+  TempDir dir;
+  ASSERT_EQ(run_biasreg("simulate '" + config_path("croatia.toml") + "' --out sim", dir).status, 0);
+  const model::RegistrationSetup truth = app::load_run_config(config_path("croatia.toml")).truth(0);
+  for (const char* estimator : {"trajectory-ml", "polar-regression", "ekf"}) {
+    const ProgramResult r = run_biasreg(
+        std::string("estimate --config sim/sensors.toml --input sim/reports.csv --estimator ") +
+            estimator,
+        dir);
+    ASSERT_EQ(r.status, 0) << estimator << ": " << r.err;
+    const auto parameters = nlohmann::json::parse(r.out)["parameters"];
+    ASSERT_EQ(parameters.size(), 12u) << estimator;
+    for (const auto& p : parameters) {
+      const auto radar = std::find_if(truth.radars.begin(), truth.radars.end(),
+                                      [&](const model::RadarSetup& s) { return s.name == p["radar"]; });
+      ASSERT_NE(radar, truth.radars.end());
+      int kind = 0;
+      while (kind < model::kBiasKinds &&
+             truth.bias_name(static_cast<model::BiasKind>(kind)) != p["parameter"].get<std::string>()) {
+        ++kind;
+      }
+      ASSERT_LT(kind, model::kBiasKinds) << p["parameter"];
+      EXPECT_LT(std::abs(p["estimate"].get<double>() - radar->biases[kind]),
+                4.0 * p["sigma"].get<double>())
+          << estimator << " " << radar->name << " " << p["parameter"];
+    }
+  }
 }
 
 // A trial whose drawn altitudes leave what recorded data may hold (a target

@@ -399,6 +399,39 @@ TEST(PolarRegression, ClaimedCovarianceMatchesItsErrorsNearASite) {
               4.0 * std::sqrt(2.0 * d / kTrials));
 }
 
+// DESIGN A5 on the earth (two SSRs, all four biases each, ADS-B on two of
+// four aircraft): from noise-free reports the rows are exact up to the local
+// fit of the fixes in ECEF and the neglected second-order terms.
+TEST(PolarRegression, OnTheEarthNoiseFreeReportsRecoverTheBiases) {
+  const model::RegistrationSetup truth = test::earth_setup();
+  const auto schedule = sim::report_schedule(truth, test::kEarthDuration);
+  PolarRegression estimator(model::known_to_estimators(truth), schedule.size());
+  for (const model::Report& r : schedule) estimator.add(r);
+  const RegistrationEstimate& e = estimator.estimate();
+  EXPECT_EQ(e.summary.status, Status::converged);
+  const model::ParameterLayout layout(truth);
+  const Eigen::VectorXd beta = layout.pack(truth).head(layout.bias_count());
+  ASSERT_EQ(beta.size(), 8);
+  for (Eigen::Index i = 0; i < beta.size(); ++i) {
+    EXPECT_NEAR(e.x[i], beta[i], 0.1 * std::sqrt(e.bias_covariance(i, i))) << layout.name(static_cast<int>(i));
+  }
+}
+
+// The claimed covariance on the earth with ADS-B whose vertical sigma (200
+// m) is a hundred times its horizontal one: each fix's error reaches the
+// slant range and azimuth rows of the stamps around it mostly along its own
+// vertical.  Taken as sigma^2 I (the vertical ignored) the NEES was 9.8 of 8.
+// Tolerance as above: 4 sigma of a mean of n NEES of 8.
+TEST(PolarRegression, OnTheEarthClaimedCovarianceMatchesItsErrors) {
+  model::RegistrationSetup truth = test::earth_setup();
+  truth.references[0].sigma_m = 2.0;
+  truth.references[0].sigma_height_m = 200.0;
+  constexpr int kTrials = 1000;
+  const double d = 8.0;
+  EXPECT_NEAR(mean_nees(truth, test::kEarthDuration, kTrials), d,
+              4.0 * std::sqrt(2.0 * d / kTrials));
+}
+
 TEST(PolarRegression, NeedsAReference) {
   model::RegistrationSetup setup = test::atc_setup();
   EXPECT_EQ(polar_regression_unsupported(setup), "");
