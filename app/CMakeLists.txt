@@ -3,6 +3,7 @@
 # Monte-Carlo runners, blocks, checkpoints, processes), io/ (CSV readers,
 # output writers, files, input errors), cli/ (the commands and main).
 add_library(biasreg_app
+  cli/decode_command.cpp
   cli/estimate_command.cpp
   cli/run_command.cpp
   cli/simulate_command.cpp
@@ -12,6 +13,7 @@ add_library(biasreg_app
   config/run_config.cpp
   config/toml_implementation.cpp
   config/toml_path.cpp
+  io/asterix.cpp
   io/input_error.cpp
   io/observation_csv.cpp
   io/report_csv.cpp

@@ -1,7 +1,8 @@
 // libFuzzer target: the general model's recorded reports (`biasreg estimate
 // --config S.toml --input`), read against a fixed setup of two radars, one
-// reference and three targets (one of each motion).  Bad input must end in
-// InputError; anything else is a finding.
+// reference and three targets (one of each motion), in the plane and on the
+// earth (an SSR and a PSR, DESIGN A).  Bad input must end in InputError;
+// anything else is a finding.
 #include <cstddef>
 #include <cstdint>
 
@@ -11,12 +12,15 @@
 
 namespace {
 
-biasreg::model::RegistrationSetup make_setup() {
+biasreg::model::RegistrationSetup make_setup(bool earth) {
   using biasreg::model::MotionKind;
   biasreg::model::RegistrationSetup setup;
+  if (earth) setup.world = {true, 45.8, 16.0};
   for (const char* name : {"r1", "r2"}) {
     biasreg::model::RadarSetup radar;
     radar.name = name;
+    radar.site = {45.9, 15.96, 1030.0};
+    radar.reports_altitude = earth && setup.radars.empty();  // r1 an SSR, r2 a PSR
     setup.radars.push_back(radar);
   }
   biasreg::model::ReferenceSetup gps;
@@ -38,11 +42,13 @@ biasreg::model::RegistrationSetup make_setup() {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static const biasreg::model::RegistrationSetup setup = make_setup();
+  static const biasreg::model::RegistrationSetup setups[] = {make_setup(false), make_setup(true)};
   const std::string& path = biasreg::fuzz::write_input(data, size, ".csv");
-  try {
-    biasreg::app::read_reports(path, setup);
-  } catch (const biasreg::app::InputError&) {
+  for (const biasreg::model::RegistrationSetup& setup : setups) {
+    try {
+      biasreg::app::read_reports(path, setup);
+    } catch (const biasreg::app::InputError&) {
+    }
   }
   return 0;
 }

@@ -73,9 +73,12 @@ Eigen::Vector3d EarthFrame::ecef_at(const Eigen::Vector2d& plane_m, double heigh
   const GeographicLib::AzimuthalEquidistant projection(GeographicLib::Geodesic::WGS84());
   projection.Reverse(lat0_, lon0_, plane_m.x(), plane_m.y(), lat, lon, azi_deg, rk);
   Eigen::Vector3d p;
-  std::vector<double> M(J_p_xyh != nullptr ? 9 : 0);
+  if (J_p_xyh == nullptr) {  // (the overload with M forms M.begin() + 9 even when M is empty)
+    GeographicLib::Geocentric::WGS84().Forward(lat, lon, height_m, p.x(), p.y(), p.z());
+    return p;
+  }
+  std::vector<double> M(9);
   GeographicLib::Geocentric::WGS84().Forward(lat, lon, height_m, p.x(), p.y(), p.z(), M);
-  if (J_p_xyh == nullptr) return p;
   // The plane's radial direction (azimuth azi0 at the centre) maps to the
   // geodesic's direction azi at the point with scale 1, the perpendicular to
   // its perpendicular with scale rk: J_g_xy, ground (east, north) metres on

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds the libFuzzer targets (CMake preset `fuzz`:
 # clang++, address and undefined-behaviour sanitizers) and runs each one for
-# SECONDS_PER_TARGET (default 15, about a minute for the four) from a fresh copy
+# SECONDS_PER_TARGET (default 15, about a minute and a quarter for the five) from a fresh copy
 # of its seed corpus, so the repository is never modified.
 # Usage: scripts/fuzz.sh [SECONDS_PER_TARGET]
 # Exit status 1 on any finding (a crash, a sanitizer report, an exception other
@@ -29,7 +29,7 @@ export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1}"
 
 status=0
-for target in observation_csv report_csv run_config sensors_config; do
+for target in asterix observation_csv report_csv run_config sensors_config; do
   corpus="$work/$target"
   mkdir -p "$corpus"
   cp "$root/fuzz/corpus/$target/"* "$corpus/"

@@ -1,5 +1,5 @@
-// The `biasreg` command: `estimate` (recorded data), `run` (Monte Carlo) and
-// `simulate` (one trial as recorded data).
+// The `biasreg` command: `estimate` (recorded data), `run` (Monte Carlo),
+// `simulate` (one trial as recorded data) and `decode` (ASTERIX recordings).
 // DESIGN 6.  Bad input: one message on stderr, exit status 2, nothing written.
 #include <fmt/format.h>
 
@@ -17,6 +17,7 @@
 
 #include "app/cli/estimate_command.hpp"
 #include "app/cli/run_command.hpp"
+#include "app/cli/decode_command.hpp"
 #include "app/cli/simulate_command.hpp"
 #include "app/config/toml_reader.hpp"
 #include "app/io/input_error.hpp"
@@ -309,6 +310,23 @@ int run_simulate(SimulateArgs& a) {
 
 }  // namespace
 
+// `decode`'s command line.
+struct DecodeArgs {
+  CLI::App* command = nullptr;
+  biasreg::app::DecodeRequest request;
+};
+
+void add_decode_command(CLI::App& app, DecodeArgs& a) {
+  auto* decode = app.add_subcommand(
+      "decode", "ASTERIX CAT048 and CAT021 target reports of raw recordings as CSV (DESIGN D)");
+  a.command = decode;
+  decode->add_option("recordings", a.request.recordings, "raw streams of data blocks (.ast, .raw)")
+      ->required();
+  decode->add_option("--out", a.request.out_path,
+                     std::string("CSV file (replaced whole; default stdout): ") +
+                         biasreg::app::kDecodeHeader);
+}
+
 static int run_main(int argc, char** argv) {
   CLI::App app{"biasreg: radar range and bearing bias estimation, Monte Carlo and benchmarks"};
   app.require_subcommand(1);
@@ -320,6 +338,8 @@ static int run_main(int argc, char** argv) {
   add_run_command(app, run);
   SimulateArgs simulate;
   add_simulate_command(app, simulate);
+  DecodeArgs decode;
+  add_decode_command(app, decode);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -336,6 +356,7 @@ static int run_main(int argc, char** argv) {
     if (estimators->parsed()) return print_estimators();
     if (estimate.command->parsed()) return run_estimate_command(estimate);
     if (simulate.command->parsed()) return run_simulate(simulate);
+    if (decode.command->parsed()) return biasreg::app::run_decode_command(decode.request);
     return run_run_command(run);
   } catch (const biasreg::app::InputError& e) {
     std::cerr << "biasreg: " << printable(e.what()) << "\n";
