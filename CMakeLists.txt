@@ -45,6 +45,13 @@ if(NOT BIASREG_GEOGRAPHICLIB OR NOT BIASREG_GEOGRAPHICLIB_INCLUDE)
   message(FATAL_ERROR "biasreg needs GeographicLib: install the Debian package "
                       "'libgeographiclib-dev', or run ./scripts/test.sh which does it.")
 endif()
+# libpcap: ASTERIX captured as UDP in pcap or pcapng (DESIGN D4); its header
+# here, the library loaded when a capture is read (app/io/capture.cpp).
+find_path(BIASREG_PCAP_INCLUDE pcap/pcap.h)
+if(NOT BIASREG_PCAP_INCLUDE)
+  message(FATAL_ERROR "biasreg needs libpcap: install the Debian package 'libpcap-dev', or "
+                      "run ./scripts/test.sh which does it.")
+endif()
 find_path(BIASREG_RANDOM123_INCLUDE Random123/philox.h)
 if(NOT BIASREG_RANDOM123_INCLUDE)
   message(FATAL_ERROR "biasreg needs Random123: install the Debian package 'librandom123-dev'.")

@@ -14,6 +14,7 @@ add_library(biasreg_app
   config/toml_implementation.cpp
   config/toml_path.cpp
   io/asterix.cpp
+  io/capture.cpp
   io/input_error.cpp
   io/observation_csv.cpp
   io/report_csv.cpp

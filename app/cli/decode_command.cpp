@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "app/io/asterix.hpp"
+#include "app/io/capture.hpp"
 #include "app/io/input_error.hpp"
 
 namespace biasreg::app {
@@ -24,17 +25,36 @@ std::vector<std::uint8_t> read_recording(const std::string& path) {
   std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
                                   std::istreambuf_iterator<char>());
   if (in.bad()) throw InputError(path, 0, "", "cannot read the recording");
-  if (bytes.size() >= 4) {
-    const std::uint32_t magic = (std::uint32_t{bytes[0]} << 24) | (std::uint32_t{bytes[1]} << 16) |
-                                (std::uint32_t{bytes[2]} << 8) | bytes[3];
-    if (magic == 0xA1B2C3D4u || magic == 0xD4C3B2A1u || magic == 0xA1B23C4Du ||
-        magic == 0x4D3CB2A1u || magic == 0x0A0D0D0Au) {
-      throw InputError(path, 0, "",
-                       "a pcap or pcapng capture: only raw streams of ASTERIX data blocks "
-                       "(.ast, .raw) are read so far");
-    }
-  }
   return bytes;
+}
+
+// The reports of one recording: a pcap or pcapng capture's UDP datagrams
+// that are whole data blocks, or a raw stream of blocks.
+std::string decode_recording(const std::string& path, std::vector<asterix::TargetReport>& reports,
+                             asterix::DecodeCounts& counts) {
+  std::vector<std::uint8_t> bytes = read_recording(path);
+  if (!is_capture(bytes)) {
+    asterix::decode_blocks(bytes, reports, counts);
+    return {};
+  }
+  bytes = {};
+  CaptureCounts capture;
+  long other_datagrams = 0;
+  for_each_udp_datagram(
+      path,
+      [&](std::span<const std::uint8_t> datagram) {
+        if (asterix::is_block_stream(datagram)) {
+          asterix::decode_blocks(datagram, reports, counts);
+        } else {
+          ++other_datagrams;
+        }
+      },
+      capture);
+  return fmt::format(
+      "; {} packets, {} UDP datagrams ({} not ASTERIX), {} other packets, {} IP fragments, {} "
+      "cut short",
+      capture.packets, capture.udp_datagrams, other_datagrams, capture.other_packets,
+      capture.fragments, capture.truncated);
 }
 
 template <class T>
@@ -51,8 +71,9 @@ void write_row(std::string& csv, const asterix::TargetReport& r) {
                      cell(r.lon_deg), cell(r.geometric_height_ft), cell(r.nacp));
 }
 
-std::string summary(const std::string& path, const asterix::DecodeCounts& c, long rows) {
-  std::string s = fmt::format("biasreg decode: {}: {} target reports", path, rows);
+std::string summary(const std::string& path, const asterix::DecodeCounts& c, long rows,
+                    const std::string& capture) {
+  std::string s = fmt::format("biasreg decode: {}: {} target reports{}", path, rows, capture);
   for (const auto& [category, n] : c.records) s += fmt::format("; CAT{:03} records {}", category, n);
   for (const auto& [source, n] : c.records_by_source) {
     s += fmt::format("; SAC/SIC {}/{}: {}", source.first, source.second, n);
@@ -72,12 +93,11 @@ int run_decode_command(const DecodeRequest& request) {
   std::string csv = std::string(kDecodeHeader) + "\n", messages;
   std::vector<asterix::TargetReport> reports;
   for (const std::string& path : request.recordings) {
-    const std::vector<std::uint8_t> bytes = read_recording(path);
     asterix::DecodeCounts counts;
     reports.clear();
-    asterix::decode_blocks(bytes, reports, counts);
+    const std::string capture = decode_recording(path, reports, counts);
     for (const asterix::TargetReport& r : reports) write_row(csv, r);
-    messages += summary(path, counts, static_cast<long>(reports.size()));
+    messages += summary(path, counts, static_cast<long>(reports.size()), capture);
   }
   if (!request.out_path) {
     std::cout << csv << std::flush;

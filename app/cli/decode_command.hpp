@@ -1,9 +1,10 @@
 // `biasreg decode RECORDING... [--out FILE.csv]`: the ASTERIX target reports
-// of raw recordings (DESIGN D1-D4), one CSV row each, in the recordings'
+// of recordings (DESIGN D1-D4: raw streams of data blocks, or pcap and
+// pcapng captures of UDP datagrams), one CSV row each, in the recordings'
 // order, with the columns of kDecodeHeader; a cell is empty where the record
 // lacks the item.  A summary goes to stderr: records per category and per
 // SAC/SIC, blocks of other categories skipped, damaged blocks, SIM and TST
-// reports dropped.
+// reports dropped, and for a capture its packets and datagrams.
 #pragma once
 
 #include <optional>

@@ -318,9 +318,10 @@ struct DecodeArgs {
 
 void add_decode_command(CLI::App& app, DecodeArgs& a) {
   auto* decode = app.add_subcommand(
-      "decode", "ASTERIX CAT048 and CAT021 target reports of raw recordings as CSV (DESIGN D)");
+      "decode", "ASTERIX CAT048 and CAT021 target reports of recordings as CSV (DESIGN D)");
   a.command = decode;
-  decode->add_option("recordings", a.request.recordings, "raw streams of data blocks (.ast, .raw)")
+  decode->add_option("recordings", a.request.recordings,
+                     "raw streams of data blocks (.ast, .raw) or pcap / pcapng captures of UDP")
       ->required();
   decode->add_option("--out", a.request.out_path,
                      std::string("CSV file (replaced whole; default stdout): ") +

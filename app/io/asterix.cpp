@@ -272,6 +272,16 @@ void decode_records(int category, std::span<const std::uint8_t> body,
 
 }  // namespace
 
+bool is_block_stream(std::span<const std::uint8_t> data) {
+  std::size_t at = 0;
+  while (data.size() - at >= 3) {
+    const std::size_t length = unsigned_of(data, at + 1, 2);
+    if (length < 3 || length > data.size() - at) return false;
+    at += length;
+  }
+  return at == data.size() && !data.empty();
+}
+
 void decode_blocks(std::span<const std::uint8_t> data, std::vector<TargetReport>& out,
                    DecodeCounts& counts) {
   std::vector<TargetReport> block_reports;

@@ -53,6 +53,11 @@ struct DecodeCounts {
   long trailing_bytes = 0;                       ///< after the last whole block
 };
 
+/// Whether `data` is whole data blocks: each LEN at least 3, the last
+/// ending exactly at the end (how a UDP datagram of ASTERIX is told from
+/// other traffic).
+bool is_block_stream(std::span<const std::uint8_t> data);
+
 /// Appends the reports of the data blocks in `data` (concatenated, as in a
 /// raw recording or one UDP datagram) to `out`, SIM and TST ones counted
 /// and left out.

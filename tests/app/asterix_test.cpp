@@ -211,8 +211,8 @@ TEST(Asterix, DamagedAndForeignBlocksAreCountedAndSkipped) {
 
 // `biasreg decode`: the pinned columns, empty cells for missing items, the
 // address in six upper-case hex digits and Mode 3/A in four octal ones; the
-// summary on stderr; a capture or a missing file refused (exit 2, nothing
-// written).
+// summary on stderr; a damaged capture or a missing file refused (exit 2,
+// nothing written).
 TEST(Asterix, DecodeCommandWritesTheReportsAsCsv) {
   test::TempDir dir;
   const Bytes plot21 = fspec({1, 6, 11, 12, 16, 17}) + Bytes{3, 4} +
@@ -231,9 +231,93 @@ TEST(Asterix, DecodeCommandWritesTheReportsAsCsv) {
   const std::string capture = dir.write("capture.pcap", std::string("\xD4\xC3\xB2\xA1", 4) + "xxxx");
   const test::ProgramResult refused = test::run_biasreg("decode '" + capture + "' --out c.csv", dir);
   EXPECT_EQ(refused.status, 2);
-  EXPECT_NE(refused.err.find("pcap"), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("cannot read the capture"), std::string::npos) << refused.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "c.csv"));
   EXPECT_EQ(test::run_biasreg("decode missing.ast", dir).status, 2);
+}
+
+Bytes little_endian(std::uint32_t v, int octets) {
+  Bytes b;
+  for (int k = 0; k < octets; ++k) b.push_back(static_cast<std::uint8_t>(v >> (8 * k)));
+  return b;
+}
+Bytes big_endian16(std::size_t v) {
+  return {static_cast<std::uint8_t>(v >> 8), static_cast<std::uint8_t>(v & 0xFF)};
+}
+
+// An IPv4 packet carrying a UDP datagram (port 8600), or its first fragment.
+Bytes ipv4_udp(const Bytes& payload, bool fragment = false) {
+  const Bytes udp = big_endian16(40000) + big_endian16(8600) + big_endian16(payload.size() + 8) +
+                    Bytes{0, 0} + payload;
+  return Bytes{0x45, 0} + big_endian16(udp.size() + 20) + Bytes{0, 1} +
+         Bytes{static_cast<std::uint8_t>(fragment ? 0x20 : 0x40), 0} + Bytes{64, 17, 0, 0} +
+         Bytes{10, 0, 0, 1, 239, 1, 2, 3} + udp;
+}
+
+// An Ethernet frame of `type` (with one VLAN tag when asked).
+Bytes ethernet(std::size_t type, const Bytes& payload, bool vlan = false) {
+  Bytes frame = Bytes(6, 0xFF) + Bytes{2, 0, 0, 0, 0, 1};
+  if (vlan) frame = frame + big_endian16(0x8100) + big_endian16(42);
+  return frame + big_endian16(type) + payload;
+}
+
+// A little-endian pcap file (microsecond stamps) of `link` frames.
+Bytes pcap_file(int link, const std::vector<Bytes>& frames) {
+  Bytes file = Bytes{0xD4, 0xC3, 0xB2, 0xA1} + little_endian(2, 2) + little_endian(4, 2) +
+               little_endian(0, 4) + little_endian(0, 4) + little_endian(65535, 4) +
+               little_endian(static_cast<std::uint32_t>(link), 4);
+  std::uint32_t second = 1000;
+  for (const Bytes& f : frames) {
+    const auto n = static_cast<std::uint32_t>(f.size());
+    file = file + little_endian(second++, 4) + little_endian(0, 4) + little_endian(n, 4) +
+           little_endian(n, 4) + f;
+  }
+  return file;
+}
+
+// A pcapng file: section header, one Ethernet interface, enhanced packets.
+Bytes pcapng_file(const std::vector<Bytes>& frames) {
+  Bytes file = little_endian(0x0A0D0D0A, 4) + little_endian(28, 4) + little_endian(0x1A2B3C4D, 4) +
+               little_endian(1, 2) + little_endian(0, 2) + Bytes(8, 0xFF) + little_endian(28, 4);
+  file = file + little_endian(1, 4) + little_endian(20, 4) + little_endian(1, 2) +
+         little_endian(0, 2) + little_endian(65535, 4) + little_endian(20, 4);
+  for (const Bytes& f : frames) {
+    Bytes data = f;
+    while (data.size() % 4 != 0) data.push_back(0);
+    const auto total = static_cast<std::uint32_t>(32 + data.size());
+    file = file + little_endian(6, 4) + little_endian(total, 4) + little_endian(0, 4) +
+           little_endian(0, 4) + little_endian(0, 4) +
+           little_endian(static_cast<std::uint32_t>(f.size()), 4) +
+           little_endian(static_cast<std::uint32_t>(f.size()), 4) + data + little_endian(total, 4);
+  }
+  return file;
+}
+
+// DESIGN D4: ASTERIX as UDP in a pcap among other traffic (an ARP frame, a
+// UDP datagram that is not data blocks, an IP fragment), one datagram with
+// a CAT034 block before its CAT048 one and one behind a VLAN tag; and in a
+// pcapng.  Only the ASTERIX plots come out, everything else counted.
+TEST(Asterix, DecodeReadsUdpFromPcapAndPcapng) {
+  test::TempDir dir;
+  const Bytes plot = block(48, cat048_plot());
+  const Bytes capture = pcap_file(
+      1, {ethernet(0x0806, Bytes(28, 0)), ethernet(0x0800, ipv4_udp(Bytes{0x12, 0x34, 0x01, 0x00})),
+          ethernet(0x0800, ipv4_udp(block(34, Bytes{0x80, 1, 2}) + plot)),
+          ethernet(0x0800, ipv4_udp(plot, true)), ethernet(0x0800, ipv4_udp(plot), true)});
+  const std::string path = dir.write("capture.pcap", std::string(capture.begin(), capture.end()));
+  const test::ProgramResult r = test::run_biasreg("decode '" + path + "' --out plots.csv", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string row = "48,25,201,46200.0078125,4CA2F1,5033,4095,75,18.203125,180.0054931640625,,,,\n";
+  EXPECT_EQ(test::read_file(dir.path() / "plots.csv"), std::string(kDecodeHeader) + "\n" + row + row);
+  EXPECT_NE(r.err.find("5 packets, 3 UDP datagrams (1 not ASTERIX), 1 other packets, 1 IP fragments"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("CAT034 blocks skipped 1"), std::string::npos) << r.err;
+  const Bytes next = pcapng_file({ethernet(0x0800, ipv4_udp(plot))});
+  const std::string ng = dir.write("capture.pcapng", std::string(next.begin(), next.end()));
+  const test::ProgramResult g = test::run_biasreg("decode '" + ng + "'", dir);
+  ASSERT_EQ(g.status, 0) << g.err;
+  EXPECT_EQ(g.out, std::string(kDecodeHeader) + "\n" + row);
 }
 
 }  // namespace
