@@ -15,6 +15,7 @@
 #include "app/config/estimator_spec.hpp"
 #include "app/config/general_config.hpp"
 #include "app/config/run_config.hpp"
+#include "app/io/asterix.hpp"
 #include "app/run/general_monte_carlo.hpp"
 #include "estimators/trajectory_ml.hpp"
 #include "model/earth_radar_model.hpp"
@@ -343,6 +344,62 @@ void block_merge_general(benchmark::State& state) {
   block_merge<app::GeneralRun>(state, config);
 }
 BENCHMARK(block_merge_general)->Unit(benchmark::kMicrosecond);
+
+// DESIGN D1-D3: decoding ASTERIX data blocks, in MB/s of recording: 64 MB
+// of CAT048 Mode S plots as radars send them, I048/010, /140, /020, /040,
+// /070, /090, /130 (two subfields), /220, /240, /250 (two registers), /161,
+// /042, /200, /170 and /230 (66 bytes a record, 15 records a block), the
+// time, position and address varied.
+void asterix_decode(benchmark::State& state) {
+  const std::uint8_t plot[] = {
+      0xFF, 0xFF, 0x02,                                // FSPEC: FRN 1-14, 21
+      0x19, 0xC9,                                      // 010
+      0x46, 0x50, 0x00,                                // 140
+      0xA0,                                            // 020: Mode S roll-call
+      0x3A, 0x10, 0x40, 0x00,                          // 040
+      0x0A, 0x1B,                                      // 070
+      0x05, 0x78,                                      // 090
+      0xA0, 0x3C, 0x41,                                // 130: SRL, SAM
+      0x4C, 0xA2, 0xF1,                                // 220
+      0x0C, 0x31, 0xD3, 0x4D, 0x78, 0x20,              // 240
+      0x02, 0x80, 0x00, 0x4A, 0xB3, 0x00, 0x00, 0x00, 0x40,  // 250: BDS 4,0
+      0xC0, 0x00, 0x00, 0x20, 0x00, 0x00, 0x00, 0x50,        //      BDS 5,0
+      0x01, 0x23,                                      // 161
+      0x12, 0x34, 0xF0, 0x00,                          // 042
+      0x08, 0x00, 0x40, 0x00,                          // 200
+      0x40,                                            // 170
+      0x20, 0x00};                                     // 230
+  std::vector<std::uint8_t> recording;
+  for (int b = 0; recording.size() < (64u << 20); ++b) {
+    const std::size_t start = recording.size();
+    recording.insert(recording.end(), {48, 0, 0});
+    for (int k = 0; k < 15; ++k) {
+      const std::size_t at = recording.size();
+      recording.insert(recording.end(), std::begin(plot), std::end(plot));
+      const int n = 15 * b + k;
+      recording[at + 7] = static_cast<std::uint8_t>(n);        // time of day
+      recording[at + 10] = static_cast<std::uint8_t>(n >> 3);  // RHO
+      recording[at + 12] = static_cast<std::uint8_t>(n * 7);   // THETA
+      recording[at + 22] = static_cast<std::uint8_t>(n % 251);  // address
+    }
+    const std::size_t length = recording.size() - start;
+    recording[start + 1] = static_cast<std::uint8_t>(length >> 8);
+    recording[start + 2] = static_cast<std::uint8_t>(length & 0xFF);
+  }
+  std::vector<app::asterix::TargetReport> reports;
+  reports.reserve(recording.size() / 59 + 1);  // the decoder's work, not the vector's growth
+  for (auto _ : state) {
+    reports.clear();
+    app::asterix::DecodeCounts counts;
+    app::asterix::decode_blocks(recording, reports, counts);
+    benchmark::DoNotOptimize(reports.data());
+    if (counts.damaged_blocks != 0) state.SkipWithError("damaged blocks in the generated recording");
+  }
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations()) *
+                          static_cast<std::int64_t>(recording.size()));
+  state.counters["records"] = static_cast<double>(reports.size());
+}
+BENCHMARK(asterix_decode)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
 #include <span>
 #include <string>
 #include <vector>
@@ -25,6 +26,15 @@ struct WorldSetup {
   double centre_lat_deg = 0.0;
   double centre_lon_deg = 0.0;
   EarthFrame frame() const { return {centre_lat_deg, centre_lon_deg}; }
+};
+
+/// A sensor's identity in ASTERIX recordings (DESIGN D2, D3: I048/010,
+/// I021/010): its SAC and SIC, each in [0, 255]; -1 when not given.
+struct SourceId {
+  int sac = -1;
+  int sic = -1;
+  bool given() const { return sac >= 0; }
+  friend bool operator==(const SourceId&, const SourceId&) = default;
 };
 
 /// DESIGN G1 (A3 on the earth).  `biases` are the truth in a simulation and,
@@ -50,6 +60,7 @@ struct RadarSetup {
   /// Not estimated and not known either: the estimators are told 0 while the
   /// data carry `biases` (a bias they neglect).
   std::array<bool, kBiasKinds> neglected{};
+  SourceId source = {};  ///< in recordings
 
   static constexpr std::array<bool, kBiasKinds> default_estimated() {
     std::array<bool, kBiasKinds> flags{};
@@ -67,6 +78,7 @@ struct ReferenceSetup {
   double sigma_m = 10.0;
   std::vector<int> targets;  ///< indices of the targets it reports
   double sigma_height_m = 10.0;  ///< on the earth (DESIGN A4)
+  SourceId source = {};          ///< in recordings
 };
 
 /// A target's parameters at t = 0: its track's (S1, on the centre's plane
@@ -75,6 +87,8 @@ struct TargetSetup {
   std::string name;
   MotionKind kind = MotionKind::stationary;
   MotionParameters theta = MotionParameters::Zero();  ///< truth in a simulation
+  /// Its 24-bit ICAO aircraft address in recordings (DESIGN D5); -1 when not given.
+  std::int32_t address = -1;
 };
 
 struct Report;

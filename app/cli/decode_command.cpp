@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <memory>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -28,13 +29,84 @@ std::vector<std::uint8_t> read_recording(const std::string& path) {
   return bytes;
 }
 
+// CSV rows of target reports, formatted in place and written out in
+// pieces of about a megabyte.
+class CsvWriter {
+ public:
+  explicit CsvWriter(std::FILE* file) : file_(file) {}
+  void row(const asterix::TargetReport& r) {
+    auto out = std::back_inserter(buffer_);
+    fmt::format_to(out, "{},{},{},", r.category, r.sac, r.sic);
+    cell(r.time_of_day_s);
+    if (r.aircraft_address) fmt::format_to(out, "{:06X}", *r.aircraft_address);
+    buffer_.push_back(',');
+    if (r.mode_3a) fmt::format_to(out, "{:04o}", *r.mode_3a);
+    buffer_.push_back(',');
+    cell(r.track_number);
+    cell(r.flight_level);
+    cell(r.range_nm);
+    cell(r.azimuth_deg);
+    cell(r.lat_deg);
+    cell(r.lon_deg);
+    cell(r.geometric_height_ft);
+    if (r.nacp) fmt::format_to(out, "{}", *r.nacp);
+    buffer_.push_back('\n');
+    if (buffer_.size() > (1u << 20)) flush();
+  }
+  void text(std::string_view s) { buffer_.append(s.data(), s.data() + s.size()); }
+  /// False when a write failed.
+  bool flush() {
+    if (buffer_.size() > 0 && std::fwrite(buffer_.data(), 1, buffer_.size(), file_) != buffer_.size()) {
+      failed_ = true;
+    }
+    buffer_.clear();
+    return !failed_;
+  }
+
+ private:
+  template <class T>
+  void cell(const std::optional<T>& value) {
+    if (value) fmt::format_to(std::back_inserter(buffer_), "{}", *value);
+    buffer_.push_back(',');
+  }
+  std::FILE* file_;
+  fmt::memory_buffer buffer_;
+  bool failed_ = false;
+};
+
+// Decodes `data` block run by block run (about a megabyte each, cut at
+// block boundaries while the lengths hold) and writes each run's rows.
+void decode_in_runs(std::span<const std::uint8_t> data, asterix::DecodeCounts& counts,
+                    std::vector<asterix::TargetReport>& reports, CsvWriter& csv, long& rows) {
+  std::size_t at = 0;
+  while (at < data.size()) {
+    std::size_t end = at;
+    while (end - at < (1u << 20) && data.size() - end >= 3) {
+      const std::size_t length = (std::size_t{data[end + 1]} << 8) | data[end + 2];
+      if (length < 3 || length > data.size() - end) {
+        end = data.size();  // the rest, damaged: decode_blocks counts it
+        break;
+      }
+      end += length;
+    }
+    if (end == at) end = data.size();
+    reports.clear();
+    asterix::decode_blocks(data.subspan(at, end - at), reports, counts);
+    for (const asterix::TargetReport& r : reports) csv.row(r);
+    rows += static_cast<long>(reports.size());
+    at = end;
+  }
+}
+
 // The reports of one recording: a pcap or pcapng capture's UDP datagrams
-// that are whole data blocks, or a raw stream of blocks.
-std::string decode_recording(const std::string& path, std::vector<asterix::TargetReport>& reports,
-                             asterix::DecodeCounts& counts) {
+// that are whole data blocks, or a raw stream of blocks.  Returns what the
+// summary says of the capture.
+std::string decode_recording(const std::string& path, asterix::DecodeCounts& counts,
+                             CsvWriter& csv, long& rows) {
+  std::vector<asterix::TargetReport> reports;
   std::vector<std::uint8_t> bytes = read_recording(path);
   if (!is_capture(bytes)) {
-    asterix::decode_blocks(bytes, reports, counts);
+    decode_in_runs(bytes, counts, reports, csv, rows);
     return {};
   }
   bytes = {};
@@ -44,7 +116,7 @@ std::string decode_recording(const std::string& path, std::vector<asterix::Targe
       path,
       [&](std::span<const std::uint8_t> datagram) {
         if (asterix::is_block_stream(datagram)) {
-          asterix::decode_blocks(datagram, reports, counts);
+          decode_in_runs(datagram, counts, reports, csv, rows);
         } else {
           ++other_datagrams;
         }
@@ -55,20 +127,6 @@ std::string decode_recording(const std::string& path, std::vector<asterix::Targe
       "cut short",
       capture.packets, capture.udp_datagrams, other_datagrams, capture.other_packets,
       capture.fragments, capture.truncated);
-}
-
-template <class T>
-std::string cell(const std::optional<T>& value) {
-  return value ? fmt::format("{}", *value) : std::string();
-}
-
-void write_row(std::string& csv, const asterix::TargetReport& r) {
-  csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", r.category, r.sac, r.sic,
-                     cell(r.time_of_day_s),
-                     r.aircraft_address ? fmt::format("{:06X}", *r.aircraft_address) : "",
-                     r.mode_3a ? fmt::format("{:04o}", *r.mode_3a) : "", cell(r.track_number),
-                     cell(r.flight_level), cell(r.range_nm), cell(r.azimuth_deg), cell(r.lat_deg),
-                     cell(r.lon_deg), cell(r.geometric_height_ft), cell(r.nacp));
 }
 
 std::string summary(const std::string& path, const asterix::DecodeCounts& c, long rows,
@@ -90,40 +148,57 @@ std::string summary(const std::string& path, const asterix::DecodeCounts& c, lon
 }  // namespace
 
 int run_decode_command(const DecodeRequest& request) {
-  std::string csv = std::string(kDecodeHeader) + "\n", messages;
-  std::vector<asterix::TargetReport> reports;
-  for (const std::string& path : request.recordings) {
-    asterix::DecodeCounts counts;
-    reports.clear();
-    const std::string capture = decode_recording(path, reports, counts);
-    for (const asterix::TargetReport& r : reports) write_row(csv, r);
-    messages += summary(path, counts, static_cast<long>(reports.size()), capture);
-  }
-  if (!request.out_path) {
-    std::cout << csv << std::flush;
-    std::cerr << messages;
-    return std::cout ? 0 : 1;
-  }
-  // Written beside and renamed: a failed write leaves an existing FILE as it was.
-  const std::filesystem::path out(*request.out_path);
-  const std::filesystem::path temporary = out.string() + ".partial";
-  {
-    std::ofstream file(temporary, std::ios::binary | std::ios::trunc);
-    file << csv;
-    file.close();
-    if (!file) {
-      std::error_code ignored;
-      std::filesystem::remove(temporary, ignored);
-      std::cerr << "biasreg: error: cannot write " << out.string() << "\n";
-      return 1;
-    }
-  }
-  std::error_code error;
-  std::filesystem::rename(temporary, out, error);
-  if (error) {
-    std::filesystem::remove(temporary, error);
-    std::cerr << "biasreg: error: cannot write " << out.string() << "\n";
+  // Rows go to a file beside --out (renamed over it at the end) or, for
+  // stdout, to an anonymous one copied out at the end: bad input found in
+  // a later recording leaves no partial output.
+  namespace fs = std::filesystem;
+  const fs::path out = request.out_path ? fs::path(*request.out_path) : fs::path();
+  const fs::path temporary = request.out_path ? fs::path(out.string() + ".partial") : fs::path();
+  struct Close {
+    void operator()(std::FILE* f) const { std::fclose(f); }
+  };
+  std::unique_ptr<std::FILE, Close> file(request.out_path ? std::fopen(temporary.c_str(), "wb")
+                                                          : std::tmpfile());
+  const auto fail = [&] {
+    file.reset();
+    std::error_code ignored;
+    if (request.out_path) fs::remove(temporary, ignored);
+    std::cerr << "biasreg: error: cannot write "
+              << (request.out_path ? out.string() : std::string("the output")) << "\n";
     return 1;
+  };
+  if (!file) return fail();
+  std::string messages;
+  try {
+    CsvWriter csv(file.get());
+    csv.text(kDecodeHeader);
+    csv.text("\n");
+    for (const std::string& path : request.recordings) {
+      asterix::DecodeCounts counts;
+      long rows = 0;
+      const std::string capture = decode_recording(path, counts, csv, rows);
+      messages += summary(path, counts, rows, capture);
+    }
+    if (!csv.flush() || std::fflush(file.get()) != 0) return fail();
+  } catch (...) {
+    file.reset();
+    std::error_code ignored;
+    if (request.out_path) fs::remove(temporary, ignored);
+    throw;
+  }
+  if (request.out_path) {
+    if (std::fclose(file.release()) != 0) return fail();
+    std::error_code error;
+    fs::rename(temporary, out, error);
+    if (error) return fail();
+  } else {
+    std::rewind(file.get());
+    char piece[1 << 16];
+    std::size_t n = 0;
+    while ((n = std::fread(piece, 1, sizeof piece, file.get())) > 0) {
+      if (std::fwrite(piece, 1, n, stdout) != n) return fail();
+    }
+    if (std::fflush(stdout) != 0) return fail();
   }
   std::cerr << messages;
   return 0;

@@ -299,6 +299,9 @@ void add_simulate_command(CLI::App& app, SimulateArgs& a) {
       ->required();
   simulate->add_option("--scenario", a.request.scenario, "scenario name (default: the first)");
   simulate->add_option("--trial", a.trial, "trial number, as `run` numbers them (default 0)");
+  simulate->add_option("--format", a.request.format,
+                       "csv (reports.csv), or asterix (recording.ast: CAT048 and CAT021, wgs84)")
+      ->default_str("csv");
   simulate->add_flag("--force", a.request.force,
                      "replace --out even if it holds files that are not a biasreg output");
 }

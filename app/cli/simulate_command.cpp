@@ -4,9 +4,11 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <vector>
 
 #include "app/config/general_config.hpp"
+#include "app/io/asterix.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/report_csv.hpp"
 #include "app/io/staged_directory.hpp"
@@ -88,6 +90,89 @@ std::string reports_csv(const model::RegistrationSetup& truth,
                        radar ? "" : second);
   }
   return csv;
+}
+
+// Every sensor's SAC/SIC and every target's address: the config's, else
+// SAC 0 with the next SIC no sensor has, and a 24-bit hash of the name
+// (FNV-1a) moved on past any address taken.
+model::RegistrationSetup with_recording_identities(model::RegistrationSetup setup) {
+  std::set<std::pair<int, int>> sources;
+  for (const model::RadarSetup& r : setup.radars) {
+    if (r.source.given()) sources.insert({r.source.sac, r.source.sic});
+  }
+  for (const model::ReferenceSetup& l : setup.references) {
+    if (l.source.given()) sources.insert({l.source.sac, l.source.sic});
+  }
+  int sic = 1;
+  const auto next = [&] {
+    while (sources.count({0, sic})) ++sic;
+    sources.insert({0, sic});
+    return model::SourceId{0, sic};
+  };
+  for (model::RadarSetup& r : setup.radars) {
+    if (!r.source.given()) r.source = next();
+  }
+  for (model::ReferenceSetup& l : setup.references) {
+    if (!l.source.given()) l.source = next();
+  }
+  std::set<std::int32_t> addresses;
+  for (const model::TargetSetup& t : setup.targets) {
+    if (t.address >= 0) addresses.insert(t.address);
+  }
+  for (model::TargetSetup& t : setup.targets) {
+    if (t.address >= 0) continue;
+    std::uint32_t hash = 2166136261u;
+    for (const char c : t.name) hash = (hash ^ static_cast<unsigned char>(c)) * 16777619u;
+    auto address = static_cast<std::int32_t>(hash & 0xFFFFFFu);
+    while (address == 0 || addresses.count(address)) address = (address + 1) & 0xFFFFFF;
+    addresses.insert(address);
+    t.address = address;
+  }
+  return setup;
+}
+
+// DESIGN D: the reports as CAT048 plots (slant range in NM, azimuth, an
+// SSR's altitude as its flight level, the address for an SSR, the target's
+// number as the track number) and CAT021 fixes (position, geometric height
+// in feet, the address, NACp).
+std::vector<std::uint8_t> recording_ast(const model::RegistrationSetup& truth,
+                                        const std::vector<model::Report>& reports) {
+  constexpr double kNauticalMile = 1852.0, kFoot = 0.3048;
+  const model::EarthFrame frame = truth.world.frame();
+  asterix::BlockWriter writer;
+  for (const model::Report& r : reports) {
+    const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
+    asterix::TargetReport plot;
+    plot.time_of_day_s = r.time_s;
+    const int radar = truth.radar_of(r.sensor);
+    if (radar >= 0) {
+      const model::RadarSetup& setup = truth.radars[static_cast<std::size_t>(radar)];
+      plot.category = 48;
+      plot.sac = setup.source.sac;
+      plot.sic = setup.source.sic;
+      plot.range_nm = r.value[0] / kNauticalMile;
+      plot.azimuth_deg = azimuth_degrees(r.value[1]);
+      plot.track_number = r.target + 1;
+      if (setup.reports_altitude) {
+        plot.flight_level = r.value[2] / kFoot / 100.0;
+        plot.aircraft_address = static_cast<std::uint32_t>(target.address);
+      }
+    } else {
+      const model::ReferenceSetup& setup =
+          truth.references[static_cast<std::size_t>(truth.reference_of(r.sensor))];
+      const model::Geodetic g = frame.geodetic_at(r.value.head<2>(), r.value[2]);
+      plot.category = 21;
+      plot.sac = setup.source.sac;
+      plot.sic = setup.source.sic;
+      plot.lat_deg = g.lat_deg;
+      plot.lon_deg = g.lon_deg;
+      plot.geometric_height_ft = g.height_m / kFoot;
+      plot.aircraft_address = static_cast<std::uint32_t>(target.address);
+      plot.nacp = asterix::nacp_of_sigma(setup.sigma_m);
+    }
+    writer.add(plot);
+  }
+  return writer.finish();
 }
 
 std::string truth_csv(const model::RegistrationSetup& truth,
@@ -172,15 +257,18 @@ std::string sensors_toml(const GeneralConfig& config, const model::RegistrationS
       }
     }
     text += fmt::format("estimate = [{}]\n", estimate);
+    if (r.source.given()) text += fmt::format("sac_sic = [{}, {}]\n", r.source.sac, r.source.sic);
   }
   for (const model::ReferenceSetup& l : known.references) {
     text += fmt::format("\n[[reference]]\nname = \"{}\"\nsigma_m = {}\n", l.name,
                         toml_float(l.sigma_m));
     if (earth) text += fmt::format("sigma_height_m = {}\n", toml_float(l.sigma_height_m));
+    if (l.source.given()) text += fmt::format("sac_sic = [{}, {}]\n", l.source.sac, l.source.sic);
   }
   for (const model::TargetSetup& t : known.targets) {
     text += fmt::format("\n[[target]]\nname = \"{}\"\nmotion = \"{}\"\n", t.name,
                         model::to_string(t.kind));
+    if (t.address >= 0) text += fmt::format("address = \"{:06X}\"\n", t.address);
   }
   return text;
 }
@@ -238,11 +326,22 @@ int run_simulate_command(const SimulateRequest& request) {
     throw InputError("command line", 0, "--trial",
                      fmt::format("must be >= 0, found {}", request.trial));
   }
+  if (request.format != "csv" && request.format != "asterix") {
+    throw InputError("command line", 0, "--format",
+                     fmt::format("unknown format '{}' (expected csv, asterix)", request.format));
+  }
+  const bool asterix = request.format == "asterix";
   const GeneralConfig config = load_run_config(request.config_path);
+  if (asterix && !config.world.earth) {
+    throw InputError("command line", 0, "--format",
+                     "ASTERIX recordings are on the earth: the config needs [world] frame = "
+                     "\"wgs84\"");
+  }
   const std::size_t s = scenario_index(config, request.scenario);
   const std::filesystem::path target = checked_out_dir(request.out_dir, request.force);
   check_outside(target, request.out_dir, request.config_path, "the config");
-  const model::RegistrationSetup truth = config.truth(s);
+  const model::RegistrationSetup truth =
+      asterix ? with_recording_identities(config.truth(s)) : config.truth(s);
   const std::vector<model::Report> schedule = sim::report_schedule(truth, config.duration_s);
   std::vector<model::Report> reports(schedule.size());
   sim::generate_reports(truth, schedule, config.seed, s,
@@ -275,8 +374,14 @@ int run_simulate_command(const SimulateRequest& request) {
   summary["trial"] = request.trial;
   summary["duration_s"] = config.duration_s;
   summary["reports"] = reports.size();
+  summary["format"] = request.format;
   StagedDirectory staged(target);
-  write_text(staged.path() / "reports.csv", reports_csv(truth, reports));
+  if (asterix) {
+    const std::vector<std::uint8_t> recording = recording_ast(truth, reports);
+    write_text(staged.path() / "recording.ast", std::string(recording.begin(), recording.end()));
+  } else {
+    write_text(staged.path() / "reports.csv", reports_csv(truth, reports));
+  }
   write_text(staged.path() / "truth.csv", truth_csv(truth, reports));
   write_text(staged.path() / "sensors.toml", sensors_toml(config, truth, config.scenarios[s].name));
   write_text(staged.path() / "summary.json", summary.dump(2) + "\n");

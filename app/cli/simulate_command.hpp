@@ -9,6 +9,12 @@
 //                     estimators are told, without the estimated biases'
 //                     true values;
 //   DIR/summary.json  what was simulated (config, seed, scenario, trial).
+// With --format asterix (wgs84) DIR/recording.ast replaces reports.csv: the
+// same reports as ASTERIX data blocks (asterix.hpp's BlockWriter), each
+// sensor at its sac_sic (by default SAC 0 and the next free SIC) and each
+// SSR plot and fix at its target's address (by default one derived from
+// its name), every fix's NACp the reference's sigma_m rounded up to a NACp
+// bound; sensors.toml then lists the sac_sic and addresses.
 // DIR is replaced atomically, as `run` replaces its --out.
 #pragma once
 
@@ -23,6 +29,9 @@ struct SimulateRequest {
   std::optional<std::string> scenario;  ///< by name; the first when not given
   long long trial = 0;                  ///< >= 0
   bool force = false;                   ///< replace a folder that is not a biasreg output
+  /// "csv" (reports.csv) or "asterix" (DIR/recording.ast: CAT048 plots and
+  /// CAT021 fixes, DESIGN D; wgs84 only).
+  std::string format = "csv";
 };
 
 /// Returns the exit status (0; 1 when a write failed, the old DIR left as it

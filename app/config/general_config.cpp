@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <set>
 
 #include "app/config/observability.hpp"
@@ -24,6 +25,47 @@ namespace {
 constexpr const char* kMotions = "stationary, constant-velocity, constant-turn";
 
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
+
+// DESIGN D2, D3: `sac_sic = [SAC, SIC]`, a sensor's identity in ASTERIX
+// recordings, each a whole number in [0, 255]; on the earth only.
+model::SourceId read_source(TableReader& t, bool earth) {
+  const toml::node* node = t.find("sac_sic");
+  if (node == nullptr) return {};
+  if (!earth) t.fail("sac_sic", "ASTERIX recordings are on the earth: it needs [world] frame = \"wgs84\"");
+  const toml::array* pair = node->as_array();
+  if (pair == nullptr || pair->size() != 2 || !(*pair)[0].is_integer() || !(*pair)[1].is_integer()) {
+    t.fail("sac_sic", "expected [SAC, SIC], two whole numbers");
+  }
+  const long long sac = (*pair)[0].as_integer()->get(), sic = (*pair)[1].as_integer()->get();
+  if (sac < 0 || sac > 255 || sic < 0 || sic > 255) t.fail("sac_sic", "SAC and SIC are in [0, 255]");
+  return {static_cast<int>(sac), static_cast<int>(sic)};
+}
+
+// The sensors' SAC/SIC pairs so far, and whose.
+using Sources = std::map<std::pair<int, int>, std::string>;
+
+// Two sensors may not share one SAC/SIC.
+void check_source(const std::string& path, const toml::table& table, const std::string& prefix,
+                  const model::SourceId& source, const std::string& name, Sources& sources) {
+  if (!source.given()) return;
+  const auto [at, fresh] = sources.emplace(std::pair{source.sac, source.sic}, name);
+  if (!fresh) {
+    TableReader(path, table, prefix)
+        .fail("sac_sic", fmt::format("the SAC/SIC of '{}' too", at->second));
+  }
+}
+
+// DESIGN D5: `address = "4CA2F1"`, a target's 24-bit ICAO address in six
+// hexadecimal digits; on the earth only.
+void read_address(TableReader& t, bool earth, model::TargetSetup& target) {
+  const std::optional<std::string> text = t.string("address");
+  if (!text) return;
+  if (!earth) t.fail("address", "ASTERIX recordings are on the earth: it needs [world] frame = \"wgs84\"");
+  if (text->size() != 6 || text->find_first_not_of("0123456789abcdefABCDEF") != std::string::npos) {
+    t.fail("address", fmt::format("expected six hexadecimal digits (\"4CA2F1\"), found \"{}\"", *text));
+  }
+  target.address = static_cast<std::int32_t>(std::stoul(*text, nullptr, 16));
+}
 
 // DESIGN A2: on the earth a target's height at t = 0 and, moving, its climb.
 void read_height_and_climb(TableReader& t, const toml::table& table, model::TargetSetup& target) {
@@ -92,6 +134,7 @@ model::TargetSetup read_target(TableReader& t, const toml::table& table, bool ea
       }
   }
   if (earth) read_height_and_climb(t, table, target);
+  read_address(t, earth, target);
   t.finish();
   return target;
 }
@@ -201,6 +244,7 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
       }
     }
   }
+  r.source = read_source(t, earth);
   t.finish();
   return r;
 }
@@ -286,11 +330,15 @@ model::RegistrationSetup load_sensors_config(const std::string& path, const toml
   model::RegistrationSetup setup;
   setup.world = read_world(path, root);
   std::set<std::string> sensors, targets;
+  Sources sources;
+  std::map<std::int32_t, std::string> addresses;
   const auto radars = table_array(path, root, "radar");
   if (radars.empty()) throw InputError(path, 1, "radar", "missing: at least one [[radar]]");
   for (std::size_t i = 0; i < radars.size(); ++i) {
     setup.radars.push_back(read_radar(path, *radars[i], i, setup.world, false));
     lines.push_back(TableReader(path, *radars[i], "").line("estimate"));
+    check_source(path, *radars[i], fmt::format("radar[{}].", i), setup.radars.back().source,
+                 setup.radars.back().name, sources);
     if (!sensors.insert(setup.radars.back().name).second) {
       throw InputError(path, line_of(*radars[i]), fmt::format("radar[{}].name", i),
                        fmt::format("duplicate sensor name '{}'", setup.radars.back().name));
@@ -305,6 +353,9 @@ model::RegistrationSetup load_sensors_config(const std::string& path, const toml
       t.fail("name", fmt::format("duplicate sensor name '{}'", ref.name));
     }
     read_reference_sigmas(t, *references[l], setup.world.earth, ref);
+    ref.source = read_source(t, setup.world.earth);
+    check_source(path, *references[l], fmt::format("reference[{}].", l), ref.source, ref.name,
+                 sources);
     t.finish();
     setup.references.push_back(std::move(ref));
   }
@@ -322,6 +373,10 @@ model::RegistrationSetup load_sensors_config(const std::string& path, const toml
     const std::string motion = t.required_string("motion");
     if (!model::parse_motion_kind(motion, target.kind)) {
       t.fail("motion", fmt::format("unknown motion '{}' (expected {})", motion, kMotions));
+    }
+    read_address(t, setup.world.earth, target);
+    if (target.address >= 0 && !addresses.emplace(target.address, target.name).second) {
+      t.fail("address", fmt::format("the address of '{}' too", addresses[target.address]));
     }
     t.finish();
     setup.targets.push_back(std::move(target));
@@ -464,12 +519,14 @@ void read_run(const std::string& path, const toml::table& root, GeneralConfig& c
 
 // [[radar]]: each radar, its name a new sensor name.
 void read_radars(const std::string& path, const toml::table& root, GeneralConfig& config,
-                 std::set<std::string>& sensors) {
+                 std::set<std::string>& sensors, Sources& sources) {
   const auto radars = table_array(path, root, "radar");
   if (radars.empty()) throw InputError(path, 1, "radar", "missing: at least one [[radar]]");
   for (std::size_t i = 0; i < radars.size(); ++i) {
     config.radars.push_back(read_radar(path, *radars[i], i, config.world));
     config.estimate_lines.push_back(TableReader(path, *radars[i], "").line("estimate"));
+    check_source(path, *radars[i], fmt::format("radar[{}].", i), config.radars.back().source,
+                 config.radars.back().name, sources);
     if (!sensors.insert(config.radars.back().name).second) {
       throw InputError(path, line_of(*radars[i]), fmt::format("radar[{}].name", i),
                        fmt::format("duplicate sensor name '{}'", config.radars.back().name));
@@ -479,7 +536,7 @@ void read_radars(const std::string& path, const toml::table& root, GeneralConfig
 
 // [[reference]]: each reference and the targets it reports.
 void read_references(const std::string& path, const toml::table& root, GeneralConfig& config,
-                     std::set<std::string>& sensors) {
+                     std::set<std::string>& sensors, Sources& sources) {
   const auto references = table_array(path, root, "reference");
   for (std::size_t l = 0; l < references.size(); ++l) {
     TableReader t(path, *references[l], fmt::format("reference[{}].", l));
@@ -493,6 +550,9 @@ void read_references(const std::string& path, const toml::table& root, GeneralCo
     ref.period_s = t.positive("period_s", 1.0);
     ref.phase_s = t.non_negative("phase_s", 0.0);
     read_reference_sigmas(t, *references[l], config.world.earth, ref);
+    ref.source = read_source(t, config.world.earth);
+    check_source(path, *references[l], fmt::format("reference[{}].", l), ref.source, ref.name,
+                 sources);
     const auto listed = t.string_array("targets");
     if (listed && listed->empty()) {
       t.fail("targets",
@@ -526,11 +586,16 @@ void read_scenarios(const std::string& path, const toml::table& root, GeneralCon
     const auto targets = table_array(path, *scenarios[s], "target");
     if (targets.empty()) t.fail("target", "missing: at least one [[scenario.target]]");
     std::set<std::string> target_names;
+    std::map<std::int32_t, std::string> addresses;
     for (std::size_t j = 0; j < targets.size(); ++j) {
       TableReader tt(path, *targets[j], fmt::format("scenario[{}].target[{}].", s, j));
       scenario.targets.push_back(read_target(tt, *targets[j], config.world.earth));
-      if (!target_names.insert(scenario.targets.back().name).second) {
-        tt.fail("name", fmt::format("duplicate target name '{}'", scenario.targets.back().name));
+      const model::TargetSetup& target = scenario.targets.back();
+      if (!target_names.insert(target.name).second) {
+        tt.fail("name", fmt::format("duplicate target name '{}'", target.name));
+      }
+      if (target.address >= 0 && !addresses.emplace(target.address, target.name).second) {
+        tt.fail("address", fmt::format("the address of '{}' too", addresses[target.address]));
       }
     }
     t.finish();
@@ -780,8 +845,9 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
   read_run(path, root, config);
   config.world = read_world(path, root);
   std::set<std::string> sensors;
-  read_radars(path, root, config, sensors);
-  read_references(path, root, config, sensors);
+  Sources sources;
+  read_radars(path, root, config, sensors, sources);
+  read_references(path, root, config, sensors, sources);
   read_scenarios(path, root, config);
   read_estimators(path, root, config);
   check_report_counts(path, config);

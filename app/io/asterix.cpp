@@ -1,7 +1,9 @@
 // DESIGN D1-D3.
 #include "app/io/asterix.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 
 namespace biasreg::app::asterix {
@@ -241,7 +243,8 @@ void decode_cat021(int number, std::span<const std::uint8_t> d, TargetReport& r)
   }
 }
 
-// The records of one block's body; throws Damaged when one does not hold.
+// The records of one block's body appended to `reports`; throws Damaged
+// when one does not hold.
 void decode_records(int category, std::span<const std::uint8_t> body,
                     std::vector<TargetReport>& reports) {
   const std::span<const Item> uap = category == 48 ? std::span<const Item>(kCat048)
@@ -250,7 +253,8 @@ void decode_records(int category, std::span<const std::uint8_t> body,
   while (at < body.size()) {
     const std::size_t fspec = chain_length(body, at);
     std::size_t next = at + fspec;
-    TargetReport report;
+    static const TargetReport blank;  // copied: cheaper than the value-initialisation
+    TargetReport& report = reports.emplace_back(blank);
     report.category = category;
     for (std::size_t index = 0; index < 7 * fspec; ++index) {
       if (!names(body, at, fspec, index)) continue;
@@ -265,7 +269,6 @@ void decode_records(int category, std::span<const std::uint8_t> body,
       }
       next += length;
     }
-    reports.push_back(report);
     at = next;
   }
 }
@@ -284,7 +287,6 @@ bool is_block_stream(std::span<const std::uint8_t> data) {
 
 void decode_blocks(std::span<const std::uint8_t> data, std::vector<TargetReport>& out,
                    DecodeCounts& counts) {
-  std::vector<TargetReport> block_reports;
   std::size_t at = 0;
   while (at < data.size()) {
     if (data.size() - at < 3) {
@@ -305,25 +307,176 @@ void decode_blocks(std::span<const std::uint8_t> data, std::vector<TargetReport>
       ++counts.skipped_blocks[category];
       continue;
     }
-    block_reports.clear();
+    const std::size_t first = out.size();
     try {
-      decode_records(category, body, block_reports);
+      decode_records(category, body, out);
     } catch (const Damaged&) {
+      out.resize(first);  // none of the block's records
       ++counts.damaged_blocks;
       continue;
     }
-    for (const TargetReport& r : block_reports) {
-      ++counts.records[category];
-      ++counts.records_by_source[{r.sac, r.sic}];
-      if (r.simulated) {
-        ++counts.dropped_simulated;
-      } else if (r.test) {
-        ++counts.dropped_test;
-      } else {
-        out.push_back(r);
+    counts.records[category] += static_cast<long>(out.size() - first);
+    // Counted per run of one source (a block's records mostly share theirs);
+    // SIM and TST reports dropped.
+    std::size_t kept = first;
+    for (std::size_t k = first; k < out.size();) {
+      const int sac = out[k].sac, sic = out[k].sic;
+      long run = 0;
+      for (; k < out.size() && out[k].sac == sac && out[k].sic == sic; ++k, ++run) {
+        if (out[k].simulated) {
+          ++counts.dropped_simulated;
+        } else if (out[k].test) {
+          ++counts.dropped_test;
+        } else {
+          if (kept != k) out[kept] = out[k];
+          ++kept;
+        }
       }
+      counts.records_by_source[{sac, sic}] += run;
     }
+    out.resize(kept);
   }
+}
+
+// ------------------------------------------------------------------ writing
+
+namespace {
+
+// The EPU bounds of NACp 1-11 (m): 10, 4, 2, 1, 0.5, 0.3, 0.1, 0.05 NM, 30, 10, 3 m.
+constexpr std::array<double, 12> kEpuBound = {0.0,   18520.0, 7408.0, 3704.0, 1852.0, 926.0,
+                                              555.6, 185.2,   92.6,   30.0,   10.0,   3.0};
+constexpr double kEpuPerSigma = 2.448;  // the 95 % radius of a circular normal, in sigmas
+
+void put(std::vector<std::uint8_t>& out, std::uint64_t value, int octets) {
+  for (int k = octets - 1; k >= 0; --k) out.push_back(static_cast<std::uint8_t>(value >> (8 * k)));
+}
+
+// round(value / lsb) in `bits` bits of two's complement, saturated.
+std::uint64_t quantised(double value, double lsb, int bits) {
+  const double top = std::ldexp(1.0, bits - 1) - 1.0;
+  const double q = std::clamp(std::nearbyint(value / lsb), -top - 1.0, top);
+  return static_cast<std::uint64_t>(static_cast<std::int64_t>(q)) & ((std::uint64_t{1} << bits) - 1);
+}
+
+// A time of day in 1/128 s, 24 bits, taken modulo a day.
+std::uint64_t time_of_day(double seconds) {
+  double t = std::fmod(seconds, 86400.0);
+  if (t < 0.0) t += 86400.0;
+  return static_cast<std::uint64_t>(std::nearbyint(t * 128.0)) % (86400u * 128u);
+}
+
+// The FSPEC of the UAP positions in `frns` (1-based, ascending).
+void put_fspec(std::vector<std::uint8_t>& out, const std::vector<int>& frns) {
+  int last = 0;
+  for (int f : frns) last = std::max(last, (f - 1) / 7);
+  const std::size_t at = out.size();
+  out.resize(at + static_cast<std::size_t>(last) + 1, 0);
+  for (int f : frns) out[at + static_cast<std::size_t>((f - 1) / 7)] |= 0x80u >> ((f - 1) % 7);
+  for (int k = 0; k < last; ++k) out[at + static_cast<std::size_t>(k)] |= 1u;
+}
+
+void put_cat048(std::vector<std::uint8_t>& out, const TargetReport& r) {
+  std::vector<int> frns = {1, 2, 3};
+  if (r.range_nm) frns.push_back(4);
+  if (r.flight_level) frns.push_back(6);
+  if (r.aircraft_address) frns.push_back(8);
+  if (r.track_number) frns.push_back(11);
+  put_fspec(out, frns);
+  put(out, static_cast<std::uint64_t>(r.sac), 1);
+  put(out, static_cast<std::uint64_t>(r.sic), 1);
+  put(out, time_of_day(r.time_of_day_s.value_or(0.0)), 3);
+  put(out, static_cast<std::uint64_t>(r.aircraft_address ? 5 : 1) << 5, 1);
+  if (r.range_nm) {
+    const double rho = std::clamp(std::nearbyint(*r.range_nm * 256.0), 0.0, 65535.0);
+    put(out, static_cast<std::uint64_t>(rho), 2);
+    double theta = std::fmod(*r.azimuth_deg, 360.0);
+    if (theta < 0.0) theta += 360.0;
+    put(out, static_cast<std::uint64_t>(std::nearbyint(theta * 65536.0 / 360.0)) % 65536u, 2);
+  }
+  if (r.flight_level) put(out, quantised(*r.flight_level, 0.25, 14), 2);  // V, G clear
+  if (r.aircraft_address) put(out, *r.aircraft_address & 0xFFFFFFu, 3);
+  if (r.track_number) put(out, static_cast<std::uint64_t>(*r.track_number) & 0x0FFFu, 2);
+}
+
+void put_cat021(std::vector<std::uint8_t>& out, const TargetReport& r) {
+  std::vector<int> frns = {1, 2};
+  if (r.track_number) frns.push_back(3);
+  frns.push_back(5);
+  if (r.lat_deg) frns.push_back(7);
+  if (r.aircraft_address) frns.push_back(11);
+  if (r.geometric_height_ft) frns.push_back(16);
+  if (r.nacp) frns.push_back(17);
+  if (r.flight_level) frns.push_back(21);
+  put_fspec(out, frns);
+  put(out, static_cast<std::uint64_t>(r.sac), 1);
+  put(out, static_cast<std::uint64_t>(r.sic), 1);
+  put(out, 0, 1);  // I021/040: a 24-bit ICAO address, no extension
+  if (r.track_number) put(out, static_cast<std::uint64_t>(*r.track_number) & 0x0FFFu, 2);
+  put(out, time_of_day(r.time_of_day_s.value_or(0.0)), 3);
+  if (r.lat_deg) {
+    put(out, quantised(*r.lat_deg, 180.0 / 1073741824.0, 32), 4);
+    put(out, quantised(*r.lon_deg, 180.0 / 1073741824.0, 32), 4);
+  }
+  if (r.aircraft_address) put(out, *r.aircraft_address & 0xFFFFFFu, 3);
+  if (r.geometric_height_ft) put(out, quantised(*r.geometric_height_ft, 6.25, 16), 2);
+  if (r.nacp) {
+    put(out, 1, 1);  // NUCr/NACv, NUCp/NIC 0, FX
+    put(out, static_cast<std::uint64_t>(*r.nacp & 0x0F) << 1, 1);
+  }
+  if (r.flight_level) put(out, quantised(*r.flight_level, 0.25, 16), 2);
+}
+
+}  // namespace
+
+int nacp_of_sigma(double sigma_m) {
+  const double epu = kEpuPerSigma * sigma_m;
+  for (int nacp = 11; nacp >= 1; --nacp) {
+    if (epu < kEpuBound[static_cast<std::size_t>(nacp)]) return nacp;
+  }
+  return 0;
+}
+
+std::optional<double> sigma_of_nacp(int nacp) {
+  if (nacp < 1 || nacp > 11) return std::nullopt;
+  return kEpuBound[static_cast<std::size_t>(nacp)] / kEpuPerSigma;
+}
+
+void BlockWriter::close() {
+  if (!has_open_) return;
+  const std::size_t length = bytes_.size() - open_;
+  bytes_[open_ + 1] = static_cast<std::uint8_t>(length >> 8);
+  bytes_[open_ + 2] = static_cast<std::uint8_t>(length & 0xFF);
+  has_open_ = false;
+}
+
+void BlockWriter::add(const TargetReport& report) {
+  constexpr std::size_t kBlockSize = 1000;
+  if (has_open_ && (report.category != category_ || report.sac != sac_ || report.sic != sic_ ||
+                    bytes_.size() - open_ > kBlockSize)) {
+    close();
+  }
+  if (!has_open_) {
+    open_ = bytes_.size();
+    bytes_.push_back(static_cast<std::uint8_t>(report.category));
+    bytes_.push_back(0);
+    bytes_.push_back(0);
+    has_open_ = true;
+    category_ = report.category;
+    sac_ = report.sac;
+    sic_ = report.sic;
+  }
+  if (report.category == 48) {
+    put_cat048(bytes_, report);
+  } else {
+    put_cat021(bytes_, report);
+  }
+}
+
+std::vector<std::uint8_t> BlockWriter::finish() {
+  close();
+  std::vector<std::uint8_t> out;
+  out.swap(bytes_);
+  return out;
 }
 
 }  // namespace biasreg::app::asterix

@@ -64,4 +64,32 @@ bool is_block_stream(std::span<const std::uint8_t> data);
 void decode_blocks(std::span<const std::uint8_t> data, std::vector<TargetReport>& out,
                    DecodeCounts& counts);
 
+/// The NACp (DESIGN D3) of the smallest 95 % horizontal bound EPU that holds
+/// a fix of sigma `sigma_m` per axis (EPU >= 2.448 sigma): 11 for EPU < 3 m
+/// down to 1 for EPU < 10 NM, 0 beyond.
+int nacp_of_sigma(double sigma_m);
+/// The sigma per axis a fix of `nacp` carries: its EPU bound / 2.448; empty
+/// for 0 (unknown) or a value above 11.
+std::optional<double> sigma_of_nacp(int nacp);
+
+/// Writes target reports as data blocks, each value quantised to its item's
+/// LSB (rounded to the nearest): a CAT048 plot as I048/010, /140, /020 (TYP
+/// 5, a Mode S roll-call plot, with an address; else 1, a PSR plot), /040,
+/// /090, /220 and /161 when it has them; a CAT021 report as I021/010, /040,
+/// /161, /071, /131, /080, /140, /090 (NACp) and /145.  A block holds the
+/// consecutive records of one category and one SAC/SIC, up to about 1 kB.
+class BlockWriter {
+ public:
+  void add(const TargetReport& report);
+  /// The blocks so far (the last one closed); the writer starts again empty.
+  std::vector<std::uint8_t> finish();
+
+ private:
+  void close();
+  std::vector<std::uint8_t> bytes_;
+  std::size_t open_ = 0;  // where the open block starts
+  bool has_open_ = false;
+  int category_ = 0, sac_ = 0, sic_ = 0;
+};
+
 }  // namespace biasreg::app::asterix

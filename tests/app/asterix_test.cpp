@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <initializer_list>
+#include <sstream>
 #include <vector>
 
 #include "app/app_test_helpers.hpp"
@@ -318,6 +320,74 @@ TEST(Asterix, DecodeReadsUdpFromPcapAndPcapng) {
   const test::ProgramResult g = test::run_biasreg("decode '" + ng + "'", dir);
   ASSERT_EQ(g.status, 0) << g.err;
   EXPECT_EQ(g.out, std::string(kDecodeHeader) + "\n" + row);
+}
+
+// `simulate --format asterix` writes the trial `simulate` writes as CSV: row
+// by row the decoded recording holds each plot and fix within half an LSB
+// of its item (slant range 1/256 NM, azimuth 360/2^16 deg, flight level
+// 1/4, position 180/2^30 deg, geometric height 6.25 ft, time 1/128 s), at
+// its sensor's SAC/SIC and, for SSR plots and fixes, its target's address
+// as sensors.toml lists them.
+TEST(Asterix, SimulatedRecordingIsTheTrialWithinAnLsb) {
+  test::TempDir dir;
+  const std::string config = test::config_path("croatia.toml");
+  ASSERT_EQ(test::run_biasreg("simulate '" + config + "' --out csv", dir).status, 0);
+  const test::ProgramResult a =
+      test::run_biasreg("simulate '" + config + "' --out ast --format asterix", dir);
+  ASSERT_EQ(a.status, 0) << a.err;
+  ASSERT_EQ(test::run_biasreg("decode ast/recording.ast --out decoded.csv", dir).status, 0);
+  const std::string sensors = test::read_file(dir.path() / "ast" / "sensors.toml");
+  const auto listed = [&](const std::string& name, const std::string& key) {
+    const std::size_t at = sensors.find(key, sensors.find("name = \"" + name + "\""));
+    return sensors.substr(at, sensors.find('\n', at) - at);
+  };
+  std::istringstream csv(test::read_file(dir.path() / "csv" / "reports.csv"));
+  std::istringstream decoded(test::read_file(dir.path() / "decoded.csv"));
+  std::string row, plot;
+  std::getline(csv, row);
+  std::getline(decoded, plot);
+  long rows = 0;
+  while (std::getline(csv, row)) {
+    ASSERT_TRUE(std::getline(decoded, plot)) << row;
+    const std::vector<std::string> z = test::fields_of(row), d = test::fields_of(plot);
+    ASSERT_EQ(d.size(), 14u) << plot;
+    EXPECT_NEAR(std::stod(d[3]), std::stod(z[0]), 0.5 / 128.0) << row;
+    EXPECT_EQ(listed(z[1], "sac_sic"), "sac_sic = [" + d[1] + ", " + d[2] + "]") << row;
+    const bool radar = !z[3].empty();
+    if (radar) {
+      EXPECT_EQ(d[0], "48");
+      EXPECT_NEAR(std::stod(d[8]) * 1852.0, std::stod(z[3]), 0.5 / 256.0 * 1852.0) << row;
+      const double azimuth = std::remainder(std::stod(d[9]) - std::stod(z[4]), 360.0);
+      EXPECT_LE(std::abs(azimuth), 0.5 * 360.0 / 65536.0) << row;
+      ASSERT_FALSE(z[5].empty()) << row;  // croatia's radars are SSRs
+      EXPECT_NEAR(std::stod(d[7]) * 100.0 * 0.3048, std::stod(z[5]), 0.125 * 100.0 * 0.3048) << row;
+    } else {
+      EXPECT_EQ(d[0], "21");
+      EXPECT_NEAR(std::stod(d[10]), std::stod(z[6]), 0.5 * 180.0 / 1073741824.0) << row;
+      EXPECT_NEAR(std::stod(d[11]), std::stod(z[7]), 0.5 * 180.0 / 1073741824.0) << row;
+      EXPECT_NEAR(std::stod(d[12]) * 0.3048, std::stod(z[8]), 0.5 * 6.25 * 0.3048) << row;
+      EXPECT_EQ(d[13], "8");  // sigma_m 15: a 95 % bound of 36.7 m, under NACp 8's 92.6 m
+    }
+    EXPECT_EQ(listed(z[2], "address"), "address = \"" + d[4] + "\"") << row;
+    ++rows;
+  }
+  EXPECT_FALSE(std::getline(decoded, plot));
+  EXPECT_EQ(rows, 4329);
+}
+
+// D3's NACp table both ways: a sigma takes the smallest bound that holds its
+// 95 % radius, and a NACp's sigma is its bound over 2.448.
+TEST(Asterix, NacpAndSigma) {
+  EXPECT_EQ(nacp_of_sigma(1.0), 11);   // 2.4 m < 3 m
+  EXPECT_EQ(nacp_of_sigma(1.3), 10);   // 3.2 m
+  EXPECT_EQ(nacp_of_sigma(15.0), 8);   // 36.7 m < 92.6 m
+  EXPECT_EQ(nacp_of_sigma(37.9), 7);   // 92.8 m
+  EXPECT_EQ(nacp_of_sigma(8000.0), 0);
+  EXPECT_DOUBLE_EQ(*sigma_of_nacp(8), 92.6 / 2.448);
+  EXPECT_DOUBLE_EQ(*sigma_of_nacp(1), 18520.0 / 2.448);
+  EXPECT_FALSE(sigma_of_nacp(0).has_value());
+  EXPECT_FALSE(sigma_of_nacp(12).has_value());
+  for (int nacp = 1; nacp <= 11; ++nacp) EXPECT_EQ(nacp_of_sigma(*sigma_of_nacp(nacp) * 0.999), nacp);
 }
 
 }  // namespace

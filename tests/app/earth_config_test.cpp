@@ -17,6 +17,7 @@ struct BadEarth {
   const char* name;
   std::string from, to;  // substitution in configs/croatia.toml
   std::string expect;
+  std::string from2 = {}, to2 = {};  // a second one, when given
 };
 void PrintTo(const BadEarth& c, std::ostream* os) { *os << c.name; }
 class EarthBadConfig : public ::testing::TestWithParam<BadEarth> {};
@@ -28,6 +29,11 @@ TEST_P(EarthBadConfig, ExitsTwoBeforeAnyTrial) {
   const auto at = text.find(c.from);
   ASSERT_NE(at, std::string::npos) << c.from;
   text.replace(at, c.from.size(), c.to);
+  if (!c.from2.empty()) {
+    const auto second = text.find(c.from2);
+    ASSERT_NE(second, std::string::npos) << c.from2;
+    text.replace(second, c.from2.size(), c.to2);
+  }
   const std::string path = dir.write("bad.toml", text);
   for (const char* command : {"run", "simulate"}) {
     const ProgramResult r = run_biasreg(std::string(command) + " '" + path + "' --out out", dir);
@@ -60,7 +66,16 @@ INSTANTIATE_TEST_SUITE_P(
                  "field 'scenario[0].target[0].climb_mps'"},
         // An earth key in a plane config.
         BadEarth{"earth_key_in_plane", "frame = \"wgs84\"", "frame = \"plane\"",
-                 "field 'world.centre_deg'"}),
+                 "field 'world.centre_deg'"},
+        // DESIGN D: a SAC beyond a byte, one the reference shares with a
+        // radar, an address that is not six hex digits.
+        BadEarth{"sac_out_of_range", "height_m = 1030.0", "height_m = 1030.0\nsac_sic = [256, 1]",
+                 "field 'radar[0].sac_sic'"},
+        BadEarth{"sac_sic_twice", "name = \"adsb\"", "name = \"adsb\"\nsac_sic = [0, 1]",
+                 "field 'reference[0].sac_sic'", "height_m = 1030.0",
+                 "height_m = 1030.0\nsac_sic = [0, 1]"},
+        BadEarth{"address_not_hex", "name = \"ctn123\"", "name = \"ctn123\"\naddress = \"4CA2G1\"",
+                 "field 'scenario[0].target[0].address'"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 // A recording with one row twice: refused (it would count twice and shrink
