@@ -16,6 +16,7 @@ add_library(biasreg_app
   io/asterix.cpp
   io/capture.cpp
   io/input_error.cpp
+  io/recording.cpp
   io/observation_csv.cpp
   io/report_csv.cpp
   io/run_output.cpp

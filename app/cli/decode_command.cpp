@@ -12,22 +12,12 @@
 #include <iterator>
 #include <sstream>
 
-#include "app/io/asterix.hpp"
-#include "app/io/capture.hpp"
 #include "app/io/input_error.hpp"
+#include "app/io/recording.hpp"
 
 namespace biasreg::app {
 
 namespace {
-
-std::vector<std::uint8_t> read_recording(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, "", "cannot open the recording");
-  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                                  std::istreambuf_iterator<char>());
-  if (in.bad()) throw InputError(path, 0, "", "cannot read the recording");
-  return bytes;
-}
 
 // CSV rows of target reports, formatted in place and written out in
 // pieces of about a megabyte.
@@ -74,77 +64,6 @@ class CsvWriter {
   bool failed_ = false;
 };
 
-// Decodes `data` block run by block run (about a megabyte each, cut at
-// block boundaries while the lengths hold) and writes each run's rows.
-void decode_in_runs(std::span<const std::uint8_t> data, asterix::DecodeCounts& counts,
-                    std::vector<asterix::TargetReport>& reports, CsvWriter& csv, long& rows) {
-  std::size_t at = 0;
-  while (at < data.size()) {
-    std::size_t end = at;
-    while (end - at < (1u << 20) && data.size() - end >= 3) {
-      const std::size_t length = (std::size_t{data[end + 1]} << 8) | data[end + 2];
-      if (length < 3 || length > data.size() - end) {
-        end = data.size();  // the rest, damaged: decode_blocks counts it
-        break;
-      }
-      end += length;
-    }
-    if (end == at) end = data.size();
-    reports.clear();
-    asterix::decode_blocks(data.subspan(at, end - at), reports, counts);
-    for (const asterix::TargetReport& r : reports) csv.row(r);
-    rows += static_cast<long>(reports.size());
-    at = end;
-  }
-}
-
-// The reports of one recording: a pcap or pcapng capture's UDP datagrams
-// that are whole data blocks, or a raw stream of blocks.  Returns what the
-// summary says of the capture.
-std::string decode_recording(const std::string& path, asterix::DecodeCounts& counts,
-                             CsvWriter& csv, long& rows) {
-  std::vector<asterix::TargetReport> reports;
-  std::vector<std::uint8_t> bytes = read_recording(path);
-  if (!is_capture(bytes)) {
-    decode_in_runs(bytes, counts, reports, csv, rows);
-    return {};
-  }
-  bytes = {};
-  CaptureCounts capture;
-  long other_datagrams = 0;
-  for_each_udp_datagram(
-      path,
-      [&](std::span<const std::uint8_t> datagram) {
-        if (asterix::is_block_stream(datagram)) {
-          decode_in_runs(datagram, counts, reports, csv, rows);
-        } else {
-          ++other_datagrams;
-        }
-      },
-      capture);
-  return fmt::format(
-      "; {} packets, {} UDP datagrams ({} not ASTERIX), {} other packets, {} IP fragments, {} "
-      "cut short",
-      capture.packets, capture.udp_datagrams, other_datagrams, capture.other_packets,
-      capture.fragments, capture.truncated);
-}
-
-std::string summary(const std::string& path, const asterix::DecodeCounts& c, long rows,
-                    const std::string& capture) {
-  std::string s = fmt::format("biasreg decode: {}: {} target reports{}", path, rows, capture);
-  for (const auto& [category, n] : c.records) s += fmt::format("; CAT{:03} records {}", category, n);
-  for (const auto& [source, n] : c.records_by_source) {
-    s += fmt::format("; SAC/SIC {}/{}: {}", source.first, source.second, n);
-  }
-  for (const auto& [category, n] : c.skipped_blocks) {
-    s += fmt::format("; CAT{:03} blocks skipped {}", category, n);
-  }
-  s += fmt::format("; damaged blocks {}; dropped {} simulated, {} test", c.damaged_blocks,
-                   c.dropped_simulated, c.dropped_test);
-  if (c.trailing_bytes > 0) s += fmt::format("; {} bytes after the last whole block", c.trailing_bytes);
-  return s + "\n";
-}
-
 }  // namespace
 
 int run_decode_command(const DecodeRequest& request) {
@@ -174,10 +93,16 @@ int run_decode_command(const DecodeRequest& request) {
     csv.text(kDecodeHeader);
     csv.text("\n");
     for (const std::string& path : request.recordings) {
-      asterix::DecodeCounts counts;
+      RecordingCounts counts;
       long rows = 0;
-      const std::string capture = decode_recording(path, counts, csv, rows);
-      messages += summary(path, counts, rows, capture);
+      for_each_report_run(
+          path,
+          [&](std::span<const asterix::TargetReport> run) {
+            for (const asterix::TargetReport& r : run) csv.row(r);
+            rows += static_cast<long>(run.size());
+          },
+          counts);
+      messages += "biasreg decode: " + counts.summary(path, rows) + "\n";
     }
     if (!csv.flush() || std::fflush(file.get()) != 0) return fail();
   } catch (...) {

@@ -11,6 +11,7 @@
 #include "app/config/observability.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/observation_csv.hpp"
+#include "app/io/recording.hpp"
 #include "app/io/report_csv.hpp"
 #include "app/run/general_monte_carlo.hpp"
 #include "estimators/flat_earth.hpp"
@@ -222,6 +223,34 @@ nlohmann::ordered_json targets_json(const model::ParameterLayout& layout,
   return targets;
 }
 
+// DESIGN D5: what the association kept and dropped, and the time origin.
+nlohmann::ordered_json recording_json(const Association& a, const RecordingCounts& c) {
+  nlohmann::ordered_json j;
+  j["time_origin_s"] = a.time_origin_s;
+  j["midnights"] = a.midnights;
+  j["plots"] = a.plots;
+  j["fixes"] = a.fixes;
+  j["used_plots"] = a.used_plots;
+  j["used_fixes"] = a.used_fixes;
+  nlohmann::ordered_json dropped;
+  dropped["unknown_source"] = a.unknown_source;
+  dropped["without_time"] = a.without_time;
+  dropped["without_address"] = a.without_address;
+  dropped["unknown_address"] = a.unknown_address;
+  dropped["without_position"] = a.without_position;
+  dropped["without_altitude"] = a.without_altitude;
+  dropped["without_height"] = a.without_height;
+  dropped["nacp_unknown"] = a.without_sigma;
+  dropped["simulated"] = c.decode.dropped_simulated;
+  dropped["test"] = c.decode.dropped_test;
+  j["dropped"] = std::move(dropped);
+  j["damaged_blocks"] = c.decode.damaged_blocks;
+  long skipped = 0;
+  for (const auto& [category, n] : c.decode.skipped_blocks) skipped += n;
+  j["other_category_blocks"] = skipped;
+  return j;
+}
+
 }  // namespace
 
 std::string general_estimate_document(const GeneralEstimateRequest& request) {
@@ -230,9 +259,14 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
       request.sensors ? load_sensors_config(request.config_path, *request.sensors, radar_lines)
                       : load_sensors_config(request.config_path, radar_lines);
   // In the simulator's order whatever the file's, so the rows' order never
-  // changes an answer, not even in its last digit.
-  const std::vector<model::Report> reports =
-      model::sorted_by_stamp(read_reports(request.input_path, setup));
+  // changes an answer, not even in its last digit.  An ASTERIX recording's
+  // plots and fixes are associated by address first (DESIGN D5).
+  const bool recording = is_recording(request.input_path);
+  Association association;
+  RecordingCounts counts;
+  const std::vector<model::Report> reports = model::sorted_by_stamp(
+      recording ? read_recording_reports(request.input_path, setup, association, counts)
+                : read_reports(request.input_path, setup));
   fill_scan_periods(setup, reports);
   fill_reference_targets(setup, reports);
   const est::RegistrationProblem problem(setup, reports);
@@ -259,6 +293,7 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
   doc["reports"] = reports.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
   if (request.flat_earth) doc["earth"] = "flat";  // DESIGN A6
+  if (recording) doc["recording"] = recording_json(association, counts);
   doc["targets"] = targets_json(layout, setup, r);
   return doc.dump(2);
 }

@@ -130,18 +130,32 @@ TEST(EarthRecording, EstimateOnTheFlatEarthIsFarOff) {
 
 // DESIGN A5 on recorded data: `simulate` then `estimate --config` on a
 // croatia trial with each general estimator gives every bias within 4 of its
-// claimed sigmas of the truth (the config's, read here).
+// claimed sigmas of the truth (the config's, read here); and the same from
+// the trial as an ASTERIX recording (DESIGN D: `simulate --format asterix`,
+// the plots and fixes quantised, associated by address, the fixes' sigma
+// from their NACp), every plot and fix associated.
 TEST(EarthRecording, EveryGeneralEstimatorFindsTheBiases) {
   TempDir dir;
-  ASSERT_EQ(run_biasreg("simulate '" + config_path("croatia.toml") + "' --out sim", dir).status, 0);
-  const model::RegistrationSetup truth = app::load_run_config(config_path("croatia.toml")).truth(0);
+  const std::string config = config_path("croatia.toml");
+  ASSERT_EQ(run_biasreg("simulate '" + config + "' --out sim", dir).status, 0);
+  ASSERT_EQ(run_biasreg("simulate '" + config + "' --out ast --format asterix", dir).status, 0);
+  const model::RegistrationSetup truth = app::load_run_config(config).truth(0);
+  const std::pair<const char*, const char*> inputs[] = {
+      {"sim/sensors.toml", "sim/reports.csv"}, {"ast/sensors.toml", "ast/recording.ast"}};
+  for (const auto& [sensors, input] : inputs) {
   for (const char* estimator : {"trajectory-ml", "polar-regression", "ekf"}) {
-    const ProgramResult r = run_biasreg(
-        std::string("estimate --config sim/sensors.toml --input sim/reports.csv --estimator ") +
-            estimator,
-        dir);
+    const ProgramResult r = run_biasreg(std::string("estimate --config ") + sensors + " --input " +
+                                            input + " --estimator " + estimator,
+                                        dir);
     ASSERT_EQ(r.status, 0) << estimator << ": " << r.err;
-    const auto parameters = nlohmann::json::parse(r.out)["parameters"];
+    const auto document = nlohmann::json::parse(r.out);
+    EXPECT_EQ(document["status"], "converged") << estimator << " " << input;
+    if (std::string(input).ends_with(".ast")) {
+      EXPECT_EQ(document["recording"]["used_plots"], document["recording"]["plots"]);
+      EXPECT_EQ(document["recording"]["used_fixes"], document["recording"]["fixes"]);
+      EXPECT_EQ(document["reports"], 4329);
+    }
+    const auto parameters = document["parameters"];
     ASSERT_EQ(parameters.size(), 12u) << estimator;
     for (const auto& p : parameters) {
       const auto radar = std::find_if(truth.radars.begin(), truth.radars.end(),
@@ -155,8 +169,9 @@ TEST(EarthRecording, EveryGeneralEstimatorFindsTheBiases) {
       ASSERT_LT(kind, model::kBiasKinds) << p["parameter"];
       EXPECT_LT(std::abs(p["estimate"].get<double>() - radar->biases[kind]),
                 4.0 * p["sigma"].get<double>())
-          << estimator << " " << radar->name << " " << p["parameter"];
+          << estimator << " " << input << " " << radar->name << " " << p["parameter"];
     }
+  }
   }
 }
 
