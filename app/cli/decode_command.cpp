@@ -3,8 +3,12 @@
 
 #include <fmt/format.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <filesystem>
 #include <fstream>
@@ -26,7 +30,11 @@ class CsvWriter {
   explicit CsvWriter(std::FILE* file) : file_(file) {}
   void row(const asterix::TargetReport& r) {
     auto out = std::back_inserter(buffer_);
-    fmt::format_to(out, "{},{},{},", r.category, r.sac, r.sic);
+    if (r.sac >= 0) {
+      fmt::format_to(out, "{},{},{},", r.category, r.sac, r.sic);
+    } else {
+      fmt::format_to(out, "{},,,", r.category);
+    }
     cell(r.time_of_day_s);
     if (r.aircraft_address) fmt::format_to(out, "{:06X}", *r.aircraft_address);
     buffer_.push_back(',');
@@ -67,21 +75,51 @@ class CsvWriter {
 }  // namespace
 
 int run_decode_command(const DecodeRequest& request) {
-  // Rows go to a file beside --out (renamed over it at the end) or, for
-  // stdout, to an anonymous one copied out at the end: bad input found in
-  // a later recording leaves no partial output.
+  // Rows go to a fresh file beside --out (renamed over it at the end) or,
+  // for stdout, to an anonymous one copied out at the end: bad input found
+  // in a later recording leaves no partial output.
   namespace fs = std::filesystem;
-  const fs::path out = request.out_path ? fs::path(*request.out_path) : fs::path();
-  const fs::path temporary = request.out_path ? fs::path(out.string() + ".partial") : fs::path();
+  fs::path out;
+  if (request.out_path) {
+    if (request.out_path->empty()) throw InputError("command line", 0, "--out", "an empty name");
+    out = *request.out_path;
+    std::error_code error;
+    if (fs::is_symlink(out, error)) out = fs::weakly_canonical(out, error);  // write its target
+    const fs::file_status status = fs::status(out, error);
+    if (fs::exists(status) && !fs::is_regular_file(status)) {
+      throw InputError("command line", 0, "--out",
+                       fmt::format("'{}' exists and is not a regular file", out.string()));
+    }
+    for (const std::string& recording : request.recordings) {
+      if (fs::exists(status) && fs::equivalent(out, recording, error)) {
+        throw InputError("command line", 0, "--out",
+                         fmt::format("'{}' is also a recording to decode", recording));
+      }
+    }
+  }
+  fs::path temporary;
   struct Close {
     void operator()(std::FILE* f) const { std::fclose(f); }
   };
-  std::unique_ptr<std::FILE, Close> file(request.out_path ? std::fopen(temporary.c_str(), "wb")
-                                                          : std::tmpfile());
+  std::unique_ptr<std::FILE, Close> file;
+  if (request.out_path) {
+    std::string name = out.string() + ".partial-XXXXXX";
+    const int descriptor = ::mkstemp(name.data());
+    if (descriptor >= 0) {
+      const mode_t mask = ::umask(0);  // the file as fopen would make it, not mkstemp's 0600
+      ::umask(mask);
+      ::fchmod(descriptor, 0666 & ~mask);
+      temporary = name;
+      file.reset(::fdopen(descriptor, "wb"));
+      if (!file) ::close(descriptor);
+    }
+  } else {
+    file.reset(std::tmpfile());
+  }
   const auto fail = [&] {
     file.reset();
     std::error_code ignored;
-    if (request.out_path) fs::remove(temporary, ignored);
+    if (!temporary.empty()) fs::remove(temporary, ignored);
     std::cerr << "biasreg: error: cannot write "
               << (request.out_path ? out.string() : std::string("the output")) << "\n";
     return 1;
@@ -108,7 +146,7 @@ int run_decode_command(const DecodeRequest& request) {
   } catch (...) {
     file.reset();
     std::error_code ignored;
-    if (request.out_path) fs::remove(temporary, ignored);
+    if (!temporary.empty()) fs::remove(temporary, ignored);
     throw;
   }
   if (request.out_path) {

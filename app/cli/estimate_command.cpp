@@ -265,7 +265,8 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
   Association association;
   RecordingCounts counts;
   const std::vector<model::Report> reports = model::sorted_by_stamp(
-      recording ? read_recording_reports(request.input_path, setup, association, counts)
+      recording ? read_recording_reports(request.input_path, request.config_path, setup,
+                                         association, counts)
                 : read_reports(request.input_path, setup));
   fill_scan_periods(setup, reports);
   fill_reference_targets(setup, reports);

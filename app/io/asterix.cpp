@@ -376,14 +376,17 @@ void put_fspec(std::vector<std::uint8_t>& out, const std::vector<int>& frns) {
 }
 
 void put_cat048(std::vector<std::uint8_t>& out, const TargetReport& r) {
-  std::vector<int> frns = {1, 2, 3};
+  std::vector<int> frns = {2, 3};
+  if (r.sac >= 0) frns.insert(frns.begin(), 1);
   if (r.range_nm) frns.push_back(4);
   if (r.flight_level) frns.push_back(6);
   if (r.aircraft_address) frns.push_back(8);
   if (r.track_number) frns.push_back(11);
   put_fspec(out, frns);
-  put(out, static_cast<std::uint64_t>(r.sac), 1);
-  put(out, static_cast<std::uint64_t>(r.sic), 1);
+  if (r.sac >= 0) {
+    put(out, static_cast<std::uint64_t>(r.sac), 1);
+    put(out, static_cast<std::uint64_t>(r.sic), 1);
+  }
   put(out, time_of_day(r.time_of_day_s.value_or(0.0)), 3);
   put(out, static_cast<std::uint64_t>(r.aircraft_address ? 5 : 1) << 5, 1);
   if (r.range_nm) {
@@ -399,7 +402,8 @@ void put_cat048(std::vector<std::uint8_t>& out, const TargetReport& r) {
 }
 
 void put_cat021(std::vector<std::uint8_t>& out, const TargetReport& r) {
-  std::vector<int> frns = {1, 2};
+  std::vector<int> frns = {2};
+  if (r.sac >= 0) frns.insert(frns.begin(), 1);
   if (r.track_number) frns.push_back(3);
   frns.push_back(5);
   if (r.lat_deg) frns.push_back(7);
@@ -408,8 +412,10 @@ void put_cat021(std::vector<std::uint8_t>& out, const TargetReport& r) {
   if (r.nacp) frns.push_back(17);
   if (r.flight_level) frns.push_back(21);
   put_fspec(out, frns);
-  put(out, static_cast<std::uint64_t>(r.sac), 1);
-  put(out, static_cast<std::uint64_t>(r.sic), 1);
+  if (r.sac >= 0) {
+    put(out, static_cast<std::uint64_t>(r.sac), 1);
+    put(out, static_cast<std::uint64_t>(r.sic), 1);
+  }
   put(out, 0, 1);  // I021/040: a 24-bit ICAO address, no extension
   if (r.track_number) put(out, static_cast<std::uint64_t>(*r.track_number) & 0x0FFFu, 2);
   put(out, time_of_day(r.time_of_day_s.value_or(0.0)), 3);

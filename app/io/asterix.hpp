@@ -27,7 +27,7 @@ namespace biasreg::app::asterix {
 /// flight level, when it is marked invalid or garbled).
 struct TargetReport {
   int category = 0;  ///< 48 or 21
-  int sac = 0, sic = 0;
+  int sac = -1, sic = -1;  ///< I048/010, I021/010; -1 without it
   std::optional<double> time_of_day_s;        ///< I048/140; I021/071, else I021/073
   std::optional<std::uint32_t> aircraft_address;  ///< I048/220, I021/080
   std::optional<int> mode_3a;                 ///< I048/070, I021/070: the 12-bit code

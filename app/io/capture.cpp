@@ -4,6 +4,7 @@
 #include <dlfcn.h>
 #include <pcap/pcap.h>
 
+#include <cstdio>
 #include <memory>
 #include <stdexcept>
 
@@ -16,7 +17,7 @@ namespace {
 // libpcap, loaded when the first capture is read: linked in, it and the
 // libraries it needs (D-Bus, systemd, ...) would load at every start.
 struct Pcap {
-  decltype(&pcap_open_offline) open_offline = nullptr;
+  decltype(&pcap_fopen_offline) fopen_offline = nullptr;
   decltype(&pcap_datalink) datalink = nullptr;
   decltype(&pcap_next_ex) next_ex = nullptr;
   decltype(&pcap_geterr) geterr = nullptr;
@@ -38,7 +39,7 @@ const Pcap& pcap() {
           "reading a pcap or pcapng capture needs libpcap (Debian: apt-get install libpcap0.8)");
     }
     Pcap p;
-    bind(handle, "pcap_open_offline", p.open_offline);
+    bind(handle, "pcap_fopen_offline", p.fopen_offline);
     bind(handle, "pcap_datalink", p.datalink);
     bind(handle, "pcap_next_ex", p.next_ex);
     bind(handle, "pcap_geterr", p.geterr);
@@ -111,12 +112,19 @@ bool is_capture(std::span<const std::uint8_t> head) {
          magic == 0x4D3CB2A1u || magic == 0x0A0D0D0Au;
 }
 
-void for_each_udp_datagram(const std::string& path,
+void for_each_udp_datagram(const std::string& path, std::span<const std::uint8_t> file,
                            const std::function<void(std::span<const std::uint8_t>)>& datagram,
                            CaptureCounts& counts) {
   char error[PCAP_ERRBUF_SIZE] = {};
-  const std::unique_ptr<pcap_t, CloseCapture> capture(pcap().open_offline(path.c_str(), error));
-  if (!capture) throw InputError(path, 0, "", std::string("cannot read the capture: ") + error);
+  // The bytes as a stream for libpcap, which closes it with the capture.
+  std::FILE* stream =
+      ::fmemopen(const_cast<std::uint8_t*>(file.data()), file.size(), "rb");
+  if (stream == nullptr) throw InputError(path, 0, "", "cannot read the capture");
+  const std::unique_ptr<pcap_t, CloseCapture> capture(pcap().fopen_offline(stream, error));
+  if (!capture) {
+    std::fclose(stream);
+    throw InputError(path, 0, "", std::string("cannot read the capture: ") + error);
+  }
   const int link = pcap().datalink(capture.get());
   if (link != DLT_NULL && link != DLT_EN10MB && link != DLT_RAW && link != DLT_LOOP &&
       link != DLT_LINUX_SLL && link != DLT_LINUX_SLL2 && link != DLT_IPV4 && link != DLT_IPV6) {

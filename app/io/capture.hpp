@@ -23,11 +23,12 @@ struct CaptureCounts {
 /// Whether `head` (the first bytes of a file) starts a pcap or pcapng capture.
 bool is_capture(std::span<const std::uint8_t> head);
 
-/// Calls `datagram` with each UDP payload in capture order.  Throws
-/// InputError naming `path` when libpcap cannot open it, its link layer is
-/// not one of the above, or the file is damaged after its header;
-/// std::runtime_error when libpcap is not installed.
-void for_each_udp_datagram(const std::string& path,
+/// Calls `datagram` with each UDP payload of the capture `bytes` (the file
+/// `path`, read once: a pipe works too) in capture order.  Throws InputError
+/// naming `path` when libpcap cannot open it, its link layer is not one of
+/// the above, or the file is damaged after its header; std::runtime_error
+/// when libpcap is not installed.
+void for_each_udp_datagram(const std::string& path, std::span<const std::uint8_t> bytes,
                            const std::function<void(std::span<const std::uint8_t>)>& datagram,
                            CaptureCounts& counts);
 

@@ -4,10 +4,12 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
 #include <numbers>
+#include <set>
 
 #include "app/io/input_error.hpp"
 
@@ -16,11 +18,16 @@ namespace biasreg::app {
 namespace {
 
 std::vector<std::uint8_t> read_bytes(const std::string& path) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) {
+    throw InputError(path, 0, "", "a directory, not a recording");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", "cannot open the recording");
   std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
                                   std::istreambuf_iterator<char>());
   if (in.bad()) throw InputError(path, 0, "", "cannot read the recording");
+  if (bytes.empty()) throw InputError(path, 0, "", "the file is empty");
   return bytes;
 }
 
@@ -87,7 +94,8 @@ std::string RecordingCounts::summary(const std::string& path, long reports) cons
   }
   for (const auto& [category, n] : c.records) s += fmt::format("; CAT{:03} records {}", category, n);
   for (const auto& [source, n] : c.records_by_source) {
-    s += fmt::format("; SAC/SIC {}/{}: {}", source.first, source.second, n);
+    s += source.first < 0 ? fmt::format("; without SAC/SIC: {}", n)
+                          : fmt::format("; SAC/SIC {}/{}: {}", source.first, source.second, n);
   }
   for (const auto& [category, n] : c.skipped_blocks) {
     s += fmt::format("; CAT{:03} blocks skipped {}", category, n);
@@ -99,7 +107,13 @@ std::string RecordingCounts::summary(const std::string& path, long reports) cons
 }
 
 bool is_recording(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
+  const std::string extension = std::filesystem::path(path).extension().string();
+  if (extension == ".ast" || extension == ".raw" || extension == ".pcap" || extension == ".pcapng") {
+    return true;
+  }
+  std::error_code error;
+  if (extension == ".csv" || !std::filesystem::is_regular_file(path, error)) return false;
+  std::ifstream in(path, std::ios::binary);  // a regular file: sniffing it loses nothing
   char head[9] = {};
   in.read(head, sizeof head);
   const std::string text(head, static_cast<std::size_t>(in.gcount()));
@@ -120,9 +134,8 @@ void for_each_report_run(const std::string& path,
     decode_in_runs(bytes, counts.decode, reports, run);
     return;
   }
-  bytes = {};
   for_each_udp_datagram(
-      path,
+      path, bytes,
       [&](std::span<const std::uint8_t> datagram) {
         if (asterix::is_block_stream(datagram)) {
           decode_in_runs(datagram, counts.decode, reports, run);
@@ -134,20 +147,22 @@ void for_each_report_run(const std::string& path,
 }
 
 std::vector<model::Report> read_recording_reports(const std::string& path,
+                                                  const std::string& sensors_path,
                                                   model::RegistrationSetup& setup,
                                                   Association& association,
                                                   RecordingCounts& counts) {
   if (!setup.world.earth) {
-    throw InputError(path, 0, "",
-                     "an ASTERIX recording is on the earth: the sensors file needs [world] "
-                     "frame = \"wgs84\"");
+    throw InputError(sensors_path, 0, "world.frame",
+                     fmt::format("{} is an ASTERIX recording, which is on the earth: the sensors "
+                                 "file needs [world] frame = \"wgs84\"",
+                                 path));
   }
   // Every sensor and target must say who it is in the recording.
   std::map<std::pair<int, int>, int> radars, references;
   for (std::size_t i = 0; i < setup.radars.size(); ++i) {
     const model::SourceId& s = setup.radars[i].source;
     if (!s.given()) {
-      throw InputError(path, 0, fmt::format("radar[{}].sac_sic", i),
+      throw InputError(sensors_path, 0, fmt::format("radar[{}].sac_sic", i),
                        fmt::format("radar '{}' needs its sac_sic in the sensors file to be found "
                                    "in a recording",
                                    setup.radars[i].name));
@@ -157,7 +172,7 @@ std::vector<model::Report> read_recording_reports(const std::string& path,
   for (std::size_t l = 0; l < setup.references.size(); ++l) {
     const model::SourceId& s = setup.references[l].source;
     if (!s.given()) {
-      throw InputError(path, 0, fmt::format("reference[{}].sac_sic", l),
+      throw InputError(sensors_path, 0, fmt::format("reference[{}].sac_sic", l),
                        fmt::format("reference '{}' needs its sac_sic in the sensors file to be "
                                    "found in a recording",
                                    setup.references[l].name));
@@ -167,7 +182,7 @@ std::vector<model::Report> read_recording_reports(const std::string& path,
   std::map<std::uint32_t, int> targets;
   for (std::size_t j = 0; j < setup.targets.size(); ++j) {
     if (setup.targets[j].address < 0) {
-      throw InputError(path, 0, fmt::format("target[{}].address", j),
+      throw InputError(sensors_path, 0, fmt::format("target[{}].address", j),
                        fmt::format("target '{}' needs its address in the sensors file to be "
                                    "found in a recording",
                                    setup.targets[j].name));
@@ -186,6 +201,8 @@ std::vector<model::Report> read_recording_reports(const std::string& path,
     Eigen::Vector3d value;
   };
   std::vector<Stamped> stamped;
+  std::vector<long> radar_plots(setup.radars.size(), 0);
+  std::set<std::pair<int, int>> seen;  // the SAC/SICs of the plots
   Unwrap unwrap;
   for_each_report_run(
       path,
@@ -193,6 +210,7 @@ std::vector<model::Report> read_recording_reports(const std::string& path,
         for (const asterix::TargetReport& r : run) {
           const bool plot = r.category == 48;
           ++(plot ? association.plots : association.fixes);
+          if (plot) seen.insert({r.sac, r.sic});
           const auto& sources = plot ? radars : references;
           const auto source = sources.find({r.sac, r.sic});
           if (source == sources.end()) {
@@ -224,6 +242,7 @@ std::vector<model::Report> read_recording_reports(const std::string& path,
               continue;
             }
             s.radar = source->second;
+            ++radar_plots[static_cast<std::size_t>(s.radar)];
             s.value << *r.range_nm * kNauticalMile, *r.azimuth_deg * kDegree,
                 r.flight_level.value_or(0.0) * 100.0 * kFoot;
             ++association.used_plots;
@@ -263,6 +282,27 @@ std::vector<model::Report> read_recording_reports(const std::string& path,
         }
       },
       counts);
+  // A radar whose biases are sought needs plots: say which sources there were.
+  std::string sources;
+  for (const auto& [sac, sic] : seen) {
+    sources += (sources.empty() ? "" : ", ") +
+               (sac < 0 ? std::string("none") : fmt::format("{}/{}", sac, sic));
+  }
+  for (std::size_t i = 0; i < setup.radars.size(); ++i) {
+    const model::RadarSetup& radar = setup.radars[i];
+    bool estimated = false;
+    for (bool e : radar.estimated) estimated = estimated || e;
+    if (estimated && radar_plots[i] == 0) {
+      throw InputError(
+          sensors_path, 0, fmt::format("radar[{}].sac_sic", i),
+          fmt::format("radar '{}' (SAC/SIC {}/{}) has no plot in {} of an aircraft the sensors "
+                      "file lists ({} plots and {} fixes read; the plots' SAC/SICs: {}; {} of "
+                      "an unknown address, {} without one)",
+                      radar.name, radar.source.sac, radar.source.sic, path, association.plots,
+                      association.fixes, sources.empty() ? "none" : sources,
+                      association.unknown_address, association.without_address));
+    }
+  }
   std::vector<model::Report> reports;
   reports.reserve(stamped.size());
   double origin = 0.0;

@@ -62,9 +62,11 @@ struct Association {
 /// of its NACp (D3): a reference's fixes of one NACp become a reference of
 /// their own, `NAME/nacpN`, appended to `setup` with that sigma (fixes
 /// without one keep sigma_m).  Times of day go on across midnight; stamps
-/// count from the first report's.  Throws InputError for a setup that does
-/// not map a sensor or target.
+/// count from the first report's.  Throws InputError naming `sensors_path`
+/// for a setup that does not map a sensor or target, or a radar with
+/// estimated biases that none of the recording's plots reaches.
 std::vector<model::Report> read_recording_reports(const std::string& path,
+                                                  const std::string& sensors_path,
                                                   model::RegistrationSetup& setup,
                                                   Association& association,
                                                   RecordingCounts& counts);

@@ -236,6 +236,28 @@ TEST(Asterix, DecodeCommandWritesTheReportsAsCsv) {
   EXPECT_NE(refused.err.find("cannot read the capture"), std::string::npos) << refused.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "c.csv"));
   EXPECT_EQ(test::run_biasreg("decode missing.ast", dir).status, 2);
+  // An empty file, a directory; --out empty, not a regular file, or the input itself.
+  dir.write("empty.ast", "");
+  EXPECT_EQ(test::run_biasreg("decode empty.ast", dir).status, 2);
+  std::filesystem::create_directory(dir.path() / "folder");
+  EXPECT_EQ(test::run_biasreg("decode folder", dir).status, 2);
+  EXPECT_EQ(test::run_biasreg("decode '" + path + "' --out ''", dir).status, 2);
+  EXPECT_EQ(test::run_biasreg("decode '" + path + "' --out folder", dir).status, 2);
+  const test::ProgramResult itself = test::run_biasreg("decode '" + path + "' --out '" + path + "'", dir);
+  EXPECT_EQ(itself.status, 2);
+  EXPECT_NE(itself.err.find("also a recording"), std::string::npos) << itself.err;
+  EXPECT_EQ(test::read_file(path), std::string(data.begin(), data.end()));
+}
+
+// A record without I048/010 has no SAC/SIC: its cells are empty, not 0/0.
+TEST(Asterix, ARecordWithoutItsSourceLeavesItEmpty) {
+  test::TempDir dir;
+  const Bytes data = block(48, fspec({2, 4}) + Bytes{0, 0, 0x80} + Bytes{0x01, 0x00, 0x40, 0x00});
+  const std::string path = dir.write("nosource.ast", std::string(data.begin(), data.end()));
+  const test::ProgramResult r = test::run_biasreg("decode '" + path + "'", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.out, std::string(kDecodeHeader) + "\n48,,,1,,,,,1,90,,,,\n");
+  EXPECT_NE(r.err.find("without SAC/SIC: 1"), std::string::npos) << r.err;
 }
 
 Bytes little_endian(std::uint32_t v, int octets) {

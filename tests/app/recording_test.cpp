@@ -79,7 +79,7 @@ TEST(Recording, TimesGoOnAcrossMidnight) {
   model::RegistrationSetup s = setup();
   Association a;
   RecordingCounts counts;
-  const std::vector<model::Report> reports = read_recording_reports(path, s, a, counts);
+  const std::vector<model::Report> reports = read_recording_reports(path, "sensors.toml", s, a, counts);
   ASSERT_EQ(reports.size(), 4u);
   EXPECT_EQ(a.midnights, 1);
   EXPECT_EQ(a.time_origin_s, 86399.0);
@@ -114,7 +114,7 @@ TEST(Recording, FixesTakeTheirNacpsSigmaAndTheRestIsCounted) {
   model::RegistrationSetup s = setup();
   Association a;
   RecordingCounts counts;
-  const std::vector<model::Report> reports = read_recording_reports(path, s, a, counts);
+  const std::vector<model::Report> reports = read_recording_reports(path, "sensors.toml", s, a, counts);
   ASSERT_EQ(reports.size(), 4u);
   ASSERT_EQ(s.references.size(), 3u);
   EXPECT_EQ(s.references[1].name, "adsb/nacp9");
@@ -144,18 +144,39 @@ TEST(Recording, EverySensorAndTargetNeedsItsIdentity) {
   model::RegistrationSetup s = setup();
   s.radars[0].source = {};
   try {
-    read_recording_reports(path, s, a, counts);
+    read_recording_reports(path, "sensors.toml", s, a, counts);
     ADD_FAILURE() << "no InputError";
   } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "sensors.toml");
     EXPECT_EQ(e.field(), "radar[0].sac_sic");
   }
   s = setup();
   s.targets[1].address = -1;
   try {
-    read_recording_reports(path, s, a, counts);
+    read_recording_reports(path, "sensors.toml", s, a, counts);
     ADD_FAILURE() << "no InputError";
   } catch (const InputError& e) {
     EXPECT_EQ(e.field(), "target[1].address");
+  }
+}
+
+// A radar whose biases are sought but whose SAC/SIC no plot has is refused,
+// naming the sensors file's field and the SAC/SICs the recording holds.
+TEST(Recording, ARadarWithoutPlotsIsRefusedSayingWhatThereWas) {
+  test::TempDir dir;
+  asterix::TargetReport other = plot(1.0, 0x4CA2F1);
+  other.sic = 3;
+  const std::string path = write_recording(dir, {other, fix(1.5, 0x4CA2F1, 9)});
+  model::RegistrationSetup s = setup();
+  Association a;
+  RecordingCounts counts;
+  try {
+    read_recording_reports(path, "sensors.toml", s, a, counts);
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "sensors.toml");
+    EXPECT_EQ(e.field(), "radar[0].sac_sic");
+    EXPECT_NE(e.message().find("the plots' SAC/SICs: 1/3"), std::string::npos) << e.message();
   }
 }
 
