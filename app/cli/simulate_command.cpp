@@ -136,7 +136,19 @@ model::RegistrationSetup with_recording_identities(model::RegistrationSetup setu
 // number as the track number) and CAT021 fixes (position, geometric height
 // in feet, the address, NACp).
 std::vector<std::uint8_t> recording_ast(const model::RegistrationSetup& truth,
-                                        const std::vector<model::Report>& reports) {
+                                        const std::vector<model::Report>& reports,
+                                        long long trial) {
+  // What the items can hold: I048/040's 256 NM, I048/090's 14-bit flight
+  // level, I021/140's 16-bit height; beyond, the trial is refused, never
+  // saturated.
+  const auto refuse = [&](const model::Report& r, const std::string& what) {
+    throw InputError("command line", 0, "--format",
+                     fmt::format("trial {}: the report of '{}' on '{}' at t = {} s {}: an ASTERIX "
+                                 "recording cannot hold it",
+                                 trial, truth.sensor_name(r.sensor),
+                                 truth.targets[static_cast<std::size_t>(r.target)].name, r.time_s,
+                                 what));
+  };
   constexpr double kNauticalMile = 1852.0, kFoot = 0.3048;
   const model::EarthFrame frame = truth.world.frame();
   asterix::BlockWriter writer;
@@ -151,10 +163,17 @@ std::vector<std::uint8_t> recording_ast(const model::RegistrationSetup& truth,
       plot.sac = setup.source.sac;
       plot.sic = setup.source.sic;
       plot.range_nm = r.value[0] / kNauticalMile;
+      if (*plot.range_nm * 256.0 >= 65535.5) {
+        refuse(r, fmt::format("is {} NM out, beyond I048/040's 256 NM", *plot.range_nm));
+      }
       plot.azimuth_deg = azimuth_degrees(r.value[1]);
       plot.track_number = r.target + 1;
       if (setup.reports_altitude) {
         plot.flight_level = r.value[2] / kFoot / 100.0;
+        if (!(*plot.flight_level >= -2048.0 && *plot.flight_level < 2047.875)) {
+          refuse(r, fmt::format("is at FL {}, beyond I048/090's FL -2048 to 2047.75",
+                                *plot.flight_level));
+        }
         plot.aircraft_address = static_cast<std::uint32_t>(target.address);
       }
     } else {
@@ -167,6 +186,10 @@ std::vector<std::uint8_t> recording_ast(const model::RegistrationSetup& truth,
       plot.lat_deg = g.lat_deg;
       plot.lon_deg = g.lon_deg;
       plot.geometric_height_ft = g.height_m / kFoot;
+      if (!(std::abs(*plot.geometric_height_ft) < 32767.0 * 6.25)) {
+        refuse(r, fmt::format("is {} ft up, beyond I021/140's 204793 ft",
+                              *plot.geometric_height_ft));
+      }
       plot.aircraft_address = static_cast<std::uint32_t>(target.address);
       plot.nacp = asterix::nacp_of_sigma(setup.sigma_m);
     }
@@ -375,9 +398,11 @@ int run_simulate_command(const SimulateRequest& request) {
   summary["duration_s"] = config.duration_s;
   summary["reports"] = reports.size();
   summary["format"] = request.format;
+  // Refused before anything is written when an item cannot hold a report.
+  const std::vector<std::uint8_t> recording =
+      asterix ? recording_ast(truth, reports, request.trial) : std::vector<std::uint8_t>{};
   StagedDirectory staged(target);
   if (asterix) {
-    const std::vector<std::uint8_t> recording = recording_ast(truth, reports);
     write_text(staged.path() / "recording.ast", std::string(recording.begin(), recording.end()));
   } else {
     write_text(staged.path() / "reports.csv", reports_csv(truth, reports));

@@ -251,6 +251,12 @@ void decode_records(int category, std::span<const std::uint8_t> body,
                                                    : std::span<const Item>(kCat021);
   std::size_t at = 0;
   while (at < body.size()) {
+    if (body[at] == 0) {  // an FSPEC of no items: padding when the rest is zeros too
+      for (std::size_t k = at; k < body.size(); ++k) {
+        if (body[k] != 0) throw Damaged{};
+      }
+      return;
+    }
     const std::size_t fspec = chain_length(body, at);
     std::size_t next = at + fspec;
     static const TargetReport blank;  // copied: cheaper than the value-initialisation
@@ -362,7 +368,7 @@ std::uint64_t quantised(double value, double lsb, int bits) {
 std::uint64_t time_of_day(double seconds) {
   double t = std::fmod(seconds, 86400.0);
   if (t < 0.0) t += 86400.0;
-  return static_cast<std::uint64_t>(std::nearbyint(t * 128.0)) % (86400u * 128u);
+  return static_cast<std::uint64_t>(std::nearbyint(t * 128.0)) % (std::uint64_t{86400} * 128u);
 }
 
 // The FSPEC of the UAP positions in `frns` (1-based, ascending).
@@ -392,7 +398,7 @@ void put_cat048(std::vector<std::uint8_t>& out, const TargetReport& r) {
   if (r.range_nm) {
     const double rho = std::clamp(std::nearbyint(*r.range_nm * 256.0), 0.0, 65535.0);
     put(out, static_cast<std::uint64_t>(rho), 2);
-    double theta = std::fmod(*r.azimuth_deg, 360.0);
+    double theta = std::fmod(r.azimuth_deg.value_or(0.0), 360.0);
     if (theta < 0.0) theta += 360.0;
     put(out, static_cast<std::uint64_t>(std::nearbyint(theta * 65536.0 / 360.0)) % 65536u, 2);
   }
@@ -421,7 +427,8 @@ void put_cat021(std::vector<std::uint8_t>& out, const TargetReport& r) {
   put(out, time_of_day(r.time_of_day_s.value_or(0.0)), 3);
   if (r.lat_deg) {
     put(out, quantised(*r.lat_deg, 180.0 / 1073741824.0, 32), 4);
-    put(out, quantised(*r.lon_deg, 180.0 / 1073741824.0, 32), 4);
+    const double lon = *r.lon_deg >= 180.0 ? *r.lon_deg - 360.0 : *r.lon_deg;  // [-180, 180)
+    put(out, quantised(lon, 180.0 / 1073741824.0, 32), 4);
   }
   if (r.aircraft_address) put(out, *r.aircraft_address & 0xFFFFFFu, 3);
   if (r.geometric_height_ft) put(out, quantised(*r.geometric_height_ft, 6.25, 16), 2);

@@ -32,8 +32,10 @@ void bind(void* handle, const char* name, F& f) {
 
 const Pcap& pcap() {
   static const Pcap api = [] {
-    void* handle = ::dlopen("libpcap.so.0.8", RTLD_NOW | RTLD_LOCAL);
-    if (handle == nullptr) handle = ::dlopen("libpcap.so", RTLD_NOW | RTLD_LOCAL);
+    void* handle = nullptr;
+    for (const char* name : {"libpcap.so.0.8", "libpcap.so.1", "libpcap.so"}) {
+      if (handle == nullptr) handle = ::dlopen(name, RTLD_NOW | RTLD_LOCAL);
+    }
     if (handle == nullptr) {
       throw std::runtime_error(
           "reading a pcap or pcapng capture needs libpcap (Debian: apt-get install libpcap0.8)");
@@ -171,9 +173,14 @@ void for_each_udp_datagram(const std::string& path, std::span<const std::uint8_t
         next = packet[at];
         at += (std::size_t{packet[at + 1]} + 1) * 8;
       }
-      if (next == 44) {
-        ++counts.fragments;
-        continue;
+      if (next == 44 && packet.size() >= at + 8) {
+        // A fragment header; an atomic one (offset 0, no more) holds the whole datagram.
+        if ((big_endian(&packet[at + 2], 2) & 0xFFF9u) != 0) {
+          ++counts.fragments;
+          continue;
+        }
+        next = packet[at];
+        at += 8;
       }
       if (next != 17) {
         ++counts.other_packets;

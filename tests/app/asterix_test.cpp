@@ -249,6 +249,17 @@ TEST(Asterix, DecodeCommandWritesTheReportsAsCsv) {
   EXPECT_EQ(test::read_file(path), std::string(data.begin(), data.end()));
 }
 
+// Zero octets after a block's last record are padding, not records; a zero
+// FSPEC with more after it is damage.
+TEST(Asterix, ZeroFspecIsPaddingAtTheEndOnly) {
+  const Decoded padded = decode(block(48, cat048_plot() + Bytes{0, 0, 0}));
+  EXPECT_EQ(padded.reports.size(), 1u);
+  EXPECT_EQ(padded.counts.damaged_blocks, 0);
+  const Decoded inner = decode(block(48, cat048_plot() + Bytes{0} + cat048_plot()));
+  EXPECT_EQ(inner.reports.size(), 0u);
+  EXPECT_EQ(inner.counts.damaged_blocks, 1);
+}
+
 // A record without I048/010 has no SAC/SIC: its cells are empty, not 0/0.
 TEST(Asterix, ARecordWithoutItsSourceLeavesItEmpty) {
   test::TempDir dir;
@@ -395,6 +406,24 @@ TEST(Asterix, SimulatedRecordingIsTheTrialWithinAnLsb) {
   }
   EXPECT_FALSE(std::getline(decoded, plot));
   EXPECT_EQ(rows, 4329);
+}
+
+// An aircraft at 70 km, above I048/090's FL 2047.75: `simulate --format
+// asterix` refuses the trial (exit 2, nothing written) rather than saturate
+// the flight level; the CSV form writes it.
+TEST(Asterix, SimulateRefusesWhatAnItemCannotHold) {
+  test::TempDir dir;
+  std::string text = test::read_file(test::config_path("croatia.toml"));
+  const std::string from = "height_m = 11280.0";
+  ASSERT_NE(text.find(from), std::string::npos);
+  text.replace(text.find(from), from.size(), "height_m = 70000.0");
+  const std::string path = dir.write("high.toml", text);
+  const test::ProgramResult r =
+      test::run_biasreg("simulate '" + path + "' --out ast --format asterix", dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("beyond I048/090's FL -2048 to 2047.75"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "ast"));
+  EXPECT_EQ(test::run_biasreg("simulate '" + path + "' --out csv", dir).status, 0);
 }
 
 // D3's NACp table both ways: a sigma takes the smallest bound that holds its
