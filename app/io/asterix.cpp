@@ -377,8 +377,14 @@ void put_fspec(std::vector<std::uint8_t>& out, const std::vector<int>& frns) {
   for (int f : frns) last = std::max(last, (f - 1) / 7);
   const std::size_t at = out.size();
   out.resize(at + static_cast<std::size_t>(last) + 1, 0);
-  for (int f : frns) out[at + static_cast<std::size_t>((f - 1) / 7)] |= 0x80u >> ((f - 1) % 7);
-  for (int k = 0; k < last; ++k) out[at + static_cast<std::size_t>(k)] |= 1u;
+  for (int f : frns) {
+    std::uint8_t& octet = out[at + static_cast<std::size_t>((f - 1) / 7)];
+    octet = static_cast<std::uint8_t>(octet | (0x80u >> ((f - 1) % 7)));
+  }
+  for (int k = 0; k < last; ++k) {
+    std::uint8_t& octet = out[at + static_cast<std::size_t>(k)];
+    octet = static_cast<std::uint8_t>(octet | 1u);
+  }
 }
 
 void put_cat048(std::vector<std::uint8_t>& out, const TargetReport& r) {

@@ -29,8 +29,14 @@ Bytes fspec(std::initializer_list<int> frns) {
   int last = 0;
   for (int f : frns) last = std::max(last, (f - 1) / 7);
   Bytes octets(static_cast<std::size_t>(last + 1), 0);
-  for (int f : frns) octets[static_cast<std::size_t>((f - 1) / 7)] |= 0x80u >> ((f - 1) % 7);
-  for (int k = 0; k < last; ++k) octets[static_cast<std::size_t>(k)] |= 1u;
+  for (int f : frns) {
+    std::uint8_t& octet = octets[static_cast<std::size_t>((f - 1) / 7)];
+    octet = static_cast<std::uint8_t>(octet | (0x80u >> ((f - 1) % 7)));
+  }
+  for (int k = 0; k < last; ++k) {
+    std::uint8_t& octet = octets[static_cast<std::size_t>(k)];
+    octet = static_cast<std::uint8_t>(octet | 1u);
+  }
   return octets;
 }
 
