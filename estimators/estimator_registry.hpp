@@ -166,6 +166,9 @@ struct OptionHelp {
   std::string_view key;
   std::string_view default_value;
   std::string_view meaning;
+  /// "key=value": the other option under which default_value is the
+  /// default (and the option applies at all); empty: always.
+  std::string_view applies_with = {};
 };
 
 struct EstimatorEntry {

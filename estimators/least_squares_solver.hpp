@@ -69,6 +69,7 @@ struct LeastSquaresSummary {
   Status status = Status::max_iterations;
   FitTest fit;       ///< DESIGN G8, filled by the estimator (goodness_of_fit.hpp)
   int attempts = 0;  ///< starts tried (trajectory ML restarts, DESIGN G8); 0: no restarts
+  int dropped = 0;   ///< reports beyond the gate of a first fit (DESIGN D6)
 };
 
 inline constexpr int kStalledSteps = 4;

@@ -65,17 +65,31 @@ namespace {
 template <int R>
 void accumulate_rows(const model::SensorModel& sensor, const model::Report& report,
                      const model::TargetSetup& target, const model::ParameterLayout& layout,
-                     const Eigen::VectorXd& x, ArrowheadSystem& system) {
+                     const Eigen::VectorXd& x, const RobustLoss& loss, ArrowheadSystem& system) {
   model::MotionJacobian J_h_theta;
   model::BiasJacobian J_h_b;
   const model::Measurement h =
       sensor.predict(target.kind, layout.target_parameters(report.target, x), report.time_s,
                      layout.sensor_biases(report.sensor, x), &J_h_theta, &J_h_b);
-  const Eigen::Matrix<double, R, 1> residual =
+  Eigen::Matrix<double, R, 1> residual =
       sensor.noise().whiten(report.value, h).template head<R>();  // DESIGN G3
-  const Eigen::Matrix<double, R, model::kBiasKinds> A_b = sensor.noise().whitened_rows<R>(J_h_b);
-  const Eigen::Matrix<double, R, model::kMaxMotionParameters> A_theta =
+  Eigen::Matrix<double, R, model::kBiasKinds> A_b = sensor.noise().whitened_rows<R>(J_h_b);
+  Eigen::Matrix<double, R, model::kMaxMotionParameters> A_theta =
       sensor.noise().whitened_rows<R>(J_h_theta);
+  const double s = residual.squaredNorm();
+  // Each whitened residual is a difference of O(value / sigma) terms; a few
+  // ulps of that, times 2 |residual|, bounds its share of the cost's rounding.
+  system.cost_noise +=
+      64.0 * std::numeric_limits<double>::epsilon() * (s + residual.cwiseAbs().sum() + 1.0);
+  if (loss.robust()) {  // DESIGN D6: the rows weighted by rho'(s), the cost rho(s)
+    const double root = std::sqrt(loss.weight(s));
+    system.cost += loss.rho(s);
+    residual *= root;
+    A_b *= root;
+    A_theta *= root;
+  } else {
+    system.cost += s;
+  }
   const std::size_t j = static_cast<std::size_t>(report.target);
   const int m = layout.target_size(report.target);
   const auto A_t = A_theta.leftCols(m);
@@ -99,11 +113,6 @@ void accumulate_rows(const model::SensorModel& sensor, const model::Report& repo
     system.bias_gradient[at[a]] += column.dot(residual);
     system.bias_target[j].row(at[a]).noalias() += column.transpose() * A_t;
   }
-  system.cost += residual.squaredNorm();
-  // Each whitened residual is a difference of O(value / sigma) terms; a few
-  // ulps of that, times 2 |residual|, bounds its share of the cost's rounding.
-  system.cost_noise += 64.0 * std::numeric_limits<double>::epsilon() *
-                       (residual.squaredNorm() + residual.cwiseAbs().sum() + 1.0);
 }
 
 }  // namespace
@@ -114,21 +123,53 @@ void RegistrationProblem::accumulate(const model::Report& report, const Eigen::V
   const model::TargetSetup& target = setup_.targets[static_cast<std::size_t>(report.target)];
   static_assert(model::kMaxMeasurement == 3, "a dimension below has no case");
   if (sensor.dimension() == 2) {
-    accumulate_rows<2>(sensor, report, target, layout_, x, system);
+    accumulate_rows<2>(sensor, report, target, layout_, x, loss_, system);
   } else {
-    accumulate_rows<3>(sensor, report, target, layout_, x, system);
+    accumulate_rows<3>(sensor, report, target, layout_, x, loss_, system);
   }
 }
 
 void RegistrationProblem::linearize(const Eigen::VectorXd& x, ArrowheadSystem& system) const {
   clear(system);
-  for (const model::Report& report : reports_) accumulate(report, x, system);
+  for (std::size_t k = 0; k < reports_.size(); ++k) {
+    if (!dropped(k)) accumulate(reports_[k], x, system);
+  }
 }
 
 double RegistrationProblem::cost(const Eigen::VectorXd& x) const {
   double cost = 0.0;
-  for (const model::Report& report : reports_) cost += residual(report, x).squaredNorm();
+  for (std::size_t k = 0; k < reports_.size(); ++k) {
+    if (dropped(k)) continue;
+    const double s = residual(reports_[k], x).squaredNorm();
+    cost += loss_.robust() ? loss_.rho(s) : s;
+  }
   return cost;
+}
+
+double RegistrationProblem::squared_cost(const Eigen::VectorXd& x) const {
+  double cost = 0.0;
+  for (std::size_t k = 0; k < reports_.size(); ++k) {
+    if (!dropped(k)) cost += residual(reports_[k], x).squaredNorm();
+  }
+  return cost;
+}
+
+double RegistrationProblem::kept_rows() const {
+  double rows = 0.0;
+  for (std::size_t k = 0; k < reports_.size(); ++k) {
+    if (!dropped(k)) rows += sensors_[reports_[k].sensor].dimension();
+  }
+  return rows;
+}
+
+int RegistrationProblem::gate(const Eigen::VectorXd& x) {
+  if (dropped_.size() != reports_.size()) dropped_.assign(reports_.size(), 0);
+  int count = 0;
+  for (std::size_t k = 0; k < reports_.size(); ++k) {
+    if (!dropped_[k] && loss_.beyond_gate(residual(reports_[k], x).squaredNorm())) dropped_[k] = 1;
+    count += dropped_[k];
+  }
+  return count;
 }
 
 void RegistrationProblem::dense(const ArrowheadSystem& system, Eigen::MatrixXd& H,

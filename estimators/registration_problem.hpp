@@ -20,6 +20,7 @@
 #include <span>
 #include <vector>
 
+#include "estimators/robust_loss.hpp"
 #include "model/registration_setup.hpp"
 
 namespace biasreg::est {
@@ -35,7 +36,7 @@ struct ArrowheadSystem {
   std::vector<TargetMatrix> target_target;    ///< V_j
   std::vector<Eigen::MatrixXd> bias_target;   ///< W_j
   std::vector<TargetVector> target_gradient;  ///< A_j^T residual
-  double cost = 0.0;                          ///< sum of squared whitened residuals
+  double cost = 0.0;                          ///< sum of rho(|whitened residual|^2)
   double cost_noise = 0.0;                    ///< a bound on the rounding of cost
 };
 
@@ -46,8 +47,24 @@ class RegistrationProblem {
   const model::ParameterLayout& layout() const { return layout_; }
   const model::RegistrationSetup& setup() const { return setup_; }
   std::span<const model::Report> reports() const { return reports_; }
-  /// Other reports of the same setup (e.g. a longer prefix of a trial).
-  void set_reports(std::span<const model::Report> reports) { reports_ = reports; }
+  /// Other reports of the same setup (e.g. a longer prefix of a trial); none
+  /// of them dropped.
+  void set_reports(std::span<const model::Report> reports) {
+    reports_ = reports;
+    dropped_.clear();
+  }
+
+  /// DESIGN D6: each report's loss (squared by default) and the gate.
+  void set_loss(const RobustLoss& loss) { loss_ = loss; }
+  const RobustLoss& loss() const { return loss_; }
+  /// Drops every report beyond the loss's gate at x, on top of those
+  /// already dropped; returns how many are dropped in all.
+  int gate(const Eigen::VectorXd& x);
+  bool dropped(std::size_t report) const { return !dropped_.empty() && dropped_[report] != 0; }
+  /// The sum of squared whitened residuals of the reports kept, and their rows
+  /// (DESIGN G8's cost and residual count).
+  double squared_cost(const Eigen::VectorXd& x) const;
+  double kept_rows() const;
 
   /// The models of the setup's sensors (a report's `sensor` indexes them).
   const model::Sensors& sensors() const { return sensors_; }
@@ -69,8 +86,8 @@ class RegistrationProblem {
   void linearize(const Eigen::VectorXd& x, ArrowheadSystem& system) const;
   /// A system of the right shape with nothing in it.
   void clear(ArrowheadSystem& system) const;
-  /// Adds one report's terms at x to the system (linearize() is clear() and
-  /// accumulate() over every report).
+  /// Adds one report's terms at x to the system, weighted by its loss
+  /// (linearize() is clear() and accumulate() over every report kept).
   void accumulate(const model::Report& report, const Eigen::VectorXd& x,
                   ArrowheadSystem& system) const;
   double cost(const Eigen::VectorXd& x) const;
@@ -83,6 +100,8 @@ class RegistrationProblem {
   std::span<const model::Report> reports_;
   model::ParameterLayout layout_;
   model::Sensors sensors_;
+  RobustLoss loss_;
+  std::vector<char> dropped_;  ///< by report; empty: none
 };
 
 /// What solve_arrowhead works in, sized by its first solve: later solves of

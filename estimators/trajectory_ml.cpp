@@ -409,6 +409,7 @@ Eigen::VectorXd initial_guess(const RegistrationProblem& problem) {
 TrajectoryMlSolver::TrajectoryMlSolver(const model::RegistrationSetup& setup,
                                        const TrajectoryMlOptions& options)
     : setup_(setup), options_(options), problem_(setup_, {}) {
+  problem_.set_loss(options.loss);
   const int n = problem_.layout().size();
   delta_.setZero(n);
   trial_.setZero(n);
@@ -427,7 +428,33 @@ bool TrajectoryMlSolver::step(double damping, Eigen::VectorXd& delta) {
 double TrajectoryMlSolver::trial_cost(const Eigen::VectorXd& x) const { return problem_.cost(x); }
 
 void TrajectoryMlSolver::solve_from_x() {
+  problem_.set_reports(problem_.reports());  // nothing dropped
+  const RobustLoss& loss = options_.loss;
+  // DESIGN D6: the cauchy loss, not convex, starts from the huber fit of the
+  // same scale, so that a start pulled by the outliers does not lock inliers
+  // out; then the reports beyond the gate of this first fit are dropped and
+  // the fit is made again from it without them.
+  if (loss.kind == LossKind::cauchy) {
+    RobustLoss huber = loss;
+    huber.kind = LossKind::huber;
+    problem_.set_loss(huber);
+  }
   result_.summary = solve_least_squares(*this, result_.x, delta_, trial_, options_.solver);
+  auto solve_again = [&] {
+    const LeastSquaresSummary first = result_.summary;
+    result_.summary = solve_least_squares(*this, result_.x, delta_, trial_, options_.solver);
+    result_.summary.initial_cost = first.initial_cost;
+    result_.summary.iterations += first.iterations;
+    result_.summary.dropped = first.dropped;
+  };
+  if (loss.kind == LossKind::cauchy) {
+    problem_.set_loss(loss);
+    if (result_.summary.status != Status::singular) solve_again();
+  }
+  if (loss.gated() && result_.summary.status != Status::singular) {
+    result_.summary.dropped = problem_.gate(result_.x);
+    if (result_.summary.dropped > 0) solve_again();
+  }
   if (result_.summary.status != Status::singular) {
     linearize(result_.x);  // the information at the solution
     if (!solve_arrowhead(system_, problem_.layout(), 0.0, delta_, &result_.bias_covariance,
@@ -435,14 +462,17 @@ void TrajectoryMlSolver::solve_from_x() {
       result_.summary.status = Status::singular;
     }
   }
-  // DESIGN G8: every residual of every report, less every unknown of x.
-  double residuals = 0.0;
-  for (const model::Report& r : problem_.reports()) {
-    residuals += problem_.sensors()[r.sensor].dimension();
-  }
-  const double dof = residuals - static_cast<double>(problem_.layout().size());
-  result_.summary.fit = fit_test(result_.summary.final_cost, dof);
+  // DESIGN G8: every residual of every report kept, less every unknown of x;
+  // the cost their squares (DESIGN D6: not the robust loss's).
+  const double dof = problem_.kept_rows() - static_cast<double>(problem_.layout().size());
+  const bool squared = !loss.robust() && result_.summary.dropped == 0;
+  result_.summary.fit = fit_test(
+      squared ? result_.summary.final_cost : problem_.squared_cost(result_.x), dof);
   result_.summary.status = judged(result_.summary.status, result_.summary.fit);
+  if (!RobustLoss::plausible_drops(result_.summary.dropped, problem_.reports().size()) &&
+      result_.summary.status == Status::converged) {
+    result_.summary.status = Status::poor_fit;
+  }
 }
 
 const RegistrationEstimate& TrajectoryMlSolver::solve(std::span<const model::Report> reports,
@@ -517,11 +547,12 @@ RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setu
 
 namespace {
 
-constexpr OptionHelp kTrajectoryMlOptions[] = {
+constexpr OptionHelp kTrajectoryMlOwnOptions[] = {
     {"solver", "gauss-newton", "or levenberg-marquardt"},
     {"max_iterations", "200", "normal-equation evaluations per solve"},
     {"step_tolerance", "1e-10", "|delta_i| <= tol max(1, |x_i|)"},
 };
+constexpr auto kTrajectoryMlOptions = with_loss_options(kTrajectoryMlOwnOptions);
 
 // Each evaluation starts from the previous one's estimate when that one
 // converged; after the first trial nothing is allocated.
@@ -558,7 +589,9 @@ class ConfiguredTrajectoryMl final : public EstimatorForms<GeneralModelForms> {
     return std::make_unique<TrajectoryMlRunner>(setup, options_);
   }
   std::vector<std::pair<std::string, std::string>> settings() const override {
-    return {{"solver", std::string(to_string(options_.solver.kind))}};
+    auto settings = options_.loss.settings();
+    settings.insert(settings.begin(), {"solver", std::string(to_string(options_.solver.kind))});
+    return settings;
   }
 
  private:
@@ -568,6 +601,7 @@ class ConfiguredTrajectoryMl final : public EstimatorForms<GeneralModelForms> {
 std::unique_ptr<ConfiguredEstimator> configure_trajectory_ml(OptionReader& reader) {
   TrajectoryMlOptions o;
   o.solver = read_solver_options(reader, o.solver, false);
+  o.loss = read_loss_options(reader);
   return std::make_unique<ConfiguredTrajectoryMl>(o);
 }
 

@@ -25,11 +25,13 @@
 #include "estimators/estimator_registry.hpp"
 #include "estimators/least_squares_solver.hpp"
 #include "estimators/registration_problem.hpp"
+#include "estimators/robust_loss.hpp"
 
 namespace biasreg::est {
 
 struct TrajectoryMlOptions {
   LeastSquaresOptions solver;
+  RobustLoss loss;  ///< DESIGN D6
 };
 
 /// A track as (measured time, position) points in time order.

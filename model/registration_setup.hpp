@@ -61,6 +61,10 @@ struct RadarSetup {
   /// data carry `biases` (a bias they neglect).
   std::array<bool, kBiasKinds> neglected{};
   SourceId source = {};  ///< in recordings
+  /// Simulation (DESIGN D6): the fraction of plots replaced by clutter, at a
+  /// range uniform up to the radar's farthest report and an azimuth uniform
+  /// over the turn.
+  double outlier_fraction = 0.0;
 
   static constexpr std::array<bool, kBiasKinds> default_estimated() {
     std::array<bool, kBiasKinds> flags{};
@@ -79,6 +83,9 @@ struct ReferenceSetup {
   std::vector<int> targets;  ///< indices of the targets it reports
   double sigma_height_m = 10.0;  ///< on the earth (DESIGN A4)
   SourceId source = {};          ///< in recordings
+  /// Simulation (DESIGN D6): the fraction of fixes given another target's
+  /// identity (a wrong address).
+  double outlier_fraction = 0.0;
 };
 
 /// A target's parameters at t = 0: its track's (S1, on the centre's plane

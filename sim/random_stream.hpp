@@ -17,9 +17,25 @@ namespace biasreg::sim {
 
 class RandomStream {
  public:
-  RandomStream(std::uint64_t seed, std::uint64_t scenario, std::uint64_t trial) {
-    key_ = {{seed, 0x62696173726567ULL}};  // second key word: "biasreg", a domain tag
+  /// The noise's domain tag: "biasreg".
+  static constexpr std::uint64_t kNoiseDomain = 0x62696173726567ULL;
+  /// The outliers' (DESIGN D6): "outlier", a stream independent of the noise,
+  /// so that a world without outliers draws the same noise as before.
+  static constexpr std::uint64_t kOutlierDomain = 0x6f75746c696572ULL;
+
+  RandomStream(std::uint64_t seed, std::uint64_t scenario, std::uint64_t trial,
+               std::uint64_t domain = kNoiseDomain) {
+    key_ = {{seed, domain}};  // second key word: the domain tag
     counter_ = {{0, trial, scenario, 0}};
+  }
+
+  /// Four uniforms on (0, 1] from the stream's block `block` (random access:
+  /// one block per item, whatever the others draw).
+  void uniforms4(std::uint64_t block, double out[4]) {
+    r123::Philox4x64::ctr_type counter = counter_;
+    counter[3] = block;
+    const auto words = generator_(counter, key_);
+    for (int i = 0; i < 4; ++i) out[i] = to_unit_interval(words[static_cast<std::size_t>(i)]);
   }
 
   /// Four independent N(0, 1) draws from one Philox block (two Box-Muller pairs).

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <numbers>
 
 #include "model/radar_model.hpp"
 #include "sim/random_stream.hpp"
@@ -97,7 +98,61 @@ void generate_reports(const model::RegistrationSetup& truth,
                       std::span<const model::Report> schedule, std::uint64_t seed,
                       std::uint64_t scenario_index, std::uint64_t trial_index,
                       std::span<model::Report> out) {
-  generate_reports(model::Sensors(truth), schedule, seed, scenario_index, trial_index, out);
+  const model::Sensors sensors(truth);
+  generate_reports(sensors, schedule, seed, scenario_index, trial_index, out);
+  inject_outliers(outlier_plan(truth, schedule), sensors, seed, scenario_index, trial_index, out);
+}
+
+bool OutlierPlan::any() const {
+  return std::any_of(fraction.begin(), fraction.end(), [](double f) { return f > 0.0; });
+}
+
+OutlierPlan outlier_plan(const model::RegistrationSetup& truth,
+                         std::span<const model::Report> schedule) {
+  OutlierPlan plan;
+  plan.fraction.assign(static_cast<std::size_t>(truth.sensor_count()), 0.0);
+  plan.max_range_m.assign(plan.fraction.size(), 0.0);
+  plan.targets = static_cast<int>(truth.targets.size());
+  for (std::size_t i = 0; i < truth.radars.size(); ++i) {
+    plan.fraction[static_cast<std::size_t>(truth.radar_sensor(static_cast<int>(i)))] =
+        truth.radars[i].outlier_fraction;
+  }
+  for (std::size_t l = 0; l < truth.references.size(); ++l) {
+    // A wrong address needs another target to name.
+    plan.fraction[static_cast<std::size_t>(truth.reference_sensor(static_cast<int>(l)))] =
+        plan.targets > 1 ? truth.references[l].outlier_fraction : 0.0;
+  }
+  for (const model::Report& r : schedule) {
+    if (truth.radar_of(r.sensor) < 0) continue;
+    double& farthest = plan.max_range_m[static_cast<std::size_t>(r.sensor)];
+    farthest = std::max(farthest, r.value[0]);
+  }
+  return plan;
+}
+
+void inject_outliers(const OutlierPlan& plan, const model::Sensors& sensors,
+                     std::uint64_t seed, std::uint64_t scenario_index, std::uint64_t trial_index,
+                     std::span<model::Report> reports) {
+  if (!plan.any()) return;
+  RandomStream stream(seed, scenario_index, trial_index, RandomStream::kOutlierDomain);
+  for (std::size_t k = 0; k < reports.size(); ++k) {
+    model::Report& r = reports[k];
+    const auto sensor = static_cast<std::size_t>(r.sensor);
+    if (!(plan.fraction[sensor] > 0.0)) continue;
+    double u[4];
+    stream.uniforms4(k, u);
+    if (!(u[0] <= plan.fraction[sensor])) continue;
+    if (plan.max_range_m[sensor] > 0.0) {  // a radar: clutter anywhere in its coverage
+      r.value[0] = u[1] * plan.max_range_m[sensor];
+      r.value[1] = 2.0 * std::numbers::pi * u[2];
+      sensors[r.sensor].noise().wrap(r.value);
+    } else {  // a reference: another target's identity
+      const int others = plan.targets - 1;
+      int other = std::min(static_cast<int>(u[1] * others), others - 1);
+      if (other >= r.target) ++other;
+      r.target = other;
+    }
+  }
 }
 
 }  // namespace biasreg::sim

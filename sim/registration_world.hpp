@@ -24,10 +24,32 @@ std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth
 void generate_reports(const model::Sensors& sensors, std::span<const model::Report> schedule,
                       std::uint64_t seed, std::uint64_t scenario_index,
                       std::uint64_t trial_index, std::span<model::Report> out);
-/// The same for the sensors of `truth` (builds them: allocates).
+/// The same for the sensors of `truth` (builds them: allocates), with
+/// `truth`'s outliers injected (inject_outliers).
 void generate_reports(const model::RegistrationSetup& truth,
                       std::span<const model::Report> schedule, std::uint64_t seed,
                       std::uint64_t scenario_index, std::uint64_t trial_index,
                       std::span<model::Report> out);
+
+/// What a trial's outliers (DESIGN D6) are drawn from: each sensor's
+/// outlier fraction and, for a radar, its farthest report in the schedule.
+struct OutlierPlan {
+  std::vector<double> fraction;     ///< by sensor
+  std::vector<double> max_range_m;  ///< by sensor (radars; 0 for references)
+  int targets = 0;
+  bool any() const;
+};
+OutlierPlan outlier_plan(const model::RegistrationSetup& truth,
+                         std::span<const model::Report> schedule);
+
+/// Replaces a trial's reports by outliers, each report k of a sensor with
+/// fraction f with probability f, from its own block k of the trial's outlier
+/// stream: a radar's plot by one at a uniform range in (0, its farthest
+/// report] and a uniform azimuth (its other rows kept); a reference's fix by
+/// the same fix given another target, uniform among the others.  Nothing
+/// changes when the plan has no outliers.  Does not allocate.
+void inject_outliers(const OutlierPlan& plan, const model::Sensors& sensors,
+                     std::uint64_t seed, std::uint64_t scenario_index, std::uint64_t trial_index,
+                     std::span<model::Report> reports);
 
 }  // namespace biasreg::sim

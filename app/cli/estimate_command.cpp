@@ -290,6 +290,7 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
                           ? nlohmann::ordered_json(r.summary.final_cost)
                           : nlohmann::ordered_json(nullptr);
   doc["fit"] = fit_json(r.summary.fit);
+  doc["dropped_residuals"] = r.summary.dropped;  // DESIGN D6: beyond the gate
   doc["weak_directions"] = std::move(weak);
   doc["reports"] = reports.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;

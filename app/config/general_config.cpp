@@ -139,6 +139,15 @@ model::TargetSetup read_target(TableReader& t, const toml::table& table, bool ea
   return target;
 }
 
+// DESIGN D6: `outlier_fraction` of a simulated radar or reference, in [0, 0.5].
+double read_outlier_fraction(TableReader& t) {
+  const double fraction = t.number("outlier_fraction", 0.0);
+  if (!(fraction >= 0.0 && fraction <= 0.5)) {
+    t.fail("outlier_fraction", "must be in [0, 0.5] (a fraction of the sensor's reports)");
+  }
+  return fraction;
+}
+
 // DESIGN A1, A3: a radar's site on the earth, its kind and its sigmas.
 void read_earth_site(TableReader& t, const toml::table& table, const model::WorldSetup& world,
                      model::RadarSetup& r) {
@@ -194,6 +203,7 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
     if (!table.get("scan_period_s")) t.fail("scan_period_s", "missing (required)");
     r.scan_period_s = t.positive("scan_period_s", 1.0);
     r.scan_phase_s = t.non_negative("scan_phase_s", 0.0);
+    r.outlier_fraction = read_outlier_fraction(t);
   } else {
     // Optional for recorded reports (0: taken from the reports' stamps).
     r.scan_period_s = table.get("scan_period_s") ? t.positive("scan_period_s", 1.0) : 0.0;
@@ -549,6 +559,7 @@ void read_references(const std::string& path, const toml::table& root, GeneralCo
     if (!references[l]->get("period_s")) t.fail("period_s", "missing (required)");
     ref.period_s = t.positive("period_s", 1.0);
     ref.phase_s = t.non_negative("phase_s", 0.0);
+    ref.outlier_fraction = read_outlier_fraction(t);
     read_reference_sigmas(t, *references[l], config.world.earth, ref);
     ref.source = read_source(t, config.world.earth);
     check_source(path, *references[l], fmt::format("reference[{}].", l), ref.source, ref.name,
@@ -787,6 +798,15 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
                                    "t = {} s ((1 + range_gain) r + range_bias must be in (0, 1e7] "
                                    "m)",
                                    radar.name, measured, target.name, r.time_s));
+    }
+  }
+  // A wrong address (DESIGN D6) names another target.
+  for (std::size_t l = 0; l < truth.references.size(); ++l) {
+    if (truth.references[l].outlier_fraction > 0.0 && truth.targets.size() < 2) {
+      throw InputError(path, config.reference_lines[l], fmt::format("reference[{}].outlier_fraction", l),
+                       fmt::format("a fix with a wrong address names another target: scenario "
+                                   "'{}' has one",
+                                   config.scenarios[s].name));
     }
   }
   // The paper's estimators only where their model holds.

@@ -96,6 +96,7 @@ struct ScenarioWork {
   model::RegistrationSetup known;  ///< what the estimators know: estimated biases zeroed
   std::optional<model::Sensors> sensors;  ///< the truth's, which draw the noise
   std::vector<model::Report> schedule;
+  sim::OutlierPlan outliers;        ///< DESIGN D6
   std::vector<std::size_t> prefix;  ///< reports stamped <= each evaluation time
   Eigen::VectorXd beta;             ///< the true estimated biases
   std::vector<bool> is_bearing;
@@ -236,6 +237,8 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, const StepMom
                GeneralRecords& records, long slot) {
   sim::generate_reports(*w.sensors, w.schedule, config.seed, scenario,
                         static_cast<std::uint64_t>(trial), thread.reports);
+  sim::inject_outliers(w.outliers, *w.sensors, config.seed, scenario,
+                       static_cast<std::uint64_t>(trial), thread.reports);
   if (w.paired) pair_observations(w, thread);
   if (steps != nullptr) {  // the step view: one pair per evaluation
     for (std::size_t k = 0; k < steps->truth.size(); ++k) {
@@ -511,6 +514,7 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
     w.known = model::known_to_estimators(w.truth);
     w.sensors.emplace(w.truth);
     w.schedule = sim::report_schedule(w.truth, config.duration_s);
+    w.outliers = sim::outlier_plan(w.truth, w.schedule);
     const model::ParameterLayout parameters(w.truth);
     w.beta = parameters.pack(w.truth).head(parameters.bias_count());
     for (const model::BiasParameter& b : parameters.biases()) {

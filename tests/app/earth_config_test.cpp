@@ -75,7 +75,20 @@ INSTANTIATE_TEST_SUITE_P(
                  "field 'reference[0].sac_sic'", "height_m = 1030.0",
                  "height_m = 1030.0\nsac_sic = [0, 1]"},
         BadEarth{"address_not_hex", "name = \"ctn123\"", "name = \"ctn123\"\naddress = \"4CA2G1\"",
-                 "field 'scenario[0].target[0].address'"}),
+                 "field 'scenario[0].target[0].address'"},
+        // DESIGN D6: a fraction beyond one half, a gate without a robust
+        // loss, an unknown loss, a loss scale below its range.
+        BadEarth{"outlier_fraction_too_large", "height_m = 1030.0",
+                 "height_m = 1030.0\noutlier_fraction = 0.6", "field 'radar[0].outlier_fraction'"},
+        BadEarth{"outlier_fraction_negative", "name = \"adsb\"",
+                 "name = \"adsb\"\noutlier_fraction = -0.1", "field 'reference[0].outlier_fraction'"},
+        BadEarth{"gate_without_robust_loss", "kind = \"trajectory-ml\"",
+                 "kind = \"trajectory-ml\"\ngate_sigma = 4.0", "field 'estimator[0].gate_sigma'"},
+        BadEarth{"unknown_loss", "kind = \"trajectory-ml\"", "kind = \"trajectory-ml\"\nloss = \"l1\"",
+                 "unknown value 'l1' (expected squared, huber, cauchy)"},
+        BadEarth{"loss_scale_too_small", "kind = \"trajectory-ml\"",
+                 "kind = \"trajectory-ml\"\nloss = \"huber\"\nloss_scale = 0.01",
+                 "field 'estimator[0].loss_scale'"}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
 
 // A recording with one row twice: refused (it would count twice and shrink

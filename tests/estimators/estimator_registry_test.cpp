@@ -164,14 +164,26 @@ TEST_P(EveryGeneralEstimator, RunnerEqualsBatchAtTheLastEvaluation) {
   }
 }
 
+// (An option documented as applying with another, e.g. gate_sigma with
+// loss = huber, is compared under that other.)
 TEST_P(EveryGeneralEstimator, DocumentedDefaultsAreTheDefaults) {
   const est::EstimatorEntry& entry = *GetParam();
   const GeneralCase c;
-  const Eigen::VectorXd plain =
-      make_estimator(entry.name).estimator->general()->estimate_general(c.known, c.reports).x;
   for (const est::OptionHelp& option : entry.options) {
-    const EstimatorSpec spec = make_estimator(
-        entry.name, "", {{std::string(option.key), std::string(option.default_value)}});
+    std::vector<OptionText> context;
+    if (!option.applies_with.empty()) {
+      const std::string with(option.applies_with);
+      const std::size_t equals = with.find('=');
+      ASSERT_NE(equals, std::string::npos) << entry.name << " " << option.key;
+      context.push_back({with.substr(0, equals), with.substr(equals + 1)});
+    }
+    const Eigen::VectorXd plain = make_estimator(entry.name, "", context)
+                                      .estimator->general()
+                                      ->estimate_general(c.known, c.reports)
+                                      .x;
+    auto given = context;
+    given.push_back({std::string(option.key), std::string(option.default_value)});
+    const EstimatorSpec spec = make_estimator(entry.name, "", given);
     EXPECT_EQ(spec.estimator->general()->estimate_general(c.known, c.reports).x, plain)
         << entry.name << " " << option.key;
   }

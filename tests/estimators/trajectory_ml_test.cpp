@@ -181,3 +181,62 @@ TEST(TrajectoryMl, AlignmentFindsBearingBiasesAroundTheCircle) {
 
 }  // namespace
 }  // namespace biasreg::est
+
+namespace biasreg::est {
+namespace {
+
+// DESIGN D6: the air-traffic case with 5 % clutter on each radar and 3 % of
+// the fixes given another aircraft.  Least squares is pulled kilometres off
+// and says so (poor_fit); huber and cauchy converge, drop the outliers (all
+// but those the clutter put within the gate by chance, and no more than a
+// few clean reports: 5 sigma of a 2-row report is exceeded with probability
+// 4e-6), and put every bias within 5 of their sigmas of the truth.
+TEST(TrajectoryMl, RobustLossesSurviveOutliers) {
+  model::RegistrationSetup truth = test::atc_setup();
+  for (model::RadarSetup& radar : truth.radars) radar.outlier_fraction = 0.05;
+  truth.references[0].outlier_fraction = 0.03;
+  const auto schedule = sim::report_schedule(truth, 240.0);
+  std::vector<model::Report> reports(schedule.size()), clean(schedule.size());
+  sim::generate_reports(truth, schedule, 31, 0, 0, reports);
+  model::RegistrationSetup without = truth;
+  for (model::RadarSetup& radar : without.radars) radar.outlier_fraction = 0.0;
+  without.references[0].outlier_fraction = 0.0;
+  sim::generate_reports(without, schedule, 31, 0, 0, clean);
+  int outliers = 0;
+  for (std::size_t k = 0; k < reports.size(); ++k) {
+    outliers += reports[k].value != clean[k].value || reports[k].target != clean[k].target;
+  }
+  ASSERT_GT(outliers, 20);
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  const model::ParameterLayout layout(truth);
+  const Eigen::VectorXd beta = layout.pack(truth).head(layout.bias_count());
+
+  const RegistrationEstimate plain = estimate_trajectory_ml(known, reports, {});
+  EXPECT_EQ(plain.summary.status, Status::poor_fit);
+  EXPECT_EQ(plain.summary.dropped, 0);
+
+  for (LossKind kind : {LossKind::huber, LossKind::cauchy}) {
+    TrajectoryMlOptions options;
+    options.loss.kind = kind;
+    options.loss.gate_sigma = kDefaultGateSigma;
+    const RegistrationEstimate r = estimate_trajectory_ml(known, reports, options);
+    ASSERT_EQ(r.summary.status, Status::converged) << to_string(kind);
+    EXPECT_GE(r.summary.dropped, outliers * 9 / 10) << to_string(kind);
+    EXPECT_LE(r.summary.dropped, outliers + 3) << to_string(kind);
+    // Every report of the plane has two rows; G8 counts those kept.
+    EXPECT_EQ(r.summary.fit.degrees_of_freedom,
+              2.0 * static_cast<double>(reports.size() - static_cast<std::size_t>(r.summary.dropped)) -
+                  layout.size())
+        << to_string(kind);
+    double worst_plain = 0.0;
+    for (int i = 0; i < layout.bias_count(); ++i) {
+      const double sigma = std::sqrt(r.bias_covariance(i, i));
+      EXPECT_NEAR(r.x[i], beta[i], 5.0 * sigma) << to_string(kind) << " " << layout.name(i);
+      worst_plain = std::max(worst_plain, std::abs(plain.x[i] - beta[i]) / sigma);
+    }
+    EXPECT_GT(worst_plain, 10.0) << "least squares is as good: the outliers test nothing";
+  }
+}
+
+}  // namespace
+}  // namespace biasreg::est
