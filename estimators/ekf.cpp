@@ -163,7 +163,7 @@ BiasEstimate estimate_ekf(std::span<const Observation> observations, const Senso
 
 namespace {
 
-constexpr OptionHelp kEkfOptions[] = {
+constexpr OptionHelp kEkfOwnOptions[] = {
     {"update", "extended", "unscented: the radar update by the unscented transform (UKF)"},
     {"accel_sigma_mps2", "1.5", "white-acceleration sigma of the NCV model"},
     {"initial_velocity_sigma_mps", "50", "initial velocity uncertainty (paper model)"},
@@ -173,6 +173,8 @@ constexpr OptionHelp kEkfOptions[] = {
     {"prior_time_bias_sigma_s", "2", "time-bias prior sigma (general model)"},
     {"initial", "[0, 0]", "bias prior mean (paper model)"},
 };
+// The loss of each innovation (general model, DESIGN D6).
+constexpr auto kEkfOptions = with_loss_options(kEkfOwnOptions);
 
 RegistrationEkfOptions general_options(const EkfOptions& o) {
   RegistrationEkfOptions g;
@@ -180,6 +182,7 @@ RegistrationEkfOptions general_options(const EkfOptions& o) {
   g.accel_sigma_mps2 = o.accel_sigma_mps2;
   g.prior_bias_sigma << o.prior_range_bias_sigma_m, o.prior_bearing_bias_sigma_rad,
       o.prior_range_gain_sigma, o.prior_time_bias_sigma_s;
+  g.loss = o.loss;
   return g;
 }
 
@@ -208,7 +211,9 @@ class ConfiguredEkf final : public EstimatorForms<PaperModelForms, GeneralModelF
     return make_registration_ekf_runner(setup, general_options(options_));
   }
   std::vector<std::pair<std::string, std::string>> settings() const override {
-    return {{"update", options_.unscented ? "unscented" : "extended"}};
+    auto settings = options_.loss.settings();
+    settings.insert(settings.begin(), {"update", options_.unscented ? "unscented" : "extended"});
+    return settings;
   }
 
  private:
@@ -227,6 +232,7 @@ std::unique_ptr<ConfiguredEstimator> configure_ekf(OptionReader& reader) {
   o.prior_range_gain_sigma = reader.sigma("prior_range_gain_sigma", o.prior_range_gain_sigma);
   o.prior_time_bias_sigma_s = reader.sigma("prior_time_bias_sigma_s", o.prior_time_bias_sigma_s);
   o.initial = reader.vector2("initial").value_or(Bias::Zero());
+  o.loss = read_loss_options(reader);
   return std::make_unique<ConfiguredEkf>(o);
 }
 

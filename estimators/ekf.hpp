@@ -23,6 +23,7 @@
 #include <span>
 
 #include "estimators/estimator_registry.hpp"
+#include "estimators/robust_loss.hpp"
 #include "estimators/observation.hpp"
 #include "estimators/recursive_estimator.hpp"
 
@@ -37,6 +38,7 @@ struct EkfOptions {
   double prior_range_gain_sigma = 1e-2;  ///< general model
   double prior_time_bias_sigma_s = 2.0;  ///< general model
   Bias initial = Bias::Zero();           ///< paper model
+  RobustLoss loss;                       ///< general model (DESIGN D6)
 };
 
 class RecursiveEkf final : public RecursiveEstimator {

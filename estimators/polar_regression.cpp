@@ -112,12 +112,14 @@ PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::siz
   tau_.setZero(n);
   for (Pending& p : pending_) p.reports.reserve(reports);
   for (auto& rows : exact_) rows.reserve(reports);
+  if (options_.loss.robust()) records_.reserve(reports);
   result_.x.setZero(layout_.bias_count());
   result_.bias_covariance.setZero(layout_.bias_count(), layout_.bias_count());
   reset();
 }
 
 void PolarRegression::reset() {
+  records_.clear();
   for (auto& f : fixes_) f.clear();
   for (auto& s : shares_) s.clear();
   share_xx_.setZero();
@@ -307,14 +309,23 @@ void PolarRegression::use_plane(int radar, const model::Report& report, const Lo
   }
   const Row rows[] = {{a_range, y_range, w_range, s2_range},
                       {a_bearing, y_bearing, w_bearing, s2_bearing}};
-  accumulate(i, rows, 2);
   // The fixes' errors through the line: a fix's error n_f moves this
   // report's rows by -(c_f - tau d_f) s' n_f, s = u (range), u_perp / r_g
   // (bearing).
   RowShares z(4, 2);
   z.noalias() = (w_range * a_range) * u.transpose();
   z.noalias() += (w_bearing * a_bearing / r_g) * u_perp.transpose();
-  share(radar, report.target, track, z);
+  take(radar, report.target, track, rows, z);
+}
+
+void PolarRegression::take(int radar, int target, const LocalTrack& track, const Row* rows,
+                           const RowShares& z) {
+  if (!options_.loss.robust()) {
+    accumulate(static_cast<std::size_t>(radar), rows, 2);
+    share(radar, target, track, z);
+    return;
+  }
+  records_.push_back({radar, target, track, {rows[0], rows[1]}, z});
 }
 
 // DESIGN A5: the rows on the earth.  p_g and v_g are ECEF; the slant range
@@ -368,11 +379,10 @@ void PolarRegression::use_earth(int radar, const model::Report& report, const Lo
       }
     }
   }
-  accumulate(i, rows, 2);
   RowShares z(4, 3);
   z.noalias() = (rows[0].w * rows[0].a) * s[0].transpose();
   z.noalias() += (rows[1].w * rows[1].a) * s[1].transpose();
-  share(radar, report.target, track, z);
+  take(radar, report.target, track, rows, z);
 }
 
 // A report's linearised rows into its radar's normal equations and, for the
@@ -549,7 +559,10 @@ PolarRegression::RadarSolution PolarRegression::solve(int radar) const {
     Eigen::Vector4d gradient = b - N * s.beta;
     s.cost = yy_[i] - 2.0 * b.dot(s.beta) + s.beta.dot(N * s.beta);
     for (const ExactRow& row : exact_[i]) {
-      const ExactRowAt at = evaluate(row, r, s.biases);
+      if (row.dropped) continue;
+      ExactRowAt at = evaluate(row, r, s.biases);
+      at.w_range *= row.weight;
+      at.w_bearing *= row.weight;
       Eigen::Vector4d J_range = Eigen::Vector4d::Zero(), J_bearing = Eigen::Vector4d::Zero();
       for (int a = 0; a < m; ++a) {
         J_range[a] = at.J_range[block.kind[a]];
@@ -585,7 +598,10 @@ void PolarRegression::add_exact_rows_to_middle() {
     const RadarBlock& block = blocks_[i];
     const Eigen::Index o = block.offset, m = block.count;
     for (const ExactRow& row : exact_[i]) {
-      const ExactRowAt at = evaluate(row, setup_.radars[i], solution_biases_[i]);
+      if (row.dropped) continue;
+      ExactRowAt at = evaluate(row, setup_.radars[i], solution_biases_[i]);
+      at.w_range *= row.weight;
+      at.w_bearing *= row.weight;
       Eigen::Vector4d J_range = Eigen::Vector4d::Zero(), J_bearing = Eigen::Vector4d::Zero();
       for (int a = 0; a < block.count; ++a) {
         J_range[a] = at.J_range[block.kind[a]];
@@ -616,6 +632,7 @@ void PolarRegression::add_exact_rows_to_middle() {
   for (std::size_t i = 0; i < exact_.size(); ++i) {
     if (!solved_[i]) continue;
     for (const ExactRow& row : exact_[i]) {
+      if (row.dropped) continue;
       const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(row.target)];
       std::vector<double>& shares = shares_[static_cast<std::size_t>(row.target)];
       for (std::size_t f = row.track.lo; f <= row.track.hi; ++f) {
@@ -634,10 +651,120 @@ void PolarRegression::add_exact_rows_to_middle() {
   }
 }
 
+void PolarRegression::rebuild(bool with_shares) {
+  for (std::size_t i = 0; i < normal_.size(); ++i) {
+    normal_[i].setZero();
+    rhs_[i].setZero();
+    radar_noise_[i].setZero();
+    yy_[i] = 0.0;
+    used_[i] = rows_[i] = 0;
+    for (const ExactRow& row : exact_[i]) {
+      if (row.dropped) continue;
+      ++used_[i];
+      rows_[i] += 2;
+    }
+  }
+  if (with_shares) {
+    share_xx_.setZero();
+    share_xy_.setZero();
+    share_yy_.setZero();
+    for (auto& shares : shares_) std::fill(shares.begin(), shares.end(), 0.0);
+  }
+  for (const Record& record : records_) {
+    if (record.dropped) continue;
+    Row rows[2] = {record.rows[0], record.rows[1]};
+    rows[0].w *= record.weight;
+    rows[1].w *= record.weight;
+    accumulate(static_cast<std::size_t>(record.radar), rows, 2);
+    if (with_shares) share(record.radar, record.target, record.track, record.weight * record.z);
+  }
+}
+
+double PolarRegression::squared_norm(const Record& record) const {
+  const model::RadarBiases& b = solution_biases_[static_cast<std::size_t>(record.radar)];
+  const double range = record.rows[0].y - record.rows[0].a.dot(b);
+  const double bearing = model::wrap_angle(record.rows[1].y - record.rows[1].a.dot(b));
+  return record.rows[0].w * range * range + record.rows[1].w * bearing * bearing;
+}
+
+double PolarRegression::squared_norm(const ExactRow& row, int radar) const {
+  const std::size_t i = static_cast<std::size_t>(radar);
+  const ExactRowAt at = evaluate(row, setup_.radars[i], solution_biases_[i]);
+  return at.w_range * at.residual[0] * at.residual[0] +
+         at.w_bearing * at.residual[1] * at.residual[1];
+}
+
+void PolarRegression::reweight(const RobustLoss& loss) {
+  constexpr int kMaxReweights = 100;
+  for (int pass = 0; pass < kMaxReweights; ++pass) {
+    rebuild(false);
+    for (std::size_t i = 0; i < setup_.radars.size(); ++i) {
+      solution_biases_[i] = setup_.radars[i].biases;
+      if (blocks_[i].count == 0) continue;
+      const RadarSolution solution = solve(static_cast<int>(i));
+      if (solution.informed) solution_biases_[i] = solution.biases;
+    }
+    double change = 0.0;
+    auto update = [&](double& weight, double s) {
+      const double w = loss.weight(s);
+      change = std::max(change, std::abs(w - weight));
+      weight = w;
+    };
+    for (Record& record : records_) {
+      if (!record.dropped) update(record.weight, squared_norm(record));
+    }
+    for (std::size_t i = 0; i < exact_.size(); ++i) {
+      for (ExactRow& row : exact_[i]) {
+        if (!row.dropped) update(row.weight, squared_norm(row, static_cast<int>(i)));
+      }
+    }
+    if (change <= 1e-9) break;
+  }
+}
+
+// DESIGN D6 for the closed form: the rows reweighted by the loss (the cauchy
+// loss from the huber fit of its scale), the reports beyond the gate of that
+// fit dropped, and reweighted again; the sums then hold the final weights
+// and the fixes' shares scaled by them.
+int PolarRegression::robust_pass() {
+  const RobustLoss& loss = options_.loss;
+  for (Record& record : records_) record = {record.radar, record.target, record.track,
+                                            {record.rows[0], record.rows[1]}, record.z};
+  for (auto& rows : exact_) {
+    for (ExactRow& row : rows) {
+      row.weight = 1.0;
+      row.dropped = false;
+    }
+  }
+  RobustLoss huber = loss;
+  huber.kind = LossKind::huber;
+  reweight(huber);
+  if (loss.kind != LossKind::huber) reweight(loss);
+  int dropped = 0;
+  if (loss.gated()) {
+    for (Record& record : records_) {
+      record.dropped = loss.beyond_gate(squared_norm(record));
+      dropped += record.dropped ? 1 : 0;
+    }
+    for (std::size_t i = 0; i < exact_.size(); ++i) {
+      for (ExactRow& row : exact_[i]) {
+        row.dropped = loss.beyond_gate(squared_norm(row, static_cast<int>(i)));
+        dropped += row.dropped ? 1 : 0;
+      }
+    }
+    if (dropped > 0) reweight(loss);
+  }
+  rebuild(true);
+  return dropped;
+}
+
 const RegistrationEstimate& PolarRegression::estimate() {
+  const bool robust = options_.loss.robust();
+  const int dropped = robust ? robust_pass() : 0;
   result_.summary = {};
   result_.summary.iterations = 1;
   result_.summary.status = Status::converged;
+  result_.summary.dropped = dropped;
   result_.x.setZero();
   result_.bias_covariance.setZero();
   inverse_normal_.setZero();
@@ -684,6 +811,23 @@ const RegistrationEstimate& PolarRegression::estimate() {
   work_.noalias() = middle_ * inverse_normal_;
   result_.bias_covariance.noalias() = inverse_normal_ * work_;
   result_.summary.final_cost = result_.summary.initial_cost = cost;
+  if (robust) {  // DESIGN D6: G8 on the squares of the rows kept, not their weighted sum
+    cost = 0.0;
+    std::size_t reports = records_.size();
+    for (const Record& record : records_) {
+      if (!record.dropped) cost += squared_norm(record);
+    }
+    for (std::size_t i = 0; i < exact_.size(); ++i) {
+      reports += exact_[i].size();
+      for (const ExactRow& row : exact_[i]) {
+        if (!row.dropped) cost += squared_norm(row, static_cast<int>(i));
+      }
+    }
+    if (result_.summary.status == Status::converged &&
+        !RobustLoss::plausible_drops(dropped, reports)) {
+      result_.summary.status = Status::poor_fit;
+    }
+  }
   result_.summary.fit = fit_test(cost, dof);  // DESIGN G8
   result_.summary.status = judged(result_.summary.status, result_.summary.fit);
   return result_;
@@ -727,20 +871,25 @@ class ConfiguredPolarRegression final : public EstimatorForms<GeneralModelForms>
                                              std::size_t reports) const override {
     return std::make_unique<PolarRegressionRunner>(setup, reports, options_);
   }
+  std::vector<std::pair<std::string, std::string>> settings() const override {
+    return options_.loss.settings();
+  }
 
  private:
   PolarRegressionOptions options_;
 };
 
-constexpr OptionHelp kPolarRegressionOptions[] = {
+constexpr OptionHelp kPolarRegressionOwnOptions[] = {
     {"time_bias_bound_s", "1",
      "largest |time bias| (s) the first-order rows must hold for; rows near a site where they "
      "would not take the exact model"},
 };
+constexpr auto kPolarRegressionOptions = with_loss_options(kPolarRegressionOwnOptions);
 
 std::unique_ptr<ConfiguredEstimator> configure_polar_regression(OptionReader& reader) {
   PolarRegressionOptions options;
   options.time_bias_bound_s = reader.non_negative("time_bias_bound_s", options.time_bias_bound_s);
+  options.loss = read_loss_options(reader);
   return std::make_unique<ConfiguredPolarRegression>(options);
 }
 

@@ -80,6 +80,7 @@
 #include <vector>
 
 #include "estimators/estimator_registry.hpp"
+#include "estimators/robust_loss.hpp"
 #include "model/earth.hpp"
 #include "model/registration_setup.hpp"
 
@@ -93,6 +94,9 @@ struct PolarRegressionOptions {
   /// The largest |tau| (s) for which a linearised row's neglected time-bias
   /// term must stay small (header); a radar whose time bias is known uses it.
   double time_bias_bound_s = 1.0;
+  /// DESIGN D6: a report's two rows share its loss; with a robust loss the
+  /// estimate is iteratively reweighted over the rows kept (robust_pass).
+  RobustLoss loss;
 };
 
 /// The estimator over reports in stamp order, fed report by report.
@@ -153,6 +157,8 @@ class PolarRegression {
     LocalTrack track;
     Eigen::Vector2d measured;  // r_m, th_m
     double cc, cd, dd;         // sum_f s_f^2 (c_f^2, c_f d_f, d_f^2)
+    double weight = 1.0;       // DESIGN D6: rho'(s) of its residual
+    bool dropped = false;      // beyond the gate
   };
   struct ExactRowAt {                    // an exact row at given biases
     Eigen::Vector4d J_range, J_bearing;  // dh / d(dr, dth, g, tau)
@@ -176,6 +182,16 @@ class PolarRegression {
     Eigen::Vector4d a;
     double y, w, s2;
   };
+  // With a robust loss, a report's linearised rows and fix shares, kept to be
+  // reweighted at each estimate (DESIGN D6).
+  struct Record {
+    int radar, target;
+    LocalTrack track;
+    Row rows[2];
+    RowShares z;
+    double weight = 1.0;
+    bool dropped = false;
+  };
   static LocalTrack fit_track(const std::vector<Fix>& fixes, std::size_t lo, std::size_t hi,
                               double t, int degree);
   void drain(int radar, int target);
@@ -184,6 +200,18 @@ class PolarRegression {
   void use_earth(int radar, const model::Report& report, const LocalTrack& track);
   double time_bias_bound(const model::RadarSetup& radar) const;
   void accumulate(std::size_t radar, const Row* rows, int count);
+  // A report's rows and shares: into the sums, or with a robust loss kept.
+  void take(int radar, int target, const LocalTrack& track, const Row* rows, const RowShares& z);
+  // DESIGN D6: the sums rebuilt from the records at their weights.
+  void rebuild(bool with_shares);
+  // Each record's and exact row's squared whitened norm at the radars' solutions.
+  double squared_norm(const Record& record) const;
+  double squared_norm(const ExactRow& row, int radar) const;
+  // Reweights the records and exact rows by `loss` until the weights settle.
+  void reweight(const RobustLoss& loss);
+  // The robust loss's estimate: reweighted, gated, reweighted; returns the
+  // dropped count and leaves the sums at the final weights.
+  int robust_pass();
   void share(int radar, int target, const LocalTrack& track, const RowShares& z_kinds);
   static ExactRowAt evaluate(const ExactRow& row, const model::RadarSetup& radar,
                              const model::RadarBiases& biases);
@@ -215,6 +243,7 @@ class PolarRegression {
   std::size_t share_stride_ = 0;
   std::vector<std::vector<double>> shares_;
   std::vector<std::vector<ExactRow>> exact_;  // per radar
+  std::vector<Record> records_;               // with a robust loss
   std::vector<bool> solved_;                  // per radar, at the last estimate
   std::vector<model::RadarBiases> solution_biases_;
   Eigen::MatrixXd share_xx_, share_xy_, share_yy_;  // S_XX, S_XY, S_YY

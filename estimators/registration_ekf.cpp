@@ -68,6 +68,8 @@ void RegistrationEkf::reset() {
   biased_updates_ = 0;
   innovation_cost_ = 0.0;
   innovation_dof_ = 0.0;
+  dropped_ = 0;
+  innovations_ = 0;
   time_s_ = 0.0;
 }
 
@@ -402,11 +404,23 @@ void RegistrationEkf::correct(const Eigen::Matrix<double, R, 1>& innovation,
   const double det = S.determinant();
   if (!(det > 0.0) || !std::isfinite(det)) return;
   const Eigen::Matrix<double, R, R> S_inverse = S.inverse();
-  innovation_cost_ += innovation.dot(S_inverse * innovation);  // DESIGN G8
+  const double d2 = innovation.dot(S_inverse * innovation);
+  ++innovations_;
+  if (options_.loss.beyond_gate(d2)) {  // DESIGN D6
+    ++dropped_;
+    return;
+  }
+  innovation_cost_ += d2;  // DESIGN G8
   innovation_dof_ += R;
   K.noalias() = PHt * S_inverse;
-  x_.noalias() += K * innovation;
-  P_.noalias() -= K * PHt.transpose();
+  if (options_.loss.robust()) {
+    const double w = options_.loss.weight(d2);
+    x_.noalias() += (w * K) * innovation;
+    P_.noalias() -= ((2.0 * w - w * w) * K) * PHt.transpose();
+  } else {
+    x_.noalias() += K * innovation;
+    P_.noalias() -= K * PHt.transpose();
+  }
   // Keep P symmetric against rounding (P -= K S K' is symmetric in exact arithmetic).
   for (Eigen::Index c = 0; c < P_.cols(); ++c) {
     for (Eigen::Index r = c + 1; r < P_.rows(); ++r) {
@@ -430,9 +444,14 @@ const RegistrationEstimate& RegistrationEkf::estimate() {
   result_.summary.final_cost = result_.summary.initial_cost = innovation_cost_;
   result_.summary.fit = fit_test(innovation_cost_, innovation_dof_);
   // No radar report used yet: the biases are still the prior.
+  result_.summary.dropped = dropped_;
   result_.summary.status = x_.allFinite() && P_.allFinite() && biased_updates_ > 0
                                ? judged(Status::converged, result_.summary.fit)
                                : Status::singular;
+  if (result_.summary.status == Status::converged &&
+      !RobustLoss::plausible_drops(dropped_, static_cast<std::size_t>(innovations_))) {
+    result_.summary.status = Status::poor_fit;
+  }
   return result_;
 }
 

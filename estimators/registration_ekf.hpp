@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "estimators/estimator_registry.hpp"
+#include "estimators/robust_loss.hpp"
 #include "model/registration_setup.hpp"
 
 namespace biasreg::est {
@@ -49,6 +50,10 @@ struct RegistrationEkfOptions {
   /// Prior sigmas of the bias kinds (range_bias m, bearing_bias rad, ...),
   /// by default the bias table's.
   model::RadarBiases prior_bias_sigma = default_prior();
+  /// DESIGN D6: an innovation nu with d^2 = nu' S^-1 nu beyond the gate is
+  /// not used (and counted); a robust loss scales the update's gain by
+  /// w = rho'(d^2), with the covariance of that gain, P -= (2 w - w^2) K S K'.
+  RobustLoss loss;
 
   static model::RadarBiases default_prior() {
     model::RadarBiases sigma;
@@ -107,6 +112,8 @@ class RegistrationEkf {
   long biased_updates_ = 0;  // updates by reports that carry biases
   double innovation_cost_ = 0.0;  // sum of nu' S^-1 nu over the updates
   double innovation_dof_ = 0.0;   // their dimensions
+  int dropped_ = 0;               // innovations beyond the gate (DESIGN D6)
+  long innovations_ = 0;          // every innovation, used or dropped
   std::vector<int> stage_;        // per target: 0 no report yet, 1 one report held, 2 in the filter
   std::vector<bool> referenced_;  // per target: a reference reports it
   std::vector<model::Report> first_;

@@ -69,14 +69,29 @@ TEST_P(EveryEstimator, RecursiveEqualsBatchAtTheLastStep) {
 
 // Each documented option, given its documented default, changes nothing: the
 // schema and the parser agree.
+// The options an option's documented default applies with (OptionHelp::applies_with).
+std::vector<OptionText> context_of(const est::OptionHelp& option) {
+  std::vector<OptionText> context;
+  if (!option.applies_with.empty()) {
+    const std::string with(option.applies_with);
+    const std::size_t equals = with.find('=');
+    EXPECT_NE(equals, std::string::npos) << option.key;
+    if (equals != std::string::npos) {
+      context.push_back({with.substr(0, equals), with.substr(equals + 1)});
+    }
+  }
+  return context;
+}
+
 TEST_P(EveryEstimator, DocumentedDefaultsAreTheDefaults) {
   const est::EstimatorEntry& entry = *GetParam();
   const auto rows = dataset();
-  const est::BiasEstimate plain = estimate_batch(make_estimator(entry.name), rows, kNoise);
   for (const est::OptionHelp& option : entry.options) {
-    const EstimatorSpec spec = make_estimator(
-        entry.name, "", {{std::string(option.key), std::string(option.default_value)}});
-    EXPECT_EQ(estimate_batch(spec, rows, kNoise).bias, plain.bias)
+    const auto context = context_of(option);
+    const est::BiasEstimate plain = estimate_batch(make_estimator(entry.name, "", context), rows, kNoise);
+    auto given = context;
+    given.push_back({std::string(option.key), std::string(option.default_value)});
+    EXPECT_EQ(estimate_batch(make_estimator(entry.name, "", given), rows, kNoise).bias, plain.bias)
         << entry.name << " " << option.key;
   }
 }
@@ -170,13 +185,7 @@ TEST_P(EveryGeneralEstimator, DocumentedDefaultsAreTheDefaults) {
   const est::EstimatorEntry& entry = *GetParam();
   const GeneralCase c;
   for (const est::OptionHelp& option : entry.options) {
-    std::vector<OptionText> context;
-    if (!option.applies_with.empty()) {
-      const std::string with(option.applies_with);
-      const std::size_t equals = with.find('=');
-      ASSERT_NE(equals, std::string::npos) << entry.name << " " << option.key;
-      context.push_back({with.substr(0, equals), with.substr(equals + 1)});
-    }
+    const auto context = context_of(option);
     const Eigen::VectorXd plain = make_estimator(entry.name, "", context)
                                       .estimator->general()
                                       ->estimate_general(c.known, c.reports)
