@@ -26,6 +26,7 @@ add_library(biasreg_app
   run/cluster.cpp
   run/general_monte_carlo.cpp
   run/nees.cpp
+  run/residual_monitor.cpp
   run/step_moments.cpp)
 add_library(biasreg::app ALIAS biasreg_app)
 target_include_directories(biasreg_app PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>

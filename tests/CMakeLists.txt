@@ -47,6 +47,13 @@ add_test(NAME Scripts.CompareOutputsReportsWhatDiffers
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scripts_compare)
 set_tests_properties(Scripts.CompareOutputsReportsWhatDiffers PROPERTIES TIMEOUT 300)
 
+# plots/residual_map.py on `estimate --residuals` (DESIGN D6): a clean map, and
+# one radar's azimuth error that the model lacks shown.
+add_test(NAME Plots.ResidualMapShowsStructure
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/residual_map_test.sh $<TARGET_FILE:biasreg>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/residual_map)
+set_tests_properties(Plots.ResidualMapShowsStructure PROPERTIES TIMEOUT 300)
+
 # An estimator that leaves out a form of its models does not compile.
 get_target_property(biasreg_eigen_includes Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
 list(GET biasreg_eigen_includes 0 biasreg_eigen_include)

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "app/config/general_config.hpp"
@@ -13,6 +14,7 @@
 #include "app/io/observation_csv.hpp"
 #include "app/io/recording.hpp"
 #include "app/io/report_csv.hpp"
+#include "app/io/staged_directory.hpp"
 #include "app/run/general_monte_carlo.hpp"
 #include "estimators/flat_earth.hpp"
 #include "estimators/registration_bound.hpp"
@@ -253,7 +255,8 @@ nlohmann::ordered_json recording_json(const Association& a, const RecordingCount
 
 }  // namespace
 
-std::string general_estimate_document(const GeneralEstimateRequest& request) {
+std::string general_estimate_document(const GeneralEstimateRequest& request,
+                                      std::string* residual_csv) {
   std::vector<long> radar_lines;
   model::RegistrationSetup setup =
       request.sensors ? load_sensors_config(request.config_path, *request.sensors, radar_lines)
@@ -297,11 +300,51 @@ std::string general_estimate_document(const GeneralEstimateRequest& request) {
   if (request.flat_earth) doc["earth"] = "flat";  // DESIGN A6
   if (recording) doc["recording"] = recording_json(association, counts);
   doc["targets"] = targets_json(layout, setup, r);
+  if (residual_csv) {  // DESIGN D6: the residuals after this registration
+    est::RegistrationEstimate registered = r;
+    // The flat view's motions are not the earth's: fitted again on the model.
+    if (request.flat_earth) registered.x = r.x.head(layout.bias_count()).eval();
+    *residual_csv = residual_csv_text(setup, reports, registered, request.residuals);
+  }
   return doc.dump(2);
 }
 
 void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out) {
-  const std::string document = general_estimate_document(request);
+  namespace fs = std::filesystem;
+  const bool residuals = !request.residuals_path.empty();
+  if (residuals) {  // checked before any work
+    std::error_code error;
+    const fs::path path = request.residuals_path;
+    if (fs::exists(path, error) && !fs::is_regular_file(path, error)) {
+      throw InputError("command line", 0, "--residuals",
+                       fmt::format("'{}' exists and is not a regular file", path.string()));
+    }
+    for (const std::string& input : {request.input_path, request.config_path}) {
+      if (fs::exists(path, error) && fs::equivalent(path, input, error)) {
+        throw InputError("command line", 0, "--residuals",
+                         fmt::format("'{}' is also an input", input));
+      }
+    }
+  }
+  std::string csv;
+  const std::string document = general_estimate_document(request, residuals ? &csv : nullptr);
+  if (residuals) {  // the whole table, renamed into place: never a partial one
+    const fs::path path = request.residuals_path;
+    const fs::path temporary = path.string() + ".partial";
+    try {
+      write_text(temporary, csv);
+    } catch (...) {
+      std::error_code ignored;
+      fs::remove(temporary, ignored);
+      throw;
+    }
+    std::error_code error;
+    fs::rename(temporary, path, error);
+    if (error) {
+      fs::remove(temporary, error);
+      throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(), error.message()));
+    }
+  }
   const nlohmann::ordered_json parsed = nlohmann::ordered_json::parse(document);
   for (const auto& d : parsed["weak_directions"]) {
     std::string names;

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "app/config/estimator_spec.hpp"
+#include "app/run/residual_monitor.hpp"
 
 namespace toml {
 inline namespace v3 {
@@ -37,8 +38,14 @@ struct GeneralEstimateRequest {
   EstimatorSpec estimator;  ///< one of the general model
   /// DESIGN A6 (`--earth flat`): the estimator on the flat view of earth data.
   bool flat_earth = false;
+  /// `--residuals FILE.csv` (DESIGN D6): each radar's residuals after the
+  /// registration by azimuth sector and range band; empty: none.
+  std::string residuals_path;
+  ResidualOptions residuals;
 };
 void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& out);
-std::string general_estimate_document(const GeneralEstimateRequest& request);
+/// The JSON document; with `residual_csv`, also the residual table's CSV.
+std::string general_estimate_document(const GeneralEstimateRequest& request,
+                                      std::string* residual_csv = nullptr);
 
 }  // namespace biasreg::app

@@ -103,6 +103,7 @@ struct EstimateArgs {
   std::map<std::string, SchemaFlag, std::less<>> schema_flags;
   biasreg::app::GeneralEstimateRequest general;
   std::string earth = "model";
+  double residual_band_km = 50.0;
 };
 
 void add_estimate_command(CLI::App& app, EstimateArgs& a) {
@@ -131,6 +132,18 @@ void add_estimate_command(CLI::App& app, EstimateArgs& a) {
                    "with --config in wgs84: model (the earth's), or flat (slant range as ground "
                    "range on the centre's plane, DESIGN A6)")
       ->check(CLI::IsMember({"model", "flat"}))
+      ->capture_default_str();
+  estimate->add_option("--residuals", a.general.residuals_path,
+                       "with --config: FILE.csv of each radar's residuals after the registration "
+                       "by azimuth sector and range band (DESIGN D6)");
+  estimate
+      ->add_option("--sector-deg", a.general.residuals.sector_deg,
+                   "with --residuals: the azimuth sectors' width (divides 360)")
+      ->check(CLI::Range(1.0, 360.0))
+      ->capture_default_str();
+  estimate
+      ->add_option("--band-km", a.residual_band_km, "with --residuals: the range bands' width")
+      ->check(CLI::Range(0.1, 1e4))
       ->capture_default_str();
   estimate->add_option("--set", a.settings,
                        "KEY=VALUE: any option of the estimator (see `biasreg estimators`)");
@@ -187,6 +200,28 @@ void check_estimator_form(EstimateArgs& a, bool with_config) {
     throw biasreg::app::InputError("command line", 0, "--earth",
                                    "only with --config (the general model's sensors)");
   }
+  for (const char* flag : {"--residuals", "--sector-deg", "--band-km"}) {
+    if (!with_config && a.command->count(flag) > 0) {
+      throw biasreg::app::InputError("command line", 0, flag,
+                                     "only with --config (the general model's sensors)");
+    }
+  }
+  if (with_config && a.general.residuals_path.empty()) {
+    for (const char* flag : {"--sector-deg", "--band-km"}) {
+      if (a.command->count(flag) > 0) {
+        throw biasreg::app::InputError("command line", 0, flag, "only with --residuals FILE.csv");
+      }
+    }
+  }
+  if (with_config && a.command->count("--residuals") > 0 && a.general.residuals_path.empty()) {
+    throw biasreg::app::InputError("command line", 0, "--residuals", "an empty name");
+  }
+  const double sectors = 360.0 / a.general.residuals.sector_deg;
+  if (std::abs(sectors - std::round(sectors)) > 1e-9) {
+    throw biasreg::app::InputError("command line", 0, "--sector-deg",
+                                   fmt::format("{} does not divide 360", a.general.residuals.sector_deg));
+  }
+  a.general.residuals.band_m = a.residual_band_km * 1e3;
   if (!with_config) return;
   a.general.flat_earth = a.earth == "flat";
   for (const char* flag : {"--sigma-range", "--sigma-bearing", "--sigma-gps"}) {

@@ -8,6 +8,7 @@
 
 #include "app/app_test_helpers.hpp"
 #include "app/config/general_config.hpp"
+#include "app/run/residual_monitor.hpp"
 #include "test_helpers.hpp"
 
 namespace biasreg::test {
@@ -109,6 +110,36 @@ TEST(EarthRecording, ARepeatedRowIsRefused) {
   EXPECT_TRUE(r.out.empty());
   EXPECT_NE(r.err.find("field 'time_s': a second report of"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("(the first is on line 2)"), std::string::npos) << r.err;
+}
+
+// `estimate --residuals` (DESIGN D6): the table of every radar's cells, the
+// same for a recording read twice; refused without --config, with a sector
+// that does not divide the turn, or onto a directory, before any work.
+TEST(EarthRecording, ResidualsAfterTheRegistration) {
+  TempDir dir;
+  ASSERT_EQ(run_biasreg("simulate '" + config_path("croatia.toml") + "' --out sim", dir).status, 0);
+  const std::string args = "estimate --config sim/sensors.toml --input sim/reports.csv";
+  const ProgramResult r = run_biasreg(args + " --residuals res.csv --sector-deg 45", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string csv = read_file(dir.path() / "res.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), app::kResidualHeader);
+  for (const char* radar : {"\nsljeme,", "\nucka,", "\npsunj,"}) {
+    EXPECT_NE(csv.find(radar), std::string::npos) << radar;
+  }
+  EXPECT_NE(csv.find(",45,90,"), std::string::npos) << "45-degree sectors";
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "res.csv.partial"));
+  ASSERT_EQ(run_biasreg(args + " --residuals again.csv --sector-deg 45", dir).status, 0);
+  EXPECT_EQ(read_file(dir.path() / "again.csv"), csv);
+  std::filesystem::create_directory(dir.path() / "folder");
+  for (const std::string& bad :
+       {std::string("estimate --input sim/reports.csv --residuals x.csv"),
+        args + " --residuals x.csv --sector-deg 7", args + " --residuals folder",
+        args + " --sector-deg 45", args + " --residuals sim/reports.csv"}) {
+    const ProgramResult b = run_biasreg(bad, dir);
+    EXPECT_EQ(b.status, 2) << bad << ": " << b.err;
+    EXPECT_TRUE(b.out.empty()) << bad;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "x.csv")) << bad;
+  }
 }
 
 // `estimate --earth flat` (DESIGN A6) on a croatia trial: the flat view's

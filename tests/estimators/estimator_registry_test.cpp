@@ -219,6 +219,45 @@ TEST_P(EveryGeneralEstimator, UnderstatedNoiseIsPoorFit) {
   EXPECT_GT(r.summary.fit.cost, r.summary.fit.threshold) << entry.name;
 }
 
+// DESIGN D6: every general estimator takes a robust loss.  The ATC case over
+// 240 s with 5 % clutter on each radar and 2 % of the fixes given another
+// aircraft: least squares fails its fit test; with loss = huber (and its
+// default gate) each is converged, drops at least 90 % of the clutter, and
+// puts every bias within 5 claimed sigmas of the truth.
+TEST_P(EveryGeneralEstimator, RobustLossSurvivesOutliers) {
+  const est::EstimatorEntry& entry = *GetParam();
+  model::RegistrationSetup truth = test::atc_setup();
+  for (model::RadarSetup& radar : truth.radars) radar.outlier_fraction = 0.05;
+  truth.references[0].outlier_fraction = 0.02;
+  const auto schedule = sim::report_schedule(truth, 240.0);
+  std::vector<model::Report> reports(schedule.size()), clean(schedule.size());
+  sim::generate_reports(truth, schedule, 13, 0, 0, reports);
+  sim::generate_reports(model::Sensors(truth), schedule, 13, 0, 0, clean);  // no outliers
+  int clutter = 0;
+  for (std::size_t k = 0; k < reports.size(); ++k) {
+    clutter += truth.radar_of(reports[k].sensor) >= 0 && reports[k].value != clean[k].value;
+  }
+  ASSERT_GT(clutter, 10);
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  const model::ParameterLayout layout(truth);
+  const Eigen::VectorXd beta = layout.pack(truth).head(layout.bias_count());
+
+  const est::RegistrationEstimate plain =
+      make_estimator(entry.name).estimator->general()->estimate_general(known, reports);
+  EXPECT_NE(plain.summary.status, est::Status::converged) << entry.name;
+  const est::RegistrationEstimate r = make_estimator(entry.name, "", {{"loss", "huber"}})
+                                          .estimator->general()
+                                          ->estimate_general(known, reports);
+  ASSERT_EQ(r.summary.status, est::Status::converged) << entry.name;
+  EXPECT_GE(r.summary.dropped, clutter * 9 / 10) << entry.name;
+  for (int i = 0; i < layout.bias_count(); ++i) {
+    const bool angle = model::bias_info(layout.biases()[static_cast<std::size_t>(i)].kind).wraps;
+    const double error = angle ? model::wrap_angle(r.x[i] - beta[i]) : r.x[i] - beta[i];
+    EXPECT_NEAR(error, 0.0, 5.0 * std::sqrt(r.bias_covariance(i, i)))
+        << entry.name << " " << layout.name(i);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Registry, EveryGeneralEstimator,
                          ::testing::ValuesIn(solving(est::kGeneralModel)), test_name);
 
