@@ -183,6 +183,52 @@ void fit_height(const RegistrationProblem& problem, int target, Segment vertical
 
 }  // namespace
 
+namespace {
+
+// DESIGN D6: with a robust loss the start must not be pulled by the outliers
+// either: a clutter plot 100 km off moves a least-squares line through 150
+// plots by most of a kilometre, and the solve from there can settle with a
+// target's true plots beyond the gate.  A point is clutter to the start when
+// the median of its distances to its four neighbours in time exceeds 10
+// times the median of that over the track (a track's points lie a scan's
+// travel apart; clutter lies tens of kilometres off them), which needs no
+// model of the motion, so it also holds on a turn the line cannot follow.
+model::MotionParameters trimmed_fit(model::MotionKind kind, std::vector<double>& times,
+                                    std::vector<Eigen::Vector2d>& points, StartScratch& scratch) {
+  const std::size_t n = points.size();
+  if (n < 5) return fit_motion(kind, times, points);
+  std::vector<double>& spread = scratch.distances;
+  spread.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    std::array<double, 4> d{};
+    std::size_t count = 0;
+    for (std::size_t i = k >= 2 ? k - 2 : 0; i <= std::min(n - 1, k + 2) && count < d.size(); ++i) {
+      if (i != k) d[count++] = (points[i] - points[k]).norm();
+    }
+    for (std::size_t a = 1; a < count; ++a) {  // insertion sort of at most four
+      for (std::size_t b = a; b > 0 && d[b] < d[b - 1]; --b) std::swap(d[b], d[b - 1]);
+    }
+    spread[k] = count % 2 == 1 ? d[count / 2] : 0.5 * (d[count / 2 - 1] + d[count / 2]);
+  }
+  scratch.sorted.assign(spread.begin(), spread.end());
+  const auto middle = scratch.sorted.begin() + static_cast<std::ptrdiff_t>(n / 2);
+  std::nth_element(scratch.sorted.begin(), middle, scratch.sorted.end());
+  const double bound = 10.0 * *middle;
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!(spread[k] <= bound)) continue;
+    times[kept] = times[k];
+    points[kept++] = points[k];
+  }
+  if (kept >= 3) {
+    times.resize(kept);
+    points.resize(kept);
+  }
+  return fit_motion(kind, times, points);
+}
+
+}  // namespace
+
 void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch) {
   const model::RegistrationSetup& setup = problem.setup();
   const model::ParameterLayout& layout = problem.layout();
@@ -223,7 +269,10 @@ void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartSc
     const int plane = model::parameter_count(setup.targets[j].kind);
     const int m = layout.target_size(static_cast<int>(j));
     const int offset = layout.target_offset(static_cast<int>(j));
-    x.segment(offset, plane) = fit_motion(setup.targets[j].kind, times, points).head(plane);
+    x.segment(offset, plane) =
+        problem.loss().robust()
+            ? trimmed_fit(setup.targets[j].kind, times, points, scratch).head(plane)
+            : fit_motion(setup.targets[j].kind, times, points).head(plane);
     if (m > plane) fit_height(problem, static_cast<int>(j), x.segment(offset + plane, m - plane), scratch);
   }
 }

@@ -51,6 +51,7 @@ struct StartScratch {
   std::vector<double> rotation, psi;
   std::vector<char> aligned, fitted;
   std::vector<double> height_times, heights;
+  std::vector<double> distances, sorted;  // the robust start's trimming
 };
 void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch);
 /// Its parts: the estimated bearing biases aligned in closed form (added to

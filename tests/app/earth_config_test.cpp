@@ -142,6 +142,45 @@ TEST(EarthRecording, ResidualsAfterTheRegistration) {
   }
 }
 
+// DESIGN D6 from a cold start: configs/outliers.toml (croatia with 2 % clutter
+// on each radar, three aircraft without ADS-B, one of them turning a full
+// circle).  Trials 3, 4 and 7 once ended singular: the start's track of an
+// aircraft without ADS-B, fitted through the clutter, led the first fit
+// to a minimum with that aircraft's true plots beyond the gate.  Each is
+// converged with loss = huber, drops about the clutter (2 % of ~2700 plots,
+// so within 25-90) and puts every bias within 5 claimed sigmas of the truth.
+TEST(EarthRecording, HuberSurvivesClutterFromAColdStart) {
+  TempDir dir;
+  const std::string config = config_path("outliers.toml");
+  const model::RegistrationSetup truth = app::load_run_config(config).truth(0);
+  for (const char* trial : {"3", "4", "7"}) {
+    const std::string out = std::string("sim") + trial;
+    ASSERT_EQ(run_biasreg("simulate '" + config + "' --out " + out + " --trial " + trial, dir).status, 0);
+    const ProgramResult r = run_biasreg("estimate --config " + out + "/sensors.toml --input " + out +
+                                            "/reports.csv --loss huber",
+                                        dir);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto doc = nlohmann::json::parse(r.out);
+    EXPECT_EQ(doc["status"], "converged") << trial;
+    EXPECT_GE(doc["dropped_residuals"].get<int>(), 25) << trial;
+    EXPECT_LE(doc["dropped_residuals"].get<int>(), 90) << trial;
+    for (const auto& p : doc["parameters"]) {
+      const auto radar = std::find_if(truth.radars.begin(), truth.radars.end(),
+                                      [&](const model::RadarSetup& s) { return s.name == p["radar"]; });
+      ASSERT_NE(radar, truth.radars.end());
+      int kind = 0;
+      while (kind < model::kBiasKinds &&
+             truth.bias_name(static_cast<model::BiasKind>(kind)) != p["parameter"].get<std::string>()) {
+        ++kind;
+      }
+      ASSERT_LT(kind, model::kBiasKinds);
+      EXPECT_LT(std::abs(p["estimate"].get<double>() - radar->biases[kind]),
+                5.0 * p["sigma"].get<double>())
+          << trial << " " << radar->name << " " << p["parameter"];
+    }
+  }
+}
+
 // `estimate --earth flat` (DESIGN A6) on a croatia trial: the flat view's
 // range biases are hundreds of metres off where the earth's model's are not;
 // on plane sensors, or without --config, it is refused.
