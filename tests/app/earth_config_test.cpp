@@ -142,6 +142,21 @@ TEST(EarthRecording, ResidualsAfterTheRegistration) {
   }
 }
 
+// The true value of an estimate's parameter (its "radar" and "parameter").
+double true_bias(const model::RegistrationSetup& truth, const nlohmann::json& p) {
+  const auto radar = std::find_if(truth.radars.begin(), truth.radars.end(),
+                                  [&](const model::RadarSetup& s) { return s.name == p["radar"]; });
+  EXPECT_NE(radar, truth.radars.end()) << p["radar"];
+  if (radar == truth.radars.end()) return std::nan("");
+  for (int kind = 0; kind < model::kBiasKinds; ++kind) {
+    if (truth.bias_name(static_cast<model::BiasKind>(kind)) == p["parameter"].get<std::string>()) {
+      return radar->biases[kind];
+    }
+  }
+  ADD_FAILURE() << "no parameter " << p["parameter"];
+  return std::nan("");
+}
+
 // DESIGN D6 from a cold start: configs/outliers.toml (croatia with 2 % clutter
 // on each radar, three aircraft without ADS-B, one of them turning a full
 // circle).  Trials 3, 4 and 7 once ended singular: the start's track of an
@@ -165,18 +180,8 @@ TEST(EarthRecording, HuberSurvivesClutterFromAColdStart) {
     EXPECT_GE(doc["dropped_residuals"].get<int>(), 25) << trial;
     EXPECT_LE(doc["dropped_residuals"].get<int>(), 90) << trial;
     for (const auto& p : doc["parameters"]) {
-      const auto radar = std::find_if(truth.radars.begin(), truth.radars.end(),
-                                      [&](const model::RadarSetup& s) { return s.name == p["radar"]; });
-      ASSERT_NE(radar, truth.radars.end());
-      int kind = 0;
-      while (kind < model::kBiasKinds &&
-             truth.bias_name(static_cast<model::BiasKind>(kind)) != p["parameter"].get<std::string>()) {
-        ++kind;
-      }
-      ASSERT_LT(kind, model::kBiasKinds);
-      EXPECT_LT(std::abs(p["estimate"].get<double>() - radar->biases[kind]),
-                5.0 * p["sigma"].get<double>())
-          << trial << " " << radar->name << " " << p["parameter"];
+      EXPECT_LT(std::abs(p["estimate"].get<double>() - true_bias(truth, p)), 5.0 * p["sigma"].get<double>())
+          << trial << " " << p["radar"] << " " << p["parameter"];
     }
   }
 }
@@ -241,18 +246,9 @@ TEST(EarthRecording, EveryGeneralEstimatorFindsTheBiases) {
     const auto parameters = document["parameters"];
     ASSERT_EQ(parameters.size(), 12u) << estimator;
     for (const auto& p : parameters) {
-      const auto radar = std::find_if(truth.radars.begin(), truth.radars.end(),
-                                      [&](const model::RadarSetup& s) { return s.name == p["radar"]; });
-      ASSERT_NE(radar, truth.radars.end());
-      int kind = 0;
-      while (kind < model::kBiasKinds &&
-             truth.bias_name(static_cast<model::BiasKind>(kind)) != p["parameter"].get<std::string>()) {
-        ++kind;
-      }
-      ASSERT_LT(kind, model::kBiasKinds) << p["parameter"];
-      EXPECT_LT(std::abs(p["estimate"].get<double>() - radar->biases[kind]),
+      EXPECT_LT(std::abs(p["estimate"].get<double>() - true_bias(truth, p)),
                 4.0 * p["sigma"].get<double>())
-          << estimator << " " << input << " " << radar->name << " " << p["parameter"];
+          << estimator << " " << input << " " << p["radar"] << " " << p["parameter"];
     }
   }
   }

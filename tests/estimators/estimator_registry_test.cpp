@@ -226,19 +226,12 @@ TEST_P(EveryGeneralEstimator, UnderstatedNoiseIsPoorFit) {
 // puts every bias within 5 claimed sigmas of the truth.
 TEST_P(EveryGeneralEstimator, RobustLossSurvivesOutliers) {
   const est::EstimatorEntry& entry = *GetParam();
-  model::RegistrationSetup truth = test::atc_setup();
-  for (model::RadarSetup& radar : truth.radars) radar.outlier_fraction = 0.05;
-  truth.references[0].outlier_fraction = 0.02;
-  const auto schedule = sim::report_schedule(truth, 240.0);
-  std::vector<model::Report> reports(schedule.size()), clean(schedule.size());
-  sim::generate_reports(truth, schedule, 13, 0, 0, reports);
-  sim::generate_reports(model::Sensors(truth), schedule, 13, 0, 0, clean);  // no outliers
-  int clutter = 0;
-  for (std::size_t k = 0; k < reports.size(); ++k) {
-    clutter += truth.radar_of(reports[k].sensor) >= 0 && reports[k].value != clean[k].value;
-  }
-  ASSERT_GT(clutter, 10);
-  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  const test::OutlierCase c(0.05, 0.02, 13);
+  ASSERT_GT(c.clutter, 10);
+  const model::RegistrationSetup& truth = c.truth;
+  const model::RegistrationSetup& known = c.known;
+  const std::vector<model::Report>& reports = c.reports;
+  const int clutter = c.clutter;
   const model::ParameterLayout layout(truth);
   const Eigen::VectorXd beta = layout.pack(truth).head(layout.bias_count());
 

@@ -143,4 +143,30 @@ inline model::RegistrationSetup relative_setup(double bearing_bias_rad) {
 }
 inline constexpr double kRelativeDuration = 200.0;
 
+/// DESIGN D6: the ATC case over 240 s with `clutter` of each radar's plots
+/// and `wrong` of the fixes made outliers, the same trial without them, and
+/// how many reports differ.
+struct OutlierCase {
+  model::RegistrationSetup truth = atc_setup(), known;
+  std::vector<model::Report> reports, clean;
+  int clutter = 0, wrong = 0;  ///< plots replaced, fixes given another target
+  OutlierCase(double clutter_fraction, double wrong_fraction, std::uint64_t seed) {
+    for (model::RadarSetup& radar : truth.radars) radar.outlier_fraction = clutter_fraction;
+    truth.references[0].outlier_fraction = wrong_fraction;
+    known = model::known_to_estimators(truth);
+    const auto schedule = sim::report_schedule(truth, 240.0);
+    reports.resize(schedule.size());
+    clean.resize(schedule.size());
+    sim::generate_reports(truth, schedule, seed, 0, 0, reports);
+    sim::generate_reports(model::Sensors(truth), schedule, seed, 0, 0, clean);  // no outliers
+    for (std::size_t k = 0; k < reports.size(); ++k) {
+      if (truth.radar_of(reports[k].sensor) >= 0) {
+        clutter += reports[k].value != clean[k].value ? 1 : 0;
+      } else {
+        wrong += reports[k].target != clean[k].target ? 1 : 0;
+      }
+    }
+  }
+};
+
 }  // namespace biasreg::test

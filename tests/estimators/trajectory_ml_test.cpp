@@ -192,22 +192,12 @@ namespace {
 // few clean reports: 5 sigma of a 2-row report is exceeded with probability
 // 4e-6), and put every bias within 5 of their sigmas of the truth.
 TEST(TrajectoryMl, RobustLossesSurviveOutliers) {
-  model::RegistrationSetup truth = test::atc_setup();
-  for (model::RadarSetup& radar : truth.radars) radar.outlier_fraction = 0.05;
-  truth.references[0].outlier_fraction = 0.03;
-  const auto schedule = sim::report_schedule(truth, 240.0);
-  std::vector<model::Report> reports(schedule.size()), clean(schedule.size());
-  sim::generate_reports(truth, schedule, 31, 0, 0, reports);
-  model::RegistrationSetup without = truth;
-  for (model::RadarSetup& radar : without.radars) radar.outlier_fraction = 0.0;
-  without.references[0].outlier_fraction = 0.0;
-  sim::generate_reports(without, schedule, 31, 0, 0, clean);
-  int outliers = 0;
-  for (std::size_t k = 0; k < reports.size(); ++k) {
-    outliers += reports[k].value != clean[k].value || reports[k].target != clean[k].target;
-  }
+  const test::OutlierCase c(0.05, 0.03, 31);
+  const int outliers = c.clutter + c.wrong;
   ASSERT_GT(outliers, 20);
-  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  const model::RegistrationSetup& truth = c.truth;
+  const model::RegistrationSetup& known = c.known;
+  const std::vector<model::Report>& reports = c.reports;
   const model::ParameterLayout layout(truth);
   const Eigen::VectorXd beta = layout.pack(truth).head(layout.bias_count());
 
