@@ -13,7 +13,9 @@
 #include <nlohmann/json.hpp>
 
 #include "app/app_test_helpers.hpp"
+#include "app/cli/estimate_command.hpp"
 #include "app/config/estimator_spec.hpp"
+#include "app/io/observation_csv.hpp"
 #include "estimators/estimator_registry.hpp"
 #include "test_helpers.hpp"
 
@@ -83,12 +85,28 @@ TEST(Cli, EveryOptionsSchemaKeyIsAFlag) {
   EXPECT_NE(by_flag["range_bias_m"], plain["range_bias_m"]);
 }
 
+// The sigma options are the weights' sigmas: the command's estimate and
+// covariance with --sigma-gps 5 --sigma-bearing 0.02 are, to the bit, the
+// library's WNLS with those sigmas (and the range's default), and differ
+// from the defaults' by more than rounding.
 TEST(Cli, SigmaOptionsChangeTheWeights) {
   TempDir dir;
   const auto a = nlohmann::json::parse(run_biasreg("estimate --input '" + kData + "'", dir).out);
   const auto b = nlohmann::json::parse(
       run_biasreg("estimate --input '" + kData + "' --sigma-gps 5 --sigma-bearing 0.02", dir).out);
-  EXPECT_NE(a["range_bias_m"], b["range_bias_m"]);
+  est::SensorNoise noise = app::EstimateRequest{}.noise;
+  noise.sigma_gps_m = 5.0;
+  noise.sigma_bearing_rad = 0.02;
+  const est::BiasEstimate expected =
+      app::estimate_batch(app::make_estimator("wnls"), app::read_observations(kData), noise);
+  EXPECT_EQ(b["range_bias_m"].get<double>(), expected.bias[0]);
+  EXPECT_EQ(b["bearing_bias_rad"].get<double>(), expected.bias[1]);
+  for (int i = 0; i < 2; ++i) {
+    for (int j = 0; j < 2; ++j) EXPECT_EQ(b["covariance"][i][j].get<double>(), expected.covariance(i, j));
+  }
+  const double sigma = std::sqrt(expected.covariance(0, 0));
+  EXPECT_GT(std::abs(a["range_bias_m"].get<double>() - b["range_bias_m"].get<double>()), 1e-6 * sigma);
+  EXPECT_NE(a["covariance"][0][0].get<double>(), expected.covariance(0, 0));
 }
 
 struct BadEstimate {

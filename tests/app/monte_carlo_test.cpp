@@ -80,8 +80,16 @@ TEST(MonteCarlo, SeedChangesTheResults) {
   RunConfig a = small_config(20, 5), b = a;
   b.seed = 7;
   const auto ra = run_monte_carlo(a, {}), rb = run_monte_carlo(b, {});
-  EXPECT_NE(ra[0].estimators[0].evaluations.back().error[0].mean()[0],
-            rb[0].estimators[0].evaluations.back().error[0].mean()[0]);
+  // Two independent samples of M = 20 trials: their means differ, by about
+  // their standard error sqrt(2 C / M) (within 5 of it), never by nothing.
+  for (std::size_t i = 0; i < 2; ++i) {  // range and bearing bias
+    const auto& ea = ra[0].estimators[0].evaluations.back().error[i];
+    const auto& eb = rb[0].estimators[0].evaluations.back().error[i];
+    const double se = std::sqrt((ea.covariance()(0, 0) + eb.covariance()(0, 0)) / 20.0);
+    const double difference = std::abs(ea.mean()[0] - eb.mean()[0]);
+    EXPECT_GT(difference, 1e-6 * se) << i;
+    EXPECT_LT(difference, 5.0 * se) << i;
+  }
 }
 
 // Monte-Carlo moments of e against M1-M2.  With M trials the sample mean has

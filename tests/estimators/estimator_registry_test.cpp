@@ -85,6 +85,7 @@ std::vector<OptionText> context_of(const est::OptionHelp& option) {
 
 TEST_P(EveryEstimator, DocumentedDefaultsAreTheDefaults) {
   const est::EstimatorEntry& entry = *GetParam();
+  if (entry.options.empty()) GTEST_SKIP() << entry.name << " takes no option";
   const auto rows = dataset();
   for (const est::OptionHelp& option : entry.options) {
     const auto context = context_of(option);
@@ -183,6 +184,7 @@ TEST_P(EveryGeneralEstimator, RunnerEqualsBatchAtTheLastEvaluation) {
 // loss = huber, is compared under that other.)
 TEST_P(EveryGeneralEstimator, DocumentedDefaultsAreTheDefaults) {
   const est::EstimatorEntry& entry = *GetParam();
+  if (entry.options.empty()) GTEST_SKIP() << entry.name << " takes no option";
   const GeneralCase c;
   for (const est::OptionHelp& option : entry.options) {
     const auto context = context_of(option);

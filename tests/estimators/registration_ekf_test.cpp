@@ -196,3 +196,117 @@ TEST(RegistrationEkf, DivergenceIsPoorFit) {
 
 }  // namespace
 }  // namespace biasreg::est
+
+namespace biasreg::est {
+namespace {
+
+// The ATC case with radar 0's time bias known and non-zero (so the radar
+// rows' velocity columns, -tau dh/dp, are not zero) and its offsets and gain
+// estimated; target 0 enters the filter from two fixes 1 s apart (its
+// velocity uncertain to ~17 m/s).
+struct OneTarget {
+  model::RegistrationSetup setup = test::atc_setup();
+  RegistrationEkfOptions options;
+  std::unique_ptr<RegistrationEkf> filter;
+  model::Report fix(double t, int target) const {
+    const model::TargetSetup& s = setup.targets[static_cast<std::size_t>(target)];
+    model::Measurement z(2);
+    z = model::motion_position(s.kind, s.theta, t) + Eigen::Vector2d(7.0, -4.0);
+    return {t, setup.reference_sensor(0), target, z};
+  }
+  OneTarget() {
+    for (model::RadarSetup& radar : setup.radars) {
+      radar.estimated = {true, true, true, false};
+      radar.biases.setZero();
+    }
+    setup.radars[0].biases[3] = 0.8;  // known
+    filter = std::make_unique<RegistrationEkf>(setup, options);
+    filter->add(fix(0.0, 0));
+    filter->add(fix(1.0, 0));
+  }
+};
+
+// DESIGN G7's prediction: over dt every moving target's block goes to
+// F P F' + Q, F = [I dt I; 0 I], Q = sigma_a^2 [dt^4/4 dt^3/2; dt^3/2 dt^2]
+// per axis (white acceleration constant over the step), written out here.
+TEST(RegistrationEkf, PredictionIsFPFtPlusQ) {
+  OneTarget c;
+  const Eigen::MatrixXd P = c.filter->covariance();
+  const Eigen::VectorXd x = c.filter->state();
+  c.filter->add(c.fix(3.0, 1));  // target 1's first fix: a prediction of target 0 alone
+  const double dt = 2.0, q = c.options.accel_sigma_mps2 * c.options.accel_sigma_mps2;
+  Eigen::MatrixXd F = Eigen::MatrixXd::Identity(P.rows(), P.cols());
+  F(0, 2) = F(1, 3) = dt;
+  Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(P.rows(), P.cols());
+  for (int axis = 0; axis < 2; ++axis) {
+    Q(axis, axis) = q * std::pow(dt, 4) / 4.0;
+    Q(axis, 2 + axis) = Q(2 + axis, axis) = q * std::pow(dt, 3) / 2.0;
+    Q(2 + axis, 2 + axis) = q * dt * dt;
+  }
+  const Eigen::MatrixXd expected = F * P * F.transpose() + Q;
+  const Eigen::MatrixXd& got = c.filter->covariance();
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    for (Eigen::Index j = 0; j < P.cols(); ++j) {
+      EXPECT_NEAR(got(i, j), expected(i, j), 1e-9 * std::sqrt(expected(i, i) * expected(j, j)))
+          << i << "," << j;
+    }
+  }
+  EXPECT_VEC_NEAR(c.filter->state(), (F * x).eval(), 1e-9);
+}
+
+// DESIGN G7's radar update is the EKF's: H by central differences of
+// h(x) = measure(p - v tau, v, b) over every state, S = H P H' + R,
+// K = P H' S^-1, x + K nu, P - K S K'; computed here for a plot at the stamp
+// of the last fix (no prediction) and compared with the filter's.
+TEST(RegistrationEkf, RadarUpdateIsTheExtendedKalmanUpdate) {
+  OneTarget c;
+  const Eigen::VectorXd x = c.filter->state();
+  const Eigen::MatrixXd P = c.filter->covariance();
+  const model::Sensors sensors(c.setup);
+  const model::ParameterLayout layout(c.setup);
+  const int n = static_cast<int>(x.size()), bias_offset = 4 * 3;
+  auto h = [&](const Eigen::VectorXd& s) {
+    model::RadarBiases b = c.setup.radars[0].biases;
+    for (int k = 0; k < model::kBiasKinds; ++k) {
+      const int i = layout.bias_index(0, static_cast<model::BiasKind>(k));
+      if (i >= 0) b[k] = s[bias_offset + i];
+    }
+    const model::Place p(s[0], s[1], 0.0), v(s[2], s[3], 0.0);
+    return Eigen::Vector2d(sensors[0].measure(p - v * b[3], v, b).head<2>());
+  };
+  Eigen::MatrixXd H(2, n);
+  for (int i = 0; i < n; ++i) {
+    const double step = 1e-6 * std::max(1.0, std::sqrt(P(i, i)));
+    Eigen::VectorXd up = x, down = x;
+    up[i] += step;
+    down[i] -= step;
+    const Eigen::Vector2d d = h(up) - h(down);
+    H.col(i) = Eigen::Vector2d(d[0], model::wrap_angle(d[1])) / (2.0 * step);
+  }
+  EXPECT_GT(H.block(0, 2, 2, 2).norm(), 0.1) << "the velocity columns matter";
+  const model::RadarSetup& radar = c.setup.radars[0];
+  const Eigen::Matrix2d R = Eigen::Vector2d(radar.sigma_range_m * radar.sigma_range_m,
+                                            radar.sigma_bearing_rad * radar.sigma_bearing_rad)
+                                .asDiagonal();
+  const model::TargetSetup& target = c.setup.targets[0];
+  model::Measurement z = sensors[0].predict(target.kind, target.theta, 1.0, radar.biases);
+  z[0] += 30.0;
+  z[1] += 2e-3;
+  const Eigen::Vector2d predicted = h(x);
+  const Eigen::Vector2d nu(z[0] - predicted[0], model::wrap_angle(z[1] - predicted[1]));
+  const Eigen::Matrix2d S = H * P * H.transpose() + R;
+  const Eigen::MatrixXd K = P * H.transpose() * S.inverse();
+  const Eigen::VectorXd x_expected = x + K * nu;
+  const Eigen::MatrixXd P_expected = P - K * S * K.transpose();
+  c.filter->add({1.0, c.setup.radar_sensor(0), 0, z});
+  for (int i = 0; i < n; ++i) {
+    EXPECT_NEAR(c.filter->state()[i], x_expected[i], 1e-5 * std::sqrt(P(i, i))) << i;
+    for (int j = 0; j < n; ++j) {
+      EXPECT_NEAR(c.filter->covariance()(i, j), P_expected(i, j), 1e-5 * std::sqrt(P(i, i) * P(j, j)))
+          << i << "," << j;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace biasreg::est
