@@ -71,6 +71,37 @@ TEST(Observability, GainAndOffsetWithEveryTargetAtOneRange) {
   EXPECT_TRUE(unobservable_directions(setup, sim::report_schedule(setup, 49.0)).empty());
 }
 
+// G5's threshold, 1e-9 of the unit-diagonal information, where it lies: a
+// second target 10 m beyond the first on its bearing separates gain from
+// offset barely (smallest eigenvalue ~8e-9: accepted, and G9's weak direction
+// below 1e-4); 1 m beyond (~8e-11, the eigenvalue going as the range
+// difference squared) it does not: refused, naming both.
+TEST(Observability, TheThresholdLiesBetweenBarelyAndNotObservable) {
+  for (const double beyond : {10.0, 1.0}) {
+    model::RegistrationSetup setup = test::paper_setup(0);
+    setup.radars[0].estimated = {true, true, true, false};
+    const double scale = 1.0 + beyond / std::hypot(2000.0, 2000.0);
+    setup.targets.push_back(
+        {"beyond", model::MotionKind::stationary, test::motion({2000.0 * scale, 2000.0 * scale})});
+    setup.references[0].targets = {0, 1};
+    const auto schedule = sim::report_schedule(setup, test::kPaperDuration);
+    const auto weak = unobservable_directions(setup, schedule, 1e-4);
+    ASSERT_EQ(weak.size(), 1u) << beyond;
+    const auto refused = unobservable_directions(setup, schedule);
+    if (beyond == 10.0) {
+      EXPECT_GT(weak[0].eigenvalue, 2e-9);
+      EXPECT_LT(weak[0].eigenvalue, 3e-8);
+      EXPECT_TRUE(refused.empty()) << weak[0].eigenvalue;
+    } else {
+      EXPECT_LT(weak[0].eigenvalue, 5e-10);
+      ASSERT_EQ(refused.size(), 1u) << weak[0].eigenvalue;
+      const model::ParameterLayout layout(setup);
+      EXPECT_TRUE(names_bias(layout, refused[0], model::BiasKind::range_bias));
+      EXPECT_TRUE(names_bias(layout, refused[0], model::BiasKind::range_gain));
+    }
+  }
+}
+
 TEST(Observability, CommonTimeBiasWithoutReference) {
   model::RegistrationSetup setup = test::atc_setup();
   setup.references.clear();
