@@ -325,7 +325,7 @@ void PolarRegression::take(int radar, int target, const LocalTrack& track, const
     share(radar, target, track, z);
     return;
   }
-  records_.push_back({radar, target, track, {rows[0], rows[1]}, z});
+  records_.push_back({radar, target, track, {{rows[0], rows[1]}}, z});
 }
 
 // DESIGN A5: the rows on the earth.  p_g and v_g are ECEF; the slant range
@@ -672,10 +672,10 @@ void PolarRegression::rebuild(bool with_shares) {
   }
   for (const Record& record : records_) {
     if (record.dropped) continue;
-    Row rows[2] = {record.rows[0], record.rows[1]};
+    std::array<Row, 2> rows = record.rows;
     rows[0].w *= record.weight;
     rows[1].w *= record.weight;
-    accumulate(static_cast<std::size_t>(record.radar), rows, 2);
+    accumulate(static_cast<std::size_t>(record.radar), rows.data(), 2);
     if (with_shares) share(record.radar, record.target, record.track, record.weight * record.z);
   }
 }
@@ -728,8 +728,10 @@ void PolarRegression::reweight(const RobustLoss& loss) {
 // and the fixes' shares scaled by them.
 int PolarRegression::robust_pass() {
   const RobustLoss& loss = options_.loss;
-  for (Record& record : records_) record = {record.radar, record.target, record.track,
-                                            {record.rows[0], record.rows[1]}, record.z};
+  for (Record& record : records_) {
+    record.weight = 1.0;
+    record.dropped = false;
+  }
   for (auto& rows : exact_) {
     for (ExactRow& row : rows) {
       row.weight = 1.0;

@@ -74,6 +74,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <optional>
 #include <span>
 #include <string>
@@ -187,7 +188,7 @@ class PolarRegression {
   struct Record {
     int radar, target;
     LocalTrack track;
-    Row rows[2];
+    std::array<Row, 2> rows;
     RowShares z;
     double weight = 1.0;
     bool dropped = false;
