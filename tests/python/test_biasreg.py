@@ -432,6 +432,34 @@ def test_estimate_reports_on_a_simulated_trial_meets_the_bound(general):
         assert abs(p["estimate"] - truth) < 4.5 * bound
 
 
+def test_a_robust_loss_through_estimate_reports(tmp_path):
+    """DESIGN D6 from Python: a trial with 10 % clutter on each radar; the squared
+    fit says it does not fit, loss="huber" converges, drops about the clutter and
+    finds every bias within 5 of its sigmas."""
+    config = tmp_path / "cluttered.toml"
+    config.write_text(GENERAL.replace("sigma_bearing_rad = 0.002\n",
+                                      "sigma_bearing_rad = 0.002\noutlier_fraction = 0.1\n")
+                      .replace("sigma_bearing_rad = 0.003\n",
+                               "sigma_bearing_rad = 0.003\noutlier_fraction = 0.1\n"))
+    s = biasreg.simulate(str(config), scenario=0, trial=2)
+    clean = biasreg.simulate(general_text_path(tmp_path), scenario=0, trial=2)
+    clutter = int(np.sum(np.abs(np.nan_to_num(s["range_m"]) - np.nan_to_num(clean["range_m"])) > 0))
+    assert clutter >= 3
+    assert biasreg.estimate_reports(s, SENSORS)["status"] != "converged"
+    e = biasreg.estimate_reports(s, SENSORS, loss="huber")
+    assert e["status"] == "converged"
+    assert e["loss"] == "huber"
+    assert clutter - 2 <= e["dropped_residuals"] <= clutter + 2
+    for p, truth in zip(e["parameters"], s["bias"]):
+        assert abs(p["estimate"] - truth) < 5 * p["sigma"]
+
+
+def general_text_path(tmp_path):
+    path = tmp_path / "clean.toml"
+    path.write_text(GENERAL)
+    return str(path)
+
+
 COVARIANCE = np.diag([25.0, 4e-6, 64.0, 9e-6])
 
 
