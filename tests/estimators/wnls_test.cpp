@@ -489,3 +489,34 @@ TEST(RecursiveWnls, ConvergesAtLongRange) {
 
 }  // namespace
 }  // namespace biasreg::est
+
+namespace biasreg::est {
+namespace {
+
+// DESIGN E3 when the mirror does not help: the fixes lie within 20 m of the
+// radar while it measures ~3 km, but for one plot at 58 m, so the least-
+// squares offset (~2.9 km) exceeds the smallest measured range, and its
+// reflection through the mean range solves back to the same non-physical
+// answer.  Both solves non-physical: the estimate says `non-physical`,
+// whichever restarts are on, never converged.
+TEST(Wnls, BothSolvesNonPhysicalIsNonPhysical) {
+  std::vector<Observation> rows;
+  for (int k = 0; k < 20; ++k) {
+    Observation o;
+    o.time_s = k;
+    o.range_m = k == 7 ? 58.0 : 3000.0 + 0.5 * std::sin(1.3 * k);
+    o.bearing_rad = 0.3 + 0.01 * std::cos(0.7 * k);
+    o.gps_m = Eigen::Vector2d(10.0 * std::cos(0.4 * k), 10.0 * std::sin(0.4 * k));
+    rows.push_back(o);
+  }
+  for (bool polar_restart : {false, true}) {
+    WnlsOptions options;
+    options.polar_restart = polar_restart;
+    const BiasEstimate r = estimate_wnls(rows, kPaperNoise, options);
+    EXPECT_GT(r.bias[0], 58.0) << "the case this test is about";
+    EXPECT_EQ(r.status, Status::non_physical) << polar_restart;
+  }
+}
+
+}  // namespace
+}  // namespace biasreg::est
