@@ -756,3 +756,30 @@ def test_earth_simulate_gives_the_earths_columns_and_estimate_reports_reads_them
                      str(sensors / "reports.csv"))
     for p, q in zip(e["parameters"], theirs["parameters"]):
         assert p["estimate"] == pytest.approx(q["estimate"], rel=1e-9, abs=1e-12), p
+
+
+def test_the_nees_is_over_the_trials_with_a_covariance():
+    """An estimator whose covariance is singular in about half the trials: its
+    NEES is the mean over the others, recomputed here from the same trials
+    (averaged over all trials instead, it would be about half of it)."""
+    def half(t, r, b, g):
+        e = biasreg.estimate(t, r, b, g)
+        c = np.array(e["covariance"])
+        if int(round(r[0] * 1e3)) % 2:  # the trial's first range: one choice per trial
+            c = np.zeros((2, 2))
+        return np.array([e["range_bias_m"], e["bearing_bias_rad"]]), c
+
+    trials = 24
+    out = biasreg.run(QUICK, trials=trials, threads=1, estimators={"half": half})
+    truth = np.array([15.0, 0.3])
+    for index, s in enumerate(out["scenarios"]):
+        values = []
+        for trial in range(trials):
+            d = biasreg.simulate(QUICK, scenario=index, trial=trial)
+            bias, c = half(d["time_s"], d["range_m"], d["bearing_rad"], d["gps_xy"])
+            if c[0, 0] > 0:
+                e = bias - truth
+                e[1] = (e[1] + np.pi) % (2 * np.pi) - np.pi
+                values.append(e @ np.linalg.solve(c, e))
+        assert 3 <= len(values) <= trials - 3
+        assert s["estimators"]["half"]["nees"][-1] == pytest.approx(np.mean(values), rel=1e-9)
