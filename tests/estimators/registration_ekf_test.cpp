@@ -214,7 +214,8 @@ struct OneTarget {
     z = model::motion_position(s.kind, s.theta, t) + Eigen::Vector2d(7.0, -4.0);
     return {t, setup.reference_sensor(0), target, z};
   }
-  OneTarget() {
+  explicit OneTarget(const RobustLoss& loss = {}) {
+    options.loss = loss;
     for (model::RadarSetup& radar : setup.radars) {
       radar.estimated = {true, true, true, false};
       radar.biases.setZero();
@@ -258,8 +259,21 @@ TEST(RegistrationEkf, PredictionIsFPFtPlusQ) {
 // h(x) = measure(p - v tau, v, b) over every state, S = H P H' + R,
 // K = P H' S^-1, x + K nu, P - K S K'; computed here for a plot at the stamp
 // of the last fix (no prediction) and compared with the filter's.
+// (With loss = huber, an innovation of d^2 = nu' S^-1 nu beyond c^2 scales the
+// gain by w = c / sqrt(d^2) and the covariance update by 2 w - w^2.)
+void expect_extended_kalman_update(const RobustLoss& loss, double range_sigmas);
+
 TEST(RegistrationEkf, RadarUpdateIsTheExtendedKalmanUpdate) {
-  OneTarget c;
+  expect_extended_kalman_update({}, 1.0);
+  RobustLoss huber;
+  huber.kind = LossKind::huber;
+  huber.gate_sigma = kDefaultGateSigma;
+  expect_extended_kalman_update(huber, 1.0);  // within c: the plain update
+  expect_extended_kalman_update(huber, 4.0);  // between c and the gate: down-weighted
+}
+
+void expect_extended_kalman_update(const RobustLoss& loss, double range_sigmas) {
+  OneTarget c(loss);
   const Eigen::VectorXd x = c.filter->state();
   const Eigen::MatrixXd P = c.filter->covariance();
   const model::Sensors sensors(c.setup);
@@ -288,16 +302,24 @@ TEST(RegistrationEkf, RadarUpdateIsTheExtendedKalmanUpdate) {
   const Eigen::Matrix2d R = Eigen::Vector2d(radar.sigma_range_m * radar.sigma_range_m,
                                             radar.sigma_bearing_rad * radar.sigma_bearing_rad)
                                 .asDiagonal();
-  const model::TargetSetup& target = c.setup.targets[0];
-  model::Measurement z = sensors[0].predict(target.kind, target.theta, 1.0, radar.biases);
-  z[0] += 30.0;
-  z[1] += 2e-3;
   const Eigen::Vector2d predicted = h(x);
-  const Eigen::Vector2d nu(z[0] - predicted[0], model::wrap_angle(z[1] - predicted[1]));
   const Eigen::Matrix2d S = H * P * H.transpose() + R;
+  // The plot: the prediction moved by `range_sigmas` of the innovation's
+  // range sigma, and 2 mrad.
+  model::Measurement z(2);
+  z << predicted[0] + range_sigmas * std::sqrt(S(0, 0)), model::wrap_angle(predicted[1] + 2e-3);
+  const Eigen::Vector2d nu(z[0] - predicted[0], model::wrap_angle(z[1] - predicted[1]));
   const Eigen::MatrixXd K = P * H.transpose() * S.inverse();
-  const Eigen::VectorXd x_expected = x + K * nu;
-  const Eigen::MatrixXd P_expected = P - K * S * K.transpose();
+  const double d2 = nu.dot(S.inverse() * nu);
+  const double w = loss.weight(d2);
+  if (loss.robust()) {
+    EXPECT_FALSE(loss.beyond_gate(d2)) << d2;
+    if (range_sigmas > 3.5) {
+      EXPECT_LT(w, 0.9) << "the case is down-weighted: d2 " << d2;
+    }
+  }
+  const Eigen::VectorXd x_expected = x + w * K * nu;
+  const Eigen::MatrixXd P_expected = P - (2.0 * w - w * w) * K * S * K.transpose();
   c.filter->add({1.0, c.setup.radar_sensor(0), 0, z});
   for (int i = 0; i < n; ++i) {
     EXPECT_NEAR(c.filter->state()[i], x_expected[i], 1e-5 * std::sqrt(P(i, i))) << i;

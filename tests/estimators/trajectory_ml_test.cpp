@@ -213,6 +213,13 @@ TEST(TrajectoryMl, RobustLossesSurviveOutliers) {
     ASSERT_EQ(r.summary.status, Status::converged) << to_string(kind);
     EXPECT_GE(r.summary.dropped, outliers * 9 / 10) << to_string(kind);
     EXPECT_LE(r.summary.dropped, outliers + 3) << to_string(kind);
+    // G8 tests the squares of the reports kept, not the loss: above sum rho(s)
+    // (strictly for cauchy, whose rho is below s everywhere).
+    if (kind == LossKind::cauchy) {
+      EXPECT_GT(r.summary.fit.cost, r.summary.final_cost);
+    } else {
+      EXPECT_GE(r.summary.fit.cost, r.summary.final_cost);
+    }
     // Every report of the plane has two rows; G8 counts those kept.
     EXPECT_EQ(r.summary.fit.degrees_of_freedom,
               2.0 * static_cast<double>(reports.size() - static_cast<std::size_t>(r.summary.dropped)) -
