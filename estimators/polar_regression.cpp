@@ -813,13 +813,18 @@ const RegistrationEstimate& PolarRegression::estimate() {
   work_.noalias() = middle_ * inverse_normal_;
   result_.bias_covariance.noalias() = inverse_normal_ * work_;
   result_.summary.final_cost = result_.summary.initial_cost = cost;
-  if (robust) {  // DESIGN D6: G8 on the squares of the rows kept, not their weighted sum
+  if (robust) {  // DESIGN D6: G8 on the squares of the rows kept, not their weighted sum,
+    // over the radars solved, as the degrees of freedom are (a radar whose
+    // biases are all known has rows but nothing solved)
     cost = 0.0;
-    std::size_t reports = records_.size();
+    std::size_t reports = 0;
     for (const Record& record : records_) {
+      if (!solved_[static_cast<std::size_t>(record.radar)]) continue;
+      ++reports;
       if (!record.dropped) cost += squared_norm(record);
     }
     for (std::size_t i = 0; i < exact_.size(); ++i) {
+      if (!solved_[i]) continue;
       reports += exact_[i].size();
       for (const ExactRow& row : exact_[i]) {
         if (!row.dropped) cost += squared_norm(row, static_cast<int>(i));

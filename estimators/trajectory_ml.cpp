@@ -215,12 +215,14 @@ model::MotionParameters trimmed_fit(model::MotionKind kind, std::vector<double>&
   std::nth_element(scratch.sorted.begin(), middle, scratch.sorted.end());
   const double bound = 10.0 * *middle;
   std::size_t kept = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    if (!(spread[k] <= bound)) continue;
-    times[kept] = times[k];
-    points[kept++] = points[k];
-  }
-  if (kept >= 3) {
+  for (std::size_t k = 0; k < n; ++k) kept += spread[k] <= bound ? 1 : 0;
+  if (kept >= 3 && kept < n) {  // (fewer than three: every point, as without a loss)
+    kept = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (!(spread[k] <= bound)) continue;
+      times[kept] = times[k];
+      points[kept++] = points[k];
+    }
     times.resize(kept);
     points.resize(kept);
   }

@@ -319,6 +319,11 @@ void run_general_estimate(const GeneralEstimateRequest& request, std::ostream& o
       throw InputError("command line", 0, "--residuals",
                        fmt::format("'{}' exists and is not a regular file", path.string()));
     }
+    const fs::path parent = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+    if (!fs::is_directory(parent, error)) {
+      throw InputError("command line", 0, "--residuals",
+                       fmt::format("'{}' is not a directory", parent.string()));
+    }
     for (const std::string& input : {request.input_path, request.config_path}) {
       if (fs::exists(path, error) && fs::equivalent(path, input, error)) {
         throw InputError("command line", 0, "--residuals",

@@ -30,8 +30,11 @@ ResidualTable residual_table(const model::RegistrationSetup& setup,
   Eigen::VectorXd x;  // the registered layout's: the motions alone
   if (estimate.x.size() == layout.size()) {
     x = estimate.x.tail(layout.size() - layout.bias_count());
-  } else {
-    x = est::estimate_trajectory_ml(registered, reports, {}).x;
+  } else {  // robustly, so that clutter does not pull the tracks it is measured against
+    est::TrajectoryMlOptions robust;
+    robust.loss.kind = est::LossKind::huber;
+    robust.loss.gate_sigma = est::kDefaultGateSigma;
+    x = est::estimate_trajectory_ml(registered, reports, robust).x;
   }
   const model::Sensors sensors(registered);
   const double sector = options.sector_deg * std::numbers::pi / 180.0;
@@ -44,6 +47,7 @@ ResidualTable residual_table(const model::RegistrationSetup& setup,
     const model::Measurement h =
         sensor.predict(target.kind, motions.target_parameters(r.target, x), r.time_s,
                        motions.sensor_biases(r.sensor, x));
+    if (!h.allFinite() || !(h[0] < 1e9)) continue;  // no track to measure it against
     double angle = std::fmod(h[1], 2.0 * std::numbers::pi);
     if (angle < 0.0) angle += 2.0 * std::numbers::pi;
     const int s = std::min(static_cast<int>(angle / sector),

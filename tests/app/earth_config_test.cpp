@@ -134,7 +134,8 @@ TEST(EarthRecording, ResidualsAfterTheRegistration) {
   for (const std::string& bad :
        {std::string("estimate --input sim/reports.csv --residuals x.csv"),
         args + " --residuals x.csv --sector-deg 7", args + " --residuals folder",
-        args + " --sector-deg 45", args + " --residuals sim/reports.csv"}) {
+        args + " --sector-deg 45", args + " --residuals sim/reports.csv",
+        args + " --residuals no_such_folder/x.csv"}) {
     const ProgramResult b = run_biasreg(bad, dir);
     EXPECT_EQ(b.status, 2) << bad << ": " << b.err;
     EXPECT_TRUE(b.out.empty()) << bad;

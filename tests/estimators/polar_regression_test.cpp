@@ -442,3 +442,36 @@ TEST(PolarRegression, NeedsAReference) {
 
 }  // namespace
 }  // namespace biasreg::est
+
+namespace biasreg::est {
+namespace {
+
+// DESIGN D6 with a radar that estimates nothing: its rows enter neither the
+// degrees of freedom nor the robust fit test's cost, as in the squared fit
+// (with them the test failed on clean reports).  On clean reports huber's fit
+// is the squared one's to within the few reports beyond its scale.
+TEST(PolarRegression, RobustFitTestCountsTheRadarsItSolves) {
+  model::RegistrationSetup truth = test::atc_setup();
+  truth.radars[1].estimated.fill(false);
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  const auto schedule = sim::report_schedule(truth, 240.0);
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(truth, schedule, 23, 0, 0, reports);
+  PolarRegressionOptions robust;
+  robust.loss.kind = LossKind::huber;
+  robust.loss.gate_sigma = kDefaultGateSigma;
+  PolarRegression squared_fit(known, reports.size()), huber_fit(known, reports.size(), robust);
+  for (const model::Report& r : reports) {
+    squared_fit.add(r);
+    huber_fit.add(r);
+  }
+  const RegistrationEstimate squared = squared_fit.estimate();
+  const RegistrationEstimate huber = huber_fit.estimate();
+  ASSERT_EQ(squared.summary.status, Status::converged);
+  EXPECT_EQ(huber.summary.status, Status::converged);
+  EXPECT_EQ(huber.summary.fit.degrees_of_freedom, squared.summary.fit.degrees_of_freedom);
+  EXPECT_NEAR(huber.summary.fit.cost, squared.summary.fit.cost, 0.05 * squared.summary.fit.cost);
+}
+
+}  // namespace
+}  // namespace biasreg::est
