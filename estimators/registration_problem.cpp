@@ -205,6 +205,7 @@ bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout
     Eigen::LDLT<TargetMatrix>& block = work.blocks[j];
     block.compute(work.damped);
     if (block.info() != Eigen::Success || !(block.vectorD().minCoeff() > 0.0)) return false;
+    if (nb == 0) continue;  // no bias to couple (an LDLT solve of m x 0 binds a null reference)
     work.v_inv_wt[j] = block.solve(system.bias_target[j].transpose());
     work.schur.noalias() -= system.bias_target[j] * work.v_inv_wt[j];
     work.rhs.noalias() += work.v_inv_wt[j].transpose() * system.target_gradient[j];
@@ -222,7 +223,7 @@ bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout
     const int o = layout.target_offset(static_cast<int>(j));
     // V_j delta_j = -(g_j + W_j^T delta_b)
     work.target_rhs = -system.target_gradient[j];
-    work.target_rhs.noalias() -= system.bias_target[j].transpose() * delta.head(nb);
+    if (nb > 0) work.target_rhs.noalias() -= system.bias_target[j].transpose() * delta.head(nb);
     delta.segment(o, layout.target_size(static_cast<int>(j))) = work.blocks[j].solve(work.target_rhs);
   }
   return delta.allFinite();
