@@ -12,13 +12,9 @@ namespace biasreg::est {
 
 Eigen::MatrixXd registration_bound(const model::RegistrationSetup& truth,
                                    std::span<const model::Report> reports) {
-  const RegistrationProblem problem(truth, reports);
-  ArrowheadSystem system;
-  problem.linearize(problem.layout().pack(truth), system);
-  Eigen::VectorXd delta;
-  Eigen::MatrixXd bound;
-  if (!solve_arrowhead(system, problem.layout(), 0.0, delta, &bound)) return {};
-  return bound;
+  RegistrationBoundAccumulator bound(truth);
+  for (const model::Report& r : reports) bound.add(r);
+  return bound.bound();
 }
 
 RegistrationBoundAccumulator::RegistrationBoundAccumulator(const model::RegistrationSetup& truth)
@@ -26,10 +22,15 @@ RegistrationBoundAccumulator::RegistrationBoundAccumulator(const model::Registra
       problem_(std::make_unique<RegistrationProblem>(truth_, std::span<const model::Report>())) {
   x_ = problem_->layout().pack(truth_);
   problem_->clear(system_);
+  detection_.assign(static_cast<std::size_t>(truth_.sensor_count()), 1.0);
+  for (std::size_t i = 0; i < truth_.radars.size(); ++i) {
+    detection_[static_cast<std::size_t>(truth_.radar_sensor(static_cast<int>(i)))] =
+        truth_.radars[i].detection_probability;
+  }
 }
 
 void RegistrationBoundAccumulator::add(const model::Report& report) {
-  problem_->accumulate(report, x_, system_);
+  problem_->accumulate(report, x_, system_, detection_[static_cast<std::size_t>(report.sensor)]);
 }
 
 Eigen::MatrixXd RegistrationBoundAccumulator::bound() const {
@@ -45,17 +46,42 @@ std::vector<UnobservableDirection> unobservable_directions(const model::Registra
   const RegistrationProblem problem(setup, reports);
   ArrowheadSystem system;
   problem.linearize(problem.layout().pack(setup), system);
-  Eigen::MatrixXd J;
+  Eigen::MatrixXd H;
   Eigen::VectorXd g;
-  problem.dense(system, J, g);
+  problem.dense(system, H, g);
+  // The unknowns in question: every bias, and the parameters of each target
+  // some report is of (one without any, not there or out of coverage, is
+  // not an unknown: T1-T4).
+  const model::ParameterLayout& layout = problem.layout();
+  std::vector<int> kept(static_cast<std::size_t>(layout.bias_count()));
+  std::iota(kept.begin(), kept.end(), 0);
+  for (std::size_t j = 0; j < system.target_target.size(); ++j) {
+    if (system.target_target[j].isZero(0.0)) continue;
+    const int o = layout.target_offset(static_cast<int>(j));
+    for (int i = 0; i < layout.target_size(static_cast<int>(j)); ++i) kept.push_back(o + i);
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(kept.size());
+  Eigen::MatrixXd J(n, n);
+  for (Eigen::Index a = 0; a < n; ++a) {
+    for (Eigen::Index b = 0; b < n; ++b) {
+      J(a, b) = H(kept[static_cast<std::size_t>(a)], kept[static_cast<std::size_t>(b)]);
+    }
+  }
+  // A direction in the layout's coordinates from one in the kept ones.
+  auto in_layout = [&](const Eigen::VectorXd& v) {
+    Eigen::VectorXd full = Eigen::VectorXd::Zero(layout.size());
+    for (Eigen::Index a = 0; a < n; ++a) full[kept[static_cast<std::size_t>(a)]] = v[a];
+    return full;
+  };
   std::vector<UnobservableDirection> found;
-  const Eigen::Index n = J.rows();
   // A parameter that no report depends on has a zero diagonal.
   const double largest = n > 0 ? J.diagonal().maxCoeff() : 0.0;
   Eigen::VectorXd scale(n);
+  const int nb = layout.bias_count();
   for (Eigen::Index i = 0; i < n; ++i) {
     if (!(J(i, i) > 1e-300 * std::max(largest, 1.0))) {
-      found.push_back({0.0, {static_cast<int>(i)}, Eigen::VectorXd::Unit(n, i)});
+      const int at = kept[static_cast<std::size_t>(i)];
+      if (at < nb) found.push_back({0.0, {at}, Eigen::VectorXd::Unit(layout.size(), at)});
       scale[i] = 0.0;
     } else {
       scale[i] = 1.0 / std::sqrt(J(i, i));
@@ -66,14 +92,19 @@ std::vector<UnobservableDirection> unobservable_directions(const model::Registra
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(C);
   for (Eigen::Index k = 0; k < n; ++k) {
     if (eigen.eigenvalues()[k] >= threshold) break;  // ascending
+    // A direction of one target's motion alone (a target seen too briefly
+    // to fix all of its parameters, T1-T4) leaves the biases as they are:
+    // the solvers take a generalized inverse of its block.
+    if (eigen.eigenvectors().col(k).head(nb).norm() < 1e-3) continue;
     const Eigen::VectorXd v = eigen.eigenvectors().col(k).cwiseAbs();
     std::vector<int> order(static_cast<std::size_t>(n));
     std::iota(order.begin(), order.end(), 0);
     std::sort(order.begin(), order.end(), [&](int a, int b) { return v[a] > v[b]; });
-    UnobservableDirection direction{eigen.eigenvalues()[k], {}, eigen.eigenvectors().col(k)};
+    UnobservableDirection direction{eigen.eigenvalues()[k], {},
+                                    in_layout(eigen.eigenvectors().col(k))};
     for (int i : order) {
       if (v[i] < 0.5 * v[order.front()]) break;
-      direction.parameters.push_back(i);
+      direction.parameters.push_back(kept[static_cast<std::size_t>(i)]);
     }
     found.push_back(direction);
   }

@@ -24,7 +24,11 @@ namespace biasreg::est {
 
 /// G4 at the setup's values (the truth) for the given reports (their values
 /// are not used: the information depends only on the geometry).  Empty when
-/// the information is singular (see unobservable_directions).
+/// the information is singular (see unobservable_directions).  A radar's
+/// plot counts with its detection probability P_d (T3): the bound is the
+/// inverse of the expected information over the missed plots, a lower bound
+/// on the mean square error by Jensen's inequality, not the mean of each
+/// trial's own bound.
 Eigen::MatrixXd registration_bound(const model::RegistrationSetup& truth,
                                    std::span<const model::Report> reports);
 
@@ -45,6 +49,7 @@ class RegistrationBoundAccumulator {
   std::unique_ptr<RegistrationProblem> problem_;
   Eigen::VectorXd x_;
   ArrowheadSystem system_;
+  std::vector<double> detection_;  ///< by sensor: P_d (1 for a reference)
 };
 
 struct UnobservableDirection {

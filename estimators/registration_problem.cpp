@@ -2,6 +2,7 @@
 #include "estimators/registration_problem.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
 #include <limits>
@@ -65,7 +66,8 @@ namespace {
 template <int R>
 void accumulate_rows(const model::SensorModel& sensor, const model::Report& report,
                      const model::TargetSetup& target, const model::ParameterLayout& layout,
-                     const Eigen::VectorXd& x, const RobustLoss& loss, ArrowheadSystem& system) {
+                     const Eigen::VectorXd& x, const RobustLoss& loss, double weight,
+                     ArrowheadSystem& system) {
   model::MotionJacobian J_h_theta;
   model::BiasJacobian J_h_b;
   const model::Measurement h =
@@ -89,6 +91,12 @@ void accumulate_rows(const model::SensorModel& sensor, const model::Report& repo
     A_theta *= root;
   } else {
     system.cost += s;
+  }
+  if (weight != 1.0) {  // the expected information of a plot detected with probability weight
+    const double root = std::sqrt(weight);
+    residual *= root;
+    A_b *= root;
+    A_theta *= root;
   }
   const std::size_t j = static_cast<std::size_t>(report.target);
   const int m = layout.target_size(report.target);
@@ -118,14 +126,14 @@ void accumulate_rows(const model::SensorModel& sensor, const model::Report& repo
 }  // namespace
 
 void RegistrationProblem::accumulate(const model::Report& report, const Eigen::VectorXd& x,
-                                     ArrowheadSystem& system) const {
+                                     ArrowheadSystem& system, double weight) const {
   const model::SensorModel& sensor = sensors_[report.sensor];
   const model::TargetSetup& target = setup_.targets[static_cast<std::size_t>(report.target)];
   static_assert(model::kMaxMeasurement == 3, "a dimension below has no case");
   if (sensor.dimension() == 2) {
-    accumulate_rows<2>(sensor, report, target, layout_, x, loss_, system);
+    accumulate_rows<2>(sensor, report, target, layout_, x, loss_, weight, system);
   } else {
-    accumulate_rows<3>(sensor, report, target, layout_, x, loss_, system);
+    accumulate_rows<3>(sensor, report, target, layout_, x, loss_, weight, system);
   }
 }
 
@@ -152,6 +160,19 @@ double RegistrationProblem::squared_cost(const Eigen::VectorXd& x) const {
     if (!dropped(k)) cost += residual(reports_[k], x).squaredNorm();
   }
   return cost;
+}
+
+int RegistrationProblem::seen_unknowns() const {
+  std::vector<char>& seen = seen_;  // scratch: no allocation after the first call
+  seen.assign(setup_.targets.size(), 0);
+  for (std::size_t k = 0; k < reports_.size(); ++k) {
+    if (!dropped(k)) seen[static_cast<std::size_t>(reports_[k].target)] = 1;
+  }
+  int unknowns = layout_.bias_count();
+  for (std::size_t j = 0; j < seen.size(); ++j) {
+    if (seen[j] != 0) unknowns += layout_.target_size(static_cast<int>(j));
+  }
+  return unknowns;
 }
 
 double RegistrationProblem::kept_rows() const {
@@ -189,6 +210,35 @@ void RegistrationProblem::dense(const ArrowheadSystem& system, Eigen::MatrixXd& 
   }
 }
 
+namespace {
+
+// A generalized inverse G of a positive semi-definite block (V G V = V): on
+// its unit-diagonal scaling, the eigenvalues below 1e-9 of the largest (G5's
+// threshold) are taken as 0.  The number of them, or -1 for a block that is
+// not semi-definite or has no information at all.
+int generalized_inverse(const TargetMatrix& V, TargetMatrix& G) {
+  const Eigen::Index m = V.rows();
+  TargetVector scale(m);
+  for (Eigen::Index i = 0; i < m; ++i) scale[i] = V(i, i) > 0.0 ? 1.0 / std::sqrt(V(i, i)) : 0.0;
+  const TargetMatrix C = scale.asDiagonal() * V * scale.asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<TargetMatrix> eigen(C);
+  if (eigen.info() != Eigen::Success) return -1;
+  const double largest = eigen.eigenvalues().maxCoeff();
+  if (!(largest > 0.0) || eigen.eigenvalues().minCoeff() < -1e-9 * largest) return -1;
+  TargetVector inverse(m);
+  int lost = 0;
+  for (Eigen::Index i = 0; i < m; ++i) {
+    const bool kept = eigen.eigenvalues()[i] >= 1e-9 * largest;
+    inverse[i] = kept ? 1.0 / eigen.eigenvalues()[i] : 0.0;
+    lost += kept ? 0 : 1;
+  }
+  G = scale.asDiagonal() * eigen.eigenvectors() * inverse.asDiagonal() *
+      eigen.eigenvectors().transpose() * scale.asDiagonal();
+  return lost;
+}
+
+}  // namespace
+
 bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout& layout,
                      double damping, Eigen::VectorXd& delta, Eigen::MatrixXd* bias_covariance,
                      ArrowheadWorkspace& work) {
@@ -199,14 +249,34 @@ bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout
   const std::size_t targets = system.target_target.size();
   work.blocks.resize(targets);
   work.v_inv_wt.resize(targets);
+  work.unseen.assign(targets, 0);
+  work.deficient.assign(targets, 0);
+  work.generalized.resize(targets);
+  work.rank_deficiency = 0;
   for (std::size_t j = 0; j < targets; ++j) {
+    // A target no report touches (not yet there, out of coverage: T1-T4)
+    // is not solved for: its parameters stay as they are.
+    if (system.target_target[j].isZero(0.0)) {
+      work.unseen[j] = 1;
+      continue;
+    }
     work.damped = system.target_target[j];
     if (damping > 0.0) work.damped.diagonal() += damping * system.target_target[j].diagonal();
     Eigen::LDLT<TargetMatrix>& block = work.blocks[j];
     block.compute(work.damped);
-    if (block.info() != Eigen::Success || !(block.vectorD().minCoeff() > 0.0)) return false;
+    if (block.info() != Eigen::Success || !(block.vectorD().minCoeff() > 0.0)) {
+      // A target its reports leave partly undetermined (seen briefly, T1-T4).
+      const int lost = generalized_inverse(work.damped, work.generalized[j]);
+      if (lost < 0) return false;
+      work.deficient[j] = 1;
+      work.rank_deficiency += lost;
+    }
     if (nb == 0) continue;  // no bias to couple (an LDLT solve of m x 0 binds a null reference)
-    work.v_inv_wt[j] = block.solve(system.bias_target[j].transpose());
+    if (work.deficient[j] != 0) {
+      work.v_inv_wt[j].noalias() = work.generalized[j] * system.bias_target[j].transpose();
+    } else {
+      work.v_inv_wt[j] = block.solve(system.bias_target[j].transpose());
+    }
     work.schur.noalias() -= system.bias_target[j] * work.v_inv_wt[j];
     work.rhs.noalias() += work.v_inv_wt[j].transpose() * system.target_gradient[j];
   }
@@ -221,10 +291,16 @@ bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout
   }
   for (std::size_t j = 0; j < targets; ++j) {
     const int o = layout.target_offset(static_cast<int>(j));
+    if (work.unseen[j] != 0) {
+      delta.segment(o, layout.target_size(static_cast<int>(j))).setZero();
+      continue;
+    }
     // V_j delta_j = -(g_j + W_j^T delta_b)
     work.target_rhs = -system.target_gradient[j];
     if (nb > 0) work.target_rhs.noalias() -= system.bias_target[j].transpose() * delta.head(nb);
-    delta.segment(o, layout.target_size(static_cast<int>(j))) = work.blocks[j].solve(work.target_rhs);
+    delta.segment(o, layout.target_size(static_cast<int>(j))) =
+        work.deficient[j] != 0 ? TargetVector(work.generalized[j] * work.target_rhs)
+                               : TargetVector(work.blocks[j].solve(work.target_rhs));
   }
   return delta.allFinite();
 }

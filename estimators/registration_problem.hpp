@@ -65,6 +65,10 @@ class RegistrationProblem {
   /// (DESIGN G8's cost and residual count).
   double squared_cost(const Eigen::VectorXd& x) const;
   double kept_rows() const;
+  /// The unknowns those reports determine: every estimated bias and the
+  /// parameters of each target with a report kept (G8's degrees of freedom
+  /// are kept_rows() less these).
+  int seen_unknowns() const;
 
   /// The models of the setup's sensors (a report's `sensor` indexes them).
   const model::Sensors& sensors() const { return sensors_; }
@@ -87,9 +91,10 @@ class RegistrationProblem {
   /// A system of the right shape with nothing in it.
   void clear(ArrowheadSystem& system) const;
   /// Adds one report's terms at x to the system, weighted by its loss
-  /// (linearize() is clear() and accumulate() over every report kept).
+  /// (linearize() is clear() and accumulate() over every report kept) and
+  /// by `weight` (the bound's detection probability, T3).
   void accumulate(const model::Report& report, const Eigen::VectorXd& x,
-                  ArrowheadSystem& system) const;
+                  ArrowheadSystem& system, double weight = 1.0) const;
   double cost(const Eigen::VectorXd& x) const;
 
   /// The dense H = A^T A and A^T residual (tests, observability).
@@ -102,6 +107,7 @@ class RegistrationProblem {
   model::Sensors sensors_;
   RobustLoss loss_;
   std::vector<char> dropped_;  ///< by report; empty: none
+  mutable std::vector<char> seen_;  ///< seen_unknowns' scratch
 };
 
 /// What solve_arrowhead works in, sized by its first solve: later solves of
@@ -114,10 +120,20 @@ struct ArrowheadWorkspace {
   Eigen::LDLT<Eigen::MatrixXd> schur_ldlt;
   TargetMatrix damped;
   TargetVector target_rhs;
+  std::vector<char> unseen;  ///< by target: its block is zero (no report)
+  /// By target: its block is singular, solved by a generalized inverse.
+  std::vector<char> deficient;
+  std::vector<TargetMatrix> generalized;
+  int rank_deficiency = 0;  ///< the directions those blocks leave undetermined
 };
 
 /// Solves (H + damping diag(H)) delta = -g by the Schur complement; false
-/// when a block is singular.  `bias_covariance` receives S^-1 (undamped when
+/// when the biases' block is singular.  A target whose block is exactly zero
+/// (no report of it) is left out: its delta is 0 and it couples to nothing.
+/// A target its reports determine only in part (a few plots: T1-T4) is
+/// solved by a generalized inverse of its block, which leaves the biases'
+/// information exact (W_j's rows lie in V_j's range) and moves its
+/// parameters only where its reports see them.  `bias_covariance` receives S^-1 (undamped when
 /// damping is 0).  delta must have the layout's size.
 bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout& layout,
                      double damping, Eigen::VectorXd& delta, Eigen::MatrixXd* bias_covariance,

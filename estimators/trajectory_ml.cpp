@@ -513,9 +513,11 @@ void TrajectoryMlSolver::solve_from_x() {
       result_.summary.status = Status::singular;
     }
   }
-  // DESIGN G8: every residual of every report kept, less every unknown of x;
-  // the cost their squares (DESIGN D6: not the robust loss's).
-  const double dof = problem_.kept_rows() - static_cast<double>(problem_.layout().size());
+  // DESIGN G8: every residual of every report kept, less every unknown they
+  // determine (a target without reports has none); the cost their squares
+  // (DESIGN D6: not the robust loss's).
+  const double dof = problem_.kept_rows() - static_cast<double>(problem_.seen_unknowns() -
+                                                                 work_.rank_deficiency);
   const bool squared = !loss.robust() && result_.summary.dropped == 0;
   result_.summary.fit = fit_test(
       squared ? result_.summary.final_cost : problem_.squared_cost(result_.x), dof);

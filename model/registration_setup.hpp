@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -65,6 +66,14 @@ struct RadarSetup {
   /// range uniform up to the radar's farthest report and an azimuth uniform
   /// over the turn.
   double outlier_fraction = 0.0;
+  /// Simulation (docs/DESIGN.md 11, coverage): a plot only where the true
+  /// slant range is at most max_range_m and, on the earth, the target is in
+  /// the line of sight (above the horizon of the 4/3 effective earth, at an
+  /// elevation of at least min_elevation_deg); there each plot is detected
+  /// with probability detection_probability.
+  double max_range_m = std::numeric_limits<double>::infinity();
+  double min_elevation_deg = 0.0;
+  double detection_probability = 1.0;
 
   static constexpr std::array<bool, kBiasKinds> default_estimated() {
     std::array<bool, kBiasKinds> flags{};
@@ -96,6 +105,11 @@ struct TargetSetup {
   MotionParameters theta = MotionParameters::Zero();  ///< truth in a simulation
   /// Its 24-bit ICAO aircraft address in recordings (DESIGN D5); -1 when not given.
   std::int32_t address = -1;
+  /// Simulation (docs/DESIGN.md 11): it exists, and is reported, over
+  /// [start_s, end_s] only (the motion's parameters stay those at t = 0).
+  double start_s = -std::numeric_limits<double>::infinity();
+  double end_s = std::numeric_limits<double>::infinity();
+  bool exists_at(double time_s) const { return time_s >= start_s && time_s <= end_s; }
 };
 
 struct Report;

@@ -533,9 +533,8 @@ class ReportColumns {
 py::dict simulate_general(const app::GeneralConfig& c, std::size_t scenario, long trial) {
   const model::RegistrationSetup truth = c.truth(scenario);
   const std::vector<model::Report> schedule = sim::report_schedule(truth, c.duration_s);
-  std::vector<model::Report> reports(schedule.size());
-  sim::generate_reports(truth, schedule, c.seed, scenario, static_cast<std::uint64_t>(trial),
-                        reports);
+  const std::vector<model::Report> reports =
+      sim::trial_reports(truth, schedule, c.seed, scenario, static_cast<std::uint64_t>(trial));
   py::dict out = ReportColumns(truth)(reports);
   const auto n = static_cast<py::ssize_t>(reports.size());
   Array truth_xy({n, py::ssize_t{2}});

@@ -22,6 +22,8 @@ class RandomStream {
   /// The outliers' (DESIGN D6): "outlier", a stream independent of the noise,
   /// so that a world without outliers draws the same noise as before.
   static constexpr std::uint64_t kOutlierDomain = 0x6f75746c696572ULL;
+  /// The missed plots' (docs/DESIGN.md T3): "detect".
+  static constexpr std::uint64_t kDetectionDomain = 0x646574656374ULL;
 
   RandomStream(std::uint64_t seed, std::uint64_t scenario, std::uint64_t trial,
                std::uint64_t domain = kNoiseDomain) {

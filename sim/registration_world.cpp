@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "model/radar_model.hpp"
+#include "sim/coverage.hpp"
 #include "sim/random_stream.hpp"
 
 namespace biasreg::sim {
@@ -26,8 +27,9 @@ void for_each_stamp(double period_s, double phase_s, double duration_s, F&& f) {
 }  // namespace
 
 std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth,
-                                           double duration_s) {
+                                           double duration_s, bool coverage_limits) {
   const model::Sensors sensors(truth);
+  const Coverage coverage(truth);  // T1, T2
   std::vector<model::Report> reports;
   auto add = [&](int sensor, int target, double t, const model::RadarBiases& biases) {
     const model::SensorModel& model = sensors[sensor];
@@ -41,7 +43,11 @@ std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth
     const int sensor = truth.radar_sensor(static_cast<int>(i));
     for_each_stamp(radar.scan_period_s, radar.scan_phase_s, duration_s, [&](double t) {
       for (std::size_t j = 0; j < truth.targets.size(); ++j) {
-        add(sensor, static_cast<int>(j), t, radar.biases);
+        const int target = static_cast<int>(j);
+        if (truth.targets[j].exists_at(t) &&
+            (!coverage_limits || coverage.sees(static_cast<int>(i), target, t))) {
+          add(sensor, target, t, radar.biases);
+        }
       }
     });
   }
@@ -49,7 +55,11 @@ std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth
     const model::ReferenceSetup& reference = truth.references[l];
     const int sensor = truth.reference_sensor(static_cast<int>(l));
     for_each_stamp(reference.period_s, reference.phase_s, duration_s, [&](double t) {
-      for (int j : reference.targets) add(sensor, j, t, model::RadarBiases::Zero());
+      for (int j : reference.targets) {
+        if (truth.targets[static_cast<std::size_t>(j)].exists_at(t)) {
+          add(sensor, j, t, model::RadarBiases::Zero());
+        }
+      }
     });
   }
   std::stable_sort(
@@ -101,6 +111,16 @@ void generate_reports(const model::RegistrationSetup& truth,
   const model::Sensors sensors(truth);
   generate_reports(sensors, schedule, seed, scenario_index, trial_index, out);
   inject_outliers(outlier_plan(truth, schedule), sensors, seed, scenario_index, trial_index, out);
+}
+
+std::vector<model::Report> trial_reports(const model::RegistrationSetup& truth,
+                                         std::span<const model::Report> schedule,
+                                         std::uint64_t seed, std::uint64_t scenario_index,
+                                         std::uint64_t trial_index) {
+  std::vector<model::Report> reports(schedule.size());
+  generate_reports(truth, schedule, seed, scenario_index, trial_index, reports);
+  reports.resize(drop_missed_plots(truth, seed, scenario_index, trial_index, reports));
+  return reports;
 }
 
 bool OutlierPlan::any() const {

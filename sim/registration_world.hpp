@@ -1,6 +1,7 @@
 // The general registration world (DESIGN G1, G2): every radar reports every
-// target at each of its scans, every reference reports its targets at its own
-// rate, all stamped within [0, duration].  One trial's reports draw from the
+// target it sees (docs/DESIGN.md T1-T2) at each of its scans, every
+// reference reports its targets at its own rate, all stamped within
+// [0, duration] and within each target's lifetime (T4).  One trial's reports draw from the
 // trial's own counter-based stream (DESIGN 5), each report taking its
 // dimension of the stream's normals in schedule order, so they depend neither
 // on threads nor on the schedule of the work.
@@ -15,9 +16,13 @@
 namespace biasreg::sim {
 
 /// The reports of a setup over [0, duration], noise-free (the truth), in stamp
-/// order (radars before references, then by sensor and target, at equal stamps).
+/// order (radars before references, then by sensor and target, at equal
+/// stamps): every plot a radar could detect (T1, T2) and every fix, of the
+/// targets that exist at their stamps (T4).
+/// With `coverage` false, every radar reports every existing target at each
+/// scan (for checks of the truth beyond what the radars see).
 std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth,
-                                           double duration_s);
+                                           double duration_s, bool coverage = true);
 
 /// Fills `out` (same size as `schedule`) with one trial's noisy reports:
 /// each sensor's noise model perturbs its reports.  Does not allocate.
@@ -25,11 +30,17 @@ void generate_reports(const model::Sensors& sensors, std::span<const model::Repo
                       std::uint64_t seed, std::uint64_t scenario_index,
                       std::uint64_t trial_index, std::span<model::Report> out);
 /// The same for the sensors of `truth` (builds them: allocates), with
-/// `truth`'s outliers injected (inject_outliers).
+/// `truth`'s outliers injected (inject_outliers); every plot kept.
 void generate_reports(const model::RegistrationSetup& truth,
                       std::span<const model::Report> schedule, std::uint64_t seed,
                       std::uint64_t scenario_index, std::uint64_t trial_index,
                       std::span<model::Report> out);
+/// One trial's reports as its sensors give them: generate_reports, then
+/// without the plots its radars miss (drop_missed_plots, T3).
+std::vector<model::Report> trial_reports(const model::RegistrationSetup& truth,
+                                         std::span<const model::Report> schedule,
+                                         std::uint64_t seed, std::uint64_t scenario_index,
+                                         std::uint64_t trial_index);
 
 /// What a trial's outliers (DESIGN D6) are drawn from: each sensor's
 /// outlier fraction and, for a radar, its farthest report in the schedule.

@@ -366,9 +366,8 @@ int run_simulate_command(const SimulateRequest& request) {
   const model::RegistrationSetup truth =
       asterix ? with_recording_identities(config.truth(s)) : config.truth(s);
   const std::vector<model::Report> schedule = sim::report_schedule(truth, config.duration_s);
-  std::vector<model::Report> reports(schedule.size());
-  sim::generate_reports(truth, schedule, config.seed, s,
-                        static_cast<std::uint64_t>(request.trial), reports);
+  const std::vector<model::Report> reports =
+      sim::trial_reports(truth, schedule, config.seed, s, static_cast<std::uint64_t>(request.trial));
   int sensor = 0;
   bool height = false;
   if (const std::string why = unreadable_report(truth, reports, sensor, height); !why.empty()) {

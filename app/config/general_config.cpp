@@ -17,6 +17,7 @@
 #include "app/io/input_error.hpp"
 #include "estimators/flat_earth.hpp"
 #include "estimators/registration_bound.hpp"
+#include "sim/coverage.hpp"
 #include "sim/registration_world.hpp"
 
 namespace biasreg::app {
@@ -83,6 +84,16 @@ void read_height_and_climb(TableReader& t, const toml::table& table, model::Targ
   }
 }
 
+// docs/DESIGN.md T4: start_s and end_s, the times a target appears and
+// leaves (by default it is there from before the start to after the end).
+void read_lifetime(TableReader& t, const toml::table& table, model::TargetSetup& target) {
+  if (table.get("start_s")) target.start_s = t.number("start_s", 0.0);
+  if (table.get("end_s")) target.end_s = t.number("end_s", 0.0);
+  if (!(target.start_s < target.end_s)) {
+    t.fail("end_s", fmt::format("must be after start_s ({} s)", target.start_s));
+  }
+}
+
 // A target's motion.  On the earth (DESIGN A2, A7) its track is on the
 // centre's plane (east, north), a constant turn's heading clockwise from
 // north and its turn rate positive to the right, in degrees, then its
@@ -135,6 +146,7 @@ model::TargetSetup read_target(TableReader& t, const toml::table& table, bool ea
   }
   if (earth) read_height_and_climb(t, table, target);
   read_address(t, earth, target);
+  read_lifetime(t, table, target);
   t.finish();
   return target;
 }
@@ -182,6 +194,23 @@ void read_earth_site(TableReader& t, const toml::table& table, const model::Worl
   }
 }
 
+// docs/DESIGN.md T1-T3: a simulated radar's coverage, its maximum slant
+// range, on the earth its lowest elevation, and its detection probability.
+void read_coverage(TableReader& t, const toml::table& table, bool earth, model::RadarSetup& r) {
+  if (table.get("max_range_m")) r.max_range_m = t.positive("max_range_m", 1.0);
+  if (!earth && table.get("min_elevation_deg")) {
+    t.fail("min_elevation_deg", "an elevation needs heights: [world] frame = \"wgs84\"");
+  }
+  r.min_elevation_deg = t.number("min_elevation_deg", 0.0);
+  if (!(r.min_elevation_deg >= -10.0 && r.min_elevation_deg < 90.0)) {
+    t.fail("min_elevation_deg", "must be in [-10, 90) degrees");
+  }
+  r.detection_probability = t.number("detection_probability", 1.0);
+  if (!(r.detection_probability > 0.0 && r.detection_probability <= 1.0)) {
+    t.fail("detection_probability", "must be in (0, 1]");
+  }
+}
+
 model::RadarSetup read_radar(const std::string& file, const toml::table& table, std::size_t i,
                              const model::WorldSetup& world, bool with_schedule = true) {
   TableReader t(file, table, fmt::format("radar[{}].", i));
@@ -204,6 +233,7 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
     r.scan_period_s = t.positive("scan_period_s", 1.0);
     r.scan_phase_s = t.non_negative("scan_phase_s", 0.0);
     r.outlier_fraction = read_outlier_fraction(t);
+    read_coverage(t, table, earth, r);
   } else {
     // Optional for recorded reports (0: taken from the reports' stamps).
     r.scan_period_s = table.get("scan_period_s") ? t.positive("scan_period_s", 1.0) : 0.0;
@@ -399,6 +429,7 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
   if (truth.world.earth) return "the plane (frame = \"plane\"): the paper's radar is not on the earth";
   if (truth.radars.size() != 1) return "exactly one radar";
   const model::RadarSetup& radar = truth.radars[0];
+  if (radar.detection_probability < 1.0) return "every plot detected (detection_probability 1)";
   if (!radar.estimated[0] || !radar.estimated[1] || radar.estimated[2] || radar.estimated[3]) {
     return "the radar estimates range_bias and bearing_bias only";
   }
@@ -710,13 +741,14 @@ void check_earth_heights(const std::string& path, const GeneralConfig& config, s
 }
 
 // DESIGN A3: a report's slant range, refused where the model has no value:
-// a track beyond 1e7 m on the centre's plane, a target within 1 m
-// horizontally of the site (no azimuth), beyond 1e7 m, or below the site's
-// horizon (the line of sight more than 1 km under the ellipsoid).
+// a track beyond 1e7 m on the centre's plane or a height out of range at any
+// stamp; for a target the radar sees (NaN when it does not: T1, T2), one
+// within 1 m horizontally of the site (no azimuth), beyond 1e7 m, or below
+// the site's horizon (the line of sight more than 1 km under the ellipsoid).
 double earth_slant_range(const std::string& path, const GeneralConfig& config, std::size_t s,
                          const model::RegistrationSetup& truth, const model::EarthFrame& frame,
                          const model::SiteFrame& site, const model::Report& r,
-                         const Eigen::Vector2d& track, double t) {
+                         const Eigen::Vector2d& track, double t, const sim::Coverage& coverage) {
   const std::size_t j = static_cast<std::size_t>(r.target);
   const model::TargetSetup& target = truth.targets[j];
   const std::string& radar = truth.sensor_name(r.sensor);
@@ -737,6 +769,10 @@ double earth_slant_range(const std::string& path, const GeneralConfig& config, s
     fail(".climb_mps", fmt::format("its height when radar '{}' measures it is {} m (heights must "
                                    "stay in [-1000, 100000] m)",
                                    radar, height));
+  }
+  // Out of the radar's coverage (T1, T2): no report to measure.
+  if (!coverage.sees(truth.radar_of(r.sensor), r.target, r.time_s)) {
+    return std::numeric_limits<double>::quiet_NaN();
   }
   const Eigen::Vector3d p = frame.ecef_at(track, height);
   const Eigen::Vector3d q = site.enu_of(p);
@@ -772,7 +808,10 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
     for (const model::RadarSetup& radar : truth.radars) sites.emplace_back(radar.site);
     check_earth_heights(path, config, s, truth);
   }
-  for (const model::Report& r : sim::report_schedule(truth, config.duration_s)) {
+  // Every stamp a radar could see a target at: its track must be valid
+  // there; what the radar sees (T1, T2) must be measurable.
+  const sim::Coverage coverage(truth);
+  for (const model::Report& r : sim::report_schedule(truth, config.duration_s, false)) {
     const int i = truth.radar_of(r.sensor);
     if (i < 0) continue;
     const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
@@ -782,8 +821,12 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
     double range = (track - radar.site_m).norm();
     if (truth.world.earth) {
       range = earth_slant_range(path, config, s, truth, frame, sites[static_cast<std::size_t>(i)],
-                                r, track, t);
-    } else if (!(range >= 1.0 && range <= 1e7)) {
+                                r, track, t, coverage);
+      if (std::isnan(range)) continue;
+    } else if (!coverage.sees(i, r.target, r.time_s)) {
+      continue;
+    }
+    if (!truth.world.earth && !(range >= 1.0 && range <= 1e7)) {
       throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
                        fmt::format("target '{}' is {} m from radar '{}' at t = {} s: the model "
                                    "needs 1 m to 1e7 m",

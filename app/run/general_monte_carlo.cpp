@@ -19,6 +19,7 @@
 #include "app/run/nees.hpp"
 #include "estimators/recursive_estimator.hpp"
 #include "estimators/registration_bound.hpp"
+#include "sim/coverage.hpp"
 #include "sim/registration_world.hpp"
 #include "sim/vector_math.hpp"
 
@@ -114,6 +115,7 @@ struct ScenarioWork {
 // paper-model recursive one on the pairs).
 struct ThreadWork {
   std::vector<model::Report> reports;
+  std::vector<std::size_t> prefix;  ///< the trial's reports stamped <= each evaluation time
   std::vector<double> bearings, bearing_sin, bearing_cos;
   std::vector<est::Observation> observations;
   std::vector<std::unique_ptr<est::RegistrationRunner>> general;
@@ -202,7 +204,7 @@ bool run_general_estimator(const ScenarioWork& w, int e, const GeneralEstimatorS
   for (int k = 0; k < records.evaluations(); ++k) {
     if (stopped(stop)) return false;  // results discarded
     const std::span<const model::Report> upto(thread.reports.data(),
-                                              w.prefix[static_cast<std::size_t>(k)]);
+                                              thread.prefix[static_cast<std::size_t>(k)]);
     const est::RegistrationEstimate& r = runner.update(upto);
     if (!r.x.head(biases).allFinite()) {
       // A result without a value (an estimator's overflow, a user's NaN):
@@ -239,6 +241,9 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, const StepMom
                         static_cast<std::uint64_t>(trial), thread.reports);
   sim::inject_outliers(w.outliers, *w.sensors, config.seed, scenario,
                        static_cast<std::uint64_t>(trial), thread.reports);
+  thread.prefix = w.prefix;  // T3: the plots this trial's radars miss left out
+  sim::drop_missed_plots(w.truth, config.seed, scenario, static_cast<std::uint64_t>(trial),
+                         thread.reports, thread.prefix);
   if (w.paired) pair_observations(w, thread);
   if (steps != nullptr) {  // the step view: one pair per evaluation
     for (std::size_t k = 0; k < steps->truth.size(); ++k) {
@@ -618,6 +623,7 @@ std::vector<std::size_t> evaluation_prefixes(const GeneralConfig& config,
 // place (a NeesWork is not copied: its factorisation is not yet made).
 void make_thread_work(const GeneralConfig& config, const ScenarioWork& w, ThreadWork& thread) {
   thread.reports.resize(w.schedule.size());
+  thread.prefix.reserve(w.prefix.size());
   const std::size_t pairs = w.pairs.pairs.size();
   thread.bearings.resize(pairs);
   thread.bearing_sin.resize(pairs);

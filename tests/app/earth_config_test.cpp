@@ -49,9 +49,6 @@ TEST_P(EarthBadConfig, ExitsTwoBeforeAnyTrial) {
 INSTANTIATE_TEST_SUITE_P(
     Cases, EarthBadConfig,
     ::testing::Values(
-        // 1000 km out at 11 km up: under the radars' horizon.
-        BadEarth{"below_horizon", "position_m = [90000.0, -60000.0]",
-                 "position_m = [1000000.0, -60000.0]", "field 'scenario[0].target[1].position_m'"},
         // Beyond the centre's plane's reach (it would wrap round the earth).
         BadEarth{"track_too_far", "position_m = [90000.0, -60000.0]",
                  "position_m = [1e15, -60000.0]", "from the centre on the centre's plane"},

@@ -3,9 +3,12 @@
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
+#include <limits>
 #include <tuple>
 
 #include "app/app_test_helpers.hpp"
+#include "app/io/run_output.hpp"
+#include "app/run/general_monte_carlo.hpp"
 #include "estimators/registration_bound.hpp"
 #include "estimators/trajectory_ml.hpp"
 #include "registration_test_helpers.hpp"
@@ -69,18 +72,26 @@ TEST(GeneralRun, PaperFormGainsParameterOutputs) {
 
 // With one step the moving targets' bound is infinite (the motion is not yet
 // determined): the summary says null, never a number.
+// An infinite bound (no information on a bias at the last evaluation: the
+// load refuses that for a run's config, so it is put into the results
+// here) is null in summary.json, never a number.
 TEST(GeneralRun, InfiniteBoundIsNullInTheSummary) {
   TempDir dir;
   std::string text = read_file(config_path("quick.toml"));
-  const auto at = text.find("steps = 50");
+  const auto at = text.find("trials = 100");
   ASSERT_NE(at, std::string::npos);
-  text.replace(at, 10, "steps = 1");
-  const ProgramResult r = run_biasreg("run '" + dir.write("one.toml", text) + "' --out out", dir);
-  ASSERT_EQ(r.status, 0) << r.err;
-  const auto summary = nlohmann::json::parse(read_file(dir.path() / "out" / "summary.json"));
+  text.replace(at, 12, "trials = 4");
+  const app::GeneralConfig config = app::load_run_config(dir.write("one.toml", text));
+  app::RunOptions options;
+  options.threads = 1;
+  std::vector<app::GeneralScenarioResult> results = app::run_general_monte_carlo(config, options);
+  results[1].bound_variance.back()[0] = std::numeric_limits<double>::infinity();
+  const auto summary = app::run_summary(config, results, 1.0);
   const auto& p = summary["scenarios"][1]["estimators"]["wnls"]["parameters"][0];
   EXPECT_TRUE(p["final_crlb_sqrt"].is_null());
   EXPECT_TRUE(p["final_efficiency"].is_null());
+  const auto& q = summary["scenarios"][1]["estimators"]["wnls"]["parameters"][1];
+  EXPECT_TRUE(q["final_crlb_sqrt"].is_number());
 }
 
 struct BadGeneral {
@@ -123,8 +134,6 @@ INSTANTIATE_TEST_SUITE_P(
                    "field 'radar[1].scan_phaze_s': unknown key"},
         BadGeneral{"duplicate_sensor", "name = \"east\"", "name = \"west\"",
                    "duplicate sensor name 'west'"},
-        BadGeneral{"turn_without_speed", "speed_mps = 200.0", "speed_mps = 0.0",
-                   "field 'scenario[0].target': target 'a2'"},
         BadGeneral{"too_many_reports", "scan_period_s = 4.0", "scan_period_s = 1e-5",
                    "reports per trial (at most 2e6)"},
         BadGeneral{"huge_reference_sigma", "sigma_m = 12.0", "sigma_m = 1e300",

@@ -25,6 +25,7 @@ model::RegistrationSetup one_ssr(double range_m, double height_m, double speed_m
   ssr.sigma_range_m = 30.0;
   ssr.sigma_bearing_rad = 1e-3;
   ssr.sigma_altitude_m = 8.0;
+  ssr.min_elevation_deg = -1.0;  // a target at the antenna's height is seen
   ssr.biases << 60.0, 0.0017, 3e-4, 0.0;
   ssr.estimated = {true, true, true, false};
   setup.radars = {ssr};
