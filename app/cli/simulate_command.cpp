@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -396,6 +398,18 @@ int run_simulate_command(const SimulateRequest& request) {
   summary["trial"] = request.trial;
   summary["duration_s"] = config.duration_s;
   summary["reports"] = reports.size();
+  // T1-T3: each radar's plots in its coverage, and how many it detected.
+  nlohmann::ordered_json radars = nlohmann::ordered_json::array();
+  for (std::size_t i = 0; i < truth.radars.size(); ++i) {
+    const int index = truth.radar_sensor(static_cast<int>(i));
+    auto of_radar = [index](const model::Report& r) { return r.sensor == index; };
+    radars.push_back(
+        {{"name", truth.radars[i].name},
+         {"plots_in_coverage", std::count_if(schedule.begin(), schedule.end(), of_radar)},
+         {"plots_detected", std::count_if(reports.begin(), reports.end(), of_radar)},
+         {"detection_probability", truth.radars[i].detection_probability}});
+  }
+  summary["radars"] = std::move(radars);
   summary["format"] = request.format;
   // Refused before anything is written when an item cannot hold a report.
   const std::vector<std::uint8_t> recording =

@@ -76,6 +76,9 @@ INSTANTIATE_TEST_SUITE_P(
                  "field 'scenario[0].target[0].address'"},
         // DESIGN D6: a fraction beyond one half, a gate without a robust
         // loss, an unknown loss, a loss scale below its range.
+        BadEarth{"min_elevation_too_low", "height_m = 1030.0",
+                 "height_m = 1030.0\nmin_elevation_deg = -20.0",
+                 "field 'radar[0].min_elevation_deg'"},
         BadEarth{"outlier_fraction_too_large", "height_m = 1030.0",
                  "height_m = 1030.0\noutlier_fraction = 0.6", "field 'radar[0].outlier_fraction'"},
         BadEarth{"outlier_fraction_negative", "name = \"adsb\"",
