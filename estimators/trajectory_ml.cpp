@@ -4,7 +4,9 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <array>
+#include <charconv>
 #include <cmath>
+#include <string>
 #include <optional>
 #include <vector>
 
@@ -592,6 +594,15 @@ RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setu
                                             std::span<const model::Report> reports,
                                             const TrajectoryMlOptions& options,
                                             const Eigen::VectorXd* start) {
+  if (options.segment_s > 0.0) {  // T5: the segments' problem; its biases are the answer
+    const model::Segmentation cut = model::segmented(setup, reports, options.segment_s);
+    TrajectoryMlOptions whole = options;
+    whole.segment_s = 0.0;
+    RegistrationEstimate r = estimate_trajectory_ml(cut.setup, cut.reports, whole);
+    const int nb = model::ParameterLayout(setup).bias_count();
+    if (r.x.size() >= nb) r.x = r.x.head(nb).eval();
+    return r;
+  }
   TrajectoryMlSolver solver(setup, options);
   return solver.solve(reports, start);
 }
@@ -604,6 +615,8 @@ constexpr OptionHelp kTrajectoryMlOwnOptions[] = {
     {"solver", "gauss-newton", "or levenberg-marquardt"},
     {"max_iterations", "200", "normal-equation evaluations per solve"},
     {"step_tolerance", "1e-10", "|delta_i| <= tol max(1, |x_i|)"},
+    {"segment_s", "0", "each track in segments of at most this many seconds, each its own "
+                       "motion (0: one motion a track)"},
 };
 constexpr auto kTrajectoryMlOptions = with_loss_options(kTrajectoryMlOwnOptions);
 
@@ -630,6 +643,24 @@ class TrajectoryMlRunner final : public RegistrationRunner {
   bool have_start_ = false;
 };
 
+// T5: each evaluation's segments are its own problem, solved from its start
+// (its segments differ from the last evaluation's).
+class SegmentedRunner final : public RegistrationRunner {
+ public:
+  SegmentedRunner(const model::RegistrationSetup& setup, const TrajectoryMlOptions& options)
+      : setup_(setup), options_(options) {}
+  void reset() override {}
+  const RegistrationEstimate& update(std::span<const model::Report> reports) override {
+    result_ = estimate_trajectory_ml(setup_, reports, options_);
+    return result_;
+  }
+
+ private:
+  model::RegistrationSetup setup_;
+  TrajectoryMlOptions options_;
+  RegistrationEstimate result_;
+};
+
 class ConfiguredTrajectoryMl final : public EstimatorForms<GeneralModelForms> {
  public:
   explicit ConfiguredTrajectoryMl(const TrajectoryMlOptions& options) : options_(options) {}
@@ -639,11 +670,17 @@ class ConfiguredTrajectoryMl final : public EstimatorForms<GeneralModelForms> {
   }
   std::unique_ptr<RegistrationRunner> runner(const model::RegistrationSetup& setup,
                                              std::size_t) const override {
+    if (options_.segment_s > 0.0) return std::make_unique<SegmentedRunner>(setup, options_);
     return std::make_unique<TrajectoryMlRunner>(setup, options_);
   }
   std::vector<std::pair<std::string, std::string>> settings() const override {
     auto settings = options_.loss.settings();
     settings.insert(settings.begin(), {"solver", std::string(to_string(options_.solver.kind))});
+    if (options_.segment_s > 0.0) {
+      char text[32];
+      const auto end = std::to_chars(text, text + sizeof text, options_.segment_s).ptr;
+      settings.emplace_back("segment_s", std::string(text, end));
+    }
     return settings;
   }
 
@@ -655,6 +692,7 @@ std::unique_ptr<ConfiguredEstimator> configure_trajectory_ml(OptionReader& reade
   TrajectoryMlOptions o;
   o.solver = read_solver_options(reader, o.solver, false);
   o.loss = read_loss_options(reader);
+  o.segment_s = reader.non_negative("segment_s", 0.0);
   return std::make_unique<ConfiguredTrajectoryMl>(o);
 }
 

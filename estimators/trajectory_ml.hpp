@@ -32,6 +32,9 @@ namespace biasreg::est {
 struct TrajectoryMlOptions {
   LeastSquaresOptions solver;
   RobustLoss loss;  ///< DESIGN D6
+  /// docs/DESIGN.md T5: each target's track in segments of at most this
+  /// length, each with motion parameters of its own (0: one motion a target).
+  double segment_s = 0.0;
 };
 
 /// A track as (measured time, position) points in time order.

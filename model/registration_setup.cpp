@@ -1,6 +1,8 @@
 #include "model/registration_setup.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <string>
 
 namespace biasreg::model {
 
@@ -109,6 +111,47 @@ std::vector<Report> sorted_by_stamp(std::span<const Report> reports) {
     return a.target < b.target;
   });
   return sorted;
+}
+
+Segmentation segmented(const RegistrationSetup& setup, std::span<const Report> reports,
+                       double segment_s) {
+  Segmentation out;
+  out.setup = setup;
+  out.setup.targets.clear();
+  // The segments in target, then time order: the layout does not depend on
+  // the reports' order.
+  std::vector<std::vector<long>> segments(setup.targets.size());
+  auto k_of = [segment_s](double t) { return static_cast<long>(std::floor(t / segment_s)); };
+  for (const Report& r : reports) segments[static_cast<std::size_t>(r.target)].push_back(k_of(r.time_s));
+  std::vector<std::vector<std::pair<long, int>>> index(setup.targets.size());
+  for (std::size_t j = 0; j < segments.size(); ++j) {
+    std::vector<long>& ks = segments[j];
+    std::sort(ks.begin(), ks.end());
+    ks.erase(std::unique(ks.begin(), ks.end()), ks.end());
+    for (const long k : ks) {
+      TargetSetup t = setup.targets[j];
+      const std::string number = std::to_string(k);
+      t.name.push_back('#');
+      t.name.append(number);
+      index[j].emplace_back(k, static_cast<int>(out.setup.targets.size()));
+      out.setup.targets.push_back(std::move(t));
+      out.target_of.push_back(static_cast<int>(j));
+    }
+  }
+  for (ReferenceSetup& reference : out.setup.references) {
+    std::vector<int> targets;
+    for (const int j : reference.targets) {
+      for (const auto& [k, segment] : index[static_cast<std::size_t>(j)]) targets.push_back(segment);
+    }
+    reference.targets = std::move(targets);
+  }
+  out.reports.assign(reports.begin(), reports.end());
+  for (Report& r : out.reports) {
+    const auto& of_target = index[static_cast<std::size_t>(r.target)];
+    const long k = k_of(r.time_s);
+    r.target = std::lower_bound(of_target.begin(), of_target.end(), std::make_pair(k, -1))->second;
+  }
+  return out;
 }
 
 }  // namespace biasreg::model

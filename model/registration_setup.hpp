@@ -161,6 +161,18 @@ struct Report {
   Measurement value;  ///< of the sensor's dimension
 };
 
+/// docs/DESIGN.md T5: each target's track cut at the multiples of segment_s
+/// (segment k of a target holds its reports stamped in [k S, (k + 1) S)),
+/// each segment with a report a target of its own, of the target's motion
+/// kind and named "target#k"; the reports renumbered to their segments.
+struct Segmentation {
+  RegistrationSetup setup;
+  std::vector<Report> reports;
+  std::vector<int> target_of;  ///< by segment: its target in the setup cut
+};
+Segmentation segmented(const RegistrationSetup& setup, std::span<const Report> reports,
+                       double segment_s);
+
 /// One estimated bias.
 struct BiasParameter {
   int radar;

@@ -1,0 +1,95 @@
+// docs/DESIGN.md T5: trajectory ML on tracks cut into segments.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "estimators/trajectory_ml.hpp"
+#include "registration_test_helpers.hpp"
+#include "sim/registration_world.hpp"
+
+namespace biasreg::est {
+namespace {
+
+// A turn-free air-traffic case: both aircraft fly straight, ADS-B on one.
+model::RegistrationSetup straight_setup() {
+  model::RegistrationSetup setup = test::atc_setup();
+  setup.targets[1] = {"a2", model::MotionKind::constant_velocity,
+                      test::motion({-10000.0, 30000.0, 170.0, -90.0})};
+  for (model::RadarSetup& r : setup.radars) r.estimated = {true, true, false, false};
+  return setup;
+}
+
+TEST(Segmentation, EachSegmentHoldsItsTargetsReportsOfItsWindow) {
+  const model::RegistrationSetup truth = straight_setup();
+  const auto schedule = sim::report_schedule(truth, 240.0);
+  const model::Segmentation cut = model::segmented(truth, schedule, 50.0);
+  // Three targets over [0, 240]: windows 0..4 each.
+  ASSERT_EQ(cut.setup.targets.size(), 15u);
+  ASSERT_EQ(cut.reports.size(), schedule.size());
+  for (std::size_t k = 0; k < schedule.size(); ++k) {
+    const int segment = cut.reports[k].target;
+    EXPECT_EQ(cut.target_of[static_cast<std::size_t>(segment)], schedule[k].target);
+    const std::string& name = cut.setup.targets[static_cast<std::size_t>(segment)].name;
+    const long window = static_cast<long>(std::floor(schedule[k].time_s / 50.0));
+    EXPECT_EQ(name, truth.targets[static_cast<std::size_t>(schedule[k].target)].name + "#" +
+                        std::to_string(window));
+    EXPECT_EQ(cut.reports[k].value, schedule[k].value);
+  }
+  // The reference reports the segments of its targets.
+  EXPECT_EQ(cut.setup.references[0].targets.size(), 10u);
+}
+
+// A segment as long as the run is the one model: the same biases to the bit.
+TEST(TrajectoryMlSegments, OneSegmentIsTheWholeTrack) {
+  const model::RegistrationSetup truth = straight_setup();
+  const auto schedule = sim::report_schedule(truth, 240.0);
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(truth, schedule, 21, 0, 0, reports);
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  TrajectoryMlOptions whole, cut;
+  cut.segment_s = 1000.0;
+  const RegistrationEstimate a = estimate_trajectory_ml(known, reports, whole);
+  const RegistrationEstimate b = estimate_trajectory_ml(known, reports, cut);
+  ASSERT_EQ(a.summary.status, Status::converged);
+  ASSERT_EQ(b.x.size(), 4);
+  EXPECT_EQ(a.x.head(4), b.x);
+  EXPECT_EQ(a.bias_covariance, b.bias_covariance);
+  EXPECT_EQ(a.summary.fit.degrees_of_freedom, b.summary.fit.degrees_of_freedom);
+}
+
+// Short segments of a straight track: every segment's own motion costs
+// information (wider sigmas), but the estimate stays within 4 of them over
+// trials and the fit passes its test.
+TEST(TrajectoryMlSegments, ShortSegmentsFindTheBiasesAtWiderSigmas) {
+  const model::RegistrationSetup truth = straight_setup();
+  const auto schedule = sim::report_schedule(truth, 240.0);
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  const Eigen::Vector4d beta(truth.radars[0].biases[0], truth.radars[0].biases[1],
+                             truth.radars[1].biases[0], truth.radars[1].biases[1]);
+  TrajectoryMlOptions whole, cut;
+  cut.segment_s = 40.0;
+  int converged = 0;
+  double nees = 0.0;
+  constexpr int kTrials = 30;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    std::vector<model::Report> reports(schedule.size());
+    sim::generate_reports(truth, schedule, 22, 0, static_cast<std::uint64_t>(trial), reports);
+    const RegistrationEstimate a = estimate_trajectory_ml(known, reports, whole);
+    const RegistrationEstimate b = estimate_trajectory_ml(known, reports, cut);
+    converged += b.summary.status == Status::converged ? 1 : 0;
+    ASSERT_EQ(b.bias_covariance.rows(), 4);
+    const Eigen::Vector4d error = b.x - beta;
+    nees += error.dot(b.bias_covariance.ldlt().solve(error)) / kTrials;
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_GE(b.bias_covariance(i, i), a.bias_covariance(i, i) * (1.0 - 1e-9)) << i;
+      EXPECT_LT(std::abs(error[i]), 4.0 * std::sqrt(b.bias_covariance(i, i))) << trial << " " << i;
+    }
+  }
+  // Most fits pass G8 at its 1 % level; the mean NEES of 4 dimensions over 30
+  // trials has a standard deviation sqrt(8 / 30) = 0.52.
+  EXPECT_GE(converged, kTrials - 3);
+  EXPECT_NEAR(nees, 4.0, 4 * 0.52);
+}
+
+}  // namespace
+}  // namespace biasreg::est
