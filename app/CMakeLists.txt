@@ -19,6 +19,7 @@ add_library(biasreg_app
   io/recording.cpp
   io/observation_csv.cpp
   io/report_csv.cpp
+  io/trajectory_csv.cpp
   io/run_output.cpp
   io/staged_directory.cpp
   run/blocked_run.cpp

@@ -92,10 +92,11 @@ std::vector<UnobservableDirection> unobservable_directions(const model::Registra
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(C);
   for (Eigen::Index k = 0; k < n; ++k) {
     if (eigen.eigenvalues()[k] >= threshold) break;  // ascending
-    // A direction of one target's motion alone (a target seen too briefly
-    // to fix all of its parameters, T1-T4) leaves the biases as they are:
-    // the solvers take a generalized inverse of its block.
-    if (eigen.eigenvectors().col(k).head(nb).norm() < 1e-3) continue;
+    // A direction of the targets' motion (a target seen too briefly to fix
+    // all of its parameters, T1-T6), with less than 1 % of its weight on the
+    // biases, leaves the biases as they are: the solvers take a generalized
+    // inverse of such a block.
+    if (eigen.eigenvectors().col(k).head(nb).norm() < 0.1) continue;
     const Eigen::VectorXd v = eigen.eigenvectors().col(k).cwiseAbs();
     std::vector<int> order(static_cast<std::size_t>(n));
     std::iota(order.begin(), order.end(), 0);

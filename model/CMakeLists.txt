@@ -1,4 +1,4 @@
-add_library(biasreg_model earth.cpp earth_radar_model.cpp motion_model.cpp radar_model.cpp registration_setup.cpp
+add_library(biasreg_model earth.cpp earth_radar_model.cpp motion_model.cpp radar_model.cpp registration_setup.cpp replay_track.cpp
                           sensor_model.cpp)
 add_library(biasreg::model ALIAS biasreg_model)
 target_include_directories(biasreg_model PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>

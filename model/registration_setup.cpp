@@ -1,7 +1,9 @@
 #include "model/registration_setup.hpp"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace biasreg::model {
@@ -114,15 +116,20 @@ std::vector<Report> sorted_by_stamp(std::span<const Report> reports) {
 }
 
 Segmentation segmented(const RegistrationSetup& setup, std::span<const Report> reports,
-                       double segment_s) {
+                       double segment_s, bool replayed_only) {
   Segmentation out;
   out.setup = setup;
   out.setup.targets.clear();
   // The segments in target, then time order: the layout does not depend on
   // the reports' order.
   std::vector<std::vector<long>> segments(setup.targets.size());
-  auto k_of = [segment_s](double t) { return static_cast<long>(std::floor(t / segment_s)); };
-  for (const Report& r : reports) segments[static_cast<std::size_t>(r.target)].push_back(k_of(r.time_s));
+  auto cut = [&](int target) {
+    return !replayed_only || setup.targets[static_cast<std::size_t>(target)].replay != nullptr;
+  };
+  auto k_of = [&](const Report& r) {
+    return cut(r.target) ? static_cast<long>(std::floor(r.time_s / segment_s)) : 0L;
+  };
+  for (const Report& r : reports) segments[static_cast<std::size_t>(r.target)].push_back(k_of(r));
   std::vector<std::vector<std::pair<long, int>>> index(setup.targets.size());
   for (std::size_t j = 0; j < segments.size(); ++j) {
     std::vector<long>& ks = segments[j];
@@ -130,9 +137,11 @@ Segmentation segmented(const RegistrationSetup& setup, std::span<const Report> r
     ks.erase(std::unique(ks.begin(), ks.end()), ks.end());
     for (const long k : ks) {
       TargetSetup t = setup.targets[j];
-      const std::string number = std::to_string(k);
-      t.name.push_back('#');
-      t.name.append(number);
+      if (cut(static_cast<int>(j))) {
+        const std::string number = std::to_string(k);
+        t.name.push_back('#');
+        t.name.append(number);
+      }
       index[j].emplace_back(k, static_cast<int>(out.setup.targets.size()));
       out.setup.targets.push_back(std::move(t));
       out.target_of.push_back(static_cast<int>(j));
@@ -148,8 +157,51 @@ Segmentation segmented(const RegistrationSetup& setup, std::span<const Report> r
   out.reports.assign(reports.begin(), reports.end());
   for (Report& r : out.reports) {
     const auto& of_target = index[static_cast<std::size_t>(r.target)];
-    const long k = k_of(r.time_s);
+    const long k = k_of(r);
     r.target = std::lower_bound(of_target.begin(), of_target.end(), std::make_pair(k, -1))->second;
+  }
+  return out;
+}
+
+TruthMotion truth_motion(const WorldSetup& world, const TargetSetup& target, double time_s) {
+  if (!target.replay) return {target.kind, target.theta};
+  Eigen::Vector3d p, v;
+  target.replay->state(time_s, p, v);
+  const EarthFrame frame = world.frame();
+  const Geodetic g = geodetic_of(p);
+  const Eigen::Vector2d xy = frame.plane_of(g.lat_deg, g.lon_deg);
+  Eigen::Matrix3d J;  // d ECEF / d (x, y, h)
+  frame.ecef_at(xy, g.height_m, &J);
+  const Eigen::Vector3d rate = J.partialPivLu().solve(v);  // (vx, vy, climb)
+  TruthMotion m{MotionKind::constant_velocity, MotionParameters::Zero()};
+  m.theta << xy.x() - rate.x() * time_s, xy.y() - rate.y() * time_s, rate.x(), rate.y(),
+      g.height_m - rate.z() * time_s, rate.z(), 0.0;
+  return m;
+}
+
+Segmentation linearized_truth(const RegistrationSetup& truth, std::span<const Report> reports) {
+  const bool replayed = std::any_of(truth.targets.begin(), truth.targets.end(),
+                                    [](const TargetSetup& t) { return t.replay != nullptr; });
+  if (!replayed) {
+    Segmentation same{truth, {reports.begin(), reports.end()}, {}};
+    for (std::size_t j = 0; j < truth.targets.size(); ++j) same.target_of.push_back(static_cast<int>(j));
+    return same;
+  }
+  Segmentation out = segmented(truth, reports, kBoundSegment_s, true);
+  std::vector<double> first(out.setup.targets.size(), std::numeric_limits<double>::infinity());
+  std::vector<double> last(out.setup.targets.size(), -std::numeric_limits<double>::infinity());
+  for (const Report& r : out.reports) {
+    const auto j = static_cast<std::size_t>(r.target);
+    first[j] = std::min(first[j], r.time_s);
+    last[j] = std::max(last[j], r.time_s);
+  }
+  for (std::size_t j = 0; j < out.setup.targets.size(); ++j) {
+    TargetSetup& t = out.setup.targets[j];
+    if (!t.replay) continue;
+    const TruthMotion m = truth_motion(truth.world, t, 0.5 * (first[j] + last[j]));
+    t.kind = m.kind;
+    t.theta = m.theta;
+    t.replay = nullptr;
   }
   return out;
 }

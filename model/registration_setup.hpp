@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "model/earth.hpp"
 #include "model/motion_model.hpp"
 #include "model/radar_model.hpp"
+#include "model/replay_track.hpp"
 #include "model/sensor_model.hpp"
 
 namespace biasreg::model {
@@ -110,7 +112,19 @@ struct TargetSetup {
   double start_s = -std::numeric_limits<double>::infinity();
   double end_s = std::numeric_limits<double>::infinity();
   bool exists_at(double time_s) const { return time_s >= start_s && time_s <= end_s; }
+  /// Simulation (docs/DESIGN.md T6): a recorded flight path as the truth, on
+  /// the earth; `kind` is then the estimators' model of it and `theta` unused.
+  std::shared_ptr<const ReplayTrack> replay = nullptr;
 };
+
+/// A target's true motion about a time: its own, or for a replayed target
+/// the constant-velocity motion (parameters at t = 0, on the earth with its
+/// height and climb) through its recorded state at that time.
+struct TruthMotion {
+  MotionKind kind;
+  MotionParameters theta;
+};
+TruthMotion truth_motion(const WorldSetup& world, const TargetSetup& target, double time_s);
 
 struct Report;
 /// The reports in stamp order, radars before references at one stamp, then by
@@ -170,8 +184,17 @@ struct Segmentation {
   std::vector<Report> reports;
   std::vector<int> target_of;  ///< by segment: its target in the setup cut
 };
+/// With `replayed_only`, only the replayed targets are cut (the others are
+/// one segment each, named as they are).
 Segmentation segmented(const RegistrationSetup& setup, std::span<const Report> reports,
-                       double segment_s);
+                       double segment_s, bool replayed_only = false);
+
+/// docs/DESIGN.md T6: the truth as the bound (G4) and G5 see it: each
+/// replayed target cut into constant-velocity segments of kBoundSegment_s,
+/// each through the recorded state at the middle of its reports' stamps; a
+/// setup without replayed targets as it is.
+inline constexpr double kBoundSegment_s = 60.0;
+Segmentation linearized_truth(const RegistrationSetup& truth, std::span<const Report> reports);
 
 /// One estimated bias.
 struct BiasParameter {

@@ -542,13 +542,14 @@ py::dict simulate_general(const app::GeneralConfig& c, std::size_t scenario, lon
   for (py::ssize_t k = 0; k < n; ++k) {
     const model::Report& r = reports[static_cast<std::size_t>(k)];
     const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
-    const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, r.time_s);
+    const model::TruthMotion m = model::truth_motion(truth.world, target, r.time_s);  // T6
+    const Eigen::Vector2d p = model::motion_position(m.kind, m.theta, r.time_s);
     xy(k, 0) = p.x();
     xy(k, 1) = p.y();
   }
   const model::ParameterLayout layout(truth);
   const Eigen::VectorXd beta = layout.pack(truth).head(layout.bias_count());
-  const std::vector<std::size_t> prefix = app::evaluation_prefixes(c, schedule);
+  const std::vector<std::size_t> prefix = app::evaluation_prefixes(c, reports);  // those kept
   const auto evaluations = static_cast<py::ssize_t>(prefix.size());
   Array times(evaluations);
   py::array_t<std::int64_t> counts(evaluations);

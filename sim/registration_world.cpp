@@ -34,7 +34,9 @@ std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth
   auto add = [&](int sensor, int target, double t, const model::RadarBiases& biases) {
     const model::SensorModel& model = sensors[sensor];
     const model::TargetSetup& setup = truth.targets[static_cast<std::size_t>(target)];
-    model::Measurement z = model.predict(setup.kind, setup.theta, t, biases);  // DESIGN G1, G2
+    // A replayed target (T6) through its state at the measured time.
+    const model::TruthMotion m = model::truth_motion(truth.world, setup, t - biases[3]);
+    model::Measurement z = model.predict(m.kind, m.theta, t, biases);  // DESIGN G1, G2
     model.noise().wrap(z);
     reports.push_back({t, sensor, target, z});
   };

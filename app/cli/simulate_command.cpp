@@ -214,12 +214,12 @@ std::string truth_csv(const model::RegistrationSetup& truth,
                    : 0.0;
     const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
     const double t = r.time_s - tau;
-    const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, t);
+    const model::TruthMotion m = model::truth_motion(truth.world, target, t);  // T6
+    const Eigen::Vector2d p = model::motion_position(m.kind, m.theta, t);
     if (earth) {  // DESIGN A2: the track's point at the height h0 + climb t
-      const int n = model::parameter_count(target.kind);
-      const double climb =
-          target.kind == model::MotionKind::stationary ? 0.0 : target.theta[n + 1];
-      const model::Geodetic g = frame.geodetic_at(p, target.theta[n] + climb * t);
+      const int n = model::parameter_count(m.kind);
+      const double climb = m.kind == model::MotionKind::stationary ? 0.0 : m.theta[n + 1];
+      const model::Geodetic g = frame.geodetic_at(p, m.theta[n] + climb * t);
       csv += fmt::format("{},{},{},{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor),
                          target.name, num(g.lat_deg), num(g.lon_deg), num(g.height_m));
       continue;

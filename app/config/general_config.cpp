@@ -5,6 +5,7 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -15,6 +16,7 @@
 #include "app/config/toml_path.hpp"
 #include "app/config/toml_reader.hpp"
 #include "app/io/input_error.hpp"
+#include "app/io/trajectory_csv.hpp"
 #include "estimators/flat_earth.hpp"
 #include "estimators/registration_bound.hpp"
 #include "sim/coverage.hpp"
@@ -94,15 +96,75 @@ void read_lifetime(TableReader& t, const toml::table& table, model::TargetSetup&
   }
 }
 
+// docs/DESIGN.md T6: `motion = "replay"`, a recorded flight path from
+// `trajectory_csv` (relative to the config's folder), the run's t = 0 at the
+// trace's time `replay_offset_s` (0), moved so that its first fix is at
+// `replay_origin_deg` when given (on the centre's plane); altitude_ft taken
+// as the height above the ellipsoid.  The estimators model it as
+// constant-velocity.
+void read_replay(TableReader& t, const model::WorldSetup& world, const std::string& path,
+                 model::TargetSetup& target) {
+  if (!world.earth) t.fail("motion", "a replayed path is on the earth: it needs [world] frame = \"wgs84\"");
+  const std::optional<std::string> file = t.string("trajectory_csv");
+  if (!file) t.fail("trajectory_csv", "missing (required for motion = \"replay\")");
+  std::filesystem::path csv = *file;
+  if (csv.is_relative()) csv = std::filesystem::path(path).parent_path() / csv;
+  const double offset = t.number("replay_offset_s", 0.0);
+  const std::optional<Eigen::Vector2d> origin = t.vector2("replay_origin_deg");
+  if (origin && (!(std::abs(origin->x()) <= 90.0) || !(std::abs(origin->y()) <= 180.0))) {
+    t.fail("replay_origin_deg", "latitude must be in [-90, 90] and longitude in [-180, 180] degrees");
+  }
+  const std::vector<TrajectoryFix> fixes = read_trajectory_csv(csv.string());
+  const model::EarthFrame frame = world.frame();
+  Eigen::Vector2d shift = Eigen::Vector2d::Zero();
+  if (origin) {
+    shift = frame.plane_of(origin->x(), origin->y()) -
+            frame.plane_of(fixes.front().lat_deg, fixes.front().lon_deg);
+  }
+  std::vector<model::ReplayTrack::Fix> track;
+  for (const TrajectoryFix& f : fixes) {
+    model::Geodetic g{f.lat_deg, f.lon_deg, f.altitude_ft * 0.3048};
+    if (origin) {
+      const model::Geodetic moved =
+          frame.geodetic_at(frame.plane_of(f.lat_deg, f.lon_deg) + shift, g.height_m);
+      g.lat_deg = moved.lat_deg;
+      g.lon_deg = moved.lon_deg;
+    }
+    track.push_back({f.time_s - offset, g});
+  }
+  target.kind = model::MotionKind::constant_velocity;
+  target.replay = std::make_shared<const model::ReplayTrack>(track);
+}
+
+// A replayed target exists only while its trace has fixes.
+void clip_to_replay(TableReader& t, model::TargetSetup& target) {
+  target.start_s = std::max(target.start_s, target.replay->start_s());
+  target.end_s = std::min(target.end_s, target.replay->end_s());
+  if (!(target.start_s < target.end_s)) {
+    t.fail("start_s", fmt::format("the trace covers [{}, {}] s of the run: nothing of it is left",
+                                  target.replay->start_s(), target.replay->end_s()));
+  }
+}
+
 // A target's motion.  On the earth (DESIGN A2, A7) its track is on the
 // centre's plane (east, north), a constant turn's heading clockwise from
 // north and its turn rate positive to the right, in degrees, then its
 // height and climb; in the plane a heading is counter-clockwise from +x.
-model::TargetSetup read_target(TableReader& t, const toml::table& table, bool earth) {
+model::TargetSetup read_target(TableReader& t, const toml::table& table,
+                               const model::WorldSetup& world, const std::string& path) {
+  const bool earth = world.earth;
   model::TargetSetup target;
   target.name = t.required_string("name");
   if (!valid_name(target.name)) t.fail("name", kNameRule);
   const std::string motion = t.required_string("motion");
+  if (motion == "replay") {
+    read_replay(t, world, path, target);
+    read_address(t, earth, target);
+    read_lifetime(t, table, target);
+    clip_to_replay(t, target);
+    t.finish();
+    return target;
+  }
   if (!model::parse_motion_kind(motion, target.kind)) {
     t.fail("motion", fmt::format("unknown motion '{}' (expected {})", motion, kMotions));
   }
@@ -631,7 +693,7 @@ void read_scenarios(const std::string& path, const toml::table& root, GeneralCon
     std::map<std::int32_t, std::string> addresses;
     for (std::size_t j = 0; j < targets.size(); ++j) {
       TableReader tt(path, *targets[j], fmt::format("scenario[{}].target[{}].", s, j));
-      scenario.targets.push_back(read_target(tt, *targets[j], config.world.earth));
+      scenario.targets.push_back(read_target(tt, *targets[j], config.world, path));
       const model::TargetSetup& target = scenario.targets.back();
       if (!target_names.insert(target.name).second) {
         tt.fail("name", fmt::format("duplicate target name '{}'", target.name));
@@ -727,7 +789,7 @@ void check_earth_heights(const std::string& path, const GeneralConfig& config, s
                          const model::RegistrationSetup& truth) {
   for (std::size_t j = 0; j < truth.targets.size(); ++j) {
     const model::TargetSetup& target = truth.targets[j];
-    if (target.kind == model::MotionKind::stationary) continue;
+    if (target.kind == model::MotionKind::stationary || target.replay) continue;
     const int n = model::parameter_count(target.kind);
     const double end = target.theta[n] + target.theta[n + 1] * config.duration_s;
     if (!(end >= -1000.0 && end <= 1e5)) {
@@ -762,9 +824,10 @@ double earth_slant_range(const std::string& path, const GeneralConfig& config, s
                                     "(at most 1e7 m)",
                                     track.norm()));
   }
-  const int n = model::parameter_count(target.kind);
-  const double climb = target.kind == model::MotionKind::stationary ? 0.0 : target.theta[n + 1];
-  const double height = target.theta[n] + climb * t;  // at the measured time
+  const model::TruthMotion m = model::truth_motion(truth.world, target, t);  // T6
+  const int n = model::parameter_count(m.kind);
+  const double climb = m.kind == model::MotionKind::stationary ? 0.0 : m.theta[n + 1];
+  const double height = m.theta[n] + climb * t;  // at the measured time
   if (!(height >= -1000.0 && height <= 1e5)) {
     fail(".climb_mps", fmt::format("its height when radar '{}' measures it is {} m (heights must "
                                    "stay in [-1000, 100000] m)",
@@ -817,7 +880,8 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
     const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
     const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(i)];
     const double t = r.time_s - radar.biases[3];
-    const Eigen::Vector2d track = model::motion_position(target.kind, target.theta, t);
+    const model::TruthMotion m = model::truth_motion(truth.world, target, t);  // T6
+    const Eigen::Vector2d track = model::motion_position(m.kind, m.theta, t);
     double range = (track - radar.site_m).norm();
     if (truth.world.earth) {
       range = earth_slant_range(path, config, s, truth, frame, sites[static_cast<std::size_t>(i)],
@@ -879,9 +943,10 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
   // DESIGN G5 at the last evaluation: a radar that reports late is observable
   // there, and its earlier evaluations have no value.
   const double last = config.evaluation_time(config.evaluations());
-  const auto schedule = sim::report_schedule(truth, last);
+  const model::Segmentation linear =
+      model::linearized_truth(truth, sim::report_schedule(truth, last));  // T6
   int radar = 0;
-  const std::string problem = observability_problem(truth, schedule, radar);
+  const std::string problem = observability_problem(linear.setup, linear.reports, radar);
   if (!problem.empty() && radar < 0) {
     throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
                      fmt::format("{} (scenario '{}', last estimate at t = {} s)", problem,

@@ -534,13 +534,16 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
     result.reports = w.schedule.size();
     const int biases = parameters.bias_count(), evaluations = config.evaluations();
     scenario->biases = biases;
-    est::RegistrationBoundAccumulator bound_so_far(w.truth);  // DESIGN G4, report by report
+    // DESIGN G4, report by report, on the truth a bound can see (T6: a
+    // replayed target as constant-velocity segments through its states).
+    const model::Segmentation linear = model::linearized_truth(w.truth, w.schedule);
+    est::RegistrationBoundAccumulator bound_so_far(linear.setup);
     std::size_t bounded = 0;
     w.prefix = evaluation_prefixes(config, w.schedule);
     for (int k = 1; k <= evaluations; ++k) {
       result.times_s.push_back(config.evaluation_time(k));
       for (; bounded < w.prefix[static_cast<std::size_t>(k - 1)]; ++bounded) {
-        bound_so_far.add(w.schedule[bounded]);
+        bound_so_far.add(linear.reports[bounded]);
       }
       const Eigen::MatrixXd bound = bound_so_far.bound();
       result.bound_variance.push_back(
@@ -549,11 +552,12 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
               : Eigen::VectorXd::Constant(biases, std::numeric_limits<double>::infinity()));
     }
     // DESIGN G9 at the last evaluation (G5's refusals were made at load).
-    const std::span<const model::Report> all(w.schedule.data(), w.prefix.back());
+    const std::span<const model::Report> all(linear.reports.data(), w.prefix.back());
+    const model::ParameterLayout linear_parameters(linear.setup);
     for (const est::UnobservableDirection& d :
-         est::unobservable_directions(w.truth, all, kWeakEigenvalue)) {
+         est::unobservable_directions(linear.setup, all, kWeakEigenvalue)) {
       WeakDirection weak{d.eigenvalue, {}};
-      for (int i : d.parameters) weak.parameters.push_back(parameters.name(i));
+      for (int i : d.parameters) weak.parameters.push_back(linear_parameters.name(i));
       result.weak.push_back(std::move(weak));
     }
     w.weak = !result.weak.empty();

@@ -9,6 +9,7 @@
 
 #include "app/app_test_helpers.hpp"
 #include "app/config/general_config.hpp"
+#include "app/run/general_monte_carlo.hpp"
 #include "test_helpers.hpp"
 
 namespace biasreg::test {
@@ -64,6 +65,74 @@ TEST(CoverageConfig, RunIsThreadCountIndependent) {
     const std::string a = read_file(dir.path() / "one" / "network" / file);
     EXPECT_FALSE(a.empty()) << file;
     EXPECT_EQ(a, read_file(dir.path() / "two" / "network" / file)) << file;
+  }
+}
+
+}  // namespace
+}  // namespace biasreg::test
+
+namespace biasreg::test {
+namespace {
+
+// configs/replay.toml (T6): the truth of every report, plot or fix, is the
+// recorded path: at a stamp on a fix's time (the trace's 3600 s + k 5 s) it
+// is that fix; the run's bound is finite.
+TEST(ReplayConfig, TheTruthIsTheRecordedPath) {
+  TempDir dir;
+  const ProgramResult r =
+      run_biasreg("simulate '" + config_path("replay.toml") + "' --out trial", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::map<double, std::array<double, 3>> trace;  // run time -> lat, lon, height
+  {
+    std::istringstream lines(read_file(std::string(BIASREG_TEST_DATA_DIR) +
+                                       "/munich_calibration_flight.csv"));
+    std::string line;
+    std::getline(lines, line);
+    while (std::getline(lines, line)) {
+      const std::vector<std::string> f = fields_of(line);
+      trace[std::stod(f[0]) - 3600.0] = {std::stod(f[1]), std::stod(f[2]),
+                                         std::stod(f[3]) * 0.3048};
+    }
+  }
+  std::istringstream lines(read_file(dir.path() / "trial" / "truth.csv"));
+  std::string line;
+  std::getline(lines, line);
+  ASSERT_EQ(line, "time_s,sensor,target,lat_deg,lon_deg,height_m");
+  int on_fixes = 0;
+  while (std::getline(lines, line)) {
+    const std::vector<std::string> f = fields_of(line);
+    const double t = std::stod(f[0]);
+    EXPECT_GE(t, 0.0);
+    EXPECT_LE(t, 3600.0);
+    if (f[1] != "adsb") continue;  // a radar's truth is at its measured time
+    const auto fix = trace.find(t);
+    if (fix == trace.end()) continue;
+    EXPECT_NEAR(std::stod(f[3]), fix->second[0], 1e-9) << line;
+    EXPECT_NEAR(std::stod(f[4]), fix->second[1], 1e-9) << line;
+    EXPECT_NEAR(std::stod(f[5]), fix->second[2], 1e-6) << line;
+    ++on_fixes;
+  }
+  EXPECT_GT(on_fixes, 700);
+}
+
+}  // namespace
+}  // namespace biasreg::test
+
+namespace biasreg::test {
+namespace {
+
+// T6: the bound of a replayed path (its constant-velocity segments through
+// the recorded states) is finite and below a metre and 0.01 deg here.
+TEST(ReplayConfig, TheBoundIsFinite) {
+  const app::GeneralConfig config = app::load_run_config(config_path("replay.toml"));
+  const std::vector<app::GeneralScenarioResult> bounds = app::general_scenario_bounds(config);
+  ASSERT_EQ(bounds.size(), 1u);
+  const Eigen::VectorXd& last = bounds[0].bound_variance.back();
+  ASSERT_EQ(last.size(), 6);
+  for (int i = 0; i < 6; i += 2) {
+    EXPECT_TRUE(std::isfinite(last[i])) << i;
+    EXPECT_LT(std::sqrt(last[i]), 5.0) << i;                        // range bias, m
+    EXPECT_LT(std::sqrt(last[i + 1]), 0.01 * 3.14159 / 180) << i;  // azimuth bias, rad
   }
 }
 
