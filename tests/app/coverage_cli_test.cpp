@@ -138,3 +138,55 @@ TEST(ReplayConfig, TheBoundIsFinite) {
 
 }  // namespace
 }  // namespace biasreg::test
+
+namespace biasreg::test {
+namespace {
+
+// A replayed trace that cannot be read: one message naming the file, line
+// and column (or the config's field), exit status 2, nothing written.
+TEST(ReplayConfig, BadTracesAreRefusedWithTheirPlace) {
+  TempDir dir;
+  std::string config = read_file(config_path("replay.toml"));
+  const std::string relative = "../tests/data/munich_calibration_flight.csv";
+  ASSERT_NE(config.find(relative), std::string::npos);
+  struct Case {
+    std::string csv, expect, plane;
+  };
+  const std::vector<Case> cases = {
+      {"", "cannot open the file", ""},
+      {"time_s,lat_deg,lon_deg,altitude_ft\n0,48.3,11.7,3000\n5,48.31,11.71,3000\n5,48.32,11.72,3000\n",
+       "trace.csv:4: field 'time_s': must increase", ""},
+      {"time_s,lat_deg,lon_deg\n0,48.3,11.7\n5,48.31,11.71\n", "field 'altitude_ft': missing column",
+       ""},
+      {"time_s,lat_deg,lon_deg,altitude_ft\n0,48.3,11.7,3000\n5,north,11.71,3000\n",
+       "trace.csv:3: field 'lat_deg'", ""},
+      {"time_s,lat_deg,lon_deg,altitude_ft\n0,48.3,11.7,3000\n5,48.31,11.71,3000\n",
+       "field 'scenario[0].target[0].motion'", "plane"},
+  };
+  int n = 0;
+  for (const Case& c : cases) {
+    const std::string name = "trace" + std::to_string(n++);
+    std::filesystem::create_directories(dir.path() / name);
+    if (!c.csv.empty()) dir.write(name + "/trace.csv", c.csv);
+    std::string text = config;
+    text.replace(text.find(relative), relative.size(), "trace.csv");
+    if (!c.plane.empty()) {
+      // The plane has no geodetic path to replay.
+      text = "[run]\ntrials = 2\nduration_s = 10.0\nreport_period_s = 10.0\n"
+             "[[radar]]\nname = \"r\"\nsite_m = [0.0, 0.0]\nscan_period_s = 1.0\n"
+             "sigma_range_m = 10.0\nsigma_bearing_rad = 0.001\n"
+             "[[reference]]\nname = \"g\"\nperiod_s = 1.0\nsigma_m = 5.0\n"
+             "[[scenario]]\nname = \"s\"\n[[scenario.target]]\nname = \"t\"\nmotion = \"replay\"\n"
+             "trajectory_csv = \"trace.csv\"\n"
+             "[[estimator]]\nname = \"ml\"\nkind = \"trajectory-ml\"\n";
+    }
+    dir.write(name + "/replay.toml", text);
+    const ProgramResult r = run_biasreg("run " + name + "/replay.toml --out " + name + "/out", dir);
+    EXPECT_EQ(r.status, 2) << name << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << name << ": " << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / name / "out")) << name;
+  }
+}
+
+}  // namespace
+}  // namespace biasreg::test
