@@ -212,6 +212,20 @@ void RegistrationProblem::dense(const ArrowheadSystem& system, Eigen::MatrixXd& 
 
 namespace {
 
+// Whether a block's LDLT has every pivot above 1e-9 of its column's
+// diagonal: D_i / V_ii is the squared sine of the angle between column i
+// (in pivot order) and the span of the ones before it, a measure the units
+// of the parameters do not change.  Below it the block is taken as singular
+// (G5's threshold) and solved by its generalized inverse.
+bool well_posed(const Eigen::LDLT<TargetMatrix>& block, const TargetMatrix& V) {
+  const TargetVector diagonal = block.transpositionsP() * TargetVector(V.diagonal());
+  const TargetVector& D = block.vectorD();
+  for (Eigen::Index i = 0; i < D.size(); ++i) {
+    if (!(D[i] > 1e-9 * diagonal[i]) || !(diagonal[i] > 0.0)) return false;
+  }
+  return true;
+}
+
 // A generalized inverse G of a positive semi-definite block (V G V = V): on
 // its unit-diagonal scaling, the eigenvalues below 1e-9 of the largest (G5's
 // threshold) are taken as 0.  The number of them, or -1 for a block that is
@@ -264,7 +278,7 @@ bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout
     if (damping > 0.0) work.damped.diagonal() += damping * system.target_target[j].diagonal();
     Eigen::LDLT<TargetMatrix>& block = work.blocks[j];
     block.compute(work.damped);
-    if (block.info() != Eigen::Success || !(block.vectorD().minCoeff() > 0.0)) {
+    if (block.info() != Eigen::Success || !well_posed(block, work.damped)) {
       // A target its reports leave partly undetermined (seen briefly, T1-T4).
       const int lost = generalized_inverse(work.damped, work.generalized[j]);
       if (lost < 0) return false;

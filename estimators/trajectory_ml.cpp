@@ -693,6 +693,9 @@ std::unique_ptr<ConfiguredEstimator> configure_trajectory_ml(OptionReader& reade
   o.solver = read_solver_options(reader, o.solver, false);
   o.loss = read_loss_options(reader);
   o.segment_s = reader.non_negative("segment_s", 0.0);
+  if (o.segment_s > 0.0 && !(o.segment_s >= 1.0 && o.segment_s <= 1e7)) {
+    reader.fail("segment_s", "must be 0 (one motion a track) or in [1, 1e7] s");
+  }
   return std::make_unique<ConfiguredTrajectoryMl>(o);
 }
 

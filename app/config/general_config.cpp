@@ -10,6 +10,7 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <stdexcept>
 
 #include "app/config/observability.hpp"
 #include "app/config/option_readers.hpp"
@@ -133,7 +134,12 @@ void read_replay(TableReader& t, const model::WorldSetup& world, const std::stri
     track.push_back({f.time_s - offset, g});
   }
   target.kind = model::MotionKind::constant_velocity;
-  target.replay = std::make_shared<const model::ReplayTrack>(track);
+  try {
+    target.replay = std::make_shared<const model::ReplayTrack>(track);
+  } catch (const std::invalid_argument& e) {  // times equal once offset
+    t.fail("replay_offset_s", fmt::format("{}: {} (in {})", e.what(),
+                                          "the trace's times less the offset", csv.string()));
+  }
 }
 
 // A replayed target exists only while its trace has fixes.
@@ -918,6 +924,18 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
   }
   // The paper's estimators only where their model holds.
   const auto full = sim::report_schedule(truth, config.duration_s);
+  // A target nothing reports in the run (its lifetime or trace outside it, or
+  // never in coverage without a reference) is a mistake in the config.
+  std::vector<char> reported(truth.targets.size(), 0);
+  for (const model::Report& r : full) reported[static_cast<std::size_t>(r.target)] = 1;
+  for (std::size_t j = 0; j < truth.targets.size(); ++j) {
+    if (reported[j] != 0) continue;
+    throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target[{}]", s, j),
+                     fmt::format("target '{}' has no report in [0, {}] s: its lifetime{} lies "
+                                 "outside the run, or no radar sees it and no reference reports it",
+                                 truth.targets[j].name, config.duration_s,
+                                 truth.targets[j].replay ? " (its trace's times)" : ""));
+  }
   for (std::size_t e = 0; e < config.estimators.size(); ++e) {
     const GeneralEstimatorSpec& spec = config.estimators[e];
     if (!spec.paired) {

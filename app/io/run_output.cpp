@@ -286,7 +286,8 @@ nlohmann::ordered_json radars_json(const GeneralConfig& config) {
   return radars;
 }
 
-// Each target's path, sampled 200 times over the run (the figures' map).
+// Each target's path, sampled 200 times over the run while it exists (the
+// figures' map; a replayed one on its recorded path, T6).
 void write_geometry(const std::filesystem::path& sdir, const GeneralConfig& config,
                     const GeneralScenarioResult& s) {
   std::string geometry = "time_s,target,x_m,y_m\n";
@@ -294,7 +295,9 @@ void write_geometry(const std::filesystem::path& sdir, const GeneralConfig& conf
   for (const model::TargetSetup& target : s.truth.targets) {
     for (int i = 0; i <= kSamples; ++i) {
       const double t = config.duration_s * i / kSamples;
-      const Eigen::Vector2d p = model::motion_position(target.kind, target.theta, t);
+      if (!target.exists_at(t)) continue;
+      const model::TruthMotion m = model::truth_motion(s.truth.world, target, t);
+      const Eigen::Vector2d p = model::motion_position(m.kind, m.theta, t);
       geometry += fmt::format("{},{},{},{}\n", num(t), target.name, num(p.x()), num(p.y()));
     }
   }

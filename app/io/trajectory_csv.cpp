@@ -72,9 +72,13 @@ std::vector<TrajectoryFix> read_trajectory_csv(const std::string& path) {
     if (!(v[3] >= -3000.0 && v[3] <= 3e5)) {
       throw InputError(path, lines.number(), "altitude_ft", "must be in [-3000, 300000] ft");
     }
-    if (!fixes.empty() && !(v[0] > fixes.back().time_s)) {
+    if (!(std::abs(v[0]) <= 1e9)) {
+      throw InputError(path, lines.number(), "time_s", "must be within 1e9 s");
+    }
+    if (!fixes.empty() && !(v[0] >= fixes.back().time_s + 1e-3)) {
       throw InputError(path, lines.number(), "time_s",
-                       fmt::format("must increase (the row before is at {} s)", fixes.back().time_s));
+                       fmt::format("must increase by 1 ms or more (the row before is at {} s)",
+                                   fixes.back().time_s));
     }
     fixes.push_back({v[0], v[1], v[2], v[3]});
   }

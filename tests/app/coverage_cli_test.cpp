@@ -158,6 +158,8 @@ TEST(ReplayConfig, BadTracesAreRefusedWithTheirPlace) {
        "trace.csv:4: field 'time_s': must increase", ""},
       {"time_s,lat_deg,lon_deg\n0,48.3,11.7\n5,48.31,11.71\n", "field 'altitude_ft': missing column",
        ""},
+      {"time_s,lat_deg,lon_deg,altitude_ft\n0,48.3,11.7,3000\n0.0001,48.31,11.71,3000\n",
+       "trace.csv:3: field 'time_s': must increase by 1 ms", ""},
       {"time_s,lat_deg,lon_deg,altitude_ft\n0,48.3,11.7,3000\n5,north,11.71,3000\n",
        "trace.csv:3: field 'lat_deg'", ""},
       {"time_s,lat_deg,lon_deg,altitude_ft\n0,48.3,11.7,3000\n5,48.31,11.71,3000\n",
