@@ -4,7 +4,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <gtest/gtest.h>
+
 #include <cstdlib>
+#include <initializer_list>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -88,6 +91,27 @@ inline std::string untimed_summary(const std::string& json) {
     }
   }
   return doc.dump();
+}
+
+/// `biasreg run CONFIG --trials N` at 1 thread into DIR/one and at `threads`
+/// into DIR/two: the same summary (but its timings) and the same bytes of
+/// each of `files` in the scenario's folder.
+inline void expect_thread_count_independent(const TempDir& dir, const std::string& config,
+                                            int trials, int threads, const std::string& scenario,
+                                            std::initializer_list<const char*> files) {
+  const std::string args =
+      "run '" + config + "' --trials " + std::to_string(trials) + " --out ";
+  const ProgramResult one = run_biasreg(args + "one --threads 1", dir);
+  ASSERT_EQ(one.status, 0) << one.err;
+  const ProgramResult two = run_biasreg(args + "two --threads " + std::to_string(threads), dir);
+  ASSERT_EQ(two.status, 0) << two.err;
+  EXPECT_EQ(untimed_summary(read_file(dir.path() / "one" / "summary.json")),
+            untimed_summary(read_file(dir.path() / "two" / "summary.json")));
+  for (const char* file : files) {
+    const std::string a = read_file(dir.path() / "one" / scenario / file);
+    EXPECT_FALSE(a.empty()) << file;
+    EXPECT_EQ(a, read_file(dir.path() / "two" / scenario / file)) << file;
+  }
 }
 
 /// configs/NAME of the source tree.

@@ -54,18 +54,8 @@ TEST(CoverageConfig, SimulateDetectsItsFractionOfThePlotsInCoverage) {
 
 TEST(CoverageConfig, RunIsThreadCountIndependent) {
   TempDir dir;
-  const std::string args = "run '" + config_path("coverage.toml") + "' --trials 6 --out ";
-  const ProgramResult one = run_biasreg(args + "one --threads 1", dir);
-  ASSERT_EQ(one.status, 0) << one.err;
-  const ProgramResult two = run_biasreg(args + "two --threads 2", dir);
-  ASSERT_EQ(two.status, 0) << two.err;
-  EXPECT_EQ(untimed_summary(read_file(dir.path() / "one" / "summary.json")),
-            untimed_summary(read_file(dir.path() / "two" / "summary.json")));
-  for (const char* file : {"errors.csv", "nees.csv"}) {
-    const std::string a = read_file(dir.path() / "one" / "network" / file);
-    EXPECT_FALSE(a.empty()) << file;
-    EXPECT_EQ(a, read_file(dir.path() / "two" / "network" / file)) << file;
-  }
+  expect_thread_count_independent(dir, config_path("coverage.toml"), 6, 2, "network",
+                                  {"errors.csv", "nees.csv", "geometry.csv"});
 }
 
 }  // namespace

@@ -22,18 +22,9 @@ namespace {
 TEST(GeneralRun, AtcConfigWritesItsOutputs) {
   TempDir dir;
   // 70 trials: more than one block of 64, spread over 1 and 3 threads.
-  const std::string args = "run '" + config_path("atc.toml") + "' --trials 70 --out ";
-  const ProgramResult one = run_biasreg(args + "one --threads 1", dir);
-  ASSERT_EQ(one.status, 0) << one.err;
-  const ProgramResult two = run_biasreg(args + "two --threads 3", dir);
-  ASSERT_EQ(two.status, 0) << two.err;
-  EXPECT_EQ(untimed_summary(read_file(dir.path() / "one" / "summary.json")),
-            untimed_summary(read_file(dir.path() / "two" / "summary.json")));
-  for (const char* file : {"errors.csv", "nees.csv", "geometry.csv"}) {
-    const std::string a = read_file(dir.path() / "one" / "atc" / file);
-    EXPECT_FALSE(a.empty()) << file;
-    EXPECT_EQ(a, read_file(dir.path() / "two" / "atc" / file)) << file;
-  }
+  expect_thread_count_independent(dir, config_path("atc.toml"), 70, 3, "atc",
+                                  {"errors.csv", "nees.csv", "geometry.csv"});
+  if (HasFatalFailure()) return;
   EXPECT_EQ(read_file(dir.path() / "one" / "atc" / "errors.csv").substr(0, 59),
             "time_s,estimator,radar,parameter,rmse,mean_error,crlb_sqrt\n");
   const auto summary = nlohmann::json::parse(read_file(dir.path() / "one" / "summary.json"));
