@@ -40,15 +40,55 @@ Eigen::MatrixXd RegistrationBoundAccumulator::bound() const {
   return bound;
 }
 
+namespace {
+
+// The directions of the largest problems, through the biases' Schur complement.
+std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system,
+                                                   const model::ParameterLayout& layout,
+                                                   double threshold) {
+  const int nb = layout.bias_count();
+  std::vector<UnobservableDirection> found;
+  if (nb == 0) return found;
+  const Eigen::VectorXd diagonal = system.bias_bias.diagonal();
+  const double largest = diagonal.maxCoeff();
+  for (int i = 0; i < nb; ++i) {
+    if (!(diagonal[i] > 1e-300 * std::max(largest, 1.0))) {
+      found.push_back({0.0, {i}, Eigen::VectorXd::Unit(layout.size(), i)});
+    }
+  }
+  if (!found.empty()) return found;
+  ArrowheadWorkspace work;
+  Eigen::VectorXd delta = Eigen::VectorXd::Zero(layout.size());
+  solve_arrowhead(system, layout, 0.0, delta, nullptr, work);  // S, whether or not it is singular
+  const Eigen::VectorXd scale = diagonal.cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd C = scale.asDiagonal() * work.schur * scale.asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(C);
+  for (Eigen::Index k = 0; k < nb; ++k) {
+    if (!(eigen.eigenvalues()[k] < threshold)) break;  // ascending
+    const Eigen::VectorXd v = eigen.eigenvectors().col(k).cwiseAbs();
+    std::vector<int> order(static_cast<std::size_t>(nb));
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return v[a] > v[b]; });
+    UnobservableDirection direction{eigen.eigenvalues()[k], {},
+                                    Eigen::VectorXd::Zero(layout.size())};
+    direction.direction.head(nb) = eigen.eigenvectors().col(k);
+    for (int i : order) {
+      if (v[i] < 0.5 * v[order.front()]) break;
+      direction.parameters.push_back(i);
+    }
+    found.push_back(direction);
+  }
+  return found;
+}
+
+}  // namespace
+
 std::vector<UnobservableDirection> unobservable_directions(const model::RegistrationSetup& setup,
                                                            std::span<const model::Report> reports,
                                                            double threshold) {
   const RegistrationProblem problem(setup, reports);
   ArrowheadSystem system;
   problem.linearize(problem.layout().pack(setup), system);
-  Eigen::MatrixXd H;
-  Eigen::VectorXd g;
-  problem.dense(system, H, g);
   // The unknowns in question: every bias, and the parameters of each target
   // some report is of (one without any, not there or out of coverage, is
   // not an unknown: T1-T4).
@@ -61,6 +101,10 @@ std::vector<UnobservableDirection> unobservable_directions(const model::Registra
     for (int i = 0; i < layout.target_size(static_cast<int>(j)); ++i) kept.push_back(o + i);
   }
   const Eigen::Index n = static_cast<Eigen::Index>(kept.size());
+  if (n > kDenseObservability) return bias_directions(system, layout, threshold);
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  problem.dense(system, H, g);
   Eigen::MatrixXd J(n, n);
   for (Eigen::Index a = 0; a < n; ++a) {
     for (Eigen::Index b = 0; b < n; ++b) {

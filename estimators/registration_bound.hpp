@@ -60,7 +60,13 @@ struct UnobservableDirection {
   Eigen::VectorXd direction;  ///< the unit eigenvector (scaled coordinates)
 };
 
-/// G5 at the setup's values; empty when everything is observable.
+/// G5 at the setup's values; empty when everything is observable.  Beyond
+/// kDenseObservability unknowns (an hour of traffic in segments) the targets
+/// are eliminated first: the directions are those of the biases' Schur
+/// complement S, scaled by the biases' own information to unit diagonal, an
+/// eigenvalue below the threshold a bias direction that no motion of the
+/// targets' makes visible (the direction's target part is left 0).
+inline constexpr int kDenseObservability = 2000;
 std::vector<UnobservableDirection> unobservable_directions(const model::RegistrationSetup& setup,
                                                            std::span<const model::Report> reports,
                                                            double threshold = 1e-9);

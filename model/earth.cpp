@@ -44,6 +44,22 @@ Eigen::Matrix3d enu_axes_in_ecef(double lat_deg, double lon_deg) {
   return rotation_of(M);
 }
 
+GeodesicPoint geodesic_direct(double lat_deg, double lon_deg, double azimuth_deg,
+                              double distance_m) {
+  GeodesicPoint g;
+  GeographicLib::Geodesic::WGS84().Direct(lat_deg, lon_deg, azimuth_deg, distance_m, g.lat_deg,
+                                          g.lon_deg, g.azimuth_deg);
+  return g;
+}
+
+GeodesicLeg geodesic_inverse(double lat1_deg, double lon1_deg, double lat2_deg,
+                             double lon2_deg) {
+  GeodesicLeg leg;
+  GeographicLib::Geodesic::WGS84().Inverse(lat1_deg, lon1_deg, lat2_deg, lon2_deg, leg.distance_m,
+                                           leg.azimuth_deg, leg.arriving_azimuth_deg);
+  return leg;
+}
+
 EarthFrame::EarthFrame(double centre_lat_deg, double centre_lon_deg)
     : lat0_(centre_lat_deg), lon0_(centre_lon_deg) {
   if (!(std::abs(lat0_) <= 90.0) || !(std::abs(lon0_) <= 540.0)) {

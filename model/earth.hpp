@@ -29,6 +29,24 @@ Geodetic geodetic_of(const Eigen::Vector3d& ecef_m);
 /// and longitude, in ECEF (v_ecef = R v_enu).
 Eigen::Matrix3d enu_axes_in_ecef(double lat_deg, double lon_deg);
 
+/// The point at `distance_m` along the geodesic that leaves (lat, lon) at
+/// `azimuth_deg` (clockwise from north), with the geodesic's azimuth there.
+struct GeodesicPoint {
+  double lat_deg = 0.0;
+  double lon_deg = 0.0;
+  double azimuth_deg = 0.0;
+};
+GeodesicPoint geodesic_direct(double lat_deg, double lon_deg, double azimuth_deg,
+                              double distance_m);
+/// The geodesic from one point to another: its length (m) and its azimuths
+/// at the first and at the second point.
+struct GeodesicLeg {
+  double distance_m = 0.0;
+  double azimuth_deg = 0.0;
+  double arriving_azimuth_deg = 0.0;
+};
+GeodesicLeg geodesic_inverse(double lat1_deg, double lon1_deg, double lat2_deg, double lon2_deg);
+
 /// DESIGN A1-A2: the system centre and its azimuthal equidistant plane.
 class EarthFrame {
  public:

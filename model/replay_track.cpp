@@ -15,6 +15,7 @@ ReplayTrack::ReplayTrack(const std::vector<Fix>& fixes) {
     t_.push_back(f.time_s);
     p_.push_back(ecef_of(f.point));
   }
+  index_rate_ = static_cast<double>(t_.size() - 1) / (t_.back() - t_.front());
   // The natural spline's second derivatives M: for i = 1 .. n-2,
   // h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (d_i - d_{i-1}),
   // d_i = (p_{i+1} - p_i) / h_i, M_0 = M_{n-1} = 0 (Thomas' algorithm).
@@ -39,10 +40,19 @@ ReplayTrack::ReplayTrack(const std::vector<Fix>& fixes) {
 void ReplayTrack::state(double time_s, Eigen::Vector3d& position_m,
                         Eigen::Vector3d& velocity_mps) const {
   const double t = std::clamp(time_s, t_.front(), t_.back());
-  const auto upper = std::upper_bound(t_.begin(), t_.end(), t);
-  const std::size_t i =
-      std::min(static_cast<std::size_t>(std::max<std::ptrdiff_t>(upper - t_.begin() - 1, 0)),
-               t_.size() - 2);
+  // The interval t_i <= t < t_{i+1} (the last one at the end): first where
+  // evenly spaced fixes would put it (most traces and every drawn path),
+  // else by bisection.
+  const std::size_t last = t_.size() - 2;
+  const double guess = (t - t_.front()) * index_rate_;
+  std::size_t i = guess >= 0.0 && guess < static_cast<double>(last)
+                      ? static_cast<std::size_t>(guess)
+                      : last;
+  if (!(t_[i] <= t && (t < t_[i + 1] || i == last))) {
+    const auto upper = std::upper_bound(t_.begin(), t_.end(), t);
+    i = std::min(static_cast<std::size_t>(std::max<std::ptrdiff_t>(upper - t_.begin() - 1, 0)),
+                 last);
+  }
   const double h = t_[i + 1] - t_[i];
   const double a = (t_[i + 1] - t) / h, b = (t - t_[i]) / h;
   const Eigen::Vector3d& m0 = second_[i];

@@ -31,6 +31,7 @@ class ReplayTrack {
  private:
   std::vector<double> t_;
   std::vector<Eigen::Vector3d> p_, second_;  ///< positions, second derivatives at the fixes
+  double index_rate_ = 0.0;  ///< fixes per second on average
 };
 
 }  // namespace biasreg::model

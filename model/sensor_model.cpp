@@ -5,6 +5,7 @@
 #include <cassert>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
 
 #include "model/angles.hpp"
 #include "model/earth_radar_model.hpp"
@@ -172,6 +173,17 @@ Measurement EarthRadarModel::predict(MotionKind kind, const MotionParameters& th
   return p.z.head(rows);
 }
 
+Measurement EarthRadarModel::measure_point(const Eigen::Vector3d& ecef_m, const Geodetic& point,
+                                           const RadarBiases& biases) const {
+  const Eigen::Vector2d za = site_.slant_azimuth(ecef_m);
+  const int rows = dimension();
+  Measurement z(rows);
+  z[0] = (1.0 + biases[2]) * za[0] + biases[0];  // DESIGN A3
+  z[1] = azimuth_in_circle(za[1] + biases[1]);
+  if (rows == 3) z[2] = point.height_m;
+  return z;
+}
+
 Measurement EarthRadarModel::measure(const Place& position, const Place& velocity,
                                      const RadarBiases& biases, PositionJacobian* J_h_p,
                                      BiasJacobian* J_h_b) const {
@@ -235,9 +247,18 @@ std::optional<double> EarthRadarModel::located_height(const Measurement& z) cons
   return std::nullopt;
 }
 
-EarthReferenceModel::EarthReferenceModel(double sigma_m, double sigma_height_m)
+EarthReferenceModel::EarthReferenceModel(const EarthFrame& frame, double sigma_m,
+                                         double sigma_height_m)
     : SensorModel(DiagonalNoise(Eigen::Vector3d(sigma_m, sigma_m, sigma_height_m),
-                                {false, false, false})) {}
+                                {false, false, false})),
+      frame_(frame) {}
+
+Measurement EarthReferenceModel::measure_point(const Eigen::Vector3d&, const Geodetic& point,
+                                               const RadarBiases&) const {
+  Measurement z(3);
+  z << frame_.plane_of(point.lat_deg, point.lon_deg), point.height_m;  // DESIGN A4
+  return z;
+}
 
 Measurement EarthReferenceModel::predict(MotionKind kind, const MotionParameters& theta,
                                          double stamp_s, const RadarBiases&,
@@ -274,6 +295,11 @@ Eigen::Vector2d EarthReferenceModel::locate(const Measurement& z, const RadarBia
   return z.head<2>();
 }
 
+Measurement SensorModel::measure_point(const Eigen::Vector3d&, const Geodetic&,
+                                       const RadarBiases&) const {
+  throw std::logic_error("a point on the earth is measured by the earth's sensors only");
+}
+
 Sensors::Sensors(const RegistrationSetup& setup) {
   models_.reserve(static_cast<std::size_t>(setup.sensor_count()));
   if (setup.world.earth) {
@@ -285,7 +311,8 @@ Sensors::Sensors(const RegistrationSetup& setup) {
     }
     for (const ReferenceSetup& reference : setup.references) {
       models_.push_back(
-          std::make_unique<EarthReferenceModel>(reference.sigma_m, reference.sigma_height_m));
+          std::make_unique<EarthReferenceModel>(frame, reference.sigma_m,
+                                                reference.sigma_height_m));
     }
     return;
   }

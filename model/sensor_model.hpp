@@ -146,6 +146,12 @@ class SensorModel {
   /// The height a measurement gives its target (an SSR's altitude, a
   /// geodetic fix's height), for starts; none in the plane.
   virtual std::optional<double> located_height(const Measurement&) const { return std::nullopt; }
+  /// h for a target at an ECEF point at the measured time, `point` its
+  /// geodetic coordinates: a replayed target's truth (docs/DESIGN.md T6),
+  /// without the round trip through the centre's plane.  The earth's
+  /// sensors only; the plane's throw std::logic_error.
+  virtual Measurement measure_point(const Eigen::Vector3d& ecef_m, const Geodetic& point,
+                                    const RadarBiases& biases) const;
   /// How the angle bias turns the located picture about the site: +1
   /// counter-clockwise (the plane's bearing), -1 clockwise (the azimuth).
   virtual double angle_sense() const { return 1.0; }
@@ -214,6 +220,8 @@ class EarthRadarModel final : public SensorModel {
                                    double height_m) const override;
   std::optional<double> located_height(const Measurement& z) const override;
   double angle_sense() const override { return -1.0; }
+  Measurement measure_point(const Eigen::Vector3d& ecef_m, const Geodetic& point,
+                            const RadarBiases& biases) const override;
 
  private:
   EarthFrame frame_;
@@ -227,7 +235,7 @@ class EarthRadarModel final : public SensorModel {
 /// and north: 1 radially, 1 + (d / R)^2 / 6 across, 4e-4 at 300 km).
 class EarthReferenceModel final : public SensorModel {
  public:
-  EarthReferenceModel(double sigma_m, double sigma_height_m);
+  EarthReferenceModel(const EarthFrame& frame, double sigma_m, double sigma_height_m);
   bool has_biases() const override { return false; }
   double measured_time(double stamp_s, const RadarBiases&) const override { return stamp_s; }
   Measurement predict(MotionKind kind, const MotionParameters& theta, double stamp_s,
@@ -237,6 +245,11 @@ class EarthReferenceModel final : public SensorModel {
                       PositionJacobian* J_h_p, BiasJacobian* J_h_b) const override;
   Eigen::Vector2d locate(const Measurement& z, const RadarBiases& biases) const override;
   std::optional<double> located_height(const Measurement& z) const override { return z[2]; }
+  Measurement measure_point(const Eigen::Vector3d& ecef_m, const Geodetic& point,
+                            const RadarBiases& biases) const override;
+
+ private:
+  EarthFrame frame_;
 };
 
 /// A setup's sensors as models, indexed as reports index them: the radars

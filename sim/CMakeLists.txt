@@ -1,4 +1,4 @@
-add_library(biasreg_sim coverage.cpp random_stream.cpp registration_world.cpp target_motion.cpp trial_generator.cpp
+add_library(biasreg_sim coverage.cpp random_stream.cpp registration_world.cpp target_motion.cpp traffic.cpp trial_generator.cpp
                         vector_math.cpp)
 add_library(biasreg::sim ALIAS biasreg_sim)
 target_include_directories(biasreg_sim PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>

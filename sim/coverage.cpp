@@ -55,13 +55,22 @@ bool Coverage::sees(int radar, int target, double stamp_s) const {
   const model::RadarSetup& r = truth_->radars[i];
   const model::TargetSetup& j = truth_->targets[static_cast<std::size_t>(target)];
   const double t = stamp_s - r.biases[static_cast<int>(model::BiasKind::time_bias)];
-  const model::TruthMotion m = model::truth_motion(truth_->world, j, t);  // T6
-  const Eigen::Vector2d track = model::motion_position(m.kind, m.theta, t);
-  if (!truth_->world.earth) return (track - r.site_m).norm() <= r.max_range_m;
-  const int n = model::parameter_count(m.kind);
-  const double climb = m.kind == model::MotionKind::stationary ? 0.0 : m.theta[n + 1];
-  const double height = m.theta[n] + climb * t;
-  const Eigen::Vector3d p = truth_->world.frame().ecef_at(track, height);
+  Eigen::Vector3d p;
+  double height = 0.0;
+  if (j.replay && truth_->world.earth) {  // T6: the recorded point itself
+    Eigen::Vector3d v;
+    j.replay->state(t, p, v);
+    const double range = (p - sites_[i].ecef_m()).norm();
+    if (!(range <= r.max_range_m)) return false;
+    height = model::geodetic_of(p).height_m;
+  } else {
+    const Eigen::Vector2d track = model::motion_position(j.kind, j.theta, t);
+    if (!truth_->world.earth) return (track - r.site_m).norm() <= r.max_range_m;
+    const int n = model::parameter_count(j.kind);
+    const double climb = j.kind == model::MotionKind::stationary ? 0.0 : j.theta[n + 1];
+    height = j.theta[n] + climb * t;
+    p = truth_->world.frame().ecef_at(track, height);
+  }
   const double range = (p - sites_[i].ecef_m()).norm();
   if (!(range <= r.max_range_m)) return false;
   const double site_height = r.site.height_m;

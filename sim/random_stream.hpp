@@ -24,6 +24,9 @@ class RandomStream {
   static constexpr std::uint64_t kOutlierDomain = 0x6f75746c696572ULL;
   /// The missed plots' (docs/DESIGN.md T3): "detect".
   static constexpr std::uint64_t kDetectionDomain = 0x646574656374ULL;
+  /// The drawn traffic's (docs/DESIGN.md T7): "traffic", keyed by the
+  /// traffic's own seed, not the run's.
+  static constexpr std::uint64_t kTrafficDomain = 0x74726166666963ULL;
 
   RandomStream(std::uint64_t seed, std::uint64_t scenario, std::uint64_t trial,
                std::uint64_t domain = kNoiseDomain) {

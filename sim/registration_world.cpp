@@ -26,17 +26,29 @@ void for_each_stamp(double period_s, double phase_s, double duration_s, F&& f) {
 
 }  // namespace
 
-std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth,
-                                           double duration_s, bool coverage_limits) {
+namespace {
+
+// The schedule, each report measured when `measured` (T1-T4, T6).
+std::vector<model::Report> schedule(const model::RegistrationSetup& truth, double duration_s,
+                                    bool coverage_limits, bool measured) {
   const model::Sensors sensors(truth);
   const Coverage coverage(truth);  // T1, T2
   std::vector<model::Report> reports;
   auto add = [&](int sensor, int target, double t, const model::RadarBiases& biases) {
+    if (!measured) {
+      reports.push_back({t, sensor, target, {}});
+      return;
+    }
     const model::SensorModel& model = sensors[sensor];
     const model::TargetSetup& setup = truth.targets[static_cast<std::size_t>(target)];
-    // A replayed target (T6) through its state at the measured time.
-    const model::TruthMotion m = model::truth_motion(truth.world, setup, t - biases[3]);
-    model::Measurement z = model.predict(m.kind, m.theta, t, biases);  // DESIGN G1, G2
+    model::Measurement z;
+    if (setup.replay && truth.world.earth) {  // T6: the recorded point itself
+      Eigen::Vector3d p, v;
+      setup.replay->state(t - biases[3], p, v);
+      z = model.measure_point(p, model::geodetic_of(p), biases);
+    } else {
+      z = model.predict(setup.kind, setup.theta, t, biases);  // DESIGN G1, G2
+    }
     model.noise().wrap(z);
     reports.push_back({t, sensor, target, z});
   };
@@ -68,6 +80,18 @@ std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth
       reports.begin(), reports.end(),
       [](const model::Report& a, const model::Report& b) { return a.time_s < b.time_s; });
   return reports;
+}
+
+}  // namespace
+
+std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth,
+                                           double duration_s, bool coverage_limits) {
+  return schedule(truth, duration_s, coverage_limits, true);
+}
+
+std::vector<model::Report> schedule_stamps(const model::RegistrationSetup& truth,
+                                           double duration_s, bool coverage) {
+  return schedule(truth, duration_s, coverage, false);
 }
 
 void generate_reports(const model::Sensors& sensors, std::span<const model::Report> schedule,

@@ -23,6 +23,10 @@ namespace biasreg::sim {
 /// scan (for checks of the truth beyond what the radars see).
 std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth,
                                            double duration_s, bool coverage = true);
+/// The same stamps, sensors and targets without the measurements (each
+/// report's value empty): what is scheduled, for checks that need no value.
+std::vector<model::Report> schedule_stamps(const model::RegistrationSetup& truth,
+                                           double duration_s, bool coverage = true);
 
 /// Fills `out` (same size as `schedule`) with one trial's noisy reports:
 /// each sensor's noise model perturbs its reports.  Does not allocate.

@@ -214,6 +214,14 @@ std::string truth_csv(const model::RegistrationSetup& truth,
                    : 0.0;
     const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
     const double t = r.time_s - tau;
+    if (earth && target.replay) {  // T6: the recorded point itself
+      Eigen::Vector3d position, velocity;
+      target.replay->state(t, position, velocity);
+      const model::Geodetic g = model::geodetic_of(position);
+      csv += fmt::format("{},{},{},{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor),
+                         target.name, num(g.lat_deg), num(g.lon_deg), num(g.height_m));
+      continue;
+    }
     const model::TruthMotion m = model::truth_motion(truth.world, target, t);  // T6
     const Eigen::Vector2d p = model::motion_position(m.kind, m.theta, t);
     if (earth) {  // DESIGN A2: the track's point at the height h0 + climb t

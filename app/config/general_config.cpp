@@ -22,9 +22,14 @@
 #include "estimators/registration_bound.hpp"
 #include "sim/coverage.hpp"
 #include "sim/registration_world.hpp"
+#include "sim/traffic.hpp"
 
 namespace biasreg::app {
 namespace {
+
+// A trial's reports are held in memory (about 60 bytes each) with the
+// estimators' work on them.
+constexpr double kMaxReportsPerTrial = 1e7;
 
 constexpr const char* kMotions = "stationary, constant-velocity, constant-turn";
 
@@ -416,8 +421,14 @@ model::RegistrationSetup GeneralConfig::truth(std::size_t scenario) const {
   for (std::size_t l = 0; l < references.size(); ++l) {
     model::ReferenceSetup reference = references[l];
     reference.targets.clear();
+    const GeneralScenario& sc = scenarios[scenario];
     for (std::size_t j = 0; j < setup.targets.size(); ++j) {
-      bool listed = reference_targets[l].empty();
+      // A drawn aircraft (T7): by the reference its traffic names, when it
+      // carries ADS-B, or by name.
+      const int drawn = j < sc.drawn_by.size() ? sc.drawn_by[j] : -1;
+      bool listed = drawn < 0 ? reference_targets[l].empty()
+                              : sc.adsb[j] != 0 && sc.adsb_reference[static_cast<std::size_t>(
+                                                       drawn)] == reference.name;
       for (const std::string& name : reference_targets[l]) listed |= name == setup.targets[j].name;
       if (listed) reference.targets.push_back(static_cast<int>(j));
     }
@@ -675,6 +686,106 @@ void read_references(const std::string& path, const toml::table& root, GeneralCo
   }
 }
 
+// docs/DESIGN.md T7: `[[scenario.traffic]]`, aircraft drawn from the
+// traffic's own seed over a region of the earth.
+void read_traffic(const std::string& path, const toml::table& table, std::size_t s,
+                  std::size_t b, const GeneralConfig& config, GeneralScenario& scenario) {
+  TableReader t(path, table, fmt::format("scenario[{}].traffic[{}].", s, b));
+  if (!config.world.earth) t.fail("name", "traffic flies on the earth: it needs [world] frame = \"wgs84\"");
+  sim::TrafficSpec spec;
+  spec.name = t.required_string("name");
+  if (!valid_name(spec.name)) t.fail("name", kNameRule);
+  spec.block = b;
+  spec.seed = static_cast<std::uint64_t>(
+      t.integer_at_least("seed", 1, 0, std::numeric_limits<long long>::max()));
+  if (!table.get("aircraft_per_hour")) t.fail("aircraft_per_hour", "missing (required)");
+  spec.aircraft_per_hour = t.number("aircraft_per_hour", 0.0);
+  if (!(spec.aircraft_per_hour > 0.0 && spec.aircraft_per_hour <= 1e5)) {
+    t.fail("aircraft_per_hour", "must be in (0, 1e5]");
+  }
+  const Eigen::Vector2d centre =
+      t.vector2("region_centre_deg")
+          .value_or(Eigen::Vector2d(config.world.centre_lat_deg, config.world.centre_lon_deg));
+  if (!(std::abs(centre.x()) <= 80.0 && std::abs(centre.y()) <= 180.0)) {
+    t.fail("region_centre_deg", "latitude must be in [-80, 80] and longitude in [-180, 180] degrees");
+  }
+  spec.centre_lat_deg = centre.x();
+  spec.centre_lon_deg = centre.y();
+  const auto size = t.vector2("region_size_km");
+  if (!size) t.fail("region_size_km", "missing (required): [east-west, north-south] km");
+  if (!(size->minCoeff() >= 1.0 && size->maxCoeff() <= 5000.0)) {
+    t.fail("region_size_km", "each side must be in [1, 5000] km");
+  }
+  spec.width_m = 1e3 * size->x();
+  spec.height_m = 1e3 * size->y();
+  auto range = [&](const char* key, double& low, double& high, double min, double max,
+                   const char* unit) {
+    const auto v = t.vector2(key);
+    if (!v) return;
+    if (!(v->x() >= min && v->y() <= max && v->x() <= v->y())) {
+      t.fail(key, fmt::format("expected [lowest, highest] within [{}, {}] {}", min, max, unit));
+    }
+    low = v->x();
+    high = v->y();
+  };
+  range("altitude_ft", spec.min_altitude_ft, spec.max_altitude_ft, 0.0, 60000.0, "ft");
+  range("speed_mps", spec.min_speed_mps, spec.max_speed_mps, 30.0, 700.0, "m/s");
+  spec.bank_deg = t.number("bank_deg", spec.bank_deg);
+  if (!(spec.bank_deg >= 5.0 && spec.bank_deg <= 60.0)) t.fail("bank_deg", "must be in [5, 60] degrees");
+  spec.max_legs = static_cast<int>(t.integer_at_least("max_legs", spec.max_legs, 1, 4));
+  spec.adsb_fraction = t.number("adsb_fraction", 0.0);
+  if (!(spec.adsb_fraction >= 0.0 && spec.adsb_fraction <= 1.0)) {
+    t.fail("adsb_fraction", "must be in [0, 1]");
+  }
+  std::string reference = t.string("adsb_reference").value_or("");
+  if (spec.adsb_fraction > 0.0 && reference.empty()) {
+    t.fail("adsb_reference", "missing: the [[reference]] that reports the aircraft with ADS-B");
+  }
+  if (!reference.empty() &&
+      std::none_of(config.references.begin(), config.references.end(),
+                   [&](const model::ReferenceSetup& r) { return r.name == reference; })) {
+    t.fail("adsb_reference", fmt::format("no [[reference]] is named '{}'", reference));
+  }
+  t.finish();
+  std::vector<sim::TrafficAircraft> drawn;
+  try {
+    drawn = sim::draw_traffic(spec, config.duration_s);
+  } catch (const std::invalid_argument& e) {
+    t.fail("name", e.what());
+  }
+  for (sim::TrafficAircraft& aircraft : drawn) {
+    scenario.targets.push_back(std::move(aircraft.target));
+    scenario.drawn_by.push_back(static_cast<int>(b));
+    scenario.adsb.push_back(aircraft.adsb ? 1 : 0);
+  }
+  scenario.adsb_reference.push_back(std::move(reference));
+}
+
+// A drawn aircraft that no sensor reports in the run (outside every
+// coverage, without ADS-B) is not part of the scenario: it is left out.
+void drop_unseen_traffic(GeneralConfig& config, std::size_t s) {
+  GeneralScenario& scenario = config.scenarios[s];
+  if (scenario.adsb_reference.empty()) return;
+  const model::RegistrationSetup truth = config.truth(s);
+  std::vector<char> reported(truth.targets.size(), 0);
+  for (const model::Report& r : sim::schedule_stamps(truth, config.duration_s)) {
+    reported[static_cast<std::size_t>(r.target)] = 1;
+  }
+  std::size_t kept = 0;
+  for (std::size_t j = 0; j < scenario.targets.size(); ++j) {
+    if (scenario.drawn_by[j] >= 0 && reported[j] == 0) continue;
+    if (kept != j) {
+      scenario.targets[kept] = std::move(scenario.targets[j]);
+      scenario.drawn_by[kept] = scenario.drawn_by[j];
+      scenario.adsb[kept] = scenario.adsb[j];
+    }
+    ++kept;
+  }
+  scenario.targets.resize(kept);
+  scenario.drawn_by.resize(kept);
+  scenario.adsb.resize(kept);
+}
+
 // [[scenario]] with its [[scenario.target]]s; every reference's targets exist.
 void read_scenarios(const std::string& path, const toml::table& root, GeneralConfig& config) {
   std::set<std::string> names;
@@ -693,8 +804,12 @@ void read_scenarios(const std::string& path, const toml::table& root, GeneralCon
       t.fail("name", fmt::format("duplicate scenario name '{}'", scenario.name));
     }
     t.find("target");
+    t.find("traffic");
     const auto targets = table_array(path, *scenarios[s], "target");
-    if (targets.empty()) t.fail("target", "missing: at least one [[scenario.target]]");
+    const auto traffic = table_array(path, *scenarios[s], "traffic");
+    if (targets.empty() && traffic.empty()) {
+      t.fail("target", "missing: at least one [[scenario.target]] or [[scenario.traffic]]");
+    }
     std::set<std::string> target_names;
     std::map<std::int32_t, std::string> addresses;
     for (std::size_t j = 0; j < targets.size(); ++j) {
@@ -708,6 +823,19 @@ void read_scenarios(const std::string& path, const toml::table& root, GeneralCon
         tt.fail("address", fmt::format("the address of '{}' too", addresses[target.address]));
       }
     }
+    scenario.drawn_by.assign(scenario.targets.size(), -1);
+    scenario.adsb.assign(scenario.targets.size(), 0);
+    for (std::size_t b = 0; b < traffic.size(); ++b) {
+      const std::size_t first = scenario.targets.size();
+      read_traffic(path, *traffic[b], s, b, config, scenario);
+      for (std::size_t j = first; j < scenario.targets.size(); ++j) {
+        if (!target_names.insert(scenario.targets[j].name).second) {
+          throw InputError(path, line_of(*traffic[b]), fmt::format("scenario[{}].traffic[{}].name", s, b),
+                           fmt::format("drawn aircraft '{}' has the name of another target",
+                                       scenario.targets[j].name));
+        }
+      }
+    }
     t.finish();
     for (std::size_t l = 0; l < config.reference_targets.size(); ++l) {
       for (const std::string& name : config.reference_targets[l]) {
@@ -719,6 +847,7 @@ void read_scenarios(const std::string& path, const toml::table& root, GeneralCon
       }
     }
     config.scenarios.push_back(std::move(scenario));
+    drop_unseen_traffic(config, s);
   }
 }
 
@@ -765,26 +894,29 @@ void read_estimators(const std::string& path, const toml::table& root, GeneralCo
   }
 }
 
-// Bounded work: the number of reports a trial holds, before making them.
+// Bounded work: the number of reports a trial holds, before making them (each
+// target's stamps while it exists in the run, coverage aside).
 void check_report_counts(const std::string& path, const GeneralConfig& config) {
   for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
+    const model::RegistrationSetup truth = config.truth(s);
+    std::vector<double> seconds;  // of each target in [0, duration]
+    for (const model::TargetSetup& target : truth.targets) {
+      seconds.push_back(std::max(0.0, std::min(target.end_s, config.duration_s) -
+                                           std::max(target.start_s, 0.0)));
+    }
     double reports = 0.0;
-    const double targets = static_cast<double>(config.scenarios[s].targets.size());
-    for (const model::RadarSetup& r : config.radars) {
-      reports += (config.duration_s / r.scan_period_s + 1.0) * targets;
+    for (const model::RadarSetup& r : truth.radars) {
+      for (const double t : seconds) reports += t / r.scan_period_s + 1.0;
     }
-    for (std::size_t l = 0; l < config.references.size(); ++l) {
-      const double covered = config.reference_targets[l].empty()
-                                 ? targets
-                                 : static_cast<double>(config.reference_targets[l].size());
-      reports += (config.duration_s / config.references[l].period_s + 1.0) * covered;
+    for (const model::ReferenceSetup& l : truth.references) {
+      for (const int j : l.targets) reports += seconds[static_cast<std::size_t>(j)] / l.period_s + 1.0;
     }
-    if (reports > 2e6) {
+    if (reports > kMaxReportsPerTrial) {
       throw InputError(
           path, config.scenarios[s].line, fmt::format("scenario[{}]", s),
-          fmt::format("about {:.3g} reports per trial (at most 2e6): lengthen the scan "
+          fmt::format("about {:.3g} reports per trial (at most {:.0e}): lengthen the scan "
                       "or reference periods, or shorten run.duration_s",
-                      reports));
+                      reports, kMaxReportsPerTrial));
     }
   }
 }
@@ -813,6 +945,40 @@ void check_earth_heights(const std::string& path, const GeneralConfig& config, s
 // stamp; for a target the radar sees (NaN when it does not: T1, T2), one
 // within 1 m horizontally of the site (no azimuth), beyond 1e7 m, or below
 // the site's horizon (the line of sight more than 1 km under the ellipsoid).
+// What radar report r measures: a range that recorded data may hold.
+void check_measured_range(const std::string& path, const GeneralConfig& config,
+                          const model::RegistrationSetup& truth, const model::Report& r,
+                          double measured) {
+  if (measured > 0.0 && measured <= 1e7) return;
+  const int i = truth.radar_of(r.sensor);
+  throw InputError(path, config.estimate_lines[static_cast<std::size_t>(i)],
+                   fmt::format("radar[{}].range_bias_m", i),
+                   fmt::format("radar '{}' would measure a range of {} m for target '{}' at t = {} "
+                               "s ((1 + range_gain) r + range_bias must be in (0, 1e7] m)",
+                               truth.sensor_name(r.sensor), measured,
+                               truth.targets[static_cast<std::size_t>(r.target)].name, r.time_s));
+}
+
+// The slant range of a replayed target (T6, T7) a radar sees at stamp r,
+// straight above the radar refused (no azimuth there).
+double replayed_slant_range(const std::string& path, const GeneralConfig& config, std::size_t s,
+                            const model::RegistrationSetup& truth, const model::SiteFrame& site,
+                            const model::Report& r, double t) {
+  const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
+  Eigen::Vector3d p, v;
+  target.replay->state(t, p, v);
+  const Eigen::Vector3d q = site.enu_of(p);
+  if (!(q.head<2>().norm() >= 1.0)) {
+    throw InputError(path, config.scenarios[s].line,
+                     fmt::format("scenario[{}].target[{}]", s, r.target),
+                     fmt::format("target '{}' at t = {} s: it is straight above radar '{}' ({} m "
+                                 "horizontally): the azimuth is undefined there",
+                                 target.name, r.time_s, truth.sensor_name(r.sensor),
+                                 q.head<2>().norm()));
+  }
+  return q.norm();
+}
+
 double earth_slant_range(const std::string& path, const GeneralConfig& config, std::size_t s,
                          const model::RegistrationSetup& truth, const model::EarthFrame& frame,
                          const model::SiteFrame& site, const model::Report& r,
@@ -880,14 +1046,16 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
   // Every stamp a radar could see a target at: its track must be valid
   // there; what the radar sees (T1, T2) must be measurable.
   const sim::Coverage coverage(truth);
-  for (const model::Report& r : sim::report_schedule(truth, config.duration_s, false)) {
+  for (const model::Report& r : sim::schedule_stamps(truth, config.duration_s, false)) {
     const int i = truth.radar_of(r.sensor);
     if (i < 0) continue;
     const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
     const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(i)];
     const double t = r.time_s - radar.biases[3];
-    const model::TruthMotion m = model::truth_motion(truth.world, target, t);  // T6
-    const Eigen::Vector2d track = model::motion_position(m.kind, m.theta, t);
+    // A recorded or drawn path (T6, T7) has its heights checked as it was
+    // read: what a radar sees of it is checked on the schedule below.
+    if (target.replay && truth.world.earth) continue;
+    const Eigen::Vector2d track = model::motion_position(target.kind, target.theta, t);
     double range = (track - radar.site_m).norm();
     if (truth.world.earth) {
       range = earth_slant_range(path, config, s, truth, frame, sites[static_cast<std::size_t>(i)],
@@ -902,16 +1070,7 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
                                    "needs 1 m to 1e7 m",
                                    target.name, range, radar.name, r.time_s));
     }
-    // What it measures: a range that recorded data may hold.
-    const double measured = (1.0 + radar.biases[2]) * range + radar.biases[0];
-    if (!(measured > 0.0 && measured <= 1e7)) {
-      throw InputError(path, config.estimate_lines[static_cast<std::size_t>(i)],
-                       fmt::format("radar[{}].range_bias_m", i),
-                       fmt::format("radar '{}' would measure a range of {} m for target '{}' at "
-                                   "t = {} s ((1 + range_gain) r + range_bias must be in (0, 1e7] "
-                                   "m)",
-                                   radar.name, measured, target.name, r.time_s));
-    }
+    check_measured_range(path, config, truth, r, (1.0 + radar.biases[2]) * range + radar.biases[0]);
   }
   // A wrong address (DESIGN D6) names another target.
   for (std::size_t l = 0; l < truth.references.size(); ++l) {
@@ -924,6 +1083,14 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
   }
   // The paper's estimators only where their model holds.
   const auto full = sim::report_schedule(truth, config.duration_s);
+  for (const model::Report& r : full) {  // the plots of replayed targets
+    const int i = truth.radar_of(r.sensor);
+    if (i < 0 || !truth.targets[static_cast<std::size_t>(r.target)].replay) continue;
+    const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(i)];
+    replayed_slant_range(path, config, s, truth, sites[static_cast<std::size_t>(i)], r,
+                         r.time_s - radar.biases[3]);
+    check_measured_range(path, config, truth, r, r.value[0]);
+  }
   // A target nothing reports in the run (its lifetime or trace outside it, or
   // never in coverage without a reference) is a mistake in the config.
   std::vector<char> reported(truth.targets.size(), 0);
@@ -958,11 +1125,11 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
                                    spec.estimator.kind(), why, config.scenarios[s].name));
     }
   }
-  // DESIGN G5 at the last evaluation: a radar that reports late is observable
-  // there, and its earlier evaluations have no value.
+  // DESIGN G5 at the last evaluation (the duration: the whole schedule): a
+  // radar that reports late is observable there, and its earlier
+  // evaluations have no value.
   const double last = config.evaluation_time(config.evaluations());
-  const model::Segmentation linear =
-      model::linearized_truth(truth, sim::report_schedule(truth, last));  // T6
+  const model::Segmentation linear = model::linearized_truth(truth, full);  // T6
   int radar = 0;
   const std::string problem = observability_problem(linear.setup, linear.reports, radar);
   if (!problem.empty() && radar < 0) {

@@ -27,8 +27,14 @@ namespace biasreg::app {
 
 struct GeneralScenario {
   std::string name;
-  std::vector<model::TargetSetup> targets;
+  std::vector<model::TargetSetup> targets;  ///< its [[scenario.target]]s, then its traffic
   long line = 0;
+  /// docs/DESIGN.md T7, by target: the [[scenario.traffic]] that drew it (-1
+  /// for a listed target) and whether it carries ADS-B; by traffic, the
+  /// reference its ADS-B aircraft report to (empty: none).
+  std::vector<int> drawn_by;
+  std::vector<char> adsb;
+  std::vector<std::string> adsb_reference;
 };
 
 struct GeneralEstimatorSpec {

@@ -324,7 +324,7 @@ GeneralConfig general_form(const RunConfig& config) {
   g.estimate_lines.push_back(0);
   g.reference_lines.push_back(0);
   for (const ScenarioConfig& s : config.scenarios) {
-    g.scenarios.push_back({s.name, {{s.name, s.motion.kind, s.motion.parameters()}}, 0});
+    g.scenarios.push_back({s.name, {{s.name, s.motion.kind, s.motion.parameters()}}, 0, {}, {}, {}});
   }
   for (const EstimatorSpec& spec : config.estimators) g.estimators.push_back({spec, true, 0});
   return g;

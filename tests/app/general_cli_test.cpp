@@ -145,7 +145,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadGeneral{"duplicate_sensor", "name = \"east\"", "name = \"west\"",
                    "duplicate sensor name 'west'"},
         BadGeneral{"too_many_reports", "scan_period_s = 4.0", "scan_period_s = 1e-5",
-                   "reports per trial (at most 2e6)"},
+                   "reports per trial (at most 1e+07)"},
         BadGeneral{"huge_reference_sigma", "sigma_m = 12.0", "sigma_m = 1e300",
                    "field 'reference[0].sigma_m': must be between 1e-9 and 1e6 m"},
         // 1e-300 made the whitened residuals overflow: null bounds in summary.json.

@@ -1,5 +1,7 @@
 #include "estimators/registration_bound.hpp"
 
+#include <fmt/format.h>
+
 #include "estimators/crlb.hpp"
 #include "registration_test_helpers.hpp"
 #include "test_helpers.hpp"
@@ -69,6 +71,35 @@ TEST(Observability, GainAndOffsetWithEveryTargetAtOneRange) {
   setup.targets.push_back({"far", model::MotionKind::stationary, test::motion({9000.0, -4000.0})});
   setup.references[0].targets = {0, 1};
   EXPECT_TRUE(unobservable_directions(setup, sim::report_schedule(setup, 49.0)).empty());
+}
+
+// Beyond kDenseObservability unknowns G5 looks at the biases' Schur
+// complement: a thousand targets all at one range leave gain and offset
+// as one (found, naming both), one more at another range separates them.
+TEST(Observability, ManyTargetsAreEliminatedFirst) {
+  model::RegistrationSetup setup = test::paper_setup(0);
+  setup.radars[0].estimated = {true, true, true, false};
+  const double range = std::hypot(2000.0, 2000.0);
+  for (int k = 1; k <= 1000; ++k) {
+    const double a = 0.001 * k;
+    setup.targets.push_back({fmt::format("t{}", k), model::MotionKind::stationary,
+                             test::motion({range * std::cos(a), range * std::sin(a)})});
+  }
+  setup.references[0].targets.clear();
+  for (std::size_t j = 0; j < setup.targets.size(); ++j) {
+    setup.references[0].targets.push_back(static_cast<int>(j));
+  }
+  const model::ParameterLayout layout(setup);
+  ASSERT_GT(layout.size(), kDenseObservability);
+  const auto found = unobservable_directions(setup, sim::report_schedule(setup, 9.0));
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_TRUE(names_bias(layout, found[0], model::BiasKind::range_bias));
+  EXPECT_TRUE(names_bias(layout, found[0], model::BiasKind::range_gain));
+  EXPECT_FALSE(names_bias(layout, found[0], model::BiasKind::bearing_bias));
+  EXPECT_LT(found[0].eigenvalue, 1e-9);
+  setup.targets.push_back({"far", model::MotionKind::stationary, test::motion({9000.0, -4000.0})});
+  setup.references[0].targets.push_back(static_cast<int>(setup.targets.size()) - 1);
+  EXPECT_TRUE(unobservable_directions(setup, sim::report_schedule(setup, 9.0)).empty());
 }
 
 // G5's threshold, 1e-9 of the unit-diagonal information, where it lies: a

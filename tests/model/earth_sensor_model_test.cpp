@@ -28,7 +28,7 @@ std::vector<EarthCase> earth_cases() {
                  RadarBiases(60.0, 0.0017, 3e-4, 0.5)});
   all.push_back({"psr", std::make_unique<EarthRadarModel>(kFrame, kSite, 40.0, 1e-3, false, 0.0),
                  RadarBiases(-30.0, -0.002, -1e-4, -0.2)});
-  all.push_back({"reference", std::make_unique<EarthReferenceModel>(15.0, 10.0),
+  all.push_back({"reference", std::make_unique<EarthReferenceModel>(kFrame, 15.0, 10.0),
                  RadarBiases::Zero()});
   return all;
 }

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
 
 #include "app/io/trajectory_csv.hpp"
 #include "model/registration_setup.hpp"
@@ -89,6 +90,51 @@ TEST(ReplayTrack, TruthMotionIsTheStateAtItsTime) {
     const Eigen::Vector2d xy1 = motion_position(m.kind, m.theta, t + 1.0);
     EXPECT_LT((frame.ecef_at(xy1, m.theta[4] + m.theta[5] * (t + 1.0)) - p1).norm(), 5.0) << t;
   }
+}
+
+// The simulator measures a replayed target at its recorded point
+// (measure_point): what the sensors' models predict for the constant
+// velocity through that state, without the round trip through the plane.
+TEST(ReplayTrack, MeasuringThePointIsPredictingItsTruthMotion) {
+  const ReplayTrack track(munich());
+  TargetSetup target;
+  target.kind = MotionKind::constant_velocity;
+  target.replay = std::make_shared<const ReplayTrack>(track);
+  RegistrationSetup setup;
+  setup.world = {true, 48.35, 11.8};
+  RadarSetup radar;
+  radar.name = "ssr";
+  radar.site = {48.1, 11.2, 600.0};
+  radar.reports_altitude = true;
+  radar.sigma_altitude_m = 8.0;
+  radar.biases << 40.0, 0.002, 1e-4, 0.0;
+  setup.radars.push_back(radar);
+  ReferenceSetup reference;
+  reference.name = "adsb";
+  setup.references.push_back(reference);
+  setup.targets.push_back(target);
+  const Sensors sensors(setup);
+  for (const double t : {1500.0, 7000.0, 12000.0}) {
+    Eigen::Vector3d p, v;
+    track.state(t, p, v);
+    const TruthMotion m = truth_motion(setup.world, target, t);
+    for (int sensor = 0; sensor < 2; ++sensor) {
+      const RadarBiases& b = sensor == 0 ? radar.biases : RadarBiases::Zero();
+      const Measurement direct = sensors[sensor].measure_point(p, geodetic_of(p), b);
+      const Measurement through = sensors[sensor].predict(m.kind, m.theta, t, b);
+      ASSERT_EQ(direct.size(), 3);
+      EXPECT_NEAR(direct[0], through[0], 1e-4) << sensor << " " << t;
+      EXPECT_NEAR(direct[1], through[1], sensor == 0 ? 1e-10 : 1e-4) << sensor << " " << t;
+      EXPECT_NEAR(direct[2], through[2], 1e-4) << sensor << " " << t;
+    }
+  }
+  // The plane's sensors have no point on the earth to measure.
+  RegistrationSetup plane = setup;
+  plane.world = {};
+  plane.radars[0].site_m = Eigen::Vector2d(1e3, 2e3);
+  const Sensors flat(plane);
+  EXPECT_THROW(flat[0].measure_point(Eigen::Vector3d::Zero(), {}, RadarBiases::Zero()),
+               std::logic_error);
 }
 
 }  // namespace
