@@ -135,16 +135,17 @@ namespace {
 // height alone) by a least-squares line through the heights its reports
 // give (fixes first, else the SSR altitudes).
 template <class Segment>
-void fit_height(const RegistrationProblem& problem, int target, Segment vertical,
-                StartScratch& scratch) {
+void fit_height(const RegistrationProblem& problem, std::span<const std::size_t> of_target,
+                double level_m, Segment vertical, StartScratch& scratch) {
   std::vector<double>& t = scratch.height_times;
   std::vector<double>& h = scratch.heights;
   t.clear();
   h.clear();
   for (const bool fixes : {true, false}) {
-    for (const model::Report& r : problem.reports()) {
+    for (const std::size_t k : of_target) {
+      const model::Report& r = problem.reports()[k];
       const model::SensorModel& sensor = problem.sensors()[r.sensor];
-      if (r.target != target || sensor.has_biases() == fixes) continue;
+      if (sensor.has_biases() == fixes) continue;
       if (const std::optional<double> height = sensor.located_height(r.value)) {
         t.push_back(r.time_s);
         h.push_back(*height);
@@ -155,17 +156,9 @@ void fit_height(const RegistrationProblem& problem, int target, Segment vertical
   vertical.setZero();
   if (t.empty()) {
     // No height of its own (a PSR's plots alone): level with the rest of the
-    // traffic, or at an en-route height.  A start level with the radar (0)
-    // is a saddle: the slant range does not change with the height there.
-    double sum = 0.0;
-    long count = 0;
-    for (const model::Report& r : problem.reports()) {
-      if (const auto height = problem.sensors()[r.sensor].located_height(r.value)) {
-        sum += *height;
-        ++count;
-      }
-    }
-    vertical[0] = count > 0 ? sum / static_cast<double>(count) : model::kEnRouteHeight_m;
+    // traffic (level_m), or at an en-route height.  A start level with the
+    // radar (0) is a saddle: the slant range does not change with the height there.
+    vertical[0] = level_m;
     return;
   }
   double tm = 0.0, hm = 0.0;
@@ -238,12 +231,38 @@ void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartSc
   const model::ParameterLayout& layout = problem.layout();
   std::vector<double>& times = scratch.times;
   std::vector<Eigen::Vector2d>& points = scratch.points;
+  // Each target's reports, found in one pass (a long recording in segments
+  // has thousands of targets), and the traffic's mean height.
+  const std::span<const model::Report> reports = problem.reports();
+  std::vector<std::size_t>& first = scratch.first;
+  std::vector<std::size_t>& by_target = scratch.by_target;
+  first.assign(setup.targets.size() + 1, 0);
+  double sum = 0.0;
+  long count = 0;
+  for (const model::Report& r : reports) {
+    ++first[static_cast<std::size_t>(r.target) + 1];
+    if (const auto height = problem.sensors()[r.sensor].located_height(r.value)) {
+      sum += *height;
+      ++count;
+    }
+  }
+  const double level = count > 0 ? sum / static_cast<double>(count) : model::kEnRouteHeight_m;
+  for (std::size_t j = 0; j < setup.targets.size(); ++j) first[j + 1] += first[j];
+  by_target.resize(reports.size());
+  std::vector<std::size_t>& next = scratch.next;
+  next.assign(first.begin(), first.end() - 1);
+  for (std::size_t k = 0; k < reports.size(); ++k) {
+    by_target[next[static_cast<std::size_t>(reports[k].target)]++] = k;
+  }
   for (std::size_t j = 0; j < setup.targets.size(); ++j) {
     times.clear();
     points.clear();
-    for (const model::Report& r : problem.reports()) {
+    const std::span<const std::size_t> of_target(by_target.data() + first[j],
+                                                  first[j + 1] - first[j]);
+    for (const std::size_t k : of_target) {
+      const model::Report& r = reports[k];
       const model::SensorModel& sensor = problem.sensors()[r.sensor];
-      if (r.target == static_cast<int>(j) && !sensor.has_biases()) {
+      if (!sensor.has_biases()) {
         times.push_back(r.time_s);
         points.push_back(sensor.locate(r.value, model::RadarBiases::Zero()));
       }
@@ -262,9 +281,10 @@ void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartSc
       points.clear();
     }
     if (times.empty()) {  // no reference: the radar plots, de-biased as far as known
-      for (const model::Report& r : problem.reports()) {
+      for (const std::size_t k : of_target) {
+        const model::Report& r = reports[k];
         const model::SensorModel& sensor = problem.sensors()[r.sensor];
-        if (r.target != static_cast<int>(j) || !sensor.has_biases()) continue;
+        if (!sensor.has_biases()) continue;
         const model::RadarBiases b = layout.sensor_biases(r.sensor, x);
         times.push_back(sensor.measured_time(r.time_s, b));
         points.push_back(sensor.locate(r.value, b));
@@ -277,7 +297,9 @@ void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartSc
         problem.loss().robust()
             ? trimmed_fit(setup.targets[j].kind, times, points, scratch).head(plane)
             : fit_motion(setup.targets[j].kind, times, points).head(plane);
-    if (m > plane) fit_height(problem, static_cast<int>(j), x.segment(offset + plane, m - plane), scratch);
+    if (m > plane) {
+      fit_height(problem, of_target, level, x.segment(offset + plane, m - plane), scratch);
+    }
   }
 }
 

@@ -55,6 +55,9 @@ struct StartScratch {
   std::vector<char> aligned, fitted;
   std::vector<double> height_times, heights;
   std::vector<double> distances, sorted;  // the robust start's trimming
+  /// The reports' indices grouped by target (target j's are
+  /// by_target[first[j]] .. by_target[first[j + 1]] - 1, in report order).
+  std::vector<std::size_t> by_target, first, next;
 };
 void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch);
 /// Its parts: the estimated bearing biases aligned in closed form (added to

@@ -15,6 +15,7 @@ Numbering follows the paper for three scenarios (2-4, 5-7, 8-10).
 A run of the general form (DESIGN 8) gets instead, per scenario:
   geometry_<scenario>           radar sites, true tracks, which targets the references report
   errors_<scenario>             RMSE per parameter over time against sqrt(G4)
+  radars_<scenario>             each radar's biases: final RMSE / sqrt(G4) by estimator
   nees_<scenario>               NEES over time with its 95 % band (dof = estimated biases)
 and, if the run had a [sweep]: sweep_efficiency (per parameter), sweep_nees
 On the earth ([world] frame = "wgs84", DESIGN A) the geometry is a map (east
@@ -284,17 +285,31 @@ def figures_general(results, summary, out, fmt, written):
     for s in summary["scenarios"]:
         name = s["name"]
         g = read_csv(os.path.join(results, name, "geometry.csv"))
-        fig, ax = plt.subplots(figsize=(6.5, 5.5))
-        for i, target in enumerate(t["name"] for t in s["targets"]):
+        targets = [t["name"] for t in s["targets"]]
+        many = len(targets) > 20  # traffic (DESIGN T7): a map of tracks, no legend per aircraft
+        fig, ax = plt.subplots(figsize=(8, 7) if many else (6.5, 5.5))
+        for i, target in enumerate(targets):
             rows = g[g["target"] == target]
+            if len(rows) == 0:
+                continue
+            if many:
+                ax.plot(rows["x_m"] / 1e3, rows["y_m"] / 1e3, "-", color="C0", lw=0.5, alpha=0.5,
+                        label="true tracks" if i == 0 else None)
+                continue
             reported = "*" in covered or target in covered
             ax.plot(rows["x_m"] / 1e3, rows["y_m"] / 1e3, "-" if reported else "--", color=f"C{i}",
                     label=f"{target}" + (" (reference)" if reported else " (radar only)"))
             ax.plot(rows["x_m"][0] / 1e3, rows["y_m"][0] / 1e3, "o", color=f"C{i}")
-        for r in radars:
+        for k, r in enumerate(radars):
             ax.plot(r["site_m"][0] / 1e3, r["site_m"][1] / 1e3, "k^", markersize=10)
             ax.annotate(r["name"], (r["site_m"][0] / 1e3, r["site_m"][1] / 1e3),
-                        textcoords="offset points", xytext=(6, 6))
+                        textcoords="offset points", xytext=(6, 6), fontsize=8)
+            if "max_range_m" in r:  # T1: its slant range limit, drawn as a ground circle
+                a = np.linspace(0.0, 2.0 * np.pi, 181)
+                radius = r["max_range_m"] / 1e3
+                ax.plot(r["site_m"][0] / 1e3 + radius * np.cos(a),
+                        r["site_m"][1] / 1e3 + radius * np.sin(a), ":", color="0.5", lw=0.8,
+                        label="max_range_m" if k == 0 else None)
         ax.set_aspect("equal", adjustable="datalim")
         if earth:
             lat, lon = summary["world"]["centre_deg"]
@@ -304,7 +319,8 @@ def figures_general(results, summary, out, fmt, written):
         else:
             ax.set_xlabel("x (km)")
             ax.set_ylabel("y (km)")
-        ax.set_title(f"{name}: radar sites (triangles) and true tracks (dots: t = 0)")
+        ax.set_title(f"{name}: radar sites (triangles) and true tracks"
+                     + (f" ({len(targets)} aircraft)" if many else " (dots: t = 0)"))
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
         save(fig, out, f"geometry_{name}", fmt, written)
@@ -335,6 +351,31 @@ def figures_general(results, summary, out, fmt, written):
         axes[0][0].legend(fontsize=7)
         fig.suptitle(f"{name}: RMSE per parameter against the bound")
         save(fig, out, f"errors_{name}", fmt, written)
+
+        # Per radar: each estimated bias's final RMSE over sqrt(G4), by estimator.
+        last = e[e["time_s"].astype(float) == e["time_s"].astype(float).max()]
+        fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(keys) + 2.0), 4.5),
+                               constrained_layout=True)
+        width = 0.8 / max(1, len(estimators))
+        for i, est in enumerate(estimators):
+            ratio = []
+            for radar, parameter in keys:
+                row = last[(last["radar"] == radar) & (last["parameter"] == parameter)
+                           & (last["estimator"] == est)]
+                bound = float(row["crlb_sqrt"][0]) if len(row) else float("nan")
+                ratio.append(float(row["rmse"][0]) / bound if len(row) and bound > 0 else np.nan)
+            ax.bar(np.arange(len(keys)) + (i - 0.5 * (len(estimators) - 1)) * width, ratio, width,
+                   color=color(est, i), label=est)
+        ax.axhline(1.0, color="k", ls="--", lw=1, label="the bound")
+        ax.set_xticks(np.arange(len(keys)))
+        ax.set_xticklabels([f"{radar}\n{parameter}" for radar, parameter in keys], fontsize=7,
+                           rotation=90)
+        ax.set_ylabel("final RMSE / $\\sqrt{G4}$")
+        ax.set_title(f"{name}: registration per radar at t = {float(last['time_s'][0]):g} s "
+                     f"({s['trials']} trials)")
+        ax.grid(True, axis="y", alpha=0.3)
+        ax.legend(fontsize=8)
+        save(fig, out, f"radars_{name}", fmt, written)
 
         nees = read_csv(os.path.join(results, name, "nees.csv"))
         fig, ax = plt.subplots(figsize=(7, 4.5))

@@ -267,6 +267,7 @@ nlohmann::ordered_json radars_json(const GeneralConfig& config) {
       rj["site_deg"] = {r.site.lat_deg, r.site.lon_deg};
       rj["height_m"] = r.site.height_m;
     }
+    if (std::isfinite(r.max_range_m)) rj["max_range_m"] = r.max_range_m;  // T1, when limited
     nlohmann::ordered_json estimate = nlohmann::ordered_json::array();
     for (int k = 0; k < model::kBiasKinds; ++k) {
       if (r.estimated[static_cast<std::size_t>(k)]) {

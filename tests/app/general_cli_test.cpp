@@ -677,10 +677,10 @@ motion = "constant-velocity"
       "time_s,sensor,target,range_m,bearing_rad,x_m,y_m\n0,r,t,1000,0.1,,\n4,r,t,1010,0.1,,\n");
   const ProgramResult r =
       run_biasreg("estimate --config '" + sensors + "' --input '" + reports + "'", dir);
+  // Two reports of one target: taken (a target seen briefly is determined
+  // in part), but the biases are then not observable, and G5 says which.
   EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("target 't' has 2 report(s), fewer than the 4 parameters"),
-            std::string::npos)
-      << r.err;
+  EXPECT_NE(r.err.find("parameter 'range_bias' is not observable"), std::string::npos) << r.err;
 }
 
 }  // namespace
