@@ -20,6 +20,7 @@
 #include "estimators/trajectory_ml.hpp"
 #include "model/earth_radar_model.hpp"
 #include "sim/registration_world.hpp"
+#include "sim/traffic.hpp"
 #include "sim/trial_generator.hpp"
 
 namespace {
@@ -400,6 +401,45 @@ void asterix_decode(benchmark::State& state) {
   state.counters["records"] = static_cast<double>(reports.size());
 }
 BENCHMARK(asterix_decode)->Unit(benchmark::kMillisecond);
+
+// An hour of traffic at network size (docs/DESIGN.md T7): the aircraft of
+// configs/network_hour.toml drawn (about 600 paths of 4 s fixes), then the
+// hour's noise-free schedule of its ten radars and ADS-B (coverage, P_d aside).
+void traffic_draw(benchmark::State& state) {
+  sim::TrafficSpec spec;
+  spec.name = "ac";
+  spec.seed = 17;
+  spec.aircraft_per_hour = 300.0;
+  spec.centre_lat_deg = 49.5;
+  spec.centre_lon_deg = 10.5;
+  spec.width_m = spec.height_m = 800e3;
+  spec.min_speed_mps = 150.0;
+  spec.adsb_fraction = 0.6;
+  std::size_t aircraft = 0;
+  for (auto _ : state) {
+    const auto traffic = sim::draw_traffic(spec, 3600.0);
+    aircraft = traffic.size();
+    benchmark::DoNotOptimize(traffic.data());
+  }
+  state.counters["aircraft"] = static_cast<double>(aircraft);
+}
+BENCHMARK(traffic_draw)->Unit(benchmark::kMillisecond);
+
+void network_hour_schedule(benchmark::State& state) {
+  const app::GeneralConfig config =
+      app::load_run_config(BIASREG_SOURCE_DIR "/configs/network_hour.toml");
+  const model::RegistrationSetup truth = config.truth(0);
+  std::size_t reports = 0;
+  for (auto _ : state) {
+    const auto schedule = sim::report_schedule(truth, config.duration_s);
+    reports = schedule.size();
+    benchmark::DoNotOptimize(schedule.data());
+  }
+  state.counters["reports"] = static_cast<double>(reports);
+  state.counters["reports_per_s"] = benchmark::Counter(
+      static_cast<double>(reports), benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(network_hour_schedule)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

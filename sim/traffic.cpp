@@ -165,7 +165,7 @@ std::vector<TrafficAircraft> draw_traffic(const TrafficSpec& spec, double durati
     std::vector<model::Geodetic> waypoints{region.geodetic_at(entry, height_m)};
     for (int j = 1; j < legs; ++j) {
       Eigen::Vector2d p = entry + chord * (static_cast<double>(j) / legs) +
-                          across * ((2.0 * u[static_cast<std::size_t>(5 + j)] - 1.0) * 0.25 *
+                          across * ((2.0 * u[5 + static_cast<std::size_t>(j)] - 1.0) * 0.25 *
                                     chord.norm() / legs);
       p.x() = std::clamp(p.x(), -half_w, half_w);
       p.y() = std::clamp(p.y(), -half_h, half_h);

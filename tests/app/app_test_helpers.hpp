@@ -8,6 +8,7 @@
 
 #include <cstdlib>
 #include <initializer_list>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -111,6 +112,22 @@ inline void expect_thread_count_independent(const TempDir& dir, const std::strin
     const std::string a = read_file(dir.path() / "one" / scenario / file);
     EXPECT_FALSE(a.empty()) << file;
     EXPECT_EQ(a, read_file(dir.path() / "two" / scenario / file)) << file;
+  }
+}
+
+/// `biasreg run` and `biasreg simulate` of a config text written to
+/// DIR/bad.toml: exit 2 with one line naming the file and `expect`, and no
+/// output written.
+inline void expect_refused_before_any_trial(const TempDir& dir, const std::string& text,
+                                            const std::string& expect) {
+  const std::string path = dir.write("bad.toml", text);
+  for (const char* command : {"run", "simulate"}) {
+    const ProgramResult r = run_biasreg(std::string(command) + " '" + path + "' --out out", dir);
+    EXPECT_EQ(r.status, 2) << command << ": " << r.err;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << command << ": " << r.err;
+    EXPECT_NE(r.err.find("bad.toml:"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "out")) << command;
   }
 }
 

@@ -35,15 +35,7 @@ TEST_P(EarthBadConfig, ExitsTwoBeforeAnyTrial) {
     ASSERT_NE(second, std::string::npos) << c.from2;
     text.replace(second, c.from2.size(), c.to2);
   }
-  const std::string path = dir.write("bad.toml", text);
-  for (const char* command : {"run", "simulate"}) {
-    const ProgramResult r = run_biasreg(std::string(command) + " '" + path + "' --out out", dir);
-    EXPECT_EQ(r.status, 2) << command << ": " << r.err;
-    EXPECT_NE(r.err.find(c.expect), std::string::npos) << command << ": " << r.err;
-    EXPECT_NE(r.err.find("bad.toml:"), std::string::npos) << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-    EXPECT_FALSE(std::filesystem::exists(dir.path() / "out")) << command;
-  }
+  expect_refused_before_any_trial(dir, text, c.expect);
 }
 
 INSTANTIATE_TEST_SUITE_P(
