@@ -63,6 +63,10 @@ std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system
   const Eigen::VectorXd scale = diagonal.cwiseSqrt().cwiseInverse();
   const Eigen::MatrixXd C = scale.asDiagonal() * work.schur * scale.asDiagonal();
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(C);
+  if (eigen.info() != Eigen::Success || !eigen.eigenvalues().allFinite()) {
+    // (a target block the solve could not invert: nothing can be said)
+    return {{0.0, {0}, Eigen::VectorXd::Unit(layout.size(), 0)}};
+  }
   for (Eigen::Index k = 0; k < nb; ++k) {
     if (!(eigen.eigenvalues()[k] < threshold)) break;  // ascending
     const Eigen::VectorXd v = eigen.eigenvectors().col(k).cwiseAbs();

@@ -20,6 +20,7 @@ constexpr double kFoot_m = 0.3048;
 constexpr double kDegree = std::numbers::pi / 180.0;
 constexpr int kMaxLegs = 4;
 constexpr std::uint64_t kBlocksPerAircraft = 4;
+constexpr double kMaxDrawnAircraft = 1e5;
 
 double wrapped_deg(double angle) {  // to (-180, 180]
   angle = std::remainder(angle, 360.0);
@@ -40,8 +41,9 @@ void check(const TrafficSpec& spec, double duration_s) {
          "[-180, 180]");
   }
   if (!(spec.min_altitude_ft >= 0.0 && spec.max_altitude_ft <= 60000.0 &&
-        spec.max_altitude_ft - spec.min_altitude_ft >= 0.0)) {
-    fail("the altitudes must be in [0, 60000] ft, the lower first");
+        std::floor(spec.max_altitude_ft / 1000.0) >= std::ceil(spec.min_altitude_ft / 1000.0))) {
+    fail("the altitudes must be in [0, 60000] ft, the lower first, with a whole thousand feet "
+         "between them");
   }
   if (!(spec.min_speed_mps >= 30.0 && spec.max_speed_mps <= 700.0 &&
         spec.max_speed_mps >= spec.min_speed_mps)) {
@@ -53,6 +55,12 @@ void check(const TrafficSpec& spec, double duration_s) {
     fail("adsb_fraction must be in [0, 1]");
   }
   if (!(duration_s >= 0.0 && std::isfinite(duration_s))) fail("the duration must be finite");
+  // Bounded work: the aircraft drawn, from one longest crossing before t = 0.
+  const double longest_s = 2.0 * std::hypot(spec.width_m, spec.height_m) / spec.min_speed_mps;
+  if (spec.aircraft_per_hour / 3600.0 * (duration_s + longest_s) > kMaxDrawnAircraft) {
+    fail("that rate over the run and one crossing of the region before it draws more than "
+         "100 000 aircraft");
+  }
 }
 
 // A point on the region's boundary: side 0 south, 1 east, 2 north, 3 west,
@@ -135,8 +143,11 @@ std::vector<TrafficAircraft> draw_traffic(const TrafficSpec& spec, double durati
   const double longest_s = longest_m / spec.min_speed_mps;
   const auto max_steps = static_cast<std::size_t>(std::ceil(longest_s / kTrafficFix_s));
   const double rate_per_s = spec.aircraft_per_hour / 3600.0;
+  // The whole thousands of feet in [min, max] (check: at least one).
+  const double lowest_level_ft = 1000.0 * std::ceil(spec.min_altitude_ft / 1000.0);
   const int levels =
-      static_cast<int>(std::floor((spec.max_altitude_ft - spec.min_altitude_ft) / 1000.0)) + 1;
+      static_cast<int>(std::floor(spec.max_altitude_ft / 1000.0) -
+                       std::ceil(spec.min_altitude_ft / 1000.0)) + 1;
 
   RandomStream stream(spec.seed, 0, spec.block, RandomStream::kTrafficDomain);
   std::vector<TrafficAircraft> traffic;
@@ -155,8 +166,7 @@ std::vector<TrafficAircraft> draw_traffic(const TrafficSpec& spec, double durati
     const int legs = 1 + std::min(static_cast<int>(u[5] * spec.max_legs), spec.max_legs - 1);
     const double speed = spec.min_speed_mps + u[9] * (spec.max_speed_mps - spec.min_speed_mps);
     const int level = std::min(static_cast<int>(u[10] * levels), levels - 1);
-    const double height_m =
-        (std::ceil(spec.min_altitude_ft / 1000.0) * 1000.0 + 1000.0 * level) * kFoot_m;
+    const double height_m = (lowest_level_ft + 1000.0 * level) * kFoot_m;
 
     // The route: the chord from entry to exit, its inner waypoints moved
     // across it by up to a quarter of a leg's length, kept in the region.
@@ -183,7 +193,7 @@ std::vector<TrafficAircraft> draw_traffic(const TrafficSpec& spec, double durati
     aircraft.target.replay = std::make_shared<const model::ReplayTrack>(fixes);
     aircraft.target.start_s = fixes.front().time_s;
     aircraft.target.end_s = fixes.back().time_s;
-    aircraft.adsb = u[11] < spec.adsb_fraction;
+    aircraft.adsb = u[11] <= spec.adsb_fraction;  // (uniforms on (0, 1]: 0 none, 1 all)
     aircraft.waypoints = std::move(waypoints);
     traffic.push_back(std::move(aircraft));
   }

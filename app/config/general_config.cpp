@@ -711,6 +711,10 @@ void read_traffic(const std::string& path, const toml::table& table, std::size_t
   }
   spec.centre_lat_deg = centre.x();
   spec.centre_lon_deg = centre.y();
+  const double from_centre_m =
+      model::geodesic_inverse(config.world.centre_lat_deg, config.world.centre_lon_deg,
+                              centre.x(), centre.y())
+          .distance_m;
   const auto size = t.vector2("region_size_km");
   if (!size) t.fail("region_size_km", "missing (required): [east-west, north-south] km");
   if (!(size->minCoeff() >= 1.0 && size->maxCoeff() <= 5000.0)) {
@@ -718,6 +722,10 @@ void read_traffic(const std::string& path, const toml::table& table, std::size_t
   }
   spec.width_m = 1e3 * size->x();
   spec.height_m = 1e3 * size->y();
+  if (!(from_centre_m + 0.5 * std::hypot(spec.width_m, spec.height_m) <= 1e7)) {
+    t.fail("region_centre_deg", "the region must lie within 1e7 m of the centre of [world] "
+                                "(the centre's plane carries the tracks)");
+  }
   auto range = [&](const char* key, double& low, double& high, double min, double max,
                    const char* unit) {
     const auto v = t.vector2(key);
@@ -729,6 +737,9 @@ void read_traffic(const std::string& path, const toml::table& table, std::size_t
     high = v->y();
   };
   range("altitude_ft", spec.min_altitude_ft, spec.max_altitude_ft, 0.0, 60000.0, "ft");
+  if (std::floor(spec.max_altitude_ft / 1000.0) < std::ceil(spec.min_altitude_ft / 1000.0)) {
+    t.fail("altitude_ft", "holds no flight level (a whole thousand feet)");
+  }
   range("speed_mps", spec.min_speed_mps, spec.max_speed_mps, 30.0, 700.0, "m/s");
   spec.bank_deg = t.number("bank_deg", spec.bank_deg);
   if (!(spec.bank_deg >= 5.0 && spec.bank_deg <= 60.0)) t.fail("bank_deg", "must be in [5, 60] degrees");

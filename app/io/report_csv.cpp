@@ -182,6 +182,7 @@ std::vector<model::Report> read_reports(const std::string& path,
   }
   std::vector<model::Report> reports;
   std::vector<long> lines_of;  // each report's line, for messages
+  std::vector<long> counts(setup.targets.size(), 0);
   long line_number = 1;
   while (lines.next(line)) {
     line_number = lines.number();
@@ -189,13 +190,21 @@ std::vector<model::Report> read_reports(const std::string& path,
     if (text.empty()) continue;
     const model::Report r =
         parse_row(format, path, line_number, split_fields(format, path, line_number, text), setup);
+    ++counts[static_cast<std::size_t>(r.target)];
     reports.push_back(r);
     lines_of.push_back(line_number);
   }
   if (reports.empty()) throw InputError(path, line_number, "", "no data rows after the header");
   // A target with fewer reports than its motion has parameters (an aircraft
   // seen at the edge of coverage or of the recording) is determined only in
-  // part: the solvers take a generalized inverse of its block (T1-T4).
+  // part: the solvers take a generalized inverse of its block (T1-T4).  One
+  // without any has nothing to estimate.
+  for (std::size_t j = 0; j < setup.targets.size(); ++j) {
+    if (counts[j] == 0) {
+      throw InputError(path, line_number, "target",
+                       fmt::format("target '{}' has no report", setup.targets[j].name));
+    }
+  }
   // One report per (stamp, sensor, target): a repeated row would count twice
   // and shrink every sigma.
   std::vector<std::size_t> order(reports.size());

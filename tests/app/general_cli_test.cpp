@@ -681,6 +681,15 @@ motion = "constant-velocity"
   // in part), but the biases are then not observable, and G5 says which.
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("parameter 'range_bias' is not observable"), std::string::npos) << r.err;
+  // A target without any report has nothing to estimate: refused by name.
+  const std::string more = dir.write("s2.toml", read_file(sensors) +
+                                                    "[[target]]\nname = \"u\"\nmotion = "
+                                                    "\"constant-velocity\"\n");
+  const ProgramResult none =
+      run_biasreg("estimate --config '" + more + "' --input '" + reports + "'", dir);
+  EXPECT_EQ(none.status, 2);
+  EXPECT_NE(none.err.find("field 'target': target 'u' has no report"), std::string::npos)
+      << none.err;
 }
 
 }  // namespace

@@ -154,6 +154,20 @@ TEST(Traffic, TurnsAreCoordinatedAndLegsAreGeodesics) {
   EXPECT_GT(turning, 10);  // the test sees turns
 }
 
+// The flight levels are the whole thousands of feet inside the range.
+TEST(Traffic, FlightLevelsKeepInsideTheirRange) {
+  TrafficSpec s = spec();
+  s.min_altitude_ft = 10500.0;
+  s.max_altitude_ft = 11600.0;
+  const auto traffic = draw_traffic(s, 1800.0);
+  ASSERT_GT(traffic.size(), 50u);
+  for (const TrafficAircraft& a : traffic) {
+    EXPECT_NEAR(a.waypoints.front().height_m, 11000.0 * 0.3048, 1e-6) << a.target.name;
+  }
+  s.adsb_fraction = 1.0;
+  for (const TrafficAircraft& a : draw_traffic(s, 1800.0)) EXPECT_TRUE(a.adsb);
+}
+
 TEST(Traffic, RefusesASpecOutOfItsRanges) {
   for (auto edit : std::vector<void (*)(TrafficSpec&)>{
            [](TrafficSpec& s) { s.aircraft_per_hour = 0.0; },
@@ -162,6 +176,10 @@ TEST(Traffic, RefusesASpecOutOfItsRanges) {
            [](TrafficSpec& s) { s.min_speed_mps = 300.0; },
            [](TrafficSpec& s) { s.adsb_fraction = 1.5; },
            [](TrafficSpec& s) { s.bank_deg = 80.0; },
+           [](TrafficSpec& s) {  // no whole thousand feet in the range
+             s.min_altitude_ft = 10500.0;
+             s.max_altitude_ft = 10900.0;
+           },
        }) {
     TrafficSpec s = spec();
     edit(s);
