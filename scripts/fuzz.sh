@@ -35,7 +35,13 @@ for target in asterix observation_csv report_csv run_config sensors_config; do
   cp "$root/fuzz/corpus/$target/"* "$corpus/"
   case "$target" in
     observation_csv) cp "$root"/tests/data/*.csv "$corpus/" ;;
-    run_config | sensors_config) cp "$root"/configs/*.toml "$corpus/" ;;
+    # Every config but the hour of a network: a size case, whose load (the
+    # traffic drawn, the hour's schedule) takes longer than an input may
+    # here; its keys are traffic.toml's, which is in.
+    run_config | sensors_config)
+      cp "$root"/configs/*.toml "$corpus/"
+      rm -f "$corpus/network_hour.toml"
+      ;;
   esac
   log="$work/$target.log"
   if "$root/build/fuzz/fuzz/${target}_fuzz" -max_total_time="$seconds" -timeout=10 \
