@@ -1,26 +1,26 @@
-// `import biasreg`: the harness from Python (pybind11).  The same readers,
-// checks and estimators as the command: array inputs are written to a
-// temporary CSV or TOML file and read by the command's own readers, so bad
-// input raises ValueError with the command's message (the file named
-// `arrays`, `config` or `sensors`, line N = row N - 1 of the arrays).
+// `import biasreg`: the harness from Python (pybind11).  The same loaders,
+// checks and estimators as the command, in memory: arrays go row by row
+// through the checks of the command's CSV readers (ObservationRows,
+// ReportRows), configs are parsed as documents, so bad input raises
+// ValueError with the command's message (arrays named `arrays`, line N
+// being row N - 1; a config given as text or a dict named `config` or
+// `sensors`).
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <memory>
 #include <mutex>
-#include <sstream>
+#include <optional>
 #include <string>
-#include <unistd.h>
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
@@ -30,10 +30,11 @@
 #include "app/config/general_config.hpp"
 #include "app/config/toml_reader.hpp"
 #include "app/io/csv_lines.hpp"
+#include "app/io/file_lock.hpp"
 #include "app/io/input_error.hpp"
+#include "app/io/observation_csv.hpp"
 #include "app/io/report_csv.hpp"
 #include "app/io/run_output.hpp"
-#include "app/io/file_lock.hpp"
 #include "app/io/staged_directory.hpp"
 #include "app/run/general_monte_carlo.hpp"
 #include "estimators/estimator_registry.hpp"
@@ -50,40 +51,6 @@ namespace {
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 py::list as_list(const py::handle& h) { return py::list(py::reinterpret_borrow<py::object>(h)); }
-
-// A folder of its own for the files a call writes, removed with it.
-class Scratch {
- public:
-  Scratch() {
-    std::string pattern = (fs::temp_directory_path() / "biasreg-py-XXXXXX").string();
-    if (!::mkdtemp(pattern.data())) throw std::runtime_error("cannot make a temporary folder");
-    dir_ = pattern;
-  }
-  ~Scratch() {
-    std::error_code ignored;
-    fs::remove_all(dir_, ignored);
-  }
-  Scratch(const Scratch&) = delete;
-  Scratch& operator=(const Scratch&) = delete;
-  std::string write(const std::string& name, const std::string& text) const {
-    const fs::path path = dir_ / name;
-    std::ofstream out(path, std::ios::binary);
-    out << text;
-    if (!out) throw std::runtime_error("cannot write " + path.string());
-    return path.string();
-  }
-  const fs::path& dir() const { return dir_; }
-  /// The message with this folder's files named by their bare names.
-  std::string local(const std::string& message) const {
-    std::string out = message;
-    const std::string prefix = dir_.string() + "/";
-    for (std::size_t at; (at = out.find(prefix)) != std::string::npos;) out.erase(at, prefix.size());
-    return out;
-  }
-
- private:
-  fs::path dir_;
-};
 
 // ------------------------------------------------------- config as a document
 
@@ -196,20 +163,21 @@ Array column(const py::object& values, const char* name, py::ssize_t n, py::ssiz
 
 std::string number(double v) { return fmt::format("{:.17g}", v); }
 
-// The paper form's arrays as the CSV the command reads.
-std::string observations_csv(const py::object& time_s, const py::object& range_m,
-                             const py::object& bearing_rad, const py::object& gps_xy) {
+// The paper form's arrays as the rows of the command's observations CSV,
+// checked as its reader checks them (row k is line k + 2).
+std::vector<est::Observation> observation_rows(const py::object& time_s, const py::object& range_m,
+                                               const py::object& bearing_rad,
+                                               const py::object& gps_xy) {
   const Array t = py::cast<Array>(time_s);
   if (t.ndim() != 1) throw py::value_error("time_s: expected a one-dimensional array");
   const py::ssize_t n = t.shape(0);
   const Array r = column(range_m, "range_m", n), b = column(bearing_rad, "bearing_rad", n);
   const Array g = column(gps_xy, "gps_xy", n, 2);
-  std::string csv = "time_s,range_m,bearing_rad,gps_x_m,gps_y_m\n";
+  app::ObservationRows rows("arrays");
   for (py::ssize_t k = 0; k < n; ++k) {
-    csv += fmt::format("{},{},{},{},{}\n", number(t.at(k)), number(r.at(k)), number(b.at(k)),
-                       number(g.at(k, 0)), number(g.at(k, 1)));
+    rows.add(k + 2, {t.at(k), r.at(k), b.at(k), g.at(k, 0), g.at(k, 1)});
   }
-  return csv;
+  return std::move(rows).finish(n + 1);
 }
 
 std::vector<app::OptionText> option_text(const py::kwargs& options) {
@@ -234,14 +202,13 @@ std::vector<app::OptionText> option_text(const py::kwargs& options) {
 
 py::object json(const std::string& text) { return py::module_::import("json").attr("loads")(text); }
 
-// Runs `f`, turning the command's bad-input errors into ValueError with the
-// scratch files named by their bare names.
+// Runs `f`, turning the command's bad-input errors into ValueError.
 template <class F>
-auto checked(const Scratch& scratch, F&& f) {
+auto checked(F&& f) {
   try {
     return f();
   } catch (const app::InputError& e) {
-    throw py::value_error(scratch.local(e.what()));
+    throw py::value_error(e.what());
   }
 }
 
@@ -251,30 +218,28 @@ py::object estimate(const py::object& time_s, const py::object& range_m,
                     const py::object& bearing_rad, const py::object& gps_xy,
                     const std::string& estimator, double sigma_range, double sigma_bearing,
                     double sigma_gps, const py::kwargs& options) {
-  Scratch scratch;
   app::EstimateRequest request;
-  request.input_path =
-      scratch.write("arrays", observations_csv(time_s, range_m, bearing_rad, gps_xy));
+  request.input_path = "arrays";
   request.noise = {sigma_range, sigma_bearing, sigma_gps};
   for (double s : {sigma_range, sigma_bearing, sigma_gps}) {
     if (!(s >= app::kMinSigma && s <= 1e6)) {
       throw py::value_error(fmt::format("sigmas must be from 1e-9 to 1e6, found {}", s));
     }
   }
-  return json(checked(scratch, [&] {
+  return json(checked([&] {
     request.estimator = app::make_estimator(estimator, estimator, option_text(options));
     if (!request.estimator.entry->solves_paper_model()) {
       throw app::InputError("estimator", 0, "estimator",
                             fmt::format("'{}' solves the {} only: use estimate_reports", estimator,
                                         request.estimator.entry->models_text()));
     }
-    return app::estimate_document(request);
+    return app::estimate_document(request,
+                                  observation_rows(time_s, range_m, bearing_rad, gps_xy));
   }));
 }
 
 py::object estimate_reports(const py::dict& reports, const py::object& sensors,
                             const std::string& estimator, const py::kwargs& options) {
-  Scratch scratch;
   const Array t = py::cast<Array>(reports["time_s"]);
   if (t.ndim() != 1) throw py::value_error("reports['time_s']: expected a one-dimensional array");
   const py::ssize_t n = t.shape(0);
@@ -282,44 +247,45 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
   if (static_cast<py::ssize_t>(sensor.size()) != n || static_cast<py::ssize_t>(target.size()) != n) {
     throw py::value_error("reports: 'sensor' and 'target' must have one name per report");
   }
-  auto optional_column = [&](const char* key) {
-    return reports.contains(key) ? column(reports[key], key, n) : Array(std::vector<py::ssize_t>{n});
-  };
-  // The earth's columns (report_csv.hpp) when the reports have them, else the plane's.
+  // The value columns of the report CSV (report_csv.hpp), the earth's when
+  // the reports have them, else the plane's; a column left out is empty.
   const bool earth = reports.contains("azimuth_deg") || reports.contains("lat_deg");
   const std::vector<const char*> keys =
       earth ? std::vector<const char*>{"range_m", "azimuth_deg", "altitude_m", "lat_deg",
                                        "lon_deg", "height_m"}
             : std::vector<const char*>{"range_m", "bearing_rad", "x_m", "y_m"};
-  std::vector<Array> values;
-  for (const char* key : keys) values.push_back(optional_column(key));
-  auto cell = [&](std::size_t c, py::ssize_t k) {
-    return reports.contains(keys[c]) && std::isfinite(values[c].at(k)) ? number(values[c].at(k))
-                                                                       : std::string();
-  };
-  // A name is text (str() of a number too) of the config's rule: a comma or a
-  // line break would change the rows the command reads.
-  auto name_at = [](const py::list& names, const char* column, py::ssize_t k) {
-    std::string name = py::str(names[static_cast<std::size_t>(k)]);
-    if (!app::valid_name(name)) {
-      throw py::value_error(fmt::format("reports['{}'][{}]: '{}': {}", column, k,
-                                        app::CsvLines::printable(name), app::kNameRule));
-    }
-    return name;
-  };
-  std::string csv = std::string(earth ? app::kEarthReportHeader : app::kReportHeader) + "\n";
+  std::vector<std::optional<Array>> values;
+  for (const char* key : keys) {
+    values.push_back(reports.contains(key) ? std::optional(column(reports[key], key, n))
+                                           : std::nullopt);
+  }
+  std::vector<std::string> sensor_names, target_names;
   for (py::ssize_t k = 0; k < n; ++k) {
-    csv += fmt::format("{},{},{}", number(t.at(k)), name_at(sensor, "sensor", k),
-                       name_at(target, "target", k));
-    for (std::size_t c = 0; c < keys.size(); ++c) csv += "," + cell(c, k);
-    csv += "\n";
+    sensor_names.push_back(py::str(sensor[static_cast<std::size_t>(k)]));
+    target_names.push_back(py::str(target[static_cast<std::size_t>(k)]));
   }
   app::GeneralEstimateRequest request;
-  request.input_path = scratch.write("arrays", csv);
+  request.input_path = "arrays";
+  // Row k as line k + 2 of the report CSV, NaN (or inf) an empty value.
+  request.reports = [&](const model::RegistrationSetup& setup) {
+    app::ReportRows rows("arrays", setup);
+    app::ReportRow row;
+    for (py::ssize_t k = 0; k < n; ++k) {
+      row.time_s = t.at(k);
+      row.sensor = sensor_names[static_cast<std::size_t>(k)];
+      row.target = target_names[static_cast<std::size_t>(k)];
+      row.values.fill(std::numeric_limits<double>::quiet_NaN());
+      for (std::size_t c = 0; c < keys.size(); ++c) {
+        if (values[c] && std::isfinite(values[c]->at(k))) row.values[c] = values[c]->at(k);
+      }
+      rows.add(k + 2, row);
+    }
+    return std::move(rows).finish(n + 1);
+  };
   Document document = config_document(sensors, "sensors");
   request.config_path = document.source;
   request.sensors = std::make_shared<const toml::table>(std::move(document.root));
-  return json(checked(scratch, [&] {
+  return json(checked([&] {
     request.estimator = app::make_estimator(estimator, estimator, option_text(options));
     if (!request.estimator.entry->solves_general_model()) {
       throw app::InputError("estimator", 0, "estimator",

@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """Mutation testing: each mutation of tests/mutations/mutations.toml applied
 alone in a scratch worktree of HEAD, built (release preset), the suite run
-(ctest, stopping at the first failure); a mutation is killed when the build
-succeeds and a test fails, survives when every test passes, and is invalid
-when it does not build or its text is not found exactly once.  Prints each
-and the score; exit status 1 when a mutation survives or is invalid.
+(ctest, stopping at the first failure): first the tests its optional `tests`
+regex names, then, when they pass, the whole suite.  A mutation is killed
+when the build succeeds and a test fails, survives when every test passes,
+and is invalid when it does not build or its text is not found exactly
+once.  Prints each and the score; exit status 1 when a mutation survives or
+is invalid.
 
 usage: scripts/mutate.py [--only NAME ...] [--list] [--keep DIR] [--jobs N]
 
@@ -82,9 +84,15 @@ def main():
                        log) != 0:
                     results.append((m["name"], "invalid", "does not build"))
                 else:
-                    status = run(["ctest", "--test-dir", "build/release", "-j", str(args.jobs),
-                                  "--stop-on-failure", "--output-on-failure"], scratch, log,
-                                 timeout=3600)
+                    ctest = ["ctest", "--test-dir", "build/release", "-j", str(args.jobs),
+                             "--stop-on-failure", "--output-on-failure"]
+                    # The tests named by `tests` first (a fast kill); when they
+                    # pass, the whole suite decides.
+                    status = 0
+                    if m.get("tests"):
+                        status = run(ctest + ["-R", m["tests"]], scratch, log, timeout=3600)
+                    if status == 0:
+                        status = run(ctest, scratch, log, timeout=3600)
                     results.append((m["name"], "killed" if status != 0 else "SURVIVED", ""))
             finally:
                 with open(path, "w") as f:

@@ -39,7 +39,11 @@ nlohmann::ordered_json fit_json(const est::FitTest& fit) {
 }  // namespace
 
 std::string estimate_document(const EstimateRequest& request) {
-  const std::vector<est::Observation> rows = read_observations(request.input_path);
+  return estimate_document(request, read_observations(request.input_path));
+}
+
+std::string estimate_document(const EstimateRequest& request,
+                              std::span<const est::Observation> rows) {
   const est::BiasEstimate result = estimate_batch(request.estimator, rows, request.noise);
   if (!result.bias.allFinite() || !result.covariance.allFinite() ||
       !std::isfinite(result.final_cost)) {
@@ -264,13 +268,14 @@ std::string general_estimate_document(const GeneralEstimateRequest& request,
   // In the simulator's order whatever the file's, so the rows' order never
   // changes an answer, not even in its last digit.  An ASTERIX recording's
   // plots and fixes are associated by address first (DESIGN D5).
-  const bool recording = is_recording(request.input_path);
+  const bool recording = !request.reports && is_recording(request.input_path);
   Association association;
   RecordingCounts counts;
   const std::vector<model::Report> reports = model::sorted_by_stamp(
-      recording ? read_recording_reports(request.input_path, request.config_path, setup,
-                                         association, counts)
-                : read_reports(request.input_path, setup));
+      request.reports ? request.reports(setup)
+      : recording     ? read_recording_reports(request.input_path, request.config_path, setup,
+                                               association, counts)
+                      : read_reports(request.input_path, setup));
   fill_scan_periods(setup, reports);
   fill_reference_targets(setup, reports);
   const est::RegistrationProblem problem(setup, reports);

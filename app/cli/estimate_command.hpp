@@ -1,12 +1,17 @@
 // `biasreg estimate`: the biases from all rows of a recorded CSV, as JSON.  DESIGN 6.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <ostream>
+#include <span>
 #include <string>
+#include <vector>
 
 #include "app/config/estimator_spec.hpp"
 #include "app/run/residual_monitor.hpp"
+#include "estimators/observation.hpp"
+#include "model/registration_setup.hpp"
 
 namespace toml {
 inline namespace v3 {
@@ -26,6 +31,10 @@ struct EstimateRequest {
 void run_estimate(const EstimateRequest& request, std::ostream& out);
 /// The same document as text (two-space indent, no final newline).
 std::string estimate_document(const EstimateRequest& request);
+/// The document of rows already read and checked (ObservationRows); the
+/// request's input_path names them in messages.
+std::string estimate_document(const EstimateRequest& request,
+                              std::span<const est::Observation> rows);
 
 /// The general model (DESIGN G3): `--config SENSORS.toml --input REPORTS.csv
 /// --estimator trajectory-ml`.
@@ -35,6 +44,10 @@ struct GeneralEstimateRequest {
   /// then config_path only names it.
   std::shared_ptr<const toml::table> sensors;
   std::string input_path;
+  /// The reports when they are not read from input_path (the Python
+  /// module's arrays): made for the loaded sensors and checked as
+  /// read_reports checks them (ReportRows); input_path then only names them.
+  std::function<std::vector<model::Report>(const model::RegistrationSetup&)> reports;
   EstimatorSpec estimator;  ///< one of the general model
   /// DESIGN A6 (`--earth flat`): the estimator on the flat view of earth data.
   bool flat_earth = false;

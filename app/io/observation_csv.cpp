@@ -57,19 +57,47 @@ std::array<double, 5> parse_fields(const std::string& path, long line_number,
   return values;
 }
 
-// Bounds that keep every estimator's arithmetic finite.
-void check_bounds(const std::string& path, long line_number, const std::array<double, 5>& values) {
+}  // namespace
+
+// Finite numbers, within bounds that keep every estimator's arithmetic
+// finite, at times that do not decrease.
+void ObservationRows::add(long line, const std::array<double, 5>& values) {
+  for (std::size_t c = 0; c < values.size(); ++c) {
+    if (!std::isfinite(values[c])) {
+      throw InputError(source_, line, kColumns[c],
+                       fmt::format("not a finite number: '{}'", values[c]));
+    }
+  }
   if (values[1] <= 0.0 || values[1] > kMaxDistance) {
-    throw InputError(path, line_number, "range_m",
+    throw InputError(source_, line, "range_m",
                      fmt::format("range must be in (0, 1e7] m, found {}", values[1]));
   }
   if (std::abs(values[0]) > kMaxTime) {
-    throw InputError(path, line_number, "time_s",
+    throw InputError(source_, line, "time_s",
                      fmt::format("|time| must be at most 1e9 s, found {}", values[0]));
   }
+  if (!rows_.empty() && values[0] < rows_.back().time_s) {
+    throw InputError(
+        source_, line, "time_s",
+        fmt::format("times must not decrease ({} after {})", values[0], rows_.back().time_s));
+  }
+  if (std::abs(values[2]) > 100.0) {
+    throw InputError(source_, line, "bearing_rad",
+                     fmt::format("|bearing| must be at most 100 rad, found {}", values[2]));
+  }
+  for (std::size_t c : {3u, 4u}) {
+    if (std::abs(values[c]) > kMaxDistance) {
+      throw InputError(source_, line, kColumns[c],
+                       fmt::format("|position| must be at most 1e7 m, found {}", values[c]));
+    }
+  }
+  rows_.push_back({values[0], values[1], values[2], {values[3], values[4]}});
 }
 
-}  // namespace
+std::vector<est::Observation> ObservationRows::finish(long last_line) && {
+  if (rows_.empty()) throw InputError(source_, last_line, "", "no data rows after the header");
+  return std::move(rows_);
+}
 
 std::vector<est::Observation> read_observations(const std::string& path) {
   CsvLines lines(path);
@@ -80,32 +108,12 @@ std::vector<est::Observation> read_observations(const std::string& path) {
                      fmt::format("expected '{}', found '{}'", kObservationHeader,
                                  CsvLines::printable(trim(line))));
   }
-  std::vector<est::Observation> rows;
+  ObservationRows rows(path);
   while (lines.next(line)) {
-    const long line_number = lines.number();
     const std::string_view text = trim(line);
-    if (text.empty()) continue;
-    const std::array<double, 5> values = parse_fields(path, line_number, text);
-    check_bounds(path, line_number, values);
-    if (!rows.empty() && values[0] < rows.back().time_s) {
-      throw InputError(
-          path, line_number, "time_s",
-          fmt::format("times must not decrease ({} after {})", values[0], rows.back().time_s));
-    }
-    if (std::abs(values[2]) > 100.0) {
-      throw InputError(path, line_number, "bearing_rad",
-                       fmt::format("|bearing| must be at most 100 rad, found {}", values[2]));
-    }
-    for (std::size_t c : {3u, 4u}) {
-      if (std::abs(values[c]) > kMaxDistance) {
-        throw InputError(path, line_number, kColumns[c],
-                         fmt::format("|position| must be at most 1e7 m, found {}", values[c]));
-      }
-    }
-    rows.push_back({values[0], values[1], values[2], {values[3], values[4]}});
+    if (!text.empty()) rows.add(lines.number(), parse_fields(path, lines.number(), text));
   }
-  if (rows.empty()) throw InputError(path, lines.number(), "", "no data rows after the header");
-  return rows;
+  return std::move(rows).finish(lines.number());
 }
 
 }  // namespace biasreg::app

@@ -7,8 +7,10 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <string_view>
 #include <tuple>
+#include <utility>
 
 #include "app/io/csv_lines.hpp"
 #include "app/io/input_error.hpp"
@@ -99,28 +101,50 @@ Bounds bounds_of(const Format& format, std::size_t column) {
   return {-1e7, 1e7, "|distances| <= 1e7 m"};
 }
 
+// A data row's numbers (NaN for an empty value), each given one finite.
+ReportRow parse_fields(const Format& format, const std::string& path, long line_number,
+                       const Fields& fields) {
+  ReportRow row;
+  row.time_s = number_at(format, path, line_number, fields, 0);
+  row.sensor = fields[1];
+  row.target = fields[2];
+  row.values.fill(std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t c = 3; c < format.count; ++c) {
+    if (!fields[c].empty()) row.values[c - 3] = number_at(format, path, line_number, fields, c);
+  }
+  return row;
+}
+
+}  // namespace
+
+ReportRows::ReportRows(std::string source, const model::RegistrationSetup& setup)
+    : source_(std::move(source)), setup_(&setup) {}
+
 // One row as a report of the setup's sensors and targets, its values in range.
-model::Report parse_row(const Format& format, const std::string& path, long line_number,
-                        const Fields& fields, const model::RegistrationSetup& setup) {
-  auto number = [&](std::size_t column) {
-    return number_at(format, path, line_number, fields, column);
-  };
+void ReportRows::add(long line, const ReportRow& row) {
+  const model::RegistrationSetup& setup = *setup_;
+  const Format& format = setup.world.earth ? kEarth : kPlane;
+  const std::string& path = source_;
+  auto empty = [&](std::size_t column) { return std::isnan(row.values[column - 3]); };
   model::Report r;
-  r.time_s = number(0);
+  r.time_s = row.time_s;
+  if (!std::isfinite(r.time_s)) {
+    throw InputError(path, line, "time_s", fmt::format("not a finite number: '{}'", r.time_s));
+  }
   if (std::abs(r.time_s) > 1e9) {
-    throw InputError(path, line_number, "time_s",
+    throw InputError(path, line, "time_s",
                      fmt::format("|time| must be at most 1e9 s, found {}", r.time_s));
   }
-  const int radar = index_of(setup.radars, fields[1]);
-  const int reference = index_of(setup.references, fields[1]);
+  const int radar = index_of(setup.radars, row.sensor);
+  const int reference = index_of(setup.references, row.sensor);
   if (radar < 0 && reference < 0) {
-    throw InputError(path, line_number, "sensor",
-                     fmt::format("unknown sensor '{}'", CsvLines::printable(fields[1])));
+    throw InputError(path, line, "sensor",
+                     fmt::format("unknown sensor '{}'", CsvLines::printable(row.sensor)));
   }
-  r.target = index_of(setup.targets, fields[2]);
+  r.target = index_of(setup.targets, row.target);
   if (r.target < 0) {
-    throw InputError(path, line_number, "target",
-                     fmt::format("unknown target '{}'", CsvLines::printable(fields[2])));
+    throw InputError(path, line, "target",
+                     fmt::format("unknown target '{}'", CsvLines::printable(row.target)));
   }
   // A radar row fills the radar's values, a reference row the reference's;
   // a PSR (no altitude) leaves its last value empty.
@@ -129,29 +153,32 @@ model::Report parse_row(const Format& format, const std::string& path, long line
   const std::size_t first = radar_row ? 3 : 3 + format.per_kind;
   const std::size_t other = radar_row ? 3 + format.per_kind : 3;
   for (std::size_t c = other; c < other + format.per_kind; ++c) {
-    if (!fields[c].empty()) {
-      throw InputError(
-          path, line_number, format.columns[c],
-          fmt::format("must be empty for a {} row", radar_row ? "radar" : "reference"));
+    if (!empty(c)) {
+      throw InputError(path, line, format.columns[c],
+                       fmt::format("must be empty for a {} row", radar_row ? "radar" : "reference"));
     }
   }
   std::size_t values = format.per_kind;
   if (format.earth && radar_row) {
     const bool ssr = setup.radars[static_cast<std::size_t>(radar)].reports_altitude;
-    if (!ssr && !fields[5].empty()) {
-      throw InputError(path, line_number, "altitude_m", "must be empty for a psr's row");
+    if (!ssr && !empty(5)) {
+      throw InputError(path, line, "altitude_m", "must be empty for a psr's row");
     }
-    if (ssr && fields[5].empty()) {
-      throw InputError(path, line_number, "altitude_m", "missing (an ssr reports the altitude)");
+    if (ssr && empty(5)) {
+      throw InputError(path, line, "altitude_m", "missing (an ssr reports the altitude)");
     }
     values = ssr ? 3 : 2;
   }
   r.value.resize(static_cast<Eigen::Index>(values));
   for (std::size_t i = 0; i < values; ++i) {  // the column that is out of range is named
-    const double v = number(first + i);
+    if (empty(first + i)) {
+      throw InputError(path, line, format.columns[first + i],
+                       fmt::format("missing (a {} row fills it)", radar_row ? "radar" : "reference"));
+    }
+    const double v = row.values[first + i - 3];
     const Bounds b = bounds_of(format, first + i);
     if (!(v >= b.low && v <= b.high) || (b.low == 0.0 && !(v > 0.0))) {
-      throw InputError(path, line_number, format.columns[first + i],
+      throw InputError(path, line, format.columns[first + i],
                        fmt::format("beyond the model's range ({}), found {}", b.text, v));
     }
     r.value[static_cast<Eigen::Index>(i)] = v;
@@ -162,10 +189,51 @@ model::Report parse_row(const Format& format, const std::string& path, long line
     const Eigen::Vector2d xy = setup.world.frame().plane_of(r.value[0], r.value[1]);
     r.value.head<2>() = xy;
   }
-  return r;
+  reports_.push_back(std::move(r));
+  lines_.push_back(line);
 }
 
-}  // namespace
+std::vector<model::Report> ReportRows::finish(long last_line) && {
+  const model::RegistrationSetup& setup = *setup_;
+  std::vector<model::Report>& reports = reports_;
+  const std::string& path = source_;
+  if (reports.empty()) throw InputError(path, last_line, "", "no data rows after the header");
+  // A target with fewer reports than its motion has parameters (an aircraft
+  // seen at the edge of coverage or of the recording) is determined only in
+  // part: the solvers take a generalized inverse of its block (T1-T4).  One
+  // without any has nothing to estimate.
+  std::vector<long> counts(setup.targets.size(), 0);
+  for (const model::Report& r : reports) ++counts[static_cast<std::size_t>(r.target)];
+  for (std::size_t j = 0; j < setup.targets.size(); ++j) {
+    if (counts[j] == 0) {
+      throw InputError(path, last_line, "target",
+                       fmt::format("target '{}' has no report", setup.targets[j].name));
+    }
+  }
+  // One report per (stamp, sensor, target): a repeated row would count twice
+  // and shrink every sigma.
+  std::vector<std::size_t> order(reports.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  auto key = [&](std::size_t k) {
+    return std::tuple(reports[k].time_s, reports[k].sensor, reports[k].target, lines_[k]);
+  };
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
+  for (std::size_t k = 1; k < order.size(); ++k) {
+    const model::Report &a = reports[order[k - 1]], &b = reports[order[k]];
+    if (a.time_s == b.time_s && a.sensor == b.sensor && a.target == b.target) {
+      throw InputError(path, lines_[order[k]], "time_s",
+                       fmt::format("a second report of '{}' on '{}' at t = {} s (the first is on "
+                                   "line {})",
+                                   setup.sensor_name(b.sensor),
+                                   setup.targets[static_cast<std::size_t>(b.target)].name,
+                                   b.time_s, lines_[order[k - 1]]));
+    }
+  }
+  std::stable_sort(
+      reports.begin(), reports.end(),
+      [](const model::Report& a, const model::Report& b) { return a.time_s < b.time_s; });
+  return std::move(reports_);
+}
 
 std::vector<model::Report> read_reports(const std::string& path,
                                         const model::RegistrationSetup& setup) {
@@ -180,54 +248,14 @@ std::vector<model::Report> read_reports(const std::string& path,
                                  setup.world.earth ? " (the sensors are in wgs84)" : "",
                                  CsvLines::printable(trim(line))));
   }
-  std::vector<model::Report> reports;
-  std::vector<long> lines_of;  // each report's line, for messages
-  std::vector<long> counts(setup.targets.size(), 0);
-  long line_number = 1;
+  ReportRows rows(path, setup);
   while (lines.next(line)) {
-    line_number = lines.number();
+    const long number = lines.number();
     const std::string_view text = trim(line);
     if (text.empty()) continue;
-    const model::Report r =
-        parse_row(format, path, line_number, split_fields(format, path, line_number, text), setup);
-    ++counts[static_cast<std::size_t>(r.target)];
-    reports.push_back(r);
-    lines_of.push_back(line_number);
+    rows.add(number, parse_fields(format, path, number, split_fields(format, path, number, text)));
   }
-  if (reports.empty()) throw InputError(path, line_number, "", "no data rows after the header");
-  // A target with fewer reports than its motion has parameters (an aircraft
-  // seen at the edge of coverage or of the recording) is determined only in
-  // part: the solvers take a generalized inverse of its block (T1-T4).  One
-  // without any has nothing to estimate.
-  for (std::size_t j = 0; j < setup.targets.size(); ++j) {
-    if (counts[j] == 0) {
-      throw InputError(path, line_number, "target",
-                       fmt::format("target '{}' has no report", setup.targets[j].name));
-    }
-  }
-  // One report per (stamp, sensor, target): a repeated row would count twice
-  // and shrink every sigma.
-  std::vector<std::size_t> order(reports.size());
-  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-  auto key = [&](std::size_t k) {
-    return std::tuple(reports[k].time_s, reports[k].sensor, reports[k].target, lines_of[k]);
-  };
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
-  for (std::size_t k = 1; k < order.size(); ++k) {
-    const model::Report &a = reports[order[k - 1]], &b = reports[order[k]];
-    if (a.time_s == b.time_s && a.sensor == b.sensor && a.target == b.target) {
-      throw InputError(path, lines_of[order[k]], "time_s",
-                       fmt::format("a second report of '{}' on '{}' at t = {} s (the first is on "
-                                   "line {})",
-                                   setup.sensor_name(b.sensor),
-                                   setup.targets[static_cast<std::size_t>(b.target)].name,
-                                   b.time_s, lines_of[order[k - 1]]));
-    }
-  }
-  std::stable_sort(
-      reports.begin(), reports.end(),
-      [](const model::Report& a, const model::Report& b) { return a.time_s < b.time_s; });
-  return reports;
+  return std::move(rows).finish(lines.number());
 }
 
 }  // namespace biasreg::app

@@ -9,7 +9,9 @@
 // altitude (a PSR leaves it empty), a reference row the last three.
 #pragma once
 
+#include <array>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "model/registration_setup.hpp"
@@ -25,5 +27,32 @@ inline constexpr const char* kEarthReportHeader =
 /// the file, line and column.
 std::vector<model::Report> read_reports(const std::string& path,
                                         const model::RegistrationSetup& setup);
+
+/// One row of the report table as numbers: after time, sensor and target,
+/// the header's value columns in order (4 in the plane, 6 on the earth),
+/// NaN where the row leaves a column empty.
+struct ReportRow {
+  double time_s = 0.0;
+  std::string_view sensor, target;
+  std::array<double, 6> values{};
+};
+
+/// The checks of read_reports on rows from anywhere (the Python module's
+/// arrays), `source` and each row's line naming them in messages.
+class ReportRows {
+ public:
+  ReportRows(std::string source, const model::RegistrationSetup& setup);
+  /// Checks one row against the setup's sensors and targets and keeps it.
+  void add(long line, const ReportRow& row);
+  /// Every report, sorted by stamp (stably); refused: no row, a target
+  /// without any, and a second report of a sensor on a target at one stamp.
+  std::vector<model::Report> finish(long last_line) &&;
+
+ private:
+  std::string source_;
+  const model::RegistrationSetup* setup_;
+  std::vector<model::Report> reports_;
+  std::vector<long> lines_;  ///< each report's line, for messages
+};
 
 }  // namespace biasreg::app

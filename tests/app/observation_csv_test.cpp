@@ -1,5 +1,10 @@
 #include "app/io/observation_csv.hpp"
 
+#include <array>
+#include <limits>
+#include <utility>
+#include <vector>
+
 #include "app/app_test_helpers.hpp"
 #include "app/io/input_error.hpp"
 #include "test_helpers.hpp"
@@ -58,6 +63,47 @@ INSTANTIATE_TEST_SUITE_P(
                       BadCsv{"negative_range", kHeader + "0,-5,0.4,1,2\n", 2, "range_m"},
                       BadCsv{"no_rows", kHeader, 1, ""}),
     [](const auto& test_info) { return std::string(test_info.param.name); });
+
+// The Python module's arrays take the reader's checks without a file: the
+// same rows, and the same refusals named by the source and line given.
+TEST(ObservationRows, RowsFromMemoryAreTheFilesRows) {
+  test::TempDir dir;
+  const auto path = dir.write("ok.csv", kHeader + "0.0,3000.5,0.4,2990.0,500.0\n1.0,2999,-3.1,1,2\n");
+  const auto from_file = read_observations(path);
+  ObservationRows rows("arrays");
+  rows.add(2, {0.0, 3000.5, 0.4, 2990.0, 500.0});
+  rows.add(3, {1.0, 2999.0, -3.1, 1.0, 2.0});
+  const auto from_memory = std::move(rows).finish(3);
+  ASSERT_EQ(from_memory.size(), from_file.size());
+  for (std::size_t k = 0; k < from_file.size(); ++k) {
+    EXPECT_EQ(from_memory[k].time_s, from_file[k].time_s);
+    EXPECT_EQ(from_memory[k].range_m, from_file[k].range_m);
+    EXPECT_EQ(from_memory[k].bearing_rad, from_file[k].bearing_rad);
+    EXPECT_EQ(from_memory[k].gps_m, from_file[k].gps_m);
+  }
+}
+
+TEST(ObservationRows, RefusalsNameTheSourceLineAndField) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<std::pair<std::array<double, 5>, const char*>> cases = {
+      {{0.0, nan, 0.4, 1.0, 2.0}, "range_m"},      {{0.0, 3000.0, 0.4, 1.0, 1e300}, "gps_y_m"},
+      {{0.0, -1.0, 0.4, 1.0, 2.0}, "range_m"},     {{0.0, 3000.0, 200.0, 1.0, 2.0}, "bearing_rad"},
+      {{-1.0, 3000.0, 0.4, 1.0, 2.0}, "time_s"},  // after t = 0
+  };
+  for (const auto& [values, field] : cases) {
+    ObservationRows rows("arrays");
+    rows.add(2, {0.0, 3000.0, 0.4, 1.0, 2.0});
+    try {
+      rows.add(3, values);
+      ADD_FAILURE() << "no error for field " << field;
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), "arrays");
+      EXPECT_EQ(e.line(), 3);
+      EXPECT_EQ(e.field(), field) << e.what();
+    }
+  }
+  EXPECT_THROW(ObservationRows("arrays").finish(1), InputError);  // no row
+}
 
 TEST(ObservationCsv, MissingFileIsAnInputError) {
   EXPECT_THROW(read_observations("/nonexistent/biasreg.csv"), InputError);

@@ -3,11 +3,13 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "app/app_test_helpers.hpp"
 #include "app/config/general_config.hpp"
+#include "app/io/input_error.hpp"
 #include "app/io/report_csv.hpp"
 #include "sim/registration_world.hpp"
 #include "test_helpers.hpp"
@@ -54,6 +56,61 @@ TEST(Simulate, WritesTheTrialRunDraws) {
   EXPECT_EQ(summary["trial"], 5);
   EXPECT_EQ(summary["scenario"], "atc");
   EXPECT_EQ(summary["reports"], drawn.size());
+}
+
+// The Python module's report arrays take read_reports' checks without a
+// file: the same reports from the same rows, and its refusals named by the
+// source and line given.
+TEST(ReportRows, RowsFromMemoryAreTheFilesReports) {
+  TempDir dir;
+  const ProgramResult r =
+      run_biasreg("simulate '" + config_path("atc.toml") + "' --trial 5 --out sim", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const model::RegistrationSetup truth = app::load_run_config(config_path("atc.toml")).truth(0);
+  const std::vector<model::Report> read =
+      app::read_reports((dir.path() / "sim" / "reports.csv").string(), truth);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto row_of = [&](const model::Report& report) {
+    app::ReportRow row;
+    row.time_s = report.time_s;
+    row.sensor = truth.sensor_name(report.sensor);
+    row.target = truth.targets[static_cast<std::size_t>(report.target)].name;
+    row.values.fill(nan);
+    const std::size_t first = truth.radar_of(report.sensor) >= 0 ? 0 : 2;
+    row.values[first] = report.value[0];
+    row.values[first + 1] = report.value[1];
+    return row;
+  };
+  app::ReportRows rows("arrays", truth);
+  for (std::size_t k = 0; k < read.size(); ++k) rows.add(static_cast<long>(k) + 2, row_of(read[k]));
+  const std::vector<model::Report> from_memory = std::move(rows).finish(2);
+  ASSERT_EQ(from_memory.size(), read.size());
+  for (std::size_t i = 0; i < read.size(); ++i) {
+    EXPECT_EQ(from_memory[i].time_s, read[i].time_s);
+    EXPECT_EQ(from_memory[i].value, read[i].value) << i;
+  }
+  std::size_t radar_row = 0;
+  while (truth.radar_of(read[radar_row].sensor) < 0) ++radar_row;
+  auto refused = [&](app::ReportRow row, const char* field) {
+    app::ReportRows bad("arrays", truth);
+    try {
+      bad.add(7, row);
+      ADD_FAILURE() << "no error for " << field;
+    } catch (const app::InputError& e) {
+      EXPECT_EQ(e.file(), "arrays");
+      EXPECT_EQ(e.line(), 7);
+      EXPECT_EQ(e.field(), field) << e.what();
+    }
+  };
+  app::ReportRow unknown = row_of(read[radar_row]);
+  unknown.sensor = "nobody";
+  refused(unknown, "sensor");
+  app::ReportRow with_xy = row_of(read[radar_row]);
+  with_xy.values[2] = 1.0;
+  refused(with_xy, "x_m");
+  app::ReportRow without_bearing = row_of(read[radar_row]);
+  without_bearing.values[1] = nan;
+  refused(without_bearing, "bearing_rad");
 }
 
 // simulate, then estimate --config on what it wrote: every bias within 4 of

@@ -96,6 +96,24 @@ def test_estimate_reports_equals_the_command(tmp_path, estimator):
         assert p["sigma"] == pytest.approx(q["sigma"], rel=1e-12)
 
 
+def test_arrays_are_read_in_memory(tmp_path, monkeypatch):
+    """No scratch file: with no usable temporary folder the arrays still go
+    through the command's checks, and give its answers to the bit."""
+    reports, sensors, sensors_path, csv = general_case(tmp_path)
+    monkeypatch.setenv("TMPDIR", str(tmp_path / "no-such-folder"))
+    mine = biasreg.estimate(*sample(), estimator="wnls")
+    theirs = command("estimate", "--input", SAMPLE, "--estimator", "wnls")
+    assert (mine["range_bias_m"], mine["bearing_bias_rad"]) == \
+        (theirs["range_bias_m"], theirs["bearing_bias_rad"])
+    mine = biasreg.estimate_reports(reports, sensors, estimator="trajectory-ml")
+    theirs = command("estimate", "--config", sensors_path, "--input", csv)
+    assert [p["estimate"] for p in mine["parameters"]] == \
+        [p["estimate"] for p in theirs["parameters"]]
+    bad = dict(reports, sensor=["radar"] * 3 + ["nobody"] + reports["sensor"][4:])
+    with pytest.raises(ValueError, match=r"arrays:5: field 'sensor': unknown sensor 'nobody'"):
+        biasreg.estimate_reports(bad, sensors)
+
+
 def test_simulate_is_the_trial_run_draws():
     seen = []
 
@@ -698,9 +716,9 @@ def test_a_run_inside_a_user_estimator_and_ctrl_c_after_it():
 
 
 def test_names_and_numbers_are_checked_before_the_run(tmp_path):
-    """A user estimator's name, a report's sensor or target name follow the
-    config's rule up front (a comma changed the rows read); a number is a
-    sensor name as its text; an integer beyond 64 bits is a ValueError."""
+    """A user estimator's name follows the config's rule up front; a report's
+    target name that is none of the sensors' targets is refused on its row;
+    an integer beyond 64 bits is a ValueError."""
     def mine(t, r, b, g):
         return np.zeros(2), np.eye(2)
 
@@ -709,7 +727,8 @@ def test_names_and_numbers_are_checked_before_the_run(tmp_path):
     reports, sensors, _, _ = general_case(tmp_path)
     bad = dict(reports)
     bad["target"] = ["cv"] * (len(bad["target"]) - 1) + ["cv,x"]
-    with pytest.raises(ValueError, match=r"reports\['target'\]\[\d+\]: 'cv,x': use letters"):
+    row = len(bad["target"]) - 1
+    with pytest.raises(ValueError, match=rf"arrays:{row + 2}: field 'target': unknown target 'cv,x'"):
         biasreg.estimate_reports(bad, sensors)
     with open(QUICK, "rb") as f:
         quick = tomllib.load(f)
