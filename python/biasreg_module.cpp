@@ -287,11 +287,6 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
   request.sensors = std::make_shared<const toml::table>(std::move(document.root));
   return json(checked([&] {
     request.estimator = app::make_estimator(estimator, estimator, option_text(options));
-    if (!request.estimator.entry->solves_general_model()) {
-      throw app::InputError("estimator", 0, "estimator",
-                            fmt::format("'{}' solves the {} only: use estimate", estimator,
-                                        request.estimator.entry->models_text()));
-    }
     return app::general_estimate_document(request);
   }));
 }

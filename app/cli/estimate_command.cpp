@@ -36,6 +36,72 @@ nlohmann::ordered_json fit_json(const est::FitTest& fit) {
   return j;
 }
 
+// The paper's rows as its case of the general model (DESIGN 8, last point;
+// app/config/run_config's general_form for configs): radar "radar" at the
+// origin estimating its two offsets, a reference "gps" fixing the target at
+// each of its stamps; row k is the radar's report 2k and the fix 2k + 1.
+struct PaperCase {
+  model::RegistrationSetup setup;
+  std::vector<model::Report> reports;
+};
+PaperCase paper_case(std::span<const est::Observation> rows, const est::SensorNoise& noise) {
+  PaperCase paper;
+  model::RadarSetup radar;
+  radar.name = "radar";
+  radar.sigma_range_m = noise.sigma_range_m;
+  radar.sigma_bearing_rad = noise.sigma_bearing_rad;
+  paper.setup.radars.push_back(radar);
+  paper.setup.references.push_back({"gps", 1.0, 0.0, noise.sigma_gps_m, {0}});
+  paper.setup.targets.push_back({"target"});
+  paper.reports.reserve(2 * rows.size());
+  for (const est::Observation& row : rows) {
+    model::Report r;
+    r.time_s = row.time_s;
+    r.target = 0;
+    r.sensor = paper.setup.radar_sensor(0);
+    r.value = Eigen::Vector2d(row.range_m, row.bearing_rad);
+    paper.reports.push_back(r);
+    r.sensor = paper.setup.reference_sensor(0);
+    r.value = row.gps_m;
+    paper.reports.push_back(std::move(r));
+  }
+  return paper;
+}
+
+// DESIGN 8, last point: a paper-model estimator on the radar's reports
+// paired with the reference's fixes, its two biases the answer; refused
+// (naming `what`) where the setup is not the paper's case.
+est::RegistrationEstimate paired_estimate(const EstimatorSpec& spec,
+                                          const model::RegistrationSetup& setup,
+                                          std::span<const model::Report> reports,
+                                          const std::string& what) {
+  PaperPairs pairs;
+  const std::string why = paper_pairs(setup, reports, pairs);
+  if (!why.empty()) {
+    throw InputError("command line", 0, "--estimator",
+                     fmt::format("'{}' solves the paper model only: {} is not its case (it needs {})",
+                                 spec.kind(), what, why));
+  }
+  const Eigen::Vector2d site = setup.radars[0].site_m;
+  std::vector<est::Observation> observations;
+  observations.reserve(pairs.pairs.size());
+  for (const auto& [radar, fix] : pairs.pairs) {
+    const model::Report& r = reports[radar];
+    observations.push_back({r.time_s, r.value[0], r.value[1], reports[fix].value - site});
+  }
+  const est::SensorNoise noise{setup.radars[0].sigma_range_m, setup.radars[0].sigma_bearing_rad,
+                               pairs.sigma_reference_m};
+  const est::BiasEstimate b = estimate_batch(spec, observations, noise);
+  est::RegistrationEstimate r;
+  r.x = b.bias;
+  r.bias_covariance = b.covariance;
+  r.summary.status = b.status;
+  r.summary.iterations = b.iterations;
+  r.summary.final_cost = b.final_cost;
+  r.summary.fit = b.fit;
+  return r;
+}
+
 }  // namespace
 
 std::string estimate_document(const EstimateRequest& request) {
@@ -44,25 +110,28 @@ std::string estimate_document(const EstimateRequest& request) {
 
 std::string estimate_document(const EstimateRequest& request,
                               std::span<const est::Observation> rows) {
-  const est::BiasEstimate result = estimate_batch(request.estimator, rows, request.noise);
-  if (!result.bias.allFinite() || !result.covariance.allFinite() ||
-      !std::isfinite(result.final_cost)) {
+  // The shorthand of the general form's paired estimate (DESIGN 8, last point).
+  const PaperCase paper = paper_case(rows, request.noise);
+  const est::RegistrationEstimate r =
+      paired_estimate(request.estimator, paper.setup, paper.reports, "the paper's rows");
+  if (!r.x.allFinite() || !r.bias_covariance.allFinite() ||
+      !std::isfinite(r.summary.final_cost)) {
     throw InputError(request.input_path, 0, "",
                      fmt::format("the {} estimate is not finite (status {}): these data overflow "
                                  "its arithmetic",
-                                 request.estimator.name, est::to_string(result.status)));
+                                 request.estimator.name, est::to_string(r.summary.status)));
   }
-  const auto& c = result.covariance;
+  const auto& c = r.bias_covariance;
   nlohmann::ordered_json doc;
   doc["estimator"] = request.estimator.name;
-  doc["range_bias_m"] = result.bias[0];
-  doc["bearing_bias_rad"] = result.bias[1];  // wrapped to (-pi, pi] by every estimator
+  doc["range_bias_m"] = r.x[0];
+  doc["bearing_bias_rad"] = r.x[1];  // wrapped to (-pi, pi] by every estimator
   doc["covariance"] = {{c(0, 0), c(0, 1)}, {c(1, 0), c(1, 1)}};
-  doc["iterations"] = result.iterations;
-  doc["converged"] = result.status == est::Status::converged;
-  doc["status"] = est::to_string(result.status);
-  doc["final_cost"] = result.final_cost;
-  doc["fit"] = fit_json(result.fit);
+  doc["iterations"] = r.summary.iterations;
+  doc["converged"] = r.summary.status == est::Status::converged;
+  doc["status"] = est::to_string(r.summary.status);
+  doc["final_cost"] = r.summary.final_cost;
+  doc["fit"] = fit_json(r.summary.fit);
   doc["steps"] = rows.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
   return doc.dump(2);
@@ -150,7 +219,7 @@ nlohmann::ordered_json check_observability(const GeneralEstimateRequest& request
   return weak;
 }
 
-// The estimate, refused where the estimator does not apply or overflows.
+// The estimate, refused where the estimator does not apply.
 est::RegistrationEstimate checked_estimate(const GeneralEstimateRequest& request,
                                            const model::RegistrationSetup& setup,
                                            std::span<const model::Report> reports) {
@@ -170,14 +239,7 @@ est::RegistrationEstimate checked_estimate(const GeneralEstimateRequest& request
   }
   const auto estimator = request.flat_earth ? est::on_flat_earth(request.estimator.estimator)
                                             : request.estimator.estimator;
-  est::RegistrationEstimate r = estimator->general()->estimate_general(setup, reports);
-  if (!r.x.allFinite() || !r.bias_covariance.allFinite()) {
-    throw InputError(request.input_path, 0, "",
-                     fmt::format("the {} estimate is not finite (status {}): these reports "
-                                 "overflow its arithmetic",
-                                 request.estimator.kind(), est::to_string(r.summary.status)));
-  }
-  return r;
+  return estimator->general()->estimate_general(setup, reports);
 }
 
 // The biases with their sigmas, and their covariance.
@@ -280,9 +342,22 @@ std::string general_estimate_document(const GeneralEstimateRequest& request,
   fill_reference_targets(setup, reports);
   const est::RegistrationProblem problem(setup, reports);
   const model::ParameterLayout& layout = problem.layout();
+  // A paper-model estimator runs on the pairs where the setup is the paper's
+  // case (DESIGN 8, last point), as in `run`; the paper's model has neither
+  // motions nor G5's question.
+  const bool paired = !request.estimator.entry->solves_general_model();
   // DESIGN G9: weak directions, listed in the document (and warned of by the command).
-  nlohmann::ordered_json weak = check_observability(request, problem, radar_lines);
-  const est::RegistrationEstimate r = checked_estimate(request, setup, reports);
+  nlohmann::ordered_json weak = paired ? nlohmann::ordered_json::array()
+                                       : check_observability(request, problem, radar_lines);
+  const est::RegistrationEstimate r =
+      paired ? paired_estimate(request.estimator, setup, reports, request.config_path)
+             : checked_estimate(request, setup, reports);
+  if (!r.x.allFinite() || !r.bias_covariance.allFinite()) {
+    throw InputError(request.input_path, 0, "",
+                     fmt::format("the {} estimate is not finite (status {}): these reports "
+                                 "overflow its arithmetic",
+                                 request.estimator.kind(), est::to_string(r.summary.status)));
+  }
   est::Status status = r.summary.status;
   if (!weak.empty() && !request.estimator.entry->trusted_on_weak_geometry &&
       status == est::Status::converged) {

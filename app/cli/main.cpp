@@ -123,7 +123,8 @@ void add_estimate_command(CLI::App& app, EstimateArgs& a) {
                    "paper model: " + biasreg::est::estimator_names(", ", biasreg::est::kPaperModel) +
                        "; with --config: " +
                        biasreg::est::estimator_names(", ", biasreg::est::kGeneralModel) +
-                       " (see `biasreg estimators`)")
+                       ", or one of the paper model where the sensors are the paper's case "
+                       "(see `biasreg estimators`)")
       ->capture_default_str();
   // Every key of every estimator's options schema is a flag of its own.
   add_schema_flags(*estimate, a.schema_flags);
@@ -177,19 +178,12 @@ std::vector<biasreg::app::OptionText> estimate_options(const EstimateArgs& a) {
   return options;
 }
 
-// The estimator fits the form: with --config one of the general model, its
-// sigmas from SENSORS.toml; without, one of the paper model.
+// The estimator fits the form: without --config one of the paper model; with
+// it any (a paper-model one where the sensors are the paper's case), its
+// sigmas from SENSORS.toml.
 void check_estimator_form(EstimateArgs& a, bool with_config) {
   if (with_config && a.command->count("--estimator") == 0) a.estimator_name = "trajectory-ml";
   const biasreg::est::EstimatorEntry* entry = biasreg::est::find_estimator(a.estimator_name);
-  if (entry && with_config && !entry->solves_general_model()) {
-    throw biasreg::app::InputError(
-        "command line", 0, "--estimator",
-        fmt::format("unknown value '{}' (expected with --config an estimator of the general "
-                    "model: {})",
-                    a.estimator_name,
-                    biasreg::est::estimator_names(", ", biasreg::est::kGeneralModel)));
-  }
   if (entry && !with_config && !entry->solves_paper_model()) {
     throw biasreg::app::InputError(
         "command line", 0, "--estimator",

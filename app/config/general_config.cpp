@@ -517,6 +517,8 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
     return "range_gain and time_bias_s of 0 or neglected (the paper's radar has neither)";
   }
   out.pairs.clear();
+  // A fix pairs with one radar report: recorded rows may repeat a stamp.
+  std::vector<char> paired(schedule.size(), 0);
   for (std::size_t k = 0; k < schedule.size(); ++k) {
     const model::Report& r = schedule[k];
     if (truth.radar_of(r.sensor) < 0) continue;
@@ -527,7 +529,8 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
     while (first > 0 && schedule[first - 1].time_s >= r.time_s - tolerance) --first;
     for (std::size_t m = first; m < schedule.size() && schedule[m].time_s <= r.time_s + tolerance;
          ++m) {
-      if (truth.reference_of(schedule[m].sensor) >= 0 && schedule[m].target == r.target) {
+      if (truth.reference_of(schedule[m].sensor) >= 0 && schedule[m].target == r.target &&
+          paired[m] == 0) {
         match = m;
         break;
       }
@@ -542,6 +545,7 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
     if (out.pairs.empty()) out.sigma_reference_m = sigma;
     if (sigma != out.sigma_reference_m) return "one reference sigma for every paired fix";
     out.pairs.emplace_back(k, match);
+    paired[match] = 1;
   }
   return {};
 }

@@ -2,11 +2,16 @@
 // general configs, `biasreg estimate --config --input`, and their bad inputs.
 #include <fmt/format.h>
 
-#include <nlohmann/json.hpp>
+#include <cstdio>
 #include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
 #include <tuple>
 
 #include "app/app_test_helpers.hpp"
+#include "app/config/estimator_spec.hpp"
+#include "app/io/observation_csv.hpp"
+#include "app/io/report_csv.hpp"
 #include "app/io/run_output.hpp"
 #include "app/run/general_monte_carlo.hpp"
 #include "estimators/registration_bound.hpp"
@@ -587,6 +592,85 @@ TEST(GeneralEstimate, EveryGeneralEstimatorOnRecordedReports) {
           << entry->name << " " << p["radar"] << " " << p["parameter"];
     }
   }
+}
+
+// One estimate path: the paper's rows are shorthand for their general form
+// (one radar at the origin, a GPS fix at each stamp), so every paper-model
+// estimator given that form with --config answers as on the rows, to the
+// bit; two stamps alike pair in order.  A sensors file that is not the
+// paper's case is refused, saying why.
+TEST(GeneralEstimate, PaperEstimatorsOnThePaperCaseAreThePapersEstimate) {
+  TempDir dir;
+  std::istringstream in(read_file(data_path("sample_paper_cv.csv")));
+  std::string line, paper = std::string(app::kObservationHeader) + "\n";
+  std::string reports = std::string(app::kReportHeader) + "\n";
+  std::getline(in, line);
+  std::string repeated = paper;  // the rows with row 10 at row 9's stamp
+  double previous = 0.0;
+  for (int k = 0; std::getline(in, line) && k < 60; ++k) {
+    double t, r, b, x, y;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf", &t, &r, &b, &x, &y), 5);
+    paper += fmt::format("{},{},{},{},{}\n", t, r, b, x, y);
+    repeated += fmt::format("{},{},{},{},{}\n", k == 10 ? previous : t, r, b, x, y);
+    reports += fmt::format("{},radar,cv,{},{},,\n{},gps,cv,,,{},{}\n", t, r, b, t, x, y);
+    previous = t;
+  }
+  const std::string rows = dir.write("paper.csv", paper), csv = dir.write("reports.csv", reports);
+  const std::string repeats = dir.write("repeated.csv", repeated);
+  const std::string sensors = dir.write("sensors.toml", R"(
+[[radar]]
+name = "radar"
+site_m = [0.0, 0.0]
+sigma_range_m = 1.0
+sigma_bearing_rad = 0.01
+[[reference]]
+name = "gps"
+sigma_m = 10.0
+[[target]]
+name = "cv"
+motion = "constant-velocity"
+)");
+  int paper_estimators = 0;
+  for (const est::EstimatorEntry* entry : est::estimator_registry()) {
+    if (entry->solves_general_model()) continue;
+    ++paper_estimators;
+    const std::string name(entry->name);
+    const ProgramResult a = run_biasreg("estimate --input '" + rows + "' --estimator " + name, dir);
+    ASSERT_EQ(a.status, 0) << name << ": " << a.err;
+    const ProgramResult b = run_biasreg(
+        "estimate --config '" + sensors + "' --input '" + csv + "' --estimator " + name, dir);
+    ASSERT_EQ(b.status, 0) << name << ": " << b.err;
+    const auto p = nlohmann::json::parse(a.out), g = nlohmann::json::parse(b.out);
+    ASSERT_EQ(g["parameters"].size(), 2u) << name;
+    EXPECT_EQ(g["parameters"][0]["estimate"], p["range_bias_m"]) << name;
+    EXPECT_EQ(g["parameters"][1]["estimate"], p["bearing_bias_rad"]) << name;
+    EXPECT_EQ(g["covariance"], p["covariance"]) << name;
+    EXPECT_EQ(g["status"], p["status"]) << name;
+    EXPECT_EQ(g["final_cost"], p["final_cost"]) << name;
+    // A stamp twice: each row's report with its own fix, as the library's
+    // estimate on the rows.
+    const ProgramResult c =
+        run_biasreg("estimate --input '" + repeats + "' --estimator " + name, dir);
+    ASSERT_EQ(c.status, 0) << name << ": " << c.err;
+    const est::BiasEstimate library = app::estimate_batch(
+        app::make_estimator(name), app::read_observations(repeats), est::SensorNoise{});
+    EXPECT_EQ(nlohmann::json::parse(c.out)["range_bias_m"].get<double>(), library.bias[0]) << name;
+    EXPECT_EQ(nlohmann::json::parse(c.out)["bearing_bias_rad"].get<double>(), library.bias[1])
+        << name;
+  }
+  EXPECT_GE(paper_estimators, 3);
+  const std::string two_radars = dir.write("two.toml", read_file(sensors) + R"(
+[[radar]]
+name = "other"
+site_m = [1000.0, 0.0]
+sigma_range_m = 1.0
+sigma_bearing_rad = 0.01
+)");
+  const ProgramResult refused = run_biasreg(
+      "estimate --config '" + two_radars + "' --input '" + csv + "' --estimator wnls", dir);
+  EXPECT_EQ(refused.status, 2) << refused.err;
+  EXPECT_NE(refused.err.find("'wnls' solves the paper model only"), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("exactly one radar"), std::string::npos) << refused.err;
 }
 
 TEST(GeneralEstimate, MatchesTheLibrarySolve) {

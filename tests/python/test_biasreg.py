@@ -114,6 +114,16 @@ def test_arrays_are_read_in_memory(tmp_path, monkeypatch):
         biasreg.estimate_reports(bad, sensors)
 
 
+def test_a_paper_estimator_on_the_paper_case_in_reports(tmp_path):
+    """The sample as the general form's reports: wnls answers as on the rows."""
+    reports, sensors, _, _ = general_case(tmp_path)
+    mine = biasreg.estimate_reports(reports, sensors, estimator="wnls")
+    rows = biasreg.estimate(*sample(), estimator="wnls")
+    assert [p["estimate"] for p in mine["parameters"]] == \
+        [rows["range_bias_m"], rows["bearing_bias_rad"]]
+    assert mine["covariance"] == rows["covariance"]
+
+
 def test_simulate_is_the_trial_run_draws():
     seen = []
 
