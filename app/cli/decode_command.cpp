@@ -72,54 +72,97 @@ class CsvWriter {
   bool failed_ = false;
 };
 
+namespace fs = std::filesystem;
+
+// --out checked before any work, resolved through a link to what it names.
+fs::path checked_out(const DecodeRequest& request) {
+  if (request.out_path->empty()) throw InputError("command line", 0, "--out", "an empty name");
+  fs::path out = *request.out_path;
+  std::error_code error;
+  if (fs::is_symlink(out, error)) out = fs::weakly_canonical(out, error);  // write its target
+  const fs::file_status status = fs::status(out, error);
+  if (fs::exists(status) && !fs::is_regular_file(status)) {
+    throw InputError("command line", 0, "--out",
+                     fmt::format("'{}' exists and is not a regular file", out.string()));
+  }
+  for (const std::string& recording : request.recordings) {
+    if (fs::exists(status) && fs::equivalent(out, recording, error)) {
+      throw InputError("command line", 0, "--out",
+                       fmt::format("'{}' is also a recording to decode", recording));
+    }
+  }
+  return out;
+}
+
+struct CloseFile {
+  void operator()(std::FILE* f) const { std::fclose(f); }
+};
+using File = std::unique_ptr<std::FILE, CloseFile>;
+
+// A fresh file beside `out` (its name in `temporary`), made as fopen would
+// make it (not mkstemp's 0600); null when it cannot be made.
+File partial_beside(const fs::path& out, fs::path& temporary) {
+  std::string name = out.string() + ".partial-XXXXXX";
+  const int descriptor = ::mkstemp(name.data());
+  if (descriptor < 0) return nullptr;
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  ::fchmod(descriptor, 0666 & ~mask);
+  temporary = name;
+  File file(::fdopen(descriptor, "wb"));
+  if (!file) ::close(descriptor);
+  return file;
+}
+
+// Every recording's rows into `file`; its summaries returned for stderr.
+std::string decode_into(const DecodeRequest& request, std::FILE* file, bool& written) {
+  std::string messages;
+  CsvWriter csv(file);
+  csv.text(kDecodeHeader);
+  csv.text("\n");
+  for (const std::string& path : request.recordings) {
+    RecordingCounts counts;
+    long rows = 0;
+    for_each_report_run(
+        path,
+        [&](std::span<const asterix::TargetReport> run) {
+          for (const asterix::TargetReport& r : run) csv.row(r);
+          rows += static_cast<long>(run.size());
+        },
+        counts);
+    messages += "biasreg decode: " + counts.summary(path, rows) + "\n";
+  }
+  written = csv.flush() && std::fflush(file) == 0;
+  return messages;
+}
+
+// The anonymous file's rows to stdout.
+bool copy_to_stdout(std::FILE* file) {
+  std::rewind(file);
+  char piece[1 << 16];
+  std::size_t n = 0;
+  while ((n = std::fread(piece, 1, sizeof piece, file)) > 0) {
+    if (std::fwrite(piece, 1, n, stdout) != n) return false;
+  }
+  return std::fflush(stdout) == 0;
+}
+
 }  // namespace
 
 int run_decode_command(const DecodeRequest& request) {
   // Rows go to a fresh file beside --out (renamed over it at the end) or,
   // for stdout, to an anonymous one copied out at the end: bad input found
   // in a later recording leaves no partial output.
-  namespace fs = std::filesystem;
-  fs::path out;
-  if (request.out_path) {
-    if (request.out_path->empty()) throw InputError("command line", 0, "--out", "an empty name");
-    out = *request.out_path;
-    std::error_code error;
-    if (fs::is_symlink(out, error)) out = fs::weakly_canonical(out, error);  // write its target
-    const fs::file_status status = fs::status(out, error);
-    if (fs::exists(status) && !fs::is_regular_file(status)) {
-      throw InputError("command line", 0, "--out",
-                       fmt::format("'{}' exists and is not a regular file", out.string()));
-    }
-    for (const std::string& recording : request.recordings) {
-      if (fs::exists(status) && fs::equivalent(out, recording, error)) {
-        throw InputError("command line", 0, "--out",
-                         fmt::format("'{}' is also a recording to decode", recording));
-      }
-    }
-  }
+  const fs::path out = request.out_path ? checked_out(request) : fs::path();
   fs::path temporary;
-  struct Close {
-    void operator()(std::FILE* f) const { std::fclose(f); }
-  };
-  std::unique_ptr<std::FILE, Close> file;
-  if (request.out_path) {
-    std::string name = out.string() + ".partial-XXXXXX";
-    const int descriptor = ::mkstemp(name.data());
-    if (descriptor >= 0) {
-      const mode_t mask = ::umask(0);  // the file as fopen would make it, not mkstemp's 0600
-      ::umask(mask);
-      ::fchmod(descriptor, 0666 & ~mask);
-      temporary = name;
-      file.reset(::fdopen(descriptor, "wb"));
-      if (!file) ::close(descriptor);
-    }
-  } else {
-    file.reset(std::tmpfile());
-  }
-  const auto fail = [&] {
+  File file = request.out_path ? partial_beside(out, temporary) : File(std::tmpfile());
+  const auto discard = [&] {
     file.reset();
     std::error_code ignored;
     if (!temporary.empty()) fs::remove(temporary, ignored);
+  };
+  const auto fail = [&] {
+    discard();
     std::cerr << "biasreg: error: cannot write "
               << (request.out_path ? out.string() : std::string("the output")) << "\n";
     return 1;
@@ -127,26 +170,11 @@ int run_decode_command(const DecodeRequest& request) {
   if (!file) return fail();
   std::string messages;
   try {
-    CsvWriter csv(file.get());
-    csv.text(kDecodeHeader);
-    csv.text("\n");
-    for (const std::string& path : request.recordings) {
-      RecordingCounts counts;
-      long rows = 0;
-      for_each_report_run(
-          path,
-          [&](std::span<const asterix::TargetReport> run) {
-            for (const asterix::TargetReport& r : run) csv.row(r);
-            rows += static_cast<long>(run.size());
-          },
-          counts);
-      messages += "biasreg decode: " + counts.summary(path, rows) + "\n";
-    }
-    if (!csv.flush() || std::fflush(file.get()) != 0) return fail();
+    bool written = false;
+    messages = decode_into(request, file.get(), written);
+    if (!written) return fail();
   } catch (...) {
-    file.reset();
-    std::error_code ignored;
-    if (!temporary.empty()) fs::remove(temporary, ignored);
+    discard();
     throw;
   }
   if (request.out_path) {
@@ -154,14 +182,8 @@ int run_decode_command(const DecodeRequest& request) {
     std::error_code error;
     fs::rename(temporary, out, error);
     if (error) return fail();
-  } else {
-    std::rewind(file.get());
-    char piece[1 << 16];
-    std::size_t n = 0;
-    while ((n = std::fread(piece, 1, sizeof piece, file.get())) > 0) {
-      if (std::fwrite(piece, 1, n, stdout) != n) return fail();
-    }
-    if (std::fflush(stdout) != 0) return fail();
+  } else if (!copy_to_stdout(file.get())) {
+    return fail();
   }
   std::cerr << messages;
   return 0;

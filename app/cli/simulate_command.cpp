@@ -352,6 +352,59 @@ std::string unreadable_report(const model::RegistrationSetup& truth,
   return {};
 }
 
+// A drawn value the reports cannot hold is refused, named at the sensor's
+// noise, whose draw it is.
+void check_readable(const GeneralConfig& config, const model::RegistrationSetup& truth,
+                    const std::vector<model::Report>& reports, long trial) {
+  int sensor = 0;
+  bool height = false;
+  const std::string why = unreadable_report(truth, reports, sensor, height);
+  if (why.empty()) return;
+  const int radar = truth.radar_of(sensor);
+  const bool in_general_form = !config.step_moments;
+  const long line =
+      radar >= 0 && in_general_form ? config.estimate_lines[static_cast<std::size_t>(radar)]
+      : radar < 0 && in_general_form
+          ? config.reference_lines[static_cast<std::size_t>(truth.reference_of(sensor))]
+          : 0;
+  const char* sigma = radar >= 0 ? (height ? "sigma_altitude_m" : "sigma_range_m")
+                                 : (height ? "sigma_height_m" : "sigma_m");
+  const std::string field =
+      !in_general_form ? (radar >= 0 ? "radar.sigma_range_m" : "gps.sigma_m")
+      : radar >= 0     ? fmt::format("radar[{}].{}", radar, sigma)
+                       : fmt::format("reference[{}].{}", truth.reference_of(sensor), sigma);
+  throw InputError(config.path, line, field, fmt::format("trial {}: {}", trial, why));
+}
+
+// summary.json: what was drawn, and (T1-T3) each radar's plots in its
+// coverage and how many it detected.
+nlohmann::ordered_json summary_json(const SimulateRequest& request, const GeneralConfig& config,
+                                    std::size_t s, const model::RegistrationSetup& truth,
+                                    std::span<const model::Report> schedule,
+                                    std::span<const model::Report> reports) {
+  nlohmann::ordered_json summary;
+  summary["config"] = config.path;
+  summary["form"] = config.step_moments ? "paper" : "general";
+  summary["seed"] = config.seed;
+  summary["scenario"] = config.scenarios[s].name;
+  summary["trial"] = request.trial;
+  summary["duration_s"] = config.duration_s;
+  summary["reports"] = reports.size();
+  nlohmann::ordered_json radars = nlohmann::ordered_json::array();
+  for (std::size_t i = 0; i < truth.radars.size(); ++i) {
+    const int index = truth.radar_sensor(static_cast<int>(i));
+    auto of_radar = [index](const model::Report& r) { return r.sensor == index; };
+    radars.push_back(
+        {{"name", truth.radars[i].name},
+         {"plots_in_coverage", std::count_if(schedule.begin(), schedule.end(), of_radar)},
+         {"plots_detected", std::count_if(reports.begin(), reports.end(), of_radar)},
+         {"detection_probability", truth.radars[i].detection_probability}});
+  }
+  summary["radars"] = std::move(radars);
+  summary["format"] = request.format;
+  return summary;
+}
+
 }  // namespace
 
 int run_simulate_command(const SimulateRequest& request) {
@@ -378,47 +431,9 @@ int run_simulate_command(const SimulateRequest& request) {
   const std::vector<model::Report> schedule = sim::report_schedule(truth, config.duration_s);
   const std::vector<model::Report> reports =
       sim::trial_reports(truth, schedule, config.seed, s, static_cast<std::uint64_t>(request.trial));
-  int sensor = 0;
-  bool height = false;
-  if (const std::string why = unreadable_report(truth, reports, sensor, height); !why.empty()) {
-    // Named at the sensor's noise, whose draw it is.
-    const int radar = truth.radar_of(sensor);
-    const bool in_general_form = !config.step_moments;
-    const long line =
-        radar >= 0 && in_general_form ? config.estimate_lines[static_cast<std::size_t>(radar)]
-        : radar < 0 && in_general_form
-            ? config.reference_lines[static_cast<std::size_t>(truth.reference_of(sensor))]
-            : 0;
-    const char* sigma = radar >= 0 ? (height ? "sigma_altitude_m" : "sigma_range_m")
-                                   : (height ? "sigma_height_m" : "sigma_m");
-    const std::string field =
-        !in_general_form ? (radar >= 0 ? "radar.sigma_range_m" : "gps.sigma_m")
-        : radar >= 0     ? fmt::format("radar[{}].{}", radar, sigma)
-                         : fmt::format("reference[{}].{}", truth.reference_of(sensor), sigma);
-    throw InputError(config.path, line, field, fmt::format("trial {}: {}", request.trial, why));
-  }
-
-  nlohmann::ordered_json summary;
-  summary["config"] = config.path;
-  summary["form"] = config.step_moments ? "paper" : "general";
-  summary["seed"] = config.seed;
-  summary["scenario"] = config.scenarios[s].name;
-  summary["trial"] = request.trial;
-  summary["duration_s"] = config.duration_s;
-  summary["reports"] = reports.size();
-  // T1-T3: each radar's plots in its coverage, and how many it detected.
-  nlohmann::ordered_json radars = nlohmann::ordered_json::array();
-  for (std::size_t i = 0; i < truth.radars.size(); ++i) {
-    const int index = truth.radar_sensor(static_cast<int>(i));
-    auto of_radar = [index](const model::Report& r) { return r.sensor == index; };
-    radars.push_back(
-        {{"name", truth.radars[i].name},
-         {"plots_in_coverage", std::count_if(schedule.begin(), schedule.end(), of_radar)},
-         {"plots_detected", std::count_if(reports.begin(), reports.end(), of_radar)},
-         {"detection_probability", truth.radars[i].detection_probability}});
-  }
-  summary["radars"] = std::move(radars);
-  summary["format"] = request.format;
+  check_readable(config, truth, reports, request.trial);
+  const nlohmann::ordered_json summary =
+      summary_json(request, config, s, truth, schedule, reports);
   // Refused before anything is written when an item cannot hold a report.
   const std::vector<std::uint8_t> recording =
       asterix ? recording_ast(truth, reports, request.trial) : std::vector<std::uint8_t>{};

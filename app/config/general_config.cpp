@@ -692,21 +692,9 @@ void read_references(const std::string& path, const toml::table& root, GeneralCo
 
 // docs/DESIGN.md T7: `[[scenario.traffic]]`, aircraft drawn from the
 // traffic's own seed over a region of the earth.
-void read_traffic(const std::string& path, const toml::table& table, std::size_t s,
-                  std::size_t b, const GeneralConfig& config, GeneralScenario& scenario) {
-  TableReader t(path, table, fmt::format("scenario[{}].traffic[{}].", s, b));
-  if (!config.world.earth) t.fail("name", "traffic flies on the earth: it needs [world] frame = \"wgs84\"");
-  sim::TrafficSpec spec;
-  spec.name = t.required_string("name");
-  if (!valid_name(spec.name)) t.fail("name", kNameRule);
-  spec.block = b;
-  spec.seed = static_cast<std::uint64_t>(
-      t.integer_at_least("seed", 1, 0, std::numeric_limits<long long>::max()));
-  if (!table.get("aircraft_per_hour")) t.fail("aircraft_per_hour", "missing (required)");
-  spec.aircraft_per_hour = t.number("aircraft_per_hour", 0.0);
-  if (!(spec.aircraft_per_hour > 0.0 && spec.aircraft_per_hour <= 1e5)) {
-    t.fail("aircraft_per_hour", "must be in (0, 1e5]");
-  }
+// The traffic's region: its centre (the world's by default) and its sides,
+// within 1e7 m of the world's centre.
+void read_traffic_region(TableReader& t, const GeneralConfig& config, sim::TrafficSpec& spec) {
   const Eigen::Vector2d centre =
       t.vector2("region_centre_deg")
           .value_or(Eigen::Vector2d(config.world.centre_lat_deg, config.world.centre_lon_deg));
@@ -730,6 +718,12 @@ void read_traffic(const std::string& path, const toml::table& table, std::size_t
     t.fail("region_centre_deg", "the region must lie within 1e7 m of the centre of [world] "
                                 "(the centre's plane carries the tracks)");
   }
+}
+
+// The traffic's heights, speeds, turns, legs and ADS-B (T7); returns its
+// ADS-B reference's name (empty: none).
+std::string read_traffic_flights(TableReader& t, const GeneralConfig& config,
+                                 sim::TrafficSpec& spec) {
   auto range = [&](const char* key, double& low, double& high, double min, double max,
                    const char* unit) {
     const auto v = t.vector2(key);
@@ -761,6 +755,26 @@ void read_traffic(const std::string& path, const toml::table& table, std::size_t
                    [&](const model::ReferenceSetup& r) { return r.name == reference; })) {
     t.fail("adsb_reference", fmt::format("no [[reference]] is named '{}'", reference));
   }
+  return reference;
+}
+
+void read_traffic(const std::string& path, const toml::table& table, std::size_t s,
+                  std::size_t b, const GeneralConfig& config, GeneralScenario& scenario) {
+  TableReader t(path, table, fmt::format("scenario[{}].traffic[{}].", s, b));
+  if (!config.world.earth) t.fail("name", "traffic flies on the earth: it needs [world] frame = \"wgs84\"");
+  sim::TrafficSpec spec;
+  spec.name = t.required_string("name");
+  if (!valid_name(spec.name)) t.fail("name", kNameRule);
+  spec.block = b;
+  spec.seed = static_cast<std::uint64_t>(
+      t.integer_at_least("seed", 1, 0, std::numeric_limits<long long>::max()));
+  if (!table.get("aircraft_per_hour")) t.fail("aircraft_per_hour", "missing (required)");
+  spec.aircraft_per_hour = t.number("aircraft_per_hour", 0.0);
+  if (!(spec.aircraft_per_hour > 0.0 && spec.aircraft_per_hour <= 1e5)) {
+    t.fail("aircraft_per_hour", "must be in (0, 1e5]");
+  }
+  read_traffic_region(t, config, spec);
+  std::string reference = read_traffic_flights(t, config, spec);
   t.finish();
   std::vector<sim::TrafficAircraft> drawn;
   try {
@@ -1048,18 +1062,14 @@ double earth_slant_range(const std::string& path, const GeneralConfig& config, s
 
 // One scenario before any trial:// One scenario before any trial: every target 1 m to 1e7 m from every
 // radar, every estimator applicable, and DESIGN G5 at the last evaluation.
-void check_scenario(const std::string& path, const GeneralConfig& config, std::size_t s) {
-  const model::RegistrationSetup truth = config.truth(s);
-  // A target at a radar's site has no bearing (G1 divides by |q|); on the
-  // earth also none straight above it, none below its horizon (A3).
+// Every stamp a radar could see a target at: its track must be valid there;
+// what the radar sees (T1, T2) must be measurable.  A target at a radar's
+// site has no bearing (G1 divides by |q|); on the earth also none straight
+// above it, none below its horizon (A3).
+void check_tracks(const std::string& path, const GeneralConfig& config, std::size_t s,
+                  const model::RegistrationSetup& truth,
+                  const std::vector<model::SiteFrame>& sites) {
   const model::EarthFrame frame = truth.world.frame();
-  std::vector<model::SiteFrame> sites;
-  if (truth.world.earth) {
-    for (const model::RadarSetup& radar : truth.radars) sites.emplace_back(radar.site);
-    check_earth_heights(path, config, s, truth);
-  }
-  // Every stamp a radar could see a target at: its track must be valid
-  // there; what the radar sees (T1, T2) must be measurable.
   const sim::Coverage coverage(truth);
   for (const model::Report& r : sim::schedule_stamps(truth, config.duration_s, false)) {
     const int i = truth.radar_of(r.sensor);
@@ -1068,7 +1078,7 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
     const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(i)];
     const double t = r.time_s - radar.biases[3];
     // A recorded or drawn path (T6, T7) has its heights checked as it was
-    // read: what a radar sees of it is checked on the schedule below.
+    // read: what a radar sees of it is checked on the schedule (check_replayed).
     if (target.replay && truth.world.earth) continue;
     const Eigen::Vector2d track = model::motion_position(target.kind, target.theta, t);
     double range = (track - radar.site_m).norm();
@@ -1087,18 +1097,16 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
     }
     check_measured_range(path, config, truth, r, (1.0 + radar.biases[2]) * range + radar.biases[0]);
   }
-  // A wrong address (DESIGN D6) names another target.
-  for (std::size_t l = 0; l < truth.references.size(); ++l) {
-    if (truth.references[l].outlier_fraction > 0.0 && truth.targets.size() < 2) {
-      throw InputError(path, config.reference_lines[l], fmt::format("reference[{}].outlier_fraction", l),
-                       fmt::format("a fix with a wrong address names another target: scenario "
-                                   "'{}' has one",
-                                   config.scenarios[s].name));
-    }
-  }
-  // The paper's estimators only where their model holds.
-  const auto full = sim::report_schedule(truth, config.duration_s);
-  for (const model::Report& r : full) {  // the plots of replayed targets
+}
+
+// The plots of replayed targets, measurable; a target nothing reports in the
+// run (its lifetime or trace outside it, or never in coverage without a
+// reference) is a mistake in the config.
+void check_reported(const std::string& path, const GeneralConfig& config, std::size_t s,
+                    const model::RegistrationSetup& truth,
+                    const std::vector<model::SiteFrame>& sites,
+                    std::span<const model::Report> full) {
+  for (const model::Report& r : full) {
     const int i = truth.radar_of(r.sensor);
     if (i < 0 || !truth.targets[static_cast<std::size_t>(r.target)].replay) continue;
     const model::RadarSetup& radar = truth.radars[static_cast<std::size_t>(i)];
@@ -1106,8 +1114,6 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
                          r.time_s - radar.biases[3]);
     check_measured_range(path, config, truth, r, r.value[0]);
   }
-  // A target nothing reports in the run (its lifetime or trace outside it, or
-  // never in coverage without a reference) is a mistake in the config.
   std::vector<char> reported(truth.targets.size(), 0);
   for (const model::Report& r : full) reported[static_cast<std::size_t>(r.target)] = 1;
   for (std::size_t j = 0; j < truth.targets.size(); ++j) {
@@ -1118,46 +1124,70 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
                                  truth.targets[j].name, config.duration_s,
                                  truth.targets[j].replay ? " (its trace's times)" : ""));
   }
+}
+
+// Each estimator applies to the scenario: the paper's only where their model holds.
+void check_estimators(const std::string& path, const GeneralConfig& config, std::size_t s,
+                      const model::RegistrationSetup& truth, std::span<const model::Report> full) {
   for (std::size_t e = 0; e < config.estimators.size(); ++e) {
     const GeneralEstimatorSpec& spec = config.estimators[e];
-    if (!spec.paired) {
-      const auto unsupported = spec.estimator.entry->unsupported;
-      const std::string why =
-          !unsupported ? std::string()
-                       : unsupported(spec.flat_earth ? est::flat_earth_setup(truth) : truth);
-      if (!why.empty()) {
-        throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
-                         fmt::format("'{}' does not apply: {} (scenario '{}')",
-                                     spec.estimator.kind(), why, config.scenarios[s].name));
-      }
-      continue;
+    std::string why;
+    if (spec.paired) {
+      PaperPairs pairs;
+      why = paper_pairs(truth, full, pairs);
+      if (!why.empty()) why = fmt::format("needs the paper's case (DESIGN 8): {}", why);
+    } else if (const auto unsupported = spec.estimator.entry->unsupported) {
+      why = unsupported(spec.flat_earth ? est::flat_earth_setup(truth) : truth);
+      if (!why.empty()) why = "does not apply: " + why;
     }
-    PaperPairs pairs;
-    const std::string why = paper_pairs(truth, full, pairs);
     if (!why.empty()) {
       throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
-                       fmt::format("'{}' needs the paper's case (DESIGN 8): {} (scenario '{}')",
-                                   spec.estimator.kind(), why, config.scenarios[s].name));
+                       fmt::format("'{}' {} (scenario '{}')", spec.estimator.kind(), why,
+                                   config.scenarios[s].name));
     }
   }
-  // DESIGN G5 at the last evaluation (the duration: the whole schedule): a
-  // radar that reports late is observable there, and its earlier
-  // evaluations have no value.
+}
+
+// DESIGN G5 at the last evaluation (the duration: the whole schedule): a
+// radar that reports late is observable there, and its earlier evaluations
+// have no value.
+void check_observable(const std::string& path, const GeneralConfig& config, std::size_t s,
+                      const model::RegistrationSetup& truth, std::span<const model::Report> full) {
   const double last = config.evaluation_time(config.evaluations());
   const model::Segmentation linear = model::linearized_truth(truth, full);  // T6
   int radar = 0;
   const std::string problem = observability_problem(linear.setup, linear.reports, radar);
-  if (!problem.empty() && radar < 0) {
-    throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s),
-                     fmt::format("{} (scenario '{}', last estimate at t = {} s)", problem,
-                                 config.scenarios[s].name, last));
+  if (problem.empty()) return;
+  const std::string text = fmt::format("{} (scenario '{}', last estimate at t = {} s)", problem,
+                                       config.scenarios[s].name, last);
+  if (radar < 0) {
+    throw InputError(path, config.scenarios[s].line, fmt::format("scenario[{}].target", s), text);
   }
-  if (!problem.empty()) {
-    throw InputError(path, config.estimate_lines[static_cast<std::size_t>(radar)],
-                     fmt::format("radar[{}].estimate", radar),
-                     fmt::format("{} (scenario '{}', last estimate at t = {} s)", problem,
-                                 config.scenarios[s].name, last));
+  throw InputError(path, config.estimate_lines[static_cast<std::size_t>(radar)],
+                   fmt::format("radar[{}].estimate", radar), text);
+}
+
+void check_scenario(const std::string& path, const GeneralConfig& config, std::size_t s) {
+  const model::RegistrationSetup truth = config.truth(s);
+  std::vector<model::SiteFrame> sites;
+  if (truth.world.earth) {
+    for (const model::RadarSetup& radar : truth.radars) sites.emplace_back(radar.site);
+    check_earth_heights(path, config, s, truth);
   }
+  check_tracks(path, config, s, truth, sites);
+  // A wrong address (DESIGN D6) names another target.
+  for (std::size_t l = 0; l < truth.references.size(); ++l) {
+    if (truth.references[l].outlier_fraction > 0.0 && truth.targets.size() < 2) {
+      throw InputError(path, config.reference_lines[l], fmt::format("reference[{}].outlier_fraction", l),
+                       fmt::format("a fix with a wrong address names another target: scenario "
+                                   "'{}' has one",
+                                   config.scenarios[s].name));
+    }
+  }
+  const auto full = sim::report_schedule(truth, config.duration_s);
+  check_reported(path, config, s, truth, sites, full);
+  check_estimators(path, config, s, truth, full);
+  check_observable(path, config, s, truth, full);
 }
 
 GeneralConfig load_general_table(const std::string& path, const toml::table& root) {

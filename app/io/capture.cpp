@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 
 #include "app/io/input_error.hpp"
@@ -105,6 +106,75 @@ Network network_layer(int link, std::span<const std::uint8_t> p) {
   }
 }
 
+// Counts a packet dropped.
+bool dropped(long& count) {
+  ++count;
+  return false;
+}
+
+// An IPv4 header at `at`: moved past it, with the end of the datagram it
+// frames; false (counted) when it holds no whole UDP datagram.
+bool past_ipv4(std::span<const std::uint8_t> packet, bool cut, std::size_t& at,
+               std::size_t& udp_end, CaptureCounts& counts) {
+  if (packet.size() < at + 20) return dropped(cut ? counts.truncated : counts.other_packets);
+  const std::size_t header_length = std::size_t{packet[at] & 0x0Fu} * 4;
+  const std::uint32_t flags_offset = big_endian(&packet[at + 6], 2);
+  if (packet[at + 9] != 17 || header_length < 20) return dropped(counts.other_packets);
+  if ((flags_offset & 0x3FFFu) != 0) return dropped(counts.fragments);  // MF or an offset
+  udp_end = at + big_endian(&packet[at + 2], 2);
+  at += header_length;
+  return true;
+}
+
+// The same for IPv6, past its extension headers.
+bool past_ipv6(std::span<const std::uint8_t> packet, bool cut, std::size_t& at,
+               std::size_t& udp_end, CaptureCounts& counts) {
+  if (packet.size() < at + 40) return dropped(cut ? counts.truncated : counts.other_packets);
+  int next = packet[at + 6];
+  udp_end = at + 40 + big_endian(&packet[at + 4], 2);
+  at += 40;
+  // Hop-by-hop, routing and destination options before the UDP header.
+  while ((next == 0 || next == 43 || next == 60) && packet.size() >= at + 2) {
+    next = packet[at];
+    at += (std::size_t{packet[at + 1]} + 1) * 8;
+  }
+  if (next == 44 && packet.size() >= at + 8) {
+    // A fragment header; an atomic one (offset 0, no more) holds the whole datagram.
+    if ((big_endian(&packet[at + 2], 2) & 0xFFF9u) != 0) return dropped(counts.fragments);
+    next = packet[at];
+    at += 8;
+  }
+  if (next != 17) return dropped(counts.other_packets);
+  return true;
+}
+
+// A captured packet's UDP payload, or none (counted: another protocol, a
+// fragment, a packet cut short).
+std::optional<std::span<const std::uint8_t>> udp_payload(int link,
+                                                         std::span<const std::uint8_t> packet,
+                                                         bool cut, CaptureCounts& counts) {
+  const Network network = network_layer(link, packet);
+  std::size_t at = network.at, udp_end = 0;
+  const bool udp = network.version == 4   ? past_ipv4(packet, cut, at, udp_end, counts)
+                   : network.version == 6 ? past_ipv6(packet, cut, at, udp_end, counts)
+                                          : dropped(counts.other_packets);
+  if (!udp) return std::nullopt;
+  if (packet.size() < at + 8) {
+    dropped(cut ? counts.truncated : counts.other_packets);
+    return std::nullopt;
+  }
+  const std::size_t end = at + big_endian(&packet[at + 4], 2);  // the UDP length
+  if (big_endian(&packet[at + 4], 2) < 8 || end > udp_end) {
+    dropped(counts.other_packets);
+    return std::nullopt;
+  }
+  if (end > packet.size()) {
+    dropped(counts.truncated);
+    return std::nullopt;
+  }
+  return packet.subspan(at + 8, end - at - 8);
+}
+
 }  // namespace
 
 bool is_capture(std::span<const std::uint8_t> head) {
@@ -140,71 +210,10 @@ void for_each_udp_datagram(const std::string& path, std::span<const std::uint8_t
   while ((status = pcap().next_ex(capture.get(), &header, &bytes)) == 1) {
     ++counts.packets;
     const std::span<const std::uint8_t> packet(bytes, header->caplen);
-    const bool cut = header->caplen < header->len;
-    const Network network = network_layer(link, packet);
-    std::size_t at = network.at, udp_end = 0;
-    if (network.version == 4) {
-      if (packet.size() < at + 20) {
-        ++(cut ? counts.truncated : counts.other_packets);
-        continue;
-      }
-      const std::size_t header_length = std::size_t{packet[at] & 0x0Fu} * 4;
-      const std::uint32_t flags_offset = big_endian(&packet[at + 6], 2);
-      if (packet[at + 9] != 17 || header_length < 20) {
-        ++counts.other_packets;
-        continue;
-      }
-      if ((flags_offset & 0x3FFFu) != 0) {  // MF set or a non-zero offset
-        ++counts.fragments;
-        continue;
-      }
-      udp_end = at + big_endian(&packet[at + 2], 2);
-      at += header_length;
-    } else if (network.version == 6) {
-      if (packet.size() < at + 40) {
-        ++(cut ? counts.truncated : counts.other_packets);
-        continue;
-      }
-      int next = packet[at + 6];
-      udp_end = at + 40 + big_endian(&packet[at + 4], 2);
-      at += 40;
-      // Hop-by-hop, routing and destination options before the UDP header.
-      while ((next == 0 || next == 43 || next == 60) && packet.size() >= at + 2) {
-        next = packet[at];
-        at += (std::size_t{packet[at + 1]} + 1) * 8;
-      }
-      if (next == 44 && packet.size() >= at + 8) {
-        // A fragment header; an atomic one (offset 0, no more) holds the whole datagram.
-        if ((big_endian(&packet[at + 2], 2) & 0xFFF9u) != 0) {
-          ++counts.fragments;
-          continue;
-        }
-        next = packet[at];
-        at += 8;
-      }
-      if (next != 17) {
-        ++counts.other_packets;
-        continue;
-      }
-    } else {
-      ++counts.other_packets;
-      continue;
-    }
-    if (packet.size() < at + 8) {
-      ++(cut ? counts.truncated : counts.other_packets);
-      continue;
-    }
-    const std::size_t end = at + big_endian(&packet[at + 4], 2);  // the UDP length
-    if (big_endian(&packet[at + 4], 2) < 8 || end > udp_end) {
-      ++counts.other_packets;
-      continue;
-    }
-    if (end > packet.size()) {
-      ++counts.truncated;
-      continue;
-    }
+    const auto payload = udp_payload(link, packet, header->caplen < header->len, counts);
+    if (!payload) continue;
     ++counts.udp_datagrams;
-    datagram(packet.subspan(at + 8, end - at - 8));
+    datagram(*payload);
   }
   if (status == PCAP_ERROR) {
     const std::string message = pcap().geterr(capture.get());

@@ -3,13 +3,17 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
 #include <numbers>
+#include <optional>
 #include <set>
+#include <utility>
+#include <vector>
 
 #include "app/io/input_error.hpp"
 
@@ -146,6 +150,199 @@ void for_each_report_run(const std::string& path,
       counts.packets);
 }
 
+namespace {
+
+constexpr double kNauticalMile = 1852.0, kFoot = 0.3048;
+constexpr double kDegree = std::numbers::pi / 180.0;
+
+// DESIGN D5, one report at a time: each plot and fix associated by its
+// source and address with a sensor and a target of the setup, or counted
+// where it is dropped.
+class Associator {
+ public:
+  Associator(const std::string& sensors_path, model::RegistrationSetup& setup,
+             Association& association)
+      : setup_(setup), association_(association), frame_(setup.world.frame()),
+        radar_plots_(setup.radars.size(), 0) {
+    map_sources(sensors_path);
+  }
+
+  void take(const asterix::TargetReport& r) {
+    Stamped s{0.0, -1, -1, -1, Eigen::Vector3d::Zero()};
+    if (associate(r, s)) stamped_.push_back(s);
+  }
+
+  // A radar whose biases are sought needs plots: say which sources there were.
+  void check_plots(const std::string& path, const std::string& sensors_path) const {
+    std::string sources;
+    for (const auto& [sac, sic] : seen_) {
+      sources += (sources.empty() ? "" : ", ") +
+                 (sac < 0 ? std::string("none") : fmt::format("{}/{}", sac, sic));
+    }
+    for (std::size_t i = 0; i < setup_.radars.size(); ++i) {
+      const model::RadarSetup& radar = setup_.radars[i];
+      const bool estimated =
+          std::any_of(radar.estimated.begin(), radar.estimated.end(), [](bool e) { return e; });
+      if (!estimated || radar_plots_[i] > 0) continue;
+      throw InputError(
+          sensors_path, 0, fmt::format("radar[{}].sac_sic", i),
+          fmt::format("radar '{}' (SAC/SIC {}/{}) has no plot in {} of an aircraft the sensors "
+                      "file lists ({} plots and {} fixes read; the plots' SAC/SICs: {}; {} of "
+                      "an unknown address, {} without one)",
+                      radar.name, radar.source.sac, radar.source.sic, path, association_.plots,
+                      association_.fixes, sources.empty() ? "none" : sources,
+                      association_.unknown_address, association_.without_address));
+    }
+  }
+
+  // The reports, stamped from the first one's time.
+  std::vector<model::Report> reports() const {
+    std::vector<model::Report> reports;
+    reports.reserve(stamped_.size());
+    double origin = 0.0;
+    for (std::size_t k = 0; k < stamped_.size(); ++k) {
+      origin = k == 0 ? stamped_[k].time_s : std::min(origin, stamped_[k].time_s);
+    }
+    association_.time_origin_s = std::fmod(origin, 86400.0);
+    for (const Stamped& s : stamped_) {
+      model::Report report;
+      report.time_s = s.time_s - origin;
+      report.target = s.target;
+      if (s.radar >= 0) {
+        report.sensor = setup_.radar_sensor(s.radar);
+        const bool altitude = setup_.radars[static_cast<std::size_t>(s.radar)].reports_altitude;
+        report.value =
+            altitude ? model::Measurement(s.value) : model::Measurement(s.value.head<2>());
+      } else {
+        report.sensor = setup_.reference_sensor(s.reference);
+        report.value = s.value;
+      }
+      reports.push_back(report);
+    }
+    return reports;
+  }
+
+ private:
+  struct Stamped {
+    double time_s;
+    int radar;      // or -1
+    int reference;  // or -1
+    int target;
+    Eigen::Vector3d value;
+  };
+
+  // Counts a report dropped.
+  static bool drop(long& count) {
+    ++count;
+    return false;
+  }
+
+  bool associate(const asterix::TargetReport& r, Stamped& s) {
+    const bool plot = r.category == 48;
+    ++(plot ? association_.plots : association_.fixes);
+    if (plot) seen_.insert({r.sac, r.sic});
+    const auto& sources = plot ? radars_ : references_;
+    const auto source = sources.find({r.sac, r.sic});
+    if (source == sources.end()) return drop(association_.unknown_source);
+    if (!r.time_of_day_s) return drop(association_.without_time);
+    if (!r.aircraft_address) return drop(association_.without_address);
+    const auto target = targets_.find(*r.aircraft_address);
+    if (target == targets_.end()) return drop(association_.unknown_address);
+    s.target = target->second;
+    if (!(plot ? take_plot(r, source->second, s) : take_fix(r, source->second, s))) return false;
+    s.time_s = unwrap_(*r.time_of_day_s, association_.midnights);
+    return true;
+  }
+
+  // Every sensor and target must say who it is in the recording.
+  void map_sources(const std::string& sensors_path) {
+    auto source_of = [&](const model::SourceId& s, const char* kind, std::size_t i,
+                         const std::string& name) {
+      if (!s.given()) {
+        throw InputError(sensors_path, 0, fmt::format("{}[{}].sac_sic", kind, i),
+                         fmt::format("{} '{}' needs its sac_sic in the sensors file to be "
+                                     "found in a recording",
+                                     kind, name));
+      }
+      return std::pair{s.sac, s.sic};
+    };
+    for (std::size_t i = 0; i < setup_.radars.size(); ++i) {
+      radars_[source_of(setup_.radars[i].source, "radar", i, setup_.radars[i].name)] =
+          static_cast<int>(i);
+    }
+    for (std::size_t l = 0; l < setup_.references.size(); ++l) {
+      references_[source_of(setup_.references[l].source, "reference", l,
+                            setup_.references[l].name)] = static_cast<int>(l);
+    }
+    for (std::size_t j = 0; j < setup_.targets.size(); ++j) {
+      if (setup_.targets[j].address < 0) {
+        throw InputError(sensors_path, 0, fmt::format("target[{}].address", j),
+                         fmt::format("target '{}' needs its address in the sensors file to be "
+                                     "found in a recording",
+                                     setup_.targets[j].name));
+      }
+      targets_[static_cast<std::uint32_t>(setup_.targets[j].address)] = static_cast<int>(j);
+    }
+  }
+
+  // A plot: slant range, azimuth and an SSR's flight level as its altitude.
+  bool take_plot(const asterix::TargetReport& r, int radar, Stamped& s) {
+    if (!r.range_nm) return drop(association_.without_position);
+    if (setup_.radars[static_cast<std::size_t>(radar)].reports_altitude && !r.flight_level) {
+      return drop(association_.without_altitude);
+    }
+    s.radar = radar;
+    ++radar_plots_[static_cast<std::size_t>(radar)];
+    s.value << *r.range_nm * kNauticalMile, *r.azimuth_deg * kDegree,
+        r.flight_level.value_or(0.0) * 100.0 * kFoot;
+    ++association_.used_plots;
+    return true;
+  }
+
+  // A fix: its point on the centre's plane and its geometric height, from
+  // the reference of its NACp (D3).
+  bool take_fix(const asterix::TargetReport& r, int reference, Stamped& s) {
+    if (!r.lat_deg) return drop(association_.without_position);
+    if (!r.geometric_height_ft) return drop(association_.without_height);
+    if (r.nacp) {
+      const std::optional<double> sigma = asterix::sigma_of_nacp(*r.nacp);
+      if (!sigma) return drop(association_.without_sigma);
+      reference = reference_of_nacp(reference, *r.nacp, *sigma);
+    }
+    s.reference = reference;
+    s.value << frame_.plane_of(*r.lat_deg, *r.lon_deg), *r.geometric_height_ft * kFoot;
+    ++association_.used_fixes;
+    return true;
+  }
+
+  // The reference's fixes of one NACp: a reference of their own, `NAME/nacpN`.
+  int reference_of_nacp(int reference, int nacp, double sigma_m) {
+    const auto [at, fresh] = by_nacp_.emplace(std::pair{reference, nacp},
+                                              static_cast<int>(setup_.references.size()));
+    if (fresh) {
+      model::ReferenceSetup own = setup_.references[static_cast<std::size_t>(reference)];
+      own.name = fmt::format("{}/nacp{}", own.name, nacp);
+      own.sigma_m = sigma_m;
+      own.targets.clear();
+      setup_.references.push_back(std::move(own));
+    }
+    return at->second;
+  }
+
+  model::RegistrationSetup& setup_;
+  Association& association_;
+  model::EarthFrame frame_;
+  std::map<std::pair<int, int>, int> radars_, references_;  // SAC/SIC -> sensor
+  std::map<std::uint32_t, int> targets_;                    // address -> target
+  std::map<std::pair<int, int>, int> by_nacp_;  // (reference, NACp) -> its own reference
+  std::vector<long> radar_plots_;
+  std::set<std::pair<int, int>> seen_;  // the SAC/SICs of the plots
+  Unwrap unwrap_;
+  std::vector<Stamped> stamped_;
+};
+
+}  // namespace
+
 std::vector<model::Report> read_recording_reports(const std::string& path,
                                                   const std::string& sensors_path,
                                                   model::RegistrationSetup& setup,
@@ -157,174 +354,15 @@ std::vector<model::Report> read_recording_reports(const std::string& path,
                                  "file needs [world] frame = \"wgs84\"",
                                  path));
   }
-  // Every sensor and target must say who it is in the recording.
-  std::map<std::pair<int, int>, int> radars, references;
-  for (std::size_t i = 0; i < setup.radars.size(); ++i) {
-    const model::SourceId& s = setup.radars[i].source;
-    if (!s.given()) {
-      throw InputError(sensors_path, 0, fmt::format("radar[{}].sac_sic", i),
-                       fmt::format("radar '{}' needs its sac_sic in the sensors file to be found "
-                                   "in a recording",
-                                   setup.radars[i].name));
-    }
-    radars[{s.sac, s.sic}] = static_cast<int>(i);
-  }
-  for (std::size_t l = 0; l < setup.references.size(); ++l) {
-    const model::SourceId& s = setup.references[l].source;
-    if (!s.given()) {
-      throw InputError(sensors_path, 0, fmt::format("reference[{}].sac_sic", l),
-                       fmt::format("reference '{}' needs its sac_sic in the sensors file to be "
-                                   "found in a recording",
-                                   setup.references[l].name));
-    }
-    references[{s.sac, s.sic}] = static_cast<int>(l);
-  }
-  std::map<std::uint32_t, int> targets;
-  for (std::size_t j = 0; j < setup.targets.size(); ++j) {
-    if (setup.targets[j].address < 0) {
-      throw InputError(sensors_path, 0, fmt::format("target[{}].address", j),
-                       fmt::format("target '{}' needs its address in the sensors file to be "
-                                   "found in a recording",
-                                   setup.targets[j].name));
-    }
-    targets[static_cast<std::uint32_t>(setup.targets[j].address)] = static_cast<int>(j);
-  }
-  std::map<std::pair<int, int>, int> by_nacp;  // (reference, NACp) -> its own reference
-  const model::EarthFrame frame = setup.world.frame();
-  constexpr double kNauticalMile = 1852.0, kFoot = 0.3048;
-  constexpr double kDegree = std::numbers::pi / 180.0;
-  struct Stamped {
-    double time_s;
-    int radar;      // or -1
-    int reference;  // or -1
-    int target;
-    Eigen::Vector3d value;
-  };
-  std::vector<Stamped> stamped;
-  std::vector<long> radar_plots(setup.radars.size(), 0);
-  std::set<std::pair<int, int>> seen;  // the SAC/SICs of the plots
-  Unwrap unwrap;
+  Associator associator(sensors_path, setup, association);
   for_each_report_run(
       path,
       [&](std::span<const asterix::TargetReport> run) {
-        for (const asterix::TargetReport& r : run) {
-          const bool plot = r.category == 48;
-          ++(plot ? association.plots : association.fixes);
-          if (plot) seen.insert({r.sac, r.sic});
-          const auto& sources = plot ? radars : references;
-          const auto source = sources.find({r.sac, r.sic});
-          if (source == sources.end()) {
-            ++association.unknown_source;
-            continue;
-          }
-          if (!r.time_of_day_s) {
-            ++association.without_time;
-            continue;
-          }
-          if (!r.aircraft_address) {
-            ++association.without_address;
-            continue;
-          }
-          const auto target = targets.find(*r.aircraft_address);
-          if (target == targets.end()) {
-            ++association.unknown_address;
-            continue;
-          }
-          Stamped s{0.0, -1, -1, target->second, Eigen::Vector3d::Zero()};
-          if (plot) {
-            const model::RadarSetup& radar = setup.radars[static_cast<std::size_t>(source->second)];
-            if (!r.range_nm) {
-              ++association.without_position;
-              continue;
-            }
-            if (radar.reports_altitude && !r.flight_level) {
-              ++association.without_altitude;
-              continue;
-            }
-            s.radar = source->second;
-            ++radar_plots[static_cast<std::size_t>(s.radar)];
-            s.value << *r.range_nm * kNauticalMile, *r.azimuth_deg * kDegree,
-                r.flight_level.value_or(0.0) * 100.0 * kFoot;
-            ++association.used_plots;
-          } else {
-            if (!r.lat_deg) {
-              ++association.without_position;
-              continue;
-            }
-            if (!r.geometric_height_ft) {
-              ++association.without_height;
-              continue;
-            }
-            int reference = source->second;
-            if (r.nacp) {
-              const std::optional<double> sigma = asterix::sigma_of_nacp(*r.nacp);
-              if (!sigma) {
-                ++association.without_sigma;
-                continue;
-              }
-              const auto [at, fresh] = by_nacp.emplace(std::pair{reference, *r.nacp},
-                                                        static_cast<int>(setup.references.size()));
-              if (fresh) {
-                model::ReferenceSetup own = setup.references[static_cast<std::size_t>(reference)];
-                own.name = fmt::format("{}/nacp{}", own.name, *r.nacp);
-                own.sigma_m = *sigma;
-                own.targets.clear();
-                setup.references.push_back(std::move(own));
-              }
-              reference = at->second;
-            }
-            s.reference = reference;
-            s.value << frame.plane_of(*r.lat_deg, *r.lon_deg), *r.geometric_height_ft * kFoot;
-            ++association.used_fixes;
-          }
-          s.time_s = unwrap(*r.time_of_day_s, association.midnights);
-          stamped.push_back(s);
-        }
+        for (const asterix::TargetReport& r : run) associator.take(r);
       },
       counts);
-  // A radar whose biases are sought needs plots: say which sources there were.
-  std::string sources;
-  for (const auto& [sac, sic] : seen) {
-    sources += (sources.empty() ? "" : ", ") +
-               (sac < 0 ? std::string("none") : fmt::format("{}/{}", sac, sic));
-  }
-  for (std::size_t i = 0; i < setup.radars.size(); ++i) {
-    const model::RadarSetup& radar = setup.radars[i];
-    bool estimated = false;
-    for (bool e : radar.estimated) estimated = estimated || e;
-    if (estimated && radar_plots[i] == 0) {
-      throw InputError(
-          sensors_path, 0, fmt::format("radar[{}].sac_sic", i),
-          fmt::format("radar '{}' (SAC/SIC {}/{}) has no plot in {} of an aircraft the sensors "
-                      "file lists ({} plots and {} fixes read; the plots' SAC/SICs: {}; {} of "
-                      "an unknown address, {} without one)",
-                      radar.name, radar.source.sac, radar.source.sic, path, association.plots,
-                      association.fixes, sources.empty() ? "none" : sources,
-                      association.unknown_address, association.without_address));
-    }
-  }
-  std::vector<model::Report> reports;
-  reports.reserve(stamped.size());
-  double origin = 0.0;
-  for (std::size_t k = 0; k < stamped.size(); ++k) {
-    origin = k == 0 ? stamped[k].time_s : std::min(origin, stamped[k].time_s);
-  }
-  association.time_origin_s = std::fmod(origin, 86400.0);
-  for (const Stamped& s : stamped) {
-    model::Report report;
-    report.time_s = s.time_s - origin;
-    report.target = s.target;
-    if (s.radar >= 0) {
-      report.sensor = setup.radar_sensor(s.radar);
-      const bool altitude = setup.radars[static_cast<std::size_t>(s.radar)].reports_altitude;
-      report.value = altitude ? model::Measurement(s.value) : model::Measurement(s.value.head<2>());
-    } else {
-      report.sensor = setup.reference_sensor(s.reference);
-      report.value = s.value;
-    }
-    reports.push_back(report);
-  }
-  return reports;
+  associator.check_plots(path, sensors_path);
+  return associator.reports();
 }
 
 }  // namespace biasreg::app

@@ -101,6 +101,47 @@ Bounds bounds_of(const Format& format, std::size_t column) {
   return {-1e7, 1e7, "|distances| <= 1e7 m"};
 }
 
+// A row's values: a radar row fills the radar's, a reference row the
+// reference's; a PSR (no altitude) leaves its last value empty.  Each in the
+// model's range.
+model::Measurement row_values(const Format& format, const std::string& path, long line,
+                              const ReportRow& row, bool radar_row, bool ssr) {
+  auto empty = [&](std::size_t column) { return std::isnan(row.values[column - 3]); };
+  const std::size_t first = radar_row ? 3 : 3 + format.per_kind;
+  const std::size_t other = radar_row ? 3 + format.per_kind : 3;
+  for (std::size_t c = other; c < other + format.per_kind; ++c) {
+    if (!empty(c)) {
+      throw InputError(path, line, format.columns[c],
+                       fmt::format("must be empty for a {} row", radar_row ? "radar" : "reference"));
+    }
+  }
+  std::size_t values = format.per_kind;
+  if (format.earth && radar_row) {
+    if (!ssr && !empty(5)) {
+      throw InputError(path, line, "altitude_m", "must be empty for a psr's row");
+    }
+    if (ssr && empty(5)) {
+      throw InputError(path, line, "altitude_m", "missing (an ssr reports the altitude)");
+    }
+    values = ssr ? 3 : 2;
+  }
+  model::Measurement value(static_cast<Eigen::Index>(values));
+  for (std::size_t i = 0; i < values; ++i) {  // the column that is out of range is named
+    if (empty(first + i)) {
+      throw InputError(path, line, format.columns[first + i],
+                       fmt::format("missing (a {} row fills it)", radar_row ? "radar" : "reference"));
+    }
+    const double v = row.values[first + i - 3];
+    const Bounds b = bounds_of(format, first + i);
+    if (!(v >= b.low && v <= b.high) || (b.low == 0.0 && !(v > 0.0))) {
+      throw InputError(path, line, format.columns[first + i],
+                       fmt::format("beyond the model's range ({}), found {}", b.text, v));
+    }
+    value[static_cast<Eigen::Index>(i)] = v;
+  }
+  return value;
+}
+
 // A data row's numbers (NaN for an empty value), each given one finite.
 ReportRow parse_fields(const Format& format, const std::string& path, long line_number,
                        const Fields& fields) {
@@ -125,7 +166,6 @@ void ReportRows::add(long line, const ReportRow& row) {
   const model::RegistrationSetup& setup = *setup_;
   const Format& format = setup.world.earth ? kEarth : kPlane;
   const std::string& path = source_;
-  auto empty = [&](std::size_t column) { return std::isnan(row.values[column - 3]); };
   model::Report r;
   r.time_s = row.time_s;
   if (!std::isfinite(r.time_s)) {
@@ -146,43 +186,10 @@ void ReportRows::add(long line, const ReportRow& row) {
     throw InputError(path, line, "target",
                      fmt::format("unknown target '{}'", CsvLines::printable(row.target)));
   }
-  // A radar row fills the radar's values, a reference row the reference's;
-  // a PSR (no altitude) leaves its last value empty.
   const bool radar_row = radar >= 0;
   r.sensor = radar_row ? setup.radar_sensor(radar) : setup.reference_sensor(reference);
-  const std::size_t first = radar_row ? 3 : 3 + format.per_kind;
-  const std::size_t other = radar_row ? 3 + format.per_kind : 3;
-  for (std::size_t c = other; c < other + format.per_kind; ++c) {
-    if (!empty(c)) {
-      throw InputError(path, line, format.columns[c],
-                       fmt::format("must be empty for a {} row", radar_row ? "radar" : "reference"));
-    }
-  }
-  std::size_t values = format.per_kind;
-  if (format.earth && radar_row) {
-    const bool ssr = setup.radars[static_cast<std::size_t>(radar)].reports_altitude;
-    if (!ssr && !empty(5)) {
-      throw InputError(path, line, "altitude_m", "must be empty for a psr's row");
-    }
-    if (ssr && empty(5)) {
-      throw InputError(path, line, "altitude_m", "missing (an ssr reports the altitude)");
-    }
-    values = ssr ? 3 : 2;
-  }
-  r.value.resize(static_cast<Eigen::Index>(values));
-  for (std::size_t i = 0; i < values; ++i) {  // the column that is out of range is named
-    if (empty(first + i)) {
-      throw InputError(path, line, format.columns[first + i],
-                       fmt::format("missing (a {} row fills it)", radar_row ? "radar" : "reference"));
-    }
-    const double v = row.values[first + i - 3];
-    const Bounds b = bounds_of(format, first + i);
-    if (!(v >= b.low && v <= b.high) || (b.low == 0.0 && !(v > 0.0))) {
-      throw InputError(path, line, format.columns[first + i],
-                       fmt::format("beyond the model's range ({}), found {}", b.text, v));
-    }
-    r.value[static_cast<Eigen::Index>(i)] = v;
-  }
+  const bool ssr = radar_row && setup.radars[static_cast<std::size_t>(radar)].reports_altitude;
+  r.value = row_values(format, path, line, row, radar_row, ssr);
   if (format.earth && radar_row) {
     r.value[1] *= kDegree;
   } else if (format.earth) {  // the fix on the centre's plane (DESIGN A4)

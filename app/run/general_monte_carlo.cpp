@@ -507,6 +507,56 @@ struct GeneralRun::Work {
   GeneralScenarioResult block;  // one block's statistics
 };
 
+namespace {
+
+// DESIGN G4 per evaluation, report by report, on the truth a bound can see
+// (T6: a replayed target as constant-velocity segments through its states),
+// and G9's weak directions at the last evaluation (G5's refusals were made
+// at load); sets the evaluations' report prefixes.
+void add_bounds(const GeneralConfig& config, ScenarioWork& w, GeneralScenarioResult& result,
+                int biases) {
+  const int evaluations = config.evaluations();
+  const model::Segmentation linear = model::linearized_truth(w.truth, w.schedule);
+  est::RegistrationBoundAccumulator bound_so_far(linear.setup);
+  std::size_t bounded = 0;
+  w.prefix = evaluation_prefixes(config, w.schedule);
+  for (int k = 1; k <= evaluations; ++k) {
+    result.times_s.push_back(config.evaluation_time(k));
+    for (; bounded < w.prefix[static_cast<std::size_t>(k - 1)]; ++bounded) {
+      bound_so_far.add(linear.reports[bounded]);
+    }
+    const Eigen::MatrixXd bound = bound_so_far.bound();
+    result.bound_variance.push_back(
+        bound.rows() == biases
+            ? Eigen::VectorXd(bound.diagonal())
+            : Eigen::VectorXd::Constant(biases, std::numeric_limits<double>::infinity()));
+  }
+  const std::span<const model::Report> all(linear.reports.data(), w.prefix.back());
+  const model::ParameterLayout linear_parameters(linear.setup);
+  for (const est::UnobservableDirection& d :
+       est::unobservable_directions(linear.setup, all, kWeakEigenvalue)) {
+    WeakDirection weak{d.eigenvalue, {}};
+    for (int i : d.parameters) weak.parameters.push_back(linear_parameters.name(i));
+    result.weak.push_back(std::move(weak));
+  }
+  w.weak = !result.weak.empty();
+}
+
+// For the paper's estimators and the step view: the pairs, and how many are
+// stamped up to each evaluation time.
+void pair_for_paper(ScenarioWork& w, const GeneralScenarioResult& result) {
+  paper_pairs(w.truth, w.schedule, w.pairs);  // checked at load
+  for (const double t : result.times_s) {
+    std::size_t n = 0;
+    while (n < w.pairs.pairs.size() && w.schedule[w.pairs.pairs[n].first].time_s <= t + 1e-9) {
+      ++n;
+    }
+    w.pair_prefix.push_back(n);
+  }
+}
+
+}  // namespace
+
 GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atomic<int>* stop)
     : config_(config),
       threads_(threads > 0 ? threads : omp_get_max_threads()),
@@ -534,33 +584,7 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
     result.reports = w.schedule.size();
     const int biases = parameters.bias_count(), evaluations = config.evaluations();
     scenario->biases = biases;
-    // DESIGN G4, report by report, on the truth a bound can see (T6: a
-    // replayed target as constant-velocity segments through its states).
-    const model::Segmentation linear = model::linearized_truth(w.truth, w.schedule);
-    est::RegistrationBoundAccumulator bound_so_far(linear.setup);
-    std::size_t bounded = 0;
-    w.prefix = evaluation_prefixes(config, w.schedule);
-    for (int k = 1; k <= evaluations; ++k) {
-      result.times_s.push_back(config.evaluation_time(k));
-      for (; bounded < w.prefix[static_cast<std::size_t>(k - 1)]; ++bounded) {
-        bound_so_far.add(linear.reports[bounded]);
-      }
-      const Eigen::MatrixXd bound = bound_so_far.bound();
-      result.bound_variance.push_back(
-          bound.rows() == biases
-              ? Eigen::VectorXd(bound.diagonal())
-              : Eigen::VectorXd::Constant(biases, std::numeric_limits<double>::infinity()));
-    }
-    // DESIGN G9 at the last evaluation (G5's refusals were made at load).
-    const std::span<const model::Report> all(linear.reports.data(), w.prefix.back());
-    const model::ParameterLayout linear_parameters(linear.setup);
-    for (const est::UnobservableDirection& d :
-         est::unobservable_directions(linear.setup, all, kWeakEigenvalue)) {
-      WeakDirection weak{d.eigenvalue, {}};
-      for (int i : d.parameters) weak.parameters.push_back(linear_parameters.name(i));
-      result.weak.push_back(std::move(weak));
-    }
-    w.weak = !result.weak.empty();
+    add_bounds(config, w, result, biases);
     for (const GeneralEstimatorSpec& spec : config.estimators) {
       GeneralEstimatorResult er;
       er.name = spec.name();
@@ -574,16 +598,7 @@ GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atom
     w.paired = config.step_moments ||
                std::any_of(config.estimators.begin(), config.estimators.end(),
                            [](const GeneralEstimatorSpec& spec) { return spec.paired; });
-    if (w.paired) {
-      paper_pairs(w.truth, w.schedule, w.pairs);  // checked at load
-      for (const double t : result.times_s) {
-        std::size_t n = 0;
-        while (n < w.pairs.pairs.size() && w.schedule[w.pairs.pairs[n].first].time_s <= t + 1e-9) {
-          ++n;
-        }
-        w.pair_prefix.push_back(n);
-      }
-    }
+    if (w.paired) pair_for_paper(w, result);
     if (config.step_moments) result.steps.emplace(w.truth, result.times_s);
     results_.push_back(std::move(result));
     scenarios_.push_back(std::move(scenario));
