@@ -27,7 +27,7 @@
 
 namespace {
 
-constexpr int kBadInput = 2;
+constexpr int kBadInput = biasreg::app::kBadInputStatus;
 
 // CLI11 validator: a sigma, a finite number in [1e-9, 1e6].
 const CLI::Validator kPositive(

@@ -356,10 +356,14 @@ int run_monte_carlo_command(const RunRequest& request) {
   processes.rank = cluster ? cluster->rank() : 0;
   try {
     return run_config(request, processes);
-  } catch (const InputError&) {
-    // Every process reads the same config and command line and fails alike;
-    // the first one prints the message and exits 2.
-    if (processes.rank != 0) return 0;
+  } catch (const InputError& e) {
+    // Every process reads the same config and command line and fails alike:
+    // the first one prints the message and exits 2.  A worker alone with
+    // bad input (another file on its node) says so, and the job ends.
+    if (processes.rank != 0) {
+      const bool alone = cluster && !processes.started && refuse_as_worker(*cluster, e.what());
+      return alone ? kBadInputStatus : 0;
+    }
     if (cluster && !processes.started) refuse_start(*cluster);
     throw;
   } catch (...) {

@@ -284,39 +284,10 @@ void read_coverage(TableReader& t, const toml::table& table, bool earth, model::
   }
 }
 
-model::RadarSetup read_radar(const std::string& file, const toml::table& table, std::size_t i,
-                             const model::WorldSetup& world, bool with_schedule = true) {
-  TableReader t(file, table, fmt::format("radar[{}].", i));
-  model::RadarSetup r;
-  r.name = t.required_string("name");
-  if (!valid_name(r.name)) t.fail("name", kNameRule);
-  const bool earth = world.earth;
-  if (earth) {
-    read_earth_site(t, table, world, r);
-  } else {
-    for (const char* key : {"site_deg", "kind", "sigma_azimuth_deg", "azimuth_bias_deg"}) {
-      if (table.get(key)) t.fail(key, "an earth key: it needs [world] frame = \"wgs84\"");
-    }
-    const auto site = t.vector2("site_m");
-    if (!site) t.fail("site_m", "missing (required)");
-    r.site_m = *site;
-  }
-  if (with_schedule) {
-    if (!table.get("scan_period_s")) t.fail("scan_period_s", "missing (required)");
-    r.scan_period_s = t.positive("scan_period_s", 1.0);
-    r.scan_phase_s = t.non_negative("scan_phase_s", 0.0);
-    r.outlier_fraction = read_outlier_fraction(t);
-    read_coverage(t, table, earth, r);
-  } else {
-    // Optional for recorded reports (0: taken from the reports' stamps).
-    r.scan_period_s = table.get("scan_period_s") ? t.positive("scan_period_s", 1.0) : 0.0;
-  }
-  if (!earth) {
-    if (!table.get("sigma_range_m")) t.fail("sigma_range_m", "missing (required)");
-    if (!table.get("sigma_bearing_rad")) t.fail("sigma_bearing_rad", "missing (required)");
-    r.sigma_range_m = t.sigma("sigma_range_m", 1.0, 1e6, "1e6 m");
-    r.sigma_bearing_rad = t.sigma("sigma_bearing_rad", 0.01, 10.0, "10 rad");
-  }
+// A radar's bias values (each kind by its key, from the bias table), the
+// kinds it estimates and, in a simulation, those it neglects.
+void read_biases(TableReader& t, const toml::table& table, bool earth, bool with_schedule,
+                 model::RadarSetup& r) {
   for (const model::BiasKindInfo& info : model::kBiasTable) {  // each kind's value, by its key
     if (earth && info.earth_config_key != info.config_key && table.get(info.config_key)) {
       t.fail(std::string(info.config_key),
@@ -357,6 +328,42 @@ model::RadarSetup read_radar(const std::string& file, const toml::table& table, 
       }
     }
   }
+}
+
+model::RadarSetup read_radar(const std::string& file, const toml::table& table, std::size_t i,
+                             const model::WorldSetup& world, bool with_schedule = true) {
+  TableReader t(file, table, fmt::format("radar[{}].", i));
+  model::RadarSetup r;
+  r.name = t.required_string("name");
+  if (!valid_name(r.name)) t.fail("name", kNameRule);
+  const bool earth = world.earth;
+  if (earth) {
+    read_earth_site(t, table, world, r);
+  } else {
+    for (const char* key : {"site_deg", "kind", "sigma_azimuth_deg", "azimuth_bias_deg"}) {
+      if (table.get(key)) t.fail(key, "an earth key: it needs [world] frame = \"wgs84\"");
+    }
+    const auto site = t.vector2("site_m");
+    if (!site) t.fail("site_m", "missing (required)");
+    r.site_m = *site;
+  }
+  if (with_schedule) {
+    if (!table.get("scan_period_s")) t.fail("scan_period_s", "missing (required)");
+    r.scan_period_s = t.positive("scan_period_s", 1.0);
+    r.scan_phase_s = t.non_negative("scan_phase_s", 0.0);
+    r.outlier_fraction = read_outlier_fraction(t);
+    read_coverage(t, table, earth, r);
+  } else {
+    // Optional for recorded reports (0: taken from the reports' stamps).
+    r.scan_period_s = table.get("scan_period_s") ? t.positive("scan_period_s", 1.0) : 0.0;
+  }
+  if (!earth) {
+    if (!table.get("sigma_range_m")) t.fail("sigma_range_m", "missing (required)");
+    if (!table.get("sigma_bearing_rad")) t.fail("sigma_bearing_rad", "missing (required)");
+    r.sigma_range_m = t.sigma("sigma_range_m", 1.0, 1e6, "1e6 m");
+    r.sigma_bearing_rad = t.sigma("sigma_bearing_rad", 0.01, 10.0, "10 rad");
+  }
+  read_biases(t, table, earth, with_schedule, r);
   r.source = read_source(t, earth);
   t.finish();
   return r;

@@ -7,6 +7,9 @@
 
 namespace biasreg::app {
 
+/// The exit status of a command refused for bad input.
+inline constexpr int kBadInputStatus = 2;
+
 class InputError : public std::runtime_error {
  public:
   /// line 0 means "the file as a whole" (missing, unreadable, empty).

@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "app/io/input_error.hpp"
 #include "app/run/checkpoint.hpp"
 #include "app/run/cluster.hpp"
 #include "sim/vector_math.hpp"
@@ -21,6 +22,7 @@ namespace {
 // index last), then one kEnd with its status; the first process may send kStop.
 constexpr int kData = 1, kEnd = 2, kStop = 3;
 constexpr double kEndComplete = 0.0, kEndStopped = 1.0, kEndFailed = 2.0;
+constexpr double kEndBadInput = 3.0;  // the worker refused its own input before the start
 
 }  // namespace
 
@@ -91,6 +93,18 @@ long trials_per_block(long configured, std::size_t record_bytes, long trials, lo
 void refuse_start(Cluster& cluster) {
   std::vector<double> start{-1.0};
   cluster.broadcast(start);
+}
+
+bool refuse_as_worker(Cluster& cluster, const std::string& message) {
+  std::vector<double> start;
+  cluster.broadcast(start);  // the first process's start
+  if (start.empty() || start[0] < 0.0) return false;
+  std::fprintf(stderr, "biasreg: process %d of %d: %s\n", cluster.rank(), cluster.size(),
+               message.c_str());
+  const double end[] = {kEndBadInput};
+  cluster.send(0, kEnd, end);
+  cluster.flush();
+  return true;
 }
 
 namespace {
@@ -230,6 +244,11 @@ class FirstProcess {
     finish_workers(complete);
     run_.idle();
     for (int w = 1; w < size_; ++w) {
+      if (ended_[static_cast<std::size_t>(w)] == kEndBadInput) {
+        throw InputError(fmt::format("process {} of {}", w, size_), 0, "",
+                         "its input was refused (its message is above): every process of a "
+                         "job must read the same config and command line");
+      }
       if (ended_[static_cast<std::size_t>(w)] == kEndFailed) {
         throw std::runtime_error(
             fmt::format("process {} of {} failed (its message is above)", w, size_));

@@ -86,6 +86,19 @@ for other in "paper.toml --seed 7 --trials 200" "paper.toml --trials 180" "other
     : -n 1 "$exe" run $other --threads 1 --out differ
 done
 
+# A rank alone with bad input (its own file): it says so, the first process
+# ends the job as bad input (it waited for that rank's blocks for ever).
+set +e
+timeout 120 mpirun --allow-run-as-root --oversubscribe -n 2 "$exe" run paper.toml --trials 200 \
+  --threads 1 --out own : -n 1 "$exe" run bad.toml --threads 1 --out own > own.out 2> own.err
+status=$?
+set -e
+[ "$status" -ne 124 ] || { cat own.err; echo "a rank's own bad input hung the job"; exit 1; }
+[ "$status" -eq 2 ] || { cat own.err; echo "a rank's own bad input: exit $status, not 2"; exit 1; }
+grep -q "process 2 of 3: bad.toml:2: field 'run.trials'" own.err || { cat own.err; exit 1; }
+grep -q "process 2 of 3: its input was refused" own.err || { cat own.err; exit 1; }
+[ ! -e own ] || { echo "a job with a rank's bad input wrote its DIR"; exit 1; }
+
 # SIGTERM to mpirun mid-run: every process stops, nothing is left.
 mpirun --allow-run-as-root --oversubscribe -n 2 "$exe" run paper.toml --trials 2000000 \
   --threads 1 --out stopped 2> stopped.err &
