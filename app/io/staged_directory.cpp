@@ -87,6 +87,17 @@ fs::path checked_out_dir(const std::string& out_dir, bool force) {
   if (fs::is_symlink(named, error)) {
     bad_out(fmt::format("'{}' is a symbolic link: give the folder itself", out_dir));
   }
+  // "link/.." names one folder as written and another on the disk (the
+  // parent of the link's target): refused, whichever was meant.
+  fs::path walked;
+  for (const fs::path& part : fs::absolute(out_dir)) {
+    if (part == ".." && fs::is_symlink(walked, error)) {
+      bad_out(fmt::format("'{}' goes up ('..') out of the symbolic link '{}': give the folder "
+                          "itself",
+                          out_dir, walked.string()));
+    }
+    walked /= part;
+  }
   fs::path target = fs::weakly_canonical(fs::absolute(out_dir), error);
   if (error) bad_out(fmt::format("cannot resolve '{}': {}", out_dir, error.message()));
   if (target.filename().empty()) target = target.parent_path();

@@ -147,15 +147,35 @@ void pair_observations(const ScenarioWork& w, ThreadWork& thread) {
   }
 }
 
+// Names a trial in a message: (the config, scenario, trial).
+struct TrialPlace {
+  const GeneralConfig& config;
+  std::size_t scenario;
+  long trial;
+};
+
+// A result without a value (an estimator's overflow, a user's NaN): the run
+// stops saying whose, not later as a statistic's overflow.
+[[noreturn]] void non_finite(const GeneralEstimatorSpec& spec, est::Status status,
+                             const TrialPlace& where, int evaluation) {
+  throw std::runtime_error(fmt::format(
+      "estimator '{}' gave a non-finite estimate (status {}) in scenario '{}', trial {}, at "
+      "t = {} s: nothing is written",
+      spec.name(), est::to_string(status), where.config.scenarios[where.scenario].name,
+      where.trial, where.config.evaluation_time(evaluation)));
+}
+
 // A paper-model estimator over the pairs (its two biases, range and
 // bearing, the scenario's only ones).  False when the run was stopped.
-bool run_paper_estimator(const ScenarioWork& w, int e, const ThreadWork& thread,
-                         est::RecursiveEstimator& estimator, const std::atomic<int>* stop,
-                         GeneralRecords& records, long slot) {
+bool run_paper_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpec& spec,
+                         const ThreadWork& thread, est::RecursiveEstimator& estimator,
+                         const std::atomic<int>* stop, GeneralRecords& records, long slot,
+                         const TrialPlace& where) {
   assert(records.biases() == 2);  // paper_pairs: one radar, offsets only
   EvaluationRecord* out = &records.record(slot, e, 0);  // evaluation k at out[k]
   double* errors = records.errors(slot, e, 0).data();   // and its errors at 2 k
   const auto record = [&](std::size_t k, const est::BiasEstimate& r) {
+    if (!r.bias.allFinite()) non_finite(spec, r.status, where, static_cast<int>(k) + 1);
     const double range = r.bias[0] - w.beta[0];
     const double bearing = model::wrap_angle(r.bias[1] - w.beta[1]);
     errors[2 * k] = range;
@@ -188,12 +208,6 @@ bool run_paper_estimator(const ScenarioWork& w, int e, const ThreadWork& thread,
 }
 
 // A general-model estimator at every evaluation.  False when the run was stopped.
-// `where` names the trial in a message: (the config, scenario, trial).
-struct TrialPlace {
-  const GeneralConfig& config;
-  std::size_t scenario;
-  long trial;
-};
 
 bool run_general_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpec& spec,
                            ThreadWork& thread, const std::atomic<int>* stop,
@@ -206,16 +220,7 @@ bool run_general_estimator(const ScenarioWork& w, int e, const GeneralEstimatorS
     const std::span<const model::Report> upto(thread.reports.data(),
                                               thread.prefix[static_cast<std::size_t>(k)]);
     const est::RegistrationEstimate& r = runner.update(upto);
-    if (!r.x.head(biases).allFinite()) {
-      // A result without a value (an estimator's overflow, a user's NaN):
-      // the run stops saying whose, not later as a statistic's overflow.
-      throw std::runtime_error(fmt::format(
-          "estimator '{}' gave a non-finite estimate (status {}) in scenario '{}', trial {}, at "
-          "t = {} s: nothing is written",
-          spec.name(), est::to_string(r.summary.status),
-          where.config.scenarios[where.scenario].name, where.trial,
-          where.config.evaluation_time(k + 1)));
-    }
+    if (!r.x.head(biases).allFinite()) non_finite(spec, r.summary.status, where, k + 1);
     const bool usable = r.summary.status != est::Status::singular && r.x.allFinite();
     const std::span<double> errors = records.errors(slot, e, k);
     Eigen::VectorXd& error = thread.error;
@@ -255,8 +260,8 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, const StepMom
     const GeneralEstimatorSpec& spec = config.estimators[static_cast<std::size_t>(e)];
     const bool done =
         spec.paired
-            ? run_paper_estimator(w, e, thread, *thread.paper[static_cast<std::size_t>(e)], stop,
-                                  records, slot)
+            ? run_paper_estimator(w, e, spec, thread, *thread.paper[static_cast<std::size_t>(e)],
+                                  stop, records, slot, {config, scenario, trial})
             : run_general_estimator(w, e, spec, thread, stop, records, slot,
                                     {config, scenario, trial});
     if (!done) return;

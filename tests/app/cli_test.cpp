@@ -314,6 +314,15 @@ TEST(Cli, OutNeverReplacesWhatIsNotItsOwn) {
     EXPECT_EQ(read_file(dir.path() / "victim" / "results.csv"), "r");
     EXPECT_TRUE(std::filesystem::is_symlink(dir.path() / "shared"));
   }
+  // Up out of the link: written "here", on the disk beside the victim.
+  std::filesystem::create_directory(dir.path() / "here");
+  std::filesystem::create_directory(dir.path() / "deep");
+  std::filesystem::create_directory_symlink(dir.path() / "victim", dir.path() / "deep" / "link");
+  r = run_biasreg("run '" + quick + "' --trials 2 --out deep/link/../here", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("goes up ('..') out of the symbolic link"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "deep" / "here"));
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "here" / "summary.json"));
 
   // A link planted as the lock beside --out: refused, its target not made.
   std::filesystem::create_symlink(dir.path() / "made-by-the-lock", dir.path() / ".locked.lock");

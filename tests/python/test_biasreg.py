@@ -596,6 +596,20 @@ def test_a_user_estimators_nan_names_the_estimator_and_trial(general):
         biasreg.run(general, trials=4, threads=1, estimators={"nan_once": nan_once})
 
 
+def test_a_paper_user_estimators_nan_names_the_estimator_and_trial():
+    # The paper form too: one NaN bias stops the run naming whose it was and
+    # where, not "the run overflowed" when the statistics are written.
+    calls = []
+
+    def nan_once(t, r, b, g):
+        calls.append(1)
+        return (np.array([np.nan, 0.0]) if len(calls) == 7 else np.zeros(2)), np.eye(2)
+
+    with pytest.raises(Exception, match=r"estimator 'nan_once' gave a non-finite estimate .* "
+                                        r"scenario '\w+', trial \d+, at t = \d+ s"):
+        biasreg.run(QUICK, trials=4, threads=1, estimators={"nan_once": nan_once})
+
+
 def test_ctrl_c_stops_a_general_run_promptly(general):
     def interrupt():
         time.sleep(0.3)
