@@ -47,39 +47,57 @@ struct RunState {
 // may read (lock-free atomics), taken and given back by ActiveRun.
 constexpr std::size_t kRunSlots = 64;
 std::array<std::atomic<RunState*>, kRunSlots> g_active_runs{};
-extern "C" void on_interrupt(int) {
+// Runs in Python's main thread, and the handler the first run replaced.
+std::atomic<int> g_main_thread_runs{0};
+std::atomic<void (*)(int)> g_previous_handler{SIG_DFL};
+extern "C" void on_interrupt(int signal_number) {
   for (std::atomic<RunState*>& slot : g_active_runs) {
     if (RunState* run = slot.load()) run->stop.store(1);
   }
+  // With no run in the main thread, Ctrl-C is also the main thread's, as
+  // Python would have it (KeyboardInterrupt there): its handler is called too.
+  void (*previous)(int) = g_previous_handler.load();
+  if (g_main_thread_runs.load() == 0 && previous != SIG_DFL && previous != SIG_IGN &&
+      previous != SIG_ERR) {
+    previous(signal_number);
+  }
+}
+
+bool in_main_thread() {
+  const py::module_ threading = py::module_::import("threading");
+  return threading.attr("current_thread")().is(threading.attr("main_thread")());
 }
 
 // A run registered for Ctrl-C; the first installs the handler, the last puts
-// the one before it back (whatever order overlapping runs end in).
+// the one before it back (whatever order overlapping runs end in).  Made
+// with the GIL held.
 class ActiveRun {
  public:
-  explicit ActiveRun(RunState* run) : run_(run) {
+  explicit ActiveRun(RunState* run) : run_(run), main_thread_(in_main_thread()) {
     const std::lock_guard<std::mutex> lock(mutex_);
     for (slot_ = 0; slot_ < kRunSlots; ++slot_) {
       RunState* empty = nullptr;
       if (g_active_runs[slot_].compare_exchange_strong(empty, run)) break;
     }
     if (slot_ == kRunSlots) throw std::runtime_error("more than 64 runs at once");
-    if (users_++ == 0) previous_ = std::signal(SIGINT, on_interrupt);
+    if (main_thread_) g_main_thread_runs.fetch_add(1);
+    if (users_++ == 0) g_previous_handler.store(std::signal(SIGINT, on_interrupt));
   }
   ~ActiveRun() {
     const std::lock_guard<std::mutex> lock(mutex_);
     g_active_runs[slot_].store(nullptr);
-    if (--users_ == 0) std::signal(SIGINT, previous_);
+    if (main_thread_) g_main_thread_runs.fetch_sub(1);
+    if (--users_ == 0) std::signal(SIGINT, g_previous_handler.load());
   }
   ActiveRun(const ActiveRun&) = delete;
   ActiveRun& operator=(const ActiveRun&) = delete;
 
  private:
   RunState* run_;
+  bool main_thread_;
   std::size_t slot_ = 0;
   static inline std::mutex mutex_;
   static inline int users_ = 0;
-  static inline void (*previous_)(int) = SIG_DFL;
 };
 
 // A user estimator's callable, copied and freed by the runners while the GIL

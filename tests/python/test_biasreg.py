@@ -622,6 +622,32 @@ def test_ctrl_c_stops_a_general_run_promptly(general):
     assert time.monotonic() - start < 5.0
 
 
+def test_ctrl_c_with_a_run_in_a_background_thread(general):
+    """Ctrl-C stops the run in the background thread (KeyboardInterrupt there)
+    and is the main thread's KeyboardInterrupt too, as Python has it."""
+    outcome = []
+
+    def background():
+        try:
+            biasreg.run(general, trials=10**7, threads=1)
+            outcome.append("finished")
+        except KeyboardInterrupt:
+            outcome.append("stopped")
+
+    worker = threading.Thread(target=background)
+    worker.start()
+    time.sleep(0.5)
+    interrupted = False
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(5.0)
+    except KeyboardInterrupt:
+        interrupted = True
+    worker.join(10.0)
+    assert interrupted, "the main thread never saw Ctrl-C"
+    assert outcome == ["stopped"]
+
+
 def test_readme_quick_start_runs(monkeypatch, capsys):
     """The README's Python block, as written, from the repository's root."""
     with open(os.path.join(SOURCE, "README.md"), encoding="utf-8") as f:
