@@ -7,8 +7,16 @@
 #include <cstdlib>
 #include <string>
 
-#if BIASREG_HAVE_LIBMVEC
+#if BIASREG_HAVE_LIBMVEC || BIASREG_HAVE_SLEEF
 #include <immintrin.h>
+#endif
+#if BIASREG_HAVE_SLEEF
+#include <sleef.h>
+
+#include "sim/vector_math_sleef.hpp"
+#endif
+
+#if BIASREG_HAVE_LIBMVEC
 
 // glibc's vector function ABI (libmvec): "b" is SSE with two lanes, "d" AVX2
 // with four.  The sincos variants take the lanes' output addresses as a
@@ -38,7 +46,7 @@ void sincos_scalar(const double* x, double* s, double* c, std::size_t n) {
   }
 }
 
-#if BIASREG_HAVE_LIBMVEC
+#if BIASREG_HAVE_LIBMVEC || BIASREG_HAVE_SLEEF
 
 // Runs `kernel` on whole groups of `Lanes` values; the last, partial group is
 // padded with `fill` (a value every function takes quietly) in a local copy.
@@ -55,6 +63,10 @@ void in_groups(const double* x, std::size_t n, double fill, double* a, double* b
     if (b != nullptr) b[i + j] = out_b[j];
   }
 }
+
+#endif
+
+#if BIASREG_HAVE_LIBMVEC
 
 long long address(double* p) { return static_cast<long long>(reinterpret_cast<std::intptr_t>(p)); }
 
@@ -97,23 +109,65 @@ void sincos_avx2(const double* x, double* s, double* c, std::size_t n) {
 
 #endif
 
+#if BIASREG_HAVE_SLEEF
+
+bool has_avx() { return __builtin_cpu_supports("avx"); }
+
+void log_sleef(const double* x, double* out, std::size_t n) {
+  if (has_avx()) return in_groups<4>(x, n, 1.0, out, nullptr, [](const double* in, double* o,
+                                                                  double*) {
+    detail::sleef_log4_avx(in, o);
+  });
+  in_groups<2>(x, n, 1.0, out, nullptr,
+               [](const double* in, double* o, double*) { detail::sleef_log2_sse2(in, o); });
+}
+
+void sincos_sleef(const double* x, double* s, double* c, std::size_t n) {
+  if (has_avx()) return in_groups<4>(x, n, 0.0, s, c, detail::sleef_sincos4_avx);
+  in_groups<2>(x, n, 0.0, s, c, detail::sleef_sincos2_sse2);
+}
+
+#endif
+
 }  // namespace
+
+#if BIASREG_HAVE_SLEEF
+namespace detail {
+
+void sleef_log2_sse2(const double* in, double* out) {
+  _mm_storeu_pd(out, Sleef_cinz_logd2_u10sse2(_mm_loadu_pd(in)));
+}
+
+void sleef_sincos2_sse2(const double* in, double* s, double* c) {
+  const Sleef___m128d_2 r = Sleef_cinz_sincosd2_u10sse2(_mm_loadu_pd(in));
+  _mm_storeu_pd(s, r.x);
+  _mm_storeu_pd(c, r.y);
+}
+
+}  // namespace detail
+#endif
+
+#if BIASREG_HAVE_LIBMVEC
+constexpr bool kLibmvec = true;
+#else
+constexpr bool kLibmvec = false;
+#endif
+#if BIASREG_HAVE_SLEEF
+constexpr bool kSleef = true;
+#else
+constexpr bool kSleef = false;
+#endif
 
 bool vector_math_available(VectorMath kind) {
   switch (kind) {
-#if BIASREG_HAVE_LIBMVEC
-    case VectorMath::scalar:
-    case VectorMath::sse:
-      return true;
-    case VectorMath::avx2:
-      return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-#else
     case VectorMath::scalar:
       return true;
     case VectorMath::sse:
+      return kLibmvec;
     case VectorMath::avx2:
-      return false;
-#endif
+      return kLibmvec && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    case VectorMath::sleef:
+      return kSleef;
   }
   return false;
 }
@@ -139,7 +193,7 @@ VectorMath vector_math_in_use() {
 }
 
 bool parse_vector_math(std::string_view name, VectorMath& kind) {
-  for (VectorMath k : {VectorMath::scalar, VectorMath::sse, VectorMath::avx2}) {
+  for (VectorMath k : kVectorMaths) {
     if (name == to_string(k)) {
       kind = k;
       return true;
@@ -152,7 +206,7 @@ std::string vector_math_env_problem() {
   const char* pinned = std::getenv("BIASREG_VECTOR_MATH");
   if (pinned == nullptr) return "";
   std::string available;
-  for (VectorMath k : {VectorMath::scalar, VectorMath::sse, VectorMath::avx2}) {
+  for (VectorMath k : kVectorMaths) {
     if (!vector_math_available(k)) continue;
     if (!available.empty()) available.append(", ");
     available.append(to_string(k));
@@ -161,7 +215,7 @@ std::string vector_math_env_problem() {
   std::string problem = "'";
   problem.append(pinned);
   if (!parse_vector_math(pinned, kind)) {
-    problem.append("' is not one of scalar, sse, avx2 (available here: ");
+    problem.append("' is not one of scalar, sse, avx2, sleef (available here: ");
   } else if (!vector_math_available(kind)) {
     problem.append("' is not available on this build and processor (available: ");
   } else {
@@ -179,6 +233,8 @@ std::string_view to_string(VectorMath kind) {
       return "sse";
     case VectorMath::avx2:
       return "avx2";
+    case VectorMath::sleef:
+      return "sleef";
   }
   return "?";
 }
@@ -186,6 +242,10 @@ std::string_view to_string(VectorMath kind) {
 void log_each(std::span<const double> x, std::span<double> out, VectorMath kind) {
   assert(out.size() == x.size() && vector_math_available(kind));
   switch (kind) {
+#if BIASREG_HAVE_SLEEF
+    case VectorMath::sleef:
+      return log_sleef(x.data(), out.data(), x.size());
+#endif
 #if BIASREG_HAVE_LIBMVEC
     case VectorMath::avx2:
       return log_avx2(x.data(), out.data(), x.size());
@@ -201,6 +261,10 @@ void sincos_each(std::span<const double> x, std::span<double> sin_out, std::span
                  VectorMath kind) {
   assert(sin_out.size() == x.size() && cos_out.size() == x.size() && vector_math_available(kind));
   switch (kind) {
+#if BIASREG_HAVE_SLEEF
+    case VectorMath::sleef:
+      return sincos_sleef(x.data(), sin_out.data(), cos_out.data(), x.size());
+#endif
 #if BIASREG_HAVE_LIBMVEC
     case VectorMath::avx2:
       return sincos_avx2(x.data(), sin_out.data(), cos_out.data(), x.size());

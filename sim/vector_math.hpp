@@ -10,8 +10,13 @@
 //
 // The AVX2 and SSE kernels differ in their last bits (the AVX2 ones use FMA),
 // so outputs are reproducible for one glibc and one path.  The environment
-// variable BIASREG_VECTOR_MATH (scalar, sse or avx2) pins the path, e.g. on a
-// cluster whose nodes differ; the program checks it (check_vector_math_env).
+// variable BIASREG_VECTOR_MATH (scalar, sse, avx2 or sleef) pins the path,
+// e.g. on a cluster whose nodes differ; the program checks it
+// (vector_math_env_problem).  `sleef`, where the build found SLEEF
+// (libsleef-dev), is its deterministic functions (no FMA): the same bits on
+// every x86-64 processor whatever its lanes (four with AVX, else two), so a
+// mixed cluster needs no common path; it is never chosen unless pinned (it
+// would change every output's last bits).
 #pragma once
 
 #include <span>
@@ -20,7 +25,9 @@
 
 namespace biasreg::sim {
 
-enum class VectorMath { scalar, sse, avx2 };
+enum class VectorMath { scalar, sse, avx2, sleef };
+inline constexpr VectorMath kVectorMaths[] = {VectorMath::scalar, VectorMath::sse,
+                                              VectorMath::avx2, VectorMath::sleef};
 
 /// What this build and processor can use; `scalar` always.
 bool vector_math_available(VectorMath kind);

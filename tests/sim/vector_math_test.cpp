@@ -1,7 +1,13 @@
 #include "sim/vector_math.hpp"
 
 #include <Random123/philox.h>
+#if __has_include(<sleef.h>)
+#include <sleef.h>
 
+#include "sim/vector_math_sleef.hpp"
+#endif
+
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -15,7 +21,8 @@
 namespace biasreg::sim {
 namespace {
 
-constexpr VectorMath kKinds[] = {VectorMath::scalar, VectorMath::sse, VectorMath::avx2};
+constexpr VectorMath kKinds[] = {VectorMath::scalar, VectorMath::sse, VectorMath::avx2,
+                                 VectorMath::sleef};
 
 // |a - b| in units in the last place of b.
 double ulps(double a, double b) {
@@ -53,11 +60,50 @@ TEST(VectorMath, LibmvecIsThereOnGlibcX86AndTheWidestIsUsed) {
 #endif
   if (std::getenv("BIASREG_VECTOR_MATH") != nullptr) GTEST_SKIP() << "BIASREG_VECTOR_MATH is set";
   VectorMath widest = VectorMath::scalar;
-  for (VectorMath kind : kKinds) {
+  for (VectorMath kind : {VectorMath::scalar, VectorMath::sse, VectorMath::avx2}) {
     if (vector_math_available(kind)) widest = kind;
-  }
+  }  // sleef only when pinned
   EXPECT_EQ(vector_math_in_use(), widest) << to_string(vector_math_in_use());
 }
+
+#if __has_include(<sleef.h>)
+// SLEEF's deterministic functions: the same bits from its AVX, SSE2 and
+// scalar C kernels, so that processes on any x86-64 node agree
+// (BIASREG_VECTOR_MATH=sleef); the build must have found it where it is.
+TEST(VectorMath, SleefIsTheSameBitsOnEveryLaneWidth) {
+  ASSERT_TRUE(vector_math_available(VectorMath::sleef)) << "the build did not find SLEEF";
+  const bool avx = __builtin_cpu_supports("avx");
+  auto check = [&](const std::vector<double>& x, bool log) {
+    for (std::size_t i = 0; i + 4 <= x.size(); i += 4) {
+      double two[2][4], four[2][4];
+      for (int h = 0; h < 2; ++h) {
+        if (log) {
+          detail::sleef_log2_sse2(&x[i + 2 * h], &two[0][2 * h]);
+        } else {
+          detail::sleef_sincos2_sse2(&x[i + 2 * h], &two[0][2 * h], &two[1][2 * h]);
+        }
+      }
+      if (avx && log) detail::sleef_log4_avx(&x[i], four[0]);
+      if (avx && !log) detail::sleef_sincos4_avx(&x[i], four[0], four[1]);
+      for (int j = 0; j < 4; ++j) {
+        const Sleef_double_2 sc = Sleef_cinz_sincosd1_u10purec(x[i + j]);
+        const double scalar[2] = {log ? Sleef_cinz_logd1_u10purec(x[i + j]) : sc.x, sc.y};
+        for (int k = 0; k < (log ? 1 : 2); ++k) {
+          EXPECT_EQ(std::bit_cast<std::uint64_t>(two[k][j]), std::bit_cast<std::uint64_t>(scalar[k]))
+              << x[i + j];
+          if (avx) {
+            EXPECT_EQ(std::bit_cast<std::uint64_t>(four[k][j]),
+                      std::bit_cast<std::uint64_t>(scalar[k]))
+                << x[i + j];
+          }
+        }
+      }
+    }
+  };
+  check(uniforms(), true);
+  check(angles(), false);
+}
+#endif
 
 TEST(VectorMath, EnvironmentValueIsCheckedByName) {
   VectorMath kind = VectorMath::avx2;
