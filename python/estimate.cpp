@@ -88,6 +88,14 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
   request.input_path = "arrays";
   // Row k as line k + 2 of the report CSV, NaN (or inf) an empty value.
   request.reports = [&](const model::RegistrationSetup& setup) {
+    if (earth != setup.world.earth) {  // as the CSV reader's header check
+      throw app::InputError(
+          "arrays", 1, "header",
+          fmt::format("expected the columns of '{}'{}, found the {}'s",
+                      setup.world.earth ? app::kEarthReportHeader : app::kReportHeader,
+                      setup.world.earth ? " (the sensors are in wgs84)" : "",
+                      earth ? "earth" : "plane"));
+    }
     app::ReportRows rows("arrays", setup);
     app::ReportRow row;
     for (py::ssize_t k = 0; k < n; ++k) {

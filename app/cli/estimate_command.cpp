@@ -223,11 +223,6 @@ nlohmann::ordered_json check_observability(const GeneralEstimateRequest& request
 est::RegistrationEstimate checked_estimate(const GeneralEstimateRequest& request,
                                            const model::RegistrationSetup& setup,
                                            std::span<const model::Report> reports) {
-  if (request.flat_earth && !setup.world.earth) {
-    throw InputError("command line", 0, "--earth",
-                     fmt::format("'flat' is the earth's naive flat view: {} is not in wgs84",
-                                 request.config_path));
-  }
   if (const auto unsupported = request.estimator.entry->unsupported) {
     const std::string why =
         unsupported(request.flat_earth ? est::flat_earth_setup(setup) : setup);
@@ -345,6 +340,11 @@ std::string general_estimate_document(const GeneralEstimateRequest& request,
   // A paper-model estimator runs on the pairs where the setup is the paper's
   // case (DESIGN 8, last point), as in `run`; the paper's model has neither
   // motions nor G5's question.
+  if (request.flat_earth && !setup.world.earth) {
+    throw InputError("command line", 0, "--earth",
+                     fmt::format("'flat' is the earth's naive flat view: {} is not in wgs84",
+                                 request.config_path));
+  }
   const bool paired = !request.estimator.entry->solves_general_model();
   // DESIGN G9: weak directions, listed in the document (and warned of by the command).
   nlohmann::ordered_json weak = paired ? nlohmann::ordered_json::array()

@@ -359,12 +359,21 @@ int run_monte_carlo_command(const RunRequest& request) {
   } catch (const InputError& e) {
     // Every process reads the same config and command line and fails alike:
     // the first one prints the message and exits 2.  A worker alone with
-    // bad input (another file on its node) says so, and the job ends.
+    // bad input (another file on its node) says so and tells the first,
+    // which ends the job with exit 2 (the worker's own status stays 0, so
+    // that the launcher does not cut the first one's message short).
     if (processes.rank != 0) {
-      const bool alone = cluster && !processes.started && refuse_as_worker(*cluster, e.what());
-      return alone ? kBadInputStatus : 0;
+      if (cluster && !processes.started) refuse_as_worker(*cluster, e.what(), true);
+      return 0;
     }
     if (cluster && !processes.started) refuse_start(*cluster);
+    throw;
+  } catch (const std::exception& e) {
+    if (cluster && processes.rank != 0 && !processes.started) {
+      refuse_as_worker(*cluster, std::string("error: ") + e.what(), false);
+      return 0;
+    }
+    if (cluster && processes.rank == 0 && !processes.started) refuse_start(*cluster);
     throw;
   } catch (...) {
     if (cluster && processes.rank == 0 && !processes.started) refuse_start(*cluster);

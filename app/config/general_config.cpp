@@ -524,35 +524,35 @@ std::string paper_pairs(const model::RegistrationSetup& truth,
     return "range_gain and time_bias_s of 0 or neglected (the paper's radar has neither)";
   }
   out.pairs.clear();
-  // A fix pairs with one radar report: recorded rows may repeat a stamp.
-  std::vector<char> paired(schedule.size(), 0);
+  // Each target's fixes in stamp order, each pairing with one radar report
+  // (recorded rows may repeat a stamp: the n-th report there takes the n-th
+  // fix); those stamped before a report's stamp are passed for good.
+  std::vector<std::vector<std::size_t>> fixes(truth.targets.size());
+  for (std::size_t m = 0; m < schedule.size(); ++m) {
+    if (truth.reference_of(schedule[m].sensor) >= 0) {
+      fixes[static_cast<std::size_t>(schedule[m].target)].push_back(m);
+    }
+  }
+  std::vector<std::size_t> next(truth.targets.size(), 0);
   for (std::size_t k = 0; k < schedule.size(); ++k) {
     const model::Report& r = schedule[k];
     if (truth.radar_of(r.sensor) < 0) continue;
     // The fix of the same stamp, to rounding (stamps are phase + n period).
     const double tolerance = 1e-9 * std::max(1.0, std::abs(r.time_s));
-    std::size_t match = schedule.size();
-    std::size_t first = k;
-    while (first > 0 && schedule[first - 1].time_s >= r.time_s - tolerance) --first;
-    for (std::size_t m = first; m < schedule.size() && schedule[m].time_s <= r.time_s + tolerance;
-         ++m) {
-      if (truth.reference_of(schedule[m].sensor) >= 0 && schedule[m].target == r.target &&
-          paired[m] == 0) {
-        match = m;
-        break;
-      }
-    }
-    if (match == schedule.size()) {
+    const std::vector<std::size_t>& own = fixes[static_cast<std::size_t>(r.target)];
+    std::size_t& at = next[static_cast<std::size_t>(r.target)];
+    while (at < own.size() && schedule[own[at]].time_s < r.time_s - tolerance) ++at;
+    if (at == own.size() || schedule[own[at]].time_s > r.time_s + tolerance) {
       return fmt::format("a reference fix of target '{}' at every radar stamp (none at t = {} s)",
                          truth.targets[static_cast<std::size_t>(r.target)].name, r.time_s);
     }
+    const std::size_t match = own[at++];
     const double sigma =
         truth.references[static_cast<std::size_t>(truth.reference_of(schedule[match].sensor))]
             .sigma_m;
     if (out.pairs.empty()) out.sigma_reference_m = sigma;
     if (sigma != out.sigma_reference_m) return "one reference sigma for every paired fix";
     out.pairs.emplace_back(k, match);
-    paired[match] = 1;
   }
   return {};
 }

@@ -68,10 +68,9 @@ Fields split_fields(const Format& format, const std::string& path, long line_num
   return fields;
 }
 
-// Field `column` as a finite number.
-double number_at(const Format& format, const std::string& path, long line_number,
-                 const Fields& fields, std::size_t column) {
-  const std::string_view raw = fields[column];
+// The text of field `column` as a finite number.
+double number_in(const Format& format, const std::string& path, long line_number,
+                 std::string_view raw, std::size_t column) {
   double value = 0.0;
   const auto [end, ec] = std::from_chars(raw.data(), raw.data() + raw.size(), value);
   if (raw.empty() || ec != std::errc() || end != raw.data() + raw.size()) {
@@ -83,6 +82,11 @@ double number_at(const Format& format, const std::string& path, long line_number
                      fmt::format("not a finite number: '{}'", CsvLines::printable(raw)));
   }
   return value;
+}
+
+double number_at(const Format& format, const std::string& path, long line_number,
+                 const Fields& fields, std::size_t column) {
+  return number_in(format, path, line_number, fields[column], column);
 }
 
 // A value's bounds, by column: what recorded data may hold.
@@ -106,7 +110,9 @@ Bounds bounds_of(const Format& format, std::size_t column) {
 // model's range.
 model::Measurement row_values(const Format& format, const std::string& path, long line,
                               const ReportRow& row, bool radar_row, bool ssr) {
-  auto empty = [&](std::size_t column) { return std::isnan(row.values[column - 3]); };
+  auto empty = [&](std::size_t column) {
+    return row.text[column - 3].empty() && std::isnan(row.values[column - 3]);
+  };
   const std::size_t first = radar_row ? 3 : 3 + format.per_kind;
   const std::size_t other = radar_row ? 3 + format.per_kind : 3;
   for (std::size_t c = other; c < other + format.per_kind; ++c) {
@@ -127,14 +133,16 @@ model::Measurement row_values(const Format& format, const std::string& path, lon
   }
   model::Measurement value(static_cast<Eigen::Index>(values));
   for (std::size_t i = 0; i < values; ++i) {  // the column that is out of range is named
-    if (empty(first + i)) {
-      throw InputError(path, line, format.columns[first + i],
+    const std::size_t c = first + i;
+    if (empty(c) && !row.from_text) {
+      throw InputError(path, line, format.columns[c],
                        fmt::format("missing (a {} row fills it)", radar_row ? "radar" : "reference"));
     }
-    const double v = row.values[first + i - 3];
-    const Bounds b = bounds_of(format, first + i);
+    const double v = row.from_text ? number_in(format, path, line, row.text[c - 3], c)
+                                   : row.values[c - 3];
+    const Bounds b = bounds_of(format, c);
     if (!(v >= b.low && v <= b.high) || (b.low == 0.0 && !(v > 0.0))) {
-      throw InputError(path, line, format.columns[first + i],
+      throw InputError(path, line, format.columns[c],
                        fmt::format("beyond the model's range ({}), found {}", b.text, v));
     }
     value[static_cast<Eigen::Index>(i)] = v;
@@ -142,17 +150,16 @@ model::Measurement row_values(const Format& format, const std::string& path, lon
   return value;
 }
 
-// A data row's numbers (NaN for an empty value), each given one finite.
+// A data row: its time read, its values kept as text for the row's checks.
 ReportRow parse_fields(const Format& format, const std::string& path, long line_number,
                        const Fields& fields) {
   ReportRow row;
+  row.from_text = true;
   row.time_s = number_at(format, path, line_number, fields, 0);
   row.sensor = fields[1];
   row.target = fields[2];
   row.values.fill(std::numeric_limits<double>::quiet_NaN());
-  for (std::size_t c = 3; c < format.count; ++c) {
-    if (!fields[c].empty()) row.values[c - 3] = number_at(format, path, line_number, fields, c);
-  }
+  for (std::size_t c = 3; c < format.count; ++c) row.text[c - 3] = fields[c];
   return row;
 }
 

@@ -28,13 +28,16 @@ inline constexpr const char* kEarthReportHeader =
 std::vector<model::Report> read_reports(const std::string& path,
                                         const model::RegistrationSetup& setup);
 
-/// One row of the report table as numbers: after time, sensor and target,
-/// the header's value columns in order (4 in the plane, 6 on the earth),
-/// NaN where the row leaves a column empty.
+/// One row of the report table: after time, sensor and target, the
+/// header's value columns in order (4 in the plane, 6 on the earth), each
+/// as a number (NaN: empty) or, from a CSV, as its text, read as a number
+/// when the row's check comes to it (so each defect is named as it is met).
 struct ReportRow {
   double time_s = 0.0;
   std::string_view sensor, target;
   std::array<double, 6> values{};
+  std::array<std::string_view, 6> text{};  ///< a CSV's fields; empty: `values` holds it
+  bool from_text = false;                  ///< the row is a CSV's
 };
 
 /// The checks of read_reports on rows from anywhere (the Python module's

@@ -89,14 +89,17 @@ fs::path checked_out_dir(const std::string& out_dir, bool force) {
   }
   // "link/.." names one folder as written and another on the disk (the
   // parent of the link's target): refused, whichever was meant.
-  fs::path walked;
+  fs::path walked, link;
   for (const fs::path& part : fs::absolute(out_dir)) {
-    if (part == ".." && fs::is_symlink(walked, error)) {
-      bad_out(fmt::format("'{}' goes up ('..') out of the symbolic link '{}': give the folder "
+    if (part == ".." && !link.empty()) {
+      bad_out(fmt::format("'{}' goes up ('..') after the symbolic link '{}': give the folder "
                           "itself",
-                          out_dir, walked.string()));
+                          out_dir, link.string()));
     }
     walked /= part;
+    if (link.empty() && part != "." && part != ".." && fs::is_symlink(walked, error)) {
+      link = walked;
+    }
   }
   fs::path target = fs::weakly_canonical(fs::absolute(out_dir), error);
   if (error) bad_out(fmt::format("cannot resolve '{}': {}", out_dir, error.message()));

@@ -95,13 +95,13 @@ void refuse_start(Cluster& cluster) {
   cluster.broadcast(start);
 }
 
-bool refuse_as_worker(Cluster& cluster, const std::string& message) {
+bool refuse_as_worker(Cluster& cluster, const std::string& message, bool bad_input) {
   std::vector<double> start;
   cluster.broadcast(start);  // the first process's start
   if (start.empty() || start[0] < 0.0) return false;
   std::fprintf(stderr, "biasreg: process %d of %d: %s\n", cluster.rank(), cluster.size(),
                message.c_str());
-  const double end[] = {kEndBadInput};
+  const double end[] = {bad_input ? kEndBadInput : kEndFailed};
   cluster.send(0, kEnd, end);
   cluster.flush();
   return true;

@@ -126,12 +126,13 @@ Outcome execute(BlockedRun& run, const ExecuteOptions& options);
 /// the others' execute() then returns Outcome::ended_by_first at once.
 void refuse_start(Cluster& cluster);
 
-/// What a worker calls instead of execute() when its own input is refused:
-/// it takes the first process's start and, when that process did start (its
-/// input was good), prints `message` naming itself and tells it, which then
-/// ends the job as bad input (the job would wait for its blocks for ever).
-/// False when the first process refused too (and says why).
-bool refuse_as_worker(Cluster& cluster, const std::string& message);
+/// What a worker calls instead of execute() when it fails before the start
+/// (its own input refused, or another error): it takes the first process's
+/// start and, when that process did start, prints `message` naming itself
+/// and tells it, which then ends the job, as bad input or as a failure (it
+/// would wait for this worker's blocks for ever).  False when the first
+/// process refused too (and says why).
+bool refuse_as_worker(Cluster& cluster, const std::string& message, bool bad_input);
 
 /// The first exception any thread of an OpenMP region threw, to throw again
 /// after the region (an exception must not leave one: std::terminate).

@@ -318,11 +318,14 @@ TEST(Cli, OutNeverReplacesWhatIsNotItsOwn) {
   std::filesystem::create_directory(dir.path() / "here");
   std::filesystem::create_directory(dir.path() / "deep");
   std::filesystem::create_directory_symlink(dir.path() / "victim", dir.path() / "deep" / "link");
-  r = run_biasreg("run '" + quick + "' --trials 2 --out deep/link/../here", dir);
-  EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("goes up ('..') out of the symbolic link"), std::string::npos) << r.err;
-  EXPECT_FALSE(std::filesystem::exists(dir.path() / "deep" / "here"));
-  EXPECT_FALSE(std::filesystem::exists(dir.path() / "here" / "summary.json"));
+  std::filesystem::create_directory(dir.path() / "victim" / "sub");
+  for (const char* out : {"deep/link/../here", "deep/link/./../here", "deep/link/sub/../../here"}) {
+    r = run_biasreg("run '" + quick + "' --trials 2 --out " + out, dir);
+    EXPECT_EQ(r.status, 2) << out;
+    EXPECT_NE(r.err.find("goes up ('..') after the symbolic link"), std::string::npos) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "deep" / "here"));
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "here" / "summary.json")) << out;
+  }
 
   // A link planted as the lock beside --out: refused, its target not made.
   std::filesystem::create_symlink(dir.path() / "made-by-the-lock", dir.path() / ".locked.lock");

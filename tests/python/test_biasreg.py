@@ -825,6 +825,12 @@ def test_earth_simulate_gives_the_earths_columns_and_estimate_reports_reads_them
                      str(sensors / "reports.csv"))
     for p, q in zip(e["parameters"], theirs["parameters"]):
         assert p["estimate"] == pytest.approx(q["estimate"], rel=1e-9, abs=1e-12), p
+    # The plane's columns for earth sensors are refused, as the CSV's header is.
+    plane = {k: s[k] for k in ("time_s", "sensor", "target", "range_m")}
+    plane["bearing_rad"] = np.radians(s["azimuth_deg"])
+    with pytest.raises(ValueError, match=r"arrays:1: field 'header': expected the columns of "
+                                         r"'time_s,sensor,target,range_m,azimuth_deg"):
+        biasreg.estimate_reports(plane, str(sensors / "sensors.toml"))
 
 
 def test_the_nees_is_over_the_trials_with_a_covariance():

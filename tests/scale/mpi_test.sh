@@ -87,7 +87,7 @@ for other in "paper.toml --seed 7 --trials 200" "paper.toml --trials 180" "other
 done
 
 # A rank alone with bad input (its own file): it says so, the first process
-# ends the job as bad input (it waited for that rank's blocks for ever).
+# ends the job as bad input, exit 2 (it waited for that rank's blocks for ever).
 set +e
 timeout 120 mpirun --allow-run-as-root --oversubscribe -n 2 "$exe" run paper.toml --trials 200 \
   --threads 1 --out own : -n 1 "$exe" run bad.toml --threads 1 --out own > own.out 2> own.err

@@ -1,7 +1,7 @@
 #include "sim/vector_math.hpp"
 
 #include <Random123/philox.h>
-#if __has_include(<sleef.h>)
+#if __has_include(<sleef.h>) && defined(__x86_64__)
 #include <sleef.h>
 
 #include "sim/vector_math_sleef.hpp"
@@ -66,7 +66,7 @@ TEST(VectorMath, LibmvecIsThereOnGlibcX86AndTheWidestIsUsed) {
   EXPECT_EQ(vector_math_in_use(), widest) << to_string(vector_math_in_use());
 }
 
-#if __has_include(<sleef.h>)
+#if __has_include(<sleef.h>) && defined(__x86_64__)
 // SLEEF's deterministic functions: the same bits from its AVX, SSE2 and
 // scalar C kernels, so that processes on any x86-64 node agree
 // (BIASREG_VECTOR_MATH=sleef); the build must have found it where it is.
