@@ -4,6 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "../estimators/registration_test_helpers.hpp"
 #include "estimators/polar_regression.hpp"
@@ -82,6 +85,25 @@ TEST(ResidualMonitor, FitsTheMotionsOfAnEstimateWithoutThem) {
   EXPECT_EQ(csv.substr(0, csv.find('\n')), kResidualHeader);
   EXPECT_EQ(static_cast<std::size_t>(std::count(csv.begin(), csv.end(), '\n')),
             table.cells.size() + 1);
+  // Each row's numbers are its cell's: the means, RMS and each mean's z, its
+  // standard error sigma / sqrt(n) (12 numbers after the radar's name).
+  std::istringstream rows(csv);
+  std::string row;
+  std::getline(rows, row);
+  for (const ResidualCell& c : table.cells) {
+    ASSERT_TRUE(std::getline(rows, row));
+    if (c.plots == 0) continue;
+    std::vector<double> v;
+    std::istringstream cells(row.substr(row.find(',') + 1));
+    for (std::string cell; std::getline(cells, cell, ',');) v.push_back(std::stod(cell));
+    ASSERT_EQ(v.size(), 12u) << row;
+    const model::RadarSetup& r = clean.known.radars[static_cast<std::size_t>(c.radar)];
+    const double n = static_cast<double>(c.plots);
+    EXPECT_DOUBLE_EQ(v[4], static_cast<double>(c.plots));
+    EXPECT_NEAR(v[6], c.range_sum / n, 1e-9);
+    EXPECT_NEAR(v[8], c.range_sum / n / (r.sigma_range_m / std::sqrt(n)), 1e-9) << row;
+    EXPECT_NEAR(v[11], c.azimuth_sum / n / (r.sigma_bearing_rad / std::sqrt(n)), 1e-9) << row;
+  }
 }
 
 }  // namespace

@@ -46,6 +46,23 @@ TEST(EarthRadarModel, IsTheGeometryAtTheMeasuredTime) {
   EXPECT_NEAR(h.z[2], cv.height_m + cv.climb_mps * t, 1e-9);
 }
 
+// An azimuth a hair's breadth west of north, -1 ulp, is 2 pi - 1 ulp, which
+// rounds to 2 pi: it is reported as 0, inside [0, 2 pi).
+TEST(EarthRadarModel, AnAzimuthRoundingToTwoPiIsNorth) {
+  EarthTrack east_of_north;
+  east_of_north.height_m = 8000.0;
+  east_of_north.theta.head<2>() = kFrame.plane_of(46.2, 15.7001);
+  const Eigen::Vector3d p = kFrame.ecef_at(east_of_north.theta.head<2>(), 8000.0);
+  const double az = kSite.slant_azimuth(p)[1];
+  ASSERT_GT(az, 0.0);
+  ASSERT_LT(az, 0.01);
+  const double bias = -std::nextafter(az, 1.0);  // az + bias = -1 ulp of az
+  const double z = predict_earth_report(kFrame, kSite, east_of_north, 0.0,
+                                        RadarBiases(0, bias, 0, 0)).z[1];
+  EXPECT_GE(z, 0.0);
+  EXPECT_LT(z, 2.0 * std::numbers::pi);
+}
+
 // Azimuths stay in [0, 2 pi) however the bias carries them past north.
 TEST(EarthRadarModel, AzimuthWrapsClockwiseFromNorth) {
   EarthTrack north;

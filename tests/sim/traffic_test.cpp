@@ -154,6 +154,37 @@ TEST(Traffic, TurnsAreCoordinatedAndLegsAreGeodesics) {
   EXPECT_GT(turning, 10);  // the test sees turns
 }
 
+// A turn begins its lead r tan(turn / 2) before the waypoint, so that it
+// ends on the next leg: 40 % of the last leg before the exit, past a last
+// turn of 30 to 150 degrees, the path lies within 350 m of that leg's
+// geodesic (measured here: at most 168 m; begun at the waypoint, the turns
+// overshoot the leg and home onto the exit from there: 629 to 1495 m).
+TEST(Traffic, ATurnEndsOnTheNextLeg) {
+  TrafficSpec s = spec();
+  s.bank_deg = 20.0;
+  const auto traffic = draw_traffic(s, 3600.0);
+  int checked = 0;
+  for (const TrafficAircraft& aircraft : traffic) {
+    const model::TargetSetup& target = aircraft.target;
+    const std::vector<model::Geodetic>& w = aircraft.waypoints;
+    if (w.size() < 3) continue;
+    const model::Geodetic &a = w[w.size() - 3], &b = w[w.size() - 2], &c = w.back();
+    const model::GeodesicLeg in = model::geodesic_inverse(a.lat_deg, a.lon_deg, b.lat_deg, b.lon_deg);
+    const model::GeodesicLeg leg = model::geodesic_inverse(b.lat_deg, b.lon_deg, c.lat_deg, c.lon_deg);
+    const double turn = std::abs(std::remainder(leg.azimuth_deg - in.arriving_azimuth_deg, 360.0));
+    if (turn < 30.0 || turn > 150.0) continue;
+    const double t = target.end_s - 0.4 * leg.distance_m / sample(target, target.end_s).speed_mps;
+    if (t <= target.start_s) continue;
+    const Sample at = sample(target, t);
+    const model::GeodesicLeg to = model::geodesic_inverse(b.lat_deg, b.lon_deg, at.point.lat_deg,
+                                                          at.point.lon_deg);
+    const double across_m = to.distance_m * std::sin((to.azimuth_deg - leg.azimuth_deg) * kDegree);
+    EXPECT_LT(std::abs(across_m), 350.0) << target.name << " after a turn of " << turn << " deg";
+    ++checked;
+  }
+  EXPECT_GT(checked, 10);  // the test sees turns
+}
+
 // The flight levels are the whole thousands of feet inside the range.
 TEST(Traffic, FlightLevelsKeepInsideTheirRange) {
   TrafficSpec s = spec();
