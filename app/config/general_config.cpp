@@ -1145,7 +1145,7 @@ void check_estimators(const std::string& path, const GeneralConfig& config, std:
       if (!why.empty()) why = fmt::format("needs the paper's case (DESIGN 8): {}", why);
     } else if (const auto unsupported = spec.estimator.entry->unsupported) {
       why = unsupported(spec.flat_earth ? est::flat_earth_setup(truth) : truth);
-      if (!why.empty()) why = "does not apply: " + why;
+      if (!why.empty()) why = fmt::format("does not apply: {}", why);
     }
     if (!why.empty()) {
       throw InputError(path, spec.line, fmt::format("estimator[{}].kind", e),
