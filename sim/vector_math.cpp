@@ -180,9 +180,11 @@ VectorMath chosen_vector_math() {
       pinned != nullptr && parse_vector_math(pinned, kind) && vector_math_available(kind)) {
     return kind;
   }
-  return vector_math_available(VectorMath::avx2)  ? VectorMath::avx2
-         : vector_math_available(VectorMath::sse) ? VectorMath::sse
-                                                  : VectorMath::scalar;
+  // SLEEF first: the same bits on every x86-64 processor.
+  return vector_math_available(VectorMath::sleef)  ? VectorMath::sleef
+         : vector_math_available(VectorMath::avx2) ? VectorMath::avx2
+         : vector_math_available(VectorMath::sse)  ? VectorMath::sse
+                                                   : VectorMath::scalar;
 }
 
 }  // namespace

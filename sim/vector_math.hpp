@@ -1,22 +1,20 @@
 // Logarithm, sine and cosine of many values at once, for the draws of a trial
 // and the unit vectors of its bearings (DESIGN 5).
 //
-// On x86-64 with glibc these are glibc's vector math library (libmvec): four
-// lanes with AVX2 where the processor has it, two with SSE otherwise, at a
-// fraction of the time of the scalar calls and within 4 ulp of the exact
-// values (5 of the scalar functions').  Each lane's result depends on its own
-// input alone, so a value never depends on the batch it was computed in or its
-// place there.  Elsewhere they are std::log, std::sin and std::cos.
+// Where the build found SLEEF (libsleef-dev, on x86-64) these are its
+// deterministic functions (`Sleef_cinz_*`: no fused multiply-add, within 1
+// ulp): four lanes with AVX, two with SSE2, and the same bits on every
+// x86-64 processor, so outputs do not depend on the node that drew them.
+// Otherwise they are glibc's vector math library (libmvec): four lanes with
+// AVX2 where the processor has it, two with SSE otherwise, within 4 ulp;
+// the AVX2 and SSE kernels differ in their last bits (the AVX2 ones use
+// FMA), so outputs are then reproducible for one glibc and one path.  Each
+// lane's result depends on its own input alone, so a value never depends on
+// the batch it was computed in or its place there.  Elsewhere they are
+// std::log, std::sin and std::cos.
 //
-// The AVX2 and SSE kernels differ in their last bits (the AVX2 ones use FMA),
-// so outputs are reproducible for one glibc and one path.  The environment
-// variable BIASREG_VECTOR_MATH (scalar, sse, avx2 or sleef) pins the path,
-// e.g. on a cluster whose nodes differ; the program checks it
-// (vector_math_env_problem).  `sleef`, where the build found SLEEF
-// (libsleef-dev), is its deterministic functions (no FMA): the same bits on
-// every x86-64 processor whatever its lanes (four with AVX, else two), so a
-// mixed cluster needs no common path; it is never chosen unless pinned (it
-// would change every output's last bits).
+// The environment variable BIASREG_VECTOR_MATH (sleef, avx2, sse or scalar)
+// pins the path; the program checks it (vector_math_env_problem).
 #pragma once
 
 #include <span>

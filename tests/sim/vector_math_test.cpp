@@ -59,10 +59,12 @@ TEST(VectorMath, LibmvecIsThereOnGlibcX86AndTheWidestIsUsed) {
   EXPECT_TRUE(vector_math_available(VectorMath::sse)) << "the build did not find libmvec";
 #endif
   if (std::getenv("BIASREG_VECTOR_MATH") != nullptr) GTEST_SKIP() << "BIASREG_VECTOR_MATH is set";
+  // SLEEF where the build has it (the same bits on every node), else the widest libmvec.
   VectorMath widest = VectorMath::scalar;
   for (VectorMath kind : {VectorMath::scalar, VectorMath::sse, VectorMath::avx2}) {
     if (vector_math_available(kind)) widest = kind;
-  }  // sleef only when pinned
+  }
+  if (vector_math_available(VectorMath::sleef)) widest = VectorMath::sleef;
   EXPECT_EQ(vector_math_in_use(), widest) << to_string(vector_math_in_use());
 }
 
