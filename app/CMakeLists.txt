@@ -15,21 +15,36 @@ add_library(biasreg_app
   config/toml_path.cpp
   io/asterix.cpp
   io/capture.cpp
+  io/html_report.cpp
   io/input_error.cpp
+  io/provenance.cpp
   io/recording.cpp
   io/observation_csv.cpp
   io/report_csv.cpp
   io/trajectory_csv.cpp
   io/run_output.cpp
   io/staged_directory.cpp
+  io/svg_chart.cpp
   run/blocked_run.cpp
   run/checkpoint.cpp
   run/cluster.cpp
   run/general_monte_carlo.cpp
   run/nees.cpp
   run/residual_monitor.cpp
-  run/step_moments.cpp)
+  run/step_moments.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/program_build.cpp)
+# The build's description (git describe), refreshed at every build and
+# rewritten only when it changes (cmake/describe_version.cmake).
+add_custom_target(biasreg_describe_version
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/program_build.cpp
+          "-DFALLBACK=${PROJECT_VERSION} (not built from a git checkout)"
+          -P ${PROJECT_SOURCE_DIR}/cmake/describe_version.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/program_build.cpp
+  COMMENT "biasreg: the build's description"
+  VERBATIM)
 add_library(biasreg::app ALIAS biasreg_app)
+add_dependencies(biasreg_app biasreg_describe_version)
 target_include_directories(biasreg_app PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                             $<INSTALL_INTERFACE:include>
                                             $<INSTALL_INTERFACE:include/biasreg>)

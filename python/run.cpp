@@ -11,6 +11,8 @@
 #include <mutex>
 #include <optional>
 
+#include <omp.h>
+
 #include "app/config/toml_reader.hpp"
 #include "app/io/csv_lines.hpp"
 #include "app/io/file_lock.hpp"
@@ -423,8 +425,8 @@ py::dict general_results(const app::GeneralConfig& config,
 }
 
 // DESIGN 8.  The base run of the config: a [sweep] runs in the command only.
-py::dict run_config(app::GeneralConfig c, std::optional<long> trials, std::optional<int> threads,
-                    std::optional<std::uint64_t> seed, const py::dict& estimators,
+py::dict run_config(app::GeneralConfig c, const std::string& text, std::optional<long> trials,
+                    std::optional<int> threads, std::optional<std::uint64_t> seed, const py::dict& estimators,
                     const std::optional<std::string>& out) {
   if (trials) c.trials = *trials;
   if (seed) c.seed = *seed;
@@ -455,10 +457,16 @@ py::dict run_config(app::GeneralConfig c, std::optional<long> trials, std::optio
       throw py::value_error(e.what());
     }
     app::StagedDirectory staged(target);
+    app::ProvenanceInputs provenance;
+    provenance.config_path = c.path;
+    provenance.config_text = text;
+    provenance.trials = c.trials;
+    provenance.seed = c.seed;
+    provenance.threads = threads.value_or(omp_get_max_threads());
     if (c.step_moments) {
-      app::write_run(staged.path(), c, results, 0.0);
+      app::write_run(staged.path(), c, results, 0.0, provenance);
     } else {
-      app::write_general_run(staged.path(), c, results, 0.0);
+      app::write_general_run(staged.path(), c, results, 0.0, provenance);
     }
     staged.commit();
   }
@@ -471,7 +479,9 @@ py::dict run(const py::object& config, std::optional<long> trials, std::optional
              std::optional<std::uint64_t> seed, const py::dict& estimators,
              const std::optional<std::string>& out) {
   if (trials && (*trials < 1 || *trials > 1000000000)) throw py::value_error("trials: 1 to 1e9");
-  return run_config(load(config), trials, threads, seed, estimators, out);
+  const Document document = config_document(config, "config");
+  return run_config(load(document), config_text(document), trials, threads, seed, estimators,
+                    out);
 }
 
 }  // namespace biasreg::python

@@ -5,6 +5,8 @@
 #include <filesystem>
 
 #include "app/config/run_config.hpp"
+#include "app/io/provenance.hpp"
+#include "app/config/toml_path.hpp"
 #include "app/config/toml_reader.hpp"
 
 namespace biasreg::python {
@@ -109,7 +111,10 @@ void check_scenario(long scenario, std::size_t scenarios) {
 }
 
 app::GeneralConfig load(const py::object& config) {
-  const Document d = config_document(config, "config");
+  return load(config_document(config, "config"));
+}
+
+app::GeneralConfig load(const Document& d) {
   try {
     return app::load_run_config(d.source, d.root);
   } catch (const app::InputError& e) {
@@ -117,6 +122,11 @@ app::GeneralConfig load(const py::object& config) {
   }
 }
 
+
+std::string config_text(const Document& d) {
+  if (d.source != "config") return app::config_bytes(d.source);
+  return app::toml_text(d.root);
+}
 
 Array column(const py::object& values, const char* name, py::ssize_t n, py::ssize_t width) {
   Array a = py::cast<Array>(values);

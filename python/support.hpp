@@ -42,6 +42,10 @@ struct Document {
 Document config_document(const py::object& config, const char* name);
 /// A run config of either form, loaded (bad input as ValueError).
 app::GeneralConfig load(const py::object& config);
+app::GeneralConfig load(const Document& document);
+/// The config's text for provenance: a file's bytes, or a text or a dict as
+/// the TOML it was read as.
+std::string config_text(const Document& document);
 void check_scenario(long scenario, std::size_t scenarios);
 
 /// `values` as an array of shape (n) or (n, width), or a ValueError naming it.

@@ -15,8 +15,8 @@ parse).
 Usage: compare_outputs.py DIR_A DIR_B [--tolerance TOL] [--abs-tolerance ABS]
                           [--show N] [--ignore KEY ...]
        (TOL default 1e-9, ABS default 0, N default 5; KEY a summary.json key,
-       CSV column or file name left out besides the timing ones, e.g. config,
-       block_trials or vector_math)
+       CSV column or file name left out besides the timing ones, summary.json's
+       provenance and report.html, e.g. config, block_trials or vector_math)
 """
 import argparse
 import json
@@ -25,6 +25,9 @@ import os
 import sys
 
 TIMING = {"seconds", "trials_per_second", "us_per_report"}
+# What made a run (its build, date, host, threads) and the page drawn from its
+# tables: not results, so left out like the timings.
+PROVENANCE = {"provenance", "report.html"}
 
 
 def as_number(text):
@@ -36,7 +39,7 @@ def as_number(text):
 
 class Comparison:
     def __init__(self, ignored=(), absolute=0.0):
-        self.ignored = TIMING | set(ignored)
+        self.ignored = TIMING | PROVENANCE | set(ignored)
         self.absolute = absolute
         self.numbers = []   # (relative difference, place, a, b), beyond `absolute`
         self.mismatches = []  # (place, what)

@@ -10,7 +10,9 @@
 
 #include "app/config/general_config.hpp"
 #include "app/config/observability.hpp"
+#include "app/config/toml_path.hpp"
 #include "app/io/input_error.hpp"
+#include "app/io/provenance.hpp"
 #include "app/io/observation_csv.hpp"
 #include "app/io/recording.hpp"
 #include "app/io/report_csv.hpp"
@@ -134,6 +136,9 @@ std::string estimate_document(const EstimateRequest& request,
   doc["fit"] = fit_json(r.summary.fit);
   doc["steps"] = rows.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
+  ProvenanceInputs provenance;
+  provenance.input_path = request.input_path;
+  doc["provenance"] = provenance_json(provenance);
   return doc.dump(2);
 }
 
@@ -287,6 +292,20 @@ nlohmann::ordered_json targets_json(const model::ParameterLayout& layout,
 }
 
 // DESIGN D5: what the association kept and dropped, and the time origin.
+// What made a general estimate: its sensors file (or the sensors Python gave,
+// as TOML) and its data.
+nlohmann::ordered_json estimate_provenance(const GeneralEstimateRequest& request) {
+  ProvenanceInputs provenance;
+  provenance.config_path = request.config_path;
+  if (request.sensors) {
+    provenance.config_text = toml_text(*request.sensors);
+  } else {
+    provenance.config_text = config_bytes(request.config_path);
+  }
+  provenance.input_path = request.input_path;
+  return provenance_json(provenance);
+}
+
 nlohmann::ordered_json recording_json(const Association& a, const RecordingCounts& c) {
   nlohmann::ordered_json j;
   j["time_origin_s"] = a.time_origin_s;
@@ -386,6 +405,7 @@ std::string general_estimate_document(const GeneralEstimateRequest& request,
     if (request.flat_earth) registered.x = r.x.head(layout.bias_count()).eval();
     *residual_csv = residual_csv_text(setup, reports, registered, request.residuals);
   }
+  doc["provenance"] = estimate_provenance(request);
   return doc.dump(2);
 }
 

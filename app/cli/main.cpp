@@ -22,6 +22,7 @@
 #include "app/config/toml_reader.hpp"
 #include "app/io/input_error.hpp"
 #include "app/io/observation_csv.hpp"
+#include "app/io/provenance.hpp"
 #include "app/io/report_csv.hpp"
 #include "estimators/estimator_registry.hpp"
 
@@ -363,7 +364,7 @@ void add_decode_command(CLI::App& app, DecodeArgs& a) {
 static int run_main(int argc, char** argv) {
   CLI::App app{"biasreg: radar range and bearing bias estimation, Monte Carlo and benchmarks"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "biasreg 0.1.0");
+  app.set_version_flag("--version", biasreg::app::version_line());
   EstimateArgs estimate;
   add_estimate_command(app, estimate);
   auto* estimators = app.add_subcommand("estimators", "list the estimators and their options");

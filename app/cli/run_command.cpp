@@ -330,11 +330,18 @@ int run_config(const RunRequest& request, Processes& processes) {
       for (const GeneralScenarioResult& scenario : r) point_seconds += scenario.seconds;
       points.push_back({config.sweep_values[v], std::move(r), point_seconds});
     }
+    ProvenanceInputs provenance;
+    provenance.config_path = config.path;
+    provenance.config_text = config_bytes(config.path);
+    provenance.trials = all[0].trials;
+    provenance.seed = all[0].seed;
+    provenance.threads = runs[0]->threads();
+    provenance.processes = processes.cluster != nullptr ? processes.cluster->size() : 1;
     if (paper) {
-      write_run(dir, all[0], runs[0]->results(), seconds);
+      write_run(dir, all[0], runs[0]->results(), seconds, provenance);
       if (!points.empty()) write_sweep(dir, points);
     } else {
-      write_general_run(dir, all[0], runs[0]->results(), seconds);
+      write_general_run(dir, all[0], runs[0]->results(), seconds, provenance);
       if (!points.empty()) write_general_sweep(dir, points);
     }
     if (::isatty(STDERR_FILENO) == 1) {

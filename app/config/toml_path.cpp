@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <sstream>
 
 namespace biasreg::app {
 
@@ -83,6 +84,12 @@ std::string set_from(toml::table& root_table, const std::string& whole, std::siz
 std::string set_numeric_key(toml::table& root, const std::string& path, double value,
                             bool integer) {
   return set_from(root, path, 0, value, integer);
+}
+
+std::string toml_text(const toml::table& root) {
+  std::ostringstream text;
+  text << toml::toml_formatter{root} << "\n";
+  return text.str();
 }
 
 }  // namespace biasreg::app

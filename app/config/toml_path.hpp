@@ -8,6 +8,9 @@
 
 namespace biasreg::app {
 
+/// A document as TOML text (a config given as a dict, for its provenance).
+std::string toml_text(const toml::table& root);
+
 /// Sets the number at a dotted key path (segments `key`, `key[index]`, or
 /// `key[*]` for every table of the array) of a TOML document, adding the key
 /// to an existing table if it is absent.

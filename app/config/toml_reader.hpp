@@ -45,12 +45,13 @@ inline std::optional<double> exact_number(const toml::node& node) {
 
 inline constexpr const char* kNameRule =
     "use letters, digits, '-', '_' and '.' only, at most 100 characters, and not summary.json, "
-    "sweep.csv or figures (names become files and folders of the output)";
+    "sweep.csv, config.toml, report.html or figures (names become files and folders of the "
+    "output)";
 
 /// Names that become file or folder names of the output.
 inline bool valid_name(const std::string& name) {
   if (name.empty() || name == "." || name == ".." || name.size() > 100) return false;
-  for (const char* reserved : {"summary.json", "sweep.csv", "figures"}) {
+  for (const char* reserved : {"summary.json", "sweep.csv", "config.toml", "report.html", "figures"}) {
     if (name == reserved) return false;
   }
   for (char c : name) {

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "app/io/staged_directory.hpp"
+#include "app/io/html_report.hpp"
 #include "sim/vector_math.hpp"
 
 namespace biasreg::app {
@@ -247,11 +248,39 @@ nlohmann::ordered_json run_summary(const GeneralConfig& config,
   return summary;
 }
 
-void write_run(const std::filesystem::path& dir, const GeneralConfig& config,
-               const std::vector<GeneralScenarioResult>& results, double wall_seconds) {
-  const nlohmann::ordered_json summary = run_summary(config, results, wall_seconds);
-  for (const GeneralScenarioResult& s : results) write_scenario_files(dir, config, s);
+namespace {
+
+// The summary with "provenance" after "config" (what the run was, then how
+// it was made), in both forms.
+nlohmann::ordered_json with_provenance(const nlohmann::ordered_json& summary,
+                                       const ProvenanceInputs& provenance) {
+  nlohmann::ordered_json out;
+  for (const auto& [key, value] : summary.items()) {
+    out[key] = value;
+    if (key == "config") out["provenance"] = provenance_json(provenance);
+  }
+  return out;
+}
+
+// What both forms write beside their tables: summary.json, the config's text
+// and the report.
+void write_beside(const std::filesystem::path& dir, const nlohmann::ordered_json& summary,
+                  const std::vector<GeneralScenarioResult>& results,
+                  const ProvenanceInputs& provenance) {
+  write_text(dir / "config.toml", provenance.config_text);
   write_text(dir / "summary.json", summary.dump(2) + "\n");
+  write_text(dir / "report.html", html_report(summary, results));
+}
+
+}  // namespace
+
+void write_run(const std::filesystem::path& dir, const GeneralConfig& config,
+               const std::vector<GeneralScenarioResult>& results, double wall_seconds,
+               const ProvenanceInputs& provenance) {
+  const nlohmann::ordered_json summary =
+      with_provenance(run_summary(config, results, wall_seconds), provenance);
+  for (const GeneralScenarioResult& s : results) write_scenario_files(dir, config, s);
+  write_beside(dir, summary, results, provenance);
 }
 
 namespace {
@@ -448,10 +477,12 @@ nlohmann::ordered_json general_run_summary(const GeneralConfig& config,
 }
 
 void write_general_run(const std::filesystem::path& dir, const GeneralConfig& config,
-                       const std::vector<GeneralScenarioResult>& results, double wall_seconds) {
-  const nlohmann::ordered_json summary = general_run_summary(config, results, wall_seconds);
+                       const std::vector<GeneralScenarioResult>& results, double wall_seconds,
+                       const ProvenanceInputs& provenance) {
+  const nlohmann::ordered_json summary =
+      with_provenance(general_run_summary(config, results, wall_seconds), provenance);
   for (const GeneralScenarioResult& s : results) write_general_scenario_files(dir, config, s);
-  write_text(dir / "summary.json", summary.dump(2) + "\n");
+  write_beside(dir, summary, results, provenance);
 }
 
 void write_sweep(const std::filesystem::path& dir, const std::vector<SweepPoint>& points) {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "app/config/general_config.hpp"
+#include "app/io/provenance.hpp"
 #include "app/run/general_monte_carlo.hpp"
 
 namespace biasreg::app {
@@ -41,12 +42,16 @@ nlohmann::ordered_json general_run_summary(const GeneralConfig& config,
                                            double wall_seconds);
 
 /// summary.json and DIR/<scenario>/{rmse,moments,estimates,trajectory,errors,nees}.csv.
+/// Also, in both forms, DIR/config.toml (the config's text, as in summary.json's
+/// "provenance") and DIR/report.html (app/io/html_report.hpp).
 void write_run(const std::filesystem::path& dir, const GeneralConfig& config,
-               const std::vector<GeneralScenarioResult>& results, double wall_seconds);
+               const std::vector<GeneralScenarioResult>& results, double wall_seconds,
+               const ProvenanceInputs& provenance);
 
 /// The general form: summary.json and DIR/<scenario>/{errors,nees,geometry}.csv.
 void write_general_run(const std::filesystem::path& dir, const GeneralConfig& config,
-                       const std::vector<GeneralScenarioResult>& results, double wall_seconds);
+                       const std::vector<GeneralScenarioResult>& results, double wall_seconds,
+                       const ProvenanceInputs& provenance);
 
 /// One value of a sweep and its results (`seconds`: the scenarios' sum).
 struct SweepPoint {

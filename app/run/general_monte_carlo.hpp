@@ -87,6 +87,8 @@ class GeneralRun final : public BlockedRun {
   void save(std::vector<double>& totals) const override;
   void restore(std::span<const double> totals) override;
   void idle() override;
+  /// The threads its trials run on.
+  int threads() const { return threads_; }
   /// Every scenario's bounds and, once every block is merged, its statistics.
   std::vector<GeneralScenarioResult>& results() { return results_; }
 

@@ -79,11 +79,22 @@ inline ProgramResult run_biasreg(const std::string& args, const TempDir& dir) {
   return r;
 }
 
+/// An estimate's JSON without its "provenance" (which names its input file
+/// and the time of the call): the answer alone.
+inline std::string without_provenance(const std::string& json) {
+  auto doc = nlohmann::ordered_json::parse(json);
+  doc.erase("provenance");
+  return doc.dump(2);
+}
+
 /// summary.json without its timing fields (they alone may differ between runs).
 inline std::string untimed_summary(const std::string& json) {
   auto doc = nlohmann::json::parse(json);
   doc.erase("seconds");
   doc.erase("trials_per_second");
+  for (const char* made : {"threads", "processes", "date", "host"}) {  // how, when, where
+    if (doc.contains("provenance")) doc["provenance"].erase(made);
+  }
   for (auto& s : doc["scenarios"]) {
     s.erase("seconds");
     for (auto& [name, e] : s["estimators"].items()) {

@@ -581,7 +581,8 @@ TEST(GeneralEstimate, EveryGeneralEstimatorOnRecordedReports) {
     ASSERT_EQ(a.status, 0) << entry->name << ": " << a.err;
     const ProgramResult b = run_biasreg(command + "'" + other + "'", dir);
     ASSERT_EQ(b.status, 0) << entry->name << ": " << b.err;
-    EXPECT_EQ(a.out, b.out) << entry->name << ": the rows' order changed the answer";
+    EXPECT_EQ(without_provenance(a.out), without_provenance(b.out))
+        << entry->name << ": the rows' order changed the answer";
     const auto doc = nlohmann::json::parse(a.out);
     EXPECT_EQ(doc["estimator"], entry->name);
     ASSERT_EQ(doc["parameters"].size(), 8u) << entry->name;

@@ -58,7 +58,7 @@ TEST(MonteCarlo, OutputIsByteIdenticalForOneTwoAndThreeThreads) {
     fs::create_directories(out);
     RunOptions options;
     options.threads = threads;
-    write_run(out, general_form(config), run_monte_carlo(config, options), 1.0);
+    write_run(out, general_form(config), run_monte_carlo(config, options), 1.0, {});
     outs.push_back(out);
   }
   for (const char* scenario : {"stationary", "cv", "ct"}) {
@@ -147,7 +147,7 @@ TEST(MonteCarlo, NeesOfConsistentEstimatorsIsTwo) {
 TEST(MonteCarlo, OutputFilesHaveTheDesignColumns) {
   const RunConfig config = small_config(10, 50);
   test::TempDir dir;
-  write_run(dir.path(), general_form(config), run_monte_carlo(config, {}), 1.0);
+  write_run(dir.path(), general_form(config), run_monte_carlo(config, {}), 1.0, {});
   const std::map<std::string, std::pair<std::string, std::size_t>> files = {
       {"rmse.csv",
        {"step,estimator,rmse_range_m,rmse_bearing_rad,mean_err_range_m,mean_err_bearing_rad,"

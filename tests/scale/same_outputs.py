@@ -1,11 +1,14 @@
 """Exits non-zero unless two biasreg output folders are the same, byte for byte,
-except for timing: summary.json is compared without its timing fields, and
-sweep.csv without its seconds column.
+except for timing and how the run was made: summary.json is compared without
+its timing fields and without its provenance's threads, processes, date and
+host; report.html without its table of those facts; sweep.csv without its
+seconds column.
 
 Usage: same_outputs.py DIR_A DIR_B
 """
 import json
 import os
+import re
 import sys
 
 TIMING = {"seconds", "trials_per_second", "us_per_report"}
@@ -17,6 +20,21 @@ def without_timing(node):
     if isinstance(node, list):
         return [without_timing(v) for v in node]
     return node
+
+
+MADE = {"threads", "processes", "date", "host"}
+
+
+def without_making(summary):
+    summary = without_timing(summary)
+    for key in MADE:
+        summary.get("provenance", {}).pop(key, None)
+    return summary
+
+
+def report_body(path):
+    text = open(path, encoding="utf-8").read()
+    return re.sub(r'<table class="facts">.*?</table>', "", text, count=1, flags=re.S)
 
 
 def sweep_rows(path):
@@ -43,7 +61,9 @@ def main(a, b):
     for name in sorted(fa):
         pa, pb = os.path.join(a, name), os.path.join(b, name)
         if os.path.basename(name) == "summary.json":
-            same = without_timing(json.load(open(pa))) == without_timing(json.load(open(pb)))
+            same = without_making(json.load(open(pa))) == without_making(json.load(open(pb)))
+        elif os.path.basename(name) == "report.html":
+            same = report_body(pa) == report_body(pb)
         elif os.path.basename(name) == "sweep.csv":
             same = sweep_rows(pa) == sweep_rows(pb)
         else:

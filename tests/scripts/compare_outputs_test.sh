@@ -21,7 +21,7 @@ expect() {  # expect STATUS ARGS...: compare_outputs exits with STATUS
 }
 expect 0 run16 run16
 grep -q '^0 numbers differ' log || { echo "FAIL: a folder against itself"; exit 1; }
-blocks=(--ignore config --ignore block_trials)
+blocks=(--ignore config --ignore config.toml --ignore block_trials)
 expect 1 run16 run32                        # the config's name and block size differ
 expect 0 run16 run32 "${blocks[@]}"         # merged in other blocks: last bits only
 
