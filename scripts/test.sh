@@ -6,7 +6,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck source=scripts/deps.sh
 source "$root/scripts/deps.sh"
-biasreg_install_deps build
+biasreg_install_deps build report
 
 preset="${BIASREG_PRESET:-release}"
 cmake --preset "$preset" -S "$root" -DBIASREG_WERROR="${BIASREG_WERROR:-OFF}" \

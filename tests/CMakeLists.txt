@@ -47,6 +47,14 @@ add_test(NAME Scripts.CompareOutputsReportsWhatDiffers
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scripts_compare)
 set_tests_properties(Scripts.CompareOutputsReportsWhatDiffers PROPERTIES TIMEOUT 300)
 
+# report.html in headless Chromium: no console message, a screenshot that is
+# not blank (skipped, saying why, where Chromium is absent).
+add_test(NAME Report.OpensInChromiumWithoutConsoleErrors
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report/browser_test.py
+                 $<TARGET_FILE:biasreg> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/report)
+set_tests_properties(Report.OpensInChromiumWithoutConsoleErrors PROPERTIES
+                     SKIP_RETURN_CODE 77 TIMEOUT 300)
+
 # plots/residual_map.py on `estimate --residuals` (DESIGN D6): a clean map, and
 # one radar's azimuth error that the model lacks shown.
 add_test(NAME Plots.ResidualMapShowsStructure
