@@ -54,6 +54,15 @@ add_test(NAME Plots.ResidualMapShowsStructure
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/residual_map)
 set_tests_properties(Plots.ResidualMapShowsStructure PROPERTIES TIMEOUT 300)
 
+# plots/make_figures.py read through matplotlib's objects on small runs of each
+# kind: axis labels with units, NEES on a linear axis with its band, every
+# estimator its own line style and marker, legends in words.
+add_test(NAME Plots.FiguresSayWhatTheyShow
+         COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider
+                 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_figures.py)
+set_tests_properties(Plots.FiguresSayWhatTheyShow PROPERTIES TIMEOUT 300
+  ENVIRONMENT "BIASREG_PROGRAM=$<TARGET_FILE:biasreg>;BIASREG_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+
 # An estimator that leaves out a form of its models does not compile.
 get_target_property(biasreg_eigen_includes Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
 list(GET biasreg_eigen_includes 0 biasreg_eigen_include)
@@ -92,6 +101,7 @@ target_link_libraries(biasreg_headers_alone PRIVATE biasreg::app biasreg_flags)
 if(BIASREG_BUILD_PYTHON)
   add_test(NAME Python.pytest
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   --ignore=${CMAKE_CURRENT_SOURCE_DIR}/python/test_figures.py
                    ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(Python.pytest PROPERTIES TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;BIASREG_PROGRAM=$<TARGET_FILE:biasreg>;BIASREG_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
