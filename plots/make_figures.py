@@ -44,7 +44,7 @@ from matplotlib.patches import Patch  # noqa: E402
 from matplotlib.ticker import FuncFormatter  # noqa: E402
 import numpy as np  # noqa: E402
 
-DPI = 110
+DPI = 100
 
 # Estimators are told apart by line style and marker as well as colour:
 # 4 styles and 7 markers give 28 distinct pairs.
@@ -420,7 +420,8 @@ def figure_geometry(results, summary, s, covered):
         ax.plot(r["site_m"][0] / 1e3, r["site_m"][1] / 1e3, "k^", markersize=10,
                 label="radar site" if k == 0 else None)
         ax.annotate(r["name"], (r["site_m"][0] / 1e3, r["site_m"][1] / 1e3),
-                    textcoords="offset points", xytext=(6, 6), fontsize=8)
+                    textcoords="offset points", xytext=(6, 6), fontsize=8, zorder=30,
+                    bbox=dict(boxstyle="round,pad=0.15", fc="white", alpha=0.75, lw=0))
         if "max_range_m" in r:  # T1: its slant range limit, drawn as a ground circle
             a = np.linspace(0.0, 2.0 * np.pi, 181)
             radius = r["max_range_m"] / 1e3
