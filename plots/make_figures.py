@@ -50,7 +50,7 @@ DPI = 100
 # 4 styles and 7 markers give 28 distinct pairs.
 LINESTYLES = ("-", "--", "-.", ":")
 MARKERS = ("o", "s", "^", "D", "v", "x", "P")
-HATCHES = ("", "//", "..", "xx", "\\\\", "oo", "--")
+HATCHES = ("", "//", "..", "xx", "\\\\", "oo", "--", "++", "||", "**", "//..", "\\\\oo")
 
 # Each estimated bias on an axis: (factor from the SI value in the CSV, unit).
 FLAT_UNITS = {"range_bias": (1.0, "m"), "bearing_bias": (1e3, "mrad"),
@@ -58,9 +58,11 @@ FLAT_UNITS = {"range_bias": (1.0, "m"), "bearing_bias": (1e3, "mrad"),
 EARTH_UNITS = {"range_bias": (1.0, "m"), "azimuth_bias": (180.0 / np.pi, "deg"),
                "bearing_bias": (180.0 / np.pi, "deg"), "range_gain": (1852.0, "m/NM"),
                "time_bias": (1.0, "s")}
-# A swept config key by the unit its name ends in (bearing_bias_rad, gps.sigma_m, ...).
-KEY_UNITS = (("_radps", 1e3, "mrad/s"), ("_rad", 1e3, "mrad"), ("_deg", 1.0, "deg"),
-             ("_mps", 1.0, "m/s"), ("_m", 1.0, "m"), ("_s", 1.0, "s"))
+# A swept config key by the unit its name ends in (bearing_bias_rad, gps.sigma_m,
+# outlier_fraction): (suffix, factor, unit, whether the suffix is a unit to drop).
+KEY_UNITS = (("_radps", 1e3, "mrad/s", True), ("_rad", 1e3, "mrad", True),
+             ("_deg", 1.0, "deg", True), ("_mps", 1.0, "m/s", True), ("_m", 1.0, "m", True),
+             ("_s", 1.0, "s", True), ("_fraction", 100.0, "%", False))
 
 BOUND = r"$\sqrt{\mathrm{CRLB}}$ bound"
 RATIO = r"RMSE / $\sqrt{\mathrm{CRLB}}$ (ratio, 1 = at the bound)"
@@ -118,9 +120,9 @@ def swept(parameter):
     """(factor, axis label) of a swept config key such as radar[0].bearing_bias_rad."""
     key = parameter.split(".")[-1]
     owner = parameter[: -len(key) - 1] if "." in parameter else ""
-    for suffix, factor, unit in KEY_UNITS:
+    for suffix, factor, unit, drop in KEY_UNITS:
         if key.endswith(suffix):
-            name = words(key[: -len(suffix)])
+            name = words(key[: -len(suffix)] if drop else key)
             return factor, f"{owner} {name} ({unit})".strip()
     return 1.0, f"{parameter} (as in the config)"
 
@@ -312,7 +314,7 @@ def figures_sweep(results, summary):
     legend_beside(axes[0][-1])
     yield "sweep_efficiency", fig
 
-    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.8 * len(scenarios), 4.0), squeeze=False,
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(max(7.0, 4.8 * len(scenarios)), 4.5), squeeze=False,
                              constrained_layout=True)
     for col, scenario in enumerate(scenarios):
         ax = axes[0][col]
@@ -375,7 +377,7 @@ def figures_general_sweep(results, summary):
     legend_beside(axes[0][-1])
     yield "sweep_efficiency", fig
 
-    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.8 * len(scenarios), 3.8), squeeze=False,
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(max(7.0, 4.8 * len(scenarios)), 4.5), squeeze=False,
                              constrained_layout=True)
     for col, scenario in enumerate(scenarios):
         ax = axes[0][col]

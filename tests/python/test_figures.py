@@ -20,7 +20,7 @@ PROGRAM = os.environ["BIASREG_PROGRAM"]
 # What may stand in a label's brackets as its unit (the first item before a
 # comma or semicolon).
 UNITS = {"m", "km", "s", "mrad", "deg", "m/km", "m/NM", "m/s", "mrad/s", "m²", "scans",
-         "dimensionless", "ratio", "km, azimuthal equidistant"}
+         "dimensionless", "ratio", "%", "km, azimuthal equidistant"}
 # Tags of docs/DESIGN.md a legend may carry only in brackets beside words.
 TAG = re.compile(r"\b[MGECBPXST]\d+\b")
 
