@@ -6,6 +6,7 @@ words rather than the design document's tags.
 Needs only the command: BIASREG_PROGRAM the built `biasreg`, BIASREG_SOURCE_DIR
 the repository."""
 import importlib.util
+import json
 import os
 import re
 import subprocess
@@ -46,7 +47,9 @@ def drawn(request, tmp_path_factory):
                     "--threads", "2", "--out", str(out)], check=True, capture_output=True)
     figures = load_make_figures().figures(str(out))
     assert figures, f"no figures from {config}"
-    yield request.param, figures
+    summary = json.load(open(out / "summary.json"))
+    estimators = list(dict.fromkeys(name for s in summary["scenarios"] for name in s["estimators"]))
+    yield request.param, figures, estimators
     import matplotlib.pyplot as plt
     for _, fig in figures:
         plt.close(fig)
@@ -71,16 +74,20 @@ def categorical(axis):
     return any(re.search(r"[A-Za-z]", text) for text in texts)
 
 
-def estimator_lines(ax):
-    """Lines that carry data per estimator: those with a marker (the bound, the
-    truth and the consistent NEES are plain lines)."""
-    return [line for line in ax.get_lines()
-            if line.get_marker() not in (None, "None", "", " ") and line.get_linestyle() != "None"
-            and not line.get_label().startswith("_")]
+def estimator_lines(ax, estimators):
+    """The lines labelled with an estimator's name ("ekf", "ekf, mean over
+    trials", "ekf (off the top, ...)"), as (name, line)."""
+    found = []
+    for line in ax.get_lines():
+        label = line.get_label()
+        names = [n for n in estimators if label == n or label.startswith((n + " ", n + ","))]
+        if names:
+            found.append((max(names, key=len), line))
+    return found
 
 
 def test_every_panel_has_labelled_axes_with_units(drawn):
-    _, figures = drawn
+    _, figures, _ = drawn
     for stem, ax in panels(figures):
         for name, axis, label in (("x", ax.xaxis, ax.get_xlabel()), ("y", ax.yaxis, ax.get_ylabel())):
             assert label.strip(), f"{stem}: '{ax.get_title()}' has no {name} label"
@@ -89,14 +96,14 @@ def test_every_panel_has_labelled_axes_with_units(drawn):
 
 
 def test_angles_are_not_in_radians(drawn):
-    _, figures = drawn
+    _, figures, _ = drawn
     for stem, ax in panels(figures):
         for label in (ax.get_xlabel(), ax.get_ylabel()):
             assert "(rad)" not in label and "(rad/s)" not in label, f"{stem}: {label}"
 
 
 def test_nees_is_linear_with_a_shaded_band(drawn):
-    _, figures = drawn
+    _, figures, estimators = drawn
     seen = 0
     for stem, ax in panels(figures):
         if "NEES" not in ax.get_ylabel():
@@ -110,7 +117,7 @@ def test_nees_is_linear_with_a_shaded_band(drawn):
         band = bands[0].get_paths()[0].vertices[:, 1]
         assert low <= band.min() and band.max() <= high, f"{stem}: the band is outside the axis"
         assert band.max() > 0.15 * high, f"{stem}: the band is squashed at the bottom"
-        for line in estimator_lines(ax):
+        for _, line in estimator_lines(ax, estimators):
             y = line.get_ydata().astype(float)
             if (y > high).any():
                 assert "off the top" in line.get_label(), \
@@ -119,22 +126,27 @@ def test_nees_is_linear_with_a_shaded_band(drawn):
 
 
 def test_estimators_differ_by_line_style_and_marker(drawn):
-    _, figures = drawn
+    _, figures, estimators = drawn
+    drawn_names = set()
     for stem, ax in panels(figures):
-        lines = estimator_lines(ax)
-        looks = [(line.get_linestyle(), line.get_marker()) for line in lines]
-        if len(lines) > 1 and "moments" not in stem:
-            assert len(set(looks)) == len(looks), \
-                f"{stem}: '{ax.get_title()}' repeats a (line style, marker) pair: " \
-                f"{list(zip([line.get_label() for line in lines], looks))}"
+        lines = estimator_lines(ax, estimators)
+        drawn_names.update(name for name, _ in lines)
+        looks = {}
+        for name, line in lines:
+            look = (line.get_linestyle(), line.get_marker())
+            assert look[1] not in (None, "None", "", " "), f"{stem}: {name} has no marker"
+            assert looks.setdefault(name, look) == look, f"{stem}: {name} drawn two ways"
+        assert len(set(looks.values())) == len(looks), \
+            f"{stem}: '{ax.get_title()}' repeats a (line style, marker) pair: {looks}"
         bars = [c for c in ax.containers if isinstance(c, BarContainer)]
         if len(bars) > 1:
             hatches = [c.patches[0].get_hatch() for c in bars]
             assert len(set(hatches)) == len(hatches), f"{stem}: bars told apart by colour only"
+    assert drawn_names == set(estimators), f"estimators without a line: {set(estimators) - drawn_names}"
 
 
 def test_legends_are_words_and_tags_only_beside_them(drawn):
-    _, figures = drawn
+    _, figures, _ = drawn
     for stem, ax in panels(figures):
         legend = ax.get_legend()
         if legend is None:
@@ -149,7 +161,7 @@ def test_legends_are_words_and_tags_only_beside_them(drawn):
 
 
 def test_moments_name_each_moment(drawn):
-    _, figures = drawn
+    _, figures, _ = drawn
     labels = {text.get_text() for stem, ax in panels(figures) if "moments" in stem
               for text in ax.get_legend().get_texts()}
     if not labels:
