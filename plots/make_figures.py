@@ -94,15 +94,15 @@ def plain_log(ax, axis="y"):
     one that spans less than a decade gets a number at every tick."""
     if axis == "y":
         ax.set_yscale("log")
-        scale, limits = ax.yaxis, ax.get_ylim
-    else:
+        scale, limits, labelled = ax.yaxis, ax.get_ylim, (2, 3, 5)
+    else:  # wider labels side by side: fewer of them
         ax.set_xscale("log")
-        scale, limits = ax.xaxis, ax.get_xlim
+        scale, limits, labelled = ax.xaxis, ax.get_xlim, (2, 5)
 
     def minor(v, _):
         lo, hi = sorted(limits())
         narrow = lo > 0 and hi / lo < 10.0
-        return f"{v:g}" if v > 0 and (narrow or round(v / 10 ** np.floor(np.log10(v))) in (2, 3, 5)) else ""
+        return f"{v:g}" if v > 0 and (narrow or round(v / 10 ** np.floor(np.log10(v))) in labelled) else ""
 
     scale.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     scale.set_minor_formatter(FuncFormatter(minor))
