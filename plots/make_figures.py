@@ -116,13 +116,16 @@ def words(parameter):
     return parameter.replace("_", " ")
 
 
-def swept(parameter):
-    """(factor, axis label) of a swept config key such as radar[0].bearing_bias_rad."""
+def swept(parameter, values):
+    """(factor, axis label) of a swept config key such as radar[0].bearing_bias_rad;
+    distances beyond 5 km in km."""
     key = parameter.split(".")[-1]
     owner = parameter[: -len(key) - 1] if "." in parameter else ""
     for suffix, factor, unit, drop in KEY_UNITS:
         if key.endswith(suffix):
             name = words(key[: -len(suffix)] if drop else key)
+            if unit == "m" and np.nanmax(np.abs(values)) > 5e3:
+                factor, unit = 1e-3, "km"
             return factor, f"{owner} {name} ({unit})".strip()
     return 1.0, f"{parameter} (as in the config)"
 
@@ -287,8 +290,8 @@ def figures_sweep(results, summary):
     scenarios = list(dict.fromkeys(s["scenario"].tolist()))
     estimators = list(dict.fromkeys(s["estimator"].tolist()))
     trials = {sc["name"]: sc["trials"] for sc in summary["scenarios"]}
-    factor, xlabel = swept(summary.get("sweep", {}).get("parameter", "swept value"))
     values_all = s["value"].astype(float)
+    factor, xlabel = swept(summary.get("sweep", {}).get("parameter", "swept value"), values_all)
     log_x = bool(np.all(values_all > 0))
 
     fig, axes = plt.subplots(2, len(scenarios), figsize=(4.8 * len(scenarios), 8.0), squeeze=False,
@@ -340,11 +343,11 @@ def figures_general_sweep(results, summary):
         return
     s = read_csv(path)
     earth = "world" in summary
-    factor, xlabel = swept(summary.get("sweep", {}).get("parameter", "swept value"))
     trials = {sc["name"]: sc["trials"] for sc in summary["scenarios"]}
     scenarios = list(dict.fromkeys(s["scenario"].tolist()))
     estimators = list(dict.fromkeys(s["estimator"].tolist()))
     values_all = s["value"].astype(float)
+    factor, xlabel = swept(summary.get("sweep", {}).get("parameter", "swept value"), values_all)
     log_x = bool(np.all(values_all > 0))
     panels = []
     for scenario in scenarios:
