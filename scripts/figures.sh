@@ -2,15 +2,16 @@
 # Redraws the figures the README and docs/ show (plots/figures/*.png) from the
 # current code: each from the config that makes it, with its trials and seed
 # fixed here, drawn by plots/make_figures.py.  It does not build: give it the
-# program.  About 2.5 minutes on 2 cores (most of it the four sweeps).
+# program.  About 3 minutes on 2 cores (155-215 s measured; most of it the
+# four sweeps).
 #
 # usage: ./scripts/figures.sh [--full] [BIASREG]   (default build/release/app/biasreg)
 #
 # One run is cheaper than its config: configs/network_hour.toml's trajectory-ml
 # ("ml-120") takes about 20 minutes of its 2 trials on 2 cores (docs/findings.md,
 # an hour of a network), so the network hour is run with polar-regression alone
-# (the same traffic, sites, trials and seed; about 25 s and 2.5 GB).  --full runs
-# the config as it is, ml-120's bars included.
+# (the same traffic, sites, trials and seed; about 45 s with its figures, 2.5 GB).
+# --full runs the config as it is, ml-120's bars included.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 full=0
