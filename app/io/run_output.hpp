@@ -40,11 +40,11 @@ nlohmann::ordered_json general_run_summary(const GeneralConfig& config,
                                            const std::vector<GeneralScenarioResult>& results,
                                            double wall_seconds);
 
-/// summary.json and DIR/<scenario>/{rmse,moments,estimates,trajectory,errors,nees}.csv.
+/// summary.json and `DIR/<scenario>/{rmse,moments,estimates,trajectory,errors,nees}.csv`.
 void write_run(const std::filesystem::path& dir, const GeneralConfig& config,
                const std::vector<GeneralScenarioResult>& results, double wall_seconds);
 
-/// The general form: summary.json and DIR/<scenario>/{errors,nees,geometry}.csv.
+/// The general form: summary.json and `DIR/<scenario>/{errors,nees,geometry}.csv`.
 void write_general_run(const std::filesystem::path& dir, const GeneralConfig& config,
                        const std::vector<GeneralScenarioResult>& results, double wall_seconds);
 
