@@ -1,6 +1,6 @@
 # Sourced by the scripts: installs the Debian packages biasreg needs, and only
 # those missing (nothing, and no apt-get call, when all are there).
-# Usage: biasreg_install_deps build|plots|peer|fuzz|tidy ...
+# Usage: biasreg_install_deps build|plots|peer|fuzz|tidy|docs ...
 
 biasreg_packages_build=(cmake make g++ libeigen3-dev libfmt-dev libgtest-dev libbenchmark-dev
                         libtomlplusplus-dev libcli11-dev nlohmann-json3-dev librandom123-dev
@@ -11,6 +11,8 @@ biasreg_packages_plots=(python3 python3-matplotlib python3-numpy)
 biasreg_packages_peer=(python3 python3-numpy python3-scipy time)
 biasreg_packages_fuzz=(clang libclang-rt-14-dev libomp-14-dev)
 biasreg_packages_tidy=(clang-tidy)
+biasreg_packages_docs=(doxygen mkdocs mkdocs-material python3-pymdownx mkdocstrings
+                       mkdocstrings-python-handlers black git)
 
 biasreg_install_deps() {
   local wanted=() missing=() group pkg
