@@ -37,7 +37,7 @@ CPP_HTML = os.path.join(BUILD, "cpp")
 REPO_PAGES = ["README.md", "CONTRIBUTING.md"]
 REPO_FILE_FOLDERS = ["plots/figures"]
 # Files in docs/ that are not part of the site.
-NOT_PUBLISHED = {"Doxyfile"}
+NOT_PUBLISHED = {"Doxyfile", "doxygen_mainpage.md"}
 
 # A Markdown link or image target: ](target) or ](target "title").
 LINK = re.compile(r"(\]\()([^)\s]+)((?:\s+\"[^\"]*\")?\))")
