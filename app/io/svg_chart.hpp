@@ -26,7 +26,7 @@ struct Chart {
   std::vector<ChartSeries> series;
 };
 
-/// The chart as an <svg> element (640 x 360 user units, scaled to its box).
+/// The chart as an `svg` element (640 x 360 user units, scaled to its box).
 /// Each estimator's line has its own colour and dash pattern, so lines that
 /// coincide stay told apart; points above the y range (a linear axis is
 /// capped at 5 x the band's top) are clipped and their label says so.
