@@ -1076,6 +1076,13 @@ double earth_slant_range(const std::string& path, const GeneralConfig& config, s
 void check_tracks(const std::string& path, const GeneralConfig& config, std::size_t s,
                   const model::RegistrationSetup& truth,
                   const std::vector<model::SiteFrame>& sites) {
+  // A recorded or drawn path (T6, T7) on the earth has its heights checked as
+  // it was read, and what a radar sees of it on the schedule (check_reported):
+  // with only such paths, no stamp is left to walk.
+  const auto replayed = [](const model::TargetSetup& target) { return target.replay; };
+  if (truth.world.earth && std::all_of(truth.targets.begin(), truth.targets.end(), replayed)) {
+    return;
+  }
   const model::EarthFrame frame = truth.world.frame();
   const sim::Coverage coverage(truth);
   for (const model::Report& r : sim::schedule_stamps(truth, config.duration_s, false)) {
