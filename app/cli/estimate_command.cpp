@@ -335,25 +335,43 @@ nlohmann::ordered_json recording_json(const Association& a, const RecordingCount
 
 }  // namespace
 
-std::string general_estimate_document(const GeneralEstimateRequest& request,
-                                      std::string* residual_csv) {
+namespace {
+
+// The sensors and their reports: in the simulator's order whatever the
+// file's, so the rows' order never changes an answer, not even in its last
+// digit.  An ASTERIX recording's plots and fixes are associated by address
+// first (DESIGN D5).
+struct GeneralInput {
   std::vector<long> radar_lines;
-  model::RegistrationSetup setup =
-      request.sensors ? load_sensors_config(request.config_path, *request.sensors, radar_lines)
-                      : load_sensors_config(request.config_path, radar_lines);
-  // In the simulator's order whatever the file's, so the rows' order never
-  // changes an answer, not even in its last digit.  An ASTERIX recording's
-  // plots and fixes are associated by address first (DESIGN D5).
-  const bool recording = !request.reports && is_recording(request.input_path);
+  model::RegistrationSetup setup;
+  bool recording = false;
   Association association;
   RecordingCounts counts;
-  const std::vector<model::Report> reports = model::sorted_by_stamp(
-      request.reports ? request.reports(setup)
-      : recording     ? read_recording_reports(request.input_path, request.config_path, setup,
-                                               association, counts)
-                      : read_reports(request.input_path, setup));
-  fill_scan_periods(setup, reports);
-  fill_reference_targets(setup, reports);
+  std::vector<model::Report> reports;
+};
+
+void read_general_input(const GeneralEstimateRequest& request, GeneralInput& in) {
+  in.setup = request.sensors
+                 ? load_sensors_config(request.config_path, *request.sensors, in.radar_lines)
+                 : load_sensors_config(request.config_path, in.radar_lines);
+  in.recording = !request.reports && is_recording(request.input_path);
+  in.reports = model::sorted_by_stamp(
+      request.reports ? request.reports(in.setup)
+      : in.recording  ? read_recording_reports(request.input_path, request.config_path, in.setup,
+                                               in.association, in.counts)
+                      : read_reports(request.input_path, in.setup));
+  fill_scan_periods(in.setup, in.reports);
+  fill_reference_targets(in.setup, in.reports);
+}
+
+}  // namespace
+
+std::string general_estimate_document(const GeneralEstimateRequest& request,
+                                      std::string* residual_csv) {
+  GeneralInput in;
+  read_general_input(request, in);
+  const model::RegistrationSetup& setup = in.setup;
+  const std::vector<model::Report>& reports = in.reports;
   const est::RegistrationProblem problem(setup, reports);
   const model::ParameterLayout& layout = problem.layout();
   // A paper-model estimator runs on the pairs where the setup is the paper's
@@ -367,7 +385,7 @@ std::string general_estimate_document(const GeneralEstimateRequest& request,
   const bool paired = !request.estimator.entry->solves_general_model();
   // DESIGN G9: weak directions, listed in the document (and warned of by the command).
   nlohmann::ordered_json weak = paired ? nlohmann::ordered_json::array()
-                                       : check_observability(request, problem, radar_lines);
+                                       : check_observability(request, problem, in.radar_lines);
   const est::RegistrationEstimate r =
       paired ? paired_estimate(request.estimator, setup, reports, request.config_path)
              : checked_estimate(request, setup, reports);
@@ -397,7 +415,7 @@ std::string general_estimate_document(const GeneralEstimateRequest& request,
   doc["reports"] = reports.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
   if (request.flat_earth) doc["earth"] = "flat";  // DESIGN A6
-  if (recording) doc["recording"] = recording_json(association, counts);
+  if (in.recording) doc["recording"] = recording_json(in.association, in.counts);
   doc["targets"] = targets_json(layout, setup, r);
   if (residual_csv) {  // DESIGN D6: the residuals after this registration
     est::RegistrationEstimate registered = r;

@@ -125,8 +125,8 @@ int stopped_status() {
 // and staged, the signals, the progress line (and the one-day guard on the
 // base run's `guarded_trials`) and the commit.  `body` runs the
 // Monte Carlo and (on the first process) writes into the staging directory.
-template <class Body>
-int staged_run(const RunRequest& request, Processes& processes, long guarded_trials, Body&& body) {
+// The command line and the environment, checked before any work.
+void check_run_request(const RunRequest& request, const Processes& processes) {
   const long max_threads = 4L * std::max(1u, std::thread::hardware_concurrency());
   if (request.threads && (*request.threads < 1 || *request.threads > max_threads)) {
     throw InputError("command line", 0, "--threads",
@@ -143,6 +143,24 @@ int staged_run(const RunRequest& request, Processes& processes, long guarded_tri
       !problem.empty() && processes.rank == 0) {
     throw InputError("environment", 0, "BIASREG_VECTOR_MATH", problem);
   }
+}
+
+// The message of a run stopped by a signal (or by another process of the
+// job), and its exit status.
+int stopped_run(const RunRequest& request) {
+  const int signal_number = g_stop_signal.load();
+  std::fprintf(stderr, "\nbiasreg: stopped by %s; nothing was written%s\n",
+               signal_number == SIGTERM  ? "SIGTERM"
+               : signal_number == SIGHUP ? "SIGHUP"
+               : signal_number == 0      ? "another process of the job"
+                                         : "SIGINT",
+               request.checkpoint ? " (the checkpoint keeps the work done)" : "");
+  return stopped_status();
+}
+
+template <class Body>
+int staged_run(const RunRequest& request, Processes& processes, long guarded_trials, Body&& body) {
+  check_run_request(request, processes);
   g_stop_signal.store(0);
   for (int signal_number : {SIGINT, SIGTERM, SIGHUP}) std::signal(signal_number, on_signal);
   std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit then fails the write (EFBIG), checked
@@ -185,14 +203,7 @@ int staged_run(const RunRequest& request, Processes& processes, long guarded_tri
                                  "anyway; nothing was written",
                                  e.seconds / 86400.0));
   } catch (const Interrupted&) {
-    const int signal_number = g_stop_signal.load();
-    std::fprintf(stderr, "\nbiasreg: stopped by %s; nothing was written%s\n",
-                 signal_number == SIGTERM  ? "SIGTERM"
-                 : signal_number == SIGHUP ? "SIGHUP"
-                 : signal_number == 0      ? "another process of the job"
-                                           : "SIGINT",
-                 request.checkpoint ? " (the checkpoint keeps the work done)" : "");
-    return stopped_status();
+    return stopped_run(request);
   }
 }
 

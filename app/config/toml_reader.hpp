@@ -269,36 +269,70 @@ struct SyntaxErrorPlace {
   std::optional<std::pair<unsigned char, std::size_t>> control;  ///< (byte, column)
 };
 
-inline SyntaxErrorPlace syntax_error_place(std::string_view document, long line) {
-  constexpr std::size_t kKeep = 256;  // characters kept of each line
-  auto is_key = [](std::string_view key) {
-    if (key.empty()) return false;
-    for (const char c : key) {
-      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.' ||
-            c == '"' || c == '\'' || c == ' ' || c == '\t')) {
-        return false;
-      }
+namespace detail {
+
+/// A text that may be a TOML key (bare or quoted, dotted).
+inline bool is_key(std::string_view key) {
+  if (key.empty()) return false;
+  for (const char c : key) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.' ||
+          c == '"' || c == '\'' || c == ' ' || c == '\t')) {
+      return false;
     }
-    return true;
-  };
-  auto trim = [](std::string_view s) {
-    const auto first = s.find_first_not_of(" \t\r");
-    if (first == std::string_view::npos) return std::string_view{};
-    return s.substr(first, s.find_last_not_of(" \t\r") - first + 1);
-  };
-  std::map<std::string, long> arrays;  // [[name]] headers seen so far
-  // "scenario.target" under the i-th [[scenario]] is "scenario[i].target".
-  auto qualify = [&](const std::string& name) {
+  }
+  return true;
+}
+
+inline std::string_view trim(std::string_view s) {
+  const auto first = s.find_first_not_of(" \t\r");
+  if (first == std::string_view::npos) return std::string_view{};
+  return s.substr(first, s.find_last_not_of(" \t\r") - first + 1);
+}
+
+/// The table the keys of the next line belong to, from the header lines
+/// seen so far: "scenario.target" under the i-th [[scenario]] is
+/// "scenario[i].target", and the i-th [[a]] is "a[i]".
+class TableTracker {
+ public:
+  void take(std::string_view line) {
+    const std::string_view t = trim(line);
+    if (t.substr(0, 2) == "[[" && t.find("]]") != std::string_view::npos) {
+      const std::string name(trim(t.substr(2, t.find("]]") - 2)));
+      if (is_key(name)) {
+        const long index = arrays_[name]++;
+        std::erase_if(arrays_, [&](const auto& a) { return a.first.rfind(name + ".", 0) == 0; });
+        table_ = fmt::format("{}[{}]", qualify(name), index);
+      } else {
+        table_.clear();
+      }
+    } else if (t.substr(0, 1) == "[" && t.find(']') != std::string_view::npos) {
+      const std::string name(trim(t.substr(1, t.find(']') - 1)));
+      table_ = is_key(name) ? qualify(name) : "";
+    }
+  }
+  const std::string& table() const { return table_; }
+
+ private:
+  std::string qualify(const std::string& name) const {
     for (auto dot = name.rfind('.'); dot != std::string::npos && dot > 0;
          dot = name.rfind('.', dot - 1)) {
-      const auto found = arrays.find(name.substr(0, dot));
-      if (found != arrays.end()) {
+      const auto found = arrays_.find(name.substr(0, dot));
+      if (found != arrays_.end()) {
         return fmt::format("{}[{}]{}", found->first, found->second - 1, name.substr(dot));
       }
     }
     return name;
-  };
-  std::string table, text;
+  }
+  std::map<std::string, long> arrays_;  // [[name]] headers seen so far
+  std::string table_;
+};
+
+}  // namespace detail
+
+inline SyntaxErrorPlace syntax_error_place(std::string_view document, long line) {
+  constexpr std::size_t kKeep = 256;  // characters kept of each line
+  detail::TableTracker tables;
+  std::string text;
   long number = 1;
   for (const char c : document) {
     if (c != '\n') {
@@ -306,21 +340,7 @@ inline SyntaxErrorPlace syntax_error_place(std::string_view document, long line)
       continue;
     }
     if (number == line) break;
-    // A header line: the table the next keys belong to.
-    const std::string_view t = trim(text);
-    if (t.substr(0, 2) == "[[" && t.find("]]") != std::string_view::npos) {
-      const std::string name(trim(t.substr(2, t.find("]]") - 2)));
-      if (is_key(name)) {
-        const long index = arrays[name]++;
-        std::erase_if(arrays, [&](const auto& a) { return a.first.rfind(name + ".", 0) == 0; });
-        table = fmt::format("{}[{}]", qualify(name), index);
-      } else {
-        table.clear();
-      }
-    } else if (t.substr(0, 1) == "[" && t.find(']') != std::string_view::npos) {
-      const std::string name(trim(t.substr(1, t.find(']') - 1)));
-      table = is_key(name) ? qualify(name) : "";
-    }
+    tables.take(text);  // a header line: the table the next keys belong to
     text.clear();
     ++number;
   }
@@ -333,18 +353,21 @@ inline SyntaxErrorPlace syntax_error_place(std::string_view document, long line)
       break;
     }
   }
-  const std::string_view t = trim(text);
+  const std::string_view t = detail::trim(text);
   std::string_view key;
   if (!t.empty() && t[0] == '[') {  // the header itself
     key = t.substr(t.substr(0, 2) == "[[" ? 2 : 1);
-    key = trim(key.substr(0, key.find(']')));
-    if (is_key(key)) place.field = key;
+    key = detail::trim(key.substr(0, key.find(']')));
+    if (detail::is_key(key)) place.field = key;
     return place;
   }
   if (const auto equals = t.find('='); equals != std::string_view::npos) {
-    key = trim(t.substr(0, equals));
+    key = detail::trim(t.substr(0, equals));
   }
-  if (is_key(key)) place.field = table.empty() ? std::string(key) : fmt::format("{}.{}", table, key);
+  const std::string& table = tables.table();
+  if (detail::is_key(key)) {
+    place.field = table.empty() ? std::string(key) : fmt::format("{}.{}", table, key);
+  }
   return place;
 }
 
@@ -361,16 +384,71 @@ struct ForbiddenByte {
   std::string why;
 };
 
+namespace detail {
+
+/// Where a TOML text is, for first_forbidden_byte: outside any string or
+/// comment, or inside one of them.
+enum class TomlSpan { bare, comment, basic, literal, multi_basic, multi_literal };
+
+/// The span after byte i of `text` (not a line feed) in span `in`; i moves
+/// past a three-quote delimiter or an escaped quote or backslash.
+inline TomlSpan next_span(std::string_view text, std::size_t& i, TomlSpan in) {
+  using enum TomlSpan;
+  const char c = text[i];
+  const auto starts = [&](std::string_view what) { return text.substr(i, 3) == what; };
+  switch (in) {
+    case bare:
+      if (c == '#') return comment;
+      if (starts("\"\"\"")) {
+        i += 2;
+        return multi_basic;
+      }
+      if (starts("'''")) {
+        i += 2;
+        return multi_literal;
+      }
+      if (c == '"') return basic;
+      if (c == '\'') return literal;
+      return bare;
+    case basic:
+    case multi_basic:
+      if (c == '\\' && i + 1 < text.size() && (text[i + 1] == '"' || text[i + 1] == '\\')) {
+        ++i;  // an escaped quote or backslash
+        return in;
+      }
+      if (in == basic && c == '"') return bare;
+      if (in == multi_basic && starts("\"\"\"")) {
+        i += 2;
+        return bare;
+      }
+      return in;
+    case literal:
+      return c == '\'' ? bare : literal;
+    case multi_literal:
+      if (starts("'''")) {
+        i += 2;
+        return bare;
+      }
+      return multi_literal;
+    case comment:
+      return comment;
+  }
+  return in;
+}
+
+}  // namespace detail
+
 inline std::optional<ForbiddenByte> first_forbidden_byte(std::string_view text) {
-  enum class In { bare, comment, basic, literal, multi_basic, multi_literal };
-  In in = In::bare;
+  using detail::TomlSpan;
+  TomlSpan in = TomlSpan::bare;
   long line = 1;
   std::size_t line_start = 0;
-  auto starts = [&](std::size_t i, std::string_view what) { return text.substr(i, 3) == what; };
   for (std::size_t i = 0; i < text.size(); ++i) {
     const auto byte = static_cast<unsigned char>(text[i]);
     if (byte == '\n') {
-      if (in == In::comment || in == In::basic || in == In::literal) in = In::bare;
+      if (in == TomlSpan::comment || in == TomlSpan::basic || in == TomlSpan::literal) {
+        in = TomlSpan::bare;
+      }
       ++line;
       line_start = i + 1;
       continue;
@@ -382,51 +460,13 @@ inline std::optional<ForbiddenByte> first_forbidden_byte(std::string_view text) 
                                        "none but tab)",
                                        byte, i - line_start + 1)};
     }
-    switch (in) {
-      case In::bare:
-        if (byte >= 0x80) {
-          return ForbiddenByte{i, line, line_start,
-                               fmt::format("non-ASCII character at column {} (TOML allows them "
-                                           "only in strings and comments)",
-                                           i - line_start + 1)};
-        }
-        if (byte == '#') {
-          in = In::comment;
-        } else if (starts(i, "\"\"\"")) {
-          in = In::multi_basic;
-          i += 2;
-        } else if (starts(i, "'''")) {
-          in = In::multi_literal;
-          i += 2;
-        } else if (byte == '"') {
-          in = In::basic;
-        } else if (byte == '\'') {
-          in = In::literal;
-        }
-        break;
-      case In::basic:
-      case In::multi_basic:
-        if (byte == '\\' && i + 1 < text.size() && (text[i + 1] == '"' || text[i + 1] == '\\')) {
-          ++i;  // an escaped quote or backslash
-        } else if (in == In::basic && byte == '"') {
-          in = In::bare;
-        } else if (in == In::multi_basic && starts(i, "\"\"\"")) {
-          in = In::bare;
-          i += 2;
-        }
-        break;
-      case In::literal:
-        if (byte == '\'') in = In::bare;
-        break;
-      case In::multi_literal:
-        if (starts(i, "'''")) {
-          in = In::bare;
-          i += 2;
-        }
-        break;
-      case In::comment:
-        break;
+    if (in == TomlSpan::bare && byte >= 0x80) {
+      return ForbiddenByte{i, line, line_start,
+                           fmt::format("non-ASCII character at column {} (TOML allows them "
+                                       "only in strings and comments)",
+                                       i - line_start + 1)};
     }
+    in = detail::next_span(text, i, in);
   }
   return std::nullopt;
 }
