@@ -152,6 +152,15 @@ struct TrialPlace {
   const GeneralConfig& config;
   std::size_t scenario;
   long trial;
+  TrialObserver* observer;  // null: nothing kept per trial
+  void tell(int estimator, int evaluation, const Eigen::Ref<const Eigen::VectorXd>& x,
+            const Eigen::Ref<const Eigen::MatrixXd>& covariance, est::Status status,
+            double nees_value) const {
+    if (observer != nullptr) {
+      observer->estimated({scenario, trial, estimator, evaluation}, x, covariance, status,
+                          nees_value);
+    }
+  }
 };
 
 // A result without a value (an estimator's overflow, a user's NaN): the run
@@ -174,6 +183,7 @@ bool run_paper_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpe
   assert(records.biases() == 2);  // paper_pairs: one radar, offsets only
   EvaluationRecord* out = &records.record(slot, e, 0);  // evaluation k at out[k]
   double* errors = records.errors(slot, e, 0).data();   // and its errors at 2 k
+  est::BiasEstimate last;  // kept for the observer only
   const auto record = [&](std::size_t k, const est::BiasEstimate& r) {
     if (!r.bias.allFinite()) non_finite(spec, r.status, where, static_cast<int>(k) + 1);
     const double range = r.bias[0] - w.beta[0];
@@ -182,6 +192,10 @@ bool run_paper_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpe
     errors[2 * k + 1] = bearing;
     out[k] = {nees(Eigen::Vector2d(range, bearing), r.covariance),
               r.status == est::Status::converged, r.iterations};
+    if (where.observer != nullptr) {
+      last = r;
+      where.tell(e, static_cast<int>(k), r.bias, r.covariance, r.status, out[k].nees);
+    }
   };
   estimator.reset();
   std::size_t done = 0;
@@ -194,6 +208,7 @@ bool run_paper_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpe
         out[k] = out[k - 1];
         errors[2 * k] = errors[2 * k - 2];
         errors[2 * k + 1] = errors[2 * k - 1];
+        where.tell(e, static_cast<int>(k), last.bias, last.covariance, last.status, out[k].nees);
       }
       continue;
     }
@@ -235,13 +250,17 @@ bool run_general_estimator(const ScenarioWork& w, int e, const GeneralEstimatorS
     const bool trusted = !w.weak || spec.estimator.entry->trusted_on_weak_geometry;
     records.record(slot, e, k) = {nees_value, trusted && r.summary.status == est::Status::converged,
                                   r.summary.iterations};
+    where.tell(e, k, r.x.head(biases), r.bias_covariance, r.summary.status, nees_value);
   }
   return true;
 }
 
-void run_trial(const GeneralConfig& config, const ScenarioWork& w, const StepMoments* steps,
-               std::size_t scenario, long trial, ThreadWork& thread, const std::atomic<int>* stop,
-               GeneralRecords& records, long slot) {
+void run_trial(const TrialPlace& where, const ScenarioWork& w, const StepMoments* steps,
+               ThreadWork& thread, const std::atomic<int>* stop, GeneralRecords& records,
+               long slot) {
+  const GeneralConfig& config = where.config;
+  const std::size_t scenario = where.scenario;
+  const long trial = where.trial;
   sim::generate_reports(*w.sensors, w.schedule, config.seed, scenario,
                         static_cast<std::uint64_t>(trial), thread.reports);
   sim::inject_outliers(w.outliers, *w.sensors, config.seed, scenario,
@@ -261,9 +280,8 @@ void run_trial(const GeneralConfig& config, const ScenarioWork& w, const StepMom
     const bool done =
         spec.paired
             ? run_paper_estimator(w, e, spec, thread, *thread.paper[static_cast<std::size_t>(e)],
-                                  stop, records, slot, {config, scenario, trial})
-            : run_general_estimator(w, e, spec, thread, stop, records, slot,
-                                    {config, scenario, trial});
+                                  stop, records, slot, where)
+            : run_general_estimator(w, e, spec, thread, stop, records, slot, where);
     if (!done) return;
     records.seconds(slot, e) = std::chrono::duration<double>(Clock::now() - start).count();
   }
@@ -562,10 +580,12 @@ void pair_for_paper(ScenarioWork& w, const GeneralScenarioResult& result) {
 
 }  // namespace
 
-GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atomic<int>* stop)
+GeneralRun::GeneralRun(const GeneralConfig& config, int threads, const std::atomic<int>* stop,
+                       TrialObserver* observer)
     : config_(config),
       threads_(threads > 0 ? threads : omp_get_max_threads()),
       stop_(stop),
+      observer_(observer),
       plan_(config.scenarios.size(), config.trials, block_size(config)) {
   for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
     auto scenario = std::make_unique<Scenario>();
@@ -709,7 +729,7 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
     for (long i = 0; i < count; ++i) {
       thrown.run(
           [&] {
-            run_trial(config_, w, steps, s, first + i,
+            run_trial({config_, s, first + i, observer_}, w, steps,
                       buffers[static_cast<std::size_t>(omp_get_thread_num())], stop_, records, i);
           },
           first + i);
@@ -756,7 +776,7 @@ void GeneralRun::idle() { work_.reset(); }
 
 std::vector<GeneralScenarioResult> run_general_monte_carlo(const GeneralConfig& config,
                                                            const RunOptions& options) {
-  GeneralRun run(config, options.threads, options.stop);
+  GeneralRun run(config, options.threads, options.stop, options.observer);
   ExecuteOptions execute_options;
   execute_options.on_progress = options.on_progress;
   execute_options.stop = options.stop;

@@ -19,6 +19,7 @@
 #include "app/run/blocked_run.hpp"
 #include "app/run/running_stats.hpp"
 #include "app/run/step_moments.hpp"
+#include "estimators/observation.hpp"
 
 namespace biasreg::app {
 
@@ -61,8 +62,33 @@ struct GeneralScenarioResult {
   double seconds = 0.0;
 };
 
+/// Where a trial's estimate was made: scenario, trial, estimator (index into
+/// config.estimators) and evaluation (0-based, evaluation time k + 1).
+struct TrialPoint {
+  std::size_t scenario = 0;
+  long trial = 0;
+  int estimator = 0;
+  int evaluation = 0;
+};
+
+/// Sees every trial's estimates as they are made, for keeping them by trial
+/// index (nothing is kept per trial without one).  Called from the trial
+/// threads, once per point, in evaluation order within a trial; a point's
+/// arguments live for the call only.
+class TrialObserver {
+ public:
+  virtual ~TrialObserver() = default;
+  /// `x` the estimated biases (P), `covariance` the estimator's P x P claim,
+  /// `nees` DESIGN R2 (NaN without a usable covariance).
+  virtual void estimated(const TrialPoint& at, const Eigen::Ref<const Eigen::VectorXd>& x,
+                         const Eigen::Ref<const Eigen::MatrixXd>& covariance, est::Status status,
+                         double nees) = 0;
+};
+
 struct RunOptions {
   int threads = 0;  ///< 0: OpenMP's default
+  /// Given every trial's estimates when set (the run in this process only).
+  TrialObserver* observer = nullptr;
   /// Called after each block with (trials done, trials in all); may throw to stop.
   std::function<void(long, long)> on_progress;
   /// Non-zero asks the run to stop: trials check it between evaluations (the
@@ -75,8 +101,9 @@ struct RunOptions {
 /// (B trials per block, J blocks per scenario).
 class GeneralRun final : public BlockedRun {
  public:
-  /// threads 0: OpenMP's default.
-  GeneralRun(const GeneralConfig& config, int threads, const std::atomic<int>* stop);
+  /// threads 0: OpenMP's default; `observer` (may be null) sees every trial's estimates.
+  GeneralRun(const GeneralConfig& config, int threads, const std::atomic<int>* stop,
+             TrialObserver* observer = nullptr);
   ~GeneralRun() override;
   GeneralRun(const GeneralRun&) = delete;
   GeneralRun& operator=(const GeneralRun&) = delete;
@@ -96,6 +123,7 @@ class GeneralRun final : public BlockedRun {
   GeneralConfig config_;
   int threads_;
   const std::atomic<int>* stop_;
+  TrialObserver* observer_;
   BlockPlan plan_;
   std::vector<GeneralScenarioResult> results_;
   std::vector<std::unique_ptr<Scenario>> scenarios_;
