@@ -100,6 +100,20 @@ if(BIASREG_BUILD_PYTHON)
   # The libraries go into a shared module too.
   set_target_properties(biasreg_model biasreg_sim biasreg_estimators biasreg_app
                         PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  # Where `cmake --install` puts the module: the first of the prefix's
+  # directories the interpreter reads (Debian: lib/python3/dist-packages for
+  # /usr, lib/python3.X/dist-packages for /usr/local; a venv's prefix:
+  # lib/python3.X/site-packages), else that last one, with PYTHONPATH to set.
+  execute_process(
+    COMMAND ${Python3_EXECUTABLE} -c
+      "import os, sys; p = os.path.abspath(sys.argv[1]); v = 'python%d.%d' % sys.version_info[:2]; c = [os.path.join('lib', v, 'dist-packages'), os.path.join('lib', 'python3', 'dist-packages'), os.path.join('lib', v, 'site-packages')]; print(next((d for d in c if os.path.join(p, d) in sys.path), c[2]), end='')"
+      ${CMAKE_INSTALL_PREFIX}
+    OUTPUT_VARIABLE biasreg_python_dir RESULT_VARIABLE biasreg_python_status)
+  if(NOT biasreg_python_status EQUAL 0)
+    set(biasreg_python_dir lib/python3/dist-packages)
+  endif()
+  set(BIASREG_PYTHON_INSTALL_DIR ${biasreg_python_dir} CACHE STRING
+      "Where cmake --install puts the Python module, relative to the prefix")
   add_subdirectory(python)
 endif()
 

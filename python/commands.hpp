@@ -17,11 +17,11 @@ py::object estimate(const py::object& time_s, const py::object& range_m,
                     double sigma_gps, const py::kwargs& options);
 py::object estimate_reports(const py::dict& reports, const py::object& sensors,
                             const std::string& estimator, const py::kwargs& options);
-py::dict simulate(const py::object& config, long scenario, long trial);
+py::dict simulate(const py::object& config, const py::object& scenario, long trial);
 py::dict bound(const py::object& config);
 py::dict run(const py::object& config, std::optional<long> trials, std::optional<int> threads,
              std::optional<std::uint64_t> seed, const py::dict& estimators,
-             const std::optional<std::string>& out);
+             const std::optional<std::string>& out, bool return_trials);
 py::dict estimators();
 
 }  // namespace biasreg::python

@@ -43,13 +43,14 @@ py::object estimate(const py::object& time_s, const py::object& range_m,
   request.noise = {sigma_range, sigma_bearing, sigma_gps};
   for (double s : {sigma_range, sigma_bearing, sigma_gps}) {
     if (!(s >= app::kMinSigma && s <= 1e6)) {
-      throw py::value_error(fmt::format("sigmas must be from 1e-9 to 1e6, found {}", s));
+      throw py::value_error(
+          fmt::format("estimate(): arguments 'sigma_*' must be from 1e-9 to 1e6, found {}", s));
     }
   }
-  return json(checked([&] {
+  return json(checked("estimate", [&] {
     request.estimator = app::make_estimator(estimator, estimator, option_text(options));
     if (!request.estimator.entry->solves_paper_model()) {
-      throw app::InputError("estimator", 0, "estimator",
+      throw app::InputError("command line", 0, "--estimator",
                             fmt::format("'{}' solves the {} only: use estimate_reports", estimator,
                                         request.estimator.entry->models_text()));
     }
@@ -113,7 +114,7 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
   Document document = config_document(sensors, "sensors");
   request.config_path = document.source;
   request.sensors = std::make_shared<const toml::table>(std::move(document.root));
-  return json(checked([&] {
+  return json(checked("estimate_reports", [&] {
     request.estimator = app::make_estimator(estimator, estimator, option_text(options));
     return app::general_estimate_document(request);
   }));

@@ -11,8 +11,8 @@
 #include <mutex>
 #include <optional>
 
-#include "app/config/toml_reader.hpp"
-#include "app/io/csv_lines.hpp"
+#include <unistd.h>
+
 #include "app/io/file_lock.hpp"
 #include "app/io/run_output.hpp"
 #include "app/io/staged_directory.hpp"
@@ -20,28 +20,12 @@
 #include "estimators/estimator_registry.hpp"
 #include "python/commands.hpp"
 #include "python/support.hpp"
+#include "python/user_estimators.hpp"
 
 namespace biasreg::python {
 namespace {
 
 namespace fs = std::filesystem;
-
-// One run()'s stop flag and first error: its own, so that runs in several
-// Python threads, or a run inside a user estimator, never see each other's.
-struct RunState {
-  std::atomic<int> stop{0};  // 1: Ctrl-C, 2: a user estimator failed
-  std::mutex mutex;
-  std::exception_ptr first;  // the first exception a user estimator raised
-  /// Called with the GIL held from inside a user estimator's catch: keeps
-  /// the error and stops the run.
-  void keep_failure() {
-    {
-      const std::lock_guard<std::mutex> lock(mutex);
-      if (!first) first = std::current_exception();
-    }
-    stop.store(2);
-  }
-};
 
 // The runs under way, for Ctrl-C to stop them all: slots a signal handler
 // may read (lock-free atomics), taken and given back by ActiveRun.
@@ -100,236 +84,15 @@ class ActiveRun {
   static inline int users_ = 0;
 };
 
-// A user estimator's callable, copied and freed by the runners while the GIL
-// is released: both take it.
-class Callable {
- public:
-  Callable(py::object fn, std::shared_ptr<RunState> run) : fn_(std::move(fn)), run_(std::move(run)) {}
-  Callable(const Callable& other) : run_(other.run_) {
-    py::gil_scoped_acquire gil;
-    fn_ = other.fn_;
-  }
-  Callable& operator=(const Callable&) = delete;
-  ~Callable() {
-    try {
-      py::gil_scoped_acquire gil;
-      fn_ = py::object();
-    } catch (...) {  // no thread state to be had: leak the reference rather than race on it
-      fn_.release();
-    }
-  }
-  /// With the GIL held.
-  const py::object& get() const { return fn_; }
-  /// The run it is called in.
-  RunState& run() const { return *run_; }
-
- private:
-  py::object fn_;
-  std::shared_ptr<RunState> run_;
-};
-
-// A Python callable as a paper-model estimator: at step n it gets the first n
-// steps as arrays and returns (bias, covariance).
-class PythonRecursive final : public est::RecursiveEstimator {
- public:
-  PythonRecursive(const Callable& fn, int steps) : fn_(fn) {
-    rows_.reserve(static_cast<std::size_t>(steps));
-  }
-  void reset() override { rows_.clear(); }
-  est::BiasEstimate update(const est::Observation& observation) override {
-    rows_.push_back(observation);
-    py::gil_scoped_acquire gil;
-    try {
-      return call();
-    } catch (...) {  // never out of the trial loop's threads: stop the run, keep the error
-      fn_.run().keep_failure();
-      est::BiasEstimate failed;
-      failed.bias.setConstant(std::numeric_limits<double>::quiet_NaN());
-      failed.status = est::Status::singular;
-      return failed;
-    }
-  }
-
- private:
-  est::BiasEstimate call() {
-    const auto n = static_cast<py::ssize_t>(rows_.size());
-    Array t(n), r(n), b(n), g({n, py::ssize_t{2}});
-    for (py::ssize_t k = 0; k < n; ++k) {
-      const est::Observation& o = rows_[static_cast<std::size_t>(k)];
-      t.mutable_at(k) = o.time_s;
-      r.mutable_at(k) = o.range_m;
-      b.mutable_at(k) = o.bearing_rad;
-      g.mutable_at(k, 0) = o.gps_m.x();
-      g.mutable_at(k, 1) = o.gps_m.y();
-    }
-    const py::tuple answer = py::cast<py::tuple>(fn_.get()(t, r, b, g));
-    if (answer.size() != 2) throw py::value_error("a user estimator returns (bias, covariance)");
-    const Array bias = column(answer[0], "bias", 2);
-    const Array cov = column(answer[1], "covariance", 2, 2);
-    est::BiasEstimate e;
-    e.bias << bias.at(0), bias.at(1);
-    e.covariance << cov.at(0, 0), cov.at(0, 1), cov.at(1, 0), cov.at(1, 1);
-    e.status = e.bias.allFinite() ? est::Status::converged : est::Status::singular;
-    e.iterations = 1;
-    return e;
-  }
-
-  Callable fn_;
-  std::vector<est::Observation> rows_;
-};
-
-std::string shape_text(const py::array& a) {
-  std::string text = "(";
-  for (py::ssize_t d = 0; d < a.ndim(); ++d) {
-    text += fmt::format("{}{}", d > 0 ? ", " : "", a.shape(d));
-  }
-  return text + (a.ndim() == 1 ? ",)" : ")");
-}
-
-// A Python callable as a general-model estimator (DESIGN 8): at each
-// evaluation it gets the reports stamped up to then, as simulate() gives
-// them, and returns (biases, covariance) in the order of parameter_names().
-class PythonRunner final : public est::RegistrationRunner {
- public:
-  PythonRunner(const Callable& fn, std::string name, const model::RegistrationSetup& setup)
-      : fn_(fn), name_(std::move(name)), biases_(model::ParameterLayout(setup).bias_count()) {
-    py::gil_scoped_acquire gil;
-    columns_ = std::make_unique<ReportColumns>(setup);
-    estimate_.x.resize(biases_);
-    estimate_.bias_covariance.resize(biases_, biases_);
-  }
-  PythonRunner(const PythonRunner&) = delete;
-  PythonRunner& operator=(const PythonRunner&) = delete;
-  ~PythonRunner() override {
-    try {
-      py::gil_scoped_acquire gil;
-      columns_.reset();
-    } catch (...) {  // as in ~Callable
-      static_cast<void>(columns_.release());
-    }
-  }
-  void reset() override {}
-  const est::RegistrationEstimate& update(std::span<const model::Report> reports) override {
-    py::gil_scoped_acquire gil;
-    try {
-      call(reports);
-    } catch (...) {  // as in PythonRecursive
-      fn_.run().keep_failure();
-      estimate_.x.setConstant(std::numeric_limits<double>::quiet_NaN());
-      estimate_.summary.status = est::Status::singular;
-    }
-    return estimate_;
-  }
-
- private:
-  void call(std::span<const model::Report> reports) {
-    const py::object answer = fn_.get()((*columns_)(reports));
-    if (!py::isinstance<py::tuple>(answer) || py::len(answer) != 2) {
-      throw py::value_error(fmt::format("estimator '{}': returns (biases, covariance), found {}",
-                                        name_, py::cast<std::string>(py::repr(answer))));
-    }
-    const auto x = py::cast<Array>(answer.attr("__getitem__")(0));
-    const auto cov = py::cast<Array>(answer.attr("__getitem__")(1));
-    const py::ssize_t p = biases_;
-    if (x.ndim() != 1 || x.shape(0) != p) {
-      throw py::value_error(
-          fmt::format("estimator '{}': biases of shape {}, expected ({},): one per estimated bias",
-                      name_, shape_text(x), p));
-    }
-    if (cov.ndim() != 2 || cov.shape(0) != p || cov.shape(1) != p) {
-      throw py::value_error(fmt::format("estimator '{}': covariance of shape {}, expected ({}, {})",
-                                        name_, shape_text(cov), p, p));
-    }
-    for (py::ssize_t i = 0; i < p; ++i) {
-      estimate_.x[i] = x.at(i);
-      for (py::ssize_t k = 0; k < p; ++k) estimate_.bias_covariance(i, k) = cov.at(i, k);
-    }
-    estimate_.summary.status =
-        estimate_.x.allFinite() ? est::Status::converged : est::Status::singular;
-    estimate_.summary.iterations = 1;
-  }
-
-  Callable fn_;
-  std::string name_;
-  Eigen::Index biases_;
-  std::unique_ptr<ReportColumns> columns_;  // freed with the GIL held
-  est::RegistrationEstimate estimate_;
-};
-
-class PythonEstimator final
-    : public est::EstimatorForms<est::PaperModelForms, est::GeneralModelForms> {
- public:
-  PythonEstimator(py::object fn, std::string name, std::shared_ptr<RunState> run)
-      : fn_(std::move(fn), std::move(run)), name_(std::move(name)) {}
-  est::BiasEstimate estimate(std::span<const est::Observation> rows,
-                             const est::SensorNoise& noise) const override {
-    PythonRecursive r(fn_, static_cast<int>(rows.size()));
-    est::BiasEstimate e;
-    for (const est::Observation& o : rows) e = r.update(o);
-    (void)noise;
-    return e;
-  }
-  std::unique_ptr<est::RecursiveEstimator> recursive(const est::SensorNoise&,
-                                                     int steps) const override {
-    return std::make_unique<PythonRecursive>(fn_, steps);
-  }
-  est::RegistrationEstimate estimate_general(
-      const model::RegistrationSetup& setup,
-      std::span<const model::Report> reports) const override {
-    PythonRunner r(fn_, name_, setup);
-    r.reset();
-    return r.update(reports);
-  }
-  std::unique_ptr<est::RegistrationRunner> runner(const model::RegistrationSetup& setup,
-                                                  std::size_t) const override {
-    return std::make_unique<PythonRunner>(fn_, name_, setup);
-  }
-
- private:
-  Callable fn_;
-  std::string name_;
-};
-
-std::unique_ptr<est::ConfiguredEstimator> no_configure(est::OptionReader&) { return nullptr; }
-const est::EstimatorEntry kPythonEntry{"python", "an estimator written in Python", {},
-                                       no_configure, PythonEstimator::kModels};
-
-// The user estimators beside the config's, named apart from them; on the
-// paired reports in the paper form.
-void add_user_estimators(const py::dict& estimators, app::GeneralConfig& config,
-                         const std::shared_ptr<RunState>& run) {
-  std::vector<app::GeneralEstimatorSpec>& specs = config.estimators;
-  for (const auto& [key, fn] : estimators) {
-    if (!PyCallable_Check(fn.ptr())) throw py::type_error("estimators: values must be callables");
-    const std::string name = py::str(key);
-    if (!app::valid_name(name)) {  // before the run, not when its outputs are written
-      throw py::value_error(fmt::format("estimators: '{}': {}", app::CsvLines::printable(name),
-                                        app::kNameRule));
-    }
-    for (const app::GeneralEstimatorSpec& spec : specs) {
-      if (spec.name() == name) {
-        throw py::value_error(
-            fmt::format("estimators: '{}' is already an estimator of the config", name));
-      }
-    }
-    app::GeneralEstimatorSpec spec;
-    spec.estimator = {
-        name, &kPythonEntry,
-        std::make_shared<PythonEstimator>(py::reinterpret_borrow<py::object>(fn), name, run)};
-    spec.paired = config.step_moments;
-    specs.push_back(std::move(spec));
-  }
-}
-
 // Runs `monte_carlo(options)` with the GIL released, Ctrl-C caught and the
 // stop flag given to the trials; then raises a user estimator's error, with
 // its traceback, or KeyboardInterrupt.
 template <class Results, class F>
-Results run_stoppable(std::optional<int> threads, RunState& run, F&& monte_carlo) {
+Results run_stoppable(RunState& run, app::TrialObserver* observer, F&& monte_carlo) {
   app::RunOptions options;
-  if (threads && (*threads < 1 || *threads > 1024)) throw py::value_error("threads: 1 to 1024");
-  options.threads = threads.value_or(0);
+  options.threads = run.threads;
   options.stop = &run.stop;
+  options.observer = observer;
   struct Stopped {};
   options.on_progress = [&run](long, long) {  // between blocks: end the run, not just the trials
     if (run.stop.load() != 0) throw Stopped{};
@@ -422,56 +185,186 @@ py::dict general_results(const app::GeneralConfig& config,
   return summary;
 }
 
-// DESIGN 8.  The base run of the config: a [sweep] runs in the command only.
-py::dict run_config(app::GeneralConfig c, std::optional<long> trials, std::optional<int> threads,
-                    std::optional<std::uint64_t> seed, const py::dict& estimators,
-                    const std::optional<std::string>& out) {
-  if (trials) c.trials = *trials;
-  if (seed) c.seed = *seed;
-  // Refused as the command refuses them, before any work: what memory cannot
-  // hold, and an `out` the command would not replace.
+// Every trial's estimates, kept by trial index as the threads make them
+// (each point written once, by one thread): the same arrays for any thread
+// count.  Per scenario and estimator: the estimates (T x E x P), the NEES and
+// status codes (T x E) and the covariance of the last evaluation (T x P x P).
+class TrialStore final : public app::TrialObserver {
+ public:
+  explicit TrialStore(const app::GeneralConfig& c)
+      : trials_(static_cast<std::size_t>(c.trials)),
+        evaluations_(static_cast<std::size_t>(c.evaluations())),
+        estimators_(c.estimators.size()) {
+    for (std::size_t s = 0; s < c.scenarios.size(); ++s) {
+      const auto p = static_cast<std::size_t>(model::ParameterLayout(c.truth(s)).bias_count());
+      for (std::size_t e = 0; e < estimators_; ++e) {
+        Kept k;
+        k.biases = p;
+        k.estimate.assign(trials_ * evaluations_ * p, kNone);
+        k.covariance.assign(trials_ * p * p, kNone);
+        k.nees.assign(trials_ * evaluations_, kNone);
+        k.status.assign(trials_ * evaluations_, 0);
+        kept_.push_back(std::move(k));
+      }
+    }
+  }
+  /// Bytes the arrays of `c` take, for refusing what memory cannot hold.
+  static double bytes(const app::GeneralConfig& c) {
+    double total = 0.0;
+    for (std::size_t s = 0; s < c.scenarios.size(); ++s) {
+      const double p = model::ParameterLayout(c.truth(s)).bias_count();
+      total += static_cast<double>(c.estimators.size()) * static_cast<double>(c.trials) *
+               (static_cast<double>(c.evaluations()) * (8.0 * p + 9.0) + 8.0 * p * p);
+    }
+    return total;
+  }
+  void estimated(const app::TrialPoint& at, const Eigen::Ref<const Eigen::VectorXd>& x,
+                 const Eigen::Ref<const Eigen::MatrixXd>& covariance, est::Status status,
+                 double nees) override {
+    Kept& k = kept_[at.scenario * estimators_ + static_cast<std::size_t>(at.estimator)];
+    const std::size_t p = k.biases, trial = static_cast<std::size_t>(at.trial);
+    const std::size_t point = trial * evaluations_ + static_cast<std::size_t>(at.evaluation);
+    for (std::size_t i = 0; i < p && i < static_cast<std::size_t>(x.size()); ++i) {
+      k.estimate[point * p + i] = x[static_cast<Eigen::Index>(i)];
+    }
+    k.nees[point] = nees;
+    k.status[point] = static_cast<std::uint8_t>(status);
+    const bool shaped = static_cast<std::size_t>(covariance.rows()) == p &&
+                        static_cast<std::size_t>(covariance.cols()) == p;
+    if (static_cast<std::size_t>(at.evaluation) + 1 == evaluations_ && shaped) {
+      for (std::size_t i = 0; i < p; ++i) {
+        for (std::size_t j = 0; j < p; ++j) {
+          k.covariance[(trial * p + i) * p + j] =
+              covariance(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j));
+        }
+      }
+    }
+  }
+  /// Scenario s's estimator e as arrays: 'estimate' (T, E, P), 'covariance'
+  /// (T, P, P), 'nees' (T, E), 'status' (T, E) and 'final_status' (T,).
+  py::dict arrays(std::size_t s, std::size_t e) const {
+    const Kept& k = kept_[s * estimators_ + e];
+    const auto t = static_cast<py::ssize_t>(trials_), n = static_cast<py::ssize_t>(evaluations_),
+               p = static_cast<py::ssize_t>(k.biases);
+    py::list names;
+    for (std::uint8_t code : k.status) {
+      names.append(std::string(est::to_string(static_cast<est::Status>(code))));
+    }
+    const py::object status = py::module_::import("numpy").attr("array")(names).attr("reshape")(t, n);
+    py::dict d;
+    d["estimate"] = Array({t, n, p}, k.estimate.data());
+    d["covariance"] = Array({t, p, p}, k.covariance.data());
+    d["nees"] = Array({t, n}, k.nees.data());
+    d["status"] = status;
+    d["final_status"] = status.attr("take")(-1, py::arg("axis") = 1);
+    return d;
+  }
+
+ private:
+  struct Kept {
+    std::size_t biases = 0;
+    std::vector<double> estimate, covariance, nees;
+    std::vector<std::uint8_t> status;
+  };
+  std::size_t trials_, evaluations_, estimators_;
+  std::vector<Kept> kept_;
+};
+
+// The output folder, staged and exchanged in one step as the command writes DIR.
+void write_out(const fs::path& target, const app::GeneralConfig& c,
+               const std::vector<app::GeneralScenarioResult>& results) {
+  std::unique_ptr<app::FileLock> lock;  // one writer of DIR at a time, as the command
+  try {
+    lock = std::make_unique<app::FileLock>(
+        target.parent_path() / fmt::format(".{}.lock", target.filename().string()), "out",
+        fmt::format("another biasreg run is writing '{}'", target.string()));
+  } catch (const app::InputError& e) {
+    throw py::value_error(python_message(e, "run"));
+  }
+  app::StagedDirectory staged(target);
+  if (c.step_moments) {
+    app::write_run(staged.path(), c, results, 0.0);
+  } else {
+    app::write_general_run(staged.path(), c, results, 0.0);
+  }
+  staged.commit();
+}
+
+// What run() was asked besides the config.
+struct RunRequest {
+  std::optional<int> threads;
+  const py::dict& estimators;
+  std::optional<std::string> out;
+  bool return_trials = false;
+};
+
+// Refused as the command refuses them, before any work: what memory cannot
+// hold, and an `out` the command would not replace.  The out folder's path.
+fs::path check_run(const app::GeneralConfig& c, const RunRequest& request) {
   fs::path target;
   try {
     app::check_memory({c});
-    if (out) {
-      target = app::checked_out_dir(*out, false);
-      if (!c.path.empty()) app::check_outside(target, *out, c.path, "the config");
+    if (request.out) {
+      target = app::checked_out_dir(*request.out, false);
+      if (!c.path.empty()) app::check_outside(target, *request.out, c.path, "the config");
     }
   } catch (const app::InputError& e) {
-    throw py::value_error(e.what());
+    throw py::value_error(python_message(e, "run"));
   }
+  const double memory = static_cast<double>(::sysconf(_SC_PHYS_PAGES)) *
+                        static_cast<double>(::sysconf(_SC_PAGESIZE));
+  if (request.return_trials && memory > 0.0 && TrialStore::bytes(c) > 0.5 * memory) {
+    throw py::value_error(fmt::format(
+        "run(): argument 'return_trials': the trials' arrays need about {:.1f} GB, more than "
+        "half of this machine's {:.1f} GB: fewer trials or a longer report period",
+        TrialStore::bytes(c) / 1e9, memory / 1e9));
+  }
+  return target;
+}
+
+// DESIGN 8.  The base run of the config: a [sweep] runs in the command only.
+py::dict run_config(app::GeneralConfig c, const RunRequest& request) {
   const auto run = std::make_shared<RunState>();
-  add_user_estimators(estimators, c, run);
+  add_user_estimators(request.estimators, c, run);
+  // Python estimators hold the GIL while they run: more threads only wait for it.
+  run.get()->threads = request.threads.value_or(request.estimators.empty() ? 0 : 1);
+  const fs::path target = check_run(c, request);
+  std::unique_ptr<TrialStore> store;
+  if (request.return_trials) store = std::make_unique<TrialStore>(c);
   const auto results = run_stoppable<std::vector<app::GeneralScenarioResult>>(
-      threads, *run,
+      *run, store.get(),
       [&](const app::RunOptions& options) { return app::run_general_monte_carlo(c, options); });
-  if (out) {  // staged and exchanged in one step, as the command writes DIR
-    std::unique_ptr<app::FileLock> lock;  // one writer of DIR at a time, as the command
-    try {
-      lock = std::make_unique<app::FileLock>(
-          target.parent_path() / fmt::format(".{}.lock", target.filename().string()), "out",
-          fmt::format("another biasreg run is writing '{}'", target.string()));
-    } catch (const app::InputError& e) {
-      throw py::value_error(e.what());
+  if (request.out) write_out(target, c, results);
+  py::dict summary = c.step_moments ? paper_results(c, results) : general_results(c, results);
+  if (store) {
+    const py::list scenarios = as_list(summary["scenarios"]);
+    for (std::size_t s = 0; s < results.size(); ++s) {
+      py::dict estimators = py::reinterpret_borrow<py::dict>(scenarios[s])["estimators"];
+      for (std::size_t e = 0; e < results[s].estimators.size(); ++e) {
+        py::dict d = estimators[py::str(results[s].estimators[e].name)];
+        d["trials"] = store->arrays(s, e);
+      }
     }
-    app::StagedDirectory staged(target);
-    if (c.step_moments) {
-      app::write_run(staged.path(), c, results, 0.0);
-    } else {
-      app::write_general_run(staged.path(), c, results, 0.0);
-    }
-    staged.commit();
   }
-  return c.step_moments ? paper_results(c, results) : general_results(c, results);
+  return summary;
 }
 
 }  // namespace
 
 py::dict run(const py::object& config, std::optional<long> trials, std::optional<int> threads,
              std::optional<std::uint64_t> seed, const py::dict& estimators,
-             const std::optional<std::string>& out) {
-  if (trials && (*trials < 1 || *trials > 1000000000)) throw py::value_error("trials: 1 to 1e9");
-  return run_config(load(config), trials, threads, seed, estimators, out);
+             const std::optional<std::string>& out, bool return_trials) {
+  if (trials && (*trials < 1 || *trials > 1000000000)) {
+    throw py::value_error(fmt::format("run(): argument 'trials' must be 1 to 1e9, found {}", *trials));
+  }
+  if (threads && (*threads < 1 || *threads > 1024)) {
+    throw py::value_error(
+        fmt::format("run(): argument 'threads' must be 1 to 1024, found {}", *threads));
+  }
+  app::GeneralConfig c = load(config);
+  if (trials) c.trials = *trials;
+  if (seed) c.seed = *seed;
+  return run_config(std::move(c), {threads, estimators, out, return_trials});
 }
 
 }  // namespace biasreg::python

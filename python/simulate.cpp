@@ -139,11 +139,12 @@ py::dict bound_general(const app::GeneralConfig& c) {
 }  // namespace
 
 // Every function dispatches on the form of its config (DESIGN 8).
-py::dict simulate(const py::object& config, long scenario, long trial) {
-  if (trial < 0) throw py::value_error(fmt::format("trial {}: must be >= 0", trial));
+py::dict simulate(const py::object& config, const py::object& scenario, long trial) {
+  if (trial < 0) {
+    throw py::value_error(fmt::format("simulate(): argument 'trial' must be >= 0, found {}", trial));
+  }
   const app::GeneralConfig c = load(config);
-  check_scenario(scenario, c.scenarios.size());
-  const auto index = static_cast<std::size_t>(scenario);
+  const std::size_t index = scenario_index(scenario, c);
   return c.step_moments ? simulate_paper(c, index, trial) : simulate_general(c, index, trial);
 }
 

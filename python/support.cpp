@@ -2,10 +2,14 @@
 
 #include <fmt/format.h>
 
+#include <fmt/ranges.h>
+
+#include <algorithm>
 #include <filesystem>
 
 #include "app/config/run_config.hpp"
 #include "app/config/toml_reader.hpp"
+#include "app/io/csv_lines.hpp"
 
 namespace biasreg::python {
 namespace {
@@ -101,11 +105,27 @@ Document config_document(const py::object& config, const char* name) {
   throw py::type_error("config: expected a path, TOML text or a dict");
 }
 
-void check_scenario(long scenario, std::size_t scenarios) {
-  if (scenario < 0 || static_cast<std::size_t>(scenario) >= scenarios) {
-    throw py::value_error(fmt::format("scenario {}: the config has {} scenario(s), 0 to {}",
-                                      scenario, scenarios, scenarios - 1));
+std::size_t scenario_index(const py::object& scenario, const app::GeneralConfig& config) {
+  const std::size_t count = config.scenarios.size();
+  if (py::isinstance<py::str>(scenario)) {
+    const auto name = py::cast<std::string>(scenario);
+    std::vector<std::string> names;
+    for (std::size_t i = 0; i < count; ++i) {
+      if (config.scenarios[i].name == name) return i;
+      names.push_back(fmt::format("'{}'", config.scenarios[i].name));
+    }
+    throw py::value_error(fmt::format("scenario '{}': not a scenario of the config (its scenarios: {})",
+                                      app::CsvLines::printable(name), fmt::join(names, ", ")));
   }
+  if (!py::isinstance<py::int_>(scenario) || py::isinstance<py::bool_>(scenario)) {
+    throw py::type_error("scenario: expected a scenario's name (str) or its index (int)");
+  }
+  const auto index = py::cast<long>(scenario);
+  if (index < 0 || static_cast<std::size_t>(index) >= count) {
+    throw py::value_error(fmt::format("scenario {}: the config has {} scenario(s), 0 to {}", index,
+                                      count, count - 1));
+  }
+  return static_cast<std::size_t>(index);
 }
 
 app::GeneralConfig load(const py::object& config) {
@@ -162,6 +182,81 @@ py::list parameter_names(const model::RegistrationSetup& setup) {
                                 std::string(setup.bias_name(b.kind))));
   }
   return names;
+}
+
+namespace {
+
+// A row of the paper form's arrays: the observation CSV's column as the argument.
+std::string paper_cell(const std::string& field, long row) {
+  if (field == "gps_x_m") return fmt::format("gps_xy[{}, 0]", row);
+  if (field == "gps_y_m") return fmt::format("gps_xy[{}, 1]", row);
+  return fmt::format("{}[{}]", field, row);
+}
+
+// A flag as its keyword argument: `--set solver` as 'solver', `--max-iter` as 'max_iter'.
+std::string argument_of(std::string flag) {
+  if (flag.starts_with("--set ")) return flag.substr(6);
+  while (flag.starts_with("-")) flag.erase(0, 1);
+  std::replace(flag.begin(), flag.end(), '-', '_');
+  return flag;
+}
+
+}  // namespace
+
+std::string python_message(const app::InputError& e, const char* function) {
+  if (e.file() == "command line") {
+    if (e.field().empty()) return fmt::format("{}(): {}", function, e.message());
+    return fmt::format("{}(): argument '{}': {}", function, argument_of(e.field()), e.message());
+  }
+  if (e.file() != "arrays") return e.what();
+  const bool paper = std::string_view(function) == "estimate";
+  if (e.line() >= 2 && !e.field().empty()) {  // row k is line k + 2
+    const long row = e.line() - 2;
+    return fmt::format("{}(): {}: {}", function,
+                       paper ? paper_cell(e.field(), row)
+                             : fmt::format("reports['{}'][{}]", e.field(), row),
+                       e.message());
+  }
+  return fmt::format("{}(): {}: {}", function, paper ? "arrays" : "reports", e.message());
+}
+
+py::dict sensors_dict(const model::RegistrationSetup& setup) {
+  py::list radars, references;
+  for (const model::RadarSetup& r : setup.radars) {
+    py::list estimated;
+    py::dict known;
+    for (int i = 0; i < model::kBiasKinds; ++i) {
+      const auto kind = static_cast<model::BiasKind>(i);
+      const std::string name(setup.bias_name(kind));
+      if (r.estimated[static_cast<std::size_t>(i)]) {
+        estimated.append(name);
+      } else {
+        known[py::str(name)] = r.biases[i];
+      }
+    }
+    py::dict d;
+    d["name"] = r.name;
+    d["site_m"] = Array(2, r.site_m.data());
+    d["sigma_range_m"] = r.sigma_range_m;
+    d["sigma_bearing_rad"] = r.sigma_bearing_rad;
+    if (setup.world.earth) d["sigma_altitude_m"] = r.sigma_altitude_m;
+    d["estimated"] = estimated;
+    d["known_biases"] = known;
+    radars.append(d);
+  }
+  for (const model::ReferenceSetup& r : setup.references) {
+    py::dict d;
+    d["name"] = r.name;
+    d["sigma_m"] = r.sigma_m;
+    if (setup.world.earth) d["sigma_height_m"] = r.sigma_height_m;
+    references.append(d);
+  }
+  py::dict out;
+  out["radars"] = radars;
+  out["references"] = references;
+  out["parameters"] = parameter_names(setup);
+  out["earth"] = setup.world.earth;
+  return out;
 }
 
 }  // namespace biasreg::python

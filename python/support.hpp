@@ -42,7 +42,8 @@ struct Document {
 Document config_document(const py::object& config, const char* name);
 /// A run config of either form, loaded (bad input as ValueError).
 app::GeneralConfig load(const py::object& config);
-void check_scenario(long scenario, std::size_t scenarios);
+/// A scenario chosen by index or by name (a bad one: ValueError listing the names).
+std::size_t scenario_index(const py::object& scenario, const app::GeneralConfig& config);
 
 /// `values` as an array of shape (n) or (n, width), or a ValueError naming it.
 Array column(const py::object& values, const char* name, py::ssize_t n, py::ssize_t width = 1);
@@ -53,15 +54,28 @@ std::vector<app::OptionText> option_text(const py::kwargs& options);
 /// A JSON document as Python objects.
 py::object json(const std::string& text);
 
-/// Runs `f`, turning the command's bad-input errors into ValueError.
+/// The command's bad-input message in the terms of `function`'s arguments:
+/// a flag (`--set solver`, `--trials`) as "function(): argument 'solver'",
+/// a row of the arrays as "function(): reports['range_m'][k]" (or the paper
+/// form's "range_m[k]", "gps_xy[k, 0]"); a config's message as it is.
+std::string python_message(const app::InputError& e, const char* function);
+
+/// Runs `f`, turning the command's bad-input errors into ValueError in the
+/// terms of `function`'s arguments.
 template <class F>
-auto checked(F&& f) {
+auto checked(const char* function, F&& f) {
   try {
     return f();
   } catch (const app::InputError& e) {
-    throw py::value_error(e.what());
+    throw py::value_error(python_message(e, function));
   }
 }
+
+/// What an estimator knows of the sensors, for a user estimator:
+/// {'radars': [{'name', 'site_m' (2), 'sigma_range_m', 'sigma_bearing_rad',
+/// 'estimated' [bias names], 'known_biases' {name: value}}], 'references':
+/// [{'name', 'sigma_m'}], 'parameters' [(radar, bias)], 'earth' (bool)}.
+py::dict sensors_dict(const model::RegistrationSetup& setup);
 
 /// The estimated biases as errors.csv names them, (radar, parameter), in the
 /// order of x (model::ParameterLayout).

@@ -50,7 +50,7 @@ def test_estimate_options_and_bad_input():
     t, r, b, g = sample()
     r = r.copy()
     r[3] = np.nan
-    with pytest.raises(ValueError, match=r"arrays:5: field 'range_m'"):
+    with pytest.raises(ValueError, match=r"^estimate\(\): range_m\[3\]: "):
         biasreg.estimate(t, r, b, g)
     with pytest.raises(ValueError, match="gps_xy"):
         biasreg.estimate(t, r, b, g[:, 0])
@@ -110,7 +110,7 @@ def test_arrays_are_read_in_memory(tmp_path, monkeypatch):
     assert [p["estimate"] for p in mine["parameters"]] == \
         [p["estimate"] for p in theirs["parameters"]]
     bad = dict(reports, sensor=["radar"] * 3 + ["nobody"] + reports["sensor"][4:])
-    with pytest.raises(ValueError, match=r"arrays:5: field 'sensor': unknown sensor 'nobody'"):
+    with pytest.raises(ValueError, match=r"^estimate_reports\(\): reports\['sensor'\]\[3\]: unknown sensor 'nobody'"):
         biasreg.estimate_reports(bad, sensors)
 
 
@@ -778,7 +778,7 @@ def test_names_and_numbers_are_checked_before_the_run(tmp_path):
     bad = dict(reports)
     bad["target"] = ["cv"] * (len(bad["target"]) - 1) + ["cv,x"]
     row = len(bad["target"]) - 1
-    with pytest.raises(ValueError, match=rf"arrays:{row + 2}: field 'target': unknown target 'cv,x'"):
+    with pytest.raises(ValueError, match=rf"reports\['target'\]\[{row}\]: unknown target 'cv,x'"):
         biasreg.estimate_reports(bad, sensors)
     with open(QUICK, "rb") as f:
         quick = tomllib.load(f)
@@ -828,7 +828,7 @@ def test_earth_simulate_gives_the_earths_columns_and_estimate_reports_reads_them
     # The plane's columns for earth sensors are refused, as the CSV's header is.
     plane = {k: s[k] for k in ("time_s", "sensor", "target", "range_m")}
     plane["bearing_rad"] = np.radians(s["azimuth_deg"])
-    with pytest.raises(ValueError, match=r"arrays:1: field 'header': expected the columns of "
+    with pytest.raises(ValueError, match=r"estimate_reports\(\): reports: expected the columns of "
                                          r"'time_s,sensor,target,range_m,azimuth_deg"):
         biasreg.estimate_reports(plane, str(sensors / "sensors.toml"))
 
