@@ -24,8 +24,12 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 CONFIG = os.path.join(HERE, "..", "configs", "paper.toml")
 
 
-def polar_average(time_s, range_m, bearing_rad, gps_xy, s_r=1.0, s_th=0.01, s_g=10.0):
-    """The first n steps -> (bias, covariance), the paper's noise assumed."""
+def polar_average(time_s, range_m, bearing_rad, gps_xy, sensors):
+    """The first n steps -> (bias, covariance), with the config's noise
+    (`sensors`: biasreg gives it to an estimator that takes it)."""
+    s_r = sensors["radars"][0]["sigma_range_m"]
+    s_th = sensors["radars"][0]["sigma_bearing_rad"]
+    s_g = sensors["references"][0]["sigma_m"]
     r_g = np.hypot(gps_xy[:, 0], gps_xy[:, 1])
     th_g = np.arctan2(gps_xy[:, 1], gps_xy[:, 0])
     w_r = np.full_like(r_g, 1.0 / (s_r**2 + s_g**2))

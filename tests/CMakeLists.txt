@@ -100,4 +100,10 @@ if(BIASREG_BUILD_PYTHON)
                    --trials 20 --out ${CMAKE_CURRENT_BINARY_DIR}/own_estimator.png)
   set_tests_properties(Python.OwnEstimatorExample PROPERTIES TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+  # examples/notebook.py, headless (matplotlib's Agg), its figure in the build tree.
+  add_test(NAME Python.NotebookExample
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/examples/notebook.py
+                   ${CMAKE_CURRENT_BINARY_DIR}/notebook/notebook.png)
+  set_tests_properties(Python.NotebookExample PROPERTIES TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
 endif()
