@@ -6,7 +6,7 @@ biasreg_packages_build=(cmake make g++ libeigen3-dev libfmt-dev libgtest-dev lib
                         libtomlplusplus-dev libcli11-dev nlohmann-json3-dev librandom123-dev
                         pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
                         libopenmpi-dev openmpi-bin libboost-dev libgeographiclib-dev libpcap-dev
-                        libsleef-dev)
+                        libsleef-dev python3-venv python3-setuptools python3-wheel python3-pip)
 biasreg_packages_plots=(python3 python3-matplotlib python3-numpy)
 biasreg_packages_peer=(python3 python3-numpy python3-scipy time)
 biasreg_packages_fuzz=(clang libclang-rt-14-dev libomp-14-dev)

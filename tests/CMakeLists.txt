@@ -100,6 +100,16 @@ if(BIASREG_BUILD_PYTHON)
                    --trials 20 --out ${CMAKE_CURRENT_BINARY_DIR}/own_estimator.png)
   set_tests_properties(Python.OwnEstimatorExample PROPERTIES TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+  # pip install of a clean copy into a fresh venv, offline (a full Release
+  # build of the module: minutes; `ctest -LE package` leaves it out).  Not
+  # in the sanitizer build, which would only repeat it.
+  if(NOT BIASREG_SANITIZE)
+    add_test(NAME Package.PipInstallsTheModuleOffline
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/pip_install_test.sh ${PROJECT_SOURCE_DIR}
+                     ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/pip_install)
+    set_tests_properties(Package.PipInstallsTheModuleOffline PROPERTIES
+                         LABELS package SKIP_RETURN_CODE 77 TIMEOUT 1200)
+  endif()
   # examples/notebook.py, headless (matplotlib's Agg), its figure in the build tree.
   add_test(NAME Python.NotebookExample
            COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/examples/notebook.py
