@@ -4,6 +4,7 @@
 
 #include <array>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -191,8 +192,12 @@ class PythonRecursive final : public est::RecursiveEstimator {
     rows_.reserve(static_cast<std::size_t>(steps));
     py::gil_scoped_acquire gil;
     state_ = std::make_unique<PythonState>();
-    state_->sensors = paper_sensors(noise);
-    if (fn_.form() == Form::stateful) state_->instance = fn_.instance();
+    try {  // made in the trial threads: an error stops the run, as in update
+      state_->sensors = paper_sensors(noise);
+      if (fn_.form() == Form::stateful) state_->instance = fn_.instance();
+    } catch (...) {
+      fn_.run().keep_failure();
+    }
   }
   PythonRecursive(const PythonRecursive&) = delete;
   PythonRecursive& operator=(const PythonRecursive&) = delete;
@@ -259,9 +264,13 @@ class PythonRunner final : public est::RegistrationRunner {
       : fn_(fn), name_(std::move(name)), biases_(model::ParameterLayout(setup).bias_count()) {
     py::gil_scoped_acquire gil;
     state_ = std::make_unique<PythonState>();
-    state_->columns = std::make_unique<ReportColumns>(setup);
-    state_->sensors = sensors_dict(setup);
-    if (fn_.form() == Form::stateful) state_->instance = fn_.instance();
+    try {  // as in PythonRecursive
+      state_->columns = std::make_unique<ReportColumns>(setup);
+      state_->sensors = sensors_dict(setup);
+      if (fn_.form() == Form::stateful) state_->instance = fn_.instance();
+    } catch (...) {
+      fn_.run().keep_failure();
+    }
     estimate_.x.resize(biases_);
     estimate_.bias_covariance.resize(biases_, biases_);
   }
@@ -292,6 +301,7 @@ class PythonRunner final : public est::RegistrationRunner {
 
  private:
   void call(std::span<const model::Report> reports) {
+    if (!state_->columns) throw std::runtime_error("the estimator was not made");  // kept before
     const ReportColumns& columns = *state_->columns;
     py::object answer;
     if (fn_.form() == Form::stateful) {  // each report once: those since the last evaluation

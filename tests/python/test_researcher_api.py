@@ -301,3 +301,30 @@ def test_version_is_the_projects():
     cmake = open(os.path.join(SOURCE, "CMakeLists.txt")).read()
     version = re.search(r"project\(biasreg VERSION ([0-9.]+)", cmake).group(1)
     assert biasreg.__version__ == version
+
+
+def test_a_stateful_instance_in_two_threads_scores_as_its_class_in_one():
+    one = biasreg.run(QUICK, trials=20, threads=1, estimators={"r": RecursiveMean})
+    instance = RecursiveMean()
+    two = biasreg.run(QUICK, trials=20, threads=2, estimators={"r": instance})
+    assert not hasattr(instance, "information")  # each thread had a copy of its own
+    for a, b in zip(one["scenarios"], two["scenarios"]):
+        assert a["estimators"]["r"]["rmse"].tobytes() == b["estimators"]["r"]["rmse"].tobytes()
+
+
+def test_a_stateful_estimators_errors_reach_the_caller():
+    class NeedsArgument(RecursiveMean):
+        def __init__(self, x):
+            pass
+
+    class BadReset(RecursiveMean):
+        def reset(self, sensors):
+            raise RuntimeError("reset failed")
+
+    for threads in (1, 2):
+        with pytest.raises(TypeError, match="missing 1 required positional argument"):
+            biasreg.run(QUICK, trials=4, threads=threads, estimators={"bad": NeedsArgument})
+        with pytest.raises(RuntimeError, match="reset failed"):
+            biasreg.run(GENERAL, trials=2, threads=threads, estimators={"bad": BadReset})
+    with pytest.raises(TypeError, match=r"^run\(\): argument 'estimators': 'bad' is neither"):
+        biasreg.run(QUICK, trials=2, estimators={"bad": 3})
