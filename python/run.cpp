@@ -2,6 +2,7 @@
 // in Python scored on the same trials; Ctrl-C and a user estimator's
 // exception stop it.
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <csignal>
@@ -10,8 +11,6 @@
 #include <memory>
 #include <mutex>
 #include <optional>
-
-#include <unistd.h>
 
 #include "app/io/file_lock.hpp"
 #include "app/io/run_output.hpp"
@@ -250,7 +249,8 @@ class TrialStore final : public app::TrialObserver {
     for (std::uint8_t code : k.status) {
       names.append(std::string(est::to_string(static_cast<est::Status>(code))));
     }
-    const py::object status = py::module_::import("numpy").attr("array")(names).attr("reshape")(t, n);
+    const py::object status =
+        py::module_::import("numpy").attr("array")(names).attr("reshape")(t, n);
     py::dict d;
     d["estimate"] = Array({t, n, p}, k.estimate.data());
     d["covariance"] = Array({t, p, p}, k.covariance.data());
@@ -311,8 +311,8 @@ fs::path check_run(const app::GeneralConfig& c, const RunRequest& request) {
   } catch (const app::InputError& e) {
     throw py::value_error(python_message(e, "run"));
   }
-  const double memory = static_cast<double>(::sysconf(_SC_PHYS_PAGES)) *
-                        static_cast<double>(::sysconf(_SC_PAGESIZE));
+  const double memory =
+      static_cast<double>(::sysconf(_SC_PHYS_PAGES)) * static_cast<double>(::sysconf(_SC_PAGESIZE));
   if (request.return_trials && memory > 0.0 && TrialStore::bytes(c) > 0.5 * memory) {
     throw py::value_error(fmt::format(
         "run(): argument 'return_trials': the trials' arrays need about {:.1f} GB, more than "
@@ -355,7 +355,8 @@ py::dict run(const py::object& config, std::optional<long> trials, std::optional
              std::optional<std::uint64_t> seed, const py::dict& estimators,
              const std::optional<std::string>& out, bool return_trials) {
   if (trials && (*trials < 1 || *trials > 1000000000)) {
-    throw py::value_error(fmt::format("run(): argument 'trials' must be 1 to 1e9, found {}", *trials));
+    throw py::value_error(
+        fmt::format("run(): argument 'trials' must be 1 to 1e9, found {}", *trials));
   }
   if (threads && (*threads < 1 || *threads > 1024)) {
     throw py::value_error(

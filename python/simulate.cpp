@@ -141,7 +141,8 @@ py::dict bound_general(const app::GeneralConfig& c) {
 // Every function dispatches on the form of its config (DESIGN 8).
 py::dict simulate(const py::object& config, const py::object& scenario, long trial) {
   if (trial < 0) {
-    throw py::value_error(fmt::format("simulate(): argument 'trial' must be >= 0, found {}", trial));
+    throw py::value_error(
+        fmt::format("simulate(): argument 'trial' must be >= 0, found {}", trial));
   }
   const app::GeneralConfig c = load(config);
   const std::size_t index = scenario_index(scenario, c);

@@ -1,7 +1,6 @@
 #include "python/support.hpp"
 
 #include <fmt/format.h>
-
 #include <fmt/ranges.h>
 
 #include <algorithm>
@@ -114,8 +113,9 @@ std::size_t scenario_index(const py::object& scenario, const app::GeneralConfig&
       if (config.scenarios[i].name == name) return i;
       names.push_back(fmt::format("'{}'", config.scenarios[i].name));
     }
-    throw py::value_error(fmt::format("scenario '{}': not a scenario of the config (its scenarios: {})",
-                                      app::CsvLines::printable(name), fmt::join(names, ", ")));
+    throw py::value_error(
+        fmt::format("scenario '{}': not a scenario of the config (its scenarios: {})",
+                    app::CsvLines::printable(name), fmt::join(names, ", ")));
   }
   if (!py::isinstance<py::int_>(scenario) || py::isinstance<py::bool_>(scenario)) {
     throw py::type_error("scenario: expected a scenario's name (str) or its index (int)");
@@ -212,10 +212,10 @@ std::string python_message(const app::InputError& e, const char* function) {
   const bool paper = std::string_view(function) == "estimate";
   if (e.line() >= 2 && !e.field().empty()) {  // row k is line k + 2
     const long row = e.line() - 2;
-    return fmt::format("{}(): {}: {}", function,
-                       paper ? paper_cell(e.field(), row)
-                             : fmt::format("reports['{}'][{}]", e.field(), row),
-                       e.message());
+    return fmt::format(
+        "{}(): {}: {}", function,
+        paper ? paper_cell(e.field(), row) : fmt::format("reports['{}'][{}]", e.field(), row),
+        e.message());
   }
   return fmt::format("{}(): {}: {}", function, paper ? "arrays" : "reports", e.message());
 }

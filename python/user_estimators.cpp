@@ -234,10 +234,10 @@ class PythonRecursive final : public est::RecursiveEstimator {
       answer = state_->instance.attr("estimate")();
     } else {
       const py::dict c = paper_columns(rows_);
-      answer = fn_.form() == Form::data_and_sensors
-                   ? fn_.get()(c["time_s"], c["range_m"], c["bearing_rad"], c["gps_xy"],
-                               state_->sensors)
-                   : fn_.get()(c["time_s"], c["range_m"], c["bearing_rad"], c["gps_xy"]);
+      answer =
+          fn_.form() == Form::data_and_sensors
+              ? fn_.get()(c["time_s"], c["range_m"], c["bearing_rad"], c["gps_xy"], state_->sensors)
+              : fn_.get()(c["time_s"], c["range_m"], c["bearing_rad"], c["gps_xy"]);
     }
     const auto [bias, cov] = answer_of(answer, name_, 2);
     est::BiasEstimate e;
@@ -365,8 +365,8 @@ class PythonEstimator final
 };
 
 std::unique_ptr<est::ConfiguredEstimator> no_configure(est::OptionReader&) { return nullptr; }
-const est::EstimatorEntry kPythonEntry{"python", "an estimator written in Python", {},
-                                       no_configure, PythonEstimator::kModels};
+const est::EstimatorEntry kPythonEntry{
+    "python", "an estimator written in Python", {}, no_configure, PythonEstimator::kModels};
 
 }  // namespace
 
@@ -376,14 +376,14 @@ void add_user_estimators(const py::dict& estimators, app::GeneralConfig& config,
   for (const auto& [key, fn] : estimators) {
     const std::string name = py::str(key);
     if (!stateful_object(fn) && !PyCallable_Check(fn.ptr())) {
-      throw py::type_error(fmt::format(
-          "run(): argument 'estimators': '{}' is neither a function nor an object with "
-          "reset(sensors), update(reports) and estimate()",
-          app::CsvLines::printable(name)));
+      throw py::type_error(
+          fmt::format("run(): argument 'estimators': '{}' is neither a function nor an object with "
+                      "reset(sensors), update(reports) and estimate()",
+                      app::CsvLines::printable(name)));
     }
     if (!app::valid_name(name)) {  // before the run, not when its outputs are written
-      throw py::value_error(fmt::format("estimators: '{}': {}", app::CsvLines::printable(name),
-                                        app::kNameRule));
+      throw py::value_error(
+          fmt::format("estimators: '{}': {}", app::CsvLines::printable(name), app::kNameRule));
     }
     for (const app::GeneralEstimatorSpec& spec : specs) {
       if (spec.name() == name) {

@@ -183,7 +183,7 @@ bool run_paper_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpe
   assert(records.biases() == 2);  // paper_pairs: one radar, offsets only
   EvaluationRecord* out = &records.record(slot, e, 0);  // evaluation k at out[k]
   double* errors = records.errors(slot, e, 0).data();   // and its errors at 2 k
-  est::BiasEstimate last;  // kept for the observer only
+  est::BiasEstimate last;                               // kept for the observer only
   const auto record = [&](std::size_t k, const est::BiasEstimate& r) {
     if (!r.bias.allFinite()) non_finite(spec, r.status, where, static_cast<int>(k) + 1);
     const double range = r.bias[0] - w.beta[0];
