@@ -76,6 +76,7 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
                                        "lon_deg", "height_m"}
             : std::vector<const char*>{"range_m", "bearing_rad", "x_m", "y_m"};
   std::vector<std::optional<Array>> values;
+  values.reserve(keys.size());
   for (const char* key : keys) {
     values.push_back(reports.contains(key) ? std::optional(column(reports[key], key, n))
                                            : std::nullopt);

@@ -334,7 +334,7 @@ class PythonRunner final : public est::RegistrationRunner {
 class PythonEstimator final
     : public est::EstimatorForms<est::PaperModelForms, est::GeneralModelForms> {
  public:
-  PythonEstimator(Callable fn, std::string name) : fn_(std::move(fn)), name_(std::move(name)) {}
+  PythonEstimator(const Callable& fn, std::string name) : fn_(fn), name_(std::move(name)) {}
   est::BiasEstimate estimate(std::span<const est::Observation> rows,
                              const est::SensorNoise& noise) const override {
     PythonRecursive r(fn_, name_, noise, static_cast<int>(rows.size()));
