@@ -44,6 +44,18 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.highlight:
       use_pygments: true
+  # $...$ and $$...$$ (as GitHub reads them) left for KaTeX to typeset in the
+  # browser: docs/javascripts/math.js, with KaTeX from Debian's libjs-katex
+  # that scripts/docs_hooks.py publishes under assets/katex/ (nothing fetched).
+  - pymdownx.arithmatex:
+      generic: true
+
+extra_css:
+  - assets/katex/katex.min.css
+extra_javascript:
+  - assets/katex/katex.min.js
+  - assets/katex/contrib/auto-render.js
+  - javascripts/math.js
 
 plugins:
   - search

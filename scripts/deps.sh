@@ -13,7 +13,7 @@ biasreg_packages_fuzz=(clang libclang-rt-14-dev libomp-14-dev)
 biasreg_packages_tidy=(clang-tidy)
 # The test of report.html in a real browser (tests/report/browser_test.py).
 biasreg_packages_report=(chromium)
-biasreg_packages_docs=(doxygen mkdocs mkdocs-material python3-pymdownx mkdocstrings
+biasreg_packages_docs=(doxygen mkdocs mkdocs-material python3-pymdownx libjs-katex mkdocstrings
                        mkdocstrings-python-handlers black git)
 
 biasreg_install_deps() {

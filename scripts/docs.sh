@@ -3,8 +3,10 @@
 # build/docs/site/index.html): Doxygen's C++ reference from the headers' ///
 # comments into build/docs/cpp, then MkDocs over docs/ (mkdocs.yml,
 # scripts/docs_hooks.py), which publishes that reference under cpp/ and the
-# Python API from python/biasreg.pyi.  Offline: only Debian packages, installed
-# when missing.  Any warning fails: Doxygen's (docs/Doxyfile), a link or an
+# Python API from python/biasreg.pyi, and KaTeX (libjs-katex) under
+# assets/katex/ to typeset the pages' math.  Offline: only Debian packages,
+# installed when missing; nothing is fetched at build time or when a page is
+# viewed.  Any warning fails: Doxygen's (docs/Doxyfile), a link or an
 # anchor that does not resolve, in the site or in README.md and
 # CONTRIBUTING.md (mkdocs build --strict checks those too).
 set -euo pipefail

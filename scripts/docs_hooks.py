@@ -10,6 +10,10 @@ GitHub's heading anchors.  These hooks make the same links work in the site:
   that MkDocs checks it (a link to a file that is published nowhere is a
   warning, and `mkdocs build --strict` fails);
 - the Doxygen HTML in build/docs/cpp is published under cpp/;
+- KaTeX, from Debian's libjs-katex (/usr/share/javascript/katex), is
+  published under assets/katex/ (its script, its auto-render, its style sheet
+  and its fonts), so that the math of the pages is typeset with nothing
+  fetched (mkdocs.yml loads it, docs/javascripts/math.js runs it);
 - the Python stub python/biasreg.pyi is copied to build/docs/python-api/
   as biasreg.py, where mkdocstrings' static analysis finds it;
 - after the build, every link with an #anchor to a page of the site is
@@ -32,6 +36,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOCS = os.path.join(ROOT, "docs")
 BUILD = os.path.join(ROOT, "build", "docs")
 CPP_HTML = os.path.join(BUILD, "cpp")
+KATEX = "/usr/share/javascript/katex"
+# KaTeX's files the site needs (its style sheet loads fonts/ relative to it).
+KATEX_FILES = ["katex.min.js", "katex.min.css", "contrib/auto-render.js"]
 
 # Files of the repository, outside docs/, that the site publishes under repo/.
 REPO_PAGES = ["README.md", "CONTRIBUTING.md"]
@@ -92,6 +99,7 @@ def on_files(files, config):
     for folder in REPO_FILE_FOLDERS:
         for rel in _tracked(folder):
             files.append(_repo_file(posixpath.join("repo", rel), "", config))
+    _add_katex(files, config)
     if not os.path.isfile(os.path.join(CPP_HTML, "index.html")):
         log.warning("no Doxygen HTML in %s: run ./scripts/docs.sh", CPP_HTML)
     else:
@@ -101,6 +109,21 @@ def on_files(files, config):
                 files.append(File(rel.replace(os.sep, "/"), BUILD, config["site_dir"],
                                   config["use_directory_urls"]))
     return files
+
+
+def _add_katex(files, config):
+    fonts = os.path.join(KATEX, "fonts")
+    if not all(os.path.isfile(os.path.join(KATEX, n)) for n in KATEX_FILES) \
+            or not os.path.isdir(fonts):
+        log.warning("no KaTeX in %s: apt-get install libjs-katex (./scripts/docs.sh does)", KATEX)
+        return
+    names = KATEX_FILES + ["fonts/" + n for n in sorted(os.listdir(fonts))
+                           if os.path.isfile(os.path.join(fonts, n))]
+    for name in names:
+        f = File(posixpath.join("assets", "katex", name), config["docs_dir"],
+                 config["site_dir"], config["use_directory_urls"])
+        f.abs_src_path = os.path.join(KATEX, name)
+        files.append(f)
 
 
 def _source_dir(page):
