@@ -20,11 +20,15 @@ namespace {
 std::vector<est::Observation> observation_rows(const py::object& time_s, const py::object& range_m,
                                                const py::object& bearing_rad,
                                                const py::object& gps_xy) {
-  const Array t = py::cast<Array>(time_s);
-  if (t.ndim() != 1) throw py::value_error("time_s: expected a one-dimensional array");
+  const Array t = as_array(time_s, "estimate(): argument 'time_s'");
+  if (t.ndim() != 1) {
+    throw py::value_error(fmt::format(
+        "estimate(): argument 'time_s' must be one-dimensional, found {} dimension(s)", t.ndim()));
+  }
   const py::ssize_t n = t.shape(0);
-  const Array r = column(range_m, "range_m", n), b = column(bearing_rad, "bearing_rad", n);
-  const Array g = column(gps_xy, "gps_xy", n, 2);
+  const Array r = column(range_m, "estimate(): argument 'range_m'", n);
+  const Array b = column(bearing_rad, "estimate(): argument 'bearing_rad'", n);
+  const Array g = column(gps_xy, "estimate(): argument 'gps_xy'", n, 2);
   app::ObservationRows rows("arrays");
   for (py::ssize_t k = 0; k < n; ++k) {
     rows.add(k + 2, {t.at(k), r.at(k), b.at(k), g.at(k, 0), g.at(k, 1)});
@@ -78,8 +82,10 @@ py::object estimate_reports(const py::dict& reports, const py::object& sensors,
   std::vector<std::optional<Array>> values;
   values.reserve(keys.size());
   for (const char* key : keys) {
-    values.push_back(reports.contains(key) ? std::optional(column(reports[key], key, n))
-                                           : std::nullopt);
+    values.push_back(reports.contains(key)
+                         ? std::optional(column(reports[key],
+                                                fmt::format("estimate_reports(): reports['{}']", key), n))
+                         : std::nullopt);
   }
   std::vector<std::string> sensor_names, target_names;
   for (py::ssize_t k = 0; k < n; ++k) {

@@ -209,13 +209,16 @@ class TrialStore final : public app::TrialObserver {
       }
     }
   }
+  /// A status name in NumPy's fixed-width text: 14 characters ("max_iterations") of 4 bytes.
+  static constexpr double kStatusBytes = 56.0;
   /// Bytes the arrays of `c` take, for refusing what memory cannot hold.
   static double bytes(const app::GeneralConfig& c) {
     double total = 0.0;
     for (std::size_t s = 0; s < c.scenarios.size(); ++s) {
       const double p = model::ParameterLayout(c.truth(s)).bias_count();
       total += static_cast<double>(c.estimators.size()) * static_cast<double>(c.trials) *
-               (static_cast<double>(c.evaluations()) * (8.0 * p + 9.0) + 8.0 * p * p);
+               (static_cast<double>(c.evaluations()) * (8.0 * p + 8.0 + 1.0 + kStatusBytes) +
+                8.0 * p * p);
     }
     return total;
   }
@@ -247,12 +250,13 @@ class TrialStore final : public app::TrialObserver {
     const Kept& k = kept_[s * estimators_ + e];
     const auto t = static_cast<py::ssize_t>(trials_), n = static_cast<py::ssize_t>(evaluations_),
                p = static_cast<py::ssize_t>(k.biases);
-    py::list names;
-    for (std::uint8_t code : k.status) {
-      names.append(std::string(est::to_string(static_cast<est::Status>(code))));
+    // The names by indexing a table of them with the codes: no Python object per cell.
+    py::list table;
+    for (int code = 0; code <= static_cast<int>(est::Status::weak_geometry); ++code) {
+      table.append(std::string(est::to_string(static_cast<est::Status>(code))));
     }
-    const py::object status =
-        py::module_::import("numpy").attr("array")(names).attr("reshape")(t, n);
+    const py::array_t<std::uint8_t> codes({t, n}, k.status.data());
+    const py::object status = py::module_::import("numpy").attr("array")(table)[codes];
     py::dict d;
     d["estimate"] = Array({t, n, p}, k.estimate.data());
     d["covariance"] = Array({t, p, p}, k.covariance.data());
@@ -299,7 +303,7 @@ struct RunRequest {
   const py::dict& estimators;
   std::optional<std::string> out;
   bool return_trials = false;
-  std::string config_text;  ///< for the provenance of `out`
+  app::ProvenanceInputs provenance;  ///< the config's path, text and overrides
 };
 
 // Refused as the command refuses them, before any work: what memory cannot
@@ -338,16 +342,14 @@ py::dict run_config(app::GeneralConfig c, const RunRequest& request) {
   const auto results = run_stoppable<std::vector<app::GeneralScenarioResult>>(
       *run, store.get(),
       [&](const app::RunOptions& options) { return app::run_general_monte_carlo(c, options); });
-  if (request.out) {
-    app::ProvenanceInputs provenance;
-    provenance.config_path = c.path;
-    provenance.config_text = request.config_text;
-    provenance.trials = c.trials;
-    provenance.seed = c.seed;
-    provenance.threads = run->threads > 0 ? run->threads : omp_get_max_threads();
-    write_out(target, c, results, provenance);
-  }
+  app::ProvenanceInputs provenance = request.provenance;
+  provenance.config_path = c.path;
+  provenance.trials = c.trials;
+  provenance.seed = c.seed;
+  provenance.threads = run->threads > 0 ? run->threads : omp_get_max_threads();
+  if (request.out) write_out(target, c, results, provenance);
   py::dict summary = c.step_moments ? paper_results(c, results) : general_results(c, results);
+  summary["provenance"] = json(app::provenance_json(provenance).dump());
   if (store) {
     const py::list scenarios = as_list(summary["scenarios"]);
     for (std::size_t s = 0; s < results.size(); ++s) {
@@ -378,8 +380,11 @@ py::dict run(const py::object& config, std::optional<long> trials, std::optional
   app::GeneralConfig c = load(document);
   if (trials) c.trials = *trials;
   if (seed) c.seed = *seed;
-  return run_config(std::move(c),
-                    {threads, estimators, out, return_trials, config_text(document)});
+  app::ProvenanceInputs provenance;
+  provenance.config_text = config_text(document);
+  if (trials) provenance.overrides.emplace_back("run.trials", *trials);
+  if (seed) provenance.overrides.emplace_back("run.seed", *seed);
+  return run_config(std::move(c), {threads, estimators, out, return_trials, provenance});
 }
 
 }  // namespace biasreg::python

@@ -148,13 +148,28 @@ std::string config_text(const Document& d) {
   return app::toml_text(d.root);
 }
 
-Array column(const py::object& values, const char* name, py::ssize_t n, py::ssize_t width) {
-  Array a = py::cast<Array>(values);
+Array as_array(const py::object& values, const std::string& name) {
+  try {
+    return py::cast<Array>(values);
+  } catch (py::error_already_set& e) {  // numpy's own words, e.g. a string that is no number
+    throw py::value_error(fmt::format("{}: {}", name, e.value().attr("__str__")().cast<std::string>()));
+  }
+}
+
+Array column(const py::object& values, const std::string& name, py::ssize_t n,
+             py::ssize_t width) {
+  Array a = as_array(values, name);
   const bool shape_ok = width == 1 ? a.ndim() == 1 && a.shape(0) == n
                                    : a.ndim() == 2 && a.shape(0) == n && a.shape(1) == width;
   if (!shape_ok) {
-    throw py::value_error(fmt::format("{}: expected shape ({}{}), found {} dimension(s)", name, n,
-                                      width == 1 ? "" : fmt::format(", {}", width), a.ndim()));
+    std::string found;
+    for (py::ssize_t d = 0; d < a.ndim(); ++d) {
+      found += fmt::format("{}{}", d == 0 ? "" : ", ", a.shape(d));
+    }
+    const std::string expected =
+        width == 1 ? fmt::format("({},)", n) : fmt::format("({}, {})", n, width);
+    throw py::value_error(fmt::format("{} must have shape {}, found shape ({}{})", name, expected,
+                                      found, a.ndim() == 1 ? "," : ""));
   }
   return a;
 }

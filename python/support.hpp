@@ -49,8 +49,13 @@ std::string config_text(const Document& document);
 /// A scenario chosen by index or by name (a bad one: ValueError listing the names).
 std::size_t scenario_index(const py::object& scenario, const app::GeneralConfig& config);
 
-/// `values` as an array of shape (n) or (n, width), or a ValueError naming it.
-Array column(const py::object& values, const char* name, py::ssize_t n, py::ssize_t width = 1);
+/// `values` as an array, or a ValueError naming it (`name`: e.g. "estimate(): argument
+/// 'range_m'").
+Array as_array(const py::object& values, const std::string& name);
+/// `values` as an array of shape (n,) or (n, width), or a ValueError naming it
+/// and the shape found.
+Array column(const py::object& values, const std::string& name, py::ssize_t n,
+             py::ssize_t width = 1);
 /// A double as text that reads back to the same bits.
 std::string number(double v);
 /// Keyword options as the command's option text.

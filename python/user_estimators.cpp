@@ -1,6 +1,7 @@
 #include "python/user_estimators.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <array>
 #include <limits>
@@ -375,6 +376,20 @@ void add_user_estimators(const py::dict& estimators, app::GeneralConfig& config,
   std::vector<app::GeneralEstimatorSpec>& specs = config.estimators;
   for (const auto& [key, fn] : estimators) {
     const std::string name = py::str(key);
+    // One of the stateful form's methods names that form: the others must be there too.
+    if (!stateful_object(fn)) {
+      std::vector<std::string> has, lacks;
+      for (const char* method : {"reset", "update", "estimate"}) {
+        const bool there = py::hasattr(fn, method) && PyCallable_Check(fn.attr(method).ptr());
+        (there ? has : lacks).emplace_back(method);
+      }
+      if (!has.empty()) {
+        throw py::type_error(fmt::format(
+            "run(): argument 'estimators': '{}' has {}() but not {}(): a stateful estimator "
+            "needs reset(sensors), update(reports) and estimate()",
+            app::CsvLines::printable(name), fmt::join(has, "(), "), fmt::join(lacks, "(), ")));
+      }
+    }
     if (!stateful_object(fn) && !PyCallable_Check(fn.ptr())) {
       throw py::type_error(
           fmt::format("run(): argument 'estimators': '{}' is neither a function nor an object with "

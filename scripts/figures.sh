@@ -23,6 +23,7 @@ exe="${1:-$root/build/release/app/biasreg}"
 [ -x "$exe" ] || { echo "figures.sh: $exe: no such program (build it, or give its path)" >&2; exit 2; }
 # shellcheck source=scripts/deps.sh
 source "$root/scripts/deps.sh"
+biasreg_install_deps plots
 python="$(biasreg_plot_python)"
 dest="$root/plots/figures"
 work="$(mktemp -d)"

@@ -316,6 +316,15 @@ int run_config(const RunRequest& request, Processes& processes) {
     if (request.seed) c.seed = *request.seed;
   }
   check_memory(all);
+  // What made the run, the config's bytes read now: an edit during the run is
+  // not what ran.
+  ProvenanceInputs provenance;
+  provenance.config_path = config.path;
+  provenance.config_text = config_bytes(config.path);
+  provenance.trials = all[0].trials;
+  provenance.seed = all[0].seed;
+  if (request.trials) provenance.overrides.emplace_back("run.trials", *request.trials);
+  if (request.seed) provenance.overrides.emplace_back("run.seed", *request.seed);
   const long base_trials = all[0].trials * static_cast<long>(all[0].scenarios.size());
   return staged_run(request, processes, base_trials, [&](const fs::path& dir, RunOptions& options,
                                             Progress* progress) {
@@ -341,11 +350,6 @@ int run_config(const RunRequest& request, Processes& processes) {
       for (const GeneralScenarioResult& scenario : r) point_seconds += scenario.seconds;
       points.push_back({config.sweep_values[v], std::move(r), point_seconds});
     }
-    ProvenanceInputs provenance;
-    provenance.config_path = config.path;
-    provenance.config_text = config_bytes(config.path);
-    provenance.trials = all[0].trials;
-    provenance.seed = all[0].seed;
     provenance.threads = runs[0]->threads();
     provenance.processes = processes.cluster != nullptr ? processes.cluster->size() : 1;
     if (paper) {

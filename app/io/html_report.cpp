@@ -30,7 +30,7 @@ Shown shown(model::BiasKind kind, bool earth) {
     case model::BiasKind::range_bias: return {1.0, "m"};
     case model::BiasKind::bearing_bias:
       return earth ? Shown{180.0 / std::numbers::pi, "deg"} : Shown{1e3, "mrad"};
-    case model::BiasKind::range_gain: return {1852.0, "m/NM"};
+    case model::BiasKind::range_gain: return earth ? Shown{1852.0, "m/NM"} : Shown{1e3, "m/km"};
     case model::BiasKind::time_bias: return {1.0, "s"};
   }
   return {1.0, ""};
@@ -43,7 +43,7 @@ double bound_variance(const GeneralScenarioResult& s, std::size_t k, int b) {
   return s.bound_variance[k][b];
 }
 const char* bound_words(const GeneralScenarioResult& s) {
-  return s.steps ? "Cramer-Rao bound (C1)" : "bound with the motion known (G4)";
+  return s.steps ? "Cramer-Rao bound (C1)" : "Cramer-Rao bound, motions known (G4)";
 }
 
 std::string cell(double v) {
@@ -171,7 +171,7 @@ std::string scenario_section(const GeneralScenarioResult& s, int& chart_index) {
 std::string provenance_table(const nlohmann::ordered_json& p) {
   std::string t = "<table class=\"facts\">\n";
   for (const auto& [key, value] : p.items()) {
-    if (key == "config_text") continue;
+    if (key == "config_text" || key == "overrides") continue;
     const std::string text = value.is_string() ? value.get<std::string>() : value.dump();
     t += fmt::format("<tr><th>{}</th><td>{}</td></tr>\n", html_escape(key), html_escape(text));
   }
@@ -222,7 +222,16 @@ std::string html_report(const nlohmann::ordered_json& summary,
   if (summary.contains("sweep")) {
     page += "<p>This run also swept a parameter: its results are in sweep.csv.</p>\n";
   }
-  page += fmt::format("<h2>The config</h2>\n<pre>{}</pre>\n</body></html>\n",
+  std::string overrides;
+  const nlohmann::ordered_json given = p.value("overrides", nlohmann::ordered_json::object());
+  for (const auto& [key, value] : given.items()) {
+    overrides += fmt::format("{}{} = {}", overrides.empty() ? "" : ", ", key, value.dump());
+  }
+  page += fmt::format("<h2>The config</h2>\n{}<pre>{}</pre>\n</body></html>\n",
+                      overrides.empty()
+                          ? std::string()
+                          : fmt::format("<p>Run with {} in place of the config's values.</p>\n",
+                                        html_escape(overrides)),
                       html_escape(p.value("config_text", std::string())));
   return page;
 }

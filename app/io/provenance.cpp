@@ -53,6 +53,8 @@ nlohmann::ordered_json provenance_json(const ProvenanceInputs& inputs) {
   }
   if (!inputs.input_path.empty()) p["input_path"] = inputs.input_path;
   if (inputs.trials > 0) {
+    p["overrides"] = nlohmann::ordered_json::object();
+    for (const auto& [key, value] : inputs.overrides) p["overrides"][key] = value;
     p["seed"] = inputs.seed;
     p["trials"] = inputs.trials;
     p["threads"] = inputs.threads;

@@ -6,6 +6,8 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -29,6 +31,11 @@ struct ProvenanceInputs {
   std::uint64_t seed = 0;
   int threads = 0;          ///< the threads used (0: not a Monte Carlo)
   int processes = 1;        ///< MPI processes, 1 without MPI
+  /// The config's values the run was told otherwise (the command line's
+  /// --trials or --seed, Python's arguments): key to value, e.g.
+  /// {"run.trials", 20}.  The config's text is as given; these replace its
+  /// values.
+  std::vector<std::pair<std::string, nlohmann::ordered_json>> overrides;
 };
 
 /// The "provenance" object.  `date` is the UTC time of the call, ISO 8601.

@@ -150,10 +150,13 @@ std::vector<LineStyle> line_styles(const Chart& chart) {
   return styles;
 }
 
+// Where a line lies against the top of the y range.
+enum class Above { none, partly, wholly };
+
 // The polyline pieces of one series (broken at non-finite or, on a log axis,
-// non-positive values); true when a point lies above the range.
-bool add_series(std::string& svg, const ChartSeries& s, LineStyle style, const Frame& f) {
-  bool above = false;
+// non-positive values), and where it lies against the range's top.
+Above add_series(std::string& svg, const ChartSeries& s, LineStyle style, const Frame& f) {
+  bool above = false, below = false;
   std::string points;
   const auto flush = [&] {
     if (points.empty()) return;
@@ -169,37 +172,45 @@ bool add_series(std::string& svg, const ChartSeries& s, LineStyle style, const F
       continue;
     }
     above = above || v > f.y.hi;
+    below = below || v <= f.y.hi;
     points += fmt::format("{:.1f},{:.1f} ", f.px(s.x[i]), f.py(v));
   }
   flush();
-  return above;
+  if (!above) return Above::none;
+  return below ? Above::partly : Above::wholly;
 }
 
 void add_legend(std::string& svg, const Chart& chart, const std::vector<LineStyle>& styles,
-                const std::vector<bool>& above) {
+                const std::vector<Above>& above) {
   double x = kLeft, y = kHeight - kBottom + 52;
-  const auto entry = [&](const std::string& label, const std::string& swatch) {
+  // An entry: its swatch drawn at (x, y) once the row is known, then its label.
+  const auto entry = [&](const std::string& label, const auto& swatch) {
     const double width = 34.0 + 6.5 * static_cast<double>(label.size());
     if (x + width > kWidth - kRight) {
       x = kLeft;
       y += 16;
     }
-    svg += swatch;
+    svg += swatch(x, y);
     svg += fmt::format(R"(<text x="{:.1f}" y="{:.1f}">{}</text>)", x + 28, y + 4,
                        html_escape(label));
     x += width;
   };
   if (chart.band) {
-    entry(chart.band_label,
-          fmt::format(R"(<rect x="{:.1f}" y="{:.1f}" width="22" height="9" fill="#9c9"/>)", x,
-                      y - 4));
+    entry(chart.band_label, [](double at_x, double at_y) {
+      return fmt::format(R"(<rect x="{:.1f}" y="{:.1f}" width="22" height="9" fill="#9c9"/>)",
+                         at_x, at_y - 4);
+    });
   }
   for (std::size_t i = 0; i < chart.series.size(); ++i) {
     const std::string& label = chart.series[i].label;
-    entry(above[i] ? fmt::format("{} (partly above the axis)", label) : label,
-          fmt::format(R"(<line x1="{:.1f}" y1="{:.1f}" x2="{:.1f}" y2="{:.1f}" stroke="{}" )"
-                      R"(stroke-width="1.8" stroke-dasharray="{}"/>)",
-                      x, y, x + 22, y, styles[i].colour, styles[i].dash));
+    const std::string text = above[i] == Above::wholly   ? fmt::format("{} (above the axis)", label)
+                             : above[i] == Above::partly ? fmt::format("{} (partly above the axis)", label)
+                                                         : label;
+    entry(text, [&](double at_x, double at_y) {
+      return fmt::format(R"(<line x1="{:.1f}" y1="{:.1f}" x2="{:.1f}" y2="{:.1f}" stroke="{}" )"
+                         R"(stroke-width="1.8" stroke-dasharray="{}"/>)",
+                         at_x, at_y, at_x + 22, at_y, styles[i].colour, styles[i].dash);
+    });
   }
 }
 
@@ -222,7 +233,7 @@ std::string svg_chart(const Chart& chart, int index) {
       kLeft, kTop, kWidth - kLeft - kRight, kHeight - kTop - kBottom);
   svg += fmt::format(R"~(<g clip-path="url(#plot{})">)~", index);
   const std::vector<LineStyle> styles = line_styles(chart);
-  std::vector<bool> above;
+  std::vector<Above> above;
   for (std::size_t i = 0; i < chart.series.size(); ++i) {
     above.push_back(add_series(svg, chart.series[i], styles[i], f));
   }

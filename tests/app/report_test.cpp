@@ -61,6 +61,11 @@ TEST(Report, RunSaysWhatMadeIt) {
   EXPECT_EQ(read_file(dir.path() / "out" / "config.toml"), read_file(dir.path() / "atc.toml"));
   EXPECT_EQ(p["seed"], 7);
   EXPECT_EQ(p["trials"], 20);
+  // The command line's values in place of the config's, said in both places.
+  EXPECT_EQ(p["overrides"], nlohmann::json({{"run.trials", 20}, {"run.seed", 7}}));
+  EXPECT_NE(read_file(dir.path() / "out" / "report.html")
+                .find("Run with run.trials = 20, run.seed = 7 in place of the config"),
+            std::string::npos);
   EXPECT_EQ(p["threads"], 2);
   EXPECT_EQ(p["processes"], 1);
   EXPECT_EQ(p["vector_math"], summary["vector_math"]);

@@ -43,6 +43,9 @@ venv, version, config = sys.argv[1:]
 assert biasreg.__file__.startswith(os.path.realpath(venv)) or biasreg.__file__.startswith(venv), \
     biasreg.__file__
 assert biasreg.__version__ == version, (biasreg.__version__, version)
+# A copy of the sources is no checkout of its own: its build says so, and
+# takes no commit of a checkout it may sit in.
+assert biasreg.__build__ == f"{version} (not built from a git checkout)", biasreg.__build__
 assert os.path.exists(os.path.join(os.path.dirname(biasreg.__file__), "biasreg.pyi"))
 out = biasreg.run(open(config).read(), trials=3, threads=1)
 rmse = out["scenarios"][0]["estimators"]["wnls"]["rmse"]

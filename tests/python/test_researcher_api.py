@@ -272,6 +272,43 @@ def test_messages_name_the_python_arguments():
             biasreg.estimate(*args, solvr="x")
         except ValueError as e:
             assert text not in str(e)
+    # Arrays of the wrong shape: the argument and the shape found.
+    n = len(trial["time_s"])
+    with pytest.raises(ValueError, match=rf"^estimate\(\): argument 'gps_xy' must have shape "
+                                         rf"\({n}, 2\), found shape \(2, {n}\)$"):
+        biasreg.estimate(*args[:3], trial["gps_xy"].T)
+    with pytest.raises(ValueError, match=rf"^estimate\(\): argument 'range_m' must have shape "
+                                         rf"\({n},\), found shape \(3,\)$"):
+        biasreg.estimate(args[0], args[1][:3], *args[2:])
+    with pytest.raises(ValueError, match=r"^estimate\(\): argument 'bearing_rad': "):
+        biasreg.estimate(args[0], args[1], ["a"] * n, args[3])
+
+
+class HalfStateful:  # reset and update, but no estimate
+    def reset(self, sensors):
+        pass
+
+    def update(self, reports):
+        pass
+
+
+def test_a_half_stateful_estimator_is_named_with_what_it_lacks():
+    with pytest.raises(TypeError, match=r"'half' has reset\(\), update\(\) but not estimate\(\)"):
+        biasreg.run(QUICK, trials=2, estimators={"half": HalfStateful})
+
+
+def test_a_runs_result_says_what_made_it():
+    out = biasreg.run(QUICK, trials=3, seed=11, return_trials=True)
+    p = out["provenance"]
+    assert p["version"] == biasreg.__version__ and p["build"] == biasreg.__build__
+    assert p["config_text"] == open(QUICK).read()
+    assert p["overrides"] == {"run.trials": 3, "run.seed": 11}
+    assert (p["trials"], p["seed"]) == (3, 11)
+    status = out["scenarios"][0]["estimators"]["wnls"]["trials"]["status"]
+    assert status.shape == (3, 50) and status.dtype.kind == "U"
+    assert set(status.ravel()) <= {"converged", "max_iterations", "singular", "non_physical",
+                                   "poor_fit", "weak_geometry", "poor-fit", "max-iterations",
+                                   "non-physical", "weak-geometry"}
 
 
 # -------------------------------------------------- docstrings and version
