@@ -94,6 +94,36 @@ std::vector<model::Report> schedule_stamps(const model::RegistrationSetup& truth
   return schedule(truth, duration_s, coverage, false);
 }
 
+std::vector<char> reported_targets(const model::RegistrationSetup& truth, double duration_s) {
+  std::vector<char> reported(truth.targets.size(), 0);
+  for (const model::ReferenceSetup& reference : truth.references) {
+    for_each_stamp(reference.period_s, reference.phase_s, duration_s, [&](double t) {
+      for (int j : reference.targets) {
+        if (truth.targets[static_cast<std::size_t>(j)].exists_at(t)) {
+          reported[static_cast<std::size_t>(j)] = 1;
+        }
+      }
+    });
+  }
+  const Coverage coverage(truth);  // T1, T2
+  for (std::size_t j = 0; j < truth.targets.size(); ++j) {
+    const model::TargetSetup& target = truth.targets[j];
+    for (std::size_t i = 0; i < truth.radars.size() && reported[j] == 0; ++i) {
+      const model::RadarSetup& radar = truth.radars[i];
+      // The stamps of report_schedule's for_each_stamp, until the first report.
+      for (long n = 0; reported[j] == 0; ++n) {
+        const double t = radar.scan_phase_s + static_cast<double>(n) * radar.scan_period_s;
+        if (t > duration_s + 1e-9 * radar.scan_period_s) break;
+        if (t >= 0.0 && target.exists_at(t) &&
+            coverage.sees(static_cast<int>(i), static_cast<int>(j), t)) {
+          reported[j] = 1;
+        }
+      }
+    }
+  }
+  return reported;
+}
+
 void generate_reports(const model::Sensors& sensors, std::span<const model::Report> schedule,
                       std::uint64_t seed, std::uint64_t scenario_index,
                       std::uint64_t trial_index, std::span<model::Report> out) {

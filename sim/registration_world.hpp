@@ -27,6 +27,10 @@ std::vector<model::Report> report_schedule(const model::RegistrationSetup& truth
 /// report's value empty): what is scheduled, for checks that need no value.
 std::vector<model::Report> schedule_stamps(const model::RegistrationSetup& truth,
                                            double duration_s, bool coverage = true);
+/// By target: whether the schedule (with coverage) holds any report of it,
+/// as report_schedule would say, without making the schedule: each target's
+/// stamps are walked only until its first report.
+std::vector<char> reported_targets(const model::RegistrationSetup& truth, double duration_s);
 
 /// Fills `out` (same size as `schedule`) with one trial's noisy reports:
 /// each sensor's noise model perturbs its reports.  Does not allocate.

@@ -417,7 +417,7 @@ int run_simulate_command(const SimulateRequest& request) {
                      fmt::format("unknown format '{}' (expected csv, asterix)", request.format));
   }
   const bool asterix = request.format == "asterix";
-  const GeneralConfig config = load_run_config(request.config_path);
+  const GeneralConfig config = load_run_config(request.config_path, true);
   if (asterix && !config.world.earth) {
     throw InputError("command line", 0, "--format",
                      "ASTERIX recordings are on the earth: the config needs [world] frame = "
@@ -428,7 +428,12 @@ int run_simulate_command(const SimulateRequest& request) {
   check_outside(target, request.out_dir, request.config_path, "the config");
   const model::RegistrationSetup truth =
       asterix ? with_recording_identities(config.truth(s)) : config.truth(s);
-  const std::vector<model::Report> schedule = sim::report_schedule(truth, config.duration_s);
+  // The schedule the load checked, when it kept it (the general form); the
+  // recording's identities change no stamp.
+  const std::shared_ptr<const std::vector<model::Report>> kept = config.scenarios[s].schedule;
+  const std::vector<model::Report> made =
+      kept ? std::vector<model::Report>{} : sim::report_schedule(truth, config.duration_s);
+  const std::vector<model::Report>& schedule = kept ? *kept : made;
   const std::vector<model::Report> reports =
       sim::trial_reports(truth, schedule, config.seed, s, static_cast<std::uint64_t>(request.trial));
   check_readable(config, truth, reports, request.trial);

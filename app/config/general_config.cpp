@@ -566,7 +566,8 @@ bool is_general_form(const toml::table& root) {
 }
 
 namespace {
-GeneralConfig load_general_table(const std::string& path, const toml::table& root);
+GeneralConfig load_general_table(const std::string& path, const toml::table& root,
+                                 bool keep_schedules);
 }  // namespace
 
 void read_sweep(const std::string& path, const toml::table& root, const SweepEdit& edit,
@@ -607,14 +608,16 @@ void read_sweep(const std::string& path, const toml::table& root, const SweepEdi
   }
 }
 
-GeneralConfig load_general_config(const std::string& path, const toml::table& root) {
-  GeneralConfig config = load_general_table(path, root);
+GeneralConfig load_general_config(const std::string& path, const toml::table& root,
+                                  bool keep_schedules) {
+  GeneralConfig config = load_general_table(path, root, keep_schedules);
   read_sweep(
       path, root,
       [](toml::table& document, const std::string& parameter, double value, bool integer) {
         return set_numeric_key(document, parameter, value, integer);
       },
-      [&](const toml::table& document) { return load_general_table(path, document); }, config);
+      [&](const toml::table& document) { return load_general_table(path, document, false); },
+      config);
   return config;
 }
 
@@ -802,11 +805,7 @@ void read_traffic(const std::string& path, const toml::table& table, std::size_t
 void drop_unseen_traffic(GeneralConfig& config, std::size_t s) {
   GeneralScenario& scenario = config.scenarios[s];
   if (scenario.adsb_reference.empty()) return;
-  const model::RegistrationSetup truth = config.truth(s);
-  std::vector<char> reported(truth.targets.size(), 0);
-  for (const model::Report& r : sim::schedule_stamps(truth, config.duration_s)) {
-    reported[static_cast<std::size_t>(r.target)] = 1;
-  }
+  const std::vector<char> reported = sim::reported_targets(config.truth(s), config.duration_s);
   std::size_t kept = 0;
   for (std::size_t j = 0; j < scenario.targets.size(); ++j) {
     if (scenario.drawn_by[j] >= 0 && reported[j] == 0) continue;
@@ -1181,7 +1180,8 @@ void check_observable(const std::string& path, const GeneralConfig& config, std:
                    fmt::format("radar[{}].estimate", radar), text);
 }
 
-void check_scenario(const std::string& path, const GeneralConfig& config, std::size_t s) {
+void check_scenario(const std::string& path, GeneralConfig& config, std::size_t s,
+                    bool keep_schedule) {
   const model::RegistrationSetup truth = config.truth(s);
   std::vector<model::SiteFrame> sites;
   if (truth.world.earth) {
@@ -1198,13 +1198,18 @@ void check_scenario(const std::string& path, const GeneralConfig& config, std::s
                                    config.scenarios[s].name));
     }
   }
-  const auto full = sim::report_schedule(truth, config.duration_s);
+  auto full = sim::report_schedule(truth, config.duration_s);
   check_reported(path, config, s, truth, sites, full);
   check_estimators(path, config, s, truth, full);
   check_observable(path, config, s, truth, full);
+  if (keep_schedule) {
+    config.scenarios[s].schedule =
+        std::make_shared<const std::vector<model::Report>>(std::move(full));
+  }
 }
 
-GeneralConfig load_general_table(const std::string& path, const toml::table& root) {
+GeneralConfig load_general_table(const std::string& path, const toml::table& root,
+                                 bool keep_schedules) {
   GeneralConfig config;
   config.path = path;
   TableReader top(path, root, "");
@@ -1225,7 +1230,9 @@ GeneralConfig load_general_table(const std::string& path, const toml::table& roo
   check_report_counts(path, config);
   // DESIGN G5 before any trial, on the reports up to the last evaluation
   // (information only grows until then).
-  for (std::size_t s = 0; s < config.scenarios.size(); ++s) check_scenario(path, config, s);
+  for (std::size_t s = 0; s < config.scenarios.size(); ++s) {
+    check_scenario(path, config, s, keep_schedules);
+  }
   return config;
 }
 

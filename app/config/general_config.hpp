@@ -10,6 +10,7 @@
 #include <functional>
 #include <optional>
 #include <span>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -35,6 +36,10 @@ struct GeneralScenario {
   std::vector<int> drawn_by;
   std::vector<char> adsb;
   std::vector<std::string> adsb_reference;
+  /// The report schedule the load checked (sim::report_schedule of its
+  /// truth), kept when the load was asked to keep it (`simulate` draws its
+  /// trial on it); null otherwise.
+  std::shared_ptr<const std::vector<model::Report>> schedule;
 };
 
 struct GeneralEstimatorSpec {
@@ -113,8 +118,10 @@ model::RegistrationSetup load_sensors_config(const std::string& source, const to
 /// True when a document is in the general form (told, not validated).
 bool is_general_form(const toml::table& root);
 
-/// The general form's document, its sweep expanded.
-GeneralConfig load_general_config(const std::string& source, const toml::table& root);
+/// The general form's document, its sweep expanded.  `keep_schedules`: each
+/// base scenario keeps the schedule its check made (GeneralScenario::schedule).
+GeneralConfig load_general_config(const std::string& source, const toml::table& root,
+                                  bool keep_schedules = false);
 
 /// The one sweep mechanism of both forms (DESIGN 4, 8): `[sweep]`'s parameter
 /// and values (at most 1000), and at each value the config that `load` reads
@@ -131,7 +138,9 @@ void read_sweep(const std::string& path, const toml::table& root, const SweepEdi
 /// shorthand for its general form (run_config.hpp, general_form).  The file,
 /// or a parsed document (`source` names it in messages: the Python module's
 /// dicts and texts).
-GeneralConfig load_run_config(const std::string& path);
-GeneralConfig load_run_config(const std::string& source, const toml::table& root);
+/// `keep_schedules` as load_general_config's (the paper form keeps none).
+GeneralConfig load_run_config(const std::string& path, bool keep_schedules = false);
+GeneralConfig load_run_config(const std::string& source, const toml::table& root,
+                              bool keep_schedules = false);
 
 }  // namespace biasreg::app

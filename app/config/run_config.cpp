@@ -287,12 +287,13 @@ RunConfig load_paper_config(const std::string& path) {
   return read_paper_table(path, parse_toml_file(path));
 }
 
-GeneralConfig load_run_config(const std::string& path) {
-  return load_run_config(path, parse_toml_file(path));
+GeneralConfig load_run_config(const std::string& path, bool keep_schedules) {
+  return load_run_config(path, parse_toml_file(path), keep_schedules);
 }
 
-GeneralConfig load_run_config(const std::string& path, const toml::table& root) {
-  if (is_general_form(root)) return load_general_config(path, root);
+GeneralConfig load_run_config(const std::string& path, const toml::table& root,
+                              bool keep_schedules) {
+  if (is_general_form(root)) return load_general_config(path, root, keep_schedules);
   GeneralConfig config = general_form(read_paper_table(path, root));
   read_sweep(path, root, set_paper_key,
              [&](const toml::table& document) {
@@ -324,7 +325,8 @@ GeneralConfig general_form(const RunConfig& config) {
   g.estimate_lines.push_back(0);
   g.reference_lines.push_back(0);
   for (const ScenarioConfig& s : config.scenarios) {
-    g.scenarios.push_back({s.name, {{s.name, s.motion.kind, s.motion.parameters()}}, 0, {}, {}, {}});
+    g.scenarios.push_back(
+        {s.name, {{s.name, s.motion.kind, s.motion.parameters()}}, 0, {}, {}, {}, nullptr});
   }
   for (const EstimatorSpec& spec : config.estimators) g.estimators.push_back({spec, true, 0});
   return g;

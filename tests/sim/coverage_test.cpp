@@ -162,6 +162,24 @@ TEST(Coverage, TheScheduleHoldsExactlyThePlotsInCoverage) {
   }
 }
 
+// reported_targets says of each target what the schedule says: whether it
+// has any report, over runs short enough to leave some targets unreported.
+TEST(Coverage, ReportedTargetsAreTheSchedulesTargets) {
+  const model::RegistrationSetup truth = network();
+  int reported = 0, unreported = 0;
+  for (const double duration : {0.0, 20.0, 120.0, 400.0, 1200.0}) {
+    std::vector<char> expected(truth.targets.size(), 0);
+    for (const model::Report& r : report_schedule(truth, duration)) {
+      expected[static_cast<std::size_t>(r.target)] = 1;
+    }
+    const std::vector<char> got = reported_targets(truth, duration);
+    EXPECT_EQ(got, expected) << duration;
+    for (char e : expected) (e != 0 ? reported : unreported) += 1;
+  }
+  EXPECT_GT(reported, 0);
+  EXPECT_GT(unreported, 0);
+}
+
 // T3: the kept fraction of plots is binomial; fixes are never dropped; the
 // same trial drops the same plots; another trial others.
 TEST(Detection, KeepsItsProbabilityOfPlotsWithinTheBinomialBand) {
