@@ -252,7 +252,9 @@ def run(config: Config, trials: Optional[int] = None, threads: Optional[int] = N
         `return_trials`, each estimator's 'trials': 'estimate' (T, E, P),
         'covariance' (T, P, P) at the last evaluation, 'nees' (T, E),
         'status' (T, E) and 'final_status' (T,), by trial index (T trials,
-        E evaluations or paper steps, P estimated biases).
+        E evaluations or paper steps, P estimated biases).  'provenance':
+        what made the run, as in summary.json (version, build, the config's
+        text, its overrides, seed, trials, threads, date, host).
 
     Raises
     ------
