@@ -184,6 +184,17 @@ void free_with_gil(std::unique_ptr<PythonState>& state) {
   }
 }
 
+// A new trial for a stateful estimator: reset(sensors); its failure stops the run.
+void reset_stateful(const Callable& fn, PythonState* state) {
+  if (fn.form() != Form::stateful) return;
+  py::gil_scoped_acquire gil;
+  try {
+    state->instance.attr("reset")(state->sensors);
+  } catch (...) {
+    fn.run().keep_failure();
+  }
+}
+
 // A Python estimator of the paper model: at step n it gets the first n steps
 // (or, stateful, the new one) and returns (bias, covariance).
 class PythonRecursive final : public est::RecursiveEstimator {
@@ -205,13 +216,7 @@ class PythonRecursive final : public est::RecursiveEstimator {
   ~PythonRecursive() override { free_with_gil(state_); }
   void reset() override {
     rows_.clear();
-    if (fn_.form() != Form::stateful) return;
-    py::gil_scoped_acquire gil;
-    try {
-      state_->instance.attr("reset")(state_->sensors);
-    } catch (...) {
-      fn_.run().keep_failure();
-    }
+    reset_stateful(fn_, state_.get());
   }
   est::BiasEstimate update(const est::Observation& observation) override {
     rows_.push_back(observation);
@@ -280,13 +285,7 @@ class PythonRunner final : public est::RegistrationRunner {
   ~PythonRunner() override { free_with_gil(state_); }
   void reset() override {
     seen_ = 0;
-    if (fn_.form() != Form::stateful) return;
-    py::gil_scoped_acquire gil;
-    try {
-      state_->instance.attr("reset")(state_->sensors);
-    } catch (...) {
-      fn_.run().keep_failure();
-    }
+    reset_stateful(fn_, state_.get());
   }
   const est::RegistrationEstimate& update(std::span<const model::Report> reports) override {
     py::gil_scoped_acquire gil;

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import biasreg
+from general_form import general_config
 
 SOURCE = os.environ["BIASREG_SOURCE_DIR"]
 PROGRAM = os.environ["BIASREG_PROGRAM"]
@@ -258,70 +259,8 @@ def test_help_and_stub():
 
 # Two radars (offsets estimated, P = 4), ADS-B on one of two targets, three
 # evaluations; a second scenario with one target.
-GENERAL = """
-[run]
-trials = 12
-duration_s = 60.0
-report_period_s = 20.0
-seed = 31
-
-[[radar]]
-name = "west"
-site_m = [-8000.0, 0.0]
-scan_period_s = 2.0
-sigma_range_m = 5.0
-sigma_bearing_rad = 0.002
-range_bias_m = 20.0
-bearing_bias_rad = 0.01
-
-[[radar]]
-name = "east"
-site_m = [8000.0, 1000.0]
-scan_period_s = 3.0
-scan_phase_s = 0.5
-sigma_range_m = 8.0
-sigma_bearing_rad = 0.003
-range_bias_m = -10.0
-bearing_bias_rad = -0.005
-
-[[reference]]
-name = "adsb"
-period_s = 2.0
-sigma_m = 10.0
-targets = ["a1"]
-
-[[scenario]]
-name = "two"
-
-[[scenario.target]]
-name = "a1"
-motion = "constant-velocity"
-position_m = [2000.0, 15000.0]
-velocity_mps = [-120.0, 30.0]
-
-[[scenario.target]]
-name = "a2"
-motion = "constant-velocity"
-position_m = [-3000.0, -12000.0]
-velocity_mps = [100.0, 80.0]
-
-[[scenario]]
-name = "one"
-
-[[scenario.target]]
-name = "a1"
-motion = "constant-velocity"
-position_m = [0.0, 20000.0]
-velocity_mps = [150.0, 0.0]
-
-[[estimator]]
-name = "ml"
-kind = "trajectory-ml"
-
-[[estimator]]
-name = "ekf"
-kind = "ekf"
-"""
+GENERAL = general_config(12, 31, east_phase_s=0.5,
+                         more='\n[[estimator]]\nname = "ekf"\nkind = "ekf"\n')
 PARAMETERS = [("west", "range_bias"), ("west", "bearing_bias"), ("east", "range_bias"),
               ("east", "bearing_bias")]
 REPORT_COLUMNS = ("time_s", "sensor", "target", "range_m", "bearing_rad", "x_m", "y_m",

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import biasreg
+from general_form import general_config
 
 SOURCE = os.environ["BIASREG_SOURCE_DIR"]
 PROGRAM = os.environ["BIASREG_PROGRAM"]
@@ -24,65 +25,7 @@ PUBLIC = ("estimate", "estimate_reports", "simulate", "bound", "run", "estimator
 
 # Two radars (P = 4), ADS-B on one of two targets, three evaluations; a
 # second scenario.
-GENERAL = """
-[run]
-trials = 6
-duration_s = 60.0
-report_period_s = 20.0
-seed = 7
-
-[[radar]]
-name = "west"
-site_m = [-8000.0, 0.0]
-scan_period_s = 2.0
-sigma_range_m = 5.0
-sigma_bearing_rad = 0.002
-range_bias_m = 20.0
-bearing_bias_rad = 0.01
-
-[[radar]]
-name = "east"
-site_m = [8000.0, 1000.0]
-scan_period_s = 3.0
-sigma_range_m = 8.0
-sigma_bearing_rad = 0.003
-range_bias_m = -10.0
-bearing_bias_rad = -0.005
-
-[[reference]]
-name = "adsb"
-period_s = 2.0
-sigma_m = 10.0
-targets = ["a1"]
-
-[[scenario]]
-name = "two"
-
-[[scenario.target]]
-name = "a1"
-motion = "constant-velocity"
-position_m = [2000.0, 15000.0]
-velocity_mps = [-120.0, 30.0]
-
-[[scenario.target]]
-name = "a2"
-motion = "constant-velocity"
-position_m = [-3000.0, -12000.0]
-velocity_mps = [100.0, 80.0]
-
-[[scenario]]
-name = "one"
-
-[[scenario.target]]
-name = "a1"
-motion = "constant-velocity"
-position_m = [0.0, 20000.0]
-velocity_mps = [150.0, 0.0]
-
-[[estimator]]
-name = "ml"
-kind = "trajectory-ml"
-"""
+GENERAL = general_config(6, 7)
 
 
 def wrap(a):
