@@ -103,7 +103,11 @@ std::string scenario_table(const GeneralScenarioResult& s) {
       t += "</tr>\n";
     }
   }
-  return t + "</table>\n";
+  // An efficiency's own spread: RMSE^2 / bound^2 ~ chi2_N / N at the bound.
+  return t + fmt::format("</table>\n<p>An efficiency from {} trials is itself uncertain by "
+                         "about &plusmn;{:.0f} % (1 / sqrt(2 N)); the NEES band is the 95 % "
+                         "interval of a consistent estimator's mean NEES.</p>\n",
+                         s.trials, 100.0 / std::sqrt(2.0 * static_cast<double>(s.trials)));
 }
 
 // RMSE over time of one parameter, every estimator, and its bound.

@@ -125,6 +125,9 @@ TEST(Report, PageShowsTheRunWholeByItself) {
   EXPECT_EQ(page.find("<script"), std::string::npos);
   EXPECT_EQ(count(page, "http"), count(page, "xmlns=\"http://www.w3.org/2000/svg\""));
   EXPECT_EQ(page.find("src="), std::string::npos);
+  // 20 trials: an efficiency's spread 1 / sqrt(40), said beside the table.
+  EXPECT_NE(page.find("from 20 trials is itself uncertain by about &plusmn;16 %"),
+            std::string::npos);
   const auto& scenario = summary["scenarios"][0];
   const std::size_t parameters = scenario["estimators"].begin().value()["parameters"].size();
   EXPECT_EQ(count(page, "<svg"), parameters + 1);
