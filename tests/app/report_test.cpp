@@ -6,7 +6,7 @@
 #include <boost/math/distributions/chi_squared.hpp>
 #include <cmath>
 #include <nlohmann/json.hpp>
-#include <regex>
+#include <cctype>
 #include <string>
 
 #include "app/app_test_helpers.hpp"
@@ -33,10 +33,27 @@ TEST(Report, NeesBandIsTheChiSquareInterval) {
 // The first line of `biasreg --version`: "biasreg VERSION (build B)".
 std::pair<std::string, std::string> version_and_build(const TempDir& dir) {
   const ProgramResult v = run_biasreg("--version", dir);
-  std::smatch m;
-  const std::regex line(R"(biasreg (\S+) \(build (.+)\)\n?)");
-  if (v.status != 0 || !std::regex_match(v.out, m, line)) return {"?", v.out};
-  return {m[1], m[2]};
+  std::string line = v.out;
+  if (!line.empty() && line.back() == '\n') line.pop_back();
+  const std::string head = "biasreg ", build = " (build ";
+  const std::size_t space = line.find(build);
+  if (v.status != 0 || line.rfind(head, 0) != 0 || space == std::string::npos ||
+      line.back() != ')') {
+    return {"?", v.out};
+  }
+  return {line.substr(head.size(), space - head.size()),
+          line.substr(space + build.size(), line.size() - space - build.size() - 1)};
+}
+
+// "YYYY-MM-DDTHH:MM:SSZ": digits where the pattern has 'd'.
+bool iso_utc(const std::string& text) {
+  const std::string pattern = "dddd-dd-ddTdd:dd:ddZ";
+  if (text.size() != pattern.size()) return false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const bool digit = std::isdigit(static_cast<unsigned char>(text[i])) != 0;
+    if (pattern[i] == 'd' ? !digit : text[i] != pattern[i]) return false;
+  }
+  return true;
 }
 
 // A general-form run: summary.json says what made it (the same version and
@@ -69,9 +86,7 @@ TEST(Report, RunSaysWhatMadeIt) {
   EXPECT_EQ(p["threads"], 2);
   EXPECT_EQ(p["processes"], 1);
   EXPECT_EQ(p["vector_math"], summary["vector_math"]);
-  EXPECT_TRUE(std::regex_match(p["date"].get<std::string>(),
-                               std::regex(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ)")))
-      << p["date"];
+  EXPECT_TRUE(iso_utc(p["date"].get<std::string>())) << p["date"];
   EXPECT_FALSE(p["host"].get<std::string>().empty());
 }
 
