@@ -468,6 +468,15 @@ void align_bearings(const RegistrationProblem& problem, Eigen::VectorXd& x, Star
   }
 }
 
+bool rotation_unseen(const RegistrationProblem& problem, const StartScratch& scratch) {
+  const model::ParameterLayout& layout = problem.layout();
+  for (std::size_t i = 0; i < scratch.aligned.size(); ++i) {
+    const int at = layout.bias_index(static_cast<int>(i), model::BiasKind::bearing_bias);
+    if (at >= 0 && scratch.aligned[i] == 0) return true;
+  }
+  return false;
+}
+
 void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch) {
   x.setZero(problem.layout().size());   // estimated biases start at 0 ...
   align_bearings(problem, x, scratch);  // ... but the bearings, aligned
@@ -558,9 +567,10 @@ const RegistrationEstimate& TrajectoryMlSolver::solve(std::span<const model::Rep
   // The attempts, until one passes G8: the given start, the aligned start,
   // then the aligned start turned by each of kTurns (every estimated bearing
   // bias at once: the common rotation is what the alignment cannot see
-  // without a reference), keeping the lowest cost.
+  // without a reference, so they are tried only when some estimated bearing
+  // bias was aligned without one), keeping the lowest cost.
   bool have_best = false;
-  const int attempts = 2 + static_cast<int>(kTurns.size());
+  int attempts = 2 + static_cast<int>(kTurns.size());
   for (int a = start ? 0 : 1; a < attempts; ++a) {
     if (a == 0) {
       result_.x = *start;
@@ -572,6 +582,7 @@ const RegistrationEstimate& TrajectoryMlSolver::solve(std::span<const model::Rep
     }
     solve_from_x();
     ++result_.summary.attempts;
+    if (a == 1 && !rotation_unseen(problem_, scratch_)) attempts = 2;  // no turn to try
     if (result_.summary.status == Status::converged) {
       if (have_best) result_.summary.attempts += best_.summary.attempts;
       have_best = false;

@@ -13,8 +13,9 @@
 // first radar's picture (a 2-D rigid fit); each target's motion fitted to its
 // reference fixes, or, for a target no reference reports, to its radar plots
 // converted with those biases.  A solve whose fit fails the test of G8 starts
-// again from there (when it was warm-started) and from rotated starts, and
-// keeps the lowest cost; it ends `poor_fit` when none passes.
+// again from there (when it was warm-started) and, when a radar with an
+// estimated bearing bias met no reference, from rotated starts, and keeps
+// the lowest cost; it ends `poor_fit` when none passes.
 #pragma once
 
 #include <Eigen/Core>
@@ -64,6 +65,10 @@ void initial_guess(const RegistrationProblem& problem, Eigen::VectorXd& x, Start
 /// x's), then every target's motion fitted with x's biases.
 void align_bearings(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch);
 void fit_targets(const RegistrationProblem& problem, Eigen::VectorXd& x, StartScratch& scratch);
+/// After align_bearings: whether some estimated bearing bias belongs to a
+/// radar no reference met (its alignment leaves the common rotation of the
+/// bearings unseen, so the solve also tries the turned starts).
+bool rotation_unseen(const RegistrationProblem& problem, const StartScratch& scratch);
 
 /// Fits a motion of `kind` to positions p_k at times t_k (least squares; for a
 /// constant turn an approximate closed form that the solver refines).

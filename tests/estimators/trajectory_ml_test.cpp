@@ -156,6 +156,39 @@ TEST(TrajectoryMl, LocalMinimumIsRejectedAndRestarted) {
   EXPECT_GE(rejected, 5) << "the zero start's far minimum was accepted";
 }
 
+// Reports three times noisier than the estimator is told fail G8 from every
+// start (cost ~9 times its degrees of freedom).  With a reference meeting
+// every radar the aligned start saw the bearings' common rotation, so no
+// turned start is tried: one attempt from a cold start, two from a warm
+// one.  Without a reference the three turns follow.
+TEST(TrajectoryMl, TurnedStartsOnlyWhereNoReferenceSawTheRotation) {
+  auto understated = [](model::RegistrationSetup setup) {
+    for (model::RadarSetup& radar : setup.radars) {
+      radar.sigma_range_m /= 3.0;
+      radar.sigma_bearing_rad /= 3.0;
+    }
+    for (model::ReferenceSetup& reference : setup.references) reference.sigma_m /= 3.0;
+    return setup;
+  };
+  const model::RegistrationSetup atc = test::atc_setup();
+  const auto schedule = sim::report_schedule(atc, 240.0);
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(atc, schedule, 5, 0, 0, reports);
+  TrajectoryMlSolver with_reference(understated(model::known_to_estimators(atc)), {});
+  const RegistrationEstimate cold = with_reference.solve(reports, nullptr);
+  EXPECT_EQ(cold.summary.status, Status::poor_fit);
+  EXPECT_EQ(cold.summary.attempts, 1);
+  const RegistrationEstimate warm = with_reference.solve(reports, &cold.x);
+  EXPECT_EQ(warm.summary.status, Status::poor_fit);
+  EXPECT_EQ(warm.summary.attempts, 2);
+
+  const RelativeTrial c(1.0, 3);
+  TrajectoryMlSolver without_reference(understated(c.known), {});
+  const RegistrationEstimate& r = without_reference.solve(c.reports, nullptr);
+  EXPECT_EQ(r.summary.status, Status::poor_fit);
+  EXPECT_EQ(r.summary.attempts, 1 + static_cast<int>(TrajectoryMlSolver::kTurns.size()));
+}
+
 // Every common turn of the bearings: the alignment recovers a bias anywhere
 // on the circle, so the solve ends at the truth from -3 to 3 rad.
 TEST(TrajectoryMl, AlignmentFindsBearingBiasesAroundTheCircle) {
