@@ -80,6 +80,8 @@ struct RegistrationEstimate {
   Eigen::VectorXd x;
   Eigen::MatrixXd bias_covariance;  ///< of x.head(bias_count)
   LeastSquaresSummary summary;
+  /// docs/DESIGN.md T5: the segments solved for (0: the tracks not cut).
+  int segments = 0;
 };
 
 /// A general-model estimator over one trial: evaluated on growing prefixes of

@@ -8,14 +8,11 @@
 #include <limits>
 
 namespace biasreg::est {
-namespace {
-
-double chi2_upper_quantile(double degrees_of_freedom) {
+double chi2_upper_quantile(double degrees_of_freedom, double tail) {
+  if (!(degrees_of_freedom >= 1.0)) return std::numeric_limits<double>::quiet_NaN();
   const boost::math::chi_squared distribution(degrees_of_freedom);
-  return boost::math::quantile(boost::math::complement(distribution, kFitFalseAlarm));
+  return boost::math::quantile(boost::math::complement(distribution, tail));
 }
-
-}  // namespace
 
 namespace detail {
 
@@ -24,7 +21,7 @@ constinit std::array<std::atomic<double>, kCachedThresholds> g_thresholds{};
 
 double compute_threshold(double degrees_of_freedom) {
   if (!(degrees_of_freedom >= 1.0)) return std::numeric_limits<double>::quiet_NaN();
-  const double value = chi2_upper_quantile(degrees_of_freedom);
+  const double value = chi2_upper_quantile(degrees_of_freedom, kFitFalseAlarm);
   if (degrees_of_freedom < static_cast<double>(kCachedThresholds)) {
     const auto whole = static_cast<std::size_t>(degrees_of_freedom);
     if (static_cast<double>(whole) == degrees_of_freedom) {

@@ -46,6 +46,9 @@ inline double fit_threshold(double degrees_of_freedom) {
   return detail::compute_threshold(degrees_of_freedom);
 }
 
+/// chi2_dof^-1(1 - tail), uncached (NaN for dof < 1).
+double chi2_upper_quantile(double degrees_of_freedom, double tail);
+
 /// The test of a fit with this cost and these degrees of freedom.
 inline FitTest fit_test(double cost, double degrees_of_freedom) {
   return {cost, degrees_of_freedom, fit_threshold(degrees_of_freedom)};

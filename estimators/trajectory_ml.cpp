@@ -7,6 +7,7 @@
 #include <charconv>
 #include <cmath>
 #include <string>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -501,6 +502,11 @@ TrajectoryMlSolver::TrajectoryMlSolver(const model::RegistrationSetup& setup,
 }
 
 double TrajectoryMlSolver::linearize(const Eigen::VectorXd& x) {
+  if (have_trial_ && trial_x_ == x) {  // the accepted trial point: its equations are built
+    std::swap(system_, trial_system_);
+    have_trial_ = false;
+    return system_.cost;
+  }
   problem_.linearize(x, system_);
   return system_.cost;
 }
@@ -509,10 +515,18 @@ bool TrajectoryMlSolver::step(double damping, Eigen::VectorXd& delta) {
   return solve_arrowhead(system_, problem_.layout(), damping, delta, nullptr, work_);
 }
 
-double TrajectoryMlSolver::trial_cost(const Eigen::VectorXd& x) const { return problem_.cost(x); }
+double TrajectoryMlSolver::trial_cost(const Eigen::VectorXd& x) {
+  // Gauss-Newton accepts most trial points, and the next iteration is
+  // linearised there: its normal equations are built now, with the cost.
+  problem_.linearize(x, trial_system_);
+  trial_x_ = x;
+  have_trial_ = true;
+  return trial_system_.cost;
+}
 
 void TrajectoryMlSolver::solve_from_x() {
   problem_.set_reports(problem_.reports());  // nothing dropped
+  have_trial_ = false;  // (and below, whenever the loss or the reports kept change)
   const RobustLoss& loss = options_.loss;
   // DESIGN D6: the cauchy loss, not convex, starts from the huber fit of the
   // same scale, so that a start pulled by the outliers does not lock inliers
@@ -522,6 +536,7 @@ void TrajectoryMlSolver::solve_from_x() {
     RobustLoss huber = loss;
     huber.kind = LossKind::huber;
     problem_.set_loss(huber);
+    have_trial_ = false;
   }
   result_.summary = solve_least_squares(*this, result_.x, delta_, trial_, options_.solver);
   auto solve_again = [&] {
@@ -533,10 +548,12 @@ void TrajectoryMlSolver::solve_from_x() {
   };
   if (loss.kind == LossKind::cauchy) {
     problem_.set_loss(loss);
+    have_trial_ = false;
     if (result_.summary.status != Status::singular) solve_again();
   }
   if (loss.gated() && result_.summary.status != Status::singular) {
     result_.summary.dropped = problem_.gate(result_.x);
+    have_trial_ = false;
     if (result_.summary.dropped > 0) solve_again();
   }
   if (result_.summary.status != Status::singular) {
@@ -562,7 +579,7 @@ void TrajectoryMlSolver::solve_from_x() {
 }
 
 const RegistrationEstimate& TrajectoryMlSolver::solve(std::span<const model::Report> reports,
-                                                      const Eigen::VectorXd* start) {
+                                                      const Eigen::VectorXd* start, bool restart) {
   problem_.set_reports(reports);
   // The attempts, until one passes G8: the given start, the aligned start,
   // then the aligned start turned by each of kTurns (every estimated bearing
@@ -570,7 +587,7 @@ const RegistrationEstimate& TrajectoryMlSolver::solve(std::span<const model::Rep
   // without a reference, so they are tried only when some estimated bearing
   // bias was aligned without one), keeping the lowest cost.
   bool have_best = false;
-  int attempts = 2 + static_cast<int>(kTurns.size());
+  int attempts = start != nullptr && !restart ? 1 : 2 + static_cast<int>(kTurns.size());
   for (int a = start ? 0 : 1; a < attempts; ++a) {
     if (a == 0) {
       result_.x = *start;
@@ -623,21 +640,181 @@ void TrajectoryMlSolver::turn_bearings(Eigen::VectorXd& x, double angle) const {
   }
 }
 
+namespace {
+
+// T5: the segments with their windows [start_s, start_s + length_s).
+struct Windows {
+  model::Segmentation cut;
+  std::vector<double> start_s, length_s;
+};
+
+// A segment's own test is looser than G8's (a false alarm of 1 %, not
+// 1e-4): a turn spread over a few segments raises each one's cost by less
+// than G8's margin, yet their sum fails the whole fit.  A segment cut
+// without need costs its unknowns' share of information, no more.
+inline constexpr double kSegmentFalseAlarm = 0.01;
+
+// The segments whose own fit at x fails that test (their squared whitened
+// residuals against their rows less their unknowns; with a gate, the
+// reports beyond it left out as the solve left them).
+std::vector<char> misfit_segments(const RegistrationProblem& problem, const Eigen::VectorXd& x) {
+  const std::size_t segments = problem.setup().targets.size();
+  std::vector<double> cost(segments, 0.0), rows(segments, 0.0);
+  for (const model::Report& r : problem.reports()) {
+    const double s = problem.residual(r, x).squaredNorm();
+    if (problem.loss().beyond_gate(s)) continue;
+    const auto j = static_cast<std::size_t>(r.target);
+    cost[j] += s;
+    rows[j] += problem.sensors()[r.sensor].dimension();
+  }
+  std::vector<char> misfit(segments, 0);
+  std::vector<double> threshold;  // by whole degrees of freedom, computed on first use
+  for (std::size_t j = 0; j < segments; ++j) {
+    const double dof = rows[j] - problem.layout().target_size(static_cast<int>(j));
+    if (!(dof >= 1.0)) continue;  // nothing to test
+    const auto whole = static_cast<std::size_t>(dof);
+    if (whole >= threshold.size()) threshold.resize(whole + 1, 0.0);
+    if (threshold[whole] == 0.0) threshold[whole] = chi2_upper_quantile(dof, kSegmentFalseAlarm);
+    misfit[j] = cost[j] > threshold[whole] ? 1 : 0;
+  }
+  return misfit;
+}
+
+// Each segment marked cut at the middle of its window (first narrowed to
+// the half that holds all its reports, while one does), the halves segments
+// of their own ("name.0", "name.1"), the others whole; a window narrowed
+// below 2 min_s is not cut.  parent[k] is new segment k's segment before.
+Windows halved(const Windows& w, std::vector<char> cut, double min_s, std::vector<int>& parent) {
+  const model::Segmentation& from = w.cut;
+  const std::size_t segments = from.setup.targets.size();
+  std::vector<double> first(segments, std::numeric_limits<double>::infinity());
+  std::vector<double> last(segments, -std::numeric_limits<double>::infinity());
+  for (const model::Report& r : from.reports) {
+    const auto j = static_cast<std::size_t>(r.target);
+    first[j] = std::min(first[j], r.time_s);
+    last[j] = std::max(last[j], r.time_s);
+  }
+  std::vector<double> start = w.start_s, length = w.length_s;
+  for (std::size_t j = 0; j < segments; ++j) {
+    while (cut[j] != 0 && 0.5 * length[j] >= min_s) {
+      const double middle = start[j] + 0.5 * length[j];
+      if (first[j] < middle && last[j] >= middle) break;  // reports on both sides
+      if (first[j] >= middle) start[j] = middle;
+      length[j] *= 0.5;
+    }
+    if (0.5 * length[j] < min_s) cut[j] = 0;
+  }
+  auto side = [&](const model::Report& r) {
+    const auto j = static_cast<std::size_t>(r.target);
+    return r.time_s < start[j] + 0.5 * length[j] ? 0 : 1;
+  };
+  Windows out;
+  out.cut.setup = from.setup;
+  out.cut.setup.targets.clear();
+  parent.clear();
+  std::vector<std::array<int, 2>> index(segments, {-1, -1});
+  for (std::size_t j = 0; j < segments; ++j) {
+    for (int h = 0; h < (cut[j] != 0 ? 2 : 1); ++h) {
+      index[j][static_cast<std::size_t>(h)] = static_cast<int>(out.cut.setup.targets.size());
+      model::TargetSetup t = from.setup.targets[j];
+      if (cut[j] != 0) t.name += h == 0 ? ".0" : ".1";
+      out.cut.setup.targets.push_back(std::move(t));
+      out.cut.target_of.push_back(from.target_of[j]);
+      const double part = cut[j] != 0 ? 0.5 * length[j] : length[j];
+      out.start_s.push_back(start[j] + (h == 1 ? part : 0.0));
+      out.length_s.push_back(part);
+      parent.push_back(static_cast<int>(j));
+    }
+  }
+  for (model::ReferenceSetup& reference : out.cut.setup.references) {
+    std::vector<int> targets;
+    for (const int j : reference.targets) {
+      for (const int k : index[static_cast<std::size_t>(j)]) {
+        if (k >= 0) targets.push_back(k);
+      }
+    }
+    reference.targets = std::move(targets);
+  }
+  out.cut.reports = from.reports;
+  for (model::Report& r : out.cut.reports) {
+    const auto& of = index[static_cast<std::size_t>(r.target)];
+    r.target = of[1] >= 0 && side(r) == 1 ? of[1] : of[0];
+  }
+  return out;
+}
+
+// The finer problem's start: the biases as found; a halved segment's
+// motion fitted with them, the others' as found.
+Eigen::VectorXd finer_start(const RegistrationProblem& coarse, const Eigen::VectorXd& solution,
+                            const RegistrationProblem& fine, const std::vector<int>& parent,
+                            StartScratch& scratch) {
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(fine.layout().size());
+  const int nb = fine.layout().bias_count();
+  x.head(nb) = solution.head(nb);
+  fit_targets(fine, x, scratch);
+  std::vector<int> children(coarse.setup().targets.size(), 0);
+  for (const int j : parent) ++children[static_cast<std::size_t>(j)];
+  for (std::size_t k = 0; k < parent.size(); ++k) {
+    const int j = parent[k];
+    if (children[static_cast<std::size_t>(j)] != 1) continue;
+    const int m = fine.layout().target_size(static_cast<int>(k));
+    x.segment(fine.layout().target_offset(static_cast<int>(k)), m) =
+        solution.segment(coarse.layout().target_offset(j), m);
+  }
+  return x;
+}
+
+}  // namespace
+
 RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setup,
                                             std::span<const model::Report> reports,
                                             const TrajectoryMlOptions& options,
                                             const Eigen::VectorXd* start) {
-  if (options.segment_s > 0.0) {  // T5: the segments' problem; its biases are the answer
-    const model::Segmentation cut = model::segmented(setup, reports, options.segment_s);
-    TrajectoryMlOptions whole = options;
-    whole.segment_s = 0.0;
-    RegistrationEstimate r = estimate_trajectory_ml(cut.setup, cut.reports, whole);
-    const int nb = model::ParameterLayout(setup).bias_count();
-    if (r.x.size() >= nb) r.x = r.x.head(nb).eval();
-    return r;
+  if (options.segment_s <= 0.0) {
+    TrajectoryMlSolver solver(setup, options);
+    return solver.solve(reports, start);
   }
-  TrajectoryMlSolver solver(setup, options);
-  return solver.solve(reports, start);
+  // T5: the segments' problem; its biases are the answer.
+  TrajectoryMlOptions whole = options;
+  whole.segment_s = 0.0;
+  Windows w{model::segmented(setup, reports, options.segment_s), {}, {}};
+  w.start_s.resize(w.cut.setup.targets.size());
+  w.length_s.assign(w.cut.setup.targets.size(), options.segment_s);
+  for (const model::Report& r : w.cut.reports) {  // every segment has a report
+    w.start_s[static_cast<std::size_t>(r.target)] =
+        std::floor(r.time_s / options.segment_s) * options.segment_s;
+  }
+  RegistrationEstimate r = estimate_trajectory_ml(w.cut.setup, w.cut.reports, whole);
+  const int nb = model::ParameterLayout(setup).bias_count();
+  // While the fit fails, its misfit segments are halved down to
+  // min_segment_s and the finer problem solved from this one's solution.
+  std::vector<int> parent;
+  StartScratch scratch;
+  while (options.min_segment_s > 0.0 && r.summary.status == Status::poor_fit) {
+    RegistrationProblem coarse(w.cut.setup, w.cut.reports);
+    coarse.set_loss(options.loss);
+    std::vector<char> misfit = misfit_segments(coarse, r.x);
+    for (std::size_t j = 0; j < misfit.size(); ++j) {
+      if (0.5 * w.length_s[j] < options.min_segment_s) misfit[j] = 0;  // as short as it gets
+    }
+    if (std::find(misfit.begin(), misfit.end(), 1) == misfit.end()) break;
+    Windows finer = halved(w, misfit, options.min_segment_s, parent);
+    if (finer.cut.setup.targets.size() == w.cut.setup.targets.size()) break;  // nothing cut
+    RegistrationProblem fine(finer.cut.setup, finer.cut.reports);
+    fine.set_loss(options.loss);
+    const Eigen::VectorXd x = finer_start(coarse, r.x, fine, parent, scratch);
+    TrajectoryMlSolver solver(finer.cut.setup, whole);
+    RegistrationEstimate next = solver.solve(finer.cut.reports, &x, false);
+    if (next.summary.status == Status::singular) break;  // the coarser fit stands
+    next.summary.initial_cost = r.summary.initial_cost;
+    next.summary.iterations += r.summary.iterations;
+    next.summary.attempts += r.summary.attempts;
+    r = std::move(next);
+    w = std::move(finer);
+  }
+  r.segments = static_cast<int>(w.cut.setup.targets.size());
+  if (r.x.size() >= nb) r.x = r.x.head(nb).eval();
+  return r;
 }
 
 // ------------------------------------------------------------ registry entry
@@ -650,6 +827,8 @@ constexpr OptionHelp kTrajectoryMlOwnOptions[] = {
     {"step_tolerance", "1e-10", "|delta_i| <= tol max(1, |x_i|)"},
     {"segment_s", "0", "each track in segments of at most this many seconds, each its own "
                        "motion (0: one motion a track)"},
+    {"min_segment_s", "5", "while the fit fails, a segment whose own fit fails is cut in halves "
+                           "down to this many seconds (0: never)"},
 };
 constexpr auto kTrajectoryMlOptions = with_loss_options(kTrajectoryMlOwnOptions);
 
@@ -713,6 +892,8 @@ class ConfiguredTrajectoryMl final : public EstimatorForms<GeneralModelForms> {
       char text[32];
       const auto end = std::to_chars(text, text + sizeof text, options_.segment_s).ptr;
       settings.emplace_back("segment_s", std::string(text, end));
+      const auto least = std::to_chars(text, text + sizeof text, options_.min_segment_s).ptr;
+      settings.emplace_back("min_segment_s", std::string(text, least));
     }
     return settings;
   }
@@ -729,6 +910,8 @@ std::unique_ptr<ConfiguredEstimator> configure_trajectory_ml(OptionReader& reade
   if (o.segment_s > 0.0 && !(o.segment_s >= 1.0 && o.segment_s <= 1e7)) {
     reader.fail("segment_s", "must be 0 (one motion a track) or in [1, 1e7] s");
   }
+  o.min_segment_s = reader.non_negative("min_segment_s", o.min_segment_s);
+  if (o.min_segment_s > 1e7) reader.fail("min_segment_s", "must be 0 (never cut) or at most 1e7 s");
   return std::make_unique<ConfiguredTrajectoryMl>(o);
 }
 

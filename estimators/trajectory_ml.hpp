@@ -36,6 +36,9 @@ struct TrajectoryMlOptions {
   /// docs/DESIGN.md T5: each target's track in segments of at most this
   /// length, each with motion parameters of its own (0: one motion a target).
   double segment_s = 0.0;
+  /// T5: while the fit fails G8, each segment whose own fit fails it is cut
+  /// in halves, down to this length (0: never).
+  double min_segment_s = 5.0;
 };
 
 /// A track as (measured time, position) points in time order.
@@ -91,9 +94,10 @@ class TrajectoryMlSolver {
   TrajectoryMlSolver(const TrajectoryMlSolver&) = delete;
   TrajectoryMlSolver& operator=(const TrajectoryMlSolver&) = delete;
   /// From `start` (a full x) or, when null, from initial_guess(); then, while
-  /// the fit fails G8, from the restarts described above.
+  /// the fit fails G8, from the restarts described above (with `restart`
+  /// false, a solve from `start` is the only attempt).
   const RegistrationEstimate& solve(std::span<const model::Report> reports,
-                                    const Eigen::VectorXd* start);
+                                    const Eigen::VectorXd* start, bool restart = true);
 
   /// The common turns of the bearing biases tried after the aligned start.
   static constexpr std::array<double, 3> kTurns{1.5707963267948966, -1.5707963267948966,
@@ -103,7 +107,7 @@ class TrajectoryMlSolver {
   double linearize(const Eigen::VectorXd& x);
   double cost_noise() const { return system_.cost_noise; }
   bool step(double damping, Eigen::VectorXd& delta);
-  double trial_cost(const Eigen::VectorXd& x) const;
+  double trial_cost(const Eigen::VectorXd& x);
 
  private:
   void solve_from_x();  // result_ from result_.x, judged by G8
@@ -111,7 +115,9 @@ class TrajectoryMlSolver {
   model::RegistrationSetup setup_;
   TrajectoryMlOptions options_;
   RegistrationProblem problem_;
-  ArrowheadSystem system_;
+  ArrowheadSystem system_, trial_system_;
+  Eigen::VectorXd trial_x_;  // where trial_system_ was built, while have_trial_
+  bool have_trial_ = false;
   ArrowheadWorkspace work_;
   Eigen::VectorXd delta_, trial_;
   StartScratch scratch_;

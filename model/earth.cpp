@@ -93,7 +93,7 @@ Eigen::Vector3d EarthFrame::ecef_at(const Eigen::Vector2d& plane_m, double heigh
     GeographicLib::Geocentric::WGS84().Forward(lat, lon, height_m, p.x(), p.y(), p.z());
     return p;
   }
-  std::vector<double> M(9);
+  thread_local std::vector<double> M(9);  // kept between calls: no allocation a report
   GeographicLib::Geocentric::WGS84().Forward(lat, lon, height_m, p.x(), p.y(), p.z(), M);
   // The plane's radial direction (azimuth azi0 at the centre) maps to the
   // geodesic's direction azi at the point with scale 1, the perpendicular to

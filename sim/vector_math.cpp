@@ -135,11 +135,11 @@ void sincos_sleef(const double* x, double* s, double* c, std::size_t n) {
 namespace detail {
 
 void sleef_log2_sse2(const double* in, double* out) {
-  _mm_storeu_pd(out, Sleef_cinz_logd2_u10sse2(_mm_loadu_pd(in)));
+  _mm_storeu_pd(out, Sleef_cinz_logd2_u35sse2(_mm_loadu_pd(in)));
 }
 
 void sleef_sincos2_sse2(const double* in, double* s, double* c) {
-  const Sleef___m128d_2 r = Sleef_cinz_sincosd2_u10sse2(_mm_loadu_pd(in));
+  const Sleef___m128d_2 r = Sleef_cinz_sincosd2_u35sse2(_mm_loadu_pd(in));
   _mm_storeu_pd(s, r.x);
   _mm_storeu_pd(c, r.y);
 }

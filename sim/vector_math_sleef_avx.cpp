@@ -10,11 +10,11 @@
 namespace biasreg::sim::detail {
 
 void sleef_log4_avx(const double* in, double* out) {
-  _mm256_storeu_pd(out, Sleef_cinz_logd4_u10avx(_mm256_loadu_pd(in)));
+  _mm256_storeu_pd(out, Sleef_cinz_logd4_u35avx(_mm256_loadu_pd(in)));
 }
 
 void sleef_sincos4_avx(const double* in, double* s, double* c) {
-  const Sleef___m256d_2 r = Sleef_cinz_sincosd4_u10avx(_mm256_loadu_pd(in));
+  const Sleef___m256d_2 r = Sleef_cinz_sincosd4_u35avx(_mm256_loadu_pd(in));
   _mm256_storeu_pd(s, r.x);
   _mm256_storeu_pd(c, r.y);
 }

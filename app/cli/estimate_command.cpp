@@ -136,6 +136,7 @@ std::string estimate_document(const EstimateRequest& request,
   doc["fit"] = fit_json(r.summary.fit);
   doc["steps"] = rows.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
+  if (r.segments > 0) doc["segments"] = r.segments;  // DESIGN T5: after the cuts
   ProvenanceInputs provenance;
   provenance.input_path = request.input_path;
   doc["provenance"] = provenance_json(provenance);
@@ -414,6 +415,7 @@ std::string general_estimate_document(const GeneralEstimateRequest& request,
   doc["weak_directions"] = std::move(weak);
   doc["reports"] = reports.size();
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
+  if (r.segments > 0) doc["segments"] = r.segments;  // DESIGN T5: after the cuts
   if (request.flat_earth) doc["earth"] = "flat";  // DESIGN A6
   if (in.recording) doc["recording"] = recording_json(in.association, in.counts);
   doc["targets"] = targets_json(layout, setup, r);

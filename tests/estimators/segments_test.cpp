@@ -91,5 +91,51 @@ TEST(TrajectoryMlSegments, ShortSegmentsFindTheBiasesAtWiderSigmas) {
   EXPECT_NEAR(nees, 4.0, 4 * 0.52);
 }
 
+// T5's cuts: one aircraft of three turns (0.01 rad/s at 200 m/s, 2 m/s^2),
+// which 120 s constant-velocity segments bend by a kilometre.  Uncut, the
+// fit fails G8 in every trial (cost ~1000 times its degrees of freedom);
+// with the cuts (the default min_segment_s of 5 s) the turning aircraft's
+// segments are halved down to 7.5 s, and the fit passes as often as the
+// true model's (its turn, one motion for the track) does, give or take the
+// trial where the true model is itself at the edge of its test (the 7.5 s
+// segments leave a few metres of bend); every bias within 4 sigmas.
+TEST(TrajectoryMlSegments, MisfitSegmentsAreHalvedUntilTheFitPasses) {
+  model::RegistrationSetup truth = test::atc_setup();
+  truth.targets[1].theta[4] = 0.01;
+  for (model::RadarSetup& r : truth.radars) r.estimated = {true, true, false, false};
+  const auto schedule = sim::report_schedule(truth, 240.0);
+  const model::RegistrationSetup true_model = model::known_to_estimators(truth);
+  model::RegistrationSetup straight = true_model;
+  for (model::TargetSetup& t : straight.targets) t.kind = model::MotionKind::constant_velocity;
+  const Eigen::Vector4d beta(truth.radars[0].biases[0], truth.radars[0].biases[1],
+                             truth.radars[1].biases[0], truth.radars[1].biases[1]);
+  TrajectoryMlOptions uncut, cut;
+  uncut.segment_s = cut.segment_s = 120.0;
+  uncut.min_segment_s = 0.0;
+  constexpr int kTrials = 10;
+  int passed_true = 0, passed_cut = 0;
+  for (std::uint64_t trial = 0; trial < kTrials; ++trial) {
+    std::vector<model::Report> reports(schedule.size());
+    sim::generate_reports(truth, schedule, 23, 0, trial, reports);
+    const RegistrationEstimate a = estimate_trajectory_ml(straight, reports, uncut);
+    EXPECT_EQ(a.summary.status, Status::poor_fit) << trial;
+    EXPECT_EQ(a.segments, 9) << trial;  // windows 0, 1 and the stamp 240 s
+    const RegistrationEstimate b = estimate_trajectory_ml(straight, reports, cut);
+    // The straight aircraft's six at most twice over, and the turning one's
+    // 240 s in windows of 7.5 s at the least.
+    EXPECT_GT(b.segments, 9) << trial;
+    EXPECT_LE(b.segments, 12 + 33) << trial;
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_LT(std::abs(b.x[i] - beta[i]), 4.0 * std::sqrt(b.bias_covariance(i, i)))
+          << trial << " " << i;
+    }
+    passed_cut += b.summary.status == Status::converged ? 1 : 0;
+    const RegistrationEstimate c = estimate_trajectory_ml(true_model, reports, {});
+    passed_true += c.summary.status == Status::converged ? 1 : 0;
+  }
+  EXPECT_GE(passed_true, kTrials - 1);
+  EXPECT_GE(passed_cut, passed_true - 1);
+}
+
 }  // namespace
 }  // namespace biasreg::est

@@ -88,8 +88,8 @@ TEST(VectorMath, SleefIsTheSameBitsOnEveryLaneWidth) {
       if (avx && log) detail::sleef_log4_avx(&x[i], four[0]);
       if (avx && !log) detail::sleef_sincos4_avx(&x[i], four[0], four[1]);
       for (int j = 0; j < 4; ++j) {
-        const Sleef_double_2 sc = Sleef_cinz_sincosd1_u10purec(x[i + j]);
-        const double scalar[2] = {log ? Sleef_cinz_logd1_u10purec(x[i + j]) : sc.x, sc.y};
+        const Sleef_double_2 sc = Sleef_cinz_sincosd1_u35purec(x[i + j]);
+        const double scalar[2] = {log ? Sleef_cinz_logd1_u35purec(x[i + j]) : sc.x, sc.y};
         for (int k = 0; k < (log ? 1 : 2); ++k) {
           EXPECT_EQ(std::bit_cast<std::uint64_t>(two[k][j]), std::bit_cast<std::uint64_t>(scalar[k]))
               << x[i + j];
