@@ -7,17 +7,6 @@
 
 namespace biasreg::app {
 
-double nees(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) {
-  const double det = covariance.determinant();
-  if (!(det > 0.0) || !std::isfinite(det) || !(covariance(0, 0) > 0.0)) {
-    return std::numeric_limits<double>::quiet_NaN();
-  }
-  const double e0 = error[0], e1 = error[1];
-  return (covariance(1, 1) * e0 * e0 - (covariance(0, 1) + covariance(1, 0)) * e0 * e1 +
-          covariance(0, 0) * e1 * e1) /
-         det;
-}
-
 double nees(const Eigen::VectorXd& error, const Eigen::MatrixXd& covariance, NeesWork& work) {
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   if (covariance.rows() != error.size() || covariance.cols() != error.size()) return kNaN;

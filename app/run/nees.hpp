@@ -4,6 +4,8 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <cmath>
+#include <limits>
 
 namespace biasreg::app {
 
@@ -20,7 +22,17 @@ struct NeesWork {
 /// division.  More: in unit-diagonal scaling and LDLT, since the biases span
 /// 1e-4 (gains) to 1e2 (metres), too wide for an unscaled pivoting test.
 double nees(const Eigen::VectorXd& error, const Eigen::MatrixXd& covariance, NeesWork& work);
-/// The 2 x 2 case alone (no work needed).
-double nees(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance);
+/// The 2 x 2 case alone (no work needed), inline: the paper's runs take it
+/// at every step of every trial.
+inline double nees(const Eigen::Vector2d& error, const Eigen::Matrix2d& covariance) {
+  const double det = covariance.determinant();
+  if (!(det > 0.0) || !std::isfinite(det) || !(covariance(0, 0) > 0.0)) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  const double e0 = error[0], e1 = error[1];
+  return (covariance(1, 1) * e0 * e0 - (covariance(0, 1) + covariance(1, 0)) * e0 * e1 +
+          covariance(0, 0) * e1 * e1) /
+         det;
+}
 
 }  // namespace biasreg::app
