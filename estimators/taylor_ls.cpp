@@ -22,7 +22,10 @@ void TaylorSums::add(const Observation& observation, const SensorNoise& noise) {
   across_w_ += w * r * r;
   across_wd_ += w * r * across;
   across_wdd_ += w * across * across;
-  range_var_ = noise.sigma_range_m * noise.sigma_range_m + gps_var;
+  if (count_ == 0) {  // (one noise for every report of a sum)
+    range_var_ = noise.sigma_range_m * noise.sigma_range_m + gps_var;
+    range_weight_ = 1.0 / range_var_;
+  }
   ++count_;
 }
 
@@ -33,7 +36,7 @@ BiasEstimate TaylorSums::estimate() const {
   result.bias << dr, wrap_angle(dth);  // DESIGN B2
   result.covariance << range_var_ / n, 0.0, 0.0, across_var_ / (range2_ * range2_);
   result.iterations = 0;  // closed form
-  result.final_cost = (along2_ - 2.0 * dr * along_ + dr * dr * n) / range_var_ + across_wdd_ -
+  result.final_cost = (along2_ - 2.0 * dr * along_ + dr * dr * n) * range_weight_ + across_wdd_ -
                       2.0 * dth * across_wd_ + dth * dth * across_w_;
   result.fit = fit_test(result.final_cost, 2.0 * n - 2.0);
   result.status =

@@ -33,6 +33,7 @@ class TaylorSums {
   double range2_ = 0.0;      // sum r_m^2
   double across_var_ = 0.0;  // sum r_m^2 (r_m^2 s_th^2 + s_g^2)
   double range_var_ = 0.0;   // s_r^2 + s_g^2
+  double range_weight_ = 0.0;  // its inverse (G8's cost takes no division)
   // DESIGN G8: the residual whitened in the beam frame, u^T d - dr over
   // s_r^2 + s_g^2 and u'^T d - r_m dth over r_m^2 s_th^2 + s_g^2.
   double along2_ = 0.0;      // sum (u^T d)^2
