@@ -2,23 +2,12 @@
 # Redraws the figures the README and docs/ show (plots/figures/*.png) from the
 # current code: each from the config that makes it, with its trials and seed
 # fixed here, drawn by plots/make_figures.py.  It does not build: give it the
-# program.  About 3 minutes on 2 cores (155-215 s measured; most of it the
-# four sweeps).
+# program.  About 4 minutes on 2 cores (most of it the four sweeps and the
+# network hour's two trials, about 75 s with its figures and 3 GB).
 #
-# usage: ./scripts/figures.sh [--full] [BIASREG]   (default build/release/app/biasreg)
-#
-# One run is cheaper than its config: configs/network_hour.toml's trajectory-ml
-# ("ml-120") takes about 20 minutes of its 2 trials on 2 cores (docs/findings.md,
-# an hour of a network), so the network hour is run with polar-regression alone
-# (the same traffic, sites, trials and seed; about 45 s with its figures, 2.5 GB).
-# --full runs the config as it is, ml-120's bars included.
+# usage: ./scripts/figures.sh [BIASREG]   (default build/release/app/biasreg)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-full=0
-if [ "${1:-}" = "--full" ]; then
-  full=1
-  shift
-fi
 exe="${1:-$root/build/release/app/biasreg}"
 [ -x "$exe" ] || { echo "figures.sh: $exe: no such program (build it, or give its path)" >&2; exit 2; }
 # shellcheck source=scripts/deps.sh
@@ -55,21 +44,7 @@ for sweep in bearing_bias gps range sigma_bearing; do
 done
 keep sweep_bearing_bias sweep_nees sweep_bearing_bias_nees
 
-network="$root/configs/network_hour.toml"
-if [ "$full" -eq 0 ]; then
-  network="$work/network_hour.toml"
-  # The config without its [[estimator]] block named "ml-120".
-  "$python" - "$root/configs/network_hour.toml" "$network" <<'PY'
-import re
-import sys
-text = open(sys.argv[1]).read()
-blocks = re.split(r"(?m)^(?=\[\[estimator\]\])", text)
-kept = [b for b in blocks if not re.match(r'\[\[estimator\]\]\s*\nname = "ml-120"', b)]
-assert len(kept) == len(blocks) - 1, "network_hour.toml: no estimator ml-120 to leave out"
-open(sys.argv[2], "w").write("".join(kept))
-PY
-fi
-run network_hour "$network" 2 4711
+run network_hour "$root/configs/network_hour.toml" 2 4711
 keep network_hour geometry_hour geometry_network_hour
 keep network_hour radars_hour radars_network_hour
 
