@@ -4,6 +4,7 @@
 #include <array>
 #include <atomic>
 #include <boost/math/distributions/chi_squared.hpp>
+#include <boost/math/distributions/fisher_f.hpp>
 #include <cmath>
 #include <limits>
 
@@ -11,6 +12,12 @@ namespace biasreg::est {
 double chi2_upper_quantile(double degrees_of_freedom, double tail) {
   if (!(degrees_of_freedom >= 1.0)) return std::numeric_limits<double>::quiet_NaN();
   const boost::math::chi_squared distribution(degrees_of_freedom);
+  return boost::math::quantile(boost::math::complement(distribution, tail));
+}
+
+double f_upper_quantile(double d1, double d2, double tail) {
+  if (!(d1 >= 1.0) || !(d2 >= 1.0)) return std::numeric_limits<double>::quiet_NaN();
+  const boost::math::fisher_f distribution(d1, d2);
   return boost::math::quantile(boost::math::complement(distribution, tail));
 }
 

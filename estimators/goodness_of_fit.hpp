@@ -48,6 +48,8 @@ inline double fit_threshold(double degrees_of_freedom) {
 
 /// chi2_dof^-1(1 - tail), uncached (NaN for dof < 1).
 double chi2_upper_quantile(double degrees_of_freedom, double tail);
+/// F_{d1, d2}^-1(1 - tail), uncached (NaN for d1 or d2 below 1).
+double f_upper_quantile(double d1, double d2, double tail);
 
 /// The test of a fit with this cost and these degrees of freedom.
 inline FitTest fit_test(double cost, double degrees_of_freedom) {

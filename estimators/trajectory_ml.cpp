@@ -654,30 +654,85 @@ struct Windows {
 // without need costs its unknowns' share of information, no more.
 inline constexpr double kSegmentFalseAlarm = 0.01;
 
-// The segments whose own fit at x fails that test (their squared whitened
-// residuals against their rows less their unknowns; with a gate, the
-// reports beyond it left out as the solve left them).
-std::vector<char> misfit_segments(const RegistrationProblem& problem, const Eigen::VectorXd& x) {
+// Each segment's squared whitened residuals at x and its rows (with a gate,
+// the reports beyond it at x left out).
+struct SegmentFit {
+  std::vector<double> cost, rows;
+};
+SegmentFit segment_fit(const RegistrationProblem& problem, const Eigen::VectorXd& x) {
   const std::size_t segments = problem.setup().targets.size();
-  std::vector<double> cost(segments, 0.0), rows(segments, 0.0);
+  SegmentFit fit{std::vector<double>(segments, 0.0), std::vector<double>(segments, 0.0)};
   for (const model::Report& r : problem.reports()) {
     const double s = problem.residual(r, x).squaredNorm();
     if (problem.loss().beyond_gate(s)) continue;
     const auto j = static_cast<std::size_t>(r.target);
-    cost[j] += s;
-    rows[j] += problem.sensors()[r.sensor].dimension();
+    fit.cost[j] += s;
+    fit.rows[j] += problem.sensors()[r.sensor].dimension();
   }
-  std::vector<char> misfit(segments, 0);
-  std::vector<double> threshold;  // by whole degrees of freedom, computed on first use
-  for (std::size_t j = 0; j < segments; ++j) {
-    const double dof = rows[j] - problem.layout().target_size(static_cast<int>(j));
-    if (!(dof >= 1.0)) continue;  // nothing to test
+  return fit;
+}
+
+// The test at kSegmentFalseAlarm, its thresholds by whole degrees of freedom
+// computed on first use; false with nothing to test.
+class SegmentTest {
+ public:
+  bool fails(double cost, double dof) {
+    if (!(dof >= 1.0)) return false;
     const auto whole = static_cast<std::size_t>(dof);
-    if (whole >= threshold.size()) threshold.resize(whole + 1, 0.0);
-    if (threshold[whole] == 0.0) threshold[whole] = chi2_upper_quantile(dof, kSegmentFalseAlarm);
-    misfit[j] = cost[j] > threshold[whole] ? 1 : 0;
+    if (whole >= threshold_.size()) threshold_.resize(whole + 1, 0.0);
+    if (threshold_[whole] == 0.0) threshold_[whole] = chi2_upper_quantile(dof, kSegmentFalseAlarm);
+    return cost > threshold_[whole];
+  }
+
+ private:
+  std::vector<double> threshold_;
+};
+
+// The segments to cut: those whose own fit fails the test (their cost
+// against their rows less their unknowns); when none does, every segment of
+// a track whose segments together fail it (a bend spread thinner than one
+// segment's test sees).  Only segments of at least 2 min_s.
+std::vector<char> misfit_segments(const RegistrationProblem& problem, const Eigen::VectorXd& x,
+                                  const std::vector<int>& target_of,
+                                  const std::vector<double>& length_s, double min_s) {
+  const std::size_t segments = problem.setup().targets.size();
+  const SegmentFit fit = segment_fit(problem, x);
+  SegmentTest test;
+  std::vector<char> misfit(segments, 0);
+  bool any = false;
+  for (std::size_t j = 0; j < segments; ++j) {
+    const double dof = fit.rows[j] - problem.layout().target_size(static_cast<int>(j));
+    misfit[j] = 0.5 * length_s[j] >= min_s && test.fails(fit.cost[j], dof) ? 1 : 0;
+    any = any || misfit[j] != 0;
+  }
+  if (any) return misfit;
+  std::size_t tracks = 0;
+  for (const int t : target_of) tracks = std::max(tracks, static_cast<std::size_t>(t) + 1);
+  std::vector<double> cost(tracks, 0.0), dof(tracks, 0.0);
+  for (std::size_t j = 0; j < segments; ++j) {
+    const auto t = static_cast<std::size_t>(target_of[j]);
+    cost[t] += fit.cost[j];
+    dof[t] += fit.rows[j] - problem.layout().target_size(static_cast<int>(j));
+  }
+  std::vector<char> failed(tracks, 0);
+  for (std::size_t t = 0; t < tracks; ++t) failed[t] = test.fails(cost[t], dof[t]) ? 1 : 0;
+  for (std::size_t j = 0; j < segments; ++j) {
+    misfit[j] = 0.5 * length_s[j] >= min_s && failed[static_cast<std::size_t>(target_of[j])] != 0;
   }
   return misfit;
+}
+
+// Whether the finer fit's drop in cost is more than its added unknowns
+// explain: (dJ / dp) / (J / dof) above F_{dp, dof}^-1(0.99).  An understated
+// noise fails G8 in every segment; cutting them all lowers the cost by
+// about what the new unknowns absorb, and is refused.
+bool cut_explains(const LeastSquaresSummary& coarse, int coarse_unknowns,
+                  const LeastSquaresSummary& fine, int fine_unknowns) {
+  const double added = fine_unknowns - coarse_unknowns;
+  const double dof = fine.fit.degrees_of_freedom;
+  if (!(added >= 1.0) || !(dof >= 1.0) || !(fine.fit.cost > 0.0)) return true;
+  const double f = ((coarse.fit.cost - fine.fit.cost) / added) / (fine.fit.cost / dof);
+  return f > f_upper_quantile(added, dof, kSegmentFalseAlarm);
 }
 
 // Each segment marked cut at the middle of its window (first narrowed to
@@ -793,10 +848,8 @@ RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setu
   while (options.min_segment_s > 0.0 && r.summary.status == Status::poor_fit) {
     RegistrationProblem coarse(w.cut.setup, w.cut.reports);
     coarse.set_loss(options.loss);
-    std::vector<char> misfit = misfit_segments(coarse, r.x);
-    for (std::size_t j = 0; j < misfit.size(); ++j) {
-      if (0.5 * w.length_s[j] < options.min_segment_s) misfit[j] = 0;  // as short as it gets
-    }
+    const std::vector<char> misfit =
+        misfit_segments(coarse, r.x, w.cut.target_of, w.length_s, options.min_segment_s);
     if (std::find(misfit.begin(), misfit.end(), 1) == misfit.end()) break;
     Windows finer = halved(w, misfit, options.min_segment_s, parent);
     if (finer.cut.setup.targets.size() == w.cut.setup.targets.size()) break;  // nothing cut
@@ -805,7 +858,18 @@ RegistrationEstimate estimate_trajectory_ml(const model::RegistrationSetup& setu
     const Eigen::VectorXd x = finer_start(coarse, r.x, fine, parent, scratch);
     TrajectoryMlSolver solver(finer.cut.setup, whole);
     RegistrationEstimate next = solver.solve(finer.cut.reports, &x, false);
-    if (next.summary.status == Status::singular) break;  // the coarser fit stands
+    // The coarser fit stands when the finer one did not end in a fit, or
+    // when its cost fell by no more than its added unknowns explain.
+    const bool fitted = next.summary.status == Status::converged ||
+                        next.summary.status == Status::poor_fit;
+    const bool kept = fitted && (next.summary.status == Status::converged ||
+                                 cut_explains(r.summary, coarse.seen_unknowns(), next.summary,
+                                              fine.seen_unknowns()));
+    if (!kept) {
+      r.summary.iterations += next.summary.iterations;
+      r.summary.attempts += next.summary.attempts;
+      break;
+    }
     next.summary.initial_cost = r.summary.initial_cost;
     next.summary.iterations += r.summary.iterations;
     next.summary.attempts += r.summary.attempts;
@@ -911,7 +975,9 @@ std::unique_ptr<ConfiguredEstimator> configure_trajectory_ml(OptionReader& reade
     reader.fail("segment_s", "must be 0 (one motion a track) or in [1, 1e7] s");
   }
   o.min_segment_s = reader.non_negative("min_segment_s", o.min_segment_s);
-  if (o.min_segment_s > 1e7) reader.fail("min_segment_s", "must be 0 (never cut) or at most 1e7 s");
+  if (o.min_segment_s > 0.0 && !(o.min_segment_s >= 1.0 && o.min_segment_s <= 1e7)) {
+    reader.fail("min_segment_s", "must be 0 (never cut) or in [1, 1e7] s");
+  }
   return std::make_unique<ConfiguredTrajectoryMl>(o);
 }
 

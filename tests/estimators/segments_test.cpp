@@ -92,7 +92,7 @@ TEST(TrajectoryMlSegments, ShortSegmentsFindTheBiasesAtWiderSigmas) {
 }
 
 // T5's cuts: one aircraft of three turns (0.01 rad/s at 200 m/s, 2 m/s^2),
-// which 120 s constant-velocity segments bend by a kilometre.  Uncut, the
+// which 120 s constant-velocity segments bend by 2.4 km (a T^2 / 12).  Uncut, the
 // fit fails G8 in every trial (cost ~1000 times its degrees of freedom);
 // with the cuts (the default min_segment_s of 5 s) the turning aircraft's
 // segments are halved down to 7.5 s, and the fit passes as often as the
@@ -121,10 +121,9 @@ TEST(TrajectoryMlSegments, MisfitSegmentsAreHalvedUntilTheFitPasses) {
     EXPECT_EQ(a.summary.status, Status::poor_fit) << trial;
     EXPECT_EQ(a.segments, 9) << trial;  // windows 0, 1 and the stamp 240 s
     const RegistrationEstimate b = estimate_trajectory_ml(straight, reports, cut);
-    // The straight aircraft's six at most twice over, and the turning one's
-    // 240 s in windows of 7.5 s at the least.
+    // Cut, but not every track to the least (3 tracks of 33 windows of 7.5 s).
     EXPECT_GT(b.segments, 9) << trial;
-    EXPECT_LE(b.segments, 12 + 33) << trial;
+    EXPECT_LT(b.segments, 3 * 33) << trial;
     for (int i = 0; i < 4; ++i) {
       EXPECT_LT(std::abs(b.x[i] - beta[i]), 4.0 * std::sqrt(b.bias_covariance(i, i)))
           << trial << " " << i;
@@ -135,6 +134,56 @@ TEST(TrajectoryMlSegments, MisfitSegmentsAreHalvedUntilTheFitPasses) {
   }
   EXPECT_GE(passed_true, kTrials - 1);
   EXPECT_GE(passed_cut, passed_true - 1);
+}
+
+// A gentle turn (0.002 rad/s at 200 m/s, 0.4 m/s^2) bends 120 s segments by
+// 480 m but is spread so thin over its halves that no single one fails its
+// test while the whole fit still fails G8: the track's segments together
+// fail theirs, and all its segments are cut.  The fit then passes where the
+// true model's does (10 trials; the true model's own failures at 1e-4 are
+// allowed one).
+TEST(TrajectoryMlSegments, ABendSpreadThinIsCutByItsTrack) {
+  model::RegistrationSetup truth = test::atc_setup();
+  truth.targets[1].theta[4] = 0.002;
+  for (model::RadarSetup& r : truth.radars) r.estimated = {true, true, false, false};
+  const auto schedule = sim::report_schedule(truth, 240.0);
+  const model::RegistrationSetup true_model = model::known_to_estimators(truth);
+  model::RegistrationSetup straight = true_model;
+  for (model::TargetSetup& t : straight.targets) t.kind = model::MotionKind::constant_velocity;
+  TrajectoryMlOptions cut;
+  cut.segment_s = 120.0;
+  int passed_true = 0, passed_cut = 0;
+  for (std::uint64_t trial = 0; trial < 10; ++trial) {
+    std::vector<model::Report> reports(schedule.size());
+    sim::generate_reports(truth, schedule, 23, 0, trial, reports);
+    passed_cut += estimate_trajectory_ml(straight, reports, cut).summary.status == Status::converged;
+    passed_true += estimate_trajectory_ml(true_model, reports, {}).summary.status == Status::converged;
+  }
+  EXPECT_GE(passed_true, 9);
+  EXPECT_GE(passed_cut, passed_true - 1);
+}
+
+// Noise understated 1.5 times on straight tracks fails G8 in every segment;
+// halving them lowers the cost by about what the new unknowns absorb, so the
+// cut is refused (the F test) and the 120 s segments stand, poor_fit.
+TEST(TrajectoryMlSegments, UnderstatedNoiseIsNotCutAway) {
+  const model::RegistrationSetup truth = straight_setup();
+  const auto schedule = sim::report_schedule(truth, 240.0);
+  model::RegistrationSetup known = model::known_to_estimators(truth);
+  for (model::RadarSetup& r : known.radars) {
+    r.sigma_range_m /= 1.5;
+    r.sigma_bearing_rad /= 1.5;
+  }
+  for (model::ReferenceSetup& reference : known.references) reference.sigma_m /= 1.5;
+  TrajectoryMlOptions cut;
+  cut.segment_s = 120.0;
+  for (std::uint64_t trial = 0; trial < 5; ++trial) {
+    std::vector<model::Report> reports(schedule.size());
+    sim::generate_reports(truth, schedule, 24, 0, trial, reports);
+    const RegistrationEstimate r = estimate_trajectory_ml(known, reports, cut);
+    EXPECT_EQ(r.summary.status, Status::poor_fit) << trial;
+    EXPECT_EQ(r.segments, 9) << trial;
+  }
 }
 
 }  // namespace
