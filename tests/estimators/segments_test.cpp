@@ -91,6 +91,23 @@ TEST(TrajectoryMlSegments, ShortSegmentsFindTheBiasesAtWiderSigmas) {
   EXPECT_NEAR(nees, 4.0, 4 * 0.52);
 }
 
+// The air-traffic case with range and bearing biases estimated, its second
+// aircraft turning at `turn_rate` (rad/s, at 200 m/s); the estimators told
+// the truth's motions, or every track a constant velocity.
+struct TurningCase {
+  model::RegistrationSetup truth;
+  std::vector<model::Report> schedule;
+  model::RegistrationSetup true_model, straight;
+  explicit TurningCase(double turn_rate) : truth(test::atc_setup()) {
+    truth.targets[1].theta[4] = turn_rate;
+    for (model::RadarSetup& r : truth.radars) r.estimated = {true, true, false, false};
+    schedule = sim::report_schedule(truth, 240.0);
+    true_model = model::known_to_estimators(truth);
+    straight = true_model;
+    for (model::TargetSetup& t : straight.targets) t.kind = model::MotionKind::constant_velocity;
+  }
+};
+
 // T5's cuts: one aircraft of three turns (0.01 rad/s at 200 m/s, 2 m/s^2),
 // which 120 s constant-velocity segments bend by 2.4 km (a T^2 / 12).  Uncut, the
 // fit fails G8 in every trial (cost ~1000 times its degrees of freedom);
@@ -100,13 +117,8 @@ TEST(TrajectoryMlSegments, ShortSegmentsFindTheBiasesAtWiderSigmas) {
 // trial where the true model is itself at the edge of its test (the 7.5 s
 // segments leave a few metres of bend); every bias within 4 sigmas.
 TEST(TrajectoryMlSegments, MisfitSegmentsAreHalvedUntilTheFitPasses) {
-  model::RegistrationSetup truth = test::atc_setup();
-  truth.targets[1].theta[4] = 0.01;
-  for (model::RadarSetup& r : truth.radars) r.estimated = {true, true, false, false};
-  const auto schedule = sim::report_schedule(truth, 240.0);
-  const model::RegistrationSetup true_model = model::known_to_estimators(truth);
-  model::RegistrationSetup straight = true_model;
-  for (model::TargetSetup& t : straight.targets) t.kind = model::MotionKind::constant_velocity;
+  const TurningCase turning(0.01);
+  const auto& [truth, schedule, true_model, straight] = turning;
   const Eigen::Vector4d beta(truth.radars[0].biases[0], truth.radars[0].biases[1],
                              truth.radars[1].biases[0], truth.radars[1].biases[1]);
   TrajectoryMlOptions uncut, cut;
@@ -143,13 +155,8 @@ TEST(TrajectoryMlSegments, MisfitSegmentsAreHalvedUntilTheFitPasses) {
 // true model's does (10 trials; the true model's own failures at 1e-4 are
 // allowed one).
 TEST(TrajectoryMlSegments, ABendSpreadThinIsCutByItsTrack) {
-  model::RegistrationSetup truth = test::atc_setup();
-  truth.targets[1].theta[4] = 0.002;
-  for (model::RadarSetup& r : truth.radars) r.estimated = {true, true, false, false};
-  const auto schedule = sim::report_schedule(truth, 240.0);
-  const model::RegistrationSetup true_model = model::known_to_estimators(truth);
-  model::RegistrationSetup straight = true_model;
-  for (model::TargetSetup& t : straight.targets) t.kind = model::MotionKind::constant_velocity;
+  const TurningCase turning(0.002);
+  const auto& [truth, schedule, true_model, straight] = turning;
   TrajectoryMlOptions cut;
   cut.segment_s = 120.0;
   int passed_true = 0, passed_cut = 0;
