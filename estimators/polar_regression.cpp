@@ -5,6 +5,8 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 
 #include "estimators/goodness_of_fit.hpp"
 #include "model/angles.hpp"
@@ -22,6 +24,9 @@ constexpr double kNearestInSigmas = 10.0;
 // Gauss-Newton over the exact rows: steps, and the last step's size in sigmas.
 constexpr int kMaxIterations = 20;
 constexpr double kStepTolerance = 1e-9;
+// Streamed: a target's fixes and a radar's reports are looked over for those
+// out of reach once their count has doubled, and at least this many.
+constexpr std::size_t kLookEvery = 64;
 
 int track_degree(model::MotionKind kind) {
   switch (kind) {
@@ -70,19 +75,21 @@ PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::siz
       rows_(setup_.radars.size()),
       radar_noise_(setup_.radars.size()),
       blocks_(setup_.radars.size()),
-      shares_(setup_.targets.size()),
       exact_(setup_.radars.size()),
       solved_(setup_.radars.size()),
       solution_biases_(setup_.radars.size()) {
   for (const model::ReferenceSetup& reference : setup_.references) {
     for (int j : reference.targets) referenced_[static_cast<std::size_t>(j)] = true;
   }
-  for (auto& f : fixes_) f.reserve(reports);
   if (setup_.world.earth) {
     dim_ = 3;
     earth_.emplace(setup_.world.frame());
     sites_.reserve(setup_.radars.size());
     for (const model::RadarSetup& radar : setup_.radars) sites_.emplace_back(radar.site);
+  }
+  streamed_ = !options_.loss.robust();
+  for (const model::RadarSetup& radar : setup_.radars) {
+    widest_half_s_ = std::max(widest_half_s_, 0.5 * radar.scan_period_s);
   }
   bias_count_ = layout_.bias_count();
   share_stride_ = 3 * static_cast<std::size_t>(dim_ * bias_count_);
@@ -110,8 +117,6 @@ PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::siz
   middle_.setZero(n, n);
   work_.setZero(n, n);
   tau_.setZero(n);
-  for (Pending& p : pending_) p.reports.reserve(reports);
-  for (auto& rows : exact_) rows.reserve(reports);
   if (options_.loss.robust()) records_.reserve(reports);
   result_.x.setZero(layout_.bias_count());
   result_.bias_covariance.setZero(layout_.bias_count(), layout_.bias_count());
@@ -120,8 +125,8 @@ PolarRegression::PolarRegression(const model::RegistrationSetup& setup, std::siz
 
 void PolarRegression::reset() {
   records_.clear();
-  for (auto& f : fixes_) f.clear();
-  for (auto& s : shares_) s.clear();
+  for (TargetFixes& f : fixes_) f.clear(share_stride_);
+  last_time_s_ = -std::numeric_limits<double>::infinity();
   share_xx_.setZero();
   share_xy_.setZero();
   share_yy_.setZero();
@@ -140,6 +145,10 @@ void PolarRegression::reset() {
 }
 
 void PolarRegression::add(const model::Report& report) {
+  if (report.time_s < last_time_s_) {
+    throw std::invalid_argument("PolarRegression::add: a report stamped before the last one");
+  }
+  last_time_s_ = report.time_s;
   const std::size_t j = static_cast<std::size_t>(report.target);
   if (!referenced_[j]) return;
   // The regression is of the plane's radars on its references (DESIGN G6):
@@ -162,22 +171,115 @@ void PolarRegression::add(const model::Report& report) {
   } else {
     fix.position_m.head<2>() = report.value.head<2>();
   }
-  fixes_[j].push_back(fix);
-  shares_[j].resize(shares_[j].size() + share_stride_, 0.0);
+  fixes_[j].push(fix);
   for (int i = 0; i < static_cast<int>(setup_.radars.size()); ++i) drain(i, report.target);
+  if (streamed_) let_go(j, report.time_s);
+}
+
+// Streamed (header): every report still to come of target j is stamped at
+// or after t_min, the earliest of now and the reports waiting for their
+// windows; its track starts at the earlier of the last fix at or before its
+// stamp and the first within T/2 before it, or one fix before that (a
+// parabola's third fix), so the fixes before that are out of reach.
+void PolarRegression::let_go(std::size_t target, double now_s) {
+  TargetFixes& fixes = fixes_[target];
+  if (fixes.held() < fixes.next_look) return;
+  double t_min = now_s;
+  for (std::size_t i = 0; i < setup_.radars.size(); ++i) {
+    const Pending& p = pending_[i * setup_.targets.size() + target];
+    if (p.next < p.reports.size()) t_min = std::min(t_min, p.reports[p.next].time_s);
+  }
+  const std::size_t last = fixes.last_at_or_before(t_min);
+  if (last != fixes.end()) {
+    const std::size_t reach = std::min(last, fixes.first_at_or_after(t_min - widest_half_s_));
+    if (reach > fixes.base() + 1) fixes.let_go(reach - 1);
+  }
+  fixes.next_look = std::max(kLookEvery, 2 * fixes.held());
+}
+
+std::size_t PolarRegression::held_fixes() const {
+  std::size_t held = 0;
+  for (const TargetFixes& fixes : fixes_) held += fixes.held();
+  return held;
+}
+
+std::size_t PolarRegression::held_reports() const {
+  std::size_t held = 0;
+  for (const Pending& p : pending_) held += p.reports.size();
+  return held;
+}
+
+void PolarRegression::TargetFixes::clear(std::size_t stride) {
+  fixes_.clear();
+  shares_.clear();
+  kept_.clear();
+  kept_shares_.clear();
+  base_ = 0;
+  stride_ = stride;
+  next_look = kLookEvery;
+}
+
+void PolarRegression::TargetFixes::push(const Fix& fix) {
+  if (base_ == 0 && fixes_.empty()) first_time_s_ = fix.time_s;
+  fixes_.push_back(fix);
+  shares_.resize(shares_.size() + stride_, 0.0);
+}
+
+void PolarRegression::TargetFixes::zero_shares() {
+  std::fill(shares_.begin(), shares_.end(), 0.0);
+  std::fill(kept_shares_.begin(), kept_shares_.end(), 0.0);
+}
+
+void PolarRegression::TargetFixes::let_go(std::size_t cut) {
+  const std::size_t n = cut - base_;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!fixes_[k].kept) continue;
+    const auto share = shares_.begin() + static_cast<std::ptrdiff_t>(k * stride_);
+    kept_.push_back({base_ + k, fixes_[k]});
+    kept_shares_.insert(kept_shares_.end(), share, share + static_cast<std::ptrdiff_t>(stride_));
+  }
+  fixes_.erase(fixes_.begin(), fixes_.begin() + static_cast<std::ptrdiff_t>(n));
+  shares_.erase(shares_.begin(), shares_.begin() + static_cast<std::ptrdiff_t>(n * stride_));
+  base_ = cut;
+}
+
+std::size_t PolarRegression::TargetFixes::kept_at(std::size_t f) const {
+  const auto at = std::lower_bound(kept_.begin(), kept_.end(), f,
+                                   [](const Kept& k, std::size_t i) { return k.index < i; });
+  if (at == kept_.end() || at->index != f) {
+    throw std::logic_error("PolarRegression: a fix let go is used");
+  }
+  return static_cast<std::size_t>(at - kept_.begin());
+}
+
+std::size_t PolarRegression::TargetFixes::first_at_or_after(double t) const {
+  const auto at = std::partition_point(fixes_.begin(), fixes_.end(),
+                                       [t](const Fix& f) { return f.time_s < t; });
+  return base_ + static_cast<std::size_t>(at - fixes_.begin());
+}
+
+std::size_t PolarRegression::TargetFixes::last_at_or_before(double t) const {
+  const auto after = std::partition_point(fixes_.begin(), fixes_.end(),
+                                          [t](const Fix& f) { return f.time_s <= t; });
+  if (after == fixes_.begin()) return end();
+  return base_ + static_cast<std::size_t>(after - fixes_.begin()) - 1;
 }
 
 // Uses the radar's reports of the target whose window is complete, in stamp order.
 void PolarRegression::drain(int radar, int target) {
   Pending& p = pending_[static_cast<std::size_t>(radar) * setup_.targets.size() +
                         static_cast<std::size_t>(target)];
-  const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(target)];
+  const TargetFixes& fixes = fixes_[static_cast<std::size_t>(target)];
   const double half = 0.5 * setup_.radars[static_cast<std::size_t>(radar)].scan_period_s;
   while (p.next < p.reports.size()) {
     const model::Report& r = p.reports[p.next];
-    if (fixes.empty() || !(fixes.back().time_s > r.time_s + half)) return;  // window open
-    if (fixes.front().time_s <= r.time_s) use(radar, r, p);  // else: no fix before it, never
+    if (fixes.empty() || !(fixes.back().time_s > r.time_s + half)) break;  // window open
+    if (fixes.first_time_s() <= r.time_s) use(radar, r, p);  // else: no fix before it, never
     ++p.next;
+  }
+  if (p.next >= kLookEvery && 2 * p.next >= p.reports.size()) {  // the used ones let go
+    p.reports.erase(p.reports.begin(), p.reports.begin() + static_cast<std::ptrdiff_t>(p.next));
+    p.next = 0;
   }
 }
 
@@ -185,9 +287,8 @@ void PolarRegression::drain(int radar, int target) {
 // `degree` through fixes lo..hi: its value and slope at t are p_g = sum_f
 // c_f p_f and v_g = sum_f d_f p_f, with (c_f, d_f) = w_f (rows 0, 1 of
 // P^-1) phi(t_f - t), P = sum_f w_f phi phi', phi(s) = (1, s, s^2).
-PolarRegression::LocalTrack PolarRegression::fit_track(const std::vector<Fix>& fixes,
-                                                       std::size_t lo, std::size_t hi, double t,
-                                                       int degree) {
+PolarRegression::LocalTrack PolarRegression::fit_track(const TargetFixes& fixes, std::size_t lo,
+                                                       std::size_t hi, double t, int degree) {
   LocalTrack track;
   track.lo = lo;
   track.hi = hi;
@@ -220,23 +321,25 @@ PolarRegression::LocalTrack PolarRegression::fit_track(const std::vector<Fix>& f
 }
 
 void PolarRegression::use(int radar, const model::Report& report, Pending& pending) {
-  const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(report.target)];
+  const TargetFixes& fixes = fixes_[static_cast<std::size_t>(report.target)];
   const model::RadarSetup& r = setup_.radars[static_cast<std::size_t>(radar)];
   const double t = report.time_s, half = 0.5 * r.scan_period_s;
   // i0: the last fix at or before t; the fit spans [t - T/2, t + T/2] and at
-  // least i0 and i0 + 1 (which exists: a fix later than t + T/2 does).
-  while (pending.left + 1 < fixes.size() && fixes[pending.left + 1].time_s <= t) ++pending.left;
+  // least i0 and i0 + 1 (which exists: a fix later than t + T/2 does).  The
+  // fixes let go are out of its reach (let_go).
+  pending.left = std::max(pending.left, fixes.base());
+  while (pending.left + 1 < fixes.end() && fixes[pending.left + 1].time_s <= t) ++pending.left;
   const std::size_t i0 = pending.left;
   std::size_t lo = i0, hi = i0 + 1;
-  while (lo > 0 && fixes[lo - 1].time_s >= t - half) --lo;
-  while (hi + 1 < fixes.size() && fixes[hi + 1].time_s <= t + half) ++hi;
+  while (lo > fixes.base() && fixes[lo - 1].time_s >= t - half) --lo;
+  while (hi + 1 < fixes.end() && fixes[hi + 1].time_s <= t + half) ++hi;
   // A stationary target's track is a constant, a straight one's a line, a
   // turning one's a parabola (the line's error there, a/2 times the window's
   // spread of times squared, is a bias shared by all its stamps).
   const int degree = track_degree(setup_.targets[static_cast<std::size_t>(report.target)].kind);
   if (static_cast<int>(hi - lo) < degree) {
-    if (lo > 0) --lo;
-    if (static_cast<int>(hi - lo) < degree && hi + 1 < fixes.size()) ++hi;
+    if (lo > fixes.base()) --lo;
+    if (static_cast<int>(hi - lo) < degree && hi + 1 < fixes.end()) ++hi;
     if (static_cast<int>(hi - lo) < degree) return;  // the start of the reference track
   }
   const LocalTrack track = fit_track(fixes, lo, hi, t, degree);
@@ -293,8 +396,9 @@ void PolarRegression::use_plane(int radar, const model::Report& report, const Lo
           kLinearTolerance * kLinearTolerance) {
     if (blocks_[i].count == 0) return;
     ExactRow row{report.target, track, report.value.head<2>(), 0.0, 0.0, 0.0};
-    const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(report.target)];
+    TargetFixes& fixes = fixes_[static_cast<std::size_t>(report.target)];
     for (std::size_t f = track.lo; f <= track.hi; ++f) {
+      fixes.keep(f);  // its shares are used at every estimate
       const double sigma2 = 1.0 / fixes[f].weight;
       const double c = track.position_coefficient(fixes[f]);
       const double d = track.velocity_coefficient(fixes[f]);
@@ -420,8 +524,7 @@ void PolarRegression::share(int radar, int target, const LocalTrack& track,
   RowShares z = RowShares::Zero(4, dim_);
   for (int a = 0; a < block.count; ++a) z.row(a) = z_kinds.row(block.kind[a]);
   const auto zb = z.topRows(m);
-  const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(target)];
-  std::vector<double>& shares = shares_[static_cast<std::size_t>(target)];
+  TargetFixes& fixes = fixes_[static_cast<std::size_t>(target)];
   xc_.setZero();
   xd_.setZero();
   yc_.setZero();
@@ -435,8 +538,9 @@ void PolarRegression::share(int radar, int target, const LocalTrack& track,
     const double sigma2 = 1.0 / fix.weight;
     const double c = track.position_coefficient(fix);
     const double d = track.velocity_coefficient(fix);
-    ShareMap x(shares.data() + f * share_stride_, bias_count_, dim_);
-    ShareMap y(shares.data() + f * share_stride_ + dim_ * bias_count_, bias_count_, dim_);
+    double* const share = fixes.share(f);
+    ShareMap x(share, bias_count_, dim_);
+    ShareMap y(share + dim_ * bias_count_, bias_count_, dim_);
     xc_ += (sigma2 * c) * x;
     xd_ += (sigma2 * d) * x;
     yc_ += (sigma2 * c) * y;
@@ -617,13 +721,11 @@ void PolarRegression::add_exact_rows_to_middle() {
       Eigen::Matrix<double, 4, 2> z;
       z.noalias() = (at.w_range * J_range) * at.s_range.transpose();
       z.noalias() += (at.w_bearing * J_bearing) * at.s_bearing.transpose();
-      const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(row.target)];
-      std::vector<double>& shares = shares_[static_cast<std::size_t>(row.target)];
+      TargetFixes& fixes = fixes_[static_cast<std::size_t>(row.target)];
       for (std::size_t f = row.track.lo; f <= row.track.hi; ++f) {
         const double coefficient = row.track.position_coefficient(fixes[f]) -
                                    at.tau * row.track.velocity_coefficient(fixes[f]);
-        ShareMap near(shares.data() + f * share_stride_ + 2 * dim_ * bias_count_, bias_count_,
-                      dim_);
+        ShareMap near(fixes.share(f) + 2 * dim_ * bias_count_, bias_count_, dim_);
         near.middleRows(o, m) += coefficient * z.topRows(m);
       }
     }
@@ -633,10 +735,9 @@ void PolarRegression::add_exact_rows_to_middle() {
     if (!solved_[i]) continue;
     for (const ExactRow& row : exact_[i]) {
       if (row.dropped) continue;
-      const std::vector<Fix>& fixes = fixes_[static_cast<std::size_t>(row.target)];
-      std::vector<double>& shares = shares_[static_cast<std::size_t>(row.target)];
+      TargetFixes& fixes = fixes_[static_cast<std::size_t>(row.target)];
       for (std::size_t f = row.track.lo; f <= row.track.hi; ++f) {
-        double* share = shares.data() + f * share_stride_;
+        double* share = fixes.share(f);
         ShareMap near(share + 2 * dim_ * bias_count_, bias_count_, dim_);
         if (near.isZero(0.0)) continue;
         const ShareMap x(share, bias_count_, dim_), y(share + dim_ * bias_count_, bias_count_, dim_);
@@ -668,7 +769,7 @@ void PolarRegression::rebuild(bool with_shares) {
     share_xx_.setZero();
     share_xy_.setZero();
     share_yy_.setZero();
-    for (auto& shares : shares_) std::fill(shares.begin(), shares.end(), 0.0);
+    for (TargetFixes& fixes : fixes_) fixes.zero_shares();
   }
   for (const Record& record : records_) {
     if (record.dropped) continue;
@@ -869,9 +970,10 @@ class ConfiguredPolarRegression final : public EstimatorForms<GeneralModelForms>
   RegistrationEstimate estimate_general(const model::RegistrationSetup& setup,
                                         std::span<const model::Report> reports) const override {
     // Recorded reports come in any order: the estimator takes them by stamp.
-    const std::vector<model::Report> sorted = model::sorted_by_stamp(reports);
-    PolarRegression estimator(setup, sorted.size(), options_);
-    for (const model::Report& r : sorted) estimator.add(r);
+    std::vector<model::Report> sorted;
+    if (!model::in_stamp_order(reports)) sorted = model::sorted_by_stamp(reports);
+    PolarRegression estimator(setup, reports.size(), options_);
+    for (const model::Report& r : sorted.empty() ? reports : sorted) estimator.add(r);
     return estimator.estimate();
   }
   std::unique_ptr<RegistrationRunner> runner(const model::RegistrationSetup& setup,

@@ -68,7 +68,15 @@
 //
 // A report is used once a fix later than t + T/2 exists (its window is
 // complete) and a fix at or before t does; reports of targets no reference
-// reports are not used.  The approximations (interpolation, the neglected
+// reports are not used.
+//
+// Streamed.  Reports come in stamp order, so a fix that no window of a report
+// still to come can reach (one more than T/2 before the earliest report not
+// yet used, and before the last fix at or before it) is let go with its X_f,
+// Y_f: S_XX, S_XY, S_YY already hold its terms.  With the squared loss the
+// memory is then flat in the recording's length (the fixes and reports in
+// reach of a scan, the exact rows and the fixes they use); a robust loss
+// keeps every report's rows and every fix to reweight them.  The approximations (interpolation, the neglected
 // g tau, the time bias to first order away from the sites, the errors of
 // v_g in the weights) are what the harness measures against G4.
 #pragma once
@@ -103,9 +111,9 @@ struct PolarRegressionOptions {
 /// The estimator over reports in stamp order, fed report by report.
 class PolarRegression {
  public:
-  /// Buffers for up to `reports` reports (the fixes' shares grow with the
-  /// first trial's fixes and keep their room).  The setup's biases are the
-  /// known values (estimated ones are ignored).
+  /// `reports` sizes a robust loss's record of rows; the other buffers keep
+  /// their room from trial to trial.  The setup's biases are the known values
+  /// (estimated ones are ignored).
   PolarRegression(const model::RegistrationSetup& setup, std::size_t reports,
                   const PolarRegressionOptions& options = {});
   PolarRegression(const PolarRegression&) = delete;
@@ -115,6 +123,9 @@ class PolarRegression {
   void add(const model::Report& report);
   /// The estimate from the reports so far: x holds the biases only.
   const RegistrationEstimate& estimate();
+  /// Streamed (header): the reference fixes and radar reports it holds now.
+  std::size_t held_fixes() const;
+  std::size_t held_reports() const;
 
  private:
   struct Fix {
@@ -125,6 +136,49 @@ class PolarRegression {
     // (sigma_height^2 - sigma^2 along its vertical); 0 in the plane.
     double vertical_excess = 0.0;
     Eigen::Vector3d up = Eigen::Vector3d::Zero();
+    bool kept = false;  // an exact row's track uses it: kept when let go
+  };
+  // One target's fixes, by their index in the target's stream: those still in
+  // reach of a window from `base` on, and those exact rows use before it.
+  class TargetFixes {
+   public:
+    void clear(std::size_t stride);
+    std::size_t end() const { return base_ + fixes_.size(); }
+    std::size_t base() const { return base_; }
+    bool empty() const { return fixes_.empty(); }
+    const Fix& back() const { return fixes_.back(); }
+    double first_time_s() const { return first_time_s_; }
+    void push(const Fix& fix);
+    const Fix& operator[](std::size_t f) const {
+      return f >= base_ ? fixes_[f - base_] : kept_[kept_at(f)].fix;
+    }
+    void keep(std::size_t f) { (f >= base_ ? fixes_[f - base_] : kept_[kept_at(f)].fix).kept = true; }
+    /// X_f, Y_f and the exact rows' share of fix f (stride doubles).
+    double* share(std::size_t f) {
+      return f >= base_ ? shares_.data() + (f - base_) * stride_
+                        : kept_shares_.data() + kept_at(f) * stride_;
+    }
+    void zero_shares();
+    /// Lets go of the fixes before `cut`, keeping those an exact row uses.
+    void let_go(std::size_t cut);
+    /// The first fix at or after time t, and the last at or before it (end() if none).
+    std::size_t first_at_or_after(double t) const;
+    std::size_t last_at_or_before(double t) const;
+    std::size_t held() const { return fixes_.size() + kept_.size(); }
+    std::size_t next_look = 0;  // the held count at which to look for fixes to let go
+
+   private:
+    struct Kept {
+      std::size_t index;
+      Fix fix;
+    };
+    std::size_t kept_at(std::size_t f) const;  // f's place in kept_
+    std::vector<Fix> fixes_;
+    std::vector<double> shares_;
+    std::vector<Kept> kept_;             // by index
+    std::vector<double> kept_shares_;    // theirs, stride each
+    std::size_t base_ = 0, stride_ = 0;
+    double first_time_s_ = 0.0;
   };
   struct Pending {  // one (radar, target) pair's radar reports awaiting their window
     std::vector<model::Report> reports;
@@ -193,8 +247,10 @@ class PolarRegression {
     double weight = 1.0;
     bool dropped = false;
   };
-  static LocalTrack fit_track(const std::vector<Fix>& fixes, std::size_t lo, std::size_t hi,
-                              double t, int degree);
+  static LocalTrack fit_track(const TargetFixes& fixes, std::size_t lo, std::size_t hi, double t,
+                              int degree);
+  // Streamed (header): lets go of target j's fixes and reports out of reach.
+  void let_go(std::size_t target, double now_s);
   void drain(int radar, int target);
   void use(int radar, const model::Report& report, Pending& pending);
   void use_plane(int radar, const model::Report& report, const LocalTrack& track);
@@ -227,7 +283,7 @@ class PolarRegression {
   Eigen::Index dim_ = 2;                    // of a fix: 2 in the plane, 3 (ECEF) on the earth
   std::optional<model::EarthFrame> earth_;  // the centre's plane, on the earth
   std::vector<model::SiteFrame> sites_;     // per radar, on the earth
-  std::vector<std::vector<Fix>> fixes_;  // per target, in stamp order
+  std::vector<TargetFixes> fixes_;       // per target, in stamp order
   std::vector<bool> referenced_;         // per target
   std::vector<Pending> pending_;         // radar-major
   // Per radar: sum A^T W A, sum A^T W y, sum y^T W y over the four biases,
@@ -239,10 +295,12 @@ class PolarRegression {
   std::vector<Eigen::Matrix4d> radar_noise_;  // sum w^2 s^2 a a^T
   std::vector<RadarBlock> blocks_;
   Eigen::Index bias_count_ = 0;
-  // Per target, per fix: X_f, Y_f, then the exact rows' share (zero between
-  // estimates), bias_count x 2 each, column-major.
+  // Per fix (in fixes_): X_f, Y_f, then the exact rows' share (zero between
+  // estimates), bias_count x the fixes' dimension each, column-major.
   std::size_t share_stride_ = 0;
-  std::vector<std::vector<double>> shares_;
+  bool streamed_ = true;       // with the squared loss (header)
+  double last_time_s_ = 0.0;   // the stamp of the last report added
+  double widest_half_s_ = 0.0; // the largest T/2 of the radars
   std::vector<std::vector<ExactRow>> exact_;  // per radar
   std::vector<Record> records_;               // with a robust loss
   std::vector<bool> solved_;                  // per radar, at the last estimate

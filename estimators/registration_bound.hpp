@@ -67,8 +67,11 @@ struct UnobservableDirection {
 /// eigenvalue below the threshold a bias direction that no motion of the
 /// targets' makes visible (the direction's target part is left 0).
 inline constexpr int kDenseObservability = 2000;
-std::vector<UnobservableDirection> unobservable_directions(const model::RegistrationSetup& setup,
-                                                           std::span<const model::Report> reports,
-                                                           double threshold = 1e-9);
+/// G5's threshold: a direction below it is not observable.  Those of a
+/// larger threshold begin with the same directions, in ascending order.
+inline constexpr double kUnobservableEigenvalue = 1e-9;
+std::vector<UnobservableDirection> unobservable_directions(
+    const model::RegistrationSetup& setup, std::span<const model::Report> reports,
+    double threshold = kUnobservableEigenvalue);
 
 }  // namespace biasreg::est

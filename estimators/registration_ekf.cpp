@@ -487,9 +487,10 @@ RegistrationEstimate estimate_registration_ekf(const model::RegistrationSetup& s
                                                std::span<const model::Report> reports,
                                                const RegistrationEkfOptions& options) {
   // Recorded reports come in any order: the filter takes them by stamp.
-  const std::vector<model::Report> sorted = model::sorted_by_stamp(reports);
+  std::vector<model::Report> sorted;
+  if (!model::in_stamp_order(reports)) sorted = model::sorted_by_stamp(reports);
   RegistrationEkf filter(setup, options);
-  for (const model::Report& r : sorted) filter.add(r);
+  for (const model::Report& r : sorted.empty() ? reports : sorted) filter.add(r);
   return filter.estimate();
 }
 

@@ -103,16 +103,26 @@ RegistrationSetup known_to_estimators(const RegistrationSetup& truth) {
   return known;
 }
 
-std::vector<Report> sorted_by_stamp(std::span<const Report> reports) {
-  std::vector<Report> sorted(reports.begin(), reports.end());
-  // Stamp, then sensor (radars before references) and target: a total
-  // order, so the rows' order in a file never changes a result.
-  std::stable_sort(sorted.begin(), sorted.end(), [](const Report& a, const Report& b) {
-    if (a.time_s != b.time_s) return a.time_s < b.time_s;
-    if (a.sensor != b.sensor) return a.sensor < b.sensor;
-    return a.target < b.target;
-  });
+// Stamp, then sensor (radars before references) and target: a total order
+// of distinct reports, so the rows' order in a file never changes a result.
+bool stamp_order(const Report& a, const Report& b) {
+  if (a.time_s != b.time_s) return a.time_s < b.time_s;
+  if (a.sensor != b.sensor) return a.sensor < b.sensor;
+  return a.target < b.target;
+}
+
+bool in_stamp_order(std::span<const Report> reports) {
+  return std::is_sorted(reports.begin(), reports.end(), stamp_order);
+}
+
+std::vector<Report> sorted_by_stamp(std::vector<Report>&& reports) {
+  std::vector<Report> sorted = std::move(reports);
+  if (!in_stamp_order(sorted)) std::stable_sort(sorted.begin(), sorted.end(), stamp_order);
   return sorted;
+}
+
+std::vector<Report> sorted_by_stamp(std::span<const Report> reports) {
+  return sorted_by_stamp(std::vector<Report>(reports.begin(), reports.end()));
 }
 
 Segmentation segmented(const RegistrationSetup& setup, std::span<const Report> reports,

@@ -129,8 +129,15 @@ TruthMotion truth_motion(const WorldSetup& world, const TargetSetup& target, dou
 struct Report;
 /// The reports in stamp order, radars before references at one stamp, then by
 /// sensor and target (the simulator's schedule order), for estimators that
-/// take recorded reports given in any order.
+/// take recorded reports given in any order; stable, so reports equal in all
+/// three keep their order.  The second form sorts in place (nothing to do
+/// for reports in that order already).
 std::vector<Report> sorted_by_stamp(std::span<const Report> reports);
+std::vector<Report> sorted_by_stamp(std::vector<Report>&& reports);
+/// a before b in that order (stamp, sensor, target).
+bool stamp_order(const Report& a, const Report& b);
+/// Whether the reports are in that order (equal keys allowed).
+bool in_stamp_order(std::span<const Report> reports);
 
 struct RegistrationSetup;
 /// What the estimators are told of a true setup: estimated and neglected

@@ -206,8 +206,16 @@ nlohmann::ordered_json check_observability(const GeneralEstimateRequest& request
   for (std::size_t j = 0; j < at_start.targets.size(); ++j) {
     at_start.targets[j].theta = layout.target_parameters(static_cast<int>(j), start);
   }
+  // One eigen-decomposition for both: the weak directions begin with those
+  // below G5's threshold.
+  const std::vector<est::UnobservableDirection> weak_or_worse =
+      est::unobservable_directions(at_start, problem.reports(), kWeakEigenvalue);
+  std::vector<est::UnobservableDirection> below;
+  for (const est::UnobservableDirection& d : weak_or_worse) {
+    if (d.eigenvalue < est::kUnobservableEigenvalue) below.push_back(d);
+  }
   int radar = 0;
-  const std::string unobservable = observability_problem(at_start, problem.reports(), radar);
+  const std::string unobservable = observability_problem(at_start, below, radar);
   if (!unobservable.empty() && radar < 0) {
     throw InputError(request.config_path, 1, "target", unobservable);
   }
@@ -216,8 +224,7 @@ nlohmann::ordered_json check_observability(const GeneralEstimateRequest& request
                      fmt::format("radar[{}].estimate", radar), unobservable);
   }
   nlohmann::ordered_json weak = nlohmann::ordered_json::array();
-  for (const est::UnobservableDirection& d :
-       est::unobservable_directions(at_start, problem.reports(), kWeakEigenvalue)) {
+  for (const est::UnobservableDirection& d : weak_or_worse) {
     std::vector<std::string> names;
     for (int i : d.parameters) names.push_back(layout.name(i));
     weak.push_back({{"eigenvalue", d.eigenvalue}, {"parameters", names}});

@@ -78,7 +78,12 @@ std::vector<std::string> other_directions(const model::ParameterLayout& layout,
 
 std::string observability_problem(const model::RegistrationSetup& setup,
                                   std::span<const model::Report> reports, int& radar) {
-  const auto directions = est::unobservable_directions(setup, reports);
+  return observability_problem(setup, est::unobservable_directions(setup, reports), radar);
+}
+
+std::string observability_problem(const model::RegistrationSetup& setup,
+                                  const std::vector<est::UnobservableDirection>& directions,
+                                  int& radar) {
   if (directions.empty()) return {};
   const model::ParameterLayout layout(setup);
   const est::UnobservableDirection& d = directions.front();

@@ -5,6 +5,9 @@
 #include <span>
 #include <string>
 
+#include <vector>
+
+#include "estimators/registration_bound.hpp"
 #include "model/registration_setup.hpp"
 
 namespace biasreg::app {
@@ -14,5 +17,10 @@ namespace biasreg::app {
 /// `radar`, the radar it names.
 std::string observability_problem(const model::RegistrationSetup& setup,
                                   std::span<const model::Report> reports, int& radar);
+/// The same from the setup's directions below G5's threshold (those of
+/// est::unobservable_directions with its default).
+std::string observability_problem(const model::RegistrationSetup& setup,
+                                  const std::vector<est::UnobservableDirection>& directions,
+                                  int& radar);
 
 }  // namespace biasreg::app

@@ -10,6 +10,7 @@
 #include <limits>
 #include <string_view>
 #include <tuple>
+#include <unordered_map>
 #include <utility>
 
 #include "app/io/csv_lines.hpp"
@@ -37,11 +38,15 @@ constexpr Format kEarth{{"time_s", "sensor", "target", "range_m", "azimuth_deg",
                         9, 3, true};
 
 template <class Names>
-int index_of(const Names& items, std::string_view name) {
-  for (std::size_t i = 0; i < items.size(); ++i) {
-    if (items[i].name == name) return static_cast<int>(i);
-  }
-  return -1;
+std::unordered_map<std::string_view, int> index_of_names(const Names& items) {
+  std::unordered_map<std::string_view, int> index;
+  for (std::size_t i = 0; i < items.size(); ++i) index.emplace(items[i].name, static_cast<int>(i));
+  return index;
+}
+
+int index_of(const std::unordered_map<std::string_view, int>& index, std::string_view name) {
+  const auto at = index.find(name);
+  return at == index.end() ? -1 : at->second;
 }
 
 using Fields = std::array<std::string_view, 9>;
@@ -166,7 +171,11 @@ ReportRow parse_fields(const Format& format, const std::string& path, long line_
 }  // namespace
 
 ReportRows::ReportRows(std::string source, const model::RegistrationSetup& setup)
-    : source_(std::move(source)), setup_(&setup) {}
+    : source_(std::move(source)),
+      setup_(&setup),
+      radars_(index_of_names(setup.radars)),
+      references_(index_of_names(setup.references)),
+      targets_(index_of_names(setup.targets)) {}
 
 // One row as a report of the setup's sensors and targets, its values in range.
 void ReportRows::add(long line, const ReportRow& row) {
@@ -182,13 +191,13 @@ void ReportRows::add(long line, const ReportRow& row) {
     throw InputError(path, line, "time_s",
                      fmt::format("|time| must be at most 1e9 s, found {}", r.time_s));
   }
-  const int radar = index_of(setup.radars, row.sensor);
-  const int reference = index_of(setup.references, row.sensor);
+  const int radar = index_of(radars_, row.sensor);
+  const int reference = index_of(references_, row.sensor);
   if (radar < 0 && reference < 0) {
     throw InputError(path, line, "sensor",
                      fmt::format("unknown sensor '{}'", CsvLines::printable(row.sensor)));
   }
-  r.target = index_of(setup.targets, row.target);
+  r.target = index_of(targets_, row.target);
   if (r.target < 0) {
     throw InputError(path, line, "target",
                      fmt::format("unknown target '{}'", CsvLines::printable(row.target)));
@@ -224,6 +233,13 @@ std::vector<model::Report> ReportRows::finish(long last_line) && {
                        fmt::format("target '{}' has no report", setup.targets[j].name));
     }
   }
+  // In stamp, sensor and target order already (the simulator's files): no
+  // sort, and no report twice.
+  bool ordered = true;
+  for (std::size_t k = 1; k < reports.size() && ordered; ++k) {
+    ordered = model::stamp_order(reports[k - 1], reports[k]);
+  }
+  if (ordered) return std::move(reports_);
   // One report per (stamp, sensor, target): a repeated row would count twice
   // and shrink every sigma.
   std::vector<std::size_t> order(reports.size());
@@ -243,10 +259,11 @@ std::vector<model::Report> ReportRows::finish(long last_line) && {
                                    b.time_s, lines_[order[k - 1]]));
     }
   }
-  std::stable_sort(
-      reports.begin(), reports.end(),
-      [](const model::Report& a, const model::Report& b) { return a.time_s < b.time_s; });
-  return std::move(reports_);
+  // The order of sorted_by_stamp (a stable sort on stamp, sensor, target).
+  std::vector<model::Report> sorted;
+  sorted.reserve(reports.size());
+  for (const std::size_t k : order) sorted.push_back(std::move(reports[k]));
+  return sorted;
 }
 
 std::vector<model::Report> read_reports(const std::string& path,

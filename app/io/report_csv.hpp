@@ -1,5 +1,5 @@
 // Recorded reports of the general model (`biasreg estimate --input`), rows in
-// any order (they are sorted by stamp, stably).
+// any order (they are sorted by stamp, sensor and target).
 // In the plane (DESIGN G1, G2): header `time_s,sensor,target,range_m,
 // bearing_rad,x_m,y_m`; a radar row fills range_m and bearing_rad and leaves
 // x_m, y_m empty, a reference row the reverse.
@@ -12,6 +12,7 @@
 #include <array>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "model/registration_setup.hpp"
@@ -47,13 +48,16 @@ class ReportRows {
   ReportRows(std::string source, const model::RegistrationSetup& setup);
   /// Checks one row against the setup's sensors and targets and keeps it.
   void add(long line, const ReportRow& row);
-  /// Every report, sorted by stamp (stably); refused: no row, a target
-  /// without any, and a second report of a sensor on a target at one stamp.
+  /// Every report, in model::sorted_by_stamp's order; refused: no row, a
+  /// target without any, and a second report of a sensor on a target at one
+  /// stamp.
   std::vector<model::Report> finish(long last_line) &&;
 
  private:
   std::string source_;
   const model::RegistrationSetup* setup_;
+  // The names' indices (the first of a name), looked up per row.
+  std::unordered_map<std::string_view, int> radars_, references_, targets_;
   std::vector<model::Report> reports_;
   std::vector<long> lines_;  ///< each report's line, for messages
 };

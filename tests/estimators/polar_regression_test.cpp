@@ -87,8 +87,12 @@ DenseReference dense_reference(const model::RegistrationSetup& setup,
     const int degree = kind == model::MotionKind::stationary          ? 0
                        : kind == model::MotionKind::constant_velocity ? 1
                                                                       : 2;
+    // The report is used when the first fix after its window comes: the
+    // fixes after that one are not there yet.
+    std::size_t arrived = hi + 1;
+    while (time(arrived - 1) <= t + half) ++arrived;
     if (static_cast<int>(hi - lo) < degree && lo > 0) --lo;
-    if (static_cast<int>(hi - lo) < degree && hi + 1 < fixes.size()) ++hi;
+    if (static_cast<int>(hi - lo) < degree && hi + 1 < arrived) ++hi;
     if (static_cast<int>(hi - lo) < degree) continue;
     // Weighted polynomial p(s) = p_g + v_g (s - t) + ..., both axes at once.
     const auto n = static_cast<Eigen::Index>(hi - lo + 1);
@@ -236,7 +240,12 @@ TEST(PolarRegression, EqualsADenseLeastSquaresSolve) {
   const Case c(120.0);
   const DenseReference dense = dense_reference(c.known, c.reports);
   PolarRegression estimator(c.known, c.reports.size());
-  for (const model::Report& r : c.reports) estimator.add(r);
+  std::size_t fixes = 0;
+  for (const model::Report& r : c.reports) {
+    estimator.add(r);
+    fixes += c.known.reference_of(r.sensor) >= 0 ? 1 : 0;
+  }
+  EXPECT_LT(estimator.held_fixes(), fixes);  // streamed: the dense solve holds them all
   const RegistrationEstimate& e = estimator.estimate();
   ASSERT_EQ(e.summary.status, Status::converged);
   ASSERT_EQ(e.x.size(), dense.x.size());
@@ -274,7 +283,14 @@ TEST(PolarRegression, EqualsADenseSolveNearASite) {
   EXPECT_GT(dense.exact_reports, 10);
   EXPECT_GT(dense.dropped_reports, 0);
   PolarRegression estimator(known, reports.size());
-  for (const model::Report& r : reports) estimator.add(r);
+  std::size_t fixes = 0;
+  for (const model::Report& r : reports) {
+    estimator.add(r);
+    fixes += known.reference_of(r.sensor) >= 0 ? 1 : 0;
+  }
+  // Streamed: fixes let go, those the exact rows use kept (the estimate
+  // would fail on one it lost).
+  EXPECT_LT(estimator.held_fixes(), fixes);
   const RegistrationEstimate& e = estimator.estimate();
   ASSERT_EQ(e.summary.status, Status::converged);
   EXPECT_GT(e.summary.iterations, 1);
@@ -324,6 +340,29 @@ TEST(PolarRegression, TurningTargetsTrackIsAParabola) {
   EXPECT_NEAR(e.x[1], 0.002, 0.1 * std::sqrt(e.bias_covariance(1, 1)));
 }
 
+// With fixes every 8 s and scans every 4 s a turning target's parabola takes
+// a fix from before the window: the fixes let go over 20 minutes (DESIGN G6,
+// streamed) are never those, and the estimate is the dense solve's.
+TEST(PolarRegression, EqualsADenseSolveOnATurnWithSparseFixes) {
+  model::RegistrationSetup truth = test::atc_setup();
+  truth.references[0].period_s = 8.0;
+  truth.references[0].targets = {1};  // a2, turning
+  const auto schedule = sim::report_schedule(truth, 1200.0);
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(truth, schedule, 7, 0, 0, reports);
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  const DenseReference dense = dense_reference(known, reports);
+  PolarRegression estimator(known, reports.size());
+  for (const model::Report& r : reports) estimator.add(r);
+  EXPECT_LT(estimator.held_fixes(), 1200 / 8 / 2);
+  const RegistrationEstimate& e = estimator.estimate();
+  ASSERT_EQ(e.summary.status, Status::converged);
+  for (Eigen::Index i = 0; i < dense.x.size(); ++i) {
+    EXPECT_NEAR(e.x[i], dense.x[i], 1e-8 * std::sqrt(dense.covariance(i, i))) << i;
+  }
+  EXPECT_TRUE(CovarianceNear(e.bias_covariance, dense.covariance, 1e-10));
+}
+
 // A report waits until its window is complete: on every prefix of the
 // reports (cut anywhere, so windows are left open at the end) the estimate
 // uses exactly the reports the dense solve takes.
@@ -341,6 +380,36 @@ TEST(PolarRegression, UsesOnlyReportsWhoseWindowIsComplete) {
     }
     EXPECT_TRUE(CovarianceNear(e.bias_covariance, dense.covariance, 1e-10)) << n;
   }
+}
+
+// Streamed (DESIGN G6): what it holds does not grow with the recording's
+// length; held in full it would grow 4 times from 10 to 40 minutes.
+TEST(PolarRegression, HoldsWhatIsInReachNotTheRecording) {
+  const Case c(2400.0);
+  PolarRegression estimator(c.known, c.reports.size());
+  std::size_t most_fixes = 0, most_reports = 0, at_ten_fixes = 0, at_ten_reports = 0;
+  for (const model::Report& r : c.reports) {
+    estimator.add(r);
+    most_fixes = std::max(most_fixes, estimator.held_fixes());
+    most_reports = std::max(most_reports, estimator.held_reports());
+    if (r.time_s <= 600.0) {
+      at_ten_fixes = most_fixes;
+      at_ten_reports = most_reports;
+    }
+  }
+  ASSERT_GT(at_ten_fixes, 0u);
+  ASSERT_GT(at_ten_reports, 0u);
+  // Up to twice what is in reach is held between looks (kLookEvery).
+  EXPECT_LE(most_fixes, 3 * at_ten_fixes / 2);
+  EXPECT_LE(most_reports, 3 * at_ten_reports / 2);
+  EXPECT_EQ(estimator.estimate().summary.status, Status::converged);
+}
+
+TEST(PolarRegression, RefusesAReportStampedBeforeTheLast) {
+  const Case c(30.0);
+  PolarRegression estimator(c.known, c.reports.size());
+  estimator.add(c.reports[10]);
+  EXPECT_THROW(estimator.add(c.reports[0]), std::invalid_argument);
 }
 
 // The mean NEES over trials of the claimed covariance, on `truth` told to the
