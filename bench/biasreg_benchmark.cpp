@@ -8,7 +8,9 @@
 // outside the timed loops.
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
+#include <toml++/toml.h>
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -17,6 +19,7 @@
 #include "app/config/run_config.hpp"
 #include "app/io/asterix.hpp"
 #include "app/run/general_monte_carlo.hpp"
+#include "estimators/polar_regression.hpp"
 #include "estimators/trajectory_ml.hpp"
 #include "model/earth_radar_model.hpp"
 #include "sim/registration_world.hpp"
@@ -440,6 +443,45 @@ void network_hour_schedule(benchmark::State& state) {
       static_cast<double>(reports), benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(network_hour_schedule)->Unit(benchmark::kMillisecond);
+
+// polar-regression streamed over trial 0 of configs/network_hour.toml run
+// for state.range(0) minutes of its traffic (DESIGN G6): reports a second,
+// and the most fixes, reports and buffer bytes it held at once, which do not
+// grow with the length (in memory, after the draw: no CSV, no G5).
+void network_polar_regression(benchmark::State& state) {
+  toml::table root = toml::parse_file(BIASREG_SOURCE_DIR "/configs/network_hour.toml");
+  const double duration_s = 60.0 * static_cast<double>(state.range(0));
+  root["run"].as_table()->insert_or_assign("duration_s", duration_s);
+  root["run"].as_table()->insert_or_assign("report_period_s", duration_s);
+  const app::GeneralConfig config = app::load_run_config("network_hour.toml", root);
+  const model::RegistrationSetup truth = config.truth(0);
+  const auto schedule = sim::report_schedule(truth, duration_s);
+  const std::vector<model::Report> reports =
+      sim::trial_reports(truth, schedule, config.seed, 0, 0);
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  std::size_t most_fixes = 0, most_reports = 0, most_bytes = 0;
+  for (auto _ : state) {
+    est::PolarRegression estimator(known, reports.size());
+    for (std::size_t k = 0; k < reports.size(); ++k) {
+      estimator.add(reports[k]);
+      if (k % 1024 == 0) {
+        most_fixes = std::max(most_fixes, estimator.held_fixes());
+        most_reports = std::max(most_reports, estimator.held_reports());
+        most_bytes = std::max(most_bytes, estimator.buffer_bytes());
+      }
+    }
+    const est::RegistrationEstimate& e = estimator.estimate();
+    if (e.summary.status != est::Status::converged) state.SkipWithError("not converged");
+    benchmark::DoNotOptimize(e.x.data());
+  }
+  state.counters["reports"] = static_cast<double>(reports.size());
+  state.counters["reports_per_s"] = benchmark::Counter(
+      static_cast<double>(reports.size()), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["most_fixes_held"] = static_cast<double>(most_fixes);
+  state.counters["most_reports_held"] = static_cast<double>(most_reports);
+  state.counters["most_buffer_MB"] = static_cast<double>(most_bytes) / 1e6;
+}
+BENCHMARK(network_polar_regression)->Arg(30)->Arg(60)->Arg(120)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

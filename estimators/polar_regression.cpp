@@ -27,6 +27,9 @@ constexpr double kStepTolerance = 1e-9;
 // Streamed: a target's fixes and a radar's reports are looked over for those
 // out of reach once their count has doubled, and at least this many.
 constexpr std::size_t kLookEvery = 64;
+// Streamed: every target without a fix for this long (s of stamps) is swept
+// (its fixes and reports out of reach let go, its room given back) this often.
+constexpr double kQuietS = 60.0;
 
 int track_degree(model::MotionKind kind) {
   switch (kind) {
@@ -127,6 +130,7 @@ void PolarRegression::reset() {
   records_.clear();
   for (TargetFixes& f : fixes_) f.clear(share_stride_);
   last_time_s_ = -std::numeric_limits<double>::infinity();
+  next_sweep_s_ = -std::numeric_limits<double>::infinity();
   share_xx_.setZero();
   share_xy_.setZero();
   share_yy_.setZero();
@@ -149,6 +153,7 @@ void PolarRegression::add(const model::Report& report) {
     throw std::invalid_argument("PolarRegression::add: a report stamped before the last one");
   }
   last_time_s_ = report.time_s;
+  if (streamed_ && report.time_s >= next_sweep_s_) sweep(report.time_s);
   const std::size_t j = static_cast<std::size_t>(report.target);
   if (!referenced_[j]) return;
   // The regression is of the plane's radars on its references (DESIGN G6):
@@ -181,9 +186,9 @@ void PolarRegression::add(const model::Report& report) {
 // windows; its track starts at the earlier of the last fix at or before its
 // stamp and the first within T/2 before it, or one fix before that (a
 // parabola's third fix), so the fixes before that are out of reach.
-void PolarRegression::let_go(std::size_t target, double now_s) {
+void PolarRegression::let_go(std::size_t target, double now_s, bool always) {
   TargetFixes& fixes = fixes_[target];
-  if (fixes.held() < fixes.next_look) return;
+  if (!always && fixes.held() < fixes.next_look) return;
   double t_min = now_s;
   for (std::size_t i = 0; i < setup_.radars.size(); ++i) {
     const Pending& p = pending_[i * setup_.targets.size() + target];
@@ -207,6 +212,45 @@ std::size_t PolarRegression::held_reports() const {
   std::size_t held = 0;
   for (const Pending& p : pending_) held += p.reports.size();
   return held;
+}
+
+void PolarRegression::sweep(double now_s) {
+  next_sweep_s_ = now_s + kQuietS;
+  for (std::size_t j = 0; j < fixes_.size(); ++j) {
+    TargetFixes& fixes = fixes_[j];
+    if (fixes.empty() || !(fixes.back().time_s < now_s - kQuietS)) continue;
+    let_go(j, now_s, true);
+    fixes.release();
+    for (std::size_t i = 0; i < setup_.radars.size(); ++i) {
+      compact(pending_[i * setup_.targets.size() + j], true);
+    }
+  }
+}
+
+// The used reports let go; with `release`, the room given back too.
+void PolarRegression::compact(Pending& pending, bool release) {
+  pending.reports.erase(pending.reports.begin(),
+                        pending.reports.begin() + static_cast<std::ptrdiff_t>(pending.next));
+  pending.next = 0;
+  if (release) pending.reports.shrink_to_fit();
+}
+
+void PolarRegression::TargetFixes::release() {
+  fixes_.shrink_to_fit();
+  shares_.shrink_to_fit();
+  next_look = kLookEvery;
+}
+
+std::size_t PolarRegression::TargetFixes::bytes() const {
+  return fixes_.capacity() * sizeof(Fix) + shares_.capacity() * sizeof(double) +
+         kept_.capacity() * sizeof(Kept) + kept_shares_.capacity() * sizeof(double);
+}
+
+std::size_t PolarRegression::buffer_bytes() const {
+  std::size_t bytes = 0;
+  for (const TargetFixes& fixes : fixes_) bytes += fixes.bytes();
+  for (const Pending& p : pending_) bytes += p.reports.capacity() * sizeof(model::Report);
+  return bytes;
 }
 
 void PolarRegression::TargetFixes::clear(std::size_t stride) {
@@ -277,10 +321,7 @@ void PolarRegression::drain(int radar, int target) {
     if (fixes.first_time_s() <= r.time_s) use(radar, r, p);  // else: no fix before it, never
     ++p.next;
   }
-  if (p.next >= kLookEvery && 2 * p.next >= p.reports.size()) {  // the used ones let go
-    p.reports.erase(p.reports.begin(), p.reports.begin() + static_cast<std::ptrdiff_t>(p.next));
-    p.next = 0;
-  }
+  if (p.next >= kLookEvery && 2 * p.next >= p.reports.size()) compact(p, false);
 }
 
 // The weighted least-squares polynomial p(s) = sum_n b_n (s - t)^n of

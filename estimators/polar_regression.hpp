@@ -123,9 +123,11 @@ class PolarRegression {
   void add(const model::Report& report);
   /// The estimate from the reports so far: x holds the biases only.
   const RegistrationEstimate& estimate();
-  /// Streamed (header): the reference fixes and radar reports it holds now.
+  /// Streamed (header): the reference fixes and radar reports it holds now,
+  /// and the bytes its per-target and per-pair buffers take (their capacity).
   std::size_t held_fixes() const;
   std::size_t held_reports() const;
+  std::size_t buffer_bytes() const;
 
  private:
   struct Fix {
@@ -165,6 +167,9 @@ class PolarRegression {
     std::size_t first_at_or_after(double t) const;
     std::size_t last_at_or_before(double t) const;
     std::size_t held() const { return fixes_.size() + kept_.size(); }
+    std::size_t bytes() const;
+    /// Gives back the room of a target gone quiet (its buffers at their size).
+    void release();
     std::size_t next_look = 0;  // the held count at which to look for fixes to let go
 
    private:
@@ -249,8 +254,13 @@ class PolarRegression {
   };
   static LocalTrack fit_track(const TargetFixes& fixes, std::size_t lo, std::size_t hi, double t,
                               int degree);
-  // Streamed (header): lets go of target j's fixes and reports out of reach.
-  void let_go(std::size_t target, double now_s);
+  // Streamed (header): lets go of target j's fixes and reports out of reach
+  // (when its held fixes have doubled, or always).
+  void let_go(std::size_t target, double now_s, bool always = false);
+  // Every target quiet for a while: what is out of reach let go, the room
+  // given back, so that the aircraft gone take none.
+  void sweep(double now_s);
+  static void compact(Pending& pending, bool release);
   void drain(int radar, int target);
   void use(int radar, const model::Report& report, Pending& pending);
   void use_plane(int radar, const model::Report& report, const LocalTrack& track);
@@ -300,6 +310,7 @@ class PolarRegression {
   std::size_t share_stride_ = 0;
   bool streamed_ = true;       // with the squared loss (header)
   double last_time_s_ = 0.0;   // the stamp of the last report added
+  double next_sweep_s_ = 0.0;  // the stamp of the next sweep
   double widest_half_s_ = 0.0; // the largest T/2 of the radars
   std::vector<std::vector<ExactRow>> exact_;  // per radar
   std::vector<Record> records_;               // with a robust loss

@@ -405,6 +405,38 @@ TEST(PolarRegression, HoldsWhatIsInReachNotTheRecording) {
   EXPECT_EQ(estimator.estimate().summary.status, Status::converged);
 }
 
+// Aircraft that come and go (each 200 s, one more every 40 s for 40
+// minutes): the room of those gone is given back, so the buffers do not grow
+// with the recording either (without the sweep they grew 2.7 times).
+TEST(PolarRegression, AircraftGoneTakeNoRoom) {
+  model::RegistrationSetup truth = test::atc_setup();
+  const model::TargetSetup a1 = truth.targets[0];
+  truth.targets.clear();
+  truth.references[0].targets.clear();
+  for (int k = 0; k < 60; ++k) {
+    model::TargetSetup target = a1;
+    target.name = std::to_string(k);
+    target.start_s = 40.0 * k;
+    target.end_s = target.start_s + 200.0;
+    truth.targets.push_back(target);
+    truth.references[0].targets.push_back(k);
+  }
+  const auto schedule = sim::report_schedule(truth, 2400.0);
+  std::vector<model::Report> reports(schedule.size());
+  sim::generate_reports(truth, schedule, 3, 0, 0, reports);
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  PolarRegression estimator(known, reports.size());
+  std::size_t most = 0, at_ten = 0;
+  for (const model::Report& r : reports) {
+    estimator.add(r);
+    most = std::max(most, estimator.buffer_bytes());
+    if (r.time_s <= 600.0) at_ten = most;
+  }
+  ASSERT_GT(at_ten, 0u);
+  EXPECT_LE(most, 3 * at_ten / 2);
+  EXPECT_EQ(estimator.estimate().summary.status, Status::converged);
+}
+
 TEST(PolarRegression, RefusesAReportStampedBeforeTheLast) {
   const Case c(30.0);
   PolarRegression estimator(c.known, c.reports.size());
