@@ -370,28 +370,40 @@ void align_bearings(const RegistrationProblem& problem, Eigen::VectorXd& x, Star
   auto plots = [&](std::size_t i, std::size_t j) -> std::vector<TrackPoint>& {
     return plot_tracks[i * targets + j];
   };
+  // The fixes first; then the plots of the targets they track (a plot of
+  // another target is located only if a rigid fit below needs it: the
+  // conversion is most of the start's time on the earth).
   for (const model::Report& r : problem.reports()) {
-    const std::size_t j = static_cast<std::size_t>(r.target);
     const model::SensorModel& sensor = problem.sensors()[r.sensor];
-    const model::RadarBiases b = layout.sensor_biases(r.sensor, x);
     if (!sensor.has_biases()) {
-      fixes[j].push_back(located(sensor, r, b));
-      continue;
+      fixes[static_cast<std::size_t>(r.target)].push_back(
+          located(sensor, r, layout.sensor_biases(r.sensor, x)));
     }
-    const std::size_t i = static_cast<std::size_t>(setup.radar_of(r.sensor));
-    plots(i, j).push_back(located(sensor, r, b));
   }
+  // Radar plots of the targets for which `wanted` holds.
+  const auto locate_plots = [&](auto wanted) {
+    for (const model::Report& r : problem.reports()) {
+      const std::size_t j = static_cast<std::size_t>(r.target);
+      const model::SensorModel& sensor = problem.sensors()[r.sensor];
+      if (!sensor.has_biases()) continue;
+      const std::size_t i = static_cast<std::size_t>(setup.radar_of(r.sensor));
+      if (wanted(i, j)) plots(i, j).push_back(located(sensor, r, layout.sensor_biases(r.sensor, x)));
+    }
+  };
   // One radar's plots of one target are in stamp order, so in measured-time
   // order too (one time bias); fixes in stamp order.  Reports given otherwise
   // are sorted here (std::sort: a stable sort would allocate).
   auto by_time = [](const TrackPoint& a, const TrackPoint& b) { return a.time_s < b.time_s; };
-  for (auto* tracks : {&plot_tracks, &fixes}) {
-    for (auto& track : *tracks) {
+  const auto sort_tracks = [&](std::vector<std::vector<TrackPoint>>& tracks) {
+    for (auto& track : tracks) {
       if (!std::is_sorted(track.begin(), track.end(), by_time)) {
         std::sort(track.begin(), track.end(), by_time);
       }
     }
-  }
+  };
+  locate_plots([&](std::size_t, std::size_t j) { return !fixes[j].empty(); });
+  sort_tracks(plot_tracks);
+  sort_tracks(fixes);
   std::vector<double>& rotation = scratch.rotation;  // e_i, left in radar i's picture
   std::vector<double>& psi = scratch.psi;
   rotation.assign(radars, 0.0);
@@ -414,8 +426,17 @@ void align_bearings(const RegistrationProblem& problem, Eigen::VectorXd& x, Star
       aligned[i] = 1;
     }
   }
-  // Radars no reference meets: a rigid fit onto the first radar's picture.
+  // Radars no reference meets: a rigid fit onto the first radar's picture,
+  // over all their plots.
   const std::size_t d = 0;
+  bool rigid = false;
+  for (std::size_t i = 0; i < radars; ++i) rigid = rigid || (!aligned[i] && i != d);
+  if (rigid) {
+    locate_plots([&](std::size_t i, std::size_t j) {
+      return fixes[j].empty() && (i == d || !aligned[i]);
+    });
+    sort_tracks(plot_tracks);
+  }
   double sin_sum = 0.0, cos_sum = 0.0;
   for (std::size_t i = 0; i < radars; ++i) {
     if (aligned[i] || i == d) continue;
