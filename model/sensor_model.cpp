@@ -231,14 +231,13 @@ Eigen::Vector2d EarthRadarModel::locate_at_height(const Measurement& z, const Ra
   // The ray that ends at that height: the earth's curvature takes the
   // target below its up component, so a few passes on it.
   double up = height - site_height_m_;
-  Eigen::Vector3d p = site_.ecef_m();
+  Geodetic g;  // of the last pass's point
   for (int pass = 0; pass < 4; ++pass) {
     const double u = std::clamp(up, -range, range);
     const double ground = std::sqrt(range * range - u * u);
-    p = site_.ecef_of_enu({ground * std::sin(azimuth), ground * std::cos(azimuth), u});
-    up += height - geodetic_of(p).height_m;
+    g = geodetic_of(site_.ecef_of_enu({ground * std::sin(azimuth), ground * std::cos(azimuth), u}));
+    up += height - g.height_m;
   }
-  const Geodetic g = geodetic_of(p);
   return frame_.plane_of(g.lat_deg, g.lon_deg);
 }
 
