@@ -30,6 +30,10 @@ constexpr std::size_t kLookEvery = 64;
 // Streamed: every target without a fix for this long (s of stamps) is swept
 // (its fixes and reports out of reach let go, its room given back) this often.
 constexpr double kQuietS = 60.0;
+// A report whose window is completed (by a fix later than t + T/2) only this
+// long after its end is not used: a reference gap that long leaves no local
+// track through it (and a report does not wait for ever).
+constexpr double kLongestWaitS = 60.0;
 
 int track_degree(model::MotionKind kind) {
   switch (kind) {
@@ -218,11 +222,23 @@ void PolarRegression::sweep(double now_s) {
   next_sweep_s_ = now_s + kQuietS;
   for (std::size_t j = 0; j < fixes_.size(); ++j) {
     TargetFixes& fixes = fixes_[j];
-    if (fixes.empty() || !(fixes.back().time_s < now_s - kQuietS)) continue;
-    let_go(j, now_s, true);
-    fixes.release();
+    // Gone quiet after its fixes (an aircraft gone): its room given back.
+    const bool quiet = !fixes.empty() && fixes.back().time_s < now_s - kQuietS;
+    // The waiting reports drain would never use (a fix to come is stamped
+    // now or later): before a first fix, or past the longest wait.
     for (std::size_t i = 0; i < setup_.radars.size(); ++i) {
-      compact(pending_[i * setup_.targets.size() + j], true);
+      Pending& p = pending_[i * setup_.targets.size() + j];
+      const double half = 0.5 * setup_.radars[i].scan_period_s;
+      while (p.next < p.reports.size() &&
+             (fixes.empty() ? p.reports[p.next].time_s < now_s
+                            : now_s - (p.reports[p.next].time_s + half) > kLongestWaitS)) {
+        ++p.next;
+      }
+      compact(p, quiet);
+    }
+    if (quiet) {
+      let_go(j, now_s, true);
+      fixes.release();
     }
   }
 }
@@ -232,12 +248,16 @@ void PolarRegression::compact(Pending& pending, bool release) {
   pending.reports.erase(pending.reports.begin(),
                         pending.reports.begin() + static_cast<std::ptrdiff_t>(pending.next));
   pending.next = 0;
-  if (release) pending.reports.shrink_to_fit();
+  if (release && pending.reports.capacity() > 2 * pending.reports.size()) {
+    pending.reports.shrink_to_fit();
+  }
 }
 
 void PolarRegression::TargetFixes::release() {
-  fixes_.shrink_to_fit();
-  shares_.shrink_to_fit();
+  if (fixes_.capacity() > 2 * fixes_.size()) {
+    fixes_.shrink_to_fit();
+    shares_.shrink_to_fit();
+  }
   next_look = kLookEvery;
 }
 
@@ -318,7 +338,11 @@ void PolarRegression::drain(int radar, int target) {
   while (p.next < p.reports.size()) {
     const model::Report& r = p.reports[p.next];
     if (fixes.empty() || !(fixes.back().time_s > r.time_s + half)) break;  // window open
-    if (fixes.first_time_s() <= r.time_s) use(radar, r, p);  // else: no fix before it, never
+    // No fix before it: never; the window completed too late: never.
+    if (fixes.first_time_s() <= r.time_s &&
+        !(fixes.back().time_s - (r.time_s + half) > kLongestWaitS)) {
+      use(radar, r, p);
+    }
     ++p.next;
   }
   if (p.next >= kLookEvery && 2 * p.next >= p.reports.size()) compact(p, false);

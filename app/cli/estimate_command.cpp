@@ -212,7 +212,7 @@ nlohmann::ordered_json check_observability(const GeneralEstimateRequest& request
       est::unobservable_directions(at_start, problem.reports(), kWeakEigenvalue);
   std::vector<est::UnobservableDirection> below;
   for (const est::UnobservableDirection& d : weak_or_worse) {
-    if (d.eigenvalue < est::kUnobservableEigenvalue) below.push_back(d);
+    if (!(d.eigenvalue >= est::kUnobservableEigenvalue)) below.push_back(d);  // NaN too
   }
   int radar = 0;
   const std::string unobservable = observability_problem(at_start, below, radar);

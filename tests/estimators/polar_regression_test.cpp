@@ -46,6 +46,7 @@ struct DenseReference {
   Eigen::MatrixXd covariance;        // the sandwich
   Eigen::MatrixXd independent_rows;  // H^-1, the rows taken as independent
   int exact_reports = 0, dropped_reports = 0;
+  int late_reports = 0;  // the fix completing the window came over 60 s after its end
 };
 
 DenseReference dense_reference(const model::RegistrationSetup& setup,
@@ -91,6 +92,10 @@ DenseReference dense_reference(const model::RegistrationSetup& setup,
     // fixes after that one are not there yet.
     std::size_t arrived = hi + 1;
     while (time(arrived - 1) <= t + half) ++arrived;
+    if (time(arrived - 1) - (t + half) > 60.0) {  // a reference gap: no track through it
+      ++dense.late_reports;
+      continue;
+    }
     if (static_cast<int>(hi - lo) < degree && lo > 0) --lo;
     if (static_cast<int>(hi - lo) < degree && hi + 1 < arrived) ++hi;
     if (static_cast<int>(hi - lo) < degree) continue;
@@ -435,6 +440,45 @@ TEST(PolarRegression, AircraftGoneTakeNoRoom) {
   ASSERT_GT(at_ten, 0u);
   EXPECT_LE(most, 3 * at_ten / 2);
   EXPECT_EQ(estimator.estimate().summary.status, Status::converged);
+}
+
+// A reference gap of more than a minute: the reports in it are not used
+// (the fix that completes their windows comes too late), and the estimate is
+// the dense solve's under that rule.
+TEST(PolarRegression, ReportsInALongReferenceGapAreNotUsed) {
+  const Case c(600.0);
+  std::vector<model::Report> reports;
+  for (const model::Report& r : c.reports) {
+    const bool gap = c.known.reference_of(r.sensor) >= 0 && r.target == 0 && r.time_s > 200.0 &&
+                     r.time_s < 400.0;
+    if (!gap) reports.push_back(r);
+  }
+  const DenseReference dense = dense_reference(c.known, reports);
+  EXPECT_GT(dense.late_reports, 20);
+  PolarRegression estimator(c.known, reports.size());
+  for (const model::Report& r : reports) estimator.add(r);
+  const RegistrationEstimate& e = estimator.estimate();
+  ASSERT_EQ(e.summary.status, Status::converged);
+  for (Eigen::Index i = 0; i < dense.x.size(); ++i) {
+    EXPECT_NEAR(e.x[i], dense.x[i], 1e-8 * std::sqrt(dense.covariance(i, i))) << i;
+  }
+  EXPECT_TRUE(CovarianceNear(e.bias_covariance, dense.covariance, 1e-10));
+}
+
+// A1's reference stops at 100 s while both radars keep seeing it for 40
+// minutes: its plots, which no fix will ever complete, are let go too.
+TEST(PolarRegression, PlotsAfterTheLastFixAreNotHeldForEver) {
+  const Case c(2400.0);
+  PolarRegression estimator(c.known, c.reports.size());
+  std::size_t most = 0, at_ten = 0;
+  for (const model::Report& r : c.reports) {
+    if (c.known.reference_of(r.sensor) >= 0 && r.target == 0 && r.time_s > 100.0) continue;
+    estimator.add(r);
+    most = std::max(most, estimator.held_reports());
+    if (r.time_s <= 600.0) at_ten = most;
+  }
+  ASSERT_GT(at_ten, 0u);
+  EXPECT_LE(most, 3 * at_ten / 2);
 }
 
 TEST(PolarRegression, RefusesAReportStampedBeforeTheLast) {
