@@ -238,6 +238,17 @@ DenseReference dense_reference(const model::RegistrationSetup& setup,
   return ::testing::AssertionSuccess();
 }
 
+// The estimate is the dense solve's: converged, each bias to 1e-8 of its
+// sigma, the sandwich to 1e-10 of it.
+void ExpectEqualsDense(const RegistrationEstimate& e, const DenseReference& dense) {
+  ASSERT_EQ(e.summary.status, Status::converged);
+  ASSERT_EQ(e.x.size(), dense.x.size());
+  for (Eigen::Index i = 0; i < dense.x.size(); ++i) {
+    EXPECT_NEAR(e.x[i], dense.x[i], 1e-8 * std::sqrt(dense.covariance(i, i))) << i;
+  }
+  EXPECT_TRUE(CovarianceNear(e.bias_covariance, dense.covariance, 1e-10));
+}
+
 // The covariance is the sandwich over every estimated bias of both radars;
 // before it was H^-1 (each report's rows independent, no cross-radar block),
 // which this case tells apart from it by several percent.
@@ -360,12 +371,7 @@ TEST(PolarRegression, EqualsADenseSolveOnATurnWithSparseFixes) {
   PolarRegression estimator(known, reports.size());
   for (const model::Report& r : reports) estimator.add(r);
   EXPECT_LT(estimator.held_fixes(), 1200 / 8 / 2);
-  const RegistrationEstimate& e = estimator.estimate();
-  ASSERT_EQ(e.summary.status, Status::converged);
-  for (Eigen::Index i = 0; i < dense.x.size(); ++i) {
-    EXPECT_NEAR(e.x[i], dense.x[i], 1e-8 * std::sqrt(dense.covariance(i, i))) << i;
-  }
-  EXPECT_TRUE(CovarianceNear(e.bias_covariance, dense.covariance, 1e-10));
+  ExpectEqualsDense(estimator.estimate(), dense);
 }
 
 // A report waits until its window is complete: on every prefix of the
@@ -457,12 +463,7 @@ TEST(PolarRegression, ReportsInALongReferenceGapAreNotUsed) {
   EXPECT_GT(dense.late_reports, 20);
   PolarRegression estimator(c.known, reports.size());
   for (const model::Report& r : reports) estimator.add(r);
-  const RegistrationEstimate& e = estimator.estimate();
-  ASSERT_EQ(e.summary.status, Status::converged);
-  for (Eigen::Index i = 0; i < dense.x.size(); ++i) {
-    EXPECT_NEAR(e.x[i], dense.x[i], 1e-8 * std::sqrt(dense.covariance(i, i))) << i;
-  }
-  EXPECT_TRUE(CovarianceNear(e.bias_covariance, dense.covariance, 1e-10));
+  ExpectEqualsDense(estimator.estimate(), dense);
 }
 
 // A1's reference stops at 100 s while both radars keep seeing it for 40
