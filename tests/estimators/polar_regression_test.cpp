@@ -240,7 +240,7 @@ DenseReference dense_reference(const model::RegistrationSetup& setup,
 
 // The estimate is the dense solve's: converged, each bias to 1e-8 of its
 // sigma, the sandwich to 1e-10 of it.
-void ExpectEqualsDense(const RegistrationEstimate& e, const DenseReference& dense) {
+void expect_equals_dense(const RegistrationEstimate& e, const DenseReference& dense) {
   ASSERT_EQ(e.summary.status, Status::converged);
   ASSERT_EQ(e.x.size(), dense.x.size());
   for (Eigen::Index i = 0; i < dense.x.size(); ++i) {
@@ -371,7 +371,7 @@ TEST(PolarRegression, EqualsADenseSolveOnATurnWithSparseFixes) {
   PolarRegression estimator(known, reports.size());
   for (const model::Report& r : reports) estimator.add(r);
   EXPECT_LT(estimator.held_fixes(), 1200 / 8 / 2);
-  ExpectEqualsDense(estimator.estimate(), dense);
+  expect_equals_dense(estimator.estimate(), dense);
 }
 
 // A report waits until its window is complete: on every prefix of the
@@ -463,7 +463,7 @@ TEST(PolarRegression, ReportsInALongReferenceGapAreNotUsed) {
   EXPECT_GT(dense.late_reports, 20);
   PolarRegression estimator(c.known, reports.size());
   for (const model::Report& r : reports) estimator.add(r);
-  ExpectEqualsDense(estimator.estimate(), dense);
+  expect_equals_dense(estimator.estimate(), dense);
 }
 
 // A1's reference stops at 100 s while both radars keep seeing it for 40
