@@ -60,6 +60,17 @@ GeodesicLeg geodesic_inverse(double lat1_deg, double lon1_deg, double lat2_deg,
   return leg;
 }
 
+namespace {
+
+// The projection's object holds a copy of the ellipsoid's geodesic: made
+// once (its methods are const, so threads share it), not at every point.
+const GeographicLib::AzimuthalEquidistant& wgs84_projection() {
+  static const GeographicLib::AzimuthalEquidistant projection(GeographicLib::Geodesic::WGS84());
+  return projection;
+}
+
+}  // namespace
+
 EarthFrame::EarthFrame(double centre_lat_deg, double centre_lon_deg)
     : lat0_(centre_lat_deg), lon0_(centre_lon_deg) {
   if (!(std::abs(lat0_) <= 90.0) || !(std::abs(lon0_) <= 540.0)) {
@@ -70,7 +81,7 @@ EarthFrame::EarthFrame(double centre_lat_deg, double centre_lon_deg)
 
 Eigen::Vector2d EarthFrame::plane_of(double lat_deg, double lon_deg) const {
   Eigen::Vector2d xy;
-  const GeographicLib::AzimuthalEquidistant projection(GeographicLib::Geodesic::WGS84());
+  const GeographicLib::AzimuthalEquidistant& projection = wgs84_projection();
   projection.Forward(lat0_, lon0_, lat_deg, lon_deg, xy.x(), xy.y());
   return xy;
 }
@@ -78,7 +89,7 @@ Eigen::Vector2d EarthFrame::plane_of(double lat_deg, double lon_deg) const {
 Geodetic EarthFrame::geodetic_at(const Eigen::Vector2d& plane_m, double height_m) const {
   Geodetic g;
   g.height_m = height_m;
-  const GeographicLib::AzimuthalEquidistant projection(GeographicLib::Geodesic::WGS84());
+  const GeographicLib::AzimuthalEquidistant& projection = wgs84_projection();
   projection.Reverse(lat0_, lon0_, plane_m.x(), plane_m.y(), g.lat_deg, g.lon_deg);
   return g;
 }
@@ -86,7 +97,7 @@ Geodetic EarthFrame::geodetic_at(const Eigen::Vector2d& plane_m, double height_m
 Eigen::Vector3d EarthFrame::ecef_at(const Eigen::Vector2d& plane_m, double height_m,
                                     Eigen::Matrix3d* J_p_xyh) const {
   double lat = 0.0, lon = 0.0, azi_deg = 0.0, rk = 1.0;
-  const GeographicLib::AzimuthalEquidistant projection(GeographicLib::Geodesic::WGS84());
+  const GeographicLib::AzimuthalEquidistant& projection = wgs84_projection();
   projection.Reverse(lat0_, lon0_, plane_m.x(), plane_m.y(), lat, lon, azi_deg, rk);
   Eigen::Vector3d p;
   if (J_p_xyh == nullptr) {  // (the overload with M forms M.begin() + 9 even when M is empty)
