@@ -173,9 +173,13 @@ ReportRow parse_fields(const Format& format, const std::string& path, long line_
 ReportRows::ReportRows(std::string source, const model::RegistrationSetup& setup)
     : source_(std::move(source)),
       setup_(&setup),
-      radars_(index_of_names(setup.radars)),
-      references_(index_of_names(setup.references)),
-      targets_(index_of_names(setup.targets)) {}
+      sensors_(index_of_names(setup.radars)),
+      targets_(index_of_names(setup.targets)) {
+  // The references after the radars, by sensor index (a radar's name first).
+  for (std::size_t l = 0; l < setup.references.size(); ++l) {
+    sensors_.emplace(setup.references[l].name, setup.reference_sensor(static_cast<int>(l)));
+  }
+}
 
 // One row as a report of the setup's sensors and targets, its values in range.
 void ReportRows::add(long line, const ReportRow& row) {
@@ -191,9 +195,8 @@ void ReportRows::add(long line, const ReportRow& row) {
     throw InputError(path, line, "time_s",
                      fmt::format("|time| must be at most 1e9 s, found {}", r.time_s));
   }
-  const int radar = index_of(radars_, row.sensor);
-  const int reference = index_of(references_, row.sensor);
-  if (radar < 0 && reference < 0) {
+  r.sensor = index_of(sensors_, row.sensor);
+  if (r.sensor < 0) {
     throw InputError(path, line, "sensor",
                      fmt::format("unknown sensor '{}'", CsvLines::printable(row.sensor)));
   }
@@ -202,8 +205,8 @@ void ReportRows::add(long line, const ReportRow& row) {
     throw InputError(path, line, "target",
                      fmt::format("unknown target '{}'", CsvLines::printable(row.target)));
   }
+  const int radar = setup.radar_of(r.sensor);
   const bool radar_row = radar >= 0;
-  r.sensor = radar_row ? setup.radar_sensor(radar) : setup.reference_sensor(reference);
   const bool ssr = radar_row && setup.radars[static_cast<std::size_t>(radar)].reports_altitude;
   r.value = row_values(format, path, line, row, radar_row, ssr);
   if (format.earth && radar_row) {

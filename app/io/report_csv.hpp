@@ -56,8 +56,9 @@ class ReportRows {
  private:
   std::string source_;
   const model::RegistrationSetup* setup_;
-  // The names' indices (the first of a name), looked up per row.
-  std::unordered_map<std::string_view, int> radars_, references_, targets_;
+  // The sensors' indices (RegistrationSetup's: a radar's name before a
+  // reference's) and the targets', the first of a name, looked up per row.
+  std::unordered_map<std::string_view, int> sensors_, targets_;
   std::vector<model::Report> reports_;
   std::vector<long> lines_;  ///< each report's line, for messages
 };
