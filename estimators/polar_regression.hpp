@@ -69,20 +69,23 @@
 // A report is used once a fix later than t + T/2 exists (its window is
 // complete), if that fix is stamped within 60 s of t + T/2 (a reference gap
 // that long leaves no local track through it), and a fix at or before t
-// exists; reports of targets no reference reports are not used.
+// exists; reports of targets no reference reports are not used.  The
+// approximations (interpolation, the neglected g tau, the time bias to first
+// order away from the sites, the errors of v_g in the weights) are what the
+// harness measures against G4.
 //
-// Streamed.  Reports come in stamp order, so a fix that no window of a report
-// still to come can reach (one more than T/2 before the earliest report not
-// yet used, and before the last fix at or before it) is let go with its X_f,
-// Y_f: S_XX, S_XY, S_YY already hold its terms; so is a report once used or
-// once it can never be (before a target's first fix, past the longest wait).
-// Every minute of stamps the targets quiet for a minute give their room
-// back.  With the squared loss the memory is then flat in the recording's
-// length (the fixes and reports in reach of a scan, the exact rows and the
-// fixes they use); a robust loss keeps every report's rows and every fix to
-// reweight them.  The approximations (interpolation, the neglected
-// g tau, the time bias to first order away from the sites, the errors of
-// v_g in the weights) are what the harness measures against G4.
+// Streamed.  Reports come in stamp order: every report still to come of a
+// target is stamped at or after t_min (the earliest of now and its waiting
+// reports), so its window starts no earlier than one fix before the earlier
+// of the last fix at or before t_min and the first at or after t_min -
+// T_max/2.  The fixes before that are let go with their X_f, Y_f (S_XX,
+// S_XY, S_YY already hold their terms); so is a report once used or once it
+// can never be (before a target's first fix, past the longest wait).  Every
+// minute of stamps the targets quiet for a minute give their room back.
+// With the squared loss the memory is then flat in the recording's length
+// (the fixes and reports in reach of a scan, the exact rows and the fixes
+// they use); a robust loss keeps every report's rows and every fix to
+// reweight them.
 #pragma once
 
 #include <Eigen/Core>
