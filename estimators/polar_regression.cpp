@@ -25,13 +25,15 @@ constexpr double kNearestInSigmas = 10.0;
 constexpr int kMaxIterations = 20;
 constexpr double kStepTolerance = 1e-9;
 // Streamed: a target's fixes and a radar's reports are looked over for those
-// out of reach once their count has doubled, and at least this many.
+// out of reach once their count has doubled, and at least this many (a
+// bookkeeping period, no part of the math: any value gives the same bits).
 constexpr std::size_t kLookEvery = 64;
-// Streamed: every target without a fix for this long (s of stamps) is swept
-// (its fixes and reports out of reach let go, its room given back) this often.
+// Streamed (DESIGN G6, "every minute of stamps"): every target without a fix
+// for this long (s of stamps) is swept (its fixes and reports out of reach
+// let go, its room given back) this often.
 constexpr double kQuietS = 60.0;
-// A report whose window is completed (by a fix later than t + T/2) only this
-// long after its end is not used: a reference gap that long leaves no local
+// DESIGN G6's longest wait: a report whose window is completed (by a fix
+// later than t + T/2) only this long after its end is not used: a reference gap that long leaves no local
 // track through it (and a report does not wait for ever).
 constexpr double kLongestWaitS = 60.0;
 
