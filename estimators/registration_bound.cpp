@@ -40,8 +40,6 @@ Eigen::MatrixXd RegistrationBoundAccumulator::bound() const {
   return bound;
 }
 
-namespace {
-
 // The directions of the largest problems, through the biases' Schur complement.
 std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system,
                                                    const model::ParameterLayout& layout,
@@ -59,14 +57,15 @@ std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system
   if (!found.empty()) return found;
   ArrowheadWorkspace work;
   Eigen::VectorXd delta = Eigen::VectorXd::Zero(layout.size());
-  solve_arrowhead(system, layout, 0.0, delta, nullptr, work);  // S, whether or not it is singular
+  // S, whether or not it is singular; but a target block the solve could not
+  // invert leaves S without the targets after it, and nothing can be said.
+  const UnobservableDirection unknown{0.0, {0}, Eigen::VectorXd::Unit(layout.size(), 0)};
+  solve_arrowhead(system, layout, 0.0, delta, nullptr, work);
+  if (!work.schur_complete) return {unknown};
   const Eigen::VectorXd scale = diagonal.cwiseSqrt().cwiseInverse();
   const Eigen::MatrixXd C = scale.asDiagonal() * work.schur * scale.asDiagonal();
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(C);
-  if (eigen.info() != Eigen::Success || !eigen.eigenvalues().allFinite()) {
-    // (a target block the solve could not invert: nothing can be said)
-    return {{0.0, {0}, Eigen::VectorXd::Unit(layout.size(), 0)}};
-  }
+  if (eigen.info() != Eigen::Success || !eigen.eigenvalues().allFinite()) return {unknown};
   for (Eigen::Index k = 0; k < nb; ++k) {
     if (!(eigen.eigenvalues()[k] < threshold)) break;  // ascending
     const Eigen::VectorXd v = eigen.eigenvectors().col(k).cwiseAbs();
@@ -84,8 +83,6 @@ std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system
   }
   return found;
 }
-
-}  // namespace
 
 std::vector<UnobservableDirection> unobservable_directions(const model::RegistrationSetup& setup,
                                                            std::span<const model::Report> reports,

@@ -73,5 +73,11 @@ inline constexpr double kUnobservableEigenvalue = 1e-9;
 std::vector<UnobservableDirection> unobservable_directions(
     const model::RegistrationSetup& setup, std::span<const model::Report> reports,
     double threshold = kUnobservableEigenvalue);
+/// The Schur-complement form of it on a linearised system, whatever its
+/// size.  A target block the elimination cannot invert (not finite) leaves
+/// nothing to say: one direction of eigenvalue 0 on parameter 0.
+std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system,
+                                                   const model::ParameterLayout& layout,
+                                                   double threshold);
 
 }  // namespace biasreg::est

@@ -267,6 +267,7 @@ bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout
   work.deficient.assign(targets, 0);
   work.generalized.resize(targets);
   work.rank_deficiency = 0;
+  work.schur_complete = false;
   for (std::size_t j = 0; j < targets; ++j) {
     // A target no report touches (not yet there, out of coverage: T1-T4)
     // is not solved for: its parameters stay as they are.
@@ -294,6 +295,7 @@ bool solve_arrowhead(const ArrowheadSystem& system, const model::ParameterLayout
     work.schur.noalias() -= system.bias_target[j] * work.v_inv_wt[j];
     work.rhs.noalias() += work.v_inv_wt[j].transpose() * system.target_gradient[j];
   }
+  work.schur_complete = true;
   if (nb > 0) {
     Eigen::LDLT<Eigen::MatrixXd>& schur = work.schur_ldlt;
     schur.compute(work.schur);

@@ -125,6 +125,10 @@ struct ArrowheadWorkspace {
   std::vector<char> deficient;
   std::vector<TargetMatrix> generalized;
   int rank_deficiency = 0;  ///< the directions those blocks leave undetermined
+  /// S has every target eliminated from it: false when the solve stopped at
+  /// a block it could not invert (neither semi-definite nor finite), so S is
+  /// the complement of only the targets before it.
+  bool schur_complete = false;
 };
 
 /// Solves (H + damping diag(H)) delta = -g by the Schur complement; false

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <limits>
+
 #include "estimators/crlb.hpp"
 #include "registration_test_helpers.hpp"
 #include "test_helpers.hpp"
@@ -100,6 +102,41 @@ TEST(Observability, ManyTargetsAreEliminatedFirst) {
   setup.targets.push_back({"far", model::MotionKind::stationary, test::motion({9000.0, -4000.0})});
   setup.references[0].targets.push_back(static_cast<int>(setup.targets.size()) - 1);
   EXPECT_TRUE(unobservable_directions(setup, sim::report_schedule(setup, 9.0)).empty());
+}
+
+// The Schur form on a system it cannot eliminate.  Twenty targets the
+// reference does not see, at ranges from 3 to 13 km, tell gain from offset
+// only through their positions, which the radar alone must fix: eliminated,
+// they say nothing and the one referenced target leaves the gain
+// unobservable.  A block that is not finite stops the elimination at the first of
+// them, and the complement of the target before it alone would call them
+// observable.  Nothing can be said: one direction of eigenvalue 0 on
+// parameter 0.
+TEST(Observability, ATargetBlockNotFiniteLeavesNothingToSay) {
+  model::RegistrationSetup setup = test::paper_setup(0);
+  setup.radars[0].estimated = {true, true, true, false};
+  for (int k = 1; k <= 20; ++k) {
+    const double r = 2500.0 + 500.0 * k, a = 0.1 * k;
+    setup.targets.push_back({fmt::format("t{}", k), model::MotionKind::stationary,
+                             test::motion({r * std::cos(a), r * std::sin(a)})});
+  }
+  const auto reports = sim::report_schedule(setup, 9.0);
+  const RegistrationProblem problem(setup, reports);
+  ArrowheadSystem system;
+  problem.linearize(problem.layout().pack(setup), system);
+  const model::ParameterLayout& layout = problem.layout();
+  const auto found = bias_directions(system, layout, kUnobservableEigenvalue);
+  const auto dense = unobservable_directions(setup, reports);
+  ASSERT_EQ(found.size(), 1u);
+  ASSERT_EQ(dense.size(), 1u);
+  EXPECT_EQ(found[0].parameters, dense[0].parameters);
+  EXPECT_TRUE(names_bias(layout, found[0], model::BiasKind::range_gain));
+  EXPECT_LT(found[0].eigenvalue, 1e-9);
+  system.target_target[1](0, 0) = std::numeric_limits<double>::quiet_NaN();
+  const auto unknown = bias_directions(system, layout, kUnobservableEigenvalue);
+  ASSERT_EQ(unknown.size(), 1u);
+  EXPECT_EQ(unknown[0].eigenvalue, 0.0);
+  EXPECT_EQ(unknown[0].parameters, std::vector<int>{0});
 }
 
 // G5's threshold, 1e-9 of the unit-diagonal information, where it lies: a
