@@ -291,10 +291,11 @@ BiasEstimate RecursiveWnls::update(const Observation& observation) {
                             options_.mirror_restart);
   }
   const Bias unwrapped = result.bias;
-  // Warm start from the unwrapped estimate, report it wrapped; a poor fit
-  // (DESIGN G8) starts the next step from the initial guess instead.
+  // Warm start from the unwrapped estimate, report it wrapped.  A poor fit
+  // (DESIGN G8) starts nothing: the next step starts where this one did, from
+  // the last estimate whose fit passed (the initial guess before any).
   finish(result, static_cast<std::size_t>(steps_));
-  previous_ = result.status == Status::poor_fit ? options_.initial : unwrapped;
+  if (result.status != Status::poor_fit) previous_ = unwrapped;
   return result;
 }
 

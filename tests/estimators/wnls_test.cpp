@@ -281,6 +281,35 @@ TEST(RecursiveWnls, CorrectedWeightsRecursionMatchesBatch) {
   EXPECT_NEAR(r.bias[1], b.bias[1], 1e-11);
 }
 
+// DESIGN G8: a poor fit starts nothing.  After a gross error at step 21 every
+// fit fails, and each later step starts from step 20's estimate, the last
+// that passed: its solve takes the iterations of a batch solve from there,
+// fewer than from the initial guess.
+TEST(RecursiveWnls, APoorFitLeavesTheLastPassingEstimateAsTheStart) {
+  auto rows = noisy_rows(24, 25, {15.0, 0.3}, kPaperNoise);
+  rows[20].gps_m += Eigen::Vector2d(2000.0, 0.0);
+  WnlsOptions batch_options;
+  batch_options.polar_restart = false;
+  RecursiveWnls recursive(kPaperNoise, {}, 24);
+  BiasEstimate last_passing;
+  for (std::size_t n = 1; n <= rows.size(); ++n) {
+    const BiasEstimate r = recursive.update(rows[n - 1]);
+    if (n <= 20) {
+      ASSERT_EQ(r.status, Status::converged) << "n=" << n;
+      last_passing = r;
+      continue;
+    }
+    ASSERT_EQ(r.status, Status::poor_fit) << "n=" << n;
+    const std::span<const Observation> upto(rows.data(), n);
+    batch_options.initial = last_passing.bias;
+    const BiasEstimate from_last = estimate_wnls(upto, kPaperNoise, batch_options);
+    batch_options.initial = Bias::Zero();
+    const BiasEstimate from_initial = estimate_wnls(upto, kPaperNoise, batch_options);
+    EXPECT_EQ(r.iterations, from_last.iterations) << "n=" << n;
+    EXPECT_LT(r.iterations, from_initial.iterations) << "n=" << n;
+  }
+}
+
 TEST(RecursiveWnls, ResetStartsANewTrial) {
   const auto rows = noisy_rows(10, 41, {15.0, 0.3}, kPaperNoise);
   RecursiveWnls recursive(kPaperNoise, {}, 10);
