@@ -59,13 +59,16 @@ std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system
   Eigen::VectorXd delta = Eigen::VectorXd::Zero(layout.size());
   // S, whether or not it is singular; but a target block the solve could not
   // invert leaves S without the targets after it, and nothing can be said.
-  const UnobservableDirection unknown{0.0, {0}, Eigen::VectorXd::Unit(layout.size(), 0)};
+  const auto unknown = [&] {
+    return std::vector<UnobservableDirection>{
+        {0.0, {0}, Eigen::VectorXd::Unit(layout.size(), 0)}};
+  };
   solve_arrowhead(system, layout, 0.0, delta, nullptr, work);
-  if (!work.schur_complete) return {unknown};
+  if (!work.schur_complete) return unknown();
   const Eigen::VectorXd scale = diagonal.cwiseSqrt().cwiseInverse();
   const Eigen::MatrixXd C = scale.asDiagonal() * work.schur * scale.asDiagonal();
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(C);
-  if (eigen.info() != Eigen::Success || !eigen.eigenvalues().allFinite()) return {unknown};
+  if (eigen.info() != Eigen::Success || !eigen.eigenvalues().allFinite()) return unknown();
   for (Eigen::Index k = 0; k < nb; ++k) {
     if (!(eigen.eigenvalues()[k] < threshold)) break;  // ascending
     const Eigen::VectorXd v = eigen.eigenvectors().col(k).cwiseAbs();

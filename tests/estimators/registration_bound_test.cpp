@@ -131,7 +131,7 @@ TEST(Observability, ATargetBlockNotFiniteLeavesNothingToSay) {
   ASSERT_EQ(dense.size(), 1u);
   EXPECT_EQ(found[0].parameters, dense[0].parameters);
   EXPECT_TRUE(names_bias(layout, found[0], model::BiasKind::range_gain));
-  EXPECT_LT(found[0].eigenvalue, 1e-9);
+  EXPECT_LT(found[0].eigenvalue, kUnobservableEigenvalue);
   system.target_target[1](0, 0) = std::numeric_limits<double>::quiet_NaN();
   const auto unknown = bias_directions(system, layout, kUnobservableEigenvalue);
   ASSERT_EQ(unknown.size(), 1u);
