@@ -82,6 +82,21 @@ struct RegistrationEstimate {
   LeastSquaresSummary summary;
   /// docs/DESIGN.md T5: the segments solved for (0: the tracks not cut).
   int segments = 0;
+  /// From an estimator that takes its reports one at a time
+  /// (GeneralModelForms::stream): the information its own model has of the
+  /// estimated biases (layout order), of which DESIGN G5 and G9 are asked.
+  Eigen::MatrixXd bias_information;
+};
+
+/// A general-model estimator fed one report at a time in stamp order
+/// (model::stamp_order), holding only what it still needs: `biasreg
+/// estimate` then reads a recording of any length in flat memory.
+class ReportStream {
+ public:
+  virtual ~ReportStream() = default;
+  virtual void add(const model::Report& report) = 0;
+  /// The estimate from every report added, with its bias_information.
+  virtual const RegistrationEstimate& estimate() = 0;
 };
 
 /// A general-model estimator over one trial: evaluated on growing prefixes of
@@ -125,6 +140,12 @@ class GeneralModelForms {
   /// A runner for trials of up to `reports` reports of `setup`.
   virtual std::unique_ptr<RegistrationRunner> runner(const model::RegistrationSetup& setup,
                                                      std::size_t reports) const = 0;
+  /// Optional: the estimator as a stream over `setup`'s reports, or null.
+  /// One that offers it answers G5 and G9 from its own information
+  /// (RegistrationEstimate::bias_information), not G3's at a start.
+  virtual std::unique_ptr<ReportStream> stream(const model::RegistrationSetup& /*setup*/) const {
+    return nullptr;
+  }
 };
 
 /// An estimator with its options read: the forms of the models it solves.

@@ -711,6 +711,7 @@ PolarRegression::RadarSolution PolarRegression::solve(int radar) const {
     for (int c = 0; c < m; ++c) N(a, c) = normal_[i](block.kind[a], block.kind[c]);
   }
   RadarSolution s;
+  s.information = N;
   const bool enough = used_[i] * 2 >= m;
   Eigen::Matrix4d inverse;
   const bool linear = enough && invert(N, m, inverse);
@@ -745,6 +746,7 @@ PolarRegression::RadarSolution PolarRegression::solve(int radar) const {
       s.cost += at.w_range * at.residual[0] * at.residual[0] +
                 at.w_bearing * at.residual[1] * at.residual[1];
     }
+    s.information = H;
     if (!enough || !invert(H, m, inverse)) return s;
     if (small || s.iterations == kMaxIterations) break;
     const Eigen::Vector4d delta = inverse * gradient;
@@ -937,6 +939,7 @@ const RegistrationEstimate& PolarRegression::estimate() {
   result_.summary.dropped = dropped;
   result_.x.setZero();
   result_.bias_covariance.setZero();
+  result_.bias_information.setZero(bias_count_, bias_count_);
   inverse_normal_.setZero();
   middle_.setZero();
   tau_.setZero();
@@ -946,6 +949,8 @@ const RegistrationEstimate& PolarRegression::estimate() {
     solved_[radar] = false;
     if (block.count == 0) continue;
     const RadarSolution solution = solve(static_cast<int>(radar));
+    result_.bias_information.block(block.offset, block.offset, block.count, block.count) =
+        solution.information.topLeftCorner(block.count, block.count);
     if (!solution.informed) {
       result_.summary.status = Status::singular;
       continue;
@@ -1031,6 +1036,18 @@ class PolarRegressionRunner final : public RegistrationRunner {
   std::size_t consumed_ = 0;
 };
 
+class PolarRegressionStream final : public ReportStream {
+ public:
+  PolarRegressionStream(const model::RegistrationSetup& setup,
+                        const PolarRegressionOptions& options)
+      : estimator_(setup, 0, options) {}
+  void add(const model::Report& report) override { estimator_.add(report); }
+  const RegistrationEstimate& estimate() override { return estimator_.estimate(); }
+
+ private:
+  PolarRegression estimator_;
+};
+
 class ConfiguredPolarRegression final : public EstimatorForms<GeneralModelForms> {
  public:
   explicit ConfiguredPolarRegression(const PolarRegressionOptions& options) : options_(options) {}
@@ -1046,6 +1063,9 @@ class ConfiguredPolarRegression final : public EstimatorForms<GeneralModelForms>
   std::unique_ptr<RegistrationRunner> runner(const model::RegistrationSetup& setup,
                                              std::size_t reports) const override {
     return std::make_unique<PolarRegressionRunner>(setup, reports, options_);
+  }
+  std::unique_ptr<ReportStream> stream(const model::RegistrationSetup& setup) const override {
+    return std::make_unique<PolarRegressionStream>(setup, options_);
   }
   std::vector<std::pair<std::string, std::string>> settings() const override {
     return options_.loss.settings();

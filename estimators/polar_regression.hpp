@@ -239,6 +239,7 @@ class PolarRegression {
     int iterations = 1;
     Eigen::Vector4d beta = Eigen::Vector4d::Zero();  // the estimated biases, block order
     Eigen::Matrix4d covariance;                      // H^-1 over them
+    Eigen::Matrix4d information = Eigen::Matrix4d::Zero();  // H, where it was last evaluated
     model::RadarBiases biases;                       // all four
     double cost = 0.0;
   };

@@ -40,14 +40,19 @@ Eigen::MatrixXd RegistrationBoundAccumulator::bound() const {
   return bound;
 }
 
-// The directions of the largest problems, through the biases' Schur complement.
-std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system,
-                                                   const model::ParameterLayout& layout,
-                                                   double threshold) {
+namespace {
+
+// The directions of S (the biases' information, or their Schur complement)
+// scaled by `diagonal` (the biases' own information) below the threshold,
+// or, first, the biases without any information; `unknown` when the
+// eigenvalues are not finite.
+std::vector<UnobservableDirection> scaled_directions(const Eigen::MatrixXd& S,
+                                                     const Eigen::VectorXd& diagonal,
+                                                     const model::ParameterLayout& layout,
+                                                     double threshold) {
   const int nb = layout.bias_count();
   std::vector<UnobservableDirection> found;
   if (nb == 0) return found;
-  const Eigen::VectorXd diagonal = system.bias_bias.diagonal();
   const double largest = diagonal.maxCoeff();
   for (int i = 0; i < nb; ++i) {
     if (!(diagonal[i] > 1e-300 * std::max(largest, 1.0))) {
@@ -55,20 +60,12 @@ std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system
     }
   }
   if (!found.empty()) return found;
-  ArrowheadWorkspace work;
-  Eigen::VectorXd delta = Eigen::VectorXd::Zero(layout.size());
-  // S, whether or not it is singular; but a target block the solve could not
-  // invert leaves S without the targets after it, and nothing can be said.
-  const auto unknown = [&] {
-    return std::vector<UnobservableDirection>{
-        {0.0, {0}, Eigen::VectorXd::Unit(layout.size(), 0)}};
-  };
-  solve_arrowhead(system, layout, 0.0, delta, nullptr, work);
-  if (!work.schur_complete) return unknown();
   const Eigen::VectorXd scale = diagonal.cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd C = scale.asDiagonal() * work.schur * scale.asDiagonal();
+  const Eigen::MatrixXd C = scale.asDiagonal() * S * scale.asDiagonal();
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(C);
-  if (eigen.info() != Eigen::Success || !eigen.eigenvalues().allFinite()) return unknown();
+  if (eigen.info() != Eigen::Success || !eigen.eigenvalues().allFinite()) {
+    return {{0.0, {0}, Eigen::VectorXd::Unit(layout.size(), 0)}};
+  }
   for (Eigen::Index k = 0; k < nb; ++k) {
     if (!(eigen.eigenvalues()[k] < threshold)) break;  // ascending
     const Eigen::VectorXd v = eigen.eigenvectors().col(k).cwiseAbs();
@@ -85,6 +82,38 @@ std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system
     found.push_back(direction);
   }
   return found;
+}
+
+}  // namespace
+
+// The directions of the largest problems, through the biases' Schur complement.
+std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system,
+                                                   const model::ParameterLayout& layout,
+                                                   double threshold) {
+  if (layout.bias_count() == 0) return {};
+  const Eigen::VectorXd diagonal = system.bias_bias.diagonal();
+  const double largest = diagonal.maxCoeff();
+  for (Eigen::Index i = 0; i < diagonal.size(); ++i) {  // (no elimination needed)
+    if (!(diagonal[i] > 1e-300 * std::max(largest, 1.0))) {
+      return scaled_directions(system.bias_bias, diagonal, layout, threshold);
+    }
+  }
+  ArrowheadWorkspace work;
+  Eigen::VectorXd delta = Eigen::VectorXd::Zero(layout.size());
+  // S, whether or not it is singular; but a target block the solve could not
+  // invert leaves S without the targets after it, and nothing can be said.
+  solve_arrowhead(system, layout, 0.0, delta, nullptr, work);
+  if (!work.schur_complete) return {{0.0, {0}, Eigen::VectorXd::Unit(layout.size(), 0)}};
+  return scaled_directions(work.schur, diagonal, layout, threshold);
+}
+
+std::vector<UnobservableDirection> information_directions(const Eigen::MatrixXd& information,
+                                                          const model::ParameterLayout& layout,
+                                                          double threshold) {
+  if (information.rows() != layout.bias_count()) {
+    return {{0.0, {0}, Eigen::VectorXd::Unit(layout.size(), 0)}};
+  }
+  return scaled_directions(information, information.diagonal(), layout, threshold);
 }
 
 std::vector<UnobservableDirection> unobservable_directions(const model::RegistrationSetup& setup,

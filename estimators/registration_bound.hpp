@@ -79,5 +79,10 @@ std::vector<UnobservableDirection> unobservable_directions(
 std::vector<UnobservableDirection> bias_directions(const ArrowheadSystem& system,
                                                    const model::ParameterLayout& layout,
                                                    double threshold);
+/// G5's test of an information matrix of the biases alone (an estimator's
+/// own, RegistrationEstimate::bias_information), scaled by its diagonal.
+std::vector<UnobservableDirection> information_directions(const Eigen::MatrixXd& information,
+                                                          const model::ParameterLayout& layout,
+                                                          double threshold);
 
 }  // namespace biasreg::est

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "app/config/general_config.hpp"
@@ -149,73 +150,20 @@ void run_estimate(const EstimateRequest& request, std::ostream& out) {
 
 namespace {
 
-// A radar's scan period where SENSORS.toml leaves it out: the median interval
-// between its successive reports of the same target (1 s without any).
-void fill_scan_periods(model::RegistrationSetup& setup, std::span<const model::Report> reports) {
-  for (std::size_t i = 0; i < setup.radars.size(); ++i) {
-    if (setup.radars[i].scan_period_s > 0.0) continue;
-    std::vector<std::vector<double>> stamps(setup.targets.size());
-    for (const model::Report& r : reports) {
-      if (r.sensor == setup.radar_sensor(static_cast<int>(i))) {
-        stamps[static_cast<std::size_t>(r.target)].push_back(r.time_s);
-      }
-    }
-    std::vector<double> gaps;
-    for (std::vector<double>& t : stamps) {
-      std::sort(t.begin(), t.end());
-      for (std::size_t k = 1; k < t.size(); ++k) {
-        if (t[k] > t[k - 1]) gaps.push_back(t[k] - t[k - 1]);
-      }
-    }
-    if (gaps.empty()) {
-      setup.radars[i].scan_period_s = 1.0;
-      continue;
-    }
-    std::nth_element(gaps.begin(), gaps.begin() + static_cast<long>(gaps.size() / 2), gaps.end());
-    setup.radars[i].scan_period_s = gaps[gaps.size() / 2];
-  }
-}
-
-
-// The targets each reference reports: those it has rows of.
-void fill_reference_targets(model::RegistrationSetup& setup,
-                            std::span<const model::Report> reports) {
-  for (model::ReferenceSetup& reference : setup.references) reference.targets.clear();
-  for (const model::Report& r : reports) {
-    const int reference = setup.reference_of(r.sensor);
-    if (reference < 0) continue;
-    std::vector<int>& targets = setup.references[static_cast<std::size_t>(reference)].targets;
-    if (std::find(targets.begin(), targets.end(), r.target) == targets.end()) {
-      targets.push_back(r.target);
-    }
-  }
-}
-
-// DESIGN G5 at the start (the information depends on the geometry, which the
-// start already has): an unobservable bias is bad input; G9's weak
-// directions are returned for the document.
-nlohmann::ordered_json check_observability(const GeneralEstimateRequest& request,
-                                           const est::RegistrationProblem& problem,
-                                           const std::vector<long>& radar_lines) {
-  const model::ParameterLayout& layout = problem.layout();
-  const Eigen::VectorXd start = est::initial_guess(problem);
-  model::RegistrationSetup at_start = problem.setup();
-  for (std::size_t i = 0; i < at_start.radars.size(); ++i) {
-    at_start.radars[i].biases = layout.radar_biases(static_cast<int>(i), start);
-  }
-  for (std::size_t j = 0; j < at_start.targets.size(); ++j) {
-    at_start.targets[j].theta = layout.target_parameters(static_cast<int>(j), start);
-  }
-  // One eigen-decomposition for both: the weak directions begin with those
-  // below G5's threshold.
-  const std::vector<est::UnobservableDirection> weak_or_worse =
-      est::unobservable_directions(at_start, problem.reports(), kWeakEigenvalue);
+// DESIGN G5 and G9 from the directions below G9's threshold: an
+// unobservable bias is bad input; the weak directions are returned for the
+// document.
+nlohmann::ordered_json weak_directions(const GeneralEstimateRequest& request,
+                                       const model::RegistrationSetup& setup,
+                                       const std::vector<est::UnobservableDirection>& weak_or_worse,
+                                       const std::vector<long>& radar_lines) {
+  const model::ParameterLayout layout(setup);
   std::vector<est::UnobservableDirection> below;
   for (const est::UnobservableDirection& d : weak_or_worse) {
     if (!(d.eigenvalue >= est::kUnobservableEigenvalue)) below.push_back(d);  // NaN too
   }
   int radar = 0;
-  const std::string unobservable = observability_problem(at_start, below, radar);
+  const std::string unobservable = observability_problem(setup, below, radar);
   if (!unobservable.empty() && radar < 0) {
     throw InputError(request.config_path, 1, "target", unobservable);
   }
@@ -232,10 +180,28 @@ nlohmann::ordered_json check_observability(const GeneralEstimateRequest& request
   return weak;
 }
 
-// The estimate, refused where the estimator does not apply.
-est::RegistrationEstimate checked_estimate(const GeneralEstimateRequest& request,
-                                           const model::RegistrationSetup& setup,
-                                           std::span<const model::Report> reports) {
+// DESIGN G5 at the start (the information depends on the geometry, which the
+// start already has), one eigen-decomposition for G5 and G9 (the weak
+// directions begin with those below G5's threshold).
+nlohmann::ordered_json check_observability(const GeneralEstimateRequest& request,
+                                           const est::RegistrationProblem& problem,
+                                           const std::vector<long>& radar_lines) {
+  const model::ParameterLayout& layout = problem.layout();
+  const Eigen::VectorXd start = est::initial_guess(problem);
+  model::RegistrationSetup at_start = problem.setup();
+  for (std::size_t i = 0; i < at_start.radars.size(); ++i) {
+    at_start.radars[i].biases = layout.radar_biases(static_cast<int>(i), start);
+  }
+  for (std::size_t j = 0; j < at_start.targets.size(); ++j) {
+    at_start.targets[j].theta = layout.target_parameters(static_cast<int>(j), start);
+  }
+  return weak_directions(
+      request, at_start,
+      est::unobservable_directions(at_start, problem.reports(), kWeakEigenvalue), radar_lines);
+}
+
+// The estimator's refusal of a setup it does not apply to, if any.
+void check_applies(const GeneralEstimateRequest& request, const model::RegistrationSetup& setup) {
   if (const auto unsupported = request.estimator.entry->unsupported) {
     const std::string why =
         unsupported(request.flat_earth ? est::flat_earth_setup(setup) : setup);
@@ -245,6 +211,13 @@ est::RegistrationEstimate checked_estimate(const GeneralEstimateRequest& request
                                    request.config_path, why));
     }
   }
+}
+
+// The estimate, refused where the estimator does not apply.
+est::RegistrationEstimate checked_estimate(const GeneralEstimateRequest& request,
+                                           const model::RegistrationSetup& setup,
+                                           std::span<const model::Report> reports) {
+  check_applies(request, setup);
   const auto estimator = request.flat_earth ? est::on_flat_earth(request.estimator.estimator)
                                             : request.estimator.estimator;
   return estimator->general()->estimate_general(setup, reports);
@@ -348,7 +321,9 @@ namespace {
 // The sensors and their reports: in the simulator's order whatever the
 // file's, so the rows' order never changes an answer, not even in its last
 // digit.  An ASTERIX recording's plots and fixes are associated by address
-// first (DESIGN D5).
+// first (DESIGN D5).  A report table in that order already, read for an
+// estimator that streams, is read twice instead and not held: once for
+// what the setup takes from it, once into the estimator.
 struct GeneralInput {
   std::vector<long> radar_lines;
   model::RegistrationSetup setup;
@@ -356,47 +331,123 @@ struct GeneralInput {
   Association association;
   RecordingCounts counts;
   std::vector<model::Report> reports;
+  bool streamed = false;  ///< `reports` left empty, the table to be read again
+  std::size_t report_count = 0;
 };
 
-void read_general_input(const GeneralEstimateRequest& request, GeneralInput& in) {
+// The first reading of a table to stream: what the setup takes from it,
+// whether its rows are in stamp order, and read_reports's checks.
+bool first_reading(const std::string& path, GeneralInput& in) {
+  SetupFromReports from(in.setup);
+  std::vector<long> counts(in.setup.targets.size(), 0);
+  bool ordered = true;
+  model::Report last;  // the previous row's stamp, sensor and target
+  last.time_s = -std::numeric_limits<double>::infinity();
+  const long last_line = for_each_report(path, in.setup, false, [&](const model::Report& r) {
+    ordered = ordered && model::stamp_order(last, r);
+    last.time_s = r.time_s;
+    last.sensor = r.sensor;
+    last.target = r.target;
+    ++counts[static_cast<std::size_t>(r.target)];
+    if (ordered) from.add(r);
+  });
+  if (!ordered) return false;  // read whole, sorted, and checked as such
+  check_report_counts(path, last_line, in.setup, counts);
+  from.apply(in.setup);
+  for (const long n : counts) in.report_count += static_cast<std::size_t>(n);
+  return true;
+}
+
+void load_general_setup(const GeneralEstimateRequest& request, GeneralInput& in) {
   in.setup = request.sensors
                  ? load_sensors_config(request.config_path, *request.sensors, in.radar_lines)
                  : load_sensors_config(request.config_path, in.radar_lines);
   in.recording = !request.reports && is_recording(request.input_path);
+}
+
+// The reports, streamed (`stream_table`: a report table in stamp order) or
+// held, and what the setup takes from them.
+void read_general_reports(const GeneralEstimateRequest& request, bool stream_table,
+                          GeneralInput& in) {
+  if (stream_table && !request.reports && !in.recording) {
+    in.streamed = first_reading(request.input_path, in);
+    if (in.streamed) return;
+  }
   in.reports = model::sorted_by_stamp(
       request.reports ? request.reports(in.setup)
       : in.recording  ? read_recording_reports(request.input_path, request.config_path, in.setup,
                                                in.association, in.counts)
                       : read_reports(request.input_path, in.setup));
-  fill_scan_periods(in.setup, in.reports);
-  fill_reference_targets(in.setup, in.reports);
+  in.report_count = in.reports.size();
+  SetupFromReports from(in.setup);
+  for (const model::Report& r : in.reports) from.add(r);
+  from.apply(in.setup);
+}
+
+// A streamed estimate (GeneralModelForms::stream): the reports held, or the
+// table read a second time, into the estimator.
+est::RegistrationEstimate streamed_estimate(const GeneralEstimateRequest& request,
+                                            const GeneralInput& in, est::ReportStream& stream) {
+  if (!in.streamed) {
+    for (const model::Report& r : in.reports) stream.add(r);
+    return stream.estimate();
+  }
+  std::size_t count = 0;
+  for_each_report(request.input_path, in.setup, true, [&](const model::Report& r) {
+    if (++count > in.report_count) return;
+    stream.add(r);
+  });
+  if (count != in.report_count) {
+    throw InputError(request.input_path, 0, "",
+                     fmt::format("the file changed while it was read ({} reports, then {})",
+                                 in.report_count, count));
+  }
+  return stream.estimate();
 }
 
 }  // namespace
 
 std::string general_estimate_document(const GeneralEstimateRequest& request,
                                       std::string* residual_csv) {
-  GeneralInput in;
-  read_general_input(request, in);
-  const model::RegistrationSetup& setup = in.setup;
-  const std::vector<model::Report>& reports = in.reports;
-  const est::RegistrationProblem problem(setup, reports);
-  const model::ParameterLayout& layout = problem.layout();
   // A paper-model estimator runs on the pairs where the setup is the paper's
   // case (DESIGN 8, last point), as in `run`; the paper's model has neither
   // motions nor G5's question.
-  if (request.flat_earth && !setup.world.earth) {
+  const bool paired = !request.estimator.entry->solves_general_model();
+  GeneralInput in;
+  load_general_setup(request, in);
+  if (request.flat_earth && !in.setup.world.earth) {
     throw InputError("command line", 0, "--earth",
                      fmt::format("'flat' is the earth's naive flat view: {} is not in wgs84",
                                  request.config_path));
   }
-  const bool paired = !request.estimator.entry->solves_general_model();
-  // DESIGN G9: weak directions, listed in the document (and warned of by the command).
-  nlohmann::ordered_json weak = paired ? nlohmann::ordered_json::array()
-                                       : check_observability(request, problem, in.radar_lines);
-  const est::RegistrationEstimate r =
-      paired ? paired_estimate(request.estimator, setup, reports, request.config_path)
-             : checked_estimate(request, setup, reports);
+  // An estimator that streams (asked with the setup as loaded) answers G5
+  // and G9 from its own information, and reads a table in stamp order
+  // without holding it unless the residuals need the reports; the flat
+  // view's wrapper does not stream.
+  const bool streams = !paired && !request.flat_earth &&
+                       request.estimator.estimator->general()->stream(in.setup) != nullptr;
+  read_general_reports(request, streams && residual_csv == nullptr, in);
+  const model::RegistrationSetup& setup = in.setup;
+  const std::unique_ptr<est::ReportStream> stream =
+      streams ? request.estimator.estimator->general()->stream(setup) : nullptr;
+  const std::vector<model::Report>& reports = in.reports;
+  const model::ParameterLayout layout(setup);
+  nlohmann::ordered_json weak = nlohmann::ordered_json::array();
+  est::RegistrationEstimate r;
+  if (paired) {
+    r = paired_estimate(request.estimator, setup, reports, request.config_path);
+  } else if (stream) {
+    check_applies(request, setup);
+    r = streamed_estimate(request, in, *stream);
+    weak = weak_directions(request, setup,
+                           est::information_directions(r.bias_information, layout,
+                                                       kWeakEigenvalue),
+                           in.radar_lines);
+  } else {
+    // DESIGN G9: weak directions, listed in the document (and warned of by the command).
+    weak = check_observability(request, est::RegistrationProblem(setup, reports), in.radar_lines);
+    r = checked_estimate(request, setup, reports);
+  }
   if (!r.x.allFinite() || !r.bias_covariance.allFinite()) {
     throw InputError(request.input_path, 0, "",
                      fmt::format("the {} estimate is not finite (status {}): these reports "
@@ -420,7 +471,7 @@ std::string general_estimate_document(const GeneralEstimateRequest& request,
   doc["fit"] = fit_json(r.summary.fit);
   doc["dropped_residuals"] = r.summary.dropped;  // DESIGN D6: beyond the gate
   doc["weak_directions"] = std::move(weak);
-  doc["reports"] = reports.size();
+  doc["reports"] = in.report_count;
   for (const auto& [key, value] : request.estimator.estimator->settings()) doc[key] = value;
   if (r.segments > 0) doc["segments"] = r.segments;  // DESIGN T5: after the cuts
   if (request.flat_earth) doc["earth"] = "flat";  // DESIGN A6

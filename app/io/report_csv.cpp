@@ -170,6 +170,52 @@ ReportRow parse_fields(const Format& format, const std::string& path, long line_
 
 }  // namespace
 
+SetupFromReports::SetupFromReports(const model::RegistrationSetup& setup)
+    : setup_(&setup),
+      last_(setup.radars.size() * setup.targets.size(),
+            -std::numeric_limits<double>::infinity()),
+      intervals_(setup.radars.size()),
+      seen_(setup.references.size(), std::vector<bool>(setup.targets.size(), false)),
+      reported_(setup.references.size()) {}
+
+void SetupFromReports::add(const model::Report& r) {
+  const model::RegistrationSetup& setup = *setup_;
+  const std::size_t j = static_cast<std::size_t>(r.target);
+  if (const int radar = setup.radar_of(r.sensor); radar >= 0) {
+    const std::size_t i = static_cast<std::size_t>(radar);
+    if (setup.radars[i].scan_period_s > 0.0) return;
+    double& last = last_[i * setup.targets.size() + j];
+    if (r.time_s > last && std::isfinite(last)) {
+      ++intervals_[i][std::llround((r.time_s - last) * kTicksPerSecond)];
+    }
+    last = r.time_s;
+  } else if (const int l = setup.reference_of(r.sensor); l >= 0) {
+    const std::size_t at = static_cast<std::size_t>(l);
+    if (!seen_[at][j]) reported_[at].push_back(r.target);
+    seen_[at][j] = true;
+  }
+}
+
+void SetupFromReports::apply(model::RegistrationSetup& setup) const {
+  for (std::size_t i = 0; i < setup.radars.size(); ++i) {
+    if (setup.radars[i].scan_period_s > 0.0) continue;
+    long count = 0;
+    for (const auto& [interval, n] : intervals_[i]) count += n;
+    setup.radars[i].scan_period_s = 1.0;
+    long below = 0;  // the interval of rank count / 2, ascending
+    for (const auto& [interval, n] : intervals_[i]) {
+      below += n;
+      if (below > count / 2) {
+        setup.radars[i].scan_period_s = static_cast<double>(interval) / kTicksPerSecond;
+        break;
+      }
+    }
+  }
+  for (std::size_t l = 0; l < setup.references.size(); ++l) {
+    setup.references[l].targets = reported_[l];
+  }
+}
+
 ReportRows::ReportRows(std::string source, const model::RegistrationSetup& setup)
     : source_(std::move(source)),
       setup_(&setup),
@@ -181,8 +227,13 @@ ReportRows::ReportRows(std::string source, const model::RegistrationSetup& setup
   }
 }
 
-// One row as a report of the setup's sensors and targets, its values in range.
 void ReportRows::add(long line, const ReportRow& row) {
+  reports_.push_back(checked(line, row));
+  lines_.push_back(line);
+}
+
+// One row as a report of the setup's sensors and targets, its values in range.
+model::Report ReportRows::checked(long line, const ReportRow& row, bool convert) const {
   const model::RegistrationSetup& setup = *setup_;
   const Format& format = setup.world.earth ? kEarth : kPlane;
   const std::string& path = source_;
@@ -211,31 +262,37 @@ void ReportRows::add(long line, const ReportRow& row) {
   r.value = row_values(format, path, line, row, radar_row, ssr);
   if (format.earth && radar_row) {
     r.value[1] *= kDegree;
-  } else if (format.earth) {  // the fix on the centre's plane (DESIGN A4)
+  } else if (format.earth && convert) {  // the fix on the centre's plane (DESIGN A4)
     const Eigen::Vector2d xy = setup.world.frame().plane_of(r.value[0], r.value[1]);
     r.value.head<2>() = xy;
   }
-  reports_.push_back(std::move(r));
-  lines_.push_back(line);
+  return r;
 }
 
-std::vector<model::Report> ReportRows::finish(long last_line) && {
-  const model::RegistrationSetup& setup = *setup_;
-  std::vector<model::Report>& reports = reports_;
-  const std::string& path = source_;
-  if (reports.empty()) throw InputError(path, last_line, "", "no data rows after the header");
+void check_report_counts(const std::string& path, long last_line,
+                         const model::RegistrationSetup& setup, std::span<const long> counts) {
+  long rows = 0;
+  for (const long n : counts) rows += n;
+  if (rows == 0) throw InputError(path, last_line, "", "no data rows after the header");
   // A target with fewer reports than its motion has parameters (an aircraft
   // seen at the edge of coverage or of the recording) is determined only in
   // part: the solvers take a generalized inverse of its block (T1-T4).  One
   // without any has nothing to estimate.
-  std::vector<long> counts(setup.targets.size(), 0);
-  for (const model::Report& r : reports) ++counts[static_cast<std::size_t>(r.target)];
   for (std::size_t j = 0; j < setup.targets.size(); ++j) {
     if (counts[j] == 0) {
       throw InputError(path, last_line, "target",
                        fmt::format("target '{}' has no report", setup.targets[j].name));
     }
   }
+}
+
+std::vector<model::Report> ReportRows::finish(long last_line) && {
+  const model::RegistrationSetup& setup = *setup_;
+  std::vector<model::Report>& reports = reports_;
+  const std::string& path = source_;
+  std::vector<long> counts(setup.targets.size(), 0);
+  for (const model::Report& r : reports) ++counts[static_cast<std::size_t>(r.target)];
+  check_report_counts(path, last_line, setup, counts);
   // In stamp, sensor and target order already (the simulator's files): no
   // sort, and no report twice.
   bool ordered = true;
@@ -269,8 +326,12 @@ std::vector<model::Report> ReportRows::finish(long last_line) && {
   return sorted;
 }
 
-std::vector<model::Report> read_reports(const std::string& path,
-                                        const model::RegistrationSetup& setup) {
+namespace {
+
+// The table's header checked, then each data row given to `row` with its
+// line number; returns the last line's number.
+template <class Row>
+long read_rows(const std::string& path, const model::RegistrationSetup& setup, Row&& row) {
   CsvLines lines(path);
   std::string_view line;
   if (!lines.next(line)) throw InputError(path, 1, "", "the file is empty (expected a header)");
@@ -282,14 +343,32 @@ std::vector<model::Report> read_reports(const std::string& path,
                                  setup.world.earth ? " (the sensors are in wgs84)" : "",
                                  CsvLines::printable(trim(line))));
   }
-  ReportRows rows(path, setup);
   while (lines.next(line)) {
     const long number = lines.number();
     const std::string_view text = trim(line);
     if (text.empty()) continue;
-    rows.add(number, parse_fields(format, path, number, split_fields(format, path, number, text)));
+    row(number, parse_fields(format, path, number, split_fields(format, path, number, text)));
   }
-  return std::move(rows).finish(lines.number());
+  return lines.number();
+}
+
+}  // namespace
+
+std::vector<model::Report> read_reports(const std::string& path,
+                                        const model::RegistrationSetup& setup) {
+  ReportRows rows(path, setup);
+  const long last = read_rows(path, setup, [&](long line, const ReportRow& row) {
+    rows.add(line, row);
+  });
+  return std::move(rows).finish(last);
+}
+
+long for_each_report(const std::string& path, const model::RegistrationSetup& setup, bool convert,
+                     const std::function<void(const model::Report&)>& take) {
+  const ReportRows rows(path, setup);
+  return read_rows(path, setup, [&](long line, const ReportRow& row) {
+    take(rows.checked(line, row, convert));
+  });
 }
 
 }  // namespace biasreg::app

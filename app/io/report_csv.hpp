@@ -10,6 +10,9 @@
 #pragma once
 
 #include <array>
+#include <functional>
+#include <map>
+#include <span>
 #include <string>
 #include <string_view>
 #include <unordered_map>
@@ -28,6 +31,40 @@ inline constexpr const char* kEarthReportHeader =
 /// the file, line and column.
 std::vector<model::Report> read_reports(const std::string& path,
                                         const model::RegistrationSetup& setup);
+
+/// The same reading and checks of each row, each report given to `take` in
+/// the file's order and not kept; returns the last line's number.  With
+/// `convert` false a fix on the earth keeps its latitude and longitude (a
+/// pass that only looks at stamps, sensors and targets).
+long for_each_report(const std::string& path, const model::RegistrationSetup& setup, bool convert,
+                     const std::function<void(const model::Report&)>& take);
+
+/// read_reports's checks of a whole table from each target's report count:
+/// a row at all, and a report of every target.
+void check_report_counts(const std::string& path, long last_line,
+                         const model::RegistrationSetup& setup, std::span<const long> counts);
+
+/// What a setup takes from its reports, fed in stamp order: each radar's
+/// scan period where SENSORS.toml leaves it out, the median interval between
+/// its successive reports of the same target to the microsecond (1 s without
+/// any); and the targets each reference reports, in the order first
+/// reported.  It keeps a stamp per radar and target and each distinct
+/// interval once, not the reports.
+class SetupFromReports {
+ public:
+  explicit SetupFromReports(const model::RegistrationSetup& setup);
+  void add(const model::Report& report);
+  /// Fills in the setup (the one given, or a copy of it).
+  void apply(model::RegistrationSetup& setup) const;
+
+ private:
+  static constexpr double kTicksPerSecond = 1e6;  // the intervals' resolution
+  const model::RegistrationSetup* setup_;
+  std::vector<double> last_;                          // radar-major; -inf: none yet
+  std::vector<std::map<long long, long>> intervals_;  // per radar: each interval's count
+  std::vector<std::vector<bool>> seen_;               // per reference and target
+  std::vector<std::vector<int>> reported_;            // per reference
+};
 
 /// One row of the report table: after time, sensor and target, the
 /// header's value columns in order (4 in the plane, 6 on the earth), each
@@ -48,6 +85,8 @@ class ReportRows {
   ReportRows(std::string source, const model::RegistrationSetup& setup);
   /// Checks one row against the setup's sensors and targets and keeps it.
   void add(long line, const ReportRow& row);
+  /// The report of one row, checked, not kept (`convert`: for_each_report).
+  model::Report checked(long line, const ReportRow& row, bool convert = true) const;
   /// Every report, in model::sorted_by_stamp's order; refused: no row, a
   /// target without any, and a second report of a sensor on a target at one
   /// stamp.

@@ -270,6 +270,8 @@ TEST(PolarRegression, EqualsADenseLeastSquaresSolve) {
   }
   EXPECT_TRUE(CovarianceNear(e.bias_covariance, dense.covariance, 1e-10));
   EXPECT_FALSE(CovarianceNear(dense.independent_rows, dense.covariance, 0.01));
+  // Its own information (G5's and G9's question) is H, the rows' normal matrix.
+  EXPECT_TRUE(CovarianceNear(e.bias_information.inverse(), dense.independent_rows, 1e-10));
   // The radars' estimates are correlated through the fixes they share (a
   // correlation of 0.04 here; H^-1 has no cross-radar block).
   const model::ParameterLayout layout(c.known);
@@ -314,6 +316,8 @@ TEST(PolarRegression, EqualsADenseSolveNearASite) {
     EXPECT_NEAR(e.x[i], dense.x[i], 1e-8 * std::sqrt(dense.covariance(i, i))) << i;
   }
   EXPECT_TRUE(CovarianceNear(e.bias_covariance, dense.covariance, 1e-10));
+  // H with the exact rows' Jacobians at the solution.
+  EXPECT_TRUE(CovarianceNear(e.bias_information.inverse(), dense.independent_rows, 1e-10));
 }
 
 // Noise-free reports: the linearised model is exact up to its neglected

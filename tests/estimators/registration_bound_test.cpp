@@ -139,6 +139,49 @@ TEST(Observability, ATargetBlockNotFiniteLeavesNothingToSay) {
   EXPECT_EQ(unknown[0].parameters, std::vector<int>{0});
 }
 
+// G5 of an estimator's own information of the biases (polar regression's
+// normal matrix): scaled to unit diagonal as G3's.  Range offset and gain
+// from two ranges 0.1 m apart (eigenvalue ~3e-10) are not observable (refused,
+// naming both), 1 km apart observable; a bias no row touches has
+// eigenvalue 0; a matrix not of the biases' size leaves nothing to say.
+TEST(Observability, AnEstimatorsOwnInformationIsAskedAsG3s) {
+  model::RegistrationSetup setup = test::paper_setup(0);
+  setup.radars[0].estimated = {true, true, true, false};
+  const model::ParameterLayout layout(setup);
+  ASSERT_EQ(layout.bias_count(), 3);
+  const int range = layout.bias_index(0, model::BiasKind::range_bias);
+  const int bearing = layout.bias_index(0, model::BiasKind::bearing_bias);
+  const int gain = layout.bias_index(0, model::BiasKind::range_gain);
+  auto information = [&](double apart_m, bool with_bearing) {
+    Eigen::MatrixXd N = Eigen::MatrixXd::Zero(3, 3);
+    for (const double r : {2828.0, 2828.0 + apart_m}) {
+      Eigen::VectorXd a = Eigen::VectorXd::Zero(3);
+      a[range] = 1.0;
+      a[gain] = r;
+      N += a * a.transpose();
+    }
+    if (with_bearing) N(bearing, bearing) = 1e6;
+    return N;
+  };
+  EXPECT_TRUE(information_directions(information(1000.0, true), layout,
+                                     kUnobservableEigenvalue).empty());
+  const auto close = information_directions(information(0.1, true), layout,
+                                            kUnobservableEigenvalue);
+  ASSERT_EQ(close.size(), 1u);
+  EXPECT_LT(close[0].eigenvalue, kUnobservableEigenvalue);
+  EXPECT_TRUE(names_bias(layout, close[0], model::BiasKind::range_bias));
+  EXPECT_TRUE(names_bias(layout, close[0], model::BiasKind::range_gain));
+  const auto untouched = information_directions(information(1000.0, false), layout,
+                                                kUnobservableEigenvalue);
+  ASSERT_EQ(untouched.size(), 1u);
+  EXPECT_EQ(untouched[0].eigenvalue, 0.0);
+  EXPECT_EQ(untouched[0].parameters, std::vector<int>{bearing});
+  const auto unknown =
+      information_directions(Eigen::MatrixXd::Identity(2, 2), layout, kUnobservableEigenvalue);
+  ASSERT_EQ(unknown.size(), 1u);
+  EXPECT_EQ(unknown[0].eigenvalue, 0.0);
+}
+
 // G5's threshold, 1e-9 of the unit-diagonal information, where it lies: a
 // second target 10 m beyond the first on its bearing separates gain from
 // offset barely (smallest eigenvalue ~8e-9: accepted, and G9's weak direction
