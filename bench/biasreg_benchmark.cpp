@@ -38,11 +38,11 @@ sim::TargetMotion cv_motion() {
 
 // n steps of the paper's constant-velocity target (sample time scaled so that
 // long runs stay in front of the radar).
-std::vector<est::Observation> observations(int n) {
+std::vector<est::Observation> observations(int n, std::uint64_t trial = 1) {
   const double sample_time = 50.0 / std::max(n, 50);
   const auto truth = sim::make_truth(cv_motion(), n, sample_time);
   std::vector<sim::SensorSample> samples(truth.size());
-  sim::generate_trial(truth, {}, {}, 2016, 1, 0, samples);
+  sim::generate_trial(truth, {}, {}, 2016, trial, 0, samples);
   std::vector<est::Observation> rows;
   for (std::size_t k = 0; k < truth.size(); ++k) {
     rows.push_back({truth[k].time_s, samples[k].range_m, samples[k].bearing_rad, samples[k].gps_m});
@@ -78,6 +78,30 @@ void recursive_trial(benchmark::State& state, const app::EstimatorSpec& spec) {
     for (const auto& row : rows) benchmark::DoNotOptimize(estimator->update(row));
   }
 }
+
+// Two recursive trials of 50 steps of WNLS, one after the other (0) or with
+// their steps' solves interleaved (1, RecursiveEstimator::update_two).
+void recursive_two_trials(benchmark::State& state) {
+  const auto a = observations(50, 1), b = observations(50, 2);
+  const app::EstimatorSpec spec = app::make_estimator("wnls");
+  const auto ea = app::make_recursive(spec, kNoise, 50), eb = app::make_recursive(spec, kNoise, 50);
+  est::BiasEstimate ra, rb;
+  for (auto _ : state) {
+    ea->reset();
+    eb->reset();
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      if (state.range(0) == 0) {
+        ra = ea->update(a[k]);
+        rb = eb->update(b[k]);
+      } else {
+        ea->update_two(*eb, a[k], b[k], ra, rb);
+      }
+      benchmark::DoNotOptimize(ra);
+      benchmark::DoNotOptimize(rb);
+    }
+  }
+}
+BENCHMARK(recursive_two_trials)->Arg(0)->Arg(1);
 
 // configs/atc.toml's first trial over its first `seconds`, and what its
 // estimators know (every estimated bias zeroed).

@@ -103,13 +103,11 @@ class TwoParameterProblem {
 
 }  // namespace detail
 
-/// Minimises the problem's J from `initial`; the covariance is (sum J^T W J)^-1
-/// at the solution (fixed weights) or at the last linearisation (reweighted).
+namespace detail {
+
 template <class Problem>
-BiasEstimate solve_bias(Problem& problem, const Bias& initial, const SolverOptions& options) {
-  detail::TwoParameterProblem<Problem> adapted(problem);
-  Bias beta = initial, delta, trial;
-  const LeastSquaresSummary summary = solve_least_squares(adapted, beta, delta, trial, options);
+BiasEstimate bias_estimate(const TwoParameterProblem<Problem>& adapted, const Bias& beta,
+                           const LeastSquaresSummary& summary) {
   BiasEstimate result;
   result.bias = beta;
   result.iterations = summary.iterations;
@@ -117,6 +115,30 @@ BiasEstimate solve_bias(Problem& problem, const Bias& initial, const SolverOptio
   result.final_cost = summary.final_cost;
   if (summary.status != Status::singular) result.covariance = adapted.at(beta).hessian.inverse();
   return result;
+}
+
+}  // namespace detail
+
+/// Minimises the problem's J from `initial`; the covariance is (sum J^T W J)^-1
+/// at the solution (fixed weights) or at the last linearisation (reweighted).
+template <class Problem>
+BiasEstimate solve_bias(Problem& problem, const Bias& initial, const SolverOptions& options) {
+  detail::TwoParameterProblem<Problem> adapted(problem);
+  Bias beta = initial, delta, trial;
+  const LeastSquaresSummary summary = solve_least_squares(adapted, beta, delta, trial, options);
+  return detail::bias_estimate(adapted, beta, summary);
+}
+
+/// Two problems' solve_bias, interleaved (solve_least_squares_two).
+template <class Problem>
+void solve_bias_two(Problem& a, const Bias& initial_a, Problem& b, const Bias& initial_b,
+                    const SolverOptions& options, BiasEstimate& out_a, BiasEstimate& out_b) {
+  detail::TwoParameterProblem<Problem> adapted_a(a), adapted_b(b);
+  Bias beta_a = initial_a, beta_b = initial_b;
+  LeastSquaresSummary summary_a, summary_b;
+  solve_least_squares_two(adapted_a, beta_a, adapted_b, beta_b, options, summary_a, summary_b);
+  out_a = detail::bias_estimate(adapted_a, beta_a, summary_a);
+  out_b = detail::bias_estimate(adapted_b, beta_b, summary_b);
 }
 
 }  // namespace biasreg::est

@@ -84,86 +84,140 @@ bool step_is_small(const Eigen::MatrixBase<A>& delta, const Eigen::MatrixBase<B>
   return true;
 }
 
+namespace detail {
+
+// A solve between two iterations.
+struct SolveState {
+  LeastSquaresSummary summary;
+  double cost = 0.0;
+  double damping = 0.0;
+  int stalled = 0;
+};
+
+template <class Problem, class Vector>
+[[gnu::always_inline]] inline SolveState start_solve(Problem& problem, const Vector& x,
+                                                     const LeastSquaresOptions& options) {
+  SolveState s;
+  s.damping = options.initial_damping;
+  s.cost = problem.linearize(x);
+  s.summary.initial_cost = s.cost;
+  s.summary.final_cost = s.cost;
+  return s;
+}
+
+// One iteration (the file comment); true when the solve has ended, its
+// summary then complete.
+template <class Problem, class Vector>
+[[gnu::always_inline]] inline bool iterate_solve(Problem& problem, Vector& x, Vector& delta,
+                                                 Vector& trial, const LeastSquaresOptions& options,
+                                                 SolveState& s) {
+  LeastSquaresSummary& summary = s.summary;
+  const bool lm = options.kind == SolverKind::levenberg_marquardt;
+  const bool descent = options.kind == SolverKind::steepest_descent;
+  const auto end = [&] {
+    summary.final_cost = s.cost;
+    return true;
+  };
+  if (summary.iterations >= options.max_iterations) return end();
+  ++summary.iterations;
+  if (summary.iterations > 1) s.cost = problem.linearize(x);
+  if (!std::isfinite(s.cost)) {
+    summary.status = Status::singular;
+    return end();
+  }
+  const double accept_bound = s.cost + problem.cost_noise();
+  bool accepted = false;
+  int small = -1;  // step_is_small(delta, trial) once known, else -1
+  double trial_cost = s.cost;
+  if (lm) {
+    bool solvable = false;
+    for (int attempt = 0; attempt < 60 && !accepted; ++attempt) {
+      if (attempt > 0) s.damping *= 10.0;
+      if (!problem.step(s.damping, delta)) continue;  // more damping regularises
+      solvable = true;
+      trial = x + delta;
+      trial_cost = problem.trial_cost(trial);
+      accepted = trial_cost <= accept_bound;
+    }
+    if (!solvable) {
+      summary.status = Status::singular;
+      return end();
+    }
+    if (accepted) s.damping = std::max(s.damping * 0.1, 1e-12);
+  } else {
+    bool solvable;
+    if constexpr (requires { problem.descent_step(delta); }) {
+      solvable = descent ? problem.descent_step(delta) : problem.step(0.0, delta);
+    } else {
+      solvable = !descent && problem.step(0.0, delta);
+    }
+    if (!solvable) {
+      summary.status = Status::singular;
+      return end();
+    }
+    trial = x + delta;
+    if (!descent) {
+      small = step_is_small(delta, trial, options.step_tolerance) ? 1 : 0;
+      accepted = small == 1;  // below the tolerance: J cannot change beyond rounding
+    }
+    for (int halving = 0; halving < 60 && !accepted; ++halving) {
+      if (halving > 0) {
+        delta *= 0.5;
+        trial = x + delta;
+        small = -1;
+      }
+      trial_cost = problem.trial_cost(trial);
+      accepted = trial_cost <= accept_bound;
+    }
+  }
+  if (!accepted) {  // no step lowers J: x is the optimum to rounding
+    summary.status = Status::converged;
+    return end();
+  }
+  s.stalled = !descent && trial_cost >= s.cost - problem.cost_noise() ? s.stalled + 1 : 0;
+  x = trial;
+  s.cost = trial_cost;
+  if (s.stalled >= kStalledSteps ||
+      (small >= 0 ? small == 1 : step_is_small(delta, x, options.step_tolerance))) {
+    summary.status = Status::converged;
+    return end();
+  }
+  return false;
+}
+
+}  // namespace detail
+
 /// Minimises the problem's J from x (overwritten with the solution).  `delta`
 /// and `trial` are work vectors of x's size; with Map vectors over reserved
 /// storage the solve allocates nothing.
 template <class Problem, class Vector>
 LeastSquaresSummary solve_least_squares(Problem& problem, Vector& x, Vector& delta, Vector& trial,
                                         const LeastSquaresOptions& options) {
-  LeastSquaresSummary summary;
-  const bool lm = options.kind == SolverKind::levenberg_marquardt;
-  const bool descent = options.kind == SolverKind::steepest_descent;
-  double damping = options.initial_damping;
-  double cost = problem.linearize(x);
-  summary.initial_cost = cost;
-  int stalled = 0;
-  while (summary.iterations < options.max_iterations) {
-    ++summary.iterations;
-    if (summary.iterations > 1) cost = problem.linearize(x);
-    if (!std::isfinite(cost)) {
-      summary.status = Status::singular;
-      break;
-    }
-    const double accept_bound = cost + problem.cost_noise();
-    bool accepted = false;
-    int small = -1;  // step_is_small(delta, trial) once known, else -1
-    double trial_cost = cost;
-    if (lm) {
-      bool solvable = false;
-      for (int attempt = 0; attempt < 60 && !accepted; ++attempt) {
-        if (attempt > 0) damping *= 10.0;
-        if (!problem.step(damping, delta)) continue;  // more damping regularises
-        solvable = true;
-        trial = x + delta;
-        trial_cost = problem.trial_cost(trial);
-        accepted = trial_cost <= accept_bound;
-      }
-      if (!solvable) {
-        summary.status = Status::singular;
-        break;
-      }
-      if (accepted) damping = std::max(damping * 0.1, 1e-12);
-    } else {
-      bool solvable;
-      if constexpr (requires { problem.descent_step(delta); }) {
-        solvable = descent ? problem.descent_step(delta) : problem.step(0.0, delta);
-      } else {
-        solvable = !descent && problem.step(0.0, delta);
-      }
-      if (!solvable) {
-        summary.status = Status::singular;
-        break;
-      }
-      trial = x + delta;
-      if (!descent) {
-        small = step_is_small(delta, trial, options.step_tolerance) ? 1 : 0;
-        accepted = small == 1;  // below the tolerance: J cannot change beyond rounding
-      }
-      for (int halving = 0; halving < 60 && !accepted; ++halving) {
-        if (halving > 0) {
-          delta *= 0.5;
-          trial = x + delta;
-          small = -1;
-        }
-        trial_cost = problem.trial_cost(trial);
-        accepted = trial_cost <= accept_bound;
-      }
-    }
-    if (!accepted) {  // no step lowers J: x is the optimum to rounding
-      summary.status = Status::converged;
-      break;
-    }
-    stalled = !descent && trial_cost >= cost - problem.cost_noise() ? stalled + 1 : 0;
-    x = trial;
-    cost = trial_cost;
-    if (stalled >= kStalledSteps ||
-        (small >= 0 ? small == 1 : step_is_small(delta, x, options.step_tolerance))) {
-      summary.status = Status::converged;
-      break;
-    }
+  detail::SolveState s = detail::start_solve(problem, x, options);
+  while (!detail::iterate_solve(problem, x, delta, trial, options, s)) {
   }
-  summary.final_cost = cost;
-  return summary;
+  return s.summary;
+}
+
+/// Two independent solves, their iterations interleaved: each gives what
+/// solve_least_squares would, to the bit, while the other's arithmetic
+/// fills the time one waits on its own (a small problem's iteration is one
+/// long chain of dependent operations).
+template <class Problem, class Vector>
+void solve_least_squares_two(Problem& a, Vector& xa, Problem& b, Vector& xb,
+                             const LeastSquaresOptions& options, LeastSquaresSummary& out_a,
+                             LeastSquaresSummary& out_b) {
+  typename Vector::PlainObject delta_a(xa.size()), trial_a(xa.size());
+  typename Vector::PlainObject delta_b(xb.size()), trial_b(xb.size());
+  detail::SolveState sa = detail::start_solve(a, xa, options);
+  detail::SolveState sb = detail::start_solve(b, xb, options);
+  bool done_a = false, done_b = false;
+  while (!done_a || !done_b) {
+    if (!done_a) done_a = detail::iterate_solve(a, xa, delta_a, trial_a, options, sa);
+    if (!done_b) done_b = detail::iterate_solve(b, xb, delta_b, trial_b, options, sb);
+  }
+  out_a = sa.summary;
+  out_b = sb.summary;
 }
 
 /// The same with work vectors of its own (allocates for dynamic sizes).

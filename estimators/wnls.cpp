@@ -196,10 +196,10 @@ Bias reflected(const Bias& beta, double mean_range_m) {
 
 // Solves from `start`; a non-physical answer is solved again from its
 // reflection, and one that stays non-physical is marked so (never converged).
+// (A solve's answer, `result`, made physical.)
 template <class Problem>
-BiasEstimate solve_physical(Problem& problem, const Bias& start, const SolverOptions& solver,
-                            double min_range_m, double mean_range_m, bool mirror_restart) {
-  BiasEstimate result = solve_bias(problem, start, solver);
+BiasEstimate made_physical(Problem& problem, BiasEstimate result, const SolverOptions& solver,
+                           double min_range_m, double mean_range_m, bool mirror_restart) {
   if (result.status == Status::singular || physical(result.bias, min_range_m)) return result;
   if (mirror_restart) {
     BiasEstimate other = solve_bias(problem, reflected(result.bias, mean_range_m), solver);
@@ -208,6 +208,13 @@ BiasEstimate solve_physical(Problem& problem, const Bias& start, const SolverOpt
   }
   result.status = Status::non_physical;
   return result;
+}
+
+template <class Problem>
+BiasEstimate solve_physical(Problem& problem, const Bias& start, const SolverOptions& solver,
+                            double min_range_m, double mean_range_m, bool mirror_restart) {
+  return made_physical(problem, solve_bias(problem, start, solver), solver, min_range_m,
+                       mean_range_m, mirror_restart);
 }
 
 }  // namespace
@@ -274,29 +281,60 @@ void RecursiveWnls::reset() {
   steps_ = 0;
 }
 
-BiasEstimate RecursiveWnls::update(const Observation& observation) {
+double RecursiveWnls::begin_step(const Observation& observation) {
   min_range_m_ = std::min(min_range_m_, observation.range_m);
   range_sum_m_ += observation.range_m;
   ++steps_;
-  const double mean_range_m = range_sum_m_ / steps_;
-  BiasEstimate result;
   if (options_.weights == Weighting::measured) {
     sums_.add(model_.make_row(observation, previous_));
-    result = solve_physical(sums_, previous_, options_.solver, min_range_m_, mean_range_m,
-                            options_.mirror_restart);
   } else {
     rows_.push_back(model_.make_row(observation, previous_));
-    WnlsBatchProblem problem(model_, rows_);
-    result = solve_physical(problem, previous_, options_.solver, min_range_m_, mean_range_m,
-                            options_.mirror_restart);
   }
+  return range_sum_m_ / steps_;
+}
+
+void RecursiveWnls::end_step(BiasEstimate& result) {
   const Bias unwrapped = result.bias;
   // Warm start from the unwrapped estimate, report it wrapped.  A poor fit
   // (DESIGN G8) starts nothing: the next step starts where this one did, from
   // the last estimate whose fit passed (the initial guess before any).
   finish(result, static_cast<std::size_t>(steps_));
   if (result.status != Status::poor_fit) previous_ = unwrapped;
+}
+
+BiasEstimate RecursiveWnls::update(const Observation& observation) {
+  const double mean_range_m = begin_step(observation);
+  BiasEstimate result;
+  if (options_.weights == Weighting::measured) {
+    result = solve_physical(sums_, previous_, options_.solver, min_range_m_, mean_range_m,
+                            options_.mirror_restart);
+  } else {
+    WnlsBatchProblem problem(model_, rows_);
+    result = solve_physical(problem, previous_, options_.solver, min_range_m_, mean_range_m,
+                            options_.mirror_restart);
+  }
+  end_step(result);
   return result;
+}
+
+void RecursiveWnls::update_two(RecursiveEstimator& other, const Observation& mine,
+                               const Observation& theirs, BiasEstimate& out_mine,
+                               BiasEstimate& out_theirs) {
+  auto* that = dynamic_cast<RecursiveWnls*>(&other);
+  if (that == nullptr || options_.weights != Weighting::measured ||
+      that->options_.weights != Weighting::measured) {
+    RecursiveEstimator::update_two(other, mine, theirs, out_mine, out_theirs);
+    return;
+  }
+  const double mean_mine = begin_step(mine), mean_theirs = that->begin_step(theirs);
+  solve_bias_two(sums_, previous_, that->sums_, that->previous_, options_.solver, out_mine,
+                 out_theirs);
+  out_mine = made_physical(sums_, out_mine, options_.solver, min_range_m_, mean_mine,
+                           options_.mirror_restart);
+  out_theirs = made_physical(that->sums_, out_theirs, that->options_.solver, that->min_range_m_,
+                             mean_theirs, that->options_.mirror_restart);
+  end_step(out_mine);
+  that->end_step(out_theirs);
 }
 
 // ------------------------------------------------------------ registry entry

@@ -254,8 +254,15 @@ class RecursiveWnls final : public RecursiveEstimator {
   RecursiveWnls(const SensorNoise& noise, const WnlsOptions& options, int capacity);
   void reset() override;
   BiasEstimate update(const Observation& observation) override;
+  /// With `measured` weights and another RecursiveWnls, the two solves interleaved.
+  void update_two(RecursiveEstimator& other, const Observation& mine, const Observation& theirs,
+                  BiasEstimate& out_mine, BiasEstimate& out_theirs) override;
 
  private:
+  // A step's observation taken in; returns the mean measured range.
+  double begin_step(const Observation& observation);
+  // The estimate finished (wrapped, G8) and kept as the next start unless a poor fit.
+  void end_step(BiasEstimate& result);
   WnlsOptions options_;
   WnlsModel model_;
   WnlsSums sums_;

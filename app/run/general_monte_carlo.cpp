@@ -174,17 +174,28 @@ struct TrialPlace {
       where.trial, where.config.evaluation_time(evaluation)));
 }
 
-// A paper-model estimator over the pairs (its two biases, range and
-// bearing, the scenario's only ones).  False when the run was stopped.
-bool run_paper_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpec& spec,
-                         const ThreadWork& thread, est::RecursiveEstimator& estimator,
-                         const std::atomic<int>* stop, GeneralRecords& records, long slot,
-                         const TrialPlace& where) {
-  assert(records.biases() == 2);  // paper_pairs: one radar, offsets only
-  EvaluationRecord* out = &records.record(slot, e, 0);  // evaluation k at out[k]
-  double* errors = records.errors(slot, e, 0).data();   // and its errors at 2 k
-  est::BiasEstimate last;                               // kept for the observer only
-  const auto record = [&](std::size_t k, const est::BiasEstimate& r) {
+// One trial's paper-model estimator over the pairs (its two biases, range
+// and bearing, the scenario's only ones) and where its records go.
+struct PaperLane {
+  const TrialPlace& where;
+  const ThreadWork& thread;
+  est::RecursiveEstimator& estimator;
+  EvaluationRecord* out;  // evaluation k at out[k]
+  double* errors;         // and its errors at 2 k
+  est::BiasEstimate last;  // kept for the observer only
+
+  PaperLane(const TrialPlace& place, const ThreadWork& work, est::RecursiveEstimator& e,
+            GeneralRecords& records, long slot, int estimator_index)
+      : where(place),
+        thread(work),
+        estimator(e),
+        out(&records.record(slot, estimator_index, 0)),
+        errors(records.errors(slot, estimator_index, 0).data()) {
+    assert(records.biases() == 2);  // paper_pairs: one radar, offsets only
+  }
+
+  void record(const ScenarioWork& w, int e, const GeneralEstimatorSpec& spec, std::size_t k,
+              const est::BiasEstimate& r) {
     if (!r.bias.allFinite()) non_finite(spec, r.status, where, static_cast<int>(k) + 1);
     const double range = r.bias[0] - w.beta[0];
     const double bearing = model::wrap_angle(r.bias[1] - w.beta[1]);
@@ -196,28 +207,54 @@ bool run_paper_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpe
       last = r;
       where.tell(e, static_cast<int>(k), r.bias, r.covariance, r.status, out[k].nees);
     }
+  }
+
+  // Evaluation k without a new pair: the estimate stands (none yet: the empty one).
+  void stand(const ScenarioWork& w, int e, const GeneralEstimatorSpec& spec, std::size_t k) {
+    if (k == 0) {
+      record(w, e, spec, k, est::BiasEstimate{});
+      return;
+    }
+    out[k] = out[k - 1];
+    errors[2 * k] = errors[2 * k - 2];
+    errors[2 * k + 1] = errors[2 * k - 1];
+    where.tell(e, static_cast<int>(k), last.bias, last.covariance, last.status, out[k].nees);
+  }
+};
+
+// A paper-model estimator over one trial's pairs, or over two trials' with
+// their steps interleaved (RecursiveEstimator::update_two; `b` null: one).
+// False when the run was stopped.
+bool run_paper_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpec& spec,
+                         PaperLane& a, PaperLane* b, const std::atomic<int>* stop,
+                         int evaluations) {
+  a.estimator.reset();
+  if (b != nullptr) b->estimator.reset();
+  est::BiasEstimate ra, rb;
+  const auto step = [&](std::size_t at) {
+    if (b == nullptr) {
+      ra = a.estimator.update(a.thread.observations[at]);
+    } else {
+      a.estimator.update_two(b->estimator, a.thread.observations[at],
+                             b->thread.observations[at], ra, rb);
+    }
   };
-  estimator.reset();
   std::size_t done = 0;
-  for (std::size_t k = 0; k < static_cast<std::size_t>(records.evaluations()); ++k) {
+  for (std::size_t k = 0; k < static_cast<std::size_t>(evaluations); ++k) {
     const std::size_t upto = w.pair_prefix[k];
-    if (done == upto) {  // no new pair: the estimate stands (none yet: the empty one)
-      if (k == 0) {
-        record(k, est::BiasEstimate{});
-      } else {
-        out[k] = out[k - 1];
-        errors[2 * k] = errors[2 * k - 2];
-        errors[2 * k + 1] = errors[2 * k - 1];
-        where.tell(e, static_cast<int>(k), last.bias, last.covariance, last.status, out[k].nees);
-      }
+    if (done == upto) {
+      a.stand(w, e, spec, k);
+      if (b != nullptr) b->stand(w, e, spec, k);
       continue;
     }
     for (; done + 1 < upto; ++done) {
       if (stopped(stop)) return false;  // results discarded
-      estimator.update(thread.observations[done]);
+      step(done);
     }
     if (stopped(stop)) return false;
-    record(k, estimator.update(thread.observations[done++]));
+    step(done++);
+    a.record(w, e, spec, k, ra);
+    if (b != nullptr) b->record(w, e, spec, k, rb);
   }
   return true;
 }
@@ -225,10 +262,10 @@ bool run_paper_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpe
 // A general-model estimator at every evaluation.  False when the run was stopped.
 
 bool run_general_estimator(const ScenarioWork& w, int e, const GeneralEstimatorSpec& spec,
-                           ThreadWork& thread, const std::atomic<int>* stop,
-                           GeneralRecords& records, long slot, const TrialPlace& where) {
+                           est::RegistrationRunner& runner, ThreadWork& thread,
+                           const std::atomic<int>* stop, GeneralRecords& records, long slot,
+                           const TrialPlace& where) {
   const int biases = records.biases();
-  est::RegistrationRunner& runner = *thread.general[static_cast<std::size_t>(e)];
   runner.reset();
   for (int k = 0; k < records.evaluations(); ++k) {
     if (stopped(stop)) return false;  // results discarded
@@ -255,9 +292,9 @@ bool run_general_estimator(const ScenarioWork& w, int e, const GeneralEstimatorS
   return true;
 }
 
-void run_trial(const TrialPlace& where, const ScenarioWork& w, const StepMoments* steps,
-               ThreadWork& thread, const std::atomic<int>* stop, GeneralRecords& records,
-               long slot) {
+// A trial's world: its reports, pairs and step view.
+void make_trial(const TrialPlace& where, const ScenarioWork& w, const StepMoments* steps,
+                ThreadWork& thread, GeneralRecords& records, long slot) {
   const GeneralConfig& config = where.config;
   const std::size_t scenario = where.scenario;
   const long trial = where.trial;
@@ -274,16 +311,62 @@ void run_trial(const TrialPlace& where, const ScenarioWork& w, const StepMoments
       steps->record(k, thread.observations[k], records.moment(slot, k));
     }
   }
+}
+
+void run_trial(const TrialPlace& where, const ScenarioWork& w, const StepMoments* steps,
+               ThreadWork& thread, const std::atomic<int>* stop, GeneralRecords& records,
+               long slot) {
+  make_trial(where, w, steps, thread, records, slot);
   for (int e = 0; e < records.estimators(); ++e) {
     const auto start = Clock::now();
-    const GeneralEstimatorSpec& spec = config.estimators[static_cast<std::size_t>(e)];
-    const bool done =
-        spec.paired
-            ? run_paper_estimator(w, e, spec, thread, *thread.paper[static_cast<std::size_t>(e)],
-                                  stop, records, slot, where)
-            : run_general_estimator(w, e, spec, thread, stop, records, slot, where);
+    const GeneralEstimatorSpec& spec = where.config.estimators[static_cast<std::size_t>(e)];
+    const std::size_t at = static_cast<std::size_t>(e);
+    bool done;
+    if (spec.paired) {
+      PaperLane lane(where, thread, *thread.paper[at], records, slot, e);
+      done = run_paper_estimator(w, e, spec, lane, nullptr, stop, records.evaluations());
+    } else {
+      done = run_general_estimator(w, e, spec, *thread.general[at], thread, stop, records, slot,
+                                   where);
+    }
     if (!done) return;
     records.seconds(slot, e) = std::chrono::duration<double>(Clock::now() - start).count();
+  }
+}
+
+// Trials `slot` and `slot + 1` together, the paper's estimators' steps of
+// the two interleaved (each trial's results as run_trial's, to the bit);
+// `partner` holds the second trial's world and paper estimators.  Each
+// trial's time is half of the two's.  On any error the two are run again
+// one after the other, so that the error is the one run_trial would give.
+void run_two_trials(const TrialPlace& a, const TrialPlace& b, const ScenarioWork& w,
+                    const StepMoments* steps, ThreadWork& thread, ThreadWork& partner,
+                    const std::atomic<int>* stop, GeneralRecords& records, long slot) {
+  try {
+    make_trial(a, w, steps, thread, records, slot);
+    make_trial(b, w, steps, partner, records, slot + 1);
+    for (int e = 0; e < records.estimators(); ++e) {
+      const auto start = Clock::now();
+      const GeneralEstimatorSpec& spec = a.config.estimators[static_cast<std::size_t>(e)];
+      const std::size_t at = static_cast<std::size_t>(e);
+      bool done;
+      if (spec.paired) {
+        PaperLane first(a, thread, *thread.paper[at], records, slot, e);
+        PaperLane second(b, partner, *partner.paper[at], records, slot + 1, e);
+        done = run_paper_estimator(w, e, spec, first, &second, stop, records.evaluations());
+      } else {  // the first trial's runner serves both
+        est::RegistrationRunner& runner = *thread.general[at];
+        done = run_general_estimator(w, e, spec, runner, thread, stop, records, slot, a) &&
+               run_general_estimator(w, e, spec, runner, partner, stop, records, slot + 1, b);
+      }
+      if (!done) return;
+      const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+      records.seconds(slot, e) = records.seconds(slot + 1, e) = 0.5 * seconds;
+    }
+  } catch (...) {
+    run_trial(a, w, steps, thread, stop, records, slot);
+    run_trial(b, w, steps, partner, stop, records, slot + 1);
+    throw;  // (both passed one at a time: the error the two gave together)
   }
 }
 
@@ -526,6 +609,8 @@ struct GeneralRun::Scenario {
 // This process's buffers for one scenario's blocks.
 struct GeneralRun::Work {
   std::vector<ThreadWork> threads;
+  bool two = false;                 // trials two at a time (a paper-model estimator)
+  std::vector<ThreadWork> partners;  // each thread's second trial's
   std::unique_ptr<GeneralRecords> records;
   GeneralScenarioResult block;  // one block's statistics
 };
@@ -665,7 +750,10 @@ std::vector<std::size_t> evaluation_prefixes(const GeneralConfig& config,
 
 // One thread's buffers for scenario w's trials, and its estimators, made in
 // place (a NeesWork is not copied: its factorisation is not yet made).
-void make_thread_work(const GeneralConfig& config, const ScenarioWork& w, ThreadWork& thread) {
+// With `runners` false the general estimators' runners are left out (a
+// partner's: run_two_trials runs them on the first trial's).
+void make_thread_work(const GeneralConfig& config, const ScenarioWork& w, ThreadWork& thread,
+                      bool runners = true) {
   thread.reports.resize(w.schedule.size());
   thread.prefix.reserve(w.prefix.size());
   const std::size_t pairs = w.pairs.pairs.size();
@@ -676,7 +764,8 @@ void make_thread_work(const GeneralConfig& config, const ScenarioWork& w, Thread
   for (const GeneralEstimatorSpec& spec : config.estimators) {
     if (!spec.paired) {
       thread.general.push_back(
-          spec.estimator.estimator->general()->runner(w.known, w.schedule.size()));
+          runners ? spec.estimator.estimator->general()->runner(w.known, w.schedule.size())
+                  : nullptr);
       thread.paper.push_back(nullptr);
       continue;
     }
@@ -697,10 +786,15 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
     // Each thread builds its own buffers, so they come from that thread's
     // malloc arena and never share a cache line with another thread's.
     work_->threads.resize(static_cast<std::size_t>(threads_));
+    work_->two = std::any_of(config_.estimators.begin(), config_.estimators.end(),
+                             [](const GeneralEstimatorSpec& spec) { return spec.paired; });
+    if (work_->two) work_->partners.resize(static_cast<std::size_t>(threads_));
     RegionErrors thrown;
 #pragma omp parallel num_threads(threads_)
     thrown.run([&] {
-      make_thread_work(config_, w, work_->threads[static_cast<std::size_t>(omp_get_thread_num())]);
+      const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+      make_thread_work(config_, w, work_->threads[t]);
+      if (work_->two) make_thread_work(config_, w, work_->partners[t], false);
     });
     try {
       thrown.rethrow();
@@ -725,12 +819,21 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
   RegionErrors thrown;
 #pragma omp parallel num_threads(threads_)
   {
+    // With a paper-model estimator, trials two at a time (run_two_trials).
+    const long step = work_->two ? 2 : 1;
 #pragma omp for schedule(dynamic, 1)
-    for (long i = 0; i < count; ++i) {
+    for (long p = 0; p < (count + step - 1) / step; ++p) {
+      const long i = p * step;
       thrown.run(
           [&] {
-            run_trial({config_, s, first + i, observer_}, w, steps,
-                      buffers[static_cast<std::size_t>(omp_get_thread_num())], stop_, records, i);
+            const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+            const TrialPlace place{config_, s, first + i, observer_};
+            if (i + 1 < count && step == 2) {
+              run_two_trials(place, {config_, s, first + i + 1, observer_}, w, steps, buffers[t],
+                             work_->partners[t], stop_, records, i);
+            } else {
+              run_trial(place, w, steps, buffers[t], stop_, records, i);
+            }
           },
           first + i);
     }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -75,6 +76,37 @@ TEST(TrialObserver, SeesEveryPointOnceWithTheValuesTheRunFolds) {
       }
     }
   }
+}
+
+// Trials with a paper-model estimator run two at a time, their steps
+// interleaved: each trial's estimates are those it gives alone.  Trial 0 of
+// a run of one (alone) and of two (paired with trial 1); trial 2 alone (the
+// last of three) and paired with trial 3 (of four).
+TEST(TrialObserver, TrialsRunTwoAtATimeGiveTheirOwnEstimates) {
+  auto run = [](long trials) {
+    const GeneralConfig c = quick(trials);
+    auto kept = std::make_unique<Keeping>(c);
+    RunOptions options;
+    options.threads = 1;
+    options.observer = kept.get();
+    run_general_monte_carlo(c, options);
+    return kept;
+  };
+  const auto one = run(1), two = run(2), three = run(3), four = run(4);
+  const GeneralConfig c = quick(1);
+  int compared = 0;
+  for (std::size_t s = 0; s < c.scenarios.size(); ++s) {
+    for (std::size_t e = 0; e < c.estimators.size(); ++e) {
+      for (std::size_t k = 0; k < one->evaluations_; ++k) {
+        EXPECT_EQ(one->range[one->index(s, 0, e, k)], two->range[two->index(s, 0, e, k)])
+            << s << " " << e << " " << k;
+        EXPECT_EQ(three->range[three->index(s, 2, e, k)], four->range[four->index(s, 2, e, k)])
+            << s << " " << e << " " << k;
+        ++compared;
+      }
+    }
+  }
+  EXPECT_GT(compared, 0);
 }
 
 TEST(TrialObserver, TheSameValuesForOneAndThreeThreads) {

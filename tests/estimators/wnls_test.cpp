@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include "estimators/crlb.hpp"
@@ -308,6 +309,49 @@ TEST(RecursiveWnls, APoorFitLeavesTheLastPassingEstimateAsTheStart) {
     EXPECT_EQ(r.iterations, from_last.iterations) << "n=" << n;
     EXPECT_LT(r.iterations, from_initial.iterations) << "n=" << n;
   }
+}
+
+// Two trials' steps with their solves interleaved (update_two) answer as
+// each trial alone, to the bit, with every solver and with corrected
+// weights (which are not interleaved): a trial whose fit fails from step 20
+// on, one with a bearing bias of 3 rad (far from the start), and an
+// ordinary one, each paired with each.
+TEST(RecursiveWnls, TwoTrialsInterleavedAnswerAsEachAlone) {
+  auto poor = noisy_rows(40, 25, {15.0, 0.3}, kPaperNoise);
+  poor[20].gps_m += Eigen::Vector2d(2000.0, 0.0);
+  const std::vector<std::vector<Observation>> trials = {
+      poor, noisy_rows(40, 26, {15.0, 3.0}, kPaperNoise), noisy_rows(40, 27, {15.0, 0.3}, kPaperNoise)};
+  auto same = [](const BiasEstimate& a, const BiasEstimate& b) {
+    return a.bias == b.bias && a.covariance == b.covariance && a.status == b.status &&
+           a.iterations == b.iterations &&
+           std::memcmp(&a.final_cost, &b.final_cost, sizeof(double)) == 0 &&
+           std::memcmp(&a.fit.cost, &b.fit.cost, sizeof(double)) == 0;
+  };
+  int poor_fits = 0;
+  for (const SolverKind kind :
+       {SolverKind::gauss_newton, SolverKind::levenberg_marquardt, SolverKind::steepest_descent}) {
+    for (const Weighting weights : {Weighting::measured, Weighting::corrected}) {
+      WnlsOptions options;
+      options.solver.kind = kind;
+      options.weights = weights;
+      for (std::size_t i = 0; i < trials.size(); ++i) {
+        for (std::size_t j = 0; j < trials.size(); ++j) {
+          RecursiveWnls alone_a(kPaperNoise, options, 40), alone_b(kPaperNoise, options, 40);
+          RecursiveWnls a(kPaperNoise, options, 40), b(kPaperNoise, options, 40);
+          for (std::size_t n = 0; n < 40; ++n) {
+            const BiasEstimate want_a = alone_a.update(trials[i][n]);
+            const BiasEstimate want_b = alone_b.update(trials[j][n]);
+            BiasEstimate got_a, got_b;
+            a.update_two(b, trials[i][n], trials[j][n], got_a, got_b);
+            ASSERT_TRUE(same(got_a, want_a)) << to_string(kind) << " " << i << " " << j << " " << n;
+            ASSERT_TRUE(same(got_b, want_b)) << to_string(kind) << " " << i << " " << j << " " << n;
+            poor_fits += want_a.status == Status::poor_fit ? 1 : 0;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(poor_fits, 0);
 }
 
 TEST(RecursiveWnls, ResetStartsANewTrial) {
