@@ -313,59 +313,52 @@ void make_trial(const TrialPlace& where, const ScenarioWork& w, const StepMoment
   }
 }
 
-void run_trial(const TrialPlace& where, const ScenarioWork& w, const StepMoments* steps,
-               ThreadWork& thread, const std::atomic<int>* stop, GeneralRecords& records,
-               long slot) {
-  make_trial(where, w, steps, thread, records, slot);
+// Trial `slot` (world and estimators in `thread`) alone, or with `b` trial
+// `slot + 1` too (in `partner`), the paper's estimators' steps of the two
+// interleaved; each trial's results are those it gives alone, to the bit,
+// and each one's time is half of the two's.
+void run_trials(const TrialPlace& a, const TrialPlace* b, const ScenarioWork& w,
+                const StepMoments* steps, ThreadWork& thread, ThreadWork* partner,
+                const std::atomic<int>* stop, GeneralRecords& records, long slot) {
+  make_trial(a, w, steps, thread, records, slot);
+  if (b != nullptr) make_trial(*b, w, steps, *partner, records, slot + 1);
   for (int e = 0; e < records.estimators(); ++e) {
     const auto start = Clock::now();
-    const GeneralEstimatorSpec& spec = where.config.estimators[static_cast<std::size_t>(e)];
+    const GeneralEstimatorSpec& spec = a.config.estimators[static_cast<std::size_t>(e)];
     const std::size_t at = static_cast<std::size_t>(e);
     bool done;
     if (spec.paired) {
-      PaperLane lane(where, thread, *thread.paper[at], records, slot, e);
-      done = run_paper_estimator(w, e, spec, lane, nullptr, stop, records.evaluations());
+      PaperLane first(a, thread, *thread.paper[at], records, slot, e);
+      std::optional<PaperLane> second;
+      if (b != nullptr) second.emplace(*b, *partner, *partner->paper[at], records, slot + 1, e);
+      done = run_paper_estimator(w, e, spec, first, second ? &*second : nullptr, stop,
+                                 records.evaluations());
     } else {
       done = run_general_estimator(w, e, spec, *thread.general[at], thread, stop, records, slot,
-                                   where);
+                                   a) &&
+             (b == nullptr || run_general_estimator(w, e, spec, *partner->general[at], *partner,
+                                                    stop, records, slot + 1, *b));
     }
     if (!done) return;
-    records.seconds(slot, e) = std::chrono::duration<double>(Clock::now() - start).count();
+    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    if (b == nullptr) {
+      records.seconds(slot, e) = seconds;
+    } else {
+      records.seconds(slot, e) = records.seconds(slot + 1, e) = 0.5 * seconds;
+    }
   }
 }
 
-// Trials `slot` and `slot + 1` together, the paper's estimators' steps of
-// the two interleaved (each trial's results as run_trial's, to the bit);
-// `partner` holds the second trial's world and paper estimators.  Each
-// trial's time is half of the two's.  On any error the two are run again
-// one after the other, so that the error is the one run_trial would give.
+// Two trials together (run_trials); on any error they are run again one
+// after the other, so that the error is the one a trial alone gives.
 void run_two_trials(const TrialPlace& a, const TrialPlace& b, const ScenarioWork& w,
                     const StepMoments* steps, ThreadWork& thread, ThreadWork& partner,
                     const std::atomic<int>* stop, GeneralRecords& records, long slot) {
   try {
-    make_trial(a, w, steps, thread, records, slot);
-    make_trial(b, w, steps, partner, records, slot + 1);
-    for (int e = 0; e < records.estimators(); ++e) {
-      const auto start = Clock::now();
-      const GeneralEstimatorSpec& spec = a.config.estimators[static_cast<std::size_t>(e)];
-      const std::size_t at = static_cast<std::size_t>(e);
-      bool done;
-      if (spec.paired) {
-        PaperLane first(a, thread, *thread.paper[at], records, slot, e);
-        PaperLane second(b, partner, *partner.paper[at], records, slot + 1, e);
-        done = run_paper_estimator(w, e, spec, first, &second, stop, records.evaluations());
-      } else {  // the first trial's runner serves both
-        est::RegistrationRunner& runner = *thread.general[at];
-        done = run_general_estimator(w, e, spec, runner, thread, stop, records, slot, a) &&
-               run_general_estimator(w, e, spec, runner, partner, stop, records, slot + 1, b);
-      }
-      if (!done) return;
-      const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-      records.seconds(slot, e) = records.seconds(slot + 1, e) = 0.5 * seconds;
-    }
+    run_trials(a, &b, w, steps, thread, &partner, stop, records, slot);
   } catch (...) {
-    run_trial(a, w, steps, thread, stop, records, slot);
-    run_trial(b, w, steps, partner, stop, records, slot + 1);
+    run_trials(a, nullptr, w, steps, thread, nullptr, stop, records, slot);
+    run_trials(b, nullptr, w, steps, partner, nullptr, stop, records, slot + 1);
     throw;  // (both passed one at a time: the error the two gave together)
   }
 }
@@ -750,10 +743,7 @@ std::vector<std::size_t> evaluation_prefixes(const GeneralConfig& config,
 
 // One thread's buffers for scenario w's trials, and its estimators, made in
 // place (a NeesWork is not copied: its factorisation is not yet made).
-// With `runners` false the general estimators' runners are left out (a
-// partner's: run_two_trials runs them on the first trial's).
-void make_thread_work(const GeneralConfig& config, const ScenarioWork& w, ThreadWork& thread,
-                      bool runners = true) {
+void make_thread_work(const GeneralConfig& config, const ScenarioWork& w, ThreadWork& thread) {
   thread.reports.resize(w.schedule.size());
   thread.prefix.reserve(w.prefix.size());
   const std::size_t pairs = w.pairs.pairs.size();
@@ -764,8 +754,7 @@ void make_thread_work(const GeneralConfig& config, const ScenarioWork& w, Thread
   for (const GeneralEstimatorSpec& spec : config.estimators) {
     if (!spec.paired) {
       thread.general.push_back(
-          runners ? spec.estimator.estimator->general()->runner(w.known, w.schedule.size())
-                  : nullptr);
+          spec.estimator.estimator->general()->runner(w.known, w.schedule.size()));
       thread.paper.push_back(nullptr);
       continue;
     }
@@ -794,7 +783,7 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
     thrown.run([&] {
       const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
       make_thread_work(config_, w, work_->threads[t]);
-      if (work_->two) make_thread_work(config_, w, work_->partners[t], false);
+      if (work_->two) make_thread_work(config_, w, work_->partners[t]);
     });
     try {
       thrown.rethrow();
@@ -832,7 +821,7 @@ void GeneralRun::compute(std::size_t block, std::vector<double>& statistics) {
               run_two_trials(place, {config_, s, first + i + 1, observer_}, w, steps, buffers[t],
                              work_->partners[t], stop_, records, i);
             } else {
-              run_trial(place, w, steps, buffers[t], stop_, records, i);
+              run_trials(place, nullptr, w, steps, buffers[t], nullptr, stop_, records, i);
             }
           },
           first + i);
