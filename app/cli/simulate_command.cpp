@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include <cmath>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <vector>
@@ -23,6 +24,8 @@ constexpr double kDegree = 3.14159265358979323846 / 180.0;
 
 // Shortest round-trip text of a double.
 std::string num(double x) { return fmt::format("{}", x); }
+// A CSV row's room, about: the tables are reserved whole, not grown.
+constexpr std::size_t kRowBytes = 96;
 // The same as a TOML float (a bare "1" would be an integer).
 std::string toml_float(double x) {
   std::string text = num(x);
@@ -64,16 +67,24 @@ std::string earth_reports_csv(const model::RegistrationSetup& truth,
                               const std::vector<model::Report>& reports) {
   const model::EarthFrame frame = truth.world.frame();
   std::string csv = std::string(kEarthReportHeader) + "\n";
+  csv.reserve(reports.size() * kRowBytes);
+  auto out = std::back_inserter(csv);
   for (const model::Report& r : reports) {
     const std::string& target = truth.targets[static_cast<std::size_t>(r.target)].name;
+    const std::string& sensor = truth.sensor_name(r.sensor);
     if (truth.radar_of(r.sensor) >= 0) {
-      csv += fmt::format("{},{},{},{},{},{},,,\n", num(r.time_s), truth.sensor_name(r.sensor),
-                         target, num(r.value[0]), num(azimuth_degrees(r.value[1])),
-                         r.value.size() > 2 ? num(r.value[2]) : "");
+      const double azimuth = azimuth_degrees(r.value[1]);
+      if (r.value.size() > 2) {
+        fmt::format_to(out, "{},{},{},{},{},{},,,\n", r.time_s, sensor, target, r.value[0],
+                       azimuth, r.value[2]);
+      } else {
+        fmt::format_to(out, "{},{},{},{},{},,,,\n", r.time_s, sensor, target, r.value[0],
+                       azimuth);
+      }
     } else {
       const model::Geodetic g = frame.geodetic_at(r.value.head<2>(), r.value[2]);
-      csv += fmt::format("{},{},{},,,,{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor),
-                         target, num(g.lat_deg), num(g.lon_deg), num(g.height_m));
+      fmt::format_to(out, "{},{},{},,,,{},{},{}\n", r.time_s, sensor, target, g.lat_deg,
+                     g.lon_deg, g.height_m);
     }
   }
   return csv;
@@ -83,13 +94,16 @@ std::string reports_csv(const model::RegistrationSetup& truth,
                         const std::vector<model::Report>& reports) {
   if (truth.world.earth) return earth_reports_csv(truth, reports);
   std::string csv = std::string(kReportHeader) + "\n";
+  csv.reserve(reports.size() * kRowBytes);
+  auto out = std::back_inserter(csv);
   for (const model::Report& r : reports) {
-    const std::string first = num(r.value[0]), second = num(r.value[1]);
-    const bool radar = truth.radar_of(r.sensor) >= 0;
-    csv += fmt::format("{},{},{},{},{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor),
-                       truth.targets[static_cast<std::size_t>(r.target)].name,
-                       radar ? first : "", radar ? second : "", radar ? "" : first,
-                       radar ? "" : second);
+    const std::string& sensor = truth.sensor_name(r.sensor);
+    const std::string& target = truth.targets[static_cast<std::size_t>(r.target)].name;
+    if (truth.radar_of(r.sensor) >= 0) {
+      fmt::format_to(out, "{},{},{},{},{},,\n", r.time_s, sensor, target, r.value[0], r.value[1]);
+    } else {
+      fmt::format_to(out, "{},{},{},,,{},{}\n", r.time_s, sensor, target, r.value[0], r.value[1]);
+    }
   }
   return csv;
 }
@@ -206,6 +220,8 @@ std::string truth_csv(const model::RegistrationSetup& truth,
   const model::EarthFrame frame = truth.world.frame();
   std::string csv = earth ? "time_s,sensor,target,lat_deg,lon_deg,height_m\n"
                           : "time_s,sensor,target,x_m,y_m\n";
+  csv.reserve(reports.size() * kRowBytes);
+  auto out = std::back_inserter(csv);
   for (const model::Report& r : reports) {
     const int radar = truth.radar_of(r.sensor);
     const double tau =
@@ -213,13 +229,14 @@ std::string truth_csv(const model::RegistrationSetup& truth,
                          .biases[static_cast<int>(model::BiasKind::time_bias)]
                    : 0.0;
     const model::TargetSetup& target = truth.targets[static_cast<std::size_t>(r.target)];
+    const std::string& sensor = truth.sensor_name(r.sensor);
     const double t = r.time_s - tau;
     if (earth && target.replay) {  // T6: the recorded point itself
       Eigen::Vector3d position, velocity;
       target.replay->state(t, position, velocity);
       const model::Geodetic g = model::geodetic_of(position);
-      csv += fmt::format("{},{},{},{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor),
-                         target.name, num(g.lat_deg), num(g.lon_deg), num(g.height_m));
+      fmt::format_to(out, "{},{},{},{},{},{}\n", r.time_s, sensor, target.name, g.lat_deg,
+                     g.lon_deg, g.height_m);
       continue;
     }
     const model::TruthMotion m = model::truth_motion(truth.world, target, t);  // T6
@@ -228,12 +245,11 @@ std::string truth_csv(const model::RegistrationSetup& truth,
       const int n = model::parameter_count(m.kind);
       const double climb = m.kind == model::MotionKind::stationary ? 0.0 : m.theta[n + 1];
       const model::Geodetic g = frame.geodetic_at(p, m.theta[n] + climb * t);
-      csv += fmt::format("{},{},{},{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor),
-                         target.name, num(g.lat_deg), num(g.lon_deg), num(g.height_m));
+      fmt::format_to(out, "{},{},{},{},{},{}\n", r.time_s, sensor, target.name, g.lat_deg,
+                     g.lon_deg, g.height_m);
       continue;
     }
-    csv += fmt::format("{},{},{},{},{}\n", num(r.time_s), truth.sensor_name(r.sensor), target.name,
-                       num(p.x()), num(p.y()));
+    fmt::format_to(out, "{},{},{},{},{}\n", r.time_s, sensor, target.name, p.x(), p.y());
   }
   return csv;
 }
