@@ -321,8 +321,14 @@ void RecursiveWnls::update_two(RecursiveEstimator& other, const Observation& min
                                const Observation& theirs, BiasEstimate& out_mine,
                                BiasEstimate& out_theirs) {
   auto* that = dynamic_cast<RecursiveWnls*>(&other);
+  const auto same_solve = [&] {
+    const SolverOptions &a = options_.solver, &b = that->options_.solver;
+    return a.kind == b.kind && a.max_iterations == b.max_iterations &&
+           a.step_tolerance == b.step_tolerance && a.initial_damping == b.initial_damping &&
+           options_.mirror_restart == that->options_.mirror_restart;
+  };
   if (that == nullptr || options_.weights != Weighting::measured ||
-      that->options_.weights != Weighting::measured) {
+      that->options_.weights != Weighting::measured || !same_solve()) {
     RecursiveEstimator::update_two(other, mine, theirs, out_mine, out_theirs);
     return;
   }
@@ -331,8 +337,8 @@ void RecursiveWnls::update_two(RecursiveEstimator& other, const Observation& min
                  out_theirs);
   out_mine = made_physical(sums_, out_mine, options_.solver, min_range_m_, mean_mine,
                            options_.mirror_restart);
-  out_theirs = made_physical(that->sums_, out_theirs, that->options_.solver, that->min_range_m_,
-                             mean_theirs, that->options_.mirror_restart);
+  out_theirs = made_physical(that->sums_, out_theirs, options_.solver, that->min_range_m_,
+                             mean_theirs, options_.mirror_restart);
   end_step(out_mine);
   that->end_step(out_theirs);
 }

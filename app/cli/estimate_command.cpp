@@ -6,8 +6,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <cstdint>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "app/config/general_config.hpp"
 #include "app/config/observability.hpp"
@@ -333,11 +335,19 @@ struct GeneralInput {
   std::vector<model::Report> reports;
   bool streamed = false;  ///< `reports` left empty, the table to be read again
   std::size_t report_count = 0;
+  std::pair<std::uintmax_t, std::filesystem::file_time_type> file_stamp;  ///< when streamed
 };
+
+// A file's size and time, to tell whether it changed.
+std::pair<std::uintmax_t, std::filesystem::file_time_type> file_stamp(const std::string& path) {
+  std::error_code error;
+  return {std::filesystem::file_size(path, error), std::filesystem::last_write_time(path, error)};
+}
 
 // The first reading of a table to stream: what the setup takes from it,
 // whether its rows are in stamp order, and read_reports's checks.
 bool first_reading(const std::string& path, GeneralInput& in) {
+  in.file_stamp = file_stamp(path);
   SetupFromReports from(in.setup);
   std::vector<long> counts(in.setup.targets.size(), 0);
   bool ordered = true;
@@ -369,7 +379,10 @@ void load_general_setup(const GeneralEstimateRequest& request, GeneralInput& in)
 // held, and what the setup takes from them.
 void read_general_reports(const GeneralEstimateRequest& request, bool stream_table,
                           GeneralInput& in) {
-  if (stream_table && !request.reports && !in.recording) {
+  // (A pipe or FIFO cannot be read twice: held.)
+  std::error_code error;
+  if (stream_table && !request.reports && !in.recording &&
+      std::filesystem::is_regular_file(request.input_path, error)) {
     in.streamed = first_reading(request.input_path, in);
     if (in.streamed) return;
   }
@@ -392,16 +405,25 @@ est::RegistrationEstimate streamed_estimate(const GeneralEstimateRequest& reques
     for (const model::Report& r : in.reports) stream.add(r);
     return stream.estimate();
   }
+  // The second reading gives what the first did, or the file changed in
+  // between: its size and time, its rows' order and count are checked.
+  const auto changed = [&](const std::string& how) {
+    return InputError(request.input_path, 0, "",
+                      fmt::format("the file changed while it was read ({})", how));
+  };
   std::size_t count = 0;
+  model::Report last;
+  last.time_s = -std::numeric_limits<double>::infinity();
   for_each_report(request.input_path, in.setup, true, [&](const model::Report& r) {
-    if (++count > in.report_count) return;
+    if (++count > in.report_count) throw changed("more rows");
+    if (!model::stamp_order(last, r)) throw changed("its rows out of order");
+    last.time_s = r.time_s;
+    last.sensor = r.sensor;
+    last.target = r.target;
     stream.add(r);
   });
-  if (count != in.report_count) {
-    throw InputError(request.input_path, 0, "",
-                     fmt::format("the file changed while it was read ({} reports, then {})",
-                                 in.report_count, count));
-  }
+  if (count != in.report_count) throw changed("fewer rows");
+  if (file_stamp(request.input_path) != in.file_stamp) throw changed("its size or time");
   return stream.estimate();
 }
 
@@ -439,16 +461,19 @@ std::string general_estimate_document(const GeneralEstimateRequest& request,
   } else if (stream) {
     check_applies(request, setup);
     r = streamed_estimate(request, in, *stream);
-    weak = weak_directions(request, setup,
-                           est::information_directions(r.bias_information, layout,
-                                                       kWeakEigenvalue),
-                           in.radar_lines);
+    // (An estimate that is not finite is refused below as such, not as G5's.)
+    if (r.x.allFinite() && r.bias_covariance.allFinite() && r.bias_information.allFinite()) {
+      weak = weak_directions(
+          request, setup,
+          est::information_directions(r.bias_information, layout, kWeakEigenvalue),
+          in.radar_lines);
+    }
   } else {
     // DESIGN G9: weak directions, listed in the document (and warned of by the command).
     weak = check_observability(request, est::RegistrationProblem(setup, reports), in.radar_lines);
     r = checked_estimate(request, setup, reports);
   }
-  if (!r.x.allFinite() || !r.bias_covariance.allFinite()) {
+  if (!r.x.allFinite() || !r.bias_covariance.allFinite() || !r.bias_information.allFinite()) {
     throw InputError(request.input_path, 0, "",
                      fmt::format("the {} estimate is not finite (status {}): these reports "
                                  "overflow its arithmetic",

@@ -186,7 +186,8 @@ void SetupFromReports::add(const model::Report& r) {
     if (setup.radars[i].scan_period_s > 0.0) return;
     double& last = last_[i * setup.targets.size() + j];
     if (r.time_s > last && std::isfinite(last)) {
-      ++intervals_[i][std::llround((r.time_s - last) * kTicksPerSecond)];
+      // (At least one tick: a period is never 0, "not given".)
+      ++intervals_[i][std::max(1LL, std::llround((r.time_s - last) * kTicksPerSecond))];
     }
     last = r.time_s;
   } else if (const int l = setup.reference_of(r.sensor); l >= 0) {

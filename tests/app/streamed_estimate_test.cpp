@@ -12,6 +12,7 @@
 
 #include <fcntl.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -19,6 +20,7 @@
 
 #include "app/app_test_helpers.hpp"
 #include "app/io/report_csv.hpp"
+#include "estimators/registration_bound.hpp"
 #include "model/registration_setup.hpp"
 #include "registration_test_helpers.hpp"
 #include "sim/registration_world.hpp"
@@ -121,9 +123,9 @@ nlohmann::json answer(const std::string& out) {
   return doc;
 }
 
-// The streamed reading, the held one of the same rows reversed, and the
-// stream fed from held reports (with --residuals): one document, to the
-// bit; every bias within 4 of its sigmas of the truth.
+// The streamed reading, the held one of the same rows reversed, the stream
+// fed from held reports (with --residuals) and from a pipe: one document,
+// to the bit; every bias within 4 of its sigmas of the truth.
 TEST(StreamedEstimate, AnswersAsTheHeldReadingToTheBit) {
   TempDir dir;
   const Circling c(6, 1200.0);
@@ -139,8 +141,14 @@ TEST(StreamedEstimate, AnswersAsTheHeldReadingToTheBit) {
   const ProgramResult with_residuals =
       run_biasreg(command + "'" + ordered + "' --residuals res.csv", dir);
   ASSERT_EQ(with_residuals.status, 0) << with_residuals.err;
+  // A pipe cannot be read twice: held, the same answer.
+  const std::string piped = "cat '" + ordered + "' | '" + std::string(BIASREG_EXE) + "' " +
+                            command + "/dev/stdin > '" + (dir.path() / "piped.json").string() +
+                            "'";
+  ASSERT_EQ(std::system(piped.c_str()), 0);
   EXPECT_EQ(answer(streamed.out), answer(held.out));
   EXPECT_EQ(answer(streamed.out), answer(with_residuals.out));
+  EXPECT_EQ(answer(streamed.out), answer(read_file(dir.path() / "piped.json")));
   const nlohmann::json doc = answer(streamed.out);
   EXPECT_EQ(doc["status"], "converged");
   EXPECT_EQ(doc["reports"].get<std::size_t>(), c.rows.size());
@@ -164,13 +172,16 @@ TEST(StreamedEstimate, BadRowsOfAnOrderedTableAreRefused) {
   const std::string good = reports_csv(c.truth, c.rows);
   const struct {
     std::string row, expect;
+    std::size_t line;  // of the row refused, after the good ones
   } cases[] = {
-      {"500,west,c0,30000,0.5,,", ""},  // (the control: a good row)
-      {"500,north,c0,30000,0.5,,", "field 'sensor': unknown sensor 'north'"},
-      {"500,west,c0,far,0.5,,", "field 'range_m': not a number: 'far'"},
-      {"500,adsb,c0,,,10,-2e7", "field 'y_m': beyond"},
-      {"500,west,c0,30000,0.5,,\n500,west,c0,30001,0.5,,", "a second report of 'west' on 'c0'"},
+      {"500,west,c0,30000,0.5,,", "", 1},  // (the control: a good row)
+      {"500,north,c0,30000,0.5,,", "field 'sensor': unknown sensor 'north'", 1},
+      {"500,west,c0,far,0.5,,", "field 'range_m': not a number: 'far'", 1},
+      {"500,adsb,c0,,,10,-2e7", "field 'y_m': beyond", 1},
+      {"500,west,c0,30000,0.5,,\n500,west,c0,30001,0.5,,",
+       "field 'time_s': a second report of 'west' on 'c0'", 2},
   };
+  // The refused row's line: the header, the good rows, then the appended ones.
   for (const auto& bad : cases) {
     const std::string csv = dir.write("bad.csv", good + bad.row + "\n");
     const ProgramResult r = run_biasreg(
@@ -182,9 +193,17 @@ TEST(StreamedEstimate, BadRowsOfAnOrderedTableAreRefused) {
     }
     EXPECT_EQ(r.status, 2) << bad.row << ": " << r.err;
     EXPECT_TRUE(r.out.empty()) << bad.row;
-    EXPECT_NE(r.err.find("bad.csv:"), std::string::npos) << r.err;
-    EXPECT_NE(r.err.find(bad.expect), std::string::npos) << r.err;
+    const std::string line = fmt::format("bad.csv:{}: ", c.rows.size() + 1 + bad.line);
+    EXPECT_NE(r.err.find(line + bad.expect), std::string::npos) << r.err;
   }
+  // A header and no rows.
+  const std::string empty = dir.write("empty.csv", good.substr(0, good.find('\n') + 1));
+  const ProgramResult none = run_biasreg(
+      "estimate --estimator polar-regression --config '" + sensors + "' --input '" + empty + "'",
+      dir);
+  EXPECT_EQ(none.status, 2) << none.err;
+  EXPECT_NE(none.err.find("empty.csv:1: no data rows after the header"), std::string::npos)
+      << none.err;
   // A target listed without any report, in an ordered table.
   const std::string more =
       dir.write("more.toml", sensors_toml(c.truth) +
@@ -197,40 +216,64 @@ TEST(StreamedEstimate, BadRowsOfAnOrderedTableAreRefused) {
       << r.err;
 }
 
-// DESIGN G5 of the estimator's own information: a time bias where every
-// aircraft the reference tracks stands still is refused, read streamed or
-// held, naming it; the same without the time bias is estimated.
+// DESIGN G5 of the estimator's own information.  West estimates its range,
+// bearing and time biases; the reference tracks two aircraft that stand
+// still, and a third flies, seen by west and by east (whose biases are
+// known) but by no reference.  G3 sees west's time bias through the flying
+// one; polar regression, whose rows are the referenced aircraft's, cannot:
+// refused, read streamed or held, naming it.  With the reference on the
+// flying one too it is estimated.
 TEST(StreamedEstimate, G5AsksTheEstimatorsOwnInformation) {
   TempDir dir;
-  Circling c(3, 300.0);
-  for (model::TargetSetup& t : c.truth.targets) {
-    t.kind = model::MotionKind::stationary;
-    t.theta.segment(2, model::kMaxMotionParameters - 2).setZero();
-  }
-  const auto schedule = sim::report_schedule(c.truth, 300.0);
-  c.rows.resize(schedule.size());
-  sim::generate_reports(c.truth, schedule, 5, 0, 0, c.rows);
-  c.rows = model::sorted_by_stamp(std::move(c.rows));
-  const std::string sensors = dir.write("sensors.toml", sensors_toml(c.truth));
+  model::RegistrationSetup truth = atc_setup();
+  truth.radars[0].biases << 40.0, 0.004, 0.0, 0.8;
+  truth.radars[0].estimated = {true, true, false, true};
+  truth.radars[1].biases.setZero();
+  truth.radars[1].estimated = {false, false, false, false};
+  truth.targets = {
+      {"s0", model::MotionKind::stationary, motion({10000.0, 60000.0})},
+      {"s1", model::MotionKind::stationary, motion({-25000.0, 45000.0})},
+      {"m", model::MotionKind::constant_turn, motion({0.0, 70000.0, 200.0, 0.3, 0.01})}};
+  truth.references[0].targets = {0, 1};
+  const model::RegistrationSetup known = model::known_to_estimators(truth);
+  ASSERT_TRUE(est::unobservable_directions(known, sim::report_schedule(known, 300.0)).empty())
+      << "G3 sees every bias";
+  auto rows_of = [&](const model::RegistrationSetup& setup) {
+    const auto schedule = sim::report_schedule(setup, 300.0);
+    std::vector<model::Report> rows(schedule.size());
+    sim::generate_reports(setup, schedule, 5, 0, 0, rows);
+    return model::sorted_by_stamp(std::move(rows));
+  };
+  const std::string toml =
+      "[[radar]]\nname = \"west\"\nsite_m = [-20000, 0]\nsigma_range_m = 20\n"
+      "sigma_bearing_rad = 0.001\nestimate = [\"range_bias\", \"bearing_bias\", "
+      "\"time_bias\"]\n\n"
+      "[[radar]]\nname = \"east\"\nsite_m = [20000, -3000]\nsigma_range_m = 20\n"
+      "sigma_bearing_rad = 0.001\nestimate = []\n\n"
+      "[[reference]]\nname = \"adsb\"\nsigma_m = 12.0\n\n"
+      "[[target]]\nname = \"s0\"\nmotion = \"stationary\"\n\n"
+      "[[target]]\nname = \"s1\"\nmotion = \"stationary\"\n\n"
+      "[[target]]\nname = \"m\"\nmotion = \"constant-turn\"\n";
+  const std::string sensors = dir.write("sensors.toml", toml);
+  const std::vector<model::Report> rows = rows_of(truth);
   for (const bool reversed : {false, true}) {
-    const std::string csv = dir.write("r.csv", reports_csv(c.truth, c.rows, reversed));
+    const std::string csv = dir.write("r.csv", reports_csv(truth, rows, reversed));
     const ProgramResult r = run_biasreg(
         "estimate --estimator polar-regression --config '" + sensors + "' --input '" + csv + "'",
         dir);
     EXPECT_EQ(r.status, 2) << r.err;
     EXPECT_TRUE(r.out.empty());
     EXPECT_NE(r.err.find("sensors.toml:"), std::string::npos) << r.err;
-    EXPECT_NE(r.err.find("parameter 'time_bias' is not observable"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("radar 'west': parameter 'time_bias' is not observable"),
+              std::string::npos)
+        << r.err;
   }
-  std::string toml = sensors_toml(c.truth);
-  for (auto at = toml.find(", \"time_bias\""); at != std::string::npos;
-       at = toml.find(", \"time_bias\"")) {
-    toml.erase(at, 13);
-  }
-  const std::string known = dir.write("known.toml", toml);
-  const std::string csv = dir.write("r.csv", reports_csv(c.truth, c.rows));
+  model::RegistrationSetup referenced = truth;
+  referenced.references[0].targets = {0, 1, 2};
+  const std::string csv = dir.write("r.csv", reports_csv(referenced, rows_of(referenced)));
   const ProgramResult r = run_biasreg(
-      "estimate --estimator polar-regression --config '" + known + "' --input '" + csv + "'", dir);
+      "estimate --estimator polar-regression --config '" + sensors + "' --input '" + csv + "'",
+      dir);
   EXPECT_EQ(r.status, 0) << r.err;
 }
 
@@ -256,18 +299,18 @@ TEST(SetupFromReports, TakesTheMedianIntervalAndTheReferencesTargets) {
   };
   const int west = setup.radar_sensor(0), east = setup.radar_sensor(1);
   const int third_radar = setup.radar_sensor(2), adsb = setup.reference_sensor(0);
-  // west: a1 at 0, 4, 8, 16 (intervals 4, 4, 8), a2 at 1, 4.5, 4.5 (3.5):
-  // ascending 3.5, 4, 4, 8, the median (rank 2 of 4) 4.
+  // west: a1 at 0, 4, 8.5, 16.5 (intervals 4, 4.5, 8), a2 at 1, 4.5, 4.5
+  // (3.5, then none): ascending 3.5, 4, 4.5, 8, the median (rank 2 of 4) 4.5.
   std::vector<model::Report> reports = {
       report(0.0, west, 0),  report(0.5, adsb, 1),  report(1.0, west, 1),
       report(1.0, east, 0),  report(2.0, third_radar, 0), report(2.5, adsb, 0),
       report(4.0, west, 0),  report(4.5, west, 1),  report(4.5, west, 1),
-      report(8.0, west, 0),  report(9.0, east, 0),  report(16.0, west, 0)};
+      report(8.5, west, 0),  report(9.0, east, 0),  report(16.5, west, 0)};
   reports = model::sorted_by_stamp(std::move(reports));
   app::SetupFromReports from(setup);
   for (const model::Report& r : reports) from.add(r);
   from.apply(setup);
-  EXPECT_EQ(setup.radars[0].scan_period_s, 4.0);
+  EXPECT_EQ(setup.radars[0].scan_period_s, 4.5);
   EXPECT_EQ(setup.radars[1].scan_period_s, 5.0);
   EXPECT_EQ(setup.radars[2].scan_period_s, 1.0);
   EXPECT_EQ(setup.references[0].targets, (std::vector<int>{1, 0}));

@@ -3,8 +3,13 @@
 // and their errors folding to the run's own RMSE.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <cstring>
+#include <map>
 #include <memory>
+#include <mutex>
+#include <tuple>
 #include <string>
 #include <vector>
 
@@ -79,34 +84,46 @@ TEST(TrialObserver, SeesEveryPointOnceWithTheValuesTheRunFolds) {
 }
 
 // Trials with a paper-model estimator run two at a time, their steps
-// interleaved: each trial's estimates are those it gives alone.  Trial 0 of
-// a run of one (alone) and of two (paired with trial 1); trial 2 alone (the
-// last of three) and paired with trial 3 (of four).
+// interleaved: each trial's estimates are those it gives alone.  Blocks of
+// one trial run every trial alone; blocks of 7 pair trials 0-1, 2-3, 4-5
+// and leave 6 alone.  Every point's estimate, bias by bias, and NEES.
 TEST(TrialObserver, TrialsRunTwoAtATimeGiveTheirOwnEstimates) {
-  auto run = [](long trials) {
-    const GeneralConfig c = quick(trials);
-    auto kept = std::make_unique<Keeping>(c);
-    RunOptions options;
-    options.threads = 1;
-    options.observer = kept.get();
-    run_general_monte_carlo(c, options);
-    return kept;
+  class Everything final : public TrialObserver {
+   public:
+    void estimated(const TrialPoint& at, const Eigen::Ref<const Eigen::VectorXd>& x,
+                   const Eigen::Ref<const Eigen::MatrixXd>&, est::Status status,
+                   double nees) override {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      seen[{at.scenario, at.trial, at.estimator, at.evaluation}] = {
+          x[0], x[1], nees, static_cast<double>(status)};
+    }
+    std::map<std::tuple<std::size_t, long, int, int>, std::array<double, 4>> seen;
+
+   private:
+    std::mutex mutex_;
   };
-  const auto one = run(1), two = run(2), three = run(3), four = run(4);
-  const GeneralConfig c = quick(1);
-  int compared = 0;
-  for (std::size_t s = 0; s < c.scenarios.size(); ++s) {
-    for (std::size_t e = 0; e < c.estimators.size(); ++e) {
-      for (std::size_t k = 0; k < one->evaluations_; ++k) {
-        EXPECT_EQ(one->range[one->index(s, 0, e, k)], two->range[two->index(s, 0, e, k)])
-            << s << " " << e << " " << k;
-        EXPECT_EQ(three->range[three->index(s, 2, e, k)], four->range[four->index(s, 2, e, k)])
-            << s << " " << e << " " << k;
-        ++compared;
-      }
+  auto run = [](long block_trials) {
+    GeneralConfig c = quick(7);
+    c.block_trials = block_trials;
+    Everything kept;
+    RunOptions options;
+    options.threads = 2;
+    options.observer = &kept;
+    run_general_monte_carlo(c, options);
+    return kept.seen;
+  };
+  const auto alone = run(1), paired = run(7);
+  ASSERT_EQ(alone.size(), paired.size());
+  ASSERT_GT(alone.size(), 0u);
+  for (const auto& [point, values] : alone) {
+    const auto at = paired.find(point);
+    ASSERT_NE(at, paired.end());
+    for (std::size_t v = 0; v < values.size(); ++v) {
+      EXPECT_EQ(std::memcmp(&values[v], &at->second[v], sizeof(double)), 0)
+          << "trial " << std::get<1>(point) << " estimator " << std::get<2>(point)
+          << " evaluation " << std::get<3>(point) << " value " << v;
     }
   }
-  EXPECT_GT(compared, 0);
 }
 
 TEST(TrialObserver, TheSameValuesForOneAndThreeThreads) {
